@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.18)
+project(stepreach VERSION 0.1.0 LANGUAGES C)
+
+option(STEPREACH_BUILD_TESTS "Build the C tests (ctest)" ON)
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(SUNDIALS 6.4 REQUIRED CONFIG
+  COMPONENTS cvode nvecserial sunnonlinsolfixedpoint)
+find_package(NLopt 2.7 REQUIRED CONFIG)
+find_package(Threads REQUIRED)
+
+add_library(stepreach_core STATIC
+  csrc/sr_core.c csrc/sr_step.c csrc/sr_models.c csrc/model_ip.c)
+target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc)
+target_compile_options(stepreach_core PRIVATE -Wall -Wextra)
+target_link_libraries(stepreach_core PUBLIC
+  SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunnonlinsolfixedpoint
+  NLopt::nlopt Threads::Threads m)
+
+if(SKBUILD)
+  # The Python extension: cffi API-mode source generated from bindings/build_ffi.py.
+  find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+  set(FFI_C ${CMAKE_CURRENT_BINARY_DIR}/_stepreach_ffi.c)
+  add_custom_command(
+    OUTPUT ${FFI_C}
+    COMMAND ${Python_EXECUTABLE} -m cffi.gen_src exec-python
+            ${CMAKE_CURRENT_SOURCE_DIR}/bindings/build_ffi.py ${FFI_C}
+    DEPENDS bindings/build_ffi.py csrc/stepreach.h
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    COMMENT "cffi: generating ${FFI_C}")
+  python_add_library(_stepreach_ffi MODULE WITH_SOABI ${FFI_C})
+  target_link_libraries(_stepreach_ffi PRIVATE stepreach_core)
+  install(TARGETS _stepreach_ffi DESTINATION stepreach)
+endif()
+
+if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
+  enable_testing()
+  foreach(t test_ip_step test_errors test_path_constraint)
+    add_executable(${t} tests/c/${t}.c)
+    target_link_libraries(${t} PRIVATE stepreach_core)
+    add_test(NAME ${t} COMMAND ${t})
+  endforeach()
+endif()

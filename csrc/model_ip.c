@@ -1,0 +1,152 @@
+/* The paper's inverted-pendulum (IP) biped: point-mass hip, massless rigid legs of length 1,
+ * non-dimensional (m = l = g = 1).
+ *
+ * Section: mid-stance (stance angle theta = 0), state q = (theta0' > 0).
+ * Controls: u = (x_st, p): step length in (0, 2) and push-off impulse along the trailing leg.
+ * ODE state y = (theta, theta'), stance dynamics theta'' = sin(theta).
+ * Phase 0: mid-stance -> heel-strike at theta = alpha = asin(x_st / 2) (root).
+ * Collision (push-off then plastic heel-strike, eq. 1 with theta_sw = -alpha):
+ *   theta'+ = theta'- cos(2 alpha) + p sin(2 alpha), new stance angle -alpha.
+ * Phase 1: theta = -alpha -> next mid-stance theta = 0 (root), or falls back (theta' = 0).
+ * No energy formula is used here: all rates come from the integration. */
+#include <math.h>
+#include <stdio.h>
+
+#include "sr_model.h"
+
+enum { M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_COMP1, M_TIME, M_IMPULSE, M_COMP2, M_FALL, M_N };
+enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_N };
+
+static const char *const state_names[] = {"theta0"};
+static const char *const control_names[] = {"x_st", "p"};
+static const char *const output_names[] = {"t_st", "t_2", "rate_minus", "rate_plus"};
+static const char *const margin_names[] = {
+    "push_off_min", "push_off_max", "step_length_min", "step_length_max", "compression_1",
+    "step_time",    "impulse",      "compression_2",   "fall_back"};
+static const int margin_codes[] = {
+    SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,
+    SR_FAIL_STEP_TIME, SR_FAIL_IMPULSE, SR_FAIL_FLIGHT, SR_FAIL_FALL_BACK};
+
+/* aux[0] = alpha (step angle) */
+
+static int ip_check_state(const sr_step_ctx *c, char *msg) {
+  return sr_check_finite_range("state theta0", c->q0[0], 0.0, 10.0, 0, 0, msg);
+}
+
+static int ip_check_control(const sr_step_ctx *c, char *msg) {
+  if (sr_check_finite_range("x_st", c->u[0], 0.0, 2.0, 1, 1, msg)) return SR_EINVAL;
+  return sr_check_finite_range("p", c->u[1], -1e3, 1e3, 0, 0, msg);
+}
+
+static int ip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
+  (void)c; (void)k; (void)t;
+  yd[0] = y[1];
+  yd[1] = sin(y[0]);
+  return 0;
+}
+
+/* Leg compression F = cos(theta) - theta'^2 (eq. 3) and its rate
+ * dF/dt = -theta' sin(theta) - 2 theta' theta'' = -3 theta' sin(theta). */
+static int ip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
+  (void)t;
+  g[0] = k == 0 ? y[0] - c->aux[0] : y[0];
+  g[1] = cos(y[0]) - y[1] * y[1];
+  g[2] = -3.0 * y[1] * sin(y[0]);
+  if (k == 1) g[3] = y[1];
+  return 0;
+}
+
+static int ip_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
+  double x = c->u[0], p = c->u[1];
+  (void)out;
+  c->aux[0] = asin(0.5 * x);
+  mg[M_P_LO] = p;
+  mg[M_P_HI] = c->lim->p_max - p;
+  mg[M_X_LO] = x - c->lim->x_min;
+  mg[M_X_HI] = c->lim->x_max - x;
+  y0[0] = 0.0;
+  y0[1] = c->q0[0];
+  return 0;
+}
+
+static int ip_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
+                         double *out, double *mg) {
+  (void)k;
+  double a = c->aux[0], p = c->u[1];
+  double rm = y[1];
+  double s2 = sin(2.0 * a), c2 = cos(2.0 * a);
+  double rp = rm * c2 + p * s2;
+  out[O_TST] = t;
+  out[O_RMINUS] = rm;
+  out[O_RPLUS] = rp;
+  mg[M_TIME] = t - c->lim->t_min;
+  /* Hip velocity after push-off, component along the new leg (foot to hip):
+   * p cos 2a - theta'- sin 2a; the heel-strike impulse is its negative (eq. 4b). */
+  mg[M_IMPULSE] = rm * s2 - p * c2;
+  yn[0] = -a;
+  yn[1] = rp;
+  if (!(rp > 0.0)) { /* moves backward from the start of the new stance */
+    mg[M_COMP2] = cos(a) - rp * rp;
+    return SR_FAIL_FALL_BACK;
+  }
+  return 0;
+}
+
+static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
+                     double *out, double *mg) {
+  if (k == 0) { /* stalled before heel-strike */
+    out[O_TST] = t;
+    mg[M_TIME] = t - c->lim->t_min;
+    q1[0] = 0.0;
+    return 0;
+  }
+  out[O_T2] = t;
+  if (fail) {
+    q1[0] = 0.0;
+    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? fmin(y[0], -0.0) : -INFINITY;
+  } else {
+    q1[0] = y[1];
+    mg[M_FALL] = y[1];
+  }
+  return 0;
+}
+
+/* Smallest step length the time limit allows: the stance angle at t = t_min, integrated to
+ * that stop time (so t_st >= t_min holds at the bound to integrator accuracy). */
+static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) {
+  double y0[2] = {0.0, c->q0[0]}, y[2], t;
+  int hit = 0;
+  c->aux[0] = 0.5 * M_PI; /* the END root: leg horizontal, no step length left */
+  int st = sr_integrate_to(w, c, 0, y0, c->lim->t_min, y, &t, &hit);
+  if (st) return st;
+  double xt = hit ? 2.0 : 2.0 * sin(y[0]);
+  lo[0] = fmax(c->lim->x_min, xt);
+  hi[0] = c->lim->x_max;
+  lo[1] = 0.0;
+  hi[1] = c->lim->p_max;
+  return 0;
+}
+
+const sr_model_def sr_model_ip = {
+    .name = "ip",
+    .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
+    .state_names = state_names, .control_names = control_names,
+    .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
+    .phases = {
+        {.nevents = 3,
+         .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP1}, {0}}},
+        {.nevents = 4,
+         .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP2}, {0},
+                    {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+    },
+    .params_size = 0,
+    .init_params = NULL,
+    .check_state = ip_check_state,
+    .check_control = ip_check_control,
+    .begin = ip_begin,
+    .transition = ip_transition,
+    .finish = ip_finish,
+    .rhs = ip_rhs,
+    .roots = ip_roots,
+    .control_bounds = ip_control_bounds,
+};

@@ -1,0 +1,174 @@
+/* Errors, defaults, model objects and their queries. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sr_model.h"
+
+#define SR_VERSION_STRING "0.1.0"
+
+static _Thread_local char sr_errbuf[SR_MSG];
+
+const char *sr_errmsg(void) { return sr_errbuf; }
+const char *sr_version(void) { return SR_VERSION_STRING; }
+
+int sr_set_error(int status, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(sr_errbuf, sizeof sr_errbuf, fmt, ap);
+  va_end(ap);
+  return status;
+}
+
+static const char *const failure_names[SR_NFAIL] = {
+    "none", "push_off", "step_length", "flight", "step_time", "impulse", "fall_back", "stall"};
+
+const char *sr_failure_name(int code) {
+  return (code >= 0 && code < SR_NFAIL) ? failure_names[code] : "unknown";
+}
+
+/* Check that v is finite and inside [lo, hi] (open ends on request); on failure write a
+ * message naming the parameter and its range into msg and return SR_EINVAL. */
+int sr_check_finite_range(const char *name, double v, double lo, double hi, int lo_open,
+                          int hi_open, char *msg) {
+  int bad = !isfinite(v) || (lo_open ? !(v > lo) : !(v >= lo)) ||
+            (hi_open ? !(v < hi) : !(v <= hi));
+  if (!bad) return SR_OK;
+  snprintf(msg, SR_MSG, "%s must be finite and in %c%.17g, %.17g%c, got %.17g", name,
+           lo_open ? '(' : '[', lo, hi, hi_open ? ')' : ']', v);
+  return SR_EINVAL;
+}
+
+void sr_limits_default(sr_limits *lim) {
+  if (!lim) return;
+  lim->p_max = INFINITY;
+  lim->t_min = 0.0;
+  lim->x_min = 0.0;
+  lim->x_max = 2.0;
+}
+
+void sr_tolerances_default(sr_tolerances *tol) {
+  if (!tol) return;
+  tol->rtol = 1e-13;
+  tol->atol = 1e-15;
+  tol->max_steps = 100000;
+  tol->horizon = 1000.0;
+}
+
+static int check_limits(const sr_limits *l, char *msg) {
+  if (isnan(l->p_max) || !(l->p_max >= 0.0)) {
+    snprintf(msg, SR_MSG, "p_max must be >= 0 (INFINITY for no limit), got %.17g", l->p_max);
+    return SR_EINVAL;
+  }
+  if (sr_check_finite_range("t_min", l->t_min, 0.0, 1e3, 0, 0, msg)) return SR_EINVAL;
+  if (sr_check_finite_range("x_min", l->x_min, 0.0, 2.0, 0, 1, msg)) return SR_EINVAL;
+  if (sr_check_finite_range("x_max", l->x_max, 0.0, 2.0, 1, 0, msg)) return SR_EINVAL;
+  if (!(l->x_min < l->x_max)) {
+    snprintf(msg, SR_MSG, "x_min must be < x_max, got x_min = %.17g, x_max = %.17g", l->x_min,
+             l->x_max);
+    return SR_EINVAL;
+  }
+  return SR_OK;
+}
+
+static int check_tolerances(const sr_tolerances *t, char *msg) {
+  if (sr_check_finite_range("rtol", t->rtol, 1e-14, 1e-2, 0, 0, msg)) return SR_EINVAL;
+  if (sr_check_finite_range("atol", t->atol, 1e-16, 1e-2, 0, 0, msg)) return SR_EINVAL;
+  if (t->max_steps < 10 || t->max_steps > 100000000L) {
+    snprintf(msg, SR_MSG, "max_steps must be in [10, 100000000], got %ld", t->max_steps);
+    return SR_EINVAL;
+  }
+  if (sr_check_finite_range("horizon", t->horizon, 0.0, 1e6, 1, 0, msg)) return SR_EINVAL;
+  return SR_OK;
+}
+
+int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *params,
+                        size_t nparams, const sr_limits *lim, const sr_tolerances *tol) {
+  char msg[SR_MSG];
+  if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
+  *out = NULL;
+  if (!def) return sr_set_error(SR_EINVAL, "model definition must not be NULL");
+  if (def->nq < 1 || def->nq > SR_MAX_Q || def->nu < 0 || def->nu > SR_MAX_U ||
+      def->ny < 1 || def->ny > SR_MAX_Y || def->ncon > SR_MAX_CON ||
+      def->nout > SR_MAX_OUT || def->nphases < 1 || def->nphases > SR_MAX_PHASES ||
+      def->params_size > sizeof(((sr_model *)0)->params))
+    return sr_set_error(SR_EINTERNAL, "model '%s': dimensions out of the supported range",
+                        def->name);
+  if (nparams > 0 && !params)
+    return sr_set_error(SR_EINVAL, "params must not be NULL when nparams = %zu", nparams);
+  sr_limits l;
+  sr_tolerances t;
+  if (lim) l = *lim; else sr_limits_default(&l);
+  if (tol) t = *tol; else sr_tolerances_default(&t);
+  if (check_limits(&l, msg) || check_tolerances(&t, msg))
+    return sr_set_error(SR_EINVAL, "%s", msg);
+  sr_model *m = calloc(1, sizeof *m);
+  if (!m) return sr_set_error(SR_ENOMEM, "out of memory creating model '%s'", def->name);
+  m->def = def;
+  m->lim = l;
+  m->tol = t;
+  if (def->init_params) {
+    if (def->init_params(m->params, params, nparams, msg)) {
+      free(m);
+      return sr_set_error(SR_EINVAL, "%s", msg);
+    }
+  } else if (nparams != 0) {
+    free(m);
+    return sr_set_error(SR_EINVAL, "model '%s' takes no parameters, got %zu", def->name,
+                        nparams);
+  }
+  *out = m;
+  return SR_OK;
+}
+
+int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
+                    const sr_limits *lim, const sr_tolerances *tol) {
+  if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
+  *out = NULL;
+  if (!name) return sr_set_error(SR_EINVAL, "model name must not be NULL");
+  const sr_model_def *def = sr_find_model(name);
+  if (!def) return sr_set_error(SR_EINVAL, "unknown model '%.64s' (known: \"ip\")", name);
+  return sr_model_create_def(out, def, params, nparams, lim, tol);
+}
+
+void sr_model_free(sr_model *m) { free(m); }
+
+int sr_model_info_get(const sr_model *m, sr_model_info *info) {
+  if (!m || !info) return sr_set_error(SR_EINVAL, "model and info must not be NULL");
+  info->name = m->def->name;
+  info->nq = m->def->nq;
+  info->nu = m->def->nu;
+  info->nout = m->def->nout;
+  info->ncon = m->def->ncon;
+  return SR_OK;
+}
+
+static const char *name_at(const char *const *names, int n, int i) {
+  return (names && i >= 0 && i < n) ? names[i] : NULL;
+}
+const char *sr_model_state_name(const sr_model *m, int i) {
+  return m ? name_at(m->def->state_names, m->def->nq, i) : NULL;
+}
+const char *sr_model_control_name(const sr_model *m, int i) {
+  return m ? name_at(m->def->control_names, m->def->nu, i) : NULL;
+}
+const char *sr_model_output_name(const sr_model *m, int i) {
+  return m ? name_at(m->def->output_names, m->def->nout, i) : NULL;
+}
+const char *sr_model_margin_name(const sr_model *m, int i) {
+  return m ? name_at(m->def->margin_names, m->def->ncon, i) : NULL;
+}
+
+int sr_model_limits(const sr_model *m, sr_limits *lim) {
+  if (!m || !lim) return sr_set_error(SR_EINVAL, "model and lim must not be NULL");
+  *lim = m->lim;
+  return SR_OK;
+}
+
+int sr_model_tolerances(const sr_model *m, sr_tolerances *tol) {
+  if (!m || !tol) return sr_set_error(SR_EINVAL, "model and tol must not be NULL");
+  *tol = m->tol;
+  return SR_OK;
+}

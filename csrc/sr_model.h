@@ -1,0 +1,109 @@
+/* Internal: the model interface. A model is data (dimensions, names) plus callbacks for its
+ * state checks, stance ODE, events, collision maps and constraints. The step driver
+ * (sr_step.c) and everything above it (the region engine) use only this interface.
+ *
+ * A step is a sequence of continuous phases. Each phase has root functions of kind
+ *   SR_EV_END   the phase ends successfully when this root is crossed in its direction;
+ *   SR_EV_FAIL  the step ends as failed (code) when it is crossed;
+ *   SR_EV_PATH  a path constraint c(t, y) >= 0: two consecutive root slots, c then dc/dt.
+ *               The driver records the first crossing of c into negative as a failure (code)
+ *               and tracks min c over the phase (at both ends and at interior minima, the
+ *               roots of dc/dt) into margins[margin], so the margin is continuous. */
+#ifndef SR_MODEL_H
+#define SR_MODEL_H
+
+#include "stepreach.h"
+
+#define SR_MAX_Y 16
+#define SR_MAX_Q 8
+#define SR_MAX_U 8
+#define SR_MAX_ROOTS 16
+#define SR_MAX_CON 24
+#define SR_MAX_OUT 16
+#define SR_MAX_PHASES 4
+#define SR_MSG 512
+
+enum { SR_EV_END = 1, SR_EV_FAIL = 2, SR_EV_PATH = 3 };
+
+typedef struct sr_event_def {
+  int kind;      /* SR_EV_* */
+  int direction; /* END/FAIL: +1 rising, -1 falling, 0 both (PATH: ignored) */
+  int code;      /* FAIL/PATH: SR_FAIL_* */
+  int margin;    /* PATH: index of the margin that receives min c */
+} sr_event_def;
+
+typedef struct sr_phase_def {
+  int nevents;
+  sr_event_def events[SR_MAX_ROOTS];
+} sr_phase_def;
+
+/* What a step's callbacks see: the model, the step's inputs and scratch for derived values. */
+typedef struct sr_step_ctx {
+  const sr_model *m;
+  const void *params; /* the model's parameter block */
+  const sr_limits *lim;
+  const double *q0, *u;
+  double aux[16]; /* model scratch, filled by begin() (e.g. the step angle) */
+} sr_step_ctx;
+
+typedef struct sr_model_def {
+  const char *name;
+  int nq, nu, ny, nout, ncon, nphases;
+  const char *const *state_names, *const *control_names, *const *output_names,
+      *const *margin_names;
+  /* margin_codes[i]: the SR_FAIL_* code reported when margin i is the first negative one.
+   * Margins are ordered as the step meets them (static limits first), so the failure of a
+   * step is the first constraint it violated. */
+  const int *margin_codes;
+  sr_phase_def phases[SR_MAX_PHASES];
+  size_t params_size;
+  /* Fill the parameter block from user values; message on error. */
+  int (*init_params)(void *params, const double *values, size_t n, char *msg);
+  /* Input validation (errors, not failures), message naming the parameter and range. */
+  int (*check_state)(const sr_step_ctx *c, char *msg);
+  int (*check_control)(const sr_step_ctx *c, char *msg);
+  /* Before phase 0: static margins (control limits), aux, the phase-0 ODE state y0. */
+  int (*begin)(sr_step_ctx *c, double *y0, double *out, double *margins);
+  /* End of phase k (k < nphases-1) at local time t: the collision map to phase k+1's y0,
+   * outputs and margins. Returns 0 to go on, a SR_FAIL_* code (> 0) when the step cannot
+   * go on (finish() is then called for phase k+1 with ynext at t = 0), < 0 on error. */
+  int (*transition)(sr_step_ctx *c, int k, double t, const double *y, double *ynext,
+                    double *out, double *margins);
+  /* End of the step: last phase ended (fail_code 0) or a terminal event of phase k fired
+   * (fail_code != 0), at local time t and state y. Fill q1, outputs, terminal margins. */
+  int (*finish)(sr_step_ctx *c, int k, int fail_code, double t, const double *y, double *q1,
+                double *out, double *margins);
+  /* ODE right-hand side and root functions of phase k. Return 0, or nonzero to abort. */
+  int (*rhs)(const sr_step_ctx *c, int k, double t, const double *y, double *ydot);
+  int (*roots)(const sr_step_ctx *c, int k, double t, const double *y, double *g);
+  /* State-dependent control bounds (may use sr_integrate_to). */
+  int (*control_bounds)(sr_step_ctx *c, sr_work *w, double *lo, double *hi);
+} sr_model_def;
+
+struct sr_model {
+  const sr_model_def *def;
+  sr_limits lim;
+  sr_tolerances tol;
+  double params[32];
+};
+
+/* Registry of models (sr_models.c). */
+const sr_model_def *sr_find_model(const char *name);
+
+/* Create a model from a definition (used by the registry and by C tests' own models). */
+int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *params,
+                        size_t nparams, const sr_limits *lim, const sr_tolerances *tol);
+
+/* Driver services for models (sr_step.c). */
+/* Integrate phase k from (0, y0) to stop time t_stop exactly, or until an END root of
+ * phase k fires first; y receives the state there, *t_end the time reached, *hit_end 1 if
+ * an END root ended it. */
+int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,
+                    double *y, double *t_end, int *hit_end);
+
+/* Error helpers (sr_core.c). */
+int sr_set_error(int status, const char *fmt, ...);
+int sr_check_finite_range(const char *name, double v, double lo, double hi, int lo_open,
+                          int hi_open, char *msg);
+
+#endif

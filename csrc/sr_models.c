@@ -1,0 +1,15 @@
+/* The registry of models known by name. Adding a model: define its sr_model_def in its own
+ * file and list it here; nothing else changes. */
+#include <string.h>
+
+#include "sr_model.h"
+
+extern const sr_model_def sr_model_ip;
+
+static const sr_model_def *const registry[] = {&sr_model_ip};
+
+const sr_model_def *sr_find_model(const char *name) {
+  for (size_t i = 0; i < sizeof registry / sizeof registry[0]; ++i)
+    if (strcmp(registry[i]->name, name) == 0) return registry[i];
+  return NULL;
+}

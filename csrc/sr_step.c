@@ -1,0 +1,437 @@
+/* The step driver: integrates a model's phases with CVODE (Adams + fixed point, one memory
+ * per sr_work reused through CVodeReInit), locates its events by root finding, tracks path
+ * constraints, and runs batches on worker threads. Model-agnostic. */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include "sr_model.h"
+
+struct sr_work {
+  const sr_model *m;
+  SUNContext sun;
+  void *cv;
+  N_Vector y;
+  SUNNonlinearSolver nls;
+  int nroots;
+  /* current callback context */
+  sr_step_ctx *c;
+  int phase;
+  int abort; /* set by callbacks that fail */
+  int cv_error_code;
+  char cv_msg[SR_MSG];
+};
+
+/* ---- CVODE callbacks ---- */
+static int cv_rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
+  sr_work *w = ud;
+  if (w->m->def->rhs(w->c, w->phase, t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot))) {
+    w->abort = 1;
+    return -1;
+  }
+  return 0;
+}
+
+static int cv_roots(realtype t, N_Vector y, realtype *g, void *ud) {
+  sr_work *w = ud;
+  const sr_phase_def *ph = &w->m->def->phases[w->phase];
+  for (int i = ph->nevents; i < w->nroots; ++i) g[i] = 1.0;
+  if (w->m->def->roots(w->c, w->phase, t, N_VGetArrayPointer(y), g)) {
+    w->abort = 1;
+    return -1;
+  }
+  return 0;
+}
+
+static void cv_errh(int code, const char *module, const char *function, char *msg, void *ud) {
+  sr_work *w = ud;
+  if (code == CV_WARNING) return; /* warnings are not failures */
+  w->cv_error_code = code;
+  snprintf(w->cv_msg, sizeof w->cv_msg, "%s %s: %s", module ? module : "CVODE",
+           function ? function : "", msg ? msg : "");
+}
+
+static int max_events(const sr_model_def *d) {
+  int n = 1;
+  for (int k = 0; k < d->nphases; ++k)
+    if (d->phases[k].nevents > n) n = d->phases[k].nevents;
+  return n;
+}
+
+void sr_work_free(sr_work *w) {
+  if (!w) return;
+  if (w->cv) CVodeFree(&w->cv);
+  if (w->nls) SUNNonlinSolFree(w->nls);
+  if (w->y) N_VDestroy(w->y);
+  if (w->sun) SUNContext_Free(&w->sun);
+  free(w);
+}
+
+#define CVCHK(call)                                                                       \
+  do {                                                                                    \
+    int f_ = (call);                                                                      \
+    if (f_ < 0) {                                                                         \
+      sr_set_error(SR_ESOLVER, "CVODE setup failed in %s (code %d)", #call, f_);         \
+      sr_work_free(w);                                                                    \
+      return SR_ESOLVER;                                                                  \
+    }                                                                                     \
+  } while (0)
+
+int sr_work_create(const sr_model *m, sr_work **out) {
+  if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
+  *out = NULL;
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  sr_work *w = calloc(1, sizeof *w);
+  if (!w) return sr_set_error(SR_ENOMEM, "out of memory creating work");
+  w->m = m;
+  const sr_model_def *d = m->def;
+  if (SUNContext_Create(NULL, &w->sun) != 0) {
+    free(w);
+    return sr_set_error(SR_ESOLVER, "SUNContext_Create failed");
+  }
+  w->y = N_VNew_Serial(d->ny, w->sun);
+  if (!w->y) {
+    sr_work_free(w);
+    return sr_set_error(SR_ENOMEM, "N_VNew_Serial(%d) failed", d->ny);
+  }
+  N_VConst(0.0, w->y);
+  w->cv = CVodeCreate(CV_ADAMS, w->sun);
+  if (!w->cv) {
+    sr_work_free(w);
+    return sr_set_error(SR_ENOMEM, "CVodeCreate failed");
+  }
+  CVCHK(CVodeInit(w->cv, cv_rhs, 0.0, w->y));
+  CVCHK(CVodeSetUserData(w->cv, w));
+  CVCHK(CVodeSetErrHandlerFn(w->cv, cv_errh, w));
+  CVCHK(CVodeSStolerances(w->cv, m->tol.rtol, m->tol.atol));
+  CVCHK(CVodeSetMaxNumSteps(w->cv, m->tol.max_steps));
+  w->nls = SUNNonlinSol_FixedPoint(w->y, 0, w->sun);
+  if (!w->nls) {
+    sr_work_free(w);
+    return sr_set_error(SR_ENOMEM, "SUNNonlinSol_FixedPoint failed");
+  }
+  CVCHK(CVodeSetNonlinearSolver(w->cv, w->nls));
+  w->nroots = max_events(d);
+  CVCHK(CVodeRootInit(w->cv, w->nroots, cv_roots));
+  CVCHK(CVodeSetNoInactiveRootWarn(w->cv));
+  *out = w;
+  return SR_OK;
+}
+
+/* Prepare CVODE for phase k from (0, y0) with stop time tstop. */
+static int phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, double tstop) {
+  const sr_model_def *d = w->m->def;
+  double *y = N_VGetArrayPointer(w->y);
+  memcpy(y, y0, sizeof(double) * d->ny);
+  w->c = c;
+  w->phase = k;
+  w->abort = 0;
+  w->cv_error_code = 0;
+  w->cv_msg[0] = 0;
+  int dir[SR_MAX_ROOTS];
+  const sr_phase_def *ph = &d->phases[k];
+  for (int i = 0; i < w->nroots; ++i) dir[i] = 0;
+  for (int i = 0; i < ph->nevents; ++i) {
+    const sr_event_def *e = &ph->events[i];
+    if (e->kind == SR_EV_PATH) {
+      dir[i] = -1;     /* c falls through zero: the constraint starts to be violated */
+      dir[i + 1] = 1;  /* dc/dt rises through zero: an interior minimum of c */
+      ++i;
+    } else {
+      dir[i] = e->direction;
+    }
+  }
+  if (CVodeReInit(w->cv, 0.0, w->y) < 0 || CVodeSetRootDirection(w->cv, dir) < 0 ||
+      CVodeSetStopTime(w->cv, tstop) < 0)
+    return sr_set_error(SR_ESOLVER, "CVODE re-initialisation failed: %s", w->cv_msg);
+  return SR_OK;
+}
+
+static int solver_error(sr_work *w, int flag, int k, double t) {
+  if (w->abort)
+    return sr_set_error(SR_ESOLVER, "model '%s' callback failed in phase %d at t = %.17g",
+                        w->m->def->name, k, t);
+  return sr_set_error(SR_ESOLVER, "CVODE failed in phase %d at t = %.17g (code %d): %s", k, t,
+                      flag, w->cv_msg[0] ? w->cv_msg : "no message");
+}
+
+/* Fold path-constraint values g into the margins (minimum over the phase). */
+static void fold_path(const sr_phase_def *ph, const double *g, double *margins) {
+  for (int i = 0; i < ph->nevents; ++i) {
+    const sr_event_def *e = &ph->events[i];
+    if (e->kind != SR_EV_PATH) continue;
+    double *mg = &margins[e->margin];
+    if (isnan(*mg) || g[i] < *mg) *mg = g[i];
+    ++i;
+  }
+}
+
+/* Integrate phase k from y0 until its END event, a terminal FAIL event, or the horizon.
+ * On return *t and yend hold the end; *term is 0 or the failure code that ended the step. */
+static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t,
+                     double *yend, int *term, double *margins) {
+  const sr_model_def *d = w->m->def;
+  const sr_phase_def *ph = &d->phases[k];
+  double horizon = w->m->tol.horizon;
+  int st = phase_reinit(w, c, k, y0, horizon);
+  if (st) return st;
+  double g[SR_MAX_ROOTS];
+  int info[SR_MAX_ROOTS];
+  if (d->roots(c, k, 0.0, y0, g)) return solver_error(w, 0, k, 0.0);
+  fold_path(ph, g, margins);
+  *term = 0;
+  double tt = 0.0;
+  for (;;) {
+    int flag = CVode(w->cv, horizon, w->y, &tt, CV_NORMAL);
+    if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
+    const double *y = N_VGetArrayPointer(w->y);
+    if (flag == CV_ROOT_RETURN) {
+      if (CVodeGetRootInfo(w->cv, info) < 0) return solver_error(w, flag, k, tt);
+      if (d->roots(c, k, tt, y, g)) return solver_error(w, 0, k, tt);
+      int ended = 0, failed = 0;
+      for (int i = 0; i < ph->nevents; ++i) {
+        const sr_event_def *e = &ph->events[i];
+        if (e->kind == SR_EV_PATH) {
+          if (info[i] || info[i + 1]) {
+            double *mg = &margins[e->margin];
+            if (isnan(*mg) || g[i] < *mg) *mg = g[i];
+          }
+          ++i;
+        } else if (info[i]) {
+          if (e->kind == SR_EV_END) ended = 1;
+          else if (!failed) failed = e->code;
+        }
+      }
+      if (ended || failed) {
+        if (!ended) *term = failed;
+        break;
+      }
+      /* A non-terminal root (a path constraint's crossing or minimum): restart from here.
+       * Going on directly can end in CV_ILL_INPUT ("root found at and very near t") when a
+       * root function stays exactly 0.0 in floating point just past its root. */
+      if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, horizon) < 0)
+        return solver_error(w, flag, k, tt);
+    } else { /* CV_TSTOP_RETURN or CV_SUCCESS: the horizon passed without an END event */
+      *term = SR_FAIL_STALL;
+      break;
+    }
+  }
+  const double *y = N_VGetArrayPointer(w->y);
+  memcpy(yend, y, sizeof(double) * d->ny);
+  if (d->roots(c, k, tt, yend, g)) return solver_error(w, 0, k, tt);
+  fold_path(ph, g, margins);
+  *t = tt;
+  return SR_OK;
+}
+
+int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,
+                    double *y, double *t_end, int *hit_end) {
+  const sr_model_def *d = w->m->def;
+  const sr_phase_def *ph = &d->phases[k];
+  *hit_end = 0;
+  if (!(t_stop > 0.0)) {
+    memcpy(y, y0, sizeof(double) * d->ny);
+    *t_end = 0.0;
+    return SR_OK;
+  }
+  int st = phase_reinit(w, c, k, y0, t_stop);
+  if (st) return st;
+  int info[SR_MAX_ROOTS];
+  double tt = 0.0;
+  for (;;) {
+    int flag = CVode(w->cv, t_stop, w->y, &tt, CV_NORMAL);
+    if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
+    if (flag == CV_ROOT_RETURN) {
+      if (CVodeGetRootInfo(w->cv, info) < 0) return solver_error(w, flag, k, tt);
+      int ended = 0;
+      for (int i = 0; i < ph->nevents; ++i) {
+        if (ph->events[i].kind == SR_EV_PATH) { ++i; continue; }
+        if (info[i] && ph->events[i].kind == SR_EV_END) ended = 1;
+      }
+      if (ended) { *hit_end = 1; break; }
+      if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, t_stop) < 0)
+        return solver_error(w, flag, k, tt);
+      continue;
+    }
+    break; /* CV_TSTOP_RETURN: exactly at t_stop */
+  }
+  memcpy(y, N_VGetArrayPointer(w->y), sizeof(double) * d->ny);
+  *t_end = tt;
+  return SR_OK;
+}
+
+static int check_model_work(const sr_model *m, const sr_work *w) {
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  if (!w) return sr_set_error(SR_EINVAL, "work must not be NULL");
+  if (w->m->def != m->def || memcmp(&w->m->tol, &m->tol, sizeof m->tol) != 0)
+    return sr_set_error(SR_EINVAL, "work was created for a different model or tolerances");
+  return SR_OK;
+}
+
+static int all_finite(const double *v, int n) {
+  for (int i = 0; i < n; ++i)
+    if (isnan(v[i])) return 0;
+  return 1;
+}
+
+int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
+            double *out, double *margins, int32_t *failure) {
+  int st = check_model_work(m, w);
+  if (st) return st;
+  if (!q0 || (!u && m->def->nu > 0)) return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
+  const sr_model_def *d = m->def;
+  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q0, .u = u};
+  char msg[SR_MSG];
+  if (d->check_state(&c, msg) || d->check_control(&c, msg))
+    return sr_set_error(SR_EINVAL, "%s", msg);
+  double mg[SR_MAX_CON], o[SR_MAX_OUT], qq[SR_MAX_Q];
+  double y[SR_MAX_Y], yend[SR_MAX_Y];
+  for (int i = 0; i < d->ncon; ++i) mg[i] = NAN;
+  for (int i = 0; i < d->nout; ++i) o[i] = 0.0;
+  for (int i = 0; i < d->nq; ++i) qq[i] = 0.0;
+  if (d->begin(&c, y, o, mg)) return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
+  int term = 0;
+  for (int k = 0; k < d->nphases; ++k) {
+    double t = 0.0;
+    st = run_phase(w, &c, k, y, &t, yend, &term, mg);
+    if (st) return st;
+    if (term || k == d->nphases - 1) {
+      if (d->finish(&c, k, term, t, yend, qq, o, mg))
+        return sr_set_error(SR_EINTERNAL, "model '%s': finish failed", d->name);
+      break;
+    }
+    int tr = d->transition(&c, k, t, yend, y, o, mg);
+    if (tr < 0) return sr_set_error(SR_EINTERNAL, "model '%s': transition failed", d->name);
+    if (tr > 0) {
+      term = tr;
+      if (d->finish(&c, k + 1, term, 0.0, y, qq, o, mg))
+        return sr_set_error(SR_EINTERNAL, "model '%s': finish failed", d->name);
+      break;
+    }
+  }
+  int code = SR_FAIL_NONE;
+  for (int i = 0; i < d->ncon; ++i)
+    if (!isnan(mg[i]) && mg[i] < 0.0) { code = d->margin_codes[i]; break; }
+  if (code == SR_FAIL_NONE) code = term;
+  for (int i = 0; i < d->ncon; ++i)
+    if (isnan(mg[i])) mg[i] = -INFINITY; /* never reached: the step ended before it */
+  if (!all_finite(qq, d->nq) || !all_finite(o, d->nout))
+    return sr_set_error(SR_EINTERNAL, "model '%s' produced NaN for q0[0] = %.17g", d->name, q0[0]);
+  if (q1) memcpy(q1, qq, sizeof(double) * d->nq);
+  if (out) memcpy(out, o, sizeof(double) * d->nout);
+  if (margins) memcpy(margins, mg, sizeof(double) * d->ncon);
+  if (failure) *failure = code;
+  return SR_OK;
+}
+
+int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi) {
+  int st = check_model_work(m, w);
+  if (st) return st;
+  if (!q0 || !lo || !hi) return sr_set_error(SR_EINVAL, "q0, lo and hi must not be NULL");
+  const sr_model_def *d = m->def;
+  double u0[SR_MAX_U] = {0};
+  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q0, .u = u0};
+  char msg[SR_MSG];
+  if (d->check_state(&c, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
+  return d->control_bounds(&c, w, lo, hi);
+}
+
+/* ---- batches on worker threads ---- */
+typedef struct {
+  const sr_model *m;
+  size_t i0, i1;
+  const double *q0, *u;
+  double *q1, *out, *margins, *lo, *hi;
+  int32_t *failure;
+  int bounds; /* 0: steps, 1: control bounds */
+  int status;
+  size_t err_index;
+  char msg[SR_MSG];
+} job_t;
+
+static void *run_job(void *arg) {
+  job_t *j = arg;
+  const sr_model_def *d = j->m->def;
+  sr_work *w = NULL;
+  j->status = sr_work_create(j->m, &w);
+  if (j->status) {
+    j->err_index = j->i0;
+    snprintf(j->msg, sizeof j->msg, "%s", sr_errmsg());
+    return NULL;
+  }
+  for (size_t i = j->i0; i < j->i1; ++i) {
+    int st;
+    if (j->bounds)
+      st = sr_control_bounds(j->m, w, j->q0 + i * d->nq, j->lo + i * d->nu, j->hi + i * d->nu);
+    else
+      st = sr_step(j->m, w, j->q0 + i * d->nq, j->u + i * d->nu,
+                   j->q1 ? j->q1 + i * d->nq : NULL, j->out ? j->out + i * d->nout : NULL,
+                   j->margins ? j->margins + i * d->ncon : NULL,
+                   j->failure ? j->failure + i : NULL);
+    if (st) {
+      j->status = st;
+      j->err_index = i;
+      snprintf(j->msg, sizeof j->msg, "%s", sr_errmsg());
+      break;
+    }
+  }
+  sr_work_free(w);
+  return NULL;
+}
+
+static int run_batch(job_t *proto, size_t n, int threads) {
+  if (threads < 1 || threads > 256)
+    return sr_set_error(SR_EINVAL, "threads must be in [1, 256], got %d", threads);
+  if (n == 0) return sr_set_error(SR_EINVAL, "n must be >= 1, got 0 (empty arrays)");
+  if ((size_t)threads > n) threads = (int)n;
+  job_t jobs[256];
+  pthread_t tid[256];
+  int started[256] = {0};
+  for (int k = 0; k < threads; ++k) {
+    jobs[k] = *proto;
+    jobs[k].i0 = n * (size_t)k / (size_t)threads;
+    jobs[k].i1 = n * (size_t)(k + 1) / (size_t)threads;
+    jobs[k].status = SR_OK;
+    jobs[k].msg[0] = 0;
+  }
+  if (threads == 1) {
+    run_job(&jobs[0]);
+  } else {
+    for (int k = 0; k < threads; ++k)
+      started[k] = pthread_create(&tid[k], NULL, run_job, &jobs[k]) == 0;
+    for (int k = 0; k < threads; ++k) {
+      if (started[k]) pthread_join(tid[k], NULL);
+      else run_job(&jobs[k]); /* could not start a thread: do its share here */
+    }
+  }
+  for (int k = 0; k < threads; ++k) /* report the error at the smallest index */
+    if (jobs[k].status)
+      return sr_set_error(jobs[k].status, "at index %zu: %s", jobs[k].err_index, jobs[k].msg);
+  return SR_OK;
+}
+
+int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,
+                  double *q1, double *out, double *margins, int32_t *failure) {
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  if (n > 0 && (!q0 || (!u && m->def->nu > 0)))
+    return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
+  job_t j = {.m = m, .q0 = q0, .u = u, .q1 = q1, .out = out, .margins = margins,
+             .failure = failure, .bounds = 0};
+  return run_batch(&j, n, threads);
+}
+
+int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
+                            double *lo, double *hi) {
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  if (n > 0 && (!q0 || !lo || !hi))
+    return sr_set_error(SR_EINVAL, "q0, lo and hi must not be NULL");
+  job_t j = {.m = m, .q0 = q0, .lo = lo, .hi = hi, .bounds = 1};
+  return run_batch(&j, n, threads);
+}

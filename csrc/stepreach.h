@@ -1,0 +1,124 @@
+/* stepreach: step-to-step reachability of walking models.
+ *
+ * Public C API. All quantities are non-dimensional (m = l = g = 1).
+ *
+ * Two kinds of objects, as in MuJoCo's mjModel/mjData split:
+ *   sr_model  an immutable description of a model with its limits and tolerances; safe to
+ *             share between threads once created;
+ *   sr_work   per-thread scratch (the integrator memory); never share one between threads.
+ *
+ * Every function that can fail returns an int status (SR_OK == 0, negative on error) and
+ * leaves a message for sr_errmsg() in thread-local storage. A step that violates a model
+ * constraint is not an error: it is a result with a failure code.
+ *
+ * No SUNDIALS or NLopt type appears here. */
+#ifndef STEPREACH_H
+#define STEPREACH_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- status codes ---- */
+#define SR_OK 0
+#define SR_EINVAL (-1)     /* an argument is outside its allowed range */
+#define SR_ENOMEM (-2)     /* allocation failed */
+#define SR_ESOLVER (-3)    /* the integrator (CVODE) or optimizer failed */
+#define SR_EINTERNAL (-4)  /* a bug: please report with the message */
+
+/* ---- step failure codes (the first constraint a step violated) ---- */
+#define SR_FAIL_NONE 0        /* viable step */
+#define SR_FAIL_PUSH_OFF 1    /* push-off p outside [0, p_max] */
+#define SR_FAIL_STEP_LENGTH 2 /* step length outside [x_min, x_max] */
+#define SR_FAIL_FLIGHT 3      /* leg compression negative somewhere in a stance phase */
+#define SR_FAIL_STEP_TIME 4   /* step time below t_min */
+#define SR_FAIL_IMPULSE 5     /* negative heel-strike impulse */
+#define SR_FAIL_FALL_BACK 6   /* falls back before the next mid-stance */
+#define SR_FAIL_STALL 7       /* no event within the time horizon */
+#define SR_NFAIL 8
+
+/* Message of the last failed call on this thread ("" if none). */
+const char *sr_errmsg(void);
+/* Name of a failure code ("none", "push_off", ...); "unknown" out of range. */
+const char *sr_failure_name(int code);
+/* Library version string. */
+const char *sr_version(void);
+
+/* ---- limits and tolerances ---- */
+typedef struct sr_limits {
+  double p_max; /* largest push-off impulse, >= 0 (INFINITY: unlimited) */
+  double t_min; /* smallest step time (mid-stance to heel-strike), >= 0 */
+  double x_min; /* step-length bounds, 0 <= x_min < x_max <= 2 */
+  double x_max;
+} sr_limits;
+
+typedef struct sr_tolerances {
+  double rtol;      /* CVODE relative tolerance, in [1e-14, 1e-2] */
+  double atol;      /* CVODE absolute tolerance, in [1e-16, 1e-2] */
+  long max_steps;   /* CVODE steps per stance phase, in [10, 10^8] */
+  double horizon;   /* longest stance phase before a step counts as stalled, in (0, 1e6] */
+} sr_tolerances;
+
+void sr_limits_default(sr_limits *lim);     /* p_max = inf, t_min = 0, x in [0, 2] */
+void sr_tolerances_default(sr_tolerances *tol); /* rtol 1e-13, atol 1e-15, 10^5 steps, 1000 */
+
+/* ---- models ---- */
+typedef struct sr_model sr_model;
+
+/* Create a model by name. Known names: "ip" (the paper's inverted pendulum, no parameters).
+ * params/nparams: model parameters (NULL/0 for the IP). lim/tol may be NULL for defaults. */
+int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
+                    const sr_limits *lim, const sr_tolerances *tol);
+void sr_model_free(sr_model *m);
+
+typedef struct sr_model_info {
+  const char *name;
+  int nq;   /* state dimension on the Poincare section */
+  int nu;   /* number of controls */
+  int nout; /* number of per-step outputs */
+  int ncon; /* number of constraint margins */
+} sr_model_info;
+
+int sr_model_info_get(const sr_model *m, sr_model_info *info);
+/* Names of states, controls, outputs, margins (index in range, else NULL). */
+const char *sr_model_state_name(const sr_model *m, int i);
+const char *sr_model_control_name(const sr_model *m, int i);
+const char *sr_model_output_name(const sr_model *m, int i);
+const char *sr_model_margin_name(const sr_model *m, int i);
+int sr_model_limits(const sr_model *m, sr_limits *lim);
+int sr_model_tolerances(const sr_model *m, sr_tolerances *tol);
+
+/* ---- per-thread scratch ---- */
+typedef struct sr_work sr_work;
+int sr_work_create(const sr_model *m, sr_work **out);
+void sr_work_free(sr_work *w);
+
+/* ---- one step ----
+ * q0[nq]: state at the section; u[nu]: controls.
+ * Outputs (any may be NULL): q1[nq] state at the next section (0 when it is never reached),
+ * out[nout] per-step outputs (for the IP: t_st, t_2, rate_minus, rate_plus), margins[ncon]
+ * (each >= 0 iff that constraint holds), failure (SR_FAIL_*; SR_FAIL_NONE iff viable). */
+int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
+            double *out, double *margins, int32_t *failure);
+
+/* Many steps: q0[n*nq], u[n*nu] row-major; outputs as in sr_step, row-major, may be NULL.
+ * threads in [1, 256]: worker threads, each with its own sr_work. Results do not depend on
+ * threads. */
+int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,
+                  double *q1, double *out, double *margins, int32_t *failure);
+
+/* State-dependent control bounds that the limits imply before any step is taken:
+ * lo[nu], hi[nu]. For the IP the lower step-length bound is max(x_min, 2 sin theta(t_min)),
+ * the stance angle reached at t = t_min integrated to that stop time, so that t_st >= t_min
+ * holds exactly at the bound; the push-off bounds are [0, p_max]. */
+int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);
+int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
+                            double *lo, double *hi);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

@@ -1,0 +1,35 @@
+/* Minimal test helpers for the C tests: count failures, print each with its line. */
+#ifndef SR_TEST_CHECK_H
+#define SR_TEST_CHECK_H
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+
+static int n_fail = 0, n_check = 0;
+
+#define CHECK(cond, ...)                                       \
+  do {                                                         \
+    ++n_check;                                                 \
+    if (!(cond)) {                                             \
+      ++n_fail;                                                \
+      fprintf(stderr, "%s:%d: CHECK(%s) failed: ", __FILE__, __LINE__, #cond); \
+      fprintf(stderr, __VA_ARGS__);                            \
+      fprintf(stderr, "\n");                                   \
+    }                                                          \
+  } while (0)
+
+#define DONE()                                                         \
+  do {                                                                 \
+    printf("%d checks, %d failed\n", n_check, n_fail);                 \
+    return n_fail ? EXIT_FAILURE : EXIT_SUCCESS;                       \
+  } while (0)
+
+/* Deterministic uniform numbers in [0, 1) (xorshift64*). */
+static unsigned long long rng_state = 88172645463325252ULL;
+static double urand(void) {
+  rng_state ^= rng_state >> 12;
+  rng_state ^= rng_state << 25;
+  rng_state ^= rng_state >> 27;
+  return (double)((rng_state * 2685821657736338717ULL) >> 11) * 0x1.0p-53;
+}
+#endif
