@@ -1,0 +1,16 @@
+"""stepreach: step-to-step reachability of walking models.
+
+Numeric, set-valued n-step controllable regions of walking models (stance dynamics integrated
+by SUNDIALS CVODE in C), with the inverted-pendulum closed forms of "Two steps is enough" in
+``stepreach.analytic`` for cross-checks. All quantities are non-dimensional (m = l = g = 1).
+"""
+
+from . import analytic
+from ._stepreach_ffi import ffi as _ffi, lib as _lib
+from .errors import InternalError, InvalidArgument, SolverError, StepreachError
+from .models import IP, FAILURE_NAMES, Model, StepResult
+
+__version__ = _ffi.string(_lib.sr_version()).decode()
+
+__all__ = ["IP", "Model", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
+           "InvalidArgument", "SolverError", "InternalError", "__version__"]

@@ -1,0 +1,56 @@
+"""cffi API-mode builder for stepreach's C library.
+
+CMake runs ``python -m cffi.gen_src exec-python bindings/build_ffi.py <out.c>`` and compiles the
+generated source into ``stepreach._stepreach_ffi``; include paths and libraries come from CMake
+(cffi.gen_src ignores them here). The declarations mirror csrc/stepreach.h; the C compiler
+checks them against the header when it builds the module.
+"""
+import cffi
+
+CDEF = r"""
+#define SR_OK ...
+#define SR_EINVAL ...
+#define SR_ENOMEM ...
+#define SR_ESOLVER ...
+#define SR_EINTERNAL ...
+#define SR_NFAIL ...
+
+const char *sr_errmsg(void);
+const char *sr_failure_name(int code);
+const char *sr_version(void);
+
+typedef struct sr_limits { double p_max; double t_min; double x_min; double x_max; } sr_limits;
+typedef struct sr_tolerances { double rtol; double atol; long max_steps; double horizon; } sr_tolerances;
+void sr_limits_default(sr_limits *lim);
+void sr_tolerances_default(sr_tolerances *tol);
+
+typedef struct sr_model sr_model;
+int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
+                    const sr_limits *lim, const sr_tolerances *tol);
+void sr_model_free(sr_model *m);
+typedef struct sr_model_info { const char *name; int nq; int nu; int nout; int ncon; } sr_model_info;
+int sr_model_info_get(const sr_model *m, sr_model_info *info);
+const char *sr_model_state_name(const sr_model *m, int i);
+const char *sr_model_control_name(const sr_model *m, int i);
+const char *sr_model_output_name(const sr_model *m, int i);
+const char *sr_model_margin_name(const sr_model *m, int i);
+
+typedef struct sr_work sr_work;
+int sr_work_create(const sr_model *m, sr_work **out);
+void sr_work_free(sr_work *w);
+
+int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
+            double *out, double *margins, int32_t *failure);
+int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,
+                  double *q1, double *out, double *margins, int32_t *failure);
+int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);
+int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
+                            double *lo, double *hi);
+"""
+
+ffibuilder = cffi.FFI()
+ffibuilder.cdef(CDEF)
+ffibuilder.set_source("stepreach._stepreach_ffi", '#include "stepreach.h"\n')
+
+if __name__ == "__main__":
+    raise SystemExit("run through CMake: python -m cffi.gen_src exec-python build_ffi.py out.c")

@@ -1,0 +1,36 @@
+"""Exceptions, and the one place where C status codes become them."""
+
+from ._stepreach_ffi import ffi, lib
+
+
+class StepreachError(Exception):
+    """Base class of every error stepreach raises on its own."""
+
+
+class InvalidArgument(StepreachError, ValueError):
+    """An argument is outside its allowed range (the message names it and the range)."""
+
+
+class SolverError(StepreachError, RuntimeError):
+    """The integrator (CVODE) or the optimizer (NLopt) failed; the message has its code."""
+
+
+class InternalError(StepreachError, RuntimeError):
+    """A bug in stepreach: please report it with the message."""
+
+
+_BY_STATUS = {
+    lib.SR_EINVAL: InvalidArgument,
+    lib.SR_ESOLVER: SolverError,
+    lib.SR_EINTERNAL: InternalError,
+}
+
+
+def check(status: int) -> None:
+    """Raise the exception that matches a C status code (nothing for SR_OK)."""
+    if status == lib.SR_OK:
+        return
+    msg = ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")
+    if status == lib.SR_ENOMEM:
+        raise MemoryError(msg)
+    raise _BY_STATUS.get(status, InternalError)(msg)

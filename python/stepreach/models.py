@@ -1,0 +1,207 @@
+"""Walking models behind one interface, computed by the C library (CVODE).
+
+All quantities are non-dimensional: m = l = g = 1, time in units of sqrt(l/g).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._stepreach_ffi import ffi, lib
+from .errors import InvalidArgument, check
+
+FAILURE_NAMES = tuple(ffi.string(lib.sr_failure_name(i)).decode() for i in range(lib.SR_NFAIL))
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """Result of a batch of steps, every array of the inputs' broadcast shape.
+
+    Attributes: ``state`` (next section state; for one-dimensional states the array itself,
+    else with a trailing axis), ``outputs`` and ``margins`` (dicts of arrays, margins >= 0
+    iff the constraint holds), ``failure_code`` (int32, 0 iff viable). The model's state and
+    output names are attributes too (for the IP: ``theta1``, ``t_st``, ``t_2``,
+    ``rate_minus``, ``rate_plus``).
+    """
+
+    state: np.ndarray
+    outputs: dict
+    margins: dict
+    failure_code: np.ndarray
+    state_names: tuple = field(default=(), repr=False)
+
+    @property
+    def viable(self) -> np.ndarray:
+        """True where the step violated no constraint."""
+        return self.failure_code == 0
+
+    @property
+    def failure(self) -> np.ndarray:
+        """Name of the first constraint each step violated ("none" if viable)."""
+        return np.asarray(FAILURE_NAMES, dtype=object)[self.failure_code]
+
+    def __getattr__(self, name):
+        outputs = object.__getattribute__(self, "outputs")
+        if name in outputs:
+            return outputs[name]
+        names = object.__getattribute__(self, "state_names")
+        if name in names:
+            st = object.__getattribute__(self, "state")
+            return st if len(names) == 1 else st[..., names.index(name)]
+        raise AttributeError(name)
+
+
+def _as_doubles(a: np.ndarray):
+    return ffi.from_buffer("double[]", a)
+
+
+def _threads(threads) -> int:
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+        raise InvalidArgument(f"threads must be an int in [1, 256], got {threads!r}")
+    return int(threads)
+
+
+class Model:
+    """A model created by name in the C library, with its limits and tolerances.
+
+    The object is immutable and safe to use from several threads at once: every call makes
+    its own integrator memory (one per worker thread).
+    """
+
+    def __init__(self, name: str, params=(), *, p_max=math.inf, t_min=0.0, x_min=0.0,
+                 x_max=2.0, rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
+        lim = ffi.new("sr_limits *")
+        tol = ffi.new("sr_tolerances *")
+        for key, val in dict(p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max).items():
+            setattr(lim, key, _float(key, val))
+        tol.rtol, tol.atol = _float("rtol", rtol), _float("atol", atol)
+        tol.horizon = _float("horizon", horizon)
+        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or not (
+                10 <= max_steps <= 100_000_000):
+            raise InvalidArgument(f"max_steps must be an int in [10, 100000000], got {max_steps!r}")
+        tol.max_steps = int(max_steps)
+        par = np.ascontiguousarray(params, dtype=float).ravel()
+        out = ffi.new("sr_model **")
+        check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size else ffi.NULL,
+                                  par.size, lim, tol))
+        self._m = ffi.gc(out[0], lib.sr_model_free)
+        info = ffi.new("sr_model_info *")
+        check(lib.sr_model_info_get(self._m, info))
+        self.name = name
+        self.nq, self.nu, self.nout, self.ncon = info.nq, info.nu, info.nout, info.ncon
+        names = lambda f, n: tuple(ffi.string(f(self._m, i)).decode() for i in range(n))
+        self.state_names = names(lib.sr_model_state_name, self.nq)
+        self.control_names = names(lib.sr_model_control_name, self.nu)
+        self.output_names = names(lib.sr_model_output_name, self.nout)
+        self.margin_names = names(lib.sr_model_margin_name, self.ncon)
+        # attribute names of the next state in results: "theta0" -> "theta1", else "<name>_next"
+        self.next_state_names = tuple(s[:-1] + "1" if s.endswith("0") else s + "_next"
+                                      for s in self.state_names)
+        self.limits = dict(p_max=lim.p_max, t_min=lim.t_min, x_min=lim.x_min, x_max=lim.x_max)
+        self.tolerances = dict(rtol=tol.rtol, atol=tol.atol, max_steps=tol.max_steps,
+                               horizon=tol.horizon)
+
+    def __repr__(self):
+        lim = ", ".join(f"{k}={v:g}" for k, v in self.limits.items())
+        return f"<stepreach model {self.name!r} {lim}>"
+
+    # -- steps --
+    def step_arrays(self, q0, u, threads: int = 1) -> StepResult:
+        """Steps from states ``q0`` (shape (..., nq), or (...) when nq == 1) with controls
+        ``u`` (shape (..., nu)); returns a StepResult of the leading shape."""
+        threads = _threads(threads)
+        q0 = np.asarray(q0, dtype=float)
+        u = np.asarray(u, dtype=float)
+        if self.nq == 1:
+            q0 = q0[..., None]
+        if q0.shape[-1] != self.nq or u.shape[-1:] != (self.nu,):
+            raise InvalidArgument(
+                f"q0 must have trailing size {self.nq} and u trailing size {self.nu}, "
+                f"got shapes {q0.shape} and {u.shape}")
+        try:
+            shape = np.broadcast_shapes(q0.shape[:-1], u.shape[:-1])
+        except ValueError:
+            raise InvalidArgument(f"state and control arrays do not broadcast: shapes "
+                                  f"{q0.shape[:-1]} and {u.shape[:-1]}") from None
+        n = math.prod(shape)
+        if n == 0:
+            raise InvalidArgument("empty arrays: at least one step is needed")
+        qf = np.ascontiguousarray(np.broadcast_to(q0, shape + (self.nq,)).reshape(n, self.nq))
+        uf = np.ascontiguousarray(np.broadcast_to(u, shape + (self.nu,)).reshape(n, self.nu))
+        q1 = np.empty((n, self.nq))
+        out = np.empty((n, self.nout))
+        mg = np.empty((n, self.ncon))
+        fail = np.empty(n, dtype=np.int32)
+        check(lib.sr_step_batch(self._m, n, _as_doubles(qf), _as_doubles(uf), threads,
+                                _as_doubles(q1), _as_doubles(out), _as_doubles(mg),
+                                ffi.from_buffer("int32_t[]", fail)))
+        state = q1.reshape(shape) if self.nq == 1 else q1.reshape(shape + (self.nq,))
+        return StepResult(
+            state=state,
+            outputs={k: out[:, i].reshape(shape) for i, k in enumerate(self.output_names)},
+            margins={k: mg[:, i].reshape(shape) for i, k in enumerate(self.margin_names)},
+            failure_code=fail.reshape(shape),
+            state_names=self.next_state_names)
+
+    def control_bounds(self, q0, threads: int = 1):
+        """State-dependent control bounds implied by the limits: (lo, hi), each of shape
+        (..., nu). For the IP, lo[..., 0] is the shortest step the time limit allows, found by
+        integrating stance to t = t_min exactly."""
+        threads = _threads(threads)
+        q0 = np.asarray(q0, dtype=float)
+        shape = q0.shape if self.nq == 1 else q0.shape[:-1]
+        n = math.prod(shape)
+        if n == 0:
+            raise InvalidArgument("empty arrays: at least one state is needed")
+        qf = np.ascontiguousarray(q0.reshape(n, self.nq))
+        lo = np.empty((n, self.nu))
+        hi = np.empty((n, self.nu))
+        check(lib.sr_control_bounds_batch(self._m, n, _as_doubles(qf), threads,
+                                          _as_doubles(lo), _as_doubles(hi)))
+        return lo.reshape(shape + (self.nu,)), hi.reshape(shape + (self.nu,))
+
+
+def _float(name, v) -> float:
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"{name} must be a number, got {v!r}") from None
+
+
+class IP(Model):
+    """The paper's inverted-pendulum biped: point-mass hip, massless rigid legs (m = l = g = 1).
+
+    State on the section (mid-stance): ``theta0`` > 0, the stance-leg rate. Controls: step
+    length ``x_st`` in (0, 2) and push-off impulse ``p`` along the trailing leg just before
+    heel-strike. Limits: ``p`` in [0, p_max], step time (mid-stance to heel-strike) >= t_min,
+    ``x_st`` in [x_min, x_max]. ``rtol``/``atol`` are CVODE's tolerances.
+    """
+
+    def __init__(self, p_max=math.inf, t_min=0.0, x_min=0.0, x_max=2.0, rtol=1e-13,
+                 atol=1e-15, max_steps=100_000, horizon=1000.0):
+        super().__init__("ip", p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol,
+                         atol=atol, max_steps=max_steps, horizon=horizon)
+
+    def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
+        """One step from mid-stance rate ``theta0`` with step length ``x_st`` and push-off
+        ``p`` (arrays broadcast together). Returns a StepResult with ``theta1`` (rate at the
+        next mid-stance, 0 if it is not reached), ``t_st`` (mid-stance to heel-strike),
+        ``t_2`` (heel-strike to next mid-stance), ``rate_minus``/``rate_plus`` (rates just
+        before and after the collision), ``margins``, ``viable`` and ``failure``."""
+        try:
+            t, x, pp = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (theta0, x_st, p)))
+        except ValueError:
+            shapes = [np.shape(v) for v in (theta0, x_st, p)]
+            raise InvalidArgument(f"theta0, x_st and p must broadcast to one shape, got shapes "
+                                  f"{shapes}") from None
+        return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
+
+    def min_step_length(self, theta0, threads: int = 1) -> np.ndarray:
+        """Shortest step length the limits allow from ``theta0``: max(x_min, 2 sin theta(t_min))
+        with theta(t_min) the stance angle at t = t_min (2.0 if the leg would pass the
+        horizontal first)."""
+        lo, _ = self.control_bounds(theta0, threads=threads)
+        return lo[..., 0]
