@@ -1,0 +1,13 @@
+"""The benchmark scripts run and print their figures (tiny sizes; no timing asserts)."""
+import pathlib
+import subprocess
+import sys
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def test_stepmap_benchmark_quick():
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "stepmap.py"), "--quick"],
+                         capture_output=True, text=True, timeout=300, check=True).stdout
+    assert "ratio at equal accuracy vs scipy DOP853" in out
+    assert "C/CVODE rtol 1e-13, 2 thread(s)" in out and "closed form" in out
