@@ -149,4 +149,8 @@ const sr_model_def sr_model_ip = {
     .rhs = ip_rhs,
     .roots = ip_roots,
     .control_bounds = ip_control_bounds,
+    /* Scan caps: x_st < 2 by geometry; no viable step has p > 1.12, because leg compression
+     * keeps rate_plus <= sqrt(cos a) <= 1 with rate_plus = rate_minus cos 2a + p sin 2a,
+     * (6b) gives p <= rate_minus tan 2a for 2a < pi/2, and a <= arccos(2/3) otherwise. */
+    .scan_cap = {2.0, 1.2},
 };

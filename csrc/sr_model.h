@@ -76,7 +76,11 @@ typedef struct sr_model_def {
   /* ODE right-hand side and root functions of phase k. Return 0, or nonzero to abort. */
   int (*rhs)(const sr_step_ctx *c, int k, double t, const double *y, double *ydot);
   int (*roots)(const sr_step_ctx *c, int k, double t, const double *y, double *g);
-  /* State-dependent control bounds (may use sr_integrate_to). */
+  /* Finite caps on the control box for the region scan, beyond which the model has no
+   * viable step (so an unlimited control can be scanned). */
+  double scan_cap[SR_MAX_U];
+  /* State-dependent control bounds (may use sr_integrate_to); values inside them must be
+   * valid controls for check_control. */
   int (*control_bounds)(sr_step_ctx *c, sr_work *w, double *lo, double *hi);
 } sr_model_def;
 

@@ -118,6 +118,65 @@ int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *l
 int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
                             double *lo, double *hi);
 
+/* ---- regions (model-agnostic; models with a 1-D section state and 2 controls) ----
+ * C_0 = target (a union of closed intervals; a point target is [a, a]); C_n = C_{n-1} U
+ * pre(C_{n-1}), pre(T) = states from which one viable step lands in T. The extended regions
+ * at grid state s: for each control, the values for which some value of the other control
+ * gives such a step (C-bar_n^u, with target C_{n-1}). Boundaries of C_n are refined between
+ * grid points, extended-region endpoints at each grid point, to opts.tol by NLopt (SLSQP,
+ * COBYLA as fallback) started from a scan of the control box, each confirmed by the step
+ * map. The kernel: K_0 = the state interval, K_n = K_{n-1} n pre(K_{n-1}). */
+#define SR_EINTERRUPTED (-5) /* cancelled through sr_progress.cancel */
+
+typedef struct sr_region_opts {
+  size_t grid;         /* N grid states, in [2, 10^6] */
+  double state_lo;     /* state interval [state_lo, state_hi] */
+  double state_hi;
+  int max_steps;       /* K: C_1..C_K at most, in [1, 1000] */
+  double tol;          /* boundary tolerance, in [1e-11, 1e-2] */
+  int threads;         /* in [1, 256] */
+  int scan[2];         /* scan samples per control, each in [3, 1000] */
+  int kernel;          /* also compute the viability kernel (0/1) */
+  int kernel_max_steps;/* iterations for the kernel, in [1, 1000] */
+} sr_region_opts;
+
+void sr_region_opts_default(sr_region_opts *o); /* N 200 on [0, 1], K 20, tol 1e-9, 1 thread,
+                                                   scan 16 x 16, kernel on, 50 steps */
+
+/* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
+ * stop it (the call then returns SR_EINTERRUPTED). */
+typedef struct sr_progress {
+  volatile int cancel;
+  volatile int stage;   /* 0 scan, 1 regions, 2 kernel */
+  volatile int step;    /* current n */
+  volatile long done;   /* grid states done in this stage/step */
+  volatile long total;
+  volatile long evals;  /* step-map evaluations so far (approximate while running) */
+} sr_progress;
+
+typedef struct sr_regions sr_regions;
+int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
+                       const sr_region_opts *opts, sr_progress *progress, sr_regions **out);
+void sr_regions_free(sr_regions *r);
+
+/* Queries. Interval lists are pairs lo, hi (count intervals, 2*count doubles). */
+int sr_regions_steps(const sr_regions *r, int *nsteps); /* C_0..C_nsteps were computed */
+int sr_regions_grid(const sr_regions *r, const double **s, size_t *n);
+int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count);
+/* extended region at step n in [1, nsteps], control c, grid index i */
+int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
+                        size_t *count);
+/* converged[0]: first n with C_n = C_{n-1} (to tol), [1], [2]: the same for the extended
+ * regions of control 0 and 1; -1 if not within nsteps. */
+int sr_regions_converged(const sr_regions *r, int converged[3]);
+/* min_steps[i]: smallest n with grid state i in C_n (0 in the target), -1 if none. */
+int sr_regions_min_steps(const sr_regions *r, const int32_t **ms);
+/* kernel intervals and the iterations it took (-1: not converged or not computed). */
+int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations);
+/* counters: step-map evaluations, endpoints refined, endpoints NLopt could not confirm
+ * (those fall back to the best confirmed point, an inner bound). */
+int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
+
 #ifdef __cplusplus
 }
 #endif

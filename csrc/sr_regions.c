@@ -1,0 +1,860 @@
+/* The region engine: n-step controllable regions, extended regions, minimum steps and the
+ * viability kernel of any model with a 1-D section state and 2 controls. It sees a model only
+ * through sr_step / sr_control_bounds and the model's dimensions and scan caps.
+ *
+ * Per grid state: a scan of the control box (cached: it does not depend on the target), then
+ * for each target the pieces of the projections onto each control, bracketed by scan columns
+ * (rows); each piece's endpoints are refined by NLopt (SLSQP with forward-difference
+ * gradients, COBYLA as fallback) inside their bracket, and confirmed by the step map. The
+ * boundaries of pre(T) between grid states are refined the same way with the state as a third
+ * variable. */
+#include <math.h>
+#include <nlopt.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sr_model.h"
+
+/* ---------------------------------------------------------------- interval sets */
+typedef struct { double lo, hi; } iv_t;
+typedef struct { iv_t *v; int n, cap; } ivset;
+
+static void ivs_free(ivset *s) { free(s->v); s->v = NULL; s->n = s->cap = 0; }
+
+/* Append [lo, hi], kept sorted by the caller; merges with the last interval if they meet. */
+static int ivs_push(ivset *s, double lo, double hi) {
+  if (s->n > 0 && lo <= s->v[s->n - 1].hi) {
+    if (hi > s->v[s->n - 1].hi) s->v[s->n - 1].hi = hi;
+    if (lo < s->v[s->n - 1].lo) s->v[s->n - 1].lo = lo;
+    return 0;
+  }
+  if (s->n == s->cap) {
+    int cap = s->cap ? 2 * s->cap : 4;
+    iv_t *v = realloc(s->v, sizeof(iv_t) * cap);
+    if (!v) return -1;
+    s->v = v;
+    s->cap = cap;
+  }
+  s->v[s->n].lo = lo;
+  s->v[s->n].hi = hi;
+  s->n++;
+  return 0;
+}
+
+static int ivs_copy(const ivset *a, ivset *out) {
+  out->n = 0;
+  for (int i = 0; i < a->n; ++i)
+    if (ivs_push(out, a->v[i].lo, a->v[i].hi)) return -1;
+  return 0;
+}
+
+static int ivs_union(const ivset *a, const ivset *b, ivset *out) {
+  int i = 0, j = 0;
+  out->n = 0;
+  while (i < a->n || j < b->n) {
+    const iv_t *x = (j >= b->n || (i < a->n && a->v[i].lo <= b->v[j].lo)) ? &a->v[i++] : &b->v[j++];
+    if (ivs_push(out, x->lo, x->hi)) return -1;
+  }
+  return 0;
+}
+
+static int ivs_intersect(const ivset *a, const ivset *b, ivset *out) {
+  out->n = 0;
+  for (int i = 0, j = 0; i < a->n && j < b->n;) {
+    double lo = fmax(a->v[i].lo, b->v[j].lo), hi = fmin(a->v[i].hi, b->v[j].hi);
+    if (lo <= hi && ivs_push(out, lo, hi)) return -1;
+    if (a->v[i].hi < b->v[j].hi) ++i; else ++j;
+  }
+  return 0;
+}
+
+/* Index of an interval of s that meets [lo, hi], or -1. */
+static int ivs_meets(const ivset *s, double lo, double hi) {
+  for (int i = 0; i < s->n; ++i)
+    if (s->v[i].lo <= hi && lo <= s->v[i].hi) return i;
+  return -1;
+}
+
+static int ivs_contains(const ivset *s, double q) { return ivs_meets(s, q, q) >= 0; }
+
+static int ivs_close(const ivset *a, const ivset *b, double tol) {
+  if (a->n != b->n) return 0;
+  for (int i = 0; i < a->n; ++i)
+    if (fabs(a->v[i].lo - b->v[i].lo) > tol || fabs(a->v[i].hi - b->v[i].hi) > tol) return 0;
+  return 1;
+}
+
+/* ---------------------------------------------------------------- options, results */
+void sr_region_opts_default(sr_region_opts *o) {
+  if (!o) return;
+  o->grid = 200;
+  o->state_lo = 0.0;
+  o->state_hi = 1.0;
+  o->max_steps = 20;
+  o->tol = 1e-9;
+  o->threads = 1;
+  o->scan[0] = o->scan[1] = 16;
+  o->kernel = 1;
+  o->kernel_max_steps = 50;
+}
+
+#define MAX_SCAN_CELLS 50000000.0 /* grid * scan[0] * scan[1] */
+
+typedef struct { double u[2]; int j; int ok; } witness_t; /* a confirmed feasible control */
+
+struct sr_regions {
+  size_t N;
+  int M[2];
+  double *s;
+  int nsteps;
+  ivset *C;      /* [nsteps + 1] */
+  ivset *ext;    /* [(n - 1) * 2 * N + c * N + i], n = 1..nsteps */
+  int conv[3];
+  int32_t *min_steps;
+  ivset kernel;
+  int kernel_iters;
+  long evals, endpoints, unconfirmed;
+};
+
+void sr_regions_free(sr_regions *r) {
+  if (!r) return;
+  if (r->C)
+    for (int n = 0; n <= r->nsteps; ++n) ivs_free(&r->C[n]);
+  if (r->ext)
+    for (size_t k = 0; k < (size_t)r->nsteps * 2 * r->N; ++k) ivs_free(&r->ext[k]);
+  free(r->C);
+  free(r->ext);
+  free(r->s);
+  free(r->min_steps);
+  ivs_free(&r->kernel);
+  free(r);
+}
+
+/* ---------------------------------------------------------------- the engine */
+typedef struct {
+  const sr_model *m;
+  const sr_region_opts *o;
+  sr_progress *prog;
+  size_t N;
+  int M0, M1;
+  double *s;
+  /* per grid state: box and scan */
+  double *box;           /* [i*4 + 0..3]: lo0, hi0, lo1, hi1 (shrunk inside the bounds) */
+  unsigned char *viable; /* [i*M0*M1 + c*M1 + r] */
+  double *q1;
+  double tol, ctol;
+} engine_t;
+
+typedef struct {
+  engine_t *E;
+  sr_work *w;
+  long evals, endpoints, unconfirmed;
+  int status;
+  char msg[SR_MSG];
+} worker_t;
+
+static int fail_w(worker_t *wk, int st) {
+  if (!wk->status) {
+    wk->status = st;
+    snprintf(wk->msg, sizeof wk->msg, "%s", sr_errmsg());
+  }
+  return st;
+}
+
+static int eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+                     int32_t *fail) {
+  double u[2] = {x, p};
+  wk->evals++;
+  int st = sr_step(wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
+  return st ? fail_w(wk, st) : 0;
+}
+
+static double col_value(const double *box, int c, int M, int which) {
+  double lo = box[2 * which], hi = box[2 * which + 1];
+  return M > 1 ? lo + (hi - lo) * (double)c / (double)(M - 1) : lo;
+}
+
+/* -------- NLopt problems -------- */
+typedef struct {
+  worker_t *wk;
+  int nvar;      /* 2: (x, p) at fixed s; 3: (s, x, p) */
+  double s;
+  double a, b;   /* target interval */
+  int ncon;
+  double last[3];
+  int have, have_grad;
+  double c[SR_MAX_CON + 2];
+  double g[(SR_MAX_CON + 2) * 3];
+  double lb[3], ub[3];
+  int err;
+} prob_t;
+
+static double clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -1e3 : v); }
+
+/* Constraint vector at vars in NLopt's c <= 0 form: -margins, then a - q1 and q1 - b. */
+static int prob_values(prob_t *P, const double *v, double *c) {
+  double s = P->nvar == 3 ? v[0] : P->s;
+  const double *u = P->nvar == 3 ? v + 1 : v;
+  double q1, mg[SR_MAX_CON];
+  int32_t f;
+  if (eval_step(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
+  for (int k = 0; k < P->ncon; ++k) c[k] = -clampm(mg[k]);
+  c[P->ncon] = P->a - q1;
+  c[P->ncon + 1] = q1 - P->b;
+  return 0;
+}
+
+static int prob_eval(prob_t *P, const double *v, int grad) {
+  int same = P->have;
+  for (int j = 0; j < P->nvar && same; ++j) same = P->last[j] == v[j];
+  if (!same) {
+    if (prob_values(P, v, P->c)) return -1;
+    memcpy(P->last, v, sizeof(double) * P->nvar);
+    P->have = 1;
+    P->have_grad = 0;
+  }
+  if (grad && !P->have_grad) {
+    int m = P->ncon + 2;
+    double vv[3], cc[SR_MAX_CON + 2];
+    for (int j = 0; j < P->nvar; ++j) {
+      memcpy(vv, v, sizeof(double) * P->nvar);
+      double h = 1e-6 * fmax(1.0, fabs(v[j]));
+      if (vv[j] + h > P->ub[j]) h = -h;
+      vv[j] += h;
+      if (prob_values(P, vv, cc)) return -1;
+      for (int k = 0; k < m; ++k) P->g[k * 3 + j] = (cc[k] - P->c[k]) / h;
+    }
+    P->have_grad = 1;
+  }
+  return 0;
+}
+
+static void nl_ineq(unsigned m, double *res, unsigned n, const double *x, double *grad, void *d) {
+  prob_t *P = d;
+  if (prob_eval(P, x, grad != NULL)) {
+    for (unsigned k = 0; k < m; ++k) res[k] = 1e3;
+    return;
+  }
+  int pair = P->a < P->b;
+  unsigned mm = P->ncon + (pair ? 2 : 0);
+  (void)mm;
+  for (unsigned k = 0; k < m; ++k) {
+    res[k] = P->c[k];
+    if (grad)
+      for (unsigned j = 0; j < n; ++j) grad[k * n + j] = P->g[k * 3 + j];
+  }
+}
+
+static void nl_eq(unsigned m, double *res, unsigned n, const double *x, double *grad, void *d) {
+  prob_t *P = d;
+  (void)m;
+  if (prob_eval(P, x, grad != NULL)) { res[0] = 1e3; return; }
+  res[0] = -P->c[P->ncon]; /* q1 - a */
+  if (grad)
+    for (unsigned j = 0; j < n; ++j) grad[j] = -P->g[P->ncon * 3 + j];
+}
+
+typedef struct { int j; double sign; } obj_t;
+static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
+  obj_t *o = d;
+  if (grad) {
+    for (unsigned j = 0; j < n; ++j) grad[j] = 0.0;
+    grad[o->j] = o->sign;
+  }
+  return o->sign * x[o->j];
+}
+
+/* Feasible to ctol at v? (one step evaluation) */
+static int prob_confirm(prob_t *P, const double *v, double ctol) {
+  double c[SR_MAX_CON + 2];
+  if (prob_values(P, v, c)) return 0;
+  for (int k = 0; k < P->ncon + 2; ++k)
+    if (c[k] > ctol) return 0;
+  return 1;
+}
+
+static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int maxeval) {
+  nlopt_opt opt = nlopt_create(alg, P->nvar);
+  if (!opt) return -1;
+  nlopt_set_lower_bounds(opt, P->lb);
+  nlopt_set_upper_bounds(opt, P->ub);
+  nlopt_set_min_objective(opt, nl_obj, obj);
+  double tolv[SR_MAX_CON + 2];
+  double ct = P->wk->E->ctol * 0.1;
+  for (int k = 0; k < SR_MAX_CON + 2; ++k) tolv[k] = ct;
+  int pair = P->a < P->b;
+  nlopt_add_inequality_mconstraint(opt, P->ncon + (pair ? 2 : 0), nl_ineq, P, tolv);
+  if (!pair) nlopt_add_equality_mconstraint(opt, 1, nl_eq, P, tolv);
+  /* no ftol: a linear objective can stall at a bound while the landing is still violated */
+  nlopt_set_xtol_abs1(opt, P->wk->E->tol * 0.01);
+  nlopt_set_maxeval(opt, maxeval);
+  for (int j = 0; j < P->nvar; ++j) v[j] = fmin(fmax(v[j], P->lb[j]), P->ub[j]);
+  double f;
+  nlopt_result res = nlopt_optimize(opt, v, &f);
+  nlopt_destroy(opt);
+  return res == NLOPT_INVALID_ARGS || res == NLOPT_OUT_OF_MEMORY ? -1 : 0;
+}
+
+/* Extreme (maximize != 0: largest) of variable jobj over the feasible set within P's bounds,
+ * from start. Writes the best confirmed point to best; returns 1 if confirmed, 0 if not (best
+ * is then the start), -1 on a solver error. */
+static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *start, double *best) {
+  worker_t *wk = P->wk;
+  double ctol = wk->E->ctol;
+  obj_t obj = {jobj, maximize ? -1.0 : 1.0};
+  double v[3], cand[3];
+  int found = 0;
+  wk->endpoints++;
+  for (int attempt = 0; attempt < 2 && !found; ++attempt) {
+    memcpy(v, start, sizeof(double) * P->nvar);
+    P->have = 0;
+    if (run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
+                  attempt == 0 ? 200 : 600) < 0 || P->err)
+      return P->err ? -1 : 0;
+    if (prob_confirm(P, v, ctol)) {
+      memcpy(cand, v, sizeof cand);
+      found = 1;
+    }
+    if (P->err) return -1;
+  }
+  int start_ok = prob_confirm(P, start, ctol);
+  if (P->err) return -1;
+  if (found && (!start_ok || obj.sign * cand[jobj] <= obj.sign * start[jobj])) {
+    memcpy(best, cand, sizeof(double) * P->nvar);
+    return 1;
+  }
+  memcpy(best, start, sizeof(double) * P->nvar);
+  if (start_ok) return 1;
+  wk->unconfirmed++;
+  return 0;
+}
+
+/* -------- the scan (once per grid state) -------- */
+static int scan_point(worker_t *wk, size_t i) {
+  engine_t *E = wk->E;
+  const sr_model *m = E->m;
+  double lo[SR_MAX_U], hi[SR_MAX_U];
+  double s = E->s[i];
+  double *box = &E->box[i * 4];
+  int st = sr_control_bounds(m, wk->w, &s, lo, hi);
+  if (st) return fail_w(wk, st);
+  for (int c = 0; c < 2; ++c) {
+    double l = lo[c], h = fmin(hi[c], m->def->scan_cap[c]);
+    double eps = 1e-12 * fmax(1.0, fabs(h - l));
+    box[2 * c] = l + eps;
+    box[2 * c + 1] = h - eps;
+  }
+  size_t base = i * (size_t)E->M0 * E->M1;
+  int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
+  for (int c = 0; c < E->M0; ++c)
+    for (int r = 0; r < E->M1; ++r) {
+      size_t k = base + (size_t)c * E->M1 + r;
+      E->viable[k] = 0;
+      E->q1[k] = 0.0;
+      if (empty) continue;
+      double q1, mg[SR_MAX_CON];
+      int32_t f;
+      if (eval_step(wk, s, col_value(box, c, E->M0, 0), col_value(box, r, E->M1, 1), &q1, mg, &f))
+        return wk->status;
+      E->viable[k] = f == SR_FAIL_NONE;
+      E->q1[k] = q1;
+    }
+  return 0;
+}
+
+/* -------- one grid state, one target: projections onto both controls -------- */
+typedef struct {
+  ivset X[2];   /* projections onto control 0 and 1 */
+  witness_t wit;
+  int need_p;   /* compute the projection onto control 1 too */
+} point_out_t;
+
+/* Does the scan line (fixed index 'fix' of control 'along'^1, running along control 'along')
+ * meet the target at step k? On success *j is the target interval, *start the best start. */
+static int line_hit(engine_t *E, size_t i, const ivset *T, int along, int fix, int *jt,
+                    double *start) {
+  const double *box = &E->box[i * 4];
+  size_t base = i * (size_t)E->M0 * E->M1;
+  int M = along == 1 ? E->M1 : E->M0; /* samples along the line */
+  double best = INFINITY;
+  int hit = 0;
+  for (int t = 0; t < M; ++t) {
+    int c = along == 1 ? fix : t, r = along == 1 ? t : fix;
+    size_t k = base + (size_t)c * E->M1 + r;
+    if (!E->viable[k]) continue;
+    double q = E->q1[k];
+    int j = ivs_meets(T, q, q);
+    if (j >= 0) { /* a feasible sample */
+      *jt = j;
+      start[0] = col_value(box, c, E->M0, 0);
+      start[1] = col_value(box, r, E->M1, 1);
+      return 1;
+    }
+    if (t + 1 < M) { /* a viable segment whose q1 range meets the target */
+      int c2 = along == 1 ? c : c + 1, r2 = along == 1 ? r + 1 : r;
+      size_t k2 = base + (size_t)c2 * E->M1 + r2;
+      if (!E->viable[k2]) continue;
+      double q2 = E->q1[k2];
+      int j2 = ivs_meets(T, fmin(q, q2), fmax(q, q2));
+      if (j2 < 0) continue;
+      double target = (q < T->v[j2].lo) == (q < q2) ? (q < q2 ? T->v[j2].lo : T->v[j2].hi)
+                                                    : T->v[j2].lo;
+      double w = (q2 != q) ? (target - q) / (q2 - q) : 0.5;
+      w = fmin(fmax(w, 0.0), 1.0);
+      double x0 = col_value(box, c, E->M0, 0), x1 = col_value(box, c2, E->M0, 0);
+      double p0 = col_value(box, r, E->M1, 1), p1 = col_value(box, r2, E->M1, 1);
+      double d = fabs(w - 0.5);
+      if (!hit || d < best) {
+        best = d;
+        *jt = j2;
+        start[0] = x0 + w * (x1 - x0);
+        start[1] = p0 + w * (p1 - p0);
+        hit = 1;
+      }
+    }
+  }
+  return hit;
+}
+
+static int project(worker_t *wk, size_t i, const ivset *T, int c, ivset *out, witness_t *wit) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = c == 0 ? E->M0 : E->M1;
+  out->n = 0;
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  int *hit = malloc(sizeof(int) * M * 2);
+  double *st = malloc(sizeof(double) * M * 2);
+  if (!hit || !st) { free(hit); free(st); return fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
+  for (int t = 0; t < M; ++t)
+    hit[2 * t] = line_hit(E, i, T, c ^ 1, t, &hit[2 * t + 1], &st[2 * t]);
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
+  for (int t = 0; t < M;) {
+    if (!hit[2 * t]) { ++t; continue; }
+    int t1 = t, t2 = t;
+    while (t2 + 1 < M && hit[2 * (t2 + 1)]) ++t2;
+    double ends[2];
+    for (int side = 0; side < 2; ++side) {
+      int te = side ? t2 : t1;
+      int edge = side ? (te == M - 1) : (te == 0);
+      if (edge || M == 1) { ends[side] = col_value(box, te, M, c); continue; }
+      /* Refine inside the bracket [column te, its outer neighbour]; an optimum on the far
+       * side means the scan missed a thin part: move the bracket outward and go on. */
+      int j = hit[2 * te + 1];
+      double start[2] = {st[2 * te], st[2 * te + 1]}, best[2];
+      P.a = T->v[j].lo;
+      P.b = T->v[j].hi;
+      P.lb[c ^ 1] = box[2 * (c ^ 1)];
+      P.ub[c ^ 1] = box[2 * (c ^ 1) + 1];
+      for (;;) {
+        int tn = side ? te + 1 : te - 1;
+        double vn = col_value(box, tn, M, c), ve = col_value(box, te, M, c);
+        P.lb[c] = fmin(ve, vn);
+        P.ub[c] = fmax(ve, vn);
+        int ok = solve_endpoint(&P, c, side, start, best);
+        if (ok < 0) { free(hit); free(st); return wk->status; }
+        ends[side] = best[c];
+        if (ok && wit && !wit->ok) {
+          wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
+        }
+        if (!ok || fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
+        te = tn;
+        start[0] = best[0];
+        start[1] = best[1];
+      }
+    }
+    if (wit && !wit->ok) { /* a piece from edge to edge: confirm a start as the witness */
+      int j = hit[2 * t1 + 1];
+      P.a = T->v[j].lo;
+      P.b = T->v[j].hi;
+      P.lb[0] = box[0]; P.ub[0] = box[1]; P.lb[1] = box[2]; P.ub[1] = box[3];
+      double best[2];
+      int obj = c ^ 1;
+      if (solve_endpoint(&P, obj, 0, &st[2 * t1], best) < 0) { free(hit); free(st); return wk->status; }
+      if (prob_confirm(&P, best, E->ctol)) {
+        wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
+      }
+    }
+    if (ivs_push(out, ends[0], ends[1])) { free(hit); free(st); return fail_w(wk, SR_ENOMEM); }
+    t = t2 + 1;
+  }
+  free(hit);
+  free(st);
+  return 0;
+}
+
+/* -------- threads over grid states -------- */
+typedef struct {
+  engine_t *E;
+  size_t i0, i1;
+  int stage;          /* 0 scan, 1 projections */
+  const ivset *T;
+  point_out_t *outs;  /* [N] */
+  int need_p;
+  worker_t wk;
+} chunk_t;
+
+static void *run_chunk(void *arg) {
+  chunk_t *ch = arg;
+  engine_t *E = ch->E;
+  for (size_t i = ch->i0; i < ch->i1 && !ch->wk.status; ++i) {
+    if (E->prog && E->prog->cancel) {
+      ch->wk.status = sr_set_error(SR_EINTERRUPTED, "cancelled");
+      snprintf(ch->wk.msg, sizeof ch->wk.msg, "cancelled");
+      break;
+    }
+    if (ch->stage == 0) scan_point(&ch->wk, i);
+    else {
+      point_out_t *o = &ch->outs[i];
+      o->wit.ok = 0;
+      if (!project(&ch->wk, i, ch->T, 0, &o->X[0], &o->wit) && ch->need_p)
+        project(&ch->wk, i, ch->T, 1, &o->X[1], NULL);
+    }
+    if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
+  }
+  return NULL;
+}
+
+static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, int need_p,
+                    long *evals, long *endpoints, long *unconfirmed) {
+  int nt = E->o->threads;
+  if ((size_t)nt > E->N) nt = (int)E->N;
+  chunk_t ch[256];
+  pthread_t tid[256];
+  int started[256] = {0};
+  if (E->prog) { E->prog->done = 0; E->prog->total = (long)E->N; }
+  for (int k = 0; k < nt; ++k) {
+    memset(&ch[k], 0, sizeof ch[k]);
+    ch[k].E = E;
+    ch[k].i0 = E->N * (size_t)k / (size_t)nt;
+    ch[k].i1 = E->N * (size_t)(k + 1) / (size_t)nt;
+    ch[k].stage = stage;
+    ch[k].T = T;
+    ch[k].outs = outs;
+    ch[k].need_p = need_p;
+    ch[k].wk.E = E;
+    int st = sr_work_create(E->m, &ch[k].wk.w);
+    if (st) {
+      for (int q = 0; q < k; ++q) sr_work_free(ch[q].wk.w);
+      return st;
+    }
+  }
+  if (nt == 1) run_chunk(&ch[0]);
+  else {
+    for (int k = 0; k < nt; ++k) started[k] = pthread_create(&tid[k], NULL, run_chunk, &ch[k]) == 0;
+    for (int k = 0; k < nt; ++k) {
+      if (started[k]) pthread_join(tid[k], NULL);
+      else run_chunk(&ch[k]);
+    }
+  }
+  int status = 0;
+  char msg[SR_MSG] = "";
+  for (int k = 0; k < nt; ++k) {
+    *evals += ch[k].wk.evals;
+    *endpoints += ch[k].wk.endpoints;
+    *unconfirmed += ch[k].wk.unconfirmed;
+    if (ch[k].wk.status && !status) {
+      status = ch[k].wk.status;
+      snprintf(msg, sizeof msg, "%s", ch[k].wk.msg);
+    }
+    sr_work_free(ch[k].wk.w);
+  }
+  if (E->prog) E->prog->evals = *evals;
+  return status ? sr_set_error(status, "%s", msg) : 0;
+}
+
+/* pre(T) as intervals from the grid membership, boundaries refined between grid states. */
+static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
+                         ivset *out) {
+  size_t N = E->N;
+  out->n = 0;
+  prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon};
+  for (size_t i = 0; i < N;) {
+    if (outs[i].X[0].n == 0) { ++i; continue; }
+    size_t i1 = i, i2 = i;
+    while (i2 + 1 < N && outs[i2 + 1].X[0].n > 0) ++i2;
+    double ends[2];
+    for (int side = 0; side < 2; ++side) {
+      size_t ie = side ? i2 : i1;
+      int edge = side ? (ie == N - 1) : (ie == 0);
+      ends[side] = E->s[ie];
+      if (edge || !outs[ie].wit.ok) continue;
+      const witness_t *wt = &outs[ie].wit;
+      P.a = T->v[wt->j].lo;
+      P.b = T->v[wt->j].hi;
+      double start[3] = {E->s[ie], wt->u[0], wt->u[1]}, best[3];
+      for (;;) { /* bracket [s_ie, its outer neighbour], moved outward if the optimum is on it */
+        size_t in = side ? ie + 1 : ie - 1;
+        P.lb[0] = fmin(E->s[ie], E->s[in]);
+        P.ub[0] = fmax(E->s[ie], E->s[in]);
+        const double *b1 = &E->box[ie * 4], *b2 = &E->box[in * 4];
+        for (int c = 0; c < 2; ++c) {
+          double l1 = b1[2 * c], h1 = b1[2 * c + 1], l2 = b2[2 * c], h2 = b2[2 * c + 1];
+          P.lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
+          P.ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
+        }
+        int ok = solve_endpoint(&P, 0, side, start, best);
+        if (ok < 0) return wk->status;
+        ends[side] = best[0];
+        if (!ok || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
+        ie = in;
+        memcpy(start, best, sizeof start);
+      }
+    }
+    if (ivs_push(out, ends[0], ends[1])) return fail_w(wk, SR_ENOMEM);
+    i = i2 + 1;
+  }
+  return 0;
+}
+
+static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
+                      char *msg) {
+  if (m->def->nq != 1 || m->def->nu != 2) {
+    snprintf(msg, SR_MSG, "the region engine needs a 1-D state and 2 controls; model '%s' has "
+             "%d and %d", m->def->name, m->def->nq, m->def->nu);
+    return SR_EINVAL;
+  }
+  if (o->grid < 2 || o->grid > 1000000) {
+    snprintf(msg, SR_MSG, "grid must be in [2, 1000000], got %zu", o->grid);
+    return SR_EINVAL;
+  }
+  if (sr_check_finite_range("state_lo", o->state_lo, -1e6, 1e6, 0, 0, msg) ||
+      sr_check_finite_range("state_hi", o->state_hi, o->state_lo, 1e6, 1, 0, msg))
+    return SR_EINVAL;
+  if (o->max_steps < 1 || o->max_steps > 1000) {
+    snprintf(msg, SR_MSG, "max_steps must be in [1, 1000], got %d", o->max_steps);
+    return SR_EINVAL;
+  }
+  if (sr_check_finite_range("tol", o->tol, 1e-11, 1e-2, 0, 0, msg)) return SR_EINVAL;
+  if (o->threads < 1 || o->threads > 256) {
+    snprintf(msg, SR_MSG, "threads must be in [1, 256], got %d", o->threads);
+    return SR_EINVAL;
+  }
+  for (int c = 0; c < 2; ++c)
+    if (o->scan[c] < 3 || o->scan[c] > 1000) {
+      snprintf(msg, SR_MSG, "scan[%d] must be in [3, 1000], got %d", c, o->scan[c]);
+      return SR_EINVAL;
+    }
+  if ((double)o->grid * o->scan[0] * o->scan[1] > MAX_SCAN_CELLS) {
+    snprintf(msg, SR_MSG, "grid * scan[0] * scan[1] must be <= %.0f (memory), got %.0f",
+             MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
+    return SR_EINVAL;
+  }
+  if (o->kernel && (o->kernel_max_steps < 1 || o->kernel_max_steps > 1000)) {
+    snprintf(msg, SR_MSG, "kernel_max_steps must be in [1, 1000], got %d", o->kernel_max_steps);
+    return SR_EINVAL;
+  }
+  if (nt < 1 || nt > 10000 || !target) {
+    snprintf(msg, SR_MSG, "the target needs 1 to 10000 intervals, got %zu", nt);
+    return SR_EINVAL;
+  }
+  for (size_t k = 0; k < nt; ++k) {
+    double a = target[2 * k], b = target[2 * k + 1];
+    if (!isfinite(a) || !isfinite(b) || a > b || a < o->state_lo || b > o->state_hi) {
+      snprintf(msg, SR_MSG, "target interval %zu must be finite with lo <= hi inside the state "
+               "interval [%.17g, %.17g], got [%.17g, %.17g]", k, o->state_lo, o->state_hi, a, b);
+      return SR_EINVAL;
+    }
+  }
+  return SR_OK;
+}
+
+static int sort_target(const double *t, size_t nt, ivset *T) {
+  iv_t *v = malloc(sizeof(iv_t) * nt);
+  if (!v) return -1;
+  for (size_t k = 0; k < nt; ++k) { v[k].lo = t[2 * k]; v[k].hi = t[2 * k + 1]; }
+  for (size_t a = 1; a < nt; ++a) /* insertion sort: targets are short lists */
+    for (size_t b = a; b > 0 && v[b].lo < v[b - 1].lo; --b) { iv_t x = v[b]; v[b] = v[b - 1]; v[b - 1] = x; }
+  T->n = 0;
+  for (size_t k = 0; k < nt; ++k)
+    if (ivs_push(T, v[k].lo, v[k].hi)) { free(v); return -1; }
+  free(v);
+  return 0;
+}
+
+int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
+                       const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
+  char msg[SR_MSG];
+  if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
+  *out = NULL;
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  sr_region_opts o;
+  if (opts) o = *opts; else sr_region_opts_default(&o);
+  if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
+
+  engine_t E = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
+                .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11)};
+  size_t N = o.grid, cells = N * (size_t)E.M0 * E.M1;
+  sr_regions *R = calloc(1, sizeof *R);
+  E.s = malloc(sizeof(double) * N);
+  E.box = malloc(sizeof(double) * 4 * N);
+  E.viable = malloc(cells);
+  E.q1 = malloc(sizeof(double) * cells);
+  point_out_t *outs = calloc(N, sizeof *outs);
+  ivset T = {0}, pre = {0}, next = {0};
+  int status = SR_OK;
+  if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs) {
+    status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
+    goto done;
+  }
+  R->N = N;
+  R->M[0] = E.M0;
+  R->M[1] = E.M1;
+  for (size_t i = 0; i < N; ++i)
+    E.s[i] = i + 1 == N ? o.state_hi : o.state_lo + (o.state_hi - o.state_lo) * (double)i / (double)(N - 1);
+  R->s = E.s;
+  E.s = NULL;
+  E.s = R->s;
+  R->conv[0] = R->conv[1] = R->conv[2] = -1;
+  R->kernel_iters = -1;
+  R->C = calloc((size_t)o.max_steps + 1, sizeof(ivset));
+  R->ext = calloc((size_t)o.max_steps * 2 * N, sizeof(ivset));
+  R->min_steps = malloc(sizeof(int32_t) * N);
+  if (!R->C || !R->ext || !R->min_steps || sort_target(target, ntarget, &R->C[0])) {
+    status = sr_set_error(SR_ENOMEM, "out of memory");
+    goto done;
+  }
+  if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
+  status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+  if (status) goto done;
+
+  worker_t wk = {.E = &E};
+  if ((status = sr_work_create(m, &wk.w))) goto done;
+  R->nsteps = 0;
+  for (int n = 1; n <= o.max_steps; ++n) {
+    if (prog) { prog->stage = 1; prog->step = n; }
+    const ivset *Tn = &R->C[n - 1];
+    status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
+    if (status) break;
+    R->nsteps = n;
+    for (size_t i = 0; i < N; ++i)
+      for (int c = 0; c < 2; ++c)
+        if (ivs_copy(&outs[i].X[c], &R->ext[(size_t)(n - 1) * 2 * N + c * N + i])) {
+          status = sr_set_error(SR_ENOMEM, "out of memory");
+          break;
+        }
+    if (status) break;
+    if ((status = pre_intervals(&E, &wk, Tn, outs, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
+    if (ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    if (ivs_close(&R->C[n], &R->C[n - 1], o.tol)) {
+      /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
+      R->conv[0] = n - 1;
+      for (int c = 0; c < 2; ++c) {
+        int same = n >= 2;
+        for (size_t i = 0; i < N && same; ++i)
+          same = ivs_close(&R->ext[(size_t)(n - 1) * 2 * N + c * N + i],
+                           &R->ext[(size_t)(n - 2) * 2 * N + c * N + i], o.tol);
+        R->conv[1 + c] = same ? n - 1 : n;
+      }
+      break;
+    }
+  }
+  R->evals += wk.evals;
+  R->endpoints += wk.endpoints;
+  R->unconfirmed += wk.unconfirmed;
+  if (status) { sr_work_free(wk.w); goto done; }
+  for (size_t i = 0; i < N; ++i) {
+    R->min_steps[i] = -1;
+    for (int n = 0; n <= R->nsteps; ++n)
+      if (ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
+  }
+  if (o.kernel) { /* K_0 = the state interval; K_n = K_{n-1} n pre(K_{n-1}) */
+    ivset K = {0};
+    if (ivs_push(&K, o.state_lo, o.state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
+    for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
+      if (prog) { prog->stage = 2; prog->step = n; }
+      status = run_grid(&E, 1, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+      if (status) break;
+      wk.evals = wk.endpoints = wk.unconfirmed = 0;
+      if ((status = pre_intervals(&E, &wk, &K, outs, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
+      R->evals += wk.evals;
+      R->endpoints += wk.endpoints;
+      R->unconfirmed += wk.unconfirmed;
+      if (ivs_intersect(&K, &pre, &next)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+      int same = ivs_close(&K, &next, o.tol);
+      ivs_copy(&next, &K);
+      if (same) { R->kernel_iters = n; break; }
+    }
+    R->kernel = K;
+  }
+  sr_work_free(wk.w);
+
+done:
+  for (size_t i = 0; outs && i < N; ++i) { ivs_free(&outs[i].X[0]); ivs_free(&outs[i].X[1]); }
+  free(outs);
+  free(E.box);
+  free(E.viable);
+  free(E.q1);
+  ivs_free(&T);
+  ivs_free(&pre);
+  ivs_free(&next);
+  if (status) { sr_regions_free(R); return status; }
+  *out = R;
+  return SR_OK;
+}
+
+/* ---------------------------------------------------------------- queries */
+int sr_regions_steps(const sr_regions *r, int *nsteps) {
+  if (!r || !nsteps) return sr_set_error(SR_EINVAL, "regions and nsteps must not be NULL");
+  *nsteps = r->nsteps;
+  return SR_OK;
+}
+
+int sr_regions_grid(const sr_regions *r, const double **s, size_t *n) {
+  if (!r || !s || !n) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  *s = r->s;
+  *n = r->N;
+  return SR_OK;
+}
+
+int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count) {
+  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (n < 0 || n > r->nsteps)
+    return sr_set_error(SR_EINVAL, "n must be in [0, %d], got %d", r->nsteps, n);
+  *iv = (const double *)r->C[n].v;
+  *count = (size_t)r->C[n].n;
+  return SR_OK;
+}
+
+int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
+                        size_t *count) {
+  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (n < 1 || n > r->nsteps)
+    return sr_set_error(SR_EINVAL, "n must be in [1, %d], got %d", r->nsteps, n);
+  if (c < 0 || c > 1) return sr_set_error(SR_EINVAL, "control must be 0 or 1, got %d", c);
+  if (i >= r->N) return sr_set_error(SR_EINVAL, "grid index must be < %zu, got %zu", r->N, i);
+  const ivset *s = &r->ext[(size_t)(n - 1) * 2 * r->N + (size_t)c * r->N + i];
+  *iv = (const double *)s->v;
+  *count = (size_t)s->n;
+  return SR_OK;
+}
+
+int sr_regions_converged(const sr_regions *r, int converged[3]) {
+  if (!r || !converged) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  memcpy(converged, r->conv, sizeof r->conv);
+  return SR_OK;
+}
+
+int sr_regions_min_steps(const sr_regions *r, const int32_t **ms) {
+  if (!r || !ms) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  *ms = r->min_steps;
+  return SR_OK;
+}
+
+int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations) {
+  if (!r || !iv || !count || !iterations) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  *iv = (const double *)r->kernel.v;
+  *count = (size_t)r->kernel.n;
+  *iterations = r->kernel_iters;
+  return SR_OK;
+}
+
+int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed) {
+  if (!r || !evals || !endpoints || !unconfirmed)
+    return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  *evals = r->evals;
+  *endpoints = r->endpoints;
+  *unconfirmed = r->unconfirmed;
+  return SR_OK;
+}
