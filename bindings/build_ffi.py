@@ -46,6 +46,30 @@ int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u
 int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);
 int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
                             double *lo, double *hi);
+
+#define SR_EINTERRUPTED ...
+typedef struct sr_region_opts {
+  size_t grid; double state_lo; double state_hi; int max_steps; double tol; int threads;
+  int scan[2]; int kernel; int kernel_max_steps;
+} sr_region_opts;
+void sr_region_opts_default(sr_region_opts *o);
+typedef struct sr_progress {
+  volatile int cancel; volatile int stage; volatile int step; volatile long done;
+  volatile long total; volatile long evals;
+} sr_progress;
+typedef struct sr_regions sr_regions;
+int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
+                       const sr_region_opts *opts, sr_progress *progress, sr_regions **out);
+void sr_regions_free(sr_regions *r);
+int sr_regions_steps(const sr_regions *r, int *nsteps);
+int sr_regions_grid(const sr_regions *r, const double **s, size_t *n);
+int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count);
+int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
+                        size_t *count);
+int sr_regions_converged(const sr_regions *r, int converged[3]);
+int sr_regions_min_steps(const sr_regions *r, const int32_t **ms);
+int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations);
+int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
 """
 
 ffibuilder = cffi.FFI()

@@ -79,8 +79,8 @@ from scipy.optimize import brentq, minimize_scalar
 
 from . import analytic
 
-__all__ = ["reach_interval", "pre", "regions", "extended", "merge", "total_length",
-           "alpha_bounds"]
+__all__ = ["reach_interval", "pre", "regions", "extended", "witness", "merge",
+           "total_length", "alpha_bounds"]
 
 _BIG = 1e300
 _ALPHA_FLOOR = 1e-10          # alpha (x_st) must be > 0; the limit alpha -> 0 is smooth
@@ -531,3 +531,32 @@ def extended(theta0, target_intervals, p_max=np.inf, t_min=0.0, x_min=0.0, x_max
             ph = _max_of_min(pieces, lo, hi)[0]
             P.append((max(0.0, -pa), ph))
     return merge(X), merge(P)
+
+
+# --------------------------------------------------------------------------
+# witness step
+# --------------------------------------------------------------------------
+def witness(theta0, target, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
+    """A viable step into the target from theta0, or None: returns
+    (x_st, p, theta1) where x_st = 2 sin(alpha*) at the maximiser alpha* of
+    U2 over the alpha window of the first target interval that is reachable,
+    theta1 the midpoint of [max(a, L), min(b, U)] at alpha* and p its
+    push-off (eq. 5 inverted).  At a boundary of pre() constraints are
+    active, so analytic.margins may be ~-1e-16 there."""
+    lim = _limits(p_max, t_min, x_min, x_max)
+    theta0 = float(theta0)
+    for a, b in _intervals(target):
+        lo, hi = _alpha_window(theta0, b, lim)
+        lo, hi = float(lo), float(hi)
+        if not lo <= hi:
+            continue
+        v, al = _max_of_min(_u2_pieces(theta0, lim[0]), lo, hi)
+        if v < a * a:
+            continue
+        l2 = max(float(_l2_excess(theta0, al, 0.0)), 0.0) if al < np.pi / 4 else 0.0
+        t1 = 0.5 * (max(a, math.sqrt(l2)) + min(b, math.sqrt(v)))
+        p = max(float(_p_of(theta0, al, t1)), 0.0)
+        if np.isfinite(lim[0]):
+            p = min(p, lim[0])
+        return 2.0 * math.sin(al), p, t1
+    return None

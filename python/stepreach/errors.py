@@ -33,4 +33,6 @@ def check(status: int) -> None:
     msg = ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")
     if status == lib.SR_ENOMEM:
         raise MemoryError(msg)
+    if status == lib.SR_EINTERRUPTED:
+        raise KeyboardInterrupt(msg)
     raise _BY_STATUS.get(status, InternalError)(msg)
