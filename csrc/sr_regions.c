@@ -297,36 +297,43 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
   return res == NLOPT_INVALID_ARGS || res == NLOPT_OUT_OF_MEMORY ? -1 : 0;
 }
 
-/* Extreme (maximize != 0: largest) of variable jobj over the feasible set within P's bounds,
- * from start. Writes the best confirmed point to best; returns 1 if confirmed, 0 if not (best
- * is then the start), -1 on a solver error. */
-static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *start, double *best) {
+/* Extreme (maximize != 0: largest) of variable jobj over the feasible set within P's bounds.
+ * Tries the starts in order (SLSQP, then COBYLA) until NLopt returns a point the step map
+ * confirms; the result is the better of that point and the start. Without any confirmed NLopt
+ * point it falls back to the best confirmed start. Returns 1 if best is confirmed, 0 if not
+ * (best is then starts[0] and the endpoint is counted as unconfirmed), -1 on a solver error. */
+static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
+                          int nstarts, double *best) {
   worker_t *wk = P->wk;
   double ctol = wk->E->ctol;
   obj_t obj = {jobj, maximize ? -1.0 : 1.0};
-  double v[3], cand[3];
-  int found = 0;
+  double v[3];
+  int have_best = 0;
   wk->endpoints++;
-  for (int attempt = 0; attempt < 2 && !found; ++attempt) {
-    memcpy(v, start, sizeof(double) * P->nvar);
-    P->have = 0;
-    if (run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
-                  attempt == 0 ? 200 : 600) < 0 || P->err)
-      return P->err ? -1 : 0;
-    if (prob_confirm(P, v, ctol)) {
-      memcpy(cand, v, sizeof cand);
-      found = 1;
-    }
+  for (int k = 0; k < nstarts; ++k) {
+    int start_ok = prob_confirm(P, starts[k], ctol);
     if (P->err) return -1;
+    if (start_ok && (!have_best || obj.sign * starts[k][jobj] < obj.sign * best[jobj])) {
+      memcpy(best, starts[k], sizeof(double) * P->nvar);
+      have_best = 1;
+    }
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      memcpy(v, starts[k], sizeof(double) * P->nvar);
+      P->have = 0;
+      int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
+                         attempt == 0 ? 200 : 600);
+      if (P->err) return -1;
+      if (rc < 0 || !prob_confirm(P, v, ctol)) {
+        if (P->err) return -1;
+        continue;
+      }
+      if (!have_best || obj.sign * v[jobj] < obj.sign * best[jobj])
+        memcpy(best, v, sizeof(double) * P->nvar);
+      return 1;
+    }
   }
-  int start_ok = prob_confirm(P, start, ctol);
-  if (P->err) return -1;
-  if (found && (!start_ok || obj.sign * cand[jobj] <= obj.sign * start[jobj])) {
-    memcpy(best, cand, sizeof(double) * P->nvar);
-    return 1;
-  }
-  memcpy(best, start, sizeof(double) * P->nvar);
-  if (start_ok) return 1;
+  if (have_best) return 1;
+  memcpy(best, starts[0], sizeof(double) * P->nvar);
   wk->unconfirmed++;
   return 0;
 }
@@ -365,10 +372,12 @@ static int scan_point(worker_t *wk, size_t i) {
 }
 
 /* -------- one grid state, one target: projections onto both controls -------- */
+#define SR_PREV 8 /* pieces per control whose endpoint solutions warm-start the next step */
 typedef struct {
   ivset X[2];   /* projections onto control 0 and 1 */
   witness_t wit;
-  int need_p;   /* compute the projection onto control 1 too */
+  double prev[2][SR_PREV][2][2]; /* [control][piece][side] -> controls of the endpoint */
+  int nprev[2];
 } point_out_t;
 
 /* Does the scan line (fixed index 'fix' of control 'along'^1, running along control 'along')
@@ -418,7 +427,10 @@ static int line_hit(engine_t *E, size_t i, const ivset *T, int along, int fix, i
   return hit;
 }
 
-static int project(worker_t *wk, size_t i, const ivset *T, int c, ivset *out, witness_t *wit) {
+static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, witness_t *wit) {
+  ivset *out = &po->X[c];
+  double sol[SR_PREV][2][2];
+  int npiece = 0;
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int M = c == 0 ? E->M0 : E->M1;
@@ -443,6 +455,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, ivset *out, wi
        * side means the scan missed a thin part: move the bracket outward and go on. */
       int j = hit[2 * te + 1];
       double start[2] = {st[2 * te], st[2 * te + 1]}, best[2];
+      int warm = npiece < po->nprev[c];
       P.a = T->v[j].lo;
       P.b = T->v[j].hi;
       P.lb[c ^ 1] = box[2 * (c ^ 1)];
@@ -452,9 +465,13 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, ivset *out, wi
         double vn = col_value(box, tn, M, c), ve = col_value(box, te, M, c);
         P.lb[c] = fmin(ve, vn);
         P.ub[c] = fmax(ve, vn);
-        int ok = solve_endpoint(&P, c, side, start, best);
+        /* warm start from the previous step's endpoint of this piece, then the scan start */
+        const double *starts[2] = {warm ? po->prev[c][npiece][side] : start, start};
+        int ok = solve_endpoint(&P, c, side, starts, warm ? 2 : 1, best);
+        warm = 0;
         if (ok < 0) { free(hit); free(st); return wk->status; }
         ends[side] = best[c];
+        if (npiece < SR_PREV) memcpy(sol[npiece][side], best, sizeof best);
         if (ok && wit && !wit->ok) {
           wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
         }
@@ -470,15 +487,26 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, ivset *out, wi
       P.b = T->v[j].hi;
       P.lb[0] = box[0]; P.ub[0] = box[1]; P.lb[1] = box[2]; P.ub[1] = box[3];
       double best[2];
-      int obj = c ^ 1;
-      if (solve_endpoint(&P, obj, 0, &st[2 * t1], best) < 0) { free(hit); free(st); return wk->status; }
+      const double *starts[1] = {&st[2 * t1]};
+      if (solve_endpoint(&P, c ^ 1, 0, starts, 1, best) < 0) { free(hit); free(st); return wk->status; }
       if (prob_confirm(&P, best, E->ctol)) {
         wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
       }
     }
+    if (npiece < SR_PREV) { /* edge ends have no solution: store the scan start */
+      for (int side = 0; side < 2; ++side)
+        if ((side ? t2 == M - 1 : t1 == 0) || M == 1) {
+          int te = side ? t2 : t1;
+          sol[npiece][side][0] = st[2 * te];
+          sol[npiece][side][1] = st[2 * te + 1];
+        }
+    }
+    ++npiece;
     if (ivs_push(out, ends[0], ends[1])) { free(hit); free(st); return fail_w(wk, SR_ENOMEM); }
     t = t2 + 1;
   }
+  po->nprev[c] = npiece < SR_PREV ? npiece : SR_PREV;
+  memcpy(po->prev[c], sol, sizeof sol);
   free(hit);
   free(st);
   return 0;
@@ -508,8 +536,8 @@ static void *run_chunk(void *arg) {
     else {
       point_out_t *o = &ch->outs[i];
       o->wit.ok = 0;
-      if (!project(&ch->wk, i, ch->T, 0, &o->X[0], &o->wit) && ch->need_p)
-        project(&ch->wk, i, ch->T, 1, &o->X[1], NULL);
+      if (!project(&ch->wk, i, ch->T, 0, o, &o->wit) && ch->need_p)
+        project(&ch->wk, i, ch->T, 1, o, NULL);
     }
     if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
   }
@@ -594,7 +622,8 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
           P.lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
           P.ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
         }
-        int ok = solve_endpoint(&P, 0, side, start, best);
+        const double *starts[1] = {start};
+        int ok = solve_endpoint(&P, 0, side, starts, 1, best);
         if (ok < 0) return wk->status;
         ends[side] = best[0];
         if (!ok || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
@@ -761,6 +790,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   if (o.kernel) { /* K_0 = the state interval; K_n = K_{n-1} n pre(K_{n-1}) */
     ivset K = {0};
+    for (size_t i = 0; i < N; ++i) outs[i].nprev[0] = outs[i].nprev[1] = 0;
     if (ivs_push(&K, o.state_lo, o.state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
     for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
       if (prog) { prog->stage = 2; prog->step = n; }

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import time
 
 import numpy as np
 
@@ -31,6 +33,98 @@ def _demo(args) -> int:
     return 0
 
 
+def _parse_target(items):
+    """'0.3' is a point target, '0.2:0.4' an interval; several items make a union."""
+    out = []
+    for it in items:
+        for part in it.split(","):
+            lo, _, hi = part.partition(":")
+            try:
+                a = float(lo)
+                b = float(hi) if hi else a
+            except ValueError:
+                raise ValueError(f"--target must be numbers like 0.3 or 0.2:0.4, got {part!r}")
+            out.append((a, b))
+    return out
+
+
+def _measure(iv) -> float:
+    iv = np.asarray(iv).reshape(-1, 2)
+    return float(np.sum(iv[:, 1] - iv[:, 0]))
+
+
+def _fmt(iv) -> str:
+    iv = np.asarray(iv).reshape(-1, 2)
+    return " U ".join(f"[{a:.9f}, {b:.9f}]" for a, b in iv) if iv.size else "(empty)"
+
+
+def print_table(reg, file=sys.stdout) -> None:
+    """C_n bounds for n = 1..nsteps and C_inf, with |C_2| / |C_inf|."""
+    lim = ", ".join(f"{k}={v:g}" for k, v in reg.limits.items())
+    print(f"target {_fmt(reg.target)}; limits {lim}; grid {reg.grid.size}, tol {reg.tol:g}",
+          file=file)
+    for n in range(1, reg.nsteps + 1):
+        print(f"  C_{n:<3d} {_fmt(reg.C[n])}   |C_{n}| = {_measure(reg.C[n]):.9f}", file=file)
+    conv = reg.converged_at
+    tag = f"(= C_{conv['C']})" if conv["C"] is not None else f"(not converged: C_{reg.nsteps})"
+    print(f"  C_inf {_fmt(reg.C_inf)}   {tag}", file=file)
+    if reg.nsteps >= 2:
+        print(f"  |C_2| / |C_inf| = {_measure(reg.C[2]) / _measure(reg.C_inf):.4f}", file=file)
+    print(f"  converged at: C {conv['C']}, extended x_st {conv[reg.control_names[0]]}, "
+          f"extended p {conv[reg.control_names[1]]}; kernel {_fmt(reg.kernel)}", file=file)
+    print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints refined "
+          f"{reg.stats.get('endpoints')}, unconfirmed {reg.stats.get('unconfirmed')}", file=file)
+
+
+def _threads_default(v):
+    return v if v is not None else max(1, min(os.cpu_count() or 1, 256))
+
+
+def _regions(args) -> int:
+    import stepreach
+
+    ip = stepreach.IP(p_max=args.p_max, t_min=args.t_min, x_min=args.x_min, x_max=args.x_max)
+    reg = stepreach.regions(ip, _parse_target(args.target), grid=args.grid,
+                            max_steps=args.max_steps, tol=args.tol,
+                            threads=_threads_default(args.threads))
+    print_table(reg)
+    if args.json:
+        reg.save(args.json)
+        print(f"wrote {args.json}")
+    if args.plot:
+        from . import plot
+
+        plot.save(plot.figure2(reg), args.plot)
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _paper(args) -> int:
+    """Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5) for target 0.3."""
+    import stepreach
+    from . import plot
+
+    os.makedirs(args.out, exist_ok=True)
+    threads = _threads_default(args.threads)
+    common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, threads=threads)
+    t0 = time.monotonic()
+    free = stepreach.regions(stepreach.IP(), 0.3, **common)
+    t1 = time.monotonic()
+    lim = stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **common)
+    t2 = time.monotonic()
+    print(f"Fig. 2: no limits ({t1 - t0:.1f} s)")
+    print_table(free)
+    print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({t2 - t1:.1f} s)")
+    print_table(lim)
+    for name, reg in (("fig2", free), ("fig3", lim)):
+        reg.save(os.path.join(args.out, name + ".json"))
+    plot.save(plot.figure2(free), os.path.join(args.out, "fig2.png"))
+    plot.save(plot.figure3(lim, free), os.path.join(args.out, "fig3.png"))
+    print(f"wrote fig2.png, fig3.png, fig2.json, fig3.json to {args.out}/ "
+          f"(total {time.monotonic() - t0:.1f} s, {threads} threads)")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="stepreach", description="Step-to-step reachability of "
                                  "walking models (non-dimensional units, m = l = g = 1).")
@@ -39,6 +133,29 @@ def main(argv=None) -> int:
     d.add_argument("--p-max", type=float, default=float("inf"), help="push-off limit (default inf)")
     d.add_argument("--t-min", type=float, default=0.0, help="minimum step time (default 0)")
     d.set_defaults(func=_demo)
+
+    r = sub.add_parser("regions", help="n-step controllable regions of the IP for a target")
+    r.add_argument("--target", action="append", required=True,
+                   help="a point 0.3 or an interval 0.2:0.4 (repeat for a union)")
+    r.add_argument("--p-max", type=float, default=float("inf"), help="push-off limit")
+    r.add_argument("--t-min", type=float, default=0.0, help="minimum step time")
+    r.add_argument("--x-min", type=float, default=0.0, help="minimum step length")
+    r.add_argument("--x-max", type=float, default=2.0, help="maximum step length")
+    r.add_argument("--grid", type=int, default=200, help="grid states N (default 200)")
+    r.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
+    r.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
+    r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
+    r.add_argument("--json", help="write the result as JSON")
+    r.add_argument("--plot", help="write a Fig. 2 style PNG")
+    r.set_defaults(func=_regions)
+
+    pp = sub.add_parser("paper", help="the paper's Fig. 2 and Fig. 3 with a table of C_n")
+    pp.add_argument("--out", default="stepreach-paper", help="output folder")
+    pp.add_argument("--grid", type=int, default=300, help="grid states N (default 300)")
+    pp.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
+    pp.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
+    pp.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
+    pp.set_defaults(func=_paper)
     args = ap.parse_args(argv)
     from .errors import StepreachError
 
@@ -47,6 +164,9 @@ def main(argv=None) -> int:
     except (StepreachError, ValueError) as e:
         print(f"stepreach: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("stepreach: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":
