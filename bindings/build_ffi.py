@@ -70,6 +70,9 @@ int sr_regions_converged(const sr_regions *r, int converged[3]);
 int sr_regions_min_steps(const sr_regions *r, const int32_t **ms);
 int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations);
 int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
+int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
+                        const double *fixed, const double *target, size_t ntarget,
+                        const sr_region_opts *opts, sr_regions **out);
 """
 
 ffibuilder = cffi.FFI()

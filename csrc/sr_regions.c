@@ -145,6 +145,8 @@ typedef struct {
   unsigned char *viable; /* [i*M0*M1 + c*M1 + r] */
   double *q1;
   double tol, ctol;
+  int fixed_c;          /* -1, or the control held at fixed[i] (line solves) */
+  const double *fixed;
 } engine_t;
 
 typedef struct {
@@ -352,6 +354,11 @@ static int scan_point(worker_t *wk, size_t i) {
     double eps = 1e-12 * fmax(1.0, fabs(h - l));
     box[2 * c] = l + eps;
     box[2 * c + 1] = h - eps;
+    if (c == E->fixed_c) { /* a line solve: this control is held at the given value */
+      double v = E->fixed[i];
+      box[2 * c] = box[2 * c + 1] = v;
+      if (!(v >= l && v <= h)) box[2 * c + 1] = v - 1.0; /* outside the bounds: empty */
+    }
   }
   size_t base = i * (size_t)E->M0 * E->M1;
   int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
@@ -512,6 +519,83 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
   return 0;
 }
 
+/* Feasible values of control f at grid state i with the other control fixed (a line solve):
+ * pieces of samples and sample-to-sample segments that meet the target, each end refined by
+ * NLopt inside its bracket (the fixed control has equal bounds). */
+static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = f == 0 ? E->M0 : E->M1;
+  size_t base = i * (size_t)E->M0 * E->M1;
+  out->n = 0;
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  int npos = 2 * M - 1;
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
+  P.lb[f ^ 1] = P.ub[f ^ 1] = box[2 * (f ^ 1)];
+  /* hit(pos): even pos = sample t = pos / 2, odd = segment between (pos - 1) / 2 and + 1 */
+#define LINE_HIT(pos, jout, wout)                                                          \
+  ({                                                                                     \
+    int t_ = (pos) / 2, h_ = 0;                                                          \
+    const double q_ = E->q1[base + t_];                                                  \
+    if ((pos) % 2 == 0) {                                                                \
+      if (E->viable[base + t_] && (jout = ivs_meets(T, q_, q_)) >= 0) { h_ = 1; wout = 0.0; } \
+    } else if (E->viable[base + t_] && E->viable[base + t_ + 1]) {                       \
+      double q2_ = E->q1[base + t_ + 1];                                                 \
+      if ((jout = ivs_meets(T, fmin(q_, q2_), fmax(q_, q2_))) >= 0) {                    \
+        double tg_ = (q_ < T->v[jout].lo) ? T->v[jout].lo : T->v[jout].hi;               \
+        if (q_ >= T->v[jout].lo && q_ <= T->v[jout].hi) tg_ = q_;                        \
+        wout = q2_ != q_ ? fmin(fmax((tg_ - q_) / (q2_ - q_), 0.0), 1.0) : 0.5;          \
+        h_ = 1;                                                                          \
+      }                                                                                  \
+    }                                                                                    \
+    h_;                                                                                  \
+  })
+  for (int pos = 0; pos < npos;) {
+    int j1 = -1;
+    double w1 = 0.0;
+    if (!LINE_HIT(pos, j1, w1)) { ++pos; continue; }
+    int p1 = pos, p2 = pos, j2 = j1;
+    double w2 = w1;
+    for (;;) {
+      int jn = -1;
+      double wn = 0.0;
+      if (p2 + 1 < npos && LINE_HIT(p2 + 1, jn, wn)) { ++p2; j2 = jn; w2 = wn; } else break;
+    }
+    double ends[2];
+    for (int side = 0; side < 2; ++side) {
+      int pe = side ? p2 : p1, j = side ? j2 : j1, t = pe / 2;
+      double w = side ? w2 : w1;
+      double lo_b, hi_b, start_f;
+      if (pe % 2 == 0) { /* a sample: the boundary is beyond it, unless it is the box edge */
+        if ((side && t == M - 1) || (!side && t == 0)) { ends[side] = col_value(box, t, M, f); continue; }
+        int tn = side ? t + 1 : t - 1;
+        lo_b = fmin(col_value(box, t, M, f), col_value(box, tn, M, f));
+        hi_b = fmax(col_value(box, t, M, f), col_value(box, tn, M, f));
+        start_f = col_value(box, t, M, f);
+      } else { /* a segment: the boundary is inside it */
+        lo_b = col_value(box, t, M, f);
+        hi_b = col_value(box, t + 1, M, f);
+        start_f = lo_b + w * (hi_b - lo_b);
+      }
+      P.a = T->v[j].lo;
+      P.b = T->v[j].hi;
+      P.lb[f] = lo_b;
+      P.ub[f] = hi_b;
+      double start[2], best[2];
+      start[f] = start_f;
+      start[f ^ 1] = box[2 * (f ^ 1)];
+      const double *starts[1] = {start};
+      if (solve_endpoint(&P, f, side, starts, 1, best) < 0) return wk->status;
+      ends[side] = best[f];
+    }
+    if (ends[1] < ends[0]) ends[1] = ends[0];
+    if (ivs_push(out, ends[0], ends[1])) return fail_w(wk, SR_ENOMEM);
+    pos = p2 + 1;
+  }
+#undef LINE_HIT
+  return 0;
+}
+
 /* -------- threads over grid states -------- */
 typedef struct {
   engine_t *E;
@@ -536,7 +620,9 @@ static void *run_chunk(void *arg) {
     else {
       point_out_t *o = &ch->outs[i];
       o->wit.ok = 0;
-      if (!project(&ch->wk, i, ch->T, 0, o, &o->wit) && ch->need_p)
+      if (E->fixed_c >= 0)
+        project_line(&ch->wk, i, ch->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
+      else if (!project(&ch->wk, i, ch->T, 0, o, &o->wit) && ch->need_p)
         project(&ch->wk, i, ch->T, 1, o, NULL);
     }
     if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
@@ -713,7 +799,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
 
   engine_t E = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
-                .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11)};
+                .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
   size_t N = o.grid, cells = N * (size_t)E.M0 * E.M1;
   sr_regions *R = calloc(1, sizeof *R);
   E.s = malloc(sizeof(double) * N);
@@ -886,5 +972,77 @@ int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *un
   *evals = r->evals;
   *endpoints = r->endpoints;
   *unconfirmed = r->unconfirmed;
+  return SR_OK;
+}
+
+/* ---------------------------------------------------------------- controls at given states */
+int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
+                        const double *fixed, const double *target, size_t ntarget,
+                        const sr_region_opts *opts, sr_regions **out) {
+  char msg[SR_MSG];
+  if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
+  *out = NULL;
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  if (n < 1 || n > 10000000 || !states)
+    return sr_set_error(SR_EINVAL, "states must hold 1 to 10000000 values, got %zu", n);
+  if (fixed_control < -1 || fixed_control > 1 || (fixed_control >= 0 && !fixed))
+    return sr_set_error(SR_EINVAL, "fixed_control must be -1 (none), 0 or 1 with values, got %d",
+                        fixed_control);
+  sr_region_opts o;
+  if (opts) o = *opts; else sr_region_opts_default(&o);
+  o.grid = n < 2 ? 2 : n; /* checked like a grid */
+  if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
+  for (size_t i = 0; i < n; ++i) {
+    if (!isfinite(states[i]))
+      return sr_set_error(SR_EINVAL, "states[%zu] must be finite, got %.17g", i, states[i]);
+    if (fixed_control >= 0 && !isfinite(fixed[i]))
+      return sr_set_error(SR_EINVAL, "fixed[%zu] must be finite, got %.17g", i, fixed[i]);
+  }
+  engine_t E = {.m = m, .o = &o, .N = n, .M0 = o.scan[0], .M1 = o.scan[1], .tol = o.tol,
+                .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = fixed_control, .fixed = fixed};
+  if (fixed_control == 0) E.M0 = 1;
+  if (fixed_control == 1) E.M1 = 1;
+  size_t cells = n * (size_t)E.M0 * E.M1;
+  sr_regions *R = calloc(1, sizeof *R);
+  double *s = malloc(sizeof(double) * n);
+  E.box = malloc(sizeof(double) * 4 * n);
+  E.viable = malloc(cells);
+  E.q1 = malloc(sizeof(double) * cells);
+  point_out_t *outs = calloc(n, sizeof *outs);
+  int status = SR_OK;
+  if (R) {
+    R->N = n;
+    R->s = s;
+    R->nsteps = 1;
+    R->conv[0] = R->conv[1] = R->conv[2] = -1;
+    R->kernel_iters = -1;
+    R->C = calloc(2, sizeof(ivset));
+    R->ext = calloc(2 * n, sizeof(ivset));
+    R->min_steps = calloc(n, sizeof(int32_t));
+  }
+  if (!R || !s || !E.box || !E.viable || !E.q1 || !outs || !R->C || !R->ext || !R->min_steps ||
+      sort_target(target, ntarget, &R->C[0])) {
+    status = sr_set_error(SR_ENOMEM, "out of memory for %zu states", n);
+    goto done;
+  }
+  memcpy(s, states, sizeof(double) * n);
+  E.s = s;
+  status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+  if (!status)
+    status = run_grid(&E, 1, &R->C[0], outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
+  for (size_t i = 0; !status && i < n; ++i)
+    for (int c = 0; c < 2; ++c)
+      if (ivs_copy(&outs[i].X[c], &R->ext[c * n + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+done:
+  for (size_t i = 0; outs && i < n; ++i) { ivs_free(&outs[i].X[0]); ivs_free(&outs[i].X[1]); }
+  free(outs);
+  free(E.box);
+  free(E.viable);
+  free(E.q1);
+  if (status) {
+    if (R) sr_regions_free(R); else free(s);
+    return status;
+  }
+  *out = R;
   return SR_OK;
 }

@@ -177,6 +177,15 @@ int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int
  * (those fall back to the best confirmed point, an inner bound). */
 int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
 
+/* Feasible controls at n given states for one target (one step): with fixed_control = -1 the
+ * projections onto each control (as the extended regions); with fixed_control = c, the
+ * feasible values of the other control when control c is held at fixed[i]. Read the results
+ * with sr_regions_extended(r, 1, control, i, ...); opts gives tol, threads and scan (grid,
+ * max_steps and kernel are ignored). */
+int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
+                        const double *fixed, const double *target, size_t ntarget,
+                        const sr_region_opts *opts, sr_regions **out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -9,9 +9,9 @@ from . import analytic
 from ._stepreach_ffi import ffi as _ffi, lib as _lib
 from .errors import InternalError, InvalidArgument, SolverError, StepreachError
 from .models import IP, FAILURE_NAMES, Model, StepResult
-from .regions import Regions, regions
+from .regions import Regions, controls, regions
 
 __version__ = _ffi.string(_lib.sr_version()).decode()
 
-__all__ = ["IP", "Model", "Regions", "regions", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
+__all__ = ["IP", "Model", "Regions", "regions", "controls", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
            "InvalidArgument", "SolverError", "InternalError", "__version__"]

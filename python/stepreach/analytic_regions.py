@@ -361,33 +361,27 @@ def _pre_one(a, b, lim, state):
     phi, slack, empty = _phi_scan(theta, a, b, lim)
     inside = phi >= 0
     unsure = ~inside & ~empty & (phi > -slack)
-    exact = {}
     for i in np.nonzero(unsure)[0]:
-        exact[i] = _phi_exact(theta[i], a, b, lim)
-        inside[i] = exact[i] >= 0
+        # the scan value is attained, hence also a lower bound of M
+        phi[i] = max(phi[i], _phi_exact(theta[i], a, b, lim))
+        inside[i] = phi[i] >= 0
 
     def f(x):
         return _phi_exact(x, a, b, lim)
 
     out = []
     start = s_lo if inside[0] else None
-    for i in range(len(theta) - 1):
-        if inside[i] == inside[i + 1]:
-            continue
-        fa = exact.get(i, None)
-        fb = exact.get(i + 1, None)
-        fa = f(theta[i]) if fa is None else fa
-        fb = f(theta[i + 1]) if fb is None else fb
-        if (fa >= 0) == (fb >= 0):          # scan and exact disagree: trust exact
-            inside[i + 1] = inside[i]       # pragma: no cover - defensive
-            continue
+    for i in np.nonzero(inside[:-1] != inside[1:])[0]:
+        fa, fb = f(theta[i]), f(theta[i + 1])
+        if (fa >= 0) != bool(inside[i]) or (fb >= 0) != bool(inside[i + 1]):
+            raise RuntimeError(            # pragma: no cover - would be a bug
+                f"exact maximisation below the scan near theta0 = {theta[i]!r}")
         if fa == 0:
             x = theta[i]
         elif fb == 0:
             x = theta[i + 1]
         else:
             x = brentq(f, theta[i], theta[i + 1], xtol=_XTOL, rtol=4 * np.finfo(float).eps)
-        # x is the last point inside (rising: first point inside)
         if inside[i]:
             out.append((start, float(x)))
             start = None

@@ -267,3 +267,49 @@ def _collect(model, r, t, o) -> Regions:
         kernel_iterations=cv(it[0]) if o.kernel else None,
         stats={"evals": int(ev[0]), "endpoints": int(ep[0]), "unconfirmed": int(un[0])},
         control_names=names)
+
+
+def controls(model: Model, states, target, fixed: dict | None = None, tol: float = 1e-9,
+             scan: int = 16, threads: int = 1) -> dict:
+    """Feasible controls of one step from each of ``states`` into ``target``.
+
+    Without ``fixed``: {control name: list of (k, 2) interval arrays}, for each state the
+    values of that control for which some value of the other gives a viable step landing in
+    the target (the extended regions at arbitrary states). With ``fixed={name: values}``
+    (one value per state): the feasible values of the other control while ``name`` is held
+    at its value, as {other name: list of interval arrays}. Endpoints are refined to ``tol``.
+    """
+    if not isinstance(model, Model):
+        raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
+    s = np.ascontiguousarray(np.atleast_1d(np.asarray(states, dtype=float)).ravel())
+    t = _target_array(target)
+    names = model.control_names
+    fc, fv = -1, ffi.NULL
+    if fixed:
+        if len(fixed) != 1 or next(iter(fixed)) not in names:
+            raise InvalidArgument(f"fixed must name one control of {names}, got {list(fixed)}")
+        name, vals = next(iter(fixed.items()))
+        fc = names.index(name)
+        fixed_arr = np.ascontiguousarray(np.broadcast_to(np.asarray(vals, dtype=float), s.shape))
+        fv = ffi.from_buffer("double[]", fixed_arr)
+    o = ffi.new("sr_region_opts *")
+    lib.sr_region_opts_default(o)
+    o.tol = float(tol)
+    o.threads = _threads(threads)
+    o.scan[0] = o.scan[1] = _int_arg("scan", scan, 3, 1000)
+    out = ffi.new("sr_regions **")
+    check(lib.sr_controls_compute(model._m, s.size, ffi.from_buffer("double[]", s), fc, fv,
+                                  ffi.from_buffer("double[]", t), t.shape[0], o, out))
+    r = ffi.gc(out[0], lib.sr_regions_free)
+    ivp, cnt = ffi.new("double **"), ffi.new("size_t *")
+    ivc = ffi.cast("const double **", ivp)
+    res = {}
+    for c in range(2):
+        if c == fc:
+            continue
+        lst = []
+        for i in range(s.size):
+            check(lib.sr_regions_extended(r, 1, c, i, ivc, cnt))
+            lst.append(_intervals(ivp[0], cnt[0]))
+        res[names[c]] = lst
+    return res

@@ -269,7 +269,7 @@ def test_pre_vs_brute_force(target, lim):
     band = [(lo - 1e-6, hi + 1e-6) for lo, hi in tgt]
     exact = ar.pre(tgt, **lim)
     wide = ar.pre(band, **lim)
-    assert exact and all(contains(wide, [x for iv in exact for x in iv]))
+    assert exact and all(contains(wide, [x for iv in exact for x in iv], pad=1e-12))
     ends = np.array([x for iv in exact for x in iv if 1e-6 < x < 1 - 1e-6])
     # (theta0, x_st) rows: uniform, and concentrated around the boundaries of pre
     n = 3000

@@ -1,0 +1,428 @@
+"""Figures of n-step controllable regions in the style of "Two steps is enough" (Figs. 2, 3).
+
+``figure2(reg)`` draws (a) the regions C_n as nested bars along the mid-stance rate axis,
+(b) the extended regions C-bar_n^{x_st} and (c) C-bar_n^p as nested shades (darkest for
+n = 1), with the boundary of the last computed region (C_inf when converged) as a line.
+``figure3(reg_limited, reg_free)`` draws the same for a model with actuation limits, with
+the unconstrained regions dimly behind. ``save(fig, path)`` writes a PNG atomically.
+
+Only :class:`matplotlib.figure.Figure` objects are used (no pyplot global state), so this
+works under any backend, including Agg on headless machines.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.collections import LineCollection, PolyCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+__all__ = ["figure2", "figure3", "save", "shown_steps", "MAX_SHADES", "AXIS_LABELS"]
+
+#: at most this many nested shades; later steps are grouped into the last shade
+MAX_SHADES = 8
+
+#: axis labels (non-dimensional names as in the paper)
+AXIS_LABELS = {
+    "theta0": r"$\dot{\theta}_0$  (mid-stance rate)",
+    "x_st": r"$x_{st}$  (step length)",
+    "p": r"$p$  (push-off)",
+}
+
+_MATH_NAMES = {"x_st": r"x_{st}", "p": r"p", "theta0": r"\dot{\theta}_0"}
+_LIMIT_TEXT = {  # key -> (format, value is "inactive")
+    "p_max": (r"$p \leq {v}$", lambda v: math.isinf(v)),
+    "t_min": (r"$t_{{st}} \geq {v}$", lambda v: v <= 0.0),
+    "x_min": (r"$x_{{st}} \geq {v}$", lambda v: v <= 0.0),
+    "x_max": (r"$x_{{st}} \leq {v}$", lambda v: v >= 2.0),
+}
+_TARGET_COLOR = "#c0392b"
+_BOUNDARY_COLOR = "black"
+_FREE_BOUNDARY_COLOR = "0.45"
+
+
+# ---------------------------------------------------------------- step selection / labels
+def _overall_convergence(reg) -> int | None:
+    """Smallest n with C_n, C-bar_n^x_st and C-bar_n^p all equal to their limits, or None."""
+    vals = list(reg.converged_at.values())
+    if not vals or any(v is None for v in vals):
+        return None
+    return max(int(v) for v in vals)
+
+
+def shown_steps(reg, max_shades: int = MAX_SHADES) -> list:
+    """The steps drawn as shades: a list of ``(n, label)`` (n = 1 .. nsteps, at most
+    ``max_shades`` entries). Steps past convergence are identical and not repeated; when more
+    steps remain than shades, the last shade is the last computed step and stands for all
+    steps from ``max_shades`` on (labelled C_inf when converged)."""
+    if max_shades < 1:
+        raise ValueError(f"max_shades must be >= 1, got {max_shades!r}")
+    K = reg.nsteps
+    conv = _overall_convergence(reg)
+    last = K if conv is None else max(1, min(K, conv))
+    if last <= max_shades:
+        ns = list(range(1, last + 1))
+        grouped = False
+    else:
+        ns = list(range(1, max_shades)) + [last]
+        grouped = True
+    out = []
+    for n in ns:
+        if n == last and conv is not None:
+            label = r"$C_\infty$" if grouped else rf"$C_{{{n}}} = C_\infty$"
+        elif n == last and grouped:
+            label = rf"$C_{{{max_shades}}} \ldots C_{{{n}}}$"
+        else:
+            label = rf"$C_{{{n}}}$"
+        out.append((n, label))
+    return out
+
+
+def _boundary_label(reg) -> str:
+    if _overall_convergence(reg) is not None:
+        return r"$C_\infty$ boundary"
+    return rf"$C_{{{reg.nsteps}}}$ boundary (not converged)"
+
+
+def _fmt(v) -> str:
+    return f"{float(v):.4g}"
+
+
+def _target_text(reg) -> str:
+    t = np.asarray(reg.target, dtype=float).reshape(-1, 2)
+    if t.shape[0] == 1 and t[0, 0] == t[0, 1]:
+        return rf"target $\dot{{\theta}}_t = {_fmt(t[0, 0])}$"
+    parts = [rf"[{_fmt(a)}, {_fmt(b)}]" for a, b in t]
+    return r"target $\dot{\theta}_t \in$ " + r" $\cup$ ".join(parts)
+
+
+def _limits_text(reg) -> str:
+    parts = []
+    for k, v in (reg.limits or {}).items():
+        v = float(v)
+        if k in _LIMIT_TEXT:
+            fmt, inactive = _LIMIT_TEXT[k]
+            if not inactive(v):
+                parts.append(fmt.format(v=_fmt(v)))
+        elif not (math.isinf(v) or v == 0.0):
+            parts.append(f"{k} = {_fmt(v)}")
+    return ", ".join(parts) if parts else "no actuation limits"
+
+
+def _convergence_text(reg) -> str:
+    conv = reg.converged_at
+    if all(v is None for v in conv.values()):
+        return f"not converged in {reg.nsteps} steps"
+    bits = []
+    for k, v in conv.items():
+        if v is None:
+            bits.append(rf"$\bar{{C}}^{{{_MATH_NAMES.get(k, k)}}}$ not converged" if k != "C"
+                        else r"$C$ not converged")
+        elif k == "C":
+            bits.append(rf"$C_{{{v}}} = C_\infty$")
+        else:
+            bits.append(rf"$\bar{{C}}_{{{v}}}^{{{_MATH_NAMES.get(k, k)}}} = "
+                        rf"\bar{{C}}_\infty^{{{_MATH_NAMES.get(k, k)}}}$")
+    return ", ".join(bits)
+
+
+def _colors(m: int, cmap="Blues_r", lo=0.08, hi=0.72):
+    """m colours from a sequential map: index 0 (n = 1) darkest."""
+    cm = colormaps[cmap]
+    if m == 1:
+        return [cm(lo + 0.15)]
+    return [cm(lo + (hi - lo) * j / (m - 1)) for j in range(m)]
+
+
+# ---------------------------------------------------------------- region geometry
+def _total_length(iv) -> float:
+    iv = np.asarray(iv, dtype=float).reshape(-1, 2)
+    return float(np.sum(iv[:, 1] - iv[:, 0])) if iv.size else 0.0
+
+
+def _strip_runs(grid, ext_step, Cn, smooth=True):
+    """Geometry of one extended region from its per-grid-point intervals.
+
+    Returns a list of runs (one per interval [a, b] of C_n); a run is a list of contiguous
+    strips ``(x0, x1, A0, A1)`` where A0, A1 are (k, 2) interval arrays of control values at
+    x0 and x1 (equal k; piece j is the trapezoid between A0[j] and A1[j]). Consecutive grid
+    points with the same number of intervals are joined linearly (``smooth``), otherwise each
+    grid point's intervals are held constant over half a grid cell on either side. At the ends
+    of a C_n interval the region is extended by at most half a cell, clipped to C_n.
+    """
+    grid = np.asarray(grid, dtype=float)
+    N = grid.size
+    if N == 0:
+        return []
+    span = float(grid[-1] - grid[0]) if N > 1 else 1.0
+    eps = 1e-9 * max(span, 1.0)
+    empty = np.zeros((0, 2))
+
+    def iv(i):
+        a = np.asarray(ext_step[i], dtype=float).reshape(-1, 2)
+        return a if a.size else empty
+
+    def half(i, side):  # half the grid spacing on the given side of grid point i
+        if N == 1:
+            return 0.5 * eps
+        j = i - 1 if side < 0 else i + 1
+        j = min(max(j, 0), N - 1)
+        if j == i:
+            j = i + 1 if side < 0 else i - 1
+        return 0.5 * abs(grid[i] - grid[j])
+
+    runs = []
+    for a, b in np.asarray(Cn, dtype=float).reshape(-1, 2):
+        idx = np.nonzero((grid >= a - eps) & (grid <= b + eps))[0]
+        if idx.size == 0:
+            continue
+        run = []
+        i0, i1 = int(idx[0]), int(idx[-1])
+        x0 = max(a, grid[i0] - half(i0, -1))
+        if x0 < grid[i0]:
+            run.append((x0, grid[i0], iv(i0), iv(i0)))
+        for i in range(i0, i1):
+            A, B = iv(i), iv(i + 1)
+            if smooth and len(A) == len(B):
+                run.append((grid[i], grid[i + 1], A, B))
+            else:
+                m = 0.5 * (grid[i] + grid[i + 1])
+                run.append((grid[i], m, A, A))
+                run.append((m, grid[i + 1], B, B))
+        x1 = min(b, grid[i1] + half(i1, +1))
+        if x1 > grid[i1]:
+            run.append((grid[i1], x1, iv(i1), iv(i1)))
+        if not run:  # a C_n interval holding a single grid point and no width around it
+            run.append((grid[i0], grid[i0], iv(i0), iv(i0)))
+        runs.append(run)
+    return runs
+
+
+def _polygons(runs):
+    polys = []
+    for run in runs:
+        for x0, x1, A0, A1 in run:
+            for (l0, h0), (l1, h1) in zip(A0, A1):
+                polys.append([(x0, l0), (x1, l1), (x1, h1), (x0, h0)])
+    return polys
+
+
+def _symdiff(A, B):
+    """Symmetric difference of two unions of closed intervals, as merged (lo, hi) pairs."""
+    pts = sorted({float(v) for v in np.ravel(A)} | {float(v) for v in np.ravel(B)})
+    inside = lambda I, y: any(lo <= y <= hi for lo, hi in I)
+    out = []
+    for y0, y1 in zip(pts[:-1], pts[1:]):
+        ym = 0.5 * (y0 + y1)
+        if inside(A, ym) != inside(B, ym):
+            if out and out[-1][1] == y0:
+                out[-1] = (out[-1][0], y1)
+            else:
+                out.append((y0, y1))
+    return out
+
+
+def _outline(runs):
+    """Line segments of the boundary of the region described by ``runs``."""
+    segs = []
+    empty = np.zeros((0, 2))
+    for run in runs:
+        for x0, x1, A0, A1 in run:
+            for (l0, h0), (l1, h1) in zip(A0, A1):
+                segs.append([(x0, l0), (x1, l1)])
+                segs.append([(x0, h0), (x1, h1)])
+        # vertical edges where the sections jump: run ends and breaks between strips
+        breaks = [(run[0][0], empty, run[0][2])]
+        breaks += [(s[1], s[3], t[2]) for s, t in zip(run[:-1], run[1:])]
+        breaks.append((run[-1][1], run[-1][3], empty))
+        for x, L, R in breaks:
+            for lo, hi in _symdiff(L, R):
+                segs.append([(x, lo), (x, hi)])
+    return segs
+
+
+def _control_extent(reg, name):
+    hi = 0.0
+    for step in reg.extended.get(name, []):
+        for a in step:
+            a = np.asarray(a, dtype=float)
+            if a.size:
+                hi = max(hi, float(np.max(a)))
+    return hi
+
+
+# ---------------------------------------------------------------- panels
+def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, alpha=1.0, smooth=True,
+                   boundary_color=_BOUNDARY_COLOR, boundary_lw=1.3, boundary_ls="-"):
+    ext = reg.extended[name]
+    for (n, _), col in reversed(list(zip(steps, colors))):
+        runs = _strip_runs(reg.grid, ext[n - 1], reg.C[n], smooth=smooth)
+        polys = _polygons(runs)
+        if polys:
+            ax.add_collection(PolyCollection(polys, facecolors=[col], edgecolors=[col],
+                                             linewidths=0.4, alpha=alpha, zorder=zorder))
+    last = reg.nsteps
+    runs = _strip_runs(reg.grid, ext[last - 1], reg.C[last], smooth=smooth)
+    segs = _outline(runs)
+    if segs and boundary_color is not None:
+        ax.add_collection(LineCollection(segs, colors=boundary_color, linewidths=boundary_lw,
+                                         linestyles=boundary_ls, zorder=zorder + 0.5,
+                                         capstyle="round", joinstyle="round"))
+
+
+def _draw_bars(ax, reg, rows, colors, *, height=0.6, zorder=2.0, alpha=1.0, edge=None):
+    for (y, Cn), col in zip(rows, colors):
+        iv = np.asarray(Cn, dtype=float).reshape(-1, 2)
+        if iv.size == 0:
+            continue
+        ax.broken_barh([(lo, hi - lo) for lo, hi in iv], (y - height / 2, height),
+                       facecolors=col, edgecolors=edge if edge is not None else col,
+                       linewidth=0.8 if edge is not None else 0.0, alpha=alpha, zorder=zorder)
+
+
+def _draw_target(ax, reg, y=None):
+    for lo, hi in np.asarray(reg.target, dtype=float).reshape(-1, 2):
+        if y is None:  # a faint vertical guide in the extended-region panels
+            if hi - lo > 0:
+                ax.axvspan(lo, hi, color=_TARGET_COLOR, alpha=0.08, lw=0, zorder=1.0)
+            else:
+                ax.axvline(lo, color=_TARGET_COLOR, lw=0.8, ls=":", alpha=0.8, zorder=1.0)
+        elif hi - lo > 0:
+            ax.broken_barh([(lo, hi - lo)], (y - 0.3, 0.6), facecolors=_TARGET_COLOR, zorder=3)
+        else:
+            ax.plot([lo], [y], marker="D", ms=6, color=_TARGET_COLOR, zorder=3, ls="none")
+
+
+def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
+    if reg.nsteps < 1 or not reg.extended:
+        raise ValueError("the regions hold no steps (nsteps = 0): nothing to plot")
+    steps = shown_steps(reg, max_shades)
+    colors = _colors(len(steps))
+    names = tuple(reg.control_names)
+    fig = Figure(figsize=(12.0, 8.2), layout="constrained")
+    gs = fig.add_gridspec(2, 2, height_ratios=[1.0, 2.1])
+    ax_a = fig.add_subplot(gs[0, :])
+    ax_b = fig.add_subplot(gs[1, 0])
+    ax_c = fig.add_subplot(gs[1, 1], sharex=ax_b)
+
+    x_lo, x_hi = float(reg.grid[0]), float(reg.grid[-1])
+    if free is not None:
+        x_lo, x_hi = min(x_lo, float(free.grid[0])), max(x_hi, float(free.grid[-1]))
+        free_steps = shown_steps(free, max_shades)
+        greys = _colors(len(free_steps), cmap="Greys_r", lo=0.55, hi=0.88)
+
+    # (a) C_n as nested bars, one row per shown step, C_0 below, C_inf (or last) on top
+    rows = [(j + 1, reg.C[n]) for j, (n, _) in enumerate(steps)]
+    top = len(steps) + 1
+    if free is not None:
+        frow = [(j + 1, free.C[min(n, free.nsteps)]) for j, (n, _) in enumerate(steps)]
+        frow.append((top, free.C_inf))
+        _draw_bars(ax_a, free, frow, ["0.82"] * len(frow), height=0.84, zorder=1.5)
+    _draw_bars(ax_a, reg, rows, colors, zorder=2.0)
+    _draw_bars(ax_a, reg, [(top, reg.C[reg.nsteps])], ["white"], edge=_BOUNDARY_COLOR,
+               zorder=2.0)
+    _draw_target(ax_a, reg, y=0)
+    inf_len = _total_length(reg.C[reg.nsteps])
+    for lo, hi in np.asarray(reg.C[reg.nsteps]).reshape(-1, 2):
+        for x in (lo, hi):
+            ax_a.axvline(x, color=_BOUNDARY_COLOR, lw=0.8, ls="--", alpha=0.6, zorder=1.8)
+    conv = _overall_convergence(reg)
+    inf_name = r"$C_\infty$" if conv is not None else rf"$C_{{{reg.nsteps}}}$"
+    ylabels = [r"$C_0$"] + [rf"$C_{{{n}}}$" for n, _ in steps] + [inf_name]
+    ax_a.set_yticks(range(top + 1), ylabels)
+    ax_a.set_ylim(-0.7, top + 0.7)
+    ax_a.set_xlim(x_lo, x_hi)
+    ax_a.set_xlabel(AXIS_LABELS["theta0"])
+    ax_a.set_title(r"(a)  n-step controllable regions $C_n$", loc="left")
+    # share of C_inf per row, as right-hand tick labels
+    ax_r = ax_a.twinx()
+    ax_r.set_ylim(ax_a.get_ylim())
+    share = lambda c: "" if inf_len <= 0 else f"{100.0 * _total_length(c) / inf_len:.0f}%"
+    ax_r.set_yticks(range(top + 1), [""] + [share(c) for _, c in rows] + ["100%"])
+    ax_r.tick_params(axis="y", length=0, labelsize=9, labelcolor="0.3")
+    ax_r.set_ylabel(rf"share of {inf_name}", color="0.3", fontsize=9)
+    ax_a.grid(axis="x", color="0.9", lw=0.6, zorder=0)
+    ax_a.set_axisbelow(True)
+
+    # (b), (c) extended regions
+    for ax, name, letter in ((ax_b, names[0], "b"), (ax_c, names[1], "c")):
+        mname = _MATH_NAMES.get(name, name)
+        ymax = _control_extent(reg, name)
+        if free is not None and name in free.extended:
+            _draw_extended(ax, free, name, free_steps, greys, zorder=1.2, alpha=0.6,
+                           smooth=smooth, boundary_color=_FREE_BOUNDARY_COLOR,
+                           boundary_lw=0.9, boundary_ls="--")
+            ymax = max(ymax, _control_extent(free, name))
+        _draw_extended(ax, reg, name, steps, colors, zorder=2.0, smooth=smooth)
+        _draw_target(ax, reg)
+        ax.set_xlim(x_lo, x_hi)
+        ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
+        ax.set_xlabel(AXIS_LABELS["theta0"])
+        ax.set_ylabel(AXIS_LABELS.get(name, name))
+        ax.set_title(rf"({letter})  extended regions $\bar{{C}}_n^{{{mname}}}$", loc="left")
+        ax.grid(color="0.92", lw=0.6, zorder=0)
+        ax.set_axisbelow(True)
+
+    # legend: one patch per shown step, the boundary, the target (and the unconstrained model)
+    handles = [Patch(facecolor=c, edgecolor=c, label=lab) for (_, lab), c in zip(steps, colors)]
+    handles.append(Line2D([], [], color=_BOUNDARY_COLOR, lw=1.3, label=_boundary_label(reg)))
+    if free is not None:
+        handles.append(Patch(facecolor=greys[-1], edgecolor=_FREE_BOUNDARY_COLOR, ls="--",
+                             alpha=0.8, label="unconstrained model"))
+    handles.append(Line2D([], [], color=_TARGET_COLOR, marker="D", ls=":", ms=5, lw=0.8,
+                          label=r"target $C_0$"))
+    ax_a.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.07, 1.02),
+                frameon=False, fontsize=10, handlelength=1.8)
+
+    if title is None:
+        head = f"{reg.model.upper()} model" if reg.model else "n-step controllable regions"
+        title = f"{head}: {_target_text(reg)}; {_limits_text(reg)}\n{_convergence_text(reg)}"
+        if free is not None:
+            title += f"  (grey: unconstrained, {_limits_text(free)})"
+    fig.suptitle(title, fontsize=12)
+    return fig
+
+
+def figure2(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True) -> Figure:
+    """Three panels like the paper's Fig. 2 for one :class:`~stepreach.Regions` result:
+    (a) C_n as nested bars along the mid-stance rate, the target C_0 and C_inf (or the last
+    computed C_n); (b), (c) the extended regions C-bar_n^{x_st} and C-bar_n^p as nested
+    shades (darkest for n = 1), with the boundary of the last computed region as a line.
+    ``max_shades`` caps the shades shown (later steps are grouped into the last); ``smooth``
+    joins neighbouring grid columns linearly instead of drawing one bar per grid column.
+    Returns a :class:`matplotlib.figure.Figure` (write it with :func:`save`)."""
+    return _build(reg, None, title, max_shades, smooth)
+
+
+def figure3(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
+            smooth: bool = True) -> Figure:
+    """The panels of :func:`figure2` for ``reg_limited`` (a model with actuation limits),
+    with the regions of the unconstrained model ``reg_free`` drawn dimly (grey) behind, as in
+    the paper's Fig. 3."""
+    return _build(reg_limited, reg_free, title, max_shades, smooth)
+
+
+def save(fig: Figure, path) -> None:
+    """Write ``fig`` as a PNG (dpi 150) to ``path`` atomically: render to a temporary file
+    in the same folder, then rename it over ``path``."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".png")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=150)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
