@@ -66,6 +66,14 @@ stationary points) and returns the best *evaluated* value, so the result is
 an attained value (never above the true maximum) and equals it up to rounding
 when the grid resolves the local maxima.
 
+Exact special cases (used in the tests): the push-off piece obeys
+(rm c2 + p_max s2)^2 <= (rm^2 + p_max^2)(c2^2 + s2^2) (Cauchy-Schwarz), so
+theta1^2 <= theta0^2 + p_max^2, with equality at tan 2a = p_max / rm, which is
+also where the heel-strike impulse vanishes; when that alpha is admissible the
+lower end of pre([a, b]) is sqrt(a^2 - p_max^2).  The upper end of pre is
+often where alpha_b reaches a_hi (slowest landing: longest step, p = 0) or
+where a_lo reaches a_hi (no step left at all, independent of the target).
+
 Numerical caveats: features (intervals of theta0, or of alpha) narrower than
 the scan grids (~1e-3 in theta0, ~1e-2 in alpha) can be missed; the state
 interval is open, and an interval whose first (last) scan point, 1e-9 from the

@@ -132,12 +132,19 @@ def _convergence_text(reg) -> str:
     return ", ".join(bits)
 
 
-def _colors(m: int, cmap="Blues_r", lo=0.08, hi=0.72):
+def _colors(m: int, cmap="Blues_r", lo=0.0, hi=0.75):
     """m colours from a sequential map: index 0 (n = 1) darkest."""
     cm = colormaps[cmap]
     if m == 1:
-        return [cm(lo + 0.15)]
+        return [cm(lo + 0.2 * (hi - lo))]
     return [cm(lo + (hi - lo) * j / (m - 1)) for j in range(m)]
+
+
+def _greys(m: int, lo=0.80, hi=0.93):
+    """m opaque light greys (the dim background of figure3), index 0 darkest."""
+    if m == 1:
+        return [(lo,) * 3 + (1.0,)]
+    return [(lo + (hi - lo) * j / (m - 1),) * 3 + (1.0,) for j in range(m)]
 
 
 # ---------------------------------------------------------------- region geometry
@@ -154,7 +161,9 @@ def _strip_runs(grid, ext_step, Cn, smooth=True):
     x0 and x1 (equal k; piece j is the trapezoid between A0[j] and A1[j]). Consecutive grid
     points with the same number of intervals are joined linearly (``smooth``), otherwise each
     grid point's intervals are held constant over half a grid cell on either side. At the ends
-    of a C_n interval the region is extended by at most half a cell, clipped to C_n.
+    of a C_n interval the end sections are held constant towards the C_n end point, over at
+    most half a grid cell (a whole cell when the grid point beyond lies in C_n but has no
+    section), so the shades never claim much more than one bar per grid column would.
     """
     grid = np.asarray(grid, dtype=float)
     N = grid.size
@@ -180,11 +189,17 @@ def _strip_runs(grid, ext_step, Cn, smooth=True):
     runs = []
     for a, b in np.asarray(Cn, dtype=float).reshape(-1, 2):
         idx = np.nonzero((grid >= a - eps) & (grid <= b + eps))[0]
-        if idx.size == 0:
+        full = [int(i) for i in idx if len(iv(int(i)))]
+        if not full:
             continue
+        # grid points at the ends of a C_n interval with no section (e.g. theta0 = 0, where the
+        # robot stands still) are left out; the neighbouring section then extends over up to a
+        # whole grid cell towards the C_n end point instead of half a cell
+        i0, i1 = full[0], full[-1]
+        reach0 = 2.0 if i0 > idx[0] else 1.0
+        reach1 = 2.0 if i1 < idx[-1] else 1.0
         run = []
-        i0, i1 = int(idx[0]), int(idx[-1])
-        x0 = max(a, grid[i0] - half(i0, -1))
+        x0 = max(a, grid[i0] - reach0 * half(i0, -1))
         if x0 < grid[i0]:
             run.append((x0, grid[i0], iv(i0), iv(i0)))
         for i in range(i0, i1):
@@ -195,7 +210,7 @@ def _strip_runs(grid, ext_step, Cn, smooth=True):
                 m = 0.5 * (grid[i] + grid[i + 1])
                 run.append((grid[i], m, A, A))
                 run.append((m, grid[i + 1], B, B))
-        x1 = min(b, grid[i1] + half(i1, +1))
+        x1 = min(b, grid[i1] + reach1 * half(i1, +1))
         if x1 > grid[i1]:
             run.append((grid[i1], x1, iv(i1), iv(i1)))
         if not run:  # a C_n interval holding a single grid point and no width around it
@@ -205,11 +220,24 @@ def _strip_runs(grid, ext_step, Cn, smooth=True):
 
 
 def _polygons(runs):
+    """Fill polygons: the pieces of strips that join continuously (same number of pieces,
+    same sections at the common edge) are merged into one polygon per piece, so there are
+    no antialiasing seams inside a shade."""
     polys = []
     for run in runs:
-        for x0, x1, A0, A1 in run:
-            for (l0, h0), (l1, h1) in zip(A0, A1):
-                polys.append([(x0, l0), (x1, l1), (x1, h1), (x0, h0)])
+        chain = []
+        for strip in run + [None]:
+            if chain and (strip is None or len(strip[2]) != len(chain[-1][3])
+                          or not np.array_equal(strip[2], chain[-1][3])
+                          or strip[0] != chain[-1][1]):
+                for j in range(len(chain[0][2])):
+                    lower = [(x0, A0[j, 0]) for x0, _, A0, _ in chain]
+                    upper = [(x0, A0[j, 1]) for x0, _, A0, _ in chain]
+                    x1, A1 = chain[-1][1], chain[-1][3]
+                    polys.append(lower + [(x1, A1[j, 0]), (x1, A1[j, 1])] + upper[::-1])
+                chain = []
+            if strip is not None and len(strip[2]):
+                chain.append(strip)
     return polys
 
 
@@ -258,7 +286,7 @@ def _control_extent(reg, name):
 
 
 # ---------------------------------------------------------------- panels
-def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, alpha=1.0, smooth=True,
+def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, smooth=True,
                    boundary_color=_BOUNDARY_COLOR, boundary_lw=1.3, boundary_ls="-"):
     ext = reg.extended[name]
     for (n, _), col in reversed(list(zip(steps, colors))):
@@ -266,7 +294,7 @@ def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, alpha=1.0, smoot
         polys = _polygons(runs)
         if polys:
             ax.add_collection(PolyCollection(polys, facecolors=[col], edgecolors=[col],
-                                             linewidths=0.4, alpha=alpha, zorder=zorder))
+                                             linewidths=0.4, zorder=zorder))
     last = reg.nsteps
     runs = _strip_runs(reg.grid, ext[last - 1], reg.C[last], smooth=smooth)
     segs = _outline(runs)
@@ -276,23 +304,23 @@ def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, alpha=1.0, smoot
                                          capstyle="round", joinstyle="round"))
 
 
-def _draw_bars(ax, reg, rows, colors, *, height=0.6, zorder=2.0, alpha=1.0, edge=None):
+def _draw_bars(ax, rows, colors, *, height=0.56, zorder=2.0, edge=None, lw=0.0):
     for (y, Cn), col in zip(rows, colors):
         iv = np.asarray(Cn, dtype=float).reshape(-1, 2)
         if iv.size == 0:
             continue
         ax.broken_barh([(lo, hi - lo) for lo, hi in iv], (y - height / 2, height),
                        facecolors=col, edgecolors=edge if edge is not None else col,
-                       linewidth=0.8 if edge is not None else 0.0, alpha=alpha, zorder=zorder)
+                       linewidth=lw, zorder=zorder)
 
 
 def _draw_target(ax, reg, y=None):
     for lo, hi in np.asarray(reg.target, dtype=float).reshape(-1, 2):
         if y is None:  # a faint vertical guide in the extended-region panels
             if hi - lo > 0:
-                ax.axvspan(lo, hi, color=_TARGET_COLOR, alpha=0.08, lw=0, zorder=1.0)
+                ax.axvspan(lo, hi, color=_TARGET_COLOR, alpha=0.12, lw=0, zorder=3.0)
             else:
-                ax.axvline(lo, color=_TARGET_COLOR, lw=0.8, ls=":", alpha=0.8, zorder=1.0)
+                ax.axvline(lo, color=_TARGET_COLOR, lw=0.9, ls=":", alpha=0.9, zorder=3.0)
         elif hi - lo > 0:
             ax.broken_barh([(lo, hi - lo)], (y - 0.3, 0.6), facecolors=_TARGET_COLOR, zorder=3)
         else:
@@ -315,38 +343,38 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     if free is not None:
         x_lo, x_hi = min(x_lo, float(free.grid[0])), max(x_hi, float(free.grid[-1]))
         free_steps = shown_steps(free, max_shades)
-        greys = _colors(len(free_steps), cmap="Greys_r", lo=0.55, hi=0.88)
+        greys = _greys(len(free_steps))
 
-    # (a) C_n as nested bars, one row per shown step, C_0 below, C_inf (or last) on top
+    # (a) C_n as nested bars, one row per shown step above the target C_0; every row also
+    # shows the extent of the last computed C_n (C_inf when converged) as an outline
+    last_C = reg.C[reg.nsteps]
     rows = [(j + 1, reg.C[n]) for j, (n, _) in enumerate(steps)]
-    top = len(steps) + 1
+    top = len(steps)
     if free is not None:
         frow = [(j + 1, free.C[min(n, free.nsteps)]) for j, (n, _) in enumerate(steps)]
-        frow.append((top, free.C_inf))
-        _draw_bars(ax_a, free, frow, ["0.82"] * len(frow), height=0.84, zorder=1.5)
-    _draw_bars(ax_a, reg, rows, colors, zorder=2.0)
-    _draw_bars(ax_a, reg, [(top, reg.C[reg.nsteps])], ["white"], edge=_BOUNDARY_COLOR,
-               zorder=2.0)
+        _draw_bars(ax_a, frow, [_greys(1)[0]] * len(frow), height=0.8, zorder=1.5)
+    _draw_bars(ax_a, rows, colors, zorder=2.0)
+    _draw_bars(ax_a, [(y, last_C) for y, _ in rows], ["none"] * len(rows),
+               edge=_BOUNDARY_COLOR, lw=0.9, zorder=2.5)
     _draw_target(ax_a, reg, y=0)
-    inf_len = _total_length(reg.C[reg.nsteps])
-    for lo, hi in np.asarray(reg.C[reg.nsteps]).reshape(-1, 2):
+    for lo, hi in np.asarray(last_C).reshape(-1, 2):
         for x in (lo, hi):
-            ax_a.axvline(x, color=_BOUNDARY_COLOR, lw=0.8, ls="--", alpha=0.6, zorder=1.8)
+            ax_a.axvline(x, color=_BOUNDARY_COLOR, lw=0.8, ls="--", alpha=0.5, zorder=1.8)
+    inf_len = _total_length(last_C)
     conv = _overall_convergence(reg)
     inf_name = r"$C_\infty$" if conv is not None else rf"$C_{{{reg.nsteps}}}$"
-    ylabels = [r"$C_0$"] + [rf"$C_{{{n}}}$" for n, _ in steps] + [inf_name]
-    ax_a.set_yticks(range(top + 1), ylabels)
-    ax_a.set_ylim(-0.7, top + 0.7)
+    ax_a.set_yticks(range(top + 1), [r"$C_0$"] + [lab for _, lab in steps])
+    ax_a.set_ylim(-0.6, top + 0.6)
     ax_a.set_xlim(x_lo, x_hi)
     ax_a.set_xlabel(AXIS_LABELS["theta0"])
     ax_a.set_title(r"(a)  n-step controllable regions $C_n$", loc="left")
-    # share of C_inf per row, as right-hand tick labels
+    # share of C_inf (or of the last computed C_n) per row, as right-hand tick labels
     ax_r = ax_a.twinx()
     ax_r.set_ylim(ax_a.get_ylim())
     share = lambda c: "" if inf_len <= 0 else f"{100.0 * _total_length(c) / inf_len:.0f}%"
-    ax_r.set_yticks(range(top + 1), [""] + [share(c) for _, c in rows] + ["100%"])
+    ax_r.set_yticks(range(top + 1), [""] + [share(c) for _, c in rows])
     ax_r.tick_params(axis="y", length=0, labelsize=9, labelcolor="0.3")
-    ax_r.set_ylabel(rf"share of {inf_name}", color="0.3", fontsize=9)
+    ax_r.set_ylabel(f"length / length of {inf_name}", color="0.3", fontsize=9)
     ax_a.grid(axis="x", color="0.9", lw=0.6, zorder=0)
     ax_a.set_axisbelow(True)
 
@@ -355,9 +383,9 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
         mname = _MATH_NAMES.get(name, name)
         ymax = _control_extent(reg, name)
         if free is not None and name in free.extended:
-            _draw_extended(ax, free, name, free_steps, greys, zorder=1.2, alpha=0.6,
-                           smooth=smooth, boundary_color=_FREE_BOUNDARY_COLOR,
-                           boundary_lw=0.9, boundary_ls="--")
+            _draw_extended(ax, free, name, free_steps, greys, zorder=1.2, smooth=smooth,
+                           boundary_color=_FREE_BOUNDARY_COLOR, boundary_lw=0.8,
+                           boundary_ls=(0, (4, 2)))
             ymax = max(ymax, _control_extent(free, name))
         _draw_extended(ax, reg, name, steps, colors, zorder=2.0, smooth=smooth)
         _draw_target(ax, reg)
@@ -373,8 +401,8 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     handles = [Patch(facecolor=c, edgecolor=c, label=lab) for (_, lab), c in zip(steps, colors)]
     handles.append(Line2D([], [], color=_BOUNDARY_COLOR, lw=1.3, label=_boundary_label(reg)))
     if free is not None:
-        handles.append(Patch(facecolor=greys[-1], edgecolor=_FREE_BOUNDARY_COLOR, ls="--",
-                             alpha=0.8, label="unconstrained model"))
+        handles.append(Patch(facecolor=greys[0], edgecolor=_FREE_BOUNDARY_COLOR, ls="--",
+                             lw=0.8, label="unconstrained model"))
     handles.append(Line2D([], [], color=_TARGET_COLOR, marker="D", ls=":", ms=5, lw=0.8,
                           label=r"target $C_0$"))
     ax_a.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.07, 1.02),
@@ -419,6 +447,7 @@ def save(fig: Figure, path) -> None:
             fig.savefig(f, format="png", dpi=150)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:
         try:

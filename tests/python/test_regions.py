@@ -1,0 +1,166 @@
+"""The numeric region engine: the paper's statements, invariants (nesting, kernel, minimum
+steps), independence of the grid and of threads, and a closed loop through the step map."""
+import math
+
+import numpy as np
+import pytest
+
+import stepreach
+from stepreach import InvalidArgument
+
+TOL = 1e-9
+
+
+def measure(iv):
+    iv = np.asarray(iv).reshape(-1, 2)
+    return float(np.sum(iv[:, 1] - iv[:, 0]))
+
+
+def contained(a, b, tol=TOL):
+    """Every interval of a lies inside some interval of b (to tol)."""
+    return all(any(lo >= c - tol and hi <= d + tol for c, d in b) for lo, hi in a)
+
+
+@pytest.fixture(scope="module")
+def limited():
+    return stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=40, max_steps=6,
+                             threads=2)
+
+
+@pytest.fixture(scope="module")
+def free():
+    return stepreach.regions(stepreach.IP(), 0.3, grid=40, max_steps=8, threads=2, kernel=False)
+
+
+def test_paper_statements_with_limits(limited):
+    r = limited
+    assert r.converged_at == {"C": 2, "x_st": 3, "p": 3}  # C_2 = C_inf, C-bar_3 = C-bar_inf
+    np.testing.assert_allclose(r.C[2], r.C_inf, atol=TOL)
+    assert r.C_inf.shape == (1, 2) and r.C_inf[0, 0] < 1e-6
+    assert 0.835 < r.C_inf[0, 1] < 0.85  # "only theta0 above about 0.84 cannot reach the target"
+    assert 0.81 < r.C[1][0, 1] < 0.83  # largest 1-step controllable state about 0.82
+
+
+def test_paper_statements_without_limits(free):
+    r = free
+    assert 0.81 < r.C[1][0, 1] < 0.83
+    ratio = measure(r.C[2]) / measure(r.C[-1])
+    # C_8 is within 1e-4 of C_inf = (0, 1): the upper boundary closes on 1 geometrically
+    assert 1 - r.C[-1][0, 1] < 1e-4
+    assert 0.94 < ratio < 0.96, ratio  # "C_2 is about 95 % of C_inf"
+
+
+@pytest.mark.parametrize("which", ["limited", "free"])
+def test_nesting(which, request):
+    r = request.getfixturevalue(which)
+    for n in range(1, r.nsteps + 1):
+        assert contained(r.C[n - 1], r.C[n]), n
+    for name in r.control_names:
+        ext = r.extended[name]
+        for n in range(1, len(ext)):
+            for i in range(r.grid.size):
+                assert contained(ext[n - 1][i], ext[n][i]), (name, n, i)
+
+
+def test_kernel_contains_C_inf_and_min_steps(limited):
+    r = limited
+    assert r.kernel_iterations is not None
+    assert contained(r.C_inf, r.kernel)
+    for i, s in enumerate(r.grid):
+        inside = [n for n in range(r.nsteps + 1) if any(a <= s <= b for a, b in r.C[n])]
+        assert r.min_steps[i] == (inside[0] if inside else -1)
+    assert set(np.unique(r.min_steps)) <= {-1, 1, 2}
+
+
+def test_C_inf_does_not_depend_on_the_target(limited):
+    ip = stepreach.IP(p_max=0.25, t_min=0.5)
+    # with these limits no step lands above theta1 = 0.672 (checked by sampling the closed
+    # form), so targets up to 0.6: the paper states the independence for targets that can be
+    # reached at all
+    for target in (0.15, 0.45, 0.6):
+        r = stepreach.regions(ip, target, grid=30, max_steps=8, threads=2, kernel=False)
+        assert r.converged_at["C"] is not None
+        np.testing.assert_allclose(r.C_inf, limited.C_inf, atol=1e-8)
+
+
+def test_doubling_the_grid_moves_no_boundary():
+    ip = stepreach.IP(p_max=0.25, t_min=0.5)
+    a = stepreach.regions(ip, 0.3, grid=25, max_steps=3, threads=2, kernel=False)
+    b = stepreach.regions(ip, 0.3, grid=49, max_steps=3, threads=2, kernel=False)
+    assert a.nsteps == b.nsteps
+    for n in range(a.nsteps + 1):
+        assert a.C[n].shape == b.C[n].shape
+        assert np.abs(a.C[n] - b.C[n]).max() <= TOL, n
+    # extended regions at the shared grid states
+    for name in a.control_names:
+        for n in range(a.nsteps):
+            for i in range(a.grid.size):
+                ea, eb = a.extended[name][n][i], b.extended[name][n][2 * i]
+                assert ea.shape == eb.shape and (ea.size == 0 or np.abs(ea - eb).max() <= TOL)
+
+
+def test_threads_give_bitwise_identical_regions():
+    ip = stepreach.IP(p_max=0.3, t_min=0.3)
+    r1 = stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=1)
+    r2 = stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=2)
+    assert all(np.array_equal(a, b) for a, b in zip(r1.C, r2.C))
+    assert np.array_equal(r1.kernel, r2.kernel) and np.array_equal(r1.min_steps, r2.min_steps)
+    for name in r1.control_names:
+        for s1, s2 in zip(r1.extended[name], r2.extended[name]):
+            assert all(np.array_equal(a, b) for a, b in zip(s1, s2))
+
+
+def test_closed_loop_reaches_the_target(limited):
+    """From 1000 random states in C_2, controls taken from the extended regions (middle of
+    the step-length set, then the middle of the push-off set for that step length) make the
+    numeric step map reach the target in two steps."""
+    ip = stepreach.IP(p_max=0.25, t_min=0.5)
+    lo, hi = limited.C[2][0]
+    rng = np.random.default_rng(7)
+    s = rng.uniform(lo + 1e-6, hi - 1e-6, 1000)
+    for n in (2, 1):
+        target = limited.C[n - 1]
+        xs = stepreach.controls(ip, s, target, scan=8, threads=2)["x_st"]
+        assert all(iv.size for iv in xs), "a state in C_n without feasible step lengths"
+        x = np.array([iv[np.argmax(iv[:, 1] - iv[:, 0])].mean() for iv in xs])
+        ps = stepreach.controls(ip, s, target, fixed={"x_st": x}, scan=8, threads=2)["p"]
+        assert all(iv.size for iv in ps), "no push-off for the chosen step length"
+        p = np.array([iv[np.argmax(iv[:, 1] - iv[:, 0])].mean() for iv in ps])
+        step = ip.step(s, x, p, threads=2)
+        assert step.viable.all()
+        s = step.theta1
+        inside = np.zeros(s.size, bool)
+        for a, b in target:
+            inside |= (s >= a - 1e-8) & (s <= b + 1e-8)
+        assert inside.all(), n
+    assert np.abs(s - 0.3).max() < 1e-8
+
+
+def test_save_and_load_round_trip(limited, tmp_path):
+    for name in ("r.json", "r.npz"):
+        limited.save(tmp_path / name)
+        back = stepreach.Regions.load(tmp_path / name)
+        assert all(np.array_equal(a, b) for a, b in zip(back.C, limited.C))
+        assert back.converged_at == limited.converged_at and back.limits == limited.limits
+        assert np.array_equal(back.extended["p"][1][10], limited.extended["p"][1][10])
+        assert np.array_equal(back.min_steps, limited.min_steps)
+    assert not list(tmp_path.glob(".tmp-*"))
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(grid=1), "grid"), (dict(grid=10**9), "grid"), (dict(max_steps=0), "max_steps"),
+    (dict(max_steps=10**7), "max_steps"), (dict(tol=0.0), "tol"), (dict(tol=math.nan), "tol"),
+    (dict(threads=0), "threads"), (dict(scan=(2, 16)), "scan"),
+    (dict(grid=10**6, scan=(100, 100)), "memory"), (dict(state=(1.0, 0.0)), "state_hi"),
+])
+def test_bad_region_arguments(kwargs, word):
+    with pytest.raises(InvalidArgument, match=word):
+        stepreach.regions(stepreach.IP(), 0.3, **kwargs)
+
+
+@pytest.mark.parametrize("target, word", [
+    (math.nan, "target"), ((0.5, 0.2), "target"), (1.5, "target"), ([], "target"),
+])
+def test_bad_targets(target, word):
+    with pytest.raises(InvalidArgument, match=word):
+        stepreach.regions(stepreach.IP(), target, grid=5)
