@@ -110,27 +110,48 @@ def test_threads_give_bitwise_identical_regions():
             assert all(np.array_equal(a, b) for a, b in zip(s1, s2))
 
 
+def _pick(intervals):
+    """The middle of the widest interval."""
+    return np.array([iv[np.argmax(iv[:, 1] - iv[:, 0])].mean() for iv in intervals])
+
+
 def test_closed_loop_reaches_the_target(limited):
-    """From 1000 random states in C_2, controls taken from the extended regions (middle of
-    the step-length set, then the middle of the push-off set for that step length) make the
-    numeric step map reach the target in two steps."""
+    """From 1000 random states in C_2, controls taken from the extended regions make the
+    numeric step map reach the target in two steps. The policy: aim at the inner 80 % of
+    C_{n-1} when possible (the whole of it otherwise), take the middle of the step-length set,
+    then the middle of the push-off set for that step length."""
     ip = stepreach.IP(p_max=0.25, t_min=0.5)
     lo, hi = limited.C[2][0]
     rng = np.random.default_rng(7)
     s = rng.uniform(lo + 1e-6, hi - 1e-6, 1000)
     for n in (2, 1):
-        target = limited.C[n - 1]
-        xs = stepreach.controls(ip, s, target, scan=8, threads=2)["x_st"]
-        assert all(iv.size for iv in xs), "a state in C_n without feasible step lengths"
-        x = np.array([iv[np.argmax(iv[:, 1] - iv[:, 0])].mean() for iv in xs])
-        ps = stepreach.controls(ip, s, target, fixed={"x_st": x}, scan=8, threads=2)["p"]
-        assert all(iv.size for iv in ps), "no push-off for the chosen step length"
-        p = np.array([iv[np.argmax(iv[:, 1] - iv[:, 0])].mean() for iv in ps])
+        full = limited.C[n - 1]
+        w = full[:, 1] - full[:, 0]
+        inner = np.stack([full[:, 0] + 0.1 * w, full[:, 1] - 0.1 * w], 1)
+        x = np.full(s.size, np.nan)
+        p = np.full(s.size, np.nan)
+        for target in (inner, full):
+            todo = np.flatnonzero(np.isnan(p))
+            if todo.size == 0:
+                break
+            xs = stepreach.controls(ip, s[todo], target, scan=12, threads=2)["x_st"]
+            ok = np.array([iv.size > 0 for iv in xs])
+            todo, xs = todo[ok], [iv for iv in xs if iv.size]
+            if todo.size == 0:
+                continue
+            xt = _pick(xs)
+            ps = stepreach.controls(ip, s[todo], target, fixed={"x_st": xt}, scan=12,
+                                    threads=2)["p"]
+            ok = np.array([iv.size > 0 for iv in ps])
+            x[todo[ok]] = xt[ok]
+            p[todo[ok]] = _pick([iv for iv in ps if iv.size])
+        bad = s[np.isnan(p)]
+        assert bad.size == 0, f"states in C_{n} without feasible controls: {bad[:5]}"
         step = ip.step(s, x, p, threads=2)
         assert step.viable.all()
         s = step.theta1
         inside = np.zeros(s.size, bool)
-        for a, b in target:
+        for a, b in full:
             inside |= (s >= a - 1e-8) & (s <= b + 1e-8)
         assert inside.all(), n
     assert np.abs(s - 0.3).max() < 1e-8
