@@ -95,7 +95,7 @@ void sr_region_opts_default(sr_region_opts *o) {
   o->max_steps = 20;
   o->tol = 1e-9;
   o->threads = 1;
-  o->scan[0] = o->scan[1] = 16;
+  o->scan[0] = o->scan[1] = 32;
   o->kernel = 1;
   o->kernel_max_steps = 50;
 }
@@ -145,6 +145,7 @@ typedef struct {
   unsigned char *viable; /* [i*M0*M1 + c*M1 + r] */
   double *q1;
   double tol, ctol;
+  sr_model scan_m;      /* the model with looser tolerances, for the bracketing scan only */
   int fixed_c;          /* -1, or the control held at fixed[i] (line solves) */
   const double *fixed;
 } engine_t;
@@ -152,6 +153,7 @@ typedef struct {
 typedef struct {
   engine_t *E;
   sr_work *w;
+  int scan; /* uses the scan model */
   long evals, endpoints, unconfirmed;
   int status;
   char msg[SR_MSG];
@@ -169,7 +171,7 @@ static int eval_step(worker_t *wk, double s, double x, double p, double *q1, dou
                      int32_t *fail) {
   double u[2] = {x, p};
   wk->evals++;
-  int st = sr_step(wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
+  int st = sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
   return st ? fail_w(wk, st) : 0;
 }
 
@@ -224,6 +226,10 @@ static int prob_eval(prob_t *P, const double *v, int grad) {
       memcpy(vv, v, sizeof(double) * P->nvar);
       double h = 1e-6 * fmax(1.0, fabs(v[j]));
       if (vv[j] + h > P->ub[j]) h = -h;
+      if (vv[j] + h < P->lb[j] || P->lb[j] == P->ub[j]) { /* a fixed variable */
+        for (int k = 0; k < m; ++k) P->g[k * 3 + j] = 0.0;
+        continue;
+      }
       vv[j] += h;
       if (prob_values(P, vv, cc)) return -1;
       for (int k = 0; k < m; ++k) P->g[k * 3 + j] = (cc[k] - P->c[k]) / h;
@@ -296,7 +302,7 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
   double f;
   nlopt_result res = nlopt_optimize(opt, v, &f);
   nlopt_destroy(opt);
-  return res == NLOPT_INVALID_ARGS || res == NLOPT_OUT_OF_MEMORY ? -1 : 0;
+  return res < 0 ? -1 : 0; /* failure, roundoff-limited, ...: the caller tries another way */
 }
 
 /* Extreme (maximize != 0: largest) of variable jobj over the feasible set within P's bounds.
@@ -347,7 +353,7 @@ static int scan_point(worker_t *wk, size_t i) {
   double lo[SR_MAX_U], hi[SR_MAX_U];
   double s = E->s[i];
   double *box = &E->box[i * 4];
-  int st = sr_control_bounds(m, wk->w, &s, lo, hi);
+  int st = sr_control_bounds(&E->scan_m, wk->w, &s, lo, hi);
   if (st) return fail_w(wk, st);
   for (int c = 0; c < 2; ++c) {
     double l = lo[c], h = fmin(hi[c], m->def->scan_cap[c]);
@@ -387,51 +393,111 @@ typedef struct {
   int nprev[2];
 } point_out_t;
 
-/* Does the scan line (fixed index 'fix' of control 'along'^1, running along control 'along')
- * meet the target at step k? On success *j is the target interval, *start the best start. */
-static int line_hit(engine_t *E, size_t i, const ivset *T, int along, int fix, int *jt,
-                    double *start) {
+#define NSTART 4 /* local searches per endpoint: one per run of hits along the extreme line */
+#define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
+
+/* Starts from samples along a line (n samples with viability, q1 and controls u[2k..2k+1]):
+ * the hits are feasible samples and sample-to-sample segments with a viable end whose q1
+ * range meets the target (q1 is continuous across a viability boundary, so a landing next to
+ * it is caught too). One start per run of hits, up to NSTART; returns their number. */
+static int runs_starts(int n, const unsigned char *viable, const double *q1, const double *u,
+                       const ivset *T, int half, int *js, double *start) {
+  int ns = 0, in_run = 0;
+  for (int pos = 0; pos < 2 * n - 1; ++pos) {
+    int t = pos / 2, j = -1;
+    double x, p, q = q1[t];
+    if (pos % 2 == 0) {
+      if (viable[t]) j = ivs_meets(T, q, q);
+      x = u[2 * t];
+      p = u[2 * t + 1];
+    } else {
+      double q2 = q1[t + 1], w = 0.5;
+      if (half ? (viable[t] || viable[t + 1]) : (viable[t] && viable[t + 1]))
+        j = ivs_meets(T, fmin(q, q2), fmax(q, q2));
+      if (j >= 0 && q2 != q) {
+        double tg = q < T->v[j].lo ? T->v[j].lo : (q > T->v[j].hi ? T->v[j].hi : q);
+        w = fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0);
+      }
+      x = u[2 * t] + w * (u[2 * t + 2] - u[2 * t]);
+      p = u[2 * t + 1] + w * (u[2 * t + 3] - u[2 * t + 1]);
+    }
+    if (j < 0) { in_run = 0; continue; }
+    if (!in_run) {
+      if (ns == NSTART) break;
+      js[ns] = j;
+      start[2 * ns] = x;
+      start[2 * ns + 1] = p;
+      ++ns;
+      in_run = 1;
+    } else if (pos % 2 == 0) { /* prefer a feasible sample of the run to a segment point */
+      start[2 * (ns - 1)] = x;
+      start[2 * (ns - 1) + 1] = p;
+      js[ns - 1] = j;
+    }
+  }
+  return ns;
+}
+
+#define LINE_MAX 1000
+/* Starts on the cached scan line at index 'fix' of the other control, along control 'along'. */
+static int line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int *js,
+                       double *start) {
   const double *box = &E->box[i * 4];
   size_t base = i * (size_t)E->M0 * E->M1;
-  int M = along == 1 ? E->M1 : E->M0; /* samples along the line */
-  double best = INFINITY;
-  int hit = 0;
+  int M = along == 1 ? E->M1 : E->M0;
+  unsigned char via[LINE_MAX];
+  double q1[LINE_MAX], u[2 * LINE_MAX];
   for (int t = 0; t < M; ++t) {
     int c = along == 1 ? fix : t, r = along == 1 ? t : fix;
     size_t k = base + (size_t)c * E->M1 + r;
-    if (!E->viable[k]) continue;
-    double q = E->q1[k];
-    int j = ivs_meets(T, q, q);
-    if (j >= 0) { /* a feasible sample */
-      *jt = j;
-      start[0] = col_value(box, c, E->M0, 0);
-      start[1] = col_value(box, r, E->M1, 1);
-      return 1;
-    }
-    if (t + 1 < M) { /* a viable segment whose q1 range meets the target */
-      int c2 = along == 1 ? c : c + 1, r2 = along == 1 ? r + 1 : r;
-      size_t k2 = base + (size_t)c2 * E->M1 + r2;
-      if (!E->viable[k2]) continue;
-      double q2 = E->q1[k2];
-      int j2 = ivs_meets(T, fmin(q, q2), fmax(q, q2));
-      if (j2 < 0) continue;
-      double target = (q < T->v[j2].lo) == (q < q2) ? (q < q2 ? T->v[j2].lo : T->v[j2].hi)
-                                                    : T->v[j2].lo;
-      double w = (q2 != q) ? (target - q) / (q2 - q) : 0.5;
-      w = fmin(fmax(w, 0.0), 1.0);
-      double x0 = col_value(box, c, E->M0, 0), x1 = col_value(box, c2, E->M0, 0);
-      double p0 = col_value(box, r, E->M1, 1), p1 = col_value(box, r2, E->M1, 1);
-      double d = fabs(w - 0.5);
-      if (!hit || d < best) {
-        best = d;
-        *jt = j2;
-        start[0] = x0 + w * (x1 - x0);
-        start[1] = p0 + w * (p1 - p0);
-        hit = 1;
-      }
+    via[t] = E->viable[k];
+    q1[t] = E->q1[k];
+    u[2 * t] = col_value(box, c, E->M0, 0);
+    u[2 * t + 1] = col_value(box, r, E->M1, 1);
+  }
+  return runs_starts(M, via, q1, u, T, 0, js, start);
+}
+
+/* Starts on a new line where control c = v (the other control over its box), evaluated now. */
+static int fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
+                             double *start) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = c == 0 ? E->M1 : E->M0;
+  unsigned char via[LINE_MAX];
+  double q1[LINE_MAX], u[2 * LINE_MAX], mg[SR_MAX_CON];
+  int32_t f;
+  for (int t = 0; t < M; ++t) {
+    u[2 * t + c] = v;
+    u[2 * t + (c ^ 1)] = col_value(box, t, M, c ^ 1);
+    if (eval_step(wk, E->s[i], u[2 * t], u[2 * t + 1], &q1[t], mg, &f)) return -1;
+    via[t] = f == SR_FAIL_NONE;
+  }
+  return runs_starts(M, via, q1, u, T, 1, js, start);
+}
+
+/* The most extreme confirmed endpoint over several starts (each with its target interval).
+ * Returns 1 with best/jbest if any start gave a confirmed point, 0 if none, -1 on error. */
+static int best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
+                         const double *starts, const int *js, double *best, int *jbest) {
+  int have = 0;
+  double sign = side ? -1.0 : 1.0, cand[3];
+  for (int k = 0; k < nst; ++k) {
+    P->a = T->v[js[k]].lo;
+    P->b = T->v[js[k]].hi;
+    const double *sp[1] = {&starts[P->nvar * k]};
+    long unconf = P->wk->unconfirmed;
+    int ok = solve_endpoint(P, jobj, side, sp, 1, cand);
+    if (ok < 0) return -1;
+    P->wk->unconfirmed = unconf; /* counted below, once per endpoint */
+    if (ok && (!have || sign * cand[jobj] < sign * best[jobj])) {
+      memcpy(best, cand, sizeof(double) * P->nvar);
+      *jbest = js[k];
+      have = 1;
     }
   }
-  return hit;
+  if (!have) P->wk->unconfirmed++;
+  return have;
 }
 
 static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, witness_t *wit) {
@@ -443,80 +509,123 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
   int M = c == 0 ? E->M0 : E->M1;
   out->n = 0;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
-  int *hit = malloc(sizeof(int) * M * 2);
-  double *st = malloc(sizeof(double) * M * 2);
-  if (!hit || !st) { free(hit); free(st); return fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
-  for (int t = 0; t < M; ++t)
-    hit[2 * t] = line_hit(E, i, T, c ^ 1, t, &hit[2 * t + 1], &st[2 * t]);
+  int *nst = malloc(sizeof(int) * M * (NSTART + 1));
+  double *st = malloc(sizeof(double) * M * 2 * (NSTART + 1));
+  if (!nst || !st) { free(nst); free(st); return fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
+#define NST(t) nst[(t) * (NSTART + 1)]
+#define JS(t) (&nst[(t) * (NSTART + 1) + 1])
+#define ST(t) (&st[(t) * 2 * (NSTART + 1)])
+  for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, JS(t), ST(t));
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
   for (int t = 0; t < M;) {
-    if (!hit[2 * t]) { ++t; continue; }
+    if (!NST(t)) { ++t; continue; }
     int t1 = t, t2 = t;
-    while (t2 + 1 < M && hit[2 * (t2 + 1)]) ++t2;
-    double ends[2];
+    while (t2 + 1 < M && NST(t2 + 1)) ++t2;
+    double ends[2], endu[2][2];
+    int conf[2] = {0, 0};
     for (int side = 0; side < 2; ++side) {
       int te = side ? t2 : t1;
       int edge = side ? (te == M - 1) : (te == 0);
-      if (edge || M == 1) { ends[side] = col_value(box, te, M, c); continue; }
-      /* Refine inside the bracket [column te, its outer neighbour]; an optimum on the far
-       * side means the scan missed a thin part: move the bracket outward and go on. */
-      int j = hit[2 * te + 1];
-      double start[2] = {st[2 * te], st[2 * te + 1]}, best[2];
-      int warm = npiece < po->nprev[c];
-      P.a = T->v[j].lo;
-      P.b = T->v[j].hi;
+      double best[2];
+      int j = JS(te)[0];
       P.lb[c ^ 1] = box[2 * (c ^ 1)];
       P.ub[c ^ 1] = box[2 * (c ^ 1) + 1];
+      if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
+        double ve = col_value(box, te, M, c);
+        P.lb[c] = P.ub[c] = ve;
+        int ok = best_endpoint(&P, T, c ^ 1, 0, NST(te), ST(te), JS(te), best, &j);
+        if (ok < 0) { free(nst); free(st); return wk->status; }
+        if (ok) {
+          wk->endpoints--; /* a confirmation, not an endpoint */
+          ends[side] = ve;
+          memcpy(endu[side], best, sizeof best);
+          conf[side] = 1;
+          continue;
+        }
+        wk->unconfirmed--; /* retried as an interior endpoint below */
+        if (M == 1) continue;
+        te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
+        if (!NST(te)) continue;
+      }
+      /* Refine inside the bracket [line te, its outer neighbour]; an optimum on the far
+       * side means the scan missed a thin part: move the bracket outward and go on. */
+      int warm = npiece < po->nprev[c];
+      double starts[2 * (NSTART + 1)];
+      int js[NSTART + 1], ns = 0;
+      if (warm) { /* the previous step's endpoint of this piece */
+        memcpy(starts, po->prev[c][npiece][side], sizeof(double) * 2);
+        js[ns++] = JS(te)[0];
+      }
+      for (int k = 0; k < NST(te); ++k) {
+        memcpy(&starts[2 * ns], &ST(te)[2 * k], sizeof(double) * 2);
+        js[ns++] = JS(te)[k];
+      }
+      j = js[0];
       for (;;) {
         int tn = side ? te + 1 : te - 1;
         double vn = col_value(box, tn, M, c), ve = col_value(box, te, M, c);
         P.lb[c] = fmin(ve, vn);
         P.ub[c] = fmax(ve, vn);
-        /* warm start from the previous step's endpoint of this piece, then the scan start */
-        const double *starts[2] = {warm ? po->prev[c][npiece][side] : start, start};
-        int ok = solve_endpoint(&P, c, side, starts, warm ? 2 : 1, best);
-        warm = 0;
-        if (ok < 0) { free(hit); free(st); return wk->status; }
+        int ok = best_endpoint(&P, T, c, side, ns, starts, js, best, &j);
+        if (ok < 0) { free(nst); free(st); return wk->status; }
+        if (!ok || best[c] == ve) {
+          /* No progress from the scan line: the extreme may sit on a thin sliver or another
+           * branch. Scan finer lines inside the bracket, from the far side inward, and start
+           * again from the outermost one that meets the target. */
+          for (int q = SUBLINES; q >= 1; --q) {
+            double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
+            int js2[NSTART];
+            double st2[2 * NSTART], b2[2];
+            int n2 = fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
+            if (n2 < 0) { free(nst); free(st); return wk->status; }
+            if (n2 == 0) continue;
+            long unconf = wk->unconfirmed;
+            int ok2 = best_endpoint(&P, T, c, side, n2, st2, js2, b2, &j2);
+            if (ok2 < 0) { free(nst); free(st); return wk->status; }
+            wk->unconfirmed = unconf;
+            if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+              memcpy(best, b2, sizeof b2);
+              j = j2;
+              if (!ok) wk->unconfirmed--; /* now confirmed */
+              ok = 1;
+            }
+            break;
+          }
+        }
+        if (!ok) break; /* this side stays unconfirmed */
         ends[side] = best[c];
+        memcpy(endu[side], best, sizeof best);
+        conf[side] = 1;
         if (npiece < SR_PREV) memcpy(sol[npiece][side], best, sizeof best);
-        if (ok && wit && !wit->ok) {
+        if (wit && !wit->ok) {
           wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
         }
-        if (!ok || fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
+        if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
         te = tn;
-        start[0] = best[0];
-        start[1] = best[1];
+        memcpy(starts, best, sizeof best);
+        js[0] = j;
+        ns = 1;
       }
     }
-    if (wit && !wit->ok) { /* a piece from edge to edge: confirm a start as the witness */
-      int j = hit[2 * t1 + 1];
-      P.a = T->v[j].lo;
-      P.b = T->v[j].hi;
-      P.lb[0] = box[0]; P.ub[0] = box[1]; P.lb[1] = box[2]; P.ub[1] = box[3];
-      double best[2];
-      const double *starts[1] = {&st[2 * t1]};
-      if (solve_endpoint(&P, c ^ 1, 0, starts, 1, best) < 0) { free(hit); free(st); return wk->status; }
-      if (prob_confirm(&P, best, E->ctol)) {
-        wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
-      }
-    }
-    if (npiece < SR_PREV) { /* edge ends have no solution: store the scan start */
-      for (int side = 0; side < 2; ++side)
-        if ((side ? t2 == M - 1 : t1 == 0) || M == 1) {
-          int te = side ? t2 : t1;
-          sol[npiece][side][0] = st[2 * te];
-          sol[npiece][side][1] = st[2 * te + 1];
-        }
-    }
+    /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
+     * one (an inner bound, counted in stats), a piece with neither is dropped. */
+    if (!conf[0] && !conf[1]) { t = t2 + 1; continue; }
+    if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); }
+    if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); }
+    if (wit && !wit->ok) { wit->u[0] = endu[0][0]; wit->u[1] = endu[0][1]; wit->j = JS(t1)[0]; wit->ok = 1; }
+    if (npiece < SR_PREV) memcpy(sol[npiece], endu, sizeof endu);
     ++npiece;
-    if (ivs_push(out, ends[0], ends[1])) { free(hit); free(st); return fail_w(wk, SR_ENOMEM); }
+    if (ivs_push(out, ends[0], ends[1])) { free(nst); free(st); return fail_w(wk, SR_ENOMEM); }
     t = t2 + 1;
   }
   po->nprev[c] = npiece < SR_PREV ? npiece : SR_PREV;
   memcpy(po->prev[c], sol, sizeof sol);
-  free(hit);
+  free(nst);
   free(st);
   return 0;
+#undef NST
+#undef JS
+#undef ST
 }
 
 /* Feasible values of control f at grid state i with the other control fixed (a line solve):
@@ -648,7 +757,8 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
     ch[k].outs = outs;
     ch[k].need_p = need_p;
     ch[k].wk.E = E;
-    int st = sr_work_create(E->m, &ch[k].wk.w);
+    ch[k].wk.scan = stage == 0;
+    int st = sr_work_create(stage == 0 ? &E->scan_m : E->m, &ch[k].wk.w);
     if (st) {
       for (int q = 0; q < k; ++q) sr_work_free(ch[q].wk.w);
       return st;
@@ -721,6 +831,14 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
     i = i2 + 1;
   }
   return 0;
+}
+
+/* The scan only brackets pieces; every endpoint is refined and confirmed with the model's
+ * own tolerances, so the scan may integrate more loosely (about 2x fewer CVODE steps). */
+static void init_scan_model(engine_t *E) {
+  E->scan_m = *E->m;
+  E->scan_m.tol.rtol = fmax(E->m->tol.rtol, 1e-9);
+  E->scan_m.tol.atol = fmax(E->m->tol.atol, 1e-11);
 }
 
 static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
@@ -800,6 +918,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
 
   engine_t E = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
                 .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
+  init_scan_model(&E);
   size_t N = o.grid, cells = N * (size_t)E.M0 * E.M1;
   sr_regions *R = calloc(1, sizeof *R);
   E.s = malloc(sizeof(double) * N);
@@ -1000,6 +1119,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   }
   engine_t E = {.m = m, .o = &o, .N = n, .M0 = o.scan[0], .M1 = o.scan[1], .tol = o.tol,
                 .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = fixed_control, .fixed = fixed};
+  init_scan_model(&E);
   if (fixed_control == 0) E.M0 = 1;
   if (fixed_control == 1) E.M1 = 1;
   size_t cells = n * (size_t)E.M0 * E.M1;

@@ -141,7 +141,7 @@ typedef struct sr_region_opts {
 } sr_region_opts;
 
 void sr_region_opts_default(sr_region_opts *o); /* N 200 on [0, 1], K 20, tol 1e-9, 1 thread,
-                                                   scan 16 x 16, kernel on, 50 steps */
+                                                   scan 32 x 32, kernel on, 50 steps */
 
 /* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
  * stop it (the call then returns SR_EINTERRUPTED). */

@@ -151,7 +151,7 @@ def _int_arg(name, v, lo, hi):
 
 
 def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: float = 1e-9,
-            threads: int = 1, state=(0.0, 1.0), scan=(16, 16), kernel: bool = True,
+            threads: int = 1, state=(0.0, 1.0), scan=(32, 32), kernel: bool = True,
             kernel_max_steps: int = 50, progress: bool | None = None) -> Regions:
     """Compute C_0..C_K (K <= max_steps, stopping when nothing changes beyond ``tol``), the
     extended regions, the minimum number of steps and the viability kernel.
@@ -270,7 +270,7 @@ def _collect(model, r, t, o) -> Regions:
 
 
 def controls(model: Model, states, target, fixed: dict | None = None, tol: float = 1e-9,
-             scan: int = 16, threads: int = 1) -> dict:
+             scan: int = 32, threads: int = 1) -> dict:
     """Feasible controls of one step from each of ``states`` into ``target``.
 
     Without ``fixed``: {control name: list of (k, 2) interval arrays}, for each state the
