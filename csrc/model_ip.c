@@ -103,10 +103,11 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
   out[O_T2] = t;
   if (fail) {
     q1[0] = 0.0;
-    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? fmin(y[0], -0.0) : -INFINITY;
+    /* minus the squared angle where it turned back (about linear in the energy deficit) */
+    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : -INFINITY;
   } else {
     q1[0] = y[1];
-    mg[M_FALL] = y[1];
+    mg[M_FALL] = y[1] * y[1]; /* theta1^2: twice the energy surplus over the summit */
   }
   return 0;
 }

@@ -195,9 +195,10 @@ typedef struct {
   int err;
 } prob_t;
 
+static double sq(double q) { return q * fabs(q); }
 static double clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -1e3 : v); }
 
-/* Constraint vector at vars in NLopt's c <= 0 form: -margins, then a - q1 and q1 - b. */
+/* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. */
 static int prob_values(prob_t *P, const double *v, double *c) {
   double s = P->nvar == 3 ? v[0] : P->s;
   const double *u = P->nvar == 3 ? v + 1 : v;
@@ -205,8 +206,9 @@ static int prob_values(prob_t *P, const double *v, double *c) {
   int32_t f;
   if (eval_step(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
   for (int k = 0; k < P->ncon; ++k) c[k] = -clampm(mg[k]);
-  c[P->ncon] = P->a - q1;
-  c[P->ncon + 1] = q1 - P->b;
+  /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
+  c[P->ncon] = sq(P->a) - sq(q1);
+  c[P->ncon + 1] = sq(q1) - sq(P->b);
   return 0;
 }
 
@@ -325,20 +327,24 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
       memcpy(best, starts[k], sizeof(double) * P->nvar);
       have_best = 1;
     }
-    for (int attempt = 0; attempt < 2; ++attempt) {
+    int found = 0;
+    for (int attempt = 0; attempt < 2 && !found; ++attempt) {
       memcpy(v, starts[k], sizeof(double) * P->nvar);
       P->have = 0;
       int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
                          attempt == 0 ? 200 : 600);
       if (P->err) return -1;
-      if (rc < 0 || !prob_confirm(P, v, ctol)) {
+      /* the step map's confirmation decides, whatever NLopt's return code says */
+      if (!prob_confirm(P, v, ctol)) {
         if (P->err) return -1;
         continue;
       }
       if (!have_best || obj.sign * v[jobj] < obj.sign * best[jobj])
         memcpy(best, v, sizeof(double) * P->nvar);
-      return 1;
+      have_best = 1;
+      found = rc == 0; /* converged: no need for COBYLA */
     }
+    if (found) return 1;
   }
   if (have_best) return 1;
   memcpy(best, starts[0], sizeof(double) * P->nvar);
@@ -549,13 +555,11 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
       }
       /* Refine inside the bracket [line te, its outer neighbour]; an optimum on the far
        * side means the scan missed a thin part: move the bracket outward and go on. */
-      int warm = npiece < po->nprev[c];
+      /* No warm start from the previous step's endpoint: it converges quickly, but to a
+       * point that can be a local extreme once the target has grown (measured: x_st ends
+       * 4e-2 short at n = 3), and then it hides the scan starts' better answer. */
       double starts[2 * (NSTART + 1)];
       int js[NSTART + 1], ns = 0;
-      if (warm) { /* the previous step's endpoint of this piece */
-        memcpy(starts, po->prev[c][npiece][side], sizeof(double) * 2);
-        js[ns++] = JS(te)[0];
-      }
       for (int k = 0; k < NST(te); ++k) {
         memcpy(&starts[2 * ns], &ST(te)[2 * k], sizeof(double) * 2);
         js[ns++] = JS(te)[k];
@@ -818,8 +822,10 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
           P.lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
           P.ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
         }
-        const double *starts[1] = {start};
-        int ok = solve_endpoint(&P, 0, side, starts, 1, best);
+        /* second start: the witness controls just inside the far end of the bracket */
+        double far[3] = {side ? P.ub[0] - 0.5 * E->tol : P.lb[0] + 0.5 * E->tol, start[1], start[2]};
+        const double *starts[2] = {start, far};
+        int ok = solve_endpoint(&P, 0, side, starts, 2, best);
         if (ok < 0) return wk->status;
         ends[side] = best[0];
         if (!ok || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;

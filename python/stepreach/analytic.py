@@ -163,10 +163,12 @@ def margins(theta0, x_st, p, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
     step_time        step_time(theta0, alpha) - t_min   (stance 1 duration)
     impulse          rate_minus sin 2a - p cos 2a, the heel-strike impulse
                      (eq. 4b / 6b)
-    fall_back        theta1 if stance 2 reaches mid-stance, else the (negative)
-                     angle where stance 2 turns back, -2 asin(sqrt(sin^2(a/2)
-                     - rate_plus^2/4)), i.e. cos(turn) = cos a + rate_plus^2/2;
-                     -alpha if rate_plus <= 0.
+    fall_back        theta1^2 if stance 2 reaches mid-stance, else minus the
+                     square of the angle where stance 2 turns back,
+                     turn = -2 asin(sqrt(sin^2(a/2) - rate_plus^2/4)), i.e.
+                     cos(turn) = cos a + rate_plus^2/2 (turn = -alpha if
+                     rate_plus <= 0). Squares: both sides are then about
+                     linear in the energy surplus near the boundary.
     """
     theta0, x_st = _theta0(theta0), _x_st(x_st)
     p = _finite("p", p)
@@ -185,7 +187,7 @@ def margins(theta0, x_st, p, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
     # turning angle of stance 2: sin^2(turn/2) = sin^2(alpha/2) - rate_plus^2/4
     sin2_half = np.maximum((s - rp_pos / 2) * (s + rp_pos / 2), 0.0)
     turn = -2.0 * np.arcsin(np.sqrt(sin2_half))
-    fall_back = np.where(np.isnan(theta1), np.where(rp > 0, turn, -alpha), theta1)
+    fall_back = np.where(np.isnan(theta1), -np.where(rp > 0, turn, -alpha) ** 2, theta1**2)
 
     out = {
         "push_off_min": p,

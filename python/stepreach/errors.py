@@ -1,5 +1,7 @@
 """Exceptions, and the one place where C status codes become them."""
 
+from __future__ import annotations
+
 from ._stepreach_ffi import ffi, lib
 
 
@@ -26,11 +28,13 @@ _BY_STATUS = {
 }
 
 
-def check(status: int) -> None:
-    """Raise the exception that matches a C status code (nothing for SR_OK)."""
+def check(status: int, msg: str | None = None) -> None:
+    """Raise the exception that matches a C status code (nothing for SR_OK). The message is
+    the calling thread's sr_errmsg() unless given (a call made on another thread)."""
     if status == lib.SR_OK:
         return
-    msg = ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")
+    if msg is None:
+        msg = ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")
     if status == lib.SR_ENOMEM:
         raise MemoryError(msg)
     if status == lib.SR_EINTERRUPTED:

@@ -187,8 +187,9 @@ def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: flo
     status = []
     tbuf = ffi.from_buffer("double[]", t)
 
-    def work():
-        status.append(lib.sr_regions_compute(model._m, tbuf, t.shape[0], o, prog, out))
+    def work():  # the error message is thread-local: read it on this thread
+        st = lib.sr_regions_compute(model._m, tbuf, t.shape[0], o, prog, out)
+        status.append((st, ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")))
 
     th = threading.Thread(target=work, name="stepreach-regions", daemon=True)
     show = sys.stderr.isatty() if progress is None else bool(progress)
@@ -214,7 +215,7 @@ def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: flo
         raise
     if shown:
         sys.stderr.write("\n")
-    check(status[0])
+    check(*status[0])
     r = ffi.gc(out[0], lib.sr_regions_free)
     return _collect(model, r, t, o)
 

@@ -11,3 +11,9 @@ def test_stepmap_benchmark_quick():
                          capture_output=True, text=True, timeout=300, check=True).stdout
     assert "ratio at equal accuracy vs scipy DOP853" in out
     assert "C/CVODE rtol 1e-13, 2 thread(s)" in out and "closed form" in out
+
+
+def test_regions_benchmark_quick():
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "regions.py"), "--quick"],
+                         capture_output=True, text=True, timeout=600, check=True).stdout
+    assert "closed form (Python)" in out and "speed-up 2 threads / 1 thread" in out

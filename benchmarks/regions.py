@@ -1,0 +1,83 @@
+"""Region computation cost, side by side in one run: the numeric engine (C: CVODE step maps,
+NLopt endpoints) for the paper's Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5),
+target 0.3, at several grid sizes and thread counts, next to the closed-form Python
+computation (stepreach.analytic_regions) of the same C_n, with the boundary error of each.
+
+    python benchmarks/regions.py                    # N = 1000 and 2000, 1 and 2 threads (long)
+    python benchmarks/regions.py --grid 100 200     # smaller
+    python benchmarks/regions.py --quick            # seconds, for the smoke test
+"""
+import argparse
+import time
+
+import numpy as np
+
+import stepreach
+from stepreach import analytic_regions as AR
+
+FIGS = {"Fig. 2 (no limits)": {}, "Fig. 3 (p_max 0.25, t_min 0.5)": dict(p_max=0.25, t_min=0.5)}
+
+
+def c_error(num, cf):
+    """max |boundary difference| over the C_n both computed (n >= 1)."""
+    err = 0.0
+    for n in range(1, min(num.nsteps, len(cf) - 1) + 1):
+        a, b = num.C[n], np.asarray(cf[n], dtype=float).reshape(-1, 2)
+        err = max(err, np.abs(a - b).max() if a.shape == b.shape else np.inf)
+    return err
+
+
+def ext_error(num, limits, samples=8):
+    """max endpoint difference of the extended regions at a few grid states, n = 1, 2."""
+    err = 0.0
+    idx = np.linspace(1, num.grid.size - 1, samples).astype(int)
+    for n in range(1, min(num.nsteps, 2) + 1):
+        for i in idx:
+            X, P = AR.extended(num.grid[i], num.C[n - 1], **limits)
+            for name, cf in (("x_st", X), ("p", P)):
+                cf = np.asarray(cf, dtype=float).reshape(-1, 2)
+                a = num.extended[name][n - 1][i]
+                err = max(err, np.abs(a - cf).max() if a.shape == cf.shape and a.size else
+                          (0.0 if a.shape == cf.shape else np.inf))
+    return err
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, nargs="+", default=[1000, 2000])
+    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--max-steps", type=int, default=20)
+    ap.add_argument("--tol", type=float, default=1e-9)
+    ap.add_argument("--quick", action="store_true", help="grid 12, 3 steps (smoke test)")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.grid, args.threads, args.max_steps = [12], [1, 2], 3
+    print(f"{'case':34s} {'N':>5s} {'thr':>3s} {'wall s':>8s} {'step maps':>10s} "
+          f"{'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s}")
+    for name, lim in FIGS.items():
+        t0 = time.perf_counter()
+        cf, _ = AR.regions(0.3, max_steps=args.max_steps, **lim)
+        t_cf = time.perf_counter() - t0
+        print(f"{name + ', closed form (Python)':34s} {'-':>5s} {'-':>3s} {t_cf:8.2f} "
+              f"{'-':>10s} {len(cf) - 1:5d} {0.0:8.1e} {'-':>8s}")
+        walls = {}
+        for N in args.grid:
+            for th in args.threads:
+                t0 = time.perf_counter()
+                r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=N, max_steps=args.max_steps,
+                                      tol=args.tol, threads=th, kernel=False, progress=False)
+                wall = time.perf_counter() - t0
+                walls[(N, th)] = wall
+                print(f"{name:34s} {N:5d} {th:3d} {wall:8.2f} {r.stats['evals']:10d} "
+                      f"{r.nsteps:5d} {c_error(r, cf):8.1e} {ext_error(r, lim):8.1e}")
+        for N in args.grid:
+            if (N, 1) in walls and (N, 2) in walls:
+                print(f"  N = {N}: speed-up 2 threads / 1 thread = {walls[(N, 1)] / walls[(N, 2)]:.2f}")
+        if len(args.grid) > 1:
+            a, b = args.grid[0], args.grid[-1]
+            th = args.threads[0]
+            print(f"  N {a} -> {b} ({th} thread): wall x{walls[(b, th)] / walls[(a, th)]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
