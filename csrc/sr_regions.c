@@ -382,8 +382,14 @@ static int scan_point(worker_t *wk, size_t i) {
       if (empty) continue;
       double q1, mg[SR_MAX_CON];
       int32_t f;
-      if (eval_step(wk, s, col_value(box, c, E->M0, 0), col_value(box, r, E->M1, 1), &q1, mg, &f))
-        return wk->status;
+      /* edge samples are nudged inward by 1e-7 of the box: the scan's looser tolerances must
+       * not turn a bound that holds exactly (t_st = t_min at the step-length bound) into a
+       * failure; refinement and confirmation then use the exact box */
+      double x = col_value(box, c, E->M0, 0), p = col_value(box, r, E->M1, 1);
+      double dx = 1e-7 * (box[1] - box[0]), dp = 1e-7 * (box[3] - box[2]);
+      if (E->M0 > 1) x += c == 0 ? dx : (c == E->M0 - 1 ? -dx : 0.0);
+      if (E->M1 > 1) p += r == 0 ? dp : (r == E->M1 - 1 ? -dp : 0.0);
+      if (eval_step(wk, s, x, p, &q1, mg, &f)) return wk->status;
       E->viable[k] = f == SR_FAIL_NONE;
       E->q1[k] = q1;
     }
