@@ -23,6 +23,7 @@ static const char *const output_names[] = {"t_st", "t_2", "rate_minus", "rate_pl
 static const char *const margin_names[] = {
     "push_off_min", "push_off_max", "step_length_min", "step_length_max", "compression_1",
     "step_time",    "impulse",      "compression_2",   "fall_back"};
+static const unsigned char margin_box[] = {1, 1, 1, 1, 0, 0, 0, 0, 0};
 static const int margin_codes[] = {
     SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,
     SR_FAIL_STEP_TIME, SR_FAIL_IMPULSE, SR_FAIL_FLIGHT, SR_FAIL_FALL_BACK};
@@ -102,7 +103,10 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
   }
   out[O_T2] = t;
   if (fail) {
-    q1[0] = 0.0;
+    /* continuous extension: minus the angle short of mid-stance where it turned back, so
+     * that q1 |q1| (like the fall_back margin) is about twice the energy surplus on both
+     * sides of the boundary; the step is not viable */
+    q1[0] = fail == SR_FAIL_FALL_BACK ? -fabs(y[0]) : 0.0;
     /* minus the squared angle where it turned back (about linear in the energy deficit) */
     mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : -INFINITY;
   } else {
@@ -133,6 +137,7 @@ const sr_model_def sr_model_ip = {
     .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
     .state_names = state_names, .control_names = control_names,
     .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
+    .margin_box = margin_box,
     .phases = {
         {.nevents = 3,
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP1}, {0}}},

@@ -55,6 +55,10 @@ typedef struct sr_model_def {
    * Margins are ordered as the step meets them (static limits first), so the failure of a
    * step is the first constraint it violated. */
   const int *margin_codes;
+  /* margin_box[i] = 1: margin i only restates a bound of the control box (control_bounds),
+   * which the region engine enforces as variable bounds; it leaves such margins out of its
+   * NLopt constraints (duplicate active constraints stall SLSQP). May be NULL. */
+  const unsigned char *margin_box;
   sr_phase_def phases[SR_MAX_PHASES];
   size_t params_size;
   /* Fill the parameter block from user values; message on error. */

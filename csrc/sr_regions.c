@@ -205,7 +205,8 @@ static int prob_values(prob_t *P, const double *v, double *c) {
   double q1, mg[SR_MAX_CON];
   int32_t f;
   if (eval_step(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
-  for (int k = 0; k < P->ncon; ++k) c[k] = -clampm(mg[k]);
+  const unsigned char *box = P->wk->E->m->def->margin_box;
+  for (int k = 0; k < P->ncon; ++k) c[k] = (box && box[k]) ? -1.0 : -clampm(mg[k]);
   /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
   c[P->ncon] = sq(P->a) - sq(q1);
   c[P->ncon + 1] = sq(q1) - sq(P->b);

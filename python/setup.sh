@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # stepreach setup for a fresh Debian bookworm machine: installs the missing system packages
 # (apt-get, as root), makes a venv in .venv, installs the package into it, then runs the main
-# job (`stepreach demo`; STEPREACH_SETUP_ONLY=1 skips it).
+# job (`stepreach paper`, the figures of the paper; STEPREACH_SETUP_ONLY=1 skips it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -30,5 +30,5 @@ fi
 echo "setup: installed stepreach $(.venv/bin/python -c 'import stepreach; print(stepreach.__version__)') into .venv"
 
 if [ "${STEPREACH_SETUP_ONLY:-0}" != 1 ]; then
-  .venv/bin/stepreach demo
+  .venv/bin/stepreach paper --out stepreach-paper
 fi

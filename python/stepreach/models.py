@@ -188,7 +188,8 @@ class IP(Model):
     def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
         """One step from mid-stance rate ``theta0`` with step length ``x_st`` and push-off
         ``p`` (arrays broadcast together). Returns a StepResult with ``theta1`` (rate at the
-        next mid-stance, 0 if it is not reached), ``t_st`` (mid-stance to heel-strike),
+        next mid-stance; for a step that falls back, minus the angle short of mid-stance where
+        it turned, a continuous extension), ``t_st`` (mid-stance to heel-strike),
         ``t_2`` (heel-strike to next mid-stance), ``rate_minus``/``rate_plus`` (rates just
         before and after the collision), ``margins``, ``viable`` and ``failure``."""
         try:

@@ -84,8 +84,8 @@ int main(void) {
     double th0 = 0.2, uu[2] = {2 * sin(0.6), 0.0}, q, mg[9];
     int32_t f;
     CHECK(sr_step(m, w, &th0, uu, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
-    CHECK(f == SR_FAIL_FALL_BACK && q == 0.0 && mg[8] < 0, "expected fall back, got %d (%s)", f,
-          sr_failure_name(f));
+    CHECK(f == SR_FAIL_FALL_BACK && q < 0.0 && mg[8] < 0 && fabs(q * fabs(q) - mg[8]) < 1e-15,
+          "expected fall back, got %d (%s), q1 %g", f, sr_failure_name(f), q);
   }
   /* the t_min bound: t_st at the bound equals t_min */
   {

@@ -157,7 +157,7 @@ def test_viable_step_vs_simulation(theta0, x_st, p):
     assert analytic.rate_minus(theta0, alpha) == pytest.approx(sim["rate_minus"], abs=SIM_TOL)
     assert analytic.rate_plus(theta0, alpha, p) == pytest.approx(sim["rate_plus"], abs=SIM_TOL)
     assert analytic.step_map(theta0, x_st, p) == pytest.approx(sim["theta1"], abs=SIM_TOL)
-    assert m["fall_back"] == pytest.approx(sim["theta1"], abs=SIM_TOL)
+    assert m["fall_back"] == pytest.approx(sim["theta1"] ** 2, abs=SIM_TOL)
     assert m["impulse"] == pytest.approx(sim["impulse"], abs=SIM_TOL)
     # leg force sampled along both stance phases: minimum at the transfer
     assert m["compression"] == pytest.approx(sim["force"], abs=SIM_TOL)
@@ -177,10 +177,10 @@ def test_fall_back_vs_simulation():
         assert not sim["reached"]
         assert not analytic.viable(theta0, x_st, p)
         if sim["rate_plus"] > 0:
-            assert m["fall_back"] == pytest.approx(sim["turn"], abs=1e-7)
-            assert -alpha < m["fall_back"] < 0
+            assert m["fall_back"] == pytest.approx(-sim["turn"] ** 2, abs=1e-7)
+            assert -alpha**2 < m["fall_back"] < 0
         else:
-            assert m["fall_back"] == -alpha
+            assert m["fall_back"] == -alpha**2
         n += 1
 
 
