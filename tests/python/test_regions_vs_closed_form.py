@@ -35,8 +35,7 @@ def test_C_n_bounds_agree_to_1e7(target, limits):
 
 
 def test_extended_regions_agree_with_closed_form():
-    """Per-grid-state extended regions: nearly all endpoints to 1e-7; the scan can miss the
-    tip of a thin sliver (the misses are inner bounds, never outside the true set)."""
+    """Per-grid-state extended regions of both controls, n = 1..3, against the closed form."""
     lim = dict(p_max=0.25, t_min=0.5)
     r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=30, max_steps=3, threads=2,
                           kernel=False)
@@ -63,4 +62,4 @@ def test_extended_regions_agree_with_closed_form():
                 assert num[:, 0].min() >= cf[:, 0].min() - 1e-7
                 assert num[:, 1].max() <= cf[:, 1].max() + 1e-7
     print(f"\nextended regions: {good}/{total} interval sets agree to 1e-7, worst {worst:.1e}")
-    assert good >= 0.98 * total
+    assert good == total and worst <= 1e-7
