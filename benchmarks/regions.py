@@ -15,7 +15,7 @@ import numpy as np
 import stepreach
 from stepreach import analytic_regions as AR
 
-FIGS = {"Fig. 2 (no limits)": {}, "Fig. 3 (p_max 0.25, t_min 0.5)": dict(p_max=0.25, t_min=0.5)}
+FIGS = {"Fig. 3 (p_max 0.25, t_min 0.5)": dict(p_max=0.25, t_min=0.5), "Fig. 2 (no limits)": {}}
 
 
 def c_error(num, cf):
@@ -69,7 +69,7 @@ def main(argv=None):
                 wall = time.perf_counter() - t0
                 walls[(N, th)] = wall
                 print(f"{name:34s} {N:5d} {th:3d} {wall:8.2f} {r.stats['evals']:10d} "
-                      f"{r.nsteps:5d} {c_error(r, cf):8.1e} {ext_error(r, lim):8.1e}")
+                      f"{r.nsteps:5d} {c_error(r, cf):8.1e} {ext_error(r, lim):8.1e}", flush=True)
         for N in args.grid:
             if (N, 1) in walls and (N, 2) in walls:
                 print(f"  N = {N}: speed-up 2 threads / 1 thread = {walls[(N, 1)] / walls[(N, 2)]:.2f}")
