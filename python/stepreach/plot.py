@@ -13,8 +13,6 @@ works under any backend, including Agg on headless machines.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 
 import numpy as np
 from matplotlib import colormaps
@@ -22,6 +20,8 @@ from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+
+from ._io import atomic_write
 
 __all__ = ["figure2", "figure3", "save", "shown_steps", "MAX_SHADES", "AXIS_LABELS"]
 
@@ -439,19 +439,4 @@ def figure3(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
 def save(fig: Figure, path) -> None:
     """Write ``fig`` as a PNG (dpi 150) to ``path`` atomically: render to a temporary file
     in the same folder, then rename it over ``path``."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".png")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=150)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=150))

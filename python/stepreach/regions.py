@@ -11,13 +11,13 @@ import json
 import math
 import os
 import sys
-import tempfile
 import threading
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._io import atomic_write
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, check
 from .models import Model, _threads
@@ -89,9 +89,9 @@ class Regions:
         path = os.fspath(path)
         text = json.dumps(self.to_json_dict())
         if path.endswith(".json"):
-            _atomic_write(path, lambda f: f.write(text.encode()))
+            atomic_write(path, lambda f: f.write(text.encode()))
         else:
-            _atomic_write(path, lambda f: np.savez_compressed(f, regions_json=np.array(text)))
+            atomic_write(path, lambda f: np.savez_compressed(f, regions_json=np.array(text)))
 
     @classmethod
     def load(cls, path) -> "Regions":
@@ -110,26 +110,6 @@ def _jsonable(d):
 
 def _unjson(d):
     return {k: (math.inf if v is None else v) for k, v in d.items()}
-
-
-def _atomic_write(path, writer):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        os.chmod(tmp, 0o666 & ~umask)
-        with os.fdopen(fd, "wb") as f:
-            writer(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
 
 
 def _target_array(target) -> np.ndarray:
