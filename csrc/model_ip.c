@@ -108,7 +108,7 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
      * sides of the boundary; the step is not viable */
     q1[0] = fail == SR_FAIL_FALL_BACK ? -fabs(y[0]) : 0.0;
     /* minus the squared angle where it turned back (about linear in the energy deficit) */
-    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : -INFINITY;
+    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
   } else {
     q1[0] = y[1];
     mg[M_FALL] = y[1] * y[1]; /* theta1^2: twice the energy surplus over the summit */

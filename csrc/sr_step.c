@@ -321,7 +321,9 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
     if (!isnan(mg[i]) && mg[i] < 0.0) { code = d->margin_codes[i]; break; }
   if (code == SR_FAIL_NONE) code = term;
   for (int i = 0; i < d->ncon; ++i)
-    if (isnan(mg[i])) mg[i] = -INFINITY; /* never reached: the step ended before it */
+    if (isnan(mg[i])) mg[i] = SR_UNREACHED; /* never reached: the step ended before it */
+    else if (mg[i] > SR_UNLIMITED) mg[i] = SR_UNLIMITED; /* no limit (p_max = INFINITY) */
+    else if (mg[i] < SR_UNREACHED) mg[i] = SR_UNREACHED;
   if (!all_finite(qq, d->nq) || !all_finite(o, d->nout))
     return sr_set_error(SR_EINTERNAL, "model '%s' produced NaN for q0[0] = %.17g", d->name, q0[0]);
   if (q1) memcpy(q1, qq, sizeof(double) * d->nq);

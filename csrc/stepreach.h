@@ -40,6 +40,12 @@ extern "C" {
 #define SR_FAIL_STALL 7       /* no event within the time horizon */
 #define SR_NFAIL 8
 
+/* Margin values with a meaning beyond a distance, finite so that every output is finite:
+ * a constraint the step never reached (it ended before, e.g. stalled) is SR_UNREACHED; a
+ * constraint without a limit (p_max = INFINITY) is SR_UNLIMITED. */
+#define SR_UNREACHED (-1e300)
+#define SR_UNLIMITED (1e300)
+
 /* Message of the last failed call on this thread ("" if none). */
 const char *sr_errmsg(void);
 /* Name of a failure code ("none", "push_off", ...); "unknown" out of range. */

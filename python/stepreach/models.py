@@ -54,6 +54,14 @@ class StepResult:
         raise AttributeError(name)
 
 
+def _margin_view(m: np.ndarray) -> np.ndarray:
+    """C's finite sentinels back to what they mean: -inf (never reached), +inf (no limit)."""
+    m = m.copy()
+    m[m <= lib.SR_UNREACHED] = -np.inf
+    m[m >= lib.SR_UNLIMITED] = np.inf
+    return m
+
+
 def _as_doubles(a: np.ndarray):
     return ffi.from_buffer("double[]", a)
 
@@ -142,7 +150,7 @@ class Model:
         return StepResult(
             state=state,
             outputs={k: out[:, i].reshape(shape) for i, k in enumerate(self.output_names)},
-            margins={k: mg[:, i].reshape(shape) for i, k in enumerate(self.margin_names)},
+            margins={k: _margin_view(mg[:, i]).reshape(shape) for i, k in enumerate(self.margin_names)},
             failure_code=fail.reshape(shape),
             state_names=self.next_state_names)
 
