@@ -30,12 +30,20 @@ static const int margin_codes[] = {
 
 /* aux[0] = alpha (step angle) */
 
+/* Input ranges: theta0 = 0 (standing: a stall) or in [1e-200, 10]; x_st in [1e-9, 2) (a step
+ * angle below 5e-10 is no step, and CVODE cannot place a root that close to t = 0). */
+#define IP_THETA_MIN 1e-200
+#define IP_X_MIN 1e-9
+
 static int ip_check_state(const sr_step_ctx *c, char *msg) {
-  return sr_check_finite_range("state theta0", c->q0[0], 0.0, 10.0, 0, 0, msg);
+  double v = c->q0[0];
+  if (v == 0.0 || (v >= IP_THETA_MIN && v <= 10.0)) return 0;
+  snprintf(msg, SR_MSG, "state theta0 must be 0 or finite in [%g, 10], got %.17g", IP_THETA_MIN, v);
+  return SR_EINVAL;
 }
 
 static int ip_check_control(const sr_step_ctx *c, char *msg) {
-  if (sr_check_finite_range("x_st", c->u[0], 0.0, 2.0, 1, 1, msg)) return SR_EINVAL;
+  if (sr_check_finite_range("x_st", c->u[0], IP_X_MIN, 2.0, 0, 1, msg)) return SR_EINVAL;
   return sr_check_finite_range("p", c->u[1], -1e3, 1e3, 0, 0, msg);
 }
 
@@ -125,7 +133,7 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
   int st = sr_integrate_to(w, c, 0, y0, c->lim->t_min, y, &t, &hit);
   if (st) return st;
   double xt = hit ? 2.0 : 2.0 * sin(y[0]);
-  lo[0] = fmax(c->lim->x_min, xt);
+  lo[0] = fmax(fmax(c->lim->x_min, xt), IP_X_MIN);
   hi[0] = c->lim->x_max;
   lo[1] = 0.0;
   hi[1] = c->lim->p_max;

@@ -148,8 +148,13 @@ static int phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, dou
       dir[i] = e->direction;
     }
   }
-  if (CVodeReInit(w->cv, 0.0, w->y) < 0 || CVodeSetRootDirection(w->cv, dir) < 0 ||
-      CVodeSetStopTime(w->cv, tstop) < 0)
+  /* The absolute tolerance follows the size of the phase's initial state when that is
+   * small (a slow mid-stance rate of 1e-100 is still integrated to relative accuracy). */
+  double scale = 0.0;
+  for (int i = 0; i < d->ny; ++i) scale = fmax(scale, fabs(y0[i]));
+  double atol = w->m->tol.atol * fmin(1.0, fmax(scale, 1e-280));
+  if (CVodeReInit(w->cv, 0.0, w->y) < 0 || CVodeSStolerances(w->cv, w->m->tol.rtol, atol) < 0 ||
+      CVodeSetRootDirection(w->cv, dir) < 0 || CVodeSetStopTime(w->cv, tstop) < 0)
     return sr_set_error(SR_ESOLVER, "CVODE re-initialisation failed: %s", w->cv_msg);
   return SR_OK;
 }

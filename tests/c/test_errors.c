@@ -60,12 +60,12 @@ int main(void) {
   CHECK(sr_work_create(m, &w) == SR_OK, "%s", sr_errmsg());
   double q1, u[2] = {0.5, 0.1};
   int32_t f;
-  const double bad_theta[] = {NAN, INFINITY, -INFINITY, -0.1, 11.0};
-  for (int i = 0; i < 5; ++i)
+  const double bad_theta[] = {NAN, INFINITY, -INFINITY, -0.1, 11.0, 1e-310};
+  for (int i = 0; i < 6; ++i)
     REFUSED(sr_step(m, w, &bad_theta[i], u, &q1, NULL, NULL, &f), "theta0");
   double th = 0.3;
-  const double bad_x[] = {0.0, 2.0, -0.5, 3.0, NAN, INFINITY};
-  for (int i = 0; i < 6; ++i) {
+  const double bad_x[] = {0.0, 2.0, -0.5, 3.0, NAN, INFINITY, 1e-300, 9e-311};
+  for (int i = 0; i < 8; ++i) {
     double uu[2] = {bad_x[i], 0.1};
     REFUSED(sr_step(m, w, &th, uu, &q1, NULL, NULL, &f), "x_st");
   }

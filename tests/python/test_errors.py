@@ -29,7 +29,8 @@ def test_bad_model_arguments(kwargs, word):
 
 @pytest.mark.parametrize("theta0, x_st, p, word", [
     (math.nan, 0.5, 0.1, "theta0"), (math.inf, 0.5, 0.1, "theta0"), (-0.2, 0.5, 0.1, "theta0"),
-    (0.3, 0.0, 0.1, "x_st"), (0.3, 2.0, 0.1, "x_st"), (0.3, -1.0, 0.1, "x_st"),
+    (0.3, 0.0, 0.1, "x_st"), (0.3, 2.0, 0.1, "x_st"), (0.3, -1.0, 0.1, "x_st"), (0.3, 1e-300, 0.1, "x_st"),
+    (1e-310, 0.5, 0.1, "theta0"),
     (0.3, math.nan, 0.1, "x_st"), (0.3, 0.5, math.nan, "p must"), (0.3, 0.5, math.inf, "p must"),
 ])
 def test_bad_step_inputs(theta0, x_st, p, word):
@@ -40,7 +41,7 @@ def test_bad_step_inputs(theta0, x_st, p, word):
 def test_bad_value_inside_an_array_names_its_index():
     th = np.full(10, 0.3)
     th[7] = -1.0
-    with pytest.raises(InvalidArgument, match=r"at index 7: state theta0 must be finite and in \[0"):
+    with pytest.raises(InvalidArgument, match=r"at index 7: state theta0 must be 0 or finite in \[1e-200, 10\]"):
         stepreach.IP().step(th, 0.5, 0.1, threads=2)
 
 
