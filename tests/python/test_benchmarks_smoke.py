@@ -17,3 +17,9 @@ def test_regions_benchmark_quick():
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "regions.py"), "--quick"],
                          capture_output=True, text=True, timeout=600, check=True).stdout
     assert "closed form (Python)" in out and "speed-up 2 threads / 1 thread" in out
+
+
+def test_memory_benchmark_quick():
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "memory.py"), "--grid", "10", "20"],
+                         capture_output=True, text=True, timeout=300, check=True).stdout
+    assert "kB per grid state" in out

@@ -99,15 +99,59 @@ def test_doubling_the_grid_moves_no_boundary():
                 assert ea.shape == eb.shape and (ea.size == 0 or np.abs(ea - eb).max() <= TOL)
 
 
-def test_threads_give_bitwise_identical_regions():
-    ip = stepreach.IP(p_max=0.3, t_min=0.3)
-    r1 = stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=1)
-    r2 = stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=2)
+def assert_identical(r1, r2):
+    assert len(r1.C) == len(r2.C)
     assert all(np.array_equal(a, b) for a, b in zip(r1.C, r2.C))
     assert np.array_equal(r1.kernel, r2.kernel) and np.array_equal(r1.min_steps, r2.min_steps)
+    assert r1.stats == r2.stats and r1.converged_at == r2.converged_at
     for name in r1.control_names:
         for s1, s2 in zip(r1.extended[name], r2.extended[name]):
             assert all(np.array_equal(a, b) for a, b in zip(s1, s2))
+
+
+def test_threads_give_bitwise_identical_regions():
+    ip = stepreach.IP(p_max=0.3, t_min=0.3)
+    r1 = stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=1, scan=(12, 12))
+    for threads in (2, 4, 1):  # and from run to run
+        assert_identical(r1, stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3,
+                                               threads=threads, scan=(12, 12)))
+
+
+def test_models_from_python_threads():
+    """Separate models and one shared model, used from several Python threads at once, give
+    the serial results (a model is immutable; every call makes its own integrator memory)."""
+    import threading
+
+    kw = dict(grid=10, max_steps=2, scan=(10, 10), kernel=False)
+    serial = stepreach.regions(stepreach.IP(p_max=0.3), 0.3, **kw)
+    shared = stepreach.IP(p_max=0.3)
+    results, errors = [None] * 4, []
+
+    def run(k):
+        try:
+            model = shared if k % 2 else stepreach.IP(p_max=0.3)
+            results[k] = stepreach.regions(model, 0.3, **kw)
+        except BaseException as e:  # reported below
+            errors.append(e)
+
+    ts = [threading.Thread(target=run, args=(k,)) for k in range(4)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert not errors
+    for r in results:
+        assert_identical(serial, r)
+    th0 = np.linspace(0.1, 0.8, 500)
+    ref = shared.step(th0, 0.6, 0.1).theta1
+    out = [None] * 3
+    ts = [threading.Thread(target=lambda k=k: out.__setitem__(k, shared.step(th0, 0.6, 0.1).theta1))
+          for k in range(3)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join()
+    assert all(np.array_equal(ref, o) for o in out)
 
 
 def _pick(intervals):
