@@ -398,12 +398,9 @@ static int scan_point(worker_t *wk, size_t i) {
 }
 
 /* -------- one grid state, one target: projections onto both controls -------- */
-#define SR_PREV 8 /* pieces per control whose endpoint solutions warm-start the next step */
 typedef struct {
   ivset X[2];   /* projections onto control 0 and 1 */
   witness_t wit;
-  double prev[2][SR_PREV][2][2]; /* [control][piece][side] -> controls of the endpoint */
-  int nprev[2];
 } point_out_t;
 
 #define NSTART 4 /* local searches per endpoint: one per run of hits along the extreme line */
@@ -515,8 +512,6 @@ static int best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
 
 static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, witness_t *wit) {
   ivset *out = &po->X[c];
-  double sol[SR_PREV][2][2];
-  int npiece = 0;
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int M = c == 0 ? E->M0 : E->M1;
@@ -607,7 +602,6 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
         ends[side] = best[c];
         memcpy(endu[side], best, sizeof best);
         conf[side] = 1;
-        if (npiece < SR_PREV) memcpy(sol[npiece][side], best, sizeof best);
         if (wit && !wit->ok) {
           wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
         }
@@ -624,13 +618,9 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
     if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); }
     if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); }
     if (wit && !wit->ok) { wit->u[0] = endu[0][0]; wit->u[1] = endu[0][1]; wit->j = JS(t1)[0]; wit->ok = 1; }
-    if (npiece < SR_PREV) memcpy(sol[npiece], endu, sizeof endu);
-    ++npiece;
     if (ivs_push(out, ends[0], ends[1])) { free(nst); free(st); return fail_w(wk, SR_ENOMEM); }
     t = t2 + 1;
   }
-  po->nprev[c] = npiece < SR_PREV ? npiece : SR_PREV;
-  memcpy(po->prev[c], sol, sizeof sol);
   free(nst);
   free(st);
   return 0;
@@ -1008,7 +998,6 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   if (o.kernel) { /* K_0 = the state interval; K_n = K_{n-1} n pre(K_{n-1}) */
     ivset K = {0};
-    for (size_t i = 0; i < N; ++i) outs[i].nprev[0] = outs[i].nprev[1] = 0;
     if (ivs_push(&K, o.state_lo, o.state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
     for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
       if (prog) { prog->stage = 2; prog->step = n; }
