@@ -929,7 +929,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   E.viable = malloc(cells);
   E.q1 = malloc(sizeof(double) * cells);
   point_out_t *outs = calloc(N, sizeof *outs);
-  ivset T = {0}, pre = {0}, next = {0};
+  ivset pre = {0}, next = {0};
   int status = SR_OK;
   if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs) {
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
@@ -1023,7 +1023,6 @@ done:
   free(E.box);
   free(E.viable);
   free(E.q1);
-  ivs_free(&T);
   ivs_free(&pre);
   ivs_free(&next);
   if (status) { sr_regions_free(R); return status; }
