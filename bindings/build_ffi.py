@@ -30,12 +30,14 @@ typedef struct sr_model sr_model;
 int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
                     const sr_limits *lim, const sr_tolerances *tol);
 void sr_model_free(sr_model *m);
-typedef struct sr_model_info { const char *name; int nq; int nu; int nout; int ncon; } sr_model_info;
+typedef struct sr_model_info { const char *name; int nq; int nu; int nout; int ncon; int nprobe;
+                               int nphases; int ny; } sr_model_info;
 int sr_model_info_get(const sr_model *m, sr_model_info *info);
 const char *sr_model_state_name(const sr_model *m, int i);
 const char *sr_model_control_name(const sr_model *m, int i);
 const char *sr_model_output_name(const sr_model *m, int i);
 const char *sr_model_margin_name(const sr_model *m, int i);
+const char *sr_model_probe_name(const sr_model *m, int i);
 
 typedef struct sr_work sr_work;
 int sr_work_create(const sr_model *m, sr_work **out);
@@ -43,6 +45,10 @@ void sr_work_free(sr_work *w);
 
 int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
             double *out, double *margins, int32_t *failure);
+int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u,
+                       size_t cap, double *t, int32_t *phase, double *y, size_t *count);
+int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase,
+                   const double *y, double *vals);
 int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,
                   double *q1, double *out, double *margins, int32_t *failure);
 int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);

@@ -24,6 +24,7 @@ static const char *const margin_names[] = {
     "push_off_min", "push_off_max", "step_length_min", "step_length_max", "compression_1",
     "step_time",    "impulse",      "compression_2",   "fall_back"};
 static const unsigned char margin_box[] = {1, 1, 1, 1, 0, 0, 0, 0, 0};
+static const unsigned char margin_landing[] = {0, 0, 0, 0, 0, 0, 0, 0, 1}; /* fall_back */
 static const int margin_codes[] = {
     SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,
     SR_FAIL_STEP_TIME, SR_FAIL_IMPULSE, SR_FAIL_FLIGHT, SR_FAIL_FALL_BACK};
@@ -146,6 +147,7 @@ const sr_model_def sr_model_ip = {
     .state_names = state_names, .control_names = control_names,
     .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
     .margin_box = margin_box,
+    .margin_landing = margin_landing,
     .phases = {
         {.nevents = 3,
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP1}, {0}}},

@@ -23,7 +23,8 @@ int sr_set_error(int status, const char *fmt, ...) {
 }
 
 static const char *const failure_names[SR_NFAIL] = {
-    "none", "push_off", "step_length", "flight", "step_time", "impulse", "fall_back", "stall"};
+    "none", "push_off", "step_length", "flight", "step_time", "impulse", "fall_back", "stall",
+    "placement", "torque"};
 
 const char *sr_failure_name(int code) {
   return (code >= 0 && code < SR_NFAIL) ? failure_names[code] : "unknown";
@@ -129,7 +130,7 @@ int sr_model_create(sr_model **out, const char *name, const double *params, size
   *out = NULL;
   if (!name) return sr_set_error(SR_EINVAL, "model name must not be NULL");
   const sr_model_def *def = sr_find_model(name);
-  if (!def) return sr_set_error(SR_EINVAL, "unknown model '%.64s' (known: \"ip\")", name);
+  if (!def) return sr_set_error(SR_EINVAL, "unknown model '%.64s' (known: \"ip\", \"lip\", \"legmass\")", name);
   return sr_model_create_def(out, def, params, nparams, lim, tol);
 }
 
@@ -142,6 +143,9 @@ int sr_model_info_get(const sr_model *m, sr_model_info *info) {
   info->nu = m->def->nu;
   info->nout = m->def->nout;
   info->ncon = m->def->ncon;
+  info->nprobe = m->def->nprobe;
+  info->nphases = m->def->nphases;
+  info->ny = m->def->ny;
   return SR_OK;
 }
 
@@ -159,6 +163,9 @@ const char *sr_model_output_name(const sr_model *m, int i) {
 }
 const char *sr_model_margin_name(const sr_model *m, int i) {
   return m ? name_at(m->def->margin_names, m->def->ncon, i) : NULL;
+}
+const char *sr_model_probe_name(const sr_model *m, int i) {
+  return m ? name_at(m->def->probe_names, m->def->nprobe, i) : NULL;
 }
 
 int sr_model_limits(const sr_model *m, sr_limits *lim) {

@@ -59,6 +59,13 @@ typedef struct sr_model_def {
    * which the region engine enforces as variable bounds; it leaves such margins out of its
    * NLopt constraints (duplicate active constraints stall SLSQP). May be NULL. */
   const unsigned char *margin_box;
+  /* margin_landing[i] = 1: margin i holds iff the step reaches the section, and the state q1
+   * is a continuous extension that is < 0 exactly when it does not (a fall back: minus the
+   * distance short of the section). For landing sets in q1 >= 0 such a margin restates
+   * "q1 >= 0", so the region engine leaves it out like a box margin: a target on that
+   * boundary (stopping, v = 0 reached in the limit) is then inside the feasible set, not at
+   * its edge. Every other margin still decides viability. May be NULL. */
+  const unsigned char *margin_landing;
   sr_phase_def phases[SR_MAX_PHASES];
   size_t params_size;
   /* Fill the parameter block from user values; message on error. */
@@ -86,6 +93,11 @@ typedef struct sr_model_def {
   /* State-dependent control bounds (may use sr_integrate_to); values inside them must be
    * valid controls for check_control. */
   int (*control_bounds)(sr_step_ctx *c, sr_work *w, double *lo, double *hi);
+  /* Optional diagnostics at ODE state y of phase k (after begin() filled aux): nprobe values
+   * named probe_names. */
+  int nprobe;
+  const char *const *probe_names;
+  int (*probe)(const sr_step_ctx *c, int k, const double *y, double *vals);
 } sr_model_def;
 
 struct sr_model {

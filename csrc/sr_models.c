@@ -4,9 +4,9 @@
 
 #include "sr_model.h"
 
-extern const sr_model_def sr_model_ip;
+extern const sr_model_def sr_model_ip, sr_model_lip, sr_model_legmass;
 
-static const sr_model_def *const registry[] = {&sr_model_ip};
+static const sr_model_def *const registry[] = {&sr_model_ip, &sr_model_lip, &sr_model_legmass};
 
 const sr_model_def *sr_find_model(const char *name) {
   for (size_t i = 0; i < sizeof registry / sizeof registry[0]; ++i)

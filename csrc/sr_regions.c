@@ -175,6 +175,16 @@ static int eval_step(worker_t *wk, double s, double x, double p, double *q1, dou
   return st ? fail_w(wk, st) : 0;
 }
 
+/* A sample counts for the scan when it is viable, or fails only margins that restate
+ * q1 >= 0 (margin_landing; the landing set is within q1 >= 0 then, see sr_model.h). */
+static int scan_viable(const sr_model_def *d, int32_t f, const double *mg) {
+  if (f == SR_FAIL_NONE) return 1;
+  if (!d->margin_landing) return 0;
+  for (int k = 0; k < d->ncon; ++k)
+    if (!d->margin_landing[k] && !(mg[k] >= 0.0)) return 0;
+  return 1;
+}
+
 static double col_value(const double *box, int c, int M, int which) {
   double lo = box[2 * which], hi = box[2 * which + 1];
   return M > 1 ? lo + (hi - lo) * (double)c / (double)(M - 1) : lo;
@@ -206,7 +216,9 @@ static int prob_values(prob_t *P, const double *v, double *c) {
   int32_t f;
   if (eval_step(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
   const unsigned char *box = P->wk->E->m->def->margin_box;
-  for (int k = 0; k < P->ncon; ++k) c[k] = (box && box[k]) ? -1.0 : -clampm(mg[k]);
+  const unsigned char *land = P->wk->E->m->def->margin_landing;
+  for (int k = 0; k < P->ncon; ++k)
+    c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -clampm(mg[k]);
   /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
   c[P->ncon] = sq(P->a) - sq(q1);
   c[P->ncon + 1] = sq(q1) - sq(P->b);
@@ -391,7 +403,7 @@ static int scan_point(worker_t *wk, size_t i) {
       if (E->M0 > 1) x += c == 0 ? dx : (c == E->M0 - 1 ? -dx : 0.0);
       if (E->M1 > 1) p += r == 0 ? dp : (r == E->M1 - 1 ? -dp : 0.0);
       if (eval_step(wk, s, x, p, &q1, mg, &f)) return wk->status;
-      E->viable[k] = f == SR_FAIL_NONE;
+      E->viable[k] = scan_viable(m->def, f, mg);
       E->q1[k] = q1;
     }
   return 0;
@@ -481,7 +493,7 @@ static int fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, doub
     u[2 * t + c] = v;
     u[2 * t + (c ^ 1)] = col_value(box, t, M, c ^ 1);
     if (eval_step(wk, E->s[i], u[2 * t], u[2 * t + 1], &q1[t], mg, &f)) return -1;
-    via[t] = f == SR_FAIL_NONE;
+    via[t] = scan_viable(E->m->def, f, mg);
   }
   return runs_starts(M, via, q1, u, T, 1, js, start);
 }
@@ -858,6 +870,19 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
   if (sr_check_finite_range("state_lo", o->state_lo, -1e6, 1e6, 0, 0, msg) ||
       sr_check_finite_range("state_hi", o->state_hi, o->state_lo, 1e6, 1, 0, msg))
     return SR_EINVAL;
+  if (m->def->margin_landing) { /* landing sets must lie in q1 >= 0 (sr_model.h) */
+    if (o->state_lo < 0.0) {
+      snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
+               "%.17g", m->def->name, o->state_lo);
+      return SR_EINVAL;
+    }
+    for (size_t k = 0; target && k < 2 * nt; ++k)
+      if (target[k] < 0.0) {
+        snprintf(msg, SR_MSG, "target values must be >= 0 for model '%s' (its states are "
+                 ">= 0), got %.17g", m->def->name, target[k]);
+        return SR_EINVAL;
+      }
+  }
   if (o->max_steps < 1 || o->max_steps > 1000) {
     snprintf(msg, SR_MSG, "max_steps must be in [1, 1000], got %d", o->max_steps);
     return SR_EINVAL;

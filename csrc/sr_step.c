@@ -27,7 +27,23 @@ struct sr_work {
   int abort; /* set by callbacks that fail */
   int cv_error_code;
   char cv_msg[SR_MSG];
+  /* trajectory recording (sr_step_trajectory), off when tr_on == 0 */
+  int tr_on;
+  size_t tr_cap, tr_n;
+  double *tr_t, *tr_y, tr_off;
+  int32_t *tr_ph;
 };
+
+static void trace_add(sr_work *w, double t, const double *y) {
+  if (!w->tr_on) return;
+  if (w->tr_n < w->tr_cap) {
+    int ny = w->m->def->ny;
+    w->tr_t[w->tr_n] = w->tr_off + t;
+    w->tr_ph[w->tr_n] = w->phase;
+    memcpy(w->tr_y + w->tr_n * (size_t)ny, y, sizeof(double) * ny);
+  }
+  w->tr_n++;
+}
 
 /* ---- CVODE callbacks ---- */
 static int cv_rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
@@ -193,10 +209,18 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   fold_path(ph, g, margins);
   *term = 0;
   double tt = 0.0;
+  /* recording a trajectory: CVODE returns after each internal step, which it takes exactly
+   * as in CV_NORMAL mode (same steps, same roots) */
+  int mode = w->tr_on ? CV_ONE_STEP : CV_NORMAL;
+  trace_add(w, 0.0, y0);
   for (;;) {
-    int flag = CVode(w->cv, horizon, w->y, &tt, CV_NORMAL);
+    int flag = CVode(w->cv, horizon, w->y, &tt, mode);
     if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
     const double *y = N_VGetArrayPointer(w->y);
+    if (flag == CV_SUCCESS && mode == CV_ONE_STEP) {
+      trace_add(w, tt, y);
+      continue;
+    }
     if (flag == CV_ROOT_RETURN) {
       if (CVodeGetRootInfo(w->cv, info) < 0) return solver_error(w, flag, k, tt);
       if (d->roots(c, k, tt, y, g)) return solver_error(w, 0, k, tt);
@@ -232,6 +256,8 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   memcpy(yend, y, sizeof(double) * d->ny);
   if (d->roots(c, k, tt, yend, g)) return solver_error(w, 0, k, tt);
   fold_path(ph, g, margins);
+  trace_add(w, tt, yend);
+  w->tr_off += tt;
   *t = tt;
   return SR_OK;
 }
@@ -335,6 +361,52 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
   if (out) memcpy(out, o, sizeof(double) * d->nout);
   if (margins) memcpy(margins, mg, sizeof(double) * d->ncon);
   if (failure) *failure = code;
+  return SR_OK;
+}
+
+int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u,
+                       size_t cap, double *t, int32_t *phase, double *y, size_t *count) {
+  int st = check_model_work(m, w);
+  if (st) return st;
+  if (!count) return sr_set_error(SR_EINVAL, "count must not be NULL");
+  if (cap > 0 && (!t || !phase || !y))
+    return sr_set_error(SR_EINVAL, "t, phase and y must not be NULL when cap = %zu", cap);
+  w->tr_on = 1;
+  w->tr_cap = cap;
+  w->tr_n = 0;
+  w->tr_t = t;
+  w->tr_y = y;
+  w->tr_ph = phase;
+  w->tr_off = 0.0;
+  st = sr_step(m, w, q0, u, NULL, NULL, NULL, NULL);
+  w->tr_on = 0;
+  w->tr_t = w->tr_y = NULL;
+  w->tr_ph = NULL;
+  *count = w->tr_n;
+  return st;
+}
+
+int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase,
+                   const double *y, double *vals) {
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  const sr_model_def *d = m->def;
+  if (!d->probe || d->nprobe == 0)
+    return sr_set_error(SR_EINVAL, "model '%s' has no probe quantities", d->name);
+  if (!q0 || !u || !y || !vals)
+    return sr_set_error(SR_EINVAL, "q0, u, y and vals must not be NULL");
+  if (phase < 0 || phase >= d->nphases)
+    return sr_set_error(SR_EINVAL, "phase must be in [0, %d], got %d", d->nphases - 1, phase);
+  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q0, .u = u};
+  char msg[SR_MSG];
+  if (d->check_state(&c, msg) || d->check_control(&c, msg))
+    return sr_set_error(SR_EINVAL, "%s", msg);
+  for (int i = 0; i < d->ny; ++i)
+    if (!isfinite(y[i]))
+      return sr_set_error(SR_EINVAL, "y[%d] must be finite, got %.17g", i, y[i]);
+  double y0[SR_MAX_Y], o[SR_MAX_OUT], mg[SR_MAX_CON];
+  if (d->begin(&c, y0, o, mg)) return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
+  if (d->probe(&c, phase, y, vals))
+    return sr_set_error(SR_EINVAL, "model '%s': probe failed at this state", d->name);
   return SR_OK;
 }
 

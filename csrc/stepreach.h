@@ -38,7 +38,9 @@ extern "C" {
 #define SR_FAIL_IMPULSE 5     /* negative heel-strike impulse */
 #define SR_FAIL_FALL_BACK 6   /* falls back before the next mid-stance */
 #define SR_FAIL_STALL 7       /* no event within the time horizon */
-#define SR_NFAIL 8
+#define SR_FAIL_PLACEMENT 8   /* the new foot does not land ahead of the hip (LIP) */
+#define SR_FAIL_TORQUE 9      /* hip torque beyond tau_max somewhere in stance (leg mass) */
+#define SR_NFAIL 10
 
 /* Margin values with a meaning beyond a distance, finite so that every output is finite:
  * a constraint the step never reached (it ended before, e.g. stalled) is SR_UNREACHED; a
@@ -74,8 +76,18 @@ void sr_tolerances_default(sr_tolerances *tol); /* rtol 1e-13, atol 1e-15, 10^5 
 /* ---- models ---- */
 typedef struct sr_model sr_model;
 
-/* Create a model by name. Known names: "ip" (the paper's inverted pendulum, no parameters).
- * params/nparams: model parameters (NULL/0 for the IP). lim/tol may be NULL for defaults. */
+/* Create a model by name. params/nparams: model parameters; lim/tol may be NULL for defaults.
+ * Known names:
+ *   "ip"       the paper's inverted pendulum; no parameters. State theta0, controls (x_st, p).
+ *   "lip"      linear inverted pendulum (constant hip height 1); no parameters. State v0 (hip
+ *              speed at mid-stance), controls (X, T): step length in [x_min, x_max] and step
+ *              time from mid-stance, T >= t_min (p_max is not used).
+ *   "legmass"  the IP with leg mass; state and controls as the IP. Parameters, in order (a
+ *              prefix may be given, the rest take defaults):
+ *              mass_ratio m/M in [0, 10] (0; total mass M + 2m = 1), b in [0, 1] (0.5; leg
+ *              centre of mass from the hip), gyration k in [0, 1] (1/sqrt(12); I = m k^2),
+ *              law (0 mirror, 1 lead), lead a in [0, 1] (0.5), tau_max > 0 (INFINITY).
+ *              See docs/models.md. */
 int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
                     const sr_limits *lim, const sr_tolerances *tol);
 void sr_model_free(sr_model *m);
@@ -86,6 +98,9 @@ typedef struct sr_model_info {
   int nu;   /* number of controls */
   int nout; /* number of per-step outputs */
   int ncon; /* number of constraint margins */
+  int nprobe; /* number of quantities sr_model_probe reports */
+  int nphases; /* continuous phases per step */
+  int ny;   /* ODE state size in each phase */
 } sr_model_info;
 
 int sr_model_info_get(const sr_model *m, sr_model_info *info);
@@ -94,6 +109,7 @@ const char *sr_model_state_name(const sr_model *m, int i);
 const char *sr_model_control_name(const sr_model *m, int i);
 const char *sr_model_output_name(const sr_model *m, int i);
 const char *sr_model_margin_name(const sr_model *m, int i);
+const char *sr_model_probe_name(const sr_model *m, int i);
 int sr_model_limits(const sr_model *m, sr_limits *lim);
 int sr_model_tolerances(const sr_model *m, sr_tolerances *tol);
 
@@ -111,6 +127,19 @@ void sr_work_free(sr_work *w);
  * (each >= 0 iff that constraint holds), failure (SR_FAIL_*; SR_FAIL_NONE iff viable). */
 int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
             double *out, double *margins, int32_t *failure);
+
+/* The step's trajectory: the ODE state after every internal CVODE step (and at each phase's
+ * start and end), the same integration sr_step does. t[k]: time since the step began,
+ * phase[k], y[k*ny .. k*ny+ny-1]. At most cap points are written; *count receives the number
+ * the step produced (more than cap: call again with a larger buffer). */
+int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u,
+                       size_t cap, double *t, int32_t *phase, double *y, size_t *count);
+
+/* Diagnostic quantities of a model at ODE state y[ny] of phase k for the step (q0, u): e.g.
+ * accelerations, hip torque, ground force, angular momentum (see sr_model_probe_name).
+ * vals[nprobe]. SR_EINVAL if the model has no probes. */
+int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase,
+                   const double *y, double *vals);
 
 /* Many steps: q0[n*nq], u[n*nu] row-major; outputs as in sr_step, row-major, may be NULL.
  * threads in [1, 256]: worker threads, each with its own sr_work. Results do not depend on

@@ -8,10 +8,10 @@ by SUNDIALS CVODE in C), with the inverted-pendulum closed forms of "Two steps i
 from . import analytic
 from ._stepreach_ffi import ffi as _ffi, lib as _lib
 from .errors import InternalError, InvalidArgument, SolverError, StepreachError
-from .models import IP, FAILURE_NAMES, Model, StepResult
+from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
 from .regions import Regions, controls, regions
 
 __version__ = _ffi.string(_lib.sr_version()).decode()
 
-__all__ = ["IP", "Model", "Regions", "regions", "controls", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
+__all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "regions", "controls", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
            "InvalidArgument", "SolverError", "InternalError", "__version__"]

@@ -28,7 +28,7 @@ from scipy.special import ellipj, ellipkinc
 __all__ = [
     "step_angle", "step_length", "rate_minus", "rate_plus", "step_map",
     "impulse_bound", "margins", "viable", "step_time", "angle_at_time",
-    "min_step_length",
+    "min_step_length", "lip_step", "lip_region_bounds", "legmass_omega",
 ]
 
 _BELOW_PI = np.nextafter(np.pi, 0.0)
@@ -302,3 +302,55 @@ def min_step_length(theta0, t_min):
     t_min = _check("t_min", t_min, lambda a: a >= 0, ">= 0 and finite")
     ang = _angle_at_time(theta0, t_min)
     return _out(2.0 * np.sin(np.minimum(ang, np.pi / 2)))
+
+
+# --------------------------------------------------------------------------
+# the linear inverted pendulum (LIP, section V): hip height 1, x'' = x
+# --------------------------------------------------------------------------
+def lip_step(v0, X, T):
+    """LIP step from mid-stance speed ``v0`` >= 0 with step length ``X`` >= 0 and step time
+    ``T`` > 0 from mid-stance (hip height, g = 1). Orbital energy closed form
+    v1^2 = v0^2 + 2 v0 X sinh T - X^2. Returns a dict of arrays: ``v1`` (signed as the C model:
+    minus the distance short of mid-stance where the hip turns when the energy is negative;
+    the speed at the switch when the foot does not land ahead), ``x_T``, ``v_T`` (hip over the
+    old foot and speed at the switch), ``placement`` (X - x_T, > 0: lands ahead of the hip),
+    ``energy`` (v1^2 with its sign) and ``viable`` (lands ahead and reaches mid-stance)."""
+    v0 = _check("v0", v0, lambda a: a >= 0, ">= 0 and finite")
+    X = _check("X", X, lambda a: a >= 0, ">= 0 and finite")
+    T = _check("T", T, lambda a: a > 0, "> 0 and finite")
+    v0, X, T = np.broadcast_arrays(v0, X, T)
+    xT, vT = v0 * np.sinh(T), v0 * np.cosh(T)
+    E = v0 ** 2 + 2.0 * v0 * X * np.sinh(T) - X ** 2
+    place = X - xT
+    v1 = np.where(place <= 0, vT, np.sign(E) * np.sqrt(np.abs(E)))
+    return dict(v1=_out(v1), x_T=_out(xT), v_T=_out(vT), placement=_out(place),
+                energy=_out(E), viable=_out((place > 0) & (E > 0)))
+
+
+def lip_region_bounds(target, n, t_min, x_max):
+    """Upper bounds c_1..c_n of the LIP's n-step regions C_k = [0, c_k] for a target
+    [0, target] (``target`` = 0: stopping, reached in the limit), step time from mid-stance
+    >= ``t_min``, step length in [0, ``x_max``], for target <= x_max (so that every target
+    speed is also reachable from below: the largest landing speed from v0 is sqrt(v0^2 +
+    x_max^2)). The slowest landing from v0 puts the foot at x_max at t_min:
+    v1^2 = v0^2 + 2 v0 x_max sinh t_min - x_max^2, so
+    c_k = -x_max sinh t_min + sqrt(x_max^2 cosh^2 t_min + c_{k-1}^2), c_0 = target;
+    c_1 = x_max e^{-t_min} for stopping (Koolen et al. 2012, d_1)."""
+    target = float(_check("target", target, lambda a: a >= 0, ">= 0 and finite"))
+    t_min = float(_check("t_min", t_min, lambda a: a >= 0, ">= 0 and finite"))
+    x_max = float(_check("x_max", x_max, lambda a: (a > 0) & (a >= target), f"> 0 and >= target"))
+    c, out = target, []
+    for _ in range(int(n)):
+        c = -x_max * np.sinh(t_min) + np.sqrt((x_max * np.cosh(t_min)) ** 2 + c * c)
+        out.append(float(c))
+    return np.array(out)
+
+
+def legmass_omega(mass_ratio, b):
+    """Time scale of the IP with leg mass under the mirror law (docs/models.md):
+    omega = sqrt((M + 2m) / (M + 2m(1 - b))) with M + 2m = 1, m / M = mass_ratio; the model is
+    the IP with theta0 / omega, time omega t and push-off omega p."""
+    mu = float(_check("mass_ratio", mass_ratio, lambda a: a >= 0, ">= 0"))
+    b = float(_check("b", b, lambda a: (a >= 0) & (a <= 1), "in [0, 1]"))
+    M = 1.0 / (1.0 + 2.0 * mu)
+    return float(np.sqrt(1.0 / (M + 2.0 * mu * M * (1.0 - b))))

@@ -105,6 +105,9 @@ class Model:
         self.control_names = names(lib.sr_model_control_name, self.nu)
         self.output_names = names(lib.sr_model_output_name, self.nout)
         self.margin_names = names(lib.sr_model_margin_name, self.ncon)
+        self.nprobe, self.nphases, self.ny = info.nprobe, info.nphases, info.ny
+        self.probe_names = names(lib.sr_model_probe_name, self.nprobe)
+        self.params = tuple(float(v) for v in par)
         # attribute names of the next state in results: "theta0" -> "theta1", else "<name>_next"
         self.next_state_names = tuple(s[:-1] + "1" if s.endswith("0") else s + "_next"
                                       for s in self.state_names)
@@ -153,6 +156,64 @@ class Model:
             margins={k: _margin_view(mg[:, i]).reshape(shape) for i, k in enumerate(self.margin_names)},
             failure_code=fail.reshape(shape),
             state_names=self.next_state_names)
+
+    def trajectory_arrays(self, q0, u) -> dict:
+        """The trajectory of one step from state ``q0`` (nq values) with controls ``u`` (nu
+        values): the ODE state after every internal CVODE step of the same integration
+        ``step_arrays`` does. Returns a dict with ``t`` (time since the step began),
+        ``phase`` (int array) and ``y`` (shape (n, ny))."""
+        q0 = np.ascontiguousarray(np.atleast_1d(np.asarray(q0, dtype=float)).ravel())
+        u = np.ascontiguousarray(np.atleast_1d(np.asarray(u, dtype=float)).ravel())
+        if q0.size != self.nq or u.size != self.nu:
+            raise InvalidArgument(f"trajectory needs {self.nq} state and {self.nu} control "
+                                  f"values, got {q0.size} and {u.size}")
+        w = ffi.new("sr_work **")
+        check(lib.sr_work_create(self._m, w))
+        work = ffi.gc(w[0], lib.sr_work_free)
+        cap = 4096
+        while True:
+            t = np.empty(cap)
+            ph = np.empty(cap, dtype=np.int32)
+            y = np.empty((cap, self.ny))
+            count = ffi.new("size_t *")
+            check(lib.sr_step_trajectory(self._m, work, _as_doubles(q0), _as_doubles(u), cap,
+                                         _as_doubles(t), ffi.from_buffer("int32_t[]", ph),
+                                         _as_doubles(y), count))
+            n = int(count[0])
+            if n <= cap:
+                return dict(t=t[:n].copy(), phase=ph[:n].copy(), y=y[:n].copy())
+            cap = n
+
+    def probe_arrays(self, q0, u, phase, y) -> dict:
+        """The model's diagnostic quantities (``probe_names``) at ODE states ``y`` (shape
+        (..., ny)) of ``phase`` for steps from ``q0`` with controls ``u``; all broadcast.
+        Returns a dict of arrays."""
+        if self.nprobe == 0:
+            raise InvalidArgument(f"model {self.name!r} has no probe quantities")
+        q0 = np.asarray(q0, dtype=float)
+        if self.nq == 1:
+            q0 = q0[..., None]
+        u = np.asarray(u, dtype=float)
+        y = np.asarray(y, dtype=float)
+        phase = np.asarray(phase)
+        if not np.issubdtype(phase.dtype, np.integer):
+            raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}]")
+        try:
+            shape = np.broadcast_shapes(q0.shape[:-1], u.shape[:-1], y.shape[:-1], phase.shape)
+        except ValueError:
+            raise InvalidArgument("q0, u, phase and y do not broadcast") from None
+        n = math.prod(shape)
+        qf = np.ascontiguousarray(np.broadcast_to(q0, shape + (self.nq,)).reshape(n, self.nq))
+        uf = np.ascontiguousarray(np.broadcast_to(u, shape + (self.nu,)).reshape(n, self.nu))
+        yf = np.ascontiguousarray(np.broadcast_to(y, shape + (self.ny,)).reshape(n, self.ny))
+        pf = np.broadcast_to(phase, shape).reshape(n)
+        vals = np.empty((n, self.nprobe))
+        for i in range(n):
+            check(lib.sr_model_probe(self._m, ffi.from_buffer("double[]", qf[i]),
+                                     ffi.from_buffer("double[]", uf[i]), int(pf[i]),
+                                     ffi.from_buffer("double[]", yf[i]),
+                                     ffi.from_buffer("double[]", vals[i])))
+        return {k: vals[:, j].reshape(shape) for j, k in enumerate(self.probe_names)}
 
     def control_bounds(self, q0, threads: int = 1):
         """State-dependent control bounds implied by the limits: (lo, hi), each of shape
@@ -214,3 +275,107 @@ class IP(Model):
         horizontal first)."""
         lo, _ = self.control_bounds(theta0, threads=threads)
         return lo[..., 0]
+
+
+def _broadcast(names, values):
+    try:
+        return np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
+    except ValueError:
+        shapes = [np.shape(v) for v in values]
+        raise InvalidArgument(f"{', '.join(names)} must broadcast to one shape, got shapes "
+                              f"{shapes}") from None
+
+
+class LIP(Model):
+    """The linear inverted pendulum: hip at constant height 1 over massless telescopic legs
+    (m = g = 1, hip height 1; time in units of sqrt(z0/g)).
+
+    State on the section (mid-stance, hip above the foot): ``v0`` >= 0, the hip speed.
+    Controls: step length ``X`` (new foot from the old one) in [x_min, x_max] and step time
+    ``T`` >= t_min counted from mid-stance. A step is viable when the new foot lands ahead of
+    the hip and the hip reaches the next mid-stance. Closed form (not used by the C code):
+    ``stepreach.analytic.lip_step``.
+    """
+
+    def __init__(self, t_min=0.0, x_min=0.0, x_max=2.0, rtol=1e-13, atol=1e-15,
+                 max_steps=100_000, horizon=1000.0):
+        super().__init__("lip", t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol, atol=atol,
+                         max_steps=max_steps, horizon=horizon)
+
+    def step(self, v0, X, T, threads: int = 1) -> StepResult:
+        """One step from mid-stance speed ``v0`` with step length ``X`` and step time ``T``
+        (broadcast together). Returns a StepResult with ``v1`` (speed at the next mid-stance;
+        for a step that falls back, minus the distance short of mid-stance where it turned),
+        ``x_T``/``v_T`` (hip position over the old foot and speed at the switch), ``t_2``
+        (switch to next mid-stance), margins, ``viable`` and ``failure``."""
+        v, x, t = _broadcast(("v0", "X", "T"), (v0, X, T))
+        return self.step_arrays(v, np.stack([x, t], axis=-1), threads=threads)
+
+
+LAWS = {"mirror": 0.0, "lead": 1.0}
+
+
+class LegMass(Model):
+    """The IP biped with leg mass (docs/models.md): hip mass M, two legs of mass m each with
+    their centre of mass at distance ``b`` from the hip and moment of inertia m k^2 about it
+    (``gyration`` k), point feet. Non-dimensional: g = l = 1 and total mass M + 2m = 1, so
+    ``mass_ratio`` = m / M and push-off impulses are per unit total mass (as the IP's).
+
+    The hip torque makes the swing leg follow a law phi = h(theta): ``law="mirror"`` (swing
+    angle = minus stance angle) or ``"lead"`` (lags the mirror before mid-stance and leads it
+    after, by ``lead`` * theta (alpha -/+ theta) / alpha). ``tau_max``: optional bound on
+    |tau|. State, controls and limits as the IP's: ``theta0``, ``x_st``, ``p``.
+    """
+
+    def __init__(self, mass_ratio=0.0, b=0.5, gyration=1 / math.sqrt(12.0), law="mirror",
+                 lead=0.5, tau_max=math.inf, p_max=math.inf, t_min=0.0, x_min=0.0, x_max=2.0,
+                 rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
+        if law not in LAWS:
+            raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
+        params = [_float("mass_ratio", mass_ratio), _float("b", b), _float("gyration", gyration),
+                  LAWS[law], _float("lead", lead), _float("tau_max", tau_max)]
+        super().__init__("legmass", params, p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max,
+                         rtol=rtol, atol=atol, max_steps=max_steps, horizon=horizon)
+        self.mass_ratio, self.b, self.gyration = params[0], params[1], params[2]
+        self.law, self.lead, self.tau_max = law, params[4], params[5]
+
+    def __repr__(self):
+        return (f"<stepreach model 'legmass' law={self.law} mass_ratio={self.mass_ratio:g} "
+                f"b={self.b:g} gyration={self.gyration:g} "
+                + ", ".join(f"{k}={v:g}" for k, v in self.limits.items()) + ">")
+
+    def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
+        """One step, as ``IP.step``; outputs also ``tau_peak`` (largest |hip torque|)."""
+        t, x, pp = _broadcast(("theta0", "x_st", "p"), (theta0, x_st, p))
+        return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
+
+    def trajectory(self, theta0, x_st, p) -> dict:
+        """The stance trajectory of one step (see ``Model.trajectory_arrays``)."""
+        return self.trajectory_arrays([theta0], [x_st, p])
+
+    def probe(self, theta0, x_st, p, phase, theta, theta_dot) -> dict:
+        """Diagnostics at stance state (theta, theta_dot) of ``phase`` (0: mid-stance to
+        heel-strike, 1: after it) for the step (theta0, x_st, p): ``theta_dd``, ``phi``,
+        ``phi_d``, ``phi_dd``, ``tau`` (hip torque on the swing leg), ``normal_force``
+        (vertical ground force), ``L_foot`` (angular momentum about the stance foot,
+        positive with theta), ``L_foot_rate`` (its rate, Newton-Euler), ``gravity_moment``,
+        ``swing_height`` (swing foot height)."""
+        t0, x, pp, th, thd = _broadcast(("theta0", "x_st", "p", "theta", "theta_dot"),
+                                        (theta0, x_st, p, theta, theta_dot))
+        ph = np.broadcast_to(np.asarray(phase), t0.shape)
+        return self.probe_arrays(t0, np.stack([x, pp], axis=-1), ph,
+                                 np.stack([th, thd], axis=-1))
+
+    def ip_equivalent(self):
+        """For the mirror law: the time-rescaled IP this model reduces to exactly
+        (docs/models.md). Returns (omega, IP) with omega = sqrt((M + 2m) / sigma),
+        sigma = M + 2m(1 - b): theta0_ip = theta0 / omega, t_ip = omega t, p_ip = omega p."""
+        if self.law != "mirror":
+            raise InvalidArgument("only the mirror law reduces to the IP")
+        M = 1.0 / (1.0 + 2.0 * self.mass_ratio)
+        m = self.mass_ratio * M
+        omega = math.sqrt(1.0 / (M + 2.0 * m * (1.0 - self.b)))
+        lim = self.limits
+        return omega, IP(p_max=lim["p_max"] * omega, t_min=lim["t_min"] * omega,
+                         x_min=lim["x_min"], x_max=lim["x_max"], rtol=self.tolerances["rtol"],
+                         atol=self.tolerances["atol"])

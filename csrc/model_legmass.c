@@ -1,0 +1,383 @@
+/* The IP biped with leg mass (docs/models.md): hip point mass M and two rigid legs of length 1,
+ * each of mass m with its centre of mass at distance b from the hip and moment of inertia
+ * I = m k^2 about it; point feet, no ankle torque. Non-dimensional: g = l = 1 and total mass
+ * M + 2m = 1 (so push-off impulses are per unit total mass, as the IP's).
+ *
+ * Coordinates (stance foot at the origin, x forward, y up): theta, the stance leg angle from
+ * vertical (hip at (sin theta, cos theta)); phi, the swing leg's orientation, the unit vector
+ * from its foot to the hip being (sin phi, cos phi). The hip actuator (torque tau on the swing
+ * leg, -tau on the stance leg) enforces the virtual constraint phi = h(theta), chosen per step
+ * from the step angle alpha = asin(x_st / 2):
+ *   mirror: h = -theta (the swing foot slides on the ground, height exactly 0);
+ *   lead:   h = -theta - a theta (alpha - theta) / alpha   from mid-stance to heel-strike,
+ *           h = -theta - a theta (theta + alpha) / alpha   from heel-strike to mid-stance,
+ *           which lags the mirror before mid-stance and leads it after (the foot is above the
+ *           ground in between, on it at mid-stance and at heel-strike).
+ * Both put the swing leg at phi = 0 at mid-stance and phi = -alpha at heel-strike, so the
+ * section state stays the stance rate theta0.
+ *
+ * Stance: the full two-leg Lagrange equations D(q) q'' + C(q, q') + G(q) = (-tau, tau) with
+ * phi'' = h' theta'' + h'' theta'^2; their sum (tau cancels) is the rate of the angular
+ * momentum about the stance foot, which gives theta''; the phi equation then gives tau.
+ * ODE state y = (theta, theta'). Heel-strike at theta = alpha: push-off impulse p along the
+ * trailing leg at the trailing foot, then the whole system's angular momentum about the new
+ * contact is conserved (an impulsive hip torque keeps the constraint), legs swap roles:
+ * new theta = -alpha, phi = alpha. Constraints: ground normal force >= 0 in stance (no
+ * flight), vertical heel-strike impulse >= 0, |tau| <= tau_max, t_st >= t_min, and the limits
+ * on p and x_st as for the IP. */
+#include <math.h>
+#include <stdio.h>
+
+#include "sr_model.h"
+
+enum {
+  M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_NORMAL1, M_TORQUE1, M_TIME, M_IMPULSE, M_NORMAL2,
+  M_TORQUE2, M_FALL, M_N
+};
+enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_TAU, O_N };
+enum {
+  P_THDD, P_PHI, P_PHID, P_PHIDD, P_TAU, P_NORMAL, P_L, P_LRATE, P_GRAV, P_SWINGH, P_N
+};
+
+static const char *const state_names[] = {"theta0"};
+static const char *const control_names[] = {"x_st", "p"};
+static const char *const output_names[] = {"t_st", "t_2", "rate_minus", "rate_plus",
+                                           "tau_peak"};
+static const char *const margin_names[] = {
+    "push_off_min", "push_off_max", "step_length_min", "step_length_max", "normal_force_1",
+    "torque_1",     "step_time",    "impulse",         "normal_force_2",  "torque_2",
+    "fall_back"};
+static const unsigned char margin_box[] = {1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0};
+static const unsigned char margin_landing[] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1}; /* fall_back */
+static const int margin_codes[] = {
+    SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH,
+    SR_FAIL_FLIGHT,   SR_FAIL_TORQUE,   SR_FAIL_STEP_TIME,   SR_FAIL_IMPULSE,
+    SR_FAIL_FLIGHT,   SR_FAIL_TORQUE,   SR_FAIL_FALL_BACK};
+static const char *const probe_names[] = {"theta_dd", "phi",    "phi_d",          "phi_dd",
+                                          "tau",      "normal_force", "L_foot",
+                                          "L_foot_rate", "gravity_moment", "swing_height"};
+
+typedef struct {
+  double mu, b, k, law, lead, tau_max; /* user values */
+  double M, m, I;                      /* derived */
+} lm_params;
+
+#define LM_THETA_MIN 1e-200
+#define LM_X_MIN 1e-9
+
+/* aux[0] = alpha, aux[1] = a (0 for the mirror law) */
+
+static int lm_init(void *pp, const double *v, size_t n, char *msg) {
+  lm_params *P = pp;
+  double def[6] = {0.0, 0.5, 0.28867513459481287, 0.0, 0.5, INFINITY};
+  if (n > 6) {
+    snprintf(msg, SR_MSG, "model 'legmass' takes at most 6 parameters (mass_ratio, b, gyration, "
+             "law, lead, tau_max), got %zu", n);
+    return SR_EINVAL;
+  }
+  for (size_t i = 0; i < n; ++i) def[i] = v[i];
+  if (sr_check_finite_range("mass_ratio", def[0], 0.0, 10.0, 0, 0, msg) ||
+      sr_check_finite_range("b", def[1], 0.0, 1.0, 0, 0, msg) ||
+      sr_check_finite_range("gyration", def[2], 0.0, 1.0, 0, 0, msg))
+    return SR_EINVAL;
+  if (!(def[3] == 0.0 || def[3] == 1.0)) {
+    snprintf(msg, SR_MSG, "law must be 0 (mirror) or 1 (lead), got %.17g", def[3]);
+    return SR_EINVAL;
+  }
+  if (sr_check_finite_range("lead", def[4], 0.0, 1.0, 0, 0, msg)) return SR_EINVAL;
+  if (isnan(def[5]) || !(def[5] > 0.0)) {
+    snprintf(msg, SR_MSG, "tau_max must be > 0 (INFINITY for no limit), got %.17g", def[5]);
+    return SR_EINVAL;
+  }
+  P->mu = def[0]; P->b = def[1]; P->k = def[2]; P->law = def[3]; P->lead = def[4];
+  P->tau_max = def[5];
+  P->M = 1.0 / (1.0 + 2.0 * P->mu);
+  P->m = P->mu * P->M;
+  P->I = P->m * P->k * P->k;
+  /* the lead law's reduced inertia must stay positive: a (m (b + b^2) + I) <= 0.9 sigma with
+   * sigma = M + 2 m (1 - b), the mirror law's (a sufficient condition) */
+  double sigma = P->M + 2.0 * P->m * (1.0 - P->b);
+  double need = P->m * (P->b + P->b * P->b) + P->I;
+  if (P->law == 1.0 && P->lead * need > 0.9 * sigma) {
+    snprintf(msg, SR_MSG, "lead must be in [0, %.6g] for these mass parameters (the reduced "
+             "inertia of the stance dynamics must stay positive), got %.17g",
+             0.9 * sigma / need, P->lead);
+    return SR_EINVAL;
+  }
+  return 0;
+}
+
+/* The swing law h(theta) and its derivatives in phase k. */
+static void law(const sr_step_ctx *c, int k, double th, double *h, double *h1, double *h2) {
+  double a = c->aux[1], al = c->aux[0];
+  if (a == 0.0) {
+    *h = -th; *h1 = -1.0; *h2 = 0.0;
+  } else if (k == 0) {
+    *h = -th - a * th * (al - th) / al;
+    *h1 = -1.0 - a * (al - 2.0 * th) / al;
+    *h2 = 2.0 * a / al;
+  } else {
+    *h = -th - a * th * (th + al) / al;
+    *h1 = -1.0 - a * (2.0 * th + al) / al;
+    *h2 = -2.0 * a / al;
+  }
+}
+
+typedef struct { double thdd, phi, phid, phidd, tau, normal; } dyn_t;
+
+/* Stance dynamics at (theta, theta') in phase k; returns nonzero if the reduced inertia
+ * vanishes (cannot happen for valid parameters). */
+static int dyn(const sr_step_ctx *c, int k, double th, double thd, dyn_t *o) {
+  const lm_params *P = c->params;
+  double M = P->M, m = P->m, b = P->b, I = P->I;
+  double h, h1, h2;
+  law(c, k, th, &h, &h1, &h2);
+  double ph = h, phd = h1 * thd;
+  double s = sin(th - ph), cs = cos(th - ph);
+  double D11 = M + m * (1.0 - b) * (1.0 - b) + m + I, D22 = m * b * b + I, D12 = -m * b * cs;
+  double gth = M + m * (2.0 - b); /* gravity moment coefficient of sin(theta) */
+  double num = gth * sin(th) - m * b * sin(ph) - m * b * s * (thd * thd - phd * phd) -
+               (D12 + D22) * h2 * thd * thd;
+  double den = D11 + D12 + (D12 + D22) * h1;
+  if (!(fabs(den) > 1e-12)) return 1;
+  o->thdd = num / den;
+  o->phi = ph;
+  o->phid = phd;
+  o->phidd = h1 * o->thdd + h2 * thd * thd;
+  o->tau = D22 * o->phidd + D12 * o->thdd + m * b * s * thd * thd + m * b * sin(ph);
+  /* vertical ground force: total weight plus sum of m_i y_i'' */
+  double yH = -sin(th) * o->thdd - cos(th) * thd * thd;
+  o->normal = 1.0 + gth * yH + m * b * (sin(ph) * o->phidd + cos(ph) * phd * phd);
+  return 0;
+}
+
+static int lm_check_state(const sr_step_ctx *c, char *msg) {
+  double v = c->q0[0];
+  if (v == 0.0 || (v >= LM_THETA_MIN && v <= 10.0)) return 0;
+  snprintf(msg, SR_MSG, "state theta0 must be 0 or finite in [%g, 10], got %.17g", LM_THETA_MIN,
+           v);
+  return SR_EINVAL;
+}
+
+static int lm_check_control(const sr_step_ctx *c, char *msg) {
+  if (sr_check_finite_range("x_st", c->u[0], LM_X_MIN, 2.0, 0, 1, msg)) return SR_EINVAL;
+  return sr_check_finite_range("p", c->u[1], -1e3, 1e3, 0, 0, msg);
+}
+
+static int lm_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
+  (void)t;
+  dyn_t o;
+  if (dyn(c, k, y[0], y[1], &o)) return 1;
+  yd[0] = y[1];
+  yd[1] = o.thdd;
+  return 0;
+}
+
+static double torque_k(const sr_step_ctx *c) {
+  const lm_params *P = c->params;
+  return isinf(P->tau_max) ? 1.0 : P->tau_max * P->tau_max;
+}
+
+/* Path constraints (normal force, torque) and their rates along the flow, the rates by a
+ * central difference of the constraint along the ODE's own vector field (they only place
+ * the interior minima; the margins are the constraint values there). */
+static int path_values(const sr_step_ctx *c, int k, const double *y, double *cn, double *ct,
+                       double *dn, double *dt_) {
+  dyn_t o, op, om;
+  if (dyn(c, k, y[0], y[1], &o)) return 1;
+  double K = torque_k(c), e = 1e-6;
+  if (dyn(c, k, y[0] + e * y[1], y[1] + e * o.thdd, &op) ||
+      dyn(c, k, y[0] - e * y[1], y[1] - e * o.thdd, &om))
+    return 1;
+  *cn = o.normal;
+  *ct = K - o.tau * o.tau;
+  *dn = (op.normal - om.normal) / (2.0 * e);
+  *dt_ = -(op.tau * op.tau - om.tau * om.tau) / (2.0 * e);
+  return 0;
+}
+
+static int lm_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
+  (void)t;
+  g[0] = k == 0 ? y[0] - c->aux[0] : y[0];
+  if (path_values(c, k, y, &g[1], &g[3], &g[2], &g[4])) return 1;
+  g[5] = y[1]; /* falls back (phase 0: before heel-strike, phase 1: before mid-stance) */
+  return 0;
+}
+
+static int lm_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
+  const lm_params *P = c->params;
+  double x = c->u[0], p = c->u[1];
+  (void)out;
+  c->aux[0] = asin(0.5 * x);
+  c->aux[1] = P->law == 1.0 ? P->lead : 0.0;
+  mg[M_P_LO] = p;
+  mg[M_P_HI] = c->lim->p_max - p;
+  mg[M_X_LO] = x - c->lim->x_min;
+  mg[M_X_HI] = c->lim->x_max - x;
+  y0[0] = 0.0;
+  y0[1] = c->q0[0];
+  return 0;
+}
+
+/* Linear momentum and angular momentum about the stance foot (clockwise, the sense of
+ * increasing theta) at (theta, theta') of phase k. */
+static void momenta(const sr_step_ctx *c, int k, double th, double thd, double *Px, double *Py,
+                    double *L) {
+  const lm_params *P = c->params;
+  double M = P->M, m = P->m, b = P->b, I = P->I;
+  double h, h1, h2;
+  law(c, k, th, &h, &h1, &h2);
+  double phd = h1 * thd, cs = cos(th - h);
+  double D11 = M + m * (1.0 - b) * (1.0 - b) + m + I, D22 = m * b * b + I, D12 = -m * b * cs;
+  double mh = M + m * (2.0 - b); /* mass moving with the hip velocity, lumped */
+  *Px = mh * thd * cos(th) - m * b * phd * cos(h);
+  *Py = -mh * thd * sin(th) + m * b * phd * sin(h);
+  *L = (D11 + D12) * thd + (D12 + D22) * phd;
+}
+
+static int lm_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
+                         double *out, double *mg) {
+  (void)k;
+  double a = c->aux[0], p = c->u[1], rm = y[1];
+  double Px, Py, Lo;
+  momenta(c, 0, a, rm, &Px, &Py, &Lo);
+  /* about the new contact (2 sin a, 0): L_c = L_o + 2 sin a P_y; push-off p (sin a, cos a) at
+   * the old foot adds p sin 2a */
+  double Lc = Lo + 2.0 * sin(a) * Py + p * sin(2.0 * a);
+  double Px1, Py1, L1;
+  momenta(c, 1, -a, 1.0, &Px1, &Py1, &L1); /* per unit rate after the collision */
+  double rp = Lc / L1;
+  out[O_TST] = t;
+  out[O_RMINUS] = rm;
+  out[O_RPLUS] = rp;
+  mg[M_TIME] = t - c->lim->t_min;
+  /* ground impulse at the new contact: the momentum change less the push-off; its vertical
+   * component must be >= 0 (the ground only pushes) */
+  mg[M_IMPULSE] = rp * Py1 - Py - p * cos(a);
+  yn[0] = -a;
+  yn[1] = rp;
+  if (!(rp > 0.0)) {
+    dyn_t o;
+    if (dyn(c, 1, -a, rp, &o)) return -1;
+    mg[M_NORMAL2] = o.normal;
+    return SR_FAIL_FALL_BACK;
+  }
+  return 0;
+}
+
+static int lm_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
+                     double *out, double *mg) {
+  const lm_params *P = c->params;
+  double K = torque_k(c), mt = INFINITY;
+  if (!isnan(mg[M_TORQUE1])) mt = fmin(mt, mg[M_TORQUE1]);
+  if (!isnan(mg[M_TORQUE2])) mt = fmin(mt, mg[M_TORQUE2]);
+  out[O_TAU] = isfinite(mt) ? sqrt(fmax(0.0, K - mt)) : 0.0;
+  if (isinf(P->tau_max)) { /* no torque limit: the margins only carried the peak */
+    if (!isnan(mg[M_TORQUE1])) mg[M_TORQUE1] = SR_UNLIMITED;
+    if (!isnan(mg[M_TORQUE2])) mg[M_TORQUE2] = SR_UNLIMITED;
+  }
+  if (k == 0) { /* stalled or turned back before heel-strike */
+    out[O_TST] = t;
+    mg[M_TIME] = t - c->lim->t_min;
+    q1[0] = 0.0;
+    if (fail == SR_FAIL_FALL_BACK) mg[M_FALL] = -(c->aux[0] - y[0]) * (c->aux[0] - y[0]);
+    return 0;
+  }
+  out[O_T2] = t;
+  if (fail) {
+    /* continuous extension as the IP: minus the angle short of mid-stance where it turned */
+    q1[0] = fail == SR_FAIL_FALL_BACK ? -fabs(y[0]) : 0.0;
+    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
+  } else {
+    q1[0] = y[1];
+    mg[M_FALL] = y[1] * y[1];
+  }
+  return 0;
+}
+
+static int lm_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) {
+  const lm_params *P = c->params;
+  double xt = 0.0;
+  if (P->law == 0.0) {
+    /* the mirror law's stance does not depend on the step length: the shortest step the
+     * time limit allows is the stance angle at t = t_min, integrated to that stop time */
+    double y0[2] = {0.0, c->q0[0]}, y[2], t;
+    int hit = 0;
+    c->aux[0] = 0.5 * M_PI;
+    c->aux[1] = 0.0;
+    int st = sr_integrate_to(w, c, 0, y0, c->lim->t_min, y, &t, &hit);
+    if (st) return st;
+    xt = hit ? 2.0 : 2.0 * sin(y[0]);
+  } /* lead law: the stance depends on the step length; t_min is left to the step_time margin */
+  lo[0] = fmax(fmax(c->lim->x_min, xt), LM_X_MIN);
+  hi[0] = c->lim->x_max;
+  lo[1] = 0.0;
+  hi[1] = c->lim->p_max;
+  return 0;
+}
+
+static int lm_probe(const sr_step_ctx *c, int k, const double *y, double *v) {
+  const lm_params *P = c->params;
+  double M = P->M, m = P->m, b = P->b, I = P->I;
+  double th = y[0], thd = y[1];
+  dyn_t o;
+  if (dyn(c, k, th, thd, &o)) return 1;
+  double Px, Py, L;
+  momenta(c, k, th, thd, &Px, &Py, &L);
+  v[P_THDD] = o.thdd;
+  v[P_PHI] = o.phi;
+  v[P_PHID] = o.phid;
+  v[P_PHIDD] = o.phidd;
+  v[P_TAU] = o.tau;
+  v[P_NORMAL] = o.normal;
+  v[P_L] = L;
+  /* Newton-Euler: sum of r x m a (clockwise: y a_x - x a_y) plus I times the spin rates */
+  double sh = sin(th), ch = cos(th), sp = sin(o.phi), cp = cos(o.phi);
+  double aHx = o.thdd * ch - thd * thd * sh, aHy = -o.thdd * sh - thd * thd * ch;
+  double rHxa = ch * aHx - sh * aHy;
+  double a2x = aHx - b * (o.phidd * cp - o.phid * o.phid * sp);
+  double a2y = aHy - b * (-o.phidd * sp - o.phid * o.phid * cp);
+  double r2x = sh - b * sp, r2y = ch - b * cp;
+  v[P_LRATE] = (M + m * (1.0 - b) * (1.0 - b)) * rHxa + m * (r2y * a2x - r2x * a2y) +
+               I * (o.thdd + o.phidd);
+  v[P_GRAV] = (M + m * (2.0 - b)) * sh - m * b * sp;
+  v[P_SWINGH] = ch - cp;
+  return 0;
+}
+
+const sr_model_def sr_model_legmass = {
+    .name = "legmass",
+    .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
+    .state_names = state_names, .control_names = control_names,
+    .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
+    .margin_box = margin_box,
+    .margin_landing = margin_landing,
+    .phases = {
+        {.nevents = 6,
+         .events = {{SR_EV_END, +1, 0, 0},
+                    {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL1}, {0},
+                    {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE1}, {0},
+                    {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+        {.nevents = 6,
+         .events = {{SR_EV_END, +1, 0, 0},
+                    {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL2}, {0},
+                    {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE2}, {0},
+                    {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+    },
+    .params_size = sizeof(lm_params),
+    .init_params = lm_init,
+    .check_state = lm_check_state,
+    .check_control = lm_check_control,
+    .begin = lm_begin,
+    .transition = lm_transition,
+    .finish = lm_finish,
+    .rhs = lm_rhs,
+    .roots = lm_roots,
+    .control_bounds = lm_control_bounds,
+    /* x_st < 2 by geometry; for the mirror law p <= 1.12 / omega <= 1.12 as for the IP (the
+     * time-rescaled IP, docs/models.md); the lead law is scanned a little further */
+    .scan_cap = {2.0, 1.5},
+    .nprobe = P_N,
+    .probe_names = probe_names,
+    .probe = lm_probe,
+};

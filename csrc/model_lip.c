@@ -1,0 +1,147 @@
+/* The linear inverted pendulum (LIP): point-mass hip at constant height 1 over massless
+ * telescopic legs, non-dimensional (m = g = 1, hip height 1; paper section V, ref. [18]).
+ *
+ * Section: mid-stance (hip above the stance foot, x = 0), state q = (v0 >= 0), hip speed.
+ * Controls: u = (X, T): step length (new foot from the old foot) in [x_min, x_max] and step
+ * time from mid-stance T >= t_min. p_max is not used.
+ * ODE state y = (x, x'), x the hip position relative to the stance foot; x'' = x.
+ * Phase 0: from mid-stance to t = T (a root of t - T).
+ * Switch: the new foot lands at X: x -> x - X (must be < 0: ahead of the hip), x' unchanged.
+ * Phase 1: to the next mid-stance x = 0 (root), or falls back (x' = 0 first).
+ * The orbital energy (x'^2 - x^2) is never used here: rates come from the integration. */
+#include <math.h>
+#include <stdio.h>
+
+#include "sr_model.h"
+
+enum { M_X_LO, M_X_HI, M_TIME, M_PLACE, M_FALL, M_N };
+enum { O_XT, O_VT, O_T2, O_N };
+
+static const char *const state_names[] = {"v0"};
+static const char *const control_names[] = {"X", "T"};
+static const char *const output_names[] = {"x_T", "v_T", "t_2"};
+static const char *const margin_names[] = {"step_length_min", "step_length_max", "step_time",
+                                           "placement", "fall_back"};
+static const unsigned char margin_box[] = {1, 1, 1, 0, 0};
+static const unsigned char margin_landing[] = {0, 0, 0, 0, 1}; /* fall_back */
+static const int margin_codes[] = {SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_TIME,
+                                   SR_FAIL_PLACEMENT, SR_FAIL_FALL_BACK};
+
+#define LIP_V_MIN 1e-200
+#define LIP_T_MIN 1e-9 /* CVODE cannot place the switch root closer to t = 0 */
+#define LIP_T_MAX 100.0
+
+static int lip_check_state(const sr_step_ctx *c, char *msg) {
+  double v = c->q0[0];
+  if (v == 0.0 || (v >= LIP_V_MIN && v <= 10.0)) return 0;
+  snprintf(msg, SR_MSG, "state v0 must be 0 or finite in [%g, 10], got %.17g", LIP_V_MIN, v);
+  return SR_EINVAL;
+}
+
+static int lip_check_control(const sr_step_ctx *c, char *msg) {
+  if (sr_check_finite_range("X", c->u[0], 0.0, 2.0, 0, 0, msg)) return SR_EINVAL;
+  return sr_check_finite_range("T", c->u[1], LIP_T_MIN, LIP_T_MAX, 0, 0, msg);
+}
+
+static int lip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
+  (void)c; (void)k; (void)t;
+  yd[0] = y[1];
+  yd[1] = y[0];
+  return 0;
+}
+
+static int lip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
+  if (k == 0) {
+    g[0] = t - c->u[1];
+  } else {
+    g[0] = y[0];
+    g[1] = y[1];
+  }
+  return 0;
+}
+
+static int lip_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
+  double X = c->u[0], T = c->u[1];
+  (void)out;
+  mg[M_X_LO] = X - c->lim->x_min;
+  mg[M_X_HI] = c->lim->x_max - X;
+  mg[M_TIME] = T - c->lim->t_min;
+  y0[0] = 0.0;
+  y0[1] = c->q0[0];
+  return 0;
+}
+
+static int lip_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
+                          double *out, double *mg) {
+  (void)k; (void)t;
+  double X = c->u[0];
+  out[O_XT] = y[0];
+  out[O_VT] = y[1];
+  mg[M_PLACE] = X - y[0];
+  yn[0] = y[0] - X;
+  yn[1] = y[1];
+  /* the new foot at or behind the hip: the hip is at (or past) the next mid-stance already */
+  if (yn[0] >= 0.0) return SR_FAIL_PLACEMENT;
+  if (!(yn[1] > 0.0)) return SR_FAIL_FALL_BACK; /* at rest behind the new foot: turns at once */
+  return 0;
+}
+
+static int lip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
+                      double *out, double *mg) {
+  (void)c;
+  if (k == 0) { /* cannot happen (T <= LIP_T_MAX < horizon), but stay defined */
+    q1[0] = 0.0;
+    return 0;
+  }
+  out[O_T2] = t;
+  if (fail == SR_FAIL_FALL_BACK) {
+    /* continuous extension as the IP: minus the distance short of mid-stance where it
+     * turned, so that q1 |q1| (and the margin) is the energy deficit */
+    q1[0] = -fabs(y[0]);
+    mg[M_FALL] = -(y[0] * y[0]);
+  } else if (fail) { /* placement: continuous extension, the speed at the switch */
+    q1[0] = y[1];
+    mg[M_FALL] = SR_UNREACHED;
+  } else {
+    q1[0] = y[1];
+    mg[M_FALL] = y[1] * y[1];
+  }
+  return 0;
+}
+
+/* T from t_min up to the placement bound: beyond asinh(x_max / v0) the hip has passed the
+ * farthest foothold at the switch. */
+static int lip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) {
+  (void)w;
+  double v = c->q0[0];
+  lo[0] = c->lim->x_min;
+  hi[0] = c->lim->x_max;
+  lo[1] = fmax(c->lim->t_min, LIP_T_MIN);
+  hi[1] = v > 0.0 ? fmin(LIP_T_MAX, asinh(c->lim->x_max / v)) : LIP_T_MAX;
+  return 0;
+}
+
+const sr_model_def sr_model_lip = {
+    .name = "lip",
+    .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
+    .state_names = state_names, .control_names = control_names,
+    .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
+    .margin_box = margin_box,
+    .margin_landing = margin_landing,
+    .phases = {
+        {.nevents = 1, .events = {{SR_EV_END, +1, 0, 0}}},
+        {.nevents = 2,
+         .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+    },
+    .params_size = 0,
+    .init_params = NULL,
+    .check_state = lip_check_state,
+    .check_control = lip_check_control,
+    .begin = lip_begin,
+    .transition = lip_transition,
+    .finish = lip_finish,
+    .rhs = lip_rhs,
+    .roots = lip_roots,
+    .control_bounds = lip_control_bounds,
+    .scan_cap = {2.0, LIP_T_MAX},
+};

@@ -1,0 +1,144 @@
+"""The IP with leg mass through the same model interface: exact reduction of the mirror law to
+the time-rescaled IP (step map and regions), convergence to the IP as m -> 0 for both swing
+laws, Newton-Euler consistency along trajectories, and refused parameters. The independent
+sympy derivation of the equations of motion is in test_legmass_eom.py."""
+
+import math
+
+import numpy as np
+import pytest
+
+import stepreach as sr
+from stepreach import analytic
+
+LIMITS = dict(p_max=0.25, t_min=0.5)
+
+
+def _triples(n, seed):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(0.1, 0.9, n), rng.uniform(0.1, 1.2, n), rng.uniform(0.0, 0.3, n)
+
+
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_massless_legs_are_the_ip(law):
+    th, x, p = _triples(2000, 1)
+    a = sr.LegMass(0.0, law=law).step(th, x, p, threads=2)
+    b = sr.IP().step(th, x, p, threads=2)
+    assert np.array_equal(a.failure_code, b.failure_code)
+    ok = b.viable
+    # the same ODE; the extra root functions change CVODE's steps: integrator accuracy
+    assert np.max(np.abs(a.theta1[ok] - b.theta1[ok])) < 1e-10
+    assert np.max(np.abs(a.t_st[ok] - b.t_st[ok])) < 1e-10
+    assert np.max(np.abs(a.tau_peak)) < 1e-12  # massless legs need no hip torque
+
+
+@pytest.mark.parametrize("mu,b", [(0.1, 0.5), (0.3, 0.3), (0.5, 0.7)])
+def test_mirror_law_is_the_rescaled_ip_step_map(mu, b):
+    lm = sr.LegMass(mu, b=b, gyration=0.3, law="mirror", **LIMITS)
+    omega, ip = lm.ip_equivalent()
+    assert omega == pytest.approx(analytic.legmass_omega(mu, b), rel=1e-15)
+    assert omega > 1.0
+    th, x, p = _triples(3000, 2)
+    a = lm.step(th, x, p, threads=2)
+    r = ip.step(th / omega, x, p * omega, threads=2)
+    # away from constraint boundaries the two agree on viability
+    far = np.all(np.abs(np.clip(np.stack(list(r.margins.values())), -1, 1)) > 1e-6, axis=0)
+    assert np.array_equal(a.viable[far], r.viable[far])
+    ok = a.viable & r.viable
+    assert ok.sum() > 500
+    e1 = np.max(np.abs(a.theta1[ok] - omega * r.theta1[ok]))
+    e2 = np.max(np.abs(omega * a.t_st[ok] - r.t_st[ok]))
+    print(f"\nmirror law mu={mu} b={b}: omega {omega:.6f}, max|dtheta1| {e1:.1e}, "
+          f"max|dt_st| {e2:.1e} over {ok.sum()} viable triples")
+    assert e1 < 1e-10 and e2 < 1e-10
+
+
+def test_mirror_law_regions_match_rescaled_ip_regions():
+    mu, b = 0.3, 0.5
+    lm = sr.LegMass(mu, b=b, law="mirror", **LIMITS)
+    omega, ip = lm.ip_equivalent()
+    kw = dict(grid=30, max_steps=4, kernel=False, threads=2)
+    A = sr.regions(lm, 0.3, state=(0.0, 1.0), **kw)
+    B = sr.regions(ip, 0.3 / omega, state=(0.0, 1.0 / omega), **kw)
+    assert A.nsteps == B.nsteps
+    worst = 0.0
+    for n in range(1, A.nsteps + 1):
+        assert A.C[n].shape == B.C[n].shape, (n, A.C[n], B.C[n])
+        worst = max(worst, np.max(np.abs(A.C[n] - omega * B.C[n])))
+    # extended regions at corresponding grid states: x_st unchanged, p scaled by 1/omega
+    np.testing.assert_allclose(A.grid, omega * B.grid, atol=1e-15)
+    total = close = 0
+    for n in range(A.nsteps):
+        for i in range(A.grid.size):
+            for name, scale in (("x_st", 1.0), ("p", 1.0 / omega)):
+                a, b_ = A.extended[name][n][i], B.extended[name][n][i] * scale
+                assert a.shape == b_.shape, (name, n, i)
+                if not a.size:
+                    continue
+                total += 1
+                d = np.max(np.abs(a - b_))
+                close += d < 1e-7
+                # never wider than the IP's: an endpoint NLopt could not push all the way out
+                # is an inner bound (found once here: x_st 2.2e-3 short at one grid state)
+                assert a[:, 0].min() >= b_[:, 0].min() - 1e-7 and a[:, 1].max() <= b_[:, 1].max() + 1e-7
+    print(f"\nmirror law regions vs rescaled IP: C_n {worst:.1e}; extended regions: {close} of "
+          f"{total} grid-state intervals within 1e-7")
+    assert worst < 1e-7
+    assert close >= 0.97 * total
+
+
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_step_map_converges_to_ip_as_leg_mass_vanishes(law):
+    th, x, p = _triples(500, 3)
+    r = sr.IP().step(th, x, p)
+    errs = []
+    for mu in (1e-2, 1e-3, 1e-4):
+        a = sr.LegMass(mu, law=law).step(th, x, p)
+        ok = a.viable & r.viable
+        errs.append(np.max(np.abs(a.theta1[ok] - r.theta1[ok])))
+    print(f"\n{law}: max|theta1 - IP| at m/M = 1e-2, 1e-3, 1e-4: {errs}")
+    assert errs[0] < 0.05
+    assert errs[1] < errs[0] / 5 and errs[2] < errs[1] / 5  # first order in m
+
+
+def test_regions_converge_to_ip_as_leg_mass_vanishes():
+    kw = dict(grid=24, max_steps=3, kernel=False, threads=2)
+    ref = sr.regions(sr.IP(**LIMITS), 0.3, **kw)
+    d = []
+    for mu in (1e-2, 1e-3):
+        R = sr.regions(sr.LegMass(mu, law="lead", **LIMITS), 0.3, **kw)
+        assert [c.shape for c in R.C] == [c.shape for c in ref.C]
+        d.append(max(np.max(np.abs(R.C[n] - ref.C[n])) for n in range(1, R.nsteps + 1)))
+    print(f"\nlead law: max C_n difference to the IP at m/M = 1e-2, 1e-3: {d}")
+    assert d[0] < 0.05 and d[1] < d[0] / 5
+
+
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_newton_euler_along_trajectories(law):
+    lm = sr.LegMass(0.4, b=0.4, gyration=0.3, law=law)
+    for th0, x, p in [(0.3, 0.4, 0.05), (0.6, 0.7, 0.1), (0.45, 0.55, 0.0)]:
+        r = lm.step(th0, x, p)
+        assert r.viable
+        tr = lm.trajectory(th0, x, p)
+        assert tr["t"][-1] == pytest.approx(r.t_st + r.t_2, abs=1e-14)
+        assert tr["y"][-1, 1] == r.theta1  # the same integration as step()
+        v = lm.probe(th0, x, p, tr["phase"], tr["y"][:, 0], tr["y"][:, 1])
+        assert np.max(np.abs(v["L_foot_rate"] - v["gravity_moment"])) < 1e-12
+        assert v["swing_height"].min() >= -1e-15  # the swing foot never below the ground
+        assert np.abs(np.max(np.abs(v["tau"])) - r.tau_peak) < 1e-6
+
+
+def test_torque_limit_and_bad_parameters():
+    free = sr.LegMass(0.3, law="lead")
+    r = free.step(0.5, 0.6, 0.1)
+    assert r.viable and r.tau_peak > 0
+    lim = sr.LegMass(0.3, law="lead", tau_max=0.5 * float(r.tau_peak))
+    r2 = lim.step(0.5, 0.6, 0.1)
+    assert r2.failure == "torque"
+    for kw, name in [(dict(mass_ratio=-1), "mass_ratio"), (dict(b=1.5), "b"),
+                     (dict(gyration=np.nan), "gyration"), (dict(lead=2.0), "lead"),
+                     (dict(tau_max=0.0), "tau_max"), (dict(law="swing"), "law")]:
+        with pytest.raises(ValueError, match=name):
+            sr.LegMass(**kw)
+    with pytest.raises(ValueError, match="phase"):
+        free.probe(0.5, 0.6, 0.1, 2, 0.1, 0.5)
