@@ -1,5 +1,6 @@
 /* The registry of models known by name. Adding a model: define its sr_model_def in its own
- * file and list it here; nothing else changes. */
+ * file, list it here and add the file to CMakeLists.txt; nothing else changes (the region
+ * engine and the bindings are model-agnostic). */
 #include <string.h>
 
 #include "sr_model.h"

@@ -298,6 +298,21 @@ static int prob_confirm(prob_t *P, const double *v, double ctol) {
   return 1;
 }
 
+/* Whether variable jobj is at a bound or some constraint is (nearly) active at v: a point
+ * where neither holds cannot be the extreme of a linear objective. */
+static int bound_or_active(prob_t *P, const double *v, int jobj) {
+  double tb = 10.0 * P->wk->E->tol;
+  if (v[jobj] - P->lb[jobj] < tb || P->ub[jobj] - v[jobj] < tb) return 1;
+  double c[SR_MAX_CON + 2];
+  if (prob_values(P, v, c)) return 1;
+  int pair = P->a < P->b;
+  for (int k = 0; k < P->ncon + 2; ++k) {
+    if (k >= P->ncon && !pair) return 1; /* a point target: the landing is an equality */
+    if (c[k] > -1e-6) return 1;
+  }
+  return 0;
+}
+
 static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int maxeval) {
   nlopt_opt opt = nlopt_create(alg, P->nvar);
   if (!opt) return -1;
@@ -351,6 +366,21 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
       if (!prob_confirm(P, v, ctol)) {
         if (P->err) return -1;
         continue;
+      }
+      /* SLSQP can stop (XTOL_REACHED) short of the optimum after a failed line search: a
+       * linear objective's optimum has an active constraint or bound, so a point with none
+       * active is restarted from (a few times, while it improves) */
+      for (int r = 0; r < 4 && attempt == 0 && rc == 0 && !bound_or_active(P, v, jobj); ++r) {
+        double w[3];
+        memcpy(w, v, sizeof w);
+        P->have = 0;
+        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, 200);
+        if (P->err) return -1;
+        if (rc2 || !prob_confirm(P, w, ctol) || !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
+          if (P->err) return -1;
+          break;
+        }
+        memcpy(v, w, sizeof w);
       }
       if (!have_best || obj.sign * v[jobj] < obj.sign * best[jobj])
         memcpy(best, v, sizeof(double) * P->nvar);

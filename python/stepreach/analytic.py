@@ -339,6 +339,9 @@ def lip_region_bounds(target, n, t_min, x_max):
     target = float(_check("target", target, lambda a: a >= 0, ">= 0 and finite"))
     t_min = float(_check("t_min", t_min, lambda a: a >= 0, ">= 0 and finite"))
     x_max = float(_check("x_max", x_max, lambda a: (a > 0) & (a >= target), f"> 0 and >= target"))
+    if t_min > 0 and target > x_max / (2.0 * np.sinh(t_min)):
+        raise ValueError(f"target must be <= c_inf = x_max / (2 sinh t_min) = "
+                         f"{x_max / (2.0 * np.sinh(t_min)):.17g} for this recursion, got {target!r}")
     c, out = target, []
     for _ in range(int(n)):
         c = -x_max * np.sinh(t_min) + np.sqrt((x_max * np.cosh(t_min)) ** 2 + c * c)

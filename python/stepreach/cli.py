@@ -125,6 +125,43 @@ def _paper(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    """The leg-mass study (and the LIP's): writes JSON and a figure, prints a table."""
+    import json
+
+    from . import plot, study
+
+    os.makedirs(args.out, exist_ok=True)
+    threads = _threads_default(args.threads)
+    quick = dict(mass_ratios=(0.0, 0.25, 0.5)) if args.quick else {}
+    lquick = dict(t_mins=(0.5, 1.0), x_maxs=(0.6, 1.0)) if args.quick else {}
+    t0 = time.monotonic()
+    rows = study.leg_mass(grid=args.grid, max_steps=args.max_steps, tol=args.tol, threads=threads,
+                          quiet=False, **quick)
+    lrows = study.lip(grid=args.grid, max_steps=max(args.max_steps, 25), tol=args.tol,
+                      threads=threads, quiet=False, **lquick)
+    print(f"{'model':8s} {'law':6s} {'limits':22s} {'param':>10s} {'value':>6s} | "
+          f"{'|C1|/|Cinf|':>11s} {'|C2|/|Cinf|':>11s} | converged C, u0, u1 | seconds")
+    for r in rows + lrows:
+        conv = lambda v: "-" if v is None else str(v)
+        print(f"{r.model:8s} {r.law:6s} {r.limits:22s} {r.parameter:>10s} {r.value:6.2f} | "
+              f"{r.ratio_1:11.4f} {r.ratio_2:11.4f} | {conv(r.converged_C):>3s} "
+              f"{conv(r.converged_u0):>3s} {conv(r.converged_u1):>3s}"
+              + (f" (closed form {r.closed_form_ratio_1:.4f} {r.closed_form_ratio_2:.4f}, "
+                 f"n = {r.closed_form_converged})" if r.closed_form_ratio_1 is not None else "")
+              + f" | {r.seconds:.1f}")
+    path_json = os.path.join(args.out, "leg-mass-study.json")
+    doc = dict(leg_mass=study.rows_to_json(rows), lip=study.rows_to_json(lrows),
+               grid=args.grid, tol=args.tol, max_steps=args.max_steps)
+    from ._io import atomic_write
+
+    atomic_write(path_json, lambda f: f.write(json.dumps(doc, indent=1).encode()))
+    plot.save(study.figure_leg_mass(rows, lrows), os.path.join(args.out, "leg-mass-study.png"))
+    print(f"wrote leg-mass-study.png and leg-mass-study.json to {args.out}/ "
+          f"({time.monotonic() - t0:.1f} s, {threads} threads)")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="stepreach", description="Step-to-step reachability of "
                                  "walking models (non-dimensional units, m = l = g = 1).")
@@ -156,6 +193,17 @@ def main(argv=None) -> int:
     pp.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
     pp.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     pp.set_defaults(func=_paper)
+
+    st = sub.add_parser("study", help="studies beyond the paper: 'leg-mass' (with the LIP's)")
+    st.add_argument("name", choices=["leg-mass"], help="which study")
+    st.add_argument("--out", default="stepreach-study", help="output folder")
+    st.add_argument("--grid", type=int, default=40, help="grid states N (default 40)")
+    st.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
+    st.add_argument("--tol", type=float, default=1e-6,
+                    help="boundary and convergence tolerance (default 1e-6)")
+    st.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
+    st.add_argument("--quick", action="store_true", help="fewer parameter values (a smoke run)")
+    st.set_defaults(func=_study)
     args = ap.parse_args(argv)
     from .errors import StepreachError
 

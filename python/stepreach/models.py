@@ -372,6 +372,9 @@ class LegMass(Model):
         sigma = M + 2m(1 - b): theta0_ip = theta0 / omega, t_ip = omega t, p_ip = omega p."""
         if self.law != "mirror":
             raise InvalidArgument("only the mirror law reduces to the IP")
+        if math.isfinite(self.tau_max):
+            raise InvalidArgument("the reduction to the IP holds for tau_max = inf only (the IP "
+                                  "has no hip torque)")
         M = 1.0 / (1.0 + 2.0 * self.mass_ratio)
         m = self.mass_ratio * M
         omega = math.sqrt(1.0 / (M + 2.0 * m * (1.0 - self.b)))

@@ -23,3 +23,9 @@ def test_memory_benchmark_quick():
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "memory.py"), "--grid", "10", "20"],
                          capture_output=True, text=True, timeout=300, check=True).stdout
     assert "kB per grid state" in out
+
+
+def test_models_benchmark_quick():
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "models.py"), "--quick"],
+                         capture_output=True, text=True, timeout=600, check=True).stdout
+    assert "leg mass, lead" in out and "the IP's" in out and "LIP stop" in out

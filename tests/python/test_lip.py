@@ -60,15 +60,16 @@ def test_stopping_regions_match_closed_form(t_min, x_max):
     """1-step stopping region v0 <= x_max e^{-t_min} (Koolen et al. 2012, d_1; the step time
     counted from mid-stance), and C_2..C_4 against the closed-form recursion."""
     lip = sr.LIP(t_min=t_min, x_max=x_max)
-    K = 4
-    R = sr.regions(lip, 0.0, grid=40, max_steps=K, state=(0.0, 2.0), kernel=False, threads=2)
+    K = 8  # a coarse grid: later boundaries move within one grid cell (a case that once
+    # stalled the refinement at a point SLSQP left short of the optimum)
+    R = sr.regions(lip, 0.0, grid=20, max_steps=K, state=(0.0, 3.0), kernel=False, threads=2)
     ref = analytic.lip_region_bounds(0.0, K, t_min, x_max)
     assert ref[0] == pytest.approx(x_max * math.exp(-t_min), rel=1e-15)
     for n in range(1, R.nsteps + 1):
         C = R.C[n]
         assert C[0, 0] <= 1e-9, C  # reaches down to standing
         hi = C[-1, 1]
-        expect = min(ref[n - 1], 2.0)
+        expect = min(ref[n - 1], 3.0)
         print(f"t_min {t_min} x_max {x_max} n {n}: hi {hi:.12f} closed form {expect:.12f}")
         assert abs(hi - expect) < 1e-8
         # no interior gap wider than the tolerance
