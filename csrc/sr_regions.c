@@ -385,7 +385,12 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
       if (!have_best || obj.sign * v[jobj] < obj.sign * best[jobj])
         memcpy(best, v, sizeof(double) * P->nvar);
       have_best = 1;
-      found = rc == 0; /* converged: no need for COBYLA */
+      /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
+       * variable's bounds (it can stall on its first line search) */
+      double tb = 10.0 * wk->E->tol;
+      int moved = fabs(v[jobj] - starts[k][jobj]) > 1e-3 * wk->E->tol ||
+                  (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
+      found = rc == 0 && moved;
     }
     if (found) return 1;
   }

@@ -103,5 +103,37 @@ int main(void) {
   sr_model_free(m2);
   sr_work_free(w);
   sr_model_free(m);
+
+  /* the LIP and the IP with leg mass: parameters, states and controls */
+  REFUSED(sr_model_create(&m, "lip", &one, 1, NULL, NULL), "no parameters");
+  const struct { double v[7]; size_t n; const char *word; } badp[] = {
+      {{-0.1}, 1, "mass_ratio"}, {{NAN}, 1, "mass_ratio"}, {{0.2, 1.5}, 2, "b"},
+      {{0.2, 0.5, -1}, 3, "gyration"}, {{0.2, 0.5, 0.3, 0.5}, 4, "law"},
+      {{0.2, 0.5, 0.3, 1, 2.0}, 5, "lead"}, {{0.2, 0.5, 0.3, 1, 0.5, 0.0}, 6, "tau_max"},
+      {{10, 1, 1, 1, 1}, 5, "lead"}, {{0, 0, 0, 0, 0, 1, 7}, 7, "at most 6"}};
+  for (size_t i = 0; i < sizeof badp / sizeof badp[0]; ++i)
+    REFUSED(sr_model_create(&m, "legmass", badp[i].v, badp[i].n, NULL, NULL), badp[i].word);
+  CHECK(sr_model_create(&m, "lip", NULL, 0, NULL, NULL) == SR_OK, "%s", sr_errmsg());
+  CHECK(sr_work_create(m, &w) == SR_OK, "%s", sr_errmsg());
+  double v = 0.5, uX[2] = {0.5, 0.0}, uT[2] = {2.5, 0.5}, vneg = -0.1, uok[2] = {0.6, 0.7};
+  REFUSED(sr_step(m, w, &v, uX, &q1, NULL, NULL, &f), "T");
+  REFUSED(sr_step(m, w, &v, uT, &q1, NULL, NULL, &f), "X");
+  REFUSED(sr_step(m, w, &vneg, uok, &q1, NULL, NULL, &f), "v0");
+  double yy[2] = {0.0, 0.5}, pv[16];
+  REFUSED(sr_model_probe(m, &v, uok, 0, yy, pv), "no probe");
+  size_t cnt = 0;
+  REFUSED(sr_step_trajectory(m, w, &v, uok, 4, NULL, NULL, NULL, &cnt), "NULL");
+  double tt[2], ty[4];
+  int32_t tp[2];
+  CHECK(sr_step_trajectory(m, w, &v, uok, 2, tt, tp, ty, &cnt) == SR_OK && cnt > 2,
+        "a trajectory longer than the buffer reports its length: %zu", cnt);
+  sr_work_free(w);
+  sr_model_free(m);
+  const double lp[2] = {0.3, 0.5};
+  CHECK(sr_model_create(&m, "legmass", lp, 2, NULL, NULL) == SR_OK, "%s", sr_errmsg());
+  REFUSED(sr_model_probe(m, &v, uok, 2, yy, pv), "phase");
+  yy[1] = NAN;
+  REFUSED(sr_model_probe(m, &v, uok, 0, yy, pv), "y[1]");
+  sr_model_free(m);
   DONE();
 }

@@ -58,7 +58,20 @@ static sr_model *fz_model(fz_t *f) {
   if (which & 64) tol.max_steps = (long)(fz_u8(f) | (fz_u8(f) << 8)) * ((which & 128) ? -1 : 1);
   if (which & 128) tol.horizon = fz_double(f, 1, 1e3);
   sr_model *m = NULL;
-  int st = sr_model_create(&m, (fz_u8(f) & 15) ? "ip" : "none", NULL, 0, &lim, &tol);
+  /* the model: "none" (refused), the IP, the LIP or the IP with leg mass (fuzzed parameters,
+   * a law value of 2 is refused) */
+  uint8_t pick = fz_u8(f);
+  static const char *const names[] = {"ip", "lip", "legmass"};
+  const char *name = (pick & 15) ? names[(pick >> 4) % 3] : "none";
+  double par[7];
+  size_t np = 0;
+  if (strcmp(name, "legmass") == 0) {
+    np = fz_u8(f) % 8; /* 7 is refused */
+    const double lo[] = {0, 0, 0, 0, 0, 0.01, 0}, hi[] = {1, 1, 1, 0, 1, 2, 1};
+    for (size_t i = 0; i < np; ++i)
+      par[i] = i == 3 ? (double)(fz_u8(f) % 3) : fz_double(f, lo[i], hi[i]);
+  }
+  int st = sr_model_create(&m, name, np ? par : NULL, np, &lim, &tol);
   fz_check_status(st);
   fz_check((st == SR_OK) == (m != NULL));
   return m;

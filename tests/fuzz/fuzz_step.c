@@ -25,6 +25,26 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
       fz_check_finite(out, info.nout);
       fz_check_finite(mg, info.ncon);
     }
+    if (info.nprobe > 0) { /* diagnostics at an arbitrary state of an arbitrary phase */
+      double y[2] = {fz_double(&f, -1.5, 1.5), fz_double(&f, -3, 3)}, pv[32];
+      int ph = (int)(fz_u8(&f) % 4) - 1; /* -1 and 2 are refused */
+      st = sr_model_probe(m, &q0, u, ph, y, pv);
+      fz_check_status(st);
+      if (st == SR_OK) fz_check_finite(pv, info.nprobe);
+    }
+    if (fz_u8(&f) & 1) { /* the trajectory of the same step into a small buffer */
+      double tt[64], yy[128];
+      int32_t pp[64];
+      size_t cnt = 0;
+      st = sr_step_trajectory(m, w, &q0, u, 64, tt, pp, yy, &cnt);
+      fz_check_status(st);
+      if (st == SR_OK) {
+        size_t k = cnt < 64 ? cnt : 64;
+        fz_check(cnt >= 2);
+        fz_check_finite(tt, k);
+        fz_check_finite(yy, k * info.ny);
+      }
+    }
     st = sr_control_bounds(m, w, &q0, lo, hi);
     fz_check_status(st);
     if (st == SR_OK) fz_check(!isnan(lo[0]) && !isnan(lo[1]) && !isnan(hi[0]) && !isnan(hi[1]));

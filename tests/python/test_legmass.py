@@ -78,13 +78,10 @@ def test_mirror_law_regions_match_rescaled_ip_regions():
                 total += 1
                 d = np.max(np.abs(a - b_))
                 close += d < 1e-7
-                # never wider than the IP's: an endpoint NLopt could not push all the way out
-                # is an inner bound (found once here: x_st 2.2e-3 short at one grid state)
-                assert a[:, 0].min() >= b_[:, 0].min() - 1e-7 and a[:, 1].max() <= b_[:, 1].max() + 1e-7
     print(f"\nmirror law regions vs rescaled IP: C_n {worst:.1e}; extended regions: {close} of "
           f"{total} grid-state intervals within 1e-7")
     assert worst < 1e-7
-    assert close >= 0.97 * total
+    assert close == total
 
 
 @pytest.mark.parametrize("law", ["mirror", "lead"])
