@@ -70,8 +70,9 @@ def print_table(reg, file=sys.stdout) -> None:
     print(f"  C_inf {_fmt(reg.C_inf)}   {tag}", file=file)
     if reg.nsteps >= 2:
         print(f"  |C_2| / |C_inf| = {_measure(reg.C[2]) / _measure(reg.C_inf):.4f}", file=file)
-    print(f"  converged at: C {conv['C']}, extended x_st {conv[reg.control_names[0]]}, "
-          f"extended p {conv[reg.control_names[1]]}; kernel {_fmt(reg.kernel)}", file=file)
+    u0, u1 = reg.control_names
+    print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
+          f"kernel {_fmt(reg.kernel)}", file=file)
     print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints refined "
           f"{reg.stats.get('endpoints')}, unconfirmed {reg.stats.get('unconfirmed')}", file=file)
 
@@ -83,9 +84,18 @@ def _threads_default(v):
 def _regions(args) -> int:
     import stepreach
 
-    ip = stepreach.IP(p_max=args.p_max, t_min=args.t_min, x_min=args.x_min, x_max=args.x_max)
-    reg = stepreach.regions(ip, _parse_target(args.target), grid=args.grid,
-                            max_steps=args.max_steps, tol=args.tol,
+    lim = dict(t_min=args.t_min, x_min=args.x_min, x_max=args.x_max)
+    if args.model == "ip":
+        model = stepreach.IP(p_max=args.p_max, **lim)
+    elif args.model == "lip":
+        model = stepreach.LIP(**lim)
+    else:
+        model = stepreach.LegMass(args.mass_ratio, b=args.b, gyration=args.gyration,
+                                  law=args.law, lead=args.lead, tau_max=args.tau_max,
+                                  p_max=args.p_max, **lim)
+    state = tuple(args.state) if args.state else ((0.0, 1.5) if args.model == "legmass" else (0.0, 1.0))
+    reg = stepreach.regions(model, _parse_target(args.target), grid=args.grid,
+                            max_steps=args.max_steps, tol=args.tol, state=state,
                             threads=_threads_default(args.threads))
     print_table(reg)
     if args.json:
@@ -171,7 +181,18 @@ def main(argv=None) -> int:
     d.add_argument("--t-min", type=float, default=0.0, help="minimum step time (default 0)")
     d.set_defaults(func=_demo)
 
-    r = sub.add_parser("regions", help="n-step controllable regions of the IP for a target")
+    r = sub.add_parser("regions", help="n-step controllable regions of a model for a target")
+    r.add_argument("--model", choices=["ip", "lip", "legmass"], default="ip",
+                   help="ip (default), lip (controls X, T; no p_max) or legmass")
+    r.add_argument("--mass-ratio", type=float, default=0.3, help="legmass: m / M (default 0.3)")
+    r.add_argument("--b", type=float, default=0.5, help="legmass: leg COM from the hip (0.5)")
+    r.add_argument("--gyration", type=float, default=1 / 12 ** 0.5,
+                   help="legmass: gyration radius about the leg COM (1/sqrt(12))")
+    r.add_argument("--law", choices=["mirror", "lead"], default="mirror", help="legmass: swing law")
+    r.add_argument("--lead", type=float, default=0.5, help="legmass: lead of the lead law (0.5)")
+    r.add_argument("--tau-max", type=float, default=float("inf"), help="legmass: hip torque limit")
+    r.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="state interval (default 0 1; legmass 0 1.5)")
     r.add_argument("--target", action="append", required=True,
                    help="a point 0.3 or an interval 0.2:0.4 (repeat for a union)")
     r.add_argument("--p-max", type=float, default=float("inf"), help="push-off limit")

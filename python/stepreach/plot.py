@@ -33,9 +33,16 @@ AXIS_LABELS = {
     "theta0": r"$\dot{\theta}_0$  (mid-stance rate)",
     "x_st": r"$x_{st}$  (step length)",
     "p": r"$p$  (push-off)",
+    "v0": r"$v_0$  (mid-stance hip speed)",
+    "X": r"$X$  (step length)",
+    "T": r"$T$  (step time from mid-stance)",
 }
 
-_MATH_NAMES = {"x_st": r"x_{st}", "p": r"p", "theta0": r"\dot{\theta}_0"}
+_MATH_NAMES = {"x_st": r"x_{st}", "p": r"p", "theta0": r"\dot{\theta}_0", "v0": r"v_0"}
+
+
+def _state_key(reg) -> str:
+    return "v0" if getattr(reg, "model", "") == "lip" else "theta0"
 _LIMIT_TEXT = {  # key -> (format, value is "inactive")
     "p_max": (r"$p \leq {v}$", lambda v: math.isinf(v)),
     "t_min": (r"$t_{{st}} \geq {v}$", lambda v: v <= 0.0),
@@ -96,18 +103,24 @@ def _fmt(v) -> str:
 
 def _target_text(reg) -> str:
     t = np.asarray(reg.target, dtype=float).reshape(-1, 2)
+    name = r"v_t" if _state_key(reg) == "v0" else r"\dot{\theta}_t"
     if t.shape[0] == 1 and t[0, 0] == t[0, 1]:
-        return rf"target $\dot{{\theta}}_t = {_fmt(t[0, 0])}$"
+        return rf"target ${name} = {_fmt(t[0, 0])}$"
     parts = [rf"[{_fmt(a)}, {_fmt(b)}]" for a, b in t]
-    return r"target $\dot{\theta}_t \in$ " + r" $\cup$ ".join(parts)
+    return rf"target ${name} \in$ " + r" $\cup$ ".join(parts)
 
 
 def _limits_text(reg) -> str:
     parts = []
+    lip = _state_key(reg) == "v0"
     for k, v in (reg.limits or {}).items():
         v = float(v)
+        if lip and k == "p_max":
+            continue  # the LIP has no push-off
         if k in _LIMIT_TEXT:
             fmt, inactive = _LIMIT_TEXT[k]
+            if lip:
+                fmt = fmt.replace("t_{{st}}", "T").replace("x_{{st}}", "X")
             if not inactive(v):
                 parts.append(fmt.format(v=_fmt(v)))
         elif not (math.isinf(v) or v == 0.0):
@@ -366,7 +379,7 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     ax_a.set_yticks(range(top + 1), [r"$C_0$"] + [lab for _, lab in steps])
     ax_a.set_ylim(-0.6, top + 0.6)
     ax_a.set_xlim(x_lo, x_hi)
-    ax_a.set_xlabel(AXIS_LABELS["theta0"])
+    ax_a.set_xlabel(AXIS_LABELS[_state_key(reg)])
     ax_a.set_title(r"(a)  n-step controllable regions $C_n$", loc="left")
     # share of C_inf (or of the last computed C_n) per row, as right-hand tick labels
     ax_r = ax_a.twinx()
@@ -391,7 +404,7 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
         _draw_target(ax, reg)
         ax.set_xlim(x_lo, x_hi)
         ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
-        ax.set_xlabel(AXIS_LABELS["theta0"])
+        ax.set_xlabel(AXIS_LABELS[_state_key(reg)])
         ax.set_ylabel(AXIS_LABELS.get(name, name))
         ax.set_title(rf"({letter})  extended regions $\bar{{C}}_n^{{{mname}}}$", loc="left")
         ax.grid(color="0.92", lw=0.6, zorder=0)
