@@ -167,11 +167,13 @@ def figure_leg_mass(rows, lip_rows=None):
         ax.set_ylabel("fraction of C$_\\infty$")
         ax.set_ylim(0.5, 1.02)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7, loc="lower left")
         axc.set_xlabel("leg mass ratio m / M")
         axc.set_ylabel("n at which the region stops changing")
         axc.grid(alpha=0.3)
-        axc.legend(fontsize=7, loc="upper left")
+        if axc.get_legend_handles_labels()[0]:
+            axc.legend(fontsize=7, loc="upper left")
     if lip_rows:
         for i, parameter in enumerate(("t_min", "x_max")):
             ax = axs[i, 2]
