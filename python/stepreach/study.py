@@ -170,10 +170,13 @@ def figure_leg_mass(rows, lip_rows=None):
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="lower left")
         axc.set_xlabel("leg mass ratio m / M")
+        from matplotlib.ticker import MaxNLocator
+
+        axc.yaxis.set_major_locator(MaxNLocator(integer=True))
         axc.set_ylabel("n at which the region stops changing")
         axc.grid(alpha=0.3)
         if axc.get_legend_handles_labels()[0]:
-            axc.legend(fontsize=7, loc="upper left")
+            axc.legend(fontsize=7, loc="best")
     if lip_rows:
         for i, parameter in enumerate(("t_min", "x_max")):
             ax = axs[i, 2]
