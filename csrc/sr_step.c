@@ -407,6 +407,10 @@ int sr_model_probe(const sr_model *m, const double *q0, const double *u, int pha
   if (d->begin(&c, y0, o, mg)) return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
   if (d->probe(&c, phase, y, vals))
     return sr_set_error(SR_EINVAL, "model '%s': probe failed at this state", d->name);
+  for (int i = 0; i < d->nprobe; ++i)
+    if (!isfinite(vals[i]))
+      return sr_set_error(SR_EINVAL, "model '%s': y = (%.17g, ...) is out of range (probe "
+                          "quantity '%s' overflows)", d->name, y[0], d->probe_names[i]);
   return SR_OK;
 }
 
