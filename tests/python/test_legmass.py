@@ -139,3 +139,5 @@ def test_torque_limit_and_bad_parameters():
             sr.LegMass(**kw)
     with pytest.raises(ValueError, match="phase"):
         free.probe(0.5, 0.6, 0.1, 2, 0.1, 0.5)
+    with pytest.raises(ValueError, match="out of range"):  # overflow is refused, not NaN
+        free.probe(0.5, 0.6, 0.1, 0, 0.1, 1e200)
