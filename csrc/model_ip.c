@@ -115,7 +115,7 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
     /* continuous extension: minus the angle short of mid-stance where it turned back, so
      * that q1 |q1| (like the fall_back margin) is about twice the energy surplus on both
      * sides of the boundary; the step is not viable */
-    q1[0] = fail == SR_FAIL_FALL_BACK ? -fabs(y[0]) : 0.0;
+    q1[0] = -fabs(y[0]); /* (a stall at the horizon too: short of mid-stance, q1 <= 0) */
     /* minus the squared angle where it turned back (about linear in the energy deficit) */
     mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
   } else {

@@ -173,10 +173,6 @@ static int lm_rhs(const sr_step_ctx *c, int k, double t, const double *y, double
   return 0;
 }
 
-static double torque_k(const sr_step_ctx *c) {
-  const lm_params *P = c->params;
-  return isinf(P->tau_max) ? 1.0 : P->tau_max * P->tau_max;
-}
 
 /* Path constraints (normal force, torque) and their rates along the flow, the rates by a
  * central difference of the constraint along the ODE's own vector field (they only place
@@ -185,12 +181,12 @@ static int path_values(const sr_step_ctx *c, int k, const double *y, double *cn,
                        double *dn, double *dt_) {
   dyn_t o, op, om;
   if (dyn(c, k, y[0], y[1], &o)) return 1;
-  double K = torque_k(c), e = 1e-6;
+  double e = 1e-6;
   if (dyn(c, k, y[0] + e * y[1], y[1] + e * o.thdd, &op) ||
       dyn(c, k, y[0] - e * y[1], y[1] - e * o.thdd, &om))
     return 1;
   *cn = o.normal;
-  *ct = K - o.tau * o.tau;
+  *ct = -o.tau * o.tau; /* its minimum is minus the squared peak (no cancellation) */
   *dn = (op.normal - om.normal) / (2.0 * e);
   *dt_ = -(op.tau * op.tau - om.tau * om.tau) / (2.0 * e);
   return 0;
@@ -268,25 +264,29 @@ static int lm_transition(sr_step_ctx *c, int k, double t, const double *y, doubl
 static int lm_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
                      double *out, double *mg) {
   const lm_params *P = c->params;
-  double K = torque_k(c), mt = INFINITY;
-  if (!isnan(mg[M_TORQUE1])) mt = fmin(mt, mg[M_TORQUE1]);
-  if (!isnan(mg[M_TORQUE2])) mt = fmin(mt, mg[M_TORQUE2]);
-  out[O_TAU] = isfinite(mt) ? sqrt(fmax(0.0, K - mt)) : 0.0;
-  if (isinf(P->tau_max)) { /* no torque limit: the margins only carried the peak */
-    if (!isnan(mg[M_TORQUE1])) mg[M_TORQUE1] = SR_UNLIMITED;
-    if (!isnan(mg[M_TORQUE2])) mg[M_TORQUE2] = SR_UNLIMITED;
+  /* the torque path constraints tracked min(-tau^2): the peak per phase; the margins are
+   * tau_max^2 - peak^2, factored */
+  double peak = 0.0;
+  for (int j = 0; j < 2; ++j) {
+    double *mt = &mg[j ? M_TORQUE2 : M_TORQUE1];
+    if (isnan(*mt)) continue;
+    double pk = sqrt(fmax(0.0, -*mt));
+    peak = fmax(peak, pk);
+    *mt = isinf(P->tau_max) ? SR_UNLIMITED : (P->tau_max - pk) * (P->tau_max + pk);
   }
+  out[O_TAU] = peak;
   if (k == 0) { /* stalled or turned back before heel-strike */
     out[O_TST] = t;
     mg[M_TIME] = t - c->lim->t_min;
-    q1[0] = 0.0;
+    /* short of heel-strike: below any landing (q1 < 0 iff the section is not reached) */
+    q1[0] = -(2.0 * c->aux[0] - y[0]);
     if (fail == SR_FAIL_FALL_BACK) mg[M_FALL] = -(c->aux[0] - y[0]) * (c->aux[0] - y[0]);
     return 0;
   }
   out[O_T2] = t;
   if (fail) {
     /* continuous extension as the IP: minus the angle short of mid-stance where it turned */
-    q1[0] = fail == SR_FAIL_FALL_BACK ? -fabs(y[0]) : 0.0;
+    q1[0] = -fabs(y[0]); /* (a stall at the horizon too: short of mid-stance, q1 <= 0) */
     mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
   } else {
     q1[0] = y[1];

@@ -81,7 +81,10 @@ static int lip_transition(sr_step_ctx *c, int k, double t, const double *y, doub
   yn[0] = y[0] - X;
   yn[1] = y[1];
   /* the new foot at or behind the hip: the hip is at (or past) the next mid-stance already */
-  if (yn[0] >= 0.0) return SR_FAIL_PLACEMENT;
+  if (yn[0] >= 0.0) { /* the margin says so too, also at equality */
+    if (!(mg[M_PLACE] < 0.0)) mg[M_PLACE] = -1e-300;
+    return SR_FAIL_PLACEMENT;
+  }
   if (!(yn[1] > 0.0)) return SR_FAIL_FALL_BACK; /* at rest behind the new foot: turns at once */
   return 0;
 }
@@ -94,14 +97,14 @@ static int lip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y
     return 0;
   }
   out[O_T2] = t;
-  if (fail == SR_FAIL_FALL_BACK) {
-    /* continuous extension as the IP: minus the distance short of mid-stance where it
-     * turned, so that q1 |q1| (and the margin) is the energy deficit */
-    q1[0] = -fabs(y[0]);
-    mg[M_FALL] = -(y[0] * y[0]);
-  } else if (fail) { /* placement: continuous extension, the speed at the switch */
+  if (fail == SR_FAIL_PLACEMENT) { /* continuous extension, the speed at the switch */
     q1[0] = y[1];
     mg[M_FALL] = SR_UNREACHED;
+  } else if (fail) {
+    /* fall back (or a stall at the horizon): as the IP, minus the distance short of
+     * mid-stance where it turned, so that q1 |q1| (and the margin) is the energy deficit */
+    q1[0] = -fabs(y[0]);
+    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
   } else {
     q1[0] = y[1];
     mg[M_FALL] = y[1] * y[1];

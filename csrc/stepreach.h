@@ -121,8 +121,9 @@ void sr_work_free(sr_work *w);
 /* ---- one step ----
  * q0[nq]: state at the section; u[nu]: controls.
  * Outputs (any may be NULL): q1[nq] state at the next section (for the IP, when the step falls
- * back: minus the angle short of mid-stance where it turned, a continuous extension; 0 if it
- * stalls),
+ * back, or stalls after heel-strike: minus the angle short of mid-stance, a continuous
+ * extension, < 0 exactly when the step does not reach the section; 0 if it stalls before
+ * heel-strike),
  * out[nout] per-step outputs (for the IP: t_st, t_2, rate_minus, rate_plus), margins[ncon]
  * (each >= 0 iff that constraint holds), failure (SR_FAIL_*; SR_FAIL_NONE iff viable). */
 int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,

@@ -160,10 +160,11 @@ class Model:
     def trajectory_arrays(self, q0, u) -> dict:
         """The trajectory of one step from state ``q0`` (nq values) with controls ``u`` (nu
         values): the ODE state after every internal CVODE step of the same integration
-        ``step_arrays`` does. Returns a dict with ``t`` (time since the step began),
+        ``step_arrays`` does. Returns a dict with ``t`` (time since the step began, in
+        the model's time unit, sqrt(l/g)),
         ``phase`` (int array) and ``y`` (shape (n, ny))."""
-        q0 = np.ascontiguousarray(np.atleast_1d(np.asarray(q0, dtype=float)).ravel())
-        u = np.ascontiguousarray(np.atleast_1d(np.asarray(u, dtype=float)).ravel())
+        q0 = np.ascontiguousarray(np.atleast_1d(_float_array("q0", q0)).ravel())
+        u = np.ascontiguousarray(np.atleast_1d(_float_array("u", u)).ravel())
         if q0.size != self.nq or u.size != self.nu:
             raise InvalidArgument(f"trajectory needs {self.nq} state and {self.nu} control "
                                   f"values, got {q0.size} and {u.size}")
@@ -190,14 +191,19 @@ class Model:
         Returns a dict of arrays."""
         if self.nprobe == 0:
             raise InvalidArgument(f"model {self.name!r} has no probe quantities")
-        q0 = np.asarray(q0, dtype=float)
+        q0 = _float_array("q0", q0)
         if self.nq == 1:
             q0 = q0[..., None]
-        u = np.asarray(u, dtype=float)
-        y = np.asarray(y, dtype=float)
+        u = _float_array("u", u)
+        y = _float_array("y", y)
+        for name, a, k in (("q0", q0, self.nq), ("u", u, self.nu), ("y", y, self.ny)):
+            if a.ndim == 0 or a.shape[-1] != k:
+                raise InvalidArgument(f"{name} must have trailing size {k}, got shape {a.shape}")
         phase = np.asarray(phase)
-        if not np.issubdtype(phase.dtype, np.integer):
-            raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}]")
+        if not np.issubdtype(phase.dtype, np.integer) or phase.size == 0 or (
+                phase.min() < 0 or phase.max() > self.nphases - 1):
+            raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}], got "
+                                  f"{phase!r}")
         try:
             shape = np.broadcast_shapes(q0.shape[:-1], u.shape[:-1], y.shape[:-1], phase.shape)
         except ValueError:
@@ -231,6 +237,13 @@ class Model:
         check(lib.sr_control_bounds_batch(self._m, n, _as_doubles(qf), threads,
                                           _as_doubles(lo), _as_doubles(hi)))
         return lo.reshape(shape + (self.nu,)), hi.reshape(shape + (self.nu,))
+
+
+def _float_array(name, v) -> np.ndarray:
+    try:
+        return np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"{name} must be numbers, got {v!r}") from None
 
 
 def _float(name, v) -> float:
@@ -299,6 +312,9 @@ class LIP(Model):
 
     def __init__(self, t_min=0.0, x_min=0.0, x_max=2.0, rtol=1e-13, atol=1e-15,
                  max_steps=100_000, horizon=1000.0):
+        if _float("t_min", t_min) > 100.0:
+            raise InvalidArgument(f"t_min must be <= 100 for the LIP (its step times T are "
+                                  f"in [1e-9, 100]), got {t_min!r}")
         super().__init__("lip", t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol, atol=atol,
                          max_steps=max_steps, horizon=horizon)
 
@@ -330,7 +346,7 @@ class LegMass(Model):
     def __init__(self, mass_ratio=0.0, b=0.5, gyration=1 / math.sqrt(12.0), law="mirror",
                  lead=0.5, tau_max=math.inf, p_max=math.inf, t_min=0.0, x_min=0.0, x_max=2.0,
                  rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
-        if law not in LAWS:
+        if not isinstance(law, str) or law not in LAWS:
             raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
         params = [_float("mass_ratio", mass_ratio), _float("b", b), _float("gyration", gyration),
                   LAWS[law], _float("lead", lead), _float("tau_max", tau_max)]
@@ -354,15 +370,20 @@ class LegMass(Model):
         return self.trajectory_arrays([theta0], [x_st, p])
 
     def probe(self, theta0, x_st, p, phase, theta, theta_dot) -> dict:
-        """Diagnostics at stance state (theta, theta_dot) of ``phase`` (0: mid-stance to
-        heel-strike, 1: after it) for the step (theta0, x_st, p): ``theta_dd``, ``phi``,
-        ``phi_d``, ``phi_dd``, ``tau`` (hip torque on the swing leg), ``normal_force``
-        (vertical ground force), ``L_foot`` (angular momentum about the stance foot,
-        positive with theta), ``L_foot_rate`` (its rate, Newton-Euler), ``gravity_moment``,
-        ``swing_height`` (swing foot height)."""
-        t0, x, pp, th, thd = _broadcast(("theta0", "x_st", "p", "theta", "theta_dot"),
-                                        (theta0, x_st, p, theta, theta_dot))
-        ph = np.broadcast_to(np.asarray(phase), t0.shape)
+        """Diagnostics at stance state (theta [rad], theta_dot [rad per sqrt(l/g)]) of
+        ``phase`` (0: mid-stance to heel-strike, 1: after it) for the step (theta0, x_st, p):
+        ``theta_dd``, ``phi`` (swing leg angle), ``phi_d``, ``phi_dd``, ``tau`` (hip torque on
+        the swing leg, in units of (total mass) g l), ``normal_force`` (vertical ground
+        force, in units of the total weight), ``L_foot`` (angular momentum about the stance
+        foot, positive with theta, in (total mass) sqrt(g l^3)), ``L_foot_rate`` (its rate,
+        Newton-Euler), ``gravity_moment`` (same units as tau), ``swing_height`` (swing foot
+        height, in leg lengths)."""
+        ph = np.asarray(phase)
+        if not np.issubdtype(ph.dtype, np.integer):
+            raise InvalidArgument(f"phase must be integers in [0, 1], got {phase!r}")
+        t0, x, pp, th, thd, phf = _broadcast(("theta0", "x_st", "p", "theta", "theta_dot",
+                                              "phase"), (theta0, x_st, p, theta, theta_dot, ph))
+        ph = phf.astype(np.int64)
         return self.probe_arrays(t0, np.stack([x, pp], axis=-1), ph,
                                  np.stack([th, thd], axis=-1))
 
@@ -379,6 +400,8 @@ class LegMass(Model):
         m = self.mass_ratio * M
         omega = math.sqrt(1.0 / (M + 2.0 * m * (1.0 - self.b)))
         lim = self.limits
+        tol = self.tolerances
         return omega, IP(p_max=lim["p_max"] * omega, t_min=lim["t_min"] * omega,
-                         x_min=lim["x_min"], x_max=lim["x_max"], rtol=self.tolerances["rtol"],
-                         atol=self.tolerances["atol"])
+                         x_min=lim["x_min"], x_max=lim["x_max"], rtol=tol["rtol"],
+                         atol=tol["atol"], max_steps=tol["max_steps"],
+                         horizon=tol["horizon"] * omega)

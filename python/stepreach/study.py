@@ -101,9 +101,12 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
 
 
 def _lip_closed(t_min, x_max, tol, max_steps):
+    if not t_min > 0:
+        raise ValueError("the LIP study needs t_min > 0 (C_inf is unbounded at t_min = 0)")
     c = analytic.lip_region_bounds(0.0, 10_000, t_min, x_max)
     c_inf = x_max / (2.0 * math.sinh(t_min))
-    conv = int(np.argmax(np.abs(np.diff(np.r_[0.0, c])) <= tol)) + 1
+    small = np.abs(np.diff(np.r_[0.0, c])) <= tol
+    conv = int(np.argmax(small)) + 1 if small.any() else None
     return c[0] / c_inf, c[1] / c_inf, conv, c_inf
 
 

@@ -141,3 +141,27 @@ def test_torque_limit_and_bad_parameters():
         free.probe(0.5, 0.6, 0.1, 2, 0.1, 0.5)
     with pytest.raises(ValueError, match="out of range"):  # overflow is refused, not NaN
         free.probe(0.5, 0.6, 0.1, 0, 0.1, 1e200)
+
+
+def test_torque_peak_does_not_depend_on_the_limit():
+    peaks = [float(sr.LegMass(0.3, law="lead", tau_max=t).step(0.4, 0.6, 0.1).tau_peak)
+             for t in (math.inf, 1e6, 1e9, 1e200)]
+    assert max(peaks) - min(peaks) < 1e-15 and peaks[0] > 0.01
+
+
+def test_stall_after_heel_strike_is_not_a_landing():
+    # a horizon too short to reach mid-stance: q1 stays below 0 (not a landing at 0)
+    for m in (sr.IP(horizon=1.0), sr.LegMass(0.2, horizon=1.0)):
+        r = m.step(0.3, 0.52, 0.0)
+        assert not r.viable and r.theta1 < 0
+
+
+def test_probe_refuses_malformed_arrays():
+    lm = sr.LegMass(0.3)
+    for kw in (dict(y=0.2), dict(u=0.5), dict(phase=2 ** 40), dict(q0="a")):
+        args = dict(q0=0.4, u=[0.5, 0.1], phase=0, y=[0.1, 0.5])
+        args.update(kw)
+        with pytest.raises(ValueError, match=next(iter(kw))):
+            lm.probe_arrays(**args)
+    v = lm.probe(0.4, 0.5, 0.1, [0, 1], 0.1, 0.5)  # phase broadcasts with the rest
+    assert v["tau"].shape == (2,)

@@ -89,3 +89,13 @@ def test_walking_target_regions_match_closed_form():
     for n in range(1, R.nsteps + 1):
         assert R.C[n].shape == (1, 2) and R.C[n][0, 0] == 0.02
         assert abs(R.C[n][-1, 1] - ref[n - 1]) < 1e-8, (n, R.C[n], ref)
+
+
+def test_edge_cases_are_consistent():
+    lip = sr.LIP()
+    r = lip.step(0.0, 0.0, 1.0)  # foot exactly under the hip: not ahead of it
+    assert r.failure == "placement" and r.margins["placement"] < 0
+    r = sr.LIP(x_max=1.0, horizon=0.5).step(0.5, 0.9, 0.3)  # horizon before mid-stance
+    assert not r.viable and r.v1 < 0
+    with pytest.raises(ValueError, match="t_min"):
+        sr.LIP(t_min=200.0)
