@@ -290,21 +290,22 @@ static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
 }
 
 /* Feasible to ctol at v? (one step evaluation) */
-static int prob_confirm(prob_t *P, const double *v, double ctol) {
-  double c[SR_MAX_CON + 2];
+/* Whether the step map confirms v (every constraint within ctol); the constraint values go
+ * to cout when it is given (for bound_or_active, without a second step-map evaluation). */
+static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
+  double cl[SR_MAX_CON + 2], *c = cout ? cout : cl;
   if (prob_values(P, v, c)) return 0;
   for (int k = 0; k < P->ncon + 2; ++k)
     if (c[k] > ctol) return 0;
   return 1;
 }
 
-/* Whether variable jobj is at a bound or some constraint is (nearly) active at v: a point
- * where neither holds cannot be the extreme of a linear objective. */
-static int bound_or_active(prob_t *P, const double *v, int jobj) {
+/* Whether variable jobj is at a bound or some constraint is (nearly) active at v, given its
+ * constraint values c: a point where neither holds cannot be the extreme of a linear
+ * objective. */
+static int bound_or_active(const prob_t *P, const double *v, const double *c, int jobj) {
   double tb = 10.0 * P->wk->E->tol;
   if (v[jobj] - P->lb[jobj] < tb || P->ub[jobj] - v[jobj] < tb) return 1;
-  double c[SR_MAX_CON + 2];
-  if (prob_values(P, v, c)) return 1;
   int pair = P->a < P->b;
   for (int k = 0; k < P->ncon + 2; ++k) {
     if (k >= P->ncon && !pair) return 1; /* a point target: the landing is an equality */
@@ -349,7 +350,7 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
   int have_best = 0;
   wk->endpoints++;
   for (int k = 0; k < nstarts; ++k) {
-    int start_ok = prob_confirm(P, starts[k], ctol);
+    int start_ok = prob_confirm(P, starts[k], ctol, NULL);
     if (P->err) return -1;
     if (start_ok && (!have_best || obj.sign * starts[k][jobj] < obj.sign * best[jobj])) {
       memcpy(best, starts[k], sizeof(double) * P->nvar);
@@ -363,24 +364,27 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
                          attempt == 0 ? 200 : 600);
       if (P->err) return -1;
       /* the step map's confirmation decides, whatever NLopt's return code says */
-      if (!prob_confirm(P, v, ctol)) {
+      double cv[SR_MAX_CON + 2];
+      if (!prob_confirm(P, v, ctol, cv)) {
         if (P->err) return -1;
         continue;
       }
       /* SLSQP can stop (XTOL_REACHED) short of the optimum after a failed line search: a
        * linear objective's optimum has an active constraint or bound, so a point with none
        * active is restarted from (a few times, while it improves) */
-      for (int r = 0; r < 4 && attempt == 0 && rc == 0 && !bound_or_active(P, v, jobj); ++r) {
-        double w[3];
+      for (int r = 0; r < 4 && attempt == 0 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
+        double w[3], cw[SR_MAX_CON + 2];
         memcpy(w, v, sizeof w);
         P->have = 0;
         int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, 200);
         if (P->err) return -1;
-        if (rc2 || !prob_confirm(P, w, ctol) || !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
+        if (rc2 || !prob_confirm(P, w, ctol, cw) ||
+            !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
           if (P->err) return -1;
           break;
         }
         memcpy(v, w, sizeof w);
+        memcpy(cv, cw, sizeof cw);
       }
       if (!have_best || obj.sign * v[jobj] < obj.sign * best[jobj])
         memcpy(best, v, sizeof(double) * P->nvar);

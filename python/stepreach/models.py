@@ -274,12 +274,7 @@ class IP(Model):
         it turned, a continuous extension), ``t_st`` (mid-stance to heel-strike),
         ``t_2`` (heel-strike to next mid-stance), ``rate_minus``/``rate_plus`` (rates just
         before and after the collision), ``margins``, ``viable`` and ``failure``."""
-        try:
-            t, x, pp = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (theta0, x_st, p)))
-        except ValueError:
-            shapes = [np.shape(v) for v in (theta0, x_st, p)]
-            raise InvalidArgument(f"theta0, x_st and p must broadcast to one shape, got shapes "
-                                  f"{shapes}") from None
+        t, x, pp = _broadcast(("theta0", "x_st", "p"), (theta0, x_st, p))
         return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
 
     def min_step_length(self, theta0, threads: int = 1) -> np.ndarray:
@@ -291,8 +286,10 @@ class IP(Model):
 
 
 def _broadcast(names, values):
+    """The arrays broadcast together, or InvalidArgument naming them."""
+    arrays = [_float_array(n, v) for n, v in zip(names, values)]
     try:
-        return np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in values))
+        return np.broadcast_arrays(*arrays)
     except ValueError:
         shapes = [np.shape(v) for v in values]
         raise InvalidArgument(f"{', '.join(names)} must broadcast to one shape, got shapes "
