@@ -153,6 +153,7 @@ typedef struct {
 typedef struct {
   engine_t *E;
   sr_work *w;
+  sr_work *wb; /* scan stage only: a work for the model itself, for the control bounds */
   int scan; /* uses the scan model */
   long evals, endpoints, unconfirmed;
   int status;
@@ -411,7 +412,9 @@ static int scan_point(worker_t *wk, size_t i) {
   double lo[SR_MAX_U], hi[SR_MAX_U];
   double s = E->s[i];
   double *box = &E->box[i * 4];
-  int st = sr_control_bounds(&E->scan_m, wk->w, &s, lo, hi);
+  /* the box comes from the model's own tolerances: refinement and confirmation use it as it
+   * is, so a bound computed by the scan's looser integration would end up in the result */
+  int st = sr_control_bounds(m, wk->wb, &s, lo, hi);
   if (st) return fail_w(wk, st);
   for (int c = 0; c < 2; ++c) {
     double l = lo[c], h = fmin(hi[c], m->def->scan_cap[c]);
@@ -760,18 +763,20 @@ static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *ou
 /* -------- threads over grid states -------- */
 typedef struct {
   engine_t *E;
-  size_t i0, i1;
   int stage;          /* 0 scan, 1 projections */
   const ivset *T;
   point_out_t *outs;  /* [N] */
   int need_p;
+  size_t *next;       /* shared: the next grid state to take (states differ widely in cost) */
   worker_t wk;
 } chunk_t;
 
 static void *run_chunk(void *arg) {
   chunk_t *ch = arg;
   engine_t *E = ch->E;
-  for (size_t i = ch->i0; i < ch->i1 && !ch->wk.status; ++i) {
+  for (;;) {
+    size_t i = __atomic_fetch_add(ch->next, 1, __ATOMIC_RELAXED);
+    if (i >= E->N || ch->wk.status) break;
     if (E->prog && E->prog->cancel) {
       ch->wk.status = sr_set_error(SR_EINTERRUPTED, "cancelled");
       snprintf(ch->wk.msg, sizeof ch->wk.msg, "cancelled");
@@ -798,12 +803,12 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
   chunk_t ch[256];
   pthread_t tid[256];
   int started[256] = {0};
+  size_t next = 0;
   if (E->prog) { E->prog->done = 0; E->prog->total = (long)E->N; }
   for (int k = 0; k < nt; ++k) {
     memset(&ch[k], 0, sizeof ch[k]);
     ch[k].E = E;
-    ch[k].i0 = E->N * (size_t)k / (size_t)nt;
-    ch[k].i1 = E->N * (size_t)(k + 1) / (size_t)nt;
+    ch[k].next = &next;
     ch[k].stage = stage;
     ch[k].T = T;
     ch[k].outs = outs;
@@ -811,8 +816,9 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
     ch[k].wk.E = E;
     ch[k].wk.scan = stage == 0;
     int st = sr_work_create(stage == 0 ? &E->scan_m : E->m, &ch[k].wk.w);
+    if (!st && stage == 0 && (st = sr_work_create(E->m, &ch[k].wk.wb))) sr_work_free(ch[k].wk.w);
     if (st) {
-      for (int q = 0; q < k; ++q) sr_work_free(ch[q].wk.w);
+      for (int q = 0; q < k; ++q) { sr_work_free(ch[q].wk.w); sr_work_free(ch[q].wk.wb); }
       return st;
     }
   }
@@ -835,6 +841,7 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
       snprintf(msg, sizeof msg, "%s", ch[k].wk.msg);
     }
     sr_work_free(ch[k].wk.w);
+    sr_work_free(ch[k].wk.wb);
   }
   if (E->prog) E->prog->evals = *evals;
   return status ? sr_set_error(status, "%s", msg) : 0;

@@ -63,3 +63,6 @@ def test_extended_regions_agree_with_closed_form():
                 assert num[:, 1].max() <= cf[:, 1].max() + 1e-7
     print(f"\nextended regions: {good}/{total} interval sets agree to 1e-7, worst {worst:.1e}")
     assert good == total and worst <= 1e-7
+    # tighter than the acceptance line: the step-length bound set by t_min came from the scan's
+    # looser integration once and put 1.2e-8 errors into the lower x_st ends
+    assert worst <= 1e-8
