@@ -133,6 +133,7 @@ void sr_regions_free(sr_regions *r) {
 }
 
 /* ---------------------------------------------------------------- the engine */
+typedef struct point_out point_out_t;
 typedef struct {
   const sr_model *m;
   const sr_region_opts *o;
@@ -148,6 +149,11 @@ typedef struct {
   sr_model scan_m;      /* the model with looser tolerances, for the bracketing scan only */
   int fixed_c;          /* -1, or the control held at fixed[i] (line solves) */
   const double *fixed;
+  /* the neighbour repair (stage 2): states to retry, their new results, what changed */
+  const unsigned char *todo;
+  point_out_t *rep;
+  unsigned char *chg;
+  const ivset *prev; /* the previous step's extended regions ([c * N + i]), or NULL */
 } engine_t;
 
 typedef struct {
@@ -204,6 +210,7 @@ typedef struct {
   double g[(SR_MAX_CON + 2) * 3];
   double lb[3], ub[3];
   int err;
+  int slsqp_only; /* no COBYLA fallback and fewer SLSQP evaluations (the repair's retries) */
 } prob_t;
 
 static double sq(double q) { return q * fabs(q); }
@@ -358,11 +365,11 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
       have_best = 1;
     }
     int found = 0;
-    for (int attempt = 0; attempt < 2 && !found; ++attempt) {
+    for (int attempt = 0; attempt < (P->slsqp_only ? 1 : 2) && !found; ++attempt) {
       memcpy(v, starts[k], sizeof(double) * P->nvar);
       P->have = 0;
       int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
-                         attempt == 0 ? 200 : 600);
+                         attempt == 0 ? (P->slsqp_only ? 50 : 200) : 600);
       if (P->err) return -1;
       /* the step map's confirmation decides, whatever NLopt's return code says */
       double cv[SR_MAX_CON + 2];
@@ -377,7 +384,7 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
         double w[3], cw[SR_MAX_CON + 2];
         memcpy(w, v, sizeof w);
         P->have = 0;
-        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, 200);
+        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
         if (P->err) return -1;
         if (rc2 || !prob_confirm(P, w, ctol, cw) ||
             !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
@@ -452,10 +459,69 @@ static int scan_point(worker_t *wk, size_t i) {
 }
 
 /* -------- one grid state, one target: projections onto both controls -------- */
-typedef struct {
+struct point_out {
   ivset X[2];   /* projections onto control 0 and 1 */
   witness_t wit;
-} point_out_t;
+  /* per piece of X[c]: the confirmed controls at its lower and upper end (eu: 4 values) and
+   * their target intervals (ej: 2 values), the starts of the neighbour repair */
+  double *eu[2];
+  int *ej[2];
+  int ecap[2];
+};
+
+static void po_free(point_out_t *o) {
+  for (int c = 0; c < 2; ++c) {
+    ivs_free(&o->X[c]);
+    free(o->eu[c]);
+    free(o->ej[c]);
+    o->eu[c] = NULL;
+    o->ej[c] = NULL;
+    o->ecap[c] = 0;
+  }
+}
+
+static int po_reserve(point_out_t *o, int c, int n) {
+  if (n <= o->ecap[c]) return 0;
+  int cap = o->ecap[c] ? 2 * o->ecap[c] : 4;
+  while (cap < n) cap *= 2;
+  double *eu = realloc(o->eu[c], sizeof(double) * 4 * cap);
+  if (eu) o->eu[c] = eu;
+  int *ej = realloc(o->ej[c], sizeof(int) * 2 * cap);
+  if (ej) o->ej[c] = ej;
+  if (!eu || !ej) return -1;
+  o->ecap[c] = cap;
+  return 0;
+}
+
+/* Append the piece [lo, hi] of control c (sorted by the caller; merged with the last piece if
+ * they meet) with the controls ulo, uhi at its ends and their target intervals. */
+static int po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
+                   const double *uhi, int jlo, int jhi) {
+  ivset *X = &o->X[c];
+  int merge = X->n > 0 && lo <= X->v[X->n - 1].hi;
+  int k = merge ? X->n - 1 : X->n;
+  double olo = merge ? X->v[k].lo : 0.0, ohi = merge ? X->v[k].hi : 0.0;
+  if (ivs_push(X, lo, hi) || po_reserve(o, c, X->n)) return -1;
+  if (!merge || lo < olo) {
+    o->eu[c][4 * k] = ulo[0]; o->eu[c][4 * k + 1] = ulo[1]; o->ej[c][2 * k] = jlo;
+  }
+  if (!merge || hi > ohi) {
+    o->eu[c][4 * k + 2] = uhi[0]; o->eu[c][4 * k + 3] = uhi[1]; o->ej[c][2 * k + 1] = jhi;
+  }
+  return 0;
+}
+
+static int po_copy(const point_out_t *a, point_out_t *b) {
+  b->wit = a->wit;
+  for (int c = 0; c < 2; ++c) {
+    b->X[c].n = 0;
+    for (int k = 0; k < a->X[c].n; ++k)
+      if (po_push(b, c, a->X[c].v[k].lo, a->X[c].v[k].hi, &a->eu[c][4 * k],
+                  &a->eu[c][4 * k + 2], a->ej[c][2 * k], a->ej[c][2 * k + 1]))
+        return -1;
+  }
+  return 0;
+}
 
 #define NSTART 4 /* local searches per endpoint: one per run of hits along the extreme line */
 #define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
@@ -584,7 +650,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
     int t1 = t, t2 = t;
     while (t2 + 1 < M && NST(t2 + 1)) ++t2;
     double ends[2], endu[2][2];
-    int conf[2] = {0, 0};
+    int conf[2] = {0, 0}, jend[2] = {0, 0};
     for (int side = 0; side < 2; ++side) {
       int te = side ? t2 : t1;
       int edge = side ? (te == M - 1) : (te == 0);
@@ -602,6 +668,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
           ends[side] = ve;
           memcpy(endu[side], best, sizeof best);
           conf[side] = 1;
+          jend[side] = j;
           continue;
         }
         wk->unconfirmed--; /* retried as an interior endpoint below */
@@ -656,6 +723,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
         ends[side] = best[c];
         memcpy(endu[side], best, sizeof best);
         conf[side] = 1;
+        jend[side] = j;
         if (wit && !wit->ok) {
           wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
         }
@@ -669,10 +737,10 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
     /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
      * one (an inner bound, counted in stats), a piece with neither is dropped. */
     if (!conf[0] && !conf[1]) { t = t2 + 1; continue; }
-    if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); }
-    if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); }
-    if (wit && !wit->ok) { wit->u[0] = endu[0][0]; wit->u[1] = endu[0][1]; wit->j = JS(t1)[0]; wit->ok = 1; }
-    if (ivs_push(out, ends[0], ends[1])) { free(nst); free(st); return fail_w(wk, SR_ENOMEM); }
+    if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); jend[0] = jend[1]; }
+    if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); jend[1] = jend[0]; }
+    if (wit && !wit->ok) { wit->u[0] = endu[0][0]; wit->u[1] = endu[0][1]; wit->j = jend[0]; wit->ok = 1; }
+    if (po_push(po, c, ends[0], ends[1], endu[0], endu[1], jend[0], jend[1])) { free(nst); free(st); return fail_w(wk, SR_ENOMEM); }
     t = t2 + 1;
   }
   free(nst);
@@ -760,6 +828,189 @@ static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *ou
   return 0;
 }
 
+/* -------- the neighbour repair --------
+ * The scan brackets what its samples resolve; a piece thinner than its spacing (a state next
+ * to the edge of C_n) or a thin tip beyond the outermost scan line can be missed at one grid
+ * state and found at its neighbour (measured: largest push-offs 1e-3..1e-2 short at a few
+ * states). Such a state stands out against its neighbours: another number of pieces, or an
+ * end that bends inward out of the smooth run of its neighbours' ends. There each
+ * neighbour end is solved again, from the neighbour's confirmed controls, over the state's
+ * whole box; a confirmed result extends the piece it starts from or adds a piece. Passes go on
+ * from the neighbours of the states that changed, so a run of missed states is repaired from
+ * its ends inward. Every pass reads the previous results only: the outcome does not depend on
+ * the threads. */
+static int needs_repair(const point_out_t *o, const ivset *prev, size_t i, size_t N, int c,
+                        double tol) {
+  const ivset *X = &o[i].X[c];
+  if ((i > 0 && o[i - 1].X[c].n != X->n) || (i + 1 < N && o[i + 1].X[c].n != X->n)) return 1;
+  if (i == 0 || i + 1 == N) return 0;
+  for (int k = 0; k < X->n; ++k)
+    for (int side = 0; side < 2; ++side) {
+      double v0 = side ? o[i - 1].X[c].v[k].hi : o[i - 1].X[c].v[k].lo;
+      double v1 = side ? X->v[k].hi : X->v[k].lo;
+      double v2 = side ? o[i + 1].X[c].v[k].hi : o[i + 1].X[c].v[k].lo;
+      /* a miss only shrinks a set: an upper end dips below its neighbours' run, a lower one
+       * rises above it (a smooth run bends by about h f'' / f' of its steps) */
+      double d1 = v1 - v0, d2 = v2 - v1, bend = side ? d2 - d1 : d1 - d2;
+      if (bend > fmax(100.0 * tol, 0.03 * (fabs(d1) + fabs(d2)))) return 1;
+      /* or it stays where it was for the previous target while both neighbours' ends move
+       * outward (a local extreme of the old set that the grown set goes beyond) */
+      if (!prev) continue;
+      const ivset *P0 = &prev[c * N + i - 1], *P1 = &prev[c * N + i], *P2 = &prev[c * N + i + 1];
+      if (P0->n != X->n || P1->n != X->n || P2->n != X->n) continue;
+      double w0 = side ? P0->v[k].hi : P0->v[k].lo, w1 = side ? P1->v[k].hi : P1->v[k].lo;
+      double w2 = side ? P2->v[k].hi : P2->v[k].lo, sg = side ? 1.0 : -1.0;
+      if (fabs(v1 - w1) <= tol && sg * (v0 - w0) > 100.0 * tol && sg * (v2 - w2) > 100.0 * tol)
+        return 1;
+    }
+  return 0;
+}
+
+/* The extreme (side 1: largest) of control c at grid state i over its whole box from u0 in
+ * target interval j: 1 with best if confirmed, 0 if not, -1 on an error. A failed retry is
+ * not an unconfirmed endpoint of the result. */
+static int retry_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
+                     int j, double *best) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  if (j < 0 || j >= T->n || !(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 1};
+  double st[2];
+  for (int q = 0; q < 2; ++q) {
+    P.lb[q] = box[2 * q];
+    P.ub[q] = box[2 * q + 1];
+    st[q] = fmin(fmax(u0[q], P.lb[q]), P.ub[q]);
+  }
+  P.a = T->v[j].lo;
+  P.b = T->v[j].hi;
+  const double *sp[1] = {st};
+  long unconf = wk->unconfirmed;
+  int ok = solve_endpoint(&P, c, side, sp, 1, best);
+  wk->unconfirmed = unconf;
+  return ok;
+}
+
+typedef struct { double lo, hi, u[4]; int j[2]; } piece_t;
+
+static int cmp_piece(const void *a, const void *b) {
+  double x = ((const piece_t *)a)->lo, y = ((const piece_t *)b)->lo;
+  return x < y ? -1 : (x > y);
+}
+
+#define REPAIR_MAX 64
+static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const point_out_t *snap,
+                          point_out_t *o, int *changed) {
+  engine_t *E = wk->E;
+  piece_t pc[REPAIR_MAX];
+  int np = 0;
+  for (int k = 0; k < o->X[c].n && np < REPAIR_MAX; ++k, ++np) {
+    pc[np].lo = o->X[c].v[k].lo;
+    pc[np].hi = o->X[c].v[k].hi;
+    memcpy(pc[np].u, &o->eu[c][4 * k], sizeof pc[np].u);
+    pc[np].j[0] = o->ej[c][2 * k];
+    pc[np].j[1] = o->ej[c][2 * k + 1];
+  }
+  int any = 0;
+  for (int d = -1; d <= 1; d += 2) {
+    if ((d < 0 && i == 0) || (d > 0 && i + 1 == E->N)) continue;
+    const point_out_t *nb = &snap[i + d];
+    for (int k = 0; k < nb->X[c].n; ++k)
+      for (int side = 0; side < 2; ++side) {
+        double b[2];
+        int j = nb->ej[c][2 * k + side];
+        int ok = retry_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], j, b);
+        if (ok < 0) return -1;
+        if (!ok) continue;
+        double v = b[c], nlo = nb->X[c].v[k].lo, nhi = nb->X[c].v[k].hi;
+        if (c == 0 && !o->wit.ok) { o->wit.u[0] = b[0]; o->wit.u[1] = b[1]; o->wit.j = j; o->wit.ok = 1; }
+        int q = -1, inside = 0;
+        for (int r = 0; r < np; ++r) {
+          if (v >= pc[r].lo && v <= pc[r].hi) inside = 1;
+          if (q < 0 && pc[r].lo <= nhi && pc[r].hi >= nlo) q = r; /* the piece it continues */
+        }
+        if (inside) continue;
+        if (q >= 0) {
+          if (side && v > pc[q].hi + E->tol) {
+            pc[q].hi = v; memcpy(&pc[q].u[2], b, sizeof b); pc[q].j[1] = j; any = 1;
+          } else if (!side && v < pc[q].lo - E->tol) {
+            pc[q].lo = v; memcpy(pc[q].u, b, sizeof b); pc[q].j[0] = j; any = 1;
+          }
+          continue;
+        }
+        if (np == REPAIR_MAX) continue;
+        /* a piece of its own: its other end from the same point */
+        double b2[2];
+        int ok2 = retry_end(wk, i, T, c, !side, b, j, b2);
+        if (ok2 < 0) return -1;
+        piece_t *n = &pc[np++];
+        const double *ulo = side ? (ok2 ? b2 : b) : b, *uhi = side ? b : (ok2 ? b2 : b);
+        n->lo = ulo[c];
+        n->hi = uhi[c];
+        if (n->hi < n->lo) { double t = n->lo; n->lo = n->hi; n->hi = t; const double *tu = ulo; ulo = uhi; uhi = tu; }
+        memcpy(n->u, ulo, sizeof(double) * 2);
+        memcpy(&n->u[2], uhi, sizeof(double) * 2);
+        n->j[0] = n->j[1] = j;
+        any = 1;
+      }
+  }
+  if (!any) return 0;
+  qsort(pc, np, sizeof pc[0], cmp_piece);
+  o->X[c].n = 0;
+  for (int r = 0; r < np; ++r)
+    if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) return -1;
+  *changed = 1;
+  return 0;
+}
+
+/* C_{n-1} contains C_{n-2}, so every control confirmed for the previous target is feasible for
+ * this one: the extended regions are joined with the previous step's (a local search can stop
+ * at the old set's extreme once the set has grown; measured: 6e-3 short near theta0 = 1).
+ * Target interval indices of the old ends are mapped to the new target Tn. */
+static int po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, const ivset *Tn) {
+  for (int c = 0; c < 2; ++c) {
+    if (pv->X[c].n == 0) continue;
+    piece_t pc[2 * REPAIR_MAX];
+    int np = 0;
+    for (int src = 0; src < 2; ++src) {
+      const point_out_t *a = src ? pv : o;
+      for (int k = 0; k < a->X[c].n && np < 2 * REPAIR_MAX; ++k, ++np) {
+        pc[np].lo = a->X[c].v[k].lo;
+        pc[np].hi = a->X[c].v[k].hi;
+        memcpy(pc[np].u, &a->eu[c][4 * k], sizeof pc[np].u);
+        for (int e = 0; e < 2; ++e) {
+          int j = a->ej[c][2 * k + e];
+          pc[np].j[e] = !src ? j : (j >= 0 && j < Tp->n ? ivs_meets(Tn, Tp->v[j].lo, Tp->v[j].hi) : -1);
+        }
+      }
+    }
+    qsort(pc, np, sizeof pc[0], cmp_piece);
+    o->X[c].n = 0;
+    for (int r = 0; r < np; ++r)
+      if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) return -1;
+  }
+  if (!o->wit.ok && pv->wit.ok) {
+    o->wit = pv->wit;
+    o->wit.j = pv->wit.j < Tp->n ? ivs_meets(Tn, Tp->v[pv->wit.j].lo, Tp->v[pv->wit.j].hi) : -1;
+    if (o->wit.j < 0) o->wit.ok = 0;
+  }
+  return 0;
+}
+
+static int repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_t *snap,
+                        int need_p) {
+  const ivset *prev = wk->E->prev;
+  engine_t *E = wk->E;
+  point_out_t *o = &E->rep[i];
+  int changed = 0;
+  if (po_copy(&snap[i], o)) return fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  for (int c = 0; c < (need_p ? 2 : 1); ++c)
+    if (needs_repair(snap, prev, i, E->N, c, E->tol) &&
+        repair_control(wk, i, T, c, snap, o, &changed))
+      return wk->status ? wk->status : fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  E->chg[i] = (unsigned char)changed;
+  return 0;
+}
+
 /* -------- threads over grid states -------- */
 typedef struct {
   engine_t *E;
@@ -783,7 +1034,9 @@ static void *run_chunk(void *arg) {
       break;
     }
     if (ch->stage == 0) scan_point(&ch->wk, i);
-    else {
+    else if (ch->stage == 2) {
+      if (E->todo[i]) repair_point(&ch->wk, i, ch->T, ch->outs, ch->need_p);
+    } else {
       point_out_t *o = &ch->outs[i];
       o->wit.ok = 0;
       if (E->fixed_c >= 0)
@@ -845,6 +1098,50 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
   }
   if (E->prog) E->prog->evals = *evals;
   return status ? sr_set_error(status, "%s", msg) : 0;
+}
+
+/* The neighbour repair passes after a projection stage (see needs_repair). */
+static int repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
+                       const ivset *prev, long *evals, long *endpoints, long *unconfirmed) {
+  size_t N = E->N;
+  if (E->fixed_c >= 0 || N < 2) return 0;
+  unsigned char *todo = calloc(N, 1), *chg = calloc(N, 1);
+  point_out_t *rep = calloc(N, sizeof *rep);
+  int status = 0;
+  if (!todo || !chg || !rep) status = sr_set_error(SR_ENOMEM, "out of memory");
+  for (size_t i = 0; !status && i < N; ++i)
+    for (int c = 0; c < (need_p ? 2 : 1); ++c)
+      if (needs_repair(outs, prev, i, N, c, E->tol)) todo[i] = 1;
+  for (size_t pass = 0; !status && pass < N; ++pass) {
+    size_t n = 0;
+    for (size_t i = 0; i < N; ++i) n += todo[i];
+    if (!n) break;
+    memset(chg, 0, N);
+    E->todo = todo;
+    E->rep = rep;
+    E->chg = chg;
+    E->prev = prev;
+    status = run_grid(E, 2, T, outs, need_p, evals, endpoints, unconfirmed);
+    if (status) break;
+    for (size_t i = 0; i < N; ++i)
+      if (chg[i]) { point_out_t t = outs[i]; outs[i] = rep[i]; rep[i] = t; }
+    memset(todo, 0, N);
+    for (size_t i = 0; i < N; ++i) {
+      if (!chg[i]) continue;
+      for (size_t q = i > 0 ? i - 1 : 0; q <= i + 1 && q < N; ++q)
+        for (int c = 0; c < (need_p ? 2 : 1); ++c)
+          if (needs_repair(outs, prev, q, N, c, E->tol)) todo[q] = 1;
+    }
+  }
+  for (size_t i = 0; rep && i < N; ++i) po_free(&rep[i]);
+  free(rep);
+  free(todo);
+  free(chg);
+  E->todo = NULL;
+  E->rep = NULL;
+  E->chg = NULL;
+  E->prev = NULL;
+  return status;
 }
 
 /* pre(T) as intervals from the grid membership, boundaries refined between grid states. */
@@ -999,10 +1296,10 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   E.box = malloc(sizeof(double) * 4 * N);
   E.viable = malloc(cells);
   E.q1 = malloc(sizeof(double) * cells);
-  point_out_t *outs = calloc(N, sizeof *outs);
+  point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   ivset pre = {0}, next = {0};
   int status = SR_OK;
-  if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs) {
+  if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs || !pouts) {
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
     goto done;
   }
@@ -1034,6 +1331,14 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     if (prog) { prog->stage = 1; prog->step = n; }
     const ivset *Tn = &R->C[n - 1];
     status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
+    for (size_t i = 0; !status && n >= 2 && i < N; ++i)
+      if (po_union_prev(&outs[i], &pouts[i], &R->C[n - 2], Tn))
+        status = sr_set_error(SR_ENOMEM, "out of memory");
+    if (!status)
+      status = repair_grid(&E, Tn, outs, 1, n >= 2 ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL,
+                           &R->evals, &R->endpoints, &R->unconfirmed);
+    for (size_t i = 0; !status && i < N; ++i)
+      if (po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
     if (status) break;
     R->nsteps = n;
     for (size_t i = 0; i < N; ++i)
@@ -1073,6 +1378,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
       if (prog) { prog->stage = 2; prog->step = n; }
       status = run_grid(&E, 1, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+      if (!status) status = repair_grid(&E, &K, outs, 0, NULL, &R->evals, &R->endpoints, &R->unconfirmed);
       if (status) break;
       wk.evals = wk.endpoints = wk.unconfirmed = 0;
       if ((status = pre_intervals(&E, &wk, &K, outs, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
@@ -1089,8 +1395,10 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   sr_work_free(wk.w);
 
 done:
-  for (size_t i = 0; outs && i < N; ++i) { ivs_free(&outs[i].X[0]); ivs_free(&outs[i].X[1]); }
+  for (size_t i = 0; outs && i < N; ++i) po_free(&outs[i]);
+  for (size_t i = 0; pouts && i < N; ++i) po_free(&pouts[i]);
   free(outs);
+  free(pouts);
   free(E.box);
   free(E.viable);
   free(E.q1);
@@ -1226,7 +1534,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
     for (int c = 0; c < 2; ++c)
       if (ivs_copy(&outs[i].X[c], &R->ext[c * n + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
 done:
-  for (size_t i = 0; outs && i < n; ++i) { ivs_free(&outs[i].X[0]); ivs_free(&outs[i].X[1]); }
+  for (size_t i = 0; outs && i < n; ++i) po_free(&outs[i]);
   free(outs);
   free(E.box);
   free(E.viable);
