@@ -154,6 +154,10 @@ typedef struct {
   point_out_t *rep;
   unsigned char *chg;
   const ivset *prev; /* the previous step's extended regions ([c * N + i]), or NULL */
+  /* the previous step's results and target while C grows (NULL otherwise): a piece that
+   * reached the box edge then reaches it now (the join), so that edge is not confirmed again */
+  const point_out_t *pouts;
+  const ivset *Tprev;
 } engine_t;
 
 typedef struct {
@@ -660,6 +664,21 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
       P.ub[c ^ 1] = box[2 * (c ^ 1) + 1];
       if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
         double ve = col_value(box, te, M, c);
+        const point_out_t *pv = E->pouts ? &E->pouts[i] : NULL;
+        int kp = -1;
+        for (int k = 0; pv && M > 1 && k < pv->X[c].n && kp < 0; ++k)
+          if ((side ? pv->X[c].v[k].hi : pv->X[c].v[k].lo) == ve) kp = k;
+        if (kp >= 0) {
+          int jp = pv->ej[c][2 * kp + side];
+          jp = jp >= 0 && jp < E->Tprev->n ? ivs_meets(T, E->Tprev->v[jp].lo, E->Tprev->v[jp].hi) : -1;
+          if (jp >= 0) {
+            ends[side] = ve;
+            memcpy(endu[side], &pv->eu[c][4 * kp + 2 * side], sizeof endu[side]);
+            conf[side] = 1;
+            jend[side] = jp;
+            continue;
+          }
+        }
         P.lb[c] = P.ub[c] = ve;
         int ok = best_endpoint(&P, T, c ^ 1, 0, NST(te), ST(te), JS(te), best, &j);
         if (ok < 0) { free(nst); free(st); return wk->status; }
@@ -1330,7 +1349,11 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   for (int n = 1; n <= o.max_steps; ++n) {
     if (prog) { prog->stage = 1; prog->step = n; }
     const ivset *Tn = &R->C[n - 1];
+    E.pouts = n >= 2 ? pouts : NULL;
+    E.Tprev = n >= 2 ? &R->C[n - 2] : NULL;
     status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
+    E.pouts = NULL;
+    E.Tprev = NULL;
     for (size_t i = 0; !status && n >= 2 && i < N; ++i)
       if (po_union_prev(&outs[i], &pouts[i], &R->C[n - 2], Tn))
         status = sr_set_error(SR_ENOMEM, "out of memory");
