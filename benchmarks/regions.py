@@ -27,19 +27,28 @@ def c_error(num, cf):
     return err
 
 
-def ext_error(num, limits, samples=8):
-    """max endpoint difference of the extended regions at a few grid states, n = 1, 2."""
-    err = 0.0
-    idx = np.linspace(1, num.grid.size - 1, samples).astype(int)
-    for n in range(1, min(num.nsteps, 2) + 1):
-        for i in idx:
+def ext_error(num, limits):
+    """(max endpoint difference, number of interval sets differing by more than 1e-8 or in
+    their number of pieces) of the extended regions of both controls at every grid state and
+    step against the closed form. A closed-form end at 0 is the model's smallest control there
+    (x_st >= 1e-9), moved inside the box by 1e-12 of its width: 1.1e-9 of slack."""
+    err, bad = 0.0, 0
+    for n in range(1, num.nsteps + 1):
+        for i in range(1, num.grid.size):
             X, P = AR.extended(num.grid[i], num.C[n - 1], **limits)
             for name, cf in (("x_st", X), ("p", P)):
                 cf = np.asarray(cf, dtype=float).reshape(-1, 2)
                 a = num.extended[name][n - 1][i]
-                err = max(err, np.abs(a - cf).max() if a.shape == cf.shape and a.size else
-                          (0.0 if a.shape == cf.shape else np.inf))
-    return err
+                if a.shape != cf.shape:
+                    bad += 1
+                    continue
+                if a.size == 0:
+                    continue
+                e = np.abs(a - cf)
+                e[cf == 0.0] = np.maximum(e[cf == 0.0] - 1.1e-9, 0.0)
+                err = max(err, float(e.max()))
+                bad += int(e.max() > 1e-8)
+    return err, bad
 
 
 def main(argv=None):
@@ -53,7 +62,7 @@ def main(argv=None):
     if args.quick:
         args.grid, args.threads, args.max_steps = [12], [1, 2], 3
     print(f"{'case':34s} {'N':>5s} {'thr':>3s} {'wall s':>8s} {'step maps':>10s} "
-          f"{'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s}")
+          f"{'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s} {'ext sets off':>12s}")
     for name, lim in FIGS.items():
         t0 = time.perf_counter()
         cf, _ = AR.regions(0.3, max_steps=args.max_steps, **lim)
@@ -68,8 +77,9 @@ def main(argv=None):
                                       tol=args.tol, threads=th, kernel=False, progress=False)
                 wall = time.perf_counter() - t0
                 walls[(N, th)] = wall
+                e_ext, n_off = ext_error(r, lim)
                 print(f"{name:34s} {N:5d} {th:3d} {wall:8.2f} {r.stats['evals']:10d} "
-                      f"{r.nsteps:5d} {c_error(r, cf):8.1e} {ext_error(r, lim):8.1e}", flush=True)
+                      f"{r.nsteps:5d} {c_error(r, cf):8.1e} {e_ext:8.1e} {n_off:12d}", flush=True)
         for N in args.grid:
             if (N, 1) in walls and (N, 2) in walls:
                 print(f"  N = {N}: speed-up 2 threads / 1 thread = {walls[(N, 1)] / walls[(N, 2)]:.2f}")

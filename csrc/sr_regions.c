@@ -448,11 +448,11 @@ static int scan_point(worker_t *wk, size_t i) {
       if (empty) continue;
       double q1, mg[SR_MAX_CON];
       int32_t f;
-      /* edge samples are nudged inward by 1e-7 of the box: the scan's looser tolerances must
+      /* edge samples are nudged inward by 1e-5 of the box: the scan's looser tolerances must
        * not turn a bound that holds exactly (t_st = t_min at the step-length bound) into a
        * failure; refinement and confirmation then use the exact box */
       double x = col_value(box, c, E->M0, 0), p = col_value(box, r, E->M1, 1);
-      double dx = 1e-7 * (box[1] - box[0]), dp = 1e-7 * (box[3] - box[2]);
+      double dx = 1e-5 * (box[1] - box[0]), dp = 1e-5 * (box[3] - box[2]);
       if (E->M0 > 1) x += c == 0 ? dx : (c == E->M0 - 1 ? -dx : 0.0);
       if (E->M1 > 1) p += r == 0 ? dp : (r == E->M1 - 1 ? -dp : 0.0);
       if (eval_step(wk, s, x, p, &q1, mg, &f)) return wk->status;
@@ -1211,11 +1211,14 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
 }
 
 /* The scan only brackets pieces; every endpoint is refined and confirmed with the model's
- * own tolerances, so the scan may integrate more loosely (about 2x fewer CVODE steps). */
+ * own tolerances (and the box comes from them too), so the scan may integrate more loosely:
+ * rtol 1e-7 takes about 3x fewer CVODE steps than the default 1e-13. Measured on the paper's
+ * Fig. 2 + 3 at N = 100: the same regions (every extended interval within 1e-8 of the closed
+ * form) at rtol 1e-9, 1e-7 and 1e-6; Fig. 3 6.5 -> 5.2 s from 1e-9 to 1e-7. */
 static void init_scan_model(engine_t *E) {
   E->scan_m = *E->m;
-  E->scan_m.tol.rtol = fmax(E->m->tol.rtol, 1e-9);
-  E->scan_m.tol.atol = fmax(E->m->tol.atol, 1e-11);
+  E->scan_m.tol.rtol = fmax(E->m->tol.rtol, 1e-7);
+  E->scan_m.tol.atol = fmax(E->m->tol.atol, 1e-9);
 }
 
 static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
