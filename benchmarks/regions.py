@@ -28,27 +28,10 @@ def c_error(num, cf):
 
 
 def ext_error(num, limits):
-    """(max endpoint difference, number of interval sets differing by more than 1e-8 or in
-    their number of pieces) of the extended regions of both controls at every grid state and
-    step against the closed form. A closed-form end at 0 is the model's smallest control there
-    (x_st >= 1e-9), moved inside the box by 1e-12 of its width: 1.1e-9 of slack."""
-    err, bad = 0.0, 0
-    for n in range(1, num.nsteps + 1):
-        for i in range(1, num.grid.size):
-            X, P = AR.extended(num.grid[i], num.C[n - 1], **limits)
-            for name, cf in (("x_st", X), ("p", P)):
-                cf = np.asarray(cf, dtype=float).reshape(-1, 2)
-                a = num.extended[name][n - 1][i]
-                if a.shape != cf.shape:
-                    bad += 1
-                    continue
-                if a.size == 0:
-                    continue
-                e = np.abs(a - cf)
-                e[cf == 0.0] = np.maximum(e[cf == 0.0] - 1.1e-9, 0.0)
-                err = max(err, float(e.max()))
-                bad += int(e.max() > 1e-8)
-    return err, bad
+    """(max endpoint difference, number of interval sets off by more than 1e-8 or in their
+    number of pieces) of the extended regions at every grid state and step (closed form)."""
+    worst, off, _ = AR.extended_differences(num, **limits)
+    return worst, len(off)
 
 
 def main(argv=None):

@@ -314,14 +314,16 @@ static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
 
 /* Whether variable jobj is at a bound or some constraint is (nearly) active at v, given its
  * constraint values c: a point where neither holds cannot be the extreme of a linear
- * objective. */
+ * objective. "Nearly" is 1e-10 (NLopt holds active constraints to ctol / 10 <= 1e-11): with
+ * 1e-6, SLSQP points 3e-7 short of the extreme (a constraint at -3e-7) passed as converged
+ * (measured: x_st ends 3.2e-7 and 1.1e-8 short in Fig. 3 at N = 1000). */
 static int bound_or_active(const prob_t *P, const double *v, const double *c, int jobj) {
   double tb = 10.0 * P->wk->E->tol;
   if (v[jobj] - P->lb[jobj] < tb || P->ub[jobj] - v[jobj] < tb) return 1;
   int pair = P->a < P->b;
   for (int k = 0; k < P->ncon + 2; ++k) {
     if (k >= P->ncon && !pair) return 1; /* a point target: the landing is an equality */
-    if (c[k] > -1e-6) return 1;
+    if (c[k] > -1e-10) return 1;
   }
   return 0;
 }

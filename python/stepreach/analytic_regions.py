@@ -562,3 +562,36 @@ def witness(theta0, target, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
             p = min(p, lim[0])
         return 2.0 * math.sin(al), p, t1
     return None
+
+
+def extended_differences(regions, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0, tol=1e-8):
+    """Compare a numeric ``stepreach.Regions`` result for the IP with :func:`extended` at every
+    grid state (theta0 > 0) and every step n = 1..regions.nsteps, for both controls.
+
+    Returns ``(worst, off, total)``: the largest endpoint difference over the interval sets
+    with the same number of pieces, the list of ``(control, n, i, difference)`` that differ by
+    more than ``tol`` (difference ``inf`` when the numbers of pieces differ), and the number of
+    sets compared. A closed-form end at 0 is the model's smallest control there (x_st >= 1e-9,
+    moved inside the box by 1e-12 of its width), so it gets 1.1e-9 of slack."""
+    worst, off, total = 0.0, [], 0
+    lim = dict(p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max)
+    for n in range(1, regions.nsteps + 1):
+        for i, s in enumerate(regions.grid):
+            if s <= 0:
+                continue
+            X, P = extended(s, regions.C[n - 1], **lim)
+            for name, cf in (("x_st", X), ("p", P)):
+                cf = np.asarray(cf, dtype=float).reshape(-1, 2)
+                num = regions.extended[name][n - 1][i]
+                total += 1
+                if num.shape != cf.shape:
+                    off.append((name, n, i, math.inf))
+                    continue
+                if num.size == 0:
+                    continue
+                e = np.abs(num - cf)
+                e[cf == 0.0] = np.maximum(e[cf == 0.0] - 1.1e-9, 0.0)
+                worst = max(worst, float(e.max()))
+                if e.max() > tol:
+                    off.append((name, n, i, float(e.max())))
+    return worst, off, total

@@ -19,40 +19,14 @@ CASES = [  # (target, limits, grid)
 ]
 
 
-def _bad_sets(r, limits, tol=1e-8):
-    bad, total = [], 0
-    for n in range(1, r.nsteps + 1):
-        for i, s in enumerate(r.grid):
-            if s <= 0:
-                continue
-            X, P = AR.extended(s, r.C[n - 1], **limits)
-            for name, cf in (("x_st", X), ("p", P)):
-                cf = np.asarray(cf, dtype=float).reshape(-1, 2)
-                num = r.extended[name][n - 1][i]
-                total += 1
-                if num.shape != cf.shape:
-                    bad.append((name, n, i, "pieces", num.tolist(), cf.tolist()))
-                    continue
-                if num.size == 0:
-                    continue
-                e = np.abs(num - cf)
-                # a closed-form end at 0 is the model's smallest control there (x_st >= 1e-9)
-                # moved inside the box by 1e-12 of its width
-                at0 = cf == 0.0
-                e[at0] = np.maximum(e[at0] - 1.1e-9, 0.0)
-                if e.max() > tol:
-                    bad.append((name, n, i, float(e.max())))
-    return bad, total
-
-
 @pytest.mark.parametrize("target, limits, grid", CASES)
 def test_every_grid_state_extended_region_matches_closed_form(target, limits, grid):
     tg = [target] if np.ndim(target) else target
     r = stepreach.regions(stepreach.IP(**limits), tg, grid=grid, max_steps=6, threads=2,
                           kernel=False, progress=False)
-    bad, total = _bad_sets(r, limits)
+    worst, bad, total = AR.extended_differences(r, **limits)
     print(f"\n{target} {limits} grid {grid}: {total - len(bad)}/{total} interval sets within "
-          f"1e-8 of the closed form")
+          f"1e-8 of the closed form (worst {worst:.1e})")
     assert not bad, bad[:5]
 
 
