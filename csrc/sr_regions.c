@@ -854,7 +854,7 @@ static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *ou
  * to the edge of C_n) or a thin tip beyond the outermost scan line can be missed at one grid
  * state and found at its neighbour (measured: largest push-offs 1e-3..1e-2 short at a few
  * states). Such a state stands out against its neighbours: another number of pieces, or an
- * end that bends inward out of the smooth run of its neighbours' ends. There each
+ * end that bends out of the smooth run of its neighbours' ends. There each
  * neighbour end is solved again, from the neighbour's confirmed controls, over the state's
  * whole box; a confirmed result extends the piece it starts from or adds a piece. Passes go on
  * from the neighbours of the states that changed, so a run of missed states is repaired from
@@ -870,10 +870,12 @@ static int needs_repair(const point_out_t *o, const ivset *prev, size_t i, size_
       double v0 = side ? o[i - 1].X[c].v[k].hi : o[i - 1].X[c].v[k].lo;
       double v1 = side ? X->v[k].hi : X->v[k].lo;
       double v2 = side ? o[i + 1].X[c].v[k].hi : o[i + 1].X[c].v[k].lo;
-      /* a miss only shrinks a set: an upper end dips below its neighbours' run, a lower one
-       * rises above it (a smooth run bends by about h f'' / f' of its steps) */
-      double d1 = v1 - v0, d2 = v2 - v1, bend = side ? d2 - d1 : d1 - d2;
-      if (bend > fmax(100.0 * tol, 0.03 * (fabs(d1) + fabs(d2)))) return 1;
+      /* a smooth run of ends bends by about h f'' / f' of its steps; a state where it bends
+       * more is retried: a miss there (an upper end dipping below its neighbours' run) or a
+       * strongly curved run, where a miss can hide in the curvature (measured: the largest
+       * push-off next to theta0 = 1 1.5e-3 short at N = 2000 on a concave run) */
+      double d1 = v1 - v0, d2 = v2 - v1;
+      if (fabs(d2 - d1) > fmax(100.0 * tol, 0.03 * (fabs(d1) + fabs(d2)))) return 1;
       /* or it stays where it was for the previous target while both neighbours' ends move
        * outward (a local extreme of the old set that the grown set goes beyond) */
       if (!prev) continue;
@@ -924,7 +926,8 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
   engine_t *E = wk->E;
   piece_t pc[REPAIR_MAX];
   int np = 0;
-  for (int k = 0; k < o->X[c].n && np < REPAIR_MAX; ++k, ++np) {
+  if (o->X[c].n > REPAIR_MAX / 2) return 0; /* no room for new pieces: left as it is */
+  for (int k = 0; k < o->X[c].n; ++k, ++np) {
     pc[np].lo = o->X[c].v[k].lo;
     pc[np].hi = o->X[c].v[k].hi;
     memcpy(pc[np].u, &o->eu[c][4 * k], sizeof pc[np].u);
@@ -990,11 +993,12 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
 static int po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, const ivset *Tn) {
   for (int c = 0; c < 2; ++c) {
     if (pv->X[c].n == 0) continue;
-    piece_t pc[2 * REPAIR_MAX];
+    piece_t *pc = malloc(sizeof(piece_t) * (size_t)(o->X[c].n + pv->X[c].n));
     int np = 0;
+    if (!pc) return -1;
     for (int src = 0; src < 2; ++src) {
       const point_out_t *a = src ? pv : o;
-      for (int k = 0; k < a->X[c].n && np < 2 * REPAIR_MAX; ++k, ++np) {
+      for (int k = 0; k < a->X[c].n; ++k, ++np) {
         pc[np].lo = a->X[c].v[k].lo;
         pc[np].hi = a->X[c].v[k].hi;
         memcpy(pc[np].u, &a->eu[c][4 * k], sizeof pc[np].u);
@@ -1007,7 +1011,11 @@ static int po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp,
     qsort(pc, np, sizeof pc[0], cmp_piece);
     o->X[c].n = 0;
     for (int r = 0; r < np; ++r)
-      if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) return -1;
+      if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) {
+        free(pc);
+        return -1;
+      }
+    free(pc);
   }
   if (!o->wit.ok && pv->wit.ok) {
     o->wit = pv->wit;
