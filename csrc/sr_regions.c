@@ -79,6 +79,11 @@ static int ivs_meets(const ivset *s, double lo, double hi) {
 
 static int ivs_contains(const ivset *s, double q) { return ivs_meets(s, q, q) >= 0; }
 
+/* Index in Tn of the interval containing interval j of Tp (Tp within Tn), or -1. */
+static int remap_target(int j, const ivset *Tp, const ivset *Tn) {
+  return j >= 0 && j < Tp->n ? ivs_meets(Tn, Tp->v[j].lo, Tp->v[j].hi) : -1;
+}
+
 static int ivs_close(const ivset *a, const ivset *b, double tol) {
   if (a->n != b->n) return 0;
   for (int i = 0; i < a->n; ++i)
@@ -671,8 +676,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
         for (int k = 0; pv && M > 1 && k < pv->X[c].n && kp < 0; ++k)
           if ((side ? pv->X[c].v[k].hi : pv->X[c].v[k].lo) == ve) kp = k;
         if (kp >= 0) {
-          int jp = pv->ej[c][2 * kp + side];
-          jp = jp >= 0 && jp < E->Tprev->n ? ivs_meets(T, E->Tprev->v[jp].lo, E->Tprev->v[jp].hi) : -1;
+          int jp = remap_target(pv->ej[c][2 * kp + side], E->Tprev, T);
           if (jp >= 0) {
             ends[side] = ve;
             memcpy(endu[side], &pv->eu[c][4 * kp + 2 * side], sizeof endu[side]);
@@ -920,6 +924,27 @@ static int cmp_piece(const void *a, const void *b) {
   return x < y ? -1 : (x > y);
 }
 
+/* The pieces of control c of o, with their end controls, into pc; returns their number. */
+static int po_pieces(const point_out_t *o, int c, piece_t *pc) {
+  for (int k = 0; k < o->X[c].n; ++k) {
+    pc[k].lo = o->X[c].v[k].lo;
+    pc[k].hi = o->X[c].v[k].hi;
+    memcpy(pc[k].u, &o->eu[c][4 * k], sizeof pc[k].u);
+    pc[k].j[0] = o->ej[c][2 * k];
+    pc[k].j[1] = o->ej[c][2 * k + 1];
+  }
+  return o->X[c].n;
+}
+
+/* Control c of o becomes the union of the np pieces pc (sorted here, meeting ones merged). */
+static int po_set(point_out_t *o, int c, piece_t *pc, int np) {
+  qsort(pc, np, sizeof pc[0], cmp_piece);
+  o->X[c].n = 0;
+  for (int r = 0; r < np; ++r)
+    if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) return -1;
+  return 0;
+}
+
 #define REPAIR_MAX 64
 static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const point_out_t *snap,
                           point_out_t *o, int *changed) {
@@ -927,13 +952,7 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
   piece_t pc[REPAIR_MAX];
   int np = 0;
   if (o->X[c].n > REPAIR_MAX / 2) return 0; /* no room for new pieces: left as it is */
-  for (int k = 0; k < o->X[c].n; ++k, ++np) {
-    pc[np].lo = o->X[c].v[k].lo;
-    pc[np].hi = o->X[c].v[k].hi;
-    memcpy(pc[np].u, &o->eu[c][4 * k], sizeof pc[np].u);
-    pc[np].j[0] = o->ej[c][2 * k];
-    pc[np].j[1] = o->ej[c][2 * k + 1];
-  }
+  np = po_pieces(o, c, pc);
   int any = 0;
   for (int d = -1; d <= 1; d += 2) {
     if ((d < 0 && i == 0) || (d > 0 && i + 1 == E->N)) continue;
@@ -978,10 +997,7 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
       }
   }
   if (!any) return 0;
-  qsort(pc, np, sizeof pc[0], cmp_piece);
-  o->X[c].n = 0;
-  for (int r = 0; r < np; ++r)
-    if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) return -1;
+  if (po_set(o, c, pc, np)) return -1;
   *changed = 1;
   return 0;
 }
@@ -994,32 +1010,18 @@ static int po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp,
   for (int c = 0; c < 2; ++c) {
     if (pv->X[c].n == 0) continue;
     piece_t *pc = malloc(sizeof(piece_t) * (size_t)(o->X[c].n + pv->X[c].n));
-    int np = 0;
     if (!pc) return -1;
-    for (int src = 0; src < 2; ++src) {
-      const point_out_t *a = src ? pv : o;
-      for (int k = 0; k < a->X[c].n; ++k, ++np) {
-        pc[np].lo = a->X[c].v[k].lo;
-        pc[np].hi = a->X[c].v[k].hi;
-        memcpy(pc[np].u, &a->eu[c][4 * k], sizeof pc[np].u);
-        for (int e = 0; e < 2; ++e) {
-          int j = a->ej[c][2 * k + e];
-          pc[np].j[e] = !src ? j : (j >= 0 && j < Tp->n ? ivs_meets(Tn, Tp->v[j].lo, Tp->v[j].hi) : -1);
-        }
-      }
-    }
-    qsort(pc, np, sizeof pc[0], cmp_piece);
-    o->X[c].n = 0;
-    for (int r = 0; r < np; ++r)
-      if (po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) {
-        free(pc);
-        return -1;
-      }
+    int np = po_pieces(o, c, pc), n0 = np;
+    np += po_pieces(pv, c, pc + n0);
+    for (int r = n0; r < np; ++r)
+      for (int e = 0; e < 2; ++e) pc[r].j[e] = remap_target(pc[r].j[e], Tp, Tn);
+    int st = po_set(o, c, pc, np);
     free(pc);
+    if (st) return -1;
   }
   if (!o->wit.ok && pv->wit.ok) {
     o->wit = pv->wit;
-    o->wit.j = pv->wit.j < Tp->n ? ivs_meets(Tn, Tp->v[pv->wit.j].lo, Tp->v[pv->wit.j].hi) : -1;
+    o->wit.j = remap_target(pv->wit.j, Tp, Tn);
     if (o->wit.j < 0) o->wit.ok = 0;
   }
   return 0;
