@@ -29,7 +29,8 @@ static const int margin_codes[] = {
     SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,
     SR_FAIL_STEP_TIME, SR_FAIL_IMPULSE, SR_FAIL_FLIGHT, SR_FAIL_FALL_BACK};
 
-/* aux[0] = alpha (step angle) */
+/* aux[0] = alpha (step angle); aux[1] = 1 while control_bounds looks for the compression
+ * limit (then phase 0's END root is leg compression reaching 0) */
 
 /* Input ranges: theta0 = 0 (standing: a stall) or in [1e-200, 10]; x_st in [1e-9, 2) (a step
  * angle below 5e-10 is no step, and CVODE cannot place a root that close to t = 0). */
@@ -59,7 +60,8 @@ static int ip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double
  * dF/dt = -theta' sin(theta) - 2 theta' theta'' = -3 theta' sin(theta). */
 static int ip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
   (void)t;
-  g[0] = k == 0 ? y[0] - c->aux[0] : y[0];
+  if (k == 0) g[0] = c->aux[1] != 0.0 ? y[1] * y[1] - cos(y[0]) : y[0] - c->aux[0];
+  else g[0] = y[0];
   g[1] = cos(y[0]) - y[1] * y[1];
   g[2] = -3.0 * y[1] * sin(y[0]);
   if (k == 1) g[3] = y[1];
@@ -126,7 +128,17 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
 }
 
 /* Smallest step length the time limit allows: the stance angle at t = t_min, integrated to
- * that stop time (so t_st >= t_min holds at the bound to integrator accuracy). */
+ * that stop time (so t_st >= t_min holds at the bound to integrator accuracy).
+ * Longest step length leg compression allows: compression F = cos(theta) - theta'^2 falls
+ * along the first stance (dF/dt = -3 theta' sin(theta) < 0), so a heel-strike beyond the
+ * angle where F reaches 0 follows a flight (compression_1 < 0): no viable step has a longer
+ * step length. That angle is found as phase 0's END root (theta'^2 - cos(theta) rising
+ * through 0), integrated by CVODE. The region scan then spends its samples on viable step
+ * lengths (next to theta0 = 1 the bound is 0.3 of the geometric 2: 7x finer lines, which
+ * found a largest push-off 6e-3 beyond what the scan over (0, 2) saw). The bound sits 1e-10
+ * (relative) inside that angle, so that compression_1 is not active on it: a bound and a
+ * constraint active on the same line are degenerate for SLSQP (measured: the largest
+ * push-off along the bound 4.7e-3 short), and 1e-10 stays below the regions' tolerance. */
 static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) {
   double y0[2] = {0.0, c->q0[0]}, y[2], t;
   int hit = 0;
@@ -136,6 +148,13 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
   double xt = hit ? 2.0 : 2.0 * sin(y[0]);
   lo[0] = fmax(fmax(c->lim->x_min, xt), IP_X_MIN);
   hi[0] = c->lim->x_max;
+  if (c->q0[0] > 0.0 && c->q0[0] < 1.0) { /* F(0) = 1 - theta0^2 > 0: the limit exists */
+    c->aux[1] = 1.0;
+    st = sr_integrate_to(w, c, 0, y0, c->m->tol.horizon, y, &t, &hit);
+    c->aux[1] = 0.0;
+    if (st) return st;
+    if (hit) hi[0] = fmin(hi[0], 2.0 * sin(y[0]) * (1.0 - 1e-10));
+  }
   lo[1] = 0.0;
   hi[1] = c->lim->p_max;
   return 0;

@@ -534,16 +534,25 @@ static int po_copy(const point_out_t *a, point_out_t *b) {
   return 0;
 }
 
-#define NSTART 4 /* local searches per endpoint: one per run of hits along the extreme line */
+#define NSTART 4 /* runs of hits along a line that give starts (one or two each) */
 #define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
 
 /* Starts from samples along a line (n samples with viability, q1 and controls u[2k..2k+1]):
  * the hits are feasible samples and sample-to-sample segments with a viable end whose q1
  * range meets the target (q1 is continuous across a viability boundary, so a landing next to
- * it is caught too). One start per run of hits, up to NSTART; returns their number. */
+ * it is caught too). Runs of hits give starts, up to NSTART runs: first one per run (its last
+ * feasible sample, else a segment point), returned in start[0 .. *nfirst - 1]; then, with
+ * 'second', the first feasible sample of each run with two or more of them, after those. A
+ * run can hold several local extremes of the other control's bound (measured: the largest
+ * push-off at theta0 = 0.95 has a local maximum near the step-length bound, 0.2592, and the
+ * global one, 0.2673, at the middle of the run; a start from its far end finds only the
+ * first). Returns the number of starts, at most 2 NSTART. */
 static int runs_starts(int n, const unsigned char *viable, const double *q1, const double *u,
-                       const ivset *T, int half, int *js, double *start) {
-  int ns = 0, in_run = 0;
+                       const ivset *T, int half, int second, int *js, double *start,
+                       int *nfirst) {
+  int ns = 0, in_run = 0, nsec = 0, js2[NSTART], nfeas = 0;
+  double st2[2 * NSTART], first[2] = {0.0, 0.0};
+  int jfirst = -1;
   for (int pos = 0; pos < 2 * n - 1; ++pos) {
     int t = pos / 2, j = -1;
     double x, p, q = q1[t];
@@ -562,7 +571,14 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
       x = u[2 * t] + w * (u[2 * t + 2] - u[2 * t]);
       p = u[2 * t + 1] + w * (u[2 * t + 3] - u[2 * t + 1]);
     }
-    if (j < 0) { in_run = 0; continue; }
+    if (j < 0) {
+      if (in_run && second && nfeas >= 2) {
+        memcpy(&st2[2 * nsec], first, sizeof first);
+        js2[nsec++] = jfirst;
+      }
+      in_run = 0;
+      continue;
+    }
     if (!in_run) {
       if (ns == NSTART) break;
       js[ns] = j;
@@ -570,11 +586,25 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
       start[2 * ns + 1] = p;
       ++ns;
       in_run = 1;
-    } else if (pos % 2 == 0) { /* prefer a feasible sample of the run to a segment point */
+      nfeas = 0;
+    }
+    if (pos % 2 == 0) { /* prefer a feasible sample of the run to a segment point */
       start[2 * (ns - 1)] = x;
       start[2 * (ns - 1) + 1] = p;
       js[ns - 1] = j;
+      if (nfeas++ == 0) { first[0] = x; first[1] = p; jfirst = j; }
     }
+  }
+  if (in_run && second && nfeas >= 2) {
+    memcpy(&st2[2 * nsec], first, sizeof first);
+    js2[nsec++] = jfirst;
+  }
+  *nfirst = ns;
+  for (int k = 0; k < nsec; ++k) {
+    js[ns] = js2[k];
+    start[2 * ns] = st2[2 * k];
+    start[2 * ns + 1] = st2[2 * k + 1];
+    ++ns;
   }
   return ns;
 }
@@ -582,7 +612,7 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
 #define LINE_MAX 1000
 /* Starts on the cached scan line at index 'fix' of the other control, along control 'along'. */
 static int line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int *js,
-                       double *start) {
+                       double *start, int *nfirst) {
   const double *box = &E->box[i * 4];
   size_t base = i * (size_t)E->M0 * E->M1;
   int M = along == 1 ? E->M1 : E->M0;
@@ -596,7 +626,7 @@ static int line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix
     u[2 * t] = col_value(box, c, E->M0, 0);
     u[2 * t + 1] = col_value(box, r, E->M1, 1);
   }
-  return runs_starts(M, via, q1, u, T, 0, js, start);
+  return runs_starts(M, via, q1, u, T, 0, 1, js, start, nfirst);
 }
 
 /* Starts on a new line where control c = v (the other control over its box), evaluated now. */
@@ -614,15 +644,20 @@ static int fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, doub
     if (eval_step(wk, E->s[i], u[2 * t], u[2 * t + 1], &q1[t], mg, &f)) return -1;
     via[t] = scan_viable(E->m->def, f, mg);
   }
-  return runs_starts(M, via, q1, u, T, 1, js, start);
+  int nf;
+  return runs_starts(M, via, q1, u, T, 1, 0, js, start, &nf);
 }
 
 /* The most extreme confirmed endpoint over several starts (each with its target interval).
- * Returns 1 with best/jbest if any start gave a confirmed point, 0 if none, -1 on error. */
+ * Returns 1 with best/jbest if any start gave a confirmed point, 0 if none, -1 on error.
+ * With 'all' (room for nst points), every confirmed point goes there too (*nall of them, jall
+ * their target intervals). */
 static int best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
-                         const double *starts, const int *js, double *best, int *jbest) {
+                         const double *starts, const int *js, double *best, int *jbest,
+                         double *all, int *jall, int *nall) {
   int have = 0;
   double sign = side ? -1.0 : 1.0, cand[3];
+  if (nall) *nall = 0;
   for (int k = 0; k < nst; ++k) {
     P->a = T->v[js[k]].lo;
     P->b = T->v[js[k]].hi;
@@ -631,6 +666,10 @@ static int best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
     int ok = solve_endpoint(P, jobj, side, sp, 1, cand);
     if (ok < 0) return -1;
     P->wk->unconfirmed = unconf; /* counted below, once per endpoint */
+    if (ok && all) {
+      memcpy(&all[P->nvar * *nall], cand, sizeof(double) * P->nvar);
+      jall[(*nall)++] = js[k];
+    }
     if (ok && (!have || sign * cand[jobj] < sign * best[jobj])) {
       memcpy(best, cand, sizeof(double) * P->nvar);
       *jbest = js[k];
@@ -648,13 +687,14 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
   int M = c == 0 ? E->M0 : E->M1;
   out->n = 0;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
-  int *nst = malloc(sizeof(int) * M * (NSTART + 1));
-  double *st = malloc(sizeof(double) * M * 2 * (NSTART + 1));
+  int *nst = malloc(sizeof(int) * M * (2 * NSTART + 2));
+  double *st = malloc(sizeof(double) * M * 2 * 2 * NSTART);
   if (!nst || !st) { free(nst); free(st); return fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
-#define NST(t) nst[(t) * (NSTART + 1)]
-#define JS(t) (&nst[(t) * (NSTART + 1) + 1])
-#define ST(t) (&st[(t) * 2 * (NSTART + 1)])
-  for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, JS(t), ST(t));
+#define NST(t) nst[(t) * (2 * NSTART + 2)]
+#define NFIRST(t) nst[(t) * (2 * NSTART + 2) + 1]
+#define JS(t) (&nst[(t) * (2 * NSTART + 2) + 2])
+#define ST(t) (&st[(t) * 2 * 2 * NSTART])
+  for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, JS(t), ST(t), &NFIRST(t));
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
   for (int t = 0; t < M;) {
     if (!NST(t)) { ++t; continue; }
@@ -686,7 +726,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
           }
         }
         P.lb[c] = P.ub[c] = ve;
-        int ok = best_endpoint(&P, T, c ^ 1, 0, NST(te), ST(te), JS(te), best, &j);
+        int ok = best_endpoint(&P, T, c ^ 1, 0, NFIRST(te), ST(te), JS(te), best, &j, NULL, NULL, NULL);
         if (ok < 0) { free(nst); free(st); return wk->status; }
         if (ok) {
           wk->endpoints--; /* a confirmation, not an endpoint */
@@ -706,11 +746,29 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
       /* No warm start from the previous step's endpoint: it converges quickly, but to a
        * point that can be a local extreme once the target has grown (measured: x_st ends
        * 4e-2 short at n = 3), and then it hides the scan starts' better answer. */
-      double starts[2 * (NSTART + 1)];
-      int js[NSTART + 1], ns = 0;
+      double starts[2 * 2 * NSTART];
+      int js[2 * NSTART], ns = 0;
       for (int k = 0; k < NST(te); ++k) {
         memcpy(&starts[2 * ns], &ST(te)[2 * k], sizeof(double) * 2);
         js[ns++] = JS(te)[k];
+      }
+      /* Starts of the inner neighbour line far (over 2 sample spacings of the other control)
+       * from every start of line te: a ridge there can rise beyond line te between its
+       * samples (measured: the largest push-off at theta0 = 0.83 has a narrow peak 6e-5
+       * above the local extreme the start on line te climbs to). They search from their
+       * own line outward (bracket [inner line, far line]). */
+      double inner[2 * 2 * NSTART];
+      int jin[2 * NSTART], nin = 0, ti = side ? te - 1 : te + 1;
+      if (ti >= 0 && ti < M) {
+        double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
+        for (int k = 0; k < NST(ti); ++k) {
+          int near = 0;
+          for (int q = 0; q < ns && !near; ++q)
+            near = fabs(ST(ti)[2 * k + (c ^ 1)] - starts[2 * q + (c ^ 1)]) <= 2.0 * sp;
+          if (near) continue;
+          memcpy(&inner[2 * nin], &ST(ti)[2 * k], sizeof(double) * 2);
+          jin[nin++] = JS(ti)[k];
+        }
       }
       j = js[0];
       for (;;) {
@@ -718,8 +776,30 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
         double vn = col_value(box, tn, M, c), ve = col_value(box, te, M, c);
         P.lb[c] = fmin(ve, vn);
         P.ub[c] = fmax(ve, vn);
-        int ok = best_endpoint(&P, T, c, side, ns, starts, js, best, &j);
+        /* every start of the line: a run can hold several local extremes (runs_starts) */
+        double reached[2 * 4 * NSTART];
+        int jr[4 * NSTART], nr = 0;
+        int ok = best_endpoint(&P, T, c, side, ns, starts, js, best, &j, reached, jr, &nr);
         if (ok < 0) { free(nst); free(st); return wk->status; }
+        if (nin) {
+          double b2[2], keep[2] = {P.lb[c], P.ub[c]};
+          double vi = col_value(box, ti, M, c);
+          int j2, n2 = 0;
+          P.lb[c] = fmin(vi, vn);
+          P.ub[c] = fmax(vi, vn);
+          int ok2 = best_endpoint(&P, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
+          P.lb[c] = keep[0];
+          P.ub[c] = keep[1];
+          if (ok2 < 0) { free(nst); free(st); return wk->status; }
+          if (!ok2 || !ok) wk->unconfirmed--; /* one endpoint, counted once */
+          nr += n2;
+          if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+            memcpy(best, b2, sizeof b2);
+            j = j2;
+            ok = 1;
+          }
+          nin = 0; /* once, from the scan's lines */
+        }
         if (!ok || best[c] == ve) {
           /* No progress from the scan line: the extreme may sit on a thin sliver or another
            * branch. Scan finer lines inside the bracket, from the far side inward, and start
@@ -732,7 +812,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
             if (n2 < 0) { free(nst); free(st); return wk->status; }
             if (n2 == 0) continue;
             long unconf = wk->unconfirmed;
-            int ok2 = best_endpoint(&P, T, c, side, n2, st2, js2, b2, &j2);
+            int ok2 = best_endpoint(&P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
             if (ok2 < 0) { free(nst); free(st); return wk->status; }
             wk->unconfirmed = unconf;
             if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
@@ -753,10 +833,19 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
           wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
         }
         if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
+        /* every start that reached the far line goes on from there: they can climb to
+         * different local extremes beyond it (measured: two runs reached it at theta0 =
+         * 0.83, and only the one not kept led to the largest push-off, 6e-5 further) */
         te = tn;
         memcpy(starts, best, sizeof best);
         js[0] = j;
         ns = 1;
+        for (int k = 0; k < nr && ns < 2 * NSTART; ++k)
+          if (fabs(reached[2 * k + c] - vn) <= 1e-3 * E->tol &&
+              (reached[2 * k] != best[0] || reached[2 * k + 1] != best[1])) {
+            memcpy(&starts[2 * ns], &reached[2 * k], sizeof(double) * 2);
+            js[ns++] = jr[k];
+          }
       }
     }
     /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
@@ -772,6 +861,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
   free(st);
   return 0;
 #undef NST
+#undef NFIRST
 #undef JS
 #undef ST
 }
@@ -1175,6 +1265,7 @@ static int repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_
   return status;
 }
 
+#define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
 /* pre(T) as intervals from the grid membership, boundaries refined between grid states. */
 static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
                          ivset *out) {
@@ -1191,10 +1282,20 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
       int edge = side ? (ie == N - 1) : (ie == 0);
       ends[side] = E->s[ie];
       if (edge || !outs[ie].wit.ok) continue;
+      /* starts: the witness and every confirmed end of both projections at state ie (a
+       * start can stop at a local extreme of the state; measured on the LIP at grid 20:
+       * C_6 stuck at C_5's end, 4.9e-2 short, from the witness alone) */
       const witness_t *wt = &outs[ie].wit;
-      P.a = T->v[wt->j].lo;
-      P.b = T->v[wt->j].hi;
-      double start[3] = {E->s[ie], wt->u[0], wt->u[1]}, best[3];
+      double cu[1 + 4 * PRE_STARTS][2];
+      int cj[1 + 4 * PRE_STARTS], nc = 0;
+      cu[nc][0] = wt->u[0]; cu[nc][1] = wt->u[1]; cj[nc++] = wt->j;
+      for (int c = 0; c < 2; ++c)
+        for (int k = 0; k < outs[ie].X[c].n && k < PRE_STARTS; ++k)
+          for (int e = 0; e < 2; ++e) {
+            cu[nc][0] = outs[ie].eu[c][4 * k + 2 * e];
+            cu[nc][1] = outs[ie].eu[c][4 * k + 2 * e + 1];
+            cj[nc++] = outs[ie].ej[c][2 * k + e];
+          }
       for (;;) { /* bracket [s_ie, its outer neighbour], moved outward if the optimum is on it */
         size_t in = side ? ie + 1 : ie - 1;
         P.lb[0] = fmin(E->s[ie], E->s[in]);
@@ -1205,15 +1306,38 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
           P.lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
           P.ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
         }
-        /* second start: the witness controls just inside the far end of the bracket */
-        double far[3] = {side ? P.ub[0] - 0.5 * E->tol : P.lb[0] + 0.5 * E->tol, start[1], start[2]};
-        const double *starts[2] = {start, far};
-        int ok = solve_endpoint(&P, 0, side, starts, 2, best);
-        if (ok < 0) return wk->status;
-        ends[side] = best[0];
-        if (!ok || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
+        double best[3] = {0.0, 0.0, 0.0};
+        int have = 0, jb = cj[0];
+        for (int q = 0; q < nc; ++q) {
+          if (cj[q] < 0 || cj[q] >= T->n) continue;
+          P.a = T->v[cj[q]].lo;
+          P.b = T->v[cj[q]].hi;
+          double start[3] = {E->s[ie], cu[q][0], cu[q][1]}, b3[3];
+          /* second start: the same controls just inside the far end of the bracket */
+          double far[3] = {side ? P.ub[0] - 0.5 * E->tol : P.lb[0] + 0.5 * E->tol, start[1], start[2]};
+          const double *starts[2] = {start, far};
+          int dup = 0; /* piece ends often repeat the witness */
+          for (int r = 0; r < q && !dup; ++r)
+            dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
+          if (dup) continue;
+          long unconf = wk->unconfirmed;
+          P.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
+          int ok = solve_endpoint(&P, 0, side, starts, 2, b3);
+          P.slsqp_only = 0;
+          if (ok < 0) return wk->status;
+          wk->unconfirmed = unconf;
+          if (ok && (!have || (side ? b3[0] > best[0] : b3[0] < best[0]))) {
+            memcpy(best, b3, sizeof best);
+            jb = cj[q];
+            have = 1;
+          }
+        }
+        if (!have) wk->unconfirmed++;
+        ends[side] = have ? best[0] : E->s[ie];
+        if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
         ie = in;
-        memcpy(start, best, sizeof start);
+        nc = 1; /* go on from the best point */
+        cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
       }
     }
     if (ivs_push(out, ends[0], ends[1])) return fail_w(wk, SR_ENOMEM);

@@ -87,6 +87,31 @@ int main(void) {
     CHECK(f == SR_FAIL_FALL_BACK && q < 0.0 && mg[8] < 0 && fabs(q * fabs(q) - mg[8]) < 1e-15,
           "expected fall back, got %d (%s), q1 %g", f, sr_failure_name(f), q);
   }
+  /* the compression bound on x_st: leg compression 3 cos(a) - 2 - theta0^2 (energy, eq. 3) is
+   * 0 at the angle acos((2 + theta0^2) / 3); the bound sits 1e-10 (relative) inside it, where
+   * the step is viable and compression_1 (margin 4) is positive and small */
+  {
+    double emax = 0;
+    for (int i = 0; i < 200; ++i) {
+      double th0 = i == 0 ? 1e-6 : (i == 1 ? 0.999999 : 0.99 * urand() + 0.005), lo[2], hi[2];
+      CHECK(sr_control_bounds(m, w, &th0, lo, hi) == SR_OK, "%s", sr_errmsg());
+      double xc = 2.0 * sin(acos((2.0 + th0 * th0) / 3.0));
+      emax = fmax(emax, fabs(hi[0] - xc));
+      double uu[2] = {hi[0], 0.0}, mg[9], q;
+      int32_t f;
+      CHECK(sr_step(m, w, &th0, uu, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
+      CHECK(mg[4] >= 0.0 && mg[4] < 1e-8, "compression_1 margin at the bound %g (theta0 %g)",
+            mg[4], th0);
+      double ux[2] = {xc * (1.0 + 1e-7), 0.0};
+      CHECK(sr_step(m, w, &th0, ux, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
+      CHECK(f == SR_FAIL_FLIGHT, "beyond the compression bound: failure %d (theta0 %g)", f, th0);
+    }
+    printf("compression bound: max |x_hi - x_c| = %.3g\n", emax);
+    CHECK(emax < 2e-10, "compression bound error %g", emax);
+    double th1 = 1.0, lo[2], hi[2];
+    CHECK(sr_control_bounds(m, w, &th1, lo, hi) == SR_OK && hi[0] == 2.0,
+          "theta0 = 1: no compression bound expected, got %g", hi[0]);
+  }
   /* the t_min bound: t_st at the bound equals t_min */
   {
     sr_limits lim;

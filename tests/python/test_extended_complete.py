@@ -16,6 +16,12 @@ CASES = [  # (target, limits, grid)
     (0.5, dict(x_max=0.6), 30),
     (0.2, dict(p_max=0.15), 30),
     ((0.4, 0.5), dict(p_max=0.3, t_min=0.3), 30),
+    # a run of scan hits holding two local maxima of the largest push-off, and a narrow peak
+    # rising beyond the outermost scan line between its samples (measured before the second
+    # starts, the inner line's starts and the compression bound: 10 sets off by up to 8e-3
+    # and 2 by 6e-3)
+    (0.1, {}, 60),
+    (0.7, dict(p_max=0.2), 60),
 ]
 
 
