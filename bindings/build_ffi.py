@@ -58,7 +58,7 @@ int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int t
 #define SR_EINTERRUPTED ...
 typedef struct sr_region_opts {
   size_t grid; double state_lo; double state_hi; int max_steps; double tol; int threads;
-  int scan[2]; int kernel; int kernel_max_steps;
+  int scan[2]; int kernel; int kernel_max_steps; int path;
 } sr_region_opts;
 void sr_region_opts_default(sr_region_opts *o);
 typedef struct sr_progress {

@@ -160,6 +160,15 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
   return 0;
 }
 
+/* The section state for backward curves: (0, q); for q = 0 a point on the stable manifold of
+ * the upright equilibrium, theta' = -theta (1 - theta^2 / 24 + ...), 4e-20 off at 1e-6. */
+static int ip_section_start(const sr_step_ctx *c, double q, double *y) {
+  (void)c;
+  y[0] = q > 0.0 ? 0.0 : -1e-6;
+  y[1] = q > 0.0 ? q : 1e-6;
+  return 0;
+}
+
 const sr_model_def sr_model_ip = {
     .name = "ip",
     .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
@@ -188,4 +197,12 @@ const sr_model_def sr_model_ip = {
      * keeps rate_plus <= sqrt(cos a) <= 1 with rate_plus = rate_minus cos 2a + p sin 2a,
      * (6b) gives p <= rate_minus tan 2a for 2a < pi/2, and a <= arccos(2/3) otherwise. */
     .scan_cap = {2.0, 1.2},
+    /* structure: the first stance does not depend on (x_st, p) up to heel-strike at
+     * theta = alpha(x_st), which comes later for a longer step; the second stance is planar
+     * and autonomous, starts at theta = -alpha > -pi/2, and its leg compression grows up to
+     * mid-stance (dF/dt = -3 theta' sin theta > 0 for theta < 0 < theta') */
+    .structured = 1,
+    .end_control = 0,
+    .curve_config_min = -1.571,
+    .section_start = ip_section_start,
 };

@@ -124,6 +124,15 @@ static int lip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi
   return 0;
 }
 
+/* The section state for backward curves: (0, q); for q = 0 a point on the stable manifold
+ * v = -x of the equilibrium (exact: the dynamics are linear). */
+static int lip_section_start(const sr_step_ctx *c, double q, double *y) {
+  (void)c;
+  y[0] = q > 0.0 ? 0.0 : -1e-6;
+  y[1] = q > 0.0 ? q : 1e-6;
+  return 0;
+}
+
 const sr_model_def sr_model_lip = {
     .name = "lip",
     .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
@@ -147,4 +156,11 @@ const sr_model_def sr_model_lip = {
     .roots = lip_roots,
     .control_bounds = lip_control_bounds,
     .scan_cap = {2.0, LIP_T_MAX},
+    /* structure: phase 0 does not depend on (X, T) up to the switch at t = T; after it the
+     * hip moves on x'' = x relative to the new foot, from x = x(T) - X >= -2, no path
+     * constraint */
+    .structured = 1,
+    .end_control = 1,
+    .curve_config_min = -2.5,
+    .section_start = lip_section_start,
 };

@@ -98,7 +98,42 @@ typedef struct sr_model_def {
   int nprobe;
   const char *const *probe_names;
   int (*probe)(const sr_step_ctx *c, int k, const double *y, double *vals);
+  /* The step's structure, for the region engine's structured path (docs/regions.md);
+   * structured = 0: the generic path only. structured = 1 promises:
+   *  - two phases; phase 0's ODE, its PATH/FAIL events and path margins do not depend on
+   *    the controls; its END root (event 0) rises through 0 once, at a time that grows with
+   *    control end_control (the box's upper end of that control ends phase 0 last);
+   *  - phase 1 is autonomous and planar, y = (configuration, rate): it reaches the section
+   *    when y[0] rises through 0, with section state q1 = y[1]; a trajectory that reaches
+   *    the section has rate > 0 on the way and its path margins are smallest at its start;
+   *    every configuration a step can start phase 1 at is in [curve_config_min, 0);
+   *  - section_start(q1, y): the phase-1 state at the section with state q1 > 0, and for
+   *    q1 = 0 (an equilibrium) a point on its stable manifold next to it, from which the
+   *    states that reach the section in the limit are integrated backward. */
+  int structured;
+  int end_control;
+  double curve_config_min;
+  int (*section_start)(const sr_step_ctx *c, double q1, double *y);
 } sr_model_def;
+
+/* A trajectory of one phase recorded with CVODE's own interpolating polynomials: step k is
+ * valid between te[k-1] (t0 for k = 0) and te[k], as the Taylor polynomial about tc[k] with
+ * coefficients d[k][j] = y^(j)(tc[k]) / j!, j <= ord[k] (what CVodeGetDky evaluates). Time
+ * runs backward when te decreases. Checkpoints: the path margins' running minima at the
+ * start and at every path root (cpm[i * SR_MAX_CON + margin]; NAN: not met yet). */
+#define SR_REC_ORD 13
+typedef struct sr_rec {
+  int ny, n, cap, ncp, cpcap;
+  double t0;
+  double *tc, *te, *d;
+  int *ord;
+  double *cpt, *cpm;
+  int end; /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
+} sr_rec;
+
+void sr_rec_free(sr_rec *r);
+/* y (and ydot, if not NULL) at time t of step k of the record (t may be outside the step). */
+void sr_rec_eval(const sr_rec *r, int k, double t, double *y, double *ydot);
 
 struct sr_model {
   const sr_model_def *def;
@@ -120,6 +155,14 @@ int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *p
  * an END root ended it. */
 int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,
                     double *y, double *t_end, int *hit_end);
+
+/* Integrate phase k from (0, y0) as sr_step would (END, FAIL and PATH events, the horizon),
+ * recording its polynomials and path minima in rec. */
+int sr_record_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, sr_rec *rec);
+/* Integrate phase k's ODE backward in time from (0, y0) until y[0] falls to ymin (or the
+ * rate leaves (0, rmax), or the horizon), recording it in rec. */
+int sr_record_backward(sr_work *w, sr_step_ctx *c, int k, const double *y0, double ymin,
+                       double rmax, sr_rec *rec);
 
 /* Error helpers (sr_core.c). */
 int sr_set_error(int status, const char *fmt, ...);

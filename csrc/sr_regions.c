@@ -16,6 +16,7 @@
 #include <string.h>
 
 #include "sr_model.h"
+#include "sr_struct.h"
 
 /* ---------------------------------------------------------------- interval sets */
 typedef struct { double lo, hi; } iv_t;
@@ -103,6 +104,7 @@ void sr_region_opts_default(sr_region_opts *o) {
   o->scan[0] = o->scan[1] = 32;
   o->kernel = 1;
   o->kernel_max_steps = 50;
+  o->path = 0;
 }
 
 #define MAX_SCAN_CELLS 50000000.0 /* grid * scan[0] * scan[1] */
@@ -163,14 +165,62 @@ typedef struct {
    * reached the box edge then reaches it now (the join), so that edge is not confirmed again */
   const point_out_t *pouts;
   const ivset *Tprev;
+  /* the structured path (sr_struct.h), when the model declares it: phase 0 recorded per grid
+   * state, backward curves on a grid of section states (scan brackets) and at the ends of
+   * the current target (landing constraints) */
+  int se_on;
+  sr_rec *rec;   /* [N] */
+  sr_curves cg, ct;
+  long se_evals;
 } engine_t;
+
+#define SE_GRID 65 /* backward curves on [0, state_hi] for the scan's brackets */
+
+/* The structured path's shared data: records for N states and the grid of curves. */
+static int se_init(engine_t *E) {
+  const sr_model_def *d = E->m->def;
+  if (!d->structured || E->o->path == 1 || d->nphases != 2 || d->ny != 2) return 0;
+  E->rec = calloc(E->N, sizeof(sr_rec));
+  if (!E->rec) return sr_set_error(SR_ENOMEM, "out of memory");
+  sr_work *w;
+  int st = sr_work_create(E->m, &w);
+  if (st) return st;
+  double qhi = fmax(E->o->state_hi, 1e-3);
+  for (int k = 0; k < SE_GRID && !st; ++k) st = sr_curves_add(&E->cg, E->m, w, qhi * k / (SE_GRID - 1.0));
+  sr_work_free(w);
+  if (!st) E->se_on = 1;
+  return st;
+}
+
+/* Curves at the ends of target T (landing constraints of the searches). */
+static int se_target(engine_t *E, const ivset *T) {
+  if (!E->se_on) return 0;
+  sr_work *w;
+  int st = sr_work_create(E->m, &w);
+  for (int k = 0; k < T->n && !st; ++k) {
+    st = sr_curves_add(&E->ct, E->m, w, T->v[k].lo);
+    if (!st) st = sr_curves_add(&E->ct, E->m, w, T->v[k].hi);
+  }
+  sr_work_free(w);
+  return st;
+}
+
+static void se_free(engine_t *E) {
+  for (size_t i = 0; E->rec && i < E->N; ++i) sr_rec_free(&E->rec[i]);
+  free(E->rec);
+  E->rec = NULL;
+  sr_curves_free(&E->cg);
+  sr_curves_free(&E->ct);
+}
 
 typedef struct {
   engine_t *E;
   sr_work *w;
   sr_work *wb; /* scan stage only: a work for the model itself, for the control bounds */
   int scan; /* uses the scan model */
-  long evals, endpoints, unconfirmed;
+  const sr_rec *cur; /* the structured path's record of the grid state at hand, or NULL */
+  double *cache;     /* rates at the last configuration on the grid of curves */
+  long evals, endpoints, unconfirmed, se_evals;
   int status;
   char msg[SR_MSG];
 } worker_t;
@@ -183,12 +233,35 @@ static int fail_w(worker_t *wk, int st) {
   return st;
 }
 
-static int eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+static int eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                      int32_t *fail) {
   double u[2] = {x, p};
   wk->evals++;
   int st = sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
   return st ? fail_w(wk, st) : 0;
+}
+
+/* A structured evaluation at the grid state at hand: 0 with *o, 1 if it cannot answer. */
+static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
+  if (!wk->cur) return 1;
+  double u[2] = {x, p};
+  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, o);
+  if (st < 0) return fail_w(wk, st);
+  if (st == 0) wk->se_evals++;
+  return st;
+}
+
+/* A step for the scan and the searches: structured when it can be, else integrated. */
+static int eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+                     int32_t *fail) {
+  sr_se_out o;
+  int st = eval_se(wk, s, x, p, &o);
+  if (st < 0) return st;
+  if (st == 1) return eval_full(wk, s, x, p, q1, mg, fail);
+  *q1 = o.q1;
+  memcpy(mg, o.mg, sizeof(double) * wk->E->m->def->ncon);
+  *fail = o.failure;
+  return 0;
 }
 
 /* A sample counts for the scan when it is viable, or fails only margins that restate
@@ -225,15 +298,38 @@ typedef struct {
 static double sq(double q) { return q * fabs(q); }
 static double clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -1e3 : v); }
 
-/* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. */
-static int prob_values(prob_t *P, const double *v, double *c) {
+/* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. With
+ * full = 0 the structured path answers when it can: the landing pair then compares the
+ * post-impact rate with the backward curves from a and b (2 rate (R - rate): to first order
+ * the same values as q|q| below). */
+static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
   double s = P->nvar == 3 ? v[0] : P->s;
   const double *u = P->nvar == 3 ? v + 1 : v;
   double q1, mg[SR_MAX_CON];
-  int32_t f;
-  if (eval_step(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
   const unsigned char *box = P->wk->E->m->def->margin_box;
   const unsigned char *land = P->wk->E->m->def->margin_landing;
+  if (!full && P->nvar == 2) {
+    sr_se_out o = {.landed = 0};
+    int st = eval_se(P->wk, s, u[0], u[1], &o);
+    if (st < 0) { P->err = 1; return -1; }
+    const sr_rec *ra = o.landed ? sr_curves_find(&P->wk->E->ct, P->a) : NULL;
+    const sr_rec *rb = o.landed ? sr_curves_find(&P->wk->E->ct, P->b) : NULL;
+    double Ra = ra ? sr_curve_rate(ra, o.config) : NAN, Rb = rb ? sr_curve_rate(rb, o.config) : NAN;
+    if (st == 0 && (!o.landed || (!isnan(Ra) && !isnan(Rb)))) {
+      for (int k = 0; k < P->ncon; ++k)
+        c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -clampm(o.mg[k]);
+      if (o.landed) {
+        c[P->ncon] = 2.0 * o.rate * (Ra - o.rate);
+        c[P->ncon + 1] = 2.0 * o.rate * (o.rate - Rb);
+      } else {
+        c[P->ncon] = sq(P->a) - sq(o.q1);
+        c[P->ncon + 1] = sq(o.q1) - sq(P->b);
+      }
+      return 0;
+    }
+  }
+  int32_t f;
+  if (eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
   for (int k = 0; k < P->ncon; ++k)
     c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -clampm(mg[k]);
   /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
@@ -241,6 +337,8 @@ static int prob_values(prob_t *P, const double *v, double *c) {
   c[P->ncon + 1] = sq(q1) - sq(P->b);
   return 0;
 }
+
+static int prob_values(prob_t *P, const double *v, double *c) { return prob_values_at(P, v, c, 0); }
 
 static int prob_eval(prob_t *P, const double *v, int grad) {
   int same = P->have;
@@ -306,15 +404,21 @@ static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
   return o->sign * x[o->j];
 }
 
-/* Feasible to ctol at v? (one step evaluation) */
-/* Whether the step map confirms v (every constraint within ctol); the constraint values go
- * to cout when it is given (for bound_or_active, without a second step-map evaluation). */
-static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
+/* Whether v is feasible to ctol (every constraint within it); the constraint values go to
+ * cout when it is given (for bound_or_active, without a second evaluation). With full = 0 the
+ * structured path may answer (*se = 1 then, when se is given); full = 1: the step map. */
+static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int full, int *se) {
   double cl[SR_MAX_CON + 2], *c = cout ? cout : cl;
-  if (prob_values(P, v, c)) return 0;
+  long ev = P->wk->evals;
+  if (prob_values_at(P, v, c, full)) return 0;
+  if (se) *se = P->wk->evals == ev;
   for (int k = 0; k < P->ncon + 2; ++k)
     if (c[k] > ctol) return 0;
   return 1;
+}
+
+static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
+  return prob_check(P, v, ctol, cout, 1, NULL);
 }
 
 /* Whether variable jobj is at a bound or some constraint is (nearly) active at v, given its
@@ -360,21 +464,60 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
  * confirms; the result is the better of that point and the start. Without any confirmed NLopt
  * point it falls back to the best confirmed start. Returns 1 if best is confirmed, 0 if not
  * (best is then starts[0] and the endpoint is counted as unconfirmed), -1 on a solver error. */
+/* Candidates of solve_endpoint: points feasible to ctol, by the step map (full) or by the
+ * structured path (then confirmed by the step map before one is returned). */
+#define NCAND 16
+typedef struct { double v[3]; int full; } cand_t;
+
+static void cand_add(cand_t *cs, int *n, const double *v, int nvar, int se) {
+  for (int k = 0; k < *n; ++k)
+    if (!memcmp(cs[k].v, v, sizeof(double) * nvar)) return;
+  if (*n == NCAND) return;
+  memset(cs[*n].v, 0, sizeof cs[*n].v);
+  memcpy(cs[*n].v, v, sizeof(double) * nvar);
+  cs[(*n)++].full = !se;
+}
+
+/* The most extreme candidate that the step map confirms (each structured one is integrated
+ * once): 1 with best, 0 if none, -1 on an error. Candidates that fail are dropped. */
+static int cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best) {
+  double ctol = P->wk->E->ctol;
+  while (*n > 0) {
+    int b = 0;
+    for (int k = 1; k < *n; ++k)
+      if (sign * cs[k].v[jobj] < sign * cs[b].v[jobj]) b = k;
+    if (!cs[b].full) {
+      int ok = prob_confirm(P, cs[b].v, ctol, NULL);
+      if (P->err) return -1;
+      if (!ok) { cs[b] = cs[--*n]; continue; }
+      cs[b].full = 1;
+    }
+    memcpy(best, cs[b].v, sizeof(double) * P->nvar);
+    return 1;
+  }
+  return 0;
+}
+
+/* Extreme (maximize != 0: largest) of variable jobj over the feasible set within P's bounds.
+ * Tries the starts in order (SLSQP, then COBYLA) until NLopt converges to a feasible point;
+ * the result is the most extreme feasible point met (starts included) that the step map
+ * confirms. The searches evaluate steps on the structured path when the model has one;
+ * the answer is always confirmed by a full step map. Returns 1 if best is confirmed, 0 if
+ * not (best is then starts[0] and the endpoint is counted as unconfirmed), -1 on a solver
+ * error. */
 static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                           int nstarts, double *best) {
   worker_t *wk = P->wk;
   double ctol = wk->E->ctol;
   obj_t obj = {jobj, maximize ? -1.0 : 1.0};
   double v[3];
-  int have_best = 0;
+  cand_t cs[NCAND];
+  int ncand = 0, se = 0;
   wk->endpoints++;
   for (int k = 0; k < nstarts; ++k) {
-    int start_ok = prob_confirm(P, starts[k], ctol, NULL);
+    int start_ok = prob_check(P, starts[k], ctol, NULL, 0, &se);
     if (P->err) return -1;
-    if (start_ok && (!have_best || obj.sign * starts[k][jobj] < obj.sign * best[jobj])) {
-      memcpy(best, starts[k], sizeof(double) * P->nvar);
-      have_best = 1;
-    }
+    if (start_ok) cand_add(cs, &ncand, starts[k], P->nvar, se);
     int found = 0;
     for (int attempt = 0; attempt < (P->slsqp_only ? 1 : 2) && !found; ++attempt) {
       memcpy(v, starts[k], sizeof(double) * P->nvar);
@@ -382,9 +525,9 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
       int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
                          attempt == 0 ? (P->slsqp_only ? 50 : 200) : 600);
       if (P->err) return -1;
-      /* the step map's confirmation decides, whatever NLopt's return code says */
+      /* feasibility decides, whatever NLopt's return code says */
       double cv[SR_MAX_CON + 2];
-      if (!prob_confirm(P, v, ctol, cv)) {
+      if (!prob_check(P, v, ctol, cv, 0, &se)) {
         if (P->err) return -1;
         continue;
       }
@@ -393,21 +536,21 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
        * active is restarted from (a few times, while it improves) */
       for (int r = 0; r < 4 && attempt == 0 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
         double w[3], cw[SR_MAX_CON + 2];
+        int se2 = 0;
         memcpy(w, v, sizeof w);
         P->have = 0;
         int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
         if (P->err) return -1;
-        if (rc2 || !prob_confirm(P, w, ctol, cw) ||
+        if (rc2 || !prob_check(P, w, ctol, cw, 0, &se2) ||
             !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
           if (P->err) return -1;
           break;
         }
         memcpy(v, w, sizeof w);
         memcpy(cv, cw, sizeof cw);
+        se = se2;
       }
-      if (!have_best || obj.sign * v[jobj] < obj.sign * best[jobj])
-        memcpy(best, v, sizeof(double) * P->nvar);
-      have_best = 1;
+      cand_add(cs, &ncand, v, P->nvar, se);
       /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
        * variable's bounds (it can stall on its first line search) */
       double tb = 10.0 * wk->E->tol;
@@ -415,9 +558,13 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
                   (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
       found = rc == 0 && moved;
     }
-    if (found) return 1;
+    if (found) {
+      int ok = cand_pick(P, cs, &ncand, jobj, obj.sign, best);
+      if (ok) return ok;
+    }
   }
-  if (have_best) return 1;
+  int ok = cand_pick(P, cs, &ncand, jobj, obj.sign, best);
+  if (ok) return ok;
   memcpy(best, starts[0], sizeof(double) * P->nvar);
   wk->unconfirmed++;
   return 0;
@@ -447,6 +594,15 @@ static int scan_point(worker_t *wk, size_t i) {
   }
   size_t base = i * (size_t)E->M0 * E->M1;
   int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
+  if (E->se_on && !empty) {
+    /* phase 0 recorded once, up to where the far end of the end control's box ends it */
+    int e = m->def->end_control;
+    double uf[2] = {box[0], box[2]};
+    uf[e] = E->fixed_c == e ? box[2 * e + 1] : fmin(hi[e], m->def->scan_cap[e]);
+    st = sr_se_record(m, wk->wb, s, uf, &E->rec[i]);
+    if (st) return fail_w(wk, st);
+    wk->cur = &E->rec[i];
+  }
   for (int c = 0; c < E->M0; ++c)
     for (int r = 0; r < E->M1; ++r) {
       size_t k = base + (size_t)c * E->M1 + r;
@@ -466,6 +622,7 @@ static int scan_point(worker_t *wk, size_t i) {
       E->viable[k] = scan_viable(m->def, f, mg);
       E->q1[k] = q1;
     }
+  wk->cur = NULL;
   return 0;
 }
 
@@ -1154,6 +1311,7 @@ static void *run_chunk(void *arg) {
       snprintf(ch->wk.msg, sizeof ch->wk.msg, "cancelled");
       break;
     }
+    ch->wk.cur = E->se_on && ch->stage != 0 && E->rec[i].n > 0 ? &E->rec[i] : NULL;
     if (ch->stage == 0) scan_point(&ch->wk, i);
     else if (ch->stage == 2) {
       if (E->todo[i]) repair_point(&ch->wk, i, ch->T, ch->outs, ch->need_p);
@@ -1191,10 +1349,16 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
     ch[k].wk.scan = stage == 0;
     int st = sr_work_create(stage == 0 ? &E->scan_m : E->m, &ch[k].wk.w);
     if (!st && stage == 0 && (st = sr_work_create(E->m, &ch[k].wk.wb))) sr_work_free(ch[k].wk.w);
+    if (!st && !(ch[k].wk.cache = malloc(sizeof(double) * (size_t)(E->cg.n + 1)))) {
+      sr_work_free(ch[k].wk.w);
+      sr_work_free(ch[k].wk.wb);
+      st = sr_set_error(SR_ENOMEM, "out of memory");
+    }
     if (st) {
-      for (int q = 0; q < k; ++q) { sr_work_free(ch[q].wk.w); sr_work_free(ch[q].wk.wb); }
+      for (int q = 0; q < k; ++q) { sr_work_free(ch[q].wk.w); sr_work_free(ch[q].wk.wb); free(ch[q].wk.cache); }
       return st;
     }
+    ch[k].wk.cache[0] = NAN;
   }
   if (nt == 1) run_chunk(&ch[0]);
   else {
@@ -1210,6 +1374,8 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
     *evals += ch[k].wk.evals;
     *endpoints += ch[k].wk.endpoints;
     *unconfirmed += ch[k].wk.unconfirmed;
+    E->se_evals += ch[k].wk.se_evals;
+    free(ch[k].wk.cache);
     if (ch[k].wk.status && !status) {
       status = ch[k].wk.status;
       snprintf(msg, sizeof msg, "%s", ch[k].wk.msg);
@@ -1403,6 +1569,11 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
              MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
     return SR_EINVAL;
   }
+  if (o->path < 0 || o->path > 1) {
+    snprintf(msg, SR_MSG, "path must be 0 (structured where the model has it) or 1 (generic), "
+             "got %d", o->path);
+    return SR_EINVAL;
+  }
   if (o->kernel && (o->kernel_max_steps < 1 || o->kernel_max_steps > 1000)) {
     snprintf(msg, SR_MSG, "kernel_max_steps must be in [1, 1000], got %d", o->kernel_max_steps);
     return SR_EINVAL;
@@ -1479,6 +1650,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     goto done;
   }
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
+  if ((status = se_init(&E))) goto done;
   status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
   if (status) goto done;
 
@@ -1490,7 +1662,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     const ivset *Tn = &R->C[n - 1];
     E.pouts = n >= 2 ? pouts : NULL;
     E.Tprev = n >= 2 ? &R->C[n - 2] : NULL;
-    status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
+    status = se_target(&E, Tn);
+    if (!status) status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
     E.pouts = NULL;
     E.Tprev = NULL;
     for (size_t i = 0; !status && n >= 2 && i < N; ++i)
@@ -1539,7 +1712,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     if (ivs_push(&K, o.state_lo, o.state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
     for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
       if (prog) { prog->stage = 2; prog->step = n; }
-      status = run_grid(&E, 1, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+      status = se_target(&E, &K);
+      if (!status) status = run_grid(&E, 1, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed);
       if (!status) status = repair_grid(&E, &K, outs, 0, NULL, &R->evals, &R->endpoints, &R->unconfirmed);
       if (status) break;
       wk.evals = wk.endpoints = wk.unconfirmed = 0;
@@ -1564,6 +1738,7 @@ done:
   free(E.box);
   free(E.viable);
   free(E.q1);
+  se_free(&E);
   ivs_free(&pre);
   ivs_free(&next);
   if (status) { sr_regions_free(R); return status; }
@@ -1689,7 +1864,9 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   }
   memcpy(s, states, sizeof(double) * n);
   E.s = s;
-  status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+  status = se_init(&E);
+  if (!status) status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+  if (!status) status = se_target(&E, &R->C[0]);
   if (!status)
     status = run_grid(&E, 1, &R->C[0], outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
   for (size_t i = 0; !status && i < n; ++i)
@@ -1698,6 +1875,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
 done:
   for (size_t i = 0; outs && i < n; ++i) po_free(&outs[i]);
   free(outs);
+  se_free(&E);
   free(E.box);
   free(E.viable);
   free(E.q1);

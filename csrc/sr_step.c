@@ -32,7 +32,93 @@ struct sr_work {
   size_t tr_cap, tr_n;
   double *tr_t, *tr_y, tr_off;
   int32_t *tr_ph;
+  /* polynomial recording (sr_record_phase / sr_record_backward), off when rec == NULL */
+  sr_rec *rec;
+  int bw;            /* backward curve: one root, min(y[0] - bw_ymin, y[1], bw_rmax - y[1]) */
+  double bw_ymin, bw_rmax;
 };
+
+/* ---- recorded polynomials ---- */
+void sr_rec_free(sr_rec *r) {
+  if (!r) return;
+  free(r->tc); free(r->te); free(r->d); free(r->ord); free(r->cpt); free(r->cpm);
+  memset(r, 0, sizeof *r);
+}
+
+void sr_rec_eval(const sr_rec *r, int k, double t, double *y, double *ydot) {
+  const double *d = r->d + (size_t)k * SR_REC_ORD * r->ny;
+  double s = t - r->tc[k];
+  for (int i = 0; i < r->ny; ++i) {
+    double v = 0.0, dv = 0.0;
+    for (int j = r->ord[k]; j >= 0; --j) {
+      if (ydot && j > 0) dv = dv * s + j * d[j * r->ny + i];
+      v = v * s + d[j * r->ny + i];
+    }
+    y[i] = v;
+    if (ydot) ydot[i] = dv;
+  }
+}
+
+static int rec_grow(sr_rec *r) {
+  int cap = r->cap ? 2 * r->cap : 128;
+  double *tc = realloc(r->tc, sizeof(double) * cap);
+  if (tc) r->tc = tc;
+  double *te = realloc(r->te, sizeof(double) * cap);
+  if (te) r->te = te;
+  double *d = realloc(r->d, sizeof(double) * cap * SR_REC_ORD * r->ny);
+  if (d) r->d = d;
+  int *o = realloc(r->ord, sizeof(int) * cap);
+  if (o) r->ord = o;
+  if (!tc || !te || !d || !o) return -1;
+  r->cap = cap;
+  return 0;
+}
+
+/* The step CVODE took last, valid up to t_end (a root inside it ends it there). */
+static int rec_step(sr_work *w, double t_end) {
+  sr_rec *r = w->rec;
+  double tcur;
+  if (CVodeGetCurrentTime(w->cv, &tcur) < 0) return -1;
+  if (r->n > 0 && r->tc[r->n - 1] == tcur) { /* already recorded: a root inside it */
+    r->te[r->n - 1] = t_end;
+    return 0;
+  }
+  if (r->n == r->cap && rec_grow(r)) return -1;
+  double *d = r->d + (size_t)r->n * SR_REC_ORD * r->ny, fact = 1.0;
+  N_Vector dk = N_VClone(w->y);
+  if (!dk) return -1;
+  int q = -1;
+  for (int j = 0; j < SR_REC_ORD; ++j) {
+    if (CVodeGetDky(w->cv, tcur, j, dk) < 0) break;
+    if (j > 0) fact *= j;
+    const double *v = N_VGetArrayPointer(dk);
+    for (int i = 0; i < r->ny; ++i) d[j * r->ny + i] = v[i] / fact;
+    q = j;
+  }
+  N_VDestroy(dk);
+  if (q < 0) return -1;
+  r->tc[r->n] = tcur;
+  r->te[r->n] = t_end;
+  r->ord[r->n] = q;
+  r->n++;
+  return 0;
+}
+
+static int rec_checkpoint(sr_rec *r, double t, const double *margins) {
+  if (r->ncp == r->cpcap) {
+    int cap = r->cpcap ? 2 * r->cpcap : 8;
+    double *a = realloc(r->cpt, sizeof(double) * cap);
+    if (a) r->cpt = a;
+    double *b = realloc(r->cpm, sizeof(double) * cap * SR_MAX_CON);
+    if (b) r->cpm = b;
+    if (!a || !b) return -1;
+    r->cpcap = cap;
+  }
+  r->cpt[r->ncp] = t;
+  memcpy(r->cpm + (size_t)r->ncp * SR_MAX_CON, margins, sizeof(double) * SR_MAX_CON);
+  r->ncp++;
+  return 0;
+}
 
 static void trace_add(sr_work *w, double t, const double *y) {
   if (!w->tr_on) return;
@@ -57,6 +143,12 @@ static int cv_rhs(realtype t, N_Vector y, N_Vector ydot, void *ud) {
 
 static int cv_roots(realtype t, N_Vector y, realtype *g, void *ud) {
   sr_work *w = ud;
+  if (w->bw) {
+    const double *v = N_VGetArrayPointer(y);
+    g[0] = fmin(v[0] - w->bw_ymin, fmin(v[1], w->bw_rmax - v[1]));
+    for (int i = 1; i < w->nroots; ++i) g[i] = 1.0;
+    return 0;
+  }
   const sr_phase_def *ph = &w->m->def->phases[w->phase];
   for (int i = ph->nevents; i < w->nroots; ++i) g[i] = 1.0;
   if (w->m->def->roots(w->c, w->phase, t, N_VGetArrayPointer(y), g)) {
@@ -211,12 +303,16 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   double tt = 0.0;
   /* recording a trajectory: CVODE returns after each internal step, which it takes exactly
    * as in CV_NORMAL mode (same steps, same roots) */
-  int mode = w->tr_on ? CV_ONE_STEP : CV_NORMAL;
+  int mode = w->tr_on || w->rec ? CV_ONE_STEP : CV_NORMAL;
   trace_add(w, 0.0, y0);
+  if (w->rec && rec_checkpoint(w->rec, 0.0, margins))
+    return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
   for (;;) {
     int flag = CVode(w->cv, horizon, w->y, &tt, mode);
     if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
     const double *y = N_VGetArrayPointer(w->y);
+    if (w->rec && flag >= 0 && rec_step(w, tt))
+      return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
     if (flag == CV_SUCCESS && mode == CV_ONE_STEP) {
       trace_add(w, tt, y);
       continue;
@@ -238,6 +334,8 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
           else if (!failed) failed = e->code;
         }
       }
+      if (w->rec && !ended && rec_checkpoint(w->rec, tt, margins))
+        return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
       if (ended || failed) {
         if (!ended) *term = failed;
         break;
@@ -260,6 +358,48 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   w->tr_off += tt;
   *t = tt;
   return SR_OK;
+}
+
+int sr_record_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, sr_rec *rec) {
+  const sr_model_def *d = w->m->def;
+  double mg[SR_MAX_CON], t, yend[SR_MAX_Y];
+  int term = 0;
+  for (int i = 0; i < SR_MAX_CON; ++i) mg[i] = NAN;
+  memset(rec, 0, sizeof *rec);
+  rec->ny = d->ny;
+  w->rec = rec;
+  int st = run_phase(w, c, k, y0, &t, yend, &term, mg);
+  w->rec = NULL;
+  rec->end = term;
+  if (!st && rec->n == 0) st = sr_set_error(SR_ESOLVER, "recording phase %d: no step taken", k);
+  return st;
+}
+
+int sr_record_backward(sr_work *w, sr_step_ctx *c, int k, const double *y0, double ymin,
+                       double rmax, sr_rec *rec) {
+  const sr_model_def *d = w->m->def;
+  memset(rec, 0, sizeof *rec);
+  rec->ny = d->ny;
+  int st = phase_reinit(w, c, k, y0, -w->m->tol.horizon);
+  if (st) return st;
+  int dir[SR_MAX_ROOTS] = {0};
+  dir[0] = -1;
+  CVodeSetRootDirection(w->cv, dir);
+  w->bw = 1;
+  w->bw_ymin = ymin;
+  w->bw_rmax = rmax;
+  w->rec = rec;
+  double tt = 0.0;
+  for (;;) {
+    int flag = CVode(w->cv, -w->m->tol.horizon, w->y, &tt, CV_ONE_STEP);
+    if (w->abort || flag < 0) { st = solver_error(w, flag, k, tt); break; }
+    if (rec_step(w, tt)) { st = sr_set_error(SR_ENOMEM, "out of memory recording a curve"); break; }
+    if (flag == CV_ROOT_RETURN || flag == CV_TSTOP_RETURN) break;
+  }
+  w->bw = 0;
+  w->rec = NULL;
+  if (!st && rec->n == 0) st = sr_set_error(SR_ESOLVER, "backward curve: no step taken");
+  return st;
 }
 
 int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,

@@ -176,10 +176,12 @@ typedef struct sr_region_opts {
   int scan[2];         /* scan samples per control, each in [3, 1000] */
   int kernel;          /* also compute the viability kernel (0/1) */
   int kernel_max_steps;/* iterations for the kernel, in [1, 1000] */
+  int path;            /* 0: the structured path where the model has it, 1: the generic path
+                          (docs/regions.md); both give the same regions to tol */
 } sr_region_opts;
 
 void sr_region_opts_default(sr_region_opts *o); /* N 200 on [0, 1], K 20, tol 1e-9, 1 thread,
-                                                   scan 32 x 32, kernel on, 50 steps */
+                                                   scan 32 x 32, kernel on, 50 steps, path 0 */
 
 /* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
  * stop it (the call then returns SR_EINTERRUPTED). */

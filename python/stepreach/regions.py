@@ -130,9 +130,16 @@ def _int_arg(name, v, lo, hi):
     return int(v)
 
 
+def _path_arg(path) -> int:
+    if path not in ("auto", "generic"):
+        raise InvalidArgument(f"path must be 'auto' or 'generic', got {path!r}")
+    return 0 if path == "auto" else 1
+
+
 def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: float = 1e-9,
             threads: int = 1, state=(0.0, 1.0), scan=(32, 32), kernel: bool = True,
-            kernel_max_steps: int = 50, progress: bool | None = None) -> Regions:
+            kernel_max_steps: int = 50, progress: bool | None = None,
+            path: str = "auto") -> Regions:
     """Compute C_0..C_K (K <= max_steps, stopping when nothing changes beyond ``tol``), the
     extended regions, the minimum number of steps and the viability kernel.
 
@@ -141,6 +148,9 @@ def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: flo
     boundaries are refined between them to ``tol`` and do not depend on N. ``scan``: samples
     per control of the box scan that brackets the feasible pieces at each state. ``progress``:
     show progress on stderr (default: when stderr is a terminal and the run takes > 1 s).
+    ``path``: "auto" evaluates the searches on the step's structure where the model declares
+    it (the IP and the LIP), "generic" integrates every search evaluation; both confirm every
+    endpoint with a full step map and give the same regions to ``tol``.
     Ctrl-C stops the computation within about a second with KeyboardInterrupt.
     """
     if not isinstance(model, Model):
@@ -162,6 +172,7 @@ def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: flo
         raise InvalidArgument(f"tol, state and scan must be numbers: {e}") from None
     o.kernel = 1 if kernel else 0
     o.kernel_max_steps = _int_arg("kernel_max_steps", kernel_max_steps, 1, 1000)
+    o.path = _path_arg(path)
     prog = ffi.new("sr_progress *")
     out = ffi.new("sr_regions **")
     status = []
@@ -251,7 +262,7 @@ def _collect(model, r, t, o) -> Regions:
 
 
 def controls(model: Model, states, target, fixed: dict | None = None, tol: float = 1e-9,
-             scan: int = 32, threads: int = 1) -> dict:
+             scan: int = 32, threads: int = 1, path: str = "auto") -> dict:
     """Feasible controls of one step from each of ``states`` into ``target``.
 
     Without ``fixed``: {control name: list of (k, 2) interval arrays}, for each state the
@@ -278,6 +289,7 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
     o.tol = float(tol)
     o.threads = _threads(threads)
     o.scan[0] = o.scan[1] = _int_arg("scan", scan, 3, 1000)
+    o.path = _path_arg(path)
     out = ffi.new("sr_regions **")
     check(lib.sr_controls_compute(model._m, s.size, ffi.from_buffer("double[]", s), fc, fv,
                                   ffi.from_buffer("double[]", t), t.shape[0], o, out))

@@ -1,0 +1,48 @@
+/* Internal: the region engine's structured path (docs/regions.md). For models that declare
+ * the structure (sr_model_def.structured), a step is evaluated without integrating it:
+ *  - phase 0 does not depend on the controls up to its end event, so it is integrated once
+ *    per grid state and recorded with CVODE's own polynomials (sr_rec); the end event, the
+ *    pre-impact state and the path minima for any controls come from the record;
+ *  - the collision is the model's own transition;
+ *  - phase 1 is planar and autonomous, so trajectories cannot cross: "lands in [a, b]" is
+ *    "the post-impact rate lies between the backward curves from the section at a and b".
+ * These evaluations steer the scan and the NLopt solves; every endpoint is still confirmed by
+ * a full step map (sr_step). */
+#ifndef SR_STRUCT_H
+#define SR_STRUCT_H
+
+#include "sr_model.h"
+
+/* Backward curves from the section, one per section state q. */
+typedef struct sr_curves {
+  int n, cap;
+  double *q;
+  sr_rec *rec;
+} sr_curves;
+
+void sr_curves_free(sr_curves *cs);
+/* Adds the curve from section state q unless one is there already (exact match). */
+int sr_curves_add(sr_curves *cs, const sr_model *m, sr_work *w, double q);
+/* The curve of section state q, or NULL. */
+const sr_rec *sr_curves_find(const sr_curves *cs, double q);
+/* The rate at configuration x on curve r (NAN if the curve does not reach x). */
+double sr_curve_rate(const sr_rec *r, double x);
+
+/* One structured evaluation of a step from the recorded phase 0 of its state. */
+typedef struct sr_se_out {
+  double q1;           /* an estimate of q1 (from the grid of curves), for the scan's brackets */
+  double mg[SR_MAX_CON];
+  int32_t failure;     /* as sr_step, the landing margins from the curve of q1 = 0 */
+  int landed;          /* phase 1 starts (the transition went on): config and rate hold */
+  double config, rate; /* phase 1's initial state */
+} sr_se_out;
+
+/* Records phase 0 for state s, ending where control end_control = e_far ends it. */
+int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, sr_rec *rec);
+/* Returns 0 with o filled, 1 if the record cannot answer (the caller integrates the step),
+ * < 0 on an error. grid: curves at increasing section states (q1 estimate); cache: scratch
+ * of grid->n + 1 doubles owned by the caller (rates at the last configuration). */
+int sr_se_step(const sr_model *m, const sr_rec *rec, double s, const double *u,
+               const sr_curves *grid, double *cache, sr_se_out *o);
+
+#endif
