@@ -241,14 +241,18 @@ static int eval_full(worker_t *wk, double s, double x, double p, double *q1, dou
   return st ? fail_w(wk, st) : 0;
 }
 
-/* A structured evaluation at the grid state at hand: 0 with *o, 1 if it cannot answer. */
-static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
-  if (!wk->cur) return 1;
+/* A structured evaluation with record r of state s: 0 with *o, 1 if it cannot answer. */
+static int eval_se_rec(worker_t *wk, const sr_rec *r, double s, double x, double p, sr_se_out *o) {
+  if (!r) return 1;
   double u[2] = {x, p};
-  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, o);
+  int st = sr_se_step(wk->E->m, r, s, u, &wk->E->cg, wk->cache, o);
   if (st < 0) return fail_w(wk, st);
   if (st == 0) wk->se_evals++;
   return st;
+}
+
+static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
+  return eval_se_rec(wk, wk->cur, s, x, p, o);
 }
 
 /* A step for the scan and the searches: structured when it can be, else integrated. */
@@ -1656,6 +1660,12 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
 
   worker_t wk = {.E = &E};
   if ((status = sr_work_create(m, &wk.w))) goto done;
+  if (!(wk.cache = malloc(sizeof(double) * (size_t)(E.cg.n + 1)))) {
+    sr_work_free(wk.w);
+    status = sr_set_error(SR_ENOMEM, "out of memory");
+    goto done;
+  }
+  wk.cache[0] = NAN;
   R->nsteps = 0;
   for (int n = 1; n <= o.max_steps; ++n) {
     if (prog) { prog->stage = 1; prog->step = n; }
@@ -1701,7 +1711,11 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   R->evals += wk.evals;
   R->endpoints += wk.endpoints;
   R->unconfirmed += wk.unconfirmed;
-  if (status) { sr_work_free(wk.w); goto done; }
+  if (status) {
+    sr_work_free(wk.w);
+    free(wk.cache);
+    goto done;
+  }
   for (size_t i = 0; i < N; ++i) {
     R->min_steps[i] = -1;
     for (int n = 0; n <= R->nsteps; ++n)
@@ -1729,6 +1743,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     R->kernel = K;
   }
   sr_work_free(wk.w);
+  free(wk.cache);
 
 done:
   for (size_t i = 0; outs && i < N; ++i) po_free(&outs[i]);

@@ -36,6 +36,7 @@ struct sr_work {
   sr_rec *rec;
   int bw;            /* backward curve: one root, min(y[0] - bw_ymin, y[1], bw_rmax - y[1]) */
   double bw_ymin, bw_rmax;
+  N_Vector dk; /* scratch for CVodeGetDky */
 };
 
 /* ---- recorded polynomials ---- */
@@ -85,8 +86,8 @@ static int rec_step(sr_work *w, double t_end) {
   }
   if (r->n == r->cap && rec_grow(r)) return -1;
   double *d = r->d + (size_t)r->n * SR_REC_ORD * r->ny, fact = 1.0;
-  N_Vector dk = N_VClone(w->y);
-  if (!dk) return -1;
+  if (!w->dk && !(w->dk = N_VClone(w->y))) return -1;
+  N_Vector dk = w->dk;
   int q = -1;
   for (int j = 0; j < SR_REC_ORD; ++j) {
     if (CVodeGetDky(w->cv, tcur, j, dk) < 0) break;
@@ -95,7 +96,6 @@ static int rec_step(sr_work *w, double t_end) {
     for (int i = 0; i < r->ny; ++i) d[j * r->ny + i] = v[i] / fact;
     q = j;
   }
-  N_VDestroy(dk);
   if (q < 0) return -1;
   r->tc[r->n] = tcur;
   r->te[r->n] = t_end;
@@ -178,6 +178,7 @@ void sr_work_free(sr_work *w) {
   if (w->cv) CVodeFree(&w->cv);
   if (w->nls) SUNNonlinSolFree(w->nls);
   if (w->y) N_VDestroy(w->y);
+  if (w->dk) N_VDestroy(w->dk);
   if (w->sun) SUNContext_Free(&w->sun);
   free(w);
 }
