@@ -6,6 +6,9 @@ computation (stepreach.analytic_regions) of the same C_n, with the boundary erro
     python benchmarks/regions.py                    # N = 1000 and 2000, 1 and 2 threads (long)
     python benchmarks/regions.py --grid 100 200     # smaller
     python benchmarks/regions.py --quick            # seconds, for the smoke test
+    python benchmarks/regions.py --grid 100 --path auto generic   # both engine paths
+
+Each numeric row prints its wall time over the closed-form computation's ("x cf").
 """
 import argparse
 import time
@@ -40,29 +43,35 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--max-steps", type=int, default=20)
     ap.add_argument("--tol", type=float, default=1e-9)
+    ap.add_argument("--path", nargs="+", default=["auto"], choices=["auto", "generic"],
+                    help="engine path(s): structured where the model has it, or generic")
     ap.add_argument("--quick", action="store_true", help="grid 12, 3 steps (smoke test)")
     args = ap.parse_args(argv)
     if args.quick:
         args.grid, args.threads, args.max_steps = [12], [1, 2], 3
-    print(f"{'case':34s} {'N':>5s} {'thr':>3s} {'wall s':>8s} {'step maps':>10s} "
-          f"{'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s} {'ext sets off':>12s}")
+    print(f"{'case':34s} {'path':>7s} {'N':>5s} {'thr':>3s} {'wall s':>8s} {'x cf':>6s} "
+          f"{'step maps':>10s} {'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s} {'ext sets off':>12s}")
     for name, lim in FIGS.items():
         t0 = time.perf_counter()
         cf, _ = AR.regions(0.3, max_steps=args.max_steps, **lim)
         t_cf = time.perf_counter() - t0
-        print(f"{name + ', closed form (Python)':34s} {'-':>5s} {'-':>3s} {t_cf:8.2f} "
-              f"{'-':>10s} {len(cf) - 1:5d} {0.0:8.1e} {'-':>8s}")
+        print(f"{name + ', closed form (Python)':34s} {'-':>7s} {'-':>5s} {'-':>3s} {t_cf:8.2f} "
+              f"{1.0:6.2f} {'-':>10s} {len(cf) - 1:5d} {0.0:8.1e} {'-':>8s}")
         walls = {}
-        for N in args.grid:
-            for th in args.threads:
-                t0 = time.perf_counter()
-                r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=N, max_steps=args.max_steps,
-                                      tol=args.tol, threads=th, kernel=False, progress=False)
-                wall = time.perf_counter() - t0
-                walls[(N, th)] = wall
-                e_ext, n_off = ext_error(r, lim)
-                print(f"{name:34s} {N:5d} {th:3d} {wall:8.2f} {r.stats['evals']:10d} "
-                      f"{r.nsteps:5d} {c_error(r, cf):8.1e} {e_ext:8.1e} {n_off:12d}", flush=True)
+        for path in args.path:
+            for N in args.grid:
+                for th in args.threads:
+                    t0 = time.perf_counter()
+                    r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=N,
+                                          max_steps=args.max_steps, tol=args.tol, threads=th,
+                                          kernel=False, progress=False, path=path)
+                    wall = time.perf_counter() - t0
+                    if path == args.path[0]:
+                        walls[(N, th)] = wall
+                    e_ext, n_off = ext_error(r, lim)
+                    print(f"{name:34s} {path:>7s} {N:5d} {th:3d} {wall:8.2f} {wall / t_cf:6.2f} "
+                          f"{r.stats['evals']:10d} {r.nsteps:5d} {c_error(r, cf):8.1e} "
+                          f"{e_ext:8.1e} {n_off:12d}", flush=True)
         for N in args.grid:
             if (N, 1) in walls and (N, 2) in walls:
                 print(f"  N = {N}: speed-up 2 threads / 1 thread = {walls[(N, 1)] / walls[(N, 2)]:.2f}")
