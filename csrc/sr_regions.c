@@ -241,18 +241,14 @@ static int eval_full(worker_t *wk, double s, double x, double p, double *q1, dou
   return st ? fail_w(wk, st) : 0;
 }
 
-/* A structured evaluation with record r of state s: 0 with *o, 1 if it cannot answer. */
-static int eval_se_rec(worker_t *wk, const sr_rec *r, double s, double x, double p, sr_se_out *o) {
-  if (!r) return 1;
+/* A structured evaluation at the grid state at hand: 0 with *o, 1 if it cannot answer. */
+static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
+  if (!wk->cur) return 1;
   double u[2] = {x, p};
-  int st = sr_se_step(wk->E->m, r, s, u, &wk->E->cg, wk->cache, o);
+  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, o);
   if (st < 0) return fail_w(wk, st);
   if (st == 0) wk->se_evals++;
   return st;
-}
-
-static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
-  return eval_se_rec(wk, wk->cur, s, x, p, o);
 }
 
 /* A step for the scan and the searches: structured when it can be, else integrated. */
