@@ -85,6 +85,40 @@ static int remap_target(int j, const ivset *Tp, const ivset *Tn) {
   return j >= 0 && j < Tp->n ? ivs_meets(Tn, Tp->v[j].lo, Tp->v[j].hi) : -1;
 }
 
+/* The closure of Tn minus Tp (Tp within Tn, both sorted): the part of the target that is new
+ * at this step. Controls landing in Tn are those landing in Tp or in this part. */
+static int ivs_new_part(const ivset *Tn, const ivset *Tp, ivset *D) {
+  D->n = 0;
+  for (int k = 0; k < Tn->n; ++k) {
+    double lo = Tn->v[k].lo, hi = Tn->v[k].hi, cur = lo;
+    int inside = 0;
+    for (int q = 0; q < Tp->n; ++q) {
+      double a = Tp->v[q].lo, b = Tp->v[q].hi;
+      if (b < lo || a > hi) continue;
+      if (a > cur && ivs_push(D, cur, a)) return -1;
+      inside = 1;
+      cur = fmax(cur, b);
+    }
+    if (!inside) { if (ivs_push(D, lo, hi)) return -1; }
+    else if (hi > cur && ivs_push(D, cur, hi)) return -1;
+  }
+  return 0;
+}
+
+/* 1 if one interval of s holds [lo, hi] but for at most tol at either end. */
+static int ivs_covers(const ivset *s, double lo, double hi, double tol) {
+  for (int i = 0; i < s->n; ++i)
+    if (s->v[i].lo <= lo + tol && hi - tol <= s->v[i].hi) return 1;
+  return 0;
+}
+
+/* 1 if s meets the open interval (lo + tol, hi - tol). */
+static int ivs_meets_open(const ivset *s, double lo, double hi, double tol) {
+  for (int i = 0; i < s->n; ++i)
+    if (s->v[i].lo < hi - tol && lo + tol < s->v[i].hi) return 1;
+  return 0;
+}
+
 static int ivs_close(const ivset *a, const ivset *b, double tol) {
   if (a->n != b->n) return 0;
   for (int i = 0; i < a->n; ++i)
@@ -161,10 +195,11 @@ typedef struct {
   point_out_t *rep;
   unsigned char *chg;
   const ivset *prev; /* the previous step's extended regions ([c * N + i]), or NULL */
-  /* the previous step's results and target while C grows (NULL otherwise): a piece that
-   * reached the box edge then reaches it now (the join), so that edge is not confirmed again */
-  const point_out_t *pouts;
-  const ivset *Tprev;
+  const ivset *dnew; /* while C grows: the new part of the target; a state whose scan meets
+                       * nothing of it keeps the previous step's result */
+  /* while C grows: the previous step's extended regions ([c * N + i]), which the projection's
+   * result is joined with: an end inside them is not confirmed */
+  const ivset *cover;
   /* the structured path (sr_struct.h), when the model declares it: phase 0 recorded per grid
    * state, backward curves on a grid of section states (scan brackets) and at the ends of
    * the current target (landing constraints) */
@@ -293,6 +328,8 @@ typedef struct {
   double lb[3], ub[3];
   int err;
   int slsqp_only; /* no COBYLA fallback and fewer SLSQP evaluations (the repair's retries) */
+  const ivset *cover; /* (or NULL) confirmed values of variable cover_v: a candidate whose */
+  int cover_v;        /* value lies inside needs no step map (the union takes cover's end) */
 } prob_t;
 
 static double sq(double q) { return q * fabs(q); }
@@ -486,6 +523,10 @@ static int cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, doubl
     int b = 0;
     for (int k = 1; k < *n; ++k)
       if (sign * cs[k].v[jobj] < sign * cs[b].v[jobj]) b = k;
+    if (P->cover && ivs_contains(P->cover, cs[b].v[P->cover_v])) {
+      memcpy(best, cs[b].v, sizeof(double) * P->nvar);
+      return 1;
+    }
     if (!cs[b].full) {
       int ok = prob_confirm(P, cs[b].v, ctol, NULL);
       if (P->err) return -1;
@@ -768,8 +809,8 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
 
 #define LINE_MAX 1000
 /* Starts on the cached scan line at index 'fix' of the other control, along control 'along'. */
-static int line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int *js,
-                       double *start, int *nfirst) {
+static int line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half,
+                       int *js, double *start, int *nfirst) {
   const double *box = &E->box[i * 4];
   size_t base = i * (size_t)E->M0 * E->M1;
   int M = along == 1 ? E->M1 : E->M0;
@@ -783,7 +824,7 @@ static int line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix
     u[2 * t] = col_value(box, c, E->M0, 0);
     u[2 * t + 1] = col_value(box, r, E->M1, 1);
   }
-  return runs_starts(M, via, q1, u, T, 0, 1, js, start, nfirst);
+  return runs_starts(M, via, q1, u, T, half, 1, js, start, nfirst);
 }
 
 /* Starts on a new line where control c = v (the other control over its box), evaluated now. */
@@ -851,8 +892,9 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
 #define NFIRST(t) nst[(t) * (2 * NSTART + 2) + 1]
 #define JS(t) (&nst[(t) * (2 * NSTART + 2) + 2])
 #define ST(t) (&st[(t) * 2 * 2 * NSTART])
-  for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, JS(t), ST(t), &NFIRST(t));
-  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
+  for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
+              .cover = E->cover ? &E->cover[c * E->N + i] : NULL, .cover_v = c};
   for (int t = 0; t < M;) {
     if (!NST(t)) { ++t; continue; }
     int t1 = t, t2 = t;
@@ -868,20 +910,6 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
       P.ub[c ^ 1] = box[2 * (c ^ 1) + 1];
       if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
         double ve = col_value(box, te, M, c);
-        const point_out_t *pv = E->pouts ? &E->pouts[i] : NULL;
-        int kp = -1;
-        for (int k = 0; pv && M > 1 && k < pv->X[c].n && kp < 0; ++k)
-          if ((side ? pv->X[c].v[k].hi : pv->X[c].v[k].lo) == ve) kp = k;
-        if (kp >= 0) {
-          int jp = remap_target(pv->ej[c][2 * kp + side], E->Tprev, T);
-          if (jp >= 0) {
-            ends[side] = ve;
-            memcpy(endu[side], &pv->eu[c][4 * kp + 2 * side], sizeof endu[side]);
-            conf[side] = 1;
-            jend[side] = jp;
-            continue;
-          }
-        }
         P.lb[c] = P.ub[c] = ve;
         int ok = best_endpoint(&P, T, c ^ 1, 0, NFIRST(te), ST(te), JS(te), best, &j, NULL, NULL, NULL);
         if (ok < 0) { free(nst); free(st); return wk->status; }
@@ -1021,6 +1049,17 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
 #undef NFIRST
 #undef JS
 #undef ST
+}
+
+/* Whether a scan sample or a sample-to-sample segment with a viable end at grid state i lands
+ * in D, along either control's lines. */
+static int scan_meets(engine_t *E, size_t i, const ivset *D) {
+  int js[2 * NSTART], nf;
+  double st[4 * NSTART];
+  for (int along = 0; along < 2; ++along)
+    for (int t = 0; t < (along ? E->M0 : E->M1); ++t)
+      if (line_starts(E, i, D, along, t, 1, js, st, &nf)) return 1;
+  return 0;
 }
 
 /* Feasible values of control f at grid state i with the other control fixed (a line solve):
@@ -1318,6 +1357,11 @@ static void *run_chunk(void *arg) {
     } else {
       point_out_t *o = &ch->outs[i];
       o->wit.ok = 0;
+      if (E->dnew && !scan_meets(E, i, E->dnew)) { /* nothing lands in the new part: the */
+        o->X[0].n = o->X[1].n = 0;                  /* previous step's result stands */
+        if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
+        continue;
+      }
       if (E->fixed_c >= 0)
         project_line(&ch->wk, i, ch->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
       else if (!project(&ch->wk, i, ch->T, 0, o, &o->wit) && ch->need_p)
@@ -1388,17 +1432,34 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
 }
 
 /* The neighbour repair passes after a projection stage (see needs_repair). */
+/* 1 if the projections of a and b differ. */
+static int po_differ(const point_out_t *a, const point_out_t *b) {
+  for (int c = 0; c < 2; ++c) {
+    if (a->X[c].n != b->X[c].n) return 1;
+    for (int k = 0; k < a->X[c].n; ++k)
+      if (a->X[c].v[k].lo != b->X[c].v[k].lo || a->X[c].v[k].hi != b->X[c].v[k].hi) return 1;
+  }
+  return 0;
+}
+
+/* 'pouts' (or NULL): the previous step's repaired results, of which outs holds the union with
+ * this step's; a state is retried only if it or a neighbour changed since (the retries start
+ * from the neighbours' ends, and the previous step's retries from the same ends are in it). */
 static int repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
-                       const ivset *prev, long *evals, long *endpoints, long *unconfirmed) {
+                       const ivset *prev, const point_out_t *pouts, long *evals,
+                       long *endpoints, long *unconfirmed) {
   size_t N = E->N;
   if (E->fixed_c >= 0 || N < 2) return 0;
   unsigned char *todo = calloc(N, 1), *chg = calloc(N, 1);
   point_out_t *rep = calloc(N, sizeof *rep);
   int status = 0;
   if (!todo || !chg || !rep) status = sr_set_error(SR_ENOMEM, "out of memory");
-  for (size_t i = 0; !status && i < N; ++i)
+  for (size_t i = 0; !status && i < N; ++i) chg[i] = !pouts || po_differ(&outs[i], &pouts[i]);
+  for (size_t i = 0; !status && i < N; ++i) {
+    if (!chg[i] && !(i > 0 && chg[i - 1]) && !(i + 1 < N && chg[i + 1])) continue;
     for (int c = 0; c < (need_p ? 2 : 1); ++c)
       if (needs_repair(outs, prev, i, N, c, E->tol)) todo[i] = 1;
+  }
   for (size_t pass = 0; !status && pass < N; ++pass) {
     size_t n = 0;
     for (size_t i = 0; i < N; ++i) n += todo[i];
@@ -1432,9 +1493,12 @@ static int repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_
 }
 
 #define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
-/* pre(T) as intervals from the grid membership, boundaries refined between grid states. */
+/* pre(T) as intervals from the grid membership, boundaries refined between grid states.
+ * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
+ * the kernel), so a bracket that lies inside T (keep 1) or whose inside misses T (keep 0)
+ * cannot change it by more than tol and is not refined. */
 static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                         ivset *out) {
+                         int keep, ivset *out) {
   size_t N = E->N;
   out->n = 0;
   prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon};
@@ -1466,6 +1530,11 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
         size_t in = side ? ie + 1 : ie - 1;
         P.lb[0] = fmin(E->s[ie], E->s[in]);
         P.ub[0] = fmax(E->s[ie], E->s[in]);
+        if (keep ? ivs_covers(T, P.lb[0], P.ub[0], E->tol)
+                 : !ivs_meets_open(T, P.lb[0], P.ub[0], E->tol)) {
+          ends[side] = E->s[ie];
+          break;
+        }
         const double *b1 = &E->box[ie * 4], *b2 = &E->box[in * 4];
         for (int c = 0; c < 2; ++c) {
           double l1 = b1[2 * c], h1 = b1[2 * c + 1], l2 = b2[2 * c], h2 = b2[2 * c + 1];
@@ -1606,6 +1675,26 @@ static int sort_target(const double *t, size_t nt, ivset *T) {
   return 0;
 }
 
+/* Build with -DSR_PROFILE_STAGES to print each stage's time and step maps to stderr. */
+#ifdef SR_PROFILE_STAGES
+#include <time.h>
+static double prof_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+#define PROF(name, stmt)                                                                    \
+  do {                                                                                      \
+    double t0_ = prof_now();                                                                \
+    long e0_ = R->evals + wk.evals;                                                         \
+    stmt;                                                                                   \
+    fprintf(stderr, "step %d %-8s %8.3f s %8ld maps\n", n, name, prof_now() - t0_,          \
+            R->evals + wk.evals - e0_);                                                     \
+  } while (0)
+#else
+#define PROF(name, stmt) stmt
+#endif
+
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                        const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
   char msg[SR_MSG];
@@ -1626,7 +1715,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   E.viable = malloc(cells);
   E.q1 = malloc(sizeof(double) * cells);
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
-  ivset pre = {0}, next = {0};
+  ivset pre = {0}, next = {0}, D = {0};
   int status = SR_OK;
   if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs || !pouts) {
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
@@ -1665,19 +1754,25 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   R->nsteps = 0;
   for (int n = 1; n <= o.max_steps; ++n) {
     if (prog) { prog->stage = 1; prog->step = n; }
-    const ivset *Tn = &R->C[n - 1];
-    E.pouts = n >= 2 ? pouts : NULL;
-    E.Tprev = n >= 2 ? &R->C[n - 2] : NULL;
+    const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
+    /* Controls that land in C_{n-1} land in C_{n-2} (the previous step's result, joined in
+     * below) or in the new part D of C_{n-1}. A state whose scan meets nothing of D keeps
+     * the previous result; the others are projected onto C_{n-1} whole (onto D alone, a
+     * new part thinner than the scan resolves is missed: measured 7.6e-3 short in p at
+     * theta0 = 0.966, x_max = 0.6, target 0.5, N = 30), and an end that falls inside the
+     * previous step's confirmed pieces is not confirmed again. */
+    if (Tp && ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     status = se_target(&E, Tn);
-    if (!status) status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
-    E.pouts = NULL;
-    E.Tprev = NULL;
-    for (size_t i = 0; !status && n >= 2 && i < N; ++i)
-      if (po_union_prev(&outs[i], &pouts[i], &R->C[n - 2], Tn))
-        status = sr_set_error(SR_ENOMEM, "out of memory");
+    E.cover = Tp ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL;
+    E.dnew = Tp ? &D : NULL;
+    if (!status) PROF("project", status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed));
+    E.cover = NULL;
+    E.dnew = NULL;
+    for (size_t i = 0; !status && Tp && i < N; ++i)
+      if (po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
     if (!status)
-      status = repair_grid(&E, Tn, outs, 1, n >= 2 ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL,
-                           &R->evals, &R->endpoints, &R->unconfirmed);
+      PROF("repair", status = repair_grid(&E, Tn, outs, 1, n >= 2 ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL,
+                           n >= 2 ? pouts : NULL, &R->evals, &R->endpoints, &R->unconfirmed));
     for (size_t i = 0; !status && i < N; ++i)
       if (po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
     if (status) break;
@@ -1689,7 +1784,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
           break;
         }
     if (status) break;
-    if ((status = pre_intervals(&E, &wk, Tn, outs, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
+    int pst; PROF("pre", pst = pre_intervals(&E, &wk, Tn, outs, 1, &pre)); if ((status = pst)) { status = sr_set_error(status, "%s", wk.msg); break; }
     if (ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     if (ivs_close(&R->C[n], &R->C[n - 1], o.tol)) {
       /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
@@ -1724,10 +1819,10 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
       if (prog) { prog->stage = 2; prog->step = n; }
       status = se_target(&E, &K);
       if (!status) status = run_grid(&E, 1, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed);
-      if (!status) status = repair_grid(&E, &K, outs, 0, NULL, &R->evals, &R->endpoints, &R->unconfirmed);
+      if (!status) status = repair_grid(&E, &K, outs, 0, NULL, NULL, &R->evals, &R->endpoints, &R->unconfirmed);
       if (status) break;
       wk.evals = wk.endpoints = wk.unconfirmed = 0;
-      if ((status = pre_intervals(&E, &wk, &K, outs, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
+      if ((status = pre_intervals(&E, &wk, &K, outs, 0, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
       R->evals += wk.evals;
       R->endpoints += wk.endpoints;
       R->unconfirmed += wk.unconfirmed;
@@ -1752,6 +1847,7 @@ done:
   se_free(&E);
   ivs_free(&pre);
   ivs_free(&next);
+  ivs_free(&D);
   if (status) { sr_regions_free(R); return status; }
   *out = R;
   return SR_OK;

@@ -28,11 +28,15 @@ def _same_regions(a, b, tol):
     return worst
 
 
+# The LIP at rest (state 0) is an equilibrium: it stays there only with X = 0 exactly, so its
+# extended sets exist only within the constraint tolerance (X up to 3e-6, the fall-back margin
+# -1e-18) and their step-time ends are arbitrary (measured: 100 on one path, 96.98 on the
+# other). The second LIP case starts its states above it.
 CASES = [  # model factory, target, grid, state
     (lambda: stepreach.IP(p_max=0.25, t_min=0.5), 0.3, 30, (0.0, 1.0)),
     (lambda: stepreach.IP(x_max=0.6), 0.5, 30, (0.0, 1.0)),
     (lambda: stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, 20, (0.0, 2.0)),
-    (lambda: stepreach.LIP(t_min=0.2, x_max=1.0), 0.5, 20, (0.0, 2.0)),
+    (lambda: stepreach.LIP(t_min=0.2, x_max=1.0), 0.5, 20, (0.05, 2.0)),
 ]
 
 
