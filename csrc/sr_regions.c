@@ -143,7 +143,8 @@ void sr_region_opts_default(sr_region_opts *o) {
 
 #define MAX_SCAN_CELLS 50000000.0 /* grid * scan[0] * scan[1] */
 
-typedef struct { double u[2]; int j; int ok; } witness_t; /* a confirmed feasible control */
+/* a confirmed feasible control, landing in target interval j (at q1, when kq is set) */
+typedef struct { double u[2]; int j; int ok; int kq; double q1; } witness_t;
 
 struct sr_regions {
   size_t N;
@@ -330,6 +331,9 @@ typedef struct {
   int slsqp_only; /* no COBYLA fallback and fewer SLSQP evaluations (the repair's retries) */
   const ivset *cover; /* (or NULL) confirmed values of variable cover_v: a candidate whose */
   int cover_v;        /* value lies inside needs no step map (the union takes cover's end) */
+  int j;              /* index of [a, b] in the caller's target */
+  struct cand *pool;  /* (or NULL) solve_endpoint leaves its candidates here, unconfirmed */
+  int *npool;
 } prob_t;
 
 static double sq(double q) { return q * fabs(q); }
@@ -504,14 +508,18 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
 /* Candidates of solve_endpoint: points feasible to ctol, by the step map (full) or by the
  * structured path (then confirmed by the step map before one is returned). */
 #define NCAND 16
-typedef struct { double v[3]; int full; } cand_t;
+#define NPOOL 128
+typedef struct cand { double v[3], a, b; int full, j; } cand_t; /* a, b: its target interval */
 
-static void cand_add(cand_t *cs, int *n, const double *v, int nvar, int se) {
+static void cand_add(const prob_t *P, cand_t *cs, int *n, const double *v, int se) {
   for (int k = 0; k < *n; ++k)
-    if (!memcmp(cs[k].v, v, sizeof(double) * nvar)) return;
+    if (!memcmp(cs[k].v, v, sizeof(double) * P->nvar) && cs[k].a == P->a && cs[k].b == P->b) return;
   if (*n == NCAND) return;
   memset(cs[*n].v, 0, sizeof cs[*n].v);
-  memcpy(cs[*n].v, v, sizeof(double) * nvar);
+  memcpy(cs[*n].v, v, sizeof(double) * P->nvar);
+  cs[*n].a = P->a;
+  cs[*n].b = P->b;
+  cs[*n].j = P->j;
   cs[(*n)++].full = !se;
 }
 
@@ -527,6 +535,9 @@ static int cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, doubl
       memcpy(best, cs[b].v, sizeof(double) * P->nvar);
       return 1;
     }
+    P->a = cs[b].a;
+    P->b = cs[b].b;
+    P->j = cs[b].j;
     if (!cs[b].full) {
       int ok = prob_confirm(P, cs[b].v, ctol, NULL);
       if (P->err) return -1;
@@ -558,7 +569,7 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
   for (int k = 0; k < nstarts; ++k) {
     int start_ok = prob_check(P, starts[k], ctol, NULL, 0, &se);
     if (P->err) return -1;
-    if (start_ok) cand_add(cs, &ncand, starts[k], P->nvar, se);
+    if (start_ok) cand_add(P, cs, &ncand, starts[k], se);
     int found = 0;
     for (int attempt = 0; attempt < (P->slsqp_only ? 1 : 2) && !found; ++attempt) {
       memcpy(v, starts[k], sizeof(double) * P->nvar);
@@ -591,7 +602,7 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
         memcpy(cv, cw, sizeof cw);
         se = se2;
       }
-      cand_add(cs, &ncand, v, P->nvar, se);
+      cand_add(P, cs, &ncand, v, se);
       /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
        * variable's bounds (it can stall on its first line search) */
       double tb = 10.0 * wk->E->tol;
@@ -599,10 +610,20 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
                   (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
       found = rc == 0 && moved;
     }
-    if (found) {
+    if (found && !P->pool) {
       int ok = cand_pick(P, cs, &ncand, jobj, obj.sign, best);
       if (ok) return ok;
     }
+    if (found && P->pool) break;
+  }
+  if (P->pool) { /* the caller confirms the most extreme candidate of all its searches */
+    int kb = -1;
+    for (int k = 0; k < ncand; ++k) {
+      if (kb < 0 || obj.sign * cs[k].v[jobj] < obj.sign * cs[kb].v[jobj]) kb = k;
+      if (*P->npool < NPOOL) P->pool[(*P->npool)++] = cs[k];
+    }
+    memcpy(best, kb >= 0 ? cs[kb].v : starts[0], sizeof(double) * P->nvar);
+    return kb >= 0 ? 2 : 0;
   }
   int ok = cand_pick(P, cs, &ncand, jobj, obj.sign, best);
   if (ok) return ok;
@@ -848,33 +869,37 @@ static int fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, doub
 
 /* The most extreme confirmed endpoint over several starts (each with its target interval).
  * Returns 1 with best/jbest if any start gave a confirmed point, 0 if none, -1 on error.
- * With 'all' (room for nst points), every confirmed point goes there too (*nall of them, jall
- * their target intervals). */
+ * The searches of all starts pool their feasible points and only the most extreme of them
+ * is confirmed by the step map (the next one if it fails). With 'all' (room for nst points),
+ * each start's most extreme point goes there too (*nall of them, jall their target intervals;
+ * starts for what follows, not results). */
 static int best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
                          const double *starts, const int *js, double *best, int *jbest,
                          double *all, int *jall, int *nall) {
-  int have = 0;
-  double sign = side ? -1.0 : 1.0, cand[3];
+  double cand[3];
+  cand_t pool[NPOOL];
+  int npool = 0;
   if (nall) *nall = 0;
+  P->pool = pool;
+  P->npool = &npool;
   for (int k = 0; k < nst; ++k) {
     P->a = T->v[js[k]].lo;
     P->b = T->v[js[k]].hi;
+    P->j = js[k];
     const double *sp[1] = {&starts[P->nvar * k]};
-    long unconf = P->wk->unconfirmed;
     int ok = solve_endpoint(P, jobj, side, sp, 1, cand);
-    if (ok < 0) return -1;
-    P->wk->unconfirmed = unconf; /* counted below, once per endpoint */
+    if (ok < 0) { P->pool = NULL; return -1; }
     if (ok && all) {
       memcpy(&all[P->nvar * *nall], cand, sizeof(double) * P->nvar);
       jall[(*nall)++] = js[k];
     }
-    if (ok && (!have || sign * cand[jobj] < sign * best[jobj])) {
-      memcpy(best, cand, sizeof(double) * P->nvar);
-      *jbest = js[k];
-      have = 1;
-    }
   }
-  if (!have) P->wk->unconfirmed++;
+  P->pool = NULL;
+  P->npool = NULL;
+  int have = cand_pick(P, pool, &npool, jobj, side ? -1.0 : 1.0, best);
+  if (have < 0) return -1;
+  if (have) *jbest = P->j;
+  else P->wk->unconfirmed++;
   return have;
 }
 
@@ -1328,6 +1353,57 @@ static int repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_
   return 0;
 }
 
+/* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
+ * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
+ * if it still lands in K; else the viable scan sample landing deepest inside K, confirmed by
+ * the step map; else the projection onto K. o->X[0] holds the witness's step length as a
+ * point (a member), or nothing. */
+static int kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
+  engine_t *E = wk->E;
+  const sr_model_def *d = E->m->def;
+  witness_t *w = &o->wit;
+  o->X[0].n = o->X[1].n = 0;
+  const double *box = &E->box[i * 4];
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) { w->ok = 0; return 0; }
+  int j = w->ok && w->kq ? ivs_meets(K, w->q1, w->q1) : -1;
+  if (j < 0) {
+    w->ok = 0;
+    size_t base = i * (size_t)E->M0 * E->M1;
+    double depth = -1.0;
+    int kb = -1;
+    for (int k = 0; k < E->M0 * E->M1; ++k) {
+      double q = E->q1[base + k];
+      int jj;
+      if (!E->viable[base + k] || (jj = ivs_meets(K, q, q)) < 0) continue;
+      double dq = fmin(q - K->v[jj].lo, K->v[jj].hi - q);
+      if (dq > depth) { depth = dq; kb = k; }
+    }
+    if (kb >= 0) {
+      double u[2] = {col_value(box, kb / E->M1, E->M0, 0), col_value(box, kb % E->M1, E->M1, 1)};
+      double q1, mg[SR_MAX_CON];
+      int32_t f;
+      if (eval_full(wk, E->s[i], u[0], u[1], &q1, mg, &f)) return wk->status;
+      int ok = 1;
+      for (int k = 0; k < d->ncon && ok; ++k)
+        if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
+          ok = -clampm(mg[k]) <= E->ctol;
+      if (ok && (j = ivs_meets(K, q1, q1)) >= 0) {
+        w->u[0] = u[0]; w->u[1] = u[1]; w->q1 = q1; w->kq = 1; w->ok = 1;
+      }
+    }
+    if (!w->ok) {
+      w->kq = 0;
+      if (project(wk, i, K, 0, o, w)) return wk->status;
+      o->X[0].n = 0;
+      j = w->ok ? w->j : -1;
+    }
+  }
+  if (!w->ok) return 0;
+  w->j = j;
+  if (po_push(o, 0, w->u[0], w->u[0], w->u, w->u, j, j)) return fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  return 0;
+}
+
 /* -------- threads over grid states -------- */
 typedef struct {
   engine_t *E;
@@ -1356,7 +1432,12 @@ static void *run_chunk(void *arg) {
       if (E->todo[i]) repair_point(&ch->wk, i, ch->T, ch->outs, ch->need_p);
     } else {
       point_out_t *o = &ch->outs[i];
-      o->wit.ok = 0;
+      if (ch->stage == 4) {
+        kernel_point(&ch->wk, i, ch->T, o);
+        if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
+        continue;
+      }
+      o->wit.ok = o->wit.kq = 0;
       if (E->dnew && !scan_meets(E, i, E->dnew)) { /* nothing lands in the new part: the */
         o->X[0].n = o->X[1].n = 0;                  /* previous step's result stands */
         if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
@@ -1543,10 +1624,15 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
         }
         double best[3] = {0.0, 0.0, 0.0};
         int have = 0, jb = cj[0];
+        cand_t pool[NPOOL];
+        int npool = 0;
+        P.pool = pool; /* every start's points pooled, the most extreme one confirmed */
+        P.npool = &npool;
         for (int q = 0; q < nc; ++q) {
           if (cj[q] < 0 || cj[q] >= T->n) continue;
           P.a = T->v[cj[q]].lo;
           P.b = T->v[cj[q]].hi;
+          P.j = cj[q];
           double start[3] = {E->s[ie], cu[q][0], cu[q][1]}, b3[3];
           /* second start: the same controls just inside the far end of the bracket */
           double far[3] = {side ? P.ub[0] - 0.5 * E->tol : P.lb[0] + 0.5 * E->tol, start[1], start[2]};
@@ -1555,18 +1641,16 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
           for (int r = 0; r < q && !dup; ++r)
             dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
           if (dup) continue;
-          long unconf = wk->unconfirmed;
           P.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
           int ok = solve_endpoint(&P, 0, side, starts, 2, b3);
           P.slsqp_only = 0;
-          if (ok < 0) return wk->status;
-          wk->unconfirmed = unconf;
-          if (ok && (!have || (side ? b3[0] > best[0] : b3[0] < best[0]))) {
-            memcpy(best, b3, sizeof best);
-            jb = cj[q];
-            have = 1;
-          }
+          if (ok < 0) { P.pool = NULL; return wk->status; }
         }
+        P.pool = NULL;
+        P.npool = NULL;
+        have = cand_pick(&P, pool, &npool, 0, side ? -1.0 : 1.0, best);
+        if (have < 0) return wk->status;
+        if (have) jb = P.j;
         if (!have) wk->unconfirmed++;
         ends[side] = have ? best[0] : E->s[ie];
         if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
@@ -1683,16 +1767,16 @@ static double prof_now(void) {
   clock_gettime(CLOCK_MONOTONIC, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
-#define PROF(name, stmt)                                                                    \
+#define PROF(n, name, stmt)                                                                 \
   do {                                                                                      \
     double t0_ = prof_now();                                                                \
-    long e0_ = R->evals + wk.evals;                                                         \
+    long e0_ = R->evals;                                                                    \
     stmt;                                                                                   \
     fprintf(stderr, "step %d %-8s %8.3f s %8ld maps\n", n, name, prof_now() - t0_,          \
-            R->evals + wk.evals - e0_);                                                     \
+            R->evals - e0_);                                                                \
   } while (0)
 #else
-#define PROF(name, stmt) stmt
+#define PROF(n, name, stmt) stmt
 #endif
 
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
@@ -1740,7 +1824,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
   if ((status = se_init(&E))) goto done;
-  status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+  PROF(0, "scan", status = run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed));
   if (status) goto done;
 
   worker_t wk = {.E = &E};
@@ -1765,13 +1849,13 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     status = se_target(&E, Tn);
     E.cover = Tp ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL;
     E.dnew = Tp ? &D : NULL;
-    if (!status) PROF("project", status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed));
+    if (!status) PROF(n, "project", status = run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed));
     E.cover = NULL;
     E.dnew = NULL;
     for (size_t i = 0; !status && Tp && i < N; ++i)
       if (po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
     if (!status)
-      PROF("repair", status = repair_grid(&E, Tn, outs, 1, n >= 2 ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL,
+      PROF(n, "repair", status = repair_grid(&E, Tn, outs, 1, n >= 2 ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL,
                            n >= 2 ? pouts : NULL, &R->evals, &R->endpoints, &R->unconfirmed));
     for (size_t i = 0; !status && i < N; ++i)
       if (po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
@@ -1784,7 +1868,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
           break;
         }
     if (status) break;
-    int pst; PROF("pre", pst = pre_intervals(&E, &wk, Tn, outs, 1, &pre)); if ((status = pst)) { status = sr_set_error(status, "%s", wk.msg); break; }
+    PROF(n, "pre", status = pre_intervals(&E, &wk, Tn, outs, 1, &pre));
+    if (status) { status = sr_set_error(status, "%s", wk.msg); break; }
     if (ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     if (ivs_close(&R->C[n], &R->C[n - 1], o.tol)) {
       /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
@@ -1818,11 +1903,11 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
       if (prog) { prog->stage = 2; prog->step = n; }
       status = se_target(&E, &K);
-      if (!status) status = run_grid(&E, 1, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed);
-      if (!status) status = repair_grid(&E, &K, outs, 0, NULL, NULL, &R->evals, &R->endpoints, &R->unconfirmed);
+      if (!status) PROF(n, "K member", status = run_grid(&E, 4, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed));
       if (status) break;
       wk.evals = wk.endpoints = wk.unconfirmed = 0;
-      if ((status = pre_intervals(&E, &wk, &K, outs, 0, &pre))) { status = sr_set_error(status, "%s", wk.msg); break; }
+      PROF(n, "K pre", status = pre_intervals(&E, &wk, &K, outs, 0, &pre));
+      if (status) { status = sr_set_error(status, "%s", wk.msg); break; }
       R->evals += wk.evals;
       R->endpoints += wk.endpoints;
       R->unconfirmed += wk.unconfirmed;
