@@ -216,7 +216,7 @@ typedef struct {
 static int se_init(engine_t *E) {
   const sr_model_def *d = E->m->def;
   if (!d->structured || E->o->path == 1 || d->nphases != 2 || d->ny != 2) return 0;
-  E->rec = calloc(E->N, sizeof(sr_rec));
+  E->rec = calloc(E->N + 1, sizeof(sr_rec)); /* + the probe slot */
   if (!E->rec) return sr_set_error(SR_ENOMEM, "out of memory");
   sr_work *w;
   int st = sr_work_create(E->m, &w);
@@ -242,7 +242,7 @@ static int se_target(engine_t *E, const ivset *T) {
 }
 
 static void se_free(engine_t *E) {
-  for (size_t i = 0; E->rec && i < E->N; ++i) sr_rec_free(&E->rec[i]);
+  for (size_t i = 0; E->rec && i <= E->N; ++i) sr_rec_free(&E->rec[i]);
   free(E->rec);
   E->rec = NULL;
   sr_curves_free(&E->cg);
@@ -253,6 +253,7 @@ typedef struct {
   engine_t *E;
   sr_work *w;
   sr_work *wb; /* scan stage only: a work for the model itself, for the control bounds */
+  sr_work *ws; /* probes only: a work for the scan model (made when first needed) */
   int scan; /* uses the scan model */
   const sr_rec *cur; /* the structured path's record of the grid state at hand, or NULL */
   double *cache;     /* rates at the last configuration on the grid of curves */
@@ -648,6 +649,7 @@ static int scan_point(worker_t *wk, size_t i) {
     double eps = 1e-12 * fmax(1.0, fabs(h - l));
     box[2 * c] = l + eps;
     box[2 * c + 1] = h - eps;
+    if (h >= l && h - l <= 2.0 * eps) box[2 * c] = box[2 * c + 1] = 0.5 * (l + h); /* p_max = 0 */
     if (c == E->fixed_c) { /* a line solve: this control is held at the given value */
       double v = E->fixed[i];
       box[2 * c] = box[2 * c + 1] = v;
@@ -919,7 +921,7 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
 #define ST(t) (&st[(t) * 2 * 2 * NSTART])
   for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
-              .cover = E->cover ? &E->cover[c * E->N + i] : NULL, .cover_v = c};
+              .cover = E->cover && i < E->N ? &E->cover[c * E->N + i] : NULL, .cover_v = c};
   for (int t = 0; t < M;) {
     if (!NST(t)) { ++t; continue; }
     int t1 = t, t2 = t;
@@ -1573,6 +1575,86 @@ static int repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_
   return status;
 }
 
+/* Whether state s (between grid states) is in pre(T): the scan and the projection of a grid
+ * state, at the probe slot (index N). 1 with a confirmed witness, 0 if none, < 0 on error.
+ * The slot's box is E->box[4 N]. */
+static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
+  engine_t *E = wk->E;
+  size_t i = E->N;
+  if (!wk->ws && sr_work_create(&E->scan_m, &wk->ws)) return fail_w(wk, SR_ENOMEM);
+  E->s[i] = s;
+  sr_work *w = wk->w;
+  wk->wb = w;
+  wk->w = wk->ws;
+  wk->scan = 1;
+  int st = scan_point(wk, i);
+  wk->w = w;
+  wk->wb = NULL;
+  wk->scan = 0;
+  if (st) return st;
+  wk->cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
+  wk->cache[0] = NAN;
+  point_out_t po = {0};
+  po.wit.ok = 0;
+  st = project(wk, i, T, 0, &po, &po.wit);
+  wk->cur = NULL;
+  *wit = po.wit;
+  po_free(&po);
+  if (st) return st;
+  return wit->ok && wit->j >= 0 && wit->j < T->n;
+}
+
+/* The extreme state (side 1: largest) of pre(T) within [lo, hi], from state s0 with controls
+ * u0 landing in T's interval j0; the controls range over the union of the boxes bl, bh. 1 with
+ * *e, its controls ub and interval *jb if confirmed, 0 if not, < 0 on error. */
+static int refine_state(worker_t *wk, const ivset *T, int side, double lo, double hi,
+                        const double *bl, const double *bh, double s0, const double *u0, int j0,
+                        double *e, double *ub, int *jb) {
+  engine_t *E = wk->E;
+  prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon, .a = T->v[j0].lo, .b = T->v[j0].hi,
+              .j = j0};
+  P.lb[0] = lo;
+  P.ub[0] = hi;
+  for (int c = 0; c < 2; ++c) {
+    double l1 = bl[2 * c], h1 = bl[2 * c + 1], l2 = bh[2 * c], h2 = bh[2 * c + 1];
+    int e1 = l1 <= h1, e2 = l2 <= h2;
+    P.lb[1 + c] = e1 && e2 ? fmin(l1, l2) : (e1 ? l1 : l2);
+    P.ub[1 + c] = e1 && e2 ? fmax(h1, h2) : (e1 ? h1 : h2);
+  }
+  double start[3] = {s0, u0[0], u0[1]}, far[3] = {side ? hi - 0.5 * E->tol : lo + 0.5 * E->tol, u0[0], u0[1]}, b3[3];
+  const double *starts[2] = {start, far};
+  long unconf = wk->unconfirmed;
+  int ok = solve_endpoint(&P, 0, side, starts, 2, b3);
+  wk->unconfirmed = unconf;
+  if (ok <= 0) return ok;
+  *e = b3[0];
+  ub[0] = b3[1];
+  ub[1] = b3[2];
+  *jb = P.j;
+  return 1;
+}
+
+/* A refined end e of pre(T) with the next grid state g beyond it outside: the state halfway is
+ * probed, and while it is in pre(T) the end is refined again from there (a search with the
+ * state as a variable can stop short of the end at a local extreme; measured on the LIP with
+ * x_min = 0.3, where C_1's lower end stayed at the first grid state above 0). */
+static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e) {
+  engine_t *E = wk->E;
+  double g = E->s[ig];
+  for (int it = 0; it < 64 && fabs(g - *e) > E->tol; ++it) {
+    double m = 0.5 * (*e + g), e2, u2[2];
+    witness_t pw = {.ok = 0};
+    int mem = probe_state(wk, m, T, &pw);
+    if (mem < 0) return wk->status;
+    if (!mem) break;
+    int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), &E->box[4 * E->N],
+                              &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
+    if (ok < 0) return wk->status;
+    *e = ok && (side ? e2 > m : e2 < m) ? e2 : m;
+  }
+  return 0;
+}
+
 #define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
 /* pre(T) as intervals from the grid membership, boundaries refined between grid states.
  * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
@@ -1607,6 +1689,8 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
             cu[nc][1] = outs[ie].eu[c][4 * k + 2 * e + 1];
             cj[nc++] = outs[ie].ej[c][2 * k + e];
           }
+      size_t gin = 0;
+      int probe = 0;
       for (;;) { /* bracket [s_ie, its outer neighbour], moved outward if the optimum is on it */
         size_t in = side ? ie + 1 : ie - 1;
         P.lb[0] = fmin(E->s[ie], E->s[in]);
@@ -1616,6 +1700,8 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
           ends[side] = E->s[ie];
           break;
         }
+        gin = in;
+        probe = 1;
         const double *b1 = &E->box[ie * 4], *b2 = &E->box[in * 4];
         for (int c = 0; c < 2; ++c) {
           double l1 = b1[2 * c], h1 = b1[2 * c + 1], l2 = b2[2 * c], h2 = b2[2 * c + 1];
@@ -1658,11 +1744,53 @@ static int pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t 
         nc = 1; /* go on from the best point */
         cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
       }
+      if (probe && probe_beyond(wk, T, side, gin, &ends[side])) return wk->status;
     }
     if (ivs_push(out, ends[0], ends[1])) return fail_w(wk, SR_ENOMEM);
     i = i2 + 1;
   }
-  return 0;
+  if (!keep) return 0;
+  /* Next to an end of T, outside it (10 tol away), where neither grid state around is in
+   * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
+   * out to the grid state beyond (a piece of C_n thinner than the grid; measured: C_1 = {0.3}
+   * at N = 2, and C_1 = {0} for the LIP with t_min = 5, whose C_1 is [0, e^-5], at N = 60;
+   * the LIP at rest is in C_1 only with X = 0, outside the shrunk box). */
+  ivset extra = {0}, merged = {0};
+  double dl = 10.0 * E->tol;
+  for (int k = 0; k < T->n && !wk->status; ++k)
+    for (int sd = 0; sd < 2; ++sd) {
+      double v = sd ? T->v[k].hi + dl : T->v[k].lo - dl;
+      if (!(v > E->s[0] && v < E->s[N - 1]) || ivs_contains(T, v)) continue;
+      size_t a = 0;
+      while (a + 2 < N && E->s[a + 1] <= v) ++a;
+      if (outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
+      witness_t pw = {.ok = 0};
+      int mem = probe_state(wk, v, T, &pw);
+      if (mem < 0) break;
+      if (!mem) continue;
+      double lim[2] = {v, v}, bx[4], e2, u2[2];
+      memcpy(bx, &E->box[4 * N], sizeof bx); /* the probe's box, before the slot is reused */
+      size_t g = sd ? a + 1 : a;
+      int j2, ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g],
+                                v, pw.u, pw.j, &e2, u2, &j2);
+      if (ok < 0) break;
+      if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
+      if (probe_beyond(wk, T, sd, g, &lim[sd])) break;
+      lim[!sd] = sd ? T->v[k].hi : T->v[k].lo; /* joined with T */
+      ivset one = {0};
+      if (ivs_push(&one, lim[0], lim[1]) || ivs_union(&extra, &one, &merged) || ivs_copy(&merged, &extra)) {
+        ivs_free(&one);
+        fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+        break;
+      }
+      ivs_free(&one);
+    }
+  int st = wk->status;
+  if (!st && extra.n && (ivs_union(out, &extra, &merged) || ivs_copy(&merged, out)))
+    st = fail_w(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  ivs_free(&extra);
+  ivs_free(&merged);
+  return st;
 }
 
 /* The scan only brackets pieces; every endpoint is refined and confirmed with the model's
@@ -1792,10 +1920,11 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   engine_t E = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
                 .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
   init_scan_model(&E);
-  size_t N = o.grid, cells = N * (size_t)E.M0 * E.M1;
+  /* per-state arrays hold one more state: the probe slot (probe_state) */
+  size_t N = o.grid, cells = (N + 1) * (size_t)E.M0 * E.M1;
   sr_regions *R = calloc(1, sizeof *R);
-  E.s = malloc(sizeof(double) * N);
-  E.box = malloc(sizeof(double) * 4 * N);
+  E.s = malloc(sizeof(double) * (N + 1));
+  E.box = malloc(sizeof(double) * 4 * (N + 1));
   E.viable = malloc(cells);
   E.q1 = malloc(sizeof(double) * cells);
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
@@ -1831,6 +1960,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   if ((status = sr_work_create(m, &wk.w))) goto done;
   if (!(wk.cache = malloc(sizeof(double) * (size_t)(E.cg.n + 1)))) {
     sr_work_free(wk.w);
+    sr_work_free(wk.ws);
     status = sr_set_error(SR_ENOMEM, "out of memory");
     goto done;
   }
@@ -1889,6 +2019,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   R->unconfirmed += wk.unconfirmed;
   if (status) {
     sr_work_free(wk.w);
+    sr_work_free(wk.ws);
     free(wk.cache);
     goto done;
   }
@@ -1919,6 +2050,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     R->kernel = K;
   }
   sr_work_free(wk.w);
+  sr_work_free(wk.ws);
   free(wk.cache);
 
 done:
