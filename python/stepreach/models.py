@@ -6,10 +6,13 @@ All quantities are non-dimensional: m = l = g = 1, time in units of sqrt(l/g).
 from __future__ import annotations
 
 import math
+import numbers
+import types
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import _chunks
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, check
 
@@ -67,20 +70,31 @@ def _as_doubles(a: np.ndarray):
 
 
 def _threads(threads) -> int:
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)):
+    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or \
+            not 1 <= threads <= 256:
         raise InvalidArgument(f"threads must be an int in [1, 256], got {threads!r}")
     return int(threads)
+
+
+# model constructor arguments (besides the model's own parameters) in the order of a spec
+_LIMIT_KEYS = ("p_max", "t_min", "x_min", "x_max")
+_TOL_KEYS = ("rtol", "atol", "max_steps", "horizon")
 
 
 class Model:
     """A model created by name in the C library, with its limits and tolerances.
 
-    The object is immutable and safe to use from several threads at once: every call makes
-    its own integrator memory (one per worker thread).
+    The object is immutable (setting an attribute raises AttributeError; ``limits`` and
+    ``tolerances`` are read-only mappings) and safe to use from several threads at once: every
+    call makes its own integrator memory (one per worker thread). Models compare equal when
+    they are made with the same arguments (``spec``); they can be pickled and deep-copied
+    (the copy is rebuilt from ``spec`` and computes bitwise the same results).
     """
 
     def __init__(self, name: str, params=(), *, p_max=math.inf, t_min=0.0, x_min=0.0,
                  x_max=2.0, rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
+        if not isinstance(name, str):
+            raise InvalidArgument(f"name must be a model name (a str), got {name!r}")
         lim = ffi.new("sr_limits *")
         tol = ffi.new("sr_tolerances *")
         for key, val in dict(p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max).items():
@@ -91,7 +105,7 @@ class Model:
                 10 <= max_steps <= 100_000_000):
             raise InvalidArgument(f"max_steps must be an int in [10, 100000000], got {max_steps!r}")
         tol.max_steps = int(max_steps)
-        par = np.ascontiguousarray(params, dtype=float).ravel()
+        par = np.ascontiguousarray(_float_array("params", params)).ravel()
         out = ffi.new("sr_model **")
         check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size else ffi.NULL,
                                   par.size, lim, tol))
@@ -111,9 +125,64 @@ class Model:
         # attribute names of the next state in results: "theta0" -> "theta1", else "<name>_next"
         self.next_state_names = tuple(s[:-1] + "1" if s.endswith("0") else s + "_next"
                                       for s in self.state_names)
-        self.limits = dict(p_max=lim.p_max, t_min=lim.t_min, x_min=lim.x_min, x_max=lim.x_max)
-        self.tolerances = dict(rtol=tol.rtol, atol=tol.atol, max_steps=tol.max_steps,
-                               horizon=tol.horizon)
+        self.limits = types.MappingProxyType(
+            dict(p_max=lim.p_max, t_min=lim.t_min, x_min=lim.x_min, x_max=lim.x_max))
+        self.tolerances = types.MappingProxyType(
+            dict(rtol=tol.rtol, atol=tol.atol, max_steps=int(tol.max_steps), horizon=tol.horizon))
+        self._frozen = True
+
+    # -- immutability, equality, pickling --
+    def __setattr__(self, key, value):
+        if self.__dict__.get("_frozen"):
+            raise AttributeError(f"stepreach models are immutable (cannot set {key!r}): make a "
+                                 f"new model, e.g. stepreach.Model.from_spec(...)")
+        object.__setattr__(self, key, value)
+
+    def __delattr__(self, key):
+        raise AttributeError(f"stepreach models are immutable (cannot delete {key!r})")
+
+    @property
+    def spec(self) -> dict:
+        """Everything needed to make this model again: ``{"model": name, ...}`` with every
+        constructor argument (the model's parameters, limits and tolerances), as plain
+        Python values. ``Model.from_spec(m.spec) == m``."""
+        d = {"model": self.name, "params": list(self.params)}
+        d.update({k: float(self.limits[k]) for k in _LIMIT_KEYS})
+        d.update(rtol=float(self.tolerances["rtol"]), atol=float(self.tolerances["atol"]),
+                 max_steps=int(self.tolerances["max_steps"]),
+                 horizon=float(self.tolerances["horizon"]))
+        return d
+
+    @staticmethod
+    def from_spec(spec) -> "Model":
+        """The model a ``spec`` describes (see :attr:`spec`); ``None`` for a float means +inf
+        (as written in JSON files)."""
+        if not isinstance(spec, dict) or not isinstance(spec.get("model"), str):
+            raise InvalidArgument(f"spec must be a dict with a 'model' name, got {spec!r}")
+        kw = {k: (math.inf if v is None else v) for k, v in spec.items() if k != "model"}
+        cls = _BY_NAME.get(spec["model"])
+        if cls is None:
+            return Model(spec["model"], kw.pop("params", ()), **kw)
+        if kw.pop("params", None) not in (None, [], ()) and cls is not LegMass:
+            raise InvalidArgument(f"spec: model {spec['model']!r} takes no params")
+        if cls is LegMass:
+            kw.pop("params", None)
+        try:
+            return cls(**kw)
+        except TypeError as e:
+            raise InvalidArgument(f"spec does not fit model {spec['model']!r}: {e}") from None
+
+    def __reduce__(self):
+        return (Model.from_spec, (self.spec,))
+
+    def __eq__(self, other):
+        if not isinstance(other, Model):
+            return NotImplemented
+        return type(self) is type(other) and self.spec == other.spec
+
+    def __hash__(self):
+        return hash(tuple((k, tuple(v) if isinstance(v, list) else v)
+                          for k, v in self.spec.items()))
 
     def __repr__(self):
         lim = ", ".join(f"{k}={v:g}" for k, v in self.limits.items())
@@ -124,8 +193,8 @@ class Model:
         """Steps from states ``q0`` (shape (..., nq), or (...) when nq == 1) with controls
         ``u`` (shape (..., nu)); returns a StepResult of the leading shape."""
         threads = _threads(threads)
-        q0 = np.asarray(q0, dtype=float)
-        u = np.asarray(u, dtype=float)
+        q0 = _float_array("q0", q0)
+        u = _float_array("u", u)
         if self.nq == 1:
             q0 = q0[..., None]
         if q0.shape[-1] != self.nq or u.shape[-1:] != (self.nu,):
@@ -146,9 +215,16 @@ class Model:
         out = np.empty((n, self.nout))
         mg = np.empty((n, self.ncon))
         fail = np.empty(n, dtype=np.int32)
-        check(lib.sr_step_batch(self._m, n, _as_doubles(qf), _as_doubles(uf), threads,
-                                _as_doubles(q1), _as_doubles(out), _as_doubles(mg),
-                                ffi.from_buffer("int32_t[]", fail)))
+
+        def run(i, j):  # rows i..j-1 (every step on its own: chunks change nothing)
+            try:
+                check(lib.sr_step_batch(self._m, j - i, _as_doubles(qf[i:j]), _as_doubles(uf[i:j]),
+                                        threads, _as_doubles(q1[i:j]), _as_doubles(out[i:j]),
+                                        _as_doubles(mg[i:j]), ffi.from_buffer("int32_t[]", fail[i:j])))
+            except InvalidArgument as e:
+                raise _shift_index(e, i) from None
+
+        _chunks.run_chunked(n, threads, run, first=256 * threads, target=_chunks.STEP_SECONDS)
         state = q1.reshape(shape) if self.nq == 1 else q1.reshape(shape + (self.nq,))
         return StepResult(
             state=state,
@@ -228,31 +304,105 @@ class Model:
         allows (1e-10 inside the angle where cos(theta) = theta'^2, found as a root of the
         first stance; for 0 < theta0 < 1), or x_max if less."""
         threads = _threads(threads)
-        q0 = np.asarray(q0, dtype=float)
+        q0 = _float_array(self.state_names[0] if self.nq == 1 else "q0", q0)
         shape = q0.shape if self.nq == 1 else q0.shape[:-1]
+        if self.nq != 1 and (q0.ndim == 0 or q0.shape[-1] != self.nq):
+            raise InvalidArgument(f"q0 must have trailing size {self.nq}, got shape {q0.shape}")
         n = math.prod(shape)
         if n == 0:
             raise InvalidArgument("empty arrays: at least one state is needed")
         qf = np.ascontiguousarray(q0.reshape(n, self.nq))
         lo = np.empty((n, self.nu))
         hi = np.empty((n, self.nu))
-        check(lib.sr_control_bounds_batch(self._m, n, _as_doubles(qf), threads,
-                                          _as_doubles(lo), _as_doubles(hi)))
+
+        def run(i, j):
+            try:
+                check(lib.sr_control_bounds_batch(self._m, j - i, _as_doubles(qf[i:j]), threads,
+                                                  _as_doubles(lo[i:j]), _as_doubles(hi[i:j])))
+            except InvalidArgument as e:
+                raise _shift_index(e, i) from None
+
+        _chunks.run_chunked(n, threads, run, first=256 * threads, target=_chunks.STEP_SECONDS)
         return lo.reshape(shape + (self.nu,)), hi.reshape(shape + (self.nu,))
 
 
+def _shift_index(e: InvalidArgument, offset: int) -> InvalidArgument:
+    """The C message of a chunk names the index inside the chunk: make it the batch's."""
+    import re
+
+    msg = re.sub(r"at index (\d+)", lambda m: f"at index {int(m.group(1)) + offset}", str(e), count=1)
+    return type(e)(msg)
+
+
+def _short(v) -> str:
+    r = repr(v)
+    return r if len(r) <= 80 else r[:77] + "..."
+
+
+def _bad_scalar(v) -> str | None:
+    """Why a Python/numpy scalar is not a real number (None if it is one)."""
+    if isinstance(v, (bool, np.bool_)):
+        return "a bool"
+    if isinstance(v, (str, bytes)):
+        return "a string"
+    if isinstance(v, numbers.Complex) and not isinstance(v, numbers.Real):
+        return "complex"
+    return None
+
+
+def _check_nested(v, name, depth=0):
+    if isinstance(v, (list, tuple)) and depth < 64:
+        for x in v:
+            _check_nested(x, name, depth + 1)
+        return
+    why = _bad_scalar(v)
+    if why is not None:
+        raise InvalidArgument(f"{name} must be real numbers, got {why} value {_short(v)}")
+
+
 def _float_array(name, v) -> np.ndarray:
+    """``v`` as a float array; bool, complex and string values are refused (not cast)."""
+    if isinstance(v, (list, tuple)):
+        _check_nested(v, name)
+    why = _bad_scalar(v)
+    if why is not None:
+        raise InvalidArgument(f"{name} must be real numbers, got {why} value {_short(v)}")
     try:
-        return np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidArgument(f"{name} must be numbers, got {v!r}") from None
+        a = np.asarray(v)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidArgument(f"{name} must be numbers, got {_short(v)}") from None
+    kind = a.dtype.kind
+    if kind == "b":
+        raise InvalidArgument(f"{name} must be real numbers, got a bool array")
+    if kind == "c":
+        raise InvalidArgument(f"{name} must be real numbers, got a complex array")
+    if kind in "fiu":
+        return a.astype(float, copy=False)
+    if kind == "O":
+        for x in a.flat:
+            why = _bad_scalar(x)
+            if why is not None:
+                raise InvalidArgument(f"{name} must be real numbers, got {why} value {_short(x)}")
+    else:  # strings, bytes, dates, voids
+        raise InvalidArgument(f"{name} must be numbers, got {_short(v)}")
+    try:
+        return a.astype(float)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidArgument(f"{name} must be numbers, got {_short(v)}") from None
 
 
 def _float(name, v) -> float:
+    why = _bad_scalar(v)
+    if why is not None:
+        raise InvalidArgument(f"{name} must be a real number, got {why} value {_short(v)}")
     try:
         return float(v)
+    except OverflowError:  # an int beyond the floats: +-inf (then the usual range message)
+        if isinstance(v, (int, np.integer)):
+            return math.inf if v > 0 else -math.inf
+        raise InvalidArgument(f"{name} must be a number, got {_short(v)}") from None
     except (TypeError, ValueError):
-        raise InvalidArgument(f"{name} must be a number, got {v!r}") from None
+        raise InvalidArgument(f"{name} must be a number, got {_short(v)}") from None
 
 
 class IP(Model):
@@ -268,6 +418,12 @@ class IP(Model):
                  atol=1e-15, max_steps=100_000, horizon=1000.0):
         super().__init__("ip", p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol,
                          atol=atol, max_steps=max_steps, horizon=horizon)
+
+    @property
+    def spec(self) -> dict:
+        d = super().spec
+        del d["params"]
+        return d
 
     def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
         """One step from mid-stance rate ``theta0`` with step length ``x_st`` and push-off
@@ -317,6 +473,12 @@ class LIP(Model):
         super().__init__("lip", t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol, atol=atol,
                          max_steps=max_steps, horizon=horizon)
 
+    @property
+    def spec(self) -> dict:
+        d = super().spec
+        del d["params"], d["p_max"]  # the LIP has no push-off (p_max stays inf)
+        return d
+
     def step(self, v0, X, T, threads: int = 1) -> StepResult:
         """One step from mid-stance speed ``v0`` with step length ``X`` and step time ``T``
         (broadcast together). Returns a StepResult with ``v1`` (speed at the next mid-stance;
@@ -349,10 +511,19 @@ class LegMass(Model):
             raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
         params = [_float("mass_ratio", mass_ratio), _float("b", b), _float("gyration", gyration),
                   LAWS[law], _float("lead", lead), _float("tau_max", tau_max)]
-        super().__init__("legmass", params, p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max,
-                         rtol=rtol, atol=atol, max_steps=max_steps, horizon=horizon)
         self.mass_ratio, self.b, self.gyration = params[0], params[1], params[2]
         self.law, self.lead, self.tau_max = law, params[4], params[5]
+        super().__init__("legmass", params, p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max,
+                         rtol=rtol, atol=atol, max_steps=max_steps, horizon=horizon)
+
+    @property
+    def spec(self) -> dict:
+        d = super().spec
+        del d["params"]
+        own = dict(model="legmass", mass_ratio=self.mass_ratio, b=self.b, gyration=self.gyration,
+                   law=self.law, lead=self.lead, tau_max=self.tau_max)
+        own.update((k, v) for k, v in d.items() if k != "model")
+        return own
 
     def __repr__(self):
         return (f"<stepreach model 'legmass' law={self.law} mass_ratio={self.mass_ratio:g} "
@@ -404,3 +575,6 @@ class LegMass(Model):
                          x_min=lim["x_min"], x_max=lim["x_max"], rtol=tol["rtol"],
                          atol=tol["atol"], max_steps=tol["max_steps"],
                          horizon=tol["horizon"] * omega)
+
+
+_BY_NAME = {"ip": IP, "lip": LIP, "legmass": LegMass}
