@@ -7,11 +7,11 @@ by SUNDIALS CVODE in C), with the inverted-pendulum closed forms of "Two steps i
 
 from . import analytic
 from ._stepreach_ffi import ffi as _ffi, lib as _lib
-from .errors import InternalError, InvalidArgument, SolverError, StepreachError
+from .errors import InternalError, InvalidArgument, InvalidFile, SolverError, StepreachError
 from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
 from .regions import Regions, controls, regions
 
 __version__ = _ffi.string(_lib.sr_version()).decode()
 
 __all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "regions", "controls", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
-           "InvalidArgument", "SolverError", "InternalError", "__version__"]
+           "InvalidArgument", "InvalidFile", "SolverError", "InternalError", "__version__"]

@@ -40,3 +40,8 @@ def check(status: int, msg: str | None = None) -> None:
     if status == lib.SR_EINTERRUPTED:
         raise KeyboardInterrupt(msg)
     raise _BY_STATUS.get(status, InternalError)(msg)
+
+
+class InvalidFile(StepreachError, ValueError):
+    """A file to load is not a valid stepreach file: the message names the field (or the
+    part of the file) that is wrong and what was expected."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 import threading
 import time
@@ -17,10 +18,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._io import atomic_write
+from . import _chunks
+from ._io import atomic_write, read_limited, read_npz_text
 from ._stepreach_ffi import ffi, lib
-from .errors import InvalidArgument, check
-from .models import Model, _threads
+from .errors import InvalidArgument, InvalidFile, StepreachError, check
+from .models import Model, _float, _float_array, _threads
 
 
 @dataclass
@@ -35,6 +37,12 @@ class Regions:
     ``grid[i]`` to the target (-1: not within the computed steps). ``kernel``: the viability
     kernel (intervals), ``kernel_iterations`` the iterations it took (None if not converged or
     not computed). ``stats``: step-map evaluations, endpoints refined, endpoints unconfirmed.
+
+    Provenance: ``model_spec`` (the model's ``spec``: its name and every constructor argument,
+    see :meth:`rebuild_model`), ``options`` (the arguments of :func:`regions` that shape the
+    result: grid, max_steps, tol, state, scan, kernel, kernel_max_steps, path) and
+    ``version`` (of stepreach). ``stepreach.regions(r.rebuild_model(), r.target, **r.options)``
+    computes the result again. Results saved by stepreach 0.1 have ``model_spec`` None.
     """
 
     model: str
@@ -51,81 +59,340 @@ class Regions:
     kernel_iterations: int | None
     stats: dict = field(default_factory=dict)
     control_names: tuple = ("x_st", "p")
+    model_spec: dict | None = None
+    options: dict = field(default_factory=dict)
+    version: str | None = None
 
     @property
     def nsteps(self) -> int:
         """Number of steps computed (C_0..C_nsteps)."""
         return len(self.C) - 1
 
+    def rebuild_model(self) -> Model:
+        """The model this result was computed with, made again from ``model_spec``."""
+        if self.model_spec is None:
+            raise InvalidArgument("this result records no model_spec (saved by stepreach 0.1 "
+                                  "or made by hand): its model cannot be rebuilt")
+        return Model.from_spec(self.model_spec)
+
+    def recompute(self, threads: int = 1, progress: bool | None = None) -> "Regions":
+        """Compute this result again from its provenance (the same model, target and options;
+        the result does not depend on ``threads``)."""
+        return regions(self.rebuild_model(), self.target, threads=threads, progress=progress,
+                       **self.options)
+
     # ---- save / load ----
     def to_json_dict(self) -> dict:
-        iv = lambda a: np.asarray(a).tolist()
+        """The JSON document :meth:`save` writes. Valid JSON only: +inf is written as null
+        (limits, model_spec), nothing is NaN."""
+        iv = lambda a: np.asarray(a, dtype=float).tolist()
         return {
+            "format": FORMAT,
             "model": self.model, "target": iv(self.target), "limits": _jsonable(self.limits),
             "tol": self.tol, "grid": iv(self.grid), "C": [iv(c) for c in self.C],
             "C_inf": iv(self.C_inf), "converged_at": self.converged_at,
             "control_names": list(self.control_names),
             "extended": {k: [[iv(e) for e in step] for step in v] for k, v in self.extended.items()},
-            "min_steps": iv(self.min_steps), "kernel": iv(self.kernel),
+            "min_steps": np.asarray(self.min_steps).tolist(), "kernel": iv(self.kernel),
             "kernel_iterations": self.kernel_iterations, "stats": self.stats,
+            "model_spec": None if self.model_spec is None else _jsonable(self.model_spec),
+            "options": _jsonable_options(self.options),
+            "stepreach_version": self.version,
         }
 
     @classmethod
-    def from_json_dict(cls, d: dict) -> "Regions":
-        arr = lambda a: np.asarray(a, dtype=float).reshape(-1, 2)
-        return cls(model=d["model"], target=arr(d["target"]), limits=_unjson(d["limits"]),
-                   tol=d["tol"], grid=np.asarray(d["grid"], dtype=float),
-                   C=[arr(c) for c in d["C"]], C_inf=arr(d["C_inf"]),
-                   converged_at=d["converged_at"],
-                   extended={k: [[arr(e) for e in step] for step in v]
-                             for k, v in d["extended"].items()},
-                   min_steps=np.asarray(d["min_steps"], dtype=np.int32), kernel=arr(d["kernel"]),
-                   kernel_iterations=d["kernel_iterations"], stats=d.get("stats", {}),
-                   control_names=tuple(d.get("control_names", ("x_st", "p"))))
+    def from_json_dict(cls, d) -> "Regions":
+        """A result from the document :meth:`to_json_dict` gives. Every field is checked:
+        :class:`~stepreach.errors.InvalidFile` (a ValueError) names the first one that is
+        missing or wrong."""
+        return _from_doc(cls, d)
 
     def save(self, path) -> None:
-        """Write to ``path`` atomically (temporary file, then rename): ``.json`` as JSON,
-        anything else as a numpy ``.npz`` archive holding the same JSON document."""
-        path = os.fspath(path)
-        text = json.dumps(self.to_json_dict())
-        if path.endswith(".json"):
+        """Write to ``path`` atomically (temporary file, then rename): a name ending in
+        ``.json`` as JSON, in ``.npz`` as a numpy archive holding the same JSON document (either
+        case); other names are refused. A symlink is written through to its target; a path that
+        is not a regular file (a folder, a device) is refused."""
+        fmt = output_format(path)
+        try:
+            text = json.dumps(self.to_json_dict(), allow_nan=False)
+        except ValueError as e:
+            raise InvalidArgument(f"cannot save a result holding NaN or inf values: {e}") from None
+        if fmt == "json":
             atomic_write(path, lambda f: f.write(text.encode()))
         else:
             atomic_write(path, lambda f: np.savez_compressed(f, regions_json=np.array(text)))
 
     @classmethod
-    def load(cls, path) -> "Regions":
-        """Read a file written by :meth:`save`."""
+    def load(cls, path, max_bytes: int = 1 << 32) -> "Regions":
+        """Read a file written by :meth:`save` (JSON or npz, told apart by content). A file that
+        is not a valid result raises :class:`~stepreach.errors.InvalidFile` (a ValueError)
+        naming what is wrong; sizes are checked against the file before anything large is
+        allocated, and files over ``max_bytes`` (of JSON text) are refused."""
         path = os.fspath(path)
-        if path.endswith(".json"):
-            with open(path) as f:
-                return cls.from_json_dict(json.load(f))
-        with np.load(path) as z:
-            return cls.from_json_dict(json.loads(str(z["regions_json"])))
+        with open(path, "rb") as f:
+            head = f.read(4)
+        if head[:2] == b"PK":
+            text = read_npz_text(path, "regions_json", max_bytes)
+        else:
+            try:
+                text = read_limited(path, max_bytes).decode("utf-8")
+            except UnicodeDecodeError as e:
+                raise InvalidFile(f"not UTF-8 JSON: {e}") from None
+        return cls.from_json_dict(_parse_json(text))
+
+
+FORMAT = "stepreach.regions/1"
+
+
+def output_format(path, name: str = "path") -> str:
+    """'json' or 'npz' by the extension of ``path`` (either case); anything else is refused."""
+    try:
+        p = os.fspath(path)
+    except TypeError:
+        raise InvalidArgument(f"{name} must be a file name, got {path!r}") from None
+    ext = os.path.splitext(os.fsdecode(p))[1].lower()
+    if ext not in (".json", ".npz"):
+        raise InvalidArgument(f"{name} must end in .json or .npz (either case), got {p!r}")
+    return ext[1:]
 
 
 def _jsonable(d):
-    return {k: (None if isinstance(v, float) and math.isinf(v) else v) for k, v in d.items()}
+    return {k: (None if isinstance(v, float) and math.isinf(v) and v > 0 else v)
+            for k, v in d.items()}
+
+
+def _jsonable_options(o):
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in o.items()}
 
 
 def _unjson(d):
     return {k: (math.inf if v is None else v) for k, v in d.items()}
 
 
+# ---- reading and checking a saved document ----
+def _parse_json(text: str):
+    def constant(name):
+        raise InvalidFile(f"JSON holds {name}: not valid JSON (stepreach writes null for inf)")
+
+    try:
+        return json.loads(text, parse_constant=constant)
+    except InvalidFile:
+        raise
+    except RecursionError:
+        raise InvalidFile("JSON nested too deeply") from None
+    except ValueError as e:  # JSONDecodeError, too many digits
+        raise InvalidFile(f"not valid JSON: {e}") from None
+
+
+def _bad(where, msg):
+    raise InvalidFile(f"{where}: {msg}")
+
+
+def _short(v) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+def _num(v, where, lo=-math.inf, hi=math.inf, none=None) -> float:
+    if v is None and none is not None:
+        return none
+    if type(v) not in (int, float):
+        _bad(where, f"must be a number, got {_short(v)}")
+    try:
+        x = float(v)
+    except OverflowError:
+        _bad(where, f"must be in [{lo:g}, {hi:g}], got a {len(str(v))}-digit number")
+    if not lo <= x <= hi:
+        _bad(where, f"must be in [{lo:g}, {hi:g}], got {_short(v)}")
+    return x
+
+
+def _int(v, where, lo, hi, none_ok=False):
+    if v is None and none_ok:
+        return None
+    if type(v) is not int or not lo <= v <= hi:
+        _bad(where, f"must be an int in [{lo}, {hi}]" + (" or null" if none_ok else "")
+             + f", got {_short(v)}")
+    return v
+
+
+def _str(v, where):
+    if type(v) is not str or not 0 < len(v) <= 200:
+        _bad(where, f"must be a non-empty string, got {_short(v)}")
+    return v
+
+
+def _dict(v, where):
+    if type(v) is not dict:
+        _bad(where, f"must be an object, got {type(v).__name__}")
+    return v
+
+
+def _list(v, where, n=None):
+    if type(v) is not list:
+        _bad(where, f"must be a list, got {type(v).__name__}")
+    if n is not None and len(v) != n:
+        _bad(where, f"must have {n} entries, got {len(v)}")
+    return v
+
+
+def _get(d, key, where):
+    if key not in d:
+        _bad(f"{where}{key}", "missing")
+    return d[key]
+
+
+def _ivs(v, where, ordered=True, nonempty=False) -> np.ndarray:
+    """A list of [lo, hi] pairs of finite numbers with lo <= hi (``ordered``: sorted by lo)."""
+    if type(v) is not list:
+        _bad(where, f"must be a list of [lo, hi] pairs, got {type(v).__name__}")
+    if nonempty and not v:
+        _bad(where, "must hold at least one [lo, hi] pair")
+    out = np.empty((len(v), 2))
+    prev = -math.inf
+    for k, p in enumerate(v):
+        if type(p) is not list or len(p) != 2 or type(p[0]) not in (int, float) or \
+                type(p[1]) not in (int, float):
+            _bad(f"{where}[{k}]", f"must be a [lo, hi] pair of numbers, got {_short(p)}")
+        try:
+            a, b = float(p[0]), float(p[1])
+        except OverflowError:
+            _bad(f"{where}[{k}]", "numbers must be finite")
+        if not (math.isfinite(a) and math.isfinite(b)):
+            _bad(f"{where}[{k}]", f"numbers must be finite, got {_short(p)}")
+        if a > b:
+            _bad(f"{where}[{k}]", f"lo must be <= hi (a reversed interval), got {_short(p)}")
+        if ordered and a < prev:
+            _bad(f"{where}[{k}]", "intervals must be sorted by their lower ends")
+        prev = a
+        out[k] = a, b
+    return out
+
+
+_LIMITS = ("p_max", "t_min", "x_min", "x_max")
+_OPTIONS = ("grid", "max_steps", "tol", "state", "scan", "kernel", "kernel_max_steps", "path")
+
+
+def _from_doc(cls, d) -> Regions:
+    _dict(d, "document")
+    if "format" in d and d["format"] != FORMAT:
+        _bad("format", f"must be {FORMAT!r}, got {_short(d['format'])}")
+    model = _str(_get(d, "model", ""), "model")
+    names = d.get("control_names", ["x_st", "p"])
+    _list(names, "control_names", 2)
+    names = (_str(names[0], "control_names[0]"), _str(names[1], "control_names[1]"))
+    if names[0] == names[1] or names[0] == "C" or names[1] == "C":
+        _bad("control_names", f"must be two different names (not 'C'), got {list(names)}")
+    target = _ivs(_get(d, "target", ""), "target", ordered=False, nonempty=True)
+    lim = _dict(_get(d, "limits", ""), "limits")
+    extra = sorted(set(lim) - set(_LIMITS))
+    if extra:
+        _bad("limits", f"unknown keys {extra}; allowed {list(_LIMITS)}")
+    limits = {"p_max": _num(_get(lim, "p_max", "limits."), "limits.p_max", 0.0, math.inf,
+                            none=math.inf),
+              "t_min": _num(_get(lim, "t_min", "limits."), "limits.t_min", 0.0, 1e300),
+              "x_min": _num(_get(lim, "x_min", "limits."), "limits.x_min", 0.0, 2.0),
+              "x_max": _num(_get(lim, "x_max", "limits."), "limits.x_max", 0.0, 2.0)}
+    tol = _num(_get(d, "tol", ""), "tol", 1e-11, 1e-2)
+    grid_l = _list(_get(d, "grid", ""), "grid")
+    if len(grid_l) < 2:
+        _bad("grid", f"must hold at least 2 states, got {len(grid_l)}")
+    grid = np.array([_num(v, f"grid[{i}]", -1e6, 1e6) for i, v in enumerate(grid_l)])
+    if np.any(np.diff(grid) < 0):
+        _bad("grid", "states must be in increasing order")
+    N = grid.size
+    C_l = _list(_get(d, "C", ""), "C")
+    if not C_l:
+        _bad("C", "must hold at least C_0 (the target)")
+    C = [_ivs(c, f"C[{n}]") for n, c in enumerate(C_l)]
+    K = len(C) - 1
+    C_inf = _ivs(_get(d, "C_inf", ""), "C_inf")
+    conv = _dict(_get(d, "converged_at", ""), "converged_at")
+    if set(conv) != {"C", *names}:
+        _bad("converged_at", f"must have the keys {['C', *names]}, got {sorted(conv)}")
+    converged_at = {k: _int(conv[k], f"converged_at.{k}", 0, K, none_ok=True)
+                    for k in ("C", *names)}
+    ext = _dict(_get(d, "extended", ""), "extended")
+    for k in names:
+        _get(ext, k, "extended.")
+    extra = sorted(set(ext) - set(names))
+    if extra:
+        _bad("extended", f"unknown controls {extra}; the controls are {list(names)}")
+    extended = {}
+    for k in names:
+        steps = _list(ext[k], f"extended.{k}", K)
+        extended[k] = [[_ivs(e, f"extended.{k}[{n}][{i}]")
+                        for i, e in enumerate(_list(step, f"extended.{k}[{n}]", N))]
+                       for n, step in enumerate(steps)]
+    ms = _list(_get(d, "min_steps", ""), "min_steps", N)
+    min_steps = np.array([_int(v, f"min_steps[{i}]", -1, K) for i, v in enumerate(ms)],
+                         dtype=np.int32)
+    kernel = _ivs(_get(d, "kernel", ""), "kernel")
+    kit = _int(_get(d, "kernel_iterations", ""), "kernel_iterations", 0, 10**6, none_ok=True)
+    stats = _dict(d.get("stats", {}), "stats")
+    stats = {_str(k, "stats"): _int(v, f"stats.{k}", 0, 2**63 - 1) for k, v in stats.items()}
+    spec = d.get("model_spec")
+    if spec is not None:
+        _dict(spec, "model_spec")
+        if spec.get("model") != model:
+            _bad("model_spec.model", f"must be the result's model {model!r}, got "
+                                     f"{_short(spec.get('model'))}")
+        for k, v in spec.items():
+            _str(k, "model_spec")
+            if k == "params":
+                for i, x in enumerate(_list(v, "model_spec.params")):
+                    _num(x, f"model_spec.params[{i}]", -1e300, 1e300)
+            elif type(v) is not str and v is not None:
+                _num(v, f"model_spec.{k}", -1e300, 1e300)
+        spec = {k: (math.inf if v is None else v) for k, v in spec.items()}
+    opts = _dict(d.get("options", {}), "options")
+    extra = sorted(set(opts) - set(_OPTIONS))
+    if extra:
+        _bad("options", f"unknown keys {extra}; allowed {list(_OPTIONS)}")
+    options = {}
+    for k, v in opts.items():
+        w = f"options.{k}"
+        if k in ("grid",):
+            options[k] = _int(v, w, 2, 1_000_000)
+        elif k in ("max_steps", "kernel_max_steps"):
+            options[k] = _int(v, w, 1, 1000)
+        elif k == "tol":
+            options[k] = _num(v, w, 1e-11, 1e-2)
+        elif k == "state":
+            _list(v, w, 2)
+            options[k] = (_num(v[0], w + "[0]", -1e6, 1e6), _num(v[1], w + "[1]", -1e6, 1e6))
+        elif k == "scan":
+            _list(v, w, 2)
+            options[k] = (_int(v[0], w + "[0]", 3, 1000), _int(v[1], w + "[1]", 3, 1000))
+        elif k == "kernel":
+            if type(v) is not bool:
+                _bad(w, f"must be true or false, got {_short(v)}")
+            options[k] = v
+        else:  # path
+            options[k] = _str(v, w)
+    version = d.get("stepreach_version")
+    if version is not None:
+        _str(version, "stepreach_version")
+    return cls(model=model, target=target, limits=limits, tol=tol, grid=grid, C=C,
+               C_inf=C_inf, converged_at=converged_at, extended=extended, min_steps=min_steps,
+               kernel=kernel, kernel_iterations=kit, stats=stats, control_names=names,
+               model_spec=spec, options=options, version=version)
+
+
 def _target_array(target) -> np.ndarray:
-    t = np.asarray(target, dtype=float)
+    t = _float_array("target", target)
     if t.ndim == 0:
         t = np.array([[float(t), float(t)]])
     elif t.ndim == 1 and t.size == 2:
         t = t.reshape(1, 2)
     if t.ndim != 2 or t.shape[1] != 2 or t.shape[0] == 0:
         raise InvalidArgument("target must be a number (a point), a (lo, hi) pair or a list of "
-                              f"(lo, hi) intervals, got shape {np.shape(target)}")
+                              f"(lo, hi) intervals, got shape {np.shape(t)}")
     return np.ascontiguousarray(t)
 
 
 def _int_arg(name, v, lo, hi):
-    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
         raise InvalidArgument(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
     return int(v)
 
@@ -134,6 +401,44 @@ def _path_arg(path) -> int:
     if path not in ("auto", "generic"):
         raise InvalidArgument(f"path must be 'auto' or 'generic', got {path!r}")
     return 0 if path == "auto" else 1
+
+
+def _scan_arg(scan):
+    """(M0, M1) from an int or a pair of ints (integral floats taken)."""
+    vals = (scan, scan) if not isinstance(scan, (tuple, list, np.ndarray)) else tuple(scan)
+    if len(vals) != 2:
+        raise InvalidArgument(f"scan must be an int in [3, 1000] or a pair of them, got {scan!r}")
+    out = []
+    for v in vals:
+        if isinstance(v, (float, np.floating)) and math.isfinite(v) and float(v).is_integer():
+            v = int(v)
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or \
+                not 3 <= v <= 1000:
+            raise InvalidArgument(f"scan must be ints in [3, 1000], got {scan!r}")
+        out.append(int(v))
+    return out
+
+
+def _state_arg(model, state):
+    """(lo, hi) of the state interval; each end checked against the model's state range, the
+    message reporting the value given."""
+    try:
+        lo, hi = state
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"state must be a (lo, hi) pair of numbers, got {_short(state)}") from None
+    lo, hi = _float("state[0]", lo), _float("state[1]", hi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InvalidArgument(f"state must be a finite interval (state_lo, state_hi) with "
+                              f"state_lo < state_hi, got {_short(state)}")
+    try:
+        model.control_bounds(np.array([lo, hi]) if model.nq == 1 else np.array([[lo], [hi]]))
+    except InvalidArgument as e:
+        msg = re.sub(r"^at index \d+: ", "", str(e))
+        raise InvalidArgument(f"state={state!r} is outside model {model.name!r}'s states: "
+                              f"{msg}") from None
+    except StepreachError:
+        pass  # not a range problem: the engine reports it
+    return lo, hi
 
 
 def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: float = 1e-9,
@@ -161,15 +466,12 @@ def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: flo
     o.grid = _int_arg("grid", grid, 2, 1_000_000)
     o.max_steps = _int_arg("max_steps", max_steps, 1, 1000)
     o.threads = _threads(threads)
-    try:
-        o.tol = float(tol)
-        o.state_lo, o.state_hi = (float(v) for v in state)
-        o.scan[0], o.scan[1] = (_int_arg("scan", int(v) if float(v).is_integer() else v, 3, 1000)
-                                for v in scan)
-    except (TypeError, ValueError) as e:
-        if isinstance(e, InvalidArgument):
-            raise
-        raise InvalidArgument(f"tol, state and scan must be numbers: {e}") from None
+    o.tol = _float("tol", tol)
+    if model.nq == 1 and model.nu == 2:  # else the engine refuses the model itself
+        o.state_lo, o.state_hi = _state_arg(model, state)
+    else:
+        o.state_lo, o.state_hi = (_float("state", v) for v in state)
+    o.scan[0], o.scan[1] = _scan_arg(scan)
     o.kernel = 1 if kernel else 0
     o.kernel_max_steps = _int_arg("kernel_max_steps", kernel_max_steps, 1, 1000)
     o.path = _path_arg(path)
@@ -208,7 +510,14 @@ def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: flo
         sys.stderr.write("\n")
     check(*status[0])
     r = ffi.gc(out[0], lib.sr_regions_free)
-    return _collect(model, r, t, o)
+    res = _collect(model, r, t, o)
+    res.model_spec = model.spec
+    res.options = dict(grid=int(o.grid), max_steps=int(o.max_steps), tol=float(o.tol),
+                       state=(float(o.state_lo), float(o.state_hi)),
+                       scan=(int(o.scan[0]), int(o.scan[1])), kernel=bool(o.kernel),
+                       kernel_max_steps=int(o.kernel_max_steps), path=path)
+    res.version = ffi.string(lib.sr_version()).decode()
+    return res
 
 
 def _intervals(ptr, count) -> np.ndarray:
@@ -261,48 +570,81 @@ def _collect(model, r, t, o) -> Regions:
         control_names=names)
 
 
+MAX_CONTROL_STATES = 10_000_000
+_MAX_SCAN_CELLS = 50_000_000  # the engine's limit on states x scan[0] x scan[1] per call
+
+
 def controls(model: Model, states, target, fixed: dict | None = None, tol: float = 1e-9,
-             scan: int = 32, threads: int = 1, path: str = "auto") -> dict:
+             scan: int = 32, threads: int = 1, path: str = "auto", state=(0.0, 1.0)) -> dict:
     """Feasible controls of one step from each of ``states`` into ``target``.
 
     Without ``fixed``: {control name: list of (k, 2) interval arrays}, for each state the
     values of that control for which some value of the other gives a viable step landing in
     the target (the extended regions at arbitrary states). With ``fixed={name: values}``
-    (one value per state): the feasible values of the other control while ``name`` is held
-    at its value, as {other name: list of interval arrays}. Endpoints are refined to ``tol``.
+    (one value, or one per state): the feasible values of the other control while ``name`` is
+    held at its value, as {other name: list of interval arrays}. Endpoints are refined to
+    ``tol``. ``state``: the state interval (lo, hi) the target must lie in, as in
+    :func:`regions` (e.g. ``(0, 1.5)`` for a leg-mass model's faster states).
+    Ctrl-C stops the computation within about a second with KeyboardInterrupt (the states
+    are computed in chunks; the results do not depend on them).
     """
     if not isinstance(model, Model):
         raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
-    s = np.ascontiguousarray(np.atleast_1d(np.asarray(states, dtype=float)).ravel())
+    s = np.ascontiguousarray(np.atleast_1d(_float_array("states", states)).ravel())
+    if not 1 <= s.size <= MAX_CONTROL_STATES:
+        raise InvalidArgument(f"states must hold 1 to {MAX_CONTROL_STATES} values, got {s.size}")
+    n = s.size
     t = _target_array(target)
     names = model.control_names
-    fc, fv = -1, ffi.NULL
-    if fixed:
-        if len(fixed) != 1 or next(iter(fixed)) not in names:
-            raise InvalidArgument(f"fixed must name one control of {names}, got {list(fixed)}")
+    fc = -1
+    fixed_arr = None
+    if fixed is not None:
+        if not isinstance(fixed, dict) or len(fixed) != 1 or next(iter(fixed)) not in names:
+            got = list(fixed) if isinstance(fixed, dict) else fixed
+            raise InvalidArgument(f"fixed must be a dict naming one control of {names}, got "
+                                  f"{got!r}")
         name, vals = next(iter(fixed.items()))
         fc = names.index(name)
-        fixed_arr = np.ascontiguousarray(np.broadcast_to(np.asarray(vals, dtype=float), s.shape))
-        fv = ffi.from_buffer("double[]", fixed_arr)
+        v = _float_array(f"fixed[{name!r}]", vals)
+        if v.size == 1:
+            v = np.full(n, float(v.ravel()[0]))
+        elif v.size != n or v.ndim != 1 and v.shape != np.shape(states):
+            raise InvalidArgument(f"fixed[{name!r}] must be one value or one per state ({n} "
+                                  f"values), got shape {v.shape}")
+        fixed_arr = np.ascontiguousarray(v.ravel())
     o = ffi.new("sr_region_opts *")
     lib.sr_region_opts_default(o)
-    o.tol = float(tol)
+    o.tol = _float("tol", tol)
     o.threads = _threads(threads)
     o.scan[0] = o.scan[1] = _int_arg("scan", scan, 3, 1000)
     o.path = _path_arg(path)
-    out = ffi.new("sr_regions **")
-    check(lib.sr_controls_compute(model._m, s.size, ffi.from_buffer("double[]", s), fc, fv,
-                                  ffi.from_buffer("double[]", t), t.shape[0], o, out))
-    r = ffi.gc(out[0], lib.sr_regions_free)
+    if model.nq == 1 and model.nu == 2:
+        o.state_lo, o.state_hi = _state_arg(model, state)
+    res = {names[c]: [None] * n for c in range(2) if c != fc}
+    tbuf = ffi.from_buffer("double[]", t)
     ivp, cnt = ffi.new("double **"), ffi.new("size_t *")
     ivc = ffi.cast("const double **", ivp)
-    res = {}
-    for c in range(2):
-        if c == fc:
-            continue
-        lst = []
-        for i in range(s.size):
-            check(lib.sr_regions_extended(r, 1, c, i, ivc, cnt))
-            lst.append(_intervals(ivp[0], cnt[0]))
-        res[names[c]] = lst
+
+    def run(i, j):  # states i..j-1: each is computed on its own, chunks change nothing
+        out = ffi.new("sr_regions **")
+        fv = ffi.NULL if fixed_arr is None else ffi.from_buffer("double[]", fixed_arr[i:j])
+        try:
+            check(lib.sr_controls_compute(model._m, j - i, ffi.from_buffer("double[]", s[i:j]),
+                                          fc, fv, tbuf, t.shape[0], o, out))
+        except InvalidArgument as e:
+            msg = re.sub(r"(states|fixed)\[(\d+)\]",
+                         lambda m: f"{m.group(1)}[{int(m.group(2)) + i}]", str(e), count=1)
+            raise InvalidArgument(msg) from None
+        r = ffi.gc(out[0], lib.sr_regions_free)
+        for c in range(2):
+            if c == fc:
+                continue
+            lst = res[names[c]]
+            for k in range(j - i):
+                check(lib.sr_regions_extended(r, 1, c, k, ivc, cnt))
+                lst[i + k] = _intervals(ivp[0], cnt[0])
+
+    cells = (1 if fc == 0 else o.scan[0]) * (1 if fc == 1 else o.scan[1])
+    _chunks.run_chunked(n, o.threads, run, first=2 * o.threads, target=_chunks.CONTROLS_SECONDS,
+                        max_chunk=max(1, _MAX_SCAN_CELLS // cells // 2))
     return res

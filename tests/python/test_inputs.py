@@ -1,0 +1,146 @@
+"""Inputs and messages (issue 12): complex and bool inputs are refused (not cast), huge ints get
+the usual range message (no OverflowError), errors name the parameter and report the value the
+user gave, controls() takes a state interval like regions(), a mis-shaped `fixed` gets a clear
+message. Property-based (hypothesis) where the input space is wide."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import stepreach
+from stepreach import IP, LIP, InvalidArgument, LegMass
+
+ip = IP()
+
+
+@pytest.mark.parametrize("bad", [np.array([0.3 + 1j]), np.array([0.3 + 0j]), np.complex64(0.3),
+                                 True, np.bool_(False), np.array([True, False]), [0.3, True],
+                                 "0.3", ["0.3"], np.array(["0.3"])])
+@pytest.mark.parametrize("where", [0, 1, 2])
+def test_step_refuses_complex_bool_and_strings(bad, where):
+    args = [0.3, 0.6, 0.1]
+    args[where] = bad
+    name = ("theta0", "x_st", "p")[where]
+    with pytest.raises(InvalidArgument, match=name):
+        ip.step(*args)
+    with pytest.raises(InvalidArgument, match=("v0", "X", "T")[where]):
+        LIP().step(*[0.3, 0.6, 0.5][:where], bad, *[0.3, 0.6, 0.5][where + 1:])
+
+
+def test_step_arrays_and_bounds_refuse_complex():
+    with pytest.raises(InvalidArgument, match="q0"):
+        ip.step_arrays(np.array([0.3 + 1j]), np.array([[0.6, 0.1]]))
+    with pytest.raises(InvalidArgument, match="u"):
+        ip.step_arrays(np.array([0.3]), np.array([[0.6, 0.1j]]))
+    with pytest.raises(InvalidArgument, match="theta0"):
+        ip.min_step_length(np.array([0.3 + 1j]))
+
+
+@pytest.mark.parametrize("call", [
+    lambda t: ip.step(0.3, 0.6, 0.1, threads=t),
+    lambda t: ip.min_step_length(0.3, threads=t),
+    lambda t: stepreach.regions(ip, 0.3, threads=t),
+    lambda t: stepreach.controls(ip, [0.3], 0.3, threads=t),
+])
+@pytest.mark.parametrize("threads", [2 ** 40, 2 ** 31, -2 ** 63, 10 ** 100, 257, 0])
+def test_out_of_range_threads_get_the_range_message(call, threads):
+    with pytest.raises(InvalidArgument, match=r"threads must be an int in \[1, 256\]"):
+        call(threads)
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(tol=10 ** 400), "tol"), (dict(state=(0, 10 ** 400)), "state"),
+    (dict(scan=(10 ** 400, 8)), "scan"),
+])
+def test_huge_ints_in_regions_get_range_messages(kwargs, word):
+    with pytest.raises(InvalidArgument, match=word):
+        stepreach.regions(ip, 0.3, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(t_min=10 ** 400), "t_min"), (dict(x_max=10 ** 400), "x_max"),
+    (dict(rtol=-10 ** 400), "rtol"), (dict(horizon=10 ** 309), "horizon"),
+    (dict(p_max=True), "p_max"),
+])
+def test_huge_ints_and_bools_in_models_get_range_messages(kwargs, word):
+    with pytest.raises(InvalidArgument, match=word):
+        IP(**kwargs)
+
+
+@pytest.mark.parametrize("target", ["abc", "0.3", 0.3 + 1j, [0.2, 0.4j], True, [(0.2, "x")]])
+def test_bad_targets_name_target(target):
+    with pytest.raises(InvalidArgument, match="target"):
+        stepreach.regions(ip, target, grid=4)
+    with pytest.raises(InvalidArgument, match="target"):
+        stepreach.controls(ip, [0.3], target)
+
+
+def test_state_error_reports_the_users_value():
+    with pytest.raises(InvalidArgument) as e:
+        stepreach.regions(ip, 0.3, state=(0, 50), grid=5)
+    msg = str(e.value)
+    assert "state=(0, 50)" in msg and "got 50" in msg and "12.5" not in msg
+    with pytest.raises(InvalidArgument, match="state"):
+        stepreach.regions(ip, 0.3, state=(0, "x"))
+    with pytest.raises(InvalidArgument, match="state"):
+        stepreach.regions(ip, 0.3, state=0.5)
+
+
+def test_controls_takes_a_state_interval_for_targets_above_1():
+    lm = LegMass(0.3)
+    with pytest.raises(InvalidArgument, match=r"state interval \[0, 1\]"):
+        stepreach.controls(lm, [1.05], 1.02, scan=8)
+    res = stepreach.controls(lm, [1.05], 1.02, scan=8, state=(0.0, 1.5))
+    assert set(res) == {"x_st", "p"} and len(res["x_st"]) == 1
+    with pytest.raises(InvalidArgument, match=r"state=\(0, 50\)"):
+        stepreach.controls(ip, [0.3], 0.3, state=(0, 50))
+
+
+def test_controls_states_limit_names_states():
+    with pytest.raises(InvalidArgument, match=r"states must hold 1 to 10000000 values, got 10000001"):
+        stepreach.controls(ip, np.zeros(10_000_001), 0.3)
+    with pytest.raises(InvalidArgument, match="states"):
+        stepreach.controls(ip, [], 0.3)
+    with pytest.raises(InvalidArgument, match="states"):
+        stepreach.controls(ip, [0.3 + 1j], 0.3)
+
+
+@pytest.mark.parametrize("fixed, word", [
+    ({"x_st": [0.5, 0.6, 0.7]}, r"fixed\['x_st'\] must be one value or one per state \(2 values\)"),
+    ({"x_st": np.ones((2, 2))}, r"fixed\['x_st'\]"),
+    ({"x_st": [0.5, 1j]}, r"fixed\['x_st'\]"),
+    ({"p": "a"}, r"fixed\['p'\]"),
+    ({"q": 0.5}, "fixed must be a dict naming one control"),
+    ({"x_st": 0.5, "p": 0.1}, "fixed must be a dict naming one control"),
+    ([("x_st", 0.5)], "fixed must be a dict"),
+])
+def test_misshaped_fixed_gets_a_clear_message(fixed, word):
+    with pytest.raises(InvalidArgument, match=word):
+        stepreach.controls(ip, [0.3, 0.4], 0.3, fixed=fixed)
+
+
+_scalars = st.one_of(st.booleans(), st.complex_numbers(allow_nan=False).filter(lambda z: z.imag != 0),
+                     st.text(max_size=5), st.none(), st.integers(min_value=2 ** 64),
+                     st.integers(max_value=-2 ** 64))
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(_scalars, min_size=1, max_size=3), st.integers(0, 2))
+def test_any_bad_scalar_gives_invalidargument_naming_the_input(values, where):
+    args = [0.3, 0.6, 0.1]
+    args[where] = values if len(values) > 1 else values[0]
+    name = ("theta0", "x_st", "p")[where]
+    with pytest.raises(InvalidArgument, match=name):
+        ip.step(*args)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.one_of(st.integers(), st.floats(), st.booleans(), st.text(max_size=3), st.none()))
+def test_threads_is_an_int_in_range_or_refused(threads):
+    ok = type(threads) is int and 1 <= threads <= 256
+    if ok:
+        ip.step(0.3, 0.6, 0.1, threads=threads)
+    else:
+        with pytest.raises(InvalidArgument, match="threads"):
+            ip.step(0.3, 0.6, 0.1, threads=threads)

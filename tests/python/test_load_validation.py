@@ -1,0 +1,302 @@
+"""Regions.load checks its file (issue 12): a bad file raises InvalidFile (a ValueError) naming
+the field, bad data is refused, and sizes are checked against the file before allocating.
+Property-based (hypothesis): random bytes, damaged files and mutated documents either load as
+a valid result or raise InvalidFile, never anything else."""
+import copy
+import io
+import json
+import math
+import time
+import tracemalloc
+import zipfile
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import stepreach
+from stepreach import InvalidFile, Regions
+
+
+@pytest.fixture(scope="module")
+def reg():
+    return stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=5, max_steps=3,
+                             scan=(8, 8), kernel_max_steps=5)
+
+
+@pytest.fixture(scope="module")
+def doc(reg):
+    return json.loads(json.dumps(reg.to_json_dict()))
+
+
+def _write_json(tmp_path, d, name="r.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(d))
+    return path
+
+
+def _mutated(doc, *path_and_value):
+    d = copy.deepcopy(doc)
+    *keys, value = path_and_value
+    node = d
+    for k in keys[:-1]:
+        node = node[k]
+    if value is _DELETE:
+        del node[keys[-1]]
+    else:
+        node[keys[-1]] = value
+    return d
+
+
+_DELETE = object()
+
+
+@pytest.mark.parametrize("path_value, field", [
+    (("tol", "hello"), "tol"),
+    (("tol", True), "tol"),
+    (("tol", -1.0), "tol"),
+    (("tol", 10 ** 400), "tol"),
+    (("C", 1, 0, [0.9, 0.1]), r"C\[1\]\[0\].*reversed"),
+    (("C", 1, 0, [0.1]), r"C\[1\]\[0\]"),
+    (("C", 1, 0, ["0.1", 0.2]), r"C\[1\]\[0\]"),
+    (("target", 0, [0.3, 10 ** 400]), r"target\[0\]"),
+    (("min_steps", [0, 1]), "min_steps"),
+    (("min_steps", 0, 2.5), r"min_steps\[0\]"),
+    (("min_steps", 0, 99), r"min_steps\[0\]"),
+    (("extended", "p", _DELETE), r"extended\.p: missing"),
+    (("extended", "x_st", [[]]), r"extended\.x_st"),
+    (("extended", "x_st", 0, 0, {"a": 1}), r"extended\.x_st\[0\]\[0\]"),
+    (("model", _DELETE), "model: missing"),
+    (("model", 7), "model"),
+    (("grid", [0.1]), "grid"),
+    (("grid", 1, None), r"grid\[1\]"),
+    (("limits", "t_min", "x"), r"limits\.t_min"),
+    (("limits", "x_max", _DELETE), r"limits\.x_max: missing"),
+    (("converged_at", "C", 10 ** 6), r"converged_at\.C"),
+    (("converged_at", "x_st", _DELETE), "converged_at"),
+    (("kernel_iterations", "3"), "kernel_iterations"),
+    (("control_names", ["x_st", "x_st"]), "control_names"),
+    (("stats", "evals", -1), r"stats\.evals"),
+    (("options", "grid", 1), r"options\.grid"),
+    (("options", "colour", 1), "options"),
+    (("model_spec", "model", "lip"), r"model_spec\.model"),
+    (("stepreach_version", 1), "stepreach_version"),
+])
+def test_bad_data_is_refused_naming_the_field(tmp_path, doc, path_value, field):
+    path = _write_json(tmp_path, _mutated(doc, *path_value))
+    with pytest.raises(InvalidFile, match=field) as e:
+        Regions.load(path)
+    assert isinstance(e.value, ValueError)
+
+
+@pytest.mark.parametrize("text, word", [
+    ("", "JSON"), ("{", "JSON"), ("[1, 2]", "document"), ('"x"', "document"),
+    ('{"tol": NaN}', "NaN"), ('{"tol": Infinity}', "Infinity"), ("[" * 100000, "JSON"),
+    ('{"model": "ip", "tol": 1' + "0" * 5000 + "}", "JSON"), ("\xff\xfe", "JSON"),
+])
+def test_broken_json_is_refused(tmp_path, text, word):
+    path = tmp_path / "r.json"
+    path.write_bytes(text.encode("utf-8", "surrogateescape") if text != "\xff\xfe" else b"\xff\xfe{")
+    with pytest.raises(InvalidFile, match=word):
+        Regions.load(path)
+
+
+@pytest.mark.parametrize("end, word", [("NaN", "NaN"), ("-Infinity", "Infinity"),
+                                       ("1e999", r"C_inf\[0\].*finite")])
+def test_nan_and_infinite_ends_are_refused(tmp_path, doc, end, word):
+    text = json.dumps(doc)
+    text = text.replace('"C_inf": [[', f'"C_inf": [[{end}, ', 1)
+    text = text.replace(f'[[{end}, ', f'[[{end}, 0.5], [', 1)
+    path = tmp_path / "r.json"
+    path.write_text(text)
+    with pytest.raises(InvalidFile, match=word):
+        Regions.load(path)
+
+
+def _npz_bytes(arrays, compression=zipfile.ZIP_DEFLATED):
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression) as z:
+        for name, data in arrays.items():
+            z.writestr(name, data)
+    return buf.getvalue()
+
+
+def _npy_header(dtype, shape):
+    h = io.BytesIO()
+    np.lib.format.write_array_header_1_0(h, {"descr": dtype, "fortran_order": False,
+                                             "shape": shape})
+    return h.getvalue()
+
+
+def _small_peak(fn):
+    tracemalloc.start()
+    t0 = time.monotonic()
+    try:
+        fn()
+    finally:
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+    return peak, time.monotonic() - t0
+
+
+def test_an_npz_declaring_400M_floats_fails_fast(tmp_path):
+    data = _npy_header("<f8", (400_000_000,)) + b"\0" * 1000
+    path = tmp_path / "r.npz"
+    path.write_bytes(_npz_bytes({"regions_json.npy": data}))
+
+    def load():
+        with pytest.raises(InvalidFile, match="regions_json"):
+            Regions.load(path)
+
+    peak, dt = _small_peak(load)
+    assert peak < 20e6 and dt < 2.0, (peak, dt)
+
+
+def test_an_npz_whose_header_overstates_its_data_fails_fast(tmp_path):
+    data = _npy_header("<U400000000", ()) + "{}".encode("utf-32-le")
+    path = tmp_path / "r.npz"
+    path.write_bytes(_npz_bytes({"regions_json.npy": data}))
+
+    def load():
+        with pytest.raises(InvalidFile, match="declares"):
+            Regions.load(path)
+
+    peak, dt = _small_peak(load)
+    assert peak < 20e6 and dt < 2.0, (peak, dt)
+
+
+def test_a_compressed_run_of_zeros_fails_at_its_first_piece(tmp_path):
+    n = 10_000_000  # 40 MB of UCS4 zeros, ~40 kB compressed
+    data = _npy_header(f"<U{n}", ()) + bytes(4 * n)
+    path = tmp_path / "r.npz"
+    path.write_bytes(_npz_bytes({"regions_json.npy": data}))
+    assert path.stat().st_size < 1e6
+
+    def load():
+        with pytest.raises(InvalidFile, match="NUL"):
+            Regions.load(path)
+
+    peak, dt = _small_peak(load)
+    assert peak < 20e6 and dt < 2.0, (peak, dt)
+
+
+@pytest.mark.parametrize("arrays, word", [
+    ({}, "exactly one"),
+    ({"other.npy": b""}, "exactly one"),
+    ({"regions_json.npy": b"not npy"}, "npz"),
+    ({"regions_json.npy": _npy_header("|O", ())}, "unicode"),
+])
+def test_wrong_npz_contents_are_refused(tmp_path, arrays, word):
+    path = tmp_path / "r.npz"
+    path.write_bytes(_npz_bytes(arrays))
+    with pytest.raises(InvalidFile, match=word):
+        Regions.load(path)
+
+
+def test_max_bytes(tmp_path, reg):
+    path = tmp_path / "r.json"
+    reg.save(path)
+    with pytest.raises(InvalidFile, match="max_bytes"):
+        Regions.load(path, max_bytes=100)
+    reg.save(tmp_path / "r.npz")
+    with pytest.raises(InvalidFile, match="max_bytes"):
+        Regions.load(tmp_path / "r.npz", max_bytes=100)
+
+
+def test_round_trips_still_load(tmp_path, reg):
+    for name in ("r.json", "r.npz"):
+        reg.save(tmp_path / name)
+        back = Regions.load(tmp_path / name)
+        assert back.to_json_dict() == reg.to_json_dict()
+
+
+def test_files_of_stepreach_0_1_still_load(tmp_path, doc):
+    old = {k: v for k, v in doc.items()
+           if k not in ("format", "model_spec", "options", "stepreach_version")}
+    back = Regions.load(_write_json(tmp_path, old))
+    assert back.model_spec is None and back.options == {}
+    with pytest.raises(stepreach.InvalidArgument, match="model_spec"):
+        back.rebuild_model()
+
+
+# ---- property-based ----
+def _valid_or_invalidfile(load):
+    try:
+        r = load()
+    except InvalidFile:
+        return None
+    # a result that loads is a valid one: it saves and loads back to the same document
+    d = r.to_json_dict()
+    again = Regions.from_json_dict(json.loads(json.dumps(d, allow_nan=False)))
+    assert again.to_json_dict() == d
+    for ivs in [r.target, r.C_inf, r.kernel, *r.C]:
+        assert np.all(np.isfinite(ivs)) and np.all(ivs[:, 0] <= ivs[:, 1])
+    return r
+
+
+_SETTINGS = settings(max_examples=150, deadline=None,
+                     suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@_SETTINGS
+@given(st.binary(max_size=2000))
+def test_random_bytes(tmp_path, data):
+    path = tmp_path / "r.bin"
+    path.write_bytes(data)
+    _valid_or_invalidfile(lambda: Regions.load(path))
+
+
+@_SETTINGS
+@given(st.data())
+def test_damaged_files(tmp_path, reg, data):
+    fmt = data.draw(st.sampled_from(["json", "npz"]))
+    path = tmp_path / f"r.{fmt}"
+    reg.save(path)
+    raw = bytearray(path.read_bytes())
+    how = data.draw(st.sampled_from(["truncate", "flip", "splice"]))
+    if how == "truncate":
+        raw = raw[:data.draw(st.integers(0, len(raw) - 1))]
+    elif how == "flip":
+        for _ in range(data.draw(st.integers(1, 8))):
+            i = data.draw(st.integers(0, len(raw) - 1))
+            raw[i] = data.draw(st.integers(0, 255))
+    else:
+        i = data.draw(st.integers(0, len(raw)))
+        raw[i:i] = data.draw(st.binary(min_size=1, max_size=50))
+    path.write_bytes(bytes(raw))
+    _valid_or_invalidfile(lambda: Regions.load(path))
+
+
+_json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-10 ** 30, 10 ** 30) |
+    st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=8),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=6), children,
+                                                                       max_size=4),
+    max_leaves=12)
+
+
+def _paths(node, prefix=()):
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node[:6]):
+            yield from _paths(v, prefix + (i,))
+
+
+@_SETTINGS
+@given(st.data())
+def test_mutated_documents(doc, data):
+    d = copy.deepcopy(doc)
+    for _ in range(data.draw(st.integers(1, 3))):
+        paths = [p for p in _paths(d) if p]
+        p = data.draw(st.sampled_from(paths))
+        node = d
+        for k in p[:-1]:
+            node = node[k]
+        if data.draw(st.booleans()) and isinstance(node, dict):
+            del node[p[-1]]
+        else:
+            node[p[-1]] = data.draw(_json_values)
+    _valid_or_invalidfile(lambda: Regions.from_json_dict(d))
