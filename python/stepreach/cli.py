@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 import time
@@ -38,12 +39,14 @@ def _parse_target(items):
     out = []
     for it in items:
         for part in it.split(","):
-            lo, _, hi = part.partition(":")
+            lo, sep, hi = part.partition(":")
             try:
+                if sep and not (lo.strip() and hi.strip()):
+                    raise ValueError
                 a = float(lo)
-                b = float(hi) if hi else a
+                b = float(hi) if sep else a
             except ValueError:
-                raise ValueError(f"--target must be numbers like 0.3 or 0.2:0.4, got {part!r}")
+                raise ValueError(f"--target must be numbers like 0.3 or 0.2:0.4, got {part!r}") from None
             out.append((a, b))
     return out
 
@@ -58,8 +61,9 @@ def _fmt(iv) -> str:
     return " U ".join(f"[{a:.9f}, {b:.9f}]" for a, b in iv) if iv.size else "(empty)"
 
 
-def print_table(reg, file=sys.stdout) -> None:
+def print_table(reg, file=None) -> None:
     """C_n bounds for n = 1..nsteps and C_inf, with |C_2| / |C_inf|."""
+    file = sys.stdout if file is None else file
     lim = ", ".join(f"{k}={v:g}" for k, v in reg.limits.items())
     print(f"target {_fmt(reg.target)}; limits {lim}; grid {reg.grid.size}, tol {reg.tol:g}",
           file=file)
@@ -69,7 +73,9 @@ def print_table(reg, file=sys.stdout) -> None:
     tag = f"(= C_{conv['C']})" if conv["C"] is not None else f"(not converged: C_{reg.nsteps})"
     print(f"  C_inf {_fmt(reg.C_inf)}   {tag}", file=file)
     if reg.nsteps >= 2:
-        print(f"  |C_2| / |C_inf| = {_measure(reg.C[2]) / _measure(reg.C_inf):.4f}", file=file)
+        inf = _measure(reg.C_inf)
+        ratio = f"{_measure(reg.C[2]) / inf:.4f}" if inf > 0 else "- (|C_inf| = 0)"
+        print(f"  |C_2| / |C_inf| = {ratio}", file=file)
     u0, u1 = reg.control_names
     print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
           f"kernel {_fmt(reg.kernel)}", file=file)
@@ -81,9 +87,47 @@ def _threads_default(v):
     return v if v is not None else max(1, min(os.cpu_count() or 1, 256))
 
 
+def _ratio(v) -> str:
+    return "-" if v is None else f"{v:.4f}"
+
+
+# flags of `regions` that apply to some models only (default None: not given)
+_LEGMASS_FLAGS = {"mass_ratio": ("--mass-ratio", 0.3), "b": ("--b", 0.5),
+                  "gyration": ("--gyration", 1 / 12 ** 0.5), "law": ("--law", "mirror"),
+                  "lead": ("--lead", 0.5), "tau_max": ("--tau-max", float("inf"))}
+
+
+def _model_flags(args):
+    """Refuse flags the chosen model does not have, then fill in the defaults."""
+    given = [flag for key, (flag, _) in _LEGMASS_FLAGS.items() if getattr(args, key) is not None]
+    if args.model != "legmass" and given:
+        raise ValueError(f"{', '.join(given)} apply to --model legmass only (got --model "
+                         f"{args.model})")
+    if args.model == "lip" and args.p_max is not None:
+        raise ValueError("--p-max does not apply to --model lip (its controls are step length "
+                         "and step time)")
+    for key, (_, default) in _LEGMASS_FLAGS.items():
+        if getattr(args, key) is None:
+            setattr(args, key, default)
+    if args.p_max is None:
+        args.p_max = float("inf")
+
+
 def _regions(args) -> int:
     import stepreach
+    from ._io import check_writable
+    from .regions import output_format
 
+    _model_flags(args)
+    target = _parse_target(args.target)
+    # every output checked before the computation, so that a finished run is not lost
+    if args.json:
+        output_format(args.json, "--json")
+        check_writable(args.json, "--json")
+    if args.plot:
+        if not args.plot.lower().endswith(".png"):
+            raise ValueError(f"--plot must end in .png (a PNG is written), got {args.plot!r}")
+        check_writable(args.plot, "--plot")
     lim = dict(t_min=args.t_min, x_min=args.x_min, x_max=args.x_max)
     if args.model == "ip":
         model = stepreach.IP(p_max=args.p_max, **lim)
@@ -94,19 +138,32 @@ def _regions(args) -> int:
                                   law=args.law, lead=args.lead, tau_max=args.tau_max,
                                   p_max=args.p_max, **lim)
     state = tuple(args.state) if args.state else ((0.0, 1.5) if args.model == "legmass" else (0.0, 1.0))
-    reg = stepreach.regions(model, _parse_target(args.target), grid=args.grid,
+    reg = stepreach.regions(model, target, grid=args.grid,
                             max_steps=args.max_steps, tol=args.tol, state=state,
                             threads=_threads_default(args.threads))
-    print_table(reg)
+    wrote = []  # files first, then stdout (which may be closed or full)
     if args.json:
         reg.save(args.json)
-        print(f"wrote {args.json}")
+        wrote.append(args.json)
     if args.plot:
         from . import plot
 
         plot.save(plot.figure2(reg), args.plot)
-        print(f"wrote {args.plot}")
+        wrote.append(args.plot)
+    print_table(reg)
+    for w in wrote:
+        print(f"wrote {w}")
     return 0
+
+
+def _check_out(folder, files):
+    """The output folder can be made (or is a folder) and each file in it can be written."""
+    from ._io import check_folder, check_writable
+
+    check_folder(folder, "--out")
+    if os.path.isdir(folder):
+        for f in files:
+            check_writable(os.path.join(folder, f), "--out")
 
 
 def _paper(args) -> int:
@@ -114,7 +171,8 @@ def _paper(args) -> int:
     import stepreach
     from . import plot
 
-    os.makedirs(args.out, exist_ok=True)
+    names = ("fig2.json", "fig3.json", "fig2.png", "fig3.png")
+    _check_out(args.out, names)
     threads = _threads_default(args.threads)
     common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, threads=threads)
     t0 = time.monotonic()
@@ -122,14 +180,15 @@ def _paper(args) -> int:
     t1 = time.monotonic()
     lim = stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **common)
     t2 = time.monotonic()
-    print(f"Fig. 2: no limits ({t1 - t0:.1f} s)")
-    print_table(free)
-    print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({t2 - t1:.1f} s)")
-    print_table(lim)
+    os.makedirs(args.out, exist_ok=True)  # only now: a failed run leaves no empty folder
     for name, reg in (("fig2", free), ("fig3", lim)):
         reg.save(os.path.join(args.out, name + ".json"))
     plot.save(plot.figure2(free), os.path.join(args.out, "fig2.png"))
     plot.save(plot.figure3(lim, free), os.path.join(args.out, "fig3.png"))
+    print(f"Fig. 2: no limits ({t1 - t0:.1f} s)")
+    print_table(free)
+    print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({t2 - t1:.1f} s)")
+    print_table(lim)
     print(f"wrote fig2.png, fig3.png, fig2.json, fig3.json to {args.out}/ "
           f"(total {time.monotonic() - t0:.1f} s, {threads} threads)")
     return 0
@@ -137,11 +196,9 @@ def _paper(args) -> int:
 
 def _study(args) -> int:
     """The leg-mass study (and the LIP's): writes JSON and a figure, prints a table."""
-    import json
-
     from . import plot, study
 
-    os.makedirs(args.out, exist_ok=True)
+    _check_out(args.out, ("leg-mass-study.json", "leg-mass-study.png"))
     threads = _threads_default(args.threads)
     quick = dict(mass_ratios=(0.0, 0.25, 0.5)) if args.quick else {}
     lquick = dict(t_mins=(0.5, 1.0), x_maxs=(0.6, 1.0)) if args.quick else {}
@@ -150,31 +207,44 @@ def _study(args) -> int:
                           quiet=False, **quick)
     lrows = study.lip(grid=args.grid, max_steps=max(args.max_steps, 25), tol=args.tol,
                       threads=threads, quiet=False, **lquick)
+    os.makedirs(args.out, exist_ok=True)
+    path_json = os.path.join(args.out, "leg-mass-study.json")
+    doc = dict(leg_mass=study.rows_to_json(rows), lip=study.rows_to_json(lrows),
+               grid=args.grid, tol=args.tol, max_steps=args.max_steps)
+    study.write_json(path_json, doc)
+    plot.save(study.figure_leg_mass(rows, lrows), os.path.join(args.out, "leg-mass-study.png"))
     print(f"{'model':8s} {'law':6s} {'limits':22s} {'param':>10s} {'value':>6s} | "
           f"{'|C1|/|Cinf|':>11s} {'|C2|/|Cinf|':>11s} | converged C, u0, u1 | seconds")
     for r in rows + lrows:
         conv = lambda v: "-" if v is None else str(v)
         print(f"{r.model:8s} {r.law:6s} {r.limits:22s} {r.parameter:>10s} {r.value:6.2f} | "
-              f"{r.ratio_1:11.4f} {r.ratio_2:11.4f} | {conv(r.converged_C):>3s} "
+              f"{_ratio(r.ratio_1):>11s} {_ratio(r.ratio_2):>11s} | {conv(r.converged_C):>3s} "
               f"{conv(r.converged_u0):>3s} {conv(r.converged_u1):>3s}"
-              + (f" (closed form {r.closed_form_ratio_1:.4f} {r.closed_form_ratio_2:.4f}, "
+              + (f" (closed form {_ratio(r.closed_form_ratio_1)} {_ratio(r.closed_form_ratio_2)}, "
                  f"n = {r.closed_form_converged})" if r.closed_form_ratio_1 is not None else "")
               + f" | {r.seconds:.1f}")
-    path_json = os.path.join(args.out, "leg-mass-study.json")
-    doc = dict(leg_mass=study.rows_to_json(rows), lip=study.rows_to_json(lrows),
-               grid=args.grid, tol=args.tol, max_steps=args.max_steps)
-    from ._io import atomic_write
-
-    atomic_write(path_json, lambda f: f.write(json.dumps(doc, indent=1).encode()))
-    plot.save(study.figure_leg_mass(rows, lrows), os.path.join(args.out, "leg-mass-study.png"))
     print(f"wrote leg-mass-study.png and leg-mass-study.json to {args.out}/ "
           f"({time.monotonic() - t0:.1f} s, {threads} threads)")
     return 0
 
 
+def _silence_stdout():
+    """stdout is closed or broken: point it at /dev/null so that the interpreter's final
+    flush does not complain."""
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, sys.stdout.fileno())
+        os.close(fd)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def main(argv=None) -> int:
+    import stepreach
+
     ap = argparse.ArgumentParser(prog="stepreach", description="Step-to-step reachability of "
                                  "walking models (non-dimensional units, m = l = g = 1).")
+    ap.add_argument("--version", action="version", version=f"stepreach {stepreach.__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="numeric vs closed-form IP step maps for a few states")
     d.add_argument("--p-max", type=float, default=float("inf"), help="push-off limit (default inf)")
@@ -184,18 +254,19 @@ def main(argv=None) -> int:
     r = sub.add_parser("regions", help="n-step controllable regions of a model for a target")
     r.add_argument("--model", choices=["ip", "lip", "legmass"], default="ip",
                    help="ip (default), lip (controls X, T; no p_max) or legmass")
-    r.add_argument("--mass-ratio", type=float, default=0.3, help="legmass: m / M (default 0.3)")
-    r.add_argument("--b", type=float, default=0.5, help="legmass: leg COM from the hip (0.5)")
-    r.add_argument("--gyration", type=float, default=1 / 12 ** 0.5,
+    r.add_argument("--mass-ratio", type=float, default=None, help="legmass: m / M (default 0.3)")
+    r.add_argument("--b", type=float, default=None, help="legmass: leg COM from the hip (0.5)")
+    r.add_argument("--gyration", type=float, default=None,
                    help="legmass: gyration radius about the leg COM (1/sqrt(12))")
-    r.add_argument("--law", choices=["mirror", "lead"], default="mirror", help="legmass: swing law")
-    r.add_argument("--lead", type=float, default=0.5, help="legmass: lead of the lead law (0.5)")
-    r.add_argument("--tau-max", type=float, default=float("inf"), help="legmass: hip torque limit")
+    r.add_argument("--law", choices=["mirror", "lead"], default=None,
+                   help="legmass: swing law (mirror)")
+    r.add_argument("--lead", type=float, default=None, help="legmass: lead of the lead law (0.5)")
+    r.add_argument("--tau-max", type=float, default=None, help="legmass: hip torque limit (inf)")
     r.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
                    help="state interval (default 0 1; legmass 0 1.5)")
     r.add_argument("--target", action="append", required=True,
                    help="a point 0.3 or an interval 0.2:0.4 (repeat for a union)")
-    r.add_argument("--p-max", type=float, default=float("inf"), help="push-off limit")
+    r.add_argument("--p-max", type=float, default=None, help="push-off limit (ip, legmass; inf)")
     r.add_argument("--t-min", type=float, default=0.0, help="minimum step time")
     r.add_argument("--x-min", type=float, default=0.0, help="minimum step length")
     r.add_argument("--x-max", type=float, default=2.0, help="maximum step length")
@@ -203,8 +274,8 @@ def main(argv=None) -> int:
     r.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
     r.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
-    r.add_argument("--json", help="write the result as JSON")
-    r.add_argument("--plot", help="write a Fig. 2 style PNG")
+    r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
+    r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")
     r.set_defaults(func=_regions)
 
     pp = sub.add_parser("paper", help="the paper's Fig. 2 and Fig. 3 with a table of C_n")
@@ -229,13 +300,28 @@ def main(argv=None) -> int:
     from .errors import StepreachError
 
     try:
-        return args.func(args)
+        rc = args.func(args)
+        sys.stdout.flush()
+        return rc
     except (StepreachError, ValueError) as e:
         print(f"stepreach: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("stepreach: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout left (| head): the files are written
+        _silence_stdout()
+        return 141
+    except OSError as e:
+        if e.errno == errno.EPIPE:
+            _silence_stdout()
+            return 141
+        try:
+            sys.stdout.flush()
+        except OSError:
+            _silence_stdout()
+        print(f"stepreach: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ length of the intervals of C.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -34,7 +35,8 @@ def _length(iv) -> float:
 class StudyRow:
     """One region computation of a study. ``ratio_1``, ``ratio_2``: |C_1| / |C_inf| and
     |C_2| / |C_inf| with C_inf the last computed C_n (C_inf itself when ``converged_C`` is not
-    None); ``converged_*``: the first n at which C_n and the extended regions stopped changing
+    None); None (JSON null) where it is not defined: |C_inf| = 0, or C_2 not computed
+    (``max_steps`` 1); ``converged_*``: the first n at which C_n and the extended regions stopped changing
     beyond ``tol`` (None: not within ``max_steps``); ``closed_form_*``: the same from the closed
     form where one exists (LIP); ``seconds``: wall time; ``evals``: step-map evaluations."""
     model: str
@@ -43,8 +45,8 @@ class StudyRow:
     value: float
     limits: str
     C_inf_length: float
-    ratio_1: float
-    ratio_2: float
+    ratio_1: float | None
+    ratio_2: float | None
     converged_C: int | None
     converged_u0: int | None
     converged_u1: int | None
@@ -60,12 +62,16 @@ class StudyRow:
 def _row(R, model, law, parameter, value, limits, seconds, **extra) -> StudyRow:
     names = R.control_names
     Linf = _length(R.C_inf)
+    ratio = lambda n: _length(R.C[n]) / Linf if Linf > 0 and R.nsteps >= n else None
     return StudyRow(model=model, law=law, parameter=parameter, value=float(value), limits=limits,
-                    C_inf_length=Linf, ratio_1=_length(R.C[1]) / Linf,
-                    ratio_2=_length(R.C[2]) / Linf if R.nsteps >= 2 else math.nan,
+                    C_inf_length=Linf, ratio_1=ratio(1), ratio_2=ratio(2),
                     converged_C=R.converged_at["C"], converged_u0=R.converged_at[names[0]],
                     converged_u1=R.converged_at[names[1]], nsteps=R.nsteps,
                     seconds=float(seconds), evals=int(R.stats.get("evals", 0)), **extra)
+
+
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:.4f}"
 
 
 def _say(msg, quiet):
@@ -95,7 +101,7 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
                                  time.monotonic() - t0))
                 r = rows[-1]
                 _say(f"leg mass {law:6s} limits {limits:5s} m/M {mu:.2f}: |C1|/|Cinf| "
-                     f"{r.ratio_1:.4f} |C2|/|Cinf| {r.ratio_2:.4f} converged C {r.converged_C} "
+                     f"{_fmt(r.ratio_1)} |C2|/|Cinf| {_fmt(r.ratio_2)} converged C {r.converged_C} "
                      f"x_st {r.converged_u0} p {r.converged_u1} ({r.seconds:.1f} s)", quiet)
     return rows
 
@@ -130,14 +136,29 @@ def lip(t_mins=(0.3, 0.4, 0.5, 0.7, 1.0), x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2), x_ma
                          closed_form_ratio_1=r1, closed_form_ratio_2=r2,
                          closed_form_converged=conv, closed_form_C_inf_length=c_inf))
         r = rows[-1]
-        _say(f"LIP {parameter} {value:g}: |C1|/|C{r.nsteps}| {r.ratio_1:.4f}, closed form "
+        _say(f"LIP {parameter} {value:g}: |C1|/|C{r.nsteps}| {_fmt(r.ratio_1)}, closed form "
              f"|C1|/|Cinf| {r1:.4f}, |C2|/|Cinf| {r2:.4f}, converges at n = {conv} "
              f"({r.seconds:.1f} s)", quiet)
     return rows
 
 
 def rows_to_json(rows) -> list:
-    return [asdict(r) for r in rows]
+    """Rows as JSON-ready dicts: every float finite, an undefined value None (JSON null)."""
+    clean = lambda v: None if isinstance(v, float) and not math.isfinite(v) else v
+    return [{k: clean(v) for k, v in asdict(r).items()} for r in rows]
+
+
+def write_json(path, doc) -> None:
+    """Write a study document atomically as strict JSON (no NaN or Infinity tokens: json's
+    ``allow_nan=False``; undefined values are null)."""
+    from ._io import atomic_write
+
+    text = json.dumps(doc, indent=1, allow_nan=False)
+    atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def _nan(v) -> float:
+    return math.nan if v is None else v
 
 
 def figure_leg_mass(rows, lip_rows=None):
@@ -158,8 +179,8 @@ def figure_leg_mass(rows, lip_rows=None):
                 continue
             x = [r.value for r in rr]
             st = styles[law]
-            ax.plot(x, [r.ratio_2 for r in rr], ls="-", label=f"{law}: |C$_2$|/|C$_\\infty$|", **st)
-            ax.plot(x, [r.ratio_1 for r in rr], ls="--", mfc="none", label=f"{law}: |C$_1$|/|C$_\\infty$|", **st)
+            ax.plot(x, [_nan(r.ratio_2) for r in rr], ls="-", label=f"{law}: |C$_2$|/|C$_\\infty$|", **st)
+            ax.plot(x, [_nan(r.ratio_1) for r in rr], ls="--", mfc="none", label=f"{law}: |C$_1$|/|C$_\\infty$|", **st)
             conv = lambda v, r: v if v is not None else r.nsteps + 1
             axc.plot(x, [conv(r.converged_C, r) for r in rr], ls="-", label=f"{law}: C$_n$", **st)
             axc.plot(x, [conv(r.converged_u0, r) for r in rr], ls=":", label=f"{law}: $\\bar C_n^{{x}}$", **st)
@@ -189,8 +210,8 @@ def figure_leg_mass(rows, lip_rows=None):
             ax.plot(x, [r.closed_form_ratio_1 for r in rr], "k--", label="closed form |C$_1$|/|C$_\\infty$|")
             # numeric C_1, C_2 over the closed-form C_inf (the numeric C_n approach C_inf
             # geometrically and need not have converged within the computed steps)
-            n1 = [r.ratio_1 * r.C_inf_length / r.closed_form_C_inf_length for r in rr]
-            n2 = [r.ratio_2 * r.C_inf_length / r.closed_form_C_inf_length for r in rr]
+            n1 = [_nan(r.ratio_1) * r.C_inf_length / r.closed_form_C_inf_length for r in rr]
+            n2 = [_nan(r.ratio_2) * r.C_inf_length / r.closed_form_C_inf_length for r in rr]
             ax.plot(x, n1, "o", color="tab:green", mfc="none", label="numeric |C$_1$| / |C$_\\infty$|")
             ax.plot(x, n2, "s", color="tab:green", label="numeric |C$_2$| / |C$_\\infty$|")
             fixed = "x$_{max}$ = 1" if parameter == "t_min" else "t$_{min}$ = 0.5"

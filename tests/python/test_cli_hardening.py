@@ -1,0 +1,204 @@
+"""The command line (issue 12): output paths are checked before computing, files are written
+before stdout (closed or full stdout exits quietly), --version, flags that do not apply to the
+model are refused, '--target 0.3:' is refused, `paper --grid 1` leaves no empty folder, the
+study writes valid JSON only (null for undefined ratios), out-of-range --threads."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+import stepreach
+from stepreach import cli, study
+
+
+@pytest.fixture
+def no_compute(monkeypatch):
+    """stepreach.regions that fails the test if it is reached."""
+    def regions(*a, **k):
+        raise AssertionError("computed before checking the arguments")
+
+    monkeypatch.setattr(stepreach, "regions", regions)
+
+
+def _run(capsys, argv):
+    rc = cli.main(argv)
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+BASE = ["regions", "--target", "0.3", "--grid", "4", "--max-steps", "1"]
+
+
+@pytest.mark.parametrize("where, word", [
+    ("nonexist/x.json", "does not exist"), ("adir", "folder"), ("x.txt", r".json or .npz"),
+    ("noext", r".json or .npz"), ("afile/x.json", "Not a directory"),
+])
+def test_bad_json_paths_fail_before_computing(tmp_path, capsys, no_compute, where, word):
+    (tmp_path / "adir").mkdir()
+    (tmp_path / "afile").write_text("")
+    target = tmp_path / where
+    if where == "adir":
+        target = tmp_path / "adir"
+        os.rename(target, tmp_path / "adir.json")
+        target = tmp_path / "adir.json"
+    rc, out, err = _run(capsys, BASE + ["--json", str(target)])
+    assert rc == 2 and "--json" in err and word in err and "Traceback" not in err
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root may write anywhere")
+def test_unwritable_folder_fails_before_computing(tmp_path, capsys, no_compute):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    os.chmod(ro, 0o500)
+    try:
+        rc, out, err = _run(capsys, BASE + ["--json", str(ro / "x.json")])
+    finally:
+        os.chmod(ro, 0o700)
+    assert rc == 2 and "--json" in err
+
+
+def test_bad_plot_path_fails_before_computing(tmp_path, capsys, no_compute):
+    rc, out, err = _run(capsys, BASE + ["--plot", str(tmp_path / "x.jpg")])
+    assert rc == 2 and "--plot" in err
+    rc, out, err = _run(capsys, BASE + ["--plot", str(tmp_path / "no" / "x.png")])
+    assert rc == 2 and "--plot" in err
+
+
+def test_paper_and_study_check_out_before_computing(tmp_path, capsys, no_compute, monkeypatch):
+    (tmp_path / "file").write_text("")
+    rc, out, err = _run(capsys, ["paper", "--out", str(tmp_path / "file" / "sub")])
+    assert rc == 2 and "--out" in err
+    monkeypatch.setattr(study, "leg_mass", lambda **k: pytest.fail("computed"))
+    rc, out, err = _run(capsys, ["study", "leg-mass", "--out", str(tmp_path / "file" / "sub")])
+    assert rc == 2 and "--out" in err
+    (tmp_path / "paper").mkdir()
+    (tmp_path / "paper" / "fig2.json").mkdir()  # an output name taken by a folder
+    rc, out, err = _run(capsys, ["paper", "--out", str(tmp_path / "paper")])
+    assert rc == 2 and "fig2.json" in err
+
+
+def test_paper_grid_1_leaves_no_folder(tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    rc, out, err = _run(capsys, ["paper", "--out", str(out_dir), "--grid", "1"])
+    assert rc == 2 and "grid" in err
+    assert not out_dir.exists()
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        cli.main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"stepreach {stepreach.__version__}"
+
+
+@pytest.mark.parametrize("flags, word", [
+    (["--model", "lip", "--p-max", "0.2"], "--p-max"),
+    (["--model", "ip", "--mass-ratio", "0.2"], "--mass-ratio"),
+    (["--model", "lip", "--law", "lead"], "--law"),
+    (["--tau-max", "1", "--b", "0.3"], "--b, --tau-max"),
+    (["--model", "ip", "--gyration", "0.3"], "--gyration"),
+])
+def test_flags_that_do_not_apply_are_refused(capsys, no_compute, flags, word):
+    rc, out, err = _run(capsys, BASE + flags)
+    assert rc == 2 and word in err and "Traceback" not in err
+
+
+def test_legmass_flags_reach_the_model(capsys, monkeypatch):
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def regions(model, *a, **k):
+        seen["model"] = model
+        raise Stop
+
+    monkeypatch.setattr(stepreach, "regions", regions)
+    with pytest.raises(Stop):
+        cli.main(BASE + ["--model", "legmass", "--mass-ratio", "0.2", "--law", "lead",
+                         "--p-max", "0.3"])
+    assert seen["model"] == stepreach.LegMass(0.2, law="lead", p_max=0.3)
+    with pytest.raises(Stop):
+        cli.main(BASE + ["--model", "ip"])
+    assert seen["model"] == stepreach.IP()
+
+
+def test_half_open_targets_are_refused(capsys, no_compute):
+    assert cli._parse_target(["0.3", "0.2:0.4,0.5"]) == [(0.3, 0.3), (0.2, 0.4), (0.5, 0.5)]
+    for target in ("0.3:", "0.5,0.3:"):
+        rc, out, err = _run(capsys, ["regions", "--target", target])
+        assert rc == 2 and "--target" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("threads", ["99999999999", "0", "-3", "257"])
+def test_out_of_range_threads(capsys, threads):
+    rc, out, err = _run(capsys, BASE + ["--threads", threads])
+    assert rc == 2 and "threads must be an int in [1, 256]" in err and "Traceback" not in err
+
+
+def _child(args, stdout, cwd):
+    return subprocess.Popen([sys.executable, "-u", "-m", "stepreach.cli"] + args, stdout=stdout,
+                            stderr=subprocess.PIPE, text=True, cwd=cwd)
+
+
+def test_closed_stdout_files_first_then_a_quiet_exit(tmp_path):
+    p = _child(BASE + ["--json", "r.json"], subprocess.PIPE, tmp_path)
+    p.stdout.close()  # the reader is gone before anything is printed (as `| head -0`)
+    err = p.stderr.read()
+    p.wait(timeout=120)
+    assert p.returncode == 141, err
+    assert err == ""
+    assert stepreach.Regions.load(tmp_path / "r.json").nsteps == 1
+
+
+def test_full_stdout_files_first_then_an_error(tmp_path):
+    with open("/dev/full", "w") as full:
+        p = _child(BASE + ["--json", "r.json"], full, tmp_path)
+        err = p.stderr.read()
+        p.wait(timeout=120)
+    assert p.returncode == 1
+    assert "No space left" in err and "Traceback" not in err and "Exception ignored" not in err
+    assert stepreach.Regions.load(tmp_path / "r.json").nsteps == 1
+
+
+# ---- the study ----
+def test_study_rows_with_empty_C_inf_or_one_step_have_null_ratios():
+    rows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)  # C_inf empty at N = 4
+    assert rows[0].C_inf_length == 0.0 and rows[0].ratio_1 is None and rows[0].ratio_2 is None
+    reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    row = study._row(reg, "ip", "", "x", 0.0, "none", 0.0)
+    assert row.ratio_1 == 1.0 and row.ratio_2 is None  # C_2 not computed
+    json.dumps(study.rows_to_json(rows + [row]), allow_nan=False)
+    study.figure_leg_mass([row], rows)  # draws the undefined ratios as gaps
+
+
+def _strict(text):
+    def constant(name):
+        raise AssertionError(f"{name} in the JSON")
+
+    return json.loads(text, parse_constant=constant)
+
+
+def test_study_cli_writes_valid_json_only(tmp_path, capsys, monkeypatch):
+    lrows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)
+    reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    row = study._row(reg, "legmass", "mirror", "mass_ratio", 0.0, "none", 0.1)
+    row.closed_form_ratio_1 = float("nan")  # any non-finite value must not reach the file
+    monkeypatch.setattr(study, "leg_mass", lambda **k: [row])
+    monkeypatch.setattr(study, "lip", lambda **k: lrows)
+    out_dir = tmp_path / "study"
+    rc, out, err = _run(capsys, ["study", "leg-mass", "--quick", "--grid", "4", "--max-steps", "1",
+                                 "--out", str(out_dir)])
+    assert rc == 0, err
+    doc = _strict((out_dir / "leg-mass-study.json").read_text())
+    assert doc["leg_mass"][0]["ratio_2"] is None and doc["lip"][0]["ratio_1"] is None
+    assert doc["leg_mass"][0]["closed_form_ratio_1"] is None
+    assert (out_dir / "leg-mass-study.png").stat().st_size > 0
+
+
+def test_write_json_refuses_nan(tmp_path):
+    with pytest.raises(ValueError):
+        study.write_json(tmp_path / "x.json", {"a": float("nan")})
+    assert not (tmp_path / "x.json").exists()
