@@ -96,6 +96,10 @@ _N_THETA = 1000               # theta0 scan points in pre()
 _N_ALPHA_SCAN = 256           # alpha points per theta0 in the vectorised scan
 _N_ALPHA = 96                 # alpha grid of the exact maximisation
 _MERGE_TOL = 1e-12            # intervals closer than this are merged
+_PHI_TOL = 1e-14              # M - a^2 >= -_PHI_TOL counts as reachable: where the reachable
+                              # theta1 just touches the target over a whole theta0 range (p_max
+                              # = 0: one theta1 per alpha, M = a^2 exactly) rounding (~1e-16)
+                              # would otherwise cut the range into scan-sized fragments
 _XTOL = 1e-15
 
 
@@ -367,15 +371,16 @@ def _pre_one(a, b, lim, state):
     d = 1e-9 * (s_hi - s_lo)
     theta = np.linspace(s_lo + d, s_hi - d, _N_THETA)
     phi, slack, empty = _phi_scan(theta, a, b, lim)
+    phi = phi + _PHI_TOL
     inside = phi >= 0
     unsure = ~inside & ~empty & (phi > -slack)
     for i in np.nonzero(unsure)[0]:
         # the scan value is attained, hence also a lower bound of M
-        phi[i] = max(phi[i], _phi_exact(theta[i], a, b, lim))
+        phi[i] = max(phi[i], _phi_exact(theta[i], a, b, lim) + _PHI_TOL)
         inside[i] = phi[i] >= 0
 
     def f(x):
-        return _phi_exact(x, a, b, lim)
+        return _phi_exact(x, a, b, lim) + _PHI_TOL
 
     out = []
     start = s_lo if inside[0] else None
