@@ -598,7 +598,7 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
     names = model.control_names
     fc = -1
     fixed_arr = None
-    if fixed is not None:
+    if fixed is not None and not (isinstance(fixed, dict) and not fixed):  # {}: nothing fixed
         if not isinstance(fixed, dict) or len(fixed) != 1 or next(iter(fixed)) not in names:
             got = list(fixed) if isinstance(fixed, dict) else fixed
             raise InvalidArgument(f"fixed must be a dict naming one control of {names}, got "
