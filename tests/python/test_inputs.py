@@ -1,12 +1,11 @@
 """Inputs and messages (issue 12): complex and bool inputs are refused (not cast), huge ints get
 the usual range message (no OverflowError), errors name the parameter and report the value the
 user gave, controls() takes a state interval like regions(), a mis-shaped `fixed` gets a clear
-message. Property-based (hypothesis) where the input space is wide."""
+message. The property-based tests (hypothesis) are in test_inputs_fuzz.py."""
 import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
 
 import stepreach
 from stepreach import IP, LIP, InvalidArgument, LegMass
@@ -118,29 +117,3 @@ def test_controls_states_limit_names_states():
 def test_misshaped_fixed_gets_a_clear_message(fixed, word):
     with pytest.raises(InvalidArgument, match=word):
         stepreach.controls(ip, [0.3, 0.4], 0.3, fixed=fixed)
-
-
-_scalars = st.one_of(st.booleans(), st.complex_numbers(allow_nan=False).filter(lambda z: z.imag != 0),
-                     st.text(max_size=5), st.none(), st.integers(min_value=2 ** 64),
-                     st.integers(max_value=-2 ** 64))
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.lists(_scalars, min_size=1, max_size=3), st.integers(0, 2))
-def test_any_bad_scalar_gives_invalidargument_naming_the_input(values, where):
-    args = [0.3, 0.6, 0.1]
-    args[where] = values if len(values) > 1 else values[0]
-    name = ("theta0", "x_st", "p")[where]
-    with pytest.raises(InvalidArgument, match=name):
-        ip.step(*args)
-
-
-@settings(max_examples=200, deadline=None)
-@given(st.one_of(st.integers(), st.floats(), st.booleans(), st.text(max_size=3), st.none()))
-def test_threads_is_an_int_in_range_or_refused(threads):
-    ok = type(threads) is int and 1 <= threads <= 256
-    if ok:
-        ip.step(0.3, 0.6, 0.1, threads=threads)
-    else:
-        with pytest.raises(InvalidArgument, match="threads"):
-            ip.step(0.3, 0.6, 0.1, threads=threads)
