@@ -919,9 +919,52 @@ static int project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *p
 #define NFIRST(t) nst[(t) * (2 * NSTART + 2) + 1]
 #define JS(t) (&nst[(t) * (2 * NSTART + 2) + 2])
 #define ST(t) (&st[(t) * 2 * 2 * NSTART])
-  for (int t = 0; t < M; ++t) NST(t) = line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
+  int any = 0;
+  for (int t = 0; t < M; ++t) any += NST(t) = line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
               .cover = E->cover && i < E->N ? &E->cover[c * E->N + i] : NULL, .cover_v = c};
+  if (!any) {
+    /* No line across the other control meets the target: the feasible set can still be
+     * thin across it (p_max = 1e-4: landing in a point target then varies along such a line
+     * by less than the target's width; measured: x_st's set empty where p's was not). The
+     * lines along control c give starts, and from each both ends of c are searched over the
+     * whole box. */
+    int Mo = c == 0 ? E->M1 : E->M0, js[2 * NSTART], nf, np = 0;
+    double sp[4 * NSTART], pl[2 * NSTART][6];
+    int pj[2 * NSTART][2];
+    for (int r = 0; r < Mo && np < 2 * NSTART; ++r) {
+      int ns = line_starts(E, i, T, c, r, 0, js, sp, &nf);
+      for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
+        double b2[2][2];
+        int ok2[2], j2[2];
+        for (int q = 0; q < 2; ++q) { P.lb[q] = box[2 * q]; P.ub[q] = box[2 * q + 1]; }
+        for (int sd = 0; sd < 2; ++sd) {
+          ok2[sd] = best_endpoint(&P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
+          if (ok2[sd] < 0) { free(nst); free(st); return wk->status; }
+        }
+        if (!ok2[0] && !ok2[1]) continue;
+        if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
+        if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
+        int q = np++;
+        while (q > 0 && pl[q - 1][0] > b2[0][c]) { /* sorted by the lower end */
+          memcpy(pl[q], pl[q - 1], sizeof pl[q]);
+          memcpy(pj[q], pj[q - 1], sizeof pj[q]);
+          --q;
+        }
+        pl[q][0] = b2[0][c]; pl[q][1] = b2[1][c];
+        memcpy(&pl[q][2], b2[0], sizeof b2[0]);
+        memcpy(&pl[q][4], b2[1], sizeof b2[1]);
+        pj[q][0] = j2[0]; pj[q][1] = j2[1];
+      }
+    }
+    for (int q = 0; q < np; ++q) {
+      if (wit && !wit->ok) { wit->u[0] = pl[q][2]; wit->u[1] = pl[q][3]; wit->j = pj[q][0]; wit->ok = 1; }
+      if (po_push(po, c, pl[q][0], pl[q][1], &pl[q][2], &pl[q][4], pj[q][0], pj[q][1])) { free(nst); free(st); return fail_w(wk, SR_ENOMEM); }
+    }
+    free(nst);
+    free(st);
+    return 0;
+  }
   for (int t = 0; t < M;) {
     if (!NST(t)) { ++t; continue; }
     int t1 = t, t2 = t;

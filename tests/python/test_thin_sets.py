@@ -1,0 +1,118 @@
+"""Sets the grid does not resolve: pieces of C_n between grid states, thin slivers, coarse
+grids, and C_n's independence of the grid size N (docs/regions.md, "Probe states").
+
+Each expected value is independent of the engine: the closed form of the IP
+(stepreach.analytic_regions) or of the LIP (derived in the comments)."""
+import numpy as np
+import pytest
+
+import stepreach
+from stepreach import analytic_regions as AR
+
+
+def _cf(target, steps, **lim):
+    cf, _ = AR.regions(target, max_steps=steps, **lim)
+    return [np.asarray(c, dtype=float).reshape(-1, 2) for c in cf]
+
+
+def _dC(r, cf):
+    worst = 0.0
+    for n in range(1, min(r.nsteps, len(cf) - 1) + 1):
+        assert r.C[n].shape == cf[n].shape, (n, r.C[n], cf[n])
+        worst = max(worst, float(np.abs(r.C[n] - cf[n]).max()))
+    return worst
+
+
+@pytest.mark.parametrize("grid, state", [(2, (0.0, 1.0)), (3, (0.0, 1.0)), (8, (0.0, 10.0))])
+def test_coarse_grid_finds_C_n_between_grid_states(grid, state):
+    """At N = 2 no grid state is in C_1 = [0, 0.8204] (theta0 = 0 is at rest): C_1 comes
+    from probe states next to the target."""
+    r = stepreach.regions(stepreach.IP(), 0.3, grid=grid, state=state, max_steps=3,
+                          kernel=False, progress=False)
+    cf = _cf(0.3, 3)
+    assert _dC(r, cf) < 1e-8
+
+
+@pytest.mark.parametrize("limits", [{}, dict(p_max=0.25, t_min=0.5), dict(x_max=0.6),
+                                    dict(p_max=0.15)])
+def test_C_n_does_not_depend_on_N_down_to_3(limits):
+    cf = _cf(0.3, 20, **limits)
+    ends = []
+    for N in (3, 5, 40):
+        r = stepreach.regions(stepreach.IP(**limits), 0.3, grid=N, kernel=False, progress=False)
+        assert _dC(r, cf) < 1e-8, N
+        ends.append(r.converged_at["C"])
+    assert len(set(ends)) == 1, ends
+
+
+def test_lip_C_1_thinner_than_the_grid():
+    """LIP, t_min = 5, x_max = 1, target 0 (rest): from v0 the COM is at v0 sinh T with speed
+    v0 cosh T at T >= 5, and it comes to rest over the new foot only on the stable manifold,
+    X = v0 e^T <= 1: C_1 = [0, e^-5]. The grid spacing is 3/59, eight times wider."""
+    r = stepreach.regions(stepreach.LIP(t_min=5.0, x_max=1.0), 0.0, grid=60, state=(0.0, 3.0),
+                          max_steps=1, kernel=False, progress=False)
+    assert r.C[1].shape == (1, 2)
+    assert abs(r.C[1][0, 0]) < 1e-9
+    assert abs(r.C[1][0, 1] - np.exp(-5.0)) < 1e-8
+
+
+def test_lip_lower_end_with_x_min_does_not_depend_on_N():
+    """LIP, x_min = 0.3, target 0.5: any v0 > 0 reaches 0.5 in one step (wait until the COM
+    is ahead enough, T ~ ln(1/v0)), so every C_n starts at 0; the lower end used to stay at
+    the first grid state above 0."""
+    res = []
+    for N in (12, 24, 48):
+        r = stepreach.regions(stepreach.LIP(t_min=0.37, x_max=1.15, x_min=0.3), 0.5, grid=N,
+                              state=(0.0, 3.0), max_steps=4, kernel=False, progress=False)
+        for n in range(1, 5):
+            assert r.C[n].shape == (1, 2), (N, n, r.C[n])
+            assert r.C[n][0, 0] <= 1e-9, (N, n, r.C[n])
+        res.append(np.array([r.C[n][0] for n in range(1, 5)]))
+    assert np.abs(res[0] - res[1]).max() < 1e-8
+    assert np.abs(res[0] - res[2]).max() < 1e-8
+
+
+def test_no_push_off_at_all():
+    """p_max = 0: the control box of p is one point; C_1 is still [0.3, 0.8204] (each step
+    loses energy at the collision and none is added)."""
+    r = stepreach.regions(stepreach.IP(p_max=0.0), 0.3, grid=41, max_steps=2, tol=1e-6,
+                          kernel=False, progress=False)
+    cf = _cf(0.3, 1, p_max=0.0)
+    assert r.C[1].shape == cf[1].shape
+    assert np.abs(r.C[1] - cf[1]).max() < 1e-6
+    assert r.stats["evals"] > 0
+
+
+def test_controls_on_a_sliver():
+    """p in [0, 1e-4]: the step lengths that land at 0.3 from 0.31 are an interval of width
+    2.6e-4 (closed form), found although no scan line across p meets the target."""
+    c = stepreach.controls(stepreach.IP(p_max=1e-4), [0.31], 0.3)
+    ex, ep = AR.extended(0.31, np.array([[0.3, 0.3]]), p_max=1e-4)
+    assert c["x_st"][0].shape == (1, 2) and c["p"][0].shape == (1, 2)
+    assert np.abs(c["x_st"][0][0] - np.array(ex[0])).max() < 1e-8
+    assert np.abs(c["p"][0][0] - np.array(ep[0])).max() < 1e-8
+
+
+@pytest.mark.parametrize("make, target, grid, state", [
+    (lambda: stepreach.IP(p_max=0.25, t_min=0.5), 0.3, 40, (0.0, 1.0)),
+    (lambda: stepreach.IP(), 0.3, 30, (0.0, 1.0)),
+    (lambda: stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, 24, (0.0, 2.0)),
+    (lambda: stepreach.LegMass(mass_ratio=0.1), 0.3, 12, (0.0, 1.0)),
+])
+def test_results_bitwise_identical_for_1_2_4_threads(make, target, grid, state):
+    """Every grid state is computed the same way whichever thread takes it: C_n, every
+    extended set, the kernel and the counts agree bit for bit."""
+    runs = [stepreach.regions(make(), target, grid=grid, state=state, max_steps=6, threads=t,
+                              progress=False) for t in (1, 2, 4)]
+    a = runs[0]
+    for b in runs[1:]:
+        assert len(a.C) == len(b.C)
+        for x, y in zip(a.C, b.C):
+            assert np.array_equal(x, y)
+        for name in a.extended:
+            for sa, sb in zip(a.extended[name], b.extended[name]):
+                for ea, eb in zip(sa, sb):
+                    assert np.array_equal(ea, eb)
+        assert np.array_equal(a.kernel, b.kernel)
+        assert np.array_equal(a.min_steps, b.min_steps)
+        assert a.stats["evals"] == b.stats["evals"]
