@@ -7,10 +7,17 @@ computation (stepreach.analytic_regions) of the same C_n, with the boundary erro
     python benchmarks/regions.py --grid 100 200     # smaller
     python benchmarks/regions.py --quick            # seconds, for the smoke test
     python benchmarks/regions.py --grid 100 --path auto generic   # both engine paths
+    python benchmarks/regions.py --paper 1000       # also `stepreach paper --grid 1000`
 
-Each numeric row prints its wall time over the closed-form computation's ("x cf").
+Each numeric row prints its wall time over the closed-form computation's ("x cf"). With
+--paper N the end-to-end command (both figures with the kernel, plots and files) is timed
+too, against the closed-form computation of both figures.
 """
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -46,15 +53,19 @@ def main(argv=None):
     ap.add_argument("--path", nargs="+", default=["auto"], choices=["auto", "generic"],
                     help="engine path(s): structured where the model has it, or generic")
     ap.add_argument("--quick", action="store_true", help="grid 12, 3 steps (smoke test)")
+    ap.add_argument("--paper", type=int, default=None, metavar="N",
+                    help="also time `stepreach paper --grid N` end to end")
     args = ap.parse_args(argv)
     if args.quick:
         args.grid, args.threads, args.max_steps = [12], [1, 2], 3
     print(f"{'case':34s} {'path':>7s} {'N':>5s} {'thr':>3s} {'wall s':>8s} {'x cf':>6s} "
           f"{'step maps':>10s} {'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s} {'ext sets off':>12s}")
+    t_cf_all = 0.0
     for name, lim in FIGS.items():
         t0 = time.perf_counter()
         cf, _ = AR.regions(0.3, max_steps=args.max_steps, **lim)
         t_cf = time.perf_counter() - t0
+        t_cf_all += t_cf
         print(f"{name + ', closed form (Python)':34s} {'-':>7s} {'-':>5s} {'-':>3s} {t_cf:8.2f} "
               f"{1.0:6.2f} {'-':>10s} {len(cf) - 1:5d} {0.0:8.1e} {'-':>8s}")
         walls = {}
@@ -79,6 +90,16 @@ def main(argv=None):
             a, b = args.grid[0], args.grid[-1]
             th = args.threads[0]
             print(f"  N {a} -> {b} ({th} thread): wall x{walls[(b, th)] / walls[(a, th)]:.2f}")
+    if args.paper:
+        exe = os.path.join(os.path.dirname(sys.executable), "stepreach")
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            subprocess.run([exe, "paper", "--grid", str(args.paper), "--out", out], check=True,
+                           stdout=subprocess.DEVNULL)
+            wall = time.perf_counter() - t0
+        print(f"{'stepreach paper (both figures, kernel)':34s} {'auto':>7s} {args.paper:5d} "
+              f"{'2':>3s} {wall:8.2f} {wall / t_cf_all:6.2f}   (x cf: over both closed forms, "
+              f"{t_cf_all:.2f} s)")
 
 
 if __name__ == "__main__":

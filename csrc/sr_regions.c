@@ -604,6 +604,29 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
         se = se2;
       }
       cand_add(P, cs, &ncand, v, se);
+      /* A bound of another variable and a constraint active together are degenerate for
+       * SLSQP (measured: the largest push-off along the IP's longest step length 4.7e-3
+       * short): from a point on such a bound the search goes on along it, that variable
+       * held. */
+      for (int q = 0; q < P->nvar && attempt == 0 && rc == 0; ++q) {
+        double tq = 10.0 * wk->E->tol;
+        if (q == jobj || P->lb[q] == P->ub[q]) continue;
+        int at = v[q] - P->lb[q] < tq ? 0 : (P->ub[q] - v[q] < tq ? 1 : -1);
+        if (at < 0) continue;
+        double w[3], keep[2] = {P->lb[q], P->ub[q]}, cw[SR_MAX_CON + 2];
+        int se2 = 0;
+        memcpy(w, v, sizeof w);
+        w[q] = P->lb[q] = P->ub[q] = at ? keep[1] : keep[0];
+        P->have = 0;
+        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
+        P->lb[q] = keep[0];
+        P->ub[q] = keep[1];
+        P->have = 0;
+        if (P->err) return -1;
+        if (!rc2 && prob_check(P, w, ctol, cw, 0, &se2) && obj.sign * w[jobj] < obj.sign * v[jobj])
+          cand_add(P, cs, &ncand, w, se2);
+        if (P->err) return -1;
+      }
       /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
        * variable's bounds (it can stall on its first line search) */
       double tb = 10.0 * wk->E->tol;

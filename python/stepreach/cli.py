@@ -280,7 +280,7 @@ def main(argv=None) -> int:
 
     pp = sub.add_parser("paper", help="the paper's Fig. 2 and Fig. 3 with a table of C_n")
     pp.add_argument("--out", default="stepreach-paper", help="output folder")
-    pp.add_argument("--grid", type=int, default=300, help="grid states N (default 300)")
+    pp.add_argument("--grid", type=int, default=1000, help="grid states N (default 1000)")
     pp.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
     pp.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
     pp.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")

@@ -29,3 +29,14 @@ def test_models_benchmark_quick():
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "models.py"), "--quick"],
                          capture_output=True, text=True, timeout=600, check=True).stdout
     assert "leg mass, lead" in out and "the IP's" in out and "LIP stop" in out
+
+
+def test_closed_form_benchmark_quick():
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "closed_form.py"), "--quick"],
+                         capture_output=True, text=True, timeout=300, check=True).stdout
+    rows = [ln.split() for ln in out.splitlines()[1:-1]]
+    assert len(rows) == 2
+    for row in rows:  # ... wall s, step maps, max d, sets off, of
+        assert int(row[-4]) > 0 and int(row[-1]) > 0
+        assert int(row[-2]) == 0 and float(row[-3]) < 1e-8
+    assert out.splitlines()[-1] == "sets off in all: 0"
