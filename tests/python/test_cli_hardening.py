@@ -165,13 +165,17 @@ def test_full_stdout_files_first_then_an_error(tmp_path):
 
 # ---- the study ----
 def test_study_rows_with_empty_C_inf_or_one_step_have_null_ratios():
-    rows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)  # C_inf empty at N = 4
-    assert rows[0].C_inf_length == 0.0 and rows[0].ratio_1 is None and rows[0].ratio_2 is None
+    rows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)
+    # no step lasts 50: C_inf is the point target, of length 0
+    reg0 = stepreach.regions(stepreach.IP(t_min=50.0), 0.3, grid=4, max_steps=3, kernel=False,
+                             scan=(6, 6), progress=False)
+    row0 = study._row(reg0, "ip", "", "t_min", 50.0, "t_min=50", 0.0)
+    assert row0.C_inf_length == 0.0 and row0.ratio_1 is None and row0.ratio_2 is None
     reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     row = study._row(reg, "ip", "", "x", 0.0, "none", 0.0)
     assert row.ratio_1 == 1.0 and row.ratio_2 is None  # C_2 not computed
-    json.dumps(study.rows_to_json(rows + [row]), allow_nan=False)
-    study.figure_leg_mass([row], rows)  # draws the undefined ratios as gaps
+    json.dumps(study.rows_to_json(rows + [row, row0]), allow_nan=False)
+    study.figure_leg_mass([row, row0], rows)  # draws the undefined ratios as gaps
 
 
 def _strict(text):
