@@ -190,6 +190,7 @@ def test_study_cli_writes_valid_json_only(tmp_path, capsys, monkeypatch):
     reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     row = study._row(reg, "legmass", "mirror", "mass_ratio", 0.0, "none", 0.1)
     row.closed_form_ratio_1 = float("nan")  # any non-finite value must not reach the file
+    lrows[0].ratio_1 = None  # an undefined ratio (|C_inf| = 0)
     monkeypatch.setattr(study, "leg_mass", lambda **k: [row])
     monkeypatch.setattr(study, "lip", lambda **k: lrows)
     out_dir = tmp_path / "study"
