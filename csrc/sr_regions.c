@@ -1704,12 +1704,14 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
  * probed, and while it is in pre(T) the end is refined again from there (a search with the
  * state as a variable can stop short of the end at a local extreme; measured on the LIP with
  * x_min = 0.3, where C_1's lower end stayed at the first grid state above 0). */
-#define PROBE_MAX 6 /* probes per end; an end still open after them counts as unconfirmed */
+/* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
+ * generic one); an end still open after them counts as unconfirmed */
+#define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
 static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e) {
   engine_t *E = wk->E;
   double g = E->s[ig];
   for (int it = 0; fabs(g - *e) > E->tol; ++it) {
-    if (it == PROBE_MAX) { wk->unconfirmed++; break; }
+    if (it == PROBE_MAX(E)) { wk->unconfirmed++; break; }
     double m = 0.5 * (*e + g), e2, u2[2];
     witness_t pw = {.ok = 0};
     int mem = probe_state(wk, m, T, &pw);
