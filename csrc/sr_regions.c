@@ -1710,6 +1710,7 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
 static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e) {
   engine_t *E = wk->E;
   double g = E->s[ig];
+  int refine = 1;
   for (int it = 0; fabs(g - *e) > E->tol; ++it) {
     if (it == PROBE_MAX(E)) { wk->unconfirmed++; break; }
     double m = 0.5 * (*e + g), e2, u2[2];
@@ -1717,10 +1718,17 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, doubl
     int mem = probe_state(wk, m, T, &pw);
     if (mem < 0) return wk->status;
     if (!mem) break;
+    *e = m;
+    if (!refine) continue;
     int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), &E->box[4 * E->N],
                               &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
     if (ok < 0) return wk->status;
-    *e = ok && (side ? e2 > m : e2 < m) ? e2 : m;
+    /* a refinement that gets no further than tol beyond the probe is not tried again: the
+     * probes go on alone (measured: the LIP with a point target, whose C_1 reaches down to
+     * state 0 only as T grows without bound; each refinement cost about 2000 step maps and
+     * stopped at the probe itself) */
+    if (ok && (side ? e2 > m + E->tol : e2 < m - E->tol)) *e = e2;
+    else refine = 0;
   }
   return 0;
 }
