@@ -1158,6 +1158,25 @@ static int scan_meets(engine_t *E, size_t i, const ivset *D) {
 /* Feasible values of control f at grid state i with the other control fixed (a line solve):
  * pieces of samples and sample-to-sample segments that meet the target, each end refined by
  * NLopt inside its bracket (the fixed control has equal bounds). */
+/* Whether position pos of a scan line (starting at index base) lands in T: even pos = sample
+ * pos / 2, odd = the segment between samples (pos - 1) / 2 and (pos + 1) / 2. On a hit, *j is
+ * T's interval and *w the fraction along the segment where it enters T (0 for a sample). */
+static int line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j, double *w) {
+  int t = pos / 2;
+  const double q = E->q1[base + t];
+  if (pos % 2 == 0) {
+    if (E->viable[base + t] && (*j = ivs_meets(T, q, q)) >= 0) { *w = 0.0; return 1; }
+    return 0;
+  }
+  if (!(E->viable[base + t] && E->viable[base + t + 1])) return 0;
+  double q2 = E->q1[base + t + 1];
+  if ((*j = ivs_meets(T, fmin(q, q2), fmax(q, q2))) < 0) return 0;
+  double tg = (q < T->v[*j].lo) ? T->v[*j].lo : T->v[*j].hi;
+  if (q >= T->v[*j].lo && q <= T->v[*j].hi) tg = q;
+  *w = q2 != q ? fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0) : 0.5;
+  return 1;
+}
+
 static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) {
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
@@ -1168,34 +1187,16 @@ static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *ou
   int npos = 2 * M - 1;
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
   P.lb[f ^ 1] = P.ub[f ^ 1] = box[2 * (f ^ 1)];
-  /* hit(pos): even pos = sample t = pos / 2, odd = segment between (pos - 1) / 2 and + 1 */
-#define LINE_HIT(pos, jout, wout)                                                          \
-  ({                                                                                     \
-    int t_ = (pos) / 2, h_ = 0;                                                          \
-    const double q_ = E->q1[base + t_];                                                  \
-    if ((pos) % 2 == 0) {                                                                \
-      if (E->viable[base + t_] && (jout = ivs_meets(T, q_, q_)) >= 0) { h_ = 1; wout = 0.0; } \
-    } else if (E->viable[base + t_] && E->viable[base + t_ + 1]) {                       \
-      double q2_ = E->q1[base + t_ + 1];                                                 \
-      if ((jout = ivs_meets(T, fmin(q_, q2_), fmax(q_, q2_))) >= 0) {                    \
-        double tg_ = (q_ < T->v[jout].lo) ? T->v[jout].lo : T->v[jout].hi;               \
-        if (q_ >= T->v[jout].lo && q_ <= T->v[jout].hi) tg_ = q_;                        \
-        wout = q2_ != q_ ? fmin(fmax((tg_ - q_) / (q2_ - q_), 0.0), 1.0) : 0.5;          \
-        h_ = 1;                                                                          \
-      }                                                                                  \
-    }                                                                                    \
-    h_;                                                                                  \
-  })
   for (int pos = 0; pos < npos;) {
     int j1 = -1;
     double w1 = 0.0;
-    if (!LINE_HIT(pos, j1, w1)) { ++pos; continue; }
+    if (!line_hit(E, T, base, pos, &j1, &w1)) { ++pos; continue; }
     int p1 = pos, p2 = pos, j2 = j1;
     double w2 = w1;
     for (;;) {
       int jn = -1;
       double wn = 0.0;
-      if (p2 + 1 < npos && LINE_HIT(p2 + 1, jn, wn)) { ++p2; j2 = jn; w2 = wn; } else break;
+      if (p2 + 1 < npos && line_hit(E, T, base, p2 + 1, &jn, &wn)) { ++p2; j2 = jn; w2 = wn; } else break;
     }
     double ends[2];
     for (int side = 0; side < 2; ++side) {
@@ -1228,7 +1229,6 @@ static int project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *ou
     if (ivs_push(out, ends[0], ends[1])) return fail_w(wk, SR_ENOMEM);
     pos = p2 + 1;
   }
-#undef LINE_HIT
   return 0;
 }
 
