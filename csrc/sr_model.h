@@ -101,8 +101,9 @@ typedef struct sr_model_def {
   /* The step's structure, for the region engine's structured path (docs/regions.md);
    * structured = 0: the generic path only. structured = 1 promises:
    *  - two phases; phase 0's ODE, its PATH/FAIL events and path margins do not depend on
-   *    the controls; its END root (event 0) rises through 0 once, at a time that grows with
-   *    control end_control (the box's upper end of that control ends phase 0 last);
+   *    the controls; its END root (event 0) depends on the controls only through control
+   *    end_control and rises through 0 once, at a time that grows with that control (the
+   *    box's upper end of that control ends phase 0 last);
    *  - phase 1 is autonomous and planar, y = (configuration, rate): it reaches the section
    *    when y[0] rises through 0, with section state q1 = y[1]; a trajectory that reaches
    *    the section has rate > 0 on the way and its path margins are smallest at its start;
@@ -129,6 +130,7 @@ typedef struct sr_rec {
   int *ord;
   double *cpt, *cpm;
   int end; /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
+  unsigned long stamp; /* unique per recording (a record's storage may be recorded again) */
 } sr_rec;
 
 void sr_rec_free(sr_rec *r);

@@ -11,6 +11,7 @@
 #include <math.h>
 #include <nlopt.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -257,6 +258,7 @@ typedef struct {
   int scan; /* uses the scan model */
   const sr_rec *cur; /* the structured path's record of the grid state at hand, or NULL */
   double *cache;     /* rates at the last configuration on the grid of curves */
+  sr_se_memo memo;   /* the end of phase 0 at the last value of the end control */
   long evals, endpoints, unconfirmed, se_evals;
   int status;
   char msg[SR_MSG];
@@ -282,7 +284,7 @@ static int eval_full(worker_t *wk, double s, double x, double p, double *q1, dou
 static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
   if (!wk->cur) return 1;
   double u[2] = {x, p};
-  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, o);
+  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, &wk->memo, o);
   if (st < 0) return fail_w(wk, st);
   if (st == 0) wk->se_evals++;
   return st;
@@ -690,8 +692,12 @@ static int scan_point(worker_t *wk, size_t i) {
     if (st) return fail_w(wk, st);
     wk->cur = &E->rec[i];
   }
-  for (int c = 0; c < E->M0; ++c)
-    for (int r = 0; r < E->M1; ++r) {
+  /* the end control in the outer loop: a line of samples shares the end of phase 0 */
+  int outer1 = E->se_on && m->def->end_control == 1;
+  int na = outer1 ? E->M1 : E->M0, nb = outer1 ? E->M0 : E->M1;
+  for (int a = 0; a < na; ++a)
+    for (int b = 0; b < nb; ++b) {
+      int c = outer1 ? b : a, r = outer1 ? a : b;
       size_t k = base + (size_t)c * E->M1 + r;
       E->viable[k] = 0;
       E->q1[k] = 0.0;
@@ -1479,15 +1485,26 @@ typedef struct {
   const ivset *T;
   point_out_t *outs;  /* [N] */
   int need_p;
-  size_t *next;       /* shared: the next grid state to take (states differ widely in cost) */
+  atomic_size_t *next; /* shared: the next grid state to take (states differ widely in cost) */
+  atomic_long *done;    /* shared: grid states done */
+  pthread_mutex_t *mx;  /* guards the progress record's writes */
   worker_t wk;
 } chunk_t;
+
+/* One more grid state done: the count is shared by the threads, the caller reads it. */
+static void progress_done(chunk_t *ch) {
+  if (!ch->E->prog) return;
+  long d = (long)atomic_fetch_add(ch->done, 1) + 1;
+  pthread_mutex_lock(ch->mx);
+  if (d > ch->E->prog->done) ch->E->prog->done = d;
+  pthread_mutex_unlock(ch->mx);
+}
 
 static void *run_chunk(void *arg) {
   chunk_t *ch = arg;
   engine_t *E = ch->E;
   for (;;) {
-    size_t i = __atomic_fetch_add(ch->next, 1, __ATOMIC_RELAXED);
+    size_t i = atomic_fetch_add(ch->next, 1);
     if (i >= E->N || ch->wk.status) break;
     if (E->prog && E->prog->cancel) {
       ch->wk.status = sr_set_error(SR_EINTERRUPTED, "cancelled");
@@ -1502,13 +1519,13 @@ static void *run_chunk(void *arg) {
       point_out_t *o = &ch->outs[i];
       if (ch->stage == 4) {
         kernel_point(&ch->wk, i, ch->T, o);
-        if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
+        progress_done(ch);
         continue;
       }
       o->wit.ok = o->wit.kq = 0;
       if (E->dnew && !scan_meets(E, i, E->dnew)) { /* nothing lands in the new part: the */
         o->X[0].n = o->X[1].n = 0;                  /* previous step's result stands */
-        if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
+        progress_done(ch);
         continue;
       }
       if (E->fixed_c >= 0)
@@ -1516,7 +1533,7 @@ static void *run_chunk(void *arg) {
       else if (!project(&ch->wk, i, ch->T, 0, o, &o->wit) && ch->need_p)
         project(&ch->wk, i, ch->T, 1, o, NULL);
     }
-    if (E->prog) __atomic_fetch_add(&E->prog->done, 1, __ATOMIC_RELAXED);
+    progress_done(ch);
   }
   return NULL;
 }
@@ -1528,12 +1545,16 @@ static int run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, i
   chunk_t ch[256];
   pthread_t tid[256];
   int started[256] = {0};
-  size_t next = 0;
+  atomic_size_t next = 0;
+  atomic_long done = 0;
+  pthread_mutex_t mx = PTHREAD_MUTEX_INITIALIZER;
   if (E->prog) { E->prog->done = 0; E->prog->total = (long)E->N; }
   for (int k = 0; k < nt; ++k) {
     memset(&ch[k], 0, sizeof ch[k]);
     ch[k].E = E;
     ch[k].next = &next;
+    ch[k].done = &done;
+    ch[k].mx = &mx;
     ch[k].stage = stage;
     ch[k].T = T;
     ch[k].outs = outs;

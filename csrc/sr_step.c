@@ -3,6 +3,7 @@
  * constraints, and runs batches on worker threads. Model-agnostic. */
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -361,12 +362,15 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   return SR_OK;
 }
 
+static atomic_ulong rec_stamps;
+
 int sr_record_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, sr_rec *rec) {
   const sr_model_def *d = w->m->def;
   double mg[SR_MAX_CON], t, yend[SR_MAX_Y];
   int term = 0;
   for (int i = 0; i < SR_MAX_CON; ++i) mg[i] = NAN;
   memset(rec, 0, sizeof *rec);
+  rec->stamp = atomic_fetch_add(&rec_stamps, 1) + 1;
   rec->ny = d->ny;
   w->rec = rec;
   int st = run_phase(w, c, k, y0, &t, yend, &term, mg);

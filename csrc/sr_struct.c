@@ -139,26 +139,21 @@ static void fold(const sr_phase_def *ph, const double *g, double *mg) {
   }
 }
 
-int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
-               const sr_curves *G, double *cache, sr_se_out *o) {
-  const sr_model_def *d = m->def;
-  double y0[SR_MAX_Y], y[SR_MAX_Y], yn[SR_MAX_Y], out[SR_MAX_OUT], g[SR_MAX_ROOTS];
-  double *mg = o->mg;
-  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &s, .u = u};
-  for (int i = 0; i < d->ncon; ++i) mg[i] = NAN;
-  for (int i = 0; i < d->nout; ++i) out[i] = 0.0;
-  if (r->n == 0 || d->begin(&c, y0, out, mg)) return 1;
+/* The end of phase 0 on record r for the controls of c: step k, time t and state y there.
+ * 0, or 1 if the record cannot answer. */
+static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r, int *kout,
+                      double *tout, double *y) {
   /* the end event: first step whose end has the END root >= 0 (it rises once) */
-  if (!(end_root(d, &c, r, 0, r->t0, y) < 0.0)) return 1;
+  if (!(end_root(d, c, r, 0, r->t0, y) < 0.0)) return 1;
   int lo = 0, hi = r->n - 1;
-  if (!(end_root(d, &c, r, hi, r->te[hi], y) >= 0.0)) return 1;
+  if (!(end_root(d, c, r, hi, r->te[hi], y) >= 0.0)) return 1;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
-    if (end_root(d, &c, r, mid, r->te[mid], y) >= 0.0) hi = mid; else lo = mid + 1;
+    if (end_root(d, c, r, mid, r->te[mid], y) >= 0.0) hi = mid; else lo = mid + 1;
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k];
-  double fa = end_root(d, &c, r, k, ta, y), fb = end_root(d, &c, r, k, tb, y);
+  double fa = end_root(d, c, r, k, ta, y), fb = end_root(d, c, r, k, tb, y);
   if (isnan(fa) || isnan(fb)) return 1;
   double t = tb;
   if (fa >= 0.0) t = ta;
@@ -168,7 +163,7 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
     for (int it = 0; it < 60; ++it) {
       t = (ta * fb - tb * fa) / (fb - fa);
       if (!(t > ta && t < tb)) t = 0.5 * (ta + tb);
-      double f = end_root(d, &c, r, k, t, y);
+      double f = end_root(d, c, r, k, t, y);
       if (isnan(f)) return 1;
       if (f == 0.0 || (tb - ta) <= 4e-16 * fabs(t)) break;
       if (f < 0.0) { ta = t; fa = f; if (side == -1) fb *= 0.5; side = -1; }
@@ -176,6 +171,35 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
     }
   }
   sr_rec_eval(r, k, t, y, NULL);
+  *kout = k;
+  *tout = t;
+  return 0;
+}
+
+int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
+               const sr_curves *G, double *cache, sr_se_memo *memo, sr_se_out *o) {
+  const sr_model_def *d = m->def;
+  double y0[SR_MAX_Y], y[SR_MAX_Y], yn[SR_MAX_Y], out[SR_MAX_OUT], g[SR_MAX_ROOTS];
+  double *mg = o->mg;
+  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &s, .u = u};
+  for (int i = 0; i < d->ncon; ++i) mg[i] = NAN;
+  for (int i = 0; i < d->nout; ++i) out[i] = 0.0;
+  if (r->n == 0 || d->begin(&c, y0, out, mg)) return 1;
+  int k = 0;
+  double t = 0.0, ue = u[d->end_control];
+  if (memo && memo->r == r && memo->stamp == r->stamp && memo->s == s && memo->ue == ue) {
+    if (!memo->ok) return 1;
+    k = memo->k;
+    t = memo->t;
+    memcpy(y, memo->y, sizeof(double) * d->ny);
+  } else {
+    int no = phase0_end(d, &c, r, &k, &t, y);
+    if (memo) {
+      *memo = (sr_se_memo){.r = r, .stamp = r->stamp, .s = s, .ue = ue, .ok = !no, .k = k, .t = t};
+      memcpy(memo->y, y, sizeof(double) * d->ny);
+    }
+    if (no) return 1;
+  }
   /* path minima up to t: the last checkpoint at or before t, then the value at t */
   int j = 0;
   for (int q = 0; q < r->ncp; ++q)

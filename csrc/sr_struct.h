@@ -37,12 +37,23 @@ typedef struct sr_se_out {
   double config, rate; /* phase 1's initial state */
 } sr_se_out;
 
+/* The end of phase 0 found for one value of the end control on one record: evaluations that
+ * differ only in the other control reuse it (the scan's lines and the searches' finite
+ * differences along it). Owned by the caller, one per thread; r = NULL: empty. */
+typedef struct sr_se_memo {
+  const sr_rec *r;
+  unsigned long stamp;
+  double s, ue;
+  int ok, k; /* ok 0: the record cannot answer for this value */
+  double t, y[SR_MAX_Y];
+} sr_se_memo;
+
 /* Records phase 0 for state s, ending where control end_control = e_far ends it. */
 int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, sr_rec *rec);
 /* Returns 0 with o filled, 1 if the record cannot answer (the caller integrates the step),
  * < 0 on an error. grid: curves at increasing section states (q1 estimate); cache: scratch
  * of grid->n + 1 doubles owned by the caller (rates at the last configuration). */
 int sr_se_step(const sr_model *m, const sr_rec *rec, double s, const double *u,
-               const sr_curves *grid, double *cache, sr_se_out *o);
+               const sr_curves *grid, double *cache, sr_se_memo *memo, sr_se_out *o);
 
 #endif
