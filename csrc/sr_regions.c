@@ -250,6 +250,9 @@ static void se_free(engine_t *E) {
   sr_curves_free(&E->ct);
 }
 
+/* The target curves' rates at one configuration (valid while the curves are the same). */
+typedef struct { int ok, ncurves; double a, b, x, Ra, Rb; } rates_memo_t;
+
 typedef struct {
   engine_t *E;
   sr_work *w;
@@ -259,6 +262,7 @@ typedef struct {
   const sr_rec *cur; /* the structured path's record of the grid state at hand, or NULL */
   double *cache;     /* rates at the last configuration on the grid of curves */
   sr_se_memo memo;   /* the end of phase 0 at the last value of the end control */
+  rates_memo_t rates; /* the target curves' rates at the last configuration */
   long evals, endpoints, unconfirmed, se_evals;
   int status;
   char msg[SR_MSG];
@@ -281,10 +285,10 @@ static int eval_full(worker_t *wk, double s, double x, double p, double *q1, dou
 }
 
 /* A structured evaluation at the grid state at hand: 0 with *o, 1 if it cannot answer. */
-static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
+static int eval_se(worker_t *wk, double s, double x, double p, int want_q1, sr_se_out *o) {
   if (!wk->cur) return 1;
   double u[2] = {x, p};
-  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, &wk->memo, o);
+  int st = sr_se_step(wk->E->m, wk->cur, s, u, &wk->E->cg, wk->cache, &wk->memo, want_q1, o);
   if (st < 0) return fail_w(wk, st);
   if (st == 0) wk->se_evals++;
   return st;
@@ -294,7 +298,7 @@ static int eval_se(worker_t *wk, double s, double x, double p, sr_se_out *o) {
 static int eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                      int32_t *fail) {
   sr_se_out o;
-  int st = eval_se(wk, s, x, p, &o);
+  int st = eval_se(wk, s, x, p, 1, &o);
   if (st < 0) return st;
   if (st == 1) return eval_full(wk, s, x, p, q1, mg, fail);
   *q1 = o.q1;
@@ -339,6 +343,25 @@ typedef struct {
   int *npool;
 } prob_t;
 
+/* The rates of the backward curves from a and b at configuration x (NAN where there is no
+ * curve or it does not reach x); the last answer is kept: a search's finite differences
+ * along the other control meet the same configuration again. */
+static void target_rates(worker_t *wk, double a, double b, double x, double *Ra, double *Rb) {
+  rates_memo_t *c = &wk->rates;
+  if (!(c->ok && c->ncurves == wk->E->ct.n && c->a == a && c->b == b && c->x == x)) {
+    const sr_rec *ra = sr_curves_find(&wk->E->ct, a), *rb = sr_curves_find(&wk->E->ct, b);
+    c->Ra = ra ? sr_curve_rate(ra, x) : NAN;
+    c->Rb = rb ? sr_curve_rate(rb, x) : NAN;
+    c->a = a;
+    c->b = b;
+    c->x = x;
+    c->ncurves = wk->E->ct.n;
+    c->ok = 1;
+  }
+  *Ra = c->Ra;
+  *Rb = c->Rb;
+}
+
 static double sq(double q) { return q * fabs(q); }
 static double clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -1e3 : v); }
 
@@ -354,11 +377,10 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
   const unsigned char *land = P->wk->E->m->def->margin_landing;
   if (!full && P->nvar == 2) {
     sr_se_out o = {.landed = 0};
-    int st = eval_se(P->wk, s, u[0], u[1], &o);
+    int st = eval_se(P->wk, s, u[0], u[1], 0, &o);
     if (st < 0) { P->err = 1; return -1; }
-    const sr_rec *ra = o.landed ? sr_curves_find(&P->wk->E->ct, P->a) : NULL;
-    const sr_rec *rb = o.landed ? sr_curves_find(&P->wk->E->ct, P->b) : NULL;
-    double Ra = ra ? sr_curve_rate(ra, o.config) : NAN, Rb = rb ? sr_curve_rate(rb, o.config) : NAN;
+    double Ra = NAN, Rb = NAN;
+    if (st == 0 && o.landed) target_rates(P->wk, P->a, P->b, o.config, &Ra, &Rb);
     if (st == 0 && (!o.landed || (!isnan(Ra) && !isnan(Rb)))) {
       for (int k = 0; k < P->ncon; ++k)
         c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -clampm(o.mg[k]);

@@ -177,7 +177,8 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
 }
 
 int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
-               const sr_curves *G, double *cache, sr_se_memo *memo, sr_se_out *o) {
+               const sr_curves *G, double *cache, sr_se_memo *memo, int want_q1,
+               sr_se_out *o) {
   const sr_model_def *d = m->def;
   double y0[SR_MAX_Y], y[SR_MAX_Y], yn[SR_MAX_Y], out[SR_MAX_OUT], g[SR_MAX_ROOTS];
   double *mg = o->mg;
@@ -227,8 +228,7 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
     if (isnan(r0)) return 1;
     for (int i = 0; i < d->ncon; ++i)
       if (d->margin_landing && d->margin_landing[i]) mg[i] = yn[1] - r0;
-    o->q1 = grid_q1(G, cache, yn[0], yn[1]);
-    if (isnan(o->q1)) return 1;
+    o->q1 = want_q1 ? grid_q1(G, cache, yn[0], yn[1]) : NAN; /* not NAN: r0 is a number */
     o->landed = 1;
   }
   int code = SR_FAIL_NONE;

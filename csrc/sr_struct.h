@@ -52,8 +52,10 @@ typedef struct sr_se_memo {
 int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, sr_rec *rec);
 /* Returns 0 with o filled, 1 if the record cannot answer (the caller integrates the step),
  * < 0 on an error. grid: curves at increasing section states (q1 estimate); cache: scratch
- * of grid->n + 1 doubles owned by the caller (rates at the last configuration). */
+ * of grid->n + 1 doubles owned by the caller (rates at the last configuration). With
+ * want_q1 = 0 a landed step's q1 estimate is not computed (o->q1 is then NAN). */
 int sr_se_step(const sr_model *m, const sr_rec *rec, double s, const double *u,
-               const sr_curves *grid, double *cache, sr_se_memo *memo, sr_se_out *o);
+               const sr_curves *grid, double *cache, sr_se_memo *memo, int want_q1,
+               sr_se_out *o);
 
 #endif
