@@ -710,6 +710,7 @@ static int scan_point(worker_t *wk, size_t i) {
     int e = m->def->end_control;
     double uf[2] = {box[0], box[2]};
     uf[e] = E->fixed_c == e ? box[2 * e + 1] : fmin(hi[e], m->def->scan_cap[e]);
+    sr_rec_free(&E->rec[i]); /* the probe slot is recorded again for every probe */
     st = sr_se_record(m, wk->wb, s, uf, &E->rec[i]);
     if (st) return fail_w(wk, st);
     wk->cur = &E->rec[i];
