@@ -21,8 +21,8 @@ find_package(NLopt 2.7 REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 
 add_library(stepreach_core STATIC
-  csrc/sr_core.c csrc/sr_step.c csrc/sr_regions.c csrc/sr_struct.c csrc/sr_models.c csrc/model_ip.c
-  csrc/model_lip.c csrc/model_legmass.c)
+  csrc/sr_core.c csrc/sr_step.c csrc/sr_regions.c csrc/sr_struct.c csrc/sr_models.c
+  csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c)
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc)
 target_compile_options(stepreach_core PRIVATE -Wall -Wextra)
 target_link_libraries(stepreach_core PUBLIC

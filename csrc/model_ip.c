@@ -10,11 +10,10 @@
  * Phase 1: theta = -alpha -> next mid-stance theta = 0 (root), or falls back (theta' = 0).
  * No energy formula is used here: all rates come from the integration. */
 #include <math.h>
-#include <stdio.h>
 
-#include "sr_model.h"
+#include "sr_ipfamily.h"
 
-enum { M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_COMP1, M_TIME, M_IMPULSE, M_COMP2, M_FALL, M_N };
+enum { M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_COMP1, M_TIME, M_IMPULSE, M_COMP2, M_FALL, M_N };
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_N };
 
 static const char *const state_names[] = {"theta0"};
@@ -32,22 +31,6 @@ static const int margin_codes[] = {
 /* aux[0] = alpha (step angle); aux[1] = 1 while control_bounds looks for the compression
  * limit (then phase 0's END root is leg compression reaching 0) */
 
-/* Input ranges: theta0 = 0 (standing: a stall) or in [1e-200, 10]; x_st in [1e-9, 2) (a step
- * angle below 5e-10 is no step, and CVODE cannot place a root that close to t = 0). */
-#define IP_THETA_MIN 1e-200
-#define IP_X_MIN 1e-9
-
-static int ip_check_state(const sr_step_ctx *c, char *msg) {
-  double v = c->q0[0];
-  if (v == 0.0 || (v >= IP_THETA_MIN && v <= 10.0)) return 0;
-  snprintf(msg, SR_MSG, "state theta0 must be 0 or finite in [%g, 10], got %.17g", IP_THETA_MIN, v);
-  return SR_EINVAL;
-}
-
-static int ip_check_control(const sr_step_ctx *c, char *msg) {
-  if (sr_check_finite_range("x_st", c->u[0], IP_X_MIN, 2.0, 0, 1, msg)) return SR_EINVAL;
-  return sr_check_finite_range("p", c->u[1], -1e3, 1e3, 0, 0, msg);
-}
 
 static int ip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
   (void)c; (void)k; (void)t;
@@ -69,15 +52,8 @@ static int ip_roots(const sr_step_ctx *c, int k, double t, const double *y, doub
 }
 
 static int ip_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
-  double x = c->u[0], p = c->u[1];
   (void)out;
-  c->aux[0] = asin(0.5 * x);
-  mg[M_P_LO] = p;
-  mg[M_P_HI] = c->lim->p_max - p;
-  mg[M_X_LO] = x - c->lim->x_min;
-  mg[M_X_HI] = c->lim->x_max - x;
-  y0[0] = 0.0;
-  y0[1] = c->q0[0];
+  sr_ipf_begin(c, y0, mg);
   return 0;
 }
 
@@ -113,17 +89,9 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
     return 0;
   }
   out[O_T2] = t;
-  if (fail) {
-    /* continuous extension: minus the angle short of mid-stance where it turned back, so
-     * that q1 |q1| (like the fall_back margin) is about twice the energy surplus on both
-     * sides of the boundary; the step is not viable */
-    q1[0] = -fabs(y[0]); /* (a stall at the horizon too: short of mid-stance, q1 <= 0) */
-    /* minus the squared angle where it turned back (about linear in the energy deficit) */
-    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
-  } else {
-    q1[0] = y[1];
-    mg[M_FALL] = y[1] * y[1]; /* theta1^2: twice the energy surplus over the summit */
-  }
+  /* a fall back: q1 |q1| (like the fall_back margin) is about twice the energy surplus on
+   * both sides of the boundary; the step is not viable */
+  sr_ipf_land(fail, y, q1, &mg[M_FALL]);
   return 0;
 }
 
@@ -146,7 +114,7 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
   int st = sr_integrate_to(w, c, 0, y0, c->lim->t_min, y, &t, &hit);
   if (st) return st;
   double xt = hit ? 2.0 : 2.0 * sin(y[0]);
-  lo[0] = fmax(fmax(c->lim->x_min, xt), IP_X_MIN);
+  lo[0] = fmax(fmax(c->lim->x_min, xt), SR_IPF_X_MIN);
   hi[0] = c->lim->x_max;
   if (c->q0[0] > 0.0 && c->q0[0] < 1.0) { /* F(0) = 1 - theta0^2 > 0: the limit exists */
     c->aux[1] = 1.0;
@@ -160,22 +128,9 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
   return 0;
 }
 
-/* The section state for backward curves: (0, q); for q = 0 a point on the stable manifold of
- * the upright equilibrium, theta' = -theta (1 - theta^2 / 24 + ...), 4e-20 off at 1e-6. */
-static int ip_section_start(const sr_step_ctx *c, double q, double *y) {
-  (void)c;
-  y[0] = q > 0.0 ? 0.0 : -1e-6;
-  y[1] = q > 0.0 ? q : 1e-6;
-  return 0;
-}
-
 const sr_model_def sr_model_ip = {
     .name = "ip",
-    .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
-    .state_names = state_names, .control_names = control_names,
-    .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
-    .margin_box = margin_box,
-    .margin_landing = margin_landing,
+    SR_IPF_DEF(ip),
     .phases = {
         {.nevents = 3,
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP1}, {0}}},
@@ -183,16 +138,8 @@ const sr_model_def sr_model_ip = {
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP2}, {0},
                     {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
     },
-    .params_size = 0,
-    .init_params = NULL,
-    .check_state = ip_check_state,
-    .check_control = ip_check_control,
-    .begin = ip_begin,
-    .transition = ip_transition,
-    .finish = ip_finish,
-    .rhs = ip_rhs,
-    .roots = ip_roots,
-    .control_bounds = ip_control_bounds,
+    /* no parameters; theta0 = 0 (standing: a stall) or in [1e-200, 10]; x_st in [1e-9, 2) */
+    .check_control = sr_ipf_check_control,
     /* Scan caps: x_st < 2 by geometry; no viable step has p > 1.12, because leg compression
      * keeps rate_plus <= sqrt(cos a) <= 1 with rate_plus = rate_minus cos 2a + p sin 2a,
      * (6b) gives p <= rate_minus tan 2a for 2a < pi/2, and a <= arccos(2/3) otherwise. */
@@ -204,5 +151,7 @@ const sr_model_def sr_model_ip = {
     .structured = 1,
     .end_control = 0,
     .curve_config_min = -1.571,
-    .section_start = ip_section_start,
+    /* for q = 0 a point on the stable manifold of the upright equilibrium,
+     * theta' = -theta (1 - theta^2 / 24 + ...), 4e-20 off at 1e-6 */
+    .section_start = sr_ipf_section_start,
 };

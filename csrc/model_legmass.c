@@ -28,10 +28,10 @@
 #include <math.h>
 #include <stdio.h>
 
-#include "sr_model.h"
+#include "sr_ipfamily.h"
 
 enum {
-  M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_NORMAL1, M_TORQUE1, M_TIME, M_IMPULSE, M_NORMAL2,
+  M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_NORMAL1, M_TORQUE1, M_TIME, M_IMPULSE, M_NORMAL2,
   M_TORQUE2, M_FALL, M_N
 };
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_TAU, O_N };
@@ -61,9 +61,6 @@ typedef struct {
   double mu, b, k, law, lead, tau_max; /* user values */
   double M, m, I;                      /* derived */
 } lm_params;
-
-#define LM_THETA_MIN 1e-200
-#define LM_X_MIN 1e-9
 
 /* aux[0] = alpha, aux[1] = a (0 for the mirror law) */
 
@@ -151,19 +148,6 @@ static int dyn(const sr_step_ctx *c, int k, double th, double thd, dyn_t *o) {
   return 0;
 }
 
-static int lm_check_state(const sr_step_ctx *c, char *msg) {
-  double v = c->q0[0];
-  if (v == 0.0 || (v >= LM_THETA_MIN && v <= 10.0)) return 0;
-  snprintf(msg, SR_MSG, "state theta0 must be 0 or finite in [%g, 10], got %.17g", LM_THETA_MIN,
-           v);
-  return SR_EINVAL;
-}
-
-static int lm_check_control(const sr_step_ctx *c, char *msg) {
-  if (sr_check_finite_range("x_st", c->u[0], LM_X_MIN, 2.0, 0, 1, msg)) return SR_EINVAL;
-  return sr_check_finite_range("p", c->u[1], -1e3, 1e3, 0, 0, msg);
-}
-
 static int lm_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
   (void)t;
   dyn_t o;
@@ -202,16 +186,9 @@ static int lm_roots(const sr_step_ctx *c, int k, double t, const double *y, doub
 
 static int lm_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
   const lm_params *P = c->params;
-  double x = c->u[0], p = c->u[1];
   (void)out;
-  c->aux[0] = asin(0.5 * x);
+  sr_ipf_begin(c, y0, mg);
   c->aux[1] = P->law == 1.0 ? P->lead : 0.0;
-  mg[M_P_LO] = p;
-  mg[M_P_HI] = c->lim->p_max - p;
-  mg[M_X_LO] = x - c->lim->x_min;
-  mg[M_X_HI] = c->lim->x_max - x;
-  y0[0] = 0.0;
-  y0[1] = c->q0[0];
   return 0;
 }
 
@@ -284,14 +261,7 @@ static int lm_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
     return 0;
   }
   out[O_T2] = t;
-  if (fail) {
-    /* continuous extension as the IP: minus the angle short of mid-stance where it turned */
-    q1[0] = -fabs(y[0]); /* (a stall at the horizon too: short of mid-stance, q1 <= 0) */
-    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
-  } else {
-    q1[0] = y[1];
-    mg[M_FALL] = y[1] * y[1];
-  }
+  sr_ipf_land(fail, y, q1, &mg[M_FALL]); /* a fall back: the continuous extension of the IP */
   return 0;
 }
 
@@ -309,7 +279,7 @@ static int lm_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
     if (st) return st;
     xt = hit ? 2.0 : 2.0 * sin(y[0]);
   } /* lead law: the stance depends on the step length; t_min is left to the step_time margin */
-  lo[0] = fmax(fmax(c->lim->x_min, xt), LM_X_MIN);
+  lo[0] = fmax(fmax(c->lim->x_min, xt), SR_IPF_X_MIN);
   hi[0] = c->lim->x_max;
   lo[1] = 0.0;
   hi[1] = c->lim->p_max;
@@ -347,11 +317,7 @@ static int lm_probe(const sr_step_ctx *c, int k, const double *y, double *v) {
 
 const sr_model_def sr_model_legmass = {
     .name = "legmass",
-    .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
-    .state_names = state_names, .control_names = control_names,
-    .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
-    .margin_box = margin_box,
-    .margin_landing = margin_landing,
+    SR_IPF_DEF(lm),
     .phases = {
         {.nevents = 6,
          .events = {{SR_EV_END, +1, 0, 0},
@@ -366,14 +332,8 @@ const sr_model_def sr_model_legmass = {
     },
     .params_size = sizeof(lm_params),
     .init_params = lm_init,
-    .check_state = lm_check_state,
-    .check_control = lm_check_control,
-    .begin = lm_begin,
-    .transition = lm_transition,
-    .finish = lm_finish,
-    .rhs = lm_rhs,
-    .roots = lm_roots,
-    .control_bounds = lm_control_bounds,
+    /* theta0 = 0 or in [1e-200, 10]; x_st in [1e-9, 2) */
+    .check_control = sr_ipf_check_control,
     /* x_st < 2 by geometry; for the mirror law p <= 1.12 / omega <= 1.12 as for the IP (the
      * time-rescaled IP, docs/models.md); the lead law is scanned a little further */
     .scan_cap = {2.0, 1.5},

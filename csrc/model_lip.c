@@ -10,9 +10,8 @@
  * Phase 1: to the next mid-stance x = 0 (root), or falls back (x' = 0 first).
  * The orbital energy (x'^2 - x^2) is never used here: rates come from the integration. */
 #include <math.h>
-#include <stdio.h>
 
-#include "sr_model.h"
+#include "sr_ipfamily.h"
 
 enum { M_X_LO, M_X_HI, M_TIME, M_PLACE, M_FALL, M_N };
 enum { O_XT, O_VT, O_T2, O_N };
@@ -27,16 +26,8 @@ static const unsigned char margin_landing[] = {0, 0, 0, 0, 1}; /* fall_back */
 static const int margin_codes[] = {SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_TIME,
                                    SR_FAIL_PLACEMENT, SR_FAIL_FALL_BACK};
 
-#define LIP_V_MIN 1e-200
 #define LIP_T_MIN 1e-9 /* CVODE cannot place the switch root closer to t = 0 */
 #define LIP_T_MAX 100.0
-
-static int lip_check_state(const sr_step_ctx *c, char *msg) {
-  double v = c->q0[0];
-  if (v == 0.0 || (v >= LIP_V_MIN && v <= 10.0)) return 0;
-  snprintf(msg, SR_MSG, "state v0 must be 0 or finite in [%g, 10], got %.17g", LIP_V_MIN, v);
-  return SR_EINVAL;
-}
 
 static int lip_check_control(const sr_step_ctx *c, char *msg) {
   if (sr_check_finite_range("X", c->u[0], 0.0, 2.0, 0, 0, msg)) return SR_EINVAL;
@@ -100,14 +91,10 @@ static int lip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y
   if (fail == SR_FAIL_PLACEMENT) { /* continuous extension, the speed at the switch */
     q1[0] = y[1];
     mg[M_FALL] = SR_UNREACHED;
-  } else if (fail) {
-    /* fall back (or a stall at the horizon): as the IP, minus the distance short of
-     * mid-stance where it turned, so that q1 |q1| (and the margin) is the energy deficit */
-    q1[0] = -fabs(y[0]);
-    mg[M_FALL] = fail == SR_FAIL_FALL_BACK ? -(y[0] * y[0]) : SR_UNREACHED;
   } else {
-    q1[0] = y[1];
-    mg[M_FALL] = y[1] * y[1];
+    /* mid-stance, or as the IP a fall back (or a stall at the horizon) short of it, so that
+     * q1 |q1| (and the margin) is the energy deficit */
+    sr_ipf_land(fail, y, q1, &mg[M_FALL]);
   }
   return 0;
 }
@@ -124,37 +111,16 @@ static int lip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi
   return 0;
 }
 
-/* The section state for backward curves: (0, q); for q = 0 a point on the stable manifold
- * v = -x of the equilibrium (exact: the dynamics are linear). */
-static int lip_section_start(const sr_step_ctx *c, double q, double *y) {
-  (void)c;
-  y[0] = q > 0.0 ? 0.0 : -1e-6;
-  y[1] = q > 0.0 ? q : 1e-6;
-  return 0;
-}
-
 const sr_model_def sr_model_lip = {
     .name = "lip",
-    .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,
-    .state_names = state_names, .control_names = control_names,
-    .output_names = output_names, .margin_names = margin_names, .margin_codes = margin_codes,
-    .margin_box = margin_box,
-    .margin_landing = margin_landing,
+    SR_IPF_DEF(lip),
     .phases = {
         {.nevents = 1, .events = {{SR_EV_END, +1, 0, 0}}},
         {.nevents = 2,
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
     },
-    .params_size = 0,
-    .init_params = NULL,
-    .check_state = lip_check_state,
+    /* no parameters; v0 = 0 or in [1e-200, 10] */
     .check_control = lip_check_control,
-    .begin = lip_begin,
-    .transition = lip_transition,
-    .finish = lip_finish,
-    .rhs = lip_rhs,
-    .roots = lip_roots,
-    .control_bounds = lip_control_bounds,
     .scan_cap = {2.0, LIP_T_MAX},
     /* structure: phase 0 does not depend on (X, T) up to the switch at t = T; after it the
      * hip moves on x'' = x relative to the new foot, from x = x(T) - X >= -2, no path
@@ -162,5 +128,7 @@ const sr_model_def sr_model_lip = {
     .structured = 1,
     .end_control = 1,
     .curve_config_min = -2.5,
-    .section_start = lip_section_start,
+    /* for q = 0 a point on the stable manifold v = -x of the equilibrium (exact: the
+     * dynamics are linear) */
+    .section_start = sr_ipf_section_start,
 };

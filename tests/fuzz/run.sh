@@ -14,7 +14,7 @@ libs="-lsundials_cvode -lsundials_nvecserial -lsundials_sunnonlinsolfixedpoint -
 for h in fuzz_step fuzz_regions; do
   clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
     -Icsrc -Itests/fuzz csrc/sr_core.c csrc/sr_step.c csrc/sr_regions.c csrc/sr_struct.c csrc/sr_models.c \
-    csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c "tests/fuzz/$h.c" $libs -o "$out/$h"
+    csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c "tests/fuzz/$h.c" $libs -o "$out/$h"
 done
 for h in fuzz_step fuzz_regions; do
   mkdir -p "tests/fuzz/corpus/$h"
