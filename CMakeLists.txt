@@ -1,4 +1,6 @@
 cmake_minimum_required(VERSION 3.18)
+# The one place the version is written: the C library (sr_version()) gets it below, the Python
+# package's metadata reads it from this line (pyproject.toml).
 project(stepreach VERSION 0.1.0 LANGUAGES C)
 
 option(STEPREACH_BUILD_TESTS "Build the C tests (ctest)" ON)
@@ -25,6 +27,7 @@ add_library(stepreach_core STATIC
   csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c)
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc)
 target_compile_options(stepreach_core PRIVATE -Wall -Wextra)
+target_compile_definitions(stepreach_core PRIVATE "SR_VERSION_STRING=\"${PROJECT_VERSION}\"")
 target_link_libraries(stepreach_core PUBLIC
   SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunnonlinsolfixedpoint
   NLopt::nlopt Threads::Threads m)

@@ -7,7 +7,10 @@
 
 #include "sr_model.h"
 
-#define SR_VERSION_STRING "0.1.0"
+/* the version, from project() in CMakeLists.txt */
+#ifndef SR_VERSION_STRING
+#error "SR_VERSION_STRING is not defined: build through CMakeLists.txt, which defines it"
+#endif
 
 static _Thread_local char sr_errbuf[SR_MSG];
 
