@@ -133,7 +133,14 @@ int sr_model_create(sr_model **out, const char *name, const double *params, size
   *out = NULL;
   if (!name) return sr_set_error(SR_EINVAL, "model name must not be NULL");
   const sr_model_def *def = sr_find_model(name);
-  if (!def) return sr_set_error(SR_EINVAL, "unknown model '%.64s' (known: \"ip\", \"lip\", \"legmass\")", name);
+  if (!def) {
+    char known[256] = "";
+    size_t len = 0;
+    const char *k;
+    for (size_t i = 0; (k = sr_model_name_at(i)) != NULL && len < sizeof known; ++i)
+      len += (size_t)snprintf(known + len, sizeof known - len, "%s\"%s\"", i ? ", " : "", k);
+    return sr_set_error(SR_EINVAL, "unknown model '%.64s' (known: %s)", name, known);
+  }
   return sr_model_create_def(out, def, params, nparams, lim, tol);
 }
 

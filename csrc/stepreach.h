@@ -91,6 +91,9 @@ typedef struct sr_model sr_model;
 int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
                     const sr_limits *lim, const sr_tolerances *tol);
 void sr_model_free(sr_model *m);
+/* The names sr_model_create knows: the i-th registered model's (from i = 0), NULL past the
+ * last. */
+const char *sr_model_name_at(size_t i);
 
 typedef struct sr_model_info {
   const char *name;

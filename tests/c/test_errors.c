@@ -1,4 +1,5 @@
 /* Every refused input gets SR_EINVAL and a message naming the parameter and its range. */
+#include <stdio.h>
 #include <string.h>
 
 #include "check.h"
@@ -16,6 +17,28 @@ int main(void) {
   sr_limits lim;
   sr_tolerances tol;
   REFUSED(sr_model_create(&m, "nope", NULL, 0, NULL, NULL), "unknown model");
+  /* the registry: every name it lists creates a model, the list ends with NULL, and the
+   * message for an unknown name lists them all */
+  size_t nmodels = 0;
+  for (const char *k; (k = sr_model_name_at(nmodels)) != NULL; ++nmodels) {
+    char quoted[80];
+    snprintf(quoted, sizeof quoted, "\"%s\"", k);
+    REFUSED(sr_model_create(&m, "nope", NULL, 0, NULL, NULL), quoted);
+    int st = sr_model_create(&m, k, NULL, 0, NULL, NULL);
+    CHECK(st == SR_OK && m != NULL, "registered model '%s' -> %d (%s)", k, st, sr_errmsg());
+    sr_model_info info;
+    CHECK(sr_model_info_get(m, &info) == SR_OK && strcmp(info.name, k) == 0,
+          "model '%s' calls itself '%s'", k, info.name);
+    sr_model_free(m);
+    m = NULL;
+  }
+  const char *want[] = {"ip", "lip", "legmass"};
+  for (int i = 0; i < 3; ++i) {
+    int found = 0;
+    for (size_t j = 0; j < nmodels; ++j) found |= strcmp(sr_model_name_at(j), want[i]) == 0;
+    CHECK(found, "model '%s' is not registered", want[i]);
+  }
+  CHECK(sr_model_name_at((size_t)-1) == NULL, "sr_model_name_at(SIZE_MAX) is not NULL");
   REFUSED(sr_model_create(&m, NULL, NULL, 0, NULL, NULL), "name");
   REFUSED(sr_model_create(NULL, "ip", NULL, 0, NULL, NULL), "out");
   double one = 1.0;
