@@ -2,89 +2,65 @@
 
 CMake runs ``python -m cffi.gen_src exec-python bindings/build_ffi.py <out.c>`` and compiles the
 generated source into ``stepreach._stepreach_ffi``; include paths and libraries come from CMake
-(cffi.gen_src ignores them here). The declarations mirror csrc/stepreach.h; the C compiler
-checks them against the header when it builds the module.
+(cffi.gen_src ignores them here). The declarations are csrc/stepreach.h itself, less what
+cffi's parser does not take: preprocessor lines go, and each ``#define NAME value`` becomes
+``#define NAME ...`` (an integer) or ``static const double NAME;`` (a floating value), whose
+values the C compiler takes from the header when it builds the module.
 """
+import pathlib
+import re
+
 import cffi
 
-CDEF = r"""
-#define SR_OK ...
-#define SR_EINVAL ...
-#define SR_ENOMEM ...
-#define SR_ESOLVER ...
-#define SR_EINTERNAL ...
-#define SR_NFAIL ...
-static const double SR_UNREACHED;
-static const double SR_UNLIMITED;
+HEADER = pathlib.Path(__file__).resolve().parent.parent / "csrc" / "stepreach.h"
 
-const char *sr_errmsg(void);
-const char *sr_failure_name(int code);
-const char *sr_version(void);
+_DEFINE = re.compile(r"#\s*define\s+([A-Za-z_]\w*)(\([^)]*\))?\s*(.*)")
+_FLOAT = re.compile(r"^\(?\s*[-+]?(\d+\.\d*|\.\d+|\d+)([eE][-+]?\d+)?\s*\)?$")
+_INT = re.compile(r"^\(?\s*[-+]?(0[xX][0-9a-fA-F]+|\d+)[uUlL]*\s*\)?$")
 
-typedef struct sr_limits { double p_max; double t_min; double x_min; double x_max; } sr_limits;
-typedef struct sr_tolerances { double rtol; double atol; long max_steps; double horizon; } sr_tolerances;
-void sr_limits_default(sr_limits *lim);
-void sr_tolerances_default(sr_tolerances *tol);
 
-typedef struct sr_model sr_model;
-int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
-                    const sr_limits *lim, const sr_tolerances *tol);
-void sr_model_free(sr_model *m);
-typedef struct sr_model_info { const char *name; int nq; int nu; int nout; int ncon; int nprobe;
-                               int nphases; int ny; } sr_model_info;
-int sr_model_info_get(const sr_model *m, sr_model_info *info);
-const char *sr_model_state_name(const sr_model *m, int i);
-const char *sr_model_control_name(const sr_model *m, int i);
-const char *sr_model_output_name(const sr_model *m, int i);
-const char *sr_model_margin_name(const sr_model *m, int i);
-const char *sr_model_probe_name(const sr_model *m, int i);
+def cdef_from_header(text: str) -> str:
+    """The cdef of a C header: comments and preprocessor lines removed, C++ guards dropped,
+    constant macros kept as cffi declares them. A macro that is neither an integer nor a
+    floating constant is refused (cffi could not give it to Python)."""
+    # comments out, line structure kept (a preprocessor line ends at its newline)
+    text = re.sub(r"/\*.*?\*/", lambda m: "\n" * m.group().count("\n"), text, flags=re.S)
+    text = re.sub(r"//[^\n]*", "", text)
+    out, skip = [], []  # skip: one flag per open #if, 1 inside an __cplusplus block
+    for line in text.splitlines():
+        s = line.strip()
+        if not s.startswith("#"):
+            if not any(skip):
+                out.append(line)
+            continue
+        directive = s[1:].split(None, 1)[0] if s[1:].strip() else ""
+        if directive in ("if", "ifdef", "ifndef"):
+            skip.append("__cplusplus" in s)
+        elif directive == "endif":
+            skip.pop()
+        elif directive in ("else", "elif"):
+            raise ValueError(f"{s!r}: #else/#elif is not supported in the public header")
+        elif directive == "define" and not any(skip):
+            m = _DEFINE.fullmatch(s)
+            if m is None or m.group(2):
+                raise ValueError(f"{s!r}: not an integer or floating constant")
+            name, value = m.group(1), m.group(3).strip()
+            if not value:
+                continue  # a flag without a value, such as the include guard
+            if _INT.match(value):
+                out.append(f"#define {name} ...")
+            elif _FLOAT.match(value):
+                out.append(f"static const double {name};")
+            else:
+                raise ValueError(f"{s!r}: not an integer or floating constant")
+        # #include and #pragma: nothing for cffi
+    if skip:
+        raise ValueError("unbalanced #if/#endif in the header")
+    return "\n".join(out)
 
-typedef struct sr_work sr_work;
-int sr_work_create(const sr_model *m, sr_work **out);
-void sr_work_free(sr_work *w);
-
-int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
-            double *out, double *margins, int32_t *failure);
-int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u,
-                       size_t cap, double *t, int32_t *phase, double *y, size_t *count);
-int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase,
-                   const double *y, double *vals);
-int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,
-                  double *q1, double *out, double *margins, int32_t *failure);
-int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);
-int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
-                            double *lo, double *hi);
-
-#define SR_EINTERRUPTED ...
-typedef struct sr_region_opts {
-  size_t grid; double state_lo; double state_hi; int max_steps; double tol; int threads;
-  int scan[2]; int kernel; int kernel_max_steps; int path;
-} sr_region_opts;
-void sr_region_opts_default(sr_region_opts *o);
-typedef struct sr_progress {
-  volatile int cancel; volatile int stage; volatile int step; volatile long done;
-  volatile long total; volatile long evals;
-} sr_progress;
-typedef struct sr_regions sr_regions;
-int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
-                       const sr_region_opts *opts, sr_progress *progress, sr_regions **out);
-void sr_regions_free(sr_regions *r);
-int sr_regions_steps(const sr_regions *r, int *nsteps);
-int sr_regions_grid(const sr_regions *r, const double **s, size_t *n);
-int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count);
-int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
-                        size_t *count);
-int sr_regions_converged(const sr_regions *r, int converged[3]);
-int sr_regions_min_steps(const sr_regions *r, const int32_t **ms);
-int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations);
-int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
-int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
-                        const double *fixed, const double *target, size_t ntarget,
-                        const sr_region_opts *opts, sr_regions **out);
-"""
 
 ffibuilder = cffi.FFI()
-ffibuilder.cdef(CDEF)
+ffibuilder.cdef(cdef_from_header(HEADER.read_text()))
 ffibuilder.set_source("stepreach._stepreach_ffi", '#include "stepreach.h"\n')
 
 if __name__ == "__main__":
