@@ -252,7 +252,7 @@ def main(argv=None) -> int:
     d.set_defaults(func=_demo)
 
     r = sub.add_parser("regions", help="n-step controllable regions of a model for a target")
-    r.add_argument("--model", choices=["ip", "lip", "legmass"], default="ip",
+    r.add_argument("--model", choices=stepreach.models.model_names(), default="ip",
                    help="ip (default), lip (controls X, T; no p_max) or legmass")
     r.add_argument("--mass-ratio", type=float, default=None, help="legmass: m / M (default 0.3)")
     r.add_argument("--b", type=float, default=None, help="legmass: leg COM from the hip (0.5)")

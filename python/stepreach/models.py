@@ -578,3 +578,11 @@ class LegMass(Model):
 
 
 _BY_NAME = {"ip": IP, "lip": LIP, "legmass": LegMass}
+
+
+def model_names() -> tuple[str, ...]:
+    """The names of the models the C library knows (its registry), in its order."""
+    names = []
+    while (name := lib.sr_model_name_at(len(names))) != ffi.NULL:
+        names.append(ffi.string(name).decode())
+    return tuple(names)
