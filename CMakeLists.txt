@@ -4,11 +4,18 @@ cmake_minimum_required(VERSION 3.18)
 project(stepreach VERSION 0.1.0 LANGUAGES C)
 
 option(STEPREACH_BUILD_TESTS "Build the C tests (ctest)" ON)
+option(STEPREACH_BUILD_FUZZ "Build the libFuzzer harnesses (clang; tests/fuzz/run.sh)" OFF)
 set(STEPREACH_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
 if(STEPREACH_SANITIZE)
   add_compile_options(-fsanitize=${STEPREACH_SANITIZE} -fno-omit-frame-pointer
                       -fno-sanitize-recover=all -g)
   add_link_options(-fsanitize=${STEPREACH_SANITIZE})
+endif()
+if(STEPREACH_BUILD_FUZZ)
+  if(NOT CMAKE_C_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "STEPREACH_BUILD_FUZZ needs clang (libFuzzer), not ${CMAKE_C_COMPILER_ID}")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link) # coverage for libFuzzer in every target
 endif()
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -17,11 +24,19 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
+# SUNDIALSConfig.cmake asks for OpenMP for its OpenMP vector, which stepreach does not use: a
+# compiler without OpenMP (clang without libomp) gets an empty stand-in and finds the rest.
+find_package(OpenMP QUIET COMPONENTS C)
+if(NOT TARGET OpenMP::OpenMP_C)
+  add_library(OpenMP::OpenMP_C INTERFACE IMPORTED)
+endif()
 find_package(SUNDIALS 6.4 REQUIRED CONFIG
   COMPONENTS cvode nvecserial sunnonlinsolfixedpoint)
 find_package(NLopt 2.7 REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 
+# The C library: the one list of its sources, for the Python module, the C tests and the
+# libFuzzer harnesses alike.
 add_library(stepreach_core STATIC
   csrc/sr_core.c csrc/sr_step.c csrc/sr_regions.c csrc/sr_struct.c csrc/sr_models.c
   csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c)
@@ -61,5 +76,15 @@ if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
     target_include_directories(${h}_replay PRIVATE tests/fuzz)
     target_link_libraries(${h}_replay PRIVATE stepreach_core)
     add_test(NAME ${h}_replay COMMAND ${h}_replay ${CMAKE_CURRENT_SOURCE_DIR}/tests/fuzz/corpus/${h})
+  endforeach()
+endif()
+
+if(STEPREACH_BUILD_FUZZ)
+  foreach(h fuzz_step fuzz_regions)
+    add_executable(${h} tests/fuzz/${h}.c)
+    target_include_directories(${h} PRIVATE tests/fuzz)
+    target_link_libraries(${h} PRIVATE stepreach_core)
+    target_compile_options(${h} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${h} PRIVATE -fsanitize=fuzzer)
   endforeach()
 endif()
