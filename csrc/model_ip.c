@@ -13,7 +13,10 @@
 
 #include "sr_ipfamily.h"
 
-enum { M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_COMP1, M_TIME, M_IMPULSE, M_COMP2, M_FALL, M_N };
+enum {
+  M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_COMP1, M_TIME, M_IMPULSE, M_COMP2, M_FALL,
+  M_N
+};
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_N };
 
 static const char *const state_names[] = {"theta0"};

@@ -31,8 +31,8 @@
 #include "sr_ipfamily.h"
 
 enum {
-  M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_NORMAL1, M_TORQUE1, M_TIME, M_IMPULSE, M_NORMAL2,
-  M_TORQUE2, M_FALL, M_N
+  M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_NORMAL1, M_TORQUE1, M_TIME, M_IMPULSE,
+  M_NORMAL2, M_TORQUE2, M_FALL, M_N
 };
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_TAU, O_N };
 enum {
