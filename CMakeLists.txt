@@ -19,6 +19,7 @@ if(STEPREACH_BUILD_FUZZ)
 endif()
 set(CMAKE_C_STANDARD 11)
 set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF) # -std=c11, not gnu11; POSIX (threads, clocks) is asked for by name
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release)
@@ -42,7 +43,7 @@ add_library(stepreach_core STATIC
   csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c)
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc)
 target_compile_options(stepreach_core PRIVATE -Wall -Wextra)
-target_compile_definitions(stepreach_core PRIVATE "SR_VERSION_STRING=\"${PROJECT_VERSION}\"")
+target_compile_definitions(stepreach_core PRIVATE "SR_VERSION_STRING=\"${PROJECT_VERSION}\"" _POSIX_C_SOURCE=200809L)
 target_link_libraries(stepreach_core PUBLIC
   SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunnonlinsolfixedpoint
   NLopt::nlopt Threads::Threads m)

@@ -113,7 +113,7 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
 static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) {
   double y0[2] = {0.0, c->q0[0]}, y[2], t;
   int hit = 0;
-  c->aux[0] = 0.5 * M_PI; /* the END root: leg horizontal, no step length left */
+  c->aux[0] = 0.5 * SR_PI; /* the END root: leg horizontal, no step length left */
   int st = sr_integrate_to(w, c, 0, y0, c->lim->t_min, y, &t, &hit);
   if (st) return st;
   double xt = hit ? 2.0 : 2.0 * sin(y[0]);

@@ -273,7 +273,7 @@ static int lm_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
      * time limit allows is the stance angle at t = t_min, integrated to that stop time */
     double y0[2] = {0.0, c->q0[0]}, y[2], t;
     int hit = 0;
-    c->aux[0] = 0.5 * M_PI;
+    c->aux[0] = 0.5 * SR_PI;
     c->aux[1] = 0.0;
     int st = sr_integrate_to(w, c, 0, y0, c->lim->t_min, y, &t, &hit);
     if (st) return st;

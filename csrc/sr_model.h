@@ -14,6 +14,7 @@
 
 #include "stepreach.h"
 
+#define SR_PI 3.14159265358979323846 /* M_PI is not C11 */
 #define SR_MAX_Y 16
 #define SR_MAX_Q 8
 #define SR_MAX_U 8
