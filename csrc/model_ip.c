@@ -106,10 +106,9 @@ static int ip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
  * step length. That angle is found as phase 0's END root (theta'^2 - cos(theta) rising
  * through 0), integrated by CVODE. The region scan then spends its samples on viable step
  * lengths (next to theta0 = 1 the bound is 0.3 of the geometric 2: 7x finer lines, which
- * found a largest push-off 6e-3 beyond what the scan over (0, 2) saw). The bound sits 1e-10
- * (relative) inside that angle, so that compression_1 is not active on it: a bound and a
- * constraint active on the same line are degenerate for SLSQP (measured: the largest
- * push-off along the bound 4.7e-3 short), and 1e-10 stays below the regions' tolerance. */
+ * found a largest push-off 6e-3 beyond what the scan over (0, 2) saw). The bound is that
+ * angle's step length itself, where compression_1 is 0 to roundoff (either sign): the region
+ * engine's endpoint solver handles a bound and a constraint active together. */
 static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) {
   double y0[2] = {0.0, c->q0[0]}, y[2], t;
   int hit = 0;
@@ -124,7 +123,7 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
     st = sr_integrate_to(w, c, 0, y0, c->m->tol.horizon, y, &t, &hit);
     c->aux[1] = 0.0;
     if (st) return st;
-    if (hit) hi[0] = fmin(hi[0], 2.0 * sin(y[0]) * (1.0 - 1e-10));
+    if (hit) hi[0] = fmin(hi[0], 2.0 * sin(y[0]));
   }
   lo[1] = 0.0;
   hi[1] = c->lim->p_max;

@@ -88,8 +88,9 @@ int main(void) {
           "expected fall back, got %d (%s), q1 %g", f, sr_failure_name(f), q);
   }
   /* the compression bound on x_st: leg compression 3 cos(a) - 2 - theta0^2 (energy, eq. 3) is
-   * 0 at the angle acos((2 + theta0^2) / 3); the bound sits 1e-10 (relative) inside it, where
-   * the step is viable and compression_1 (margin 4) is positive and small */
+   * 0 at the angle acos((2 + theta0^2) / 3); the bound is that angle's step length, where
+   * compression_1 (margin 4) is 0 to roundoff; 1e-9 (relative) inside it the step is viable,
+   * 1e-7 beyond it the leg leaves the ground */
   {
     double emax = 0;
     for (int i = 0; i < 200; ++i) {
@@ -100,8 +101,11 @@ int main(void) {
       double uu[2] = {hi[0], 0.0}, mg[9], q;
       int32_t f;
       CHECK(sr_step(m, w, &th0, uu, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
-      CHECK(mg[4] >= 0.0 && mg[4] < 1e-8, "compression_1 margin at the bound %g (theta0 %g)",
-            mg[4], th0);
+      CHECK(fabs(mg[4]) < 1e-12, "compression_1 margin at the bound %g (theta0 %g)", mg[4], th0);
+      double ui[2] = {hi[0] * (1.0 - 1e-9), 0.0};
+      CHECK(sr_step(m, w, &th0, ui, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
+      CHECK(mg[4] > 0.0 && f != SR_FAIL_FLIGHT, "inside the compression bound: margin %g, "
+            "failure %d (theta0 %g)", mg[4], f, th0);
       double ux[2] = {xc * (1.0 + 1e-7), 0.0};
       CHECK(sr_step(m, w, &th0, ux, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
       CHECK(f == SR_FAIL_FLIGHT, "beyond the compression bound: failure %d (theta0 %g)", f, th0);
