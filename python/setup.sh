@@ -26,7 +26,7 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip
 # build requirements in the venv too, so that tests/run.sh can rebuild without isolation
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "cffi>=2.0"
-.venv/bin/python -m pip install -q --no-build-isolation ".[test]"
+.venv/bin/python -m pip install -q --no-build-isolation ".[test,sweep]"
 echo "setup: installed stepreach $(.venv/bin/python -c 'import stepreach; print(stepreach.__version__)') into .venv"
 
 if [ "${STEPREACH_SETUP_ONLY:-0}" != 1 ]; then

@@ -10,8 +10,9 @@ from ._stepreach_ffi import ffi as _ffi, lib as _lib
 from .errors import InternalError, InvalidArgument, InvalidFile, SolverError, StepreachError
 from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
 from .regions import Regions, controls, regions
+from .sweeps import open_sweep, sweep
 
 __version__ = _ffi.string(_lib.sr_version()).decode()
 
-__all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "regions", "controls", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
+__all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "regions", "controls", "sweep", "open_sweep", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
            "InvalidArgument", "InvalidFile", "SolverError", "InternalError", "__version__"]

@@ -296,6 +296,9 @@ def main(argv=None) -> int:
     st.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     st.add_argument("--quick", action="store_true", help="fewer parameter values (a smoke run)")
     st.set_defaults(func=_study)
+    from .sweeps import add_cli
+
+    add_cli(sub)
     args = ap.parse_args(argv)
     from .errors import StepreachError
 
