@@ -329,8 +329,8 @@ class _ZarrStore:
 
         dims = tuple(a for a, _ in axes)
         shape = tuple(len(v) for _, v in axes)
+        # the law as variable-length strings (Zarr 3 has a specification for those)
         coords = {a: np.asarray(v, dtype=object if a == "law" else float) for a, v in axes}
-        coords = {a: (c.astype(str) if a == "law" else c) for a, c in coords.items()}
         data = {k: (dims, np.full(shape, fill, dtype=dt), {"description": desc})
                 for k, (dt, fill, desc) in variables.items()}
         ds = xr.Dataset(data, coords=coords)
