@@ -47,8 +47,8 @@ def main(argv=None):
         tg = [tuple(target)] if np.ndim(target) else target
         for N in args.grid:
             t0 = time.perf_counter()
-            r = stepreach.regions(stepreach.IP(**lim), tg, grid=N, max_steps=args.max_steps,
-                                  threads=args.threads, kernel=False, progress=False)
+            r = stepreach.compute_regions(stepreach.IP(**lim), tg, grid=N, max_steps=args.max_steps,
+                                          threads=args.threads, kernel=False, progress=False)
             wall = time.perf_counter() - t0
             worst, bad, total = AR.extended_differences(r, **lim)
             total_off += len(bad)

@@ -10,7 +10,7 @@ import resource
 import subprocess
 import sys
 
-CHILD = ("import stepreach; stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, "
+CHILD = ("import stepreach; stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, "
          "grid={N}, max_steps=2, threads=2, kernel=False, progress=False)")
 
 

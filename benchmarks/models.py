@@ -58,8 +58,8 @@ def main(argv=None):
         for name, make, target, state in ms:
             m = make(**kw)
             t0 = time.perf_counter()
-            R = stepreach.regions(m, target, grid=a.grid, max_steps=a.max_steps, tol=a.tol,
-                                  threads=a.threads, state=state, kernel=False, progress=False)
+            R = stepreach.compute_regions(m, target, grid=a.grid, max_steps=a.max_steps, tol=a.tol,
+                                          threads=a.threads, state=state, kernel=False, progress=False)
             dt = time.perf_counter() - t0
             base = base or dt
             ev = R.stats["evals"]
@@ -68,8 +68,8 @@ def main(argv=None):
                   f"converged at {R.converged_at}")
     m = stepreach.LIP(t_min=0.5, x_max=1.0)
     t0 = time.perf_counter()
-    R = stepreach.regions(m, 0.0, grid=a.grid, max_steps=a.max_steps, tol=a.tol,
-                          threads=a.threads, state=(0.0, 3.0), kernel=False, progress=False)
+    R = stepreach.compute_regions(m, 0.0, grid=a.grid, max_steps=a.max_steps, tol=a.tol,
+                                  threads=a.threads, state=(0.0, 3.0), kernel=False, progress=False)
     dt = time.perf_counter() - t0
     print(f"  {'LIP stop, t_min 0.5, x_max 1':41s} {dt:8.2f} s   {R.stats['evals']:9d} step maps  "
           f"C_{R.nsteps} = {R.C[-1].tolist()}")

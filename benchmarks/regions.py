@@ -73,9 +73,9 @@ def main(argv=None):
             for N in args.grid:
                 for th in args.threads:
                     t0 = time.perf_counter()
-                    r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=N,
-                                          max_steps=args.max_steps, tol=args.tol, threads=th,
-                                          kernel=False, progress=False, path=path)
+                    r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=N,
+                                                  max_steps=args.max_steps, tol=args.tol, threads=th,
+                                                  kernel=False, progress=False, path=path)
                     wall = time.perf_counter() - t0
                     if path == args.path[0]:
                         walls[(N, th)] = wall

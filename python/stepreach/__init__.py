@@ -3,15 +3,33 @@
 Numeric, set-valued n-step controllable regions of walking models (stance dynamics integrated
 by SUNDIALS CVODE in C), with the inverted-pendulum closed forms of "Two steps is enough" in
 ``stepreach.analytic`` for cross-checks. All quantities are non-dimensional (m = l = g = 1).
+
+``compute_regions(model, target, ...)`` computes the regions (a :class:`Regions`); the module
+``stepreach.regionset`` holds it with the result classes and their files, and
+``stepreach.intervals`` the set arithmetic (lengths, unions) of the interval arrays results hold.
 """
 
-from . import analytic
+import functools as _functools
+import warnings as _warnings
+
+from . import analytic, intervals
 from ._stepreach_ffi import ffi as _ffi, lib as _lib
-from .errors import InternalError, InvalidArgument, InvalidFile, SolverError, StepreachError
+from .errors import InvalidArgument, InvalidFile, SolverError, InternalError, StepreachError
 from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
-from .regions import Regions, controls, regions
+from .regionset import Convergence, Regions, Steps, compute_regions, controls
 
 __version__ = _ffi.string(_lib.sr_version()).decode()
 
-__all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "regions", "controls", "StepResult", "FAILURE_NAMES", "analytic", "StepreachError",
+
+@_functools.wraps(compute_regions, assigned=("__module__", "__annotations__"))
+def regions(model, target, *args, **kwargs) -> Regions:
+    """Deprecated name of :func:`compute_regions` (same arguments, same result); it warns
+    with a DeprecationWarning and will be removed in the next version."""
+    _warnings.warn("stepreach.regions() is deprecated and will be removed in the next version; "
+                   "use stepreach.compute_regions()", DeprecationWarning, stacklevel=2)
+    return compute_regions(model, target, *args, **kwargs)
+
+
+__all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "Convergence", "Steps", "compute_regions",
+           "controls", "StepResult", "FAILURE_NAMES", "analytic", "intervals", "StepreachError",
            "InvalidArgument", "InvalidFile", "SolverError", "InternalError", "__version__"]

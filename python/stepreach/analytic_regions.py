@@ -85,7 +85,7 @@ import math
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from . import analytic
+from . import analytic, intervals
 
 __all__ = ["reach_interval", "pre", "regions", "extended", "witness", "merge",
            "total_length", "alpha_bounds"]
@@ -139,21 +139,14 @@ def _intervals(target):
     return merge(items)
 
 
-def merge(intervals, tol=_MERGE_TOL):
-    """Union of closed intervals as a sorted list of disjoint (lo, hi);
-    intervals overlapping or closer than tol are joined."""
-    out = []
-    for lo, hi in sorted((float(a), float(b)) for a, b in intervals):
-        if out and lo <= out[-1][1] + tol:
-            out[-1] = (out[-1][0], max(out[-1][1], hi))
-        else:
-            out.append((lo, hi))
-    return out
+def merge(ivs, tol=_MERGE_TOL):
+    """Union of closed intervals as a sorted list of disjoint (lo, hi): intervals overlapping
+    or closer than ``tol`` (default 1e-12) are joined (:func:`stepreach.intervals.union`)."""
+    return intervals.union(ivs, tol)
 
 
-def total_length(intervals):
-    """Total length of a list of disjoint intervals."""
-    return float(sum(hi - lo for lo, hi in intervals))
+#: total length of a list of disjoint intervals (:func:`stepreach.intervals.measure`)
+total_length = intervals.measure
 
 
 # --------------------------------------------------------------------------
@@ -571,7 +564,8 @@ def witness(theta0, target, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
 
 def extended_differences(regions, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0, tol=1e-8):
     """Compare a numeric ``stepreach.Regions`` result for the IP with :func:`extended` at every
-    grid state (theta0 > 0) and every step n = 1..regions.nsteps, for both controls.
+    grid state (theta0 > 0) and every step n = 1..regions.nsteps, for both controls (the
+    numeric ``regions.extended[name][n]`` against the closed form towards ``regions.C[n - 1]``).
 
     Returns ``(worst, off, total)``: the largest endpoint difference over the interval sets
     with the same number of pieces, the list of ``(control, n, i, difference)`` that differ by
@@ -587,7 +581,7 @@ def extended_differences(regions, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0,
             X, P = extended(s, regions.C[n - 1], **lim)
             for name, cf in (("x_st", X), ("p", P)):
                 cf = np.asarray(cf, dtype=float).reshape(-1, 2)
-                num = regions.extended[name][n - 1][i]
+                num = regions.extended[name][n][i]
                 total += 1
                 if num.shape != cf.shape:
                     off.append((name, n, i, math.inf))

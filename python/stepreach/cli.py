@@ -51,11 +51,6 @@ def _parse_target(items):
     return out
 
 
-def _measure(iv) -> float:
-    iv = np.asarray(iv).reshape(-1, 2)
-    return float(np.sum(iv[:, 1] - iv[:, 0]))
-
-
 def _fmt(iv) -> str:
     iv = np.asarray(iv).reshape(-1, 2)
     return " U ".join(f"[{a:.9f}, {b:.9f}]" for a, b in iv) if iv.size else "(empty)"
@@ -63,18 +58,20 @@ def _fmt(iv) -> str:
 
 def print_table(reg, file=None) -> None:
     """C_n bounds for n = 1..nsteps and C_inf, with |C_2| / |C_inf|."""
+    from .intervals import measure
+
     file = sys.stdout if file is None else file
     lim = ", ".join(f"{k}={v:g}" for k, v in reg.limits.items())
     print(f"target {_fmt(reg.target)}; limits {lim}; grid {reg.grid.size}, tol {reg.tol:g}",
           file=file)
     for n in range(1, reg.nsteps + 1):
-        print(f"  C_{n:<3d} {_fmt(reg.C[n])}   |C_{n}| = {_measure(reg.C[n]):.9f}", file=file)
-    conv = reg.converged_at
+        print(f"  C_{n:<3d} {_fmt(reg.C[n])}   |C_{n}| = {measure(reg.C[n]):.9f}", file=file)
+    conv = reg.converged_at.as_dict()
     tag = f"(= C_{conv['C']})" if conv["C"] is not None else f"(not converged: C_{reg.nsteps})"
     print(f"  C_inf {_fmt(reg.C_inf)}   {tag}", file=file)
     if reg.nsteps >= 2:
-        inf = _measure(reg.C_inf)
-        ratio = f"{_measure(reg.C[2]) / inf:.4f}" if inf > 0 else "- (|C_inf| = 0)"
+        inf = measure(reg.C_inf)
+        ratio = f"{measure(reg.C[2]) / inf:.4f}" if inf > 0 else "- (|C_inf| = 0)"
         print(f"  |C_2| / |C_inf| = {ratio}", file=file)
     u0, u1 = reg.control_names
     print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
@@ -116,7 +113,7 @@ def _model_flags(args):
 def _regions(args) -> int:
     import stepreach
     from ._io import check_writable
-    from .regions import output_format
+    from .regionset import output_format
 
     _model_flags(args)
     target = _parse_target(args.target)
@@ -138,9 +135,9 @@ def _regions(args) -> int:
                                   law=args.law, lead=args.lead, tau_max=args.tau_max,
                                   p_max=args.p_max, **lim)
     state = tuple(args.state) if args.state else ((0.0, 1.5) if args.model == "legmass" else (0.0, 1.0))
-    reg = stepreach.regions(model, target, grid=args.grid,
-                            max_steps=args.max_steps, tol=args.tol, state=state,
-                            threads=_threads_default(args.threads))
+    reg = stepreach.compute_regions(model, target, grid=args.grid,
+                                    max_steps=args.max_steps, tol=args.tol, state=state,
+                                    threads=_threads_default(args.threads))
     wrote = []  # files first, then stdout (which may be closed or full)
     if args.json:
         reg.save(args.json)
@@ -148,7 +145,7 @@ def _regions(args) -> int:
     if args.plot:
         from . import plot
 
-        plot.save(plot.figure2(reg), args.plot)
+        plot.save(plot.regions_figure(reg), args.plot)
         wrote.append(args.plot)
     print_table(reg)
     for w in wrote:
@@ -176,15 +173,15 @@ def _paper(args) -> int:
     threads = _threads_default(args.threads)
     common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, threads=threads)
     t0 = time.monotonic()
-    free = stepreach.regions(stepreach.IP(), 0.3, **common)
+    free = stepreach.compute_regions(stepreach.IP(), 0.3, **common)
     t1 = time.monotonic()
-    lim = stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **common)
+    lim = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **common)
     t2 = time.monotonic()
     os.makedirs(args.out, exist_ok=True)  # only now: a failed run leaves no empty folder
     for name, reg in (("fig2", free), ("fig3", lim)):
         reg.save(os.path.join(args.out, name + ".json"))
-    plot.save(plot.figure2(free), os.path.join(args.out, "fig2.png"))
-    plot.save(plot.figure3(lim, free), os.path.join(args.out, "fig3.png"))
+    plot.save(plot.regions_figure(free), os.path.join(args.out, "fig2.png"))
+    plot.save(plot.limited_regions_figure(lim, free), os.path.join(args.out, "fig3.png"))
     print(f"Fig. 2: no limits ({t1 - t0:.1f} s)")
     print_table(free)
     print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({t2 - t1:.1f} s)")

@@ -69,11 +69,16 @@ def _as_doubles(a: np.ndarray):
     return ffi.from_buffer("double[]", a)
 
 
+def _int_arg(name, v, lo, hi) -> int:
+    """``v`` as an int in [lo, hi] (a Python or numpy integer, not a bool), or InvalidArgument
+    naming ``name``."""
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+        raise InvalidArgument(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
+    return int(v)
+
+
 def _threads(threads) -> int:
-    if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or \
-            not 1 <= threads <= 256:
-        raise InvalidArgument(f"threads must be an int in [1, 256], got {threads!r}")
-    return int(threads)
+    return _int_arg("threads", threads, 1, 256)
 
 
 # model constructor arguments (besides the model's own parameters) in the order of a spec
@@ -101,10 +106,7 @@ class Model:
             setattr(lim, key, _float(key, val))
         tol.rtol, tol.atol = _float("rtol", rtol), _float("atol", atol)
         tol.horizon = _float("horizon", horizon)
-        if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or not (
-                10 <= max_steps <= 100_000_000):
-            raise InvalidArgument(f"max_steps must be an int in [10, 100000000], got {max_steps!r}")
-        tol.max_steps = int(max_steps)
+        tol.max_steps = _int_arg("max_steps", max_steps, 10, 100_000_000)
         par = np.ascontiguousarray(_float_array("params", params)).ravel()
         out = ffi.new("sr_model **")
         check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size else ffi.NULL,
@@ -405,7 +407,23 @@ def _float(name, v) -> float:
         raise InvalidArgument(f"{name} must be a number, got {_short(v)}") from None
 
 
-class IP(Model):
+class _PendulumSteps:
+    """``step`` of the models with the IP's state and controls (the IP and the leg-mass IP)."""
+
+    def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
+        """One step from mid-stance rate ``theta0`` [rad per sqrt(l/g)] with step length
+        ``x_st`` [l] and push-off impulse ``p`` [per unit total mass, sqrt(g l)] (arrays
+        broadcast together). Returns a StepResult with ``theta1`` (rate at the next
+        mid-stance; for a step that falls back, minus the angle short of mid-stance where it
+        turned, a continuous extension), ``t_st`` (mid-stance to heel-strike), ``t_2``
+        (heel-strike to next mid-stance; times in sqrt(l/g)), ``rate_minus``/``rate_plus``
+        (rates just before and after the collision), ``margins``, ``viable`` and ``failure``;
+        the leg-mass model also ``tau_peak`` (largest |hip torque|, in (total mass) g l)."""
+        t, x, pp = _broadcast(("theta0", "x_st", "p"), (theta0, x_st, p))
+        return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
+
+
+class IP(_PendulumSteps, Model):
     """The paper's inverted-pendulum biped: point-mass hip, massless rigid legs (m = l = g = 1).
 
     State on the section (mid-stance): ``theta0`` > 0, the stance-leg rate. Controls: step
@@ -424,16 +442,6 @@ class IP(Model):
         d = super().spec
         del d["params"]
         return d
-
-    def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
-        """One step from mid-stance rate ``theta0`` with step length ``x_st`` and push-off
-        ``p`` (arrays broadcast together). Returns a StepResult with ``theta1`` (rate at the
-        next mid-stance; for a step that falls back, minus the angle short of mid-stance where
-        it turned, a continuous extension), ``t_st`` (mid-stance to heel-strike),
-        ``t_2`` (heel-strike to next mid-stance), ``rate_minus``/``rate_plus`` (rates just
-        before and after the collision), ``margins``, ``viable`` and ``failure``."""
-        t, x, pp = _broadcast(("theta0", "x_st", "p"), (theta0, x_st, p))
-        return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
 
     def min_step_length(self, theta0, threads: int = 1) -> np.ndarray:
         """Shortest step length the limits allow from ``theta0``: max(x_min, 2 sin theta(t_min))
@@ -492,7 +500,7 @@ class LIP(Model):
 LAWS = {"mirror": 0.0, "lead": 1.0}
 
 
-class LegMass(Model):
+class LegMass(_PendulumSteps, Model):
     """The IP biped with leg mass (docs/models.md): hip mass M, two legs of mass m each with
     their centre of mass at distance ``b`` from the hip and moment of inertia m k^2 about it
     (``gyration`` k), point feet. Non-dimensional: g = l = 1 and total mass M + 2m = 1, so
@@ -529,11 +537,6 @@ class LegMass(Model):
         return (f"<stepreach model 'legmass' law={self.law} mass_ratio={self.mass_ratio:g} "
                 f"b={self.b:g} gyration={self.gyration:g} "
                 + ", ".join(f"{k}={v:g}" for k, v in self.limits.items()) + ">")
-
-    def step(self, theta0, x_st, p, threads: int = 1) -> StepResult:
-        """One step, as ``IP.step``; outputs also ``tau_peak`` (largest |hip torque|)."""
-        t, x, pp = _broadcast(("theta0", "x_st", "p"), (theta0, x_st, p))
-        return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
 
     def trajectory(self, theta0, x_st, p) -> dict:
         """The stance trajectory of one step (see ``Model.trajectory_arrays``)."""

@@ -1,10 +1,13 @@
 """Figures of n-step controllable regions in the style of "Two steps is enough" (Figs. 2, 3).
 
-``figure2(reg)`` draws (a) the regions C_n as nested bars along the mid-stance rate axis,
-(b) the extended regions C-bar_n^{x_st} and (c) C-bar_n^p as nested shades (darkest for
-n = 1), with the boundary of the last computed region (C_inf when converged) as a line.
-``figure3(reg_limited, reg_free)`` draws the same for a model with actuation limits, with
-the unconstrained regions dimly behind. ``save(fig, path)`` writes a PNG atomically.
+``regions_figure(reg)`` draws (a) the regions C_n as nested bars along the section-state
+axis (the mid-stance rate), (b) the extended regions C-bar_n^{x_st} and (c) C-bar_n^p as
+nested shades (darkest for n = 1), with the boundary of the last computed region (C_inf when
+converged) as a line: the paper's Fig. 2 for the unconstrained IP.
+``limited_regions_figure(reg_limited, reg_free)`` draws the same for a model with actuation
+limits, with the unconstrained model's regions dimly behind: the paper's Fig. 3.
+``save(fig, path)`` writes a PNG atomically. Axes are in the model's non-dimensional units
+(m = l = g = 1).
 
 Only :class:`matplotlib.figure.Figure` objects are used (no pyplot global state), so this
 works under any backend, including Agg on headless machines.
@@ -13,6 +16,7 @@ works under any backend, including Agg on headless machines.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from matplotlib import colormaps
@@ -22,8 +26,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ._io import atomic_write
+from .intervals import measure
 
-__all__ = ["figure2", "figure3", "save", "shown_steps", "MAX_SHADES", "AXIS_LABELS"]
+__all__ = ["regions_figure", "limited_regions_figure", "save", "shown_steps", "MAX_SHADES",
+           "AXIS_LABELS"]
 
 #: at most this many nested shades; later steps are grouped into the last shade
 MAX_SHADES = 8
@@ -57,10 +63,7 @@ _FREE_BOUNDARY_COLOR = "0.45"
 # ---------------------------------------------------------------- step selection / labels
 def _overall_convergence(reg) -> int | None:
     """Smallest n with C_n, C-bar_n^x_st and C-bar_n^p all equal to their limits, or None."""
-    vals = list(reg.converged_at.values())
-    if not vals or any(v is None for v in vals):
-        return None
-    return max(int(v) for v in vals)
+    return reg.converged_at.overall
 
 
 def shown_steps(reg, max_shades: int = MAX_SHADES) -> list:
@@ -129,7 +132,7 @@ def _limits_text(reg) -> str:
 
 
 def _convergence_text(reg) -> str:
-    conv = reg.converged_at
+    conv = reg.converged_at.as_dict()
     if all(v is None for v in conv.values()):
         return f"not converged in {reg.nsteps} steps"
     bits = []
@@ -154,18 +157,14 @@ def _colors(m: int, cmap="Blues_r", lo=0.0, hi=0.75):
 
 
 def _greys(m: int, lo=0.80, hi=0.93):
-    """m opaque light greys (the dim background of figure3), index 0 darkest."""
+    """m opaque light greys (the dim background of limited_regions_figure), index 0
+    darkest."""
     if m == 1:
         return [(lo,) * 3 + (1.0,)]
     return [(lo + (hi - lo) * j / (m - 1),) * 3 + (1.0,) for j in range(m)]
 
 
 # ---------------------------------------------------------------- region geometry
-def _total_length(iv) -> float:
-    iv = np.asarray(iv, dtype=float).reshape(-1, 2)
-    return float(np.sum(iv[:, 1] - iv[:, 0])) if iv.size else 0.0
-
-
 def _strip_runs(grid, ext_step, Cn, smooth=True):
     """Geometry of one extended region from its per-grid-point intervals.
 
@@ -303,13 +302,13 @@ def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, smooth=True,
                    boundary_color=_BOUNDARY_COLOR, boundary_lw=1.3, boundary_ls="-"):
     ext = reg.extended[name]
     for (n, _), col in reversed(list(zip(steps, colors))):
-        runs = _strip_runs(reg.grid, ext[n - 1], reg.C[n], smooth=smooth)
+        runs = _strip_runs(reg.grid, ext[n], reg.C[n], smooth=smooth)
         polys = _polygons(runs)
         if polys:
             ax.add_collection(PolyCollection(polys, facecolors=[col], edgecolors=[col],
                                              linewidths=0.4, zorder=zorder))
     last = reg.nsteps
-    runs = _strip_runs(reg.grid, ext[last - 1], reg.C[last], smooth=smooth)
+    runs = _strip_runs(reg.grid, ext[last], reg.C[last], smooth=smooth)
     segs = _outline(runs)
     if segs and boundary_color is not None:
         ax.add_collection(LineCollection(segs, colors=boundary_color, linewidths=boundary_lw,
@@ -373,7 +372,7 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     for lo, hi in np.asarray(last_C).reshape(-1, 2):
         for x in (lo, hi):
             ax_a.axvline(x, color=_BOUNDARY_COLOR, lw=0.8, ls="--", alpha=0.5, zorder=1.8)
-    inf_len = _total_length(last_C)
+    inf_len = measure(last_C)
     conv = _overall_convergence(reg)
     inf_name = r"$C_\infty$" if conv is not None else rf"$C_{{{reg.nsteps}}}$"
     ax_a.set_yticks(range(top + 1), [r"$C_0$"] + [lab for _, lab in steps])
@@ -384,7 +383,7 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     # share of C_inf (or of the last computed C_n) per row, as right-hand tick labels
     ax_r = ax_a.twinx()
     ax_r.set_ylim(ax_a.get_ylim())
-    share = lambda c: "" if inf_len <= 0 else f"{100.0 * _total_length(c) / inf_len:.0f}%"
+    share = lambda c: "" if inf_len <= 0 else f"{100.0 * measure(c) / inf_len:.0f}%"
     ax_r.set_yticks(range(top + 1), [""] + [share(c) for _, c in rows])
     ax_r.tick_params(axis="y", length=0, labelsize=9, labelcolor="0.3")
     ax_r.set_ylabel(f"length / length of {inf_name}", color="0.3", fontsize=9)
@@ -430,23 +429,45 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     return fig
 
 
-def figure2(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True) -> Figure:
-    """Three panels like the paper's Fig. 2 for one :class:`~stepreach.Regions` result:
-    (a) C_n as nested bars along the mid-stance rate, the target C_0 and C_inf (or the last
-    computed C_n); (b), (c) the extended regions C-bar_n^{x_st} and C-bar_n^p as nested
-    shades (darkest for n = 1), with the boundary of the last computed region as a line.
-    ``max_shades`` caps the shades shown (later steps are grouped into the last); ``smooth``
-    joins neighbouring grid columns linearly instead of drawing one bar per grid column.
-    Returns a :class:`matplotlib.figure.Figure` (write it with :func:`save`)."""
+def regions_figure(reg, title=None, *, max_shades: int = MAX_SHADES,
+                   smooth: bool = True) -> Figure:
+    """The regions of one :class:`~stepreach.Regions` result in three panels (the layout of
+    the paper's Fig. 2): (a) C_n as nested bars along the section state, the target C_0 and
+    C_inf (or the last computed C_n); (b), (c) the extended regions C-bar_n^{x_st} and
+    C-bar_n^p as nested shades over (state, control) (darkest for n = 1), with the boundary of
+    the last computed region as a line. ``max_shades`` caps the shades shown (later steps are
+    grouped into the last); ``smooth`` joins neighbouring grid columns linearly instead of
+    drawing one bar per grid column. Returns a :class:`matplotlib.figure.Figure` (write it
+    with :func:`save`)."""
     return _build(reg, None, title, max_shades, smooth)
+
+
+def limited_regions_figure(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
+                           smooth: bool = True) -> Figure:
+    """The panels of :func:`regions_figure` for ``reg_limited`` (a model with actuation
+    limits), with the regions of the unconstrained model ``reg_free`` drawn dimly (grey)
+    behind (the layout of the paper's Fig. 3)."""
+    return _build(reg_limited, reg_free, title, max_shades, smooth)
+
+
+def _deprecated(old: str, new: str) -> None:
+    warnings.warn(f"stepreach.plot.{old} is deprecated and will be removed in the next "
+                  f"version; use stepreach.plot.{new}", DeprecationWarning, stacklevel=3)
+
+
+def figure2(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True) -> Figure:
+    """Deprecated name of :func:`regions_figure` (it warns with a DeprecationWarning)."""
+    _deprecated("figure2", "regions_figure")
+    return regions_figure(reg, title, max_shades=max_shades, smooth=smooth)
 
 
 def figure3(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
             smooth: bool = True) -> Figure:
-    """The panels of :func:`figure2` for ``reg_limited`` (a model with actuation limits),
-    with the regions of the unconstrained model ``reg_free`` drawn dimly (grey) behind, as in
-    the paper's Fig. 3."""
-    return _build(reg_limited, reg_free, title, max_shades, smooth)
+    """Deprecated name of :func:`limited_regions_figure` (it warns with a
+    DeprecationWarning)."""
+    _deprecated("figure3", "limited_regions_figure")
+    return limited_regions_figure(reg_limited, reg_free, title, max_shades=max_shades,
+                                  smooth=smooth)
 
 
 def save(fig: Figure, path) -> None:

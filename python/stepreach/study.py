@@ -20,15 +20,11 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import analytic
+from .intervals import measure
 from .models import LIP, LegMass
-from .regions import regions
+from .regionset import compute_regions
 
 PAPER_LIMITS = {"none": {}, "paper": {"p_max": 0.25, "t_min": 0.5}}
-
-
-def _length(iv) -> float:
-    iv = np.asarray(iv).reshape(-1, 2)
-    return float(np.sum(iv[:, 1] - iv[:, 0]))
 
 
 @dataclass
@@ -61,12 +57,13 @@ class StudyRow:
 
 def _row(R, model, law, parameter, value, limits, seconds, **extra) -> StudyRow:
     names = R.control_names
-    Linf = _length(R.C_inf)
-    ratio = lambda n: _length(R.C[n]) / Linf if Linf > 0 and R.nsteps >= n else None
+    conv = R.converged_at.as_dict()
+    Linf = measure(R.C_inf)
+    ratio = lambda n: measure(R.C[n]) / Linf if Linf > 0 and R.nsteps >= n else None
     return StudyRow(model=model, law=law, parameter=parameter, value=float(value), limits=limits,
                     C_inf_length=Linf, ratio_1=ratio(1), ratio_2=ratio(2),
-                    converged_C=R.converged_at["C"], converged_u0=R.converged_at[names[0]],
-                    converged_u1=R.converged_at[names[1]], nsteps=R.nsteps,
+                    converged_C=conv["C"], converged_u0=conv[names[0]],
+                    converged_u1=conv[names[1]], nsteps=R.nsteps,
                     seconds=float(seconds), evals=int(R.stats.get("evals", 0)), **extra)
 
 
@@ -95,7 +92,7 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
             for mu in mass_ratios:
                 model = LegMass(mu, b=b, gyration=gyration, law=law, lead=lead, **lim)
                 t0 = time.monotonic()
-                R = regions(model, target, grid=grid, max_steps=max_steps, tol=tol,
+                R = compute_regions(model, target, grid=grid, max_steps=max_steps, tol=tol,
                             threads=threads, state=state, kernel=False, progress=False)
                 rows.append(_row(R, "legmass", law, "mass_ratio", mu, limits,
                                  time.monotonic() - t0))
@@ -128,8 +125,8 @@ def lip(t_mins=(0.3, 0.4, 0.5, 0.7, 1.0), x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2), x_ma
     for parameter, value, lim in cases:
         model = LIP(**lim)
         t0 = time.monotonic()
-        R = regions(model, 0.0, grid=grid, max_steps=max_steps, tol=tol, threads=threads,
-                    state=state, kernel=False, progress=False)
+        R = compute_regions(model, 0.0, grid=grid, max_steps=max_steps, tol=tol,
+                            threads=threads, state=state, kernel=False, progress=False)
         r1, r2, conv, c_inf = _lip_closed(lim["t_min"], lim["x_max"], tol, max_steps)
         rows.append(_row(R, "lip", "", parameter, value, f"t_min={lim['t_min']:g},"
                          f"x_max={lim['x_max']:g}", time.monotonic() - t0,

@@ -167,11 +167,11 @@ def test_full_stdout_files_first_then_an_error(tmp_path):
 def test_study_rows_with_empty_C_inf_or_one_step_have_null_ratios():
     rows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)
     # no step lasts 50: C_inf is the point target, of length 0
-    reg0 = stepreach.regions(stepreach.IP(t_min=50.0), 0.3, grid=4, max_steps=3, kernel=False,
-                             scan=(6, 6), progress=False)
+    reg0 = stepreach.compute_regions(stepreach.IP(t_min=50.0), 0.3, grid=4, max_steps=3, kernel=False,
+                                     scan=(6, 6), progress=False)
     row0 = study._row(reg0, "ip", "", "t_min", 50.0, "t_min=50", 0.0)
     assert row0.C_inf_length == 0.0 and row0.ratio_1 is None and row0.ratio_2 is None
-    reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     row = study._row(reg, "ip", "", "x", 0.0, "none", 0.0)
     assert row.ratio_1 == 1.0 and row.ratio_2 is None  # C_2 not computed
     json.dumps(study.rows_to_json(rows + [row, row0]), allow_nan=False)
@@ -187,7 +187,7 @@ def _strict(text):
 
 def test_study_cli_writes_valid_json_only(tmp_path, capsys, monkeypatch):
     lrows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)
-    reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     row = study._row(reg, "legmass", "mirror", "mass_ratio", 0.0, "none", 0.1)
     row.closed_form_ratio_1 = float("nan")  # any non-finite value must not reach the file
     lrows[0].ratio_1 = None  # an undefined ratio (|C_inf| = 0)

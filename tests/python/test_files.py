@@ -18,7 +18,7 @@ from stepreach._io import atomic_write
 
 @pytest.fixture(scope="module")
 def reg():
-    return stepreach.regions(stepreach.IP(), 0.3, grid=5, max_steps=2, kernel=False, scan=(8, 8))
+    return stepreach.compute_regions(stepreach.IP(), 0.3, grid=5, max_steps=2, kernel=False, scan=(8, 8))
 
 
 _SLOW_WRITER = """

@@ -39,7 +39,7 @@ def test_step_arrays_and_bounds_refuse_complex():
 @pytest.mark.parametrize("call", [
     lambda t: ip.step(0.3, 0.6, 0.1, threads=t),
     lambda t: ip.min_step_length(0.3, threads=t),
-    lambda t: stepreach.regions(ip, 0.3, threads=t),
+    lambda t: stepreach.compute_regions(ip, 0.3, threads=t),
     lambda t: stepreach.controls(ip, [0.3], 0.3, threads=t),
 ])
 @pytest.mark.parametrize("threads", [2 ** 40, 2 ** 31, -2 ** 63, 10 ** 100, 257, 0])
@@ -54,7 +54,7 @@ def test_out_of_range_threads_get_the_range_message(call, threads):
 ])
 def test_huge_ints_in_regions_get_range_messages(kwargs, word):
     with pytest.raises(InvalidArgument, match=word):
-        stepreach.regions(ip, 0.3, **kwargs)
+        stepreach.compute_regions(ip, 0.3, **kwargs)
 
 
 @pytest.mark.parametrize("kwargs, word", [
@@ -70,20 +70,20 @@ def test_huge_ints_and_bools_in_models_get_range_messages(kwargs, word):
 @pytest.mark.parametrize("target", ["abc", "0.3", 0.3 + 1j, [0.2, 0.4j], True, [(0.2, "x")]])
 def test_bad_targets_name_target(target):
     with pytest.raises(InvalidArgument, match="target"):
-        stepreach.regions(ip, target, grid=4)
+        stepreach.compute_regions(ip, target, grid=4)
     with pytest.raises(InvalidArgument, match="target"):
         stepreach.controls(ip, [0.3], target)
 
 
 def test_state_error_reports_the_users_value():
     with pytest.raises(InvalidArgument) as e:
-        stepreach.regions(ip, 0.3, state=(0, 50), grid=5)
+        stepreach.compute_regions(ip, 0.3, state=(0, 50), grid=5)
     msg = str(e.value)
     assert "state=(0, 50)" in msg and "got 50" in msg and "12.5" not in msg
     with pytest.raises(InvalidArgument, match="state"):
-        stepreach.regions(ip, 0.3, state=(0, "x"))
+        stepreach.compute_regions(ip, 0.3, state=(0, "x"))
     with pytest.raises(InvalidArgument, match="state"):
-        stepreach.regions(ip, 0.3, state=0.5)
+        stepreach.compute_regions(ip, 0.3, state=0.5)
 
 
 def test_controls_takes_a_state_interval_for_targets_above_1():

@@ -58,8 +58,8 @@ def test_mirror_law_regions_match_rescaled_ip_regions():
     lm = sr.LegMass(mu, b=b, law="mirror", **LIMITS)
     omega, ip = lm.ip_equivalent()
     kw = dict(grid=30, max_steps=4, kernel=False, threads=2)
-    A = sr.regions(lm, 0.3, state=(0.0, 1.0), **kw)
-    B = sr.regions(ip, 0.3 / omega, state=(0.0, 1.0 / omega), **kw)
+    A = sr.compute_regions(lm, 0.3, state=(0.0, 1.0), **kw)
+    B = sr.compute_regions(ip, 0.3 / omega, state=(0.0, 1.0 / omega), **kw)
     assert A.nsteps == B.nsteps
     worst = 0.0
     for n in range(1, A.nsteps + 1):
@@ -68,7 +68,7 @@ def test_mirror_law_regions_match_rescaled_ip_regions():
     # extended regions at corresponding grid states: x_st unchanged, p scaled by 1/omega
     np.testing.assert_allclose(A.grid, omega * B.grid, atol=1e-15)
     total = close = 0
-    for n in range(A.nsteps):
+    for n in range(1, A.nsteps + 1):
         for i in range(A.grid.size):
             for name, scale in (("x_st", 1.0), ("p", 1.0 / omega)):
                 a, b_ = A.extended[name][n][i], B.extended[name][n][i] * scale
@@ -100,10 +100,10 @@ def test_step_map_converges_to_ip_as_leg_mass_vanishes(law):
 
 def test_regions_converge_to_ip_as_leg_mass_vanishes():
     kw = dict(grid=24, max_steps=3, kernel=False, threads=2)
-    ref = sr.regions(sr.IP(**LIMITS), 0.3, **kw)
+    ref = sr.compute_regions(sr.IP(**LIMITS), 0.3, **kw)
     d = []
     for mu in (1e-2, 1e-3):
-        R = sr.regions(sr.LegMass(mu, law="lead", **LIMITS), 0.3, **kw)
+        R = sr.compute_regions(sr.LegMass(mu, law="lead", **LIMITS), 0.3, **kw)
         assert [c.shape for c in R.C] == [c.shape for c in ref.C]
         d.append(max(np.max(np.abs(R.C[n] - ref.C[n])) for n in range(1, R.nsteps + 1)))
     print(f"\nlead law: max C_n difference to the IP at m/M = 1e-2, 1e-3: {d}")

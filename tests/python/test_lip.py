@@ -62,7 +62,7 @@ def test_stopping_regions_match_closed_form(t_min, x_max):
     lip = sr.LIP(t_min=t_min, x_max=x_max)
     K = 8  # a coarse grid: later boundaries move within one grid cell (a case that once
     # stalled the refinement at a point SLSQP left short of the optimum)
-    R = sr.regions(lip, 0.0, grid=20, max_steps=K, state=(0.0, 3.0), kernel=False, threads=2)
+    R = sr.compute_regions(lip, 0.0, grid=20, max_steps=K, state=(0.0, 3.0), kernel=False, threads=2)
     ref = analytic.lip_region_bounds(0.0, K, t_min, x_max)
     assert ref[0] == pytest.approx(x_max * math.exp(-t_min), rel=1e-15)
     for n in range(1, R.nsteps + 1):
@@ -84,7 +84,7 @@ def test_walking_target_regions_match_closed_form():
     lip = sr.LIP(t_min=t_min, x_max=x_max)
     # from rest (v0 = 0) the LIP cannot move, and the lower boundary of C_n is the open end 0+,
     # reached only with ever longer step times: the state interval starts just above it
-    R = sr.regions(lip, v_t, grid=40, max_steps=3, state=(0.02, 2.0), kernel=False, threads=2)
+    R = sr.compute_regions(lip, v_t, grid=40, max_steps=3, state=(0.02, 2.0), kernel=False, threads=2)
     ref = analytic.lip_region_bounds(v_t, 3, t_min, x_max)
     for n in range(1, R.nsteps + 1):
         assert R.C[n].shape == (1, 2) and R.C[n][0, 0] == 0.02

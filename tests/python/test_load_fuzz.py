@@ -13,17 +13,6 @@ import stepreach  # noqa: E402
 from stepreach import InvalidFile, Regions  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def reg():
-    return stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=5, max_steps=3,
-                             scan=(8, 8), kernel_max_steps=5)
-
-
-@pytest.fixture(scope="module")
-def doc(reg):
-    return json.loads(json.dumps(reg.to_json_dict()))
-
-
 def _valid_or_invalidfile(load):
     try:
         r = load()
@@ -52,10 +41,10 @@ def test_random_bytes(tmp_path, data):
 
 @_SETTINGS
 @given(st.data())
-def test_damaged_files(tmp_path, reg, data):
+def test_damaged_files(tmp_path, small_result, data):
     fmt = data.draw(st.sampled_from(["json", "npz"]))
     path = tmp_path / f"r.{fmt}"
-    reg.save(path)
+    small_result.save(path)
     raw = bytearray(path.read_bytes())
     how = data.draw(st.sampled_from(["truncate", "flip", "splice"]))
     if how == "truncate":
@@ -91,8 +80,8 @@ def _paths(node, prefix=()):
 
 @_SETTINGS
 @given(st.data())
-def test_mutated_documents(doc, data):
-    d = copy.deepcopy(doc)
+def test_mutated_documents(small_doc, data):
+    d = copy.deepcopy(small_doc)
     for _ in range(data.draw(st.integers(1, 3))):
         paths = [p for p in _paths(d) if p]
         p = data.draw(st.sampled_from(paths))

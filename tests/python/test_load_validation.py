@@ -16,17 +16,6 @@ import stepreach
 from stepreach import InvalidFile, Regions
 
 
-@pytest.fixture(scope="module")
-def reg():
-    return stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=5, max_steps=3,
-                             scan=(8, 8), kernel_max_steps=5)
-
-
-@pytest.fixture(scope="module")
-def doc(reg):
-    return json.loads(json.dumps(reg.to_json_dict()))
-
-
 def _write_json(tmp_path, d, name="r.json"):
     path = tmp_path / name
     path.write_text(json.dumps(d))
@@ -80,8 +69,8 @@ _DELETE = object()
     (("model_spec", "model", "lip"), r"model_spec\.model"),
     (("stepreach_version", 1), "stepreach_version"),
 ])
-def test_bad_data_is_refused_naming_the_field(tmp_path, doc, path_value, field):
-    path = _write_json(tmp_path, _mutated(doc, *path_value))
+def test_bad_data_is_refused_naming_the_field(tmp_path, small_doc, path_value, field):
+    path = _write_json(tmp_path, _mutated(small_doc, *path_value))
     with pytest.raises(InvalidFile, match=field) as e:
         Regions.load(path)
     assert isinstance(e.value, ValueError)
@@ -101,8 +90,8 @@ def test_broken_json_is_refused(tmp_path, text, word):
 
 @pytest.mark.parametrize("end, word", [("NaN", "NaN"), ("-Infinity", "Infinity"),
                                        ("1e999", r"C_inf\[0\].*finite")])
-def test_nan_and_infinite_ends_are_refused(tmp_path, doc, end, word):
-    text = json.dumps(doc)
+def test_nan_and_infinite_ends_are_refused(tmp_path, small_doc, end, word):
+    text = json.dumps(small_doc)
     text = text.replace('"C_inf": [[', f'"C_inf": [[{end}, ', 1)
     text = text.replace(f'[[{end}, ', f'[[{end}, 0.5], [', 1)
     path = tmp_path / "r.json"
@@ -191,25 +180,25 @@ def test_wrong_npz_contents_are_refused(tmp_path, arrays, word):
         Regions.load(path)
 
 
-def test_max_bytes(tmp_path, reg):
+def test_max_bytes(tmp_path, small_result):
     path = tmp_path / "r.json"
-    reg.save(path)
+    small_result.save(path)
     with pytest.raises(InvalidFile, match="max_bytes"):
         Regions.load(path, max_bytes=100)
-    reg.save(tmp_path / "r.npz")
+    small_result.save(tmp_path / "r.npz")
     with pytest.raises(InvalidFile, match="max_bytes"):
         Regions.load(tmp_path / "r.npz", max_bytes=100)
 
 
-def test_round_trips_still_load(tmp_path, reg):
+def test_round_trips_still_load(tmp_path, small_result):
     for name in ("r.json", "r.npz"):
-        reg.save(tmp_path / name)
+        small_result.save(tmp_path / name)
         back = Regions.load(tmp_path / name)
-        assert back.to_json_dict() == reg.to_json_dict()
+        assert back.to_json_dict() == small_result.to_json_dict()
 
 
-def test_files_of_stepreach_0_1_still_load(tmp_path, doc):
-    old = {k: v for k, v in doc.items()
+def test_files_of_stepreach_0_1_still_load(tmp_path, small_doc):
+    old = {k: v for k, v in small_doc.items()
            if k not in ("format", "model_spec", "options", "stepreach_version")}
     back = Regions.load(_write_json(tmp_path, old))
     assert back.model_spec is None and back.options == {}

@@ -15,14 +15,13 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def limited():
-    return stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=30, max_steps=4,
-                             threads=2)
+def limited(ip_regions):
+    return ip_regions(p_max=0.25, t_min=0.5, grid=30, max_steps=4)
 
 
 @pytest.fixture(scope="module")
-def free():
-    return stepreach.regions(stepreach.IP(), 0.3, grid=30, max_steps=4, threads=2, kernel=False)
+def free(ip_regions):
+    return ip_regions(grid=30, max_steps=4, kernel=False)
 
 
 def synthetic(nsteps, converged=None, grid=21, split=False):
@@ -100,10 +99,10 @@ def check_labels_and_legend(fig, reg, extra):
     assert len(ax_a.get_yticks()) == len(steps) + 1
 
 
-def test_figure2_and_figure3_from_computed_regions(limited, free, tmp_path):
+def test_regions_figure_and_limited_regions_figure_from_computed_regions(limited, free, tmp_path):
     assert limited.nsteps >= 1 and free.nsteps >= 1
-    f2 = plot.figure2(free)
-    f3 = plot.figure3(limited, free)
+    f2 = plot.regions_figure(free)
+    f3 = plot.limited_regions_figure(limited, free)
     assert isinstance(f2, Figure) and isinstance(f3, Figure)
     p2, p3 = tmp_path / "fig2.png", tmp_path / "fig3.png"
     plot.save(f2, p2)
@@ -116,13 +115,14 @@ def test_figure2_and_figure3_from_computed_regions(limited, free, tmp_path):
     t3 = f3._suptitle.get_text()
     assert "0.3" in t3 and "0.25" in t3 and "0.5" in t3
     assert "no actuation limits" in f2._suptitle.get_text()
-    # figure3 draws the unconstrained regions behind: more shaded collections than figure2
+    # limited_regions_figure draws the unconstrained regions behind: more shaded collections
+    # than regions_figure
     nb = lambda fig: sum(isinstance(c, PolyCollection) for c in panels(fig)[1].collections)
-    assert nb(f3) > nb(plot.figure2(limited))
+    assert nb(f3) > nb(plot.regions_figure(limited))
 
 
-def test_figure2_of_limited_regions_and_custom_title(limited, tmp_path):
-    fig = plot.figure2(limited, title="my title")
+def test_regions_figure_of_limited_regions_and_custom_title(limited, tmp_path):
+    fig = plot.regions_figure(limited, title="my title")
     assert fig._suptitle.get_text() == "my title"
     plot.save(fig, tmp_path / "f.png")
     check_png(tmp_path / "f.png")
@@ -148,12 +148,12 @@ def test_shown_steps_caps_and_groups():
 def test_many_steps_split_sections_and_bars_style(tmp_path):
     reg = synthetic(12, split=True)
     for smooth in (True, False):
-        fig = plot.figure2(reg, smooth=smooth)
+        fig = plot.regions_figure(reg, smooth=smooth)
         check_labels_and_legend(fig, reg, extra=())
         assert len(plot.shown_steps(reg)) == plot.MAX_SHADES
         plot.save(fig, tmp_path / f"many{smooth}.png")
         check_png(tmp_path / f"many{smooth}.png")
-    fig = plot.figure3(synthetic(2, converged=2), reg)
+    fig = plot.limited_regions_figure(synthetic(2, converged=2), reg)
     plot.save(fig, tmp_path / "f3.png")
     check_png(tmp_path / "f3.png")
 
@@ -201,7 +201,7 @@ def test_geometry_of_the_shades_and_outline():
 
 
 def test_save_is_atomic(tmp_path):
-    fig = plot.figure2(synthetic(2))
+    fig = plot.regions_figure(synthetic(2))
     path = tmp_path / "out.png"
     path.write_bytes(b"old")
     plot.save(fig, str(path))
@@ -214,7 +214,7 @@ def test_save_is_atomic(tmp_path):
 
 def test_no_pyplot_and_no_steps_refused(tmp_path):
     code = ("import sys, stepreach, stepreach.plot as p;"
-            "r = stepreach.Regions.load(sys.argv[1]); p.save(p.figure2(r), sys.argv[2]);"
+            "r = stepreach.Regions.load(sys.argv[1]); p.save(p.regions_figure(r), sys.argv[2]);"
             "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'")
     src = tmp_path / "r.json"
     synthetic(3).save(str(src))
@@ -226,4 +226,4 @@ def test_no_pyplot_and_no_steps_refused(tmp_path):
     reg.C = reg.C[:1]
     reg.extended = {"x_st": [], "p": []}
     with pytest.raises(ValueError):
-        plot.figure2(reg)
+        plot.regions_figure(reg)

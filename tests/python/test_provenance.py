@@ -65,7 +65,7 @@ def test_a_result_records_the_models_limits_not_a_changed_dict():
         ip.limits["p_max"] = 0.25
     except TypeError:
         pass
-    reg = stepreach.regions(ip, 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    reg = stepreach.compute_regions(ip, 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     assert reg.limits["p_max"] == math.inf and reg.model_spec["p_max"] == math.inf
 
 
@@ -92,7 +92,7 @@ def test_saved_result_records_how_it_was_made_and_recomputes_bitwise(tmp_path, f
     model = LegMass(0.2, b=0.45, law="lead", lead=0.4, tau_max=2.0, p_max=0.3)
     kw = dict(grid=4, max_steps=2, tol=1e-6, state=(0.0, 1.5), scan=(6, 5), kernel=True,
               kernel_max_steps=2)
-    reg = stepreach.regions(model, 0.3, threads=2, **kw)
+    reg = stepreach.compute_regions(model, 0.3, threads=2, **kw)
     path = tmp_path / f"r.{fmt}"
     reg.save(path)
     back = Regions.load(path)
@@ -107,8 +107,8 @@ def test_saved_result_records_how_it_was_made_and_recomputes_bitwise(tmp_path, f
 
 
 def test_lip_result_rebuilds_its_model(tmp_path):
-    reg = stepreach.regions(LIP(t_min=0.5, x_max=1.0), 0.0, grid=4, max_steps=2, tol=1e-6,
-                            state=(0.0, 3.0), scan=(6, 6), kernel=False)
+    reg = stepreach.compute_regions(LIP(t_min=0.5, x_max=1.0), 0.0, grid=4, max_steps=2, tol=1e-6,
+                                    state=(0.0, 3.0), scan=(6, 6), kernel=False)
     reg.save(tmp_path / "r.json")
     back = Regions.load(tmp_path / "r.json")
     assert back.rebuild_model() == LIP(t_min=0.5, x_max=1.0)

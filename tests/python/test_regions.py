@@ -7,13 +7,9 @@ import pytest
 
 import stepreach
 from stepreach import InvalidArgument
+from stepreach.intervals import measure
 
 TOL = 1e-9
-
-
-def measure(iv):
-    iv = np.asarray(iv).reshape(-1, 2)
-    return float(np.sum(iv[:, 1] - iv[:, 0]))
 
 
 def contained(a, b, tol=TOL):
@@ -22,19 +18,20 @@ def contained(a, b, tol=TOL):
 
 
 @pytest.fixture(scope="module")
-def limited():
-    return stepreach.regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=40, max_steps=6,
-                             threads=2)
+def limited(ip_regions):
+    return ip_regions(p_max=0.25, t_min=0.5, grid=40, max_steps=6)
 
 
 @pytest.fixture(scope="module")
-def free():
-    return stepreach.regions(stepreach.IP(), 0.3, grid=40, max_steps=8, threads=2, kernel=False)
+def free(ip_regions):
+    return ip_regions(grid=40, max_steps=8, kernel=False)
 
 
 def test_paper_statements_with_limits(limited):
     r = limited
-    assert r.converged_at == {"C": 2, "x_st": 3, "p": 3}  # C_2 = C_inf, C-bar_3 = C-bar_inf
+    # C_2 = C_inf, C-bar_3 = C-bar_inf
+    assert (r.converged_at.C, r.converged_at.x_st, r.converged_at.p) == (2, 3, 3)
+    assert r.converged_at.overall == 3
     np.testing.assert_allclose(r.C[2], r.C_inf, atol=TOL)
     assert r.C_inf.shape == (1, 2) and r.C_inf[0, 0] < 1e-6
     assert 0.835 < r.C_inf[0, 1] < 0.85  # "only theta0 above about 0.84 cannot reach the target"
@@ -57,7 +54,7 @@ def test_nesting(which, request):
         assert contained(r.C[n - 1], r.C[n]), n
     for name in r.control_names:
         ext = r.extended[name]
-        for n in range(1, len(ext)):
+        for n in range(2, r.nsteps + 1):
             for i in range(r.grid.size):
                 assert contained(ext[n - 1][i], ext[n][i]), (name, n, i)
 
@@ -78,22 +75,22 @@ def test_C_inf_does_not_depend_on_the_target(limited):
     # form), so targets up to 0.6: the paper states the independence for targets that can be
     # reached at all
     for target in (0.15, 0.45, 0.6):
-        r = stepreach.regions(ip, target, grid=30, max_steps=8, threads=2, kernel=False)
-        assert r.converged_at["C"] is not None
+        r = stepreach.compute_regions(ip, target, grid=30, max_steps=8, threads=2, kernel=False)
+        assert r.converged_at.C is not None
         np.testing.assert_allclose(r.C_inf, limited.C_inf, atol=1e-8)
 
 
 def test_doubling_the_grid_moves_no_boundary():
     ip = stepreach.IP(p_max=0.25, t_min=0.5)
-    a = stepreach.regions(ip, 0.3, grid=25, max_steps=3, threads=2, kernel=False)
-    b = stepreach.regions(ip, 0.3, grid=49, max_steps=3, threads=2, kernel=False)
+    a = stepreach.compute_regions(ip, 0.3, grid=25, max_steps=3, threads=2, kernel=False)
+    b = stepreach.compute_regions(ip, 0.3, grid=49, max_steps=3, threads=2, kernel=False)
     assert a.nsteps == b.nsteps
     for n in range(a.nsteps + 1):
         assert a.C[n].shape == b.C[n].shape
         assert np.abs(a.C[n] - b.C[n]).max() <= TOL, n
     # extended regions at the shared grid states
     for name in a.control_names:
-        for n in range(a.nsteps):
+        for n in range(1, a.nsteps + 1):
             for i in range(a.grid.size):
                 ea, eb = a.extended[name][n][i], b.extended[name][n][2 * i]
                 assert ea.shape == eb.shape and (ea.size == 0 or np.abs(ea - eb).max() <= TOL)
@@ -111,10 +108,10 @@ def assert_identical(r1, r2):
 
 def test_threads_give_bitwise_identical_regions():
     ip = stepreach.IP(p_max=0.3, t_min=0.3)
-    r1 = stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=1, scan=(12, 12))
+    r1 = stepreach.compute_regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=1, scan=(12, 12))
     for threads in (2, 4, 1):  # and from run to run
-        assert_identical(r1, stepreach.regions(ip, (0.25, 0.35), grid=16, max_steps=3,
-                                               threads=threads, scan=(12, 12)))
+        assert_identical(r1, stepreach.compute_regions(ip, (0.25, 0.35), grid=16, max_steps=3,
+                                                       threads=threads, scan=(12, 12)))
 
 
 def test_models_from_python_threads():
@@ -123,14 +120,14 @@ def test_models_from_python_threads():
     import threading
 
     kw = dict(grid=10, max_steps=2, scan=(10, 10), kernel=False)
-    serial = stepreach.regions(stepreach.IP(p_max=0.3), 0.3, **kw)
+    serial = stepreach.compute_regions(stepreach.IP(p_max=0.3), 0.3, **kw)
     shared = stepreach.IP(p_max=0.3)
     results, errors = [None] * 4, []
 
     def run(k):
         try:
             model = shared if k % 2 else stepreach.IP(p_max=0.3)
-            results[k] = stepreach.regions(model, 0.3, **kw)
+            results[k] = stepreach.compute_regions(model, 0.3, **kw)
         except BaseException as e:  # reported below
             errors.append(e)
 
@@ -207,7 +204,8 @@ def test_save_and_load_round_trip(limited, tmp_path):
         back = stepreach.Regions.load(tmp_path / name)
         assert all(np.array_equal(a, b) for a, b in zip(back.C, limited.C))
         assert back.converged_at == limited.converged_at and back.limits == limited.limits
-        assert np.array_equal(back.extended["p"][1][10], limited.extended["p"][1][10])
+        assert np.array_equal(back.extended["p"][2][10], limited.extended["p"][2][10])
+        assert back.extended == limited.extended  # every step, state and control
         assert np.array_equal(back.min_steps, limited.min_steps)
     assert not list(tmp_path.glob(".tmp-*"))
 
@@ -220,7 +218,7 @@ def test_save_and_load_round_trip(limited, tmp_path):
 ])
 def test_bad_region_arguments(kwargs, word):
     with pytest.raises(InvalidArgument, match=word):
-        stepreach.regions(stepreach.IP(), 0.3, **kwargs)
+        stepreach.compute_regions(stepreach.IP(), 0.3, **kwargs)
 
 
 @pytest.mark.parametrize("target, word", [
@@ -228,4 +226,4 @@ def test_bad_region_arguments(kwargs, word):
 ])
 def test_bad_targets(target, word):
     with pytest.raises(InvalidArgument, match=word):
-        stepreach.regions(stepreach.IP(), target, grid=5)
+        stepreach.compute_regions(stepreach.IP(), target, grid=5)

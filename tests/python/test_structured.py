@@ -20,9 +20,10 @@ def _same_regions(a, b, tol):
         if ca.size:
             worst = max(worst, float(np.max(np.abs(ca - cb))))
     for name in a.extended:
-        for n, (sa, sb) in enumerate(zip(a.extended[name], b.extended[name])):
-            for i, (ea, eb) in enumerate(zip(sa, sb)):
-                assert ea.shape == eb.shape, (name, n + 1, i, ea, eb)
+        assert len(a.extended[name]) == len(b.extended[name]) == a.nsteps
+        for n, sa in a.extended[name].items():
+            for i, (ea, eb) in enumerate(zip(sa, b.extended[name][n])):
+                assert ea.shape == eb.shape, (name, n, i, ea, eb)
                 if ea.size:
                     worst = max(worst, float(np.max(np.abs(ea - eb))))
     return worst
@@ -44,8 +45,8 @@ CASES = [  # model factory, target, grid, state
 def test_structured_and_generic_paths_agree(make, target, grid, state):
     m = make()
     kw = dict(grid=grid, max_steps=4, state=state, kernel=False, threads=2, progress=False)
-    a = stepreach.regions(m, target, path="auto", **kw)
-    b = stepreach.regions(m, target, path="generic", **kw)
+    a = stepreach.compute_regions(m, target, path="auto", **kw)
+    b = stepreach.compute_regions(m, target, path="generic", **kw)
     worst = _same_regions(a, b, 1e-9)
     print(f"\n{m!r} target {target}: paths differ by {worst:.1e}; step maps "
           f"{a.stats['evals']} structured, {b.stats['evals']} generic")
@@ -58,8 +59,8 @@ def test_structured_and_generic_paths_agree(make, target, grid, state):
 def test_structured_extended_regions_match_closed_form():
     """Fig. 3 (p_max 0.25, t_min 0.5) at every grid state and step, structured path."""
     lim = dict(p_max=0.25, t_min=0.5)
-    r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=60, max_steps=6, threads=2,
-                          kernel=False, progress=False, path="auto")
+    r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=60, max_steps=6, threads=2,
+                                  kernel=False, progress=False, path="auto")
     worst, bad, total = AR.extended_differences(r, **lim)
     print(f"\nFig. 3 grid 60, structured: {total - len(bad)}/{total} within 1e-8 (worst {worst:.1e})")
     assert not bad, bad[:5]
@@ -73,8 +74,8 @@ def test_thin_push_off_sliver_is_found():
     scan spacing. The structured path brackets it from the landing curves (the generic scan
     misses it); C_1's upper end against the closed form."""
     lim = dict(p_max=1e-4)
-    r = stepreach.regions(stepreach.IP(**lim), 0.3, grid=41, max_steps=2, tol=1e-6,
-                          kernel=False, progress=False)
+    r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=41, max_steps=2, tol=1e-6,
+                                  kernel=False, progress=False)
     C, _ = AR.regions(0.3, max_steps=1, **lim)
     cf = np.asarray(C[1]).reshape(-1, 2)
     print(f"\nC_1 numeric {r.C[1].tolist()} closed form {cf.tolist()}")

@@ -27,8 +27,8 @@ def _dC(r, cf):
 def test_coarse_grid_finds_C_n_between_grid_states(grid, state):
     """At N = 2 no grid state is in C_1 = [0, 0.8204] (theta0 = 0 is at rest): C_1 comes
     from probe states next to the target."""
-    r = stepreach.regions(stepreach.IP(), 0.3, grid=grid, state=state, max_steps=3,
-                          kernel=False, progress=False)
+    r = stepreach.compute_regions(stepreach.IP(), 0.3, grid=grid, state=state, max_steps=3,
+                                  kernel=False, progress=False)
     cf = _cf(0.3, 3)
     assert _dC(r, cf) < 1e-8
 
@@ -39,9 +39,9 @@ def test_C_n_does_not_depend_on_N_down_to_3(limits):
     cf = _cf(0.3, 20, **limits)
     ends = []
     for N in (3, 5, 40):
-        r = stepreach.regions(stepreach.IP(**limits), 0.3, grid=N, kernel=False, progress=False)
+        r = stepreach.compute_regions(stepreach.IP(**limits), 0.3, grid=N, kernel=False, progress=False)
         assert _dC(r, cf) < 1e-8, N
-        ends.append(r.converged_at["C"])
+        ends.append(r.converged_at.C)
     assert len(set(ends)) == 1, ends
 
 
@@ -49,8 +49,8 @@ def test_lip_C_1_thinner_than_the_grid():
     """LIP, t_min = 5, x_max = 1, target 0 (rest): from v0 the COM is at v0 sinh T with speed
     v0 cosh T at T >= 5, and it comes to rest over the new foot only on the stable manifold,
     X = v0 e^T <= 1: C_1 = [0, e^-5]. The grid spacing is 3/59, eight times wider."""
-    r = stepreach.regions(stepreach.LIP(t_min=5.0, x_max=1.0), 0.0, grid=60, state=(0.0, 3.0),
-                          max_steps=1, kernel=False, progress=False)
+    r = stepreach.compute_regions(stepreach.LIP(t_min=5.0, x_max=1.0), 0.0, grid=60, state=(0.0, 3.0),
+                                  max_steps=1, kernel=False, progress=False)
     assert r.C[1].shape == (1, 2)
     assert abs(r.C[1][0, 0]) < 1e-9
     assert abs(r.C[1][0, 1] - np.exp(-5.0)) < 1e-8
@@ -62,8 +62,8 @@ def test_lip_lower_end_with_x_min_does_not_depend_on_N():
     the first grid state above 0."""
     res = []
     for N in (12, 24, 48):
-        r = stepreach.regions(stepreach.LIP(t_min=0.37, x_max=1.15, x_min=0.3), 0.5, grid=N,
-                              state=(0.0, 3.0), max_steps=4, kernel=False, progress=False)
+        r = stepreach.compute_regions(stepreach.LIP(t_min=0.37, x_max=1.15, x_min=0.3), 0.5, grid=N,
+                                      state=(0.0, 3.0), max_steps=4, kernel=False, progress=False)
         for n in range(1, 5):
             assert r.C[n].shape == (1, 2), (N, n, r.C[n])
             assert r.C[n][0, 0] <= 1e-9, (N, n, r.C[n])
@@ -75,8 +75,8 @@ def test_lip_lower_end_with_x_min_does_not_depend_on_N():
 def test_no_push_off_at_all():
     """p_max = 0: the control box of p is one point; C_1 is still [0.3, 0.8204] (each step
     loses energy at the collision and none is added)."""
-    r = stepreach.regions(stepreach.IP(p_max=0.0), 0.3, grid=41, max_steps=2, tol=1e-6,
-                          kernel=False, progress=False)
+    r = stepreach.compute_regions(stepreach.IP(p_max=0.0), 0.3, grid=41, max_steps=2, tol=1e-6,
+                                  kernel=False, progress=False)
     cf = _cf(0.3, 1, p_max=0.0)
     assert r.C[1].shape == cf[1].shape
     assert np.abs(r.C[1] - cf[1]).max() < 1e-6
@@ -102,8 +102,8 @@ def test_controls_on_a_sliver():
 def test_results_bitwise_identical_for_1_2_4_threads(make, target, grid, state):
     """Every grid state is computed the same way whichever thread takes it: C_n, every
     extended set, the kernel and the counts agree bit for bit."""
-    runs = [stepreach.regions(make(), target, grid=grid, state=state, max_steps=6, threads=t,
-                              progress=False) for t in (1, 2, 4)]
+    runs = [stepreach.compute_regions(make(), target, grid=grid, state=state, max_steps=6, threads=t,
+                                      progress=False) for t in (1, 2, 4)]
     a = runs[0]
     for b in runs[1:]:
         assert len(a.C) == len(b.C)

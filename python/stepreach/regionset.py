@@ -1,20 +1,27 @@
-"""n-step controllable regions, extended regions, minimum steps and the viability kernel,
-computed by the C region engine (CVODE step maps, NLopt endpoint refinement).
+"""The n-step controllable regions of a model and what comes with them: the computation
+(:func:`compute_regions`, :func:`controls`, by the C region engine: CVODE step maps, NLopt
+endpoint refinement), the result (:class:`Regions`, with :class:`Convergence` and the per-step
+sequences :class:`Steps`) and its files (JSON or npz).
 
 All quantities are non-dimensional (m = l = g = 1). Sets are unions of closed intervals,
 stored as float arrays of shape (k, 2) with rows [lo, hi]; boundaries are refined to ``tol``.
+Every per-step result is indexed by the step n: ``C[n]`` is C_n (``C[0]`` the target) and
+``extended[name][n]`` the extended region C-bar_n (n >= 1; C-bar_0 does not exist).
 """
 
 from __future__ import annotations
 
 import json
+import keyword
 import math
 import os
 import re
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
@@ -22,27 +29,199 @@ from . import _chunks
 from ._io import atomic_write, read_limited, read_npz_text
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, InvalidFile, StepreachError, check
-from .models import Model, _float, _float_array, _threads
+from .models import Model, _float, _float_array, _int_arg, _threads
+
+
+def _deprecated(what: str, use: str) -> None:
+    warnings.warn(f"stepreach: {what} is deprecated and will be removed in the next version; "
+                  f"use {use}", DeprecationWarning, stacklevel=3)
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """The first step n at which each region stopped changing beyond ``tol`` (None: not within
+    the computed steps): ``C`` for C_n, and one field per control, named after it, for its
+    extended region C-bar_n (the IP's: ``x_st`` and ``p``; the LIP's: ``X`` and ``T``).
+
+    ``Convergence.of(("x_st", "p"), C=2, x_st=3, p=3)`` makes one; :meth:`as_dict` gives
+    ``{"C": 2, "x_st": 3, "p": 3}`` (as saved in files) and :attr:`overall` the step from which
+    on all of them are unchanged.
+    """
+
+    C: int | None
+
+    @staticmethod
+    def of(control_names, **steps) -> "Convergence":
+        """A Convergence for the controls ``control_names`` with the steps given by name
+        (``C`` and each control; each an int >= 0 or None)."""
+        cls = _convergence_class(tuple(control_names))
+        return cls(**steps)
+
+    @property
+    def control_names(self) -> tuple:
+        """The controls whose extended regions have a field (in the model's order)."""
+        return tuple(f.name for f in fields(self))[1:]
+
+    def as_dict(self) -> dict:
+        """``{"C": n, <control>: n, ...}`` in field order."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @property
+    def overall(self) -> int | None:
+        """The first n with C_n and every extended region unchanged from then on (the largest
+        of the fields), or None if one of them did not stop changing."""
+        vals = list(self.as_dict().values())
+        return None if any(v is None for v in vals) else max(int(v) for v in vals)
+
+    def __reduce__(self):
+        return (_make_convergence, (self.control_names, self.as_dict()))
+
+    # a result's ``converged_at`` as the dict it is saved as, kept for one version
+    def __getitem__(self, name):
+        _deprecated("converged_at[name]", "converged_at.<name> (a Convergence) or "
+                                          "converged_at.as_dict()[name]")
+        try:
+            return self.as_dict()[name]
+        except KeyError:
+            raise KeyError(name) from None
+
+    def keys(self):
+        _deprecated("converged_at.keys()", "converged_at.as_dict().keys()")
+        return self.as_dict().keys()
+
+    def values(self):
+        _deprecated("converged_at.values()", "converged_at.as_dict().values()")
+        return self.as_dict().values()
+
+    def items(self):
+        _deprecated("converged_at.items()", "converged_at.as_dict().items()")
+        return self.as_dict().items()
+
+    def __eq__(self, other):
+        if isinstance(other, Convergence):
+            return self.as_dict() == other.as_dict()
+        if isinstance(other, Mapping):
+            _deprecated("comparing converged_at with a dict",
+                        "converged_at.as_dict() == {...}")
+            return self.as_dict() == dict(other)
+        return NotImplemented
+
+    def __hash__(self):
+        return hash(tuple(self.as_dict().items()))
+
+
+_CONVERGENCE_CLASSES: dict = {}
+
+
+def _convergence_class(names: tuple) -> type:
+    """The Convergence subclass with the fields C, names[0], names[1], ... (one per control
+    name tuple, made once)."""
+    cls = _CONVERGENCE_CLASSES.get(names)
+    if cls is None:
+        why = _control_names_problem(names)
+        if why:
+            raise InvalidArgument(f"control names {names!r}: {why}")
+        cls = make_dataclass("Convergence", [(n, "int | None") for n in names],
+                             bases=(Convergence,), frozen=True, eq=False,
+                             namespace={"__module__": __name__})
+        cls.__qualname__ = "Convergence"
+        _CONVERGENCE_CLASSES[names] = cls
+    return cls
+
+
+def _control_names_problem(names) -> str | None:
+    """Why ``names`` cannot name the fields of a Convergence (None if they can)."""
+    for n in names:
+        if not isinstance(n, str) or not n.isidentifier() or keyword.iskeyword(n):
+            return f"{n!r} is not a Python identifier"
+        if n == "C" or n.startswith("_") or hasattr(Convergence, n):
+            return f"{n!r} is reserved (C, names starting with _, Convergence's attributes)"
+    if len(set(names)) != len(names):
+        return "the names must differ"
+    return None
+
+
+def _make_convergence(names, steps):
+    return Convergence.of(names, **steps)
+
+
+class Steps:
+    """Per-step results indexed by the step n = 1 .. ``nsteps``: ``steps[n]`` is the result of
+    step n, ``steps[-1]`` the last one; ``steps[0]`` raises IndexError (there is no step 0:
+    C_0 is the target). ``len(steps)`` is ``nsteps``; iterating yields steps 1 .. nsteps in
+    order and :meth:`items` the pairs ``(n, steps[n])``. Read-only."""
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items=()):
+        self._items = tuple(items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __getitem__(self, n):
+        if isinstance(n, slice):
+            raise TypeError("Steps are indexed by one step n; use [steps[n] for n in ...]")
+        if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)):
+            raise TypeError(f"a step must be an int, got {n!r}")
+        K = len(self._items)
+        if n == 0:
+            raise IndexError(f"step 0 has no extended region: steps are n = 1 .. {K} "
+                             f"(C-bar_n lands in C_(n-1); C_0 is the target)")
+        if n > K or n < -K:
+            raise IndexError(f"step {n} out of range: steps are n = 1 .. {K} (or -1 .. -{K} "
+                             f"from the last)")
+        return self._items[n - 1] if n > 0 else self._items[n]
+
+    def __iter__(self):
+        return iter(self._items)
+
+    def items(self):
+        """The pairs ``(n, steps[n])`` for n = 1 .. nsteps."""
+        return list(zip(range(1, len(self._items) + 1), self._items))
+
+    def __eq__(self, other):
+        if not isinstance(other, Steps):
+            return NotImplemented
+        return len(self) == len(other) and all(_same_sets(a, b) for a, b in zip(self, other))
+
+    __hash__ = None
+
+    def __repr__(self):
+        return f"<Steps n = 1 .. {len(self._items)}>"
+
+
+def _same_sets(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b)
+    return len(a) == len(b) and all(_same_sets(x, y) for x, y in zip(a, b))
 
 
 @dataclass
 class Regions:
-    """Result of :func:`regions`.
+    """Result of :func:`compute_regions`. Every per-step result is indexed by the step n.
 
-    ``C[n]`` is C_n as an (k, 2) interval array (``C[0]`` the target), ``C_inf`` the last
-    C_n computed (C_inf itself when ``converged_at["C"]`` is not None), ``converged_at`` the
-    first n at which C_n, C-bar_n^x_st and C-bar_n^p stopped changing (None if not within
-    ``max_steps``). ``extended[name][n - 1][i]`` is C-bar_n for control ``name`` at grid state
-    ``grid[i]`` (an interval array of control values). ``min_steps[i]``: fewest steps from
+    ``C[n]`` is C_n as an (k, 2) interval array (``C[0]`` the target, n = 0 .. ``nsteps``),
+    ``C_inf`` the last C_n computed (C_inf itself when ``converged_at.C`` is not None),
+    ``converged_at`` a :class:`Convergence`: the first n at which C_n and each extended region
+    stopped changing (None if not within ``max_steps``). ``extended[name]`` is a
+    :class:`Steps` of n = 1 .. ``nsteps``: ``extended[name][n][i]`` is C-bar_n for control
+    ``name`` at grid state ``grid[i]``, the values of that control (an interval array) for
+    which a viable step lands in C_(n-1); ``extended[name][0]`` raises IndexError.
+    ``min_steps[i]``: fewest steps from
     ``grid[i]`` to the target (-1: not within the computed steps). ``kernel``: the viability
     kernel (intervals), ``kernel_iterations`` the iterations it took (None if not converged or
     not computed). ``stats``: step-map evaluations, endpoints refined, endpoints unconfirmed.
 
     Provenance: ``model_spec`` (the model's ``spec``: its name and every constructor argument,
-    see :meth:`rebuild_model`), ``options`` (the arguments of :func:`regions` that shape the
-    result: grid, max_steps, tol, state, scan, kernel, kernel_max_steps, path) and
-    ``version`` (of stepreach). ``stepreach.regions(r.rebuild_model(), r.target, **r.options)``
-    computes the result again. Results saved by stepreach 0.1 have ``model_spec`` None.
+    see :meth:`rebuild_model`), ``options`` (the arguments of :func:`compute_regions` that
+    shape the result: grid, max_steps, tol, state, scan, kernel, kernel_max_steps, path) and
+    ``version`` (of stepreach). ``stepreach.compute_regions(r.rebuild_model(), r.target,
+    **r.options)`` computes the result again. Results saved by stepreach 0.1 have
+    ``model_spec`` None.
+
+    Made by hand, ``converged_at`` may be a dict ``{"C": n, <control>: n, ...}`` and each
+    ``extended[name]`` a list of the steps 1 .. nsteps in order: both are converted.
     """
 
     model: str
@@ -52,7 +231,7 @@ class Regions:
     grid: np.ndarray
     C: list
     C_inf: np.ndarray
-    converged_at: dict
+    converged_at: Convergence
     extended: dict
     min_steps: np.ndarray
     kernel: np.ndarray
@@ -62,6 +241,17 @@ class Regions:
     model_spec: dict | None = None
     options: dict = field(default_factory=dict)
     version: str | None = None
+
+    def __post_init__(self):
+        self.converged_at = self.converged_at  # converted now that control_names is set
+
+    def __setattr__(self, key, value):
+        if key == "extended":
+            value = {k: v if isinstance(v, Steps) else Steps(v) for k, v in dict(value).items()}
+        elif key == "converged_at" and not isinstance(value, Convergence) and \
+                "control_names" in self.__dict__:
+            value = Convergence.of(self.control_names, **dict(value))
+        object.__setattr__(self, key, value)
 
     @property
     def nsteps(self) -> int:
@@ -78,19 +268,21 @@ class Regions:
     def recompute(self, threads: int = 1, progress: bool | None = None) -> "Regions":
         """Compute this result again from its provenance (the same model, target and options;
         the result does not depend on ``threads``)."""
-        return regions(self.rebuild_model(), self.target, threads=threads, progress=progress,
-                       **self.options)
+        return compute_regions(self.rebuild_model(), self.target, threads=threads,
+                               progress=progress, **self.options)
 
     # ---- save / load ----
     def to_json_dict(self) -> dict:
         """The JSON document :meth:`save` writes. Valid JSON only: +inf is written as null
-        (limits, model_spec), nothing is NaN."""
+        (limits, model_spec), nothing is NaN. ``C`` lists C_0 .. C_K, ``converged_at`` is
+        ``{"C": n, <control>: n}`` and ``extended.<control>`` lists the steps 1 .. K (its first
+        entry is step 1), each a list over the grid states of interval lists."""
         iv = lambda a: np.asarray(a, dtype=float).tolist()
         return {
             "format": FORMAT,
             "model": self.model, "target": iv(self.target), "limits": _jsonable(self.limits),
             "tol": self.tol, "grid": iv(self.grid), "C": [iv(c) for c in self.C],
-            "C_inf": iv(self.C_inf), "converged_at": self.converged_at,
+            "C_inf": iv(self.C_inf), "converged_at": self.converged_at.as_dict(),
             "control_names": list(self.control_names),
             "extended": {k: [[iv(e) for e in step] for step in v] for k, v in self.extended.items()},
             "min_steps": np.asarray(self.min_steps).tolist(), "kernel": iv(self.kernel),
@@ -281,8 +473,9 @@ def _from_doc(cls, d) -> Regions:
     names = d.get("control_names", ["x_st", "p"])
     _list(names, "control_names", 2)
     names = (_str(names[0], "control_names[0]"), _str(names[1], "control_names[1]"))
-    if names[0] == names[1] or names[0] == "C" or names[1] == "C":
-        _bad("control_names", f"must be two different names (not 'C'), got {list(names)}")
+    why = _control_names_problem(names)
+    if why:
+        _bad("control_names", f"must be two different identifiers: {why}")
     target = _ivs(_get(d, "target", ""), "target", ordered=False, nonempty=True)
     lim = _dict(_get(d, "limits", ""), "limits")
     extra = sorted(set(lim) - set(_LIMITS))
@@ -310,8 +503,8 @@ def _from_doc(cls, d) -> Regions:
     conv = _dict(_get(d, "converged_at", ""), "converged_at")
     if set(conv) != {"C", *names}:
         _bad("converged_at", f"must have the keys {['C', *names]}, got {sorted(conv)}")
-    converged_at = {k: _int(conv[k], f"converged_at.{k}", 0, K, none_ok=True)
-                    for k in ("C", *names)}
+    converged_at = Convergence.of(names, **{k: _int(conv[k], f"converged_at.{k}", 0, K,
+                                                    none_ok=True) for k in ("C", *names)})
     ext = _dict(_get(d, "extended", ""), "extended")
     for k in names:
         _get(ext, k, "extended.")
@@ -391,12 +584,6 @@ def _target_array(target) -> np.ndarray:
     return np.ascontiguousarray(t)
 
 
-def _int_arg(name, v, lo, hi):
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
-        raise InvalidArgument(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
-    return int(v)
-
-
 def _path_arg(path) -> int:
     if path not in ("auto", "generic"):
         raise InvalidArgument(f"path must be 'auto' or 'generic', got {path!r}")
@@ -412,10 +599,10 @@ def _scan_arg(scan):
     for v in vals:
         if isinstance(v, (float, np.floating)) and math.isfinite(v) and float(v).is_integer():
             v = int(v)
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or \
-                not 3 <= v <= 1000:
-            raise InvalidArgument(f"scan must be ints in [3, 1000], got {scan!r}")
-        out.append(int(v))
+        try:
+            out.append(_int_arg("scan", v, 3, 1000))
+        except InvalidArgument:
+            raise InvalidArgument(f"scan must be ints in [3, 1000], got {scan!r}") from None
     return out
 
 
@@ -441,12 +628,16 @@ def _state_arg(model, state):
     return lo, hi
 
 
-def regions(model: Model, target, grid: int = 200, max_steps: int = 20, tol: float = 1e-9,
-            threads: int = 1, state=(0.0, 1.0), scan=(32, 32), kernel: bool = True,
-            kernel_max_steps: int = 50, progress: bool | None = None,
-            path: str = "auto") -> Regions:
-    """Compute C_0..C_K (K <= max_steps, stopping when nothing changes beyond ``tol``), the
-    extended regions, the minimum number of steps and the viability kernel.
+def compute_regions(model: Model, target, grid: int = 200, max_steps: int = 20,
+                    tol: float = 1e-9, threads: int = 1, state=(0.0, 1.0), scan=(32, 32),
+                    kernel: bool = True,
+                    kernel_max_steps: int = 50, progress: bool | None = None,
+                    path: str = "auto") -> Regions:
+    """Compute the n-step controllable regions C_0..C_K of ``model`` for ``target`` (K <=
+    max_steps, stopping when nothing changes beyond ``tol``), the extended regions, the
+    minimum number of steps and the viability kernel; returns a :class:`Regions`.
+    Non-dimensional units (m = l = g = 1): states are the model's section state (the IP's
+    mid-stance rate theta0, the LIP's hip speed v0).
 
     ``target``: a point (float), an interval (lo, hi) or a list of intervals of the section
     state. ``grid``: N states evenly spaced over ``state`` (both ends included); region
@@ -541,7 +732,7 @@ def _collect(model, r, t, o) -> Regions:
         check(lib.sr_regions_C(r, n, ivc, cnt))
         C.append(_intervals(ivp[0], cnt[0]))
     names = model.control_names
-    ext = {names[0]: [], names[1]: []}
+    ext = {names[0]: [], names[1]: []}  # steps 1 .. K
     for n in range(1, K + 1):
         for c in range(2):
             step = []
@@ -563,8 +754,9 @@ def _collect(model, r, t, o) -> Regions:
     return Regions(
         model=model.name, target=t.copy(), limits=dict(model.limits), tol=float(o.tol),
         grid=grid, C=C, C_inf=C[-1].copy(),
-        converged_at={"C": cv(conv[0]), names[0]: cv(conv[1]), names[1]: cv(conv[2])},
-        extended=ext, min_steps=ms, kernel=kern,
+        converged_at=Convergence.of(names, **{"C": cv(conv[0]), names[0]: cv(conv[1]),
+                                               names[1]: cv(conv[2])}),
+        extended={k: Steps(v) for k, v in ext.items()}, min_steps=ms, kernel=kern,
         kernel_iterations=cv(it[0]) if o.kernel else None,
         stats={"evals": int(ev[0]), "endpoints": int(ep[0]), "unconfirmed": int(un[0])},
         control_names=names)
@@ -584,7 +776,7 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
     (one value, or one per state): the feasible values of the other control while ``name`` is
     held at its value, as {other name: list of interval arrays}. Endpoints are refined to
     ``tol``. ``state``: the state interval (lo, hi) the target must lie in, as in
-    :func:`regions` (e.g. ``(0, 1.5)`` for a leg-mass model's faster states).
+    :func:`compute_regions` (e.g. ``(0, 1.5)`` for a leg-mass model's faster states).
     Ctrl-C stops the computation within about a second with KeyboardInterrupt (the states
     are computed in chunks; the results do not depend on them).
     """

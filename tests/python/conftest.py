@@ -1,0 +1,42 @@
+"""Shared fixtures: region results that several test modules read (computed once per session;
+tests must not modify them)."""
+import json
+import math
+
+import pytest
+
+import stepreach
+
+#: the limits of the paper's Fig. 3 (non-dimensional: push-off <= 0.25 sqrt(g l), step time
+#: from mid-stance >= 0.5 sqrt(l/g))
+PAPER_LIMITS = dict(p_max=0.25, t_min=0.5)
+
+
+@pytest.fixture(scope="session")
+def small_result():
+    """A small result of the IP with the paper's limits (target 0.3, 5 grid states, 3 steps,
+    the kernel): a valid file to save, load and damage."""
+    return stepreach.compute_regions(stepreach.IP(**PAPER_LIMITS), 0.3, grid=5, max_steps=3,
+                                     scan=(8, 8), kernel_max_steps=5)
+
+
+@pytest.fixture(scope="session")
+def small_doc(small_result):
+    """The JSON document of ``small_result`` as read back from JSON text."""
+    return json.loads(json.dumps(small_result.to_json_dict()))
+
+
+@pytest.fixture(scope="session")
+def ip_regions():
+    """``ip_regions(p_max=inf, t_min=0, **options)``: the IP's regions for the target 0.3
+    (threads=2), computed once per set of arguments in a session."""
+    cache = {}
+
+    def make(p_max=math.inf, t_min=0.0, **options):
+        key = (p_max, t_min, tuple(sorted(options.items())))
+        if key not in cache:
+            cache[key] = stepreach.compute_regions(stepreach.IP(p_max=p_max, t_min=t_min), 0.3,
+                                                   threads=2, **options)
+        return cache[key]
+
+    return make
