@@ -7,8 +7,12 @@ cases of the test suite (tests/python/test_extended_complete.py) and three more,
 
 Prints, per case and N: the wall time, step maps, the largest endpoint difference and the
 number of interval sets more than 1e-8 off (or with another number of pieces), of how many.
+With --json PATH the figures are written to PATH too; ``main`` returns them: ``rows`` (one
+dict per case and N: target, limits, N, wall, evals, max_d, sets_off, sets) and
+``sets_off_in_all``.
 """
 import argparse
+import json
 import time
 
 import numpy as np
@@ -36,6 +40,7 @@ def main(argv=None):
     ap.add_argument("--max-steps", type=int, default=6)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="grid 12, 2 steps, 2 cases")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
     args = ap.parse_args(argv)
     cases = CASES
     if args.quick:
@@ -43,6 +48,7 @@ def main(argv=None):
     print(f"{'target':>12s} {'limits':34s} {'N':>5s} {'wall s':>7s} {'step maps':>9s} "
           f"{'max d':>8s} {'sets off':>9s} {'of':>7s}")
     total_off = 0
+    figs = dict(rows=[], sets_off_in_all=None)
     for target, lim in cases:
         tg = [tuple(target)] if np.ndim(target) else target
         for N in args.grid:
@@ -52,9 +58,17 @@ def main(argv=None):
             wall = time.perf_counter() - t0
             worst, bad, total = AR.extended_differences(r, **lim)
             total_off += len(bad)
+            figs["rows"].append(dict(target=target, limits=lim, N=N, wall=wall,
+                                     evals=r.stats["evals"], max_d=worst, sets_off=len(bad),
+                                     sets=total))
             print(f"{str(target):>12s} {str(lim):34s} {N:5d} {wall:7.2f} {r.stats['evals']:9d} "
                   f"{worst:8.1e} {len(bad):9d} {total:7d}", flush=True)
     print(f"sets off in all: {total_off}")
+    figs["sets_off_in_all"] = total_off
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(figs, f, indent=1)
+    return figs
 
 
 if __name__ == "__main__":

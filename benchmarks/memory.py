@@ -4,8 +4,12 @@ extended-region intervals, so memory grows linearly with N.
 
     python benchmarks/memory.py                 # N = 100, 200, 400, 800
     python benchmarks/memory.py --grid 50 100   # others
+
+With --json PATH the figures are written to PATH too; ``main`` returns them: ``import_mb``,
+``rows`` ([{N, peak_mb}]) and ``slope_kb_per_state`` (None for a single N).
 """
 import argparse
+import json
 import resource
 import subprocess
 import sys
@@ -25,6 +29,7 @@ def peak_rss_mb(code):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, nargs="+", default=[100, 200, 400, 800])
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
     args = ap.parse_args(argv)
     # children's ru_maxrss is the largest child so far: run sizes in increasing order
     base = peak_rss_mb("import stepreach")
@@ -34,10 +39,17 @@ def main(argv=None):
         mb = peak_rss_mb(CHILD.format(N=N))
         rows.append((N, mb))
         print(f"N = {N:6d}: peak {mb:8.1f} MB   (+{mb - base:7.1f} MB over the import)")
+    figs = dict(import_mb=base, rows=[dict(N=N, peak_mb=mb) for N, mb in rows],
+                slope_kb_per_state=None)
     if len(rows) >= 2:
         (n0, m0), (n1, m1) = rows[0], rows[-1]
-        print(f"slope: {(m1 - m0) * 1024 / (n1 - n0):.1f} kB per grid state "
+        figs["slope_kb_per_state"] = (m1 - m0) * 1024 / (n1 - n0)
+        print(f"slope: {figs['slope_kb_per_state']:.1f} kB per grid state "
               f"(scan 32 x 32; the scan cache alone is 9.2 kB)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(figs, f, indent=1)
+    return figs
 
 
 if __name__ == "__main__":

@@ -5,8 +5,14 @@ ratio to the IP as the figure to read (absolute times on these machines are nois
 
     python benchmarks/models.py               # grid 200, 2 threads
     python benchmarks/models.py --quick       # seconds, for the smoke test
+
+With --json PATH the figures are written to PATH too; ``main`` returns them: ``step_maps``
+({model: {rate [steps/s], time_over_ip}}), ``regions`` (one dict per case and model: case,
+model, seconds, time_over_ip, evals, converged_at) and ``lip_stop`` ({seconds, evals, nsteps,
+C_last}).
 """
 import argparse
+import json
 import time
 
 import numpy as np
@@ -31,6 +37,7 @@ def main(argv=None):
     ap.add_argument("--tol", type=float, default=1e-9)
     ap.add_argument("--steps", type=int, default=20000, help="step-map evaluations per model")
     ap.add_argument("--quick", action="store_true", help="grid 12, 3 region steps, 2000 steps")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
     a = ap.parse_args(argv)
     if a.quick:
         a.grid, a.max_steps, a.steps = 12, 3, 2000
@@ -38,6 +45,7 @@ def main(argv=None):
     th, x, p = rng.uniform(0.1, 0.9, a.steps), rng.uniform(0.1, 1.2, a.steps), rng.uniform(0, 0.3, a.steps)
     ms, lim = models()
     print(f"step map: {a.steps} steps, 1 thread")
+    figs = dict(step_maps={}, regions=[], lip_stop=None)
     base = None
     for name, make, _, _ in ms:
         m = make()
@@ -45,11 +53,13 @@ def main(argv=None):
         m.step(th, x, p)
         dt = time.perf_counter() - t0
         base = base or dt
+        figs["step_maps"][name] = dict(rate=a.steps / dt, time_over_ip=dt / base)
         print(f"  {name:18s} {a.steps / dt:10.0f} steps/s   x{dt / base:5.2f} the IP's time")
     lip = stepreach.LIP()
     t0 = time.perf_counter()
     lip.step(th, x, 0.2 + p)
     dt = time.perf_counter() - t0
+    figs["step_maps"]["LIP"] = dict(rate=a.steps / dt, time_over_ip=dt / base)
     print(f"  {'LIP':18s} {a.steps / dt:10.0f} steps/s   x{dt / base:5.2f} the IP's time")
     print(f"regions: target 0.3, grid {a.grid}, max_steps {a.max_steps}, tol {a.tol:g}, "
           f"{a.threads} threads, no kernel")
@@ -63,9 +73,11 @@ def main(argv=None):
             dt = time.perf_counter() - t0
             base = base or dt
             ev = R.stats["evals"]
+            figs["regions"].append(dict(case=case, model=name, seconds=dt, time_over_ip=dt / base,
+                                        evals=ev, converged_at=R.converged_at.as_dict()))
             print(f"  {case:22s} {name:18s} {dt:8.2f} s  x{dt / base:5.2f} the IP's   "
                   f"{ev:9d} step maps  {1e6 * dt / ev * a.threads:7.1f} us/map/thread  "
-                  f"converged at {R.converged_at}")
+                  f"converged at {R.converged_at.as_dict()}")
     m = stepreach.LIP(t_min=0.5, x_max=1.0)
     t0 = time.perf_counter()
     R = stepreach.compute_regions(m, 0.0, grid=a.grid, max_steps=a.max_steps, tol=a.tol,
@@ -73,6 +85,12 @@ def main(argv=None):
     dt = time.perf_counter() - t0
     print(f"  {'LIP stop, t_min 0.5, x_max 1':41s} {dt:8.2f} s   {R.stats['evals']:9d} step maps  "
           f"C_{R.nsteps} = {R.C[-1].tolist()}")
+    figs["lip_stop"] = dict(seconds=dt, evals=R.stats["evals"], nsteps=R.nsteps,
+                            C_last=R.C[-1].tolist())
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(figs, f, indent=1)
+    return figs
 
 
 if __name__ == "__main__":

@@ -11,9 +11,13 @@ computation (stepreach.analytic_regions) of the same C_n, with the boundary erro
 
 Each numeric row prints its wall time over the closed-form computation's ("x cf"). With
 --paper N the end-to-end command (both figures with the kernel, plots and files) is timed
-too, against the closed-form computation of both figures.
+too, against the closed-form computation of both figures. With --json PATH the figures are
+written to PATH too; ``main`` returns them: ``closed_form`` ({case: {wall, steps}}), ``rows``
+(one dict per numeric run: case, path, N, threads, wall, x_cf, evals, steps, C_error,
+ext_error, ext_sets_off), ``speedup_2_over_1`` ({case: {N: ratio}}) and ``paper_wall``.
 """
 import argparse
+import json
 import os
 import subprocess
 import sys
@@ -55,17 +59,20 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="grid 12, 3 steps (smoke test)")
     ap.add_argument("--paper", type=int, default=None, metavar="N",
                     help="also time `stepreach paper --grid N` end to end")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
     args = ap.parse_args(argv)
     if args.quick:
         args.grid, args.threads, args.max_steps = [12], [1, 2], 3
     print(f"{'case':34s} {'path':>7s} {'N':>5s} {'thr':>3s} {'wall s':>8s} {'x cf':>6s} "
           f"{'step maps':>10s} {'steps':>5s} {'|dC_n|':>8s} {'|dext|':>8s} {'ext sets off':>12s}")
     t_cf_all = 0.0
+    figs = dict(closed_form={}, rows=[], speedup_2_over_1={}, paper_wall=None)
     for name, lim in FIGS.items():
         t0 = time.perf_counter()
         cf, _ = AR.regions(0.3, max_steps=args.max_steps, **lim)
         t_cf = time.perf_counter() - t0
         t_cf_all += t_cf
+        figs["closed_form"][name] = dict(wall=t_cf, steps=len(cf) - 1)
         print(f"{name + ', closed form (Python)':34s} {'-':>7s} {'-':>5s} {'-':>3s} {t_cf:8.2f} "
               f"{1.0:6.2f} {'-':>10s} {len(cf) - 1:5d} {0.0:8.1e} {'-':>8s}")
         walls = {}
@@ -80,11 +87,16 @@ def main(argv=None):
                     if path == args.path[0]:
                         walls[(N, th)] = wall
                     e_ext, n_off = ext_error(r, lim)
+                    figs["rows"].append(dict(case=name, path=path, N=N, threads=th, wall=wall,
+                                             x_cf=wall / t_cf, evals=r.stats["evals"],
+                                             steps=r.nsteps, C_error=c_error(r, cf),
+                                             ext_error=e_ext, ext_sets_off=n_off))
                     print(f"{name:34s} {path:>7s} {N:5d} {th:3d} {wall:8.2f} {wall / t_cf:6.2f} "
                           f"{r.stats['evals']:10d} {r.nsteps:5d} {c_error(r, cf):8.1e} "
                           f"{e_ext:8.1e} {n_off:12d}", flush=True)
         for N in args.grid:
             if (N, 1) in walls and (N, 2) in walls:
+                figs["speedup_2_over_1"].setdefault(name, {})[N] = walls[(N, 1)] / walls[(N, 2)]
                 print(f"  N = {N}: speed-up 2 threads / 1 thread = {walls[(N, 1)] / walls[(N, 2)]:.2f}")
         if len(args.grid) > 1:
             a, b = args.grid[0], args.grid[-1]
@@ -97,9 +109,14 @@ def main(argv=None):
             subprocess.run([exe, "paper", "--grid", str(args.paper), "--out", out], check=True,
                            stdout=subprocess.DEVNULL)
             wall = time.perf_counter() - t0
+        figs["paper_wall"] = wall
         print(f"{'stepreach paper (both figures, kernel)':34s} {'auto':>7s} {args.paper:5d} "
               f"{'2':>3s} {wall:8.2f} {wall / t_cf_all:6.2f}   (x cf: over both closed forms, "
               f"{t_cf_all:.2f} s)")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(figs, f, indent=1)
+    return figs
 
 
 if __name__ == "__main__":

@@ -4,8 +4,14 @@ closed form. The ratios are the figures; absolute rates on a shared machine are 
 
     python benchmarks/stepmap.py            # full sizes
     python benchmarks/stepmap.py --quick    # seconds, for the smoke test
+    python benchmarks/stepmap.py --quick --json out.json   # the figures as JSON too
+
+``main`` returns the figures: ``rows`` ({name: {rate [steps/s], err, vs_scipy}}),
+``equal_accuracy`` ({scipy method: C rate / scipy rate at equal accuracy}), ``threads_2_over_1``
+and ``closed_form_over_c``.
 """
 import argparse
+import json
 import time
 
 import numpy as np
@@ -61,6 +67,7 @@ def rate(fn, n, min_time):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny sizes (smoke test)")
+    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
     args = ap.parse_args(argv)
     n_c, n_sp, min_time = (400, 10, 0.05) if args.quick else (20000, 200, 1.0)
     th0, x, p = triples(int(n_c * 1.6))
@@ -94,6 +101,8 @@ def main(argv=None):
           f"and t_st vs the closed form; rate relative to scipy DOP853")
     for name, (r, e) in rows.items():
         print(f"  {name:46s} {r:12.0f} /s   err {e:.1e}   x{r / base:9.1f}")
+    figs = dict(rows={k: dict(rate=r, err=e, vs_scipy=r / base) for k, (r, e) in rows.items()},
+                equal_accuracy={})
     for method, (sp_rate, sp_err) in sp_rates.items():
         # equal accuracy: the fastest 1-thread C setting at least as accurate as scipy
         ok = [(r, k) for k, (r, e) in rows.items()
@@ -101,9 +110,17 @@ def main(argv=None):
         r, k = max(ok) if ok else (rows["C/CVODE rtol 1e-13, 1 thread(s)"][0], "default")
         print(f"ratio at equal accuracy vs scipy {method} (err {sp_err:.1e}): {r / sp_rate:.0f}x "
               f"({k})")
+        figs["equal_accuracy"][method] = r / sp_rate
     c1 = rows["C/CVODE rtol 1e-13, 1 thread(s)"][0]
-    print(f"ratios: 2 threads / 1 thread = {rows['C/CVODE rtol 1e-13, 2 thread(s)'][0] / c1:.2f}; "
-          f"closed form / C(default) = {rows['closed form (numpy, theta1 and t_st)'][0] / c1:.0f}")
+    figs["threads_2_over_1"] = rows["C/CVODE rtol 1e-13, 2 thread(s)"][0] / c1
+    figs["closed_form_over_c"] = rows["closed form (numpy, theta1 and t_st)"][0] / c1
+    print(f"ratios: 2 threads / 1 thread = {figs['threads_2_over_1']:.2f}; "
+          f"closed form / C(default) = {figs['closed_form_over_c']:.0f}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(figs, f, indent=1)
+    return figs
+
 
 if __name__ == "__main__":
     main()
