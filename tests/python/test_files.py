@@ -121,8 +121,9 @@ def test_save_refuses_what_is_not_a_regular_file(tmp_path, reg, kind):
     elif kind == "device":
         try:
             os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, 3))  # as /dev/null
-        except (PermissionError, OSError):
-            pytest.skip("cannot make a device file here")
+        except OSError as e:  # making device files needs CAP_MKNOD (root, outside containers)
+            pytest.skip(f"os.mknod cannot make a character device here ({e.strerror}); "
+                        f"test_atomic_write_refuses_dev_null checks a device without it")
     else:
         path.symlink_to("/dev/null")
     before = os.lstat(path).st_mode
@@ -133,6 +134,20 @@ def test_save_refuses_what_is_not_a_regular_file(tmp_path, reg, kind):
     assert os.lstat(path).st_mode == before  # not replaced
     assert _tmp_files(tmp_path) == []
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
+def test_atomic_write_refuses_dev_null(tmp_path):
+    """A device that exists on every machine (no privilege needed): refused, left as it is,
+    no temporary file made beside it."""
+    import stat
+
+    before = os.stat("/dev/null")
+    with pytest.raises(InvalidArgument, match="regular file"):
+        atomic_write("/dev/null", lambda f: f.write(b"x"))
+    after = os.stat("/dev/null")
+    assert stat.S_ISCHR(after.st_mode) and (after.st_rdev, after.st_ino) == (before.st_rdev,
+                                                                           before.st_ino)
+    assert not [n for n in os.listdir("/dev") if n.startswith(".tmp-")]
 
 
 def test_format_follows_the_extension_in_either_case(tmp_path, reg):

@@ -1,5 +1,9 @@
 """Ctrl-C: `stepreach paper` in a subprocess stops within 2 s with exit code 130 and no
-traceback, and no output file is torn: each is the old file or a complete new one."""
+traceback, and no output file is torn: each is the old file or a complete new one.
+
+The signal is sent when the child reports that the region engine has been entered (the child
+wraps the engine's entry point to write a marker to stderr first), so the test does not depend
+on how fast the machine is."""
 import json
 import os
 import signal
@@ -7,24 +11,64 @@ import subprocess
 import sys
 import time
 
+MARKER = b"<engine entered>"
+
+# the default handler, as in a terminal (a background job of a shell would ignore SIGINT); the
+# region engine's entry point writes MARKER to stderr and then runs as usual
+CHILD = f"""
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.default_int_handler)
+import stepreach.regionset as rs
+
+class Lib:
+    def __getattr__(self, name):
+        return getattr(REAL, name)
+
+    def sr_regions_compute(self, *args):
+        os.write(2, {MARKER!r} + b"\\n")
+        return REAL.sr_regions_compute(*args)
+
+REAL, rs.lib = rs.lib, Lib()
+from stepreach.cli import main
+raise SystemExit(main(["paper", "--out", sys.argv[1], "--grid", "60"]))
+"""
+
+
+def _read_until(fd, marker, timeout):
+    """Bytes read from ``fd`` up to and including ``marker`` (AssertionError after timeout)."""
+    import select
+
+    buf = b""
+    end = time.monotonic() + timeout
+    while marker not in buf:
+        left = end - time.monotonic()
+        assert left > 0, f"no {marker!r} within {timeout} s; stderr so far: {buf!r}"
+        if select.select([fd], [], [], left)[0]:
+            chunk = os.read(fd, 4096)
+            assert chunk, f"stderr closed before {marker!r}: {buf!r}"
+            buf += chunk
+    return buf
+
 
 def test_sigint_stops_paper_quickly_and_leaves_no_torn_file(tmp_path):
     out = tmp_path / "paper"
     out.mkdir()
     old = {"old": True}
     (out / "fig2.json").write_text(json.dumps(old))
-    # the default handler, as in a terminal (a background job of a shell would ignore SIGINT)
-    code = ("import signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
-            "from stepreach.cli import main; "
-            f"raise SystemExit(main(['paper', '--out', {str(out)!r}, '--grid', '60']))")
-    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
-    assert p.poll() is None, "finished before the signal: make the run longer"
+    p = subprocess.Popen([sys.executable, "-c", CHILD, str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    try:
+        head = _read_until(p.stderr.fileno(), MARKER, timeout=120)
+    except BaseException:
+        p.kill()
+        p.communicate()
+        raise
+    assert p.poll() is None, "finished before the signal"
     p.send_signal(signal.SIGINT)
     t0 = time.monotonic()
     stdout, stderr = p.communicate(timeout=30)
     dt = time.monotonic() - t0
+    stderr = (head + stderr).decode("utf-8", "replace")
     assert dt < 2.0, f"took {dt:.2f} s to stop"
     assert p.returncode == 130, (p.returncode, stderr)
     assert "Traceback" not in stderr and "interrupted" in stderr
