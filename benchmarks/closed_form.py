@@ -12,11 +12,11 @@ dict per case and N: target, limits, N, wall, evals, max_d, sets_off, sets) and
 ``sets_off_in_all``.
 """
 import argparse
-import json
 import time
 
 import numpy as np
 
+import _figures
 import stepreach
 from stepreach import analytic_regions as AR
 
@@ -40,7 +40,7 @@ def main(argv=None):
     ap.add_argument("--max-steps", type=int, default=6)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="grid 12, 2 steps, 2 cases")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
+    _figures.add_json_option(ap)
     args = ap.parse_args(argv)
     cases = CASES
     if args.quick:
@@ -65,10 +65,7 @@ def main(argv=None):
                   f"{worst:8.1e} {len(bad):9d} {total:7d}", flush=True)
     print(f"sets off in all: {total_off}")
     figs["sets_off_in_all"] = total_off
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(figs, f, indent=1)
-    return figs
+    return _figures.finish(figs, args.json)
 
 
 if __name__ == "__main__":

@@ -9,10 +9,11 @@ With --json PATH the figures are written to PATH too; ``main`` returns them: ``i
 ``rows`` ([{N, peak_mb}]) and ``slope_kb_per_state`` (None for a single N).
 """
 import argparse
-import json
 import resource
 import subprocess
 import sys
+
+import _figures
 
 CHILD = ("import stepreach; stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, "
          "grid={N}, max_steps=2, threads=2, kernel=False, progress=False)")
@@ -29,7 +30,7 @@ def peak_rss_mb(code):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, nargs="+", default=[100, 200, 400, 800])
-    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
+    _figures.add_json_option(ap)
     args = ap.parse_args(argv)
     # children's ru_maxrss is the largest child so far: run sizes in increasing order
     base = peak_rss_mb("import stepreach")
@@ -46,10 +47,7 @@ def main(argv=None):
         figs["slope_kb_per_state"] = (m1 - m0) * 1024 / (n1 - n0)
         print(f"slope: {figs['slope_kb_per_state']:.1f} kB per grid state "
               f"(scan 32 x 32; the scan cache alone is 9.2 kB)")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(figs, f, indent=1)
-    return figs
+    return _figures.finish(figs, args.json)
 
 
 if __name__ == "__main__":

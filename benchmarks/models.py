@@ -12,11 +12,11 @@ model, seconds, time_over_ip, evals, converged_at) and ``lip_stop`` ({seconds, e
 C_last}).
 """
 import argparse
-import json
 import time
 
 import numpy as np
 
+import _figures
 import stepreach
 
 
@@ -37,7 +37,7 @@ def main(argv=None):
     ap.add_argument("--tol", type=float, default=1e-9)
     ap.add_argument("--steps", type=int, default=20000, help="step-map evaluations per model")
     ap.add_argument("--quick", action="store_true", help="grid 12, 3 region steps, 2000 steps")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
+    _figures.add_json_option(ap)
     a = ap.parse_args(argv)
     if a.quick:
         a.grid, a.max_steps, a.steps = 12, 3, 2000
@@ -87,10 +87,7 @@ def main(argv=None):
           f"C_{R.nsteps} = {R.C[-1].tolist()}")
     figs["lip_stop"] = dict(seconds=dt, evals=R.stats["evals"], nsteps=R.nsteps,
                             C_last=R.C[-1].tolist())
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(figs, f, indent=1)
-    return figs
+    return _figures.finish(figs, a.json)
 
 
 if __name__ == "__main__":

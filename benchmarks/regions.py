@@ -17,7 +17,6 @@ written to PATH too; ``main`` returns them: ``closed_form`` ({case: {wall, steps
 ext_error, ext_sets_off), ``speedup_2_over_1`` ({case: {N: ratio}}) and ``paper_wall``.
 """
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -26,6 +25,7 @@ import time
 
 import numpy as np
 
+import _figures
 import stepreach
 from stepreach import analytic_regions as AR
 
@@ -59,7 +59,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="grid 12, 3 steps (smoke test)")
     ap.add_argument("--paper", type=int, default=None, metavar="N",
                     help="also time `stepreach paper --grid N` end to end")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
+    _figures.add_json_option(ap)
     args = ap.parse_args(argv)
     if args.quick:
         args.grid, args.threads, args.max_steps = [12], [1, 2], 3
@@ -113,10 +113,7 @@ def main(argv=None):
         print(f"{'stepreach paper (both figures, kernel)':34s} {'auto':>7s} {args.paper:5d} "
               f"{'2':>3s} {wall:8.2f} {wall / t_cf_all:6.2f}   (x cf: over both closed forms, "
               f"{t_cf_all:.2f} s)")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(figs, f, indent=1)
-    return figs
+    return _figures.finish(figs, args.json)
 
 
 if __name__ == "__main__":

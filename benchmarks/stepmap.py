@@ -11,12 +11,12 @@ closed form. The ratios are the figures; absolute rates on a shared machine are 
 and ``closed_form_over_c``.
 """
 import argparse
-import json
 import time
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
+import _figures
 import stepreach
 from stepreach import analytic
 
@@ -67,7 +67,7 @@ def rate(fn, n, min_time):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny sizes (smoke test)")
-    ap.add_argument("--json", metavar="PATH", help="also write the figures to PATH (JSON)")
+    _figures.add_json_option(ap)
     args = ap.parse_args(argv)
     n_c, n_sp, min_time = (400, 10, 0.05) if args.quick else (20000, 200, 1.0)
     th0, x, p = triples(int(n_c * 1.6))
@@ -116,10 +116,7 @@ def main(argv=None):
     figs["closed_form_over_c"] = rows["closed form (numpy, theta1 and t_st)"][0] / c1
     print(f"ratios: 2 threads / 1 thread = {figs['threads_2_over_1']:.2f}; "
           f"closed form / C(default) = {figs['closed_form_over_c']:.0f}")
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(figs, f, indent=1)
-    return figs
+    return _figures.finish(figs, args.json)
 
 
 if __name__ == "__main__":

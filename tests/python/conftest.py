@@ -40,3 +40,16 @@ def ip_regions():
         return cache[key]
 
     return make
+
+
+@pytest.fixture(scope="session")
+def limited(ip_regions):
+    """The IP with the paper's limits (Fig. 3), target 0.3: 40 grid states, up to 6 steps,
+    the kernel."""
+    return ip_regions(**PAPER_LIMITS, grid=40, max_steps=6)
+
+
+@pytest.fixture(scope="session")
+def free(ip_regions):
+    """The unconstrained IP (Fig. 2), target 0.3: 40 grid states, up to 8 steps, no kernel."""
+    return ip_regions(grid=40, max_steps=8, kernel=False)

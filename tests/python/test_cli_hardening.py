@@ -15,11 +15,11 @@ from stepreach import cli, study
 
 @pytest.fixture
 def no_compute(monkeypatch):
-    """stepreach.regions that fails the test if it is reached."""
-    def regions(*a, **k):
+    """stepreach.compute_regions that fails the test if it is reached."""
+    def compute_regions(*a, **k):
         raise AssertionError("computed before checking the arguments")
 
-    monkeypatch.setattr(stepreach, "regions", regions)
+    monkeypatch.setattr(stepreach, "compute_regions", compute_regions)
 
 
 def _run(capsys, argv):
@@ -111,11 +111,11 @@ def test_legmass_flags_reach_the_model(capsys, monkeypatch):
     class Stop(Exception):
         pass
 
-    def regions(model, *a, **k):
+    def compute_regions(model, *a, **k):
         seen["model"] = model
         raise Stop
 
-    monkeypatch.setattr(stepreach, "regions", regions)
+    monkeypatch.setattr(stepreach, "compute_regions", compute_regions)
     with pytest.raises(Stop):
         cli.main(BASE + ["--model", "legmass", "--mass-ratio", "0.2", "--law", "lead",
                          "--p-max", "0.3"])

@@ -14,16 +14,6 @@ from stepreach import plot
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
-@pytest.fixture(scope="module")
-def limited(ip_regions):
-    return ip_regions(p_max=0.25, t_min=0.5, grid=30, max_steps=4)
-
-
-@pytest.fixture(scope="module")
-def free(ip_regions):
-    return ip_regions(grid=30, max_steps=4, kernel=False)
-
-
 def synthetic(nsteps, converged=None, grid=21, split=False):
     """Nested made-up regions: C_n = [0.5^n / 2, 1 - 0.5^n / 2], sections [0, h_n] (two
     pieces at some grid points when ``split``)."""

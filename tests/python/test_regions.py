@@ -17,16 +17,6 @@ def contained(a, b, tol=TOL):
     return all(any(lo >= c - tol and hi <= d + tol for c, d in b) for lo, hi in a)
 
 
-@pytest.fixture(scope="module")
-def limited(ip_regions):
-    return ip_regions(p_max=0.25, t_min=0.5, grid=40, max_steps=6)
-
-
-@pytest.fixture(scope="module")
-def free(ip_regions):
-    return ip_regions(grid=40, max_steps=8, kernel=False)
-
-
 def test_paper_statements_with_limits(limited):
     r = limited
     # C_2 = C_inf, C-bar_3 = C-bar_inf
