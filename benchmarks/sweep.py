@@ -41,9 +41,9 @@ def main():
     for pm in axes["p_max"]:
         for tm in axes["t_min"]:
             a = time.perf_counter()
-            stepreach.regions(stepreach.IP(p_max=pm, t_min=tm), 0.3, progress=False,
-                              grid=settings["grid"], max_steps=settings["max_steps"],
-                              tol=settings["tol"], scan=settings.get("scan", (32, 32)))
+            stepreach.compute_regions(stepreach.IP(p_max=pm, t_min=tm), 0.3, progress=False,
+                                      grid=settings["grid"], max_steps=settings["max_steps"],
+                                      tol=settings["tol"], scan=settings.get("scan", (32, 32)))
             direct.append(time.perf_counter() - a)
     t_direct = time.perf_counter() - t0
 

@@ -36,6 +36,7 @@ import numpy as np
 
 import stepreach
 from .errors import InvalidArgument, InvalidFile, StepreachError
+from .intervals import measure
 
 FORMAT = "stepreach.sweep/1"
 ATTR = "stepreach_sweep"
@@ -85,27 +86,20 @@ def _variables(controls) -> dict:
     }
 
 
-# ---- interval lengths (to be replaced by the shared interval helpers in one place) ----
-def _length(iv) -> float:
-    iv = np.asarray(iv, dtype=float).reshape(-1, 2)
-    return float(np.sum(iv[:, 1] - iv[:, 0]))
-
-
 # ---- the one adapter between the sweep and the region API ----
 def _summarize(model, target, options) -> tuple:
     """Compute the regions of one point and summarize them: (values, regions)."""
-    compute = getattr(stepreach, "compute_regions", None) or stepreach.regions
     t0 = time.perf_counter()
-    reg = compute(model, target, progress=False, **options)
+    reg = stepreach.compute_regions(model, target, progress=False, **options)
     seconds = time.perf_counter() - t0
-    conv = reg.converged_at
+    conv = reg.converged_at.as_dict()
     u0, u1 = reg.control_names
-    inf = _length(reg.C_inf)
+    inf = measure(reg.C_inf)
 
     def ratio(n):  # C_n for n beyond the computed steps is C_inf (C stopped changing)
         if not inf > 0:
             return math.nan
-        return _length(reg.C[min(n, reg.nsteps)]) / inf
+        return measure(reg.C[min(n, reg.nsteps)]) / inf
 
     cv = lambda v: -1 if v is None else int(v)
     ci = np.asarray(reg.C_inf).reshape(-1, 2)
@@ -114,7 +108,7 @@ def _summarize(model, target, options) -> tuple:
               "nsteps": int(reg.nsteps), "C_inf_length": inf,
               "C_inf_lo": float(ci[:, 0].min()) if ci.size else math.nan,
               "C_inf_hi": float(ci[:, 1].max()) if ci.size else math.nan,
-              "C_inf_pieces": int(ci.shape[0]), "kernel_length": _length(reg.kernel),
+              "C_inf_pieces": int(ci.shape[0]), "kernel_length": measure(reg.kernel),
               "evals": int(reg.stats.get("evals", -1)), "seconds": seconds}
     return values, reg
 

@@ -15,11 +15,11 @@ from stepreach import cli, study
 
 @pytest.fixture
 def no_compute(monkeypatch):
-    """stepreach.regions that fails the test if it is reached."""
-    def regions(*a, **k):
+    """stepreach.compute_regions that fails the test if it is reached."""
+    def compute_regions(*a, **k):
         raise AssertionError("computed before checking the arguments")
 
-    monkeypatch.setattr(stepreach, "regions", regions)
+    monkeypatch.setattr(stepreach, "compute_regions", compute_regions)
 
 
 def _run(capsys, argv):
@@ -111,11 +111,11 @@ def test_legmass_flags_reach_the_model(capsys, monkeypatch):
     class Stop(Exception):
         pass
 
-    def regions(model, *a, **k):
+    def compute_regions(model, *a, **k):
         seen["model"] = model
         raise Stop
 
-    monkeypatch.setattr(stepreach, "regions", regions)
+    monkeypatch.setattr(stepreach, "compute_regions", compute_regions)
     with pytest.raises(Stop):
         cli.main(BASE + ["--model", "legmass", "--mass-ratio", "0.2", "--law", "lead",
                          "--p-max", "0.3"])
@@ -167,11 +167,11 @@ def test_full_stdout_files_first_then_an_error(tmp_path):
 def test_study_rows_with_empty_C_inf_or_one_step_have_null_ratios():
     rows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)
     # no step lasts 50: C_inf is the point target, of length 0
-    reg0 = stepreach.regions(stepreach.IP(t_min=50.0), 0.3, grid=4, max_steps=3, kernel=False,
-                             scan=(6, 6), progress=False)
+    reg0 = stepreach.compute_regions(stepreach.IP(t_min=50.0), 0.3, grid=4, max_steps=3, kernel=False,
+                                     scan=(6, 6), progress=False)
     row0 = study._row(reg0, "ip", "", "t_min", 50.0, "t_min=50", 0.0)
     assert row0.C_inf_length == 0.0 and row0.ratio_1 is None and row0.ratio_2 is None
-    reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     row = study._row(reg, "ip", "", "x", 0.0, "none", 0.0)
     assert row.ratio_1 == 1.0 and row.ratio_2 is None  # C_2 not computed
     json.dumps(study.rows_to_json(rows + [row, row0]), allow_nan=False)
@@ -187,7 +187,7 @@ def _strict(text):
 
 def test_study_cli_writes_valid_json_only(tmp_path, capsys, monkeypatch):
     lrows = study.lip(t_mins=(0.5,), x_maxs=(), grid=4, max_steps=25)
-    reg = stepreach.regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
+    reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=4, max_steps=1, kernel=False, scan=(6, 6))
     row = study._row(reg, "legmass", "mirror", "mass_ratio", 0.0, "none", 0.1)
     row.closed_form_ratio_1 = float("nan")  # any non-finite value must not reach the file
     lrows[0].ratio_1 = None  # an undefined ratio (|C_inf| = 0)

@@ -67,8 +67,8 @@ def test_serial_sweep_is_the_region_function_point_by_point(serial):
     length = lambda iv: float(np.sum(np.asarray(iv)[:, 1] - np.asarray(iv)[:, 0]))
     for i, j in ((0, 0), (1, 1), (2, 2)):  # the diagonal: one point of each row and column
         pm, tm = AXES["p_max"][i], AXES["t_min"][j]
-        r = stepreach.regions(stepreach.IP(p_max=pm, t_min=tm), 0.3, grid=10, max_steps=3,
-                              tol=1e-6, scan=(8, 8), progress=False)
+        r = stepreach.compute_regions(stepreach.IP(p_max=pm, t_min=tm), 0.3, grid=10, max_steps=3,
+                                      tol=1e-6, scan=(8, 8), progress=False)
         inf = length(r.C_inf)
         assert ds.ratio_2.values[i, j] == length(r.C[min(2, r.nsteps)]) / inf
         assert ds.ratio_1.values[i, j] == length(r.C[1]) / inf
@@ -76,7 +76,7 @@ def test_serial_sweep_is_the_region_function_point_by_point(serial):
         assert ds.C_inf_hi.values[i, j] == r.C_inf[-1, 1]
         assert ds.kernel_length.values[i, j] == length(r.kernel)
         assert ds.evals.values[i, j] == r.stats["evals"]
-        conv = r.converged_at
+        conv = r.converged_at.as_dict()
         for k, name in (("C", "converged_C"), ("x_st", "converged_x_st"), ("p", "converged_p")):
             assert ds[name].values[i, j] == (-1 if conv[k] is None else conv[k])
     # the map has both kinds of points: two steps enough, and not
