@@ -184,10 +184,9 @@ def _strip_runs(grid, ext_step, Cn, smooth=True):
     span = float(grid[-1] - grid[0]) if N > 1 else 1.0
     eps = 1e-9 * max(span, 1.0)
     empty = np.zeros((0, 2))
-
-    def iv(i):
-        a = np.asarray(ext_step[i], dtype=float).reshape(-1, 2)
-        return a if a.size else empty
+    ivs = [np.asarray(e, dtype=float).reshape(-1, 2) for e in ext_step]
+    ivs = [a if a.size else empty for a in ivs]
+    iv = ivs.__getitem__
 
     def half(i, side):  # half the grid spacing on the given side of grid point i
         if N == 1:
@@ -282,19 +281,18 @@ def _outline(runs):
         breaks += [(s[1], s[3], t[2]) for s, t in zip(run[:-1], run[1:])]
         breaks.append((run[-1][1], run[-1][3], empty))
         for x, L, R in breaks:
+            if L is R or (len(L) == len(R) and np.array_equal(L, R)):
+                continue  # the sections join: no vertical edge
             for lo, hi in _symdiff(L, R):
                 segs.append([(x, lo), (x, hi)])
     return segs
 
 
 def _control_extent(reg, name):
-    hi = 0.0
-    for step in reg.extended.get(name, []):
-        for a in step:
-            a = np.asarray(a, dtype=float)
-            if a.size:
-                hi = max(hi, float(np.max(a)))
-    return hi
+    parts = [np.ravel(np.asarray(a, dtype=float)) for step in reg.extended.get(name, [])
+             for a in step]
+    parts = [a for a in parts if a.size]
+    return max(0.0, float(np.max(np.concatenate(parts)))) if parts else 0.0
 
 
 # ---------------------------------------------------------------- panels
