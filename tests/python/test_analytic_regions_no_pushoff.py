@@ -1,6 +1,6 @@
-"""analytic_regions with p_max = 0 (issue 12): the reachable theta1 for each step angle is a
-single value, M(theta0) = a^2 exactly over the whole of pre, and rounding used to cut C_1 into
-over 100 fragments. C_1 of target 0.3 is one interval [0.3, t*] with t* computed here
+"""analytic_regions with p_max = 0: the reachable theta1 for each step angle is a single
+value, M(theta0) = a^2 exactly over the whole of pre, where rounding can cut C_1 into over 100
+fragments. C_1 of target 0.3 is one interval [0.3, t*] with t* computed here
 independently: with no push-off theta1 falls as the step gets longer (eq. 5), so t* is where
 the longest step leg compression allows (theta0^2 = 3 cos(alpha) - 2) lands exactly at 0.3;
 the numeric model (CVODE) agrees."""

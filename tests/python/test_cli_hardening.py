@@ -1,4 +1,4 @@
-"""The command line (issue 12): output paths are checked before computing, files are written
+"""The command line: output paths are checked before computing, files are written
 before stdout (closed or full stdout exits quietly), --version, flags that do not apply to the
 model are refused, '--target 0.3:' is refused, `paper --grid 1` leaves no empty folder, the
 study writes valid JSON only (null for undefined ratios), out-of-range --threads."""

@@ -2,7 +2,7 @@
 (stepreach.analytic_regions): no piece missing, no end short. The scan that brackets the
 pieces resolves 1/32 of the control box; thinner pieces next to the edge of C_n and thin tips
 beyond the outermost scan line are found by the neighbour repair and the join with the
-previous step's regions (measured before them: largest push-offs 1e-3..1e-2 short at a few
+previous step's regions (without them: largest push-offs 1e-3..1e-2 short at a few
 states, whole pieces missing at states inside C_1)."""
 import numpy as np
 import pytest
@@ -17,7 +17,7 @@ CASES = [  # (target, limits, grid)
     (0.2, dict(p_max=0.15), 30),
     ((0.4, 0.5), dict(p_max=0.3, t_min=0.3), 30),
     # a run of scan hits holding two local maxima of the largest push-off, and a narrow peak
-    # rising beyond the outermost scan line between its samples (measured before the second
+    # rising beyond the outermost scan line between its samples (without the second
     # starts, the inner line's starts and the compression bound: 10 sets off by up to 8e-3
     # and 2 by 6e-3)
     (0.1, {}, 60),

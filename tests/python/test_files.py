@@ -1,4 +1,4 @@
-"""Saving files (issue 12): SIGTERM cleans up like SIGINT, a SIGKILL's leftovers are removed by
+"""Saving files: SIGTERM cleans up like SIGINT, a SIGKILL's leftovers are removed by
 the next save to the same path, symlinks are written through, anything that is not a regular
 file is refused, and the format follows a known extension (either case)."""
 import json

@@ -1,4 +1,4 @@
-"""Inputs and messages (issue 12): complex and bool inputs are refused (not cast), huge ints get
+"""Inputs and messages: complex and bool inputs are refused (not cast), huge ints get
 the usual range message (no OverflowError), errors name the parameter and report the value the
 user gave, controls() takes a state interval like regions(), a mis-shaped `fixed` gets a clear
 message. The property-based tests (hypothesis) are in test_inputs_fuzz.py."""

@@ -1,4 +1,4 @@
-"""Inputs, property-based (hypothesis; issue 12): any bool, complex, string or huge-int value
+"""Inputs, property-based (hypothesis): any bool, complex, string or huge-int value
 of a step input gives InvalidArgument naming it; threads is an int in [1, 256] or refused."""
 import pytest
 

@@ -1,12 +1,12 @@
-"""Ctrl-C during Model.step() on a big batch and controls() on many states (issue 12).
+"""Ctrl-C during Model.step() on a big batch and controls() on many states.
 
 Both compute in chunks (python/stepreach/_chunks.py) so that KeyboardInterrupt is raised between
 two of them. The chunked results are bitwise those of one C call over the whole batch.
 
 Deterministic tests: a timer thread waits until the first chunk is done (a hook, not a sleep),
 then sends SIGINT to the process; the call must raise KeyboardInterrupt after at most two more
-chunks. Wall-clock tests in a subprocess (the issue's cases) only bound the latency loosely
-(3 s, against 31 s and 42 s before).
+chunks. Wall-clock tests in a subprocess (a 150,000-step batch, 400 states of controls) only bound
+the latency loosely (3 s).
 """
 import os
 import signal

@@ -1,4 +1,4 @@
-"""Regions.load, property-based (hypothesis; issue 12): random bytes, damaged files and
+"""Regions.load, property-based (hypothesis): random bytes, damaged files and
 mutated documents either load as a valid result or raise InvalidFile, never anything else."""
 import copy
 import json

@@ -1,4 +1,4 @@
-"""Regions.load checks its file (issue 12): a bad file raises InvalidFile (a ValueError) naming
+"""Regions.load checks its file: a bad file raises InvalidFile (a ValueError) naming
 the field, bad data is refused, and sizes are checked against the file before allocating.
 The property-based tests (hypothesis) are in test_load_fuzz.py."""
 import copy

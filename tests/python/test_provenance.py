@@ -1,4 +1,4 @@
-"""Provenance and immutable models (issue 12): a saved result records everything needed to
+"""Provenance and immutable models: a saved result records everything needed to
 recompute it and rebuilds its model; models are immutable in fact, picklable and
 deep-copyable, and a copy computes bitwise the same results."""
 import copy

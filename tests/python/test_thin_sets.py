@@ -58,8 +58,7 @@ def test_lip_C_1_thinner_than_the_grid():
 
 def test_lip_lower_end_with_x_min_does_not_depend_on_N():
     """LIP, x_min = 0.3, target 0.5: any v0 > 0 reaches 0.5 in one step (wait until the COM
-    is ahead enough, T ~ ln(1/v0)), so every C_n starts at 0; the lower end used to stay at
-    the first grid state above 0."""
+    is ahead enough, T ~ ln(1/v0)), so every C_n starts at 0, not at the first grid state above 0."""
     res = []
     for N in (12, 24, 48):
         r = stepreach.compute_regions(stepreach.LIP(t_min=0.37, x_max=1.15, x_min=0.3), 0.5, grid=N,
