@@ -126,26 +126,16 @@ def _small_peak(fn):
     return peak, time.monotonic() - t0
 
 
-def test_an_npz_declaring_400M_floats_fails_fast(tmp_path):
-    data = _npy_header("<f8", (400_000_000,)) + b"\0" * 1000
+@pytest.mark.parametrize("data, match", [
+    (_npy_header("<f8", (400_000_000,)) + b"\0" * 1000, "regions_json"),  # 400 M floats declared
+    (_npy_header("<U400000000", ()) + "{}".encode("utf-32-le"), "declares"),  # header overstates
+], ids=["declares_400M_floats", "header_overstates_data"])
+def test_an_npz_that_declares_more_than_it_holds_fails_fast(tmp_path, data, match):
     path = tmp_path / "r.npz"
     path.write_bytes(_npz_bytes({"regions_json.npy": data}))
 
     def load():
-        with pytest.raises(InvalidFile, match="regions_json"):
-            Regions.load(path)
-
-    peak, dt = _small_peak(load)
-    assert peak < 20e6 and dt < 2.0, (peak, dt)
-
-
-def test_an_npz_whose_header_overstates_its_data_fails_fast(tmp_path):
-    data = _npy_header("<U400000000", ()) + "{}".encode("utf-32-le")
-    path = tmp_path / "r.npz"
-    path.write_bytes(_npz_bytes({"regions_json.npy": data}))
-
-    def load():
-        with pytest.raises(InvalidFile, match="declares"):
+        with pytest.raises(InvalidFile, match=match):
             Regions.load(path)
 
     peak, dt = _small_peak(load)
