@@ -303,8 +303,8 @@ class Model:
         """State-dependent control bounds implied by the limits: (lo, hi), each of shape
         (..., nu). For the IP, lo[..., 0] is the shortest step the time limit allows, found by
         integrating stance to t = t_min exactly, and hi[..., 0] the longest leg compression
-        allows (1e-10 inside the angle where cos(theta) = theta'^2, found as a root of the
-        first stance; for 0 < theta0 < 1), or x_max if less."""
+        allows (at the angle where cos(theta) = theta'^2, found as a root of the first stance,
+        where the compression margin is 0 to roundoff; for 0 < theta0 < 1), or x_max if less."""
         threads = _threads(threads)
         q0 = _float_array(self.state_names[0] if self.nq == 1 else "q0", q0)
         shape = q0.shape if self.nq == 1 else q0.shape[:-1]

@@ -26,10 +26,11 @@ def _upper_end():
 def test_one_step_region_without_push_off_is_one_interval():
     t_star = _upper_end()
     assert abs(t_star - 0.8204) < 1e-4
-    # the numeric model (CVODE) agrees: its longest step (1e-10 inside leg compression) from
-    # t* with no push-off lands at 0.3
+    # the numeric model (CVODE) agrees: its longest step (the leg-compression bound, where the
+    # compression margin is 0 to roundoff; taken 1e-10 inside it) from t* with no push-off
+    # lands at 0.3
     ip = stepreach.IP(p_max=0.0)
-    r = ip.step(t_star, ip.control_bounds(t_star)[1][0], 0.0)
+    r = ip.step(t_star, ip.control_bounds(t_star)[1][0] * (1.0 - 1e-10), 0.0)
     assert r.viable and abs(r.theta1 - 0.3) < 1e-8
     C, _ = ar.regions(0.3, max_steps=1, p_max=0.0)
     c1 = C[1]
