@@ -25,7 +25,8 @@ done
 echo "== 3. pytest against a sanitized module"
 [ -x .venv-asan/bin/python ] || python3 -m venv .venv-asan
 .venv-asan/bin/python -m pip install -q --upgrade pip
-.venv-asan/bin/python -m pip install -q "scikit-build-core>=0.10" "cffi>=2.0" numpy scipy matplotlib pytest sympy hypothesis
+.venv-asan/bin/python -m pip install -q "scikit-build-core>=0.10" "cffi>=2.0" numpy scipy matplotlib pytest sympy hypothesis \
+  "dask[distributed]>=2025.1" "xarray>=2025.1" "zarr>=3.0.8" "tqdm>=4.64"
 .venv-asan/bin/python -m pip install -q --no-build-isolation --no-deps \
   -Ccmake.define.STEPREACH_SANITIZE=address,undefined -Cbuild-dir=build/asan-py .
 ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
