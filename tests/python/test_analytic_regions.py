@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+import stepreach
 from stepreach import analytic
 from stepreach import analytic_regions as ar
 
@@ -387,3 +388,18 @@ def test_inputs():
         ar.pre(0.3, state=(0.5, 0.2))
     assert ar.pre(0.3, state=(0.5, 0.7)) == [(0.5, 0.7)]
     assert ar.pre(0.3, state=(0.5, 0.9)) == [(0.5, pytest.approx(0.8204233481691, abs=1e-12))]
+
+
+def test_pushoff_end_where_two_pieces_cross_off_the_subgrid():
+    """The largest push-off at theta0 = 0.94897 into [0, 0.98600578621] (x_max = 0.6) lies where
+    the compression and the landing pieces cross; a dense scan of the pieces finds it, and the
+    step map confirms a push-off 3e-8 above what a search missing that crossing returned."""
+    s, b = 0.9489744872436218, 0.9860057862115945
+    _, P = ar.extended(s, [(0.0, b)], x_max=0.6)
+    al = np.linspace(0.1355, 0.1370, 300001)
+    pieces = [ar._p_impulse(s, al), ar._p_compression(s, al), ar._p_of(s, al, b)]
+    dense = float(np.max(np.min(pieces, axis=0)))
+    assert abs(P[-1][1] - dense) < 1e-10, (P, dense)
+    ip = stepreach.IP(x_max=0.6)
+    r = ip.step(s, 0.2716068298, 0.26768424)  # 3.3e-8 above the missed value 0.2676842074
+    assert r.viable and r.theta1 <= b
