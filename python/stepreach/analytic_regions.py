@@ -283,10 +283,12 @@ def _max_of_min(funcs, lo, hi, n=_N_ALPHA):
                                          xtol=_XTOL, rtol=4 * np.finfo(float).eps))
         # and F itself, maximised over the two grid cells on either side (F is unimodal
         # there; a crossing of two pieces just beyond the sub-grid's active set is found so)
-        a2, b2 = g[max(i - 2, 0)], g[min(i + 2, n - 1)]
-        r = minimize_scalar(lambda x: -float(min(f(x) for f in funcs)), bounds=(a2, b2),
-                            method="bounded", options={"xatol": 1e-14})
-        points.append(float(r.x))
+        # (not on a plateau, where a grid point already attains the maximum: p = p_max)
+        if F[max(i - 1, 0)] < F[i] and F[min(i + 1, n - 1)] < F[i]:
+            a2, b2 = g[max(i - 2, 0)], g[min(i + 2, n - 1)]
+            r = minimize_scalar(lambda x: -float(min(f(x) for f in funcs)), bounds=(a2, b2),
+                                method="bounded", options={"xatol": 1e-14})
+            points.append(float(r.x))
         for x in points:
             cands.append((float(min(f(x) for f in funcs)), x))
     v, x = max(cands, key=lambda c: c[0])
