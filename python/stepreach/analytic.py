@@ -23,7 +23,6 @@ arrays (numpy scalars for scalar input).  Invalid input raises ValueError.
 """
 
 import numpy as np
-from scipy.special import ellipj, ellipkinc
 
 __all__ = [
     "step_angle", "step_length", "rate_minus", "rate_plus", "step_map",
@@ -252,6 +251,8 @@ def _step_time(theta0, alpha):
     psi1 = np.arctan2((1.0 + kpa) * np.sin(h) * np.cos(h),
                       kpa * np.cos(h) ** 2 - np.sin(h) ** 2)
     psi2 = _landen_amplitude(psi1, kpb)
+    from scipy.special import ellipkinc  # imported when used: scipy is slow to import
+
     return scale * ellipkinc(psi2, kc * kc)
 
 
@@ -271,6 +272,8 @@ def step_time(theta0, alpha):
 
 def _angle_at_time(theta0, t):
     kpa, kb, kpb, kc, scale = _moduli(theta0)
+    from scipy.special import ellipj
+
     psi2 = ellipj(t / scale, kc * kc)[3]                  # amplitude am(u | m_c)
     psi1 = 0.5 * (psi2 + np.arcsin(kc * np.sin(psi2)))   # inverse Landen step
     # theta = 2 (psi1 - psi0) = psi1 - beta, sin(beta) = k_b sin(psi1),

@@ -164,31 +164,93 @@ def _check_out(folder, files):
 
 
 def _paper(args) -> int:
-    """Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5) for target 0.3."""
+    """Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5) for target 0.3.
+
+    With two or more threads both figures are computed at once, each on half of them (the
+    results do not depend on the thread count), and the two PNGs are rendered at once (the
+    Fig. 2 one in a forked process where fork exists). Nothing is written unless both
+    computations succeed."""
     import stepreach
-    from . import plot
+    from .regionset import _Run, _wait
 
     names = ("fig2.json", "fig3.json", "fig2.png", "fig3.png")
     _check_out(args.out, names)
     threads = _threads_default(args.threads)
-    common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, threads=threads)
+    common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, state=(0.0, 1.0),
+                  scan=(32, 32), kernel=True, kernel_max_steps=50, path="auto")
+    models = (stepreach.IP(), stepreach.IP(p_max=0.25, t_min=0.5))
     t0 = time.monotonic()
-    free = stepreach.compute_regions(stepreach.IP(), 0.3, **common)
-    t1 = time.monotonic()
-    lim = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **common)
-    t2 = time.monotonic()
+    took = [0.0, 0.0]
+
+    def finished(k, _):
+        took[k] = time.monotonic() - t0
+        from . import plot  # noqa: F401  (the first to finish leaves a core idle: import now)
+
+    if threads >= 2:
+        runs = [_Run(models[0], 0.3, threads=(threads + 1) // 2, **common),
+                _Run(models[1], 0.3, threads=threads // 2, **common)]
+        free, lim = _wait(runs, on_done=finished)
+    else:
+        free = _wait([_Run(models[0], 0.3, threads=1, **common)])[0]
+        took[0] = time.monotonic() - t0
+        lim = _wait([_Run(models[1], 0.3, threads=1, **common)])[0]
+        took[1] = time.monotonic() - t0 - took[0]
+    from . import plot
+
     os.makedirs(args.out, exist_ok=True)  # only now: a failed run leaves no empty folder
-    for name, reg in (("fig2", free), ("fig3", lim)):
-        reg.save(os.path.join(args.out, name + ".json"))
-    plot.save(plot.regions_figure(free), os.path.join(args.out, "fig2.png"))
-    plot.save(plot.limited_regions_figure(lim, free), os.path.join(args.out, "fig3.png"))
-    print(f"Fig. 2: no limits ({t1 - t0:.1f} s)")
+    path = lambda name: os.path.join(args.out, name)
+
+    def fig2():
+        free.save(path("fig2.json"))
+        plot.save(plot.regions_figure(free), path("fig2.png"))
+
+    child = _render_forked(fig2) if threads >= 2 else None
+    lim.save(path("fig3.json"))
+    plot.save(plot.limited_regions_figure(lim, free), path("fig3.png"))
+    if child is None or not _join_forked(child):
+        fig2()
+    print(f"Fig. 2: no limits ({took[0]:.1f} s)")
     print_table(free)
-    print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({t2 - t1:.1f} s)")
+    print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({took[1]:.1f} s)")
     print_table(lim)
     print(f"wrote fig2.png, fig3.png, fig2.json, fig3.json to {args.out}/ "
           f"(total {time.monotonic() - t0:.1f} s, {threads} threads)")
     return 0
+
+
+def _render_forked(job):
+    """Run ``job`` (a plot written with an atomic rename) in a forked child; its pid, or None
+    where fork does not exist. The child never returns into the caller's code."""
+    if not hasattr(os, "fork"):
+        return None
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            job()
+            code = 0
+        except BaseException:
+            pass
+        finally:
+            os._exit(code)
+    return pid
+
+
+def _join_forked(pid) -> bool:
+    """Wait for a child of :func:`_render_forked`; True if its job succeeded. Ctrl-C on the
+    way kills it first."""
+    try:
+        _, status = os.waitpid(pid, 0)
+    except BaseException:
+        try:
+            os.kill(pid, 9)
+            os.waitpid(pid, 0)
+        except OSError:
+            pass
+        raise
+    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
 
 
 def _study(args) -> int:

@@ -649,65 +649,115 @@ def compute_regions(model: Model, target, grid: int = 200, max_steps: int = 20,
     endpoint with a full step map and give the same regions to ``tol``.
     Ctrl-C stops the computation within about a second with KeyboardInterrupt.
     """
-    if not isinstance(model, Model):
-        raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
-    t = _target_array(target)
-    o = ffi.new("sr_region_opts *")
-    lib.sr_region_opts_default(o)
-    o.grid = _int_arg("grid", grid, 2, 1_000_000)
-    o.max_steps = _int_arg("max_steps", max_steps, 1, 1000)
-    o.threads = _threads(threads)
-    o.tol = _float("tol", tol)
-    if model.nq == 1 and model.nu == 2:  # else the engine refuses the model itself
-        o.state_lo, o.state_hi = _state_arg(model, state)
-    else:
-        o.state_lo, o.state_hi = (_float("state", v) for v in state)
-    o.scan[0], o.scan[1] = _scan_arg(scan)
-    o.kernel = 1 if kernel else 0
-    o.kernel_max_steps = _int_arg("kernel_max_steps", kernel_max_steps, 1, 1000)
-    o.path = _path_arg(path)
-    prog = ffi.new("sr_progress *")
-    out = ffi.new("sr_regions **")
-    status = []
-    tbuf = ffi.from_buffer("double[]", t)
+    run = _Run(model, target, grid=grid, max_steps=max_steps, tol=tol, threads=threads,
+               state=state, scan=scan, kernel=kernel, kernel_max_steps=kernel_max_steps,
+               path=path)
+    return _wait([run], progress)[0]
 
-    def work():  # the error message is thread-local: read it on this thread
-        st = lib.sr_regions_compute(model._m, tbuf, t.shape[0], o, prog, out)
-        status.append((st, ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")))
 
-    th = threading.Thread(target=work, name="stepreach-regions", daemon=True)
+class _Run:
+    """One region computation on a thread of its own (the C call releases the GIL); the
+    arguments are those of :func:`compute_regions`, checked here."""
+
+    def __init__(self, model, target, *, grid, max_steps, tol, threads, state, scan, kernel,
+                 kernel_max_steps, path):
+        if not isinstance(model, Model):
+            raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
+        t = _target_array(target)
+        o = ffi.new("sr_region_opts *")
+        lib.sr_region_opts_default(o)
+        o.grid = _int_arg("grid", grid, 2, 1_000_000)
+        o.max_steps = _int_arg("max_steps", max_steps, 1, 1000)
+        o.threads = _threads(threads)
+        o.tol = _float("tol", tol)
+        if model.nq == 1 and model.nu == 2:  # else the engine refuses the model itself
+            o.state_lo, o.state_hi = _state_arg(model, state)
+        else:
+            o.state_lo, o.state_hi = (_float("state", v) for v in state)
+        o.scan[0], o.scan[1] = _scan_arg(scan)
+        o.kernel = 1 if kernel else 0
+        o.kernel_max_steps = _int_arg("kernel_max_steps", kernel_max_steps, 1, 1000)
+        o.path = _path_arg(path)
+        self.model, self.t, self.o, self.path = model, t, o, path
+        self.prog = ffi.new("sr_progress *")
+        self.out = ffi.new("sr_regions **")
+        self.status = []
+        self.tbuf = ffi.from_buffer("double[]", t)
+        self.thread = threading.Thread(target=self._work, name="stepreach-regions", daemon=True)
+        self.thread.start()
+
+    def _work(self):  # the error message is thread-local: read it on this thread
+        st = lib.sr_regions_compute(self.model._m, self.tbuf, self.t.shape[0], self.o,
+                                    self.prog, self.out)
+        self.status.append((st, ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")))
+
+    def done(self) -> bool:
+        return not self.thread.is_alive()
+
+    def cancel(self) -> None:
+        """Stop the computation (within about a second) and free what it made."""
+        self.prog.cancel = 1
+        self.thread.join()
+        if self.out[0] != ffi.NULL:
+            lib.sr_regions_free(self.out[0])
+            self.out[0] = ffi.NULL
+
+    def result(self) -> Regions:
+        """The finished computation's :class:`Regions` (its error as an exception)."""
+        self.thread.join()
+        check(*self.status[0])
+        o, model = self.o, self.model
+        r = ffi.gc(self.out[0], lib.sr_regions_free)
+        self.out[0] = ffi.NULL
+        res = _collect(model, r, self.t, o)
+        res.model_spec = model.spec
+        res.options = dict(grid=int(o.grid), max_steps=int(o.max_steps), tol=float(o.tol),
+                           state=(float(o.state_lo), float(o.state_hi)),
+                           scan=(int(o.scan[0]), int(o.scan[1])), kernel=bool(o.kernel),
+                           kernel_max_steps=int(o.kernel_max_steps), path=self.path)
+        res.version = ffi.string(lib.sr_version()).decode()
+        return res
+
+
+def _wait(runs, progress=None, on_done=None) -> list:
+    """Wait for ``runs`` (each a :class:`_Run`), showing progress on stderr as
+    :func:`compute_regions` does; ``on_done(k, regions)`` is called as each finishes (in the
+    order they finish). Ctrl-C cancels them all and raises KeyboardInterrupt. Returns their
+    :class:`Regions` in the order of ``runs``."""
     show = sys.stderr.isatty() if progress is None else bool(progress)
     t0 = time.monotonic()
     shown = False
-    th.start()
+    res = [None] * len(runs)
     try:
-        while th.is_alive():
-            th.join(0.1)
-            if show and time.monotonic() - t0 > 1.0 and th.is_alive():
-                stage = ("scan", f"C_{prog.step}", f"kernel K_{prog.step}")[max(0, min(prog.stage, 2))]
-                sys.stderr.write(f"\rstepreach regions: {stage}: {prog.done}/{prog.total} states, "
+        while any(r is None for r in res):
+            for k, run in enumerate(runs):
+                if res[k] is None and run.done():
+                    res[k] = run.result()
+                    if on_done is not None:
+                        on_done(k, res[k])
+            live = [r for k, r in enumerate(runs) if res[k] is None]
+            if not live:
+                break
+            live[0].thread.join(0.1)
+            if show and time.monotonic() - t0 > 1.0 and not live[0].done():
+                parts = []
+                for run in live:
+                    p = run.prog
+                    stage = ("scan", f"C_{p.step}", f"kernel K_{p.step}")[max(0, min(p.stage, 2))]
+                    parts.append(f"{stage}: {p.done}/{p.total} states")
+                sys.stderr.write(f"\rstepreach regions: {'; '.join(parts)}, "
                                  f"{time.monotonic() - t0:5.1f} s   ")
                 sys.stderr.flush()
                 shown = True
-    except KeyboardInterrupt:
-        prog.cancel = 1
-        th.join()
-        if out[0] != ffi.NULL:
-            lib.sr_regions_free(out[0])
+    except BaseException:
+        for k, run in enumerate(runs):
+            if res[k] is None:
+                run.cancel()
         if shown:
             sys.stderr.write("\n")
         raise
     if shown:
         sys.stderr.write("\n")
-    check(*status[0])
-    r = ffi.gc(out[0], lib.sr_regions_free)
-    res = _collect(model, r, t, o)
-    res.model_spec = model.spec
-    res.options = dict(grid=int(o.grid), max_steps=int(o.max_steps), tol=float(o.tol),
-                       state=(float(o.state_lo), float(o.state_hi)),
-                       scan=(int(o.scan[0]), int(o.scan[1])), kernel=bool(o.kernel),
-                       kernel_max_steps=int(o.kernel_max_steps), path=path)
-    res.version = ffi.string(lib.sr_version()).decode()
     return res
 
 

@@ -15,11 +15,12 @@ from stepreach import cli, study
 
 @pytest.fixture
 def no_compute(monkeypatch):
-    """stepreach.compute_regions that fails the test if it is reached."""
+    """stepreach.compute_regions (and the runs `paper` starts) failing the test if reached."""
     def compute_regions(*a, **k):
         raise AssertionError("computed before checking the arguments")
 
     monkeypatch.setattr(stepreach, "compute_regions", compute_regions)
+    monkeypatch.setattr(stepreach.regionset, "_Run", compute_regions)  # what `paper` starts
 
 
 def _run(capsys, argv):
