@@ -4,6 +4,7 @@ cases of the test suite (tests/python/test_extended_complete.py) and three more,
     python benchmarks/closed_form.py                 # N = 1000 and 2000 (long)
     python benchmarks/closed_form.py --grid 200      # smaller
     python benchmarks/closed_form.py --quick         # seconds, for the smoke test
+    python benchmarks/closed_form.py --cases 3 4     # some of the cases only
 
 Prints, per case and N: the wall time, step maps, the largest endpoint difference and the
 number of interval sets more than 1e-8 off (or with another number of pieces), of how many.
@@ -40,9 +41,11 @@ def main(argv=None):
     ap.add_argument("--max-steps", type=int, default=6)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="grid 12, 2 steps, 2 cases")
+    ap.add_argument("--cases", type=int, nargs="+", default=None, metavar="K",
+                    help="only these cases (0-based indices into CASES)")
     _figures.add_json_option(ap)
     args = ap.parse_args(argv)
-    cases = CASES
+    cases = CASES if args.cases is None else [CASES[k] for k in args.cases]
     if args.quick:
         args.grid, args.max_steps, cases = [12], 2, CASES[:2]
     print(f"{'target':>12s} {'limits':34s} {'N':>5s} {'wall s':>7s} {'step maps':>9s} "

@@ -130,6 +130,7 @@ typedef struct sr_rec {
   double *tc, *te, *d;
   int *ord;
   double *cpt, *cpm;
+  double *ye; /* ye[k * ny + i]: y[i] at te[k] on step k's polynomial (filled when done) */
   int end; /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
   unsigned long stamp; /* unique per recording (a record's storage may be recorded again) */
 } sr_rec;

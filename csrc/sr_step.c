@@ -43,7 +43,7 @@ struct sr_work {
 /* ---- recorded polynomials ---- */
 void sr_rec_free(sr_rec *r) {
   if (!r) return;
-  free(r->tc); free(r->te); free(r->d); free(r->ord); free(r->cpt); free(r->cpm);
+  free(r->tc); free(r->te); free(r->d); free(r->ord); free(r->cpt); free(r->cpm); free(r->ye);
   memset(r, 0, sizeof *r);
 }
 
@@ -73,6 +73,15 @@ static int rec_grow(sr_rec *r) {
   if (o) r->ord = o;
   if (!tc || !te || !d || !o) return -1;
   r->cap = cap;
+  return 0;
+}
+
+/* The states at the steps' ends, once the record is complete (te no longer moves). */
+static int rec_done(sr_rec *r) {
+  if (r->n == 0) return 0;
+  free(r->ye);
+  if (!(r->ye = malloc(sizeof(double) * (size_t)r->n * r->ny))) return -1;
+  for (int k = 0; k < r->n; ++k) sr_rec_eval(r, k, r->te[k], r->ye + (size_t)k * r->ny, NULL);
   return 0;
 }
 
@@ -377,6 +386,7 @@ int sr_record_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, sr_rec 
   w->rec = NULL;
   rec->end = term;
   if (!st && rec->n == 0) st = sr_set_error(SR_ESOLVER, "recording phase %d: no step taken", k);
+  if (!st && rec_done(rec)) st = sr_set_error(SR_ENOMEM, "out of memory recording a phase");
   return st;
 }
 
@@ -404,6 +414,7 @@ int sr_record_backward(sr_work *w, sr_step_ctx *c, int k, const double *y0, doub
   w->bw = 0;
   w->rec = NULL;
   if (!st && rec->n == 0) st = sr_set_error(SR_ESOLVER, "backward curve: no step taken");
+  if (!st && rec_done(rec)) st = sr_set_error(SR_ENOMEM, "out of memory recording a curve");
   return st;
 }
 

@@ -49,12 +49,10 @@ double sr_curve_rate(const sr_rec *r, double x) {
   if (!(x < 0.0) || r->n == 0) return NAN;
   /* y[0] falls along the record (backward in time); first step whose end is at or below x */
   int lo = 0, hi = r->n - 1;
-  sr_rec_eval(r, hi, r->te[hi], y, NULL);
-  if (y[0] > x) return NAN;
+  if (r->ye[(size_t)hi * r->ny] > x) return NAN;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
-    sr_rec_eval(r, mid, r->te[mid], y, NULL);
-    if (y[0] <= x) hi = mid; else lo = mid + 1;
+    if (r->ye[(size_t)mid * r->ny] <= x) hi = mid; else lo = mid + 1;
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k]; /* y0(ta) > x >= y0(tb) */
@@ -92,6 +90,15 @@ static double end_root(const sr_model_def *d, const sr_step_ctx *c, const sr_rec
   double g[SR_MAX_ROOTS];
   sr_rec_eval(r, k, t, y, NULL);
   if (d->roots(c, 0, t, y, g)) return NAN;
+  return g[0];
+}
+
+/* end_root at the end of step k, from the state stored there */
+static double end_root_at_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r,
+                              int k, double *y) {
+  double g[SR_MAX_ROOTS];
+  memcpy(y, r->ye + (size_t)k * r->ny, sizeof(double) * r->ny);
+  if (d->roots(c, 0, r->te[k], y, g)) return NAN;
   return g[0];
 }
 
@@ -146,14 +153,14 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
   /* the end event: first step whose end has the END root >= 0 (it rises once) */
   if (!(end_root(d, c, r, 0, r->t0, y) < 0.0)) return 1;
   int lo = 0, hi = r->n - 1;
-  if (!(end_root(d, c, r, hi, r->te[hi], y) >= 0.0)) return 1;
+  if (!(end_root_at_end(d, c, r, hi, y) >= 0.0)) return 1;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
-    if (end_root(d, c, r, mid, r->te[mid], y) >= 0.0) hi = mid; else lo = mid + 1;
+    if (end_root_at_end(d, c, r, mid, y) >= 0.0) hi = mid; else lo = mid + 1;
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k];
-  double fa = end_root(d, c, r, k, ta, y), fb = end_root(d, c, r, k, tb, y);
+  double fa = end_root(d, c, r, k, ta, y), fb = end_root_at_end(d, c, r, k, y);
   if (isnan(fa) || isnan(fb)) return 1;
   double t = tb;
   if (fa >= 0.0) t = ta;
