@@ -200,11 +200,9 @@ def _paper(args) -> int:
     os.makedirs(args.out, exist_ok=True)  # only now: a failed run leaves no empty folder
     path = lambda name: os.path.join(args.out, name)
 
-    def fig2():
-        free.save(path("fig2.json"))
-        plot.save(plot.regions_figure(free), path("fig2.png"))
-
+    fig2 = lambda: plot.save(plot.regions_figure(free), path("fig2.png"))
     child = _render_forked(fig2) if threads >= 2 else None
+    free.save(path("fig2.json"))
     lim.save(path("fig3.json"))
     plot.save(plot.limited_regions_figure(lim, free), path("fig3.png"))
     if child is None or not _join_forked(child):
