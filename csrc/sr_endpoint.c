@@ -1,0 +1,354 @@
+/* The endpoint problem: the extreme of one variable (a control, or the state) over the
+ * feasible set of a step that lands in one target interval, solved by NLopt and confirmed by
+ * the step map. */
+#include <math.h>
+#include <nlopt.h>
+#include <string.h>
+
+#include "sr_engine.h"
+
+static double sq(double q) { return q * fabs(q); }
+
+/* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. With
+ * full = 0 the structured path answers when it can: the landing pair then compares the
+ * post-impact rate with the backward curves from a and b (2 rate (R - rate): to first order
+ * the same values as q|q| below). */
+static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
+  double s = P->nvar == 3 ? v[0] : P->s;
+  const double *u = P->nvar == 3 ? v + 1 : v;
+  double q1, mg[SR_MAX_CON];
+  const unsigned char *box = P->wk->E->m->def->margin_box;
+  const unsigned char *land = P->wk->E->m->def->margin_landing;
+  if (!full && P->nvar == 2) {
+    sr_se_out o = {.landed = 0};
+    int st = sre_eval_se(P->wk, s, u[0], u[1], 0, &o);
+    if (st < 0) { P->err = 1; return -1; }
+    double Ra = NAN, Rb = NAN;
+    if (st == 0 && o.landed) sre_target_rates(P->wk, P->a, P->b, o.config, &Ra, &Rb);
+    if (st == 0 && (!o.landed || (!isnan(Ra) && !isnan(Rb)))) {
+      for (int k = 0; k < P->ncon; ++k)
+        c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(o.mg[k]);
+      if (o.landed) {
+        c[P->ncon] = 2.0 * o.rate * (Ra - o.rate);
+        c[P->ncon + 1] = 2.0 * o.rate * (o.rate - Rb);
+      } else {
+        c[P->ncon] = sq(P->a) - sq(o.q1);
+        c[P->ncon + 1] = sq(o.q1) - sq(P->b);
+      }
+      return 0;
+    }
+  }
+  int32_t f;
+  if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
+  for (int k = 0; k < P->ncon; ++k)
+    c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
+  /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
+  c[P->ncon] = sq(P->a) - sq(q1);
+  c[P->ncon + 1] = sq(q1) - sq(P->b);
+  return 0;
+}
+
+static int prob_values(prob_t *P, const double *v, double *c) { return prob_values_at(P, v, c, 0); }
+
+static int prob_eval(prob_t *P, const double *v, int grad) {
+  int same = P->have;
+  for (int j = 0; j < P->nvar && same; ++j) same = P->last[j] == v[j];
+  if (!same) {
+    if (prob_values(P, v, P->c)) return -1;
+    memcpy(P->last, v, sizeof(double) * P->nvar);
+    P->have = 1;
+    P->have_grad = 0;
+  }
+  if (grad && !P->have_grad) {
+    int m = P->ncon + 2;
+    double vv[3], cc[SR_MAX_CON + 2];
+    for (int j = 0; j < P->nvar; ++j) {
+      memcpy(vv, v, sizeof(double) * P->nvar);
+      double h = 1e-6 * fmax(1.0, fabs(v[j]));
+      if (vv[j] + h > P->ub[j]) h = -h;
+      if (vv[j] + h < P->lb[j] || P->lb[j] == P->ub[j]) { /* a fixed variable */
+        for (int k = 0; k < m; ++k) P->g[k * 3 + j] = 0.0;
+        continue;
+      }
+      vv[j] += h;
+      if (prob_values(P, vv, cc)) return -1;
+      for (int k = 0; k < m; ++k) P->g[k * 3 + j] = (cc[k] - P->c[k]) / h;
+    }
+    P->have_grad = 1;
+  }
+  return 0;
+}
+
+static void nl_ineq(unsigned m, double *res, unsigned n, const double *x, double *grad, void *d) {
+  prob_t *P = d;
+  if (prob_eval(P, x, grad != NULL)) {
+    for (unsigned k = 0; k < m; ++k) res[k] = 1e3;
+    return;
+  }
+  int pair = P->a < P->b;
+  unsigned mm = P->ncon + (pair ? 2 : 0);
+  (void)mm;
+  for (unsigned k = 0; k < m; ++k) {
+    res[k] = P->c[k];
+    if (grad)
+      for (unsigned j = 0; j < n; ++j) grad[k * n + j] = P->g[k * 3 + j];
+  }
+}
+
+static void nl_eq(unsigned m, double *res, unsigned n, const double *x, double *grad, void *d) {
+  prob_t *P = d;
+  (void)m;
+  if (prob_eval(P, x, grad != NULL)) { res[0] = 1e3; return; }
+  res[0] = -P->c[P->ncon]; /* q1 - a */
+  if (grad)
+    for (unsigned j = 0; j < n; ++j) grad[j] = -P->g[P->ncon * 3 + j];
+}
+
+typedef struct { int j; double sign; } obj_t;
+static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
+  obj_t *o = d;
+  if (grad) {
+    for (unsigned j = 0; j < n; ++j) grad[j] = 0.0;
+    grad[o->j] = o->sign;
+  }
+  return o->sign * x[o->j];
+}
+
+/* Whether v is feasible to ctol (every constraint within it); the constraint values go to
+ * cout when it is given (for bound_or_active, without a second evaluation). With full = 0 the
+ * structured path may answer (*se = 1 then, when se is given); full = 1: the step map. */
+static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int full, int *se) {
+  double cl[SR_MAX_CON + 2], *c = cout ? cout : cl;
+  long ev = P->wk->evals;
+  if (prob_values_at(P, v, c, full)) return 0;
+  if (se) *se = P->wk->evals == ev;
+  for (int k = 0; k < P->ncon + 2; ++k)
+    if (c[k] > ctol) return 0;
+  return 1;
+}
+
+static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
+  return prob_check(P, v, ctol, cout, 1, NULL);
+}
+
+/* Whether variable jobj is at a bound or some constraint is (nearly) active at v, given its
+ * constraint values c: a point where neither holds cannot be the extreme of a linear
+ * objective. "Nearly" is 1e-10 (NLopt holds active constraints to ctol / 10 <= 1e-11): with
+ * 1e-6, SLSQP points 3e-7 short of the extreme (a constraint at -3e-7) passed as converged
+ * (measured: x_st ends 3.2e-7 and 1.1e-8 short in Fig. 3 at N = 1000). */
+static int bound_or_active(const prob_t *P, const double *v, const double *c, int jobj) {
+  double tb = 10.0 * P->wk->E->tol;
+  if (v[jobj] - P->lb[jobj] < tb || P->ub[jobj] - v[jobj] < tb) return 1;
+  int pair = P->a < P->b;
+  for (int k = 0; k < P->ncon + 2; ++k) {
+    if (k >= P->ncon && !pair) return 1; /* a point target: the landing is an equality */
+    if (c[k] > -1e-10) return 1;
+  }
+  return 0;
+}
+
+static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int maxeval) {
+  nlopt_opt opt = nlopt_create(alg, P->nvar);
+  if (!opt) return -1;
+  nlopt_set_lower_bounds(opt, P->lb);
+  nlopt_set_upper_bounds(opt, P->ub);
+  nlopt_set_min_objective(opt, nl_obj, obj);
+  double tolv[SR_MAX_CON + 2];
+  double ct = P->wk->E->ctol * 0.1;
+  for (int k = 0; k < SR_MAX_CON + 2; ++k) tolv[k] = ct;
+  int pair = P->a < P->b;
+  nlopt_add_inequality_mconstraint(opt, P->ncon + (pair ? 2 : 0), nl_ineq, P, tolv);
+  if (!pair) nlopt_add_equality_mconstraint(opt, 1, nl_eq, P, tolv);
+  /* no ftol: a linear objective can stall at a bound while the landing is still violated */
+  nlopt_set_xtol_abs1(opt, P->wk->E->tol * 0.01);
+  nlopt_set_maxeval(opt, maxeval);
+  for (int j = 0; j < P->nvar; ++j) v[j] = fmin(fmax(v[j], P->lb[j]), P->ub[j]);
+  double f;
+  nlopt_result res = nlopt_optimize(opt, v, &f);
+  nlopt_destroy(opt);
+  return res < 0 ? -1 : 0; /* failure, roundoff-limited, ...: the caller tries another way */
+}
+
+/* Candidates of sre_solve_endpoint: points feasible to ctol, by the step map (full) or by the
+ * structured path (then confirmed by the step map before one is returned). */
+#define NCAND 16
+
+static void cand_add(const prob_t *P, cand_t *cs, int *n, const double *v, int se) {
+  for (int k = 0; k < *n; ++k)
+    if (!memcmp(cs[k].v, v, sizeof(double) * P->nvar) && cs[k].a == P->a && cs[k].b == P->b) return;
+  if (*n == NCAND) return;
+  memset(cs[*n].v, 0, sizeof cs[*n].v);
+  memcpy(cs[*n].v, v, sizeof(double) * P->nvar);
+  cs[*n].a = P->a;
+  cs[*n].b = P->b;
+  cs[*n].j = P->j;
+  cs[(*n)++].full = !se;
+}
+
+/* The most extreme candidate that the step map confirms (each structured one is integrated
+ * once): 1 with best, 0 if none, -1 on an error. Candidates that fail are dropped. */
+int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best) {
+  double ctol = P->wk->E->ctol;
+  while (*n > 0) {
+    int b = 0;
+    for (int k = 1; k < *n; ++k)
+      if (sign * cs[k].v[jobj] < sign * cs[b].v[jobj]) b = k;
+    if (P->cover && sr_ivs_contains(P->cover, cs[b].v[P->cover_v])) {
+      memcpy(best, cs[b].v, sizeof(double) * P->nvar);
+      return 1;
+    }
+    P->a = cs[b].a;
+    P->b = cs[b].b;
+    P->j = cs[b].j;
+    if (!cs[b].full) {
+      int ok = prob_confirm(P, cs[b].v, ctol, NULL);
+      if (P->err) return -1;
+      if (!ok) { cs[b] = cs[--*n]; continue; }
+      cs[b].full = 1;
+    }
+    memcpy(best, cs[b].v, sizeof(double) * P->nvar);
+    return 1;
+  }
+  return 0;
+}
+
+/* Extreme (maximize != 0: largest) of variable jobj over the feasible set within P's bounds.
+ * Tries the starts in order (SLSQP, then COBYLA) until NLopt converges to a feasible point;
+ * the result is the most extreme feasible point met (starts included) that the step map
+ * confirms. The searches evaluate steps on the structured path when the model has one;
+ * the answer is always confirmed by a full step map. Returns 1 if best is confirmed, 0 if
+ * not (best is then starts[0] and the endpoint is counted as unconfirmed), -1 on a solver
+ * error. */
+int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
+                          int nstarts, double *best) {
+  worker_t *wk = P->wk;
+  double ctol = wk->E->ctol;
+  obj_t obj = {jobj, maximize ? -1.0 : 1.0};
+  double v[3];
+  cand_t cs[NCAND];
+  int ncand = 0, se = 0;
+  wk->endpoints++;
+  for (int k = 0; k < nstarts; ++k) {
+    int start_ok = prob_check(P, starts[k], ctol, NULL, 0, &se);
+    if (P->err) return -1;
+    if (start_ok) cand_add(P, cs, &ncand, starts[k], se);
+    int found = 0;
+    for (int attempt = 0; attempt < (P->slsqp_only ? 1 : 2) && !found; ++attempt) {
+      memcpy(v, starts[k], sizeof(double) * P->nvar);
+      P->have = 0;
+      int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
+                         attempt == 0 ? (P->slsqp_only ? 50 : 200) : 600);
+      if (P->err) return -1;
+      /* feasibility decides, whatever NLopt's return code says */
+      double cv[SR_MAX_CON + 2];
+      if (!prob_check(P, v, ctol, cv, 0, &se)) {
+        if (P->err) return -1;
+        continue;
+      }
+      /* SLSQP can stop (XTOL_REACHED) short of the optimum after a failed line search: a
+       * linear objective's optimum has an active constraint or bound, so a point with none
+       * active is restarted from (a few times, while it improves) */
+      for (int r = 0; r < 4 && attempt == 0 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
+        double w[3], cw[SR_MAX_CON + 2];
+        int se2 = 0;
+        memcpy(w, v, sizeof w);
+        P->have = 0;
+        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
+        if (P->err) return -1;
+        if (rc2 || !prob_check(P, w, ctol, cw, 0, &se2) ||
+            !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
+          if (P->err) return -1;
+          break;
+        }
+        memcpy(v, w, sizeof w);
+        memcpy(cv, cw, sizeof cw);
+        se = se2;
+      }
+      cand_add(P, cs, &ncand, v, se);
+      /* A bound of another variable and a constraint active together are degenerate for
+       * SLSQP (measured: the largest push-off along the IP's longest step length 4.7e-3
+       * short): from a point on such a bound the search goes on along it, that variable
+       * held. */
+      for (int q = 0; q < P->nvar && attempt == 0 && rc == 0; ++q) {
+        double tq = 10.0 * wk->E->tol;
+        if (q == jobj || P->lb[q] == P->ub[q]) continue;
+        int at = v[q] - P->lb[q] < tq ? 0 : (P->ub[q] - v[q] < tq ? 1 : -1);
+        if (at < 0) continue;
+        double w[3], keep[2] = {P->lb[q], P->ub[q]}, cw[SR_MAX_CON + 2];
+        int se2 = 0;
+        memcpy(w, v, sizeof w);
+        w[q] = P->lb[q] = P->ub[q] = at ? keep[1] : keep[0];
+        P->have = 0;
+        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
+        P->lb[q] = keep[0];
+        P->ub[q] = keep[1];
+        P->have = 0;
+        if (P->err) return -1;
+        if (!rc2 && prob_check(P, w, ctol, cw, 0, &se2) && obj.sign * w[jobj] < obj.sign * v[jobj])
+          cand_add(P, cs, &ncand, w, se2);
+        if (P->err) return -1;
+      }
+      /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
+       * variable's bounds (it can stall on its first line search) */
+      double tb = 10.0 * wk->E->tol;
+      int moved = fabs(v[jobj] - starts[k][jobj]) > 1e-3 * wk->E->tol ||
+                  (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
+      found = rc == 0 && moved;
+    }
+    if (found && !P->pool) {
+      int ok = sre_cand_pick(P, cs, &ncand, jobj, obj.sign, best);
+      if (ok) return ok;
+    }
+    if (found && P->pool) break;
+  }
+  if (P->pool) { /* the caller confirms the most extreme candidate of all its searches */
+    int kb = -1;
+    for (int k = 0; k < ncand; ++k) {
+      if (kb < 0 || obj.sign * cs[k].v[jobj] < obj.sign * cs[kb].v[jobj]) kb = k;
+      if (*P->npool < NPOOL) P->pool[(*P->npool)++] = cs[k];
+    }
+    memcpy(best, kb >= 0 ? cs[kb].v : starts[0], sizeof(double) * P->nvar);
+    return kb >= 0 ? 2 : 0;
+  }
+  int ok = sre_cand_pick(P, cs, &ncand, jobj, obj.sign, best);
+  if (ok) return ok;
+  memcpy(best, starts[0], sizeof(double) * P->nvar);
+  wk->unconfirmed++;
+  return 0;
+}
+
+/* The most extreme confirmed endpoint over several starts (each with its target interval).
+ * Returns 1 with best/jbest if any start gave a confirmed point, 0 if none, -1 on error.
+ * The searches of all starts pool their feasible points and only the most extreme of them
+ * is confirmed by the step map (the next one if it fails). With 'all' (room for nst points),
+ * each start's most extreme point goes there too (*nall of them, jall their target intervals;
+ * starts for what follows, not results). */
+int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
+                         const double *starts, const int *js, double *best, int *jbest,
+                         double *all, int *jall, int *nall) {
+  double cand[3];
+  cand_t pool[NPOOL];
+  int npool = 0;
+  if (nall) *nall = 0;
+  P->pool = pool;
+  P->npool = &npool;
+  for (int k = 0; k < nst; ++k) {
+    P->a = T->v[js[k]].lo;
+    P->b = T->v[js[k]].hi;
+    P->j = js[k];
+    const double *sp[1] = {&starts[P->nvar * k]};
+    int ok = sre_solve_endpoint(P, jobj, side, sp, 1, cand);
+    if (ok < 0) { P->pool = NULL; return -1; }
+    if (ok && all) {
+      memcpy(&all[P->nvar * *nall], cand, sizeof(double) * P->nvar);
+      jall[(*nall)++] = js[k];
+    }
+  }
+  P->pool = NULL;
+  P->npool = NULL;
+  int have = sre_cand_pick(P, pool, &npool, jobj, side ? -1.0 : 1.0, best);
+  if (have < 0) return -1;
+  if (have) *jbest = P->j;
+  else P->wk->unconfirmed++;
+  return have;
+}

@@ -1,0 +1,287 @@
+/* pre(T) as intervals: membership at grid states, boundaries refined between them with the
+ * state as a variable, probe states between grid states; the kernel's membership test. */
+#include <math.h>
+#include <string.h>
+
+#include "sr_engine.h"
+
+/* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
+ * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
+ * if it still lands in K; else the viable scan sample landing deepest inside K, confirmed by
+ * the step map; else the projection onto K. o->X[0] holds the witness's step length as a
+ * point (a member), or nothing. */
+int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
+  engine_t *E = wk->E;
+  const sr_model_def *d = E->m->def;
+  witness_t *w = &o->wit;
+  o->X[0].n = o->X[1].n = 0;
+  const double *box = &E->box[i * 4];
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) { w->ok = 0; return 0; }
+  int j = w->ok && w->kq ? sr_ivs_meets(K, w->q1, w->q1) : -1;
+  if (j < 0) {
+    w->ok = 0;
+    size_t base = i * (size_t)E->M0 * E->M1;
+    double depth = -1.0;
+    int kb = -1;
+    for (int k = 0; k < E->M0 * E->M1; ++k) {
+      double q = E->q1[base + k];
+      int jj;
+      if (!E->viable[base + k] || (jj = sr_ivs_meets(K, q, q)) < 0) continue;
+      double dq = fmin(q - K->v[jj].lo, K->v[jj].hi - q);
+      if (dq > depth) { depth = dq; kb = k; }
+    }
+    if (kb >= 0) {
+      double u[2] = {sre_col_value(box, kb / E->M1, E->M0, 0), sre_col_value(box, kb % E->M1, E->M1, 1)};
+      double q1, mg[SR_MAX_CON];
+      int32_t f;
+      if (sre_eval_full(wk, E->s[i], u[0], u[1], &q1, mg, &f)) return wk->status;
+      int ok = 1;
+      for (int k = 0; k < d->ncon && ok; ++k)
+        if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
+          ok = -sre_clampm(mg[k]) <= E->ctol;
+      if (ok && (j = sr_ivs_meets(K, q1, q1)) >= 0) {
+        w->u[0] = u[0]; w->u[1] = u[1]; w->q1 = q1; w->kq = 1; w->ok = 1;
+      }
+    }
+    if (!w->ok) {
+      w->kq = 0;
+      if (sre_project(wk, i, K, 0, o, w)) return wk->status;
+      o->X[0].n = 0;
+      j = w->ok ? w->j : -1;
+    }
+  }
+  if (!w->ok) return 0;
+  w->j = j;
+  if (sre_po_push(o, 0, w->u[0], w->u[0], w->u, w->u, j, j)) return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  return 0;
+}
+
+/* Whether state s (between grid states) is in pre(T): the scan and the projection of a grid
+ * state, at the probe slot (index N). 1 with a confirmed witness, 0 if none, < 0 on error.
+ * The slot's box is E->box[4 N]. */
+static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
+  engine_t *E = wk->E;
+  size_t i = E->N;
+  if (!wk->ws && sr_work_create(&E->scan_m, &wk->ws)) return sre_fail(wk, SR_ENOMEM);
+  E->s[i] = s;
+  sr_work *w = wk->w;
+  wk->wb = w;
+  wk->w = wk->ws;
+  wk->scan = 1;
+  int st = sre_scan_point(wk, i);
+  wk->w = w;
+  wk->wb = NULL;
+  wk->scan = 0;
+  if (st) return st;
+  wk->cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
+  wk->cache[0] = NAN;
+  point_out_t po = {0};
+  po.wit.ok = 0;
+  st = sre_project(wk, i, T, 0, &po, &po.wit);
+  wk->cur = NULL;
+  *wit = po.wit;
+  sre_po_free(&po);
+  if (st) return st;
+  return wit->ok && wit->j >= 0 && wit->j < T->n;
+}
+
+/* The extreme state (side 1: largest) of pre(T) within [lo, hi], from state s0 with controls
+ * u0 landing in T's interval j0; the controls range over the union of the boxes bl, bh. 1 with
+ * *e, its controls ub and interval *jb if confirmed, 0 if not, < 0 on error. */
+static int refine_state(worker_t *wk, const ivset *T, int side, double lo, double hi,
+                        const double *bl, const double *bh, double s0, const double *u0, int j0,
+                        double *e, double *ub, int *jb) {
+  engine_t *E = wk->E;
+  prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon, .a = T->v[j0].lo, .b = T->v[j0].hi,
+              .j = j0};
+  P.lb[0] = lo;
+  P.ub[0] = hi;
+  for (int c = 0; c < 2; ++c) {
+    double l1 = bl[2 * c], h1 = bl[2 * c + 1], l2 = bh[2 * c], h2 = bh[2 * c + 1];
+    int e1 = l1 <= h1, e2 = l2 <= h2;
+    P.lb[1 + c] = e1 && e2 ? fmin(l1, l2) : (e1 ? l1 : l2);
+    P.ub[1 + c] = e1 && e2 ? fmax(h1, h2) : (e1 ? h1 : h2);
+  }
+  double start[3] = {s0, u0[0], u0[1]}, far[3] = {side ? hi - 0.5 * E->tol : lo + 0.5 * E->tol, u0[0], u0[1]}, b3[3];
+  const double *starts[2] = {start, far};
+  long unconf = wk->unconfirmed;
+  int ok = sre_solve_endpoint(&P, 0, side, starts, 2, b3);
+  wk->unconfirmed = unconf;
+  if (ok <= 0) return ok;
+  *e = b3[0];
+  ub[0] = b3[1];
+  ub[1] = b3[2];
+  *jb = P.j;
+  return 1;
+}
+
+/* A refined end e of pre(T) with the next grid state g beyond it outside: the state halfway is
+ * probed, and while it is in pre(T) the end is refined again from there (a search with the
+ * state as a variable can stop short of the end at a local extreme; measured on the LIP with
+ * x_min = 0.3, where C_1's lower end stayed at the first grid state above 0). */
+/* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
+ * generic one); an end still open after them counts as unconfirmed */
+#define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
+static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e) {
+  engine_t *E = wk->E;
+  double g = E->s[ig];
+  int refine = 1;
+  for (int it = 0; fabs(g - *e) > E->tol; ++it) {
+    if (it == PROBE_MAX(E)) { wk->unconfirmed++; break; }
+    double m = 0.5 * (*e + g), e2, u2[2];
+    witness_t pw = {.ok = 0};
+    int mem = probe_state(wk, m, T, &pw);
+    if (mem < 0) return wk->status;
+    if (!mem) break;
+    *e = m;
+    if (!refine) continue;
+    int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), &E->box[4 * E->N],
+                              &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
+    if (ok < 0) return wk->status;
+    /* a refinement that gets no further than tol beyond the probe is not tried again: the
+     * probes go on alone (measured: the LIP with a point target, whose C_1 reaches down to
+     * state 0 only as T grows without bound; each refinement cost about 2000 step maps and
+     * stopped at the probe itself) */
+    if (ok && (side ? e2 > m + E->tol : e2 < m - E->tol)) *e = e2;
+    else refine = 0;
+  }
+  return 0;
+}
+
+#define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
+/* pre(T) as intervals from the grid membership, boundaries refined between grid states.
+ * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
+ * the kernel), so a bracket that lies inside T (keep 1) or whose inside misses T (keep 0)
+ * cannot change it by more than tol and is not refined. */
+int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
+                         int keep, ivset *out) {
+  size_t N = E->N;
+  out->n = 0;
+  prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon};
+  for (size_t i = 0; i < N;) {
+    if (outs[i].X[0].n == 0) { ++i; continue; }
+    size_t i1 = i, i2 = i;
+    while (i2 + 1 < N && outs[i2 + 1].X[0].n > 0) ++i2;
+    double ends[2];
+    for (int side = 0; side < 2; ++side) {
+      size_t ie = side ? i2 : i1;
+      int edge = side ? (ie == N - 1) : (ie == 0);
+      ends[side] = E->s[ie];
+      if (edge || !outs[ie].wit.ok) continue;
+      /* starts: the witness and every confirmed end of both projections at state ie (a
+       * start can stop at a local extreme of the state; measured on the LIP at grid 20:
+       * C_6 stuck at C_5's end, 4.9e-2 short, from the witness alone) */
+      const witness_t *wt = &outs[ie].wit;
+      double cu[1 + 4 * PRE_STARTS][2];
+      int cj[1 + 4 * PRE_STARTS], nc = 0;
+      cu[nc][0] = wt->u[0]; cu[nc][1] = wt->u[1]; cj[nc++] = wt->j;
+      for (int c = 0; c < 2; ++c)
+        for (int k = 0; k < outs[ie].X[c].n && k < PRE_STARTS; ++k)
+          for (int e = 0; e < 2; ++e) {
+            cu[nc][0] = outs[ie].eu[c][4 * k + 2 * e];
+            cu[nc][1] = outs[ie].eu[c][4 * k + 2 * e + 1];
+            cj[nc++] = outs[ie].ej[c][2 * k + e];
+          }
+      size_t gin = 0;
+      int probe = 0;
+      for (;;) { /* bracket [s_ie, its outer neighbour], moved outward if the optimum is on it */
+        size_t in = side ? ie + 1 : ie - 1;
+        P.lb[0] = fmin(E->s[ie], E->s[in]);
+        P.ub[0] = fmax(E->s[ie], E->s[in]);
+        if (keep ? sr_ivs_covers(T, P.lb[0], P.ub[0], E->tol)
+                 : !sr_ivs_meets_open(T, P.lb[0], P.ub[0], E->tol)) {
+          ends[side] = E->s[ie];
+          break;
+        }
+        gin = in;
+        probe = 1;
+        const double *b1 = &E->box[ie * 4], *b2 = &E->box[in * 4];
+        for (int c = 0; c < 2; ++c) {
+          double l1 = b1[2 * c], h1 = b1[2 * c + 1], l2 = b2[2 * c], h2 = b2[2 * c + 1];
+          P.lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
+          P.ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
+        }
+        double best[3] = {0.0, 0.0, 0.0};
+        int have = 0, jb = cj[0];
+        cand_t pool[NPOOL];
+        int npool = 0;
+        P.pool = pool; /* every start's points pooled, the most extreme one confirmed */
+        P.npool = &npool;
+        for (int q = 0; q < nc; ++q) {
+          if (cj[q] < 0 || cj[q] >= T->n) continue;
+          P.a = T->v[cj[q]].lo;
+          P.b = T->v[cj[q]].hi;
+          P.j = cj[q];
+          double start[3] = {E->s[ie], cu[q][0], cu[q][1]}, b3[3];
+          /* second start: the same controls just inside the far end of the bracket */
+          double far[3] = {side ? P.ub[0] - 0.5 * E->tol : P.lb[0] + 0.5 * E->tol, start[1], start[2]};
+          const double *starts[2] = {start, far};
+          int dup = 0; /* piece ends often repeat the witness */
+          for (int r = 0; r < q && !dup; ++r)
+            dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
+          if (dup) continue;
+          P.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
+          int ok = sre_solve_endpoint(&P, 0, side, starts, 2, b3);
+          P.slsqp_only = 0;
+          if (ok < 0) { P.pool = NULL; return wk->status; }
+        }
+        P.pool = NULL;
+        P.npool = NULL;
+        have = sre_cand_pick(&P, pool, &npool, 0, side ? -1.0 : 1.0, best);
+        if (have < 0) return wk->status;
+        if (have) jb = P.j;
+        if (!have) wk->unconfirmed++;
+        ends[side] = have ? best[0] : E->s[ie];
+        if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
+        ie = in;
+        nc = 1; /* go on from the best point */
+        cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
+      }
+      if (probe && probe_beyond(wk, T, side, gin, &ends[side])) return wk->status;
+    }
+    if (sr_ivs_push(out, ends[0], ends[1])) return sre_fail(wk, SR_ENOMEM);
+    i = i2 + 1;
+  }
+  if (!keep) return 0;
+  /* Next to an end of T, outside it (10 tol away), where neither grid state around is in
+   * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
+   * out to the grid state beyond (a piece of C_n thinner than the grid; measured: C_1 = {0.3}
+   * at N = 2, and C_1 = {0} for the LIP with t_min = 5, whose C_1 is [0, e^-5], at N = 60;
+   * the LIP at rest is in C_1 only with X = 0, outside the shrunk box). */
+  ivset extra = {0}, merged = {0};
+  double dl = 10.0 * E->tol;
+  for (int k = 0; k < T->n && !wk->status; ++k)
+    for (int sd = 0; sd < 2; ++sd) {
+      double v = sd ? T->v[k].hi + dl : T->v[k].lo - dl;
+      if (!(v > E->s[0] && v < E->s[N - 1]) || sr_ivs_contains(T, v)) continue;
+      size_t a = 0;
+      while (a + 2 < N && E->s[a + 1] <= v) ++a;
+      if (outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
+      witness_t pw = {.ok = 0};
+      int mem = probe_state(wk, v, T, &pw);
+      if (mem < 0) break;
+      if (!mem) continue;
+      double lim[2] = {v, v}, bx[4], e2, u2[2];
+      memcpy(bx, &E->box[4 * N], sizeof bx); /* the probe's box, before the slot is reused */
+      size_t g = sd ? a + 1 : a;
+      int j2, ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g],
+                                v, pw.u, pw.j, &e2, u2, &j2);
+      if (ok < 0) break;
+      if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
+      if (probe_beyond(wk, T, sd, g, &lim[sd])) break;
+      lim[!sd] = sd ? T->v[k].hi : T->v[k].lo; /* joined with T */
+      ivset one = {0};
+      if (sr_ivs_push(&one, lim[0], lim[1]) || sr_ivs_union(&extra, &one, &merged) || sr_ivs_copy(&merged, &extra)) {
+        sr_ivs_free(&one);
+        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+        break;
+      }
+      sr_ivs_free(&one);
+    }
+  int st = wk->status;
+  if (!st && extra.n && (sr_ivs_union(out, &extra, &merged) || sr_ivs_copy(&merged, out)))
+    st = sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  sr_ivs_free(&extra);
+  sr_ivs_free(&merged);
+  return st;
+}

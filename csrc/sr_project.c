@@ -1,0 +1,337 @@
+/* The projections of one grid state's feasible set (steps landing in the target) onto each
+ * control, and the per-state result they are kept in. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sr_engine.h"
+
+void sre_po_free(point_out_t *o) {
+  for (int c = 0; c < 2; ++c) {
+    sr_ivs_free(&o->X[c]);
+    free(o->eu[c]);
+    free(o->ej[c]);
+    o->eu[c] = NULL;
+    o->ej[c] = NULL;
+    o->ecap[c] = 0;
+  }
+}
+
+static int po_reserve(point_out_t *o, int c, int n) {
+  if (n <= o->ecap[c]) return 0;
+  int cap = o->ecap[c] ? 2 * o->ecap[c] : 4;
+  while (cap < n) cap *= 2;
+  double *eu = realloc(o->eu[c], sizeof(double) * 4 * cap);
+  if (eu) o->eu[c] = eu;
+  int *ej = realloc(o->ej[c], sizeof(int) * 2 * cap);
+  if (ej) o->ej[c] = ej;
+  if (!eu || !ej) return -1;
+  o->ecap[c] = cap;
+  return 0;
+}
+
+/* Append the piece [lo, hi] of control c (sorted by the caller; merged with the last piece if
+ * they meet) with the controls ulo, uhi at its ends and their target intervals. */
+int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
+                   const double *uhi, int jlo, int jhi) {
+  ivset *X = &o->X[c];
+  int merge = X->n > 0 && lo <= X->v[X->n - 1].hi;
+  int k = merge ? X->n - 1 : X->n;
+  double olo = merge ? X->v[k].lo : 0.0, ohi = merge ? X->v[k].hi : 0.0;
+  if (sr_ivs_push(X, lo, hi) || po_reserve(o, c, X->n)) return -1;
+  if (!merge || lo < olo) {
+    o->eu[c][4 * k] = ulo[0]; o->eu[c][4 * k + 1] = ulo[1]; o->ej[c][2 * k] = jlo;
+  }
+  if (!merge || hi > ohi) {
+    o->eu[c][4 * k + 2] = uhi[0]; o->eu[c][4 * k + 3] = uhi[1]; o->ej[c][2 * k + 1] = jhi;
+  }
+  return 0;
+}
+
+int sre_po_copy(const point_out_t *a, point_out_t *b) {
+  b->wit = a->wit;
+  for (int c = 0; c < 2; ++c) {
+    b->X[c].n = 0;
+    for (int k = 0; k < a->X[c].n; ++k)
+      if (sre_po_push(b, c, a->X[c].v[k].lo, a->X[c].v[k].hi, &a->eu[c][4 * k],
+                  &a->eu[c][4 * k + 2], a->ej[c][2 * k], a->ej[c][2 * k + 1]))
+        return -1;
+  }
+  return 0;
+}
+
+#define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
+
+int sre_project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, witness_t *wit) {
+  ivset *out = &po->X[c];
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = c == 0 ? E->M0 : E->M1;
+  out->n = 0;
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  int *nst = malloc(sizeof(int) * M * (2 * NSTART + 2));
+  double *st = malloc(sizeof(double) * M * 2 * 2 * NSTART);
+  if (!nst || !st) { free(nst); free(st); return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
+#define NST(t) nst[(t) * (2 * NSTART + 2)]
+#define NFIRST(t) nst[(t) * (2 * NSTART + 2) + 1]
+#define JS(t) (&nst[(t) * (2 * NSTART + 2) + 2])
+#define ST(t) (&st[(t) * 2 * 2 * NSTART])
+  int any = 0;
+  for (int t = 0; t < M; ++t) any += NST(t) = sre_line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
+              .cover = E->cover && i < E->N ? &E->cover[c * E->N + i] : NULL, .cover_v = c};
+  if (!any) {
+    /* No line across the other control meets the target: the feasible set can still be
+     * thin across it (p_max = 1e-4: landing in a point target then varies along such a line
+     * by less than the target's width; measured: x_st's set empty where p's was not). The
+     * lines along control c give starts, and from each both ends of c are searched over the
+     * whole box. */
+    int Mo = c == 0 ? E->M1 : E->M0, js[2 * NSTART], nf, np = 0;
+    double sp[4 * NSTART], pl[2 * NSTART][6];
+    int pj[2 * NSTART][2];
+    for (int r = 0; r < Mo && np < 2 * NSTART; ++r) {
+      int ns = sre_line_starts(E, i, T, c, r, 0, js, sp, &nf);
+      for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
+        double b2[2][2];
+        int ok2[2], j2[2];
+        for (int q = 0; q < 2; ++q) { P.lb[q] = box[2 * q]; P.ub[q] = box[2 * q + 1]; }
+        for (int sd = 0; sd < 2; ++sd) {
+          ok2[sd] = sre_best_endpoint(&P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
+          if (ok2[sd] < 0) { free(nst); free(st); return wk->status; }
+        }
+        if (!ok2[0] && !ok2[1]) continue;
+        if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
+        if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
+        int q = np++;
+        while (q > 0 && pl[q - 1][0] > b2[0][c]) { /* sorted by the lower end */
+          memcpy(pl[q], pl[q - 1], sizeof pl[q]);
+          memcpy(pj[q], pj[q - 1], sizeof pj[q]);
+          --q;
+        }
+        pl[q][0] = b2[0][c]; pl[q][1] = b2[1][c];
+        memcpy(&pl[q][2], b2[0], sizeof b2[0]);
+        memcpy(&pl[q][4], b2[1], sizeof b2[1]);
+        pj[q][0] = j2[0]; pj[q][1] = j2[1];
+      }
+    }
+    for (int q = 0; q < np; ++q) {
+      if (wit && !wit->ok) { wit->u[0] = pl[q][2]; wit->u[1] = pl[q][3]; wit->j = pj[q][0]; wit->ok = 1; }
+      if (sre_po_push(po, c, pl[q][0], pl[q][1], &pl[q][2], &pl[q][4], pj[q][0], pj[q][1])) { free(nst); free(st); return sre_fail(wk, SR_ENOMEM); }
+    }
+    free(nst);
+    free(st);
+    return 0;
+  }
+  for (int t = 0; t < M;) {
+    if (!NST(t)) { ++t; continue; }
+    int t1 = t, t2 = t;
+    while (t2 + 1 < M && NST(t2 + 1)) ++t2;
+    double ends[2], endu[2][2];
+    int conf[2] = {0, 0}, jend[2] = {0, 0};
+    for (int side = 0; side < 2; ++side) {
+      int te = side ? t2 : t1;
+      int edge = side ? (te == M - 1) : (te == 0);
+      double best[2];
+      int j = JS(te)[0];
+      P.lb[c ^ 1] = box[2 * (c ^ 1)];
+      P.ub[c ^ 1] = box[2 * (c ^ 1) + 1];
+      if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
+        double ve = sre_col_value(box, te, M, c);
+        P.lb[c] = P.ub[c] = ve;
+        int ok = sre_best_endpoint(&P, T, c ^ 1, 0, NFIRST(te), ST(te), JS(te), best, &j, NULL, NULL, NULL);
+        if (ok < 0) { free(nst); free(st); return wk->status; }
+        if (ok) {
+          wk->endpoints--; /* a confirmation, not an endpoint */
+          ends[side] = ve;
+          memcpy(endu[side], best, sizeof best);
+          conf[side] = 1;
+          jend[side] = j;
+          continue;
+        }
+        wk->unconfirmed--; /* retried as an interior endpoint below */
+        if (M == 1) continue;
+        te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
+        if (!NST(te)) continue;
+      }
+      /* Refine inside the bracket [line te, its outer neighbour]; an optimum on the far
+       * side means the scan missed a thin part: move the bracket outward and go on. */
+      /* No warm start from the previous step's endpoint: it converges quickly, but to a
+       * point that can be a local extreme once the target has grown (measured: x_st ends
+       * 4e-2 short at n = 3), and then it hides the scan starts' better answer. */
+      double starts[2 * 2 * NSTART];
+      int js[2 * NSTART], ns = 0;
+      for (int k = 0; k < NST(te); ++k) {
+        memcpy(&starts[2 * ns], &ST(te)[2 * k], sizeof(double) * 2);
+        js[ns++] = JS(te)[k];
+      }
+      /* Starts of the inner neighbour line far (over 2 sample spacings of the other control)
+       * from every start of line te: a ridge there can rise beyond line te between its
+       * samples (measured: the largest push-off at theta0 = 0.83 has a narrow peak 6e-5
+       * above the local extreme the start on line te climbs to). They search from their
+       * own line outward (bracket [inner line, far line]). */
+      double inner[2 * 2 * NSTART];
+      int jin[2 * NSTART], nin = 0, ti = side ? te - 1 : te + 1;
+      if (ti >= 0 && ti < M) {
+        double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
+        for (int k = 0; k < NST(ti); ++k) {
+          int near = 0;
+          for (int q = 0; q < ns && !near; ++q)
+            near = fabs(ST(ti)[2 * k + (c ^ 1)] - starts[2 * q + (c ^ 1)]) <= 2.0 * sp;
+          if (near) continue;
+          memcpy(&inner[2 * nin], &ST(ti)[2 * k], sizeof(double) * 2);
+          jin[nin++] = JS(ti)[k];
+        }
+      }
+      j = js[0];
+      for (;;) {
+        int tn = side ? te + 1 : te - 1;
+        double vn = sre_col_value(box, tn, M, c), ve = sre_col_value(box, te, M, c);
+        P.lb[c] = fmin(ve, vn);
+        P.ub[c] = fmax(ve, vn);
+        /* every start of the line: a run can hold several local extremes (runs_starts) */
+        double reached[2 * 4 * NSTART];
+        int jr[4 * NSTART], nr = 0;
+        int ok = sre_best_endpoint(&P, T, c, side, ns, starts, js, best, &j, reached, jr, &nr);
+        if (ok < 0) { free(nst); free(st); return wk->status; }
+        if (nin) {
+          double b2[2], keep[2] = {P.lb[c], P.ub[c]};
+          double vi = sre_col_value(box, ti, M, c);
+          int j2, n2 = 0;
+          P.lb[c] = fmin(vi, vn);
+          P.ub[c] = fmax(vi, vn);
+          int ok2 = sre_best_endpoint(&P, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
+          P.lb[c] = keep[0];
+          P.ub[c] = keep[1];
+          if (ok2 < 0) { free(nst); free(st); return wk->status; }
+          if (!ok2 || !ok) wk->unconfirmed--; /* one endpoint, counted once */
+          nr += n2;
+          if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+            memcpy(best, b2, sizeof b2);
+            j = j2;
+            ok = 1;
+          }
+          nin = 0; /* once, from the scan's lines */
+        }
+        if (!ok || best[c] == ve) {
+          /* No progress from the scan line: the extreme may sit on a thin sliver or another
+           * branch. Scan finer lines inside the bracket, from the far side inward, and start
+           * again from the outermost one that meets the target. */
+          for (int q = SUBLINES; q >= 1; --q) {
+            double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
+            int js2[NSTART];
+            double st2[2 * NSTART], b2[2];
+            int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
+            if (n2 < 0) { free(nst); free(st); return wk->status; }
+            if (n2 == 0) continue;
+            long unconf = wk->unconfirmed;
+            int ok2 = sre_best_endpoint(&P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
+            if (ok2 < 0) { free(nst); free(st); return wk->status; }
+            wk->unconfirmed = unconf;
+            if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+              memcpy(best, b2, sizeof b2);
+              j = j2;
+              if (!ok) wk->unconfirmed--; /* now confirmed */
+              ok = 1;
+            }
+            break;
+          }
+        }
+        if (!ok) break; /* this side stays unconfirmed */
+        ends[side] = best[c];
+        memcpy(endu[side], best, sizeof best);
+        conf[side] = 1;
+        jend[side] = j;
+        if (wit && !wit->ok) {
+          wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
+        }
+        if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
+        /* every start that reached the far line goes on from there: they can climb to
+         * different local extremes beyond it (measured: two runs reached it at theta0 =
+         * 0.83, and only the one not kept led to the largest push-off, 6e-5 further) */
+        te = tn;
+        memcpy(starts, best, sizeof best);
+        js[0] = j;
+        ns = 1;
+        for (int k = 0; k < nr && ns < 2 * NSTART; ++k)
+          if (fabs(reached[2 * k + c] - vn) <= 1e-3 * E->tol &&
+              (reached[2 * k] != best[0] || reached[2 * k + 1] != best[1])) {
+            memcpy(&starts[2 * ns], &reached[2 * k], sizeof(double) * 2);
+            js[ns++] = jr[k];
+          }
+      }
+    }
+    /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
+     * one (an inner bound, counted in stats), a piece with neither is dropped. */
+    if (!conf[0] && !conf[1]) { t = t2 + 1; continue; }
+    if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); jend[0] = jend[1]; }
+    if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); jend[1] = jend[0]; }
+    if (wit && !wit->ok) { wit->u[0] = endu[0][0]; wit->u[1] = endu[0][1]; wit->j = jend[0]; wit->ok = 1; }
+    if (sre_po_push(po, c, ends[0], ends[1], endu[0], endu[1], jend[0], jend[1])) { free(nst); free(st); return sre_fail(wk, SR_ENOMEM); }
+    t = t2 + 1;
+  }
+  free(nst);
+  free(st);
+  return 0;
+#undef NST
+#undef NFIRST
+#undef JS
+#undef ST
+}
+
+/* Feasible values of control f at grid state i with the other control fixed (a line solve):
+ * pieces of samples and sample-to-sample segments that meet the target, each end refined by
+ * NLopt inside its bracket (the fixed control has equal bounds). */
+int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = f == 0 ? E->M0 : E->M1;
+  size_t base = i * (size_t)E->M0 * E->M1;
+  out->n = 0;
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  int npos = 2 * M - 1;
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
+  P.lb[f ^ 1] = P.ub[f ^ 1] = box[2 * (f ^ 1)];
+  for (int pos = 0; pos < npos;) {
+    int j1 = -1;
+    double w1 = 0.0;
+    if (!sre_line_hit(E, T, base, pos, &j1, &w1)) { ++pos; continue; }
+    int p1 = pos, p2 = pos, j2 = j1;
+    double w2 = w1;
+    for (;;) {
+      int jn = -1;
+      double wn = 0.0;
+      if (p2 + 1 < npos && sre_line_hit(E, T, base, p2 + 1, &jn, &wn)) { ++p2; j2 = jn; w2 = wn; } else break;
+    }
+    double ends[2];
+    for (int side = 0; side < 2; ++side) {
+      int pe = side ? p2 : p1, j = side ? j2 : j1, t = pe / 2;
+      double w = side ? w2 : w1;
+      double lo_b, hi_b, start_f;
+      if (pe % 2 == 0) { /* a sample: the boundary is beyond it, unless it is the box edge */
+        if ((side && t == M - 1) || (!side && t == 0)) { ends[side] = sre_col_value(box, t, M, f); continue; }
+        int tn = side ? t + 1 : t - 1;
+        lo_b = fmin(sre_col_value(box, t, M, f), sre_col_value(box, tn, M, f));
+        hi_b = fmax(sre_col_value(box, t, M, f), sre_col_value(box, tn, M, f));
+        start_f = sre_col_value(box, t, M, f);
+      } else { /* a segment: the boundary is inside it */
+        lo_b = sre_col_value(box, t, M, f);
+        hi_b = sre_col_value(box, t + 1, M, f);
+        start_f = lo_b + w * (hi_b - lo_b);
+      }
+      P.a = T->v[j].lo;
+      P.b = T->v[j].hi;
+      P.lb[f] = lo_b;
+      P.ub[f] = hi_b;
+      double start[2], best[2];
+      start[f] = start_f;
+      start[f ^ 1] = box[2 * (f ^ 1)];
+      const double *starts[1] = {start};
+      if (sre_solve_endpoint(&P, f, side, starts, 1, best) < 0) return wk->status;
+      ends[side] = best[f];
+    }
+    if (ends[1] < ends[0]) ends[1] = ends[0];
+    if (sr_ivs_push(out, ends[0], ends[1])) return sre_fail(wk, SR_ENOMEM);
+    pos = p2 + 1;
+  }
+  return 0;
+}

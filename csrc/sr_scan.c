@@ -1,0 +1,218 @@
+/* The scan of a grid state's control box (once per state, cached: it does not depend on the
+ * target) and the starts it gives the endpoint searches. */
+#include <math.h>
+#include <string.h>
+
+#include "sr_engine.h"
+
+/* A sample counts for the scan when it is viable, or fails only margins that restate
+ * q1 >= 0 (margin_landing; the landing set is within q1 >= 0 then, see sr_model.h). */
+int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg) {
+  if (f == SR_FAIL_NONE) return 1;
+  if (!d->margin_landing) return 0;
+  for (int k = 0; k < d->ncon; ++k)
+    if (!d->margin_landing[k] && !(mg[k] >= 0.0)) return 0;
+  return 1;
+}
+
+int sre_scan_point(worker_t *wk, size_t i) {
+  engine_t *E = wk->E;
+  const sr_model *m = E->m;
+  double lo[SR_MAX_U], hi[SR_MAX_U];
+  double s = E->s[i];
+  double *box = &E->box[i * 4];
+  /* the box comes from the model's own tolerances: refinement and confirmation use it as it
+   * is, so a bound computed by the scan's looser integration would end up in the result */
+  int st = sr_control_bounds(m, wk->wb, &s, lo, hi);
+  if (st) return sre_fail(wk, st);
+  for (int c = 0; c < 2; ++c) {
+    double l = lo[c], h = fmin(hi[c], m->def->scan_cap[c]);
+    double eps = 1e-12 * fmax(1.0, fabs(h - l));
+    box[2 * c] = l + eps;
+    box[2 * c + 1] = h - eps;
+    if (h >= l && h - l <= 2.0 * eps) box[2 * c] = box[2 * c + 1] = 0.5 * (l + h); /* p_max = 0 */
+    if (c == E->fixed_c) { /* a line solve: this control is held at the given value */
+      double v = E->fixed[i];
+      box[2 * c] = box[2 * c + 1] = v;
+      if (!(v >= l && v <= h)) box[2 * c + 1] = v - 1.0; /* outside the bounds: empty */
+    }
+  }
+  size_t base = i * (size_t)E->M0 * E->M1;
+  int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
+  if (E->se_on && !empty) {
+    /* phase 0 recorded once, up to where the far end of the end control's box ends it */
+    int e = m->def->end_control;
+    double uf[2] = {box[0], box[2]};
+    uf[e] = E->fixed_c == e ? box[2 * e + 1] : fmin(hi[e], m->def->scan_cap[e]);
+    sr_rec_free(&E->rec[i]); /* the probe slot is recorded again for every probe */
+    st = sr_se_record(m, wk->wb, s, uf, &E->rec[i]);
+    if (st) return sre_fail(wk, st);
+    wk->cur = &E->rec[i];
+  }
+  /* the end control in the outer loop: a line of samples shares the end of phase 0 */
+  int outer1 = E->se_on && m->def->end_control == 1;
+  int na = outer1 ? E->M1 : E->M0, nb = outer1 ? E->M0 : E->M1;
+  for (int a = 0; a < na; ++a)
+    for (int b = 0; b < nb; ++b) {
+      int c = outer1 ? b : a, r = outer1 ? a : b;
+      size_t k = base + (size_t)c * E->M1 + r;
+      E->viable[k] = 0;
+      E->q1[k] = 0.0;
+      if (empty) continue;
+      double q1, mg[SR_MAX_CON];
+      int32_t f;
+      /* edge samples are nudged inward by 1e-5 of the box: the scan's looser tolerances must
+       * not turn a bound that holds exactly (t_st = t_min at the step-length bound) into a
+       * failure; refinement and confirmation then use the exact box */
+      double x = sre_col_value(box, c, E->M0, 0), p = sre_col_value(box, r, E->M1, 1);
+      double dx = 1e-5 * (box[1] - box[0]), dp = 1e-5 * (box[3] - box[2]);
+      if (E->M0 > 1) x += c == 0 ? dx : (c == E->M0 - 1 ? -dx : 0.0);
+      if (E->M1 > 1) p += r == 0 ? dp : (r == E->M1 - 1 ? -dp : 0.0);
+      if (sre_eval_step(wk, s, x, p, &q1, mg, &f)) return wk->status;
+      E->viable[k] = sre_scan_viable(m->def, f, mg);
+      E->q1[k] = q1;
+    }
+  wk->cur = NULL;
+  return 0;
+}
+
+/* Starts from samples along a line (n samples with viability, q1 and controls u[2k..2k+1]):
+ * the hits are feasible samples and sample-to-sample segments with a viable end whose q1
+ * range meets the target (q1 is continuous across a viability boundary, so a landing next to
+ * it is caught too). Runs of hits give starts, up to NSTART runs: first one per run (its last
+ * feasible sample, else a segment point), returned in start[0 .. *nfirst - 1]; then, with
+ * 'second', the first feasible sample of each run with two or more of them, after those. A
+ * run can hold several local extremes of the other control's bound (measured: the largest
+ * push-off at theta0 = 0.95 has a local maximum near the step-length bound, 0.2592, and the
+ * global one, 0.2673, at the middle of the run; a start from its far end finds only the
+ * first). Returns the number of starts, at most 2 NSTART. */
+static int runs_starts(int n, const unsigned char *viable, const double *q1, const double *u,
+                       const ivset *T, int half, int second, int *js, double *start,
+                       int *nfirst) {
+  int ns = 0, in_run = 0, nsec = 0, js2[NSTART], nfeas = 0;
+  double st2[2 * NSTART], first[2] = {0.0, 0.0};
+  int jfirst = -1;
+  for (int pos = 0; pos < 2 * n - 1; ++pos) {
+    int t = pos / 2, j = -1;
+    double x, p, q = q1[t];
+    if (pos % 2 == 0) {
+      if (viable[t]) j = sr_ivs_meets(T, q, q);
+      x = u[2 * t];
+      p = u[2 * t + 1];
+    } else {
+      double q2 = q1[t + 1], w = 0.5;
+      if (half ? (viable[t] || viable[t + 1]) : (viable[t] && viable[t + 1]))
+        j = sr_ivs_meets(T, fmin(q, q2), fmax(q, q2));
+      if (j >= 0 && q2 != q) {
+        double tg = q < T->v[j].lo ? T->v[j].lo : (q > T->v[j].hi ? T->v[j].hi : q);
+        w = fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0);
+      }
+      x = u[2 * t] + w * (u[2 * t + 2] - u[2 * t]);
+      p = u[2 * t + 1] + w * (u[2 * t + 3] - u[2 * t + 1]);
+    }
+    if (j < 0) {
+      if (in_run && second && nfeas >= 2) {
+        memcpy(&st2[2 * nsec], first, sizeof first);
+        js2[nsec++] = jfirst;
+      }
+      in_run = 0;
+      continue;
+    }
+    if (!in_run) {
+      if (ns == NSTART) break;
+      js[ns] = j;
+      start[2 * ns] = x;
+      start[2 * ns + 1] = p;
+      ++ns;
+      in_run = 1;
+      nfeas = 0;
+    }
+    if (pos % 2 == 0) { /* prefer a feasible sample of the run to a segment point */
+      start[2 * (ns - 1)] = x;
+      start[2 * (ns - 1) + 1] = p;
+      js[ns - 1] = j;
+      if (nfeas++ == 0) { first[0] = x; first[1] = p; jfirst = j; }
+    }
+  }
+  if (in_run && second && nfeas >= 2) {
+    memcpy(&st2[2 * nsec], first, sizeof first);
+    js2[nsec++] = jfirst;
+  }
+  *nfirst = ns;
+  for (int k = 0; k < nsec; ++k) {
+    js[ns] = js2[k];
+    start[2 * ns] = st2[2 * k];
+    start[2 * ns + 1] = st2[2 * k + 1];
+    ++ns;
+  }
+  return ns;
+}
+
+#define LINE_MAX 1000
+/* Starts on the cached scan line at index 'fix' of the other control, along control 'along'. */
+int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half,
+                       int *js, double *start, int *nfirst) {
+  const double *box = &E->box[i * 4];
+  size_t base = i * (size_t)E->M0 * E->M1;
+  int M = along == 1 ? E->M1 : E->M0;
+  unsigned char via[LINE_MAX];
+  double q1[LINE_MAX], u[2 * LINE_MAX];
+  for (int t = 0; t < M; ++t) {
+    int c = along == 1 ? fix : t, r = along == 1 ? t : fix;
+    size_t k = base + (size_t)c * E->M1 + r;
+    via[t] = E->viable[k];
+    q1[t] = E->q1[k];
+    u[2 * t] = sre_col_value(box, c, E->M0, 0);
+    u[2 * t + 1] = sre_col_value(box, r, E->M1, 1);
+  }
+  return runs_starts(M, via, q1, u, T, half, 1, js, start, nfirst);
+}
+
+/* Starts on a new line where control c = v (the other control over its box), evaluated now. */
+int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
+                             double *start) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = c == 0 ? E->M1 : E->M0;
+  unsigned char via[LINE_MAX];
+  double q1[LINE_MAX], u[2 * LINE_MAX], mg[SR_MAX_CON];
+  int32_t f;
+  for (int t = 0; t < M; ++t) {
+    u[2 * t + c] = v;
+    u[2 * t + (c ^ 1)] = sre_col_value(box, t, M, c ^ 1);
+    if (sre_eval_step(wk, E->s[i], u[2 * t], u[2 * t + 1], &q1[t], mg, &f)) return -1;
+    via[t] = sre_scan_viable(E->m->def, f, mg);
+  }
+  int nf;
+  return runs_starts(M, via, q1, u, T, 1, 0, js, start, &nf);
+}
+
+/* Whether a scan sample or a sample-to-sample segment with a viable end at grid state i lands
+ * in D, along either control's lines. */
+int sre_scan_meets(engine_t *E, size_t i, const ivset *D) {
+  int js[2 * NSTART], nf;
+  double st[4 * NSTART];
+  for (int along = 0; along < 2; ++along)
+    for (int t = 0; t < (along ? E->M0 : E->M1); ++t)
+      if (sre_line_starts(E, i, D, along, t, 1, js, st, &nf)) return 1;
+  return 0;
+}
+
+/* Whether position pos of a scan line (starting at index base) lands in T: even pos = sample
+ * pos / 2, odd = the segment between samples (pos - 1) / 2 and (pos + 1) / 2. On a hit, *j is
+ * T's interval and *w the fraction along the segment where it enters T (0 for a sample). */
+int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j, double *w) {
+  int t = pos / 2;
+  const double q = E->q1[base + t];
+  if (pos % 2 == 0) {
+    if (E->viable[base + t] && (*j = sr_ivs_meets(T, q, q)) >= 0) { *w = 0.0; return 1; }
+    return 0;
+  }
+  if (!(E->viable[base + t] && E->viable[base + t + 1])) return 0;
+  double q2 = E->q1[base + t + 1];
+  if ((*j = sr_ivs_meets(T, fmin(q, q2), fmax(q, q2))) < 0) return 0;
+  double tg = (q < T->v[*j].lo) ? T->v[*j].lo : T->v[*j].hi;
+  if (q >= T->v[*j].lo && q <= T->v[*j].hi) tg = q;
+  *w = q2 != q ? fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0) : 0.5;
+  return 1;
+}
