@@ -2,7 +2,6 @@
  * per sr_work reused through CVodeReInit), locates its events by root finding, tracks path
  * constraints, and runs batches on worker threads. Model-agnostic. */
 #include <math.h>
-#include <pthread.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,6 +13,7 @@
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
 #include "sr_model.h"
+#include "sr_parfor.h"
 
 struct sr_work {
   const sr_model *m;
@@ -573,36 +573,42 @@ int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *l
 
 /* ---- batches on worker threads ---- */
 typedef struct {
+  size_t err_index;
+  int status;
+  char msg[SR_MSG];
+} job_t;
+
+typedef struct {
   const sr_model *m;
-  size_t i0, i1;
   const double *q0, *u;
   double *q1, *out, *margins, *lo, *hi;
   int32_t *failure;
   int bounds; /* 0: steps, 1: control bounds */
-  int status;
-  size_t err_index;
-  char msg[SR_MSG];
-} job_t;
+  job_t *jobs; /* one per chunk */
+} batch_t;
 
-static void *run_job(void *arg) {
-  job_t *j = arg;
-  const sr_model_def *d = j->m->def;
+/* One chunk of the batch, with a work of its own; stops at its first error. */
+static int run_job(void *arg, int worker, size_t chunk, size_t i0, size_t i1) {
+  const batch_t *b = arg;
+  job_t *j = &b->jobs[chunk];
+  const sr_model_def *d = b->m->def;
   sr_work *w = NULL;
-  j->status = sr_work_create(j->m, &w);
+  (void)worker;
+  j->status = sr_work_create(b->m, &w);
   if (j->status) {
-    j->err_index = j->i0;
+    j->err_index = i0;
     snprintf(j->msg, sizeof j->msg, "%s", sr_errmsg());
-    return NULL;
+    return 0;
   }
-  for (size_t i = j->i0; i < j->i1; ++i) {
+  for (size_t i = i0; i < i1; ++i) {
     int st;
-    if (j->bounds)
-      st = sr_control_bounds(j->m, w, j->q0 + i * d->nq, j->lo + i * d->nu, j->hi + i * d->nu);
+    if (b->bounds)
+      st = sr_control_bounds(b->m, w, b->q0 + i * d->nq, b->lo + i * d->nu, b->hi + i * d->nu);
     else
-      st = sr_step(j->m, w, j->q0 + i * d->nq, j->u + i * d->nu,
-                   j->q1 ? j->q1 + i * d->nq : NULL, j->out ? j->out + i * d->nout : NULL,
-                   j->margins ? j->margins + i * d->ncon : NULL,
-                   j->failure ? j->failure + i : NULL);
+      st = sr_step(b->m, w, b->q0 + i * d->nq, b->u + i * d->nu,
+                   b->q1 ? b->q1 + i * d->nq : NULL, b->out ? b->out + i * d->nout : NULL,
+                   b->margins ? b->margins + i * d->ncon : NULL,
+                   b->failure ? b->failure + i : NULL);
     if (st) {
       j->status = st;
       j->err_index = i;
@@ -611,34 +617,23 @@ static void *run_job(void *arg) {
     }
   }
   sr_work_free(w);
-  return NULL;
+  return 0; /* the worker goes on with the next chunk: every chunk is run */
 }
 
-static int run_batch(job_t *proto, size_t n, int threads) {
+/* The batch in one chunk per thread (chunk k: [n k / threads, n (k + 1) / threads)). */
+static int run_batch(batch_t *b, size_t n, int threads) {
   if (threads < 1 || threads > 256)
     return sr_set_error(SR_EINVAL, "threads must be in [1, 256], got %d", threads);
   if (n == 0) return sr_set_error(SR_EINVAL, "n must be >= 1, got 0 (empty arrays)");
   if ((size_t)threads > n) threads = (int)n;
   job_t jobs[256];
-  pthread_t tid[256];
-  int started[256] = {0};
   for (int k = 0; k < threads; ++k) {
-    jobs[k] = *proto;
-    jobs[k].i0 = n * (size_t)k / (size_t)threads;
-    jobs[k].i1 = n * (size_t)(k + 1) / (size_t)threads;
     jobs[k].status = SR_OK;
+    jobs[k].err_index = 0;
     jobs[k].msg[0] = 0;
   }
-  if (threads == 1) {
-    run_job(&jobs[0]);
-  } else {
-    for (int k = 0; k < threads; ++k)
-      started[k] = pthread_create(&tid[k], NULL, run_job, &jobs[k]) == 0;
-    for (int k = 0; k < threads; ++k) {
-      if (started[k]) pthread_join(tid[k], NULL);
-      else run_job(&jobs[k]); /* could not start a thread: do its share here */
-    }
-  }
+  b->jobs = jobs;
+  sr_parfor(n, (size_t)threads, threads, NULL, run_job, b, NULL);
   for (int k = 0; k < threads; ++k) /* report the error at the smallest index */
     if (jobs[k].status)
       return sr_set_error(jobs[k].status, "at index %zu: %s", jobs[k].err_index, jobs[k].msg);
@@ -650,8 +645,8 @@ int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (n > 0 && (!q0 || (!u && m->def->nu > 0)))
     return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
-  job_t j = {.m = m, .q0 = q0, .u = u, .q1 = q1, .out = out, .margins = margins,
-             .failure = failure, .bounds = 0};
+  batch_t j = {.m = m, .q0 = q0, .u = u, .q1 = q1, .out = out, .margins = margins,
+               .failure = failure, .bounds = 0};
   return run_batch(&j, n, threads);
 }
 
@@ -660,6 +655,6 @@ int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int t
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (n > 0 && (!q0 || !lo || !hi))
     return sr_set_error(SR_EINVAL, "q0, lo and hi must not be NULL");
-  job_t j = {.m = m, .q0 = q0, .lo = lo, .hi = hi, .bounds = 1};
+  batch_t j = {.m = m, .q0 = q0, .lo = lo, .hi = hi, .bounds = 1};
   return run_batch(&j, n, threads);
 }
