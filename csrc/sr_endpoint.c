@@ -220,7 +220,7 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
  * not (best is then starts[0] and the endpoint is counted as unconfirmed), -1 on a solver
  * error. */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
-                          int nstarts, double *best) {
+                       int nstarts, cand_pool_t *pool, double *best) {
   worker_t *wk = P->wk;
   double ctol = wk->E->ctol;
   obj_t obj = {jobj, maximize ? -1.0 : 1.0};
@@ -295,17 +295,17 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
                   (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
       found = rc == 0 && moved;
     }
-    if (found && !P->pool) {
+    if (found && !pool) {
       int ok = sre_cand_pick(P, cs, &ncand, jobj, obj.sign, best);
       if (ok) return ok;
     }
-    if (found && P->pool) break;
+    if (found && pool) break;
   }
-  if (P->pool) { /* the caller confirms the most extreme candidate of all its searches */
+  if (pool) { /* the caller confirms the most extreme candidate of all its searches */
     int kb = -1;
     for (int k = 0; k < ncand; ++k) {
       if (kb < 0 || obj.sign * cs[k].v[jobj] < obj.sign * cs[kb].v[jobj]) kb = k;
-      if (*P->npool < NPOOL) P->pool[(*P->npool)++] = cs[k];
+      if (pool->n < NPOOL) pool->v[pool->n++] = cs[k];
     }
     memcpy(best, kb >= 0 ? cs[kb].v : starts[0], sizeof(double) * P->nvar);
     return kb >= 0 ? 2 : 0;
@@ -327,26 +327,22 @@ int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
                          const double *starts, const int *js, double *best, int *jbest,
                          double *all, int *jall, int *nall) {
   double cand[3];
-  cand_t pool[NPOOL];
-  int npool = 0;
+  cand_pool_t pool;
+  pool.n = 0;
   if (nall) *nall = 0;
-  P->pool = pool;
-  P->npool = &npool;
   for (int k = 0; k < nst; ++k) {
     P->a = T->v[js[k]].lo;
     P->b = T->v[js[k]].hi;
     P->j = js[k];
     const double *sp[1] = {&starts[P->nvar * k]};
-    int ok = sre_solve_endpoint(P, jobj, side, sp, 1, cand);
-    if (ok < 0) { P->pool = NULL; return -1; }
+    int ok = sre_solve_endpoint(P, jobj, side, sp, 1, &pool, cand);
+    if (ok < 0) return -1;
     if (ok && all) {
       memcpy(&all[P->nvar * *nall], cand, sizeof(double) * P->nvar);
       jall[(*nall)++] = js[k];
     }
   }
-  P->pool = NULL;
-  P->npool = NULL;
-  int have = sre_cand_pick(P, pool, &npool, jobj, side ? -1.0 : 1.0, best);
+  int have = sre_cand_pick(P, pool.v, &pool.n, jobj, side ? -1.0 : 1.0, best);
   if (have < 0) return -1;
   if (have) *jbest = P->j;
   else P->wk->unconfirmed++;

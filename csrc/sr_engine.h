@@ -55,16 +55,6 @@ typedef struct {
   sr_model scan_m;      /* the model with looser tolerances, for the bracketing scan only */
   int fixed_c;          /* -1, or the control held at fixed[i] (line solves) */
   const double *fixed;
-  /* the neighbour repair (stage 2): states to retry, their new results, what changed */
-  const unsigned char *todo;
-  point_out_t *rep;
-  unsigned char *chg;
-  const ivset *prev; /* the previous step's extended regions ([c * N + i]), or NULL */
-  const ivset *dnew; /* while C grows: the new part of the target; a state whose scan meets
-                       * nothing of it keeps the previous step's result */
-  /* while C grows: the previous step's extended regions ([c * N + i]), which the projection's
-   * result is joined with: an end inside them is not confirmed */
-  const ivset *cover;
   /* the structured path (sr_struct.h), when the model declares it: phase 0 recorded per grid
    * state, backward curves on a grid of section states (scan brackets) and at the ends of
    * the current target (landing constraints) */
@@ -133,16 +123,17 @@ typedef struct {
   const ivset *cover; /* (or NULL) confirmed values of variable cover_v: a candidate whose */
   int cover_v;        /* value lies inside needs no step map (the union takes cover's end) */
   int j;              /* index of [a, b] in the caller's target */
-  struct cand *pool;  /* (or NULL) solve_endpoint leaves its candidates here, unconfirmed */
-  int *npool;
 } prob_t;
 
 #define NPOOL 128
 typedef struct cand { double v[3], a, b; int full, j; } cand_t; /* a, b: its target interval */
+/* The candidates of several searches, of which the caller confirms the most extreme. */
+typedef struct { cand_t v[NPOOL]; int n; } cand_pool_t;
 
 int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best);
+/* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
-                       int nstarts, double *best);
+                       int nstarts, cand_pool_t *pool, double *best);
 int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
                       const double *starts, const int *js, double *best, int *jbest,
                       double *all, int *jall, int *nall);
@@ -174,13 +165,18 @@ void sre_po_free(point_out_t *o);
 int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
                 const double *uhi, int jlo, int jhi);
 int sre_po_copy(const point_out_t *a, point_out_t *b);
-int sre_project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, witness_t *wit);
+/* cover (or NULL): confirmed values of control c at state i (the previous step's extended
+ * region, which the result is joined with): an end inside it needs no step map */
+int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
+                point_out_t *po, witness_t *wit);
 int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);
 
 /* ---------------------------------------------------------------- repair (sr_repair.c) */
 int sre_po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, const ivset *Tn);
+/* Retries state i against its neighbours in snap: the result goes to *o, chg[i] says whether
+ * it changed; prev (or NULL): the previous step's extended regions ([c * N + i]). */
 int sre_repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_t *snap,
-                     int need_p);
+                     int need_p, const ivset *prev, point_out_t *o, unsigned char *chg);
 int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
                     const ivset *prev, const point_out_t *pouts, long *evals,
                     long *endpoints, long *unconfirmed);
@@ -191,7 +187,29 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
                       int keep, ivset *out);
 
 /* ---------------------------------------------------------------- stages (sr_grid.c) */
-int sre_run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, int need_p,
-                 long *evals, long *endpoints, long *unconfirmed);
+enum { SRE_SCAN = 0, SRE_PROJECT = 1, SRE_REPAIR = 2, SRE_KERNEL = 4 };
+
+/* One stage over the grid states and what it reads and writes besides the engine's per-state
+ * scan data. */
+typedef struct {
+  int stage;
+  const ivset *T;     /* the target (projection, repair) or K (kernel) */
+  point_out_t *outs;  /* [N]: results (projection, kernel); the snapshot read (repair) */
+  int need_p;         /* project onto control 1 too */
+  /* projection while C grows (or NULL): */
+  const ivset *dnew;  /* the new part of the target: a state whose scan meets nothing of it
+                       * keeps the previous step's result */
+  const ivset *cover; /* the previous step's extended regions ([c * N + i]), which the
+                       * projection's result is joined with: an end inside them is not
+                       * confirmed */
+  /* repair: */
+  const unsigned char *todo; /* [N] states to retry */
+  point_out_t *rep;          /* [N] their new results */
+  unsigned char *chg;        /* [N] which changed */
+  const ivset *prev;         /* the previous step's extended regions ([c * N + i]), or NULL */
+} sre_stage_t;
+
+int sre_run_grid(engine_t *E, const sre_stage_t *st, long *evals, long *endpoints,
+                 long *unconfirmed);
 
 #endif

@@ -9,10 +9,7 @@
 
 typedef struct {
   engine_t *E;
-  int stage;          /* 0 scan, 1 projections, 2 repair, 4 kernel membership */
-  const ivset *T;
-  point_out_t *outs;  /* [N] */
-  int need_p;
+  const sre_stage_t *st;
   worker_t *wk;       /* [workers] */
 } grid_run_t;
 
@@ -23,32 +20,36 @@ static int grid_state(void *arg, int w, size_t chunk, size_t i, size_t i1) {
   worker_t *wk = &g->wk[w];
   (void)chunk;
   (void)i1;
-  wk->cur = E->se_on && g->stage != 0 && E->rec[i].n > 0 ? &E->rec[i] : NULL;
-  if (g->stage == 0) sre_scan_point(wk, i);
-  else if (g->stage == 2) {
-    if (E->todo[i]) sre_repair_point(wk, i, g->T, g->outs, g->need_p);
-  } else if (g->stage == 4) sre_kernel_point(wk, i, g->T, &g->outs[i]);
+  const sre_stage_t *st = g->st;
+  wk->cur = E->se_on && st->stage != SRE_SCAN && E->rec[i].n > 0 ? &E->rec[i] : NULL;
+  if (st->stage == SRE_SCAN) sre_scan_point(wk, i);
+  else if (st->stage == SRE_REPAIR) {
+    if (st->todo[i])
+      sre_repair_point(wk, i, st->T, st->outs, st->need_p, st->prev, &st->rep[i], st->chg);
+  } else if (st->stage == SRE_KERNEL) sre_kernel_point(wk, i, st->T, &st->outs[i]);
   else {
-    point_out_t *o = &g->outs[i];
+    point_out_t *o = &st->outs[i];
     o->wit.ok = o->wit.kq = 0;
-    if (E->dnew && !sre_scan_meets(E, i, E->dnew)) { /* nothing lands in the new part: the */
-      o->X[0].n = o->X[1].n = 0;                     /* previous step's result stands */
+    if (st->dnew && !sre_scan_meets(E, i, st->dnew)) { /* nothing lands in the new part: the */
+      o->X[0].n = o->X[1].n = 0;                       /* previous step's result stands */
       return wk->status;
     }
+    const ivset *cv = st->cover;
     if (E->fixed_c >= 0)
-      sre_project_line(wk, i, g->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
-    else if (!sre_project(wk, i, g->T, 0, o, &o->wit) && g->need_p)
-      sre_project(wk, i, g->T, 1, o, NULL);
+      sre_project_line(wk, i, st->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
+    else if (!sre_project(wk, i, st->T, 0, cv ? &cv[i] : NULL, o, &o->wit) && st->need_p)
+      sre_project(wk, i, st->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL);
   }
   return wk->status;
 }
 
-int sre_run_grid(engine_t *E, int stage, const ivset *T, point_out_t *outs, int need_p,
-                    long *evals, long *endpoints, long *unconfirmed) {
+int sre_run_grid(engine_t *E, const sre_stage_t *stg, long *evals, long *endpoints,
+                 long *unconfirmed) {
+  int stage = stg->stage;
   int nt = sr_parfor_workers(E->N, E->o->threads);
   worker_t wk[SR_PARFOR_MAX_THREADS];
   int cancelled[SR_PARFOR_MAX_THREADS];
-  grid_run_t g = {.E = E, .stage = stage, .T = T, .outs = outs, .need_p = need_p, .wk = wk};
+  grid_run_t g = {.E = E, .st = stg, .wk = wk};
   for (int k = 0; k < nt; ++k) {
     memset(&wk[k], 0, sizeof wk[k]);
     wk[k].E = E;

@@ -45,7 +45,7 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
     }
     if (!w->ok) {
       w->kq = 0;
-      if (sre_project(wk, i, K, 0, o, w)) return wk->status;
+      if (sre_project(wk, i, K, 0, NULL, o, w)) return wk->status;
       o->X[0].n = 0;
       j = w->ok ? w->j : -1;
     }
@@ -77,7 +77,7 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
   wk->cache[0] = NAN;
   point_out_t po = {0};
   po.wit.ok = 0;
-  st = sre_project(wk, i, T, 0, &po, &po.wit);
+  st = sre_project(wk, i, T, 0, NULL, &po, &po.wit);
   wk->cur = NULL;
   *wit = po.wit;
   sre_po_free(&po);
@@ -105,7 +105,7 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
   double start[3] = {s0, u0[0], u0[1]}, far[3] = {side ? hi - 0.5 * E->tol : lo + 0.5 * E->tol, u0[0], u0[1]}, b3[3];
   const double *starts[2] = {start, far};
   long unconf = wk->unconfirmed;
-  int ok = sre_solve_endpoint(&P, 0, side, starts, 2, b3);
+  int ok = sre_solve_endpoint(&P, 0, side, starts, 2, NULL, b3);
   wk->unconfirmed = unconf;
   if (ok <= 0) return ok;
   *e = b3[0];
@@ -203,10 +203,8 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
         }
         double best[3] = {0.0, 0.0, 0.0};
         int have = 0, jb = cj[0];
-        cand_t pool[NPOOL];
-        int npool = 0;
-        P.pool = pool; /* every start's points pooled, the most extreme one confirmed */
-        P.npool = &npool;
+        cand_pool_t pool; /* every start's points pooled, the most extreme one confirmed */
+        pool.n = 0;
         for (int q = 0; q < nc; ++q) {
           if (cj[q] < 0 || cj[q] >= T->n) continue;
           P.a = T->v[cj[q]].lo;
@@ -221,13 +219,11 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
             dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
           if (dup) continue;
           P.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
-          int ok = sre_solve_endpoint(&P, 0, side, starts, 2, b3);
+          int ok = sre_solve_endpoint(&P, 0, side, starts, 2, &pool, b3);
           P.slsqp_only = 0;
-          if (ok < 0) { P.pool = NULL; return wk->status; }
+          if (ok < 0) return wk->status;
         }
-        P.pool = NULL;
-        P.npool = NULL;
-        have = sre_cand_pick(&P, pool, &npool, 0, side ? -1.0 : 1.0, best);
+        have = sre_cand_pick(&P, pool.v, &pool.n, 0, side ? -1.0 : 1.0, best);
         if (have < 0) return wk->status;
         if (have) jb = P.j;
         if (!have) wk->unconfirmed++;

@@ -62,7 +62,8 @@ int sre_po_copy(const point_out_t *a, point_out_t *b) {
 
 #define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
 
-int sre_project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, witness_t *wit) {
+int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
+                point_out_t *po, witness_t *wit) {
   ivset *out = &po->X[c];
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
@@ -79,7 +80,7 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, point_out_t *po, 
   int any = 0;
   for (int t = 0; t < M; ++t) any += NST(t) = sre_line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
-              .cover = E->cover && i < E->N ? &E->cover[c * E->N + i] : NULL, .cover_v = c};
+              .cover = cover, .cover_v = c};
   if (!any) {
     /* No line across the other control meets the target: the feasible set can still be
      * thin across it (p_max = 1e-4: landing in a point target then varies along such a line
@@ -326,7 +327,7 @@ int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) 
       start[f] = start_f;
       start[f ^ 1] = box[2 * (f ^ 1)];
       const double *starts[1] = {start};
-      if (sre_solve_endpoint(&P, f, side, starts, 1, best) < 0) return wk->status;
+      if (sre_solve_endpoint(&P, f, side, starts, 1, NULL, best) < 0) return wk->status;
       ends[side] = best[f];
     }
     if (ends[1] < ends[0]) ends[1] = ends[0];

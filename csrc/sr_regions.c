@@ -206,7 +206,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
   if ((status = sre_se_init(&E))) goto done;
-  PROF(0, "scan", status = sre_run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed));
+  sre_stage_t scan = {.stage = SRE_SCAN};
+  PROF(0, "scan", status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
   if (status) goto done;
 
   worker_t wk = {.E = &E};
@@ -230,11 +231,10 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
      * previous step's confirmed pieces is not confirmed again. */
     if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     status = sre_se_target(&E, Tn);
-    E.cover = Tp ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL;
-    E.dnew = Tp ? &D : NULL;
-    if (!status) PROF(n, "project", status = sre_run_grid(&E, 1, Tn, outs, 1, &R->evals, &R->endpoints, &R->unconfirmed));
-    E.cover = NULL;
-    E.dnew = NULL;
+    sre_stage_t proj = {.stage = SRE_PROJECT, .T = Tn, .outs = outs, .need_p = 1,
+                        .dnew = Tp ? &D : NULL,
+                        .cover = Tp ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL};
+    if (!status) PROF(n, "project", status = sre_run_grid(&E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
     for (size_t i = 0; !status && Tp && i < N; ++i)
       if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
     if (!status)
@@ -287,7 +287,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
       if (prog) { prog->stage = 2; prog->step = n; }
       status = sre_se_target(&E, &K);
-      if (!status) PROF(n, "K member", status = sre_run_grid(&E, 4, &K, outs, 0, &R->evals, &R->endpoints, &R->unconfirmed));
+      sre_stage_t mem = {.stage = SRE_KERNEL, .T = &K, .outs = outs};
+      if (!status) PROF(n, "K member", status = sre_run_grid(&E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
       if (status) break;
       wk.evals = wk.endpoints = wk.unconfirmed = 0;
       PROF(n, "K pre", status = sre_pre_intervals(&E, &wk, &K, outs, 0, &pre));
@@ -442,10 +443,11 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   memcpy(s, states, sizeof(double) * n);
   E.s = s;
   status = sre_se_init(&E);
-  if (!status) status = sre_run_grid(&E, 0, NULL, NULL, 0, &R->evals, &R->endpoints, &R->unconfirmed);
+  sre_stage_t scan = {.stage = SRE_SCAN}, proj = {.stage = SRE_PROJECT, .T = &R->C[0], .outs = outs, .need_p = 1};
+  if (!status) status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed);
   if (!status) status = sre_se_target(&E, &R->C[0]);
   if (!status)
-    status = sre_run_grid(&E, 1, &R->C[0], outs, 1, &R->evals, &R->endpoints, &R->unconfirmed);
+    status = sre_run_grid(&E, &proj, &R->evals, &R->endpoints, &R->unconfirmed);
   for (size_t i = 0; !status && i < n; ++i)
     for (int c = 0; c < 2; ++c)
       if (sr_ivs_copy(&outs[i].X[c], &R->ext[c * n + i])) status = sr_set_error(SR_ENOMEM, "out of memory");

@@ -64,7 +64,7 @@ static int retry_end(worker_t *wk, size_t i, const ivset *T, int c, int side, co
   P.b = T->v[j].hi;
   const double *sp[1] = {st};
   long unconf = wk->unconfirmed;
-  int ok = sre_solve_endpoint(&P, c, side, sp, 1, best);
+  int ok = sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
   wk->unconfirmed = unconf;
   return ok;
 }
@@ -180,17 +180,15 @@ int sre_po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, co
 }
 
 int sre_repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_t *snap,
-                        int need_p) {
-  const ivset *prev = wk->E->prev;
+                     int need_p, const ivset *prev, point_out_t *o, unsigned char *chg) {
   engine_t *E = wk->E;
-  point_out_t *o = &E->rep[i];
   int changed = 0;
   if (sre_po_copy(&snap[i], o)) return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
   for (int c = 0; c < (need_p ? 2 : 1); ++c)
     if (needs_repair(snap, prev, i, E->N, c, E->tol) &&
         repair_control(wk, i, T, c, snap, o, &changed))
       return wk->status ? wk->status : sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-  E->chg[i] = (unsigned char)changed;
+  chg[i] = (unsigned char)changed;
   return 0;
 }
 
@@ -228,11 +226,9 @@ int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
     for (size_t i = 0; i < N; ++i) n += todo[i];
     if (!n) break;
     memset(chg, 0, N);
-    E->todo = todo;
-    E->rep = rep;
-    E->chg = chg;
-    E->prev = prev;
-    status = sre_run_grid(E, 2, T, outs, need_p, evals, endpoints, unconfirmed);
+    sre_stage_t st = {.stage = SRE_REPAIR, .T = T, .outs = outs, .need_p = need_p,
+                      .todo = todo, .rep = rep, .chg = chg, .prev = prev};
+    status = sre_run_grid(E, &st, evals, endpoints, unconfirmed);
     if (status) break;
     for (size_t i = 0; i < N; ++i)
       if (chg[i]) { point_out_t t = outs[i]; outs[i] = rep[i]; rep[i] = t; }
@@ -248,9 +244,5 @@ int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
   free(rep);
   free(todo);
   free(chg);
-  E->todo = NULL;
-  E->rep = NULL;
-  E->chg = NULL;
-  E->prev = NULL;
   return status;
 }
