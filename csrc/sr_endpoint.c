@@ -131,11 +131,9 @@ static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
   return prob_check(P, v, ctol, cout, 1, NULL);
 }
 
-/* Whether variable jobj is at a bound or some constraint is (nearly) active at v, given its
- * constraint values c: a point where neither holds cannot be the extreme of a linear
- * objective. "Nearly" is 1e-10 (NLopt holds active constraints to ctol / 10 <= 1e-11): with
- * 1e-6, SLSQP points 3e-7 short of the extreme (a constraint at -3e-7) passed as converged
- * (measured: x_st ends 3.2e-7 and 1.1e-8 short in Fig. 3 at N = 1000). */
+/* Whether variable jobj is at a bound or some constraint is (within 1e-10) active at v, given
+ * its constraint values c: a point where neither holds cannot be the extreme of a linear
+ * objective (docs/regions.md, "Rules": "Active within 1e-10"). */
 static int bound_or_active(const prob_t *P, const double *v, const double *c, int jobj) {
   double tb = 10.0 * P->wk->E->tol;
   if (v[jobj] - P->lb[jobj] < tb || P->ub[jobj] - v[jobj] < tb) return 1;
@@ -265,10 +263,8 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
         se = se2;
       }
       cand_add(P, cs, &ncand, v, se);
-      /* A bound of another variable and a constraint active together are degenerate for
-       * SLSQP (measured: the largest push-off along the IP's longest step length 4.7e-3
-       * short): from a point on such a bound the search goes on along it, that variable
-       * held. */
+      /* From a point on another variable's bound the search goes on along it, that variable
+       * held (docs/regions.md, "Rules": "A bound and a constraint active together"). */
       for (int q = 0; q < P->nvar && attempt == 0 && rc == 0; ++q) {
         double tq = 10.0 * wk->E->tol;
         if (q == jobj || P->lb[q] == P->ub[q]) continue;

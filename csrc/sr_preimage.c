@@ -116,9 +116,8 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
 }
 
 /* A refined end e of pre(T) with the next grid state g beyond it outside: the state halfway is
- * probed, and while it is in pre(T) the end is refined again from there (a search with the
- * state as a variable can stop short of the end at a local extreme; measured on the LIP with
- * x_min = 0.3, where C_1's lower end stayed at the first grid state above 0). */
+ * probed, and while it is in pre(T) the end is refined again from there
+ * (docs/regions.md, "Rules": "Probes beyond a refined boundary"). */
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
  * generic one); an end still open after them counts as unconfirmed */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
@@ -139,9 +138,7 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, doubl
                               &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
     if (ok < 0) return wk->status;
     /* a refinement that gets no further than tol beyond the probe is not tried again: the
-     * probes go on alone (measured: the LIP with a point target, whose C_1 reaches down to
-     * state 0 only as T grows without bound; each refinement cost about 2000 step maps and
-     * stopped at the probe itself) */
+     * probes go on alone (docs/regions.md, "Rules": "A refinement that stalls") */
     if (ok && (side ? e2 > m + E->tol : e2 < m - E->tol)) *e = e2;
     else refine = 0;
   }
@@ -168,9 +165,8 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       int edge = side ? (ie == N - 1) : (ie == 0);
       ends[side] = E->s[ie];
       if (edge || !outs[ie].wit.ok) continue;
-      /* starts: the witness and every confirmed end of both projections at state ie (a
-       * start can stop at a local extreme of the state; measured on the LIP at grid 20:
-       * C_6 stuck at C_5's end, 4.9e-2 short, from the witness alone) */
+      /* starts: the witness and every confirmed end of both projections at state ie
+       * (docs/regions.md, "Rules": "Boundary starts: every confirmed end") */
       const witness_t *wt = &outs[ie].wit;
       double cu[1 + 4 * PRE_STARTS][2];
       int cj[1 + 4 * PRE_STARTS], nc = 0;
@@ -241,9 +237,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
   if (!keep) return 0;
   /* Next to an end of T, outside it (10 tol away), where neither grid state around is in
    * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
-   * out to the grid state beyond (a piece of C_n thinner than the grid; measured: C_1 = {0.3}
-   * at N = 2, and C_1 = {0} for the LIP with t_min = 5, whose C_1 is [0, e^-5], at N = 60;
-   * the LIP at rest is in C_1 only with X = 0, outside the shrunk box). */
+   * out to the grid state beyond (docs/regions.md, "Rules": "Probes next to the target's ends"). */
   ivset extra = {0}, merged = {0};
   double dl = 10.0 * E->tol;
   for (int k = 0; k < T->n && !wk->status; ++k)

@@ -82,11 +82,9 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
               .cover = cover, .cover_v = c};
   if (!any) {
-    /* No line across the other control meets the target: the feasible set can still be
-     * thin across it (p_max = 1e-4: landing in a point target then varies along such a line
-     * by less than the target's width; measured: x_st's set empty where p's was not). The
-     * lines along control c give starts, and from each both ends of c are searched over the
-     * whole box. */
+    /* No line across the other control meets the target: the lines along control c give
+     * starts, and from each both ends of c are searched over the whole box
+     * (docs/regions.md, "Rules": "Thin across the lines"). */
     int Mo = c == 0 ? E->M1 : E->M0, js[2 * NSTART], nf, np = 0;
     double sp[4 * NSTART], pl[2 * NSTART][6];
     int pj[2 * NSTART][2];
@@ -156,9 +154,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
       }
       /* Refine inside the bracket [line te, its outer neighbour]; an optimum on the far
        * side means the scan missed a thin part: move the bracket outward and go on. */
-      /* No warm start from the previous step's endpoint: it converges quickly, but to a
-       * point that can be a local extreme once the target has grown (measured: x_st ends
-       * 4e-2 short at n = 3), and then it hides the scan starts' better answer. */
+      /* The starts are the scan's, not the previous step's endpoint
+       * (docs/regions.md, "Rules": "No warm start from the previous step"). */
       double starts[2 * 2 * NSTART];
       int js[2 * NSTART], ns = 0;
       for (int k = 0; k < NST(te); ++k) {
@@ -166,10 +163,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
         js[ns++] = JS(te)[k];
       }
       /* Starts of the inner neighbour line far (over 2 sample spacings of the other control)
-       * from every start of line te: a ridge there can rise beyond line te between its
-       * samples (measured: the largest push-off at theta0 = 0.83 has a narrow peak 6e-5
-       * above the local extreme the start on line te climbs to). They search from their
-       * own line outward (bracket [inner line, far line]). */
+       * from every start of line te, searched from their own line outward (bracket [inner
+       * line, far line]; docs/regions.md, "Rules": "Starts of the inner neighbour line"). */
       double inner[2 * 2 * NSTART];
       int jin[2 * NSTART], nin = 0, ti = side ? te - 1 : te + 1;
       if (ti >= 0 && ti < M) {
@@ -246,9 +241,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
           wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
         }
         if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
-        /* every start that reached the far line goes on from there: they can climb to
-         * different local extremes beyond it (measured: two runs reached it at theta0 =
-         * 0.83, and only the one not kept led to the largest push-off, 6e-5 further) */
+        /* every start that reached the far line goes on from there
+         * (docs/regions.md, "Rules": "Every start that reaches the far line goes on") */
         te = tn;
         memcpy(starts, best, sizeof best);
         js[0] = j;

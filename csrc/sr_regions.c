@@ -1,6 +1,9 @@
-/* The region engine: n-step controllable regions, extended regions, minimum steps and the
- * viability kernel of any model with a 1-D section state and 2 controls. It sees a model only
- * through sr_step / sr_control_bounds and the model's dimensions and scan caps.
+/* The region engine's driver: n-step controllable regions, extended regions, minimum steps
+ * and the viability kernel of any model with a 1-D section state and 2 controls. It checks
+ * the options and sequences the stages (the scan, then per step the projections, the join
+ * with the previous step, the neighbour repair and pre(C); then the kernel), each in a file
+ * of its own (docs/regions.md, "Files"); it also holds the result's accessors. The engine sees
+ * a model only through sr_step / sr_control_bounds and the model's dimensions and scan caps.
  *
  * Per grid state: a scan of the control box (cached: it does not depend on the target), then
  * for each target the pieces of the projections onto each control, bracketed by scan columns
@@ -59,11 +62,8 @@ void sr_regions_free(sr_regions *r) {
   free(r);
 }
 
-/* The scan only brackets pieces; every endpoint is refined and confirmed with the model's
- * own tolerances (and the box comes from them too), so the scan may integrate more loosely:
- * rtol 1e-7 takes about 3x fewer CVODE steps than the default 1e-13. Measured on the paper's
- * Fig. 2 + 3 at N = 100: the same regions (every extended interval within 1e-8 of the closed
- * form) at rtol 1e-9, 1e-7 and 1e-6; Fig. 3 6.5 -> 5.2 s from 1e-9 to 1e-7. */
+/* The model with looser tolerances for the scan, which only brackets pieces
+ * (docs/regions.md, "Rules": "Scan tolerances"). */
 static void init_scan_model(engine_t *E) {
   E->scan_m = *E->m;
   E->scan_m.tol.rtol = fmax(E->m->tol.rtol, 1e-7);
@@ -225,10 +225,9 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
     /* Controls that land in C_{n-1} land in C_{n-2} (the previous step's result, joined in
      * below) or in the new part D of C_{n-1}. A state whose scan meets nothing of D keeps
-     * the previous result; the others are projected onto C_{n-1} whole (onto D alone, a
-     * new part thinner than the scan resolves is missed: measured 7.6e-3 short in p at
-     * theta0 = 0.966, x_max = 0.6, target 0.5, N = 30), and an end that falls inside the
-     * previous step's confirmed pieces is not confirmed again. */
+     * the previous result; the others are projected onto C_{n-1} whole
+     * (docs/regions.md, "Rules": "Projection onto the whole target"), and an end that falls inside the previous
+     * step's confirmed pieces is not confirmed again. */
     if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     status = sre_se_target(&E, Tn);
     sre_stage_t proj = {.stage = SRE_PROJECT, .T = Tn, .outs = outs, .need_p = 1,

@@ -5,17 +5,9 @@
 
 #include "sr_engine.h"
 
-/* -------- the neighbour repair --------
- * The scan brackets what its samples resolve; a piece thinner than its spacing (a state next
- * to the edge of C_n) or a thin tip beyond the outermost scan line can be missed at one grid
- * state and found at its neighbour (measured: largest push-offs 1e-3..1e-2 short at a few
- * states). Such a state stands out against its neighbours: another number of pieces, or an
- * end that bends out of the smooth run of its neighbours' ends. There each
- * neighbour end is solved again, from the neighbour's confirmed controls, over the state's
- * whole box; a confirmed result extends the piece it starts from or adds a piece. Passes go on
- * from the neighbours of the states that changed, so a run of missed states is repaired from
- * its ends inward. Every pass reads the previous results only: the outcome does not depend on
- * the threads. */
+/* The neighbour repair (docs/regions.md, "Rules": "The neighbour repair"): a state that stands out against its
+ * neighbours has each neighbour end solved again, from the neighbour's confirmed controls, over
+ * the state's whole box. Every pass reads the previous pass's results only. */
 static int needs_repair(const point_out_t *o, const ivset *prev, size_t i, size_t N, int c,
                         double tol) {
   const ivset *X = &o[i].X[c];
@@ -26,10 +18,8 @@ static int needs_repair(const point_out_t *o, const ivset *prev, size_t i, size_
       double v0 = side ? o[i - 1].X[c].v[k].hi : o[i - 1].X[c].v[k].lo;
       double v1 = side ? X->v[k].hi : X->v[k].lo;
       double v2 = side ? o[i + 1].X[c].v[k].hi : o[i + 1].X[c].v[k].lo;
-      /* a smooth run of ends bends by about h f'' / f' of its steps; a state where it bends
-       * more is retried: a miss there (an upper end dipping below its neighbours' run) or a
-       * strongly curved run, where a miss can hide in the curvature (measured: the largest
-       * push-off next to theta0 = 1 1.5e-3 short at N = 2000 on a concave run) */
+      /* a state where the run of ends bends more than a smooth run would is retried
+       * (docs/regions.md, "Rules": "Bending runs of ends") */
       double d1 = v1 - v0, d2 = v2 - v1;
       if (fabs(d2 - d1) > fmax(100.0 * tol, 0.03 * (fabs(d1) + fabs(d2)))) return 1;
       /* or it stays where it was for the previous target while both neighbours' ends move
@@ -154,10 +144,8 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
   return 0;
 }
 
-/* C_{n-1} contains C_{n-2}, so every control confirmed for the previous target is feasible for
- * this one: the extended regions are joined with the previous step's (a local search can stop
- * at the old set's extreme once the set has grown; measured: 6e-3 short near theta0 = 1).
- * Target interval indices of the old ends are mapped to the new target Tn. */
+/* The extended regions joined with the previous step's (docs/regions.md, "Rules": "Join with the previous
+ * step"). Target interval indices of the old ends are mapped to the new target Tn. */
 int sre_po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, const ivset *Tn) {
   for (int c = 0; c < 2; ++c) {
     if (pv->X[c].n == 0) continue;

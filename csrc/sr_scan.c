@@ -81,11 +81,8 @@ int sre_scan_point(worker_t *wk, size_t i) {
  * range meets the target (q1 is continuous across a viability boundary, so a landing next to
  * it is caught too). Runs of hits give starts, up to NSTART runs: first one per run (its last
  * feasible sample, else a segment point), returned in start[0 .. *nfirst - 1]; then, with
- * 'second', the first feasible sample of each run with two or more of them, after those. A
- * run can hold several local extremes of the other control's bound (measured: the largest
- * push-off at theta0 = 0.95 has a local maximum near the step-length bound, 0.2592, and the
- * global one, 0.2673, at the middle of the run; a start from its far end finds only the
- * first). Returns the number of starts, at most 2 NSTART. */
+ * 'second', the first feasible sample of each run with two or more of them, after those
+ * (docs/regions.md, "Rules": "Several extremes in one run"). Returns the number of starts, at most 2 NSTART. */
 static int runs_starts(int n, const unsigned char *viable, const double *q1, const double *u,
                        const ivset *T, int half, int second, int *js, double *start,
                        int *nfirst) {
