@@ -131,6 +131,10 @@ static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
   return prob_check(P, v, ctol, cout, 1, NULL);
 }
 
+int sre_prob_confirm(prob_t *P, const double *v, double ctol) {
+  return prob_confirm(P, v, ctol, NULL);
+}
+
 /* Whether variable jobj is at a bound or some constraint is (within 1e-10) active at v, given
  * its constraint values c: a point where neither holds cannot be the extreme of a linear
  * objective (docs/regions.md, "Rules": "Active within 1e-10"). */
@@ -215,8 +219,8 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
  * the result is the most extreme feasible point met (starts included) that the step map
  * confirms. The searches evaluate steps on the structured path when the model has one;
  * the answer is always confirmed by a full step map. Returns 1 if best is confirmed, 0 if
- * not (best is then starts[0] and the endpoint is counted as unconfirmed), -1 on a solver
- * error. */
+ * not (best is then starts[0]), -1 on a solver error. A search decides nothing: its caller
+ * counts the endpoint it decides (sre_decided). */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                        int nstarts, cand_pool_t *pool, double *best) {
   worker_t *wk = P->wk;
@@ -225,7 +229,6 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
   double v[3];
   cand_t cs[NCAND];
   int ncand = 0, se = 0;
-  wk->endpoints++;
   for (int k = 0; k < nstarts; ++k) {
     int start_ok = prob_check(P, starts[k], ctol, NULL, 0, &se);
     if (P->err) return -1;
@@ -309,7 +312,6 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
   int ok = sre_cand_pick(P, cs, &ncand, jobj, obj.sign, best);
   if (ok) return ok;
   memcpy(best, starts[0], sizeof(double) * P->nvar);
-  wk->unconfirmed++;
   return 0;
 }
 
@@ -341,6 +343,5 @@ int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
   int have = sre_cand_pick(P, pool.v, &pool.n, jobj, side ? -1.0 : 1.0, best);
   if (have < 0) return -1;
   if (have) *jbest = P->j;
-  else P->wk->unconfirmed++;
   return have;
 }

@@ -82,6 +82,10 @@ typedef struct {
   char msg[SR_MSG];
 } worker_t;
 
+/* An endpoint of the result is decided (confirmed: by a step map, or inside confirmed
+ * pieces): the stats count it here, once per decision, and nowhere else. */
+void sre_decided(worker_t *wk, int confirmed);
+
 /* The value of sample c (of M) of control 'which' in a box lo0, hi0, lo1, hi1. */
 static inline double sre_col_value(const double *box, int c, int M, int which) {
   double lo = box[2 * which], hi = box[2 * which + 1];
@@ -131,6 +135,8 @@ typedef struct cand { double v[3], a, b; int full, j; } cand_t; /* a, b: its tar
 typedef struct { cand_t v[NPOOL]; int n; } cand_pool_t;
 
 int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best);
+/* Whether the step map confirms v feasible to ctol (P->err set on an error). */
+int sre_prob_confirm(prob_t *P, const double *v, double ctol);
 /* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                        int nstarts, cand_pool_t *pool, double *best);
@@ -167,8 +173,9 @@ int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
 int sre_po_copy(const point_out_t *a, point_out_t *b);
 /* cover (or NULL): confirmed values of control c at state i (the previous step's extended
  * region, which the result is joined with): an end inside it needs no step map */
+/* decides: its ends are the result's (counted in the stats); 0 for membership tests */
 int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
-                point_out_t *po, witness_t *wit);
+                point_out_t *po, witness_t *wit, int decides);
 int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);
 
 /* ---------------------------------------------------------------- repair (sr_repair.c) */

@@ -37,8 +37,8 @@ static int grid_state(void *arg, int w, size_t chunk, size_t i, size_t i1) {
     const ivset *cv = st->cover;
     if (E->fixed_c >= 0)
       sre_project_line(wk, i, st->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
-    else if (!sre_project(wk, i, st->T, 0, cv ? &cv[i] : NULL, o, &o->wit) && st->need_p)
-      sre_project(wk, i, st->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL);
+    else if (!sre_project(wk, i, st->T, 0, cv ? &cv[i] : NULL, o, &o->wit, 1) && st->need_p)
+      sre_project(wk, i, st->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL, 1);
   }
   return wk->status;
 }

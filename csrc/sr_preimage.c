@@ -45,7 +45,7 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
     }
     if (!w->ok) {
       w->kq = 0;
-      if (sre_project(wk, i, K, 0, NULL, o, w)) return wk->status;
+      if (sre_project(wk, i, K, 0, NULL, o, w, 0)) return wk->status; /* membership only */
       o->X[0].n = 0;
       j = w->ok ? w->j : -1;
     }
@@ -77,7 +77,7 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
   wk->cache[0] = NAN;
   point_out_t po = {0};
   po.wit.ok = 0;
-  st = sre_project(wk, i, T, 0, NULL, &po, &po.wit);
+  st = sre_project(wk, i, T, 0, NULL, &po, &po.wit, 0); /* a probe decides no end itself */
   wk->cur = NULL;
   *wit = po.wit;
   sre_po_free(&po);
@@ -104,9 +104,7 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
   }
   double start[3] = {s0, u0[0], u0[1]}, far[3] = {side ? hi - 0.5 * E->tol : lo + 0.5 * E->tol, u0[0], u0[1]}, b3[3];
   const double *starts[2] = {start, far};
-  long unconf = wk->unconfirmed;
   int ok = sre_solve_endpoint(&P, 0, side, starts, 2, NULL, b3);
-  wk->unconfirmed = unconf;
   if (ok <= 0) return ok;
   *e = b3[0];
   ub[0] = b3[1];
@@ -119,14 +117,15 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
  * probed, and while it is in pre(T) the end is refined again from there
  * (docs/regions.md, "Rules": "Probes beyond a refined boundary"). */
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
- * generic one); an end still open after them counts as unconfirmed */
+ * generic one); an end still open after them is unconfirmed (*open = 1) */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
-static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e) {
+static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e, int *open) {
   engine_t *E = wk->E;
   double g = E->s[ig];
   int refine = 1;
+  *open = 0;
   for (int it = 0; fabs(g - *e) > E->tol; ++it) {
-    if (it == PROBE_MAX(E)) { wk->unconfirmed++; break; }
+    if (it == PROBE_MAX(E)) { *open = 1; break; }
     double m = 0.5 * (*e + g), e2, u2[2];
     witness_t pw = {.ok = 0};
     int mem = probe_state(wk, m, T, &pw);
@@ -179,7 +178,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
             cj[nc++] = outs[ie].ej[c][2 * k + e];
           }
       size_t gin = 0;
-      int probe = 0;
+      int probe = 0, conf = 1;
       for (;;) { /* bracket [s_ie, its outer neighbour], moved outward if the optimum is on it */
         size_t in = side ? ie + 1 : ie - 1;
         P.lb[0] = fmin(E->s[ie], E->s[in]);
@@ -222,14 +221,16 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
         have = sre_cand_pick(&P, pool.v, &pool.n, 0, side ? -1.0 : 1.0, best);
         if (have < 0) return wk->status;
         if (have) jb = P.j;
-        if (!have) wk->unconfirmed++;
+        conf = conf && have;
         ends[side] = have ? best[0] : E->s[ie];
         if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
         ie = in;
         nc = 1; /* go on from the best point */
         cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
       }
-      if (probe && probe_beyond(wk, T, side, gin, &ends[side])) return wk->status;
+      int open = 0;
+      if (probe && probe_beyond(wk, T, side, gin, &ends[side], &open)) return wk->status;
+      if (probe) sre_decided(wk, conf && !open); /* this end of pre(T) */
     }
     if (sr_ivs_push(out, ends[0], ends[1])) return sre_fail(wk, SR_ENOMEM);
     i = i2 + 1;
@@ -258,7 +259,9 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
                                 v, pw.u, pw.j, &e2, u2, &j2);
       if (ok < 0) break;
       if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
-      if (probe_beyond(wk, T, sd, g, &lim[sd])) break;
+      int open = 0;
+      if (probe_beyond(wk, T, sd, g, &lim[sd], &open)) break;
+      sre_decided(wk, !open); /* the probe's witness confirmed it; the refined end */
       lim[!sd] = sd ? T->v[k].hi : T->v[k].lo; /* joined with T */
       ivset one = {0};
       if (sr_ivs_push(&one, lim[0], lim[1]) || sr_ivs_union(&extra, &one, &merged) || sr_ivs_copy(&merged, &extra)) {

@@ -63,7 +63,7 @@ int sre_po_copy(const point_out_t *a, point_out_t *b) {
 #define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
 
 int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
-                point_out_t *po, witness_t *wit) {
+                point_out_t *po, witness_t *wit, int decides) {
   ivset *out = &po->X[c];
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
@@ -98,6 +98,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
           ok2[sd] = sre_best_endpoint(&P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
           if (ok2[sd] < 0) { free(nst); free(st); return wk->status; }
         }
+        if (decides) sre_decided(wk, ok2[0]);
+        if (decides) sre_decided(wk, ok2[1]);
         if (!ok2[0] && !ok2[1]) continue;
         if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
         if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
@@ -140,15 +142,13 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
         int ok = sre_best_endpoint(&P, T, c ^ 1, 0, NFIRST(te), ST(te), JS(te), best, &j, NULL, NULL, NULL);
         if (ok < 0) { free(nst); free(st); return wk->status; }
         if (ok) {
-          wk->endpoints--; /* a confirmation, not an endpoint */
           ends[side] = ve;
           memcpy(endu[side], best, sizeof best);
           conf[side] = 1;
           jend[side] = j;
           continue;
         }
-        wk->unconfirmed--; /* retried as an interior endpoint below */
-        if (M == 1) continue;
+        if (M == 1) continue; /* not confirmed: this side stays unconfirmed */
         te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
         if (!NST(te)) continue;
       }
@@ -199,7 +199,6 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
           P.lb[c] = keep[0];
           P.ub[c] = keep[1];
           if (ok2 < 0) { free(nst); free(st); return wk->status; }
-          if (!ok2 || !ok) wk->unconfirmed--; /* one endpoint, counted once */
           nr += n2;
           if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
             memcpy(best, b2, sizeof b2);
@@ -219,14 +218,11 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
             int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
             if (n2 < 0) { free(nst); free(st); return wk->status; }
             if (n2 == 0) continue;
-            long unconf = wk->unconfirmed;
             int ok2 = sre_best_endpoint(&P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
             if (ok2 < 0) { free(nst); free(st); return wk->status; }
-            wk->unconfirmed = unconf;
             if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
               memcpy(best, b2, sizeof b2);
               j = j2;
-              if (!ok) wk->unconfirmed--; /* now confirmed */
               ok = 1;
             }
             break;
@@ -257,6 +253,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
     }
     /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
      * one (an inner bound, counted in stats), a piece with neither is dropped. */
+    if (decides) sre_decided(wk, conf[0]);
+    if (decides) sre_decided(wk, conf[1]);
     if (!conf[0] && !conf[1]) { t = t2 + 1; continue; }
     if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); jend[0] = jend[1]; }
     if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); jend[1] = jend[0]; }
@@ -302,8 +300,18 @@ int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) 
       int pe = side ? p2 : p1, j = side ? j2 : j1, t = pe / 2;
       double w = side ? w2 : w1;
       double lo_b, hi_b, start_f;
+      P.a = T->v[j].lo;
+      P.b = T->v[j].hi;
       if (pe % 2 == 0) { /* a sample: the boundary is beyond it, unless it is the box edge */
-        if ((side && t == M - 1) || (!side && t == 0)) { ends[side] = sre_col_value(box, t, M, f); continue; }
+        if ((side && t == M - 1) || (!side && t == 0)) {
+          double u[2];
+          u[f] = ends[side] = sre_col_value(box, t, M, f);
+          u[f ^ 1] = box[2 * (f ^ 1)];
+          int ok = sre_prob_confirm(&P, u, E->ctol);
+          if (P.err) return wk->status;
+          sre_decided(wk, ok);
+          continue;
+        }
         int tn = side ? t + 1 : t - 1;
         lo_b = fmin(sre_col_value(box, t, M, f), sre_col_value(box, tn, M, f));
         hi_b = fmax(sre_col_value(box, t, M, f), sre_col_value(box, tn, M, f));
@@ -313,15 +321,15 @@ int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) 
         hi_b = sre_col_value(box, t + 1, M, f);
         start_f = lo_b + w * (hi_b - lo_b);
       }
-      P.a = T->v[j].lo;
-      P.b = T->v[j].hi;
       P.lb[f] = lo_b;
       P.ub[f] = hi_b;
       double start[2], best[2];
       start[f] = start_f;
       start[f ^ 1] = box[2 * (f ^ 1)];
       const double *starts[1] = {start};
-      if (sre_solve_endpoint(&P, f, side, starts, 1, NULL, best) < 0) return wk->status;
+      int ok = sre_solve_endpoint(&P, f, side, starts, 1, NULL, best);
+      if (ok < 0) return wk->status;
+      sre_decided(wk, ok);
       ends[side] = best[f];
     }
     if (ends[1] < ends[0]) ends[1] = ends[0];

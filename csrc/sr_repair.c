@@ -36,8 +36,8 @@ static int needs_repair(const point_out_t *o, const ivset *prev, size_t i, size_
 }
 
 /* The extreme (side 1: largest) of control c at grid state i over its whole box from u0 in
- * target interval j: 1 with best if confirmed, 0 if not, -1 on an error. A failed retry is
- * not an unconfirmed endpoint of the result. */
+ * target interval j: 1 with best if confirmed, 0 if not, -1 on an error. A retry decides
+ * nothing by itself: an end it moves is counted where it is moved. */
 static int retry_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
                      int j, double *best) {
   engine_t *E = wk->E;
@@ -53,10 +53,7 @@ static int retry_end(worker_t *wk, size_t i, const ivset *T, int c, int side, co
   P.a = T->v[j].lo;
   P.b = T->v[j].hi;
   const double *sp[1] = {st};
-  long unconf = wk->unconfirmed;
-  int ok = sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
-  wk->unconfirmed = unconf;
-  return ok;
+  return sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
 }
 
 typedef struct { double lo, hi, u[4]; int j[2]; } piece_t;
@@ -117,8 +114,10 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
         if (q >= 0) {
           if (side && v > pc[q].hi + E->tol) {
             pc[q].hi = v; memcpy(&pc[q].u[2], b, sizeof b); pc[q].j[1] = j; any = 1;
+            sre_decided(wk, 1);
           } else if (!side && v < pc[q].lo - E->tol) {
             pc[q].lo = v; memcpy(pc[q].u, b, sizeof b); pc[q].j[0] = j; any = 1;
+            sre_decided(wk, 1);
           }
           continue;
         }
@@ -127,6 +126,8 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
         double b2[2];
         int ok2 = retry_end(wk, i, T, c, !side, b, j, b2);
         if (ok2 < 0) return -1;
+        sre_decided(wk, 1);   /* the retried end */
+        sre_decided(wk, ok2); /* its other end (the same point if not confirmed) */
         piece_t *n = &pc[np++];
         const double *ulo = side ? (ok2 ? b2 : b) : b, *uhi = side ? b : (ok2 ? b2 : b);
         n->lo = ulo[c];

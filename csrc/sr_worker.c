@@ -12,6 +12,11 @@ int sre_fail(worker_t *wk, int st) {
   return st;
 }
 
+void sre_decided(worker_t *wk, int confirmed) {
+  wk->endpoints++;
+  if (!confirmed) wk->unconfirmed++;
+}
+
 int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                      int32_t *fail) {
   double u[2] = {x, p};

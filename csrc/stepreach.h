@@ -216,8 +216,9 @@ int sr_regions_converged(const sr_regions *r, int converged[3]);
 int sr_regions_min_steps(const sr_regions *r, const int32_t **ms);
 /* kernel intervals and the iterations it took (-1: not converged or not computed). */
 int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations);
-/* counters: step-map evaluations, endpoints refined, endpoints NLopt could not confirm
- * (those fall back to the best confirmed point, an inner bound). */
+/* counters: step-map evaluations; endpoints decided (each end of each piece of an extended
+ * region or of a C_n / kernel boundary, once per stage that sets it); of those, the ones no
+ * step map confirmed (they fall back to the best confirmed point, an inner bound). */
 int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
 
 /* Feasible controls at n given states for one target (one step): with fixed_control = -1 the

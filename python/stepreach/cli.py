@@ -76,7 +76,7 @@ def print_table(reg, file=None) -> None:
     u0, u1 = reg.control_names
     print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
           f"kernel {_fmt(reg.kernel)}", file=file)
-    print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints refined "
+    print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints decided "
           f"{reg.stats.get('endpoints')}, unconfirmed {reg.stats.get('unconfirmed')}", file=file)
 
 

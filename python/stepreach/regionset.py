@@ -211,7 +211,9 @@ class Regions:
     ``min_steps[i]``: fewest steps from
     ``grid[i]`` to the target (-1: not within the computed steps). ``kernel``: the viability
     kernel (intervals), ``kernel_iterations`` the iterations it took (None if not converged or
-    not computed). ``stats``: step-map evaluations, endpoints refined, endpoints unconfirmed.
+    not computed). ``stats``: step-map evaluations, endpoints decided (each end of a piece of an
+    extended region or of a C_n boundary, once per stage that sets it), and of those the ones
+    no step map confirmed.
 
     Provenance: ``model_spec`` (the model's ``spec``: its name and every constructor argument,
     see :meth:`rebuild_model`), ``options`` (the arguments of :func:`compute_regions` that
