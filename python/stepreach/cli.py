@@ -236,19 +236,32 @@ def _render_forked(job):
     return pid
 
 
-def _join_forked(pid) -> bool:
-    """Wait for a child of :func:`_render_forked`; True if its job succeeded. Ctrl-C on the
-    way kills it first."""
+def _join_forked(pid, timeout=120.0) -> bool:
+    """Wait for a child of :func:`_render_forked`; True if its job succeeded. A child still
+    running after ``timeout`` seconds is killed (the caller then does the job itself), and so
+    is one that Ctrl-C interrupts the wait for."""
+    end = time.monotonic() + timeout
     try:
-        _, status = os.waitpid(pid, 0)
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+            if time.monotonic() > end:
+                break
+            time.sleep(0.01)
     except BaseException:
-        try:
-            os.kill(pid, 9)
-            os.waitpid(pid, 0)
-        except OSError:
-            pass
+        _kill(pid)
         raise
-    return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+    _kill(pid)
+    return False
+
+
+def _kill(pid) -> None:
+    try:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+    except OSError:
+        pass
 
 
 def _study(args) -> int:

@@ -1,7 +1,8 @@
 """`stepreach paper`: both figures computed at once (each on part of the threads) and their
 PNGs rendered at once (Fig. 2 in a forked process) give the files of one-thread
 compute_regions runs; without fork (or when the child fails) the parent writes the PNG itself;
-a failing computation raises its error and writes nothing."""
+a child that hangs is killed after a timeout; a failing computation raises its error and
+writes nothing."""
 import json
 
 import numpy as np
@@ -85,3 +86,16 @@ def cli_args(out):
     import argparse
 
     return argparse.Namespace(out=str(out), grid=40, max_steps=20, tol=1e-9, threads=2)
+
+
+def test_a_hung_child_is_killed_and_the_parent_renders(tmp_path, capsys, monkeypatch):
+    import time
+
+    real_render, real_join = cli._render_forked, cli._join_forked
+    monkeypatch.setattr(cli, "_render_forked", lambda job: real_render(lambda: time.sleep(60)))
+    monkeypatch.setattr(cli, "_join_forked", lambda pid: real_join(pid, timeout=0.5))
+    out = tmp_path / "p"
+    t0 = time.monotonic()
+    assert cli.main(["paper", "--out", str(out), "--threads", "2"] + ARGS) == 0
+    assert time.monotonic() - t0 < 50
+    assert (out / "fig2.png").read_bytes()[:4] == b"\x89PNG"
