@@ -187,8 +187,12 @@ def _paper(args) -> int:
         from . import plot  # noqa: F401  (the first to finish leaves a core idle: import now)
 
     if threads >= 2:
-        runs = [_Run(models[0], 0.3, threads=(threads + 1) // 2, **common),
-                _Run(models[1], 0.3, threads=threads // 2, **common)]
+        runs = [_Run(models[0], 0.3, threads=(threads + 1) // 2, **common)]
+        try:
+            runs.append(_Run(models[1], 0.3, threads=threads // 2, **common))
+        except BaseException:
+            runs[0].cancel()
+            raise
         free, lim = _wait(runs, on_done=finished)
     else:
         free = _wait([_Run(models[0], 0.3, threads=1, **common)])[0]
