@@ -238,20 +238,27 @@ static int lm_transition(sr_step_ctx *c, int k, double t, const double *y, doubl
   return 0;
 }
 
-static int lm_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
-                     double *out, double *mg) {
+/* The torque path constraints track min(-tau^2), minus the squared peak per phase; the
+ * margins are tau_max^2 - peak^2, factored. */
+static void lm_path_margins(const sr_step_ctx *c, double *mg) {
   const lm_params *P = c->params;
-  /* the torque path constraints tracked min(-tau^2): the peak per phase; the margins are
-   * tau_max^2 - peak^2, factored */
-  double peak = 0.0;
   for (int j = 0; j < 2; ++j) {
     double *mt = &mg[j ? M_TORQUE2 : M_TORQUE1];
     if (isnan(*mt)) continue;
     double pk = sqrt(fmax(0.0, -*mt));
-    peak = fmax(peak, pk);
     *mt = isinf(P->tau_max) ? SR_UNLIMITED : (P->tau_max - pk) * (P->tau_max + pk);
   }
+}
+
+static int lm_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
+                     double *out, double *mg) {
+  double peak = 0.0;
+  for (int j = 0; j < 2; ++j) {
+    double mt = mg[j ? M_TORQUE2 : M_TORQUE1];
+    if (!isnan(mt)) peak = fmax(peak, sqrt(fmax(0.0, -mt)));
+  }
   out[O_TAU] = peak;
+  lm_path_margins(c, mg);
   if (k == 0) { /* stalled or turned back before heel-strike */
     out[O_TST] = t;
     mg[M_TIME] = t - c->lim->t_min;
@@ -283,6 +290,29 @@ static int lm_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
   hi[0] = c->lim->x_max;
   lo[1] = 0.0;
   hi[1] = c->lim->p_max;
+  return 0;
+}
+
+/* The structured path's promises hold for the mirror law without a torque limit: its stance
+ * ODE theta'' = omega^2 sin theta (docs/models.md, section 5) does not depend on the controls,
+ * heel-strike comes at theta = alpha(x_st), later for a longer step, and the second stance is
+ * planar and autonomous. Its normal force is cos(theta) (cos(theta) - sigma theta'^2), both
+ * factors growing from theta = -alpha to mid-stance while theta' > 0 (sigma theta'^2 / 2 +
+ * cos theta is conserved), so its margin is smallest at the start. The torque peak after
+ * impact has no such property: with a torque limit the generic path is used. */
+static int lm_has_structure(const void *pp, const sr_limits *lim) {
+  const lm_params *P = pp;
+  (void)lim;
+  return P->law == 0.0 && isinf(P->tau_max);
+}
+
+/* The states on the section; for q = 0 a point on the upright equilibrium's stable manifold,
+ * theta' = -omega theta (1 + O(theta^2)), omega^2 = 1 / sigma (the mirror law). */
+static int lm_section_start(const sr_step_ctx *c, double q, double *y) {
+  const lm_params *P = c->params;
+  double sigma = P->M + 2.0 * P->m * (1.0 - P->b);
+  y[0] = q > 0.0 ? 0.0 : -1e-6;
+  y[1] = q > 0.0 ? q : 1e-6 / sqrt(sigma);
   return 0;
 }
 
@@ -340,4 +370,10 @@ const sr_model_def sr_model_legmass = {
     .nprobe = P_N,
     .probe_names = probe_names,
     .probe = lm_probe,
+    .structured = 1, /* for the instances lm_has_structure accepts */
+    .end_control = 0,
+    .curve_config_min = -1.571,
+    .section_start = lm_section_start,
+    .has_structure = lm_has_structure,
+    .path_margins = lm_path_margins,
 };

@@ -88,6 +88,11 @@ static int check_tolerances(const sr_tolerances *t, char *msg) {
   return SR_OK;
 }
 
+int sr_model_structured(const sr_model *m) {
+  const sr_model_def *d = m->def;
+  return d->structured && (!d->has_structure || d->has_structure(m->params, &m->lim));
+}
+
 int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *params,
                         size_t nparams, const sr_limits *lim, const sr_tolerances *tol) {
   char msg[SR_MSG];

@@ -116,7 +116,18 @@ typedef struct sr_model_def {
   int end_control;
   double curve_config_min;
   int (*section_start)(const sr_step_ctx *c, double q1, double *y);
+  /* Optional, for a definition whose structure holds only for some parameters and limits:
+   * nonzero if this instance keeps the promises above (NULL: every instance does). */
+  int (*has_structure)(const void *params, const sr_limits *lim);
+  /* Optional: turns path margins the model tracks in a raw form (e.g. minus a squared peak)
+   * into the ones finish() reports. finish() calls it itself; the structured path calls it
+   * for a step that reaches phase 1, whose finish() it does not call. */
+  void (*path_margins)(const sr_step_ctx *c, double *margins);
 } sr_model_def;
+
+/* Whether model m has the structure of the structured path (sr_model_def.structured and, if
+ * the definition has it, has_structure). */
+int sr_model_structured(const sr_model *m);
 
 /* A trajectory of one phase recorded with CVODE's own interpolating polynomials: step k is
  * valid between te[k-1] (t0 for k = 0) and te[k], as the Taylor polynomial about tc[k] with

@@ -229,6 +229,7 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
   } else {
     if (d->roots(&c, 1, 0.0, yn, g)) return 1;
     fold(&d->phases[1], g, mg); /* phase 1's path margins are smallest at its start */
+    if (d->path_margins) d->path_margins(&c, mg);
     o->config = yn[0];
     o->rate = yn[1];
     double r0 = grid_rate(G, cache, 0, yn[0]);

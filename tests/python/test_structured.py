@@ -38,6 +38,9 @@ CASES = [  # model factory, target, grid, state
     (lambda: stepreach.IP(x_max=0.6), 0.5, 30, (0.0, 1.0)),
     (lambda: stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, 20, (0.0, 2.0)),
     (lambda: stepreach.LIP(t_min=0.2, x_max=1.0), 0.5, 20, (0.05, 2.0)),
+    # the IP with leg mass under the mirror law (no torque limit): structured
+    (lambda: stepreach.LegMass(0.3, law="mirror"), 0.3, 20, (0.0, 1.5)),
+    (lambda: stepreach.LegMass(0.5, law="mirror", p_max=0.25, t_min=0.5), 0.3, 20, (0.0, 1.5)),
 ]
 
 
@@ -54,6 +57,22 @@ def test_structured_and_generic_paths_agree(make, target, grid, state):
     assert a.stats["unconfirmed"] == 0
     # the point of the structured path: most evaluations are not integrations
     assert a.stats["evals"] < b.stats["evals"] / 5
+
+
+@pytest.mark.parametrize("make", [
+    lambda: stepreach.LegMass(0.3, law="lead"),  # the stance ODE depends on x_st
+    lambda: stepreach.LegMass(0.3, law="mirror", tau_max=0.2),  # torque peak after impact
+])
+def test_instances_without_the_structure_take_the_generic_path(make):
+    """The leg-mass definition declares its structure only for the mirror law without a
+    torque limit; any other instance must give exactly the generic path's run."""
+    m = make()
+    kw = dict(grid=6, max_steps=2, state=(0.0, 1.2), kernel=False, threads=1, progress=False)
+    a = stepreach.compute_regions(m, 0.3, path="auto", **kw)
+    b = stepreach.compute_regions(m, 0.3, path="generic", **kw)
+    assert a.stats == b.stats
+    assert _same_regions(a, b, 0.0) == 0.0
+    assert a.nsteps == 2 and a.C[1].size  # not a vacuous comparison
 
 
 def test_structured_extended_regions_match_closed_form():
