@@ -152,6 +152,7 @@ const sr_model_def sr_model_ip = {
      * mid-stance (dF/dt = -3 theta' sin theta > 0 for theta < 0 < theta') */
     .structured = 1,
     .end_control = 0,
+    .phase0_by_end_control = 1,
     .curve_config_min = -1.571,
     /* for q = 0 a point on the stable manifold of the upright equilibrium,
      * theta' = -theta (1 - theta^2 / 24 + ...), 4e-20 off at 1e-6 */

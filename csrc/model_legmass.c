@@ -299,11 +299,13 @@ static int lm_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
  * planar and autonomous. Its normal force is cos(theta) (cos(theta) - sigma theta'^2), both
  * factors growing from theta = -alpha to mid-stance while theta' > 0 (sigma theta'^2 / 2 +
  * cos theta is conserved), so its margin is smallest at the start. The torque peak after
- * impact has no such property: with a torque limit the generic path is used. */
+ * impact has no such property: with a torque limit the generic path is used. Without leg mass
+ * (m = 0) either law is the IP itself (the swing leg carries no mass: no torque, and the
+ * stance does not depend on the swing law). */
 static int lm_has_structure(const void *pp, const sr_limits *lim) {
   const lm_params *P = pp;
   (void)lim;
-  return P->law == 0.0 && isinf(P->tau_max);
+  return (P->law == 0.0 && isinf(P->tau_max)) || P->m == 0.0;
 }
 
 /* The states on the section; for q = 0 a point on the upright equilibrium's stable manifold,
@@ -372,6 +374,7 @@ const sr_model_def sr_model_legmass = {
     .probe = lm_probe,
     .structured = 1, /* for the instances lm_has_structure accepts */
     .end_control = 0,
+    .phase0_by_end_control = 1,
     .curve_config_min = -1.571,
     .section_start = lm_section_start,
     .has_structure = lm_has_structure,

@@ -127,6 +127,7 @@ const sr_model_def sr_model_lip = {
      * constraint */
     .structured = 1,
     .end_control = 1,
+    .phase0_by_end_control = 1,
     .curve_config_min = -2.5,
     /* for q = 0 a point on the stable manifold v = -x of the equilibrium (exact: the
      * dynamics are linear) */

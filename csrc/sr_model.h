@@ -114,6 +114,12 @@ typedef struct sr_model_def {
    *    states that reach the section in the limit are integrated backward. */
   int structured;
   int end_control;
+  /* phase0_by_end_control = 1 promises (for any model, structured or not): phase 0 (begin's
+   * y0 and aux, the phase's ODE, its events and path margins) depends on the controls only
+   * through control end_control, and begin() sets none of phase 0's path margins. sr_step
+   * then keeps the last two ends of phase 0 in its work and does not integrate one again
+   * for the same model, section state and value of that control. */
+  int phase0_by_end_control;
   double curve_config_min;
   int (*section_start)(const sr_step_ctx *c, double q1, double *y);
   /* Optional, for a definition whose structure holds only for some parameters and limits:

@@ -38,6 +38,16 @@ struct sr_work {
   int bw;            /* backward curve: one root, min(y[0] - bw_ymin, y[1], bw_rmax - y[1]) */
   double bw_ymin, bw_rmax;
   N_Vector dk; /* scratch for CVodeGetDky */
+  /* the last two ends of phase 0 (sr_step, models with phase0_by_end_control): the same
+   * model, section state and end control give the same phase 0, so it is not integrated again
+   * (the scan's lines and the searches' finite differences along the other control) */
+  struct p0memo {
+    int ok;
+    sr_model m;
+    double q0[SR_MAX_Q], ue, t, y[SR_MAX_Y], mg[SR_MAX_CON];
+    int term;
+  } p0[2];
+  int p0next;
 };
 
 /* ---- recorded polynomials ---- */
@@ -454,6 +464,50 @@ int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double 
   return SR_OK;
 }
 
+/* Phase 0 through the work's memo: a model whose phase 0 depends on the controls only through
+ * control end_control gives bitwise the same phase 0 for the same model, section state and
+ * value of that control (CVODE is re-initialised at every phase). Only the phase's own path
+ * margins are kept: begin() sets the others from all controls. */
+static int run_phase0_memo(sr_work *w, sr_step_ctx *c, const double *y0, double *t, double *yend,
+                           int *term, double *mg) {
+  const sr_model_def *d = w->m->def;
+  const sr_phase_def *ph = &d->phases[0];
+  double ue = c->u[d->end_control];
+  for (int k = 0; k < 2; ++k) {
+    struct p0memo *e = &w->p0[k];
+    if (e->ok && e->ue == ue && !memcmp(e->q0, c->q0, sizeof(double) * d->nq) &&
+        !memcmp(&e->m, c->m, sizeof e->m)) {
+      *t = e->t;
+      *term = e->term;
+      memcpy(yend, e->y, sizeof(double) * d->ny);
+      for (int i = 0; i < ph->nevents; ++i)
+        if (ph->events[i].kind == SR_EV_PATH) {
+          mg[ph->events[i].margin] = e->mg[i];
+          ++i;
+        }
+      return SR_OK;
+    }
+  }
+  int st = run_phase(w, c, 0, y0, t, yend, term, mg);
+  struct p0memo *e = &w->p0[w->p0next];
+  e->ok = 0;
+  if (st) return st;
+  memcpy(&e->m, c->m, sizeof e->m);
+  memcpy(e->q0, c->q0, sizeof(double) * d->nq);
+  e->ue = ue;
+  e->t = *t;
+  e->term = *term;
+  memcpy(e->y, yend, sizeof(double) * d->ny);
+  for (int i = 0; i < ph->nevents; ++i)
+    if (ph->events[i].kind == SR_EV_PATH) {
+      e->mg[i] = mg[ph->events[i].margin];
+      ++i;
+    }
+  e->ok = 1;
+  w->p0next ^= 1;
+  return SR_OK;
+}
+
 static int check_model_work(const sr_model *m, const sr_work *w) {
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (!w) return sr_set_error(SR_EINVAL, "work must not be NULL");
@@ -487,7 +541,10 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
   int term = 0;
   for (int k = 0; k < d->nphases; ++k) {
     double t = 0.0;
-    st = run_phase(w, &c, k, y, &t, yend, &term, mg);
+    if (k == 0 && d->phase0_by_end_control && !w->tr_on && d->nphases > 1)
+      st = run_phase0_memo(w, &c, y, &t, yend, &term, mg);
+    else
+      st = run_phase(w, &c, k, y, &t, yend, &term, mg);
     if (st) return st;
     if (term || k == d->nphases - 1) {
       if (d->finish(&c, k, term, t, yend, qq, o, mg))

@@ -176,8 +176,8 @@ def _paper(args) -> int:
     names = ("fig2.json", "fig3.json", "fig2.png", "fig3.png")
     _check_out(args.out, names)
     threads = _threads_default(args.threads)
-    common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, state=(0.0, 1.0),
-                  scan=(32, 32), kernel=True, kernel_max_steps=50, path="auto")
+    # compute_regions' defaults for the rest (state, scan, kernel_max_steps, path)
+    common = dict(grid=args.grid, max_steps=args.max_steps, tol=args.tol, kernel=True)
     models = (stepreach.IP(), stepreach.IP(p_max=0.25, t_min=0.5))
     t0 = time.monotonic()
     took = [0.0, 0.0]

@@ -11,6 +11,7 @@ Every per-step result is indexed by the step n: ``C[n]`` is C_n (``C[0]`` the ta
 
 from __future__ import annotations
 
+import inspect
 import json
 import keyword
 import math
@@ -647,7 +648,8 @@ def compute_regions(model: Model, target, grid: int = 200, max_steps: int = 20,
     per control of the box scan that brackets the feasible pieces at each state. ``progress``:
     show progress on stderr (default: when stderr is a terminal and the run takes > 1 s).
     ``path``: "auto" evaluates the searches on the step's structure where the model declares
-    it (the IP and the LIP), "generic" integrates every search evaluation; both confirm every
+    it (the IP, the LIP, the leg-mass IP with the mirror law and no torque limit), "generic"
+    integrates every search evaluation; both confirm every
     endpoint with a full step map and give the same regions to ``tol``.
     Ctrl-C stops the computation within about a second with KeyboardInterrupt.
     """
@@ -657,12 +659,24 @@ def compute_regions(model: Model, target, grid: int = 200, max_steps: int = 20,
     return _wait([run], progress)[0]
 
 
+# compute_regions' defaults of the options a _Run takes (one place: its signature)
+_RUN_DEFAULTS = {k: inspect.signature(compute_regions).parameters[k].default
+                 for k in ("grid", "max_steps", "tol", "threads", "state", "scan", "kernel",
+                           "kernel_max_steps", "path")}
+
+
 class _Run:
     """One region computation on a thread of its own (the C call releases the GIL); the
-    arguments are those of :func:`compute_regions`, checked here."""
+    options are those of :func:`compute_regions` (its defaults where not given), checked
+    here."""
 
-    def __init__(self, model, target, *, grid, max_steps, tol, threads, state, scan, kernel,
-                 kernel_max_steps, path):
+    def __init__(self, model, target, **options):
+        unknown = sorted(set(options) - set(_RUN_DEFAULTS))
+        if unknown:
+            raise TypeError(f"unknown option(s) {', '.join(unknown)}")
+        opts = {**_RUN_DEFAULTS, **options}
+        grid, max_steps, tol, threads, state, scan, kernel, kernel_max_steps, path = (
+            opts[k] for k in _RUN_DEFAULTS)
         if not isinstance(model, Model):
             raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
         t = _target_array(target)

@@ -143,5 +143,54 @@ int main(void) {
   }
   sr_work_free(w);
   sr_model_free(m);
+
+  { /* sr_step keeps the last ends of phase 0 in its work (models whose phase 0 depends on
+     * the controls only through the step length): steps that reuse one, and steps of another
+     * model with the same definition and tolerances through the same work, must equal steps
+     * on a fresh work bit for bit */
+    double pa[5] = {0.3, 0.5, 0.28867513459481287, 1.0, 0.5}, pb[5] = {0.1, 0.5, 0.3, 1.0, 0.5};
+    sr_model *ma = NULL, *mb = NULL;
+    CHECK(sr_model_create(&ma, "legmass", pa, 5, NULL, NULL) == SR_OK, "%s", sr_errmsg());
+    CHECK(sr_model_create(&mb, "legmass", pb, 5, NULL, NULL) == SR_OK, "%s", sr_errmsg());
+    sr_work *ws = NULL;
+    CHECK(sr_work_create(ma, &ws) == SR_OK, "%s", sr_errmsg());
+    int nsame = 0, ncase = 0;
+    for (int i = 0; i < 12; ++i) {
+      double th0 = 0.1 + 0.8 * urand(), x = 0.1 + 0.9 * urand();
+      for (int k = 0; k < 4; ++k) {
+        const sr_model *mm = k == 3 ? mb : ma; /* the last one: the other model */
+        double u[2] = {x, k == 2 ? 0.0 : 0.4 * urand()};
+        double q1a, q1b, oa[5], ob[5], ga[11], gb[11];
+        int32_t fa, fb;
+        sr_work *wf = NULL;
+        CHECK(sr_work_create(mm, &wf) == SR_OK, "%s", sr_errmsg());
+        CHECK(sr_step(mm, ws, &th0, u, &q1a, oa, ga, &fa) == SR_OK, "%s", sr_errmsg());
+        CHECK(sr_step(mm, wf, &th0, u, &q1b, ob, gb, &fb) == SR_OK, "%s", sr_errmsg());
+        sr_work_free(wf);
+        ++ncase;
+        int same = !memcmp(&q1a, &q1b, sizeof q1a) && !memcmp(oa, ob, sizeof oa) &&
+                   !memcmp(ga, gb, sizeof ga) && fa == fb;
+        nsame += same;
+        CHECK(same, "shared work differs: th0 %.17g x %.17g p %.17g model %d", th0, u[0], u[1],
+              k == 3);
+      }
+    }
+    /* a trajectory through the same work is integrated, not taken from the memo */
+    double th0 = 0.5, u[2] = {0.6, 0.1}, q1, o[5], g[11], tt[4000], yy[8000];
+    int32_t f, ph[4000];
+    size_t na = 0, nb = 0;
+    CHECK(sr_step(ma, ws, &th0, u, &q1, o, g, &f) == SR_OK, "%s", sr_errmsg());
+    CHECK(sr_step_trajectory(ma, ws, &th0, u, 4000, tt, ph, yy, &na) == SR_OK, "%s", sr_errmsg());
+    sr_work *wf = NULL;
+    CHECK(sr_work_create(ma, &wf) == SR_OK, "%s", sr_errmsg());
+    CHECK(sr_step_trajectory(ma, wf, &th0, u, 4000, tt, ph, yy, &nb) == SR_OK, "%s", sr_errmsg());
+    CHECK(na == nb && na > 10, "trajectory points %zu vs %zu", na, nb);
+    printf("phase-0 memo: %d of %d steps equal to a fresh work's, trajectory %zu points\n",
+           nsame, ncase, na);
+    sr_work_free(wf);
+    sr_work_free(ws);
+    sr_model_free(ma);
+    sr_model_free(mb);
+  }
   DONE();
 }

@@ -41,6 +41,8 @@ CASES = [  # model factory, target, grid, state
     # the IP with leg mass under the mirror law (no torque limit): structured
     (lambda: stepreach.LegMass(0.3, law="mirror"), 0.3, 20, (0.0, 1.5)),
     (lambda: stepreach.LegMass(0.5, law="mirror", p_max=0.25, t_min=0.5), 0.3, 20, (0.0, 1.5)),
+    # without leg mass the lead law is the IP: structured too
+    (lambda: stepreach.LegMass(0.0, law="lead", p_max=0.25, t_min=0.5), 0.3, 20, (0.0, 1.5)),
 ]
 
 
@@ -60,7 +62,7 @@ def test_structured_and_generic_paths_agree(make, target, grid, state):
 
 
 @pytest.mark.parametrize("make", [
-    lambda: stepreach.LegMass(0.3, law="lead"),  # the stance ODE depends on x_st
+    lambda: stepreach.LegMass(0.3, law="lead"),  # m > 0: the stance ODE depends on x_st
     lambda: stepreach.LegMass(0.3, law="mirror", tau_max=0.2),  # torque peak after impact
 ])
 def test_instances_without_the_structure_take_the_generic_path(make):
