@@ -49,8 +49,9 @@ int sre_scan_point(worker_t *wk, size_t i) {
     if (st) return sre_fail(wk, st);
     wk->cur = &E->rec[i];
   }
-  /* the end control in the outer loop: a line of samples shares the end of phase 0 */
-  int outer1 = E->se_on && m->def->end_control == 1;
+  /* the end control in the outer loop: a line of samples shares the end of phase 0 (the
+   * structured path's memo, or sr_step's for a model with phase0_by_end_control) */
+  int outer1 = (E->se_on || m->def->phase0_by_end_control) && m->def->end_control == 1;
   int na = outer1 ? E->M1 : E->M0, nb = outer1 ? E->M0 : E->M1;
   for (int a = 0; a < na; ++a)
     for (int b = 0; b < nb; ++b) {
