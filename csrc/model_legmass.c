@@ -36,7 +36,8 @@ enum {
 };
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_TAU, O_N };
 enum {
-  P_THDD, P_PHI, P_PHID, P_PHIDD, P_TAU, P_NORMAL, P_L, P_LRATE, P_GRAV, P_SWINGH, P_N
+  P_THDD, P_PHI, P_PHID, P_PHIDD, P_TAU, P_NORMAL, P_L, P_LRATE, P_GRAV, P_SWINGH, P_NRATE,
+  P_TRATE, P_N
 };
 
 static const char *const state_names[] = {"theta0"};
@@ -55,7 +56,8 @@ static const int margin_codes[] = {
     SR_FAIL_FLIGHT,   SR_FAIL_TORQUE,   SR_FAIL_FALL_BACK};
 static const char *const probe_names[] = {"theta_dd", "phi",    "phi_d",          "phi_dd",
                                           "tau",      "normal_force", "L_foot",
-                                          "L_foot_rate", "gravity_moment", "swing_height"};
+                                          "L_foot_rate", "gravity_moment", "swing_height",
+                                          "normal_force_rate", "tau_rate"};
 
 typedef struct {
   double mu, b, k, law, lead, tau_max; /* user values */
@@ -158,21 +160,72 @@ static int lm_rhs(const sr_step_ctx *c, int k, double t, const double *y, double
 }
 
 
-/* Path constraints (normal force, torque) and their rates along the flow, the rates by a
- * central difference of the constraint along the ODE's own vector field (they only place
- * the interior minima; the margins are the constraint values there). */
+/* Numbers with their rate along the flow (forward-mode differentiation): v and d = dv/dt. */
+typedef struct { double v, d; } dl;
+static dl dl_c(double v) { return (dl){v, 0.0}; }
+static dl dl_add(dl a, dl b) { return (dl){a.v + b.v, a.d + b.d}; }
+static dl dl_sub(dl a, dl b) { return (dl){a.v - b.v, a.d - b.d}; }
+static dl dl_mul(dl a, dl b) { return (dl){a.v * b.v, a.d * b.v + a.v * b.d}; }
+static dl dl_scale(double s, dl a) { return (dl){s * a.v, s * a.d}; }
+static dl dl_div(dl a, dl b) { return (dl){a.v / b.v, (a.d * b.v - a.v * b.d) / (b.v * b.v)}; }
+static dl dl_sin(dl a) { return (dl){sin(a.v), cos(a.v) * a.d}; }
+static dl dl_cos(dl a) { return (dl){cos(a.v), -sin(a.v) * a.d}; }
+
+/* The normal force and the torque of dyn() at (theta, theta') of phase k with their exact
+ * rates along the flow, given theta'' there. The rates place the path constraints' interior
+ * minima: a difference quotient cannot (next to the upright equilibrium the normal force is
+ * 1 to within 1e-30 and its quotient is round-off noise, whose random sign CVODE took for
+ * thousands of minima: 45 ms for one step from theta0 = 1e-17). */
+static int path_rates(const sr_step_ctx *c, int k, double th_, double thd_, double thdd_,
+                      dl *normal, dl *tau) {
+  const lm_params *P = c->params;
+  double M = P->M, m = P->m, b = P->b, I = P->I, a = c->aux[1], al = c->aux[0];
+  dl th = {th_, thd_}, thd = {thd_, thdd_};
+  dl h, h1;
+  double h2;
+  if (a == 0.0) {
+    h = dl_scale(-1.0, th); h1 = dl_c(-1.0); h2 = 0.0;
+  } else {
+    double sg = k == 0 ? -1.0 : 1.0; /* (al - th) before heel-strike, (th + al) after */
+    dl f = dl_add(dl_c(al), dl_scale(sg, th));
+    h = dl_sub(dl_scale(-1.0, th), dl_scale(a / al, dl_mul(th, f)));
+    h1 = dl_sub(dl_c(-1.0), dl_scale(a / al, dl_add(dl_c(al), dl_scale(2.0 * sg, th))));
+    h2 = -2.0 * sg * a / al;
+  }
+  dl ph = h, phd = dl_mul(h1, thd);
+  dl s = dl_sin(dl_sub(th, ph)), cs = dl_cos(dl_sub(th, ph));
+  double D11 = M + m * (1.0 - b) * (1.0 - b) + m + I, D22 = m * b * b + I;
+  dl D12 = dl_scale(-m * b, cs);
+  double gth = M + m * (2.0 - b);
+  dl thd2 = dl_mul(thd, thd);
+  dl num = dl_sub(dl_sub(dl_sub(dl_scale(gth, dl_sin(th)), dl_scale(m * b, dl_sin(ph))),
+                         dl_scale(m * b, dl_mul(s, dl_sub(thd2, dl_mul(phd, phd))))),
+                  dl_scale(h2, dl_mul(dl_add(D12, dl_c(D22)), thd2)));
+  dl den = dl_add(dl_add(dl_c(D11), D12), dl_mul(dl_add(D12, dl_c(D22)), h1));
+  if (!(fabs(den.v) > 1e-12)) return 1;
+  dl thdd = dl_div(num, den);
+  thdd.v = thdd_; /* the same value as dyn()'s, whatever the rounding */
+  dl phidd = dl_add(dl_mul(h1, thdd), dl_scale(h2, thd2));
+  *tau = dl_add(dl_add(dl_scale(D22, phidd), dl_mul(D12, thdd)),
+                dl_add(dl_scale(m * b, dl_mul(s, thd2)), dl_scale(m * b, dl_sin(ph))));
+  dl yH = dl_sub(dl_scale(-1.0, dl_mul(dl_sin(th), thdd)), dl_mul(dl_cos(th), thd2));
+  *normal = dl_add(dl_add(dl_c(1.0), dl_scale(gth, yH)),
+                   dl_scale(m * b, dl_add(dl_mul(dl_sin(ph), phidd),
+                                          dl_mul(dl_cos(ph), dl_mul(phd, phd)))));
+  return 0;
+}
+
+/* Path constraints (normal force, torque) and their exact rates along the flow (they only
+ * place the interior minima; the margins are the constraint values there). */
 static int path_values(const sr_step_ctx *c, int k, const double *y, double *cn, double *ct,
                        double *dn, double *dt_) {
-  dyn_t o, op, om;
-  if (dyn(c, k, y[0], y[1], &o)) return 1;
-  double e = 1e-6;
-  if (dyn(c, k, y[0] + e * y[1], y[1] + e * o.thdd, &op) ||
-      dyn(c, k, y[0] - e * y[1], y[1] - e * o.thdd, &om))
-    return 1;
+  dyn_t o;
+  dl N, T;
+  if (dyn(c, k, y[0], y[1], &o) || path_rates(c, k, y[0], y[1], o.thdd, &N, &T)) return 1;
   *cn = o.normal;
   *ct = -o.tau * o.tau; /* its minimum is minus the squared peak (no cancellation) */
-  *dn = (op.normal - om.normal) / (2.0 * e);
-  *dt_ = -(op.tau * op.tau - om.tau * om.tau) / (2.0 * e);
+  *dn = N.d;
+  *dt_ = -2.0 * o.tau * T.d;
   return 0;
 }
 
@@ -344,6 +397,10 @@ static int lm_probe(const sr_step_ctx *c, int k, const double *y, double *v) {
                I * (o.thdd + o.phidd);
   v[P_GRAV] = (M + m * (2.0 - b)) * sh - m * b * sp;
   v[P_SWINGH] = ch - cp;
+  dl Nr, Tr; /* the rates the path constraints' minima are placed with */
+  if (path_rates(c, k, th, thd, o.thdd, &Nr, &Tr)) return 1;
+  v[P_NRATE] = Nr.d;
+  v[P_TRATE] = Tr.d;
   return 0;
 }
 

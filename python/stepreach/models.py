@@ -550,7 +550,9 @@ class LegMass(_PendulumSteps, Model):
         force, in units of the total weight), ``L_foot`` (angular momentum about the stance
         foot, positive with theta, in (total mass) sqrt(g l^3)), ``L_foot_rate`` (its rate,
         Newton-Euler), ``gravity_moment`` (same units as tau), ``swing_height`` (swing foot
-        height, in leg lengths)."""
+        height, in leg lengths), ``normal_force_rate`` and ``tau_rate`` (their time
+        derivatives along the stance, per sqrt(l/g), with which the path constraints' minima
+        are placed)."""
         ph = np.asarray(phase)
         if not np.issubdtype(ph.dtype, np.integer):
             raise InvalidArgument(f"phase must be integers in [0, 1], got {phase!r}")

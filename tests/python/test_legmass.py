@@ -165,3 +165,49 @@ def test_probe_refuses_malformed_arrays():
             lm.probe_arrays(**args)
     v = lm.probe(0.4, 0.5, 0.1, [0, 1], 0.1, 0.5)  # phase broadcasts with the rest
     assert v["tau"].shape == (2,)
+
+
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_path_constraint_rates_are_the_derivatives_along_the_stance(law):
+    """The rates that place the normal-force and torque minima (forward-mode derivatives in
+    C) against a central difference of the probe values along the ODE's vector field."""
+    m = sr.LegMass(0.3, law=law)
+    rng = np.random.default_rng(5)
+    worst = 0.0
+    for phase in (0, 1):
+        for _ in range(25):
+            theta0, x = rng.uniform(0.2, 0.8), rng.uniform(0.3, 1.2)
+            alpha = math.asin(x / 2)
+            th = rng.uniform(0.0, alpha) if phase == 0 else rng.uniform(-alpha, 0.0)
+            thd = rng.uniform(0.2, 1.0)
+            v = m.probe(theta0, x, 0.1, phase, th, thd)
+            h = 1e-5
+            vp = m.probe(theta0, x, 0.1, phase, th + h * thd, thd + h * v["theta_dd"])
+            vm = m.probe(theta0, x, 0.1, phase, th - h * thd, thd - h * v["theta_dd"])
+            for name in ("normal_force", "tau"):
+                fd = (vp[name] - vm[name]) / (2 * h)
+                worst = max(worst, abs(float(v[name + "_rate"] - fd)))
+    assert worst < 1e-8, worst
+
+
+def test_path_constraint_rates_next_to_the_upright_equilibrium():
+    """Next to the upright equilibrium the normal force is 1 to within 1e-18; its rate must
+    still be exact (a difference quotient is round-off noise there), as the mirror law's
+    closed form N = cos(theta) (cos(theta) - sigma theta'^2) gives, and a step from
+    theta0 = 1e-17 must take about as many CVODE steps as the IP's."""
+    mu, b = 0.3, 0.5
+    m = sr.LegMass(mu, law="mirror", b=b)
+    M = 1 / (1 + 2 * mu)
+    sigma = M + 2 * mu * M * (1 - b)
+    omega = 1 / math.sqrt(sigma)
+    for th in (-1e-9, -1e-6, 1e-9):
+        thd = -omega * th if th < 0 else omega * th
+        thdd = math.sin(th) / sigma
+        exact = (-math.sin(th) * thd * (math.cos(th) - sigma * thd**2)
+                 + math.cos(th) * (-math.sin(th) * thd - 2 * sigma * thd * thdd))
+        v = m.probe(0.3, 0.6, 0.1, 0 if th > 0 else 1, th, thd)
+        assert abs(float(v["normal_force_rate"]) - exact) <= 1e-9 * abs(exact), (th, exact)
+    u = [0.70966, 0.30052]
+    n_lm = len(m.trajectory_arrays([1e-17], u)["t"])
+    n_ip = len(sr.IP().trajectory_arrays([1e-17], u)["t"])
+    assert n_lm < 2 * n_ip, (n_lm, n_ip)
