@@ -96,7 +96,9 @@ def test_controls_on_a_sliver():
     (lambda: stepreach.IP(p_max=0.25, t_min=0.5), 0.3, 40, (0.0, 1.0)),
     (lambda: stepreach.IP(), 0.3, 30, (0.0, 1.0)),
     (lambda: stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, 24, (0.0, 2.0)),
-    (lambda: stepreach.LegMass(mass_ratio=0.1), 0.3, 12, (0.0, 1.0)),
+    (lambda: stepreach.LegMass(mass_ratio=0.1), 0.3, 12, (0.0, 1.0)),  # structured
+    # the generic path, where sr_step reuses phase 0 across the steps a thread evaluates
+    (lambda: stepreach.LegMass(mass_ratio=0.1, law="lead"), 0.3, 8, (0.0, 1.0)),
 ])
 def test_results_bitwise_identical_for_1_2_4_threads(make, target, grid, state):
     """Every grid state is computed the same way whichever thread takes it: C_n, every
