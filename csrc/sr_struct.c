@@ -113,7 +113,7 @@ static double grid_rate(const sr_curves *G, double *cache, int k, double x) {
 }
 
 /* q1 from the curves around (x, rate): q1^2 is interpolated linearly in rate^2 between them
- * (exact for the IP and the LIP, where both are linear in the energy); below the curve of
+ * (exact for the IP family and the LIP, where both are linear in the energy); below the curve of
  * q1 = 0 minus the rate missing. Only brackets the scan: results never use it. */
 static double grid_q1(const sr_curves *G, double *cache, double x, double rate) {
   double r0 = grid_rate(G, cache, 0, x);
