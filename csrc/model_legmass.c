@@ -365,9 +365,7 @@ static int lm_has_structure(const void *pp, const sr_limits *lim) {
  * theta' = -omega theta (1 + O(theta^2)), omega^2 = 1 / sigma (the mirror law). */
 static int lm_section_start(const sr_step_ctx *c, double q, double *y) {
   const lm_params *P = c->params;
-  double sigma = P->M + 2.0 * P->m * (1.0 - P->b);
-  y[0] = q > 0.0 ? 0.0 : -1e-6;
-  y[1] = q > 0.0 ? q : 1e-6 / sqrt(sigma);
+  sr_ipf_section_point(q, 1e-6 / sqrt(P->M + 2.0 * P->m * (1.0 - P->b)), y);
   return 0;
 }
 

@@ -38,9 +38,13 @@ void sr_ipf_land(int fail, const double *y, double *q1, double *fall_margin) {
   }
 }
 
+void sr_ipf_section_point(double q, double rate0, double *y) {
+  y[0] = q > 0.0 ? 0.0 : -1e-6;
+  y[1] = q > 0.0 ? q : rate0;
+}
+
 int sr_ipf_section_start(const sr_step_ctx *c, double q, double *y) {
   (void)c;
-  y[0] = q > 0.0 ? 0.0 : -1e-6;
-  y[1] = q > 0.0 ? q : 1e-6;
+  sr_ipf_section_point(q, 1e-6, y);
   return 0;
 }

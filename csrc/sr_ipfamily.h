@@ -40,6 +40,9 @@ void sr_ipf_land(int fail, const double *y, double *q1, double *fall_margin);
 /* section_start for the family: (0, q) for q > 0; for q = 0 the point (-1e-6, 1e-6) on the
  * stable manifold of the upright equilibrium (exact for the LIP, 4e-20 off for the IP). */
 int sr_ipf_section_start(const sr_step_ctx *c, double q, double *y);
+/* The same with the rate at theta = -1e-6 for q = 0 given: omega 1e-6 for a stance
+ * theta'' = omega^2 sin theta, next to its stable manifold. */
+void sr_ipf_section_point(double q, double rate0, double *y);
 
 /* The fields of an sr_model_def that every model of the family fills the same way: one
  * section state, two controls, two phases with ODE state (configuration, rate), the check of
