@@ -328,8 +328,24 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   trace_add(w, 0.0, y0);
   if (w->rec && rec_checkpoint(w->rec, 0.0, margins))
     return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
+  /* after a non-terminal root: its time and state, for a restart if CVODE refuses to go on */
+  int after_root = 0;
+  double t_root = 0.0, y_root[SR_MAX_Y];
   for (;;) {
     int flag = CVode(w->cv, horizon, w->y, &tt, mode);
+    if (flag == CV_ILL_INPUT && after_root && !w->abort) {
+      /* "root found at and very near t": a root function that stays exactly 0.0 in floating
+       * point just past its root. Restart from the root (a fresh history, order 1). */
+      after_root = 0;
+      w->cv_error_code = 0;
+      w->cv_msg[0] = 0;
+      tt = t_root;
+      memcpy(N_VGetArrayPointer(w->y), y_root, sizeof(double) * d->ny);
+      if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, horizon) < 0)
+        return solver_error(w, flag, k, tt);
+      continue;
+    }
+    after_root = 0;
     if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
     const double *y = N_VGetArrayPointer(w->y);
     if (w->rec && flag >= 0 && rec_step(w, tt))
@@ -361,11 +377,12 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
         if (!ended) *term = failed;
         break;
       }
-      /* A non-terminal root (a path constraint's crossing or minimum): restart from here.
-       * Going on directly can end in CV_ILL_INPUT ("root found at and very near t") when a
-       * root function stays exactly 0.0 in floating point just past its root. */
-      if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, horizon) < 0)
-        return solver_error(w, flag, k, tt);
+      /* A non-terminal root (a path constraint's crossing or minimum): go on with CVODE's
+       * history. A restart here would cost the order ramp-up again, about 16 steps (the
+       * lead-law leg-mass model has about 0.7 such roots per phase: 10 % of its time). */
+      after_root = 1;
+      t_root = tt;
+      memcpy(y_root, y, sizeof(double) * d->ny);
     } else { /* CV_TSTOP_RETURN or CV_SUCCESS: the horizon passed without an END event */
       *term = SR_FAIL_STALL;
       break;
