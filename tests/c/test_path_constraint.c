@@ -3,6 +3,8 @@
  *   s' = v (v = q0), the phase ends at s = 1, c(s) = (s - 1/2)^2 - delta:
  * c = 1/4 - delta at both ends and min c = -delta at s = 1/2. Checking only the ends would call
  * every delta < 1/4 viable. */
+#include <math.h>
+
 #include "check.h"
 #include "sr_model.h"
 
@@ -75,5 +77,29 @@ int main(void) {
     sr_work_free(w);
     sr_model_free(m);
   }
+
+  /* The IP at the leg-compression limit (theta0 -> 1, where theta'^2 = cos theta at
+   * mid-stance) with steps of 1e-7: the compression and its rate stay 0.0 in floating point
+   * past their roots, and CVODE refuses to go on from such a root ("root found at and very
+   * near t"). The driver restarts there; the step must still end where the energy closed form
+   * says (rate^2 / 2 + cos theta conserved in stance, rate+ = rate- cos 2a + p sin 2a). */
+  const double cases[][3] = {{0.99999999999999456, 2.0645958318809421e-07, 1.2e-12},
+                             {0.99999999999999667, 1.5176143610573157e-07, 1.2e-12},
+                             {0.99999999999999456, 1.2064595831880941e-06, 1.2e-12}};
+  sr_model *ip = NULL;
+  sr_work *w = NULL;
+  CHECK(sr_model_create(&ip, "ip", NULL, 0, NULL, NULL) == SR_OK, "%s", sr_errmsg());
+  CHECK(sr_work_create(ip, &w) == SR_OK, "%s", sr_errmsg());
+  for (int i = 0; i < 3; ++i) {
+    double q0 = cases[i][0], u[2] = {cases[i][1], cases[i][2]}, q1, out[8], mg[16];
+    int32_t f;
+    CHECK(sr_step(ip, w, &q0, u, &q1, out, mg, &f) == SR_OK, "case %d: %s", i, sr_errmsg());
+    double a = asin(0.5 * u[0]), rm = sqrt(q0 * q0 + 2.0 * (1.0 - cos(a)));
+    double rp = rm * cos(2.0 * a) + u[1] * sin(2.0 * a);
+    double want = sqrt(rp * rp - 2.0 * (1.0 - cos(a)));
+    CHECK(fabs(q1 - want) < 1e-12, "case %d: q1 %.17g, closed form %.17g", i, q1, want);
+  }
+  sr_work_free(w);
+  sr_model_free(ip);
   DONE();
 }
