@@ -50,15 +50,30 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
 
 static int prob_values(prob_t *P, const double *v, double *c) { return prob_values_at(P, v, c, 0); }
 
-static int prob_eval(prob_t *P, const double *v, int grad) {
+/* Whether v is the point of the kept values P->c (within one sre_solve_endpoint call). */
+static int prob_kept(const prob_t *P, const double *v) {
   int same = P->have;
   for (int j = 0; j < P->nvar && same; ++j) same = P->last[j] == v[j];
-  if (!same) {
-    if (prob_values(P, v, P->c)) return -1;
-    memcpy(P->last, v, sizeof(double) * P->nvar);
-    P->have = 1;
-    P->have_grad = 0;
-  }
+  return same;
+}
+
+/* prob_values at v, kept in P: an evaluation at the same point again (NLopt's first call at
+ * a start just checked, its answer checked after it returns) gives the same bits without a
+ * second step map. */
+static int prob_values_kept(prob_t *P, const double *v) {
+  if (prob_kept(P, v)) return 0;
+  long ev = P->wk->evals;
+  P->have = 0;
+  if (prob_values(P, v, P->c)) return -1;
+  memcpy(P->last, v, sizeof(double) * P->nvar);
+  P->have = 1;
+  P->have_grad = 0;
+  P->last_full = P->wk->evals != ev;
+  return 0;
+}
+
+static int prob_eval(prob_t *P, const double *v, int grad) {
+  if (prob_values_kept(P, v)) return -1;
   if (grad && !P->have_grad) {
     int m = P->ncon + 2;
     double vv[3], cc[SR_MAX_CON + 2];
@@ -119,9 +134,15 @@ static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
  * structured path may answer (*se = 1 then, when se is given); full = 1: the step map. */
 static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int full, int *se) {
   double cl[SR_MAX_CON + 2], *c = cout ? cout : cl;
-  long ev = P->wk->evals;
-  if (prob_values_at(P, v, c, full)) return 0;
-  if (se) *se = P->wk->evals == ev;
+  if (full) {
+    long ev = P->wk->evals;
+    if (prob_values_at(P, v, c, 1)) return 0;
+    if (se) *se = P->wk->evals == ev;
+  } else {
+    if (prob_values_kept(P, v)) return 0;
+    memcpy(c, P->c, sizeof(double) * (P->ncon + 2));
+    if (se) *se = !P->last_full;
+  }
   for (int k = 0; k < P->ncon + 2; ++k)
     if (c[k] > ctol) return 0;
   return 1;
@@ -229,6 +250,7 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
   double v[3];
   cand_t cs[NCAND];
   int ncand = 0, se = 0;
+  P->have = 0; /* the kept values belong to this problem (its target interval and state) */
   for (int k = 0; k < nstarts; ++k) {
     int start_ok = prob_check(P, starts[k], ctol, NULL, 0, &se);
     if (P->err) return -1;
@@ -236,7 +258,6 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
     int found = 0;
     for (int attempt = 0; attempt < (P->slsqp_only ? 1 : 2) && !found; ++attempt) {
       memcpy(v, starts[k], sizeof(double) * P->nvar);
-      P->have = 0;
       int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
                          attempt == 0 ? (P->slsqp_only ? 50 : 200) : 600);
       if (P->err) return -1;
@@ -253,7 +274,6 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
         double w[3], cw[SR_MAX_CON + 2];
         int se2 = 0;
         memcpy(w, v, sizeof w);
-        P->have = 0;
         int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
         if (P->err) return -1;
         if (rc2 || !prob_check(P, w, ctol, cw, 0, &se2) ||
@@ -277,11 +297,11 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
         int se2 = 0;
         memcpy(w, v, sizeof w);
         w[q] = P->lb[q] = P->ub[q] = at ? keep[1] : keep[0];
-        P->have = 0;
+        P->have_grad = 0; /* the difference steps depend on the bounds */
         int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
         P->lb[q] = keep[0];
         P->ub[q] = keep[1];
-        P->have = 0;
+        P->have_grad = 0;
         if (P->err) return -1;
         if (!rc2 && prob_check(P, w, ctol, cw, 0, &se2) && obj.sign * w[jobj] < obj.sign * v[jobj])
           cand_add(P, cs, &ncand, w, se2);

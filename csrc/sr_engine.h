@@ -117,8 +117,8 @@ typedef struct {
   double s;
   double a, b;   /* target interval */
   int ncon;
-  double last[3];
-  int have, have_grad;
+  double last[3]; /* the last point evaluated by prob_values (the searches' evaluation) */
+  int have, have_grad, last_full; /* last_full: that evaluation was a step map */
   double c[SR_MAX_CON + 2];
   double g[(SR_MAX_CON + 2) * 3];
   double lb[3], ub[3];
