@@ -9,6 +9,17 @@
 
 static double sq(double q) { return q * fabs(q); }
 
+/* The constraint vector of a step map's result (q1, margins mg), as below. */
+static void map_values(const prob_t *P, double q1, const double *mg, double *c) {
+  const unsigned char *box = P->wk->E->m->def->margin_box;
+  const unsigned char *land = P->wk->E->m->def->margin_landing;
+  for (int k = 0; k < P->ncon; ++k)
+    c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
+  /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
+  c[P->ncon] = sq(P->a) - sq(q1);
+  c[P->ncon + 1] = sq(q1) - sq(P->b);
+}
+
 /* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. With
  * full = 0 the structured path answers when it can: the landing pair then compares the
  * post-impact rate with the backward curves from a and b (2 rate (R - rate): to first order
@@ -40,11 +51,7 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
   }
   int32_t f;
   if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
-  for (int k = 0; k < P->ncon; ++k)
-    c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
-  /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
-  c[P->ncon] = sq(P->a) - sq(q1);
-  c[P->ncon + 1] = sq(q1) - sq(P->b);
+  map_values(P, q1, mg, c);
   return 0;
 }
 
@@ -208,6 +215,31 @@ static void cand_add(const prob_t *P, cand_t *cs, int *n, const double *v, int s
   cs[(*n)++].full = !se;
 }
 
+/* A point that a kept step map of the grid state at hand shows feasible for P, with
+ * variable jobj at candidate v's or beyond it by at most NLopt's xtol (0.01 tol), the most
+ * extreme such: 1 with it in best, else 0 (docs/regions.md, "Rules": "Kept step maps"). */
+static int kept_point(const prob_t *P, const double *v, int jobj, double sign, double *best) {
+  const worker_t *wk = P->wk;
+  const maps_t *K = wk->maps;
+  if (P->nvar != 2 || !K || memcmp(&P->s, &wk->maps_s, sizeof P->s)) return 0;
+  int w = sre_map_stride(wk->E), kb = -1;
+  double dx = 0.01 * wk->E->tol, ctol = wk->E->ctol, c[SR_MAX_CON + 2];
+  for (int k = 0; k < K->n; ++k) {
+    const double *e = &K->v[(size_t)k * w];
+    double out = sign * (v[jobj] - e[jobj]); /* how far e lies beyond v */
+    if (!(out >= 0.0 && out <= dx) || e[0] < P->lb[0] || e[0] > P->ub[0] ||
+        e[1] < P->lb[1] || e[1] > P->ub[1])
+      continue;
+    map_values(P, e[2], e + 4, c);
+    int ok = 1;
+    for (int q = 0; q < P->ncon + 2 && ok; ++q) ok = c[q] <= ctol;
+    if (ok && (kb < 0 || sign * e[jobj] < sign * K->v[(size_t)kb * w + jobj])) kb = k;
+  }
+  if (kb < 0) return 0;
+  memcpy(best, &K->v[(size_t)kb * w], sizeof(double) * 2);
+  return 1;
+}
+
 /* The most extreme candidate that the step map confirms (each structured one is integrated
  * once): 1 with best, 0 if none, -1 on an error. Candidates that fail are dropped. */
 int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best) {
@@ -223,6 +255,7 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
     P->a = cs[b].a;
     P->b = cs[b].b;
     P->j = cs[b].j;
+    if (!cs[b].full && kept_point(P, cs[b].v, jobj, sign, best)) return 1;
     if (!cs[b].full) {
       int ok = prob_confirm(P, cs[b].v, ctol, NULL);
       if (P->err) return -1;

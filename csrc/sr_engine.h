@@ -40,6 +40,12 @@ int sr_ivs_from_pairs(const double *t, size_t nt, ivset *T);
 typedef struct { double u[2]; int j; int ok; int kq; double q1; } witness_t;
 
 typedef struct point_out point_out_t;
+
+/* The step maps integrated at one grid state, kept for a repeat of the same controls: the
+ * last SRE_KEEP of them (a ring), each as x, p, q1, failure, then the ncon margins. */
+#define SRE_KEEP 256
+typedef struct { double *v; int n, cap, next; } maps_t;
+
 typedef struct {
   const sr_model *m;
   const sr_region_opts *o;
@@ -62,6 +68,7 @@ typedef struct {
   sr_rec *rec;   /* [N] */
   sr_curves cg, ct;
   long se_evals;
+  maps_t *maps; /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
 } engine_t;
 
 /* The target curves' rates at one configuration (valid while the curves are the same). */
@@ -77,6 +84,8 @@ typedef struct {
   double *cache;     /* rates at the last configuration on the grid of curves */
   sr_se_memo memo;   /* the end of phase 0 at the last value of the end control */
   rates_memo_t rates; /* the target curves' rates at the last configuration */
+  maps_t *maps;       /* the kept step maps of the grid state at hand (or NULL) */
+  double maps_s;      /* and its state: only steps from it are kept there */
   long evals, endpoints, unconfirmed, se_evals;
   int status;
   char msg[SR_MSG];
@@ -95,9 +104,18 @@ static inline double sre_clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -
 
 /* sr_worker.c: the worker's first error (message kept), and its step evaluations */
 int sre_fail(worker_t *wk, int st);
-/* A step map (the scan model when wk->scan is set), counted in wk->evals. */
+/* A step map (the scan model when wk->scan is set), counted in wk->evals. A step from the
+ * grid state at hand with controls it has integrated before (one of the last SRE_KEEP) is
+ * not integrated again: the kept result is the same bits, and it is not counted. */
 int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail);
+/* The kept step maps (the grid state at hand's): the stride of one, the kept map of exactly
+ * (x, p) or NULL, and the attachment of a grid state's store to a worker (i = N or no store:
+ * none). */
+static inline int sre_map_stride(const engine_t *E) { return 4 + E->m->def->ncon; }
+const double *sre_maps_find(const worker_t *wk, double x, double p);
+void sre_maps_attach(worker_t *wk, size_t i);
+void sre_maps_free(engine_t *E);
 /* A step for the scan and the searches: structured when it can be, else integrated. */
 int sre_eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail);

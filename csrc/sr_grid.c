@@ -22,6 +22,7 @@ static int grid_state(void *arg, int w, size_t chunk, size_t i, size_t i1) {
   (void)i1;
   const sre_stage_t *st = g->st;
   wk->cur = E->se_on && st->stage != SRE_SCAN && E->rec[i].n > 0 ? &E->rec[i] : NULL;
+  sre_maps_attach(wk, st->stage != SRE_SCAN ? i : E->N);
   if (st->stage == SRE_SCAN) sre_scan_point(wk, i);
   else if (st->stage == SRE_REPAIR) {
     if (st->todo[i])

@@ -75,10 +75,15 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
   if (st) return st;
   wk->cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
   wk->cache[0] = NAN;
+  maps_t *kept = wk->maps;
+  double kept_s = wk->maps_s;
+  sre_maps_attach(wk, i); /* the probe slot keeps no maps */
   point_out_t po = {0};
   po.wit.ok = 0;
   st = sre_project(wk, i, T, 0, NULL, &po, &po.wit, 0); /* a probe decides no end itself */
   wk->cur = NULL;
+  wk->maps = kept;
+  wk->maps_s = kept_s;
   *wit = po.wit;
   sre_po_free(&po);
   if (st) return st;

@@ -183,7 +183,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   ivset pre = {0}, next = {0}, D = {0};
   int status = SR_OK;
-  if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs || !pouts) {
+  E.maps = calloc(N, sizeof *E.maps);
+  if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs || !pouts || !E.maps) {
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
     goto done;
   }
@@ -315,6 +316,7 @@ done:
   free(E.viable);
   free(E.q1);
   sre_se_free(&E);
+  sre_maps_free(&E);
   sr_ivs_free(&pre);
   sr_ivs_free(&next);
   sr_ivs_free(&D);

@@ -1,5 +1,7 @@
 /* A worker: one thread's step evaluations, its counters and its first error. */
+#include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "sr_engine.h"
@@ -17,12 +19,72 @@ void sre_decided(worker_t *wk, int confirmed) {
   if (!confirmed) wk->unconfirmed++;
 }
 
+void sre_maps_attach(worker_t *wk, size_t i) {
+  engine_t *E = wk->E;
+  wk->maps = E->maps && i < E->N ? &E->maps[i] : NULL;
+  wk->maps_s = wk->maps ? E->s[i] : NAN;
+}
+
+void sre_maps_free(engine_t *E) {
+  for (size_t i = 0; E->maps && i < E->N; ++i) free(E->maps[i].v);
+  free(E->maps);
+  E->maps = NULL;
+}
+
+const double *sre_maps_find(const worker_t *wk, double x, double p) {
+  const maps_t *K = wk->maps;
+  if (!K) return NULL;
+  int w = sre_map_stride(wk->E);
+  double u[2] = {x, p};
+  for (int k = 0; k < K->n; ++k)
+    if (!memcmp(&K->v[(size_t)k * w], u, sizeof u)) return &K->v[(size_t)k * w];
+  return NULL;
+}
+
+/* Keeps a map in the ring (the oldest makes room once SRE_KEEP are kept); 0, or -1 out of
+ * memory. */
+static int maps_add(worker_t *wk, double x, double p, double q1, int32_t fail, const double *mg) {
+  maps_t *K = wk->maps;
+  int w = sre_map_stride(wk->E);
+  if (K->n == K->cap && K->cap < SRE_KEEP) {
+    int cap = K->cap ? 2 * K->cap : 16;
+    if (cap > SRE_KEEP) cap = SRE_KEEP;
+    double *v = realloc(K->v, sizeof(double) * (size_t)cap * w);
+    if (!v) return -1;
+    K->v = v;
+    K->cap = cap;
+  }
+  int k = K->n < K->cap ? K->n++ : K->next;
+  K->next = (k + 1) % SRE_KEEP;
+  double *e = &K->v[(size_t)k * w];
+  e[0] = x;
+  e[1] = p;
+  e[2] = q1;
+  e[3] = (double)fail;
+  memcpy(e + 4, mg, sizeof(double) * (size_t)(w - 4));
+  return 0;
+}
+
 int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                      int32_t *fail) {
   double u[2] = {x, p};
+  int keep = !wk->scan && wk->maps && wk->E->m->def->nq == 1 &&
+             !memcmp(&s, &wk->maps_s, sizeof s);
+  if (keep) {
+    const double *e = sre_maps_find(wk, x, p);
+    if (e) {
+      *q1 = e[2];
+      *fail = (int32_t)e[3];
+      memcpy(mg, e + 4, sizeof(double) * (size_t)(sre_map_stride(wk->E) - 4));
+      return 0;
+    }
+  }
   wk->evals++;
   int st = sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
-  return st ? sre_fail(wk, st) : 0;
+  if (st) return sre_fail(wk, st);
+  if (keep && maps_add(wk, x, p, *q1, *fail, mg))
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory keeping step maps"));
+  return 0;
 }
 
 /* A step for the scan and the searches: structured when it can be, else integrated. */
