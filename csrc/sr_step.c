@@ -241,6 +241,11 @@ int sr_work_create(const sr_model *m, sr_work **out) {
   CVCHK(CVodeSetErrHandlerFn(w->cv, cv_errh, w));
   CVCHK(CVodeSStolerances(w->cv, m->tol.rtol, m->tol.atol));
   CVCHK(CVodeSetMaxNumSteps(w->cv, m->tol.max_steps));
+  /* CVODE keeps h (and the order) while the change it would make is below eta_max_fx
+   * (default 1.5), which suits a Newton iteration's Jacobian; with the fixed-point iteration
+   * there is nothing to keep, and at 1.5 the order rises late: 1.05 takes about a third fewer
+   * steps for a smaller error (docs/models.md, section 1). */
+  CVCHK(CVodeSetEtaFixedStepBounds(w->cv, 0.0, 1.05));
   w->nls = SUNNonlinSol_FixedPoint(w->y, 0, w->sun);
   if (!w->nls) {
     sr_work_free(w);
