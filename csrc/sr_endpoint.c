@@ -69,13 +69,13 @@ static int prob_kept(const prob_t *P, const double *v) {
  * second step map. */
 static int prob_values_kept(prob_t *P, const double *v) {
   if (prob_kept(P, v)) return 0;
-  long ev = P->wk->evals;
+  long fc = P->wk->full_calls;
   P->have = 0;
   if (prob_values(P, v, P->c)) return -1;
   memcpy(P->last, v, sizeof(double) * P->nvar);
   P->have = 1;
   P->have_grad = 0;
-  P->last_full = P->wk->evals != ev;
+  P->last_full = P->wk->full_calls != fc;
   return 0;
 }
 
@@ -142,9 +142,9 @@ static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
 static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int full, int *se) {
   double cl[SR_MAX_CON + 2], *c = cout ? cout : cl;
   if (full) {
-    long ev = P->wk->evals;
+    long fc = P->wk->full_calls;
     if (prob_values_at(P, v, c, 1)) return 0;
-    if (se) *se = P->wk->evals == ev;
+    if (se) *se = P->wk->full_calls == fc;
   } else {
     if (prob_values_kept(P, v)) return 0;
     memcpy(c, P->c, sizeof(double) * (P->ncon + 2));
@@ -248,13 +248,13 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
     int b = 0;
     for (int k = 1; k < *n; ++k)
       if (sign * cs[k].v[jobj] < sign * cs[b].v[jobj]) b = k;
+    P->a = cs[b].a;
+    P->b = cs[b].b;
+    P->j = cs[b].j;
     if (P->cover && sr_ivs_contains(P->cover, cs[b].v[P->cover_v])) {
       memcpy(best, cs[b].v, sizeof(double) * P->nvar);
       return 1;
     }
-    P->a = cs[b].a;
-    P->b = cs[b].b;
-    P->j = cs[b].j;
     if (!cs[b].full && kept_point(P, cs[b].v, jobj, sign, best)) return 1;
     if (!cs[b].full) {
       int ok = prob_confirm(P, cs[b].v, ctol, NULL);

@@ -42,8 +42,9 @@ typedef struct { double u[2]; int j; int ok; int kq; double q1; } witness_t;
 typedef struct point_out point_out_t;
 
 /* The step maps integrated at one grid state, kept for a repeat of the same controls: the
- * last SRE_KEEP of them (a ring), each as x, p, q1, failure, then the ncon margins. */
+ * last E->maps_keep of them (a ring), each as x, p, q1, failure, then the ncon margins. */
 #define SRE_KEEP 256
+#define SRE_KEEP_ALL (1 << 20) /* at most this many in all (at least 16 per state) */
 typedef struct { double *v; int n, cap, next; } maps_t;
 
 typedef struct {
@@ -69,6 +70,7 @@ typedef struct {
   sr_curves cg, ct;
   long se_evals;
   maps_t *maps; /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
+  int maps_keep; /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
 } engine_t;
 
 /* The target curves' rates at one configuration (valid while the curves are the same). */
@@ -87,6 +89,7 @@ typedef struct {
   maps_t *maps;       /* the kept step maps of the grid state at hand (or NULL) */
   double maps_s;      /* and its state: only steps from it are kept there */
   long evals, endpoints, unconfirmed, se_evals;
+  long full_calls; /* step maps asked for (integrated or kept): whether an answer was one */
   int status;
   char msg[SR_MSG];
 } worker_t;
@@ -105,7 +108,7 @@ static inline double sre_clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -
 /* sr_worker.c: the worker's first error (message kept), and its step evaluations */
 int sre_fail(worker_t *wk, int st);
 /* A step map (the scan model when wk->scan is set), counted in wk->evals. A step from the
- * grid state at hand with controls it has integrated before (one of the last SRE_KEEP) is
+ * grid state at hand with controls it has integrated before (one of the last E->maps_keep) is
  * not integrated again: the kept result is the same bits, and it is not counted. */
 int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail);

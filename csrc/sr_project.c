@@ -207,10 +207,11 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
           }
           nin = 0; /* once, from the scan's lines */
         }
-        if (!ok || best[c] == ve) {
-          /* No progress from the scan line: the extreme may sit on a thin sliver or another
-           * branch. Scan finer lines inside the bracket, from the far side inward, and start
-           * again from the outermost one that meets the target. */
+        if (!ok || (side ? best[c] <= ve + 0.01 * E->tol : best[c] >= ve - 0.01 * E->tol)) {
+          /* No progress from the scan line (a kept step map up to 0.01 tol beyond it is
+           * none): the extreme may sit on a thin sliver or another branch. Scan finer lines
+           * inside the bracket, from the far side inward, and start again from the outermost
+           * one that meets the target. */
           for (int q = SUBLINES; q >= 1; --q) {
             double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
             int js2[NSTART];

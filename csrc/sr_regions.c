@@ -184,6 +184,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   ivset pre = {0}, next = {0}, D = {0};
   int status = SR_OK;
   E.maps = calloc(N, sizeof *E.maps);
+  E.maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
+  if (E.maps_keep < 16) E.maps_keep = 16;
   if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs || !pouts || !E.maps) {
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
     goto done;

@@ -41,21 +41,21 @@ const double *sre_maps_find(const worker_t *wk, double x, double p) {
   return NULL;
 }
 
-/* Keeps a map in the ring (the oldest makes room once SRE_KEEP are kept); 0, or -1 out of
- * memory. */
+/* Keeps a map in the ring (the oldest makes room once E->maps_keep are kept); 0, or -1 out
+ * of memory. */
 static int maps_add(worker_t *wk, double x, double p, double q1, int32_t fail, const double *mg) {
   maps_t *K = wk->maps;
-  int w = sre_map_stride(wk->E);
-  if (K->n == K->cap && K->cap < SRE_KEEP) {
+  int w = sre_map_stride(wk->E), keep = wk->E->maps_keep > 0 ? wk->E->maps_keep : SRE_KEEP;
+  if (K->n == K->cap && K->cap < keep) {
     int cap = K->cap ? 2 * K->cap : 16;
-    if (cap > SRE_KEEP) cap = SRE_KEEP;
+    if (cap > keep) cap = keep;
     double *v = realloc(K->v, sizeof(double) * (size_t)cap * w);
     if (!v) return -1;
     K->v = v;
     K->cap = cap;
   }
   int k = K->n < K->cap ? K->n++ : K->next;
-  K->next = (k + 1) % SRE_KEEP;
+  K->next = (k + 1) % keep;
   double *e = &K->v[(size_t)k * w];
   e[0] = x;
   e[1] = p;
@@ -68,6 +68,7 @@ static int maps_add(worker_t *wk, double x, double p, double q1, int32_t fail, c
 int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                      int32_t *fail) {
   double u[2] = {x, p};
+  wk->full_calls++;
   int keep = !wk->scan && wk->maps && wk->E->m->def->nq == 1 &&
              !memcmp(&s, &wk->maps_s, sizeof s);
   if (keep) {

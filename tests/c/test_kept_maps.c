@@ -30,6 +30,8 @@ int main(void) {
   CHECK(!sre_eval_full(&wk, s[0], x, p, &q1a, mga, &fa), "%s", sr_errmsg());
   CHECK(!sre_eval_full(&wk, s[0], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
   CHECK(wk.evals == 1, "evals %ld after a repeat", wk.evals);
+  /* a kept answer is still a step map's (the searches tell it from a structured one) */
+  CHECK(wk.full_calls == 2, "full calls %ld", wk.full_calls);
   CHECK(!memcmp(&q1a, &q1b, sizeof q1a) && fa == fb && !memcmp(mga, mgb, sizeof(double) * nc),
         "kept map differs: q1 %.17g vs %.17g", q1a, q1b);
   /* and they are the step map's own bits */
@@ -62,12 +64,20 @@ int main(void) {
    * q1a inside it */
   prob_t P = {.wk = &wk, .nvar = 2, .s = s[0], .a = 0.3, .b = 0.6, .ncon = nc};
   P.lb[0] = 0.0; P.ub[0] = 1.2; P.lb[1] = 0.0; P.ub[1] = 1.0;
-  struct { double dx, a, b; int kept; } cases[] = {
-      {-0.5e-11, 0.3, 0.6, 1}, /* the kept map is 0.5e-11 beyond the candidate: taken */
-      {0.0, 0.3, 0.6, 1},      /* at it */
-      {+0.5e-11, 0.3, 0.6, 0}, /* inside it: the candidate is confirmed itself */
-      {-5e-11, 0.3, 0.6, 0},   /* beyond it by more than 0.01 tol */
-      {-0.5e-11, 0.3, 0.4, 0}, /* the kept map does not land in the target */
+  struct { double dx, a, b, ub0, ps; int kept, ok; } cases[] = {
+      /* the kept map is 0.5e-11 beyond the candidate: taken */
+      {-0.5e-11, 0.3, 0.6, 1.2, s[0], 1, 1},
+      {0.0, 0.3, 0.6, 1.2, s[0], 1, 1}, /* at it */
+      /* inside it: the candidate is confirmed itself */
+      {+0.5e-11, 0.3, 0.6, 1.2, s[0], 0, 1},
+      {-5e-11, 0.3, 0.6, 1.2, s[0], 0, 1}, /* beyond it by more than 0.01 tol */
+      /* the kept map does not land in the target (nor does the candidate) */
+      {-0.5e-11, 0.3, 0.4, 1.2, s[0], 0, 0},
+      /* the kept maps beyond it lie outside the problem's bounds (the cases above kept maps
+       * at x - 0.5e-11, x and x + 0.5e-11) */
+      {-0.65e-11, 0.3, 0.6, x - 0.6e-11, s[0], 0, 1},
+      /* a problem at another state: its candidate is integrated from that state */
+      {-0.5e-11, 0.3, 0.6, 1.2, 0.55, 0, 1},
   };
   for (size_t k = 0; k < sizeof cases / sizeof cases[0]; ++k) {
     cand_t cs[1];
@@ -78,6 +88,8 @@ int main(void) {
     cs[0].b = cases[k].b;
     int n = 1;
     double best[3] = {0};
+    P.ub[0] = cases[k].ub0;
+    P.s = cases[k].ps;
     ev = wk.evals;
     int r = sre_cand_pick(&P, cs, &n, 0, -1.0, best);
     if (cases[k].kept) {
@@ -87,7 +99,8 @@ int main(void) {
             "case %zu: r %d best %.17g evals +%ld (kept map expected)", k, r, best[0], wk.evals - ev);
     } else {
       CHECK(wk.evals == ev + 1, "case %zu: evals +%ld (a confirmation expected)", k, wk.evals - ev);
-      CHECK(r == 0 || best[0] == x + cases[k].dx, "case %zu: r %d best %.17g", k, r, best[0]);
+      CHECK(r == cases[k].ok && (!r || best[0] == x + cases[k].dx), "case %zu: r %d best %.17g",
+            k, r, best[0]);
     }
   }
   sr_work_free(wk.w);
