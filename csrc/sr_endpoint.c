@@ -223,7 +223,7 @@ static int kept_point(const prob_t *P, const double *v, int jobj, double sign, d
   const maps_t *K = wk->maps;
   if (P->nvar != 2 || !K || memcmp(&P->s, &wk->maps_s, sizeof P->s)) return 0;
   int w = sre_map_stride(wk->E), kb = -1;
-  double dx = 0.01 * wk->E->tol, ctol = wk->E->ctol, c[SR_MAX_CON + 2];
+  double dx = sre_kept_window(wk->E), ctol = wk->E->ctol, c[SR_MAX_CON + 2];
   for (int k = 0; k < K->n; ++k) {
     const double *e = &K->v[(size_t)k * w];
     double out = sign * (v[jobj] - e[jobj]); /* how far e lies beyond v */

@@ -116,6 +116,8 @@ int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double
  * (x, p) or NULL, and the attachment of a grid state's store to a worker (i = N or no store:
  * none). */
 static inline int sre_map_stride(const engine_t *E) { return 4 + E->m->def->ncon; }
+/* How far beyond a candidate a kept map may lie and still stand for it: NLopt's xtol. */
+static inline double sre_kept_window(const engine_t *E) { return 0.01 * E->tol; }
 const double *sre_maps_find(const worker_t *wk, double x, double p);
 void sre_maps_attach(worker_t *wk, size_t i);
 void sre_maps_free(engine_t *E);

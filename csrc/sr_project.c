@@ -207,7 +207,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
           }
           nin = 0; /* once, from the scan's lines */
         }
-        if (!ok || (side ? best[c] <= ve + 0.01 * E->tol : best[c] >= ve - 0.01 * E->tol)) {
+        double win = sre_kept_window(E);
+        if (!ok || (side ? best[c] <= ve + win : best[c] >= ve - win)) {
           /* No progress from the scan line (a kept step map up to 0.01 tol beyond it is
            * none): the extreme may sit on a thin sliver or another branch. Scan finer lines
            * inside the bracket, from the far side inward, and start again from the outermost
