@@ -188,11 +188,24 @@ int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double 
 /* Whether a scan sample or a sample-to-sample segment with a viable end at grid state i lands
  * in D, along either control's lines. */
 int sre_scan_meets(engine_t *E, size_t i, const ivset *D) {
-  int js[2 * NSTART], nf;
-  double st[4 * NSTART];
-  for (int along = 0; along < 2; ++along)
-    for (int t = 0; t < (along ? E->M0 : E->M1); ++t)
-      if (sre_line_starts(E, i, D, along, t, 1, js, st, &nf)) return 1;
+  /* the hits of runs_starts with half = 1 (any hit gives a start), read in place */
+  size_t base = i * (size_t)E->M0 * E->M1;
+  const unsigned char *via = &E->viable[base];
+  const double *q1 = &E->q1[base];
+  size_t n = (size_t)E->M0 * E->M1;
+  for (size_t k = 0; k < n; ++k)
+    if (via[k] && sr_ivs_meets(D, q1[k], q1[k]) >= 0) return 1;
+  for (int c = 0; c < E->M0; ++c) /* segments along control 1 (k, k + 1) and 0 (k, k + M1) */
+    for (int r = 0; r < E->M1; ++r) {
+      size_t k = (size_t)c * E->M1 + r;
+      for (int along = 0; along < 2; ++along) {
+        if (along == 1 ? r + 1 == E->M1 : c + 1 == E->M0) continue;
+        size_t k2 = k + (along == 1 ? 1 : (size_t)E->M1);
+        if ((via[k] || via[k2]) &&
+            sr_ivs_meets(D, fmin(q1[k], q1[k2]), fmax(q1[k], q1[k2])) >= 0)
+          return 1;
+      }
+    }
   return 0;
 }
 
