@@ -184,7 +184,10 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
   nlopt_set_upper_bounds(opt, P->ub);
   nlopt_set_min_objective(opt, nl_obj, obj);
   double tolv[SR_MAX_CON + 2];
-  double ct = P->wk->E->ctol * 0.1;
+  /* NLopt returns the most extreme point within this tolerance, an overshoot of the
+   * constraints: ctol / 100 at a fixed state, ctol / 10 with the state a variable
+   * (docs/regions.md, "Rules": "NLopt's feasibility tolerance") */
+  double ct = P->wk->E->ctol * (P->nvar == 2 ? 0.01 : 0.1);
   for (int k = 0; k < SR_MAX_CON + 2; ++k) tolv[k] = ct;
   int pair = P->a < P->b;
   nlopt_add_inequality_mconstraint(opt, P->ncon + (pair ? 2 : 0), nl_ineq, P, tolv);
