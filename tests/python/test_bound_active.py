@@ -32,3 +32,29 @@ def test_pushoff_end_on_the_step_length_bound():
         on_bound += abs(X[-1, 1] - _compression_bound(s)) < 1e-9
     # the case is exercised: the longest step length is the compression bound at most states
     assert on_bound >= 15, on_bound
+
+
+def test_ends_where_two_constraints_meet_at_a_small_angle():
+    """The lower x_st end of step 2 at theta0 near 0.132 (target 0.2, p_max 0.15): the landing
+    and the heel-strike impulse bound meet where the landing changes by only 0.009 per unit
+    of x_st, so a constraint overshoot NLopt still counts feasible is 110 times larger in x_st
+    (docs/regions.md, "NLopt's feasibility tolerance"; with a tolerance of ctol / 10 the end
+    at grid state 264 came out 4.6e-9 beyond the closed form). Checked against the closed
+    form towards the computed C_1, as the closed-form benchmark does, to tol."""
+    r = stepreach.compute_regions(stepreach.IP(p_max=0.15), 0.2, grid=2000, max_steps=2,
+                                  threads=2, kernel=False, progress=False)
+    assert r.nsteps == 2
+    worst = 0.0
+    for i in range(240, 290):
+        s = r.grid[i]
+        X, P = AR.extended(s, r.C[1], p_max=0.15)
+        for name, cf in (("x_st", X), ("p", P)):
+            cf = np.asarray(cf, dtype=float).reshape(-1, 2)
+            num = r.extended[name][2][i]
+            assert num.shape == cf.shape, (i, name, num, cf)
+            e = np.abs(num - cf)
+            # a closed-form end at 0 is the model's smallest step length, 1e-9 (as in
+            # analytic_regions.extended_differences)
+            e[cf == 0.0] = np.maximum(e[cf == 0.0] - 1.1e-9, 0.0)
+            worst = max(worst, float(e.max()))
+    assert worst < 1e-9, worst
