@@ -62,6 +62,7 @@ static const char *const probe_names[] = {"theta_dd", "phi",    "phi_d",        
 typedef struct {
   double mu, b, k, law, lead, tau_max; /* user values */
   double M, m, I;                      /* derived */
+  double omega; /* rate of the second stance's linearisation at the upright: theta'' = omega^2 theta */
 } lm_params;
 
 /* aux[0] = alpha, aux[1] = a (0 for the mirror law) */
@@ -103,6 +104,14 @@ static int lm_init(void *pp, const double *v, size_t n, char *msg) {
              0.9 * sigma / need, P->lead);
     return SR_EINVAL;
   }
+  /* dyn() of phase 1 to first order in (theta, theta') at 0, where h = -(1 + a) theta:
+   * theta'' = omega^2 theta with omega^2 = (M + m (2 - b) + m b (1 + a)) / (D11 - m b
+   * - (1 + a) (D22 - m b)); 1 / sigma for the mirror law (a = 0) */
+  double a = P->law == 1.0 ? P->lead : 0.0;
+  double D11 = P->M + P->m * (1.0 - P->b) * (1.0 - P->b) + P->m + P->I;
+  double D22 = P->m * P->b * P->b + P->I;
+  P->omega = sqrt((P->M + P->m * (2.0 - P->b) + P->m * P->b * (1.0 + a)) /
+                  (D11 - P->m * P->b - (1.0 + a) * (D22 - P->m * P->b)));
   return 0;
 }
 
@@ -321,7 +330,15 @@ static int lm_finish(sr_step_ctx *c, int k, int fail, double t, const double *y,
     return 0;
   }
   out[O_T2] = t;
-  sr_ipf_land(fail, y, q1, &mg[M_FALL]); /* a fall back: the continuous extension of the IP */
+  sr_ipf_land(fail, y, q1, &mg[M_FALL]);
+  if (fail) {
+    /* short of mid-stance: the angle scaled by omega, so that q1 |q1| is about twice the
+     * energy surplus over the summit on both sides, as for the IP (where omega = 1), and
+     * continuously differentiable across q1 = 0 (docs/models.md, section 4) */
+    const lm_params *P = c->params;
+    q1[0] *= P->omega;
+    if (fail == SR_FAIL_FALL_BACK) mg[M_FALL] *= P->omega * P->omega;
+  }
   return 0;
 }
 

@@ -51,6 +51,60 @@ def test_mirror_law_is_the_rescaled_ip_step_map(mu, b):
     print(f"\nmirror law mu={mu} b={b}: omega {omega:.6f}, max|dtheta1| {e1:.1e}, "
           f"max|dt_st| {e2:.1e} over {ok.sum()} viable triples")
     assert e1 < 1e-10 and e2 < 1e-10
+    # short of mid-stance both turn back at the same angle; q1 is omega times the IP's there
+    # too (the angle scaled by omega), so q1 = omega q1_ip on both sides of the section
+    fb = (a.failure == "fall_back") & (r.failure == "fall_back")
+    assert fb.sum() > 100
+    e3 = np.max(np.abs(a.theta1[fb] - omega * r.theta1[fb]))
+    assert np.all(a.theta1[fb] < 0) and e3 < 1e-10, e3
+
+
+def _reach_push_off(lm, th, x):
+    """The push-off at which the step from th with step length x just reaches mid-stance."""
+    q1 = lambda p: float(lm.step(th, x, p).theta1)
+    lo, hi = 0.0, 1.0
+    assert q1(lo) < 0 < q1(hi)
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if q1(mid) < 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_landing_extension_is_smooth_across_the_section(law):
+    """The region engine constrains q1 |q1| to the target; next to a target end at 0 its
+    solver needs it continuously differentiable across q1 = 0. q1 |q1| is about twice the
+    energy surplus over the summit on both sides: as a function of the push-off its slopes
+    just short of the section and just beyond it agree (before the fall-back angle was
+    scaled by omega they differed by the factor omega^2, 1.23 and 1.26 here)."""
+    lm = sr.LegMass(0.3, law=law, lead=0.5)
+    th, x = 0.3, 0.9
+    ps = _reach_push_off(lm, th, x)
+    d = 1e-4
+    q = lm.step(np.full(4, th), np.full(4, x), ps + d * np.array([-2.0, -1.0, 1.0, 2.0])).theta1
+    g = q * np.abs(q)
+    below, above = (g[1] - g[0]) / d, (g[3] - g[2]) / d
+    print(f"\n{law}: slopes of q1|q1| in p below and above the section {below:.6f} {above:.6f}")
+    assert q[1] < 0 < q[2]
+    assert abs(above / below - 1.0) < 5e-3
+
+
+def test_lead_law_omega_is_the_linearised_second_stance():
+    """The scale of the lead law's fall-back angle is the rate of the second stance's
+    linearisation at the upright: a turn back just short of mid-stance (theta_turn -> 0)
+    has q1 = -omega |theta_turn| with omega^2 = theta'' / theta next to the upright, where
+    theta'' is the model's own (probe theta_dd)."""
+    lm = sr.LegMass(0.3, law="lead", lead=0.5)
+    eps = 1e-7
+    w2 = float(lm.probe(0.3, 0.9, 0.1, 1, -eps, 0.0)["theta_dd"]) / -eps
+    th, x = 0.3, 0.9
+    ps = _reach_push_off(lm, th, x)
+    r = lm.step(th, x, ps - 1e-9)
+    assert str(r.failure) == "fall_back"
+    turn = float(lm.trajectory(th, x, ps - 1e-9)["y"][-1, 0])
+    assert turn < 0
+    print(f"\nlead law: omega^2 {w2:.9f}, q1 {float(r.theta1):.3e}, turn {turn:.3e}")
+    assert float(r.theta1) == pytest.approx(-math.sqrt(w2) * abs(turn), rel=1e-6)
 
 
 def test_mirror_law_regions_match_rescaled_ip_regions():
