@@ -62,7 +62,8 @@ typedef struct sr_model_def {
   const unsigned char *margin_box;
   /* margin_landing[i] = 1: margin i holds iff the step reaches the section, and the state q1
    * is a continuous extension that is < 0 exactly when it does not (a fall back: minus the
-   * distance short of the section). For landing sets in q1 >= 0 such a margin restates
+   * distance short of the section, scaled so that q1 |q1|, which the region engine constrains,
+   * is continuously differentiable across 0). For landing sets in q1 >= 0 such a margin restates
    * "q1 >= 0", so the region engine leaves it out like a box margin: a target on that
    * boundary (stopping, v = 0 reached in the limit) is then inside the feasible set, not at
    * its edge. Every other margin still decides viability. May be NULL. */
