@@ -76,6 +76,14 @@ static int prob_values_kept(prob_t *P, const double *v) {
   P->have = 1;
   P->have_grad = 0;
   P->last_full = P->wk->full_calls != fc;
+  if (P->trk_on && (!P->trk_have || P->trk_sign * v[P->trk_j] < P->trk_sign * P->trk_v[P->trk_j])) {
+    int ok = 1;
+    for (int k = 0; k < P->ncon + 2 && ok; ++k) ok = P->c[k] <= P->wk->E->ctol;
+    if (ok) {
+      memcpy(P->trk_v, v, sizeof(double) * P->nvar);
+      P->trk_have = 1;
+    }
+  }
   return 0;
 }
 
@@ -177,6 +185,38 @@ static int bound_or_active(const prob_t *P, const double *v, const double *c, in
   return 0;
 }
 
+/* NLopt's feasibility tolerance: it returns the most extreme point within it, an overshoot of
+ * the constraints: ctol / 100 at a fixed state, ctol / 10 with the state a variable
+ * (docs/regions.md, "Rules": "NLopt's feasibility tolerance") */
+static double nlopt_ctol(const prob_t *P) { return P->wk->E->ctol * (P->nvar == 2 ? 0.01 : 0.1); }
+
+/* From w, feasible to ctol but not to NLopt's tolerance ct, a step back in variable jobj
+ * (against the objective, direction sign) on the linearisation of the constraints beyond
+ * ct, twice at most, by no more than 0.1 tol in all: 1 with w feasible to ct, 0 if that
+ * fails, -1 on an error (docs/regions.md, "Rules": "Back inside after a zigzag"). */
+static int back_inside(prob_t *P, int jobj, double sign, double ct, double *w) {
+  double most = 0.1 * P->wk->E->tol, moved = 0.0;
+  for (int it = 0; it < 3; ++it) {
+    if (prob_values_kept(P, w)) return -1;
+    int beyond = 0;
+    for (int k = 0; k < P->ncon + 2; ++k) beyond |= P->c[k] > ct;
+    if (!beyond) return 1;
+    if (it == 2) return 0;
+    if (prob_eval(P, w, 1)) return -1;
+    double t = 0.0;
+    for (int k = 0; k < P->ncon + 2; ++k) {
+      if (!(P->c[k] > ct)) continue;
+      double r = P->g[k * 3 + jobj] * sign; /* rate of c_k along the step back */
+      if (!(r < 0.0)) return 0;
+      t = fmax(t, (P->c[k] + ct) / -r);
+    }
+    moved += t;
+    if (!(moved <= most)) return 0;
+    w[jobj] = fmin(fmax(w[jobj] + sign * t, P->lb[jobj]), P->ub[jobj]);
+  }
+  return 0;
+}
+
 static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int maxeval) {
   nlopt_opt opt = nlopt_create(alg, P->nvar);
   if (!opt) return -1;
@@ -184,10 +224,7 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
   nlopt_set_upper_bounds(opt, P->ub);
   nlopt_set_min_objective(opt, nl_obj, obj);
   double tolv[SR_MAX_CON + 2];
-  /* NLopt returns the most extreme point within this tolerance, an overshoot of the
-   * constraints: ctol / 100 at a fixed state, ctol / 10 with the state a variable
-   * (docs/regions.md, "Rules": "NLopt's feasibility tolerance") */
-  double ct = P->wk->E->ctol * (P->nvar == 2 ? 0.01 : 0.1);
+  double ct = nlopt_ctol(P);
   for (int k = 0; k < SR_MAX_CON + 2; ++k) tolv[k] = ct;
   int pair = P->a < P->b;
   nlopt_add_inequality_mconstraint(opt, P->ncon + (pair ? 2 : 0), nl_ineq, P, tolv);
@@ -294,9 +331,29 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
     int found = 0;
     for (int attempt = 0; attempt < (P->slsqp_only ? 1 : 2) && !found; ++attempt) {
       memcpy(v, starts[k], sizeof(double) * P->nvar);
+      P->trk_on = attempt == 0;
+      P->trk_have = 0;
+      P->trk_j = jobj;
+      P->trk_sign = obj.sign;
       int rc = run_nlopt(P, attempt == 0 ? NLOPT_LD_SLSQP : NLOPT_LN_COBYLA, &obj, v,
                          attempt == 0 ? (P->slsqp_only ? 50 : 200) : 600);
+      P->trk_on = 0;
       if (P->err) return -1;
+      /* SLSQP can zigzag next to the optimum, its iterates within ctol but just beyond its own
+       * tolerance, and stop with no better point than its start: the most extreme of them,
+       * stepped back inside on the linearisation (by at most 0.1 tol), is its answer
+       * (docs/regions.md, "Rules": "Back inside after a zigzag") */
+      if (attempt == 0 && P->trk_have &&
+          obj.sign * P->trk_v[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol) {
+        double w[3];
+        memcpy(w, P->trk_v, sizeof w);
+        int bi = back_inside(P, jobj, obj.sign, nlopt_ctol(P), w);
+        if (bi < 0) return -1;
+        if (bi && obj.sign * w[jobj] < obj.sign * v[jobj]) {
+          memcpy(v, w, sizeof w);
+          rc = 0;
+        }
+      }
       /* feasibility decides, whatever NLopt's return code says */
       double cv[SR_MAX_CON + 2];
       if (!prob_check(P, v, ctol, cv, 0, &se)) {

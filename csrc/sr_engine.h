@@ -150,6 +150,10 @@ typedef struct {
   const ivset *cover; /* (or NULL) confirmed values of variable cover_v: a candidate whose */
   int cover_v;        /* value lies inside needs no step map (the union takes cover's end) */
   int j;              /* index of [a, b] in the caller's target */
+  /* while trk_on: the most extreme point (in variable trk_j, direction trk_sign) that an NLopt
+   * run evaluated with every constraint within ctol (sre_solve_endpoint) */
+  int trk_on, trk_have, trk_j;
+  double trk_sign, trk_v[3];
 } prob_t;
 
 #define NPOOL 128
