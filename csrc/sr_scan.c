@@ -77,6 +77,22 @@ int sre_scan_point(worker_t *wk, size_t i) {
   return 0;
 }
 
+/* The scan's hits on target T: a viable sample whose q1 meets T, and a sample-to-sample
+ * segment (with a viable end if half, else two) whose q1 range meets it; the piece of T met,
+ * or -1. */
+static int sample_hit(const ivset *T, int viable, double q) {
+  return viable ? sr_ivs_meets(T, q, q) : -1;
+}
+static int segment_hit(const ivset *T, int half, int v1, int v2, double q, double q2) {
+  return (half ? (v1 || v2) : (v1 && v2)) ? sr_ivs_meets(T, fmin(q, q2), fmax(q, q2)) : -1;
+}
+/* The fraction along a segment from q to q2 that meets piece j of T where it enters it. */
+static double segment_entry(const ivset *T, int j, double q, double q2) {
+  if (q2 == q) return 0.5;
+  double tg = q < T->v[j].lo ? T->v[j].lo : (q > T->v[j].hi ? T->v[j].hi : q);
+  return fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0);
+}
+
 /* Starts from samples along a line (n samples with viability, q1 and controls u[2k..2k+1]):
  * the hits are feasible samples and sample-to-sample segments with a viable end whose q1
  * range meets the target (q1 is continuous across a viability boundary, so a landing next to
@@ -94,17 +110,13 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
     int t = pos / 2, j = -1;
     double x, p, q = q1[t];
     if (pos % 2 == 0) {
-      if (viable[t]) j = sr_ivs_meets(T, q, q);
+      j = sample_hit(T, viable[t], q);
       x = u[2 * t];
       p = u[2 * t + 1];
     } else {
-      double q2 = q1[t + 1], w = 0.5;
-      if (half ? (viable[t] || viable[t + 1]) : (viable[t] && viable[t + 1]))
-        j = sr_ivs_meets(T, fmin(q, q2), fmax(q, q2));
-      if (j >= 0 && q2 != q) {
-        double tg = q < T->v[j].lo ? T->v[j].lo : (q > T->v[j].hi ? T->v[j].hi : q);
-        w = fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0);
-      }
+      double q2 = q1[t + 1];
+      j = segment_hit(T, half, viable[t], viable[t + 1], q, q2);
+      double w = j >= 0 ? segment_entry(T, j, q, q2) : 0.5;
       x = u[2 * t] + w * (u[2 * t + 2] - u[2 * t]);
       p = u[2 * t + 1] + w * (u[2 * t + 3] - u[2 * t + 1]);
     }
@@ -194,16 +206,14 @@ int sre_scan_meets(engine_t *E, size_t i, const ivset *D) {
   const double *q1 = &E->q1[base];
   size_t n = (size_t)E->M0 * E->M1;
   for (size_t k = 0; k < n; ++k)
-    if (via[k] && sr_ivs_meets(D, q1[k], q1[k]) >= 0) return 1;
+    if (sample_hit(D, via[k], q1[k]) >= 0) return 1;
   for (int c = 0; c < E->M0; ++c) /* segments along control 1 (k, k + 1) and 0 (k, k + M1) */
     for (int r = 0; r < E->M1; ++r) {
       size_t k = (size_t)c * E->M1 + r;
       for (int along = 0; along < 2; ++along) {
         if (along == 1 ? r + 1 == E->M1 : c + 1 == E->M0) continue;
         size_t k2 = k + (along == 1 ? 1 : (size_t)E->M1);
-        if ((via[k] || via[k2]) &&
-            sr_ivs_meets(D, fmin(q1[k], q1[k2]), fmax(q1[k], q1[k2])) >= 0)
-          return 1;
+        if (segment_hit(D, 1, via[k], via[k2], q1[k], q1[k2]) >= 0) return 1;
       }
     }
   return 0;
@@ -216,14 +226,12 @@ int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j
   int t = pos / 2;
   const double q = E->q1[base + t];
   if (pos % 2 == 0) {
-    if (E->viable[base + t] && (*j = sr_ivs_meets(T, q, q)) >= 0) { *w = 0.0; return 1; }
-    return 0;
+    *w = 0.0;
+    return (*j = sample_hit(T, E->viable[base + t], q)) >= 0;
   }
-  if (!(E->viable[base + t] && E->viable[base + t + 1])) return 0;
   double q2 = E->q1[base + t + 1];
-  if ((*j = sr_ivs_meets(T, fmin(q, q2), fmax(q, q2))) < 0) return 0;
-  double tg = (q < T->v[*j].lo) ? T->v[*j].lo : T->v[*j].hi;
-  if (q >= T->v[*j].lo && q <= T->v[*j].hi) tg = q;
-  *w = q2 != q ? fmin(fmax((tg - q) / (q2 - q), 0.0), 1.0) : 0.5;
+  *j = segment_hit(T, 0, E->viable[base + t], E->viable[base + t + 1], q, q2);
+  if (*j < 0) return 0;
+  *w = segment_entry(T, *j, q, q2);
   return 1;
 }
