@@ -101,7 +101,11 @@ static int prob_eval(prob_t *P, const double *v, int grad) {
         continue;
       }
       vv[j] += h;
-      if (prob_values(P, vv, cc)) return -1;
+      int jc = P->nvar == 3 ? j - 1 : j; /* the control, or -1 for the state (nvar 3) */
+      int pk = sre_pk(P->wk, jc < 0 ? SRE_PK_DIFFS : (jc ? SRE_PK_DIFF1 : SRE_PK_DIFF0));
+      int st = prob_values(P, vv, cc);
+      sre_pk(P->wk, pk);
+      if (st) return -1;
       for (int k = 0; k < m; ++k) P->g[k * 3 + j] = (cc[k] - P->c[k]) / h;
     }
     P->have_grad = 1;
@@ -164,7 +168,10 @@ static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int
 }
 
 static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
-  return prob_check(P, v, ctol, cout, 1, NULL);
+  int pk = sre_pk(P->wk, SRE_PK_CONFIRM);
+  int ok = prob_check(P, v, ctol, cout, 1, NULL);
+  sre_pk(P->wk, pk);
+  return ok;
 }
 
 int sre_prob_confirm(prob_t *P, const double *v, double ctol) {
@@ -234,8 +241,16 @@ static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int 
   nlopt_set_maxeval(opt, maxeval);
   for (int j = 0; j < P->nvar; ++j) v[j] = fmin(fmax(v[j], P->lb[j]), P->ub[j]);
   double f;
+#ifdef SR_PROFILE_STAGES
+  long e0 = P->wk->evals;
+#endif
   nlopt_result res = nlopt_optimize(opt, v, &f);
   nlopt_destroy(opt);
+#ifdef SR_PROFILE_STAGES
+  int a = alg == NLOPT_LN_COBYLA;
+  P->wk->prof.runs[a]++;
+  P->wk->prof.run_maps[a] += P->wk->evals - e0;
+#endif
   return res < 0 ? -1 : 0; /* failure, roundoff-limited, ...: the caller tries another way */
 }
 
@@ -315,8 +330,19 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
  * the answer is always confirmed by a full step map. Returns 1 if best is confirmed, 0 if
  * not (best is then starts[0]), -1 on a solver error. A search decides nothing: its caller
  * counts the endpoint it decides (sre_decided). */
+static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
+                          int nstarts, cand_pool_t *pool, double *best);
+
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                        int nstarts, cand_pool_t *pool, double *best) {
+  int pk = sre_pk(P->wk, SRE_PK_SEARCH);
+  int st = solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);
+  sre_pk(P->wk, pk);
+  return st;
+}
+
+static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
+                          int nstarts, cand_pool_t *pool, double *best) {
   worker_t *wk = P->wk;
   double ctol = wk->E->ctol;
   obj_t obj = {jobj, maximize ? -1.0 : 1.0};

@@ -47,6 +47,21 @@ typedef struct point_out point_out_t;
 #define SRE_KEEP_ALL (1 << 20) /* at most this many in all (at least 16 per state) */
 typedef struct { double *v; int n, cap, next; } maps_t;
 
+/* What asked for a step map, for the profiling build's breakdown (docs/regions.md,
+ * "Profiling"): the scan, a search's evaluation, its finite difference along control 0, control
+ * 1 or the state, a confirmation, anything else (pre-image witnesses). */
+enum { SRE_PK_OTHER, SRE_PK_SCAN, SRE_PK_SEARCH, SRE_PK_DIFF0, SRE_PK_DIFF1, SRE_PK_DIFFS,
+       SRE_PK_CONFIRM, SRE_PK_N };
+typedef struct {
+  long maps[SRE_PK_N];
+  double secs[SRE_PK_N];
+  long runs[2], run_maps[2]; /* NLopt runs (SLSQP, COBYLA) and the step maps they took */
+} sre_prof_t;
+void sre_prof_add(sre_prof_t *to, const sre_prof_t *from);
+#ifdef SR_PROFILE_STAGES
+double sre_prof_now(void); /* seconds, monotonic */
+#endif
+
 typedef struct {
   const sr_model *m;
   const sr_region_opts *o;
@@ -71,6 +86,7 @@ typedef struct {
   long se_evals;
   maps_t *maps; /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
   int maps_keep; /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
+  sre_prof_t prof; /* the grid stages' workers' breakdowns, summed (profiling build) */
 } engine_t;
 
 /* The target curves' rates at one configuration (valid while the curves are the same). */
@@ -90,6 +106,8 @@ typedef struct {
   double maps_s;      /* and its state: only steps from it are kept there */
   long evals, endpoints, unconfirmed, se_evals;
   long full_calls; /* step maps asked for (integrated or kept): whether an answer was one */
+  int pk;          /* what asks for step maps now (SRE_PK_*) */
+  sre_prof_t prof; /* step maps by what asked for them (filled in the profiling build only) */
   int status;
   char msg[SR_MSG];
 } worker_t;
@@ -97,6 +115,12 @@ typedef struct {
 /* An endpoint of the result is decided (confirmed: by a step map, or inside confirmed
  * pieces): the stats count it here, once per decision, and nowhere else. */
 void sre_decided(worker_t *wk, int confirmed);
+/* Sets what asks for step maps from here on; returns the previous value, for the restore. */
+static inline int sre_pk(worker_t *wk, int pk) {
+  int old = wk->pk;
+  wk->pk = pk;
+  return old;
+}
 
 /* The value of sample c (of M) of control 'which' in a box lo0, hi0, lo1, hi1. */
 static inline double sre_col_value(const double *box, int c, int M, int which) {

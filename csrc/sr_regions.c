@@ -140,21 +140,36 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
   return SR_OK;
 }
 
-/* Build with -DSR_PROFILE_STAGES to print each stage's time and step maps to stderr. */
+/* Build with -DSR_PROFILE_STAGES to print each stage's time and step maps to stderr, with
+ * the step maps by what asked for them and the NLopt runs (docs/regions.md, "Profiling"). */
 #ifdef SR_PROFILE_STAGES
-#include <time.h>
-static double prof_now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
+/* One stage's line, then the breakdown of the grid workers' and the driver's (drv, or NULL)
+ * step maps, which it resets. */
+static void prof_print(int n, const char *name, double secs, long maps, engine_t *E,
+                       worker_t *drv) {
+  static const char *kind[SRE_PK_N] = {"other", "scan", "search", "diff u0", "diff u1",
+                                       "diff s", "confirm"};
+  sre_prof_t p = E->prof;
+  if (drv) sre_prof_add(&p, &drv->prof);
+  fprintf(stderr, "step %d %-8s %8.3f s %8ld maps\n", n, name, secs, maps);
+  for (int k = 0; k < SRE_PK_N; ++k)
+    if (p.maps[k])
+      fprintf(stderr, "    %-8s %8ld maps %8.3f s %7.1f us/map\n", kind[k], p.maps[k], p.secs[k],
+              1e6 * p.secs[k] / (double)p.maps[k]);
+  for (int a = 0; a < 2; ++a)
+    if (p.runs[a])
+      fprintf(stderr, "    %-8s %8ld runs %8ld maps %7.1f maps/run\n", a ? "COBYLA" : "SLSQP",
+              p.runs[a], p.run_maps[a], (double)p.run_maps[a] / (double)p.runs[a]);
+  memset(&E->prof, 0, sizeof E->prof);
+  if (drv) memset(&drv->prof, 0, sizeof drv->prof);
 }
-#define PROF(n, name, stmt)                                                                 \
-  do {                                                                                      \
-    double t0_ = prof_now();                                                                \
-    long e0_ = R->evals;                                                                    \
-    stmt;                                                                                   \
-    fprintf(stderr, "step %d %-8s %8.3f s %8ld maps\n", n, name, prof_now() - t0_,          \
-            R->evals - e0_);                                                                \
+#define PROF(n, name, stmt)                                                              \
+  do {                                                                                   \
+    double t0_ = sre_prof_now();                                                         \
+    long e0_ = R->evals + (drv ? drv->evals : 0);                                        \
+    stmt;                                                                                \
+    prof_print(n, name, sre_prof_now() - t0_, R->evals + (drv ? drv->evals : 0) - e0_, &E, \
+               drv);                                                                     \
   } while (0)
 #else
 #define PROF(n, name, stmt) stmt
@@ -210,6 +225,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
   if ((status = sre_se_init(&E))) goto done;
   sre_stage_t scan = {.stage = SRE_SCAN};
+  worker_t *drv = NULL; /* the driver's worker (pre-images, probes), once made */
+  (void)drv;
   PROF(0, "scan", status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
   if (status) goto done;
 
@@ -222,6 +239,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     goto done;
   }
   wk.cache[0] = NAN;
+  drv = &wk;
   R->nsteps = 0;
   for (int n = 1; n <= o.max_steps; ++n) {
     if (prog) { prog->stage = 1; prog->step = n; }

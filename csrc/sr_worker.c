@@ -19,6 +19,26 @@ void sre_decided(worker_t *wk, int confirmed) {
   if (!confirmed) wk->unconfirmed++;
 }
 
+void sre_prof_add(sre_prof_t *to, const sre_prof_t *from) {
+  for (int k = 0; k < SRE_PK_N; ++k) {
+    to->maps[k] += from->maps[k];
+    to->secs[k] += from->secs[k];
+  }
+  for (int a = 0; a < 2; ++a) {
+    to->runs[a] += from->runs[a];
+    to->run_maps[a] += from->run_maps[a];
+  }
+}
+
+#ifdef SR_PROFILE_STAGES
+#include <time.h>
+double sre_prof_now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+#endif
+
 void sre_maps_attach(worker_t *wk, size_t i) {
   engine_t *E = wk->E;
   wk->maps = E->maps && i < E->N ? &E->maps[i] : NULL;
@@ -81,7 +101,15 @@ int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double
     }
   }
   wk->evals++;
+#ifdef SR_PROFILE_STAGES
+  double t0 = sre_prof_now();
+#endif
   int st = sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
+#ifdef SR_PROFILE_STAGES
+  int pk = wk->scan ? SRE_PK_SCAN : wk->pk;
+  wk->prof.maps[pk]++;
+  wk->prof.secs[pk] += sre_prof_now() - t0;
+#endif
   if (st) return sre_fail(wk, st);
   if (keep && maps_add(wk, x, p, *q1, *fail, mg))
     return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory keeping step maps"));
