@@ -422,6 +422,13 @@ class _PendulumSteps:
         t, x, pp = _broadcast(("theta0", "x_st", "p"), (theta0, x_st, p))
         return self.step_arrays(t, np.stack([x, pp], axis=-1), threads=threads)
 
+    def trajectory(self, theta0, x_st, p) -> dict:
+        """The trajectory of one step from ``theta0`` with ``x_st`` and ``p`` (scalars): the
+        ODE state (theta [rad], theta' [rad per sqrt(l/g)]) after every internal CVODE step
+        of the integration ``step`` does; phase 0 ends at heel-strike, phase 1 at the next
+        mid-stance (or where the step ends). See ``Model.trajectory_arrays``."""
+        return self.trajectory_arrays([theta0], [x_st, p])
+
 
 class IP(_PendulumSteps, Model):
     """The paper's inverted-pendulum biped: point-mass hip, massless rigid legs (m = l = g = 1).
@@ -496,6 +503,13 @@ class LIP(Model):
         v, x, t = _broadcast(("v0", "X", "T"), (v0, X, T))
         return self.step_arrays(v, np.stack([x, t], axis=-1), threads=threads)
 
+    def trajectory(self, v0, X, T) -> dict:
+        """The trajectory of one step from ``v0`` with ``X`` and ``T`` (scalars): the ODE
+        state (x, the hip over the stance foot, and its speed x') after every internal CVODE
+        step of the integration ``step`` does; phase 0 ends at the switch (t = T), phase 1
+        at the next mid-stance (or where the step ends). See ``Model.trajectory_arrays``."""
+        return self.trajectory_arrays([v0], [X, T])
+
 
 LAWS = {"mirror": 0.0, "lead": 1.0}
 
@@ -537,10 +551,6 @@ class LegMass(_PendulumSteps, Model):
         return (f"<stepreach model 'legmass' law={self.law} mass_ratio={self.mass_ratio:g} "
                 f"b={self.b:g} gyration={self.gyration:g} "
                 + ", ".join(f"{k}={v:g}" for k, v in self.limits.items()) + ">")
-
-    def trajectory(self, theta0, x_st, p) -> dict:
-        """The stance trajectory of one step (see ``Model.trajectory_arrays``)."""
-        return self.trajectory_arrays([theta0], [x_st, p])
 
     def probe(self, theta0, x_st, p, phase, theta, theta_dot) -> dict:
         """Diagnostics at stance state (theta [rad], theta_dot [rad per sqrt(l/g)]) of

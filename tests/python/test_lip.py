@@ -99,3 +99,20 @@ def test_edge_cases_are_consistent():
     assert not r.viable and r.v1 < 0
     with pytest.raises(ValueError, match="t_min"):
         sr.LIP(t_min=200.0)
+
+
+def test_trajectory_is_the_steps_integration_and_keeps_the_orbital_energy():
+    """LIP.trajectory: phase 0 ends at the switch time T, phase 1 at the next mid-stance with
+    step()'s v1, and x'^2 - x^2 is constant in each stance (x'' = x)."""
+    lip = sr.LIP()
+    v0, X, T = 0.5, 0.6, 0.5
+    tr = lip.trajectory(v0, X, T)
+    r = lip.step(v0, X, T)
+    t, y, ph = tr["t"], tr["y"], tr["phase"]
+    assert set(ph.tolist()) == {0, 1}
+    assert t[ph == 0][-1] == pytest.approx(T, abs=1e-12)
+    assert abs(y[-1, 0]) < 1e-12 and y[-1, 1] == pytest.approx(float(r.v1), abs=1e-14)
+    assert t[-1] == pytest.approx(T + float(r.outputs["t_2"]), abs=1e-12)
+    for k in (0, 1):
+        e = y[ph == k, 1] ** 2 - y[ph == k, 0] ** 2
+        assert np.ptp(e) < 1e-11, (k, np.ptp(e))

@@ -131,3 +131,23 @@ def test_broadcasting_and_shapes():
 def test_zero_rate_stalls_with_finite_outputs():
     r = stepreach.IP().step(0.0, 0.5, 0.1)
     assert str(r.failure) == "stall" and np.isfinite(r.theta1) and np.isfinite(r.t_st)
+
+
+def test_trajectory_is_the_steps_integration_and_keeps_the_energy():
+    """IP.trajectory: the states of the integration step() does (it ends at the next
+    mid-stance with step()'s theta1), and theta'^2/2 + cos theta is constant in each stance
+    (theta'' = sin theta), a check independent of the integrator."""
+    ip = stepreach.IP()
+    th0, x, p = 0.5, 0.6, 0.1
+    tr = ip.trajectory(th0, x, p)
+    r = ip.step(th0, x, p)
+    y, ph = tr["y"], tr["phase"]
+    assert set(ph.tolist()) == {0, 1} and np.all(np.diff(ph) >= 0) and np.all(np.diff(tr["t"]) >= 0)
+    assert abs(y[-1, 0]) < 1e-12 and y[-1, 1] == pytest.approx(float(r.theta1), abs=1e-14)
+    assert y[0].tolist() == [0.0, th0]
+    a = analytic.step_angle(x)
+    assert y[ph == 0][-1, 0] == pytest.approx(a, abs=1e-12)
+    assert y[ph == 1][0, 0] == pytest.approx(-a, abs=1e-12)
+    for k in (0, 1):
+        e = 0.5 * y[ph == k, 1] ** 2 + np.cos(y[ph == k, 0])
+        assert np.ptp(e) < 1e-11, (k, np.ptp(e))
