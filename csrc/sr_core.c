@@ -84,7 +84,8 @@ static int check_tolerances(const sr_tolerances *t, char *msg) {
     snprintf(msg, SR_MSG, "max_steps must be in [10, 100000000], got %ld", t->max_steps);
     return SR_EINVAL;
   }
-  if (sr_check_finite_range("horizon", t->horizon, 0.0, 1e6, 1, 0, msg)) return SR_EINVAL;
+  /* a horizon CVODE cannot step to (1e-300 from t = 0) failed every step with a solver error */
+  if (sr_check_finite_range("horizon", t->horizon, 1e-6, 1e6, 0, 0, msg)) return SR_EINVAL;
   return SR_OK;
 }
 

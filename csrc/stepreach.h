@@ -67,7 +67,7 @@ typedef struct sr_tolerances {
   double rtol;      /* CVODE relative tolerance, in [1e-14, 1e-2] */
   double atol;      /* CVODE absolute tolerance, in [1e-16, 1e-2] */
   long max_steps;   /* CVODE steps per stance phase, in [10, 10^8] */
-  double horizon;   /* longest stance phase before a step counts as stalled, in (0, 1e6] */
+  double horizon;   /* longest stance phase before a step counts as stalled, in [1e-6, 1e6] */
 } sr_tolerances;
 
 void sr_limits_default(sr_limits *lim);     /* p_max = inf, t_min = 0, x in [0, 2] */

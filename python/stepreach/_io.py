@@ -209,19 +209,27 @@ def atomic_write(path, writer) -> None:
 
 
 # ---- reading ----
+_CHUNK = 1 << 20
+
+
 def read_limited(path, max_bytes: int) -> bytes:
-    """The bytes of a file, refusing one larger than ``max_bytes``."""
+    """The bytes of a file, refusing one larger than ``max_bytes``. Read in pieces of at most
+    1 MiB: one read of max_bytes + 1 would reserve that much memory up front, whatever the
+    file's size (a 2-byte file failed with MemoryError under a 3 GB address-space limit)."""
     with open(path, "rb") as f:
         size = os.fstat(f.fileno()).st_size
         if size > max_bytes:
             raise InvalidFile(f"file is {size} bytes, more than max_bytes = {max_bytes}")
-        data = f.read(max_bytes + 1)
-    if len(data) > max_bytes:
+        parts, n = [], 0
+        while n <= max_bytes:  # the size can be wrong (a pipe, a growing file): count
+            b = f.read(min(_CHUNK, max_bytes + 1 - n))
+            if not b:
+                break
+            parts.append(b)
+            n += len(b)
+    if n > max_bytes:
         raise InvalidFile(f"file is more than max_bytes = {max_bytes} bytes")
-    return data
-
-
-_CHUNK = 1 << 20
+    return b"".join(parts)
 _DEFLATE_MAX_RATIO = 1100  # deflate cannot expand more than ~1032:1
 
 

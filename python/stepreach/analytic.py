@@ -345,6 +345,8 @@ def lip_region_bounds(target, n, t_min, x_max):
     if t_min > 0 and target > x_max / (2.0 * np.sinh(t_min)):
         raise ValueError(f"target must be <= c_inf = x_max / (2 sinh t_min) = "
                          f"{x_max / (2.0 * np.sinh(t_min)):.17g} for this recursion, got {target!r}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 10**7:
+        raise ValueError(f"n must be an int in [0, 10**7], got {n!r}")
     c, out = target, []
     for _ in range(int(n)):
         c = -x_max * np.sinh(t_min) + np.sqrt((x_max * np.cosh(t_min)) ** 2 + c * c)

@@ -81,7 +81,9 @@ def print_table(reg, file=None) -> None:
 
 
 def _threads_default(v):
-    return v if v is not None else max(1, min(os.cpu_count() or 1, 256))
+    """--threads, checked (an int in [1, 256]) before anything runs; default: the cores."""
+    from .models import _threads
+    return _threads(v) if v is not None else max(1, min(os.cpu_count() or 1, 256))
 
 
 def _ratio(v) -> str:

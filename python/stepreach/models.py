@@ -98,8 +98,8 @@ class Model:
 
     def __init__(self, name: str, params=(), *, p_max=math.inf, t_min=0.0, x_min=0.0,
                  x_max=2.0, rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
-        if not isinstance(name, str):
-            raise InvalidArgument(f"name must be a model name (a str), got {name!r}")
+        if not isinstance(name, str) or "\x00" in name:
+            raise InvalidArgument(f"name must be a model name (a str without NUL), got {name!r}")
         lim = ffi.new("sr_limits *")
         tol = ffi.new("sr_tolerances *")
         for key, val in dict(p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max).items():

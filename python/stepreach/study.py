@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import analytic
+from .errors import InvalidArgument
 from .intervals import measure
 from .models import LIP, LegMass
 from .regionset import compute_regions
@@ -85,6 +86,11 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
     the mid-stance rate ``target``; the state interval ``state`` must hold C_inf (the normal
     force caps the rate at mid-stance at about 1 / sqrt(M + 2m(1 - b)) <= 1.16 here).
     Returns a list of :class:`StudyRow`."""
+    if isinstance(limit_sets, str) or not all(k in PAPER_LIMITS for k in limit_sets):
+        raise InvalidArgument(f"limit_sets must be a sequence of names in "
+                              f"{sorted(PAPER_LIMITS)}, got {limit_sets!r}")
+    if isinstance(laws, str):
+        raise InvalidArgument(f"laws must be a sequence of swing laws, got {laws!r}")
     rows = []
     for limits in limit_sets:
         lim = PAPER_LIMITS[limits]

@@ -37,6 +37,7 @@ import numpy as np
 import stepreach
 from .errors import InvalidArgument, InvalidFile, StepreachError
 from .intervals import measure
+from .regionset import _state_arg
 
 FORMAT = "stepreach.sweep/1"
 ATTR = "stepreach_sweep"
@@ -609,6 +610,7 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         if key not in models:
             try:
                 models[key] = _model(model, values)
+                _state_arg(models[key], st)  # finite, inside the model's states
             except InvalidArgument as e:
                 where = ", ".join(f"{k} = {values[k]!r}" for k in MODEL_PARAMS[model])
                 raise InvalidArgument(f"at {where}: {e}") from None

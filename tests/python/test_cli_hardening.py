@@ -134,9 +134,16 @@ def test_half_open_targets_are_refused(capsys, no_compute):
 
 
 @pytest.mark.parametrize("threads", ["99999999999", "0", "-3", "257"])
-def test_out_of_range_threads(capsys, threads):
-    rc, out, err = _run(capsys, BASE + ["--threads", threads])
+@pytest.mark.parametrize("cmd", ["regions", "paper", "study"])
+def test_out_of_range_threads(tmp_path, capsys, threads, cmd):
+    """Every command refuses them before computing (paper ran on one thread with -7)."""
+    args = {"regions": BASE, "paper": ["paper", "--grid", "3", "--max-steps", "1"],
+            "study": ["study", "leg-mass", "--grid", "3", "--max-steps", "1"]}[cmd]
+    if cmd != "regions":
+        args = args + ["--out", str(tmp_path / "out")]
+    rc, out, err = _run(capsys, args + ["--threads", threads])
     assert rc == 2 and "threads must be an int in [1, 256]" in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
 
 
 def _child(args, stdout, cwd):

@@ -18,7 +18,7 @@ from stepreach import InvalidArgument
     (dict(rtol=0.0), "rtol"), (dict(rtol=-1e-9), "rtol"), (dict(rtol=math.nan), "rtol"),
     (dict(atol=0.0), "atol"), (dict(atol=-1.0), "atol"), (dict(rtol=1e-30), "rtol"),
     (dict(max_steps=0), "max_steps"), (dict(max_steps=1.5), "max_steps"),
-    (dict(horizon=-1.0), "horizon"), (dict(p_max="big"), "p_max"),
+    (dict(horizon=-1.0), "horizon"), (dict(horizon=1e-300), "horizon"), (dict(p_max="big"), "p_max"),
 ])
 def test_bad_model_arguments(kwargs, word):
     with pytest.raises(InvalidArgument, match=word) as e:

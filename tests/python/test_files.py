@@ -179,3 +179,25 @@ def test_saved_json_is_strict_json(tmp_path, reg):
     bad = Regions(**{**reg.__dict__, "tol": float("nan")})
     with pytest.raises(InvalidArgument, match="NaN"):
         bad.save(tmp_path / "bad.json")
+
+
+_LOAD_LIMITED = """
+import resource, sys
+resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))
+import stepreach
+print(stepreach.Regions.load(sys.argv[1]).nsteps)
+"""
+
+
+@pytest.mark.parametrize("name", ["r.json", "r.npz"])
+def test_load_works_under_an_address_space_limit(tmp_path, reg, name):
+    """A file is read in bounded pieces: one read of max_bytes + 1 (4 GiB by default) reserves
+    that much memory first, and a process limited to 3 GB could not load even a tiny file."""
+    if "asan" in os.environ.get("LD_PRELOAD", ""):
+        pytest.skip("the sanitizers' runtime maps more address space than the limit")
+    path = tmp_path / name
+    reg.save(path)
+    out = subprocess.run([sys.executable, "-c", _LOAD_LIMITED, str(path)], capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert int(out.stdout) == reg.nsteps

@@ -117,3 +117,61 @@ def test_controls_states_limit_names_states():
 def test_misshaped_fixed_gets_a_clear_message(fixed, word):
     with pytest.raises(InvalidArgument, match=word):
         stepreach.controls(ip, [0.3, 0.4], 0.3, fixed=fixed)
+
+
+@pytest.mark.parametrize("bad, word", [
+    ([(0.0, math.nan)], "NaN"), ([(1.0, 0.0)], "lo <= hi"), ([[1.0]], "pairs"),
+    ([(0.0, 1.0, 2.0)], "pairs"), ("ab", "pairs of numbers"), ([[None, 1.0]], "NaN"),
+])
+def test_interval_helpers_refuse_what_is_not_a_set_of_intervals(bad, word):
+    """measure and union gave NaN for [(0, nan)] and -1 for [(1, 0)]."""
+    from stepreach import intervals
+    for f in (intervals.measure, intervals.union):
+        with pytest.raises(InvalidArgument, match=word):
+            f(bad)
+
+
+def test_interval_helpers_on_good_input():
+    from stepreach import intervals
+    assert intervals.measure([(0.0, 1.0), (2.0, 4.5)]) == 3.5
+    assert intervals.measure(np.empty((0, 2))) == 0.0 and intervals.measure([]) == 0.0
+    assert intervals.union([(2.0, 3.0), (0.0, 1.0), (0.9, 1.5)]) == [(0.0, 1.5), (2.0, 3.0)]
+    assert intervals.union([(0.0, 1.0), (1.1, 2.0)], tol=0.2) == [(0.0, 2.0)]
+    assert intervals.union([(0.0, math.inf)]) == [(0.0, math.inf)]
+    with pytest.raises(InvalidArgument, match="tol"):
+        intervals.union([(0.0, 1.0)], tol=-1.0)
+
+
+@pytest.mark.parametrize("n", [1e300, math.inf, math.nan, "a", -1, True, 10 ** 12, 2.0])
+def test_lip_region_bounds_needs_a_bounded_int_n(n):
+    """It looped without end for n = 1e300 (and 10**12)."""
+    from stepreach import analytic
+    with pytest.raises(ValueError, match="n must be an int"):
+        analytic.lip_region_bounds(0.1, n, 0.3, 1.0)
+    assert analytic.lip_region_bounds(0.0, 2, 0.3, 1.0).shape == (2,)
+
+
+def test_model_names_with_nul_are_refused():
+    """The C side read 'ip\\x00garbage' as 'ip'."""
+    with pytest.raises(InvalidArgument, match="name"):
+        stepreach.Model("ip\x00garbage")
+
+
+@pytest.mark.parametrize("state, word", [((0.0, math.inf), "finite"), ((-1.0, 1.0), "outside"),
+                                         ((0.0, 1e300), "outside")])
+def test_sweep_checks_the_state_interval_before_running(state, word):
+    """Every point failed (status 2, NaN results) and the sweep returned normally."""
+    from stepreach import sweeps
+    with pytest.raises(InvalidArgument, match=word):
+        sweeps.sweep("ip", executor="serial", progress=False, target=0.3, grid=3, max_steps=1,
+                     state=state)
+
+
+@pytest.mark.parametrize("kwargs, word", [(dict(limit_sets=("bogus",)), "limit_sets"),
+                                          (dict(limit_sets="none"), "limit_sets"),
+                                          (dict(laws="mirror"), "laws")])
+def test_study_refuses_unknown_limit_sets(kwargs, word):
+    """A KeyError came out of leg_mass."""
+    from stepreach import study
+    with pytest.raises(InvalidArgument, match=word):
+        study.leg_mass(mass_ratios=(0.0,), grid=3, max_steps=1, **{"laws": ("mirror",), **kwargs})
