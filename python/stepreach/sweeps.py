@@ -392,8 +392,7 @@ def check_store(path, doc=None) -> dict:
                               f"{ATTR!r} attribute): refused, nothing written")
     try:
         old = json.loads(attrs[ATTR])
-        if not isinstance(old, dict) or "axes" not in old:
-            raise ValueError("not a sweep document")
+        _check_document(old)
     except (ValueError, TypeError) as e:
         raise InvalidFile(f"store {path!r} is corrupt: attribute {ATTR!r} is not a sweep "
                           f"document ({e})") from None
@@ -413,6 +412,23 @@ def check_store(path, doc=None) -> dict:
             raise InvalidFile(f"store {path!r} is corrupt: variable {k!r} has shape {a.shape}, "
                               f"its axes give {shape}")
     return old
+
+
+def _check_document(d) -> None:
+    """ValueError unless d has a sweep document's shape: axes a list of [name, values] pairs,
+    fixed a dict, controls two names (what the store's checks and reads rely on)."""
+    if not isinstance(d, dict) or "axes" not in d:
+        raise ValueError("not a sweep document")
+    axes = d["axes"]
+    if not isinstance(axes, list) or not all(
+            isinstance(a, list) and len(a) == 2 and isinstance(a[0], str) and isinstance(a[1], list)
+            for a in axes):
+        raise ValueError(f"axes must be a list of [name, values] pairs, got {_short(axes)}")
+    if not isinstance(d.get("fixed", {}), dict):
+        raise ValueError(f"fixed must be a mapping, got {_short(d.get('fixed'))}")
+    c = d.get("controls", ["u0", "u1"])
+    if not (isinstance(c, list) and len(c) == 2 and all(isinstance(v, str) for v in c)):
+        raise ValueError(f"controls must be two names, got {_short(c)}")
 
 
 @contextlib.contextmanager

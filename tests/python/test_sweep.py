@@ -220,11 +220,22 @@ def test_corrupt_store_and_paths_that_are_not_stores(serial, tmp_path):
         run(z, executor="serial")
     assert tree_digest(z) == before
     # corrupt: the group metadata, a missing variable, a status chunk that is not Zarr data
+    # and a sweep description whose axes are not [name, values] pairs (a TypeError came out)
     for damage, msg in (("meta", "metadata cannot be read"), ("var", "variable 'ratio_2' is missing"),
-                        ("chunk", "status unreadable")):
-        c = str(tmp_path / f"corrupt-{damage}.zarr")
+                        ("chunk", "status unreadable"), ("axes 5", "axes must be a list"),
+                        ("axes [[1]]", "axes must be a list")):
+        c = str(tmp_path / f"corrupt-{damage.replace(' ', '')}.zarr")
         shutil.copytree(serial[1], c)
-        if damage == "meta":
+        if damage.startswith("axes"):
+            meta = os.path.join(c, "zarr.json")
+            with open(meta) as fh:
+                top = json.load(fh)
+            doc = json.loads(top["attributes"]["stepreach_sweep"])
+            doc["axes"] = json.loads(damage.split(" ", 1)[1])
+            top["attributes"]["stepreach_sweep"] = json.dumps(doc)
+            with open(meta, "w") as fh:
+                json.dump(top, fh)
+        elif damage == "meta":
             with open(os.path.join(c, "zarr.json"), "r+b") as fh:
                 fh.write(b"{{{{")
         elif damage == "var":
