@@ -39,7 +39,11 @@ _BELOW_PI = np.nextafter(np.pi, 0.0)
 def _check(name, value, ok, allowed, allow_inf=False):
     """Return ``value`` as a float array; raise ValueError unless ``ok`` holds
     everywhere and nothing is NaN (or infinite, unless allow_inf)."""
-    a = np.asarray(value, dtype=float)
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {allowed} (a number or an array of numbers), got "
+                         f"{value!r:.100}") from None
     good = ~np.isnan(a) & (allow_inf | np.isfinite(a)) & ok(a)
     if not np.all(good):
         bad = float(np.ravel(a[~good])[0])
@@ -47,8 +51,17 @@ def _check(name, value, ok, allowed, allow_inf=False):
     return a
 
 
+def _scalar(name, v, ok, allowed):
+    """A float from a number (not an array), checked as _check does."""
+    a = _check(name, v, ok, allowed)
+    if a.ndim:
+        raise ValueError(f"{name} must be a number, got an array of shape {a.shape}")
+    return float(a)
+
+
 def _theta0(v):
-    return _check("theta0", v, lambda a: a > 0, "> 0 and finite")
+    # the closed forms overflow outside (step_time(1e-40) was inf, rate_minus(1e200) inf)
+    return _check("theta0", v, lambda a: (a >= 1e-30) & (a <= 1e3), "in [1e-30, 1e3]")
 
 
 def _x_st(v):
@@ -318,9 +331,10 @@ def lip_step(v0, X, T):
     the speed at the switch when the foot does not land ahead), ``x_T``, ``v_T`` (hip over the
     old foot and speed at the switch), ``placement`` (X - x_T, > 0: lands ahead of the hip),
     ``energy`` (v1^2 with its sign) and ``viable`` (lands ahead and reaches mid-stance)."""
-    v0 = _check("v0", v0, lambda a: a >= 0, ">= 0 and finite")
-    X = _check("X", X, lambda a: a >= 0, ">= 0 and finite")
-    T = _check("T", T, lambda a: a > 0, "> 0 and finite")
+    # sinh and cosh overflow beyond T ~ 710; the C model caps T at 100
+    v0 = _check("v0", v0, lambda a: (a >= 0) & (a <= 1e3), "in [0, 1e3]")
+    X = _check("X", X, lambda a: (a >= 0) & (a <= 1e3), "in [0, 1e3]")
+    T = _check("T", T, lambda a: (a > 0) & (a <= 100), "in (0, 100]")
     v0, X, T = np.broadcast_arrays(v0, X, T)
     xT, vT = v0 * np.sinh(T), v0 * np.cosh(T)
     E = v0 ** 2 + 2.0 * v0 * X * np.sinh(T) - X ** 2
@@ -339,9 +353,10 @@ def lip_region_bounds(target, n, t_min, x_max):
     v1^2 = v0^2 + 2 v0 x_max sinh t_min - x_max^2, so
     c_k = -x_max sinh t_min + sqrt(x_max^2 cosh^2 t_min + c_{k-1}^2), c_0 = target;
     c_1 = x_max e^{-t_min} for stopping (Koolen et al. 2012, d_1)."""
-    target = float(_check("target", target, lambda a: a >= 0, ">= 0 and finite"))
-    t_min = float(_check("t_min", t_min, lambda a: a >= 0, ">= 0 and finite"))
-    x_max = float(_check("x_max", x_max, lambda a: (a > 0) & (a >= target), f"> 0 and >= target"))
+    target = _scalar("target", target, lambda a: (a >= 0) & (a <= 1e3), "in [0, 1e3]")
+    t_min = _scalar("t_min", t_min, lambda a: (a >= 0) & (a <= 100), "in [0, 100]")
+    x_max = _scalar("x_max", x_max, lambda a: (a > 0) & (a >= target) & (a <= 1e3),
+                    "in (0, 1e3] and >= target")
     if t_min > 0 and target > x_max / (2.0 * np.sinh(t_min)):
         raise ValueError(f"target must be <= c_inf = x_max / (2 sinh t_min) = "
                          f"{x_max / (2.0 * np.sinh(t_min)):.17g} for this recursion, got {target!r}")
@@ -358,7 +373,7 @@ def legmass_omega(mass_ratio, b):
     """Time scale of the IP with leg mass under the mirror law (docs/models.md):
     omega = sqrt((M + 2m) / (M + 2m(1 - b))) with M + 2m = 1, m / M = mass_ratio; the model is
     the IP with theta0 / omega, time omega t and push-off omega p."""
-    mu = float(_check("mass_ratio", mass_ratio, lambda a: a >= 0, ">= 0"))
-    b = float(_check("b", b, lambda a: (a >= 0) & (a <= 1), "in [0, 1]"))
+    mu = _scalar("mass_ratio", mass_ratio, lambda a: (a >= 0) & (a <= 10), "in [0, 10]")
+    b = _scalar("b", b, lambda a: (a >= 0) & (a <= 1), "in [0, 1]")
     M = 1.0 / (1.0 + 2.0 * mu)
     return float(np.sqrt(1.0 / (M + 2.0 * mu * M * (1.0 - b))))

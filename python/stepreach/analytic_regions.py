@@ -106,14 +106,46 @@ _XTOL = 1e-15
 # --------------------------------------------------------------------------
 # limits and targets
 # --------------------------------------------------------------------------
+def _num(name, v) -> float:
+    """v as a float, or ValueError naming it."""
+    if isinstance(v, (bool, np.bool_)) or not np.isscalar(v) and np.ndim(v) != 0:
+        raise ValueError(f"{name} must be a number, got {v!r:.100}")
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {v!r:.100}") from None
+
+
+def _state0(theta0) -> float:
+    """One mid-stance rate: a number >= 0 and finite."""
+    t = _num("theta0", theta0)
+    if not (0.0 <= t < np.inf):
+        raise ValueError(f"theta0 must be >= 0 and finite, got {t!r}")
+    return t
+
+
+def _state_interval(state):
+    """(lo, hi) with 0 <= lo < hi <= 1 (the closed forms' states)."""
+    try:
+        lo, hi = state
+    except (TypeError, ValueError):
+        raise ValueError(f"state must be a (lo, hi) pair, got {state!r:.100}") from None
+    lo, hi = _num("state[0]", lo), _num("state[1]", hi)
+    if not (0.0 <= lo < hi <= 1.0):
+        raise ValueError(f"state must satisfy 0 <= lo < hi <= 1, got {state!r}")
+    return lo, hi
+
+
 def _limits(p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
-    p_max, t_min, x_min, x_max = float(p_max), float(t_min), float(x_min), float(x_max)
+    p_max, t_min = _num("p_max", p_max), _num("t_min", t_min)
+    x_min, x_max = _num("x_min", x_min), _num("x_max", x_max)
     if not (p_max >= 0):
         raise ValueError(f"p_max must be >= 0 (or inf), got {p_max!r}")
     if not (0 <= t_min < np.inf):
         raise ValueError(f"t_min must be >= 0 and finite, got {t_min!r}")
-    if not (np.isfinite(x_min) and np.isfinite(x_max)):
-        raise ValueError("x_min and x_max must be finite")
+    if not (0.0 <= x_min < x_max <= 2.0):
+        raise ValueError(f"x_min and x_max must satisfy 0 <= x_min < x_max <= 2, got "
+                         f"{x_min!r} and {x_max!r}")
     return p_max, t_min, x_min, x_max
 
 
@@ -121,16 +153,20 @@ def _intervals(target):
     """Target -> sorted, merged list of (lo, hi) floats.  A number is a point
     target [t, t]; otherwise an iterable whose items are numbers (points) or
     (lo, hi) pairs."""
-    if np.isscalar(target):
-        items = [(float(target), float(target))]
-    else:
-        items = []
-        for it in target:
-            if np.isscalar(it):
-                items.append((float(it), float(it)))
-            else:
-                lo, hi = it
-                items.append((float(lo), float(hi)))
+    try:
+        if np.isscalar(target):
+            items = [(_num("target", target),) * 2]
+        else:
+            items = []
+            for it in target:
+                if np.isscalar(it):
+                    items.append((_num("target", it),) * 2)
+                else:
+                    lo, hi = it
+                    items.append((_num("target", lo), _num("target", hi)))
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"target must be a number or a list of numbers and (lo, hi) pairs, "
+                         f"got {target!r:.100} ({e})") from None
     for lo, hi in items:
         if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
             raise ValueError(f"bad target interval ({lo!r}, {hi!r})")
@@ -420,9 +456,7 @@ def pre(target, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0, state=(0.0, 1.0))
     membership between neighbouring scan points is located by brentq on the
     exact M - a^2 (xtol 1e-15)."""
     lim = _limits(p_max, t_min, x_min, x_max)
-    s_lo, s_hi = float(state[0]), float(state[1])
-    if not (0.0 <= s_lo < s_hi <= 1.0):
-        raise ValueError(f"state must satisfy 0 <= lo < hi <= 1, got {state!r}")
+    s_lo, s_hi = _state_interval(state)
     out = []
     for a, b in _intervals(target):
         out.extend(_pre_one(a, b, lim, (s_lo, s_hi)))
@@ -447,6 +481,13 @@ def regions(target, max_steps=6, tol=1e-10, state=(0.0, 1.0), **limits):
     max_steps.  limits: p_max, t_min, x_min, x_max."""
     lim = _limits(**limits)
     kw = dict(zip(("p_max", "t_min", "x_min", "x_max"), lim))
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or \
+            not 1 <= max_steps <= 1000:
+        raise ValueError(f"max_steps must be an int in [1, 1000], got {max_steps!r}")
+    tol = _num("tol", tol)
+    if not (0.0 < tol < np.inf):
+        raise ValueError(f"tol must be > 0 and finite, got {tol!r}")
+    _state_interval(state)
     C = [_intervals(target)]
     n_stop = None
     for n in range(1, max_steps + 1):
@@ -522,7 +563,7 @@ def extended(theta0, target_intervals, p_max=np.inf, t_min=0.0, x_min=0.0, x_max
     interval that starts at the alpha floor (no t_min or x_min) is reported
     from x_st = 0."""
     lim = _limits(p_max, t_min, x_min, x_max)
-    theta0 = float(theta0)
+    theta0 = _state0(theta0)
     if not 0 < theta0:
         raise ValueError(f"theta0 must be > 0, got {theta0!r}")
     X, P = [], []
@@ -552,7 +593,7 @@ def witness(theta0, target, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
     push-off (eq. 5 inverted).  At a boundary of pre() constraints are
     active, so analytic.margins may be ~-1e-16 there."""
     lim = _limits(p_max, t_min, x_min, x_max)
-    theta0 = float(theta0)
+    theta0 = _state0(theta0)
     for a, b in _intervals(target):
         lo, hi = _alpha_window(theta0, b, lim)
         lo, hi = float(lo), float(hi)

@@ -299,7 +299,7 @@ def test_bad_input(call, name):
 
 
 def test_error_message_text():
-    with pytest.raises(ValueError, match=r"^theta0 must be > 0 and finite, got -1\.0$"):
+    with pytest.raises(ValueError, match=r"^theta0 must be in \[1e-30, 1e3\], got -1\.0$"):
         analytic.step_map(-1.0, 0.5, 0.1)
     with pytest.raises(ValueError, match=r"^x_st must be in \(0, 2\), got 2\.5$"):
         analytic.step_map(0.3, 2.5, 0.1)

@@ -175,3 +175,30 @@ def test_study_refuses_unknown_limit_sets(kwargs, word):
     from stepreach import study
     with pytest.raises(InvalidArgument, match=word):
         study.leg_mass(mass_ratios=(0.0,), grid=3, max_steps=1, **{"laws": ("mirror",), **kwargs})
+
+
+@pytest.mark.parametrize("call, word", [
+    (lambda A, ar: A.step_time(1e-40, 1.0), "theta0 must be in"),  # was inf
+    (lambda A, ar: A.margins(1e-300, 0.5, 0.1), "theta0"),
+    (lambda A, ar: A.rate_minus(1e200, 0.3), "theta0"),  # theta0**2 overflowed
+    (lambda A, ar: A.step_map("a", 0.5, 0.1), "theta0"),
+    (lambda A, ar: A.lip_step(0.5, 1.0, 800.0), "T must be in"),  # inf and NaN
+    (lambda A, ar: A.lip_region_bounds(0.0, 3, 800.0, 1.0), "t_min"),
+    (lambda A, ar: A.lip_region_bounds(0.0, 3, 0.3, 1e300), "x_max"),
+    (lambda A, ar: A.legmass_omega(1e308, 0.5), "mass_ratio"),
+    (lambda A, ar: A.legmass_omega([0.1, 0.2], 0.5), "mass_ratio must be a number"),
+    (lambda A, ar: ar.witness(-0.5, 0.3), "theta0"),  # gave a step from a negative state
+    (lambda A, ar: ar.extended(math.inf, 0.3), "theta0"),
+    (lambda A, ar: ar.regions(0.3, max_steps=2, tol=math.nan), "tol"),
+    (lambda A, ar: ar.regions(0.3, max_steps="a"), "max_steps"),
+    (lambda A, ar: ar.pre(0.3, x_min=1.5, x_max=0.5), "x_min and x_max"),
+    (lambda A, ar: ar.pre(0.3, state=(0,)), "state"),
+    (lambda A, ar: ar.pre(0.3, state=None), "state"),
+    (lambda A, ar: ar.pre(0.3, p_max="a"), "p_max"),
+    (lambda A, ar: ar.pre([(0.1, 0.2, 0.3)]), "target"),
+])
+def test_closed_forms_refuse_what_they_cannot_compute(call, word):
+    """The closed-form helpers gave inf or NaN, or leaked numpy's and Python's own errors."""
+    from stepreach import analytic, analytic_regions
+    with pytest.raises(ValueError, match=word):
+        call(analytic, analytic_regions)
