@@ -343,6 +343,8 @@ def _short(v) -> str:
 
 def _bad_scalar(v) -> str | None:
     """Why a Python/numpy scalar is not a real number (None if it is one)."""
+    if v is None:
+        return "a None"
     if isinstance(v, (bool, np.bool_)):
         return "a bool"
     if isinstance(v, (str, bytes)):

@@ -323,6 +323,7 @@ class Regions:
         is not a valid result raises :class:`~stepreach.errors.InvalidFile` (a ValueError)
         naming what is wrong; sizes are checked against the file before anything large is
         allocated, and files over ``max_bytes`` (of JSON text) are refused."""
+        max_bytes = _int_arg("max_bytes", max_bytes, 1, 1 << 40)
         path = os.fspath(path)
         with open(path, "rb") as f:
             head = f.read(4)
@@ -691,6 +692,9 @@ class _Run:
         else:
             o.state_lo, o.state_hi = (_float("state", v) for v in state)
         o.scan[0], o.scan[1] = _scan_arg(scan)
+        if not (isinstance(kernel, (bool, np.bool_)) or
+                (isinstance(kernel, (int, np.integer)) and int(kernel) in (0, 1))):
+            raise InvalidArgument(f"kernel must be True or False, got {_short(kernel)}")
         o.kernel = 1 if kernel else 0
         o.kernel_max_steps = _int_arg("kernel_max_steps", kernel_max_steps, 1, 1000)
         o.path = _path_arg(path)

@@ -202,3 +202,17 @@ def test_closed_forms_refuse_what_they_cannot_compute(call, word):
     from stepreach import analytic, analytic_regions
     with pytest.raises(ValueError, match=word):
         call(analytic, analytic_regions)
+
+
+def test_none_kernel_arrays_and_max_bytes_get_their_own_messages(tmp_path):
+    """None was reported as NaN, an array kernel as numpy's 'truth value is ambiguous', a
+    string max_bytes as a bare TypeError."""
+    with pytest.raises(InvalidArgument, match="theta0 must be real numbers, got a None"):
+        ip.step(None, 0.5, 0.1)
+    with pytest.raises(InvalidArgument, match="kernel must be True or False"):
+        stepreach.compute_regions(ip, 0.3, grid=3, max_steps=1, kernel=np.array([1, 2]))
+    r = stepreach.compute_regions(ip, 0.3, grid=3, max_steps=1, kernel=False, scan=(8, 8))
+    r.save(tmp_path / "r.json")
+    with pytest.raises(InvalidArgument, match="max_bytes"):
+        stepreach.Regions.load(tmp_path / "r.json", max_bytes="a")
+    assert stepreach.Regions.load(tmp_path / "r.json", max_bytes=10 ** 6).nsteps == r.nsteps
