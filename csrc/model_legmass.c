@@ -62,6 +62,9 @@ static const char *const probe_names[] = {"theta_dd", "phi",    "phi_d",        
 typedef struct {
   double mu, b, k, law, lead, tau_max; /* user values */
   double M, m, I;                      /* derived */
+  /* the constant parts of the mass matrix (D12 = -m b cos(theta - phi) varies) and the
+   * coefficient of sin(theta) in the gravity moment, M + m (2 - b) */
+  double D11, D22, gth;
   double omega; /* rate of the second stance's linearisation at the upright: theta'' = omega^2 theta */
 } lm_params;
 
@@ -107,11 +110,11 @@ static int lm_init(void *pp, const double *v, size_t n, char *msg) {
   /* dyn() of phase 1 to first order in (theta, theta') at 0, where h = -(1 + a) theta:
    * theta'' = omega^2 theta with omega^2 = (M + m (2 - b) + m b (1 + a)) / (D11 - m b
    * - (1 + a) (D22 - m b)); 1 / sigma for the mirror law (a = 0) */
-  double a = P->law == 1.0 ? P->lead : 0.0;
-  double D11 = P->M + P->m * (1.0 - P->b) * (1.0 - P->b) + P->m + P->I;
-  double D22 = P->m * P->b * P->b + P->I;
-  P->omega = sqrt((P->M + P->m * (2.0 - P->b) + P->m * P->b * (1.0 + a)) /
-                  (D11 - P->m * P->b - (1.0 + a) * (D22 - P->m * P->b)));
+  double a = P->law == 1.0 ? P->lead : 0.0, M = P->M, m = P->m, b = P->b, I = P->I;
+  P->D11 = M + m * (1.0 - b) * (1.0 - b) + m + I;
+  P->D22 = m * b * b + I;
+  P->gth = M + m * (2.0 - b);
+  P->omega = sqrt((P->gth + m * b * (1.0 + a)) / (P->D11 - m * b - (1.0 + a) * (P->D22 - m * b)));
   return 0;
 }
 
@@ -137,13 +140,12 @@ typedef struct { double thdd, phi, phid, phidd, tau, normal; } dyn_t;
  * vanishes (cannot happen for valid parameters). */
 static int dyn(const sr_step_ctx *c, int k, double th, double thd, dyn_t *o) {
   const lm_params *P = c->params;
-  double M = P->M, m = P->m, b = P->b, I = P->I;
+  double m = P->m, b = P->b;
   double h, h1, h2;
   law(c, k, th, &h, &h1, &h2);
   double ph = h, phd = h1 * thd;
   double s = sin(th - ph), cs = cos(th - ph);
-  double D11 = M + m * (1.0 - b) * (1.0 - b) + m + I, D22 = m * b * b + I, D12 = -m * b * cs;
-  double gth = M + m * (2.0 - b); /* gravity moment coefficient of sin(theta) */
+  double D11 = P->D11, D22 = P->D22, D12 = -m * b * cs, gth = P->gth;
   double num = gth * sin(th) - m * b * sin(ph) - m * b * s * (thd * thd - phd * phd) -
                (D12 + D22) * h2 * thd * thd;
   double den = D11 + D12 + (D12 + D22) * h1;
@@ -188,7 +190,7 @@ static dl dl_cos(dl a) { return (dl){cos(a.v), -sin(a.v) * a.d}; }
 static int path_rates(const sr_step_ctx *c, int k, double th_, double thd_, double thdd_,
                       dl *normal, dl *tau) {
   const lm_params *P = c->params;
-  double M = P->M, m = P->m, b = P->b, I = P->I, a = c->aux[1], al = c->aux[0];
+  double m = P->m, b = P->b, a = c->aux[1], al = c->aux[0];
   dl th = {th_, thd_}, thd = {thd_, thdd_};
   dl h, h1;
   double h2;
@@ -203,9 +205,8 @@ static int path_rates(const sr_step_ctx *c, int k, double th_, double thd_, doub
   }
   dl ph = h, phd = dl_mul(h1, thd);
   dl s = dl_sin(dl_sub(th, ph)), cs = dl_cos(dl_sub(th, ph));
-  double D11 = M + m * (1.0 - b) * (1.0 - b) + m + I, D22 = m * b * b + I;
+  double D11 = P->D11, D22 = P->D22, gth = P->gth;
   dl D12 = dl_scale(-m * b, cs);
-  double gth = M + m * (2.0 - b);
   dl thd2 = dl_mul(thd, thd);
   dl num = dl_sub(dl_sub(dl_sub(dl_scale(gth, dl_sin(th)), dl_scale(m * b, dl_sin(ph))),
                          dl_scale(m * b, dl_mul(s, dl_sub(thd2, dl_mul(phd, phd))))),
@@ -259,12 +260,12 @@ static int lm_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
 static void momenta(const sr_step_ctx *c, int k, double th, double thd, double *Px, double *Py,
                     double *L) {
   const lm_params *P = c->params;
-  double M = P->M, m = P->m, b = P->b, I = P->I;
+  double m = P->m, b = P->b;
   double h, h1, h2;
   law(c, k, th, &h, &h1, &h2);
   double phd = h1 * thd, cs = cos(th - h);
-  double D11 = M + m * (1.0 - b) * (1.0 - b) + m + I, D22 = m * b * b + I, D12 = -m * b * cs;
-  double mh = M + m * (2.0 - b); /* mass moving with the hip velocity, lumped */
+  double D11 = P->D11, D22 = P->D22, D12 = -m * b * cs;
+  double mh = P->gth; /* mass moving with the hip velocity, lumped */
   *Px = mh * thd * cos(th) - m * b * phd * cos(h);
   *Py = -mh * thd * sin(th) + m * b * phd * sin(h);
   *L = (D11 + D12) * thd + (D12 + D22) * phd;
