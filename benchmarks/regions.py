@@ -14,7 +14,8 @@ Each numeric row prints its wall time over the closed-form computation's ("x cf"
 too, against the closed-form computation of both figures. With --json PATH the figures are
 written to PATH too; ``main`` returns them: ``closed_form`` ({case: {wall, steps}}), ``rows``
 (one dict per numeric run: case, path, N, threads, wall, x_cf, evals, steps, C_error,
-ext_error, ext_sets_off), ``speedup_2_over_1`` ({case: {N: ratio}}) and ``paper_wall``.
+ext_error, ext_sets_off, same_as_previous_threads: bitwise the same regions as the row with
+fewer threads, whose closed-form check it shares), ``speedup_2_over_1`` ({case: {N: ratio}}) and ``paper_wall``.
 """
 import argparse
 import os
@@ -48,6 +49,17 @@ def ext_error(num, limits):
     return worst, len(off)
 
 
+def same_regions(a, b):
+    """True if two results hold bitwise the same C_n and extended regions."""
+    if a is None or a.nsteps != b.nsteps:
+        return False
+    if not all(np.array_equal(x, y) for x, y in zip(a.C, b.C)):
+        return False
+    return all(np.array_equal(u, v) for name in a.extended
+               for n in range(1, a.nsteps + 1)
+               for u, v in zip(a.extended[name][n], b.extended[name][n]))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, nargs="+", default=[1000, 2000])
@@ -78,6 +90,7 @@ def main(argv=None):
         walls = {}
         for path in args.path:
             for N in args.grid:
+                prev, prev_ext = None, None
                 for th in args.threads:
                     t0 = time.perf_counter()
                     r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=N,
@@ -86,14 +99,20 @@ def main(argv=None):
                     wall = time.perf_counter() - t0
                     if path == args.path[0]:
                         walls[(N, th)] = wall
-                    e_ext, n_off = ext_error(r, lim)
+                    # a result bitwise equal to the previous thread count's has its closed-form
+                    # check already (the check takes longer than the run)
+                    same = same_regions(prev, r)
+                    e_ext, n_off = prev_ext if same else ext_error(r, lim)
+                    prev, prev_ext = r, (e_ext, n_off)
                     figs["rows"].append(dict(case=name, path=path, N=N, threads=th, wall=wall,
                                              x_cf=wall / t_cf, evals=r.stats["evals"],
                                              steps=r.nsteps, C_error=c_error(r, cf),
-                                             ext_error=e_ext, ext_sets_off=n_off))
+                                             ext_error=e_ext, ext_sets_off=n_off,
+                                             same_as_previous_threads=same))
                     print(f"{name:34s} {path:>7s} {N:5d} {th:3d} {wall:8.2f} {wall / t_cf:6.2f} "
                           f"{r.stats['evals']:10d} {r.nsteps:5d} {c_error(r, cf):8.1e} "
-                          f"{e_ext:8.1e} {n_off:12d}", flush=True)
+                          f"{e_ext:8.1e} {n_off:12d}" + ("  (bitwise = fewer threads)" if same else ""),
+                          flush=True)
         for N in args.grid:
             if (N, 1) in walls and (N, 2) in walls:
                 figs["speedup_2_over_1"].setdefault(name, {})[N] = walls[(N, 1)] / walls[(N, 2)]

@@ -278,20 +278,25 @@ def _alpha_slow(theta0, b):
 # --------------------------------------------------------------------------
 # one-dimensional maximisation of a minimum of smooth pieces
 # --------------------------------------------------------------------------
-def _max_of_min(funcs, lo, hi, n=_N_ALPHA):
+def _max_of_min(funcs, lo, hi, n=_N_ALPHA, cap=np.inf):
     """max over alpha in [lo, hi] of F = min_k funcs[k](alpha), each piece
     smooth.  Returns (value, argmax).  Candidates: end points, grid points,
     and around every grid local maximum (within the grid's Lipschitz slack of
     the best grid value) the crossings of pieces (brentq) and the stationary
     points of the pieces active there (bounded Brent).  The value returned is
-    F evaluated at the best candidate, so it is attained."""
+    F evaluated at the best candidate, so it is attained.  ``cap``: a constant
+    that one of the pieces equals everywhere (F <= cap): a grid point where F
+    attains it is the maximum, and nothing is refined."""
     if hi <= lo:
         return float(min(f(lo) for f in funcs)), lo
     g = np.linspace(lo, hi, n)
     V = np.array([np.broadcast_to(f(g), g.shape) for f in funcs])
     F = V.min(axis=0)
-    slack = 2.0 * np.max(np.abs(np.diff(F))) + 1e-15
     best = F.max()
+    if best >= cap:
+        i = int(np.argmax(F))
+        return float(F[i]), float(g[i])
+    slack = 2.0 * np.max(np.abs(np.diff(F))) + 1e-15
     cands = [(F[i], g[i]) for i in (0, n - 1, int(np.argmax(F)))]
     left = np.r_[True, F[1:] >= F[:-1]]
     right = np.r_[F[:-1] >= F[1:], True]
@@ -577,7 +582,7 @@ def extended(theta0, target_intervals, p_max=np.inf, t_min=0.0, x_min=0.0, x_max
                       lambda al: _p_of(theta0, al, b)]
             if np.isfinite(lim[0]):
                 pieces.append(lambda al: np.full_like(np.asarray(al, dtype=float), lim[0]))
-            ph = _max_of_min(pieces, lo, hi)[0]
+            ph = _max_of_min(pieces, lo, hi, cap=lim[0])[0]
             P.append((max(0.0, -pa), ph))
     return merge(X), merge(P)
 

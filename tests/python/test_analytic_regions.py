@@ -403,3 +403,25 @@ def test_pushoff_end_where_two_pieces_cross_off_the_subgrid():
     ip = stepreach.IP(x_max=0.6)
     r = ip.step(s, 0.2716068298, 0.26768424)  # 3.3e-8 above the missed value 0.2676842074
     assert r.viable and r.theta1 <= b
+
+
+def test_capped_maximum_equals_the_full_refinement():
+    # the largest push-off with p_max among its pieces: where the grid attains p_max the
+    # shortcut returns it; elsewhere it refines as before. Either way the same value as the
+    # refinement without the shortcut, at states where p_max is and is not reached.
+    rng = np.random.default_rng(7)
+    C, _ = ar.regions(0.3, max_steps=3, **LIMITED)
+    hit = miss = 0
+    for theta0 in np.r_[rng.uniform(0.02, 1.0, 40), 0.95, 0.5]:
+        for a, b in np.r_[np.asarray(C[0]).reshape(-1, 2), np.asarray(C[1]).reshape(-1, 2)]:
+            for lo, hi in ar._alpha_set(theta0, a, b, ar._limits(**LIMITED)):
+                pieces = [lambda al: ar._p_impulse(theta0, al),
+                          lambda al: ar._p_compression(theta0, al),
+                          lambda al: ar._p_of(theta0, al, b),
+                          lambda al: np.full_like(np.asarray(al, dtype=float), 0.25)]
+                full = ar._max_of_min(pieces, lo, hi)[0]
+                capped = ar._max_of_min(pieces, lo, hi, cap=0.25)[0]
+                assert capped == full
+                hit += full == 0.25
+                miss += full < 0.25
+    assert hit > 0 and miss > 0
