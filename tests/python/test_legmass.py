@@ -265,3 +265,45 @@ def test_path_constraint_rates_next_to_the_upright_equilibrium():
     n_lm = len(m.trajectory_arrays([1e-17], u)["t"])
     n_ip = len(sr.IP().trajectory_arrays([1e-17], u)["t"])
     assert n_lm < 2 * n_ip, (n_lm, n_ip)
+
+
+def _inside(ivs, v, pad):
+    """Whether each value of v lies in the union of intervals ivs ((k, 2) array), padded."""
+    ivs = np.asarray(ivs, dtype=float).reshape(-1, 2)
+    v = np.asarray(v, dtype=float)
+    return ((v[:, None] >= ivs[None, :, 0] - pad) & (v[:, None] <= ivs[None, :, 1] + pad)).any(axis=1)
+
+
+def test_lead_law_regions_hold_every_sampled_step():
+    # The lead law has no closed form and takes the engine's generic path (scan, searches,
+    # repair). Brute force: random controls at every grid state, each step integrated on
+    # its own (a batch of step maps, no search). A step that is viable and lands inside
+    # C_{n-1} with room to spare (1e-7) must have its state in C_n, its step length in the
+    # extended region C-bar_n^x_st and its push-off in C-bar_n^p (each to 1e-9).
+    model = sr.LegMass(0.3, law="lead", **LIMITS)
+    R = sr.compute_regions(model, 0.3, grid=24, max_steps=2, tol=1e-9, state=(0.0, 1.5),
+                           threads=2, kernel=False, progress=False)
+    rng = np.random.default_rng(11)
+    m = 300
+    states = np.asarray(R.grid, dtype=float)
+    keep = states > 0
+    s = np.repeat(states[keep], m)
+    x = rng.uniform(0.05, 1.6, s.size)
+    p = rng.uniform(0.0, 0.25, s.size)
+    res = model.step(s, x, p, threads=2)
+    margins = np.min(np.stack(list(res.margins.values())), axis=0)
+    viable = (res.failure_code == 0) & (margins >= 1e-7)
+    idx = np.repeat(np.nonzero(keep)[0], m)
+    hits = 0
+    for n in (1, 2):
+        T = np.asarray(R.C[n - 1], dtype=float).reshape(-1, 2)
+        lands = viable & _inside(T + np.array([1e-7, -1e-7]), res.state, 0.0)
+        hits += int(lands.sum())
+        assert _inside(R.C[n], s[lands], 1e-9).all()
+        for i in np.unique(idx[lands]):
+            sel = lands & (idx == i)
+            X, P = R.extended["x_st"][n][i], R.extended["p"][n][i]
+            assert _inside(X, x[sel], 1e-9).all(), (n, i, x[sel][~_inside(X, x[sel], 1e-9)], X)
+            assert _inside(P, p[sel], 1e-9).all(), (n, i, p[sel][~_inside(P, p[sel], 1e-9)], P)
+    # the samples reach both targets often enough to test the regions
+    assert hits > 200
