@@ -643,9 +643,15 @@ int sr_model_probe(const sr_model *m, const double *q0, const double *u, int pha
   if (d->probe(&c, phase, y, vals))
     return sr_set_error(SR_EINVAL, "model '%s': probe failed at this state", d->name);
   for (int i = 0; i < d->nprobe; ++i)
-    if (!isfinite(vals[i]))
-      return sr_set_error(SR_EINVAL, "model '%s': y = (%.17g, ...) is out of range (probe "
-                          "quantity '%s' overflows)", d->name, y[0], d->probe_names[i]);
+    if (!isfinite(vals[i])) {
+      char ys[SR_MSG / 2];
+      size_t at = 0;
+      for (int k = 0; k < d->ny && at < sizeof ys; ++k)
+        at += (size_t)snprintf(ys + at, sizeof ys - at, "%s%.17g", k ? ", " : "", y[k]);
+      return sr_set_error(SR_EINVAL, "model '%s': the ODE state y = (%s) of phase %d is out "
+                          "of range (probe quantity '%s' is not finite)", d->name, ys, phase,
+                          d->probe_names[i]);
+    }
   return SR_OK;
 }
 

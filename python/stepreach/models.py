@@ -278,8 +278,7 @@ class Model:
             if a.ndim == 0 or a.shape[-1] != k:
                 raise InvalidArgument(f"{name} must have trailing size {k}, got shape {a.shape}")
         phase = np.asarray(phase)
-        if not np.issubdtype(phase.dtype, np.integer) or phase.size == 0 or (
-                phase.min() < 0 or phase.max() > self.nphases - 1):
+        if not np.issubdtype(phase.dtype, np.integer):
             raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}], got "
                                   f"{phase!r}")
         try:
@@ -287,6 +286,12 @@ class Model:
         except ValueError:
             raise InvalidArgument("q0, u, phase and y do not broadcast") from None
         n = math.prod(shape)
+        if n == 0:
+            raise InvalidArgument(f"empty arrays: at least one point is needed (shapes q0 "
+                                  f"{q0.shape}, u {u.shape}, phase {phase.shape}, y {y.shape})")
+        if phase.min() < 0 or phase.max() > self.nphases - 1:
+            raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}], got "
+                                  f"{phase!r}")
         qf = np.ascontiguousarray(np.broadcast_to(q0, shape + (self.nq,)).reshape(n, self.nq))
         uf = np.ascontiguousarray(np.broadcast_to(u, shape + (self.nu,)).reshape(n, self.nu))
         yf = np.ascontiguousarray(np.broadcast_to(y, shape + (self.ny,)).reshape(n, self.ny))

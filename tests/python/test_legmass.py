@@ -195,6 +195,8 @@ def test_torque_limit_and_bad_parameters():
         free.probe(0.5, 0.6, 0.1, 2, 0.1, 0.5)
     with pytest.raises(ValueError, match="out of range"):  # overflow is refused, not NaN
         free.probe(0.5, 0.6, 0.1, 0, 0.1, 1e200)
+    with pytest.raises(ValueError, match=r"ODE state y = \(0\.1\d*, 9\.9\d*e\+199\) of phase 0"):
+        free.probe(0.5, 0.6, 0.1, 0, 0.1, 1e200)  # the message shows the whole ODE state
 
 
 def test_torque_peak_does_not_depend_on_the_limit():
@@ -217,6 +219,10 @@ def test_probe_refuses_malformed_arrays():
         args.update(kw)
         with pytest.raises(ValueError, match=next(iter(kw))):
             lm.probe_arrays(**args)
+    with pytest.raises(ValueError, match="empty arrays"):  # not blamed on phase
+        lm.probe([], 0.5, 0.1, 0, 0.1, 0.5)
+    with pytest.raises(ValueError, match="empty arrays"):
+        lm.probe_arrays(np.empty(0), [0.5, 0.1], 0, [0.1, 0.5])
     v = lm.probe(0.4, 0.5, 0.1, [0, 1], 0.1, 0.5)  # phase broadcasts with the rest
     assert v["tau"].shape == (2,)
 
