@@ -62,6 +62,206 @@ int sre_po_copy(const point_out_t *a, point_out_t *b) {
 
 #define SUBLINES 6 /* finer lines tried inside a bracket when the scan start makes no progress */
 
+/* The scan's starts of the M lines across control c (each along the other control): line t
+ * has n(t) starts (the first nfirst(t) of them from its first run), their target intervals
+ * js(t) and controls st(t). */
+typedef struct {
+  int M;
+  int *nst;   /* per line: n, nfirst, then 2 NSTART target intervals */
+  double *st; /* per line: 2 NSTART starts of 2 controls */
+} lines_t;
+
+static int *ln_rec(const lines_t *L, int t) { return &L->nst[t * (2 * NSTART + 2)]; }
+static int ln_n(const lines_t *L, int t) { return ln_rec(L, t)[0]; }
+static int ln_first(const lines_t *L, int t) { return ln_rec(L, t)[1]; }
+static int *ln_js(const lines_t *L, int t) { return &ln_rec(L, t)[2]; }
+static double *ln_st(const lines_t *L, int t) { return &L->st[t * 2 * 2 * NSTART]; }
+
+/* One end of a piece: its value of control c, the confirmed controls there and their target
+ * interval; conf 0: not confirmed. */
+typedef struct { double v, u[2]; int j, conf; } end_t;
+
+/* No line across the other control meets the target: the lines along control c give starts,
+ * and from each both ends of c are searched over the whole box (docs/regions.md, "Rules":
+ * "Thin across the lines"). Returns 0, or -1 on an error (wk->status). */
+static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
+                        point_out_t *po, witness_t *wit, int decides) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int Mo = c == 0 ? E->M1 : E->M0, js[2 * NSTART], nf, np = 0;
+  double sp[4 * NSTART], pl[2 * NSTART][6];
+  int pj[2 * NSTART][2];
+  for (int r = 0; r < Mo && np < 2 * NSTART; ++r) {
+    int ns = sre_line_starts(E, i, T, c, r, 0, js, sp, &nf);
+    for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
+      double b2[2][2];
+      int ok2[2], j2[2];
+      for (int q = 0; q < 2; ++q) { P->lb[q] = box[2 * q]; P->ub[q] = box[2 * q + 1]; }
+      for (int sd = 0; sd < 2; ++sd) {
+        ok2[sd] = sre_best_endpoint(P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
+        if (ok2[sd] < 0) return -1;
+      }
+      if (decides) sre_decided(wk, ok2[0]);
+      if (decides) sre_decided(wk, ok2[1]);
+      if (!ok2[0] && !ok2[1]) continue;
+      if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
+      if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
+      int q = np++;
+      while (q > 0 && pl[q - 1][0] > b2[0][c]) { /* sorted by the lower end */
+        memcpy(pl[q], pl[q - 1], sizeof pl[q]);
+        memcpy(pj[q], pj[q - 1], sizeof pj[q]);
+        --q;
+      }
+      pl[q][0] = b2[0][c]; pl[q][1] = b2[1][c];
+      memcpy(&pl[q][2], b2[0], sizeof b2[0]);
+      memcpy(&pl[q][4], b2[1], sizeof b2[1]);
+      pj[q][0] = j2[0]; pj[q][1] = j2[1];
+    }
+  }
+  for (int q = 0; q < np; ++q) {
+    if (wit && !wit->ok) { wit->u[0] = pl[q][2]; wit->u[1] = pl[q][3]; wit->j = pj[q][0]; wit->ok = 1; }
+    if (sre_po_push(po, c, pl[q][0], pl[q][1], &pl[q][2], &pl[q][4], pj[q][0], pj[q][1])) {
+      sre_fail(wk, SR_ENOMEM);
+      return -1;
+    }
+  }
+  return 0;
+}
+
+/* The end on this side (1: upper) of the run of lines t1..t2 that meet the target: the edge
+ * line if a step there is confirmed, else refined inside the bracket of the run's outer line
+ * and its outer neighbour, going on outward while the optimum sits on the bracket's far
+ * side. Returns 0 with *e (e->conf 0: this side stays unconfirmed), -1 on an error. */
+static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
+                       const lines_t *L, int t1, int t2, int side, witness_t *wit, end_t *e) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int M = L->M;
+  int te = side ? t2 : t1;
+  int edge = side ? (te == M - 1) : (te == 0);
+  double best[2];
+  int j = ln_js(L, te)[0];
+  e->conf = 0;
+  P->lb[c ^ 1] = box[2 * (c ^ 1)];
+  P->ub[c ^ 1] = box[2 * (c ^ 1) + 1];
+  if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
+    double ve = sre_col_value(box, te, M, c);
+    P->lb[c] = P->ub[c] = ve;
+    int ok = sre_best_endpoint(P, T, c ^ 1, 0, ln_first(L, te), ln_st(L, te), ln_js(L, te), best, &j, NULL, NULL, NULL);
+    if (ok < 0) return -1;
+    if (ok) {
+      e->v = ve;
+      memcpy(e->u, best, sizeof best);
+      e->conf = 1;
+      e->j = j;
+      return 0;
+    }
+    if (M == 1) return 0; /* not confirmed: this side stays unconfirmed */
+    te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
+    if (!ln_n(L, te)) return 0;
+  }
+  /* Refine inside the bracket [line te, its outer neighbour]; an optimum on the far
+   * side means the scan missed a thin part: move the bracket outward and go on. */
+  /* The starts are the scan's, not the previous step's endpoint
+   * (docs/regions.md, "Rules": "No warm start from the previous step"). */
+  double starts[2 * 2 * NSTART];
+  int js[2 * NSTART], ns = 0;
+  for (int k = 0; k < ln_n(L, te); ++k) {
+    memcpy(&starts[2 * ns], &ln_st(L, te)[2 * k], sizeof(double) * 2);
+    js[ns++] = ln_js(L, te)[k];
+  }
+  /* Starts of the inner neighbour line far (over 2 sample spacings of the other control)
+   * from every start of line te, searched from their own line outward (bracket [inner
+   * line, far line]; docs/regions.md, "Rules": "Starts of the inner neighbour line"). */
+  double inner[2 * 2 * NSTART];
+  int jin[2 * NSTART], nin = 0, ti = side ? te - 1 : te + 1;
+  if (ti >= 0 && ti < M) {
+    double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
+    for (int k = 0; k < ln_n(L, ti); ++k) {
+      int near = 0;
+      for (int q = 0; q < ns && !near; ++q)
+        near = fabs(ln_st(L, ti)[2 * k + (c ^ 1)] - starts[2 * q + (c ^ 1)]) <= 2.0 * sp;
+      if (near) continue;
+      memcpy(&inner[2 * nin], &ln_st(L, ti)[2 * k], sizeof(double) * 2);
+      jin[nin++] = ln_js(L, ti)[k];
+    }
+  }
+  j = js[0];
+  for (;;) {
+    int tn = side ? te + 1 : te - 1;
+    double vn = sre_col_value(box, tn, M, c), ve = sre_col_value(box, te, M, c);
+    P->lb[c] = fmin(ve, vn);
+    P->ub[c] = fmax(ve, vn);
+    /* every start of the line: a run can hold several local extremes (runs_starts) */
+    double reached[2 * 4 * NSTART];
+    int jr[4 * NSTART], nr = 0;
+    int ok = sre_best_endpoint(P, T, c, side, ns, starts, js, best, &j, reached, jr, &nr);
+    if (ok < 0) return -1;
+    if (nin) {
+      double b2[2], keep[2] = {P->lb[c], P->ub[c]};
+      double vi = sre_col_value(box, ti, M, c);
+      int j2, n2 = 0;
+      P->lb[c] = fmin(vi, vn);
+      P->ub[c] = fmax(vi, vn);
+      int ok2 = sre_best_endpoint(P, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
+      P->lb[c] = keep[0];
+      P->ub[c] = keep[1];
+      if (ok2 < 0) return -1;
+      nr += n2;
+      if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+        memcpy(best, b2, sizeof b2);
+        j = j2;
+        ok = 1;
+      }
+      nin = 0; /* once, from the scan's lines */
+    }
+    double win = sre_kept_window(E);
+    if (!ok || (side ? best[c] <= ve + win : best[c] >= ve - win)) {
+      /* No progress from the scan line (a kept step map up to 0.01 tol beyond it is
+       * none): the extreme may sit on a thin sliver or another branch. Scan finer lines
+       * inside the bracket, from the far side inward, and start again from the outermost
+       * one that meets the target. */
+      for (int q = SUBLINES; q >= 1; --q) {
+        double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
+        int js2[NSTART];
+        double st2[2 * NSTART], b2[2];
+        int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
+        if (n2 < 0) return -1;
+        if (n2 == 0) continue;
+        int ok2 = sre_best_endpoint(P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
+        if (ok2 < 0) return -1;
+        if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+          memcpy(best, b2, sizeof b2);
+          j = j2;
+          ok = 1;
+        }
+        break;
+      }
+    }
+    if (!ok) return 0; /* this side stays unconfirmed */
+    e->v = best[c];
+    memcpy(e->u, best, sizeof best);
+    e->conf = 1;
+    e->j = j;
+    if (wit && !wit->ok) {
+      wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
+    }
+    if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) return 0;
+    /* every start that reached the far line goes on from there
+     * (docs/regions.md, "Rules": "Every start that reaches the far line goes on") */
+    te = tn;
+    memcpy(starts, best, sizeof best);
+    js[0] = j;
+    ns = 1;
+    for (int k = 0; k < nr && ns < 2 * NSTART; ++k)
+      if (fabs(reached[2 * k + c] - vn) <= 1e-3 * E->tol &&
+          (reached[2 * k] != best[0] || reached[2 * k + 1] != best[1])) {
+        memcpy(&starts[2 * ns], &reached[2 * k], sizeof(double) * 2);
+        js[ns++] = jr[k];
+      }
+  }
+}
+
 int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
                 point_out_t *po, witness_t *wit, int decides) {
   ivset *out = &po->X[c];
@@ -70,207 +270,43 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
   int M = c == 0 ? E->M0 : E->M1;
   out->n = 0;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
-  int *nst = malloc(sizeof(int) * M * (2 * NSTART + 2));
-  double *st = malloc(sizeof(double) * M * 2 * 2 * NSTART);
-  if (!nst || !st) { free(nst); free(st); return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
-#define NST(t) nst[(t) * (2 * NSTART + 2)]
-#define NFIRST(t) nst[(t) * (2 * NSTART + 2) + 1]
-#define JS(t) (&nst[(t) * (2 * NSTART + 2) + 2])
-#define ST(t) (&st[(t) * 2 * 2 * NSTART])
+  lines_t L = {.M = M, .nst = malloc(sizeof(int) * M * (2 * NSTART + 2)),
+               .st = malloc(sizeof(double) * M * 2 * 2 * NSTART)};
+  if (!L.nst || !L.st) { free(L.nst); free(L.st); return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
   int any = 0;
-  for (int t = 0; t < M; ++t) any += NST(t) = sre_line_starts(E, i, T, c ^ 1, t, 0, JS(t), ST(t), &NFIRST(t));
+  for (int t = 0; t < M; ++t)
+    any += ln_rec(&L, t)[0] = sre_line_starts(E, i, T, c ^ 1, t, 0, ln_js(&L, t), ln_st(&L, t), &ln_rec(&L, t)[1]);
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
               .cover = cover, .cover_v = c};
+  int status = 0;
   if (!any) {
-    /* No line across the other control meets the target: the lines along control c give
-     * starts, and from each both ends of c are searched over the whole box
-     * (docs/regions.md, "Rules": "Thin across the lines"). */
-    int Mo = c == 0 ? E->M1 : E->M0, js[2 * NSTART], nf, np = 0;
-    double sp[4 * NSTART], pl[2 * NSTART][6];
-    int pj[2 * NSTART][2];
-    for (int r = 0; r < Mo && np < 2 * NSTART; ++r) {
-      int ns = sre_line_starts(E, i, T, c, r, 0, js, sp, &nf);
-      for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
-        double b2[2][2];
-        int ok2[2], j2[2];
-        for (int q = 0; q < 2; ++q) { P.lb[q] = box[2 * q]; P.ub[q] = box[2 * q + 1]; }
-        for (int sd = 0; sd < 2; ++sd) {
-          ok2[sd] = sre_best_endpoint(&P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
-          if (ok2[sd] < 0) { free(nst); free(st); return wk->status; }
-        }
-        if (decides) sre_decided(wk, ok2[0]);
-        if (decides) sre_decided(wk, ok2[1]);
-        if (!ok2[0] && !ok2[1]) continue;
-        if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
-        if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
-        int q = np++;
-        while (q > 0 && pl[q - 1][0] > b2[0][c]) { /* sorted by the lower end */
-          memcpy(pl[q], pl[q - 1], sizeof pl[q]);
-          memcpy(pj[q], pj[q - 1], sizeof pj[q]);
-          --q;
-        }
-        pl[q][0] = b2[0][c]; pl[q][1] = b2[1][c];
-        memcpy(&pl[q][2], b2[0], sizeof b2[0]);
-        memcpy(&pl[q][4], b2[1], sizeof b2[1]);
-        pj[q][0] = j2[0]; pj[q][1] = j2[1];
-      }
-    }
-    for (int q = 0; q < np; ++q) {
-      if (wit && !wit->ok) { wit->u[0] = pl[q][2]; wit->u[1] = pl[q][3]; wit->j = pj[q][0]; wit->ok = 1; }
-      if (sre_po_push(po, c, pl[q][0], pl[q][1], &pl[q][2], &pl[q][4], pj[q][0], pj[q][1])) { free(nst); free(st); return sre_fail(wk, SR_ENOMEM); }
-    }
-    free(nst);
-    free(st);
-    return 0;
+    status = project_thin(wk, i, T, c, &P, po, wit, decides) ? wk->status : 0;
+    free(L.nst);
+    free(L.st);
+    return status;
   }
   for (int t = 0; t < M;) {
-    if (!NST(t)) { ++t; continue; }
+    if (!ln_n(&L, t)) { ++t; continue; }
     int t1 = t, t2 = t;
-    while (t2 + 1 < M && NST(t2 + 1)) ++t2;
-    double ends[2], endu[2][2];
-    int conf[2] = {0, 0}, jend[2] = {0, 0};
-    for (int side = 0; side < 2; ++side) {
-      int te = side ? t2 : t1;
-      int edge = side ? (te == M - 1) : (te == 0);
-      double best[2];
-      int j = JS(te)[0];
-      P.lb[c ^ 1] = box[2 * (c ^ 1)];
-      P.ub[c ^ 1] = box[2 * (c ^ 1) + 1];
-      if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
-        double ve = sre_col_value(box, te, M, c);
-        P.lb[c] = P.ub[c] = ve;
-        int ok = sre_best_endpoint(&P, T, c ^ 1, 0, NFIRST(te), ST(te), JS(te), best, &j, NULL, NULL, NULL);
-        if (ok < 0) { free(nst); free(st); return wk->status; }
-        if (ok) {
-          ends[side] = ve;
-          memcpy(endu[side], best, sizeof best);
-          conf[side] = 1;
-          jend[side] = j;
-          continue;
-        }
-        if (M == 1) continue; /* not confirmed: this side stays unconfirmed */
-        te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
-        if (!NST(te)) continue;
-      }
-      /* Refine inside the bracket [line te, its outer neighbour]; an optimum on the far
-       * side means the scan missed a thin part: move the bracket outward and go on. */
-      /* The starts are the scan's, not the previous step's endpoint
-       * (docs/regions.md, "Rules": "No warm start from the previous step"). */
-      double starts[2 * 2 * NSTART];
-      int js[2 * NSTART], ns = 0;
-      for (int k = 0; k < NST(te); ++k) {
-        memcpy(&starts[2 * ns], &ST(te)[2 * k], sizeof(double) * 2);
-        js[ns++] = JS(te)[k];
-      }
-      /* Starts of the inner neighbour line far (over 2 sample spacings of the other control)
-       * from every start of line te, searched from their own line outward (bracket [inner
-       * line, far line]; docs/regions.md, "Rules": "Starts of the inner neighbour line"). */
-      double inner[2 * 2 * NSTART];
-      int jin[2 * NSTART], nin = 0, ti = side ? te - 1 : te + 1;
-      if (ti >= 0 && ti < M) {
-        double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
-        for (int k = 0; k < NST(ti); ++k) {
-          int near = 0;
-          for (int q = 0; q < ns && !near; ++q)
-            near = fabs(ST(ti)[2 * k + (c ^ 1)] - starts[2 * q + (c ^ 1)]) <= 2.0 * sp;
-          if (near) continue;
-          memcpy(&inner[2 * nin], &ST(ti)[2 * k], sizeof(double) * 2);
-          jin[nin++] = JS(ti)[k];
-        }
-      }
-      j = js[0];
-      for (;;) {
-        int tn = side ? te + 1 : te - 1;
-        double vn = sre_col_value(box, tn, M, c), ve = sre_col_value(box, te, M, c);
-        P.lb[c] = fmin(ve, vn);
-        P.ub[c] = fmax(ve, vn);
-        /* every start of the line: a run can hold several local extremes (runs_starts) */
-        double reached[2 * 4 * NSTART];
-        int jr[4 * NSTART], nr = 0;
-        int ok = sre_best_endpoint(&P, T, c, side, ns, starts, js, best, &j, reached, jr, &nr);
-        if (ok < 0) { free(nst); free(st); return wk->status; }
-        if (nin) {
-          double b2[2], keep[2] = {P.lb[c], P.ub[c]};
-          double vi = sre_col_value(box, ti, M, c);
-          int j2, n2 = 0;
-          P.lb[c] = fmin(vi, vn);
-          P.ub[c] = fmax(vi, vn);
-          int ok2 = sre_best_endpoint(&P, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
-          P.lb[c] = keep[0];
-          P.ub[c] = keep[1];
-          if (ok2 < 0) { free(nst); free(st); return wk->status; }
-          nr += n2;
-          if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
-            memcpy(best, b2, sizeof b2);
-            j = j2;
-            ok = 1;
-          }
-          nin = 0; /* once, from the scan's lines */
-        }
-        double win = sre_kept_window(E);
-        if (!ok || (side ? best[c] <= ve + win : best[c] >= ve - win)) {
-          /* No progress from the scan line (a kept step map up to 0.01 tol beyond it is
-           * none): the extreme may sit on a thin sliver or another branch. Scan finer lines
-           * inside the bracket, from the far side inward, and start again from the outermost
-           * one that meets the target. */
-          for (int q = SUBLINES; q >= 1; --q) {
-            double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
-            int js2[NSTART];
-            double st2[2 * NSTART], b2[2];
-            int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
-            if (n2 < 0) { free(nst); free(st); return wk->status; }
-            if (n2 == 0) continue;
-            int ok2 = sre_best_endpoint(&P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
-            if (ok2 < 0) { free(nst); free(st); return wk->status; }
-            if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
-              memcpy(best, b2, sizeof b2);
-              j = j2;
-              ok = 1;
-            }
-            break;
-          }
-        }
-        if (!ok) break; /* this side stays unconfirmed */
-        ends[side] = best[c];
-        memcpy(endu[side], best, sizeof best);
-        conf[side] = 1;
-        jend[side] = j;
-        if (wit && !wit->ok) {
-          wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
-        }
-        if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) break;
-        /* every start that reached the far line goes on from there
-         * (docs/regions.md, "Rules": "Every start that reaches the far line goes on") */
-        te = tn;
-        memcpy(starts, best, sizeof best);
-        js[0] = j;
-        ns = 1;
-        for (int k = 0; k < nr && ns < 2 * NSTART; ++k)
-          if (fabs(reached[2 * k + c] - vn) <= 1e-3 * E->tol &&
-              (reached[2 * k] != best[0] || reached[2 * k + 1] != best[1])) {
-            memcpy(&starts[2 * ns], &reached[2 * k], sizeof(double) * 2);
-            js[ns++] = jr[k];
-          }
-      }
-    }
+    while (t2 + 1 < M && ln_n(&L, t2 + 1)) ++t2;
+    end_t e[2];
+    for (int side = 0; side < 2; ++side)
+      if (refine_side(wk, i, T, c, &P, &L, t1, t2, side, wit, &e[side])) { status = wk->status; goto done; }
     /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
      * one (an inner bound, counted in stats), a piece with neither is dropped. */
-    if (decides) sre_decided(wk, conf[0]);
-    if (decides) sre_decided(wk, conf[1]);
-    if (!conf[0] && !conf[1]) { t = t2 + 1; continue; }
-    if (!conf[0]) { ends[0] = ends[1]; memcpy(endu[0], endu[1], sizeof endu[0]); jend[0] = jend[1]; }
-    if (!conf[1]) { ends[1] = ends[0]; memcpy(endu[1], endu[0], sizeof endu[1]); jend[1] = jend[0]; }
-    if (wit && !wit->ok) { wit->u[0] = endu[0][0]; wit->u[1] = endu[0][1]; wit->j = jend[0]; wit->ok = 1; }
-    if (sre_po_push(po, c, ends[0], ends[1], endu[0], endu[1], jend[0], jend[1])) { free(nst); free(st); return sre_fail(wk, SR_ENOMEM); }
+    if (decides) sre_decided(wk, e[0].conf);
+    if (decides) sre_decided(wk, e[1].conf);
     t = t2 + 1;
+    if (!e[0].conf && !e[1].conf) continue;
+    if (!e[0].conf) e[0] = e[1];
+    if (!e[1].conf) e[1] = e[0];
+    if (wit && !wit->ok) { wit->u[0] = e[0].u[0]; wit->u[1] = e[0].u[1]; wit->j = e[0].j; wit->ok = 1; }
+    if (sre_po_push(po, c, e[0].v, e[1].v, e[0].u, e[1].u, e[0].j, e[1].j)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
   }
-  free(nst);
-  free(st);
-  return 0;
-#undef NST
-#undef NFIRST
-#undef JS
-#undef ST
+done:
+  free(L.nst);
+  free(L.st);
+  return status;
 }
 
 /* Feasible values of control f at grid state i with the other control fixed (a line solve):
