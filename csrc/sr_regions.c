@@ -163,17 +163,104 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
   memset(&E->prof, 0, sizeof E->prof);
   if (drv) memset(&drv->prof, 0, sizeof drv->prof);
 }
+/* in scope: the engine E (a pointer), the result R and the driver's worker drv (or NULL) */
 #define PROF(n, name, stmt)                                                              \
   do {                                                                                   \
     double t0_ = sre_prof_now();                                                         \
     long e0_ = R->evals + (drv ? drv->evals : 0);                                        \
     stmt;                                                                                \
-    prof_print(n, name, sre_prof_now() - t0_, R->evals + (drv ? drv->evals : 0) - e0_, &E, \
+    prof_print(n, name, sre_prof_now() - t0_, R->evals + (drv ? drv->evals : 0) - e0_, E, \
                drv);                                                                     \
   } while (0)
 #else
 #define PROF(n, name, stmt) stmt
 #endif
+
+/* The C_n and extended regions, n = 1 .. max_steps until C_n = C_{n-1} (to tol), into R;
+ * outs and pouts: per-state scratch (this step's and the previous step's results). */
+static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t *outs,
+                         point_out_t *pouts) {
+  const sr_region_opts *o = E->o;
+  size_t N = E->N;
+  ivset pre = {0}, D = {0};
+  int status = SR_OK;
+  R->nsteps = 0;
+  for (int n = 1; n <= o->max_steps; ++n) {
+    if (E->prog) { E->prog->stage = 1; E->prog->step = n; }
+    const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
+    ivset *ext = &R->ext[(size_t)(n - 1) * 2 * N], *pext = n >= 2 ? ext - 2 * N : NULL;
+    /* Controls that land in C_{n-1} land in C_{n-2} (the previous step's result, joined in
+     * below) or in the new part D of C_{n-1}. A state whose scan meets nothing of D keeps
+     * the previous result; the others are projected onto C_{n-1} whole
+     * (docs/regions.md, "Rules": "Projection onto the whole target"), and an end that falls inside the previous
+     * step's confirmed pieces is not confirmed again. */
+    if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    status = sre_se_target(E, Tn);
+    sre_stage_t proj = {.stage = SRE_PROJECT, .T = Tn, .outs = outs, .need_p = 1,
+                        .dnew = Tp ? &D : NULL, .cover = pext};
+    if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
+    for (size_t i = 0; !status && Tp && i < N; ++i)
+      if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
+    if (!status)
+      PROF(n, "repair", status = sre_repair_grid(E, Tn, outs, 1, pext, n >= 2 ? pouts : NULL,
+                                                 &R->evals, &R->endpoints, &R->unconfirmed));
+    for (size_t i = 0; !status && i < N; ++i)
+      if (sre_po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+    if (status) break;
+    R->nsteps = n;
+    for (size_t i = 0; i < N && !status; ++i)
+      for (int c = 0; c < 2 && !status; ++c)
+        if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+    if (status) break;
+    PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, &pre));
+    if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
+    if (sr_ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    if (sr_ivs_close(&R->C[n], &R->C[n - 1], o->tol)) {
+      /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
+      R->conv[0] = n - 1;
+      for (int c = 0; c < 2; ++c) {
+        int same = n >= 2;
+        for (size_t i = 0; i < N && same; ++i)
+          same = sr_ivs_close(&ext[c * N + i], &pext[c * N + i], o->tol);
+        R->conv[1 + c] = same ? n - 1 : n;
+      }
+      break;
+    }
+  }
+  sr_ivs_free(&pre);
+  sr_ivs_free(&D);
+  return status;
+}
+
+/* The viability kernel: K_0 = the state interval, K_n = K_{n-1} n pre(K_{n-1}) until it stops
+ * changing (to tol) or kernel_max_steps, into R. */
+static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t *outs) {
+  const sr_region_opts *o = E->o;
+  ivset K = {0}, pre = {0}, next = {0};
+  int status = SR_OK;
+  if (sr_ivs_push(&K, o->state_lo, o->state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
+  for (int n = 1; n <= o->kernel_max_steps && !status; ++n) {
+    if (E->prog) { E->prog->stage = 2; E->prog->step = n; }
+    status = sre_se_target(E, &K);
+    sre_stage_t mem = {.stage = SRE_KERNEL, .T = &K, .outs = outs};
+    if (!status) PROF(n, "K member", status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
+    if (status) break;
+    drv->evals = drv->endpoints = drv->unconfirmed = 0;
+    PROF(n, "K pre", status = sre_pre_intervals(E, drv, &K, outs, 0, &pre));
+    if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
+    R->evals += drv->evals;
+    R->endpoints += drv->endpoints;
+    R->unconfirmed += drv->unconfirmed;
+    if (sr_ivs_intersect(&K, &pre, &next)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    int same = sr_ivs_close(&K, &next, o->tol);
+    if (sr_ivs_copy(&next, &K)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    if (same) { R->kernel_iters = n; break; }
+  }
+  sr_ivs_free(&pre);
+  sr_ivs_free(&next);
+  R->kernel = K;
+  return status;
+}
 
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                        const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
@@ -185,34 +272,34 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   if (opts) o = *opts; else sr_region_opts_default(&o);
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
 
-  engine_t E = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
-                .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
-  init_scan_model(&E);
+  engine_t Eng = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
+                  .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
+  engine_t *E = &Eng;
+  init_scan_model(E);
   /* per-state arrays hold one more state: the probe slot (probe_state) */
-  size_t N = o.grid, cells = (N + 1) * (size_t)E.M0 * E.M1;
+  size_t N = o.grid, cells = (N + 1) * (size_t)E->M0 * E->M1;
   sr_regions *R = calloc(1, sizeof *R);
-  E.s = malloc(sizeof(double) * (N + 1));
-  E.box = malloc(sizeof(double) * 4 * (N + 1));
-  E.viable = malloc(cells);
-  E.q1 = malloc(sizeof(double) * cells);
+  E->s = R ? malloc(sizeof(double) * (N + 1)) : NULL;
+  E->box = malloc(sizeof(double) * 4 * (N + 1));
+  E->viable = malloc(cells);
+  E->q1 = malloc(sizeof(double) * cells);
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
-  ivset pre = {0}, next = {0}, D = {0};
   int status = SR_OK;
-  E.maps = calloc(N, sizeof *E.maps);
-  E.maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
-  if (E.maps_keep < 16) E.maps_keep = 16;
-  if (!R || !E.s || !E.box || !E.viable || !E.q1 || !outs || !pouts || !E.maps) {
+  E->maps = calloc(N, sizeof *E->maps);
+  E->maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
+  if (E->maps_keep < 16) E->maps_keep = 16;
+  worker_t wk = {.E = E}, *drv = NULL; /* the driver's worker (pre-images, probes), once made */
+  if (!R || !E->s || !E->box || !E->viable || !E->q1 || !outs || !pouts || !E->maps) {
+    free(E->s);
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
     goto done;
   }
   R->N = N;
-  R->M[0] = E.M0;
-  R->M[1] = E.M1;
+  R->M[0] = E->M0;
+  R->M[1] = E->M1;
+  R->s = E->s; /* the grid states, owned by the result */
   for (size_t i = 0; i < N; ++i)
-    E.s[i] = i + 1 == N ? o.state_hi : o.state_lo + (o.state_hi - o.state_lo) * (double)i / (double)(N - 1);
-  R->s = E.s;
-  E.s = NULL;
-  E.s = R->s;
+    E->s[i] = i + 1 == N ? o.state_hi : o.state_lo + (o.state_hi - o.state_lo) * (double)i / (double)(N - 1);
   R->conv[0] = R->conv[1] = R->conv[2] = -1;
   R->kernel_iters = -1;
   R->C = calloc((size_t)o.max_steps + 1, sizeof(ivset));
@@ -223,123 +310,43 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     goto done;
   }
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
-  if ((status = sre_se_init(&E))) goto done;
+  if ((status = sre_se_init(E))) goto done;
   sre_stage_t scan = {.stage = SRE_SCAN};
-  worker_t *drv = NULL; /* the driver's worker (pre-images, probes), once made */
-  (void)drv;
-  PROF(0, "scan", status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
+  PROF(0, "scan", status = sre_run_grid(E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
   if (status) goto done;
 
-  worker_t wk = {.E = &E};
   if ((status = sr_work_create(m, &wk.w))) goto done;
-  if (!(wk.cache = malloc(sizeof(double) * (size_t)(E.cg.n + 1)))) {
-    sr_work_free(wk.w);
-    sr_work_free(wk.ws);
+  if (!(wk.cache = malloc(sizeof(double) * (size_t)(E->cg.n + 1)))) {
     status = sr_set_error(SR_ENOMEM, "out of memory");
     goto done;
   }
   wk.cache[0] = NAN;
   drv = &wk;
-  R->nsteps = 0;
-  for (int n = 1; n <= o.max_steps; ++n) {
-    if (prog) { prog->stage = 1; prog->step = n; }
-    const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
-    /* Controls that land in C_{n-1} land in C_{n-2} (the previous step's result, joined in
-     * below) or in the new part D of C_{n-1}. A state whose scan meets nothing of D keeps
-     * the previous result; the others are projected onto C_{n-1} whole
-     * (docs/regions.md, "Rules": "Projection onto the whole target"), and an end that falls inside the previous
-     * step's confirmed pieces is not confirmed again. */
-    if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    status = sre_se_target(&E, Tn);
-    sre_stage_t proj = {.stage = SRE_PROJECT, .T = Tn, .outs = outs, .need_p = 1,
-                        .dnew = Tp ? &D : NULL,
-                        .cover = Tp ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL};
-    if (!status) PROF(n, "project", status = sre_run_grid(&E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
-    for (size_t i = 0; !status && Tp && i < N; ++i)
-      if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
-    if (!status)
-      PROF(n, "repair", status = sre_repair_grid(&E, Tn, outs, 1, n >= 2 ? &R->ext[(size_t)(n - 2) * 2 * N] : NULL,
-                           n >= 2 ? pouts : NULL, &R->evals, &R->endpoints, &R->unconfirmed));
-    for (size_t i = 0; !status && i < N; ++i)
-      if (sre_po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
-    if (status) break;
-    R->nsteps = n;
-    for (size_t i = 0; i < N; ++i)
-      for (int c = 0; c < 2; ++c)
-        if (sr_ivs_copy(&outs[i].X[c], &R->ext[(size_t)(n - 1) * 2 * N + c * N + i])) {
-          status = sr_set_error(SR_ENOMEM, "out of memory");
-          break;
-        }
-    if (status) break;
-    PROF(n, "pre", status = sre_pre_intervals(&E, &wk, Tn, outs, 1, &pre));
-    if (status) { status = sr_set_error(status, "%s", wk.msg); break; }
-    if (sr_ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    if (sr_ivs_close(&R->C[n], &R->C[n - 1], o.tol)) {
-      /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
-      R->conv[0] = n - 1;
-      for (int c = 0; c < 2; ++c) {
-        int same = n >= 2;
-        for (size_t i = 0; i < N && same; ++i)
-          same = sr_ivs_close(&R->ext[(size_t)(n - 1) * 2 * N + c * N + i],
-                           &R->ext[(size_t)(n - 2) * 2 * N + c * N + i], o.tol);
-        R->conv[1 + c] = same ? n - 1 : n;
-      }
-      break;
-    }
-  }
+  status = compute_steps(E, R, drv, outs, pouts);
   R->evals += wk.evals;
   R->endpoints += wk.endpoints;
   R->unconfirmed += wk.unconfirmed;
-  if (status) {
-    sr_work_free(wk.w);
-    sr_work_free(wk.ws);
-    free(wk.cache);
-    goto done;
-  }
+  if (status) goto done;
   for (size_t i = 0; i < N; ++i) {
     R->min_steps[i] = -1;
     for (int n = 0; n <= R->nsteps; ++n)
       if (sr_ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
   }
-  if (o.kernel) { /* K_0 = the state interval; K_n = K_{n-1} n pre(K_{n-1}) */
-    ivset K = {0};
-    if (sr_ivs_push(&K, o.state_lo, o.state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
-    for (int n = 1; n <= o.kernel_max_steps && !status; ++n) {
-      if (prog) { prog->stage = 2; prog->step = n; }
-      status = sre_se_target(&E, &K);
-      sre_stage_t mem = {.stage = SRE_KERNEL, .T = &K, .outs = outs};
-      if (!status) PROF(n, "K member", status = sre_run_grid(&E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
-      if (status) break;
-      wk.evals = wk.endpoints = wk.unconfirmed = 0;
-      PROF(n, "K pre", status = sre_pre_intervals(&E, &wk, &K, outs, 0, &pre));
-      if (status) { status = sr_set_error(status, "%s", wk.msg); break; }
-      R->evals += wk.evals;
-      R->endpoints += wk.endpoints;
-      R->unconfirmed += wk.unconfirmed;
-      if (sr_ivs_intersect(&K, &pre, &next)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-      int same = sr_ivs_close(&K, &next, o.tol);
-      sr_ivs_copy(&next, &K);
-      if (same) { R->kernel_iters = n; break; }
-    }
-    R->kernel = K;
-  }
+  if (o.kernel) status = compute_kernel(E, R, drv, outs);
+
+done:
   sr_work_free(wk.w);
   sr_work_free(wk.ws);
   free(wk.cache);
-
-done:
   for (size_t i = 0; outs && i < N; ++i) sre_po_free(&outs[i]);
   for (size_t i = 0; pouts && i < N; ++i) sre_po_free(&pouts[i]);
   free(outs);
   free(pouts);
-  free(E.box);
-  free(E.viable);
-  free(E.q1);
-  sre_se_free(&E);
-  sre_maps_free(&E);
-  sr_ivs_free(&pre);
-  sr_ivs_free(&next);
-  sr_ivs_free(&D);
+  free(E->box);
+  free(E->viable);
+  free(E->q1);
+  sre_se_free(E);
+  sre_maps_free(E);
   if (status) { sr_regions_free(R); return status; }
   *out = R;
   return SR_OK;
