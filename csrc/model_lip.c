@@ -111,6 +111,11 @@ static int lip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi
   return 0;
 }
 
+/* Step times are in [LIP_T_MIN, LIP_T_MAX] (sinh overflows not far beyond): so is t_min. */
+static int lip_check_limits(const sr_limits *lim, char *msg) {
+  return sr_check_finite_range("t_min", lim->t_min, 0.0, LIP_T_MAX, 0, 0, msg);
+}
+
 const sr_model_def sr_model_lip = {
     .name = "lip",
     SR_IPF_DEF(lip),
@@ -120,6 +125,7 @@ const sr_model_def sr_model_lip = {
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
     },
     /* no parameters; v0 = 0 or in [1e-200, 10] */
+    .check_limits = lip_check_limits,
     .check_control = lip_check_control,
     .scan_cap = {2.0, LIP_T_MAX},
     /* structure: phase 0 does not depend on (X, T) up to the switch at t = T; after it the

@@ -112,7 +112,8 @@ int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *p
   sr_tolerances t;
   if (lim) l = *lim; else sr_limits_default(&l);
   if (tol) t = *tol; else sr_tolerances_default(&t);
-  if (check_limits(&l, msg) || check_tolerances(&t, msg))
+  if (check_limits(&l, msg) || check_tolerances(&t, msg) ||
+      (def->check_limits && def->check_limits(&l, msg)))
     return sr_set_error(SR_EINVAL, "%s", msg);
   sr_model *m = calloc(1, sizeof *m);
   if (!m) return sr_set_error(SR_ENOMEM, "out of memory creating model '%s'", def->name);

@@ -48,11 +48,16 @@ int sre_run_grid(engine_t *E, const sre_stage_t *stg, long *evals, long *endpoin
                  long *unconfirmed) {
   int stage = stg->stage;
   int nt = sr_parfor_workers(E->N, E->o->threads);
-  worker_t wk[SR_PARFOR_MAX_THREADS];
-  int cancelled[SR_PARFOR_MAX_THREADS];
+  /* on the heap: a worker is about 1 KB, and a caller's thread may have a small stack */
+  worker_t *wk = calloc((size_t)nt, sizeof *wk);
+  int *cancelled = calloc((size_t)nt, sizeof *cancelled);
+  if (!wk || !cancelled) {
+    free(wk);
+    free(cancelled);
+    return sr_set_error(SR_ENOMEM, "out of memory for %d workers", nt);
+  }
   grid_run_t g = {.E = E, .st = stg, .wk = wk};
   for (int k = 0; k < nt; ++k) {
-    memset(&wk[k], 0, sizeof wk[k]);
     wk[k].E = E;
     wk[k].scan = stage == 0;
     int st = sr_work_create(stage == 0 ? &E->scan_m : E->m, &wk[k].w);
@@ -64,6 +69,8 @@ int sre_run_grid(engine_t *E, const sre_stage_t *stg, long *evals, long *endpoin
     }
     if (st) {
       for (int q = 0; q < k; ++q) { sr_work_free(wk[q].w); sr_work_free(wk[q].wb); free(wk[q].cache); }
+      free(wk);
+      free(cancelled);
       return st;
     }
     wk[k].cache[0] = NAN;
@@ -90,6 +97,8 @@ int sre_run_grid(engine_t *E, const sre_stage_t *stg, long *evals, long *endpoin
     sr_work_free(wk[k].w);
     sr_work_free(wk[k].wb);
   }
+  free(wk);
+  free(cancelled);
   if (E->prog) E->prog->evals = *evals;
   return status ? sr_set_error(status, "%s", msg) : 0;
 }

@@ -72,6 +72,9 @@ typedef struct sr_model_def {
   size_t params_size;
   /* Fill the parameter block from user values; message on error. */
   int (*init_params)(void *params, const double *values, size_t n, char *msg);
+  /* (May be NULL.) Limits the model cannot honour beyond the common ranges (sr_core.c), at
+   * model creation; message naming the limit and its range. */
+  int (*check_limits)(const sr_limits *lim, char *msg);
   /* Input validation (errors, not failures), message naming the parameter and range. */
   int (*check_state)(const sr_step_ctx *c, char *msg);
   int (*check_control)(const sr_step_ctx *c, char *msg);

@@ -77,6 +77,14 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
              "%d and %d", m->def->name, m->def->nq, m->def->nu);
     return SR_EINVAL;
   }
+  if (!target) {
+    snprintf(msg, SR_MSG, "target must not be NULL");
+    return SR_EINVAL;
+  }
+  if (nt < 1 || nt > 10000) { /* before the target is read */
+    snprintf(msg, SR_MSG, "ntarget (the target's intervals) must be in [1, 10000], got %zu", nt);
+    return SR_EINVAL;
+  }
   if (o->grid < 2 || o->grid > 1000000) {
     snprintf(msg, SR_MSG, "grid must be in [2, 1000000], got %zu", o->grid);
     return SR_EINVAL;
@@ -84,6 +92,20 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
   if (sr_check_finite_range("state_lo", o->state_lo, -1e6, 1e6, 0, 0, msg) ||
       sr_check_finite_range("state_hi", o->state_hi, o->state_lo, 1e6, 1, 0, msg))
     return SR_EINVAL;
+  /* the state interval's ends are states of the model (a grid state outside would fail) */
+  {
+    double q[SR_MAX_Q] = {0};
+    sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q};
+    for (int e = 0; e < 2; ++e) {
+      char why[SR_MSG];
+      q[0] = e ? o->state_hi : o->state_lo;
+      if (m->def->check_state(&c, why)) {
+        snprintf(msg, SR_MSG, "%s = %.17g is not a state of model '%s' (%.300s)",
+                 e ? "state_hi" : "state_lo", q[0], m->def->name, why);
+        return SR_EINVAL;
+      }
+    }
+  }
   if (m->def->margin_landing) { /* landing sets must lie in q1 >= 0 (sr_model.h) */
     if (o->state_lo < 0.0) {
       snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
@@ -121,12 +143,12 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
              "got %d", o->path);
     return SR_EINVAL;
   }
-  if (o->kernel && (o->kernel_max_steps < 1 || o->kernel_max_steps > 1000)) {
-    snprintf(msg, SR_MSG, "kernel_max_steps must be in [1, 1000], got %d", o->kernel_max_steps);
+  if (o->kernel != 0 && o->kernel != 1) {
+    snprintf(msg, SR_MSG, "kernel must be 0 or 1, got %d", o->kernel);
     return SR_EINVAL;
   }
-  if (nt < 1 || nt > 10000 || !target) {
-    snprintf(msg, SR_MSG, "the target needs 1 to 10000 intervals, got %zu", nt);
+  if (o->kernel && (o->kernel_max_steps < 1 || o->kernel_max_steps > 1000)) {
+    snprintf(msg, SR_MSG, "kernel_max_steps must be in [1, 1000], got %d", o->kernel_max_steps);
     return SR_EINVAL;
   }
   for (size_t k = 0; k < nt; ++k) {
@@ -425,14 +447,21 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
   *out = NULL;
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
-  if (n < 1 || n > 10000000 || !states)
-    return sr_set_error(SR_EINVAL, "states must hold 1 to 10000000 values, got %zu", n);
+  if (!states) return sr_set_error(SR_EINVAL, "states must not be NULL");
+  if (n < 1 || n > 1000000)
+    return sr_set_error(SR_EINVAL, "n (the number of states) must be in [1, 1000000], got %zu", n);
   if (fixed_control < -1 || fixed_control > 1 || (fixed_control >= 0 && !fixed))
     return sr_set_error(SR_EINVAL, "fixed_control must be -1 (none), 0 or 1 with values, got %d",
                         fixed_control);
   sr_region_opts o;
   if (opts) o = *opts; else sr_region_opts_default(&o);
-  o.grid = n < 2 ? 2 : n; /* checked like a grid */
+  /* grid, max_steps and kernel are not used here: not checked either */
+  o.grid = n < 2 ? 2 : n; /* the states are checked like a grid */
+  o.max_steps = 1;
+  o.kernel = 0;
+  if ((double)n * o.scan[0] * o.scan[1] > MAX_SCAN_CELLS)
+    return sr_set_error(SR_EINVAL, "n * scan[0] * scan[1] must be <= %.0f (memory), got %.0f",
+                        MAX_SCAN_CELLS, (double)n * o.scan[0] * o.scan[1]);
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
   for (size_t i = 0; i < n; ++i) {
     if (!isfinite(states[i]))
@@ -461,7 +490,8 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
     R->kernel_iters = -1;
     R->C = calloc(2, sizeof(ivset));
     R->ext = calloc(2 * n, sizeof(ivset));
-    R->min_steps = calloc(n, sizeof(int32_t));
+    R->min_steps = malloc(sizeof(int32_t) * n);
+    for (size_t i = 0; R->min_steps && i < n; ++i) R->min_steps[i] = -1; /* not computed */
   }
   if (!R || !s || !E.box || !E.viable || !E.q1 || !outs || !R->C || !R->ext || !R->min_steps ||
       sr_ivs_from_pairs(target, ntarget, &R->C[0])) {

@@ -722,18 +722,17 @@ static int run_batch(batch_t *b, size_t n, int threads) {
     return sr_set_error(SR_EINVAL, "threads must be in [1, 256], got %d", threads);
   if (n == 0) return sr_set_error(SR_EINVAL, "n must be >= 1, got 0 (empty arrays)");
   if ((size_t)threads > n) threads = (int)n;
-  job_t jobs[256];
-  for (int k = 0; k < threads; ++k) {
-    jobs[k].status = SR_OK;
-    jobs[k].err_index = 0;
-    jobs[k].msg[0] = 0;
-  }
+  /* on the heap: a caller's thread may have a small stack */
+  job_t *jobs = calloc((size_t)threads, sizeof *jobs); /* status SR_OK, no message */
+  if (!jobs) return sr_set_error(SR_ENOMEM, "out of memory for %d threads", threads);
   b->jobs = jobs;
   sr_parfor(n, (size_t)threads, threads, NULL, run_job, b, NULL);
-  for (int k = 0; k < threads; ++k) /* report the error at the smallest index */
+  int st = SR_OK;
+  for (int k = 0; k < threads && !st; ++k) /* report the error at the smallest index */
     if (jobs[k].status)
-      return sr_set_error(jobs[k].status, "at index %zu: %s", jobs[k].err_index, jobs[k].msg);
-  return SR_OK;
+      st = sr_set_error(jobs[k].status, "at index %zu: %s", jobs[k].err_index, jobs[k].msg);
+  free(jobs);
+  return st;
 }
 
 int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,

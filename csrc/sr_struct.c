@@ -36,7 +36,10 @@ int sr_curves_add(sr_curves *cs, const sr_model *m, sr_work *w, double q) {
   if (d->section_start(&c, q, y))
     return sr_set_error(SR_EINTERNAL, "model '%s': section_start failed", d->name);
   int st = sr_record_backward(w, &c, 1, y, d->curve_config_min, 1e3, &cs->rec[cs->n]);
-  if (st) return st;
+  if (st) {
+    sr_rec_free(&cs->rec[cs->n]); /* what was recorded before it failed */
+    return st;
+  }
   cs->q[cs->n++] = q;
   return 0;
 }

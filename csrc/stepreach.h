@@ -116,7 +116,9 @@ const char *sr_model_probe_name(const sr_model *m, int i);
 int sr_model_limits(const sr_model *m, sr_limits *lim);
 int sr_model_tolerances(const sr_model *m, sr_tolerances *tol);
 
-/* ---- per-thread scratch ---- */
+/* ---- per-thread scratch ----
+ * A work belongs to the model it was made from (sr_step refuses a work of another model):
+ * free it before that model. One work per thread at a time. */
 typedef struct sr_work sr_work;
 int sr_work_create(const sr_model *m, sr_work **out);
 void sr_work_free(sr_work *w);
@@ -154,7 +156,9 @@ int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u
 /* State-dependent control bounds that the limits imply before any step is taken:
  * lo[nu], hi[nu]. For the IP the lower step-length bound is max(x_min, 2 sin theta(t_min)),
  * the stance angle reached at t = t_min integrated to that stop time, so that t_st >= t_min
- * holds exactly at the bound; the push-off bounds are [0, p_max]. */
+ * holds exactly at the bound; the upper one is min(x_max, the longest step the first
+ * stance's leg compression allows); the push-off bounds are [0, p_max]. The box can be empty
+ * (lo > hi for some control: no step from q0 meets the limits); that is SR_OK. */
 int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);
 int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
                             double *lo, double *hi);
@@ -187,7 +191,9 @@ void sr_region_opts_default(sr_region_opts *o); /* N 200 on [0, 1], K 20, tol 1e
                                                    scan 32 x 32, kernel on, 50 steps, path 0 */
 
 /* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
- * stop it (the call then returns SR_EINTERRUPTED). */
+ * stop it (the call then returns SR_EINTERRUPTED). The fields are volatile ints and longs,
+ * not C11 atomics (the cffi bindings read them): a reader sees each value whole on the
+ * platforms built here, but a strict C11 reading (ThreadSanitizer) calls it a race. */
 typedef struct sr_progress {
   volatile int cancel;
   volatile int stage;   /* 0 scan, 1 regions, 2 kernel */
@@ -209,10 +215,11 @@ int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count);
 /* extended region at step n in [1, nsteps], control c, grid index i */
 int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
                         size_t *count);
-/* converged[0]: first n with C_n = C_{n-1} (to tol), [1], [2]: the same for the extended
- * regions of control 0 and 1; -1 if not within nsteps. */
+/* converged[0]: the first n with C_{n+1} = C_n (to tol), so that C_inf = C_n; [1], [2]: the
+ * same for the extended regions of control 0 and 1; -1 if not within nsteps. */
 int sr_regions_converged(const sr_regions *r, int converged[3]);
-/* min_steps[i]: smallest n with grid state i in C_n (0 in the target), -1 if none. */
+/* min_steps[i]: smallest n with grid state i in C_n (0 in the target), -1 if none (and for
+ * every state of a sr_controls_compute result, which computes no C_n). */
 int sr_regions_min_steps(const sr_regions *r, const int32_t **ms);
 /* kernel intervals and the iterations it took (-1: not converged or not computed). */
 int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations);
@@ -224,8 +231,9 @@ int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *un
 /* Feasible controls at n given states for one target (one step): with fixed_control = -1 the
  * projections onto each control (as the extended regions); with fixed_control = c, the
  * feasible values of the other control when control c is held at fixed[i]. Read the results
- * with sr_regions_extended(r, 1, control, i, ...); opts gives tol, threads and scan (grid,
- * max_steps and kernel are ignored). */
+ * with sr_regions_extended(r, 1, control, i, ...); opts gives tol, threads, scan, path and
+ * the state interval the target must lie in (grid, max_steps and kernel are ignored). n in
+ * [1, 10^6]. The result holds C_0 (the target) and an empty C_1. */
 int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
                         const double *fixed, const double *target, size_t ntarget,
                         const sr_region_opts *opts, sr_regions **out);
