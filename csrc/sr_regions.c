@@ -328,7 +328,9 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   R->ext = calloc((size_t)o.max_steps * 2 * N, sizeof(ivset));
   R->min_steps = malloc(sizeof(int32_t) * N);
   if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0])) {
-    status = sr_set_error(SR_ENOMEM, "out of memory");
+    status = sr_set_error(SR_ENOMEM, "out of memory for the extended regions of %zu states and "
+                          "%d steps (%.3g GB; a smaller grid or max_steps needs less)", N,
+                          o.max_steps, (double)o.max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
     goto done;
   }
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
@@ -382,14 +384,14 @@ int sr_regions_steps(const sr_regions *r, int *nsteps) {
 }
 
 int sr_regions_grid(const sr_regions *r, const double **s, size_t *n) {
-  if (!r || !s || !n) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (!r || !s || !n) return sr_set_error(SR_EINVAL, "regions, s and n must not be NULL");
   *s = r->s;
   *n = r->N;
   return SR_OK;
 }
 
 int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count) {
-  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "regions, iv and count must not be NULL");
   if (n < 0 || n > r->nsteps)
     return sr_set_error(SR_EINVAL, "n must be in [0, %d], got %d", r->nsteps, n);
   *iv = (const double *)r->C[n].v;
@@ -399,7 +401,7 @@ int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count) {
 
 int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
                         size_t *count) {
-  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "regions, iv and count must not be NULL");
   if (n < 1 || n > r->nsteps)
     return sr_set_error(SR_EINVAL, "n must be in [1, %d], got %d", r->nsteps, n);
   if (c < 0 || c > 1) return sr_set_error(SR_EINVAL, "control must be 0 or 1, got %d", c);
@@ -411,19 +413,20 @@ int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const doubl
 }
 
 int sr_regions_converged(const sr_regions *r, int converged[3]) {
-  if (!r || !converged) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (!r || !converged) return sr_set_error(SR_EINVAL, "regions and converged must not be NULL");
   memcpy(converged, r->conv, sizeof r->conv);
   return SR_OK;
 }
 
 int sr_regions_min_steps(const sr_regions *r, const int32_t **ms) {
-  if (!r || !ms) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (!r || !ms) return sr_set_error(SR_EINVAL, "regions and ms must not be NULL");
   *ms = r->min_steps;
   return SR_OK;
 }
 
 int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int *iterations) {
-  if (!r || !iv || !count || !iterations) return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+  if (!r || !iv || !count || !iterations)
+    return sr_set_error(SR_EINVAL, "regions, iv, count and iterations must not be NULL");
   *iv = (const double *)r->kernel.v;
   *count = (size_t)r->kernel.n;
   *iterations = r->kernel_iters;
@@ -432,7 +435,7 @@ int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int
 
 int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed) {
   if (!r || !evals || !endpoints || !unconfirmed)
-    return sr_set_error(SR_EINVAL, "arguments must not be NULL");
+    return sr_set_error(SR_EINVAL, "regions, evals, endpoints and unconfirmed must not be NULL");
   *evals = r->evals;
   *endpoints = r->endpoints;
   *unconfirmed = r->unconfirmed;
