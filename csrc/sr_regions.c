@@ -458,14 +458,16 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
                         fixed_control);
   sr_region_opts o;
   if (opts) o = *opts; else sr_region_opts_default(&o);
-  /* grid, max_steps and kernel are not used here: not checked either */
-  o.grid = n < 2 ? 2 : n; /* the states are checked like a grid */
+  /* grid, max_steps and kernel are not used here: not checked either (n and the scan's
+   * memory are checked below) */
+  o.grid = 2;
   o.max_steps = 1;
   o.kernel = 0;
-  if ((double)n * o.scan[0] * o.scan[1] > MAX_SCAN_CELLS)
-    return sr_set_error(SR_EINVAL, "n * scan[0] * scan[1] must be <= %.0f (memory), got %.0f",
-                        MAX_SCAN_CELLS, (double)n * o.scan[0] * o.scan[1]);
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
+  double per = (double)(fixed_control == 0 ? 1 : o.scan[0]) * (fixed_control == 1 ? 1 : o.scan[1]);
+  if ((double)n * per > MAX_SCAN_CELLS)
+    return sr_set_error(SR_EINVAL, "n * the scan samples per state (%.0f) must be <= %.0f "
+                        "(memory), got %.0f", per, MAX_SCAN_CELLS, (double)n * per);
   for (size_t i = 0; i < n; ++i) {
     if (!isfinite(states[i]))
       return sr_set_error(SR_EINVAL, "states[%zu] must be finite, got %.17g", i, states[i]);
