@@ -241,8 +241,10 @@ int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
 
 /* ---------------------------------------------------------------- pre-images (sr_preimage.c) */
 int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o);
+/* pre(T) as intervals (keep 1: joined with T, for C_n; keep 0: for the kernel, seeded at
+ * the middle of each piece of seeds, or NULL) */
 int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                      int keep, ivset *out);
+                      int keep, const ivset *seeds, ivset *out);
 
 /* ---------------------------------------------------------------- stages (sr_grid.c) */
 enum { SRE_SCAN = 0, SRE_PROJECT = 1, SRE_REPAIR = 2, SRE_KERNEL = 4 };

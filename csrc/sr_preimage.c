@@ -154,8 +154,34 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, doubl
  * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
  * the kernel), so a bracket that lies inside T (keep 1) or whose inside misses T (keep 0)
  * cannot change it by more than tol and is not refined. */
+/* The piece of pre(T) around state v, between grid states a and a + 1 neither of which is in
+ * it: v is probed, and from its witness both ends are refined out to the grid states and
+ * probed beyond. 1 with [lim[0], lim[1]], 0 if v is not in pre(T), < 0 on an error. */
+static int piece_around(worker_t *wk, const ivset *T, double v, size_t a, double *lim) {
+  engine_t *E = wk->E;
+  witness_t pw = {.ok = 0};
+  int mem = probe_state(wk, v, T, &pw);
+  if (mem <= 0) return mem;
+  double bx[4];
+  memcpy(bx, &E->box[4 * E->N], sizeof bx); /* the probe's box, before the slot is reused */
+  for (int sd = 0; sd < 2; ++sd) {
+    size_t g = sd ? a + 1 : a;
+    double e2, u2[2];
+    int j2;
+    lim[sd] = v;
+    int ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g], v,
+                          pw.u, pw.j, &e2, u2, &j2);
+    if (ok < 0) return -1;
+    if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
+    int open = 0;
+    if (probe_beyond(wk, T, sd, g, &lim[sd], &open)) return -1;
+    sre_decided(wk, !open); /* the probe's witness confirmed it; the refined end */
+  }
+  return 1;
+}
+
 int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                         int keep, ivset *out) {
+                         int keep, const ivset *seeds, ivset *out) {
   size_t N = E->N;
   out->n = 0;
   prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon};
@@ -240,7 +266,38 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
     if (sr_ivs_push(out, ends[0], ends[1])) return sre_fail(wk, SR_ENOMEM);
     i = i2 + 1;
   }
-  if (!keep) return 0;
+  if (!keep) {
+    /* The kernel: at the middle of each piece of seeds (C_inf) inside T, where neither grid
+     * state around is in pre(T), a probe starts the piece of pre(T) there
+     * (docs/regions.md, "The viability kernel": "Seeds"). */
+    ivset extra = {0}, merged = {0};
+    for (int k = 0; seeds && k < seeds->n && !wk->status; ++k) {
+      double v = 0.5 * (seeds->v[k].lo + seeds->v[k].hi);
+      if (!(v > E->s[0] && v < E->s[N - 1]) || !sr_ivs_contains(T, v) || sr_ivs_contains(out, v) ||
+          sr_ivs_contains(&extra, v))
+        continue;
+      size_t a = 0;
+      while (a + 2 < N && E->s[a + 1] <= v) ++a;
+      if (v == E->s[a] || outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
+      double lim[2];
+      int got = piece_around(wk, T, v, a, lim);
+      if (got < 0) break;
+      if (!got) continue;
+      ivset one = {0};
+      if (sr_ivs_push(&one, lim[0], lim[1]) || sr_ivs_union(&extra, &one, &merged) || sr_ivs_copy(&merged, &extra)) {
+        sr_ivs_free(&one);
+        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+        break;
+      }
+      sr_ivs_free(&one);
+    }
+    int st = wk->status;
+    if (!st && extra.n && (sr_ivs_union(out, &extra, &merged) || sr_ivs_copy(&merged, out)))
+      st = sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+    sr_ivs_free(&extra);
+    sr_ivs_free(&merged);
+    return st;
+  }
   /* Next to an end of T, outside it (10 tol away), where neither grid state around is in
    * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
    * out to the grid state beyond (docs/regions.md, "Rules": "Probes next to the target's ends"). */

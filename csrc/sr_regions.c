@@ -234,7 +234,7 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
       for (int c = 0; c < 2 && !status; ++c)
         if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
     if (status) break;
-    PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, &pre));
+    PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, &pre));
     if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
     if (sr_ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     if (sr_ivs_close(&R->C[n], &R->C[n - 1], o->tol)) {
@@ -268,7 +268,7 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
     if (!status) PROF(n, "K member", status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
     if (status) break;
     drv->evals = drv->endpoints = drv->unconfirmed = 0;
-    PROF(n, "K pre", status = sre_pre_intervals(E, drv, &K, outs, 0, &pre));
+    PROF(n, "K pre", status = sre_pre_intervals(E, drv, &K, outs, 0, &R->C[R->nsteps], &pre));
     if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
     R->evals += drv->evals;
     R->endpoints += drv->endpoints;

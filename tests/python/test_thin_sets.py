@@ -117,3 +117,28 @@ def test_results_bitwise_identical_for_1_2_4_threads(make, target, grid, state):
         assert np.array_equal(a.kernel, b.kernel)
         assert np.array_equal(a.min_steps, b.min_steps)
         assert a.stats["evals"] == b.stats["evals"]
+
+
+@pytest.mark.parametrize("grid, state", [(2, (0.0, 1.0)), (3, (0.0, 1.0)), (5, (0.0, 10.0)),
+                                         (11, (0.0, 10.0))])
+def test_kernel_between_grid_states(grid, state):
+    """Without limits the IP's kernel is [0, 1]: theta0 <= 1 keeps the foot on the ground at
+    mid-stance (normal force 1 - theta0^2 >= 0), and every theta0 in (0, 1] can repeat itself
+    (an unlimited push-off). At these grids no grid state, or only theta0 = 0, is inside it:
+    the kernel is seeded at the middle of C_inf's pieces (docs/regions.md, "The viability
+    kernel")."""
+    r = stepreach.compute_regions(stepreach.IP(), 0.3, grid=grid, state=state, max_steps=3,
+                                  progress=False)
+    assert r.kernel.shape == (1, 2), r.kernel
+    assert np.abs(r.kernel - [[0.0, 1.0]]).max() < 1e-8, r.kernel
+    assert r.kernel_iterations is not None
+
+
+def test_kernel_does_not_depend_on_N_with_limits():
+    ref = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=100,
+                                    max_steps=6, progress=False).kernel
+    assert ref.shape == (1, 2) and ref[0, 1] > 0.8
+    for grid in (2, 3, 5):
+        k = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=grid,
+                                      max_steps=6, progress=False).kernel
+        assert k.shape == ref.shape and np.abs(k - ref).max() < 1e-8, (grid, k, ref)
