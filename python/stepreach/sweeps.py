@@ -97,8 +97,8 @@ def _summarize(model, target, options) -> tuple:
     u0, u1 = reg.control_names
     inf = measure(reg.C_inf)
 
-    def ratio(n):  # C_n for n beyond the computed steps is C_inf (C stopped changing)
-        if not inf > 0:
+    def ratio(n):  # C_n beyond the computed steps is C_inf only if C stopped changing
+        if not inf > 0 or (n > reg.nsteps and conv["C"] is None):
             return math.nan
         return measure(reg.C[min(n, reg.nsteps)]) / inf
 
@@ -577,7 +577,7 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     ``kernel``, ``scan``: as for :func:`stepreach.regions` (fixed for the whole sweep).
 
     Per point: ``ratio_1``, ``ratio_2`` (|C_1| / |C_inf|, |C_2| / |C_inf|; NaN where
-    |C_inf| = 0), ``converged_C`` and ``converged_<control>`` (-1: not within max_steps),
+    |C_inf| = 0, and ``ratio_2`` where max_steps is 1 and C_1 is not C_inf), ``converged_C`` and ``converged_<control>`` (-1: not within max_steps),
     ``nsteps``, ``C_inf_length``, ``C_inf_lo``, ``C_inf_hi``, ``C_inf_pieces``,
     ``kernel_length``, ``evals`` (step maps), ``seconds`` and ``status`` (1 done, 2 failed: the
     engine raised; the message is in the store's ``log/points.jsonl``). Every value but ``seconds`` does not

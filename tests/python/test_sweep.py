@@ -387,3 +387,14 @@ def test_benchmark_quick_prints_its_figures():
     out = subprocess.run([sys.executable, os.path.join(root, "benchmarks", "sweep.py"), "--quick"],
                          capture_output=True, text=True, timeout=600, check=True).stdout
     assert "speed-up 2 workers over 1:" in out and "executor overhead per point:" in out
+
+
+def test_ratio_2_is_not_made_up_when_C_2_was_not_computed():
+    # max_steps 1: C_2 is not computed; it is C_inf only if C_1 already was (converged)
+    ds = stepreach.sweep("ip", p_max=[0.1, 0.25], target=0.3, grid=8, max_steps=1, tol=1e-6,
+                         scan=(8, 8), executor="serial", progress=False)
+    for i in range(2):
+        conv = int(ds["converged_C"].values[i])
+        r2 = float(ds["ratio_2"].values[i])
+        assert (math.isnan(r2) if conv < 0 else r2 == 1.0), (conv, r2)
+    assert (ds["converged_C"].values < 0).any()  # the case that was reported as 1.0
