@@ -67,8 +67,9 @@ def resolve_target(path, name: str = "path") -> str:
                               f"regular files only (give a new file name or a regular file)")
     folder = os.path.dirname(real)
     if not os.path.isdir(folder):
+        via = f" (the symbolic link points into it)" if os.path.islink(path) else ""
         raise FileNotFoundError(errno.ENOENT, f"{name} {path!r} cannot be written: folder "
-                                f"{os.path.dirname(path) or '.'!r} does not exist", path)
+                                f"{folder!r} does not exist{via}", path)
     return real
 
 

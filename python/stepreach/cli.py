@@ -61,7 +61,12 @@ def print_table(reg, file=None) -> None:
     from .intervals import measure
 
     file = sys.stdout if file is None else file
-    lim = ", ".join(f"{k}={v:g}" for k, v in reg.limits.items())
+    lim = dict(reg.limits)
+    if reg.model == "lip":  # the LIP has no push-off
+        lim.pop("p_max", None)
+    if "tau_max" in (reg.model_spec or {}):  # the leg-mass model's torque limit
+        lim["tau_max"] = reg.model_spec["tau_max"]
+    lim = ", ".join(f"{k}={v:g}" for k, v in lim.items())
     print(f"target {_fmt(reg.target)}; limits {lim}; grid {reg.grid.size}, tol {reg.tol:g}",
           file=file)
     for n in range(1, reg.nsteps + 1):
@@ -74,8 +79,12 @@ def print_table(reg, file=None) -> None:
         ratio = f"{measure(reg.C[2]) / inf:.4f}" if inf > 0 else "- (|C_inf| = 0)"
         print(f"  |C_2| / |C_inf| = {ratio}", file=file)
     u0, u1 = reg.control_names
+    kern = _fmt(reg.kernel)
+    if reg.kernel_iterations is None and reg.options.get("kernel", True):
+        kern += (f" (not converged in {reg.options.get('kernel_max_steps')} iterations: an outer "
+                 f"bound; --kernel-max-steps)")
     print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
-          f"kernel {_fmt(reg.kernel)}", file=file)
+          f"kernel {kern}", file=file)
     print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints decided "
           f"{reg.stats.get('endpoints')}, unconfirmed {reg.stats.get('unconfirmed')}", file=file)
 
@@ -120,6 +129,9 @@ def _regions(args) -> int:
     _model_flags(args)
     target = _parse_target(args.target)
     # every output checked before the computation, so that a finished run is not lost
+    for flag, v in (("--json", args.json), ("--plot", args.plot)):
+        if v is not None and not v.strip():
+            raise ValueError(f"{flag} must be a file name, got {v!r}")
     if args.json:
         output_format(args.json, "--json")
         check_writable(args.json, "--json")
@@ -139,7 +151,8 @@ def _regions(args) -> int:
     state = tuple(args.state) if args.state else ((0.0, 1.5) if args.model == "legmass" else (0.0, 1.0))
     reg = stepreach.compute_regions(model, target, grid=args.grid,
                                     max_steps=args.max_steps, tol=args.tol, state=state,
-                                    threads=_threads_default(args.threads))
+                                    threads=_threads_default(args.threads),
+                                    kernel_max_steps=args.kernel_max_steps)
     wrote = []  # files first, then stdout (which may be closed or full)
     if args.json:
         reg.save(args.json)
@@ -159,6 +172,8 @@ def _check_out(folder, files):
     """The output folder can be made (or is a folder) and each file in it can be written."""
     from ._io import check_folder, check_writable
 
+    if not str(folder).strip():
+        raise ValueError(f"--out must be a folder name, got {folder!r}")
     check_folder(folder, "--out")
     if os.path.isdir(folder):
         for f in files:
@@ -286,7 +301,8 @@ def _study(args) -> int:
     os.makedirs(args.out, exist_ok=True)
     path_json = os.path.join(args.out, "leg-mass-study.json")
     doc = dict(leg_mass=study.rows_to_json(rows), lip=study.rows_to_json(lrows),
-               grid=args.grid, tol=args.tol, max_steps=args.max_steps)
+               grid=args.grid, tol=args.tol, max_steps=args.max_steps,
+               lip_max_steps=max(args.max_steps, 25))
     study.write_json(path_json, doc)
     plot.save(study.figure_leg_mass(rows, lrows), os.path.join(args.out, "leg-mass-study.png"))
     print(f"{'model':8s} {'law':6s} {'limits':22s} {'param':>10s} {'value':>6s} | "
@@ -317,6 +333,9 @@ def _silence_stdout():
 
 def main(argv=None) -> int:
     import stepreach
+
+    if sys.stdout is None:  # started with stdout closed: what it would print goes nowhere
+        sys.stdout = open(os.devnull, "w")
 
     ap = argparse.ArgumentParser(prog="stepreach", description="Step-to-step reachability of "
                                  "walking models (non-dimensional units, m = l = g = 1).")
@@ -352,6 +371,8 @@ def main(argv=None) -> int:
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
     r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")
+    r.add_argument("--kernel-max-steps", type=int, default=50,
+                   help="iterations of the viability kernel at most (default 50)")
     r.set_defaults(func=_regions)
 
     pp = sub.add_parser("paper", help="the paper's Fig. 2 and Fig. 3 with a table of C_n")
@@ -366,7 +387,9 @@ def main(argv=None) -> int:
     st.add_argument("name", choices=["leg-mass"], help="which study")
     st.add_argument("--out", default="stepreach-study", help="output folder")
     st.add_argument("--grid", type=int, default=40, help="grid states N (default 40)")
-    st.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
+    st.add_argument("--max-steps", type=int, default=20,
+                    help="largest n (default 20; at least 25 for the LIP rows, whose C_n "
+                         "converge geometrically)")
     st.add_argument("--tol", type=float, default=1e-6,
                     help="boundary and convergence tolerance (default 1e-6)")
     st.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")

@@ -343,6 +343,9 @@ class _ZarrStore:
                 zarr.open_group(os.path.join(tmp, sub), mode="w-", zarr_format=3)
             open(os.path.join(tmp, LOG), "w").close()
             os.rename(tmp, self.path)  # whole or not at all
+        except OSError as e:
+            raise InvalidArgument(f"store {self.path!r} cannot be made here: "
+                                  f"{e.strerror or e}") from None
         finally:
             if os.path.exists(tmp):
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -640,6 +643,11 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         doc["scan"] = list(scan)
     if store is not None:
         path = _plain(store)
+        if not path.strip():
+            raise InvalidArgument(f"store must be a folder name, got {store!r}")
+        if os.path.islink(path):
+            raise InvalidArgument(f"store {path!r} is a symbolic link: give the folder itself "
+                                  f"({os.path.realpath(path)!r})")
         if os.path.isdir(path) and not os.listdir(path):
             os.rmdir(path)  # an empty folder: made into the store
         elif os.path.exists(path):
@@ -964,6 +972,9 @@ def _cli(args) -> int:
             params[key] = parse_axis(v, flag)
     if "target" not in params:
         raise InvalidArgument("--target is required (a mid-stance rate, a range or a list)")
+    for flag, v in (("--summary", args.summary), ("--plot", args.plot), ("--store", args.store)):
+        if v is not None and not v.strip():
+            raise InvalidArgument(f"{flag} must be a file or folder name, got {v!r}")
     if args.plot:
         if not args.plot.lower().endswith(".png"):
             raise InvalidArgument(f"--plot must end in .png (a PNG is written), got {args.plot!r}")

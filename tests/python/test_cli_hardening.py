@@ -215,3 +215,48 @@ def test_write_json_refuses_nan(tmp_path):
     with pytest.raises(ValueError):
         study.write_json(tmp_path / "x.json", {"a": float("nan")})
     assert not (tmp_path / "x.json").exists()
+
+
+@pytest.mark.parametrize("argv", [
+    ["regions", "--target", "0.3", "--json", ""], ["regions", "--target", "0.3", "--plot", ""],
+    ["paper", "--out", ""], ["study", "leg-mass", "--out", ""]])
+def test_empty_output_names_fail_before_computing(capsys, no_compute, argv):
+    rc, out, err = _run(capsys, argv)
+    assert rc == 2 and "must be a" in err and "name" in err, err
+
+
+@pytest.mark.parametrize("flag", ["--store", "--summary", "--plot"])
+def test_sweep_empty_output_names_are_refused(capsys, flag):
+    rc, out, err = _run(capsys, ["sweep", "--p-max", "0.1,0.2", "--target", "0.3", "--grid", "4",
+                                 "--max-steps", "1", "--serial", flag, ""])
+    assert rc == 2 and flag in err, err
+
+
+def test_sweep_store_through_a_symlink_is_refused(tmp_path, capsys):
+    (tmp_path / "e").mkdir()
+    os.symlink(tmp_path / "e", tmp_path / "le")
+    rc, out, err = _run(capsys, ["sweep", "--p-max", "0.1,0.2", "--target", "0.3", "--grid", "4",
+                                 "--max-steps", "1", "--serial", "--store", str(tmp_path / "le")])
+    assert rc == 2 and "symbolic link" in err, err
+    assert list((tmp_path / "e").iterdir()) == []
+
+
+def test_stdout_closed_at_start_runs_and_writes(tmp_path):
+    # started with fd 1 closed (`>&-`): Python has no sys.stdout; the files are written, exit 0
+    p = subprocess.run([sys.executable, "-m", "stepreach.cli"] + BASE + ["--json", "r.json"],
+                       cwd=tmp_path, stderr=subprocess.PIPE, text=True, timeout=120,
+                       preexec_fn=lambda: os.close(1))
+    assert p.returncode == 0, p.stderr
+    assert stepreach.Regions.load(tmp_path / "r.json").nsteps == 1
+
+
+def test_table_limits_and_an_unconverged_kernel(capsys):
+    rc, out, err = _run(capsys, ["regions", "--model", "lip", "--target", "0", "--t-min", "0.3",
+                                 "--x-max", "0.8", "--state", "0", "3", "--grid", "8",
+                                 "--max-steps", "2", "--kernel-max-steps", "2"])
+    assert rc == 0, err
+    assert "p_max" not in out  # the LIP has no push-off
+    assert "not converged in 2 iterations" in out, out
+    rc, out, err = _run(capsys, ["regions", "--model", "legmass", "--tau-max", "0.4", "--target",
+                                 "0.3", "--grid", "4", "--max-steps", "1"])
+    assert rc == 0 and "tau_max=0.4" in out, (err, out)
