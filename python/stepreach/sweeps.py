@@ -937,7 +937,7 @@ def add_cli(sub) -> None:
     s.add_argument("--model", choices=sorted(MODEL_PARAMS), default="ip", help="model (ip)")
     for key, flag in _CLI_PARAMS:
         d = DEFAULTS.get(key)
-        s.add_argument(flag, dest=key, default=None,
+        s.add_argument(flag, dest=key, default=None, action="append",
                        help=f"{UNITS.get(key, key)}" + (f" (default {d:g})" if isinstance(d, float)
                                                         else f" (default {d})" if d is not None
                                                         else " (required)"))
@@ -968,8 +968,17 @@ def _cli(args) -> int:
     params = {}
     for key, flag in _CLI_PARAMS:
         v = getattr(args, key)
-        if v is not None:
-            params[key] = parse_axis(v, flag)
+        if v is None:
+            continue
+        if len(v) > 1:  # the last one would win silently
+            raise InvalidArgument(f"{flag} was given {len(v)} times: give it once (a list "
+                                  f"0.1,0.2 or a range START:STOP:COUNT makes an axis; a sweep's "
+                                  f"target is one mid-stance rate per point)")
+        params[key] = parse_axis(v[0], flag)
+        if key in ("grid", "max_steps"):  # integers, written as integers (as `regions` wants)
+            for t in v[0].replace(":", ",").split(",")[: (2 if ":" in v[0] else None)]:
+                if not t.strip().lstrip("+").isdigit():
+                    raise InvalidArgument(f"{flag} takes integers, got {v[0]!r}")
     if "target" not in params:
         raise InvalidArgument("--target is required (a mid-stance rate, a range or a list)")
     for flag, v in (("--summary", args.summary), ("--plot", args.plot), ("--store", args.store)):
@@ -993,6 +1002,14 @@ def _cli(args) -> int:
         scan = scan * 2 if len(scan) == 1 else scan
     except ValueError:
         raise InvalidArgument(f"--scan must be an int or two ints N0,N1, got {args.scan!r}") from None
+    if args.plot:  # what the figure needs, before the sweep runs
+        numeric = [k for k, v in params.items() if k != "law" and isinstance(v, list) and len(v) > 1]
+        if len(numeric) < 2:
+            raise InvalidArgument(f"--plot maps two numeric axes of more than one value; this "
+                                  f"sweep has {numeric or 'none'} (a law axis is not mapped)")
+        if lm is not None and "mass_ratio" not in lm["status"].dims:
+            raise InvalidArgument(f"--legmass-store {args.legmass_store!r} is not a sweep over "
+                                  f"--mass-ratio (the leg-mass panel plots against it)")
     t0 = time.monotonic()
     ds = sweep(args.model, store=args.store, scan=scan, scheduler=args.scheduler, workers=args.workers,
                executor="serial" if args.serial else None, save_regions=args.save_regions,
@@ -1008,7 +1025,8 @@ def _cli(args) -> int:
     if args.plot:
         from . import plot
 
-        plot.save(figure(ds, legmass=lm), args.plot)
+        axes = [d for d in ds["status"].dims if d != "law" and ds.sizes[d] > 1]
+        plot.save(figure(ds, x=axes[0], y=axes[1], legmass=lm), args.plot)
         wrote.append(args.plot)
     dims = s["dims"]
     print(f"sweep of {s['points']} points over {', '.join(f'{d} ({ds.sizes[d]})' for d in dims) or 'no axes'}: "

@@ -398,3 +398,19 @@ def test_ratio_2_is_not_made_up_when_C_2_was_not_computed():
         r2 = float(ds["ratio_2"].values[i])
         assert (math.isnan(r2) if conv < 0 else r2 == 1.0), (conv, r2)
     assert (ds["converged_C"].values < 0).any()  # the case that was reported as 1.0
+
+
+@pytest.mark.parametrize("extra, word", [
+    (["--target", "0.3", "--target", "0.5"], "--target was given 2 times"),
+    (["--target", "0.3", "--grid", "1e3"], "--grid takes integers"),
+    (["--target", "0.3", "--plot", "x.png"], "--plot maps two numeric axes"),
+    (["--model", "legmass", "--law", "mirror,lead", "--target", "0.3", "--plot", "x.png"],
+     "a law axis is not mapped"),
+])
+def test_cli_refuses_before_sweeping(tmp_path, extra, word):
+    # each is refused before any point is computed (no store, no file made)
+    r = subprocess.run([sys.executable, "-m", "stepreach.cli", "sweep", "--p-max", "0.1,0.2",
+                        "--max-steps", "1", "--serial", "--store", "s.zarr"] + extra,
+                       capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert r.returncode == 2 and word in r.stderr, r.stderr
+    assert list(tmp_path.iterdir()) == []
