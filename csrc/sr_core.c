@@ -35,13 +35,29 @@ const char *sr_failure_name(int code) {
 
 /* Check that v is finite and inside [lo, hi] (open ends on request); on failure write a
  * message naming the parameter and its range into msg and return SR_EINVAL. */
+/* v in the fewest significant digits (up to 17) that read back as v: 1e-11, not
+ * 9.9999999999999994e-12. */
+static const char *shortest(double v, char *buf, size_t n) {
+  if (isfinite(v) && v == floor(v) && fabs(v) < 1e15) { /* an integer as one: 1000, not 1e+03 */
+    snprintf(buf, n, "%.0f", v);
+    return buf;
+  }
+  for (int p = 1; p <= 17; ++p) {
+    snprintf(buf, n, "%.*g", p, v);
+    if (!isfinite(v) || strtod(buf, NULL) == v) break;
+  }
+  return buf;
+}
+
 int sr_check_finite_range(const char *name, double v, double lo, double hi, int lo_open,
                           int hi_open, char *msg) {
   int bad = !isfinite(v) || (lo_open ? !(v > lo) : !(v >= lo)) ||
             (hi_open ? !(v < hi) : !(v <= hi));
   if (!bad) return SR_OK;
-  snprintf(msg, SR_MSG, "%s must be finite and in %c%.17g, %.17g%c, got %.17g", name,
-           lo_open ? '(' : '[', lo, hi, hi_open ? ')' : ']', v);
+  char a[40], b[40], c[40];
+  snprintf(msg, SR_MSG, "%s must be finite and in %c%s, %s%c, got %s", name,
+           lo_open ? '(' : '[', shortest(lo, a, sizeof a), shortest(hi, b, sizeof b),
+           hi_open ? ')' : ']', shortest(v, c, sizeof c));
   return SR_EINVAL;
 }
 
