@@ -18,6 +18,8 @@ cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
 cmake --build build/ctest
 for t in build/ctest/test_*; do
   [ -x "$t" ] || continue
+  # every allocation failed in turn: ASan's leak check in step 1 covers it (valgrind: minutes)
+  [ "$(basename "$t")" = test_alloc_failures ] && continue
   valgrind --quiet --error-exitcode=99 --leak-check=full --errors-for-leak-kinds=definite \
     "$t" > /dev/null
   echo "valgrind $(basename "$t"): 0 errors, 0 definitely lost"
