@@ -175,7 +175,7 @@ static int piece_around(worker_t *wk, const ivset *T, double v, size_t a, double
     if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
     int open = 0;
     if (probe_beyond(wk, T, sd, g, &lim[sd], &open)) return -1;
-    sre_decided(wk, !open); /* the probe's witness confirmed it; the refined end */
+    sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
   }
   return 1;
 }
@@ -323,7 +323,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
       int open = 0;
       if (probe_beyond(wk, T, sd, g, &lim[sd], &open)) break;
-      sre_decided(wk, !open); /* the probe's witness confirmed it; the refined end */
+      sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
       lim[!sd] = sd ? T->v[k].hi : T->v[k].lo; /* joined with T */
       ivset one = {0};
       if (sr_ivs_push(&one, lim[0], lim[1]) || sr_ivs_union(&extra, &one, &merged) || sr_ivs_copy(&merged, &extra)) {

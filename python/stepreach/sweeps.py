@@ -645,9 +645,9 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         path = _plain(store)
         if not path.strip():
             raise InvalidArgument(f"store must be a folder name, got {store!r}")
-        if os.path.islink(path):
+        if os.path.islink(path.rstrip(os.sep) or path):
             raise InvalidArgument(f"store {path!r} is a symbolic link: give the folder itself "
-                                  f"({os.path.realpath(path)!r})")
+                                  f"({os.path.realpath(path.rstrip(os.sep) or path)!r})")
         if os.path.isdir(path) and not os.listdir(path):
             os.rmdir(path)  # an empty folder: made into the store
         elif os.path.exists(path):

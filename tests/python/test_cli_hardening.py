@@ -235,9 +235,10 @@ def test_sweep_empty_output_names_are_refused(capsys, flag):
 def test_sweep_store_through_a_symlink_is_refused(tmp_path, capsys):
     (tmp_path / "e").mkdir()
     os.symlink(tmp_path / "e", tmp_path / "le")
-    rc, out, err = _run(capsys, ["sweep", "--p-max", "0.1,0.2", "--target", "0.3", "--grid", "4",
-                                 "--max-steps", "1", "--serial", "--store", str(tmp_path / "le")])
-    assert rc == 2 and "symbolic link" in err, err
+    for store in (str(tmp_path / "le"), str(tmp_path / "le") + "/"):
+        rc, out, err = _run(capsys, ["sweep", "--p-max", "0.1,0.2", "--target", "0.3", "--grid",
+                                     "4", "--max-steps", "1", "--serial", "--store", store])
+        assert rc == 2 and "symbolic link" in err, (store, err)
     assert list((tmp_path / "e").iterdir()) == []
 
 

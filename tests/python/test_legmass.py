@@ -286,9 +286,10 @@ def test_lead_law_regions_hold_every_sampled_step():
     # its own (a batch of step maps, no search). A step that is viable and lands inside
     # C_{n-1} with room to spare (1e-7) must have its state in C_n, its step length in the
     # extended region C-bar_n^x_st and its push-off in C-bar_n^p (each to 1e-9).
+    # an interval target: a point target has no room inside it for a sampled landing
     model = sr.LegMass(0.3, law="lead", **LIMITS)
-    R = sr.compute_regions(model, 0.3, grid=24, max_steps=2, tol=1e-9, state=(0.0, 1.5),
-                           threads=2, kernel=False, progress=False)
+    R = sr.compute_regions(model, (0.25, 0.35), grid=24, max_steps=2, tol=1e-9,
+                           state=(0.0, 1.5), threads=2, kernel=False, progress=False)
     rng = np.random.default_rng(11)
     m = 300
     states = np.asarray(R.grid, dtype=float)
@@ -300,16 +301,16 @@ def test_lead_law_regions_hold_every_sampled_step():
     margins = np.min(np.stack(list(res.margins.values())), axis=0)
     viable = (res.failure_code == 0) & (margins >= 1e-7)
     idx = np.repeat(np.nonzero(keep)[0], m)
-    hits = 0
+    hits = {}
     for n in (1, 2):
         T = np.asarray(R.C[n - 1], dtype=float).reshape(-1, 2)
         lands = viable & _inside(T + np.array([1e-7, -1e-7]), res.state, 0.0)
-        hits += int(lands.sum())
+        hits[n] = int(lands.sum())
         assert _inside(R.C[n], s[lands], 1e-9).all()
         for i in np.unique(idx[lands]):
             sel = lands & (idx == i)
             X, P = R.extended["x_st"][n][i], R.extended["p"][n][i]
             assert _inside(X, x[sel], 1e-9).all(), (n, i, x[sel][~_inside(X, x[sel], 1e-9)], X)
             assert _inside(P, p[sel], 1e-9).all(), (n, i, p[sel][~_inside(P, p[sel], 1e-9)], P)
-    # the samples reach both targets often enough to test the regions
-    assert hits > 200
+    # the samples reach both targets often enough to test the regions of both steps
+    assert hits[1] > 100 and hits[2] > hits[1], hits

@@ -124,9 +124,9 @@ def test_results_bitwise_identical_for_1_2_4_threads(make, target, grid, state):
 def test_kernel_between_grid_states(grid, state):
     """Without limits the IP's kernel is [0, 1]: theta0 <= 1 keeps the foot on the ground at
     mid-stance (normal force 1 - theta0^2 >= 0), and every theta0 in (0, 1] can repeat itself
-    (an unlimited push-off). At these grids no grid state, or only theta0 = 0, is inside it:
-    the kernel is seeded at the middle of C_inf's pieces (docs/regions.md, "The viability
-    kernel")."""
+    (an unlimited push-off). At N = 2 and on [0, 10] at N = 5 and 11 no grid state but
+    theta0 = 0 is inside it: the kernel is seeded at the middle of C_inf's pieces
+    (docs/regions.md, "The viability kernel"); at N = 3 the grid state 0.5 is."""
     r = stepreach.compute_regions(stepreach.IP(), 0.3, grid=grid, state=state, max_steps=3,
                                   progress=False)
     assert r.kernel.shape == (1, 2), r.kernel
