@@ -81,8 +81,9 @@ def print_table(reg, file=None) -> None:
     u0, u1 = reg.control_names
     kern = _fmt(reg.kernel)
     if reg.kernel_iterations is None and reg.options.get("kernel", True):
-        kern += (f" (not converged in {reg.options.get('kernel_max_steps')} iterations: an outer "
-                 f"bound; --kernel-max-steps)")
+        its = reg.options.get("kernel_max_steps")
+        kern += (f" (not converged{f' in {its} iterations' if its else ''}: an outer bound; "
+                 f"--kernel-max-steps)")
     print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
           f"kernel {kern}", file=file)
     print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints decided "
@@ -392,7 +393,8 @@ def main(argv=None) -> int:
                          "converge geometrically)")
     st.add_argument("--tol", type=float, default=1e-6,
                     help="boundary and convergence tolerance (default 1e-6)")
-    st.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
+    st.add_argument("--threads", type=int, default=None,
+                    help="region computations at once, one thread each (default: cores)")
     st.add_argument("--quick", action="store_true", help="fewer parameter values (a smoke run)")
     st.set_defaults(func=_study)
     from .sweeps import add_cli

@@ -23,7 +23,8 @@ from . import analytic
 from .errors import InvalidArgument
 from .intervals import measure
 from .models import LIP, LegMass
-from .regionset import compute_regions
+from .regionset import compute_regions  # noqa: F401  (the studies' engine, re-exported)
+from .models import _threads
 
 PAPER_LIMITS = {"none": {}, "paper": {"p_max": 0.25, "t_min": 0.5}}
 
@@ -35,7 +36,8 @@ class StudyRow:
     None); None (JSON null) where it is not defined: |C_inf| = 0, or C_2 not computed
     (``max_steps`` 1); ``converged_*``: the first n at which C_n and the extended regions stopped changing
     beyond ``tol`` (None: not within ``max_steps``); ``closed_form_*``: the same from the closed
-    form where one exists (LIP); ``seconds``: wall time; ``evals``: step-map evaluations."""
+    form where one exists (LIP); ``seconds``: wall time (with ``threads`` >= 2 the runs overlap,
+    one thread each); ``evals``: step-map evaluations."""
     model: str
     law: str
     parameter: str
@@ -77,6 +79,34 @@ def _say(msg, quiet):
         print(msg, file=sys.stderr, flush=True)
 
 
+def _compute_all(jobs, threads, on_done):
+    """The region computations ``jobs`` (each (model, target, options, cost)), ``threads`` of
+    them at once with one thread each (the costliest first, so that no long run is left alone
+    at the end; the results do not depend on threads or order). ``on_done(k, regions,
+    seconds)`` as each finishes. Ctrl-C cancels the running ones and raises
+    KeyboardInterrupt."""
+    from .regionset import _Run
+
+    order = sorted(range(len(jobs)), key=lambda k: -jobs[k][3])
+    live, started = {}, {}
+    try:
+        while order or live:
+            while order and len(live) < threads:
+                k = order.pop(0)
+                model, target, opts, _ = jobs[k]
+                started[k] = time.monotonic()
+                live[k] = _Run(model, target, threads=1, **opts)
+            for k in [k for k, r in live.items() if r.done()]:
+                run = live.pop(k)
+                on_done(k, run.result(), time.monotonic() - started[k])
+            if live:
+                next(iter(live.values())).thread.join(0.05)
+    except BaseException:
+        for run in live.values():
+            run.cancel()
+        raise
+
+
 def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead"),
              limit_sets=("none", "paper"), target=0.3, grid=40, max_steps=20, tol=1e-6,
              threads=1, state=(0.0, 1.5), b=0.5, gyration=1 / math.sqrt(12.0), lead=0.5,
@@ -85,27 +115,28 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
     ratio m / M (legs as uniform rods by default: b = 0.5, gyration 1/sqrt(12)). Targets
     the mid-stance rate ``target``; the state interval ``state`` must hold C_inf (the normal
     force caps the rate at mid-stance at about 1 / sqrt(M + 2m(1 - b)) <= 1.16 here).
-    Returns a list of :class:`StudyRow`."""
+    ``threads`` region computations run at once, one thread each (the results do not depend on
+    it). Returns a list of :class:`StudyRow`."""
     if isinstance(limit_sets, str) or not all(k in PAPER_LIMITS for k in limit_sets):
         raise InvalidArgument(f"limit_sets must be a sequence of names in "
                               f"{sorted(PAPER_LIMITS)}, got {limit_sets!r}")
     if isinstance(laws, str):
         raise InvalidArgument(f"laws must be a sequence of swing laws, got {laws!r}")
-    rows = []
-    for limits in limit_sets:
-        lim = PAPER_LIMITS[limits]
-        for law in laws:
-            for mu in mass_ratios:
-                model = LegMass(mu, b=b, gyration=gyration, law=law, lead=lead, **lim)
-                t0 = time.monotonic()
-                R = compute_regions(model, target, grid=grid, max_steps=max_steps, tol=tol,
-                            threads=threads, state=state, kernel=False, progress=False)
-                rows.append(_row(R, "legmass", law, "mass_ratio", mu, limits,
-                                 time.monotonic() - t0))
-                r = rows[-1]
-                _say(f"leg mass {law:6s} limits {limits:5s} m/M {mu:.2f}: |C1|/|Cinf| "
-                     f"{_fmt(r.ratio_1)} |C2|/|Cinf| {_fmt(r.ratio_2)} converged C {r.converged_C} "
-                     f"x_st {r.converged_u0} p {r.converged_u1} ({r.seconds:.1f} s)", quiet)
+    cases = [(limits, law, mu) for limits in limit_sets for law in laws for mu in mass_ratios]
+    opts = dict(grid=grid, max_steps=max_steps, tol=tol, state=state, kernel=False)
+    jobs = [(LegMass(mu, b=b, gyration=gyration, law=law, lead=lead, **PAPER_LIMITS[limits]),
+             target, opts, 10.0 if law == "lead" and mu > 0 else 1.0)  # the lead law: generic path
+            for limits, law, mu in cases]
+    rows = [None] * len(cases)
+
+    def done(k, R, seconds):
+        limits, law, mu = cases[k]
+        rows[k] = r = _row(R, "legmass", law, "mass_ratio", mu, limits, seconds)
+        _say(f"leg mass {law:6s} limits {limits:5s} m/M {mu:.2f}: |C1|/|Cinf| "
+             f"{_fmt(r.ratio_1)} |C2|/|Cinf| {_fmt(r.ratio_2)} converged C {r.converged_C} "
+             f"x_st {r.converged_u0} p {r.converged_u1} ({r.seconds:.1f} s)", quiet)
+
+    _compute_all(jobs, _threads(threads), done)
     return rows
 
 
@@ -125,23 +156,24 @@ def lip(t_mins=(0.3, 0.4, 0.5, 0.7, 1.0), x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2), x_ma
     """Region statistics of the LIP's stopping target (v = 0) against t_min (at x_max =
     ``x_max_fixed``) and against x_max (at t_min = ``t_min_fixed``), next to the closed form
     (C_n = [0, c_n], c_inf = x_max / (2 sinh t_min), ``analytic.lip_region_bounds``)."""
-    rows = []
     cases = [("t_min", t, dict(t_min=t, x_max=x_max_fixed)) for t in t_mins]
     cases += [("x_max", x, dict(t_min=t_min_fixed, x_max=x)) for x in x_maxs]
-    for parameter, value, lim in cases:
-        model = LIP(**lim)
-        t0 = time.monotonic()
-        R = compute_regions(model, 0.0, grid=grid, max_steps=max_steps, tol=tol,
-                            threads=threads, state=state, kernel=False, progress=False)
+    opts = dict(grid=grid, max_steps=max_steps, tol=tol, state=state, kernel=False)
+    jobs = [(LIP(**lim), 0.0, opts, 1.0) for _, _, lim in cases]
+    rows = [None] * len(cases)
+
+    def done(k, R, seconds):
+        parameter, value, lim = cases[k]
         r1, r2, conv, c_inf = _lip_closed(lim["t_min"], lim["x_max"], tol, max_steps)
-        rows.append(_row(R, "lip", "", parameter, value, f"t_min={lim['t_min']:g},"
-                         f"x_max={lim['x_max']:g}", time.monotonic() - t0,
-                         closed_form_ratio_1=r1, closed_form_ratio_2=r2,
-                         closed_form_converged=conv, closed_form_C_inf_length=c_inf))
-        r = rows[-1]
+        rows[k] = r = _row(R, "lip", "", parameter, value, f"t_min={lim['t_min']:g},"
+                           f"x_max={lim['x_max']:g}", seconds,
+                           closed_form_ratio_1=r1, closed_form_ratio_2=r2,
+                           closed_form_converged=conv, closed_form_C_inf_length=c_inf)
         _say(f"LIP {parameter} {value:g}: |C1|/|C{r.nsteps}| {_fmt(r.ratio_1)}, closed form "
              f"|C1|/|Cinf| {r1:.4f}, |C2|/|Cinf| {r2:.4f}, converges at n = {conv} "
              f"({r.seconds:.1f} s)", quiet)
+
+    _compute_all(jobs, _threads(threads), done)
     return rows
 
 

@@ -65,3 +65,18 @@ def test_study_figure_and_json(tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 10_000
     doc = json.loads(json.dumps(study.rows_to_json(rows + lrows)))
     assert {"ratio_1", "ratio_2", "converged_C", "seconds"} <= set(doc[0])
+
+
+def test_runs_at_once_give_the_rows_of_runs_one_by_one():
+    # threads 2: two region computations at once, the costliest first; the rows come back in
+    # the study's order with the same values as one run after the other
+    kw = dict(mass_ratios=(0.0, 0.3), laws=("mirror", "lead"), limit_sets=("paper",), grid=10,
+              max_steps=3, tol=1e-6)
+    one, two = study.leg_mass(threads=1, **kw), study.leg_mass(threads=2, **kw)
+    strip = lambda rows: [{k: v for k, v in study.asdict(r).items() if k != "seconds"} for r in rows]
+    assert strip(one) == strip(two)
+    assert [(r.law, r.value) for r in two] == [("mirror", 0.0), ("mirror", 0.3), ("lead", 0.0),
+                                               ("lead", 0.3)]
+    lip1 = study.lip(t_mins=(0.5, 1.0), x_maxs=(), grid=10, max_steps=4, tol=1e-6, threads=1)
+    lip2 = study.lip(t_mins=(0.5, 1.0), x_maxs=(), grid=10, max_steps=4, tol=1e-6, threads=2)
+    assert strip(lip1) == strip(lip2)
