@@ -1,4 +1,4 @@
-"""Ctrl-C: `stepreach paper` in a subprocess stops within 2 s with exit code 130 and no
+"""Ctrl-C: `stepreach paper` and `stepreach study` in a subprocess stop within 2 s with exit code 130 and no
 traceback, and no output file is torn: each is the old file or a complete new one.
 
 The signal is sent when the child reports that the region engine has been entered (the child
@@ -77,3 +77,31 @@ def test_sigint_stops_paper_quickly_and_leaves_no_torn_file(tmp_path):
         if name.endswith(".json"):
             json.loads((out / name).read_text())  # complete
     assert json.loads((out / "fig2.json").read_text()) == old  # not yet replaced
+
+
+def test_sigint_stops_the_study_with_runs_at_once(tmp_path):
+    # the study runs two region computations at once: Ctrl-C cancels both
+    child = CHILD.replace('main(["paper", "--out", sys.argv[1], "--grid", "60"])',
+                          'main(["study", "leg-mass", "--out", sys.argv[1], "--grid", "100", '
+                          '"--tol", "1e-9", "--threads", "2"])')
+    assert child != CHILD
+    out = tmp_path / "study"
+    p = subprocess.Popen([sys.executable, "-c", child, str(out)], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)
+    try:
+        head = _read_until(p.stderr.fileno(), MARKER, timeout=120)
+        head += _read_until(p.stderr.fileno(), MARKER, timeout=120)  # the second run started
+    except BaseException:
+        p.kill()
+        p.communicate()
+        raise
+    assert p.poll() is None, "finished before the signal"
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    stdout, stderr = p.communicate(timeout=30)
+    dt = time.monotonic() - t0
+    stderr = (head + stderr).decode("utf-8", "replace")
+    assert dt < 2.0, f"took {dt:.2f} s to stop"
+    assert p.returncode == 130, (p.returncode, stderr)
+    assert "Traceback" not in stderr and "interrupted" in stderr
+    assert not out.exists() or not any(out.iterdir())  # nothing written
