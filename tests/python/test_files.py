@@ -35,8 +35,10 @@ print("done", flush=True)
 
 
 def _start_slow_save(path):
+    # SIGINT as in a terminal, also when the suite runs as a background job (which ignores it)
     p = subprocess.Popen([sys.executable, "-c", _SLOW_WRITER, str(path)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert p.stdout.readline().strip() == "writing"
     return p
 

@@ -144,8 +144,10 @@ def _cli_sweep(store, *extra):
 
 def test_sigint_then_rerun_equals_an_uninterrupted_run(serial, tmp_path):
     path = str(tmp_path / "int.zarr")
+    # SIGINT as in a terminal, also when the suite runs as a background job (which ignores it)
     p = subprocess.Popen(_cli_sweep(path, "--workers", "2"), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         start_new_session=True, text=True)
+                         start_new_session=True, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     log = os.path.join(path, "log", "points.jsonl")
     t0 = time.monotonic()
     while time.monotonic() - t0 < 300:
