@@ -154,6 +154,25 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, doubl
  * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
  * the kernel), so a bracket that lies inside T (keep 1) or whose inside misses T (keep 0)
  * cannot change it by more than tol and is not refined. */
+/* End sd (1: upper) of the piece of pre(T) around probe state v, a member with witness pw and
+ * box bx: refined from v out to grid state g, then probed beyond; *e starts at v. 0, or -1 on
+ * an error. */
+static int end_from_probe(worker_t *wk, const ivset *T, double v, size_t g, int sd,
+                          const double *bx, const witness_t *pw, double *e) {
+  engine_t *E = wk->E;
+  double e2, u2[2];
+  int j2;
+  *e = v;
+  int ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g], v,
+                        pw->u, pw->j, &e2, u2, &j2);
+  if (ok < 0) return -1;
+  if (ok && (sd ? e2 > v : e2 < v)) *e = e2;
+  int open = 0;
+  if (probe_beyond(wk, T, sd, g, e, &open)) return -1;
+  sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
+  return 0;
+}
+
 /* The piece of pre(T) around state v, between grid states a and a + 1 neither of which is in
  * it: v is probed, and from its witness both ends are refined out to the grid states and
  * probed beyond. 1 with [lim[0], lim[1]], 0 if v is not in pre(T), < 0 on an error. */
@@ -164,20 +183,29 @@ static int piece_around(worker_t *wk, const ivset *T, double v, size_t a, double
   if (mem <= 0) return mem;
   double bx[4];
   memcpy(bx, &E->box[4 * E->N], sizeof bx); /* the probe's box, before the slot is reused */
-  for (int sd = 0; sd < 2; ++sd) {
-    size_t g = sd ? a + 1 : a;
-    double e2, u2[2];
-    int j2;
-    lim[sd] = v;
-    int ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g], v,
-                          pw.u, pw.j, &e2, u2, &j2);
-    if (ok < 0) return -1;
-    if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
-    int open = 0;
-    if (probe_beyond(wk, T, sd, g, &lim[sd], &open)) return -1;
-    sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
-  }
+  for (int sd = 0; sd < 2; ++sd)
+    if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) return -1;
   return 1;
+}
+
+/* [lo, hi] joined into extra (tmp: scratch); -1 if out of memory (wk's error set). */
+static int extra_add(worker_t *wk, ivset *extra, ivset *tmp, double lo, double hi) {
+  ivset one = {0};
+  int bad = sr_ivs_push(&one, lo, hi) || sr_ivs_union(extra, &one, tmp) || sr_ivs_copy(tmp, extra);
+  sr_ivs_free(&one);
+  if (!bad) return 0;
+  sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  return -1;
+}
+
+/* extra joined into out unless wk has failed; extra and tmp freed. Returns wk's status. */
+static int extra_join(worker_t *wk, ivset *out, ivset *extra, ivset *tmp) {
+  int st = wk->status;
+  if (!st && extra->n && (sr_ivs_union(out, extra, tmp) || sr_ivs_copy(tmp, out)))
+    st = sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  sr_ivs_free(extra);
+  sr_ivs_free(tmp);
+  return st;
 }
 
 int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
@@ -281,22 +309,9 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       if (v == E->s[a] || outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
       double lim[2];
       int got = piece_around(wk, T, v, a, lim);
-      if (got < 0) break;
-      if (!got) continue;
-      ivset one = {0};
-      if (sr_ivs_push(&one, lim[0], lim[1]) || sr_ivs_union(&extra, &one, &merged) || sr_ivs_copy(&merged, &extra)) {
-        sr_ivs_free(&one);
-        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-        break;
-      }
-      sr_ivs_free(&one);
+      if (got < 0 || (got && extra_add(wk, &extra, &merged, lim[0], lim[1]))) break;
     }
-    int st = wk->status;
-    if (!st && extra.n && (sr_ivs_union(out, &extra, &merged) || sr_ivs_copy(&merged, out)))
-      st = sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-    sr_ivs_free(&extra);
-    sr_ivs_free(&merged);
-    return st;
+    return extra_join(wk, out, &extra, &merged);
   }
   /* Next to an end of T, outside it (10 tol away), where neither grid state around is in
    * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
@@ -314,29 +329,11 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       int mem = probe_state(wk, v, T, &pw);
       if (mem < 0) break;
       if (!mem) continue;
-      double lim[2] = {v, v}, bx[4], e2, u2[2];
+      double lim[2], bx[4];
       memcpy(bx, &E->box[4 * N], sizeof bx); /* the probe's box, before the slot is reused */
-      size_t g = sd ? a + 1 : a;
-      int j2, ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g],
-                                v, pw.u, pw.j, &e2, u2, &j2);
-      if (ok < 0) break;
-      if (ok && (sd ? e2 > v : e2 < v)) lim[sd] = e2;
-      int open = 0;
-      if (probe_beyond(wk, T, sd, g, &lim[sd], &open)) break;
-      sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
+      if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) break;
       lim[!sd] = sd ? T->v[k].hi : T->v[k].lo; /* joined with T */
-      ivset one = {0};
-      if (sr_ivs_push(&one, lim[0], lim[1]) || sr_ivs_union(&extra, &one, &merged) || sr_ivs_copy(&merged, &extra)) {
-        sr_ivs_free(&one);
-        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-        break;
-      }
-      sr_ivs_free(&one);
+      if (extra_add(wk, &extra, &merged, lim[0], lim[1])) break;
     }
-  int st = wk->status;
-  if (!st && extra.n && (sr_ivs_union(out, &extra, &merged) || sr_ivs_copy(&merged, out)))
-    st = sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-  sr_ivs_free(&extra);
-  sr_ivs_free(&merged);
-  return st;
+  return extra_join(wk, out, &extra, &merged);
 }

@@ -23,7 +23,6 @@ from . import analytic
 from .errors import InvalidArgument
 from .intervals import measure
 from .models import LIP, LegMass
-from .regionset import compute_regions  # noqa: F401  (the studies' engine, re-exported)
 from .models import _threads
 
 PAPER_LIMITS = {"none": {}, "paper": {"p_max": 0.25, "t_min": 0.5}}

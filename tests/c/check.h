@@ -4,6 +4,7 @@
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 static int n_fail = 0, n_check = 0;
 
@@ -16,6 +17,14 @@ static int n_fail = 0, n_check = 0;
       fprintf(stderr, __VA_ARGS__);                            \
       fprintf(stderr, "\n");                                   \
     }                                                          \
+  } while (0)
+
+/* call must fail with SR_EINVAL and a message that contains word (the parameter's name) */
+#define REFUSED(call, word)                                                             \
+  do {                                                                                  \
+    int st_ = (call);                                                                   \
+    CHECK(st_ == SR_EINVAL && strstr(sr_errmsg(), word) != NULL,                        \
+          "%s -> %d, message '%s' should name '%s'", #call, st_, sr_errmsg(), word);     \
   } while (0)
 
 #define DONE()                                                         \

@@ -8,13 +8,6 @@
 #include "check.h"
 #include "stepreach.h"
 
-#define REFUSED(call, word)                                                             \
-  do {                                                                                  \
-    int st_ = (call);                                                                   \
-    CHECK(st_ == SR_EINVAL && strstr(sr_errmsg(), word) != NULL,                        \
-          "%s -> %d, message '%s' should name '%s'", #call, st_, sr_errmsg(), word);     \
-  } while (0)
-
 static sr_model *fig3(void) {
   sr_limits lim;
   sr_limits_default(&lim);

@@ -5,13 +5,6 @@
 #include "check.h"
 #include "stepreach.h"
 
-#define REFUSED(call, word)                                                             \
-  do {                                                                                  \
-    int st_ = (call);                                                                   \
-    CHECK(st_ == SR_EINVAL && strstr(sr_errmsg(), word) != NULL,                        \
-          "%s -> %d, message '%s' should name '%s'", #call, st_, sr_errmsg(), word);     \
-  } while (0)
-
 int main(void) {
   sr_model *m = NULL;
   sr_limits lim;

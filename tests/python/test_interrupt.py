@@ -34,13 +34,14 @@ raise SystemExit(main(["paper", "--out", sys.argv[1], "--grid", "60"]))
 """
 
 
-def _read_until(fd, marker, timeout):
-    """Bytes read from ``fd`` up to and including ``marker`` (AssertionError after timeout)."""
+def _read_until(fd, marker, timeout, count=1):
+    """Bytes read from ``fd`` up to and including the count-th ``marker`` (AssertionError after
+    timeout)."""
     import select
 
     buf = b""
     end = time.monotonic() + timeout
-    while marker not in buf:
+    while buf.count(marker) < count:
         left = end - time.monotonic()
         assert left > 0, f"no {marker!r} within {timeout} s; stderr so far: {buf!r}"
         if select.select([fd], [], [], left)[0]:
@@ -50,15 +51,14 @@ def _read_until(fd, marker, timeout):
     return buf
 
 
-def test_sigint_stops_paper_quickly_and_leaves_no_torn_file(tmp_path):
-    out = tmp_path / "paper"
-    out.mkdir()
-    old = {"old": True}
-    (out / "fig2.json").write_text(json.dumps(old))
-    p = subprocess.Popen([sys.executable, "-c", CHILD, str(out)], stdout=subprocess.PIPE,
+def _interrupt(child, out, runs=1):
+    """Start ``child`` (writing into ``out``), send SIGINT once the region engine has been
+    entered ``runs`` times, and check that it stops within 2 s with exit code 130, no traceback
+    and the message "interrupted". Returns its stderr."""
+    p = subprocess.Popen([sys.executable, "-c", child, str(out)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE)
     try:
-        head = _read_until(p.stderr.fileno(), MARKER, timeout=120)
+        head = _read_until(p.stderr.fileno(), MARKER, timeout=120, count=runs)
     except BaseException:
         p.kill()
         p.communicate()
@@ -72,6 +72,15 @@ def test_sigint_stops_paper_quickly_and_leaves_no_torn_file(tmp_path):
     assert dt < 2.0, f"took {dt:.2f} s to stop"
     assert p.returncode == 130, (p.returncode, stderr)
     assert "Traceback" not in stderr and "interrupted" in stderr
+    return stderr
+
+
+def test_sigint_stops_paper_quickly_and_leaves_no_torn_file(tmp_path):
+    out = tmp_path / "paper"
+    out.mkdir()
+    old = {"old": True}
+    (out / "fig2.json").write_text(json.dumps(old))
+    _interrupt(CHILD, out)
     for name in os.listdir(out):
         assert not name.startswith(".tmp-"), f"temporary file left: {name}"
         if name.endswith(".json"):
@@ -86,22 +95,5 @@ def test_sigint_stops_the_study_with_runs_at_once(tmp_path):
                           '"--tol", "1e-9", "--threads", "2"])')
     assert child != CHILD
     out = tmp_path / "study"
-    p = subprocess.Popen([sys.executable, "-c", child, str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE)
-    try:
-        head = _read_until(p.stderr.fileno(), MARKER, timeout=120)
-        head += _read_until(p.stderr.fileno(), MARKER, timeout=120)  # the second run started
-    except BaseException:
-        p.kill()
-        p.communicate()
-        raise
-    assert p.poll() is None, "finished before the signal"
-    p.send_signal(signal.SIGINT)
-    t0 = time.monotonic()
-    stdout, stderr = p.communicate(timeout=30)
-    dt = time.monotonic() - t0
-    stderr = (head + stderr).decode("utf-8", "replace")
-    assert dt < 2.0, f"took {dt:.2f} s to stop"
-    assert p.returncode == 130, (p.returncode, stderr)
-    assert "Traceback" not in stderr and "interrupted" in stderr
+    _interrupt(child, out, runs=2)  # once the second run has started
     assert not out.exists() or not any(out.iterdir())  # nothing written
