@@ -386,10 +386,11 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
         if (P->err) return -1;
         continue;
       }
-      /* SLSQP can stop (XTOL_REACHED) short of the optimum after a failed line search: a
+      /* SLSQP can stop (XTOL_REACHED) short of the optimum after a failed line search, and
+       * COBYLA after a few evaluations when its start has variables on their bounds: a
        * linear objective's optimum has an active constraint or bound, so a point with none
-       * active is restarted from (a few times, while it improves) */
-      for (int r = 0; r < 4 && attempt == 0 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
+       * active is restarted from with SLSQP (a few times, while it improves) */
+      for (int r = 0; r < 4 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
         double w[3], cw[SR_MAX_CON + 2];
         int se2 = 0;
         memcpy(w, v, sizeof w);

@@ -142,3 +142,32 @@ def test_kernel_does_not_depend_on_N_with_limits():
         k = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=grid,
                                       max_steps=6, progress=False).kernel
         assert k.shape == ref.shape and np.abs(k - ref).max() < 1e-8, (grid, k, ref)
+
+
+def _lip_kernel_iterate(n, t_min, x_max):
+    """Upper end u_n of the LIP's K_n for the state interval [0, 3]: K_1 ends where the foot at
+    x_max no longer lands ahead of the hip at t_min (u_1 = x_max / sinh t_min < 3); then the
+    slowest landing puts the foot at x_max at t_min, so u_n solves
+    u_n^2 + 2 u_n x_max sinh t_min - x_max^2 = u_{n-1}^2 (analytic.lip_step's energy)."""
+    s, c = np.sinh(t_min), np.cosh(t_min)
+    u = x_max / s
+    for _ in range(n - 1):
+        u = -x_max * s + np.sqrt((x_max * c) ** 2 + u * u)
+    return u
+
+
+@pytest.mark.parametrize("grid, scan", [(100, (8, 8)), (10, (8, 8)), (3, (8, 8)), (100, (32, 32))])
+def test_lip_kernel_iterations_match_the_closed_form(grid, scan):
+    """K_40 of the LIP (t_min 0.3, x_max 0.8, state [0, 3]) against the closed-form recursion,
+    also with a coarse scan. Its upper end approaches the fixed point x_max / (2 sinh t_min)
+    from above; with the 8 x 8 scan, a boundary refinement whose COBYLA fallback stopped after
+    four evaluations (both controls on their bounds, no constraint active) once gave K_35 a
+    boundary 5.4e-3 short, and every later K_n with it."""
+    n = 40
+    r = stepreach.compute_regions(stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, grid=grid,
+                                  state=(0.0, 3.0), scan=scan, max_steps=1,
+                                  kernel_max_steps=n, progress=False)
+    assert r.kernel_iterations is None  # not converged: K_40 itself is compared
+    assert r.kernel.shape == (1, 2) and r.kernel[0, 0] < 1e-8, r.kernel
+    assert abs(r.kernel[0, 1] - _lip_kernel_iterate(n, 0.3, 0.8)) < 1e-8, r.kernel
+    assert r.stats["unconfirmed"] == 0
