@@ -332,6 +332,16 @@ def _silence_stdout():
         pass
 
 
+def _as_flags(msg: str, parser: argparse.ArgumentParser) -> str:
+    """A message that starts with a parameter's name ("max_steps must be ...") names the
+    command's flag for it instead ("--max-steps must be ...")."""
+    name = msg.split(" ", 1)[0]
+    for a in parser._actions:
+        if a.dest == name and a.option_strings:
+            return a.option_strings[-1] + msg[len(name):]
+    return msg
+
+
 def main(argv=None) -> int:
     import stepreach
 
@@ -408,7 +418,7 @@ def main(argv=None) -> int:
         sys.stdout.flush()
         return rc
     except (StepreachError, ValueError) as e:
-        print(f"stepreach: error: {e}", file=sys.stderr)
+        print(f"stepreach: error: {_as_flags(str(e), sub.choices[args.command])}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("stepreach: interrupted", file=sys.stderr)

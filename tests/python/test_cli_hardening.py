@@ -261,3 +261,19 @@ def test_table_limits_and_an_unconverged_kernel(capsys):
     rc, out, err = _run(capsys, ["regions", "--model", "legmass", "--tau-max", "0.4", "--target",
                                  "0.3", "--grid", "4", "--max-steps", "1"])
     assert rc == 0 and "tau_max=0.4" in out, (err, out)
+
+
+@pytest.mark.parametrize("args, flag", [
+    (["paper", "--max-steps", "0"], "--max-steps must be an int in [1, 1000], got 0"),
+    (["paper", "--grid", "1"], "--grid must be an int in [2, 1000000], got 1"),
+    (["study", "leg-mass", "--tol", "1"], "--tol must be"),
+    (BASE + ["--p-max", "-1"], "--p-max must be >= 0"),
+    (BASE + ["--kernel-max-steps", "0"], "--kernel-max-steps must be"),
+    (BASE + ["--state", "0", "-1"], "--state must be a finite interval"),
+])
+def test_messages_name_the_flag(tmp_path, capsys, args, flag):
+    """A value out of range is reported with the flag the user typed, not the Python name."""
+    if args[0] != "regions":
+        args = args + ["--out", str(tmp_path / "out")]
+    rc, out, err = _run(capsys, args)
+    assert rc == 2 and flag in err and "Traceback" not in err, err
