@@ -88,11 +88,18 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
                         point_out_t *po, witness_t *wit, int decides) {
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
-  int Mo = c == 0 ? E->M1 : E->M0, js[2 * NSTART], nf, np = 0;
+  int js[2 * NSTART], nf, np = 0;
   double sp[4 * NSTART], pl[2 * NSTART][6];
   int pj[2 * NSTART][2];
-  for (int r = 0; r < Mo && np < 2 * NSTART; ++r) {
-    int ns = sre_line_starts(E, i, T, c, r, 0, js, sp, &nf);
+  /* where no line along c has a hit either, the starts are the segments with one viable end,
+   * along both controls (docs/regions.md, "Rules": "Between a viable sample and a failed one") */
+  int half = 1, Mc = c == 0 ? E->M1 : E->M0;
+  for (int r = 0; r < Mc && half; ++r)
+    if (sre_line_starts(E, i, T, c, r, 0, js, sp, &nf) > 0) half = 0;
+  int nl = half ? E->M0 + E->M1 : Mc; /* lines along c, then (half) those along the other */
+  for (int l = 0; l < nl && np < 2 * NSTART; ++l) {
+    int along = l < Mc ? c : c ^ 1, r = l < Mc ? l : l - Mc;
+    int ns = sre_line_starts(E, i, T, along, r, half, js, sp, &nf);
     for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
       double b2[2][2];
       int ok2[2], j2[2];
@@ -101,6 +108,7 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
         ok2[sd] = sre_best_endpoint(P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
         if (ok2[sd] < 0) return -1;
       }
+      if (!ok2[0] && !ok2[1] && half) continue; /* such a segment promises no feasible step */
       if (decides) sre_decided(wk, ok2[0]);
       if (decides) sre_decided(wk, ok2[1]);
       if (!ok2[0] && !ok2[1]) continue;

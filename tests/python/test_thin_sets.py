@@ -171,3 +171,21 @@ def test_lip_kernel_iterations_match_the_closed_form(grid, scan):
     assert r.kernel.shape == (1, 2) and r.kernel[0, 0] < 1e-8, r.kernel
     assert abs(r.kernel[0, 1] - _lip_kernel_iterate(n, 0.3, 0.8)) < 1e-8, r.kernel
     assert r.stats["unconfirmed"] == 0
+
+
+@pytest.mark.parametrize("grid", [3, 20, 50, 100])
+def test_feasible_set_between_a_viable_and_a_failed_sample(grid):
+    """IP(t_min=0.1303, x_max=0.2504), target 0.0837: at the grid states of C_1 the feasible
+    push-offs (about 5e-3 wide, from the landing at the target to the heel-strike impulse
+    bound) lie between two scan samples of which only the lower one is viable, on every line;
+    C_1 came out {0.0837} up to N = 51 (docs/regions.md, "Between a viable sample and a
+    failed one"). Every extended set against the closed form, steps 1 to 3."""
+    lim = dict(t_min=0.1303, x_max=0.2504)
+    r = stepreach.compute_regions(stepreach.IP(**lim), 0.0837, grid=grid, max_steps=3,
+                                  kernel=False, progress=False)
+    cf = _cf(0.0837, 3, **lim)
+    assert _dC(r, cf) < 1e-8
+    assert cf[1].shape == (1, 2) and cf[1][0, 1] - cf[1][0, 0] > 0.017
+    worst, bad, total = AR.extended_differences(r, **lim)
+    assert not bad, bad[:5]
+    assert r.stats["unconfirmed"] == 0
