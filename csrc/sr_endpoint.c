@@ -428,11 +428,12 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
         if (P->err) return -1;
       }
       /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
-       * variable's bounds (it can stall on its first line search) */
+       * variable's bounds (it can stall on its first line search), or where its restarts
+       * left no constraint or bound active (docs/regions.md, "Rules": "Active within 1e-10") */
       double tb = 10.0 * wk->E->tol;
       int moved = fabs(v[jobj] - starts[k][jobj]) > 1e-3 * wk->E->tol ||
                   (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
-      found = rc == 0 && moved;
+      found = rc == 0 && moved && bound_or_active(P, v, cv, jobj);
     }
     if (found && !pool) {
       int ok = sre_cand_pick(P, cs, &ncand, jobj, obj.sign, best);

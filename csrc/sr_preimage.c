@@ -120,11 +120,14 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
 
 /* A refined end e of pre(T) with the next grid state g beyond it outside: the state halfway is
  * probed, and while it is in pre(T) the end is refined again from there
- * (docs/regions.md, "Rules": "Probes beyond a refined boundary"). */
+ * (docs/regions.md, "Rules": "Probes beyond a refined boundary"). refined: e is the answer of
+ * a refinement; a probe outside pre(T) beyond an end that is not (a probe whose refinement
+ * stalled) leaves the boundary somewhere between them: unconfirmed. */
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
  * generic one); an end still open after them is unconfirmed (*open = 1) */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
-static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, double *e, int *open) {
+static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int refined,
+                        double *e, int *open) {
   engine_t *E = wk->E;
   double g = E->s[ig];
   int refine = 1;
@@ -135,21 +138,29 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, doubl
     witness_t pw = {.ok = 0};
     int mem = probe_state(wk, m, T, &pw);
     if (mem < 0) return wk->status;
-    if (!mem) break;
+    if (!mem) {
+      *open = !refined;
+      break;
+    }
     *e = m;
+    refined = 0;
     if (!refine) continue;
     int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), &E->box[4 * E->N],
                               &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
     if (ok < 0) return wk->status;
     /* a refinement that gets no further than tol beyond the probe is not tried again: the
      * probes go on alone (docs/regions.md, "Rules": "A refinement that stalls") */
-    if (ok && (side ? e2 > m + E->tol : e2 < m - E->tol)) *e = e2;
-    else refine = 0;
+    if (ok && (side ? e2 > m + E->tol : e2 < m - E->tol)) {
+      *e = e2;
+      refined = 1;
+    } else
+      refine = 0;
   }
   return 0;
 }
 
 #define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
+#define DETECT_N 32 /* probes of a coarse grid's state interval for pieces between grid states */
 /* pre(T) as intervals from the grid membership, boundaries refined between grid states.
  * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
  * the kernel), so a bracket that lies inside T (keep 1) or whose inside misses T (keep 0)
@@ -168,7 +179,7 @@ static int end_from_probe(worker_t *wk, const ivset *T, double v, size_t g, int 
   if (ok < 0) return -1;
   if (ok && (sd ? e2 > v : e2 < v)) *e = e2;
   int open = 0;
-  if (probe_beyond(wk, T, sd, g, e, &open)) return -1;
+  if (probe_beyond(wk, T, sd, g, ok > 0, e, &open)) return -1;
   sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
   return 0;
 }
@@ -288,7 +299,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
         cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
       }
       int open = 0;
-      if (probe && probe_beyond(wk, T, side, gin, &ends[side], &open)) return wk->status;
+      if (probe && probe_beyond(wk, T, side, gin, conf, &ends[side], &open)) return wk->status;
       if (probe) sre_decided(wk, conf && !open); /* this end of pre(T) */
     }
     if (sr_ivs_push(out, ends[0], ends[1])) return sre_fail(wk, SR_ENOMEM);
@@ -332,8 +343,27 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       double lim[2], bx[4];
       memcpy(bx, &E->box[4 * N], sizeof bx); /* the probe's box, before the slot is reused */
       if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) break;
-      lim[!sd] = sd ? T->v[k].hi : T->v[k].lo; /* joined with T */
+      /* the inner end too: the piece can reach across T's end to its other side (a strip
+       * below a point target that only the shortest steps reach, "Probes next to the
+       * target's ends"); it is joined with T, so it is at least T's end */
+      if (end_from_probe(wk, T, v, sd ? a : a + 1, !sd, bx, &pw, &lim[!sd])) break;
+      lim[!sd] = sd ? fmin(lim[!sd], T->v[k].hi) : fmax(lim[!sd], T->v[k].lo);
       if (extra_add(wk, &extra, &merged, lim[0], lim[1])) break;
     }
+  /* On a grid coarser than DETECT_N states, a piece of pre(T) that holds no grid state and
+   * does not touch T would be missed: the middles of DETECT_N equal parts of the state
+   * interval that lie outside T and the pieces found are probed, and from each one in pre(T)
+   * the piece there is refined out to the grid states around (docs/regions.md, "Probe
+   * states": "Coarse grids"). */
+  for (int k = 0; N < DETECT_N && k < DETECT_N && !wk->status; ++k) {
+    double v = E->s[0] + (k + 0.5) * (E->s[N - 1] - E->s[0]) / DETECT_N;
+    if (sr_ivs_contains(T, v) || sr_ivs_contains(out, v) || sr_ivs_contains(&extra, v)) continue;
+    size_t a = 0;
+    while (a + 2 < N && E->s[a + 1] <= v) ++a;
+    if (v == E->s[a] || v == E->s[a + 1]) continue;
+    double lim[2];
+    int got = piece_around(wk, T, v, a, lim);
+    if (got < 0 || (got && extra_add(wk, &extra, &merged, lim[0], lim[1]))) break;
+  }
   return extra_join(wk, out, &extra, &merged);
 }

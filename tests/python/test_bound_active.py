@@ -58,3 +58,25 @@ def test_ends_where_two_constraints_meet_at_a_small_angle():
             e[cf == 0.0] = np.maximum(e[cf == 0.0] - 1.1e-9, 0.0)
             worst = max(worst, float(e.max()))
     assert worst < 1e-9, worst
+
+
+def test_no_answer_without_an_active_constraint():
+    """The lower x_st end of step 4 at theta0 = 0.07608 (target 0.5, x_max 0.6, N = 1000) is
+    where the landing at C_3's lower end and the heel-strike impulse bound meet. With C_3
+    2.6e-11 off the one of today's build, SLSQP stopped 4.3e-6 short with neither active
+    (landing 5.1e-7 above that end, impulse 1.0e-6), its restarts made no progress, and the
+    point was taken; a point with nothing active is now no answer, and COBYLA searches from
+    the start (docs/regions.md, "Active within 1e-10"). Every extended set of step 4 next to
+    that state, against the closed form towards the computed C_3."""
+    r = stepreach.compute_regions(stepreach.IP(x_max=0.6), 0.5, grid=1000, max_steps=4,
+                                  threads=2, kernel=False, progress=False)
+    assert r.nsteps == 4
+    worst = 0.0
+    for i in range(66, 87):
+        X, P = AR.extended(r.grid[i], r.C[3], x_max=0.6)
+        for name, cf in (("x_st", X), ("p", P)):
+            cf = np.asarray(cf, dtype=float).reshape(-1, 2)
+            num = r.extended[name][4][i]
+            assert num.shape == cf.shape, (i, name, num, cf)
+            worst = max(worst, float(np.abs(num - cf).max()))
+    assert worst < 1e-8, worst

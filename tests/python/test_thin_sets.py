@@ -189,3 +189,54 @@ def test_feasible_set_between_a_viable_and_a_failed_sample(grid):
     worst, bad, total = AR.extended_differences(r, **lim)
     assert not bad, bad[:5]
     assert r.stats["unconfirmed"] == 0
+
+
+@pytest.mark.parametrize("limits, target, grid", [
+    (dict(p_max=1e-4, t_min=0.3108), 0.4753, 2),  # C_1 holds [0.5030, 0.8580]
+    (dict(p_max=1e-4, t_min=0.3108), 0.4753, 3),
+    (dict(p_max=0.1, t_min=0.336), [(0.7296, 0.799)], 5),  # and [0.8099, 0.9228]
+    (dict(p_max=0.1, x_min=0.5181), 0.6612, 3),  # and [0.7173, 0.9063]
+])
+def test_coarse_grid_piece_away_from_the_target(limits, target, grid):
+    """A piece of C_1 that holds no grid state and does not touch the target: on a grid of
+    fewer than 32 states the engine probes 32 states of the interval for such pieces
+    (docs/regions.md, "Probe states": "Coarse grids"); they were missing (C_1 = the target)."""
+    r = stepreach.compute_regions(stepreach.IP(**limits), target, grid=grid, max_steps=2,
+                                  kernel=False, progress=False)
+    cf = _cf(target, 2, **limits)
+    assert cf[1].shape[0] == 2  # the target and a piece apart from it
+    assert _dC(r, cf) < 1e-8
+    assert r.stats["unconfirmed"] == 0
+
+
+@pytest.mark.parametrize("limits, target, grid, steps, scan", [
+    (dict(p_max=1e-3), 0.7868, 2, 1, (32, 32)), (dict(p_max=1e-3), 0.7868, 5, 1, (32, 32)),
+    (dict(p_max=1e-3, x_max=0.4264), 0.1033, 3, 4, (12, 10)),
+])
+def test_strip_below_a_point_target(limits, target, grid, steps, scan):
+    """With a small p_max, C_1 reaches sqrt(a^2 - p_max^2) below the point target a (6.4e-7
+    for p_max 1e-3, a = 0.7868), where only the shortest steps land on it; the probe next to
+    the target's lower end finds no such step in its scan, and the piece is refined across
+    the target's end from the probe above it (docs/regions.md, "Probes next to the target's
+    ends"). The lower end came out a itself, and 2.9e-5 short at C_4 (0.1033)."""
+    r = stepreach.compute_regions(stepreach.IP(**limits), target, grid=grid, max_steps=steps,
+                                  scan=scan, kernel=False, progress=False)
+    cf = _cf(target, steps, **limits)
+    assert target - cf[1][0, 0] > 1e-7
+    assert _dC(r, cf) < 1e-8
+
+
+def test_an_end_left_between_two_probes_is_unconfirmed():
+    """LIP (t_min 0.3, x_max 0.1497), point target 0.01313, N = 3, a 10 x 5 scan: C_1 reaches
+    down to 0 only as the step time grows without bound, and below about 3.5e-7 the probes'
+    scans of five step times miss the narrow window that lands on the target. The lower end
+    then stays there; it was counted confirmed (docs/regions.md, "A refinement that stalls").
+    The result is right to 1e-8 or says that an end is not."""
+    r = stepreach.compute_regions(stepreach.LIP(t_min=0.3, x_max=0.1497), 0.01313, grid=3,
+                                  state=(0.0, 3.0), scan=(10, 5), max_steps=1, kernel=False,
+                                  progress=False)
+    from stepreach.analytic import lip_region_bounds
+
+    assert r.C[1].shape == (1, 2)
+    assert abs(r.C[1][0, 1] - lip_region_bounds(0.01313, 1, 0.3, 0.1497)[0]) < 1e-8
+    assert r.C[1][0, 0] < 1e-8 or r.stats["unconfirmed"] > 0, (r.C[1], r.stats)
