@@ -77,6 +77,14 @@ static int ln_first(const lines_t *L, int t) { return ln_rec(L, t)[1]; }
 static int *ln_js(const lines_t *L, int t) { return &ln_rec(L, t)[2]; }
 static double *ln_st(const lines_t *L, int t) { return &L->st[t * 2 * 2 * NSTART]; }
 
+/* Whether lines t and u have starts in a common piece of the target. */
+static int share_piece(const lines_t *L, int t, int u) {
+  for (int a = 0; a < ln_n(L, t); ++a)
+    for (int b = 0; b < ln_n(L, u); ++b)
+      if (ln_js(L, t)[a] == ln_js(L, u)[b]) return 1;
+  return 0;
+}
+
 /* One end of a piece: its value of control c, the confirmed controls there and their target
  * interval; conf 0: not confirmed. */
 typedef struct { double v, u[2]; int j, conf; } end_t;
@@ -296,7 +304,10 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
   for (int t = 0; t < M;) {
     if (!ln_n(&L, t)) { ++t; continue; }
     int t1 = t, t2 = t;
-    while (t2 + 1 < M && ln_n(&L, t2 + 1)) ++t2;
+    /* a run of lines that meet the target, split where two neighbours meet no piece of it in
+     * common: between them the landing crosses a gap of the target, and so may the feasible
+     * set (docs/regions.md, "Rules": "Gaps of the target") */
+    while (t2 + 1 < M && ln_n(&L, t2 + 1) && share_piece(&L, t2, t2 + 1)) ++t2;
     end_t e[2];
     for (int side = 0; side < 2; ++side)
       if (refine_side(wk, i, T, c, &P, &L, t1, t2, side, wit, &e[side])) { status = wk->status; goto done; }

@@ -240,3 +240,23 @@ def test_an_end_left_between_two_probes_is_unconfirmed():
     assert r.C[1].shape == (1, 2)
     assert abs(r.C[1][0, 1] - lip_region_bounds(0.01313, 1, 0.3, 0.1497)[0]) < 1e-8
     assert r.C[1][0, 0] < 1e-8 or r.stats["unconfirmed"] > 0, (r.C[1], r.stats)
+
+
+@pytest.mark.parametrize("limits, target, grid, steps, scan", [
+    (dict(t_min=0.7907236599059974), [(0.1339, 0.1668), (0.3039, 0.3039)], 94, 2, (32, 32)),
+    (dict(p_max=0.019523547705591615, t_min=0.3434697408782532), 0.4267, 13, 2, (17, 23)),
+    (dict(p_max=0.006288125041605338, x_min=0.37853486398996417), 0.3356, 96, 2, (32, 32)),
+    (dict(t_min=0.27502931836911926, x_min=0.5891769713312099),
+     [(0.0348, 0.1038), (0.1613, 0.205)], 13, 1, (32, 32)),
+])
+def test_gaps_of_the_target_are_not_filled(limits, target, grid, steps, scan):
+    """A target (or a C_{n-1}) of several pieces: where neighbouring scan lines land in
+    different pieces, the landing crosses the gap between them, and the extended region can
+    have a gap there too; one run of lines over both gave one piece over the gap (push-offs
+    0.3325 to 0.3468 reported feasible at theta0 = 0.6774 although every step with them lands
+    between the target's pieces), or its end short (1e-2 on the coarse grid). Every extended
+    set against the closed form (docs/regions.md, "Gaps of the target")."""
+    r = stepreach.compute_regions(stepreach.IP(**limits), target, grid=grid, max_steps=steps,
+                                  scan=scan, kernel=False, progress=False)
+    worst, bad, total = AR.extended_differences(r, **limits)
+    assert not bad, bad[:5]
