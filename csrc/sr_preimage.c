@@ -159,6 +159,13 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int r
   return 0;
 }
 
+/* The grid cell [s[a], s[a + 1]] that holds state v (the last one for v beyond it). */
+static size_t cell_of(const engine_t *E, double v) {
+  size_t a = 0;
+  while (a + 2 < E->N && E->s[a + 1] <= v) ++a;
+  return a;
+}
+
 #define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
 #define DETECT_N 32 /* probes of a coarse grid's state interval for pieces between grid states */
 /* pre(T) as intervals from the grid membership, boundaries refined between grid states.
@@ -315,8 +322,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       if (!(v > E->s[0] && v < E->s[N - 1]) || !sr_ivs_contains(T, v) || sr_ivs_contains(out, v) ||
           sr_ivs_contains(&extra, v))
         continue;
-      size_t a = 0;
-      while (a + 2 < N && E->s[a + 1] <= v) ++a;
+      size_t a = cell_of(E, v);
       if (v == E->s[a] || outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
       double lim[2];
       int got = piece_around(wk, T, v, a, lim);
@@ -333,8 +339,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
     for (int sd = 0; sd < 2; ++sd) {
       double v = sd ? T->v[k].hi + dl : T->v[k].lo - dl;
       if (!(v > E->s[0] && v < E->s[N - 1]) || sr_ivs_contains(T, v)) continue;
-      size_t a = 0;
-      while (a + 2 < N && E->s[a + 1] <= v) ++a;
+      size_t a = cell_of(E, v);
       if (outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
       witness_t pw = {.ok = 0};
       int mem = probe_state(wk, v, T, &pw);
@@ -358,8 +363,7 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
   for (int k = 0; N < DETECT_N && k < DETECT_N && !wk->status; ++k) {
     double v = E->s[0] + (k + 0.5) * (E->s[N - 1] - E->s[0]) / DETECT_N;
     if (sr_ivs_contains(T, v) || sr_ivs_contains(out, v) || sr_ivs_contains(&extra, v)) continue;
-    size_t a = 0;
-    while (a + 2 < N && E->s[a + 1] <= v) ++a;
+    size_t a = cell_of(E, v);
     if (v == E->s[a] || v == E->s[a + 1]) continue;
     double lim[2];
     int got = piece_around(wk, T, v, a, lim);
