@@ -80,3 +80,9 @@ def test_closed_form_benchmark_quick(tmp_path):
         assert r["N"] == 12 and r["evals"] > 0 and r["sets"] > 0
         assert r["sets_off"] == 0 and r["max_d"] < 1e-8
     assert f["sets_off_in_all"] == 0
+
+
+def test_interrupt_benchmark_quick(tmp_path):
+    f = figures(tmp_path, "interrupt.py", "--repeat", "1", timeout=300)
+    assert len(f["rows"]) == 3 and all(positive(r["stop_s"]) for r in f["rows"])
+    assert f["worst_s"] == max(r["stop_s"] for r in f["rows"])

@@ -38,9 +38,9 @@ def test_ends_where_two_constraints_meet_at_a_small_angle():
     """The lower x_st end of step 2 at theta0 near 0.132 (target 0.2, p_max 0.15): the landing
     and the heel-strike impulse bound meet where the landing changes by only 0.009 per unit
     of x_st, so a constraint overshoot NLopt still counts feasible is 110 times larger in x_st
-    (docs/regions.md, "NLopt's feasibility tolerance"; with a tolerance of ctol / 10 the end
-    at grid state 264 came out 4.6e-9 beyond the closed form). Checked against the closed
-    form towards the computed C_1, as the closed-form benchmark does, to tol."""
+    (docs/regions.md, "NLopt's feasibility tolerance": a tolerance of ctol / 10 is not
+    enough there). Checked against the closed form towards the computed C_1, as the
+    closed-form benchmark does, to tol."""
     r = stepreach.compute_regions(stepreach.IP(p_max=0.15), 0.2, grid=2000, max_steps=2,
                                   threads=2, kernel=False, progress=False)
     assert r.nsteps == 2
@@ -62,12 +62,11 @@ def test_ends_where_two_constraints_meet_at_a_small_angle():
 
 def test_no_answer_without_an_active_constraint():
     """The lower x_st end of step 4 at theta0 = 0.07608 (target 0.5, x_max 0.6, N = 1000) is
-    where the landing at C_3's lower end and the heel-strike impulse bound meet. With C_3
-    2.6e-11 off the one of today's build, SLSQP stopped 4.3e-6 short with neither active
-    (landing 5.1e-7 above that end, impulse 1.0e-6), its restarts made no progress, and the
-    point was taken; a point with nothing active is now no answer, and COBYLA searches from
-    the start (docs/regions.md, "Active within 1e-10"). Every extended set of step 4 next to
-    that state, against the closed form towards the computed C_3."""
+    where the landing at C_3's lower end and the heel-strike impulse bound meet; SLSQP can
+    stop short there with neither constraint active. A point with nothing active is no
+    answer, and COBYLA searches from the start (docs/regions.md, "Active within 1e-10").
+    Every extended set of step 4 next to that state, against the closed form towards the
+    computed C_3."""
     r = stepreach.compute_regions(stepreach.IP(x_max=0.6), 0.5, grid=1000, max_steps=4,
                                   threads=2, kernel=False, progress=False)
     assert r.nsteps == 4

@@ -171,23 +171,23 @@ def test_sweep_checks_the_state_interval_before_running(state, word):
                                           (dict(limit_sets="none"), "limit_sets"),
                                           (dict(laws="mirror"), "laws")])
 def test_study_refuses_unknown_limit_sets(kwargs, word):
-    """A KeyError came out of leg_mass."""
+    """leg_mass refuses an unknown limit set, or a string for a tuple, naming the argument."""
     from stepreach import study
     with pytest.raises(InvalidArgument, match=word):
         study.leg_mass(mass_ratios=(0.0,), grid=3, max_steps=1, **{"laws": ("mirror",), **kwargs})
 
 
 @pytest.mark.parametrize("call, word", [
-    (lambda A, ar: A.step_time(1e-40, 1.0), "theta0 must be in"),  # was inf
+    (lambda A, ar: A.step_time(1e-40, 1.0), "theta0 must be in"),
     (lambda A, ar: A.margins(1e-300, 0.5, 0.1), "theta0"),
-    (lambda A, ar: A.rate_minus(1e200, 0.3), "theta0"),  # theta0**2 overflowed
+    (lambda A, ar: A.rate_minus(1e200, 0.3), "theta0"),  # theta0**2 overflows
     (lambda A, ar: A.step_map("a", 0.5, 0.1), "theta0"),
-    (lambda A, ar: A.lip_step(0.5, 1.0, 800.0), "T must be in"),  # inf and NaN
+    (lambda A, ar: A.lip_step(0.5, 1.0, 800.0), "T must be in"),
     (lambda A, ar: A.lip_region_bounds(0.0, 3, 800.0, 1.0), "t_min"),
     (lambda A, ar: A.lip_region_bounds(0.0, 3, 0.3, 1e300), "x_max"),
     (lambda A, ar: A.legmass_omega(1e308, 0.5), "mass_ratio"),
     (lambda A, ar: A.legmass_omega([0.1, 0.2], 0.5), "mass_ratio must be a number"),
-    (lambda A, ar: ar.witness(-0.5, 0.3), "theta0"),  # gave a step from a negative state
+    (lambda A, ar: ar.witness(-0.5, 0.3), "theta0"),
     (lambda A, ar: ar.extended(math.inf, 0.3), "theta0"),
     (lambda A, ar: ar.regions(0.3, max_steps=2, tol=math.nan), "tol"),
     (lambda A, ar: ar.regions(0.3, max_steps="a"), "max_steps"),
@@ -198,15 +198,16 @@ def test_study_refuses_unknown_limit_sets(kwargs, word):
     (lambda A, ar: ar.pre([(0.1, 0.2, 0.3)]), "target"),
 ])
 def test_closed_forms_refuse_what_they_cannot_compute(call, word):
-    """The closed-form helpers gave inf or NaN, or leaked numpy's and Python's own errors."""
+    """The closed-form helpers refuse what they cannot compute with a ValueError naming the
+    argument, never an inf, a NaN or numpy's and Python's own errors."""
     from stepreach import analytic, analytic_regions
     with pytest.raises(ValueError, match=word):
         call(analytic, analytic_regions)
 
 
 def test_none_kernel_arrays_and_max_bytes_get_their_own_messages(tmp_path):
-    """None was reported as NaN, an array kernel as numpy's 'truth value is ambiguous', a
-    string max_bytes as a bare TypeError."""
+    """None, an array kernel and a string max_bytes each get a message of their own that names
+    the argument."""
     with pytest.raises(InvalidArgument, match="theta0 must be real numbers, got a None"):
         ip.step(None, 0.5, 0.1)
     with pytest.raises(InvalidArgument, match="kernel must be True or False"):

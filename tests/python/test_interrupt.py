@@ -1,15 +1,20 @@
-"""Ctrl-C: `stepreach paper` and `stepreach study` in a subprocess stop within 2 s with exit code 130 and no
+"""Ctrl-C: `stepreach paper` and `stepreach study` in a subprocess stop inside the region engine
+(the engine's call returns SR_EINTERRUPTED, it does not run to its end) with exit code 130 and no
 traceback, and no output file is torn: each is the old file or a complete new one.
 
 The signal is sent when the child reports that the region engine has been entered (the child
-wraps the engine's entry point to write a marker to stderr first), so the test does not depend
-on how fast the machine is."""
+wraps the engine's entry point to write a marker to stderr first, and the status the call
+returned after it), so the test waits on events and does not depend on how fast the machine is;
+how long a stop takes is measured in benchmarks/interrupt.py."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+
+from stepreach._stepreach_ffi import lib
 
 MARKER = b"<engine entered>"
 
@@ -26,7 +31,9 @@ class Lib:
 
     def sr_regions_compute(self, *args):
         os.write(2, {MARKER!r} + b"\\n")
-        return REAL.sr_regions_compute(*args)
+        rc = REAL.sr_regions_compute(*args)
+        os.write(2, b"<engine returned %d>\\n" % rc)
+        return rc
 
 REAL, rs.lib = rs.lib, Lib()
 from stepreach.cli import main
@@ -53,8 +60,9 @@ def _read_until(fd, marker, timeout, count=1):
 
 def _interrupt(child, out, runs=1):
     """Start ``child`` (writing into ``out``), send SIGINT once the region engine has been
-    entered ``runs`` times, and check that it stops within 2 s with exit code 130, no traceback
-    and the message "interrupted". Returns its stderr."""
+    entered ``runs`` times, and check that every engine call running then returns
+    SR_EINTERRUPTED (it stops inside, it does not finish its computation) and that the child
+    exits with code 130, no traceback and the message "interrupted". Returns its stderr."""
     p = subprocess.Popen([sys.executable, "-c", child, str(out)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE)
     try:
@@ -65,11 +73,13 @@ def _interrupt(child, out, runs=1):
         raise
     assert p.poll() is None, "finished before the signal"
     p.send_signal(signal.SIGINT)
-    t0 = time.monotonic()
-    stdout, stderr = p.communicate(timeout=30)
-    dt = time.monotonic() - t0
+    stdout, stderr = p.communicate(timeout=120)  # a guard against a hang, not a timing
+    before = re.findall(rb"<engine returned (-?\d+)>", head)
+    after = [int(rc) for rc in re.findall(rb"<engine returned (-?\d+)>", stderr)]
     stderr = (head + stderr).decode("utf-8", "replace")
-    assert dt < 2.0, f"took {dt:.2f} s to stop"
+    # an engine call running at the signal returned cut short by it, and none ran to its end
+    # after it (a call of another thread may not return before the process exits)
+    assert after and after == [lib.SR_EINTERRUPTED] * len(after), stderr
     assert p.returncode == 130, (p.returncode, stderr)
     assert "Traceback" not in stderr and "interrupted" in stderr
     return stderr

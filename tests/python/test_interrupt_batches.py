@@ -13,7 +13,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -132,17 +131,23 @@ def test_error_index_is_the_batch_index_not_the_chunk_index():
 
 
 _CHILD = """
-import signal, sys, time
+import signal, sys
 signal.signal(signal.SIGINT, signal.default_int_handler)
 import numpy as np, stepreach
-print("go", flush=True)
-t0 = time.monotonic()
+from stepreach import _chunks
+progress = [0, 0]
+
+def after_chunk(done, total):
+    progress[:] = [done, total]
+    print("chunk", done, total, flush=True)
+
+_chunks._after_chunk = after_chunk
 try:
     {call}
 except KeyboardInterrupt:
-    print("interrupted", flush=True)
+    print("interrupted", *progress, flush=True)
     sys.exit(130)
-print("finished", time.monotonic() - t0, flush=True)
+print("finished", flush=True)
 """
 
 
@@ -150,16 +155,21 @@ print("finished", time.monotonic() - t0, flush=True)
     "stepreach.IP().step(np.full(150000, 0.3), 0.6, 0.1)",
     "stepreach.controls(stepreach.IP(), np.linspace(.05, .9, 400), 0.3, path='generic')",
 ])
-def test_sigint_stops_the_issues_calls_within_seconds(call):
+def test_sigint_stops_a_long_batch_between_its_chunks(call):
+    """SIGINT, sent once a chunk of the batch is done, stops it between chunks: the
+    child exits with 130 with part of the batch left undone (each call takes > 30 s
+    uninterrupted; how long a stop takes is measured in benchmarks/interrupt.py)."""
     p = subprocess.Popen([sys.executable, "-c", _CHILD.format(call=call)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
-    assert p.stdout.readline().strip() == "go"
-    time.sleep(1.0)  # into the call (each takes > 30 s uninterrupted)
-    assert p.poll() is None
-    t0 = time.monotonic()
+    while True:  # waits for a chunk that leaves part of its batch to do
+        line = p.stdout.readline().split()
+        assert line and line[0] == "chunk", (line, p.stderr.read() if p.poll() is not None else "")
+        if int(line[1]) < int(line[2]):
+            break
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=60)
-    dt = time.monotonic() - t0
+    out, err = p.communicate(timeout=120)  # a guard against a hang, not a timing
     assert p.returncode == 130, (out, err)
-    assert "interrupted" in out
-    assert dt < 3.0, f"took {dt:.2f} s to stop"
+    last = out.strip().splitlines()[-1].split()
+    assert last[0] == "interrupted", out
+    done, total = int(last[1]), int(last[2])
+    assert 0 < done < total, out

@@ -89,13 +89,31 @@ def cli_args(out):
 
 
 def test_a_hung_child_is_killed_and_the_parent_renders(tmp_path, capsys, monkeypatch):
+    import os
     import time
 
-    real_render, real_join = cli._render_forked, cli._join_forked
-    monkeypatch.setattr(cli, "_render_forked", lambda job: real_render(lambda: time.sleep(60)))
+    real_render, real_join, real_kill = cli._render_forked, cli._join_forked, cli._kill
+    forked, killed = [], []
+
+    def render(job):
+        pid = real_render(lambda: time.sleep(600))  # hangs (far longer than the test runs)
+        forked.append(pid)
+        return pid
+
+    def kill(pid):
+        killed.append(pid)
+        real_kill(pid)
+
+    monkeypatch.setattr(cli, "_render_forked", render)
     monkeypatch.setattr(cli, "_join_forked", lambda pid: real_join(pid, timeout=0.5))
+    monkeypatch.setattr(cli, "_kill", kill)
     out = tmp_path / "p"
-    t0 = time.monotonic()
     assert cli.main(["paper", "--out", str(out), "--threads", "2"] + ARGS) == 0
-    assert time.monotonic() - t0 < 50
+    assert forked and killed == forked  # the hung child was killed, not waited for ...
+    for pid in forked:  # ... and reaped
+        try:
+            os.kill(pid, 0)  # signal 0: does it exist?
+            raise AssertionError(f"child {pid} still exists")
+        except ProcessLookupError:
+            pass
     assert (out / "fig2.png").read_bytes()[:4] == b"\x89PNG"

@@ -177,9 +177,9 @@ def test_lip_kernel_iterations_match_the_closed_form(grid, scan):
 def test_feasible_set_between_a_viable_and_a_failed_sample(grid):
     """IP(t_min=0.1303, x_max=0.2504), target 0.0837: at the grid states of C_1 the feasible
     push-offs (about 5e-3 wide, from the landing at the target to the heel-strike impulse
-    bound) lie between two scan samples of which only the lower one is viable, on every line;
-    C_1 came out {0.0837} up to N = 51 (docs/regions.md, "Between a viable sample and a
-    failed one"). Every extended set against the closed form, steps 1 to 3."""
+    bound) lie between two scan samples of which only the lower one is viable, on every line,
+    and are found from the segment between them (docs/regions.md, "Between a viable sample
+    and a failed one"). Every extended set against the closed form, steps 1 to 3."""
     lim = dict(t_min=0.1303, x_max=0.2504)
     r = stepreach.compute_regions(stepreach.IP(**lim), 0.0837, grid=grid, max_steps=3,
                                   kernel=False, progress=False)
@@ -200,7 +200,7 @@ def test_feasible_set_between_a_viable_and_a_failed_sample(grid):
 def test_coarse_grid_piece_away_from_the_target(limits, target, grid):
     """A piece of C_1 that holds no grid state and does not touch the target: on a grid of
     fewer than 32 states the engine probes 32 states of the interval for such pieces
-    (docs/regions.md, "Probe states": "Coarse grids"); they were missing (C_1 = the target)."""
+    (docs/regions.md, "Probe states": "Coarse grids") and refines each one it finds."""
     r = stepreach.compute_regions(stepreach.IP(**limits), target, grid=grid, max_steps=2,
                                   kernel=False, progress=False)
     cf = _cf(target, 2, **limits)
@@ -218,7 +218,7 @@ def test_strip_below_a_point_target(limits, target, grid, steps, scan):
     for p_max 1e-3, a = 0.7868), where only the shortest steps land on it; the probe next to
     the target's lower end finds no such step in its scan, and the piece is refined across
     the target's end from the probe above it (docs/regions.md, "Probes next to the target's
-    ends"). The lower end came out a itself, and 2.9e-5 short at C_4 (0.1033)."""
+    ends"). The lower end lies below a, at C_1 and at C_4 (0.1033), as in the closed form."""
     r = stepreach.compute_regions(stepreach.IP(**limits), target, grid=grid, max_steps=steps,
                                   scan=scan, kernel=False, progress=False)
     cf = _cf(target, steps, **limits)
