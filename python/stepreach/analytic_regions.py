@@ -75,7 +75,9 @@ often where alpha_b reaches a_hi (slowest landing: longest step, p = 0) or
 where a_lo reaches a_hi (no step left at all, independent of the target).
 
 Numerical caveats: features (intervals of theta0, or of alpha) narrower than
-the scan grids (~1e-3 in theta0, ~1e-2 in alpha) can be missed; the state
+the scan grids (~1e-3 in theta0, ~1e-2 in alpha) can be missed, except pieces
+around the target (the theta0 scan holds the target's ends and states 1e-12 to
+1e-3 outside them, so the thin pre of a short x_max is found); the state
 interval is open, and an interval whose first (last) scan point, 1e-9 from the
 state bound, is controllable is reported as reaching the state bound itself.
 """
@@ -408,10 +410,22 @@ def _phi_scan(theta, a, b, lim):
     return np.where(empty, -1.0, phi), np.where(empty, 0.0, slack), empty
 
 
-def _pre_one(a, b, lim, state):
-    s_lo, s_hi = state
+def _scan_states(a, b, s_lo, s_hi):
+    """The theta0 scan of pre([a, b]): _N_THETA equal steps over the state interval, plus the
+    target's ends, its middle and states at 1e-12 .. 1e-3 outside each end. A short step
+    changes the rate little, so with a short x_max pre([a, b]) is a piece around [a, b] that
+    can be far narrower than the equal steps; the added states fall inside it."""
     d = 1e-9 * (s_hi - s_lo)
     theta = np.linspace(s_lo + d, s_hi - d, _N_THETA)
+    off = np.geomspace(1e-12, 1e-3, 19) * max(1.0, abs(b))
+    extra = np.concatenate(([a, b, 0.5 * (a + b)], a - off, b + off))
+    extra = extra[(extra > s_lo + d) & (extra < s_hi - d)]
+    return np.unique(np.concatenate((theta, extra)))
+
+
+def _pre_one(a, b, lim, state):
+    s_lo, s_hi = state
+    theta = _scan_states(a, b, s_lo, s_hi)
     phi, slack, empty = _phi_scan(theta, a, b, lim)
     phi = phi + _PHI_TOL
     inside = phi >= 0

@@ -425,3 +425,27 @@ def test_capped_maximum_equals_the_full_refinement():
                 hit += full == 0.25
                 miss += full < 0.25
     assert hit > 0 and miss > 0
+
+
+@pytest.mark.parametrize("x_max", [1e-4, 0.01, 0.02])
+def test_pre_finds_the_thin_piece_of_short_steps_around_a_point_target(x_max):
+    """With a short x_max a step changes the rate by O(x_max^2), so pre({0.3}) is a piece
+    around 0.3 far narrower than the theta0 scan (3e-5 wide at x_max = 0.01). The closed form
+    finds it: 1e-12 inside each end a viable step (analytic.margins >= 0) lands on 0.3, and
+    1e-9 beyond it there is none; the numeric engine's C_1 agrees."""
+    cf = ar.pre([[0.3, 0.3]], x_max=x_max)
+    assert len(cf) == 1
+    lo, hi = cf[0]
+    assert lo < 0.3 < hi and hi - lo < 4 * x_max ** 2
+    d = 1e-12
+    for end, out in ((lo + d, lo - 1e-9), (hi - d, hi + 1e-9)):
+        x_st, p, theta1 = ar.witness(end, [[0.3, 0.3]], x_max=x_max)
+        assert theta1 == 0.3 and x_st <= x_max
+        m = analytic.margins(end, x_st, p, x_max=x_max)
+        assert min(float(np.min(v)) for v in m.values()) > -1e-12
+        assert abs(float(analytic.step_map(end, x_st, p)) - 0.3) < 1e-12
+        assert ar.witness(out, [[0.3, 0.3]], x_max=x_max) is None
+    if x_max >= 0.01:  # the numeric engine, at a scale its results are promised for
+        r = stepreach.compute_regions(stepreach.IP(x_max=x_max), 0.3, grid=20, max_steps=1,
+                                      kernel=False, progress=False)
+        assert r.C[1].shape == (1, 2) and np.abs(r.C[1][0] - cf[0]).max() < 1e-8
