@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-pkgs=(build-essential cmake ninja-build libsundials-dev libnlopt-dev python3-venv python3-dev)
+pkgs=(build-essential cmake ninja-build libsundials-dev libnlopt-dev python3-venv python3-dev clang-format)
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
