@@ -17,23 +17,9 @@
 #include <string.h>
 
 #include "sr_engine.h"
+#include "sr_options.h"
 
 /* ---------------------------------------------------------------- options, results */
-void sr_region_opts_default(sr_region_opts *o) {
-  if (!o) return;
-  o->grid = 200;
-  o->state_lo = 0.0;
-  o->state_hi = 1.0;
-  o->max_steps = 20;
-  o->tol = 1e-9;
-  o->threads = 1;
-  o->scan[0] = o->scan[1] = 32;
-  o->kernel = 1;
-  o->kernel_max_steps = 50;
-  o->path = 0;
-}
-
-#define MAX_SCAN_CELLS 50000000.0 /* grid * scan[0] * scan[1] */
 struct sr_regions {
   size_t N;
   int M[2];
@@ -85,13 +71,8 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
     snprintf(msg, SR_MSG, "ntarget (the target's intervals) must be in [1, 10000], got %zu", nt);
     return SR_EINVAL;
   }
-  if (o->grid < 2 || o->grid > 1000000) {
-    snprintf(msg, SR_MSG, "grid must be in [2, 1000000], got %zu", o->grid);
-    return SR_EINVAL;
-  }
-  if (sr_check_finite_range("state_lo", o->state_lo, -1e6, 1e6, 0, 0, msg) ||
-      sr_check_finite_range("state_hi", o->state_hi, o->state_lo, 1e6, 1, 0, msg))
-    return SR_EINVAL;
+  /* each field in its range (the option table, sr_options.c) */
+  if (sr_region_opts_check_ranges(o, msg)) return SR_EINVAL;
   /* the state interval's ends are states of the model (a grid state outside would fail) */
   {
     double q[SR_MAX_Q] = {0};
@@ -119,36 +100,9 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
         return SR_EINVAL;
       }
   }
-  if (o->max_steps < 1 || o->max_steps > 1000) {
-    snprintf(msg, SR_MSG, "max_steps must be in [1, 1000], got %d", o->max_steps);
-    return SR_EINVAL;
-  }
-  if (sr_check_finite_range("tol", o->tol, 1e-11, 1e-2, 0, 0, msg)) return SR_EINVAL;
-  if (o->threads < 1 || o->threads > 256) {
-    snprintf(msg, SR_MSG, "threads must be in [1, 256], got %d", o->threads);
-    return SR_EINVAL;
-  }
-  for (int c = 0; c < 2; ++c)
-    if (o->scan[c] < 3 || o->scan[c] > 1000) {
-      snprintf(msg, SR_MSG, "scan[%d] must be in [3, 1000], got %d", c, o->scan[c]);
-      return SR_EINVAL;
-    }
-  if ((double)o->grid * o->scan[0] * o->scan[1] > MAX_SCAN_CELLS) {
-    snprintf(msg, SR_MSG, "grid * scan[0] * scan[1] must be <= %.0f (memory), got %.0f",
-             MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
-    return SR_EINVAL;
-  }
-  if (o->path < 0 || o->path > 1) {
-    snprintf(msg, SR_MSG, "path must be 0 (structured where the model has it) or 1 (generic), "
-             "got %d", o->path);
-    return SR_EINVAL;
-  }
-  if (o->kernel != 0 && o->kernel != 1) {
-    snprintf(msg, SR_MSG, "kernel must be 0 or 1, got %d", o->kernel);
-    return SR_EINVAL;
-  }
-  if (o->kernel && (o->kernel_max_steps < 1 || o->kernel_max_steps > 1000)) {
-    snprintf(msg, SR_MSG, "kernel_max_steps must be in [1, 1000], got %d", o->kernel_max_steps);
+  if ((double)o->grid * o->scan[0] * o->scan[1] > SR_MAX_SCAN_CELLS) {
+    snprintf(msg, SR_MSG, "grid * scan[0] * scan[1] must be <= %d (memory), got %.0f",
+             SR_MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
     return SR_EINVAL;
   }
   for (size_t k = 0; k < nt; ++k) {
@@ -451,8 +405,9 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   *out = NULL;
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (!states) return sr_set_error(SR_EINVAL, "states must not be NULL");
-  if (n < 1 || n > 1000000)
-    return sr_set_error(SR_EINVAL, "n (the number of states) must be in [1, 1000000], got %zu", n);
+  if (n < 1 || n > SR_MAX_CONTROL_STATES)
+    return sr_set_error(SR_EINVAL, "n (the number of states) must be in [1, %d], got %zu",
+                        SR_MAX_CONTROL_STATES, n);
   if (fixed_control < -1 || fixed_control > 1 || (fixed_control >= 0 && !fixed))
     return sr_set_error(SR_EINVAL, "fixed_control must be -1 (none), 0 or 1 with values, got %d",
                         fixed_control);
@@ -465,9 +420,9 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   o.kernel = 0;
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
   double per = (double)(fixed_control == 0 ? 1 : o.scan[0]) * (fixed_control == 1 ? 1 : o.scan[1]);
-  if ((double)n * per > MAX_SCAN_CELLS)
-    return sr_set_error(SR_EINVAL, "n * the scan samples per state (%.0f) must be <= %.0f "
-                        "(memory), got %.0f", per, MAX_SCAN_CELLS, (double)n * per);
+  if ((double)n * per > SR_MAX_SCAN_CELLS)
+    return sr_set_error(SR_EINVAL, "n * the scan samples per state (%.0f) must be <= %d "
+                        "(memory), got %.0f", per, SR_MAX_SCAN_CELLS, (double)n * per);
   for (size_t i = 0; i < n; ++i) {
     if (!isfinite(states[i]))
       return sr_set_error(SR_EINVAL, "states[%zu] must be finite, got %.17g", i, states[i]);

@@ -174,21 +174,47 @@ int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int t
 #define SR_EINTERRUPTED (-5) /* cancelled through sr_progress.cancel */
 
 typedef struct sr_region_opts {
-  size_t grid;         /* N grid states, in [2, 10^6] */
+  size_t grid;         /* N grid states */
   double state_lo;     /* state interval [state_lo, state_hi] */
   double state_hi;
-  int max_steps;       /* K: C_1..C_K at most, in [1, 1000] */
-  double tol;          /* boundary tolerance, in [1e-11, 1e-2] */
-  int threads;         /* in [1, 256] */
-  int scan[2];         /* scan samples per control, each in [3, 1000] */
+  int max_steps;       /* K: C_1..C_K at most */
+  double tol;          /* boundary tolerance */
+  int threads;         /* worker threads */
+  int scan[2];         /* scan samples per control */
   int kernel;          /* also compute the viability kernel (0/1) */
-  int kernel_max_steps;/* iterations for the kernel, in [1, 1000] */
+  int kernel_max_steps;/* iterations for the kernel */
   int path;            /* 0: the structured path where the model has it, 1: the generic path
                           (docs/regions.md); both give the same regions to tol */
 } sr_region_opts;
 
-void sr_region_opts_default(sr_region_opts *o); /* N 200 on [0, 1], K 20, tol 1e-9, 1 thread,
-                                                   scan 32 x 32, kernel on, 50 steps, path 0 */
+/* Every field's default (from the option table below). */
+void sr_region_opts_default(sr_region_opts *o);
+
+/* The option table: one row per field of sr_region_opts, in the struct's order, with its
+ * default and allowed range (both ends included). sr_region_opts_default sets the defaults
+ * and sr_regions_compute refuses a value outside its row's range (SR_EINVAL, the message
+ * naming the field and the range). Beyond the rows: state_hi must be > state_lo (and both
+ * states of the model), kernel_max_steps is checked only with kernel = 1, and
+ * grid * scan[0] * scan[1] must be <= SR_MAX_SCAN_CELLS. */
+#define SR_OPTION_INT 0    /* an integer field (int, or size_t for grid) */
+#define SR_OPTION_DOUBLE 1 /* a double field */
+#define SR_OPTION_BOOL 2   /* an int field that is 0 or 1 */
+
+#define SR_MAX_SCAN_CELLS 50000000 /* grid * scan[0] * scan[1] at most (memory) */
+#define SR_MAX_CONTROL_STATES 1000000 /* n of one sr_controls_compute call at most */
+
+typedef struct sr_option_info {
+  const char *name; /* the field's name in sr_region_opts */
+  int kind;         /* SR_OPTION_INT, SR_OPTION_DOUBLE or SR_OPTION_BOOL */
+  int count;        /* values the field holds (2 for scan, else 1) */
+  double def;       /* the default */
+  double lo, hi;    /* the allowed range, both ends included */
+  const char *doc;  /* one line: what the option does */
+} sr_option_info;
+
+int sr_region_option_count(void);
+/* Row i (0 <= i < sr_region_option_count()) into *out; SR_EINVAL otherwise. */
+int sr_region_option_info(int i, sr_option_info *out);
 
 /* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
  * stop it (the call then returns SR_EINTERRUPTED). The fields are volatile ints and longs,
@@ -233,7 +259,8 @@ int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *un
  * feasible values of the other control when control c is held at fixed[i]. Read the results
  * with sr_regions_extended(r, 1, control, i, ...); opts gives tol, threads, scan, path and
  * the state interval the target must lie in (grid, max_steps and kernel are ignored). n in
- * [1, 10^6]. The result holds C_0 (the target) and an empty C_1. */
+ * [1, SR_MAX_CONTROL_STATES], n times the scan samples per state at most SR_MAX_SCAN_CELLS.
+ * The result holds C_0 (the target) and an empty C_1. */
 int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
                         const double *fixed, const double *target, size_t ntarget,
                         const sr_region_opts *opts, sr_regions **out);
