@@ -81,9 +81,9 @@ void sr_region_opts_default(sr_region_opts *o) {
     const row_t *r = &ROWS[i];
     for (int k = 0; k < r->info.count; ++k) {
       void *p = field_at(o, r, k);
-      if (r->ctype == T_SIZE) *(size_t *)p = (size_t)r->info.def;
-      else if (r->ctype == T_INT) *(int *)p = (int)r->info.def;
-      else *(double *)p = r->info.def;
+      if (r->ctype == T_SIZE) *(size_t *)p = (size_t)r->info.default_value;
+      else if (r->ctype == T_INT) *(int *)p = (int)r->info.default_value;
+      else *(double *)p = r->info.default_value;
     }
   }
 }

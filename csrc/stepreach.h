@@ -207,7 +207,7 @@ typedef struct sr_option_info {
   const char *name; /* the field's name in sr_region_opts */
   int kind;         /* SR_OPTION_INT, SR_OPTION_DOUBLE or SR_OPTION_BOOL */
   int count;        /* values the field holds (2 for scan, else 1) */
-  double def;       /* the default */
+  double default_value; /* the default */
   double lo, hi;    /* the allowed range, both ends included */
   const char *doc;  /* one line: what the option does */
 } sr_option_info;

@@ -63,11 +63,12 @@ int main(void) {
     CHECK(info.name && info.doc && *info.doc, "row %d has a name and a doc", i);
     CHECK(info.kind == SR_OPTION_INT || info.kind == SR_OPTION_DOUBLE ||
               info.kind == SR_OPTION_BOOL, "%s: kind %d", info.name, info.kind);
-    CHECK(info.lo <= info.def && info.def <= info.hi, "%s: default %g outside [%g, %g]",
-          info.name, info.def, info.lo, info.hi);
+    CHECK(info.lo <= info.default_value && info.default_value <= info.hi,
+          "%s: default %g outside [%g, %g]", info.name, info.default_value, info.lo, info.hi);
     for (int k = 0; k < info.count; ++k)
-      CHECK(get_value(&d, &info, k) == info.def, "%s[%d]: sr_region_opts_default set %g, the "
-            "table says %g", info.name, k, get_value(&d, &info, k), info.def);
+      CHECK(get_value(&d, &info, k) == info.default_value, "%s[%d]: sr_region_opts_default "
+            "set %g, the table says %g", info.name, k, get_value(&d, &info, k),
+            info.default_value);
   }
   /* the defaults pass the checks (controls ignore grid, max_steps and kernel; regions are
    * checked on a call that fails past the options: a target outside the state interval) */
