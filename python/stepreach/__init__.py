@@ -4,9 +4,11 @@ Numeric, set-valued n-step controllable regions of walking models (stance dynami
 by SUNDIALS CVODE in C), with the inverted-pendulum closed forms of "Two steps is enough" in
 ``stepreach.analytic`` for cross-checks. All quantities are non-dimensional (m = l = g = 1).
 
-``compute_regions(model, target, ...)`` computes the regions (a :class:`Regions`); the module
-``stepreach.regionset`` holds it with the result classes and their files, and
-``stepreach.intervals`` the set arithmetic (lengths, unions) of the interval arrays results hold.
+``compute_regions(model, target, ...)`` computes the regions (a :class:`Regions`): the module
+``stepreach.compute`` holds the computation, ``stepreach.results`` the result classes,
+``stepreach.fileformat`` their files, ``stepreach.options`` the options' defaults and ranges,
+and ``stepreach.intervals`` the set arithmetic (lengths, unions) of the interval arrays results
+hold.
 """
 
 import functools as _functools
@@ -16,7 +18,8 @@ from . import analytic, intervals
 from ._stepreach_ffi import ffi as _ffi, lib as _lib
 from .errors import InvalidArgument, InvalidFile, SolverError, InternalError, StepreachError
 from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
-from .regionset import Convergence, Regions, Steps, compute_regions, controls
+from .compute import compute_regions, controls
+from .results import Convergence, Regions, Steps
 from .sweeps import open_sweep, sweep
 
 __version__ = _ffi.string(_lib.sr_version()).decode()

@@ -6,7 +6,9 @@ through (its target is replaced, atomically); anything that is not a regular fil
 device, a FIFO) is refused. SIGINT and SIGTERM during a write remove the temporary file; the
 leftovers of a process killed with SIGKILL are removed by the next write to the same path.
 
-Reads check sizes against the file before allocating and raise ``InvalidFile``.
+Reads open regular files only (a folder, a device, a FIFO, a socket is refused before it is
+opened, so that reading cannot block or run without end), check sizes against the file before
+allocating and raise ``InvalidFile``.
 """
 
 from __future__ import annotations
@@ -213,36 +215,71 @@ def atomic_write(path, writer) -> None:
 _CHUNK = 1 << 20
 
 
-def read_limited(path, max_bytes: int) -> bytes:
-    """The bytes of a file, refusing one larger than ``max_bytes``. Read in pieces of at most
-    1 MiB: one read of max_bytes + 1 would reserve that much memory up front, whatever the
-    file's size (a 2-byte file failed with MemoryError under a 3 GB address-space limit)."""
-    with open(path, "rb") as f:
-        size = os.fstat(f.fileno()).st_size
-        if size > max_bytes:
-            raise InvalidFile(f"file is {size} bytes, more than max_bytes = {max_bytes}")
-        parts, n = [], 0
-        while n <= max_bytes:  # the size can be wrong (a pipe, a growing file): count
-            b = f.read(min(_CHUNK, max_bytes + 1 - n))
-            if not b:
-                break
-            parts.append(b)
-            n += len(b)
+def open_regular(path):
+    """``path`` opened for reading in binary, if it is a regular file (a symlink is followed);
+    else InvalidFile naming it, before anything is opened. The file is opened without
+    blocking (a FIFO put in its place after the check cannot block the open) and checked
+    again on the open descriptor. A missing or unreadable file is an OSError."""
+    p = os.fspath(path)
+    if isinstance(p, bytes):
+        p = os.fsdecode(p)
+    st = os.stat(p)
+    _check_regular(p, st.st_mode)
+    fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    try:
+        _check_regular(p, os.fstat(fd).st_mode)
+        os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
+def _check_regular(path: str, mode) -> None:
+    if stat.S_ISREG(mode):
+        return
+    via = ""
+    if os.path.islink(path):
+        via = f" (a symbolic link to {os.path.realpath(path)!r})"
+    raise InvalidFile(f"{path!r}{via} is a {_kind(mode)}, not a regular file: stepreach reads "
+                      f"regular files only")
+
+
+def read_limited(f, max_bytes: int) -> bytes:
+    """The bytes of the binary file ``f`` (from its start), refusing one larger than
+    ``max_bytes``. Read in pieces of at most 1 MiB: one read of max_bytes + 1 would reserve
+    that much memory up front, whatever the file's size (a 2-byte file failed with
+    MemoryError under a 3 GB address-space limit)."""
+    size = os.fstat(f.fileno()).st_size
+    if size > max_bytes:
+        raise InvalidFile(f"file is {size} bytes, more than max_bytes = {max_bytes}")
+    f.seek(0)
+    parts, n = [], 0
+    while n <= max_bytes:  # the size can be wrong (a growing file): count
+        b = f.read(min(_CHUNK, max_bytes + 1 - n))
+        if not b:
+            break
+        parts.append(b)
+        n += len(b)
     if n > max_bytes:
         raise InvalidFile(f"file is more than max_bytes = {max_bytes} bytes")
     return b"".join(parts)
+
+
 _DEFLATE_MAX_RATIO = 1100  # deflate cannot expand more than ~1032:1
 
 
-def read_npz_text(path, key: str, max_bytes: int) -> str:
-    """The text stored by ``np.savez[_compressed](f, key=np.array(text))``: the archive must
-    hold that one array, a 0-d unicode string. Sizes declared by the archive and the array
-    header are checked against the file before anything is allocated, and the text is
-    decompressed in bounded pieces."""
+def read_npz_text(fh, key: str, max_bytes: int) -> str:
+    """The text stored by ``np.savez[_compressed](f, key=np.array(text))`` in the binary file
+    ``fh`` (left open): the archive must hold that one array, a 0-d unicode string. Sizes
+    declared by the archive and the array header are checked against the file before
+    anything is allocated, and the text is decompressed in bounded pieces."""
     member = key + ".npy"
-    fh = open(path, "rb")  # a missing or unreadable file is an OSError, not a bad file
     try:
         file_size = os.fstat(fh.fileno()).st_size
+        if file_size > max_bytes:
+            raise InvalidFile(f"file is {file_size} bytes, more than max_bytes = {max_bytes}")
+        fh.seek(0)
         with zipfile.ZipFile(fh) as zf:
             infos = zf.infolist()
             names = [i.filename for i in infos]
@@ -305,5 +342,3 @@ def read_npz_text(path, key: str, max_bytes: int) -> str:
     except Exception as e:  # zipfile, zlib and npy-header errors of every kind (BadZipFile,
         # zlib.error, EOFError, SyntaxError from the header's literal, OSError on a bad offset)
         raise InvalidFile(f"not a valid npz archive: {type(e).__name__}: {e}") from None
-    finally:
-        fh.close()

@@ -125,7 +125,7 @@ def _model_flags(args):
 def _regions(args) -> int:
     import stepreach
     from ._io import check_writable
-    from .regionset import output_format
+    from .fileformat import output_format
 
     _model_flags(args)
     target = _parse_target(args.target)
@@ -189,7 +189,7 @@ def _paper(args) -> int:
     Fig. 2 one in a forked process where fork exists). Nothing is written unless both
     computations succeed."""
     import stepreach
-    from .regionset import _Run, _wait
+    from .compute import RegionRun as _Run, wait_runs as _wait
 
     names = ("fig2.json", "fig3.json", "fig2.png", "fig3.png")
     _check_out(args.out, names)

@@ -45,3 +45,9 @@ def check(status: int, msg: str | None = None) -> None:
 class InvalidFile(StepreachError, ValueError):
     """A file to load is not a valid stepreach file: the message names the field (or the
     part of the file) that is wrong and what was expected."""
+
+
+def short_repr(v, limit: int = 60) -> str:
+    """``repr(v)`` cut to ``limit`` characters, as error messages quote a value."""
+    r = repr(v)
+    return r if len(r) <= limit else r[:limit - 3] + "..."

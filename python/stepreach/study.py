@@ -84,7 +84,7 @@ def _compute_all(jobs, threads, on_done):
     at the end; the results do not depend on threads or order). ``on_done(k, regions,
     seconds)`` as each finishes. Ctrl-C cancels the running ones and raises
     KeyboardInterrupt."""
-    from .regionset import _Run
+    from .compute import RegionRun as _Run
 
     order = sorted(range(len(jobs)), key=lambda k: -jobs[k][3])
     live, started = {}, {}

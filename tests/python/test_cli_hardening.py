@@ -20,7 +20,7 @@ def no_compute(monkeypatch):
         raise AssertionError("computed before checking the arguments")
 
     monkeypatch.setattr(stepreach, "compute_regions", compute_regions)
-    monkeypatch.setattr(stepreach.regionset, "_Run", compute_regions)  # what `paper` starts
+    monkeypatch.setattr(stepreach.compute, "RegionRun", compute_regions)  # what `paper` starts
 
 
 def _run(capsys, argv):

@@ -18,7 +18,7 @@ MARKER = b"<engine entered>"
 CHILD = f"""
 import os, signal, sys
 signal.signal(signal.SIGINT, signal.default_int_handler)
-import stepreach.regionset as rs
+import stepreach.compute as rs
 
 class Lib:
     def __getattr__(self, name):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import stepreach
-from stepreach import cli, regionset
+from stepreach import cli, compute
 
 ARGS = ["--grid", "12", "--max-steps", "3", "--tol", "1e-7"]
 
@@ -68,14 +68,14 @@ def test_paper_child_failure_is_redone(tmp_path, capsys, monkeypatch):
 
 
 def test_a_failing_run_writes_nothing(tmp_path, capsys, monkeypatch):
-    real = regionset._Run.result
+    real = compute.RegionRun.result
 
     def result(self):
         if self.model.limits.get("p_max") == 0.25:
             raise stepreach.SolverError("injected")
         return real(self)
 
-    monkeypatch.setattr(regionset._Run, "result", result)
+    monkeypatch.setattr(compute.RegionRun, "result", result)
     out = tmp_path / "p"
     with pytest.raises(stepreach.SolverError, match="injected"):
         cli._paper(cli_args(out))
