@@ -88,7 +88,7 @@ void sr_region_opts_default(sr_region_opts *o) {
   }
 }
 
-/* An integer field outside [lo, hi]: the message, as "grid must be in [2, 1000000], got 1". */
+/* An integer field outside [lo, hi]: the message, as "max_steps must be in [1, 1000], got 0". */
 static int check_int(const sr_region_opts *o, const row_t *r, int k, char *msg) {
   const void *p = field_at((sr_region_opts *)o, r, k);
   char name[64];
