@@ -428,6 +428,9 @@ def _check_controls(m: Model, names, grid, extended, tol) -> None:
     except InvalidArgument as e:
         i = re.search(r"at index (\d+)", str(e))
         _bad(f"grid[{i.group(1)}]" if i else "grid", f"not a state of the model: {e}")
+    except StepreachError as e:  # the engine computed these bounds for the result it made
+        _bad("model_spec", f"the model's control bounds at the grid states cannot be "
+                           f"computed, so it cannot have made this result: {e}")
     for c, name in enumerate(names):
         for n, step in enumerate(extended[name]):
             for i, sets in enumerate(step):

@@ -177,3 +177,10 @@ def test_the_checks_accept_what_compute_regions_makes(tmp_path):
         for name in ("r.json", "r.npz"):
             r.save(tmp_path / name)
             assert Regions.load(tmp_path / name).to_json_dict() == r.to_json_dict()
+
+
+def test_a_model_spec_whose_model_cannot_step_is_refused(tmp_path, small_doc):
+    d = _set(small_doc, "model_spec", "max_steps", 10)  # CVODE steps per stance: too few
+    d["model_spec"]["horizon"] = 1e-6
+    with pytest.raises(InvalidFile, match=r"model_spec: the model's control bounds"):
+        Regions.load(_write(tmp_path, d))
