@@ -193,8 +193,8 @@ void sr_region_opts_default(sr_region_opts *o);
 /* The option table (csrc/sr_options.c): one row per field of sr_region_opts, in the struct's
  * order, with its default and allowed range (both ends included). sr_region_opts_default sets
  * the defaults and sr_regions_compute refuses a value outside its row's range (SR_EINVAL,
- * the message naming the field and the range). Beyond the rows: state_hi must be > state_lo (and both
- * states of the model), kernel_max_steps is checked only with kernel = 1, and
+ * the message naming the field and the range). Beyond the rows: state_hi must be > state_lo
+ * (and both states of the model), kernel_max_steps is checked only with kernel = 1, and
  * grid * scan[0] * scan[1] must be <= SR_MAX_SCAN_CELLS. */
 #define SR_OPTION_INT 0    /* an integer field (int, or size_t for grid) */
 #define SR_OPTION_DOUBLE 1 /* a double field */
