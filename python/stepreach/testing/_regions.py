@@ -90,13 +90,13 @@ def _at_step(reg: Regions, what: str, n):
             return reg.C_inf
         if n <= reg.nsteps:
             return reg.C[n]
-        if reg.converged_at["C"] is not None:
+        if reg.converged_at.as_dict()["C"] is not None:
             return reg.C[reg.nsteps]
         raise InvalidArgument(f"claimed['C'][{n}]: the regions hold C_0 .. C_{reg.nsteps} and "
                               f"did not converge, so C_{n} is not known")
     if n <= reg.nsteps:
         return reg.extended[what][n]
-    if reg.converged_at[what] is not None:
+    if reg.converged_at.as_dict()[what] is not None:
         return reg.extended[what][reg.nsteps]
     raise InvalidArgument(f"claimed[{what!r}][{n}]: the regions hold steps 1 .. {reg.nsteps} "
                           f"and {what} did not converge")
