@@ -7,6 +7,8 @@ import pytest
 
 import stepreach
 
+pytest_plugins = ["pytester"]
+
 #: the limits of the paper's Fig. 3 (non-dimensional: push-off <= 0.25 sqrt(g l), step time
 #: from mid-stance >= 0.5 sqrt(l/g))
 PAPER_LIMITS = dict(p_max=0.25, t_min=0.5)

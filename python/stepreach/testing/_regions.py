@@ -364,7 +364,9 @@ def region_differences(claimed, regions: Regions, tol=None, *, samples: int = 16
                 _claimed_intervals(spec, where), tol), B, tol)
     ends = [r for r in rows if r.kind.endswith("end")]
     worst = max((abs(r.difference) for r in ends), default=math.nan)
-    _record.record(_record.CheckRecord("regions", f"<regions of {regions.model!r}>",
+    subject = repr(regions.rebuild_model()) if regions.model_spec is not None else \
+        repr(regions.model)
+    _record.record(_record.CheckRecord("regions", f"regions of {subject}",
                                        "claimed regions", len(rows), len(ends), worst,
                                        sum(not r.ok for r in rows)))
     return rows

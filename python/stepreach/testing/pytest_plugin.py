@@ -94,7 +94,7 @@ def summary_lines(records) -> list:
         for r in recs:
             groups.setdefault((r.against, r.subject), []).append(r)
         for (against, subject), rs in groups.items():
-            lines.append(f"  {against} vs {subject}: {len(rs)} checks, "
+            lines.append(f"  {against} vs {subject}: {len(rs)} check{'s' * (len(rs) != 1)}, "
                          f"{sum(r.compared for r in rs)} compared, {sum(r.failed for r in rs)} "
                          f"off, worst {_g(_worst(rs))}")
     return lines
