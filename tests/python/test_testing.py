@@ -342,3 +342,29 @@ def test_lip_stopping_regions_against_closed_form_bounds():
     wrong = {"C": {2: [(0.0, c[1] * (1 + 1e-6))]}}
     with pytest.raises(T.RegionMismatch, match="C_2:\n  hi end"):
         T.assert_regions_match(wrong, reg)
+
+
+def test_leg_mass_model_against_the_rescaled_ip_closed_form():
+    """Any model through the same interface: the leg-mass IP with the mirror law is the IP
+    with time scaled by omega (docs/models.md), so its step map is omega * eq. 5 at
+    (theta0 / omega, x_st, omega p)."""
+    lm = stepreach.LegMass(mass_ratio=0.2)
+    w = analytic.legmass_omega(0.2, lm.b)
+    scaled = lambda theta0, x_st, p: w * analytic.step_map(theta0 / w, x_st, w * p)
+    rep = T.assert_step_map_matches(lm, scaled, examples=40)
+    assert rep.compared > 5 and rep.worst < 1e-9
+    with pytest.raises(T.StepMapMismatch, match="torque_1 = inf"):  # its own margins
+        T.assert_step_map_matches(lm, off_by(scaled, 1e-6), examples=10)
+
+
+def test_a_generic_model_by_name():
+    lip = stepreach.Model("lip")
+    assert lip.control_names == ("X", "T")
+    rep = T.assert_step_map_matches(lip, analytic.lip_step, examples=20)
+    assert rep.compared > 0 and rep.worst < 1e-9
+
+
+def test_a_membership_callable_must_return_bools(fig3):
+    reg, _ = fig3
+    with pytest.raises(stepreach.InvalidArgument, match="membership callable must return bools"):
+        T.region_differences({"C": {1: lambda s: 0.5 * s}}, reg)

@@ -106,6 +106,10 @@ class StepMapReport:
         if shown:
             lines.append(("worst points:" if bad else "largest differences (all within tolerance):"))
             lines.append(_table(self.names, shown))
+        if shown:
+            first = shown[0]
+            lines.append("margins of the numeric step at the first point: " + ", ".join(
+                f"{k} = {v:.3g}" for k, v in first.margins.items()))
         more = len(bad) - len(shown)
         if bad and more > 0:
             lines.append(f"... and {more} more failing points (report.failures holds them all)")
