@@ -61,7 +61,11 @@ class RegionRow:
 # ---------------------------------------------------------------- the claimed format
 def _claimed_intervals(v, where) -> list:
     """A claimed set given as intervals: a number (a point), a (lo, hi) pair or (k, 2)."""
-    a = np.asarray(v, dtype=float) if not isinstance(v, np.ndarray) else v.astype(float)
+    try:
+        a = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidArgument(f"claimed {where} must be intervals (a number, a (lo, hi) pair or "
+                              f"a list of them) or a membership callable, got {v!r:.100}") from None
     if a.ndim == 0:
         a = np.array([[float(a), float(a)]])
     elif a.ndim == 1 and a.size == 2:
@@ -72,12 +76,12 @@ def _claimed_intervals(v, where) -> list:
         raise InvalidArgument(f"claimed {where}: {e}") from None
 
 
-def _step_key(n, where, nsteps):
+def _step_key(n, where):
     if n == "inf":
         return "inf"
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0 or \
             (where != "C" and n < 1):
-        allowed = "ints >= 0 or 'inf'" if where == "C" else "ints >= 1"
+        allowed = "ints >= 0 or 'inf'" if where == "C" else "ints >= 1 or 'inf'"
         raise InvalidArgument(f"claimed[{where!r}] keys must be step numbers ({allowed}), "
                               f"got {n!r}")
     return int(n)
@@ -94,12 +98,12 @@ def _at_step(reg: Regions, what: str, n):
             return reg.C[reg.nsteps]
         raise InvalidArgument(f"claimed['C'][{n}]: the regions hold C_0 .. C_{reg.nsteps} and "
                               f"did not converge, so C_{n} is not known")
-    if n <= reg.nsteps:
+    if n != "inf" and n <= reg.nsteps:
         return reg.extended[what][n]
     if reg.converged_at.as_dict()[what] is not None:
         return reg.extended[what][reg.nsteps]
-    raise InvalidArgument(f"claimed[{what!r}][{n}]: the regions hold steps 1 .. {reg.nsteps} "
-                          f"and {what} did not converge")
+    raise InvalidArgument(f"claimed[{what!r}][{n!r}]: the regions hold steps 1 .. "
+                          f"{reg.nsteps} and {what} did not converge")
 
 
 def _grid_index(reg: Regions, key, where) -> int:
@@ -144,7 +148,7 @@ def _sets(claimed, reg: Regions):
             raise InvalidArgument(f"claimed[{key!r}] must be a dict {{step n: ...}}, got "
                                   f"{type(spec).__name__}")
         for n, v in spec.items():
-            n = _step_key(n, key, reg.nsteps)
+            n = _step_key(n, key)
             if key == "C":
                 out.append((f"C_{n}", None, None, v, _at_step(reg, "C", n), s_dom))
                 continue
@@ -411,7 +415,8 @@ def assert_regions_match(claimed, regions: Regions, tol=None, *, samples: int = 
       ``regions.nsteps`` is C_inf when C_n converged);
     - ``"kernel"``: the viability kernel, a set;
     - a control name (``"x_st"``, ``"p"`` for the IP; ``regions.control_names``): ``{n:
-      per_state}`` for the extended region of that control at step n, where ``per_state`` is
+      per_state}`` for the extended region of that control at step n (``"inf"``: the
+      converged one), where ``per_state`` is
       a dict ``{grid index (int) or grid state (float): set}`` or a callable ``state -> set``
       called at every grid state.
 
