@@ -2,7 +2,6 @@
 eq. 5 and analytic_regions, the LIP's orbital energy), and their reports for deliberately wrong
 closed forms."""
 
-import math
 import subprocess
 import sys
 import textwrap
@@ -111,6 +110,42 @@ def test_a_map_that_gives_no_step_where_the_numeric_one_is_viable_fails():
         T.assert_step_map_matches(ip, none_at_05, pts)
     bad = info.value.report.failures
     assert len(bad) == 1 and bad[0].kind == "no claim" and bad[0].state == (0.5,)
+
+
+def test_borderline_viability_does_not_fail_but_a_box_bound_does():
+    ip = stepreach.IP()
+
+    def just_reaching(theta0, x_st, theta1=1e-7):  # the push-off of eq. 5 for this theta1
+        a = analytic.step_angle(x_st)
+        h, rm = 2 * np.sin(a / 2), analytic.rate_minus(theta0, a)
+        return (np.sqrt(theta1**2 + h**2) - rm * np.cos(2 * a)) / np.sin(2 * a)
+
+    # numerically it just reaches mid-stance (fall_back margin theta1^2 ~ 5e-14), the map
+    # below says it does not
+    pts = (np.array([0.2, 0.5]), np.array([0.8, 0.4]), np.array([just_reaching(0.2, 0.8), 0.0]))
+    strict = lambda th, x, pp: np.where(analytic.step_map(th, x, pp) < 1e-6, np.nan,
+                                        analytic.step_map(th, x, pp))
+    rep = T.assert_step_map_matches(ip, strict, pts)
+    row = next(r for r in rep.rows if r.state == (0.2,))
+    assert row.kind == "borderline" and row.margin_name == "fall_back"
+    assert 0 < row.margin <= 1e-12 and row.ok
+    with pytest.raises(T.StepMapMismatch, match="no claim"):
+        T.assert_step_map_matches(ip, strict, pts, margin_tol=0.0)
+    # the other way round: eq. 5 reaches (theta1 = 1e-7), the numeric step falls back by a
+    # margin of ~-1.5e-13; with nonviable="fail" that is borderline too
+    near = (0.3, 0.8, just_reaching(0.3, 0.8))
+    rep = T.assert_step_map_matches(ip, analytic.step_map, near, nonviable="fail")
+    assert rep.rows[0].kind == "borderline" and rep.rows[0].failure == "fall_back"
+    with pytest.raises(T.StepMapMismatch, match="fails fall_back"):
+        T.assert_step_map_matches(ip, analytic.step_map, near, nonviable="fail",
+                                  margin_tol=0.0)
+    # p = 0 puts push_off_min at 0: that is no close call, a map without a step there fails
+    no_zero = lambda th, x, pp: np.where(pp == 0, np.nan, analytic.step_map(th, x, pp))
+    with pytest.raises(T.StepMapMismatch) as info:
+        T.assert_step_map_matches(ip, no_zero, (0.5, 0.4, 0.0))
+    (bad,) = info.value.report.failures
+    assert bad.kind == "no claim" and bad.controls == (0.4, 0.0)
+    assert bad.margins["push_off_min"] == 0.0 and bad.margin_name != "push_off_min"
 
 
 def test_lip_fall_back_extension_compared():

@@ -28,6 +28,7 @@ __all__ = [
     "assert_step_map_matches", "step_map_differences", "StepMapMismatch", "StepMapReport",
     "StepMapRow", "assert_regions_match", "region_differences", "format_region_rows",
     "RegionMismatch", "RegionRow", "states", "controls", "steps", "control_box",
-    "default_states", "CONTROL_SPAN", "STATE_MARGIN", "DEFAULT_TOL", "default_tol", "set_default_tol",
+    "default_states", "CONTROL_SPAN", "STATE_MARGIN", "DEFAULT_TOL", "default_tol",
+    "set_default_tol",
     "CheckRecord", "Recorder", "start_recording", "stop_recording",
 ]

@@ -12,7 +12,7 @@ from .. import InvalidArgument
 DEFAULT_TOL = 1e-8
 
 _tol = DEFAULT_TOL
-_recorders: list = []  # a stack: the innermost recorder (a nested pytest session's) gets the records
+_recorders: list = []  # a stack: the newest recorder (a nested pytest session's) gets the records
 
 
 def check_tol(name: str, tol) -> float:

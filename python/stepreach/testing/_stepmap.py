@@ -37,7 +37,8 @@ class StepMapRow:
     numeric step violates a constraint), "both fail", or "borderline" (the two disagree on
     viability at a point whose deciding margin is within ``margin_tol`` of 0). ``failure``: the
     numeric step's first violated constraint ("none" if viable); ``margin_name``/``margin``:
-    its deciding margin (the violated one, else the smallest); ``margins``: all of them.
+    its deciding margin (the violated one, else the smallest non-zero one: a margin exactly 0
+    is a control on a bound of its box); ``margins``: all of them.
     ``ok``: False iff this point fails the assertion."""
 
     state: tuple
@@ -104,7 +105,7 @@ class StepMapReport:
                          f"step violates a constraint (nonviable={self.nonviable_mode!r}: {how})")
         shown = (bad or [r for r in self.rows if r.kind == "compared"])[:max_rows]
         if shown:
-            lines.append(("worst points:" if bad else "largest differences (all within tolerance):"))
+            lines.append("worst points:" if bad else "largest differences (all within tolerance):")
             lines.append(_table(self.names, shown))
         if shown:
             first = shown[0]
@@ -267,8 +268,13 @@ def step_map_differences(model: Model, fn, points=None, *, atol=None, rtol=0.0,
     viable = np.asarray(r.viable)
     margin_names = tuple(model.margin_names)
     M = np.column_stack([np.asarray(r.margins[k], float) for k in margin_names])
+    # the deciding margin: the first violated one, else the smallest non-zero one (a margin
+    # exactly 0 is a control on a bound of its box, as p = 0: no sign of a close call)
     neg = M < 0
-    first_neg = np.where(neg.any(axis=1), np.argmax(neg, axis=1), np.argmin(M, axis=1))
+    nonzero = np.where(M == 0.0, np.inf, M)
+    smallest = np.where(np.isinf(nonzero).all(axis=1), np.argmin(M, axis=1),
+                        np.argmin(nonzero, axis=1))
+    first_neg = np.where(neg.any(axis=1), np.argmax(neg, axis=1), smallest)
     deciding = M[np.arange(n), first_neg]
     failure = np.asarray(r.failure)
 
@@ -343,8 +349,9 @@ def assert_step_map_matches(model: Model, fn, points=None, *, atol=None, rtol=0.
     numeric step violates a constraint is, by ``nonviable``: "report" (not compared, listed
     in the report), "fail" (fails: ``fn`` is meant to apply the constraints), or "compare"
     (compared with the numeric step's continuous extension, where that is finite). Where the
-    two disagree on viability at a point whose deciding margin is within ``margin_tol`` of 0
-    (a constraint at its limit), the point is "borderline" and does not fail.
+    two disagree on viability at a point whose deciding margin (the violated one, else the
+    smallest non-zero one) is within ``margin_tol`` of 0 (a constraint at its limit), the point
+    is "borderline" and does not fail.
 
     Raises :class:`StepMapMismatch` (an AssertionError) with a table of the worst points:
     state, controls, both results, the difference and the numeric step's failure and margin.
