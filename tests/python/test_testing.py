@@ -357,6 +357,10 @@ def test_interval_groups_gaps_on_either_side():
     assert kinds({"C": {1: [(0.1, 0.2), (0.25, 0.4), (0.6, 0.8)]}}) == \
         [("lo end", True), ("missing gap", False), ("hi end", True), ("lo end", True),
          ("hi end", True)]
+    # the claim lacks the second piece, or has a third one
+    assert kinds({"C": {1: [(0.1, 0.4)]}}) == [("lo end", True), ("hi end", True),
+                                               ("extra piece", False)]
+    assert kinds({"C": {1: [(0.1, 0.4), (0.6, 0.8), (0.9, 0.9)]}})[-1] == ("missing piece", False)
     # the same as membership callables
     mem = lambda s: (s >= 0.1) & (s <= 0.8)
     assert ("extra gap", False) in kinds({"C": {1: mem}})
