@@ -182,6 +182,8 @@ def test_bad_arguments_are_named():
         T.assert_step_map_matches(ip, analytic.step_map, (0.3, 0.4, 0.1), atol=-1)
     with pytest.raises(stepreach.InvalidArgument, match="theta1"):
         T.assert_step_map_matches(ip, lambda *a: {"x": 1.0}, (0.3, 0.4, 0.1))
+    with pytest.raises(stepreach.InvalidArgument, match=r"shape \(2,\) for 2 points"):
+        T.assert_step_map_matches(ip, lambda *a: {"theta1": [0.1, 0.2, 0.3]}, (0.3, 0.4, [0, 0.1]))
     with pytest.raises(stepreach.InvalidArgument, match="tol"):
         T.set_default_tol(0)
 

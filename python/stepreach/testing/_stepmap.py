@@ -183,8 +183,13 @@ def _claimed(model: Model, res, n: int, fn_name: str):
     outputs = {}
     if isinstance(res, dict):
         if all(k in res for k in next_names):
-            state = np.stack([np.asarray(res[k], dtype=float) * np.ones(n) for k in next_names],
-                             axis=-1)
+            try:
+                state = np.stack([np.broadcast_to(np.asarray(res[k], dtype=float), (n,))
+                                  for k in next_names], axis=-1)
+            except (TypeError, ValueError):
+                raise InvalidArgument(f"{fn_name}: the next state {list(next_names)} must be "
+                                      f"numbers of shape ({n},) for {n} points, got shapes "
+                                      f"{[np.shape(res[k]) for k in next_names]}") from None
         elif "state" in res:
             state = res["state"]
         else:
