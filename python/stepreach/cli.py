@@ -407,7 +407,7 @@ def main(argv=None) -> int:
                     help="region computations at once, one thread each (default: cores)")
     st.add_argument("--quick", action="store_true", help="fewer parameter values (a smoke run)")
     st.set_defaults(func=_study)
-    from .sweeps import add_cli
+    from .cli_sweep import add_cli
 
     add_cli(sub)
     args = ap.parse_args(argv)

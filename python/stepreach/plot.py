@@ -29,7 +29,7 @@ from ._io import atomic_write
 from .intervals import measure
 
 __all__ = ["regions_figure", "limited_regions_figure", "save", "shown_steps", "MAX_SHADES",
-           "AXIS_LABELS"]
+           "AXIS_LABELS", "sweep_figure", "PAPER_CASES"]
 
 #: at most this many nested shades; later steps are grouped into the last shade
 MAX_SHADES = 8
@@ -446,6 +446,133 @@ def limited_regions_figure(reg_limited, reg_free, title=None, *, max_shades: int
     limits), with the regions of the unconstrained model ``reg_free`` drawn dimly (grey)
     behind (the layout of the paper's Fig. 3)."""
     return _build(reg_limited, reg_free, title, max_shades, smooth)
+
+
+# ---- sweeps: |C_2| / |C_inf| over two axes of a sweep ----
+# the paper's two cases: Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5)
+PAPER_CASES = ({"label": "Fig. 3: p$_{max}$ = 0.25, t$_{min}$ = 0.5", "p_max": 0.25, "t_min": 0.5},
+               {"label": "Fig. 2: no limits (p$_{max}$ = $\\infty$, t$_{min}$ = 0)",
+                "p_max": math.inf, "t_min": 0.0})
+
+_SWEEP_LABELS = dict(p_max="p$_{max}$ (push-off limit)", t_min="t$_{st,min}$ (minimum step time)",
+               x_min="x$_{min}$", x_max="x$_{max}$", mass_ratio="leg mass ratio m / M",
+               target="target $\\dot\\theta_t$", b="b", gyration="gyration", lead="lead",
+               tau_max="$\\tau_{max}$", grid="grid", max_steps="max_steps", tol="tol")
+
+
+def sweep_figure(ds, x=None, y=None, legmass=None):
+    """|C_2| / |C_inf| over two axes of ``ds`` (contours at 0.95 and 0.99, the paper's cases
+    marked where they fall on the axes) beside the step at which C_n converged; with
+    ``legmass`` (a sweep of model "legmass" over ``mass_ratio`` and ``law``) a third panel of
+    |C_1| / |C_inf| and |C_2| / |C_inf| against m / M for each swing law."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    from .errors import InvalidArgument
+    from .sweeps import STATUS_DONE, sweep_document
+
+    dims = [d for d in ds["status"].dims if ds.sizes[d] > 1]
+    if x is None or y is None:
+        if len(dims) < 2:
+            raise InvalidArgument(f"the map needs two axes of more than one value, the sweep "
+                                  f"has {dims}")
+        x, y = (x or dims[0]), (y or dims[1] if dims[1] != x else dims[0])
+    for a in (x, y):
+        if a not in ds["status"].dims:
+            raise InvalidArgument(f"{a} is not an axis of the sweep (axes: {list(ds['status'].dims)})")
+    other = [d for d in ds["status"].dims if d not in (x, y)]
+    sel = ds.isel({d: 0 for d in other}) if other else ds
+    sel = sel.transpose(y, x)
+    X, Y = sel[x].values.astype(float), sel[y].values.astype(float)
+    done = sel["status"].values == STATUS_DONE
+    r2 = np.where(done, sel["ratio_2"].values, np.nan)
+    conv = np.where(done, sel["converged_C"].values, -2).astype(float)
+    doc = sweep_document(ds)
+    ncol = 3 if legmass is not None else 2
+    fig = Figure(figsize=(5.2 * ncol, 4.6), layout="constrained")
+    axs = fig.subplots(1, ncol, squeeze=False)[0]
+    ax = axs[0]
+    m = ax.pcolormesh(X, Y, r2, shading="nearest", cmap="viridis", vmin=max(0.0, np.nanmin(r2) if np.isfinite(r2).any() else 0.0), vmax=1.0)
+    fig.colorbar(m, ax=ax, label="|C$_2$| / |C$_\\infty$|")
+    if X.size > 1 and Y.size > 1 and np.isfinite(r2).sum() >= 4:
+        cs = ax.contour(X, Y, np.where(np.isfinite(r2), r2, 1.0), levels=[0.95, 0.99],
+                        colors=["w", "k"], linewidths=[1.2, 1.6], linestyles=["--", "-"])
+        ax.clabel(cs, fmt={0.95: "0.95", 0.99: "0.99"}, fontsize=8)
+    nan = ~np.isfinite(r2) & done
+    if nan.any():
+        yy, xx = np.nonzero(nan)
+        ax.plot(X[xx], Y[yy], "x", color="tab:red", ms=5, label="|C$_\\infty$| = 0")
+    for case in PAPER_CASES:
+        cx, cy = case.get(x), case.get(y)
+        if cx is None or cy is None:
+            continue
+        inx = X.min() <= cx <= X.max()
+        iny = Y.min() <= cy <= Y.max()
+        if inx and iny:
+            ax.plot(cx, cy, "*", color="tab:orange", mec="k", ms=14, label=case["label"])
+        else:
+            ax.annotate(case["label"] + " lies outside the map", xy=(0.02, 0.02),
+                        xycoords="axes fraction", fontsize=7, color="w")
+    ax.set_xlabel(_SWEEP_LABELS.get(x, x))
+    ax.set_ylabel(_SWEEP_LABELS.get(y, y))
+    fixed = ", ".join(f"{k} = {v}" for k, v in doc["fixed"].items()
+                      if k in ("target", "grid", "max_steps") or (v not in (None, 0.0, 2.0) and k in
+                                                                 ("p_max", "t_min", "x_min", "x_max")))
+    ax.set_title(f"{doc['model'].upper()}: |C$_2$| / |C$_\\infty$|  ({fixed})", fontsize=9)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, loc="upper right")
+    # the step at which C_n stopped changing
+    ax = axs[1]
+    ms = int(max(doc["fixed"].get("max_steps", 20) or 20, np.nanmax(conv) if conv.size else 1))
+    levels = np.arange(-1.5, ms + 1.5)
+    cmap = ListedColormap(["lightgrey"] + [colormaps["plasma_r"](k / max(ms, 1))
+                                           for k in range(ms + 1)])
+    show = np.where(conv == -2, np.nan, conv)
+    m = ax.pcolormesh(X, Y, show, shading="nearest", cmap=cmap, norm=BoundaryNorm(levels, cmap.N))
+    cb = fig.colorbar(m, ax=ax, label="n at which C$_n$ = C$_\\infty$ (grey: not within max_steps)")
+    cb.set_ticks([t for t in range(-1, ms + 1) if t == -1 or t % max(1, ms // 10) == 0])
+    if X.size * Y.size <= 400:
+        for j in range(Y.size):
+            for i in range(X.size):
+                if np.isfinite(show[j, i]):
+                    v = int(show[j, i])
+                    ax.text(X[i], Y[j], ">" + str(ms) if v < 0 else str(v), ha="center",
+                            va="center", fontsize=6, color="k" if v < 0 or v < ms / 2 else "w")
+    ax.set_xlabel(_SWEEP_LABELS.get(x, x))
+    ax.set_ylabel(_SWEEP_LABELS.get(y, y))
+    ax.set_title("step at which C$_n$ converges", fontsize=9)
+    if legmass is not None:
+        _legmass_panel(axs[2], legmass)
+    return fig
+
+
+def _legmass_panel(ax, lm):
+    from .errors import InvalidArgument
+    from .sweeps import STATUS_DONE, sweep_document
+
+    if "mass_ratio" not in lm["status"].dims:
+        raise InvalidArgument("the leg-mass panel needs a sweep over mass_ratio (and law)")
+    laws = list(lm["law"].values) if "law" in lm["status"].dims else [sweep_document(lm)["fixed"].get("law")]
+    styles = {"mirror": dict(color="tab:blue", marker="o"), "lead": dict(color="tab:red", marker="s")}
+    other = [d for d in lm["status"].dims if d not in ("mass_ratio", "law")]
+    lm = lm.isel({d: 0 for d in other}) if other else lm
+    for law in laws:
+        sub = lm.sel(law=law) if "law" in lm["status"].dims else lm
+        mu = sub["mass_ratio"].values
+        ok = sub["status"].values == STATUS_DONE
+        st = styles.get(str(law), dict(color="k", marker="^"))
+        ax.plot(mu[ok], sub["ratio_2"].values[ok], ls="-", label=f"{law}: |C$_2$|/|C$_\\infty$|", **st)
+        ax.plot(mu[ok], sub["ratio_1"].values[ok], ls="--", mfc="none",
+                label=f"{law}: |C$_1$|/|C$_\\infty$|", **st)
+    doc = sweep_document(lm)
+    lim = ", ".join(f"{k} = {doc['fixed'][k]}" for k in ("p_max", "t_min") if doc["fixed"].get(k) not in (None, 0.0))
+    ax.set_title(f"IP with leg mass ({lim or 'no limits'}; target {doc['fixed'].get('target')}, "
+                 f"grid {doc['fixed'].get('grid')})", fontsize=9)
+    ax.axhline(0.99, color="k", lw=0.6, ls=":")
+    ax.axhline(0.95, color="grey", lw=0.6, ls=":")
+    ax.set_xlabel(_SWEEP_LABELS["mass_ratio"])
+    ax.set_ylabel("fraction of C$_\\infty$")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower left")
 
 
 def _deprecated(old: str, new: str) -> None:

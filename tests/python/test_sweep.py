@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import stepreach
-from stepreach import sweeps
+from stepreach import plot, sweeps
+from stepreach.sweeps import runners, store
 
 pytest.importorskip("distributed")
 pytest.importorskip("zarr")
@@ -25,7 +26,7 @@ pytest.importorskip("zarr")
 AXES = dict(p_max=[0.1, 0.25, 0.4], t_min=[0.4, 0.6, 0.8])
 SETTINGS = dict(target=0.3, grid=10, max_steps=3, tol=1e-6, scan=(8, 8))
 N = 9
-VALUES = [k for k in sweeps._variables(("x_st", "p")) if k != "seconds"]  # timing aside
+VALUES = [k for k in store.variables(("x_st", "p")) if k != "seconds"]  # timing aside
 
 
 def run(store=None, **kw):
@@ -289,7 +290,7 @@ def test_bad_law_and_model():
 
 
 def test_failed_point_is_recorded_not_retried_and_other_errors_stop(serial, tmp_path, monkeypatch):
-    real = sweeps._summarize
+    real = runners.summarize
     calls = []
 
     def flaky(model, target, options):
@@ -298,7 +299,7 @@ def test_failed_point_is_recorded_not_retried_and_other_errors_stop(serial, tmp_
             raise stepreach.SolverError("CVODE failed (test)")
         return real(model, target, options)
 
-    monkeypatch.setattr(sweeps, "_summarize", flaky)
+    monkeypatch.setattr(runners, "summarize", flaky)
     path = str(tmp_path / "fail.zarr")
     small = dict(p_max=[0.25], t_min=[0.4, 0.6], **SETTINGS)
     ds = stepreach.sweep("ip", store=path, executor="serial", progress=False, **small)
@@ -315,7 +316,7 @@ def test_failed_point_is_recorded_not_retried_and_other_errors_stop(serial, tmp_
     def broken(model, target, options):
         raise RuntimeError("lost")
 
-    monkeypatch.setattr(sweeps, "_summarize", broken)
+    monkeypatch.setattr(runners, "summarize", broken)
     path2 = str(tmp_path / "broken.zarr")
     with pytest.raises(RuntimeError, match="lost"):
         stepreach.sweep("ip", store=path2, executor="serial", progress=False, **small)
@@ -368,20 +369,20 @@ def test_cli_smoke_plot_summary_and_errors(serial, tmp_path):
 def test_figure_with_the_leg_mass_panel(serial):
     ds = serial[0]
     # a leg-mass sweep's Dataset, built in memory (computing one takes minutes)
-    mem = sweeps._MemoryStore((3, 2), sweeps._variables(("x_st", "p")))
+    mem = store.MemoryStore((3, 2), store.variables(("x_st", "p")))
     mem.arrays["status"][:] = 1
     mem.arrays["ratio_2"][:] = [[0.95, 0.95], [0.96, 0.97], [0.97, 0.98]]
     mem.arrays["ratio_1"][:] = 0.7
     axes = [("mass_ratio", [0.0, 0.25, 0.5]), ("law", ["mirror", "lead"])]
-    doc = sweeps._document("legmass", axes, dict(target=0.3, grid=40, p_max=None, t_min=0.0),
+    doc = store.document("legmass", axes, dict(target=0.3, grid=40, p_max=None, t_min=0.0),
                            (0, 1.5), True, ("x_st", "p"))
-    lm = sweeps._dataset(mem, axes, doc, sweeps._variables(("x_st", "p")))
-    fig = sweeps.figure(ds, legmass=lm)
+    lm = store.memory_dataset(mem, axes, doc, store.variables(("x_st", "p")))
+    fig = plot.sweep_figure(ds, legmass=lm)
     assert len(fig.axes) >= 3
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert any("Fig. 3" in t for t in labels)  # (0.25, 0.5) lies on this map
     with pytest.raises(ValueError, match="not an axis"):
-        sweeps.figure(ds, x="grid", y="t_min")
+        plot.sweep_figure(ds, x="grid", y="t_min")
 
 
 def test_benchmark_quick_prints_its_figures():

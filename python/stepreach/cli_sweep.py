@@ -1,0 +1,165 @@
+"""The ``stepreach sweep`` subcommand: its flags, their parsing (a value, a range or a list
+makes a fixed value or an axis) and what it prints and writes. Units non-dimensional
+(m = l = g = 1)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .errors import InvalidArgument
+from .sweeps import (DEFAULTS, MAX_POINTS, MODEL_PARAMS, STATUS_FAILED, UNITS, open_sweep, summary,
+                     sweep)
+
+_CLI_PARAMS = (("p_max", "--p-max"), ("t_min", "--t-min"), ("x_min", "--x-min"),
+               ("x_max", "--x-max"), ("mass_ratio", "--mass-ratio"), ("law", "--law"),
+               ("b", "--b"), ("gyration", "--gyration"), ("lead", "--lead"),
+               ("tau_max", "--tau-max"), ("target", "--target"), ("grid", "--grid"),
+               ("max_steps", "--max-steps"), ("tol", "--tol"))
+
+
+def parse_axis(text, flag):
+    """'0.3' is a fixed value, '0.05:0.5:10' ten values from 0.05 to 0.5 (both included),
+    '0.1,0.2,0.4' a list; 'mirror,lead' for the law."""
+    text = text.strip()
+    if flag == "--law":
+        vals = [v.strip() for v in text.split(",")]
+        return vals if "," in text else vals[0]
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            n = int(n)
+            if not 1 <= n <= MAX_POINTS:
+                raise ValueError
+            return [float(v) for v in np.linspace(float(a), float(b), n)]
+        if "," in text:
+            return [float(v) for v in text.split(",")]
+        return float(text)
+    except ValueError:
+        raise InvalidArgument(f"{flag} must be a value (0.3), a range START:STOP:COUNT "
+                              f"(0.05:0.5:10, COUNT an int >= 1) or a list (0.1,0.2,0.4), got "
+                              f"{text!r}") from None
+
+
+def add_cli(sub) -> None:
+    """Register the ``sweep`` subcommand on an argparse subparsers object."""
+    s = sub.add_parser("sweep", help="regions over a product of parameter axes (on Dask), "
+                       "stored in Zarr; resumable",
+                       description="Each of the parameter flags takes a value (0.3), a range "
+                       "START:STOP:COUNT (0.05:0.5:10) or a list (0.1,0.2): ranges and lists are "
+                       "axes of the sweep. Units non-dimensional (m = l = g = 1).")
+    s.add_argument("--model", choices=sorted(MODEL_PARAMS), default="ip", help="model (ip)")
+    for key, flag in _CLI_PARAMS:
+        d = DEFAULTS.get(key)
+        s.add_argument(flag, dest=key, default=None, action="append",
+                       help=f"{UNITS.get(key, key)}" + (f" (default {d:g})" if isinstance(d, float)
+                                                        else f" (default {d})" if d is not None
+                                                        else " (required)"))
+    s.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="state interval (default 0 1; legmass 0 1.5)")
+    s.add_argument("--scan", default="32", help="samples per control of the box scan that "
+                   "brackets the feasible controls: N or N0,N1 (default 32)")
+    s.add_argument("--store", help="Zarr folder the points are written to (continued if it "
+                   "holds this sweep)")
+    s.add_argument("--scheduler", help="address of a running dask scheduler (tcp://host:port); "
+                   "default: a local cluster")
+    s.add_argument("--workers", type=int, default=None, help="local cluster worker processes "
+                   "(default: one per core)")
+    s.add_argument("--serial", action="store_true", help="compute in this process, no cluster")
+    s.add_argument("--threads", type=int, default=1, help="threads per region computation (1)")
+    s.add_argument("--save-regions", action="store_true", help="save each point's whole result "
+                   "in the store (regions/)")
+    s.add_argument("--plot", help="write the map (PNG) of |C_2| / |C_inf| over the first two axes")
+    s.add_argument("--legmass-store", help="with --plot: a leg-mass sweep store (over "
+                   "--mass-ratio and --law) for the figure's third panel")
+    s.add_argument("--summary", help="write a JSON summary of the sweep (small) to this file")
+    s.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ._io import check_writable
+
+    params = {}
+    for key, flag in _CLI_PARAMS:
+        v = getattr(args, key)
+        if v is None:
+            continue
+        if len(v) > 1:  # the last one would win silently
+            raise InvalidArgument(f"{flag} was given {len(v)} times: give it once (a list "
+                                  f"0.1,0.2 or a range START:STOP:COUNT makes an axis; a sweep's "
+                                  f"target is one mid-stance rate per point)")
+        params[key] = parse_axis(v[0], flag)
+        if key in ("grid", "max_steps"):  # integers, written as integers (as `regions` wants)
+            for t in v[0].replace(":", ",").split(",")[: (2 if ":" in v[0] else None)]:
+                if not t.strip().lstrip("+").isdigit():
+                    raise InvalidArgument(f"{flag} takes integers, got {v[0]!r}")
+    if "target" not in params:
+        raise InvalidArgument("--target is required (a mid-stance rate, a range or a list)")
+    for flag, v in (("--summary", args.summary), ("--plot", args.plot), ("--store", args.store)):
+        if v is not None and not v.strip():
+            raise InvalidArgument(f"{flag} must be a file or folder name, got {v!r}")
+    if args.plot:
+        if not args.plot.lower().endswith(".png"):
+            raise InvalidArgument(f"--plot must end in .png (a PNG is written), got {args.plot!r}")
+        check_writable(args.plot, "--plot")
+    if args.summary:
+        if not args.summary.lower().endswith(".json"):
+            raise InvalidArgument(f"--summary must end in .json, got {args.summary!r}")
+        check_writable(args.summary, "--summary")
+    if args.legmass_store and not args.plot:
+        raise InvalidArgument("--legmass-store is for the figure: give --plot too")
+    lm = open_sweep(args.legmass_store) if args.legmass_store else None
+    if args.serial and (args.scheduler or args.workers):
+        raise InvalidArgument("--serial computes in this process: no --scheduler or --workers")
+    try:
+        scan = tuple(int(v) for v in args.scan.split(","))
+        scan = scan * 2 if len(scan) == 1 else scan
+    except ValueError:
+        raise InvalidArgument(f"--scan must be an int or two ints N0,N1, got {args.scan!r}") from None
+    if args.plot:  # what the figure needs, before the sweep runs
+        numeric = [k for k, v in params.items() if k != "law" and isinstance(v, list) and len(v) > 1]
+        if len(numeric) < 2:
+            raise InvalidArgument(f"--plot maps two numeric axes of more than one value; this "
+                                  f"sweep has {numeric or 'none'} (a law axis is not mapped)")
+        if lm is not None and "mass_ratio" not in lm["status"].dims:
+            raise InvalidArgument(f"--legmass-store {args.legmass_store!r} is not a sweep over "
+                                  f"--mass-ratio (the leg-mass panel plots against it)")
+    t0 = time.monotonic()
+    ds = sweep(args.model, store=args.store, scan=scan, scheduler=args.scheduler, workers=args.workers,
+               executor="serial" if args.serial else None, save_regions=args.save_regions,
+               state=tuple(args.state) if args.state else None, threads=args.threads, **params)
+    secs = time.monotonic() - t0
+    s = summary(ds)
+    wrote = []
+    if args.summary:
+        from .study import write_json
+
+        write_json(args.summary, s)
+        wrote.append(args.summary)
+    if args.plot:
+        from . import plot
+
+        axes = [d for d in ds["status"].dims if d != "law" and ds.sizes[d] > 1]
+        plot.save(plot.sweep_figure(ds, x=axes[0], y=axes[1], legmass=lm), args.plot)
+        wrote.append(args.plot)
+    dims = s["dims"]
+    print(f"sweep of {s['points']} points over {', '.join(f'{d} ({ds.sizes[d]})' for d in dims) or 'no axes'}: "
+          f"{ds.attrs['points_computed']} computed, {ds.attrs['points_skipped']} already in the "
+          f"store, {s['failed']} failed ({secs:.1f} s)")
+    sh = lambda v: "-" if v is None else f"{100 * v:.0f} %"
+    print(f"|C_2| / |C_inf| >= 0.99 at {sh(s['share_ratio_2_at_least_0.99'])} of the points, "
+          f">= 0.95 at {sh(s['share_ratio_2_at_least_0.95'])} (points with |C_inf| > 0)")
+    if len(dims) == 2 and ds.sizes[dims[0]] * ds.sizes[dims[1]] <= 400:
+        a, b = dims
+        print(f"|C_2| / |C_inf| ({a} down, {b} across):")
+        print(f"{a:>8s} | " + " ".join(f"{v:>6.3g}" if not isinstance(v, str) else f"{v:>6s}" for v in ds[b].values.tolist()))
+        for i, va in enumerate(ds[a].values.tolist()):
+            row = ds["ratio_2"].values[i]
+            st = ds["status"].values[i]
+            cells = ["  fail" if st[j] == STATUS_FAILED else "     -" if not np.isfinite(row[j])
+                     else f"{row[j]:6.3f}" for j in range(row.size)]
+            print((f"{va:>8.3g}" if not isinstance(va, str) else f"{va:>8s}") + " | " + " ".join(cells))
+    for w in wrote:
+        print(f"wrote {w}")
+    return 0

@@ -1,0 +1,191 @@
+"""Where the points of a sweep run: in this process, on a ``concurrent.futures.Executor`` or on
+dask.distributed (a local cluster or an existing one); one point's computation and summary;
+interrupts held back while a point is written; the progress bar.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import contextlib
+import math
+import os
+import signal
+import sys
+import time
+import uuid
+
+import numpy as np
+
+import stepreach
+from ..errors import InvalidArgument, StepreachError
+from ..intervals import measure
+from .store import STATUS_DONE, STATUS_FAILED
+
+
+# ---- the one adapter between the sweep and the region API ----
+def summarize(model, target, options) -> tuple:
+    """Compute the regions of one point and summarize them: (values, regions)."""
+    t0 = time.perf_counter()
+    reg = stepreach.compute_regions(model, target, progress=False, **options)
+    seconds = time.perf_counter() - t0
+    conv = reg.converged_at.as_dict()
+    u0, u1 = reg.control_names
+    inf = measure(reg.C_inf)
+
+    def ratio(n):  # C_n beyond the computed steps is C_inf only if C stopped changing
+        if not inf > 0 or (n > reg.nsteps and conv["C"] is None):
+            return math.nan
+        return measure(reg.C[min(n, reg.nsteps)]) / inf
+
+    cv = lambda v: -1 if v is None else int(v)
+    ci = np.asarray(reg.C_inf).reshape(-1, 2)
+    values = {"ratio_1": ratio(1), "ratio_2": ratio(2), "converged_C": cv(conv["C"]),
+              f"converged_{u0}": cv(conv[u0]), f"converged_{u1}": cv(conv[u1]),
+              "nsteps": int(reg.nsteps), "C_inf_length": inf,
+              "C_inf_lo": float(ci[:, 0].min()) if ci.size else math.nan,
+              "C_inf_hi": float(ci[:, 1].max()) if ci.size else math.nan,
+              "C_inf_pieces": int(ci.shape[0]), "kernel_length": measure(reg.kernel),
+              "evals": int(reg.stats.get("evals", -1)), "seconds": seconds}
+    return values, reg
+
+
+def point_task(task):
+    """One point, run on a worker: {"i", "status", "values", "error", "regions"}. An error
+    of the computation itself (a StepreachError: a solver failure, an argument the engine
+    refuses) is a result with status 2; anything else (an interrupt, a lost worker) raises."""
+    i, model, target, options, keep = task
+    try:
+        values, reg = summarize(model, target, options)
+    except StepreachError as e:
+        return {"i": i, "status": STATUS_FAILED, "values": {}, "error": f"{type(e).__name__}: {e}",
+                "regions": None, "worker": os.getpid()}
+    return {"i": i, "status": STATUS_DONE, "values": values, "error": None,
+            "regions": reg if keep else None, "worker": os.getpid()}
+
+
+@contextlib.contextmanager
+def no_interrupt():
+    """SIGINT held back while a point is written (delivered right after)."""
+    main = hasattr(signal, "pthread_sigmask") and \
+        __import__("threading").current_thread() is __import__("threading").main_thread()
+    if main:
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        if main:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+# ---- executors ----
+class Serial:
+    def run(self, tasks):
+        for t in tasks:
+            yield point_task(t)
+
+    def cancel(self):
+        pass
+
+    def close(self):
+        pass
+
+
+class Futures:
+    def __init__(self, executor):
+        self.ex = executor
+        self.futs = []
+
+    def run(self, tasks):
+        self.futs = [self.ex.submit(point_task, t) for t in tasks]
+        for f in concurrent.futures.as_completed(self.futs):
+            yield f.result()
+
+    def cancel(self):
+        for f in self.futs:
+            f.cancel()
+
+    def close(self):
+        self.futs = []
+
+
+class Dask:
+    def __init__(self, scheduler, workers):
+        import logging
+
+        import distributed
+
+        self.cluster = None
+        self.own_client = True
+        if isinstance(scheduler, distributed.Client):
+            self.client, self.own_client = scheduler, False
+        elif isinstance(scheduler, str):
+            self.client = distributed.Client(scheduler, timeout="30s")
+        else:
+            self.cluster = distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                silence_logs=logging.ERROR)
+            self.client = distributed.Client(self.cluster)
+        self.futs = []
+
+    def run(self, tasks):
+        import distributed
+
+        # models travel as their spec (pickled by value), the task function by reference
+        self.futs = [self.client.submit(point_task, t, pure=False, key=f"stepreach-point-{t[0]}-{uuid.uuid4().hex[:8]}")
+                     for t in tasks]
+        for f in distributed.as_completed(self.futs):
+            res = f.result()
+            f.release()
+            yield res
+
+    def cancel(self):
+        if self.futs:
+            with contextlib.suppress(Exception):
+                self.client.cancel(self.futs)
+
+    def close(self):
+        self.futs = []
+        with contextlib.suppress(Exception):
+            if self.own_client:
+                self.client.close()
+        if self.cluster is not None:
+            with contextlib.suppress(Exception):
+                self.cluster.close()
+
+
+def cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:
+        return max(1, os.cpu_count() or 1)
+
+
+def make_runner(scheduler, executor, workers):
+    if executor is not None and scheduler is not None:
+        raise InvalidArgument("give scheduler or executor, not both")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or not 1 <= workers <= 1024):
+        raise InvalidArgument(f"workers must be an int in [1, 1024], got {workers!r}")
+    if executor == "serial":
+        return Serial()
+    if executor is not None:
+        if not isinstance(executor, concurrent.futures.Executor):
+            raise InvalidArgument(f"executor must be a concurrent.futures.Executor or "
+                                  f"'serial', got {type(executor).__name__}")
+        return Futures(executor)
+    if scheduler is not None:
+        import distributed
+
+        if not isinstance(scheduler, (str, distributed.Client)):
+            raise InvalidArgument(f"scheduler must be an address like 'tcp://host:8786' or a "
+                                  f"distributed.Client, got {scheduler!r}")
+    return Dask(scheduler, workers or cores())
+
+
+def progress_bar(show, total, done):
+    if not show:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=done, unit="point", desc="stepreach sweep",
+                file=sys.stderr, dynamic_ncols=True, smoothing=0.1)

@@ -1,0 +1,62 @@
+"""stepreach.sweeps as a package of modules of one concern: the public names of the module it
+was stay importable from it, those that moved (the figure to stepreach.plot, the subcommand to
+stepreach.cli_sweep) warn and do what their new names do, and no module of it imports another
+module's private name."""
+import argparse
+import ast
+import os
+
+import pytest
+
+import stepreach
+from stepreach import cli_sweep, plot, sweeps
+
+pytest.importorskip("xarray")
+
+
+def test_public_names_stay_importable():
+    for name in ("sweep", "open_sweep", "read_log", "summary", "sweep_document", "check_store",
+                 "MODEL_PARAMS", "REGION_PARAMS", "DEFAULTS", "DEFAULT_STATE", "UNITS",
+                 "MAX_POINTS", "FORMAT", "ATTR", "LOG", "REGIONS_DIR", "STATUS_PENDING",
+                 "STATUS_DONE", "STATUS_FAILED"):
+        assert hasattr(sweeps, name), name
+    assert stepreach.sweep is sweeps.sweep and stepreach.open_sweep is sweeps.open_sweep
+    assert {"params", "store", "runners"} <= {
+        os.path.splitext(f)[0] for f in os.listdir(os.path.dirname(sweeps.__file__))}
+
+
+def test_moved_names_warn_and_work():
+    with pytest.warns(DeprecationWarning, match=r"stepreach\.sweeps\.parse_axis.*cli_sweep"):
+        assert sweeps.parse_axis("0.1,0.2", "--p-max") == cli_sweep.parse_axis("0.1,0.2", "--p-max")
+    sub = argparse.ArgumentParser().add_subparsers()
+    with pytest.warns(DeprecationWarning, match=r"stepreach\.sweeps\.add_cli.*cli_sweep"):
+        sweeps.add_cli(sub)
+    assert "sweep" in sub.choices
+    ds = stepreach.sweep("ip", p_max=[0.1, 0.25], t_min=[0.4, 0.6], target=0.3, grid=6,
+                         max_steps=2, tol=1e-6, scan=(8, 8), executor="serial", progress=False)
+    with pytest.warns(DeprecationWarning, match=r"stepreach\.sweeps\.figure.*plot\.sweep_figure"):
+        old = sweeps.figure(ds)
+    new = plot.sweep_figure(ds)
+    assert len(old.axes) == len(new.axes) >= 2
+
+
+def _private_imports(path):
+    """(module, name) of every `from X import _name` in a file, X a stepreach module."""
+    tree = ast.parse(open(path, encoding="utf-8").read())
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and (node.level > 0 or (node.module or "").startswith("stepreach")):
+            out += [(node.module, a.name) for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")]
+    return out
+
+
+def test_no_private_imports_between_the_sweep_modules():
+    pkg = os.path.dirname(sweeps.__file__)
+    files = [os.path.join(pkg, f) for f in os.listdir(pkg) if f.endswith(".py")]
+    files.append(cli_sweep.__file__)
+    found = {os.path.basename(f): _private_imports(f) for f in files}
+    # regionset's _state_arg stays until regionset gives it a public name
+    allowed = {("regionset", "_state_arg")}
+    assert {k: [i for i in v if i not in allowed] for k, v in found.items()} == \
+        {k: [] for k in found}
