@@ -92,34 +92,47 @@ def print_table(reg, file=None) -> None:
 
 def _threads_default(v):
     """--threads, checked (an int in [1, 256]) before anything runs; default: the cores."""
-    from .models import _threads
-    return _threads(v) if v is not None else max(1, min(os.cpu_count() or 1, 256))
+    from .models import threads_arg
+    return threads_arg(v) if v is not None else max(1, min(os.cpu_count() or 1, 256))
 
 
 def _ratio(v) -> str:
     return "-" if v is None else f"{v:.4f}"
 
 
-# flags of `regions` that apply to some models only (default None: not given)
-_LEGMASS_FLAGS = {"mass_ratio": ("--mass-ratio", 0.3), "b": ("--b", 0.5),
-                  "gyration": ("--gyration", 1 / 12 ** 0.5), "law": ("--law", "mirror"),
-                  "lead": ("--lead", 0.5), "tau_max": ("--tau-max", float("inf"))}
+def _model_param_names() -> list:
+    """Every model parameter and limit of the registry, each once, in the table's order."""
+    from . import registry
+
+    names = []
+    for m in registry.MODELS:
+        names += [k for k in registry.parameters(m) if k not in names]
+    return names
+
+
+def _flags_text(flags) -> str:
+    """'--b applies', '--b, --tau-max apply': the verb agrees with the number of flags."""
+    return f"{', '.join(flags)} {'applies' if len(flags) == 1 else 'apply'}"
 
 
 def _model_flags(args):
-    """Refuse flags the chosen model does not have, then fill in the defaults."""
-    given = [flag for key, (flag, _) in _LEGMASS_FLAGS.items() if getattr(args, key) is not None]
-    if args.model != "legmass" and given:
-        raise ValueError(f"{', '.join(given)} apply to --model legmass only (got --model "
-                         f"{args.model})")
-    if args.model == "lip" and args.p_max is not None:
-        raise ValueError("--p-max does not apply to --model lip (its controls are step length "
-                         "and step time)")
-    for key, (_, default) in _LEGMASS_FLAGS.items():
-        if getattr(args, key) is None:
-            setattr(args, key, default)
-    if args.p_max is None:
-        args.p_max = float("inf")
+    """Refuse flags the chosen model does not have, then fill in its defaults (from the
+    registry)."""
+    from . import registry
+
+    takes = registry.parameters(args.model)
+    given = [k for k in _model_param_names() if getattr(args, k) is not None]
+    bad = [k for k in given if k not in takes]
+    if bad:
+        models = sorted({m for k in bad for m in registry.MODELS if k in registry.parameters(m)})
+        flags = [registry.param(models[0], k).flag for k in bad]
+        only = [m for m in registry.MODELS if all(k in registry.parameters(m) for k in bad)]
+        where = f"--model {' or '.join(only)} only" if only else "other models only"
+        raise ValueError(f"{_flags_text(flags)} to {where} (got --model {args.model}; it takes "
+                         f"{', '.join(registry.param(args.model, k).flag for k in takes)})")
+    for k in takes:
+        if getattr(args, k) is None:
+            setattr(args, k, registry.default(args.model, k))
 
 
 def _regions(args) -> int:
@@ -140,16 +153,11 @@ def _regions(args) -> int:
         if not args.plot.lower().endswith(".png"):
             raise ValueError(f"--plot must end in .png (a PNG is written), got {args.plot!r}")
         check_writable(args.plot, "--plot")
-    lim = dict(t_min=args.t_min, x_min=args.x_min, x_max=args.x_max)
-    if args.model == "ip":
-        model = stepreach.IP(p_max=args.p_max, **lim)
-    elif args.model == "lip":
-        model = stepreach.LIP(**lim)
-    else:
-        model = stepreach.LegMass(args.mass_ratio, b=args.b, gyration=args.gyration,
-                                  law=args.law, lead=args.lead, tau_max=args.tau_max,
-                                  p_max=args.p_max, **lim)
-    state = tuple(args.state) if args.state else ((0.0, 1.5) if args.model == "legmass" else (0.0, 1.0))
+    from . import registry
+
+    model = registry.make_model(args.model, **{k: getattr(args, k)
+                                               for k in registry.parameters(args.model)})
+    state = tuple(args.state) if args.state else registry.entry(args.model).default_state
     reg = stepreach.compute_regions(model, target, grid=args.grid,
                                     max_steps=args.max_steps, tol=args.tol, state=state,
                                     threads=_threads_default(args.threads),
@@ -342,8 +350,57 @@ def _as_flags(msg: str, parser: argparse.ArgumentParser) -> str:
     return msg
 
 
+def _add_model_flags(parser) -> None:
+    """A flag per model parameter and limit of the registry (default None: not given), its
+    help naming the models that take it, the unit, the range and the default."""
+    from . import registry
+
+    for k in _model_param_names():
+        ms = [m for m in registry.MODELS if k in registry.parameters(m)]
+        p = registry.param(ms[0], k)
+        per = lambda f: "; ".join(  # one value, or each with the models it is theirs for
+            [f(registry.param(ms[0], k))] if len({f(registry.param(m, k)) for m in ms}) == 1
+            else [f"{m} {f(registry.param(m, k))}" for m in ms])
+        who = "" if len(ms) == len(registry.MODELS) else ", ".join(ms) + ": "
+        unit = "" if p.unit == p.help else f"{p.unit}; "
+        kw = dict(choices=list(p.choices)) if p.choices else dict(type=float)
+        parser.add_argument(p.flag, dest=k, default=None, help=f"{who}{p.help} ({unit}"
+                            f"{per(lambda q: q.range_text())}; default "
+                            f"{per(lambda q: q.default_text())})", **kw)
+
+
+def _parse_args(ap, argv):
+    """``ap.parse_args(argv)``, with what it prints to stdout (--help, --version) written by
+    us: argparse drops a failed write and exits 0, so that ``stepreach --version > /dev/full``
+    seemed to succeed. A write that fails exits 1 with the error (141 for a closed pipe)."""
+    import io
+
+    real, sys.stdout = sys.stdout, io.StringIO()
+    code = None
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as e:
+        code = e.code
+    finally:
+        text, sys.stdout = sys.stdout.getvalue(), real
+    if text:
+        try:
+            real.write(text)
+            real.flush()
+        except OSError as e:
+            _silence_stdout()
+            if e.errno == errno.EPIPE:
+                raise SystemExit(141) from None
+            print(f"stepreach: error: cannot write to stdout: {e.strerror or e}", file=sys.stderr)
+            raise SystemExit(1) from None
+    if code is not None:
+        raise SystemExit(code)
+    return args
+
+
 def main(argv=None) -> int:
     import stepreach
+    from . import registry
 
     if sys.stdout is None:  # started with stdout closed: what it would print goes nowhere
         sys.stdout = open(os.devnull, "w")
@@ -353,32 +410,29 @@ def main(argv=None) -> int:
     ap.add_argument("--version", action="version", version=f"stepreach {stepreach.__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="numeric vs closed-form IP step maps for a few states")
-    d.add_argument("--p-max", type=float, default=float("inf"), help="push-off limit (default inf)")
-    d.add_argument("--t-min", type=float, default=0.0, help="minimum step time (default 0)")
+    for k in ("p_max", "t_min"):
+        p = registry.LIMITS[k]
+        d.add_argument(p.flag, type=float, default=p.default,
+                       help=f"{p.help} (default {p.default_text()})")
     d.set_defaults(func=_demo)
 
-    r = sub.add_parser("regions", help="n-step controllable regions of a model for a target")
+    r = sub.add_parser("regions", help="n-step controllable regions of a model for a target",
+                       description="Units non-dimensional (m = l = g = 1); each model takes the "
+                       "flags marked with its name (defaults: stepreach.registry).")
     r.add_argument("--model", choices=stepreach.models.model_names(), default="ip",
-                   help="ip (default), lip (controls X, T; no p_max) or legmass")
-    r.add_argument("--mass-ratio", type=float, default=None, help="legmass: m / M (default 0.3)")
-    r.add_argument("--b", type=float, default=None, help="legmass: leg COM from the hip (0.5)")
-    r.add_argument("--gyration", type=float, default=None,
-                   help="legmass: gyration radius about the leg COM (1/sqrt(12))")
-    r.add_argument("--law", choices=["mirror", "lead"], default=None,
-                   help="legmass: swing law (mirror)")
-    r.add_argument("--lead", type=float, default=None, help="legmass: lead of the lead law (0.5)")
-    r.add_argument("--tau-max", type=float, default=None, help="legmass: hip torque limit (inf)")
+                   help="; ".join(f"{m}: {e.description}" for m, e in registry.MODELS.items())
+                   + " (default ip)")
+    _add_model_flags(r)
     r.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
-                   help="state interval (default 0 1; legmass 0 1.5)")
+                   help="state interval (default " + "; ".join(
+                       f"{m} {lo:g} {hi:g}" for m, (lo, hi) in
+                       ((m, registry.MODELS[m].default_state) for m in registry.MODELS)) + ")")
     r.add_argument("--target", action="append", required=True,
                    help="a point 0.3 or an interval 0.2:0.4 (repeat for a union)")
-    r.add_argument("--p-max", type=float, default=None, help="push-off limit (ip, legmass; inf)")
-    r.add_argument("--t-min", type=float, default=0.0, help="minimum step time")
-    r.add_argument("--x-min", type=float, default=0.0, help="minimum step length")
-    r.add_argument("--x-max", type=float, default=2.0, help="maximum step length")
-    r.add_argument("--grid", type=int, default=200, help="grid states N (default 200)")
-    r.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
-    r.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
+    for k in ("grid", "max_steps", "tol"):
+        p = registry.REGION[k]
+        r.add_argument(p.flag, type=int if p.kind == "int" else float, default=p.default,
+                       help=f"{p.help}, {p.range_text()} (default {p.default_text()})")
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
     r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")
@@ -410,7 +464,7 @@ def main(argv=None) -> int:
     from .cli_sweep import add_cli
 
     add_cli(sub)
-    args = ap.parse_args(argv)
+    args = _parse_args(ap, argv)
     from .errors import StepreachError
 
     try:

@@ -4,19 +4,28 @@ makes a fixed value or an axis) and what it prints and writes. Units non-dimensi
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
 
+from . import registry
 from .errors import InvalidArgument
-from .sweeps import (DEFAULTS, MAX_POINTS, MODEL_PARAMS, STATUS_FAILED, UNITS, open_sweep, summary,
-                     sweep)
+from .sweeps import MAX_POINTS, STATUS_FAILED, Terminated, open_sweep, summary, sweep
+from .sweeps.runners import MAX_SCHEDULER_TIMEOUT
 
-_CLI_PARAMS = (("p_max", "--p-max"), ("t_min", "--t-min"), ("x_min", "--x-min"),
-               ("x_max", "--x-max"), ("mass_ratio", "--mass-ratio"), ("law", "--law"),
-               ("b", "--b"), ("gyration", "--gyration"), ("lead", "--lead"),
-               ("tau_max", "--tau-max"), ("target", "--target"), ("grid", "--grid"),
-               ("max_steps", "--max-steps"), ("tol", "--tol"))
+
+def _cli_params() -> list:
+    """(name, Param, the models that take it) of every flag of a parameter, in the registry's
+    order: the models' parameters and limits, then the region settings."""
+    out, seen = [], set()
+    for m in registry.MODELS:
+        for k in registry.parameters(m):
+            if k not in seen:
+                seen.add(k)
+                ms = [n for n in registry.MODELS if k in registry.parameters(n)]
+                out.append((k, registry.param(m, k), ms))
+    return out + [(k, p, list(registry.MODELS)) for k, p in registry.REGION.items()]
 
 
 def parse_axis(text, flag):
@@ -30,7 +39,7 @@ def parse_axis(text, flag):
         if ":" in text:
             a, b, n = text.split(":")
             n = int(n)
-            if not 1 <= n <= MAX_POINTS:
+            if not 2 <= n <= MAX_POINTS:
                 raise ValueError
             return [float(v) for v in np.linspace(float(a), float(b), n)]
         if "," in text:
@@ -38,8 +47,9 @@ def parse_axis(text, flag):
         return float(text)
     except ValueError:
         raise InvalidArgument(f"{flag} must be a value (0.3), a range START:STOP:COUNT "
-                              f"(0.05:0.5:10, COUNT an int >= 1) or a list (0.1,0.2,0.4), got "
-                              f"{text!r}") from None
+                              f"(0.05:0.5:10: COUNT values from START to STOP, both included; "
+                              f"COUNT an int in [2, {MAX_POINTS}], one value is given alone) "
+                              f"or a list (0.1,0.2,0.4), got {text!r}") from None
 
 
 def add_cli(sub) -> None:
@@ -47,30 +57,41 @@ def add_cli(sub) -> None:
     s = sub.add_parser("sweep", help="regions over a product of parameter axes (on Dask), "
                        "stored in Zarr; resumable",
                        description="Each of the parameter flags takes a value (0.3), a range "
-                       "START:STOP:COUNT (0.05:0.5:10) or a list (0.1,0.2): ranges and lists are "
-                       "axes of the sweep. Units non-dimensional (m = l = g = 1).")
-    s.add_argument("--model", choices=sorted(MODEL_PARAMS), default="ip", help="model (ip)")
-    for key, flag in _CLI_PARAMS:
-        d = DEFAULTS.get(key)
-        s.add_argument(flag, dest=key, default=None, action="append",
-                       help=f"{UNITS.get(key, key)}" + (f" (default {d:g})" if isinstance(d, float)
-                                                        else f" (default {d})" if d is not None
-                                                        else " (required)"))
+                       "START:STOP:COUNT (0.05:0.5:10: COUNT >= 2 values from START to STOP, both "
+                       "included) or a list (0.1,0.2): ranges and lists are axes of the sweep; "
+                       "--target's values are point targets (mid-stance rates), one per point. "
+                       "p_max and tau_max take inf (no limit). Units non-dimensional "
+                       "(m = l = g = 1); defaults from stepreach.registry.")
+    s.add_argument("--model", choices=sorted(registry.MODELS), default="ip", help="; ".join(
+        f"{m}: {e.description}" for m, e in registry.MODELS.items()) + " (default ip)")
+    for key, p, ms in _cli_params():
+        who = "" if len(ms) == len(registry.MODELS) else ", ".join(ms) + ": "
+        s.add_argument(p.flag, dest=key, default=None, action="append",
+                       help=f"{who}{p.help} ({p.unit}" + (
+                           "; required)" if p.default is None else
+                           f"; default {p.default_text()})"))
     s.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
-                   help="state interval (default 0 1; legmass 0 1.5)")
+                   help="state interval (default " + "; ".join(
+                       f"{m} {e.default_state[0]:g} {e.default_state[1]:g}"
+                       for m, e in registry.MODELS.items()) + ")")
     s.add_argument("--scan", default="32", help="samples per control of the box scan that "
                    "brackets the feasible controls: N or N0,N1 (default 32)")
     s.add_argument("--store", help="Zarr folder the points are written to (continued if it "
                    "holds this sweep)")
     s.add_argument("--scheduler", help="address of a running dask scheduler (tcp://host:port); "
                    "default: a local cluster")
+    s.add_argument("--scheduler-timeout", type=float, default=30.0, metavar="SECONDS",
+                   help=f"how long to wait for --scheduler to answer, in (0, "
+                   f"{MAX_SCHEDULER_TIMEOUT:g}] seconds (default 30)")
     s.add_argument("--workers", type=int, default=None, help="local cluster worker processes "
-                   "(default: one per core)")
+                   "(default: one per core; not with --scheduler or --serial)")
     s.add_argument("--serial", action="store_true", help="compute in this process, no cluster")
     s.add_argument("--threads", type=int, default=1, help="threads per region computation (1)")
     s.add_argument("--save-regions", action="store_true", help="save each point's whole result "
                    "in the store (regions/)")
-    s.add_argument("--plot", help="write the map (PNG) of |C_2| / |C_inf| over the first two axes")
+    s.add_argument("--plot", help="write the map (PNG) of |C_2| / |C_inf| over the first two "
+                   "numeric axes (p_max = inf a column of its own), a row of panels per value "
+                   "of any further axis")
     s.add_argument("--legmass-store", help="with --plot: a leg-mass sweep store (over "
                    "--mass-ratio and --law) for the figure's third panel")
     s.add_argument("--summary", help="write a JSON summary of the sweep (small) to this file")
@@ -81,7 +102,8 @@ def run(args) -> int:
     from ._io import check_writable
 
     params = {}
-    for key, flag in _CLI_PARAMS:
+    for key, p, _ in _cli_params():
+        flag = p.flag
         v = getattr(args, key)
         if v is None:
             continue
@@ -96,6 +118,8 @@ def run(args) -> int:
                     raise InvalidArgument(f"{flag} takes integers, got {v[0]!r}")
     if "target" not in params:
         raise InvalidArgument("--target is required (a mid-stance rate, a range or a list)")
+    if isinstance(params["target"], list):  # an axis of point targets
+        params = {("targets" if k == "target" else k): v for k, v in params.items()}
     for flag, v in (("--summary", args.summary), ("--plot", args.plot), ("--store", args.store)):
         if v is not None and not v.strip():
             raise InvalidArgument(f"{flag} must be a file or folder name, got {v!r}")
@@ -112,6 +136,9 @@ def run(args) -> int:
     lm = open_sweep(args.legmass_store) if args.legmass_store else None
     if args.serial and (args.scheduler or args.workers):
         raise InvalidArgument("--serial computes in this process: no --scheduler or --workers")
+    if args.scheduler and args.workers:
+        raise InvalidArgument("--workers sets the processes of the local cluster: not with "
+                              "--scheduler (its cluster has the workers it has)")
     try:
         scan = tuple(int(v) for v in args.scan.split(","))
         scan = scan * 2 if len(scan) == 1 else scan
@@ -122,13 +149,27 @@ def run(args) -> int:
         if len(numeric) < 2:
             raise InvalidArgument(f"--plot maps two numeric axes of more than one value; this "
                                   f"sweep has {numeric or 'none'} (a law axis is not mapped)")
+        from .plot import sweep_layout
+
+        try:
+            sweep_layout([("target" if k == "targets" else k, v if isinstance(v, list) else [v])
+                          for k, v in params.items()])
+        except InvalidArgument as e:
+            raise InvalidArgument(f"--plot: {e}") from None
         if lm is not None and "mass_ratio" not in lm["status"].dims:
             raise InvalidArgument(f"--legmass-store {args.legmass_store!r} is not a sweep over "
                                   f"--mass-ratio (the leg-mass panel plots against it)")
     t0 = time.monotonic()
-    ds = sweep(args.model, store=args.store, scan=scan, scheduler=args.scheduler, workers=args.workers,
-               executor="serial" if args.serial else None, save_regions=args.save_regions,
-               state=tuple(args.state) if args.state else None, threads=args.threads, **params)
+    try:
+        ds = sweep(args.model, store=args.store, scan=scan, scheduler=args.scheduler,
+                   workers=args.workers, executor="serial" if args.serial else None,
+                   save_regions=args.save_regions, scheduler_timeout=args.scheduler_timeout,
+                   state=tuple(args.state) if args.state else None, threads=args.threads,
+                   **params)
+    except Terminated:
+        print("stepreach: terminated (SIGTERM): the local cluster is shut down; the store keeps "
+              "every point finished", file=sys.stderr)
+        return 143
     secs = time.monotonic() - t0
     s = summary(ds)
     wrote = []
@@ -140,8 +181,7 @@ def run(args) -> int:
     if args.plot:
         from . import plot
 
-        axes = [d for d in ds["status"].dims if d != "law" and ds.sizes[d] > 1]
-        plot.save(plot.sweep_figure(ds, x=axes[0], y=axes[1], legmass=lm), args.plot)
+        plot.save(plot.sweep_figure(ds, legmass=lm), args.plot)
         wrote.append(args.plot)
     dims = s["dims"]
     print(f"sweep of {s['points']} points over {', '.join(f'{d} ({ds.sizes[d]})' for d in dims) or 'no axes'}: "

@@ -15,6 +15,7 @@ import numpy as np
 from . import _chunks
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, check
+from .registry import LAWS, LIMITS, MODELS, TOLERANCES, default
 
 FAILURE_NAMES = tuple(ffi.string(lib.sr_failure_name(i)).decode() for i in range(lib.SR_NFAIL))
 
@@ -77,8 +78,12 @@ def _int_arg(name, v, lo, hi) -> int:
     return int(v)
 
 
-def _threads(threads) -> int:
+def threads_arg(threads) -> int:
+    """``threads`` checked: an int in [1, 256] (worker threads of a computation)."""
     return _int_arg("threads", threads, 1, 256)
+
+
+_threads = threads_arg
 
 
 # model constructor arguments (besides the model's own parameters) in the order of a spec
@@ -96,8 +101,10 @@ class Model:
     (the copy is rebuilt from ``spec`` and computes bitwise the same results).
     """
 
-    def __init__(self, name: str, params=(), *, p_max=math.inf, t_min=0.0, x_min=0.0,
-                 x_max=2.0, rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
+    def __init__(self, name: str, params=(), *, p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
+                 x_max=LIMITS["x_max"].default,
+                 rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
+                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
         if not isinstance(name, str) or "\x00" in name:
             raise InvalidArgument(f"name must be a model name (a str without NUL), got {name!r}")
         lim = ffi.new("sr_limits *")
@@ -106,7 +113,8 @@ class Model:
             setattr(lim, key, _float(key, val))
         tol.rtol, tol.atol = _float("rtol", rtol), _float("atol", atol)
         tol.horizon = _float("horizon", horizon)
-        tol.max_steps = _int_arg("max_steps", max_steps, 10, 100_000_000)
+        tol.max_steps = _int_arg("max_steps", max_steps, TOLERANCES["max_steps"].lo,
+                                 TOLERANCES["max_steps"].hi)
         par = np.ascontiguousarray(_float_array("params", params)).ravel()
         out = ffi.new("sr_model **")
         check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size else ffi.NULL,
@@ -162,7 +170,7 @@ class Model:
         if not isinstance(spec, dict) or not isinstance(spec.get("model"), str):
             raise InvalidArgument(f"spec must be a dict with a 'model' name, got {spec!r}")
         kw = {k: (math.inf if v is None else v) for k, v in spec.items() if k != "model"}
-        cls = _BY_NAME.get(spec["model"])
+        cls = globals()[MODELS[spec["model"]].cls] if spec["model"] in MODELS else None
         if cls is None:
             return Model(spec["model"], kw.pop("params", ()), **kw)
         if kw.pop("params", None) not in (None, [], ()) and cls is not LegMass:
@@ -446,8 +454,10 @@ class IP(_PendulumSteps, Model):
     ``x_st`` in [x_min, x_max]. ``rtol``/``atol`` are CVODE's tolerances.
     """
 
-    def __init__(self, p_max=math.inf, t_min=0.0, x_min=0.0, x_max=2.0, rtol=1e-13,
-                 atol=1e-15, max_steps=100_000, horizon=1000.0):
+    def __init__(self, p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
+                 x_max=LIMITS["x_max"].default,
+                 rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
+                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
         super().__init__("ip", p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol,
                          atol=atol, max_steps=max_steps, horizon=horizon)
 
@@ -487,11 +497,13 @@ class LIP(Model):
     ``stepreach.analytic.lip_step``.
     """
 
-    def __init__(self, t_min=0.0, x_min=0.0, x_max=2.0, rtol=1e-13, atol=1e-15,
-                 max_steps=100_000, horizon=1000.0):
-        if _float("t_min", t_min) > 100.0:
-            raise InvalidArgument(f"t_min must be <= 100 for the LIP (its step times T are "
-                                  f"in [1e-9, 100]), got {t_min!r}")
+    def __init__(self, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
+                 x_max=LIMITS["x_max"].default, rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
+                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
+        hi = MODELS["lip"].limit_ranges["t_min"].hi
+        if _float("t_min", t_min) > hi:
+            raise InvalidArgument(f"t_min must be <= {hi:g} for the LIP (its step times T are "
+                                  f"in [1e-9, {hi:g}]), got {t_min!r}")
         super().__init__("lip", t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol, atol=atol,
                          max_steps=max_steps, horizon=horizon)
 
@@ -518,7 +530,18 @@ class LIP(Model):
         return self.trajectory_arrays([v0], [X, T])
 
 
-LAWS = {"mirror": 0.0, "lead": 1.0}
+class _Default(float):
+    """A default value, told apart from the same value passed (``is``); shows as the float."""
+
+    def __repr__(self):
+        return float.__repr__(self)
+
+
+_MASS_RATIO_DEFAULT = _Default(default("legmass", "mass_ratio"))
+
+
+def _lm(name):
+    return default("legmass", name)
 
 
 class LegMass(_PendulumSteps, Model):
@@ -530,12 +553,27 @@ class LegMass(_PendulumSteps, Model):
     The hip torque makes the swing leg follow a law phi = h(theta): ``law="mirror"`` (swing
     angle = minus stance angle) or ``"lead"`` (lags the mirror before mid-stance and leads it
     after, by ``lead`` * theta (alpha -/+ theta) / alpha). ``tau_max``: optional bound on
-    |tau|. State, controls and limits as the IP's: ``theta0``, ``x_st``, ``p``.
+    |tau|. State, controls and limits as the IP's: ``theta0``, ``x_st``, ``p``. The defaults
+    (stepreach.registry): ``mass_ratio`` 0.3 (called without it, the model warns with a
+    FutureWarning: the default was 0 before), legs as uniform rods (``b`` 0.5, ``gyration``
+    1/sqrt(12)), the mirror law, ``lead`` 0.5, no torque limit.
     """
 
-    def __init__(self, mass_ratio=0.0, b=0.5, gyration=1 / math.sqrt(12.0), law="mirror",
-                 lead=0.5, tau_max=math.inf, p_max=math.inf, t_min=0.0, x_min=0.0, x_max=2.0,
-                 rtol=1e-13, atol=1e-15, max_steps=100_000, horizon=1000.0):
+    def __init__(self, mass_ratio=_MASS_RATIO_DEFAULT, b=_lm("b"), gyration=_lm("gyration"),
+                 law=_lm("law"), lead=_lm("lead"), tau_max=_lm("tau_max"),
+                 p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
+                 x_max=LIMITS["x_max"].default,
+                 rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
+                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
+        if mass_ratio is _MASS_RATIO_DEFAULT:
+            import warnings
+
+            warnings.warn(f"stepreach: LegMass() without mass_ratio uses mass_ratio = "
+                          f"{float(mass_ratio):g} (as `stepreach regions` and `stepreach sweep` "
+                          f"do); before this version it used 0 (no leg mass, the IP's "
+                          f"dynamics). Pass mass_ratio to choose it and silence this warning",
+                          FutureWarning, stacklevel=2)
+            mass_ratio = float(mass_ratio)
         if not isinstance(law, str) or law not in LAWS:
             raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
         params = [_float("mass_ratio", mass_ratio), _float("b", b), _float("gyration", gyration),
@@ -597,9 +635,6 @@ class LegMass(_PendulumSteps, Model):
                          x_min=lim["x_min"], x_max=lim["x_max"], rtol=tol["rtol"],
                          atol=tol["atol"], max_steps=tol["max_steps"],
                          horizon=tol["horizon"] * omega)
-
-
-_BY_NAME = {"ip": IP, "lip": LIP, "legmass": LegMass}
 
 
 def model_names() -> tuple[str, ...]:

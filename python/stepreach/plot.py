@@ -26,10 +26,11 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ._io import atomic_write
+from .errors import InvalidArgument
 from .intervals import measure
 
 __all__ = ["regions_figure", "limited_regions_figure", "save", "shown_steps", "MAX_SHADES",
-           "AXIS_LABELS", "sweep_figure", "PAPER_CASES"]
+           "AXIS_LABELS", "sweep_figure", "sweep_layout", "PAPER_CASES", "MAX_SWEEP_ROWS"]
 
 #: at most this many nested shades; later steps are grouped into the last shade
 MAX_SHADES = 8
@@ -460,38 +461,118 @@ _SWEEP_LABELS = dict(p_max="p$_{max}$ (push-off limit)", t_min="t$_{st,min}$ (mi
                tau_max="$\\tau_{max}$", grid="grid", max_steps="max_steps", tol="tol")
 
 
+#: at most this many rows of panels (one per value of the axes beyond the two mapped)
+MAX_SWEEP_ROWS = 12
+
+
+def sweep_layout(axes, x=None, y=None):
+    """Which axes of a sweep the figure maps and which it draws a row of panels for:
+    ``axes`` is [(name, values)] (values of more than one make an axis); returns (x, y, rows)
+    with ``rows`` the names of the other axes (one row of panels per combination of their
+    values). By default x and y are the first two numeric axes (the law is not mapped).
+    InvalidArgument if there are not two, or more than MAX_SWEEP_ROWS rows."""
+    from .errors import InvalidArgument
+
+    multi = [(a, list(v)) for a, v in axes if len(v) > 1]
+    numeric = [a for a, v in multi if not any(isinstance(t, str) for t in v)]
+    names = [a for a, _ in multi]
+    for a in (x, y):
+        if a is not None and a not in numeric:
+            raise InvalidArgument(f"{a} is not a numeric axis of more than one value of the sweep "
+                                  f"(those: {numeric})")
+    if x is None or y is None:
+        rest = [a for a in numeric if a not in (x, y)]
+        if len(rest) < (x is None) + (y is None):
+            raise InvalidArgument(f"the map needs two numeric axes of more than one value, the "
+                                  f"sweep has {numeric or 'none'} (a law axis is not mapped)")
+        x = x if x is not None else rest.pop(0)
+        y = y if y is not None else rest.pop(0)
+    if x == y:
+        raise InvalidArgument(f"x and y must be two axes, got {x} twice")
+    rows = [a for a in names if a not in (x, y)]
+    n = math.prod(len(v) for a, v in multi if a in rows)
+    if n > MAX_SWEEP_ROWS:
+        raise InvalidArgument(f"the figure maps {x} and {y} and draws a row of panels per value "
+                              f"of {', '.join(rows)}: {n} rows, at most {MAX_SWEEP_ROWS} (fewer "
+                              f"values, or a sweep of two axes)")
+    return x, y, rows
+
+
+def _axis_positions(values):
+    """Where the values of a mapped axis are drawn: themselves, and +inf (p_max, tau_max: no
+    limit) one step beyond the largest finite value, as a labelled column of its own.
+    Returns (positions, ticks or None)."""
+    v = np.asarray(values, dtype=float)
+    inf = np.isinf(v)
+    if not inf.any():
+        return v, None
+    fin = np.sort(v[~inf])
+    step = fin[-1] - fin[-2] if fin.size >= 2 else (abs(fin[-1]) if fin.size and fin[-1] else 1.0)
+    pos = v.copy()
+    pos[inf] = (fin[-1] if fin.size else 0.0) + step
+    shown = fin if fin.size <= 8 else fin[np.linspace(0, fin.size - 1, 6).round().astype(int)]
+    ticks = (list(shown) + [pos[inf][0]], [f"{t:g}" for t in shown] + ["$\\infty$"])
+    return pos, ticks
+
+
 def sweep_figure(ds, x=None, y=None, legmass=None):
-    """|C_2| / |C_inf| over two axes of ``ds`` (contours at 0.95 and 0.99, the paper's cases
-    marked where they fall on the axes) beside the step at which C_n converged; with
-    ``legmass`` (a sweep of model "legmass" over ``mass_ratio`` and ``law``) a third panel of
-    |C_1| / |C_inf| and |C_2| / |C_inf| against m / M for each swing law."""
+    """|C_2| / |C_inf| over two axes ``x``, ``y`` of a sweep ``ds`` (contours at 0.95 and
+    0.99, the paper's cases marked where they fall on the axes) beside the step at which C_n
+    converged; one row of these panels per value of each further axis (:func:`sweep_layout`);
+    p_max = inf (no limit) is drawn as a column of its own, labelled, after the finite values.
+    With ``legmass`` (a sweep of model "legmass" over ``mass_ratio`` and ``law``) a third panel
+    of |C_1| / |C_inf| and |C_2| / |C_inf| against m / M for each swing law."""
+    import itertools
+
+    from .sweeps import sweep_document
+
+    dims = list(ds["status"].dims)
+    for a in (x, y):
+        if a is not None and a not in dims:
+            raise InvalidArgument(f"{a} is not an axis of the sweep (axes: {dims})")
+    x, y, rows = sweep_layout([(d, ds[d].values.tolist()) for d in dims], x, y)
+    single = {d: 0 for d in dims if d not in (x, y) and d not in rows}
+    combos = list(itertools.product(*(range(ds.sizes[d]) for d in rows)))
+    doc = sweep_document(ds)
+    ncol = 3 if legmass is not None else 2
+    fig = Figure(figsize=(5.2 * ncol, 4.6 * len(combos)), layout="constrained")
+    axs = fig.subplots(len(combos), ncol, squeeze=False)
+    for r, combo in enumerate(combos):
+        sel = ds.isel({**single, **dict(zip(rows, combo))})
+        where = ", ".join(f"{d} = {sel[d].values.item():g}" if not isinstance(sel[d].values.item(), str)
+                          else f"{d} = {sel[d].values.item()}" for d in rows)
+        _sweep_row(axs[r], sel.sortby([x, y]).transpose(y, x), x, y, doc, where)
+        if legmass is not None:
+            if r == 0:
+                _legmass_panel(axs[r][2], legmass)
+            else:
+                axs[r][2].set_axis_off()
+    return fig
+
+
+def _sweep_row(axs, sel, x, y, doc, where):
+    """The two panels of one row: the map of |C_2| / |C_inf| and the convergence step."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
-    from .errors import InvalidArgument
-    from .sweeps import STATUS_DONE, sweep_document
+    from .sweeps import STATUS_DONE
 
-    dims = [d for d in ds["status"].dims if ds.sizes[d] > 1]
-    if x is None or y is None:
-        if len(dims) < 2:
-            raise InvalidArgument(f"the map needs two axes of more than one value, the sweep "
-                                  f"has {dims}")
-        x, y = (x or dims[0]), (y or dims[1] if dims[1] != x else dims[0])
-    for a in (x, y):
-        if a not in ds["status"].dims:
-            raise InvalidArgument(f"{a} is not an axis of the sweep (axes: {list(ds['status'].dims)})")
-    other = [d for d in ds["status"].dims if d not in (x, y)]
-    sel = ds.isel({d: 0 for d in other}) if other else ds
-    sel = sel.transpose(y, x)
-    X, Y = sel[x].values.astype(float), sel[y].values.astype(float)
+    X, xticks = _axis_positions(sel[x].values)
+    Y, yticks = _axis_positions(sel[y].values)
     done = sel["status"].values == STATUS_DONE
     r2 = np.where(done, sel["ratio_2"].values, np.nan)
     conv = np.where(done, sel["converged_C"].values, -2).astype(float)
-    doc = sweep_document(ds)
-    ncol = 3 if legmass is not None else 2
-    fig = Figure(figsize=(5.2 * ncol, 4.6), layout="constrained")
-    axs = fig.subplots(1, ncol, squeeze=False)[0]
+
+    def axes_labels(ax):
+        ax.set_xlabel(_SWEEP_LABELS.get(x, x))
+        ax.set_ylabel(_SWEEP_LABELS.get(y, y))
+        if xticks is not None:
+            ax.set_xticks(*xticks)
+        if yticks is not None:
+            ax.set_yticks(*yticks)
+
     ax = axs[0]
     m = ax.pcolormesh(X, Y, r2, shading="nearest", cmap="viridis", vmin=max(0.0, np.nanmin(r2) if np.isfinite(r2).any() else 0.0), vmax=1.0)
+    fig = ax.figure
     fig.colorbar(m, ax=ax, label="|C$_2$| / |C$_\\infty$|")
     if X.size > 1 and Y.size > 1 and np.isfinite(r2).sum() >= 4:
         cs = ax.contour(X, Y, np.where(np.isfinite(r2), r2, 1.0), levels=[0.95, 0.99],
@@ -501,23 +582,32 @@ def sweep_figure(ds, x=None, y=None, legmass=None):
     if nan.any():
         yy, xx = np.nonzero(nan)
         ax.plot(X[xx], Y[yy], "x", color="tab:red", ms=5, label="|C$_\\infty$| = 0")
+    vals = {x: sel[x].values.astype(float), y: sel[y].values.astype(float)}
+    pos = {x: X, y: Y}
+
+    def place(a, v):  # where value v of axis a is drawn (None: off the axis)
+        if math.isinf(v):
+            hit = np.isinf(vals[a])
+            return float(pos[a][hit][0]) if hit.any() else None
+        fin = vals[a][np.isfinite(vals[a])]
+        return v if fin.size and fin.min() <= v <= fin.max() else None
+
     for case in PAPER_CASES:
         cx, cy = case.get(x), case.get(y)
         if cx is None or cy is None:
             continue
-        inx = X.min() <= cx <= X.max()
-        iny = Y.min() <= cy <= Y.max()
-        if inx and iny:
-            ax.plot(cx, cy, "*", color="tab:orange", mec="k", ms=14, label=case["label"])
+        px, py = place(x, cx), place(y, cy)
+        if px is not None and py is not None:
+            ax.plot(px, py, "*", color="tab:orange", mec="k", ms=14, label=case["label"])
         else:
             ax.annotate(case["label"] + " lies outside the map", xy=(0.02, 0.02),
                         xycoords="axes fraction", fontsize=7, color="w")
-    ax.set_xlabel(_SWEEP_LABELS.get(x, x))
-    ax.set_ylabel(_SWEEP_LABELS.get(y, y))
+    axes_labels(ax)
     fixed = ", ".join(f"{k} = {v}" for k, v in doc["fixed"].items()
                       if k in ("target", "grid", "max_steps") or (v not in (None, 0.0, 2.0) and k in
                                                                  ("p_max", "t_min", "x_min", "x_max")))
-    ax.set_title(f"{doc['model'].upper()}: |C$_2$| / |C$_\\infty$|  ({fixed})", fontsize=9)
+    ax.set_title(f"{doc['model'].upper()}: |C$_2$| / |C$_\\infty$|  ({fixed})"
+                 + (f"\n{where}" if where else ""), fontsize=9)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="upper right")
     # the step at which C_n stopped changing
@@ -537,16 +627,11 @@ def sweep_figure(ds, x=None, y=None, legmass=None):
                     v = int(show[j, i])
                     ax.text(X[i], Y[j], ">" + str(ms) if v < 0 else str(v), ha="center",
                             va="center", fontsize=6, color="k" if v < 0 or v < ms / 2 else "w")
-    ax.set_xlabel(_SWEEP_LABELS.get(x, x))
-    ax.set_ylabel(_SWEEP_LABELS.get(y, y))
-    ax.set_title("step at which C$_n$ converges", fontsize=9)
-    if legmass is not None:
-        _legmass_panel(axs[2], legmass)
-    return fig
+    axes_labels(ax)
+    ax.set_title("step at which C$_n$ converges" + (f" ({where})" if where else ""), fontsize=9)
 
 
 def _legmass_panel(ax, lm):
-    from .errors import InvalidArgument
     from .sweeps import STATUS_DONE, sweep_document
 
     if "mass_ratio" not in lm["status"].dims:

@@ -22,8 +22,8 @@ import numpy as np
 from . import analytic
 from .errors import InvalidArgument
 from .intervals import measure
-from .models import LIP, LegMass
-from .models import _threads
+from .models import LIP, LegMass, threads_arg
+from .registry import MODELS, default
 
 PAPER_LIMITS = {"none": {}, "paper": {"p_max": 0.25, "t_min": 0.5}}
 
@@ -108,7 +108,8 @@ def _compute_all(jobs, threads, on_done):
 
 def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead"),
              limit_sets=("none", "paper"), target=0.3, grid=40, max_steps=20, tol=1e-6,
-             threads=1, state=(0.0, 1.5), b=0.5, gyration=1 / math.sqrt(12.0), lead=0.5,
+             threads=1, state=MODELS["legmass"].default_state, b=default("legmass", "b"),
+             gyration=default("legmass", "gyration"), lead=default("legmass", "lead"),
              quiet=True) -> list:
     """Region statistics of :class:`~stepreach.LegMass` for each law, limit set and mass
     ratio m / M (legs as uniform rods by default: b = 0.5, gyration 1/sqrt(12)). Targets
@@ -135,7 +136,7 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
              f"{_fmt(r.ratio_1)} |C2|/|Cinf| {_fmt(r.ratio_2)} converged C {r.converged_C} "
              f"x_st {r.converged_u0} p {r.converged_u1} ({r.seconds:.1f} s)", quiet)
 
-    _compute_all(jobs, _threads(threads), done)
+    _compute_all(jobs, threads_arg(threads), done)
     return rows
 
 
@@ -172,7 +173,7 @@ def lip(t_mins=(0.3, 0.4, 0.5, 0.7, 1.0), x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2), x_ma
              f"|C1|/|Cinf| {r1:.4f}, |C2|/|Cinf| {r2:.4f}, converges at n = {conv} "
              f"({r.seconds:.1f} s)", quiet)
 
-    _compute_all(jobs, _threads(threads), done)
+    _compute_all(jobs, threads_arg(threads), done)
     return rows
 
 

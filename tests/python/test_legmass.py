@@ -190,7 +190,7 @@ def test_torque_limit_and_bad_parameters():
                      (dict(gyration=np.nan), "gyration"), (dict(lead=2.0), "lead"),
                      (dict(tau_max=0.0), "tau_max"), (dict(law="swing"), "law")]:
         with pytest.raises(ValueError, match=name):
-            sr.LegMass(**kw)
+            sr.LegMass(**{"mass_ratio": 0.3, **kw})
     with pytest.raises(ValueError, match="phase"):
         free.probe(0.5, 0.6, 0.1, 2, 0.1, 0.5)
     with pytest.raises(ValueError, match="out of range"):  # overflow is refused, not NaN

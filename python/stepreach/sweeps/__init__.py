@@ -31,7 +31,8 @@ from ..errors import InvalidArgument
 from ..regionset import _state_arg
 from .params import (DEFAULT_STATE, DEFAULTS, MAX_POINTS, MODEL_PARAMS, REGION_PARAMS, UNITS,
                      make_model, parse, points)
-from .runners import make_runner, no_interrupt, progress_bar
+from .runners import (Terminated, check_runner, make_runner, no_interrupt, progress_bar,
+                      terminate_cleanly)
 from .store import (ATTR, FORMAT, LOG, REGIONS_DIR, STATUS_DONE, STATUS_FAILED, STATUS_PENDING,
                     check_store, document, memory_dataset, open_store, open_sweep, read_log,
                     sweep_document, variables)
@@ -39,23 +40,26 @@ from .store import (ATTR, FORMAT, LOG, REGIONS_DIR, STATUS_DONE, STATUS_FAILED, 
 __all__ = ["sweep", "open_sweep", "read_log", "summary", "sweep_document", "check_store",
            "MODEL_PARAMS", "REGION_PARAMS", "DEFAULTS", "DEFAULT_STATE", "UNITS", "MAX_POINTS",
            "FORMAT", "ATTR", "LOG", "REGIONS_DIR", "STATUS_PENDING", "STATUS_DONE",
-           "STATUS_FAILED"]
+           "STATUS_FAILED", "Terminated"]
 
 
 def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, workers=None,
           save_regions: bool = False, progress=None, state=None, kernel: bool = True,
-          scan=(32, 32), threads: int = 1, **params):
+          scan=(32, 32), threads: int = 1, scheduler_timeout: float = 30.0, **params):
     """Regions over a product of axes; returns an xarray Dataset (one dimension per axis).
 
     ``model``: "ip", "lip" or "legmass". ``params``: the model's parameters (``p_max``,
     ``t_min``, ``x_min``, ``x_max``; for "legmass" also ``mass_ratio``, ``law``, ``b``,
-    ``gyration``, ``lead``, ``tau_max``), the ``target`` (a point target: a mid-stance rate;
-    required) and the region settings ``grid``, ``max_steps``, ``tol``. A list, tuple, range or
-    1-D array is an axis, anything else a fixed value; the dimensions follow the order of the
-    axes given. Units non-dimensional (m = l = g = 1): p_max in sqrt(g l), t_min in sqrt(l / g),
+    ``gyration``, ``lead``, ``tau_max``), the point target (required): ``target=0.3`` (one
+    mid-stance rate) or ``targets=[0.2, 0.3]`` (an axis of point targets, the dimension
+    ``target``; a list given as ``target`` is taken as ``targets`` with a DeprecationWarning:
+    in :func:`stepreach.compute_regions` ``target=(0.2, 0.4)`` is an interval), and the region
+    settings ``grid``, ``max_steps``, ``tol``. A list, tuple, range or 1-D array is an axis
+    (an array of more dimensions is refused), anything else a fixed value; the dimensions
+    follow the order of the axes given. Units non-dimensional (m = l = g = 1): p_max in sqrt(g l), t_min in sqrt(l / g),
     x_min, x_max, b, gyration in l, the target in sqrt(g / l). Unset parameters take the
-    models' defaults (no limits; LegMass: mass_ratio 0.3, mirror law) and grid 200,
-    max_steps 20, tol 1e-9. ``state``: the state interval (default (0, 1); legmass (0, 1.5));
+    models' defaults (stepreach.registry: no limits; LegMass: mass_ratio 0.3, mirror law)
+    and grid 200, max_steps 20, tol 1e-9. ``state``: the state interval (default (0, 1); legmass (0, 1.5));
     ``kernel``, ``scan``: as for :func:`stepreach.regions` (fixed for the whole sweep).
 
     Per point: ``ratio_1``, ``ratio_2`` (|C_1| / |C_inf|, |C_2| / |C_inf|; NaN where
@@ -67,9 +71,10 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
 
     Execution: by default a dask.distributed LocalCluster with ``workers`` worker processes
     (default: one per core, one thread each); ``scheduler="tcp://host:port"`` (or a
-    ``distributed.Client``) runs on an existing cluster; ``executor`` takes any
-    ``concurrent.futures.Executor`` instead, or "serial" (this process). ``threads``: threads
-    of each region computation.
+    ``distributed.Client``) runs on an existing cluster (``workers`` is refused with it: the
+    cluster has its own), asked first whether it is one, ``scheduler_timeout`` seconds at most
+    (default 30); ``executor`` takes any ``concurrent.futures.Executor`` instead, or "serial"
+    (this process). ``threads``: threads of each region computation.
 
     ``store``: a Zarr folder (made if absent) written as each point finishes; a store made for
     the same sweep is continued (finished and failed points are not computed again), one made
@@ -77,7 +82,9 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     result as ``regions/<i>_<j>...npz`` in the store (load with ``stepreach.Regions.load``).
     ``progress``: a bar on stderr (default: when stderr is a terminal), or a function called
     as ``progress(done, total)`` after each point. Ctrl-C stops the sweep with
-    KeyboardInterrupt; the store keeps every point finished.
+    KeyboardInterrupt, SIGTERM (where no handler of the caller's is set) with
+    :class:`stepreach.sweeps.runners.Terminated`, both after shutting the local cluster down;
+    the store keeps every point finished.
     """
     if not isinstance(model, str):
         raise InvalidArgument(f"model must be one of {sorted(MODEL_PARAMS)}, got {model!r}")
@@ -98,6 +105,7 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or \
             not 1 <= threads <= 256:
         raise InvalidArgument(f"threads must be an int in [1, 256], got {threads!r}")
+    check_runner(scheduler, executor, workers, scheduler_timeout)
     if save_regions and store is None:
         raise InvalidArgument("save_regions needs a store (the folder the results are saved in)")
     # every point's model made here, so that a bad value is refused before anything runs
@@ -131,25 +139,9 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         bar = progress_bar(show, total, done)
         computed = 0
         if todo:
-            runner = make_runner(scheduler, executor, workers)
-            try:
-                for res in runner.run(todo):
-                    idx = tuple(res["i"])
-                    with no_interrupt():
-                        out.write(idx, res, run)
-                    computed += 1
-                    done += 1
-                    if bar is not None:
-                        bar.update(1)
-                    if callback is not None:
-                        callback(done, total)
-            except BaseException:
-                runner.cancel()
-                raise
-            finally:
-                runner.close()
-                if bar is not None:
-                    bar.close()
+            with terminate_cleanly():
+                computed = _run(out, todo, run, bar, callback, total, done,
+                                make_runner(scheduler, executor, workers, scheduler_timeout))
         elif bar is not None:
             bar.close()
     finally:
@@ -160,6 +152,32 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     if store is None:
         ds.attrs["log"] = json.dumps(out.log)
     return ds
+
+
+def _run(out, todo, run, bar, callback, total, done, runner) -> int:
+    """Run the points ``todo`` on ``runner``, writing each to ``out`` as it comes; the number
+    computed. An exception (Ctrl-C, SIGTERM, a lost cluster) cancels the rest, and the runner
+    is closed (its local cluster shut down) in any case."""
+    computed = 0
+    try:
+        for res in runner.run(todo):
+            idx = tuple(res["i"])
+            with no_interrupt():
+                out.write(idx, res, run)
+            computed += 1
+            done += 1
+            if bar is not None:
+                bar.update(1)
+            if callback is not None:
+                callback(done, total)
+    except BaseException:
+        runner.cancel()
+        raise
+    finally:
+        runner.close()
+        if bar is not None:
+            bar.close()
+    return computed
 
 
 def summary(ds) -> dict:

@@ -11,44 +11,60 @@ import math
 
 import numpy as np
 
-import stepreach
+from .. import registry
 from ..errors import InvalidArgument
 
 MAX_POINTS = 1_000_000
 
-# parameters each model takes, in the order of the dimensions when several are axes
-MODEL_PARAMS = {
-    "ip": ("p_max", "t_min", "x_min", "x_max"),
-    "lip": ("t_min", "x_min", "x_max"),
-    "legmass": ("mass_ratio", "law", "b", "gyration", "lead", "tau_max", "p_max", "t_min",
-                "x_min", "x_max"),
-}
-REGION_PARAMS = ("target", "grid", "max_steps", "tol")
-DEFAULTS = dict(p_max=math.inf, t_min=0.0, x_min=0.0, x_max=2.0, mass_ratio=0.3, b=0.5,
-                gyration=1 / math.sqrt(12.0), law="mirror", lead=0.5, tau_max=math.inf,
-                grid=200, max_steps=20, tol=1e-9)
-DEFAULT_STATE = {"ip": (0.0, 1.0), "lip": (0.0, 1.0), "legmass": (0.0, 1.5)}
-UNITS = dict(p_max="push-off impulse, sqrt(g l)", t_min="time, sqrt(l / g)", x_min="length, l",
-             x_max="length, l", mass_ratio="m / M", b="length, l", gyration="length, l",
-             law="swing law", lead="lead of the lead law", tau_max="torque, M g l",
-             target="mid-stance rate, sqrt(g / l)", grid="states", max_steps="steps",
-             tol="tolerance")
+# read from stepreach.registry: each model's parameters (in the order of the dimensions when
+# several are axes), the region settings, the defaults, the units and the state intervals
+MODEL_PARAMS = {m: registry.parameters(m) for m in registry.MODELS}
+REGION_PARAMS = tuple(registry.REGION)
+DEFAULTS = {**{k: p.default for k, p in registry.LIMITS.items()},
+            **{p.name: p.default for e in registry.MODELS.values() for p in e.params},
+            **{k: p.default for k, p in registry.REGION.items() if k != "target"}}
+DEFAULT_STATE = {m: e.default_state for m, e in registry.MODELS.items()}
+UNITS = {**{k: p.unit for k, p in registry.LIMITS.items()},
+         **{p.name: p.unit for e in registry.MODELS.values() for p in e.params},
+         **{k: p.unit for k, p in registry.REGION.items()}}
 
 
 def is_axis(v) -> bool:
-    return isinstance(v, (list, tuple, np.ndarray, range))
+    return isinstance(v, (list, tuple, range)) or (isinstance(v, np.ndarray) and v.ndim > 0)
+
+
+def _targets(params) -> dict:
+    """The keyword arguments with the point targets under ``target``: ``targets=[...]`` is the
+    axis; a list given as ``target`` is taken for it with a DeprecationWarning (in
+    compute_regions, ``target=(lo, hi)`` is an interval)."""
+    if "targets" not in params:
+        if "target" in params and is_axis(params["target"]):
+            import warnings
+
+            warnings.warn("stepreach: sweep(target=[...]) for an axis of point targets is "
+                          "deprecated (in compute_regions, target=(lo, hi) is an interval): "
+                          "give targets=[...] (each a mid-stance rate)", DeprecationWarning,
+                          stacklevel=4)
+        return params
+    if "target" in params:
+        raise InvalidArgument("give target (one point target) or targets (an axis of them), "
+                              "not both")
+    if not is_axis(params["targets"]):
+        raise InvalidArgument(f"targets is an axis of point targets (a list of mid-stance "
+                              f"rates, sqrt(g / l)); for one target give target=, got "
+                              f"{params['targets']!r}")
+    return {("target" if k == "targets" else k): v for k, v in params.items()}
 
 
 def check_value(name, v, model_name):
     """A fixed value or one axis value, checked: returns it as a plain Python value."""
-    if name == "law":
-        from ..models import LAWS
-
-        if not isinstance(v, str) or v not in LAWS:
-            raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {v!r}")
+    spec = registry.param(model_name, name)
+    if spec.choices:
+        if not isinstance(v, str) or v not in spec.choices:
+            raise InvalidArgument(f"{name} must be one of {sorted(spec.choices)}, got {v!r}")
         return v
-    if name in ("grid", "max_steps"):
-        lo, hi = (2, 1_000_000) if name == "grid" else (1, 1000)
+    if spec.kind == "int":
+        lo, hi = spec.lo, spec.hi
         if isinstance(v, (float, np.floating)) and float(v).is_integer():
             v = int(v)
         if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or \
@@ -59,10 +75,10 @@ def check_value(name, v, model_name):
                                                                         np.floating)):
         raise InvalidArgument(f"{name} must be a number ({UNITS.get(name, '')}), got {v!r}")
     x = float(v)
-    if math.isnan(x) or (math.isinf(x) and not (name in ("p_max", "tau_max") and x > 0)):
-        raise InvalidArgument(f"{name} must be finite{' or +inf' if name in ('p_max', 'tau_max') else ''}, got {v!r}")
-    if name == "tol" and not 1e-11 <= x <= 1e-2:
-        raise InvalidArgument(f"tol must be in [1e-11, 1e-2], got {v!r}")
+    if math.isnan(x) or (math.isinf(x) and not (spec.inf_ok and x > 0)):
+        raise InvalidArgument(f"{name} must be finite{' or +inf' if spec.inf_ok else ''}, got {v!r}")
+    if name == "tol" and not spec.lo <= x <= spec.hi:
+        raise InvalidArgument(f"tol must be in {spec.range_text()}, got {v!r}")
     return x
 
 
@@ -70,18 +86,25 @@ def parse(model_name, params, state):
     """(axes: [(name, values)], fixed: {name: value}) from the keyword arguments."""
     if model_name not in MODEL_PARAMS:
         raise InvalidArgument(f"model must be one of {sorted(MODEL_PARAMS)}, got {model_name!r}")
+    params = _targets(params)
     allowed = MODEL_PARAMS[model_name] + REGION_PARAMS
     extra = [k for k in params if k not in allowed]
     if extra:
         raise InvalidArgument(f"model {model_name!r} has no parameter {', '.join(extra)}; "
                               f"the parameters are {', '.join(allowed)}")
     if "target" not in params:
-        raise InvalidArgument("target is required (a mid-stance rate, or a list of them)")
+        raise InvalidArgument("target is required (a mid-stance rate; targets=[...] for an "
+                              "axis of them)")
     axes, fixed = [], {}
     for name in params:  # in the order given
         v = params[name]
+        if isinstance(v, np.ndarray) and v.ndim == 0:
+            v = v.item()
         if is_axis(v):
-            vals = list(np.asarray(v).ravel()) if isinstance(v, np.ndarray) else list(v)
+            if isinstance(v, np.ndarray) and v.ndim != 1:
+                raise InvalidArgument(f"{name} must be a 1-D axis (a list or a 1-D array of "
+                                      f"values), got an array of shape {v.shape}")
+            vals = list(v)
             if not vals:
                 raise InvalidArgument(f"{name} must hold at least one value, got an empty axis")
             vals = [check_value(name, x, model_name) for x in vals]
@@ -107,13 +130,7 @@ def parse(model_name, params, state):
 
 def make_model(model_name, values):
     """The model of one point ({parameter: value})."""
-    kw = {k: values[k] for k in MODEL_PARAMS[model_name]}
-    if model_name == "ip":
-        return stepreach.IP(**kw)
-    if model_name == "lip":
-        return stepreach.LIP(**kw)
-    mu = kw.pop("mass_ratio")
-    return stepreach.LegMass(mu, **kw)
+    return registry.make_model(model_name, **{k: values[k] for k in MODEL_PARAMS[model_name]})
 
 
 def points(model_name, axes, fixed):

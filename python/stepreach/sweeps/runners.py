@@ -63,6 +63,33 @@ def point_task(task):
             "regions": reg if keep else None, "worker": os.getpid()}
 
 
+class Terminated(BaseException):
+    """SIGTERM arrived while a sweep ran (raised in the main thread, as KeyboardInterrupt is
+    for SIGINT, so that the cluster is shut down and the store closed on the way out)."""
+
+
+@contextlib.contextmanager
+def terminate_cleanly():
+    """While a sweep runs in the main thread: SIGTERM raises :class:`Terminated` instead of
+    ending the process on the spot (which left the local cluster's processes and semaphores
+    behind). A handler set by the caller is left as it is."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+        yield
+        return
+
+    def handler(signum, frame):
+        raise Terminated("terminated (SIGTERM)")
+
+    signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 @contextlib.contextmanager
 def no_interrupt():
     """SIGINT held back while a point is written (delivered right after)."""
@@ -108,8 +135,53 @@ class Futures:
         self.futs = []
 
 
+def check_scheduler(address, timeout) -> None:
+    """Ask the dask scheduler at ``address`` who it is, ``timeout`` seconds at most in all
+    (connection, handshake, answer): InvalidArgument unless a scheduler answers. (The Client
+    itself waited without end on a port that accepts and never answers, and met an HTTP
+    server's reply with an attempt to allocate exabytes.) Runs on a thread of its own, so that
+    a running event loop (a notebook's) does not matter."""
+    import asyncio
+    import threading
+
+    from distributed.comm import connect
+
+    async def ask():
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    out = {}
+
+    def probe():
+        try:
+            out["answer"] = asyncio.run(asyncio.wait_for(ask(), timeout))
+        except BaseException as e:  # noqa: BLE001  (whatever it was, it is no scheduler)
+            out["error"] = e
+
+    t = threading.Thread(target=probe, name="stepreach-scheduler-probe", daemon=True)
+    t.start()
+    t.join(timeout + 5.0)  # wait_for has ended the attempt by then
+    err = out.get("error")
+    if t.is_alive() or isinstance(err, (asyncio.TimeoutError, TimeoutError)):
+        raise InvalidArgument(f"scheduler {address!r} did not answer within {timeout:g} s "
+                              f"(is a dask scheduler listening there? --scheduler-timeout "
+                              f"sets the wait)")
+    if err is not None:
+        why = f"{type(err).__name__}: {err}"
+        raise InvalidArgument(f"scheduler {address!r} did not answer as a dask scheduler "
+                              f"({why if len(why) < 200 else why[:197] + '...'})")
+    answer = out.get("answer")
+    if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
+        raise InvalidArgument(f"scheduler {address!r} answered, but not as a dask scheduler "
+                              f"(got {str(answer)[:100]!r})")
+
+
 class Dask:
-    def __init__(self, scheduler, workers):
+    def __init__(self, scheduler, workers, timeout=30.0):
         import logging
 
         import distributed
@@ -119,12 +191,18 @@ class Dask:
         if isinstance(scheduler, distributed.Client):
             self.client, self.own_client = scheduler, False
         elif isinstance(scheduler, str):
-            self.client = distributed.Client(scheduler, timeout="30s")
+            check_scheduler(scheduler, timeout)
+            self.client = distributed.Client(scheduler, timeout=f"{timeout}s")
         else:
             self.cluster = distributed.LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
                 silence_logs=logging.ERROR)
-            self.client = distributed.Client(self.cluster)
+            try:
+                self.client = distributed.Client(self.cluster)
+            except BaseException:
+                with contextlib.suppress(Exception):
+                    self.cluster.close()
+                raise
         self.futs = []
 
     def run(self, tasks):
@@ -160,12 +238,31 @@ def cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def make_runner(scheduler, executor, workers):
+MAX_SCHEDULER_TIMEOUT = 3600.0
+
+
+def check_runner(scheduler, executor, workers, scheduler_timeout) -> None:
+    """The arguments of where the points run, checked (before anything runs)."""
     if executor is not None and scheduler is not None:
         raise InvalidArgument("give scheduler or executor, not both")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or not 1 <= workers <= 1024):
         raise InvalidArgument(f"workers must be an int in [1, 1024], got {workers!r}")
+    if workers is not None and scheduler is not None:
+        raise InvalidArgument("workers is the number of local cluster processes: not with a "
+                              "scheduler (its cluster has the workers it has)")
+    if workers is not None and executor is not None:
+        raise InvalidArgument("workers is the number of local cluster processes: not with an "
+                              "executor (it has the workers it was made with)")
+    t = scheduler_timeout
+    if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or \
+            not 0 < t <= MAX_SCHEDULER_TIMEOUT:
+        raise InvalidArgument(f"scheduler_timeout must be a number of seconds in (0, "
+                              f"{MAX_SCHEDULER_TIMEOUT:g}], got {t!r}")
+
+
+def make_runner(scheduler, executor, workers, scheduler_timeout=30.0):
+    check_runner(scheduler, executor, workers, scheduler_timeout)
     if executor == "serial":
         return Serial()
     if executor is not None:
@@ -179,7 +276,7 @@ def make_runner(scheduler, executor, workers):
         if not isinstance(scheduler, (str, distributed.Client)):
             raise InvalidArgument(f"scheduler must be an address like 'tcp://host:8786' or a "
                                   f"distributed.Client, got {scheduler!r}")
-    return Dask(scheduler, workers or cores())
+    return Dask(scheduler, workers or cores(), float(scheduler_timeout))
 
 
 def progress_bar(show, total, done):

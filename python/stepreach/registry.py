@@ -1,0 +1,214 @@
+"""The models stepreach builds by name, in one table: each model's class, its parameters
+(default, unit, allowed range), the limits it takes, its state and controls (names, units)
+and its default state interval; and the region settings' defaults and ranges. The model
+classes, ``stepreach regions``, ``stepreach sweep``, :func:`stepreach.sweep` and the studies
+read their defaults here.
+
+The C library checks the same ranges when a model is made (csrc/sr_core.c for the limits and
+tolerances, csrc/model_*.c for each model's parameters, csrc/sr_regions.c for the region
+settings); its API does not expose them, so this table is the Python copy (tests compare the
+two at every bound).
+
+All quantities non-dimensional: m = l = g = 1 (leg-mass models: total mass 1), times in
+sqrt(l / g), rates in sqrt(g / l).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["Param", "ModelEntry", "MODELS", "LIMITS", "TOLERANCES", "REGION", "LAWS",
+           "model_names", "entry", "model_class", "parameters", "param", "default",
+           "defaults", "make_model"]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter: its default, unit, a few words on what it is, and the values allowed:
+    ``choices`` (names), or ``kind`` "int" / "float" in [lo, hi] (an open end if ``lo_open``
+    / ``hi_open``; None: no bound), +inf also allowed if ``inf_ok`` (no limit)."""
+    name: str
+    default: object
+    unit: str
+    help: str
+    kind: str = "float"
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    inf_ok: bool = False
+    choices: tuple = ()
+
+    @property
+    def flag(self) -> str:
+        """The command-line flag: ``--mass-ratio`` for ``mass_ratio``."""
+        return "--" + self.name.replace("_", "-")
+
+    def range_text(self) -> str:
+        """The allowed values in words: "[0, 1000]", "(0, 2]", ">= 0 or inf", "mirror or lead"."""
+        if self.choices:
+            return " or ".join(self.choices)
+        num = (lambda v: str(int(v))) if self.kind == "int" else _number
+        if self.hi is None:
+            text = f"{'>' if self.lo_open else '>='} {num(self.lo)}"
+        else:
+            text = (f"{'(' if self.lo_open else '['}{num(self.lo)}, {num(self.hi)}"
+                    f"{')' if self.hi_open else ']'}")
+        return text + (" or inf" if self.inf_ok else "")
+
+    def default_text(self) -> str:
+        d = self.default
+        if d == 1 / math.sqrt(12.0):
+            return "1/sqrt(12)"
+        return f"{d:g}" if isinstance(d, float) else str(d)
+
+
+def _number(v) -> str:
+    """A bound as written in the messages: 0.5, 1000, 1e-2, 1e-11."""
+    if v > 0 and v < 0.05 and float(f"1e{round(math.log10(v))}") == v:
+        return f"1e{round(math.log10(v))}"
+    return f"{v:g}"
+
+
+# the swing laws of the leg-mass model and their code in the C parameter block
+LAWS = {"mirror": 0.0, "lead": 1.0}
+
+# the actuation limits (every model takes some of them; csrc/sr_core.c checks them)
+LIMITS = {
+    "p_max": Param("p_max", math.inf, "push-off impulse, sqrt(g l)", "push-off limit",
+                   lo=0.0, inf_ok=True),
+    "t_min": Param("t_min", 0.0, "time, sqrt(l / g)", "minimum step time (mid-stance to "
+                   "heel-strike)", lo=0.0, hi=1000.0),
+    "x_min": Param("x_min", 0.0, "length, l", "minimum step length", lo=0.0, hi=2.0,
+                   hi_open=True),
+    "x_max": Param("x_max", 2.0, "length, l", "maximum step length", lo=0.0, hi=2.0,
+                   lo_open=True),
+}
+
+# the integrator's tolerances (csrc/sr_core.c)
+TOLERANCES = {
+    "rtol": Param("rtol", 1e-13, "relative", "CVODE relative tolerance", lo=1e-14, hi=1e-2),
+    "atol": Param("atol", 1e-15, "absolute", "CVODE absolute tolerance", lo=1e-16, hi=1e-2),
+    "max_steps": Param("max_steps", 100_000, "steps", "CVODE steps per model step at most",
+                       kind="int", lo=10, hi=100_000_000),
+    "horizon": Param("horizon", 1000.0, "time, sqrt(l / g)", "longest time a step may take",
+                     lo=1e-6, hi=1e6),
+}
+
+# the region settings (csrc/sr_regions.c); the target's range is the state interval
+REGION = {
+    "target": Param("target", None, "mid-stance rate, sqrt(g / l)", "target mid-stance rate"),
+    "grid": Param("grid", 200, "states", "grid states N", kind="int", lo=2, hi=1_000_000),
+    "max_steps": Param("max_steps", 20, "steps", "largest n", kind="int", lo=1, hi=1000),
+    "tol": Param("tol", 1e-9, "tolerance", "boundary tolerance", lo=1e-11, hi=1e-2),
+}
+
+
+@dataclass(frozen=True)
+class ModelEntry:
+    """A model: ``name`` (as the C registry calls it), ``cls`` (the class's name in
+    stepreach.models), ``params`` (its own parameters, in the order of its constructor),
+    ``limits`` (the names of the limits it takes), ``state`` and ``controls`` ((name, unit)
+    pairs, as the C model names them), ``default_state`` (the state interval the command line
+    and the sweeps use when none is given) and ``limit_ranges`` (limits whose range is
+    narrower for this model)."""
+    name: str
+    cls: str
+    params: tuple
+    limits: tuple
+    state: tuple
+    controls: tuple
+    default_state: tuple
+    limit_ranges: dict = field(default_factory=dict)
+    description: str = ""
+
+
+_IP_CONTROLS = (("x_st", "length, l"), ("p", "push-off impulse, sqrt(g l)"))
+
+MODELS = {
+    "ip": ModelEntry(
+        "ip", "IP", (), tuple(LIMITS), ("theta0", "mid-stance rate, sqrt(g / l)"),
+        _IP_CONTROLS, (0.0, 1.0), description="the paper's inverted pendulum"),
+    "lip": ModelEntry(
+        "lip", "LIP", (), ("t_min", "x_min", "x_max"),
+        ("v0", "mid-stance hip speed, sqrt(g l)"),
+        (("X", "length, l"), ("T", "time, sqrt(l / g)")), (0.0, 1.0),
+        # its step times T are in [1e-9, 100] (csrc/model_lip.c)
+        limit_ranges={"t_min": Param("t_min", 0.0, "time, sqrt(l / g)", "minimum step time "
+                                     "(from mid-stance)", lo=0.0, hi=100.0)},
+        description="linear inverted pendulum (controls X, T; no p_max)"),
+    "legmass": ModelEntry(
+        "legmass", "LegMass", (
+            Param("mass_ratio", 0.3, "m / M", "leg mass over hip mass", lo=0.0, hi=10.0),
+            Param("law", "mirror", "swing law", "swing law", kind="choice",
+                  choices=tuple(LAWS)),
+            Param("b", 0.5, "length, l", "leg centre of mass from the hip", lo=0.0, hi=1.0),
+            Param("gyration", 1 / math.sqrt(12.0), "length, l", "gyration radius of a leg "
+                  "about its centre of mass", lo=0.0, hi=1.0),
+            Param("lead", 0.5, "non-dimensional", "lead of the lead law",
+                  lo=0.0, hi=1.0),
+            Param("tau_max", math.inf, "torque, (total mass) g l", "hip torque limit",
+                  lo=0.0, lo_open=True, inf_ok=True),
+        ), tuple(LIMITS), ("theta0", "mid-stance rate, sqrt(g / l)"), _IP_CONTROLS,
+        (0.0, 1.5), description="the IP with leg mass"),
+}
+
+
+def model_names() -> tuple:
+    """The models of this table (the C registry may know more: stepreach.models.model_names)."""
+    return tuple(MODELS)
+
+
+def entry(model: str) -> ModelEntry:
+    from .errors import InvalidArgument
+
+    if not isinstance(model, str) or model not in MODELS:
+        raise InvalidArgument(f"model must be one of {sorted(MODELS)}, got {model!r}")
+    return MODELS[model]
+
+
+def model_class(model: str):
+    """The class of a model (stepreach.IP for "ip")."""
+    from . import models
+
+    return getattr(models, entry(model).cls)
+
+
+def parameters(model: str) -> tuple:
+    """The names of a model's parameters: its own, then the limits it takes."""
+    e = entry(model)
+    return tuple(p.name for p in e.params) + e.limits
+
+
+def param(model: str, name: str) -> Param:
+    """A parameter of a model (its own, a limit, a tolerance), or a region setting."""
+    e = entry(model)
+    for p in e.params:
+        if p.name == name:
+            return p
+    if name in e.limits:
+        return e.limit_ranges.get(name, LIMITS[name])
+    if name in REGION:
+        return REGION[name]
+    if name in TOLERANCES:
+        return TOLERANCES[name]
+    from .errors import InvalidArgument
+
+    raise InvalidArgument(f"model {model!r} has no parameter {name!r}; its parameters are "
+                          f"{', '.join(parameters(model))}")
+
+
+def default(model: str, name: str):
+    """The default of a parameter of a model (or of a region setting, a tolerance)."""
+    return param(model, name).default
+
+
+def defaults(model: str) -> dict:
+    """Every parameter of a model with its default, in the order of :func:`parameters`."""
+    return {k: default(model, k) for k in parameters(model)}
+
+
+def make_model(model: str, **values):
+    """The model ``model`` with ``values`` for some of its parameters (the rest default)."""
+    return model_class(model)(**{**defaults(model), **values})
