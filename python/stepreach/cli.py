@@ -358,15 +358,8 @@ def _add_model_flags(parser) -> None:
     for k in _model_param_names():
         ms = [m for m in registry.MODELS if k in registry.parameters(m)]
         p = registry.param(ms[0], k)
-        per = lambda f: "; ".join(  # one value, or each with the models it is theirs for
-            [f(registry.param(ms[0], k))] if len({f(registry.param(m, k)) for m in ms}) == 1
-            else [f"{m} {f(registry.param(m, k))}" for m in ms])
-        who = "" if len(ms) == len(registry.MODELS) else ", ".join(ms) + ": "
-        unit = "" if p.unit == p.help else f"{p.unit}; "
         kw = dict(choices=list(p.choices)) if p.choices else dict(type=float)
-        parser.add_argument(p.flag, dest=k, default=None, help=f"{who}{p.help} ({unit}"
-                            f"{per(lambda q: q.range_text())}; default "
-                            f"{per(lambda q: q.default_text())})", **kw)
+        parser.add_argument(p.flag, dest=k, default=None, help=registry.flag_help(k), **kw)
 
 
 def _parse_args(ap, argv):
@@ -432,7 +425,7 @@ def main(argv=None) -> int:
     for k in ("grid", "max_steps", "tol"):
         p = registry.REGION[k]
         r.add_argument(p.flag, type=int if p.kind == "int" else float, default=p.default,
-                       help=f"{p.help}, {p.range_text()} (default {p.default_text()})")
+                       help=registry.flag_help(k))
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
     r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")

@@ -64,12 +64,9 @@ def add_cli(sub) -> None:
                        "(m = l = g = 1); defaults from stepreach.registry.")
     s.add_argument("--model", choices=sorted(registry.MODELS), default="ip", help="; ".join(
         f"{m}: {e.description}" for m, e in registry.MODELS.items()) + " (default ip)")
-    for key, p, ms in _cli_params():
-        who = "" if len(ms) == len(registry.MODELS) else ", ".join(ms) + ": "
+    for key, p, _ in _cli_params():
         s.add_argument(p.flag, dest=key, default=None, action="append",
-                       help=f"{who}{p.help} ({p.unit}" + (
-                           "; required)" if p.default is None else
-                           f"; default {p.default_text()})"))
+                       help=registry.flag_help(key))
     s.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
                    help="state interval (default " + "; ".join(
                        f"{m} {e.default_state[0]:g} {e.default_state[1]:g}"
@@ -167,8 +164,8 @@ def run(args) -> int:
                    state=tuple(args.state) if args.state else None, threads=args.threads,
                    **params)
     except Terminated:
-        print("stepreach: terminated (SIGTERM): the local cluster is shut down; the store keeps "
-              "every point finished", file=sys.stderr)
+        print("stepreach: terminated (SIGTERM); the points not finished were cancelled (a local "
+              "cluster shut down), the store keeps every point finished", file=sys.stderr)
         return 143
     secs = time.monotonic() - t0
     s = summary(ds)

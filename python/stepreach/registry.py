@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 __all__ = ["Param", "ModelEntry", "MODELS", "LIMITS", "TOLERANCES", "REGION", "LAWS",
            "model_names", "entry", "model_class", "parameters", "param", "default",
-           "defaults", "make_model"]
+           "defaults", "make_model", "flag_help"]
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,9 @@ class Param:
         d = self.default
         if d == 1 / math.sqrt(12.0):
             return "1/sqrt(12)"
-        return f"{d:g}" if isinstance(d, float) else str(d)
+        if isinstance(d, float):
+            return _number(d) if math.isfinite(d) else f"{d:g}"
+        return str(d)
 
 
 def _number(v) -> str:
@@ -212,3 +214,18 @@ def defaults(model: str) -> dict:
 def make_model(model: str, **values):
     """The model ``model`` with ``values`` for some of its parameters (the rest default)."""
     return model_class(model)(**{**defaults(model), **values})
+
+
+def flag_help(name: str) -> str:
+    """The help of a parameter's command-line flag: the models that take it (if not all),
+    what it is, its unit, its range and its default (each model's, where they differ)."""
+    ms = [m for m in MODELS if name in parameters(m)] or list(MODELS)
+    p = param(ms[0], name)
+    per = lambda f: "; ".join(  # one value, or each with the models it is theirs for
+        [f(param(ms[0], name))] if len({f(param(m, name)) for m in ms}) == 1
+        else [f"{m} {f(param(m, name))}" for m in ms])
+    who = "" if len(ms) == len(MODELS) else ", ".join(ms) + ": "
+    unit = "" if p.unit == p.help else f"{p.unit}; "
+    rng = per(lambda q: q.range_text()) if (p.lo is not None or p.choices) else ""
+    d = "required" if p.default is None else f"default {per(lambda q: q.default_text())}"
+    return f"{who}{p.help} ({unit}{rng + '; ' if rng else ''}{d})"

@@ -52,11 +52,14 @@ def _private_imports(path):
 
 
 def test_no_private_imports_between_the_sweep_modules():
+    from stepreach import cli, models, registry, study
+
     pkg = os.path.dirname(sweeps.__file__)
     files = [os.path.join(pkg, f) for f in os.listdir(pkg) if f.endswith(".py")]
-    files.append(cli_sweep.__file__)
+    files += [m.__file__ for m in (cli_sweep, cli, models, registry, study, plot)]
     found = {os.path.basename(f): _private_imports(f) for f in files}
-    # regionset's _state_arg stays until regionset gives it a public name
-    allowed = {("regionset", "_state_arg")}
+    # regionset's names stay until regionset gives them public names; _chunks is a module
+    allowed = {("regionset", "_state_arg"), ("regionset", "_Run"), ("regionset", "_wait"),
+               (None, "_chunks")}
     assert {k: [i for i in v if i not in allowed] for k, v in found.items()} == \
         {k: [] for k in found}
