@@ -391,12 +391,46 @@ def _parse_args(ap, argv):
     return args
 
 
-def main(argv=None) -> int:
-    import stepreach
-    from . import registry
+class _Watched:
+    """sys.stdout as it was, keeping the error of a write or flush to it that failed (so that
+    the message can say it was stdout: a failed write's data is dropped, and a later flush
+    succeeds)."""
 
+    def __init__(self, f):
+        self.wrapped, self.error = f, None
+
+    def write(self, text):
+        try:
+            return self.wrapped.write(text)
+        except OSError as e:
+            self.error = e
+            raise
+
+    def flush(self):
+        try:
+            return self.wrapped.flush()
+        except OSError as e:
+            self.error = e
+            raise
+
+    def __getattr__(self, name):
+        return getattr(self.wrapped, name)
+
+
+def main(argv=None) -> int:
     if sys.stdout is None:  # started with stdout closed: what it would print goes nowhere
         sys.stdout = open(os.devnull, "w")
+    out = sys.stdout = _Watched(sys.stdout)
+    try:
+        return _main(argv, out)
+    finally:
+        if sys.stdout is out:
+            sys.stdout = out.wrapped
+
+
+def _main(argv, out) -> int:
+    import stepreach
+    from . import registry
 
     ap = argparse.ArgumentParser(prog="stepreach", description="Step-to-step reachability of "
                                  "walking models (non-dimensional units, m = l = g = 1).")
@@ -462,27 +496,39 @@ def main(argv=None) -> int:
 
     try:
         rc = args.func(args)
-        sys.stdout.flush()
-        return rc
     except (StepreachError, ValueError) as e:
         print(f"stepreach: error: {_as_flags(str(e), sub.choices[args.command])}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("stepreach: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # the reader of stdout left (| head): the files are written
+    except OSError as e:
+        return _os_error(e, out)
+    try:
+        sys.stdout.flush()
+    except OSError as e:  # what was printed could not be written (a full disk, a closed pipe)
+        return _os_error(e, out)
+    return rc
+
+
+def _os_error(e: OSError, out: _Watched) -> int:
+    """The exit code and message of an OSError out of a command: 141 quietly for a closed
+    pipe (| head: the files are written), else 1 with the error, naming stdout if it was a
+    write to stdout that failed."""
+    if e.errno == errno.EPIPE:
         _silence_stdout()
         return 141
-    except OSError as e:
-        if e.errno == errno.EPIPE:
-            _silence_stdout()
-            return 141
-        try:
-            sys.stdout.flush()
-        except OSError:
-            _silence_stdout()
-        print(f"stepreach: error: {e}", file=sys.stderr)
-        return 1
+    what = str(e)
+    if e is out.error:
+        what = f"cannot write to stdout: {e.strerror or e}"
+    try:
+        sys.stdout.flush()
+    except OSError:  # stdout is gone too
+        pass
+    if out.error is not None:
+        _silence_stdout()
+    print(f"stepreach: error: {what}", file=sys.stderr)
+    return 1
 
 
 if __name__ == "__main__":

@@ -110,7 +110,8 @@ REGION = {
 @dataclass(frozen=True)
 class ModelEntry:
     """A model: ``name`` (as the C registry calls it), ``cls`` (the class's name in
-    stepreach.models), ``params`` (its own parameters, in the order of its constructor),
+    stepreach.models), ``params`` (its own parameters, in the order of the command-line
+    flags and of a sweep's store; the constructor takes them by name),
     ``limits`` (the names of the limits it takes), ``state`` and ``controls`` ((name, unit)
     pairs, as the C model names them), ``default_state`` (the state interval the command line
     and the sweeps use when none is given) and ``limit_ranges`` (limits whose range is

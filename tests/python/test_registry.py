@@ -149,3 +149,18 @@ def test_regions_help_shows_the_registry_s_defaults_and_ranges(capsys):
     out = " ".join(capsys.readouterr().out.split())
     assert "default 0.3" in out and "[0, 10]" in out  # --mass-ratio
     assert "lip [0, 100]" in out  # --t-min: narrower for the LIP
+
+
+def test_the_region_settings_ranges_are_the_ones_compute_regions_takes():
+    ip = stepreach.IP(p_max=0.25, t_min=0.5)
+    base = dict(grid=2, max_steps=1, tol=1e-6, kernel=False, scan=(8, 8), progress=False)
+    for k in ("grid", "max_steps", "tol"):
+        p = registry.REGION[k]
+        inside = [p.lo] + ([p.hi] if k != "grid" else [])  # the largest grid is costly
+        outside = [p.hi + 1 if p.kind == "int" else p.hi * 2,
+                   p.lo - 1 if p.kind == "int" else p.lo / 2]
+        for v in inside:
+            stepreach.compute_regions(ip, 0.3, **{**base, k: v})
+        for v in outside:
+            with pytest.raises(stepreach.InvalidArgument, match=k):
+                stepreach.compute_regions(ip, 0.3, **{**base, k: v})

@@ -176,7 +176,9 @@ def test_a_2d_array_axis_is_refused_naming_it():
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
 @pytest.mark.parametrize("args", [["--version"], ["--help"], ["sweep", "--help"],
-                                  ["regions", "--help"]])
+                                  ["regions", "--help"], ["demo"],
+                                  ["regions", "--target", "0.3", "--grid", "4", "--max-steps", "1"],
+                                  ["sweep", "--p-max", "0.1,0.2", *TINY, "--serial"]])
 def test_a_full_stdout_is_an_error(args):
     with open("/dev/full", "w") as full:
         r = subprocess.run([sys.executable, "-m", "stepreach.cli", *args], stdout=full,
