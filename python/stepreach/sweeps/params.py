@@ -113,9 +113,9 @@ def parse(model_name, params, state):
             axes.append((name, vals))
         else:
             fixed[name] = check_value(name, v, model_name)
-    for name in MODEL_PARAMS[model_name] + REGION_PARAMS[1:]:
-        if name not in params:
-            fixed[name] = DEFAULTS[name]
+    for name in MODEL_PARAMS[model_name] + REGION_PARAMS:
+        if name not in params and name != "target":
+            fixed[name] = registry.default(model_name, name)
     lo, hi = (float(s) for s in state)
     tvals = dict(axes).get("target", [fixed.get("target")])
     for t in tvals:
