@@ -60,7 +60,7 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     x_min, x_max, b, gyration in l, the target in sqrt(g / l). Unset parameters take the
     models' defaults (stepreach.registry: no limits; LegMass: mass_ratio 0.3, mirror law)
     and grid 200, max_steps 20, tol 1e-9. ``state``: the state interval (default (0, 1); legmass (0, 1.5));
-    ``kernel``, ``scan``: as for :func:`stepreach.regions` (fixed for the whole sweep).
+    ``kernel``, ``scan``: as for :func:`stepreach.compute_regions` (fixed for the whole sweep).
 
     Per point: ``ratio_1``, ``ratio_2`` (|C_1| / |C_inf|, |C_2| / |C_inf|; NaN where
     |C_inf| = 0, and ``ratio_2`` where max_steps is 1 and C_1 is not C_inf), ``converged_C`` and ``converged_<control>`` (-1: not within max_steps),

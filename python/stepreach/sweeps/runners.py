@@ -145,9 +145,13 @@ def check_scheduler(address, timeout) -> None:
     import threading
 
     from distributed.comm import connect
+    from distributed.security import Security
+
+    # the security settings a Client would use (dask's configuration: TLS, if set)
+    args = Security().get_connection_args("client")
 
     async def ask():
-        comm = await connect(address, timeout=timeout)
+        comm = await connect(address, timeout=timeout, **args)
         try:
             await comm.write({"op": "identity", "reply": True})
             return await comm.read()
