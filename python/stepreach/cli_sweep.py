@@ -29,12 +29,17 @@ def _cli_params() -> list:
 
 
 def parse_axis(text, flag):
-    """'0.3' is a fixed value, '0.05:0.5:10' ten values from 0.05 to 0.5 (both included),
-    '0.1,0.2,0.4' a list; 'mirror,lead' for the law."""
+    """'0.3' is a fixed value, '0.05:0.5:10' ten values from 0.05 to 0.5 (both included; a
+    range has at least two), '0.1,0.2,0.4' a list; 'mirror,lead' for the law. ``flag`` names
+    the flag in the messages."""
     text = text.strip()
     if flag == "--law":
         vals = [v.strip() for v in text.split(",")]
         return vals if "," in text else vals[0]
+    if flag == "--target" and text.count(":") == 1:
+        raise InvalidArgument(f"--target takes point targets (a value, a list or a range "
+                              f"START:STOP:COUNT of them), got {text!r}: an interval target is "
+                              f"`stepreach regions --target LO:HI`")
     try:
         if ":" in text:
             a, b, n = text.split(":")

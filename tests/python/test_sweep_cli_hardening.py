@@ -235,3 +235,10 @@ def test_cli_main_version_still_exits_zero(capsys):
     with pytest.raises(SystemExit) as e:
         cli.main(["--version"])
     assert e.value.code == 0 and capsys.readouterr().out.startswith("stepreach ")
+
+
+def test_an_interval_target_in_a_sweep_points_to_regions():
+    with pytest.raises(stepreach.InvalidArgument, match=r"--target takes point targets.*"
+                                                        r"stepreach regions --target LO:HI"):
+        cli_sweep.parse_axis("0.2:0.4", "--target")
+    assert cli_sweep.parse_axis("0.2:0.4:3", "--target") == pytest.approx([0.2, 0.3, 0.4])
