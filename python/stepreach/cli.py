@@ -197,7 +197,7 @@ def _paper(args) -> int:
     Fig. 2 one in a forked process where fork exists). Nothing is written unless both
     computations succeed."""
     import stepreach
-    from .compute import RegionRun as _Run, wait_runs as _wait
+    from .compute import RegionRun, wait_runs
 
     names = ("fig2.json", "fig3.json", "fig2.png", "fig3.png")
     _check_out(args.out, names)
@@ -213,17 +213,17 @@ def _paper(args) -> int:
         from . import plot  # noqa: F401  (the first to finish leaves a core idle: import now)
 
     if threads >= 2:
-        runs = [_Run(models[0], 0.3, threads=(threads + 1) // 2, **common)]
+        runs = [RegionRun(models[0], 0.3, threads=(threads + 1) // 2, **common)]
         try:
-            runs.append(_Run(models[1], 0.3, threads=threads // 2, **common))
+            runs.append(RegionRun(models[1], 0.3, threads=threads // 2, **common))
         except BaseException:
             runs[0].cancel()
             raise
-        free, lim = _wait(runs, on_done=finished)
+        free, lim = wait_runs(runs, on_done=finished)
     else:
-        free = _wait([_Run(models[0], 0.3, threads=1, **common)])[0]
+        free = wait_runs([RegionRun(models[0], 0.3, threads=1, **common)])[0]
         took[0] = time.monotonic() - t0
-        lim = _wait([_Run(models[1], 0.3, threads=1, **common)])[0]
+        lim = wait_runs([RegionRun(models[1], 0.3, threads=1, **common)])[0]
         took[1] = time.monotonic() - t0 - took[0]
     from . import plot
 

@@ -24,12 +24,12 @@ from .options import (MAX_CONTROL_STATES_PER_CALL, MAX_SCAN_CELLS, PATHS, REGION
                       bounds)
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, StepreachError, check, short_repr
-from .models import Model, _float, _float_array, _int_arg, _threads
+from .models import Model, float_arg, float_array_arg, int_arg, threads_arg
 from .results import Convergence, Regions, Steps
 
 
 def _target_array(target) -> np.ndarray:
-    t = _float_array("target", target)
+    t = float_array_arg("target", target)
     if t.ndim == 0:
         t = np.array([[float(t), float(t)]])
     elif t.ndim == 1 and t.size == 2:
@@ -59,7 +59,7 @@ def _scan_arg(scan):
         if isinstance(v, (float, np.floating)) and math.isfinite(v) and float(v).is_integer():
             v = int(v)
         try:
-            out.append(_int_arg("scan", v, lo, hi))
+            out.append(int_arg("scan", v, lo, hi))
         except InvalidArgument:
             raise InvalidArgument(f"scan must be ints in [{lo}, {hi}], got {scan!r}") from None
     return out
@@ -72,7 +72,7 @@ def state_arg(model, state):
         lo, hi = state
     except (TypeError, ValueError):
         raise InvalidArgument(f"state must be a (lo, hi) pair of numbers, got {short_repr(state)}") from None
-    lo, hi = _float("state[0]", lo), _float("state[1]", hi)
+    lo, hi = float_arg("state[0]", lo), float_arg("state[1]", hi)
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise InvalidArgument(f"state must be a finite interval (state_lo, state_hi) with "
                               f"state_lo < state_hi, got {short_repr(state)}")
@@ -141,20 +141,20 @@ class RegionRun:
         t = _target_array(target)
         o = ffi.new("sr_region_opts *")
         lib.sr_region_opts_default(o)
-        o.grid = _int_arg("grid", grid, *bounds("grid"))
-        o.max_steps = _int_arg("max_steps", max_steps, *bounds("max_steps"))
-        o.threads = _threads(threads)
-        o.tol = _float("tol", tol)
+        o.grid = int_arg("grid", grid, *bounds("grid"))
+        o.max_steps = int_arg("max_steps", max_steps, *bounds("max_steps"))
+        o.threads = threads_arg(threads)
+        o.tol = float_arg("tol", tol)
         if model.nq == 1 and model.nu == 2:  # else the engine refuses the model itself
             o.state_lo, o.state_hi = state_arg(model, state)
         else:
-            o.state_lo, o.state_hi = (_float("state", v) for v in state)
+            o.state_lo, o.state_hi = (float_arg("state", v) for v in state)
         o.scan[0], o.scan[1] = _scan_arg(scan)
         if not (isinstance(kernel, (bool, np.bool_)) or
                 (isinstance(kernel, (int, np.integer)) and int(kernel) in (0, 1))):
             raise InvalidArgument(f"kernel must be True or False, got {short_repr(kernel)}")
         o.kernel = 1 if kernel else 0
-        o.kernel_max_steps = _int_arg("kernel_max_steps", kernel_max_steps,
+        o.kernel_max_steps = int_arg("kernel_max_steps", kernel_max_steps,
                                       *bounds("kernel_max_steps"))
         o.path = _path_arg(path)
         self.model, self.t, self.o, self.path = model, t, o, path
@@ -311,7 +311,7 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
     """
     if not isinstance(model, Model):
         raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
-    s = np.ascontiguousarray(np.atleast_1d(_float_array("states", states)).ravel())
+    s = np.ascontiguousarray(np.atleast_1d(float_array_arg("states", states)).ravel())
     if not 1 <= s.size <= MAX_CONTROL_STATES:
         raise InvalidArgument(f"states must hold 1 to {MAX_CONTROL_STATES} values, got {s.size}")
     n = s.size
@@ -326,7 +326,7 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
                                   f"{got!r}")
         name, vals = next(iter(fixed.items()))
         fc = names.index(name)
-        v = _float_array(f"fixed[{name!r}]", vals)
+        v = float_array_arg(f"fixed[{name!r}]", vals)
         if v.size == 1:
             v = np.full(n, float(v.ravel()[0]))
         elif v.size != n or v.ndim != 1 and v.shape != np.shape(states):
@@ -335,9 +335,9 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
         fixed_arr = np.ascontiguousarray(v.ravel())
     o = ffi.new("sr_region_opts *")
     lib.sr_region_opts_default(o)
-    o.tol = _float("tol", tol)
-    o.threads = _threads(threads)
-    o.scan[0] = o.scan[1] = _int_arg("scan", scan, *bounds("scan"))
+    o.tol = float_arg("tol", tol)
+    o.threads = threads_arg(threads)
+    o.scan[0] = o.scan[1] = int_arg("scan", scan, *bounds("scan"))
     o.path = _path_arg(path)
     if model.nq == 1 and model.nu == 2:
         o.state_lo, o.state_hi = state_arg(model, state)

@@ -70,7 +70,7 @@ def _as_doubles(a: np.ndarray):
     return ffi.from_buffer("double[]", a)
 
 
-def _int_arg(name, v, lo, hi) -> int:
+def int_arg(name, v, lo, hi) -> int:
     """``v`` as an int in [lo, hi] (a Python or numpy integer, not a bool), or InvalidArgument
     naming ``name``."""
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
@@ -80,10 +80,9 @@ def _int_arg(name, v, lo, hi) -> int:
 
 def threads_arg(threads) -> int:
     """``threads`` checked: an int in [1, 256] (worker threads of a computation)."""
-    return _int_arg("threads", threads, 1, 256)
+    return int_arg("threads", threads, 1, 256)
 
 
-_threads = threads_arg
 
 
 # model constructor arguments (besides the model's own parameters) in the order of a spec
@@ -110,12 +109,12 @@ class Model:
         lim = ffi.new("sr_limits *")
         tol = ffi.new("sr_tolerances *")
         for key, val in dict(p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max).items():
-            setattr(lim, key, _float(key, val))
-        tol.rtol, tol.atol = _float("rtol", rtol), _float("atol", atol)
-        tol.horizon = _float("horizon", horizon)
-        tol.max_steps = _int_arg("max_steps", max_steps, TOLERANCES["max_steps"].lo,
+            setattr(lim, key, float_arg(key, val))
+        tol.rtol, tol.atol = float_arg("rtol", rtol), float_arg("atol", atol)
+        tol.horizon = float_arg("horizon", horizon)
+        tol.max_steps = int_arg("max_steps", max_steps, TOLERANCES["max_steps"].lo,
                                  TOLERANCES["max_steps"].hi)
-        par = np.ascontiguousarray(_float_array("params", params)).ravel()
+        par = np.ascontiguousarray(float_array_arg("params", params)).ravel()
         out = ffi.new("sr_model **")
         check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size else ffi.NULL,
                                   par.size, lim, tol))
@@ -202,9 +201,9 @@ class Model:
     def step_arrays(self, q0, u, threads: int = 1) -> StepResult:
         """Steps from states ``q0`` (shape (..., nq), or (...) when nq == 1) with controls
         ``u`` (shape (..., nu)); returns a StepResult of the leading shape."""
-        threads = _threads(threads)
-        q0 = _float_array("q0", q0)
-        u = _float_array("u", u)
+        threads = threads_arg(threads)
+        q0 = float_array_arg("q0", q0)
+        u = float_array_arg("u", u)
         if self.nq == 1:
             q0 = q0[..., None]
         if q0.shape[-1] != self.nq or u.shape[-1:] != (self.nu,):
@@ -249,8 +248,8 @@ class Model:
         ``step_arrays`` does. Returns a dict with ``t`` (time since the step began, in
         the model's time unit, sqrt(l/g)),
         ``phase`` (int array) and ``y`` (shape (n, ny))."""
-        q0 = np.ascontiguousarray(np.atleast_1d(_float_array("q0", q0)).ravel())
-        u = np.ascontiguousarray(np.atleast_1d(_float_array("u", u)).ravel())
+        q0 = np.ascontiguousarray(np.atleast_1d(float_array_arg("q0", q0)).ravel())
+        u = np.ascontiguousarray(np.atleast_1d(float_array_arg("u", u)).ravel())
         if q0.size != self.nq or u.size != self.nu:
             raise InvalidArgument(f"trajectory needs {self.nq} state and {self.nu} control "
                                   f"values, got {q0.size} and {u.size}")
@@ -277,11 +276,11 @@ class Model:
         Returns a dict of arrays."""
         if self.nprobe == 0:
             raise InvalidArgument(f"model {self.name!r} has no probe quantities")
-        q0 = _float_array("q0", q0)
+        q0 = float_array_arg("q0", q0)
         if self.nq == 1:
             q0 = q0[..., None]
-        u = _float_array("u", u)
-        y = _float_array("y", y)
+        u = float_array_arg("u", u)
+        y = float_array_arg("y", y)
         for name, a, k in (("q0", q0, self.nq), ("u", u, self.nu), ("y", y, self.ny)):
             if a.ndim == 0 or a.shape[-1] != k:
                 raise InvalidArgument(f"{name} must have trailing size {k}, got shape {a.shape}")
@@ -318,8 +317,8 @@ class Model:
         integrating stance to t = t_min exactly, and hi[..., 0] the longest leg compression
         allows (at the angle where cos(theta) = theta'^2, found as a root of the first stance,
         where the compression margin is 0 to roundoff; for 0 < theta0 < 1), or x_max if less."""
-        threads = _threads(threads)
-        q0 = _float_array(self.state_names[0] if self.nq == 1 else "q0", q0)
+        threads = threads_arg(threads)
+        q0 = float_array_arg(self.state_names[0] if self.nq == 1 else "q0", q0)
         shape = q0.shape if self.nq == 1 else q0.shape[:-1]
         if self.nq != 1 and (q0.ndim == 0 or q0.shape[-1] != self.nq):
             raise InvalidArgument(f"q0 must have trailing size {self.nq}, got shape {q0.shape}")
@@ -377,7 +376,7 @@ def _check_nested(v, name, depth=0):
         raise InvalidArgument(f"{name} must be real numbers, got {why} value {_short(v)}")
 
 
-def _float_array(name, v) -> np.ndarray:
+def float_array_arg(name, v) -> np.ndarray:
     """``v`` as a float array; bool, complex and string values are refused (not cast)."""
     if isinstance(v, (list, tuple)):
         _check_nested(v, name)
@@ -408,7 +407,7 @@ def _float_array(name, v) -> np.ndarray:
         raise InvalidArgument(f"{name} must be numbers, got {_short(v)}") from None
 
 
-def _float(name, v) -> float:
+def float_arg(name, v) -> float:
     why = _bad_scalar(v)
     if why is not None:
         raise InvalidArgument(f"{name} must be a real number, got {why} value {_short(v)}")
@@ -477,7 +476,7 @@ class IP(_PendulumSteps, Model):
 
 def _broadcast(names, values):
     """The arrays broadcast together, or InvalidArgument naming them."""
-    arrays = [_float_array(n, v) for n, v in zip(names, values)]
+    arrays = [float_array_arg(n, v) for n, v in zip(names, values)]
     try:
         return np.broadcast_arrays(*arrays)
     except ValueError:
@@ -501,7 +500,7 @@ class LIP(Model):
                  x_max=LIMITS["x_max"].default, rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
                  max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
         hi = MODELS["lip"].limit_ranges["t_min"].hi
-        if _float("t_min", t_min) > hi:
+        if float_arg("t_min", t_min) > hi:
             raise InvalidArgument(f"t_min must be <= {hi:g} for the LIP (its step times T are "
                                   f"in [1e-9, {hi:g}]), got {t_min!r}")
         super().__init__("lip", t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol, atol=atol,
@@ -576,8 +575,8 @@ class LegMass(_PendulumSteps, Model):
             mass_ratio = float(mass_ratio)
         if not isinstance(law, str) or law not in LAWS:
             raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
-        params = [_float("mass_ratio", mass_ratio), _float("b", b), _float("gyration", gyration),
-                  LAWS[law], _float("lead", lead), _float("tau_max", tau_max)]
+        params = [float_arg("mass_ratio", mass_ratio), float_arg("b", b), float_arg("gyration", gyration),
+                  LAWS[law], float_arg("lead", lead), float_arg("tau_max", tau_max)]
         self.mass_ratio, self.b, self.gyration = params[0], params[1], params[2]
         self.law, self.lead, self.tau_max = law, params[4], params[5]
         super().__init__("legmass", params, p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max,

@@ -11,10 +11,6 @@ from .compute import (MAX_CONTROL_STATES, RegionRun, compute_regions, controls, 
 from .fileformat import FORMAT, output_format
 from .results import Convergence, Regions, Steps
 
-# sweeps.py's name of state_arg until it imports it from stepreach.compute
-_state_arg = state_arg
-
-
 def _make_convergence(names, steps):
     """Unpickles a Convergence pickled when it was defined here."""
     return Convergence.of(names, **steps)

@@ -84,7 +84,7 @@ def _compute_all(jobs, threads, on_done):
     at the end; the results do not depend on threads or order). ``on_done(k, regions,
     seconds)`` as each finishes. Ctrl-C cancels the running ones and raises
     KeyboardInterrupt."""
-    from .compute import RegionRun as _Run
+    from .compute import RegionRun
 
     order = sorted(range(len(jobs)), key=lambda k: -jobs[k][3])
     live, started = {}, {}
@@ -94,7 +94,7 @@ def _compute_all(jobs, threads, on_done):
                 k = order.pop(0)
                 model, target, opts, _ = jobs[k]
                 started[k] = time.monotonic()
-                live[k] = _Run(model, target, threads=1, **opts)
+                live[k] = RegionRun(model, target, threads=1, **opts)
             for k in [k for k, r in live.items() if r.done()]:
                 run = live.pop(k)
                 on_done(k, run.result(), time.monotonic() - started[k])

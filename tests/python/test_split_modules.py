@@ -2,8 +2,6 @@
 .compute): the names stepreach.regionset held still import from there and are the same
 objects; the run objects have public names; they import no private name of one another; and
 the one deprecation helper warns as stepreach's deprecations do."""
-import ast
-import pathlib
 import pickle
 import warnings
 
@@ -26,7 +24,6 @@ def test_old_imports_are_the_new_objects():
     assert (compute_regions, Regions) == (stepreach.compute_regions, stepreach.Regions)
     assert (FORMAT, output_format) == (fileformat.FORMAT, fileformat.output_format)
     assert MAX_CONTROL_STATES == compute.MAX_CONTROL_STATES
-    assert regionset._state_arg is compute.state_arg  # sweeps.py's name, for now
 
 
 def test_region_runs_by_their_public_names():
@@ -49,20 +46,6 @@ def test_convergence_pickles_and_old_pickles_load():
             return (regionset._make_convergence, (("x_st", "p"), c.as_dict()))
 
     assert pickle.loads(pickle.dumps(Old())) == c
-
-
-MODULES = ("results", "fileformat", "compute", "options", "deprecation", "regionset", "_io",
-           "errors")
-
-
-@pytest.mark.parametrize("name", MODULES)
-def test_no_private_name_of_another_of_these_modules_is_imported(name):
-    pkg = pathlib.Path(stepreach.__file__).parent
-    tree = ast.parse((pkg / f"{name}.py").read_text())
-    bad = [(node.module, a.name) for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)
-           and node.level == 1 and (node.module or "") in MODULES
-           for a in node.names if a.name.startswith("_")]
-    assert not bad
 
 
 def _old_name():

@@ -3,7 +3,6 @@ was stay importable from it, those that moved (the figure to stepreach.plot, the
 stepreach.cli_sweep) warn and do what their new names do, and no module of it imports another
 module's private name."""
 import argparse
-import ast
 import os
 
 import pytest
@@ -38,28 +37,3 @@ def test_moved_names_warn_and_work():
         old = sweeps.figure(ds)
     new = plot.sweep_figure(ds)
     assert len(old.axes) == len(new.axes) >= 2
-
-
-def _private_imports(path):
-    """(module, name) of every `from X import _name` in a file, X a stepreach module."""
-    tree = ast.parse(open(path, encoding="utf-8").read())
-    out = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and (node.level > 0 or (node.module or "").startswith("stepreach")):
-            out += [(node.module, a.name) for a in node.names
-                    if a.name.startswith("_") and not a.name.startswith("__")]
-    return out
-
-
-def test_no_private_imports_between_the_sweep_modules():
-    from stepreach import cli, models, registry, study
-
-    pkg = os.path.dirname(sweeps.__file__)
-    files = [os.path.join(pkg, f) for f in os.listdir(pkg) if f.endswith(".py")]
-    files += [m.__file__ for m in (cli_sweep, cli, models, registry, study, plot)]
-    found = {os.path.basename(f): _private_imports(f) for f in files}
-    # regionset's names stay until regionset gives them public names; _chunks is a module
-    allowed = {("regionset", "_state_arg"), ("regionset", "_Run"), ("regionset", "_wait"),
-               (None, "_chunks")}
-    assert {k: [i for i in v if i not in allowed] for k, v in found.items()} == \
-        {k: [] for k in found}

@@ -28,7 +28,7 @@ import uuid
 import numpy as np
 
 from ..errors import InvalidArgument
-from ..regionset import _state_arg
+from ..compute import state_arg
 from .params import (DEFAULT_STATE, DEFAULTS, MAX_POINTS, MODEL_PARAMS, REGION_PARAMS, UNITS,
                      make_model, parse, points)
 from .runners import (Terminated, check_runner, make_runner, no_interrupt, progress_bar,
@@ -116,7 +116,7 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         if key not in models:
             try:
                 models[key] = make_model(model, values)
-                _state_arg(models[key], st)  # finite, inside the model's states
+                state_arg(models[key], st)  # finite, inside the model's states
             except InvalidArgument as e:
                 where = ", ".join(f"{k} = {values[k]!r}" for k in MODEL_PARAMS[model])
                 raise InvalidArgument(f"at {where}: {e}") from None
