@@ -18,6 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from . import options
+
 __all__ = ["Param", "ModelEntry", "MODELS", "LIMITS", "TOLERANCES", "REGION", "LAWS",
            "model_names", "entry", "model_class", "parameters", "param", "default",
            "defaults", "make_model", "flag_help"]
@@ -98,12 +100,18 @@ TOLERANCES = {
                      lo=1e-6, hi=1e6),
 }
 
-# the region settings (csrc/sr_regions.c); the target's range is the state interval
+# the region settings: defaults and ranges from the C library's option table (stepreach.options);
+# the target's range is the state interval
+def _region_param(name, unit, help, kind):
+    lo, hi = options.bounds(name)
+    return Param(name, options.default(name), unit, help, kind=kind, lo=lo, hi=hi)
+
+
 REGION = {
     "target": Param("target", None, "mid-stance rate, sqrt(g / l)", "target mid-stance rate"),
-    "grid": Param("grid", 200, "states", "grid states N", kind="int", lo=2, hi=1_000_000),
-    "max_steps": Param("max_steps", 20, "steps", "largest n", kind="int", lo=1, hi=1000),
-    "tol": Param("tol", 1e-9, "tolerance", "boundary tolerance", lo=1e-11, hi=1e-2),
+    "grid": _region_param("grid", "states", "grid states N", "int"),
+    "max_steps": _region_param("max_steps", "steps", "largest n", "int"),
+    "tol": _region_param("tol", "tolerance", "boundary tolerance", "float"),
 }
 
 
