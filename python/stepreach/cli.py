@@ -10,6 +10,8 @@ import time
 
 import numpy as np
 
+from . import options
+
 
 def _demo(args) -> int:
     """Numeric (C, CVODE) next to closed-form step maps for a few states."""
@@ -463,15 +465,18 @@ def _main(argv, out) -> int:
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
     r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")
-    r.add_argument("--kernel-max-steps", type=int, default=50,
-                   help="iterations of the viability kernel at most (default 50)")
+    r.add_argument("--kernel-max-steps", type=int, default=options.default("kernel_max_steps"),
+                   help="iterations of the viability kernel at most (default "
+                        f"{options.default('kernel_max_steps')})")
     r.set_defaults(func=_regions)
 
     pp = sub.add_parser("paper", help="the paper's Fig. 2 and Fig. 3 with a table of C_n")
     pp.add_argument("--out", default="stepreach-paper", help="output folder")
     pp.add_argument("--grid", type=int, default=1000, help="grid states N (default 1000)")
-    pp.add_argument("--max-steps", type=int, default=20, help="largest n (default 20)")
-    pp.add_argument("--tol", type=float, default=1e-9, help="boundary tolerance (default 1e-9)")
+    pp.add_argument("--max-steps", type=int, default=options.default("max_steps"),
+                    help=f"largest n (default {options.default('max_steps')})")
+    pp.add_argument("--tol", type=float, default=options.default("tol"),
+                    help=f"boundary tolerance (default {options.default('tol'):g})")
     pp.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     pp.set_defaults(func=_paper)
 

@@ -28,6 +28,7 @@ import uuid
 import numpy as np
 
 from ..errors import InvalidArgument
+from .. import options
 from ..compute import state_arg
 from .params import (DEFAULT_STATE, DEFAULTS, MAX_POINTS, MODEL_PARAMS, REGION_PARAMS, UNITS,
                      make_model, parse, points)
@@ -45,7 +46,7 @@ __all__ = ["sweep", "open_sweep", "read_log", "summary", "sweep_document", "chec
 
 def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, workers=None,
           save_regions: bool = False, progress=None, state=None, kernel: bool = True,
-          scan=(32, 32), threads: int = 1, scheduler_timeout: float = 30.0, **params):
+          scan=options.REGION_DEFAULTS["scan"], threads: int = 1, scheduler_timeout: float = 30.0, **params):
     """Regions over a product of axes; returns an xarray Dataset (one dimension per axis).
 
     ``model``: "ip", "lip" or "legmass". ``params``: the model's parameters (``p_max``,
@@ -126,7 +127,7 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     controls = next(iter(models.values())).control_names
     var = variables(controls)
     doc = document(model, axes, fixed, st, kernel, controls)
-    if scan != (32, 32):
+    if tuple(scan) != options.REGION_DEFAULTS["scan"]:
         doc["scan"] = list(scan)
     out = open_store(store, doc, axes, var)
     try:
