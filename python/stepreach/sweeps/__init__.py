@@ -120,6 +120,8 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     doc = document(model, axes, fixed, st, kernel, controls)
     if scan != (32, 32):
         doc["scan"] = list(scan)
+    if save_regions:  # a store keeps it: a resume without it would leave regions/ short
+        doc["save_regions"] = True
     out = open_store(store, doc, axes, var)
     try:
         status = out.status()
