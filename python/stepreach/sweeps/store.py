@@ -456,7 +456,8 @@ def inspect_store(path, doc=None):
             raise damaged(f"variable {k!r} has dtype {a.dtype}, a sweep's is {np.dtype(dt)}")
         names = getattr(a.metadata, "dimension_names", None)
         if tuple(names or ()) != dims:
-            raise damaged(f"variable {k!r} has dimensions {names}, the axes are {list(dims)}")
+            raise damaged(f"variable {k!r} has dimensions {list(names or ())}, the axes are "
+                          f"{list(dims)}")
     for a, values in old["axes"]:
         try:
             c = g[a]
@@ -483,7 +484,7 @@ def inspect_store(path, doc=None):
         lost = [i for i in np.ndindex(status.shape) if status[i] == STATUS_DONE and not
                 os.path.isfile(os.path.join(path, REGIONS_DIR, regions_name(i)))]
         if lost:
-            raise damaged(f"{len(lost)} points done have no saved result in {REGIONS_DIR}/ "
+            raise damaged(f"{REGIONS_DIR}/ lacks the saved result of {len(lost)} point(s) done "
                           f"(first: {regions_name(lost[0])})")
     return old, status
 
