@@ -4,6 +4,7 @@ save_regions setting kept, consolidated metadata. Tiny sweeps (2 x 3 points, gri
 2 steps, in this process) keep this file fast."""
 
 import builtins
+import contextlib
 import errno
 import io
 import json
@@ -121,7 +122,7 @@ def wait_for(cond, procs, what):
             for p in procs:
                 p.kill()
             raise AssertionError(f"waited 300 s for {what}: " +
-                                 " | ".join(p.communicate()[1][-2000:] for p in procs))
+                                 " | ".join((p.communicate()[1] or "")[-2000:] for p in procs))
         time.sleep(0.005)
 
 
@@ -464,3 +465,60 @@ def test_checks_pass_a_law_axis_and_infinite_values(tmp_path):
         s.close()
         assert store.check_store(path, doc) == doc
         assert stepreach.open_sweep(path).status.shape == (2, 2)
+
+
+FORKER = r"""
+import os, sys, time
+from stepreach.sweeps import store
+lock = store.Lock(sys.argv[1], "s")
+child = os.fork()
+if child == 0:  # as a worker forked by a process pool: it outlives its parent here
+    with open(sys.argv[2] + ".tmp", "w") as f:
+        f.write(str(os.getpid()))
+    os.rename(sys.argv[2] + ".tmp", sys.argv[2])
+    while True:
+        time.sleep(1)
+while True:
+    time.sleep(1)
+"""
+
+
+def test_a_process_forked_by_the_sweep_does_not_keep_its_lock(tmp_path):
+    file, ready = str(tmp_path / "lock"), str(tmp_path / "child")
+    p = subprocess.Popen([sys.executable, "-c", FORKER, file, ready], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.DEVNULL)  # no pipe that the child would hold open
+    wait_for(lambda: os.path.exists(ready) or p.poll() is not None, [p], "the fork")
+    with open(ready) as fh:
+        child = int(fh.read())
+    try:
+        with pytest.raises(store.StoreInUse, match=rf"\(pid {p.pid}\)"):
+            store.Lock(file, "s")
+        os.kill(p.pid, signal.SIGKILL)  # the sweep dies; its forked worker lives on
+        p.wait(timeout=60)
+        os.kill(child, 0)  # still there
+        store.Lock(file, "s").release()
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(child, signal.SIGKILL)
+
+
+def test_a_store_without_consolidated_metadata_is_read_and_given_it_when_continued(
+        tmp_path, monkeypatch):
+    import xarray as xr
+
+    path = str(tmp_path / "older.zarr")
+    partial_store(path, monkeypatch)
+    meta = os.path.join(path, "zarr.json")
+    with open(meta) as fh:
+        top = json.load(fh)
+    top.pop("consolidated_metadata")
+    with open(meta, "w") as fh:
+        json.dump(top, fh)
+    assert not store.has_consolidated(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert (stepreach.open_sweep(path).status.values == store.STATUS_DONE).sum() == 4
+        ds = run(path)
+        assert ds.attrs["points_computed"] == 2
+        assert store.has_consolidated(path)
+        assert (xr.open_zarr(path).status.values == store.STATUS_DONE).all()

@@ -149,12 +149,28 @@ class StoreInUse(StepreachError):
     """Another sweep is writing to the store: it holds the store's lock (``log/lock``)."""
 
 
+_HELD = set()  # the descriptors of the locks this process holds
+
+
+def _forget_locks_in_child():
+    """A forked process closes its copies of the locks' descriptors: the lock stays its
+    parent's alone (and goes with the parent)."""
+    for fd in _HELD:
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _HELD.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_locks_in_child)
+
+
 class Lock:
     """An exclusive ``flock`` on ``file``, taken without waiting (StoreInUse naming the
     holder's pid if another process has it) and held until :meth:`release`. The holder's pid
     is in the file while it holds the lock. The lock belongs to the open file, not to the pid
-    in it: it goes with the process that took it, also one killed with SIGKILL (and with any
-    process forked from it while it held the lock, once those exit)."""
+    in it: it goes with the process that took it, also one killed with SIGKILL (processes
+    forked from it, such as a ProcessPoolExecutor's, close their copies)."""
 
     def __init__(self, file, name):
         self.fd = None
@@ -176,6 +192,7 @@ class Lock:
                 os.ftruncate(fd, 0)
                 os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
                 self.fd = fd
+                _HELD.add(fd)
                 return
             raise StoreInUse(f"store {name!r} is in use by another sweep (pid unknown): refused, "
                              f"nothing written")
@@ -186,9 +203,11 @@ class Lock:
     def release(self):
         fd, self.fd = self.fd, None
         if fd is not None:
+            _HELD.discard(fd)
             with contextlib.suppress(OSError):
                 os.ftruncate(fd, 0)
-            os.close(fd)  # the flock goes with the last descriptor of the file
+                fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
 
 
 class ZarrStore:
@@ -286,7 +305,7 @@ class ZarrStore:
 
     def _create_here(self, doc, axes, variables):
         """An empty folder (also "." or a mount point) is made into the store where it is,
-        under the lock (a sweep killed in the milliseconds this takes leaves a folder that is
+        under the lock (a sweep killed while it is made leaves a folder that is
         refused as damaged)."""
         import zarr
 
