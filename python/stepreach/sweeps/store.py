@@ -399,8 +399,9 @@ def being_made(path) -> bool:
 
 def open_store(store, doc, axes, variables):
     """The store a sweep writes to: a :class:`ZarrStore` at the folder ``store`` (made if absent
-    or empty; one made for this sweep is continued; anything else refused, writing nothing),
-    or a :class:`MemoryStore` for ``store=None``."""
+    or empty; one made for this sweep is continued, :class:`StoreInUse` while another sweep
+    writes to it; anything else refused, writing nothing), or a :class:`MemoryStore` for
+    ``store=None``."""
     if store is None:
         return MemoryStore(tuple(len(v) for _, v in axes), variables)
     path = plain_path(store)
