@@ -243,12 +243,11 @@ class ZarrStore:
         pending = int((status == STATUS_PENDING).sum())
         if pending:
             self._prepare(status, pending)
-            _, status = inspect_store(self.path, doc)  # now locked: another sweep's points in
-        self._status = status
-        if (status == STATUS_PENDING).any():
             self.group = zarr.open_group(self.real, mode="r+", zarr_format=3,
                                          use_consolidated=False)
             self.arrays = {k: self.group[k] for k in variables}
+            status = read_status(self.group, self.path)  # now locked: another sweep's points in
+        self._status = status
 
     def _prepare(self, status, pending):
         """Points are to be written: the lock, the sub-groups (a missing one made anew), the
@@ -490,16 +489,7 @@ def inspect_store(path, doc=None):
         if not same_axis(got, values):
             raise damaged(f"coordinate {a!r} holds {_short(got)}, the sweep's axis "
                           f"{_short(values)}")
-    try:
-        status = np.asarray(g["status"][...])
-    except Exception as e:  # a chunk that is not Zarr data
-        raise InvalidFile(f"store {path!r} is corrupt: status unreadable ({e})") from None
-    bad = ~np.isin(status, list(STATUS_CODES))
-    if bad.any():
-        at = next(i for i in np.ndindex(status.shape) if bad[i])
-        codes = ", ".join(f"{c} ({w})" for c, w in STATUS_CODES.items())
-        raise damaged(f"status holds {int(status[at])} at index {list(at)} ({int(bad.sum())} "
-                      f"of {status.size} values are no status; the codes are {codes})")
+    status = read_status(g, path)
     if old.get("save_regions"):
         lost = [i for i in np.ndindex(status.shape) if status[i] == STATUS_DONE and not
                 os.path.isfile(os.path.join(path, REGIONS_DIR, regions_name(i)))]
@@ -507,6 +497,23 @@ def inspect_store(path, doc=None):
             raise damaged(f"{REGIONS_DIR}/ lacks the saved result of {len(lost)} point(s) done "
                           f"(first: {regions_name(lost[0])})")
     return old, status
+
+
+def read_status(group, path):
+    """The status array of a store's group, every value one of the codes (InvalidFile if
+    not)."""
+    try:
+        status = np.asarray(group["status"][...])
+    except Exception as e:  # a chunk that is not Zarr data
+        raise InvalidFile(f"store {path!r} is corrupt: status unreadable ({e})") from None
+    bad = ~np.isin(status, list(STATUS_CODES))
+    if bad.any():
+        at = next(i for i in np.ndindex(status.shape) if bad[i])
+        codes = ", ".join(f"{c} ({w})" for c, w in STATUS_CODES.items())
+        raise InvalidFile(f"store {path!r} is corrupt: status holds {int(status[at])} at index "
+                          f"{list(at)} ({int(bad.sum())} of {status.size} values are no status; "
+                          f"the codes are {codes}); refused, nothing written")
+    return status
 
 
 def same_axis(got, values) -> bool:
