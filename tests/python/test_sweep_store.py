@@ -170,8 +170,11 @@ def test_two_sweeps_at_once_on_a_pending_store_compute_each_point_once(tmp_path,
     check_one_computed_the_other_refused(procs, outs, path)
 
 
-def test_two_sweeps_at_once_on_a_store_not_made_yet(tmp_path):
+@pytest.mark.parametrize("where", ["absent", "an empty folder"])
+def test_two_sweeps_at_once_on_a_store_not_made_yet(tmp_path, where):
     path = str(tmp_path / "new.zarr")
+    if where != "absent":
+        os.mkdir(path)
     procs, outs = two_at_once(tmp_path, path)
     check_one_computed_the_other_refused(procs, outs, path)
     assert [n for n in os.listdir(tmp_path) if n.endswith(".partial")] == []
@@ -522,3 +525,19 @@ def test_a_store_without_consolidated_metadata_is_read_and_given_it_when_continu
         assert ds.attrs["points_computed"] == 2
         assert store.has_consolidated(path)
         assert (xr.open_zarr(path).status.values == store.STATUS_DONE).all()
+
+
+def test_a_store_another_sweep_is_making_in_its_folder_is_in_use_not_damaged(done, tmp_path):
+    # the state of a folder while another sweep makes the store in it: the lock held, the
+    # top metadata written, the arrays not yet
+    path = tmp_path / "making.zarr"
+    (path / "log").mkdir(parents=True)
+    shutil.copy(os.path.join(done, "zarr.json"), path / "zarr.json")
+    held = store.Lock(str(path / store.LOCK), str(path))
+    try:
+        with pytest.raises(store.StoreInUse, match=rf"\(pid {os.getpid()}\)"):
+            run(str(path))
+    finally:
+        held.release()
+    with pytest.raises(stepreach.InvalidFile, match=r"variable '.*' is missing"):  # left so
+        run(str(path))

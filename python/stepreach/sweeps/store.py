@@ -184,9 +184,7 @@ class Lock:
                 except BlockingIOError:
                     pid = os.pread(fd, 64, 0).decode("ascii", "replace").strip()
                     if pid:
-                        raise StoreInUse(f"store {name!r} is in use by another sweep (pid {pid}): "
-                                         f"refused, nothing written; run again when it has "
-                                         f"finished (it continues the same store)") from None
+                        raise in_use(name, pid) from None
                     time.sleep(0.01)  # the holder is writing its pid, or letting go
                     continue
                 os.ftruncate(fd, 0)
@@ -194,8 +192,7 @@ class Lock:
                 self.fd = fd
                 _HELD.add(fd)
                 return
-            raise StoreInUse(f"store {name!r} is in use by another sweep (pid unknown): refused, "
-                             f"nothing written")
+            raise in_use(name, "unknown")
         except BaseException:
             os.close(fd)
             raise
@@ -208,6 +205,33 @@ class Lock:
                 os.ftruncate(fd, 0)
                 fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
+
+
+def in_use(name, pid) -> StoreInUse:
+    return StoreInUse(f"store {name!r} is in use by another sweep (pid {pid}): refused, nothing "
+                      f"written; run again when it has finished (it continues the same store)")
+
+
+def lock_holder(file):
+    """The pid written in a lock file that another process holds (None if nobody holds it),
+    found without making or changing anything."""
+    if fcntl is None:
+        return None
+    try:
+        fd = os.open(file, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return os.pread(fd, 64, 0).decode("ascii", "replace").strip() or "unknown"
+        except OSError:
+            return None
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
 
 
 class ZarrStore:
@@ -239,7 +263,13 @@ class ZarrStore:
             self._create(doc, axes, variables)
         elif being_made(self.real):
             self._create_here(doc, axes, variables)
-        _, status = inspect_store(self.path, doc)
+        try:
+            _, status = inspect_store(self.path, doc)
+        except StepreachError:
+            holder = lock_holder(os.path.join(self.real, LOCK)) if self.lock is None else None
+            if holder is not None:  # (also a store that another sweep is making in its folder)
+                raise in_use(self.path, holder) from None
+            raise
         pending = int((status == STATUS_PENDING).sum())
         if pending:
             self._prepare(status, pending)
