@@ -243,7 +243,7 @@ class ZarrStore:
     left to compute is locked (:class:`Lock` on ``log/lock``) until :meth:`close`, and its log
     opened; one with none is only read (it may be read-only)."""
 
-    def __init__(self, path, doc, axes, variables):
+    def __init__(self, path, doc, axes, variables, create_ok=True):
         self.path = path
         self.real = os.path.abspath(path)  # "." and "dir/" as folders
         self.variables = variables
@@ -251,6 +251,8 @@ class ZarrStore:
         self.logf = None
         self.lock = None
         try:
+            if not create_ok and not os.path.lexists(self.real):
+                raise InvalidArgument(f"store {path!r} does not exist")
             self._open(doc, axes, variables)
         except BaseException:
             self.close()
