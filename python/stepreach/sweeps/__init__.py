@@ -129,6 +129,8 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     doc = document(model, axes, fixed, st, kernel, controls)
     if tuple(scan) != options.REGION_DEFAULTS["scan"]:
         doc["scan"] = list(scan)
+    if save_regions:  # a store keeps it: a resume without it would leave regions/ short
+        doc["save_regions"] = True
     out = open_store(store, doc, axes, var)
     try:
         status = out.status()
