@@ -4,20 +4,37 @@
 #include <math.h>
 #include <nlopt.h>
 #include <string.h>
+#include <stdlib.h>
 
 #include "sr_engine.h"
 
 static double sq(double q) { return q * fabs(q); }
 
-/* The constraint vector of a step map's result (q1, margins mg), as below. */
-static void map_values(const prob_t *P, double q1, const double *mg, double *c) {
+/* Below speeds of 0.05 the landing and the finite differences scale with the step's speeds
+ * L (the state's and the target end's): r = min(1, L / 0.05) (docs/regions.md, "Rules": "The
+ * landing at small speeds"). */
+#define SRE_SMALL_SPEED 0.05
+static double speed_ratio(double L) { return fmin(1.0, L / SRE_SMALL_SPEED); }
+
+/* The landing pair's scale from state s for the target end e: q|q| - e|e| is a difference of
+ * kinetic energies, about L^2 in size, so it is held to ctol r^2 (ctol above speeds of 0.05,
+ * as q|q| itself), the same relative accuracy at any scale, but not below what the step map
+ * resolves: q|q| is off by about 2 L atol. */
+static double land_scale(const engine_t *E, double e, double s) {
+  double L = fmax(fabs(e), fabs(s)), r = speed_ratio(L);
+  return fmin(1.0, fmax(r * r, fmax(2e3 * L * E->m->tol.atol / E->ctol, 1e-12)));
+}
+
+/* The constraint vector of a step map's result (q1, margins mg) from state s, as below. */
+static void map_values(const prob_t *P, double s, double q1, const double *mg, double *c) {
   const unsigned char *box = P->wk->E->m->def->margin_box;
   const unsigned char *land = P->wk->E->m->def->margin_landing;
+  double ctol = P->wk->E->ctol;
   for (int k = 0; k < P->ncon; ++k)
     c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
   /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
-  c[P->ncon] = sq(P->a) - sq(q1);
-  c[P->ncon + 1] = sq(q1) - sq(P->b);
+  c[P->ncon] = (sq(P->a) - sq(q1)) / land_scale(P->wk->E, P->a, s);
+  c[P->ncon + 1] = (sq(q1) - sq(P->b)) / land_scale(P->wk->E, P->b, s);
 }
 
 /* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. With
@@ -39,19 +56,20 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
     if (st == 0 && (!o.landed || (!isnan(Ra) && !isnan(Rb)))) {
       for (int k = 0; k < P->ncon; ++k)
         c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(o.mg[k]);
+      double wa = land_scale(P->wk->E, P->a, s), wb = land_scale(P->wk->E, P->b, s);
       if (o.landed) {
-        c[P->ncon] = 2.0 * o.rate * (Ra - o.rate);
-        c[P->ncon + 1] = 2.0 * o.rate * (o.rate - Rb);
+        c[P->ncon] = 2.0 * o.rate * (Ra - o.rate) / wa;
+        c[P->ncon + 1] = 2.0 * o.rate * (o.rate - Rb) / wb;
       } else {
-        c[P->ncon] = sq(P->a) - sq(o.q1);
-        c[P->ncon + 1] = sq(o.q1) - sq(P->b);
+        c[P->ncon] = (sq(P->a) - sq(o.q1)) / wa;
+        c[P->ncon + 1] = (sq(o.q1) - sq(P->b)) / wb;
       }
       return 0;
     }
   }
   int32_t f;
   if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
-  map_values(P, q1, mg, c);
+  map_values(P, s, q1, mg, c);
   return 0;
 }
 
@@ -92,9 +110,11 @@ static int prob_eval(prob_t *P, const double *v, int grad) {
   if (grad && !P->have_grad) {
     int m = P->ncon + 2;
     double vv[3], cc[SR_MAX_CON + 2];
+    double sv = P->nvar == 3 ? v[0] : P->s;
+    double r = speed_ratio(fmax(fmax(fabs(P->a), fabs(P->b)), fabs(sv)));
     for (int j = 0; j < P->nvar; ++j) {
       memcpy(vv, v, sizeof(double) * P->nvar);
-      double h = 1e-6 * fmax(1.0, fabs(v[j]));
+      double h = 1e-6 * fmax(fmax(r, 1e-6), fabs(v[j]));
       if (vv[j] + h > P->ub[j]) h = -h;
       if (vv[j] + h < P->lb[j] || P->lb[j] == P->ub[j]) { /* a fixed variable */
         for (int k = 0; k < m; ++k) P->g[k * 3 + j] = 0.0;
@@ -285,7 +305,7 @@ static int kept_point(const prob_t *P, const double *v, int jobj, double sign, d
     if (!(out >= 0.0 && out <= dx) || e[0] < P->lb[0] || e[0] > P->ub[0] ||
         e[1] < P->lb[1] || e[1] > P->ub[1])
       continue;
-    map_values(P, e[2], e + 4, c);
+    map_values(P, P->s, e[2], e + 4, c);
     int ok = 1;
     for (int q = 0; q < P->ncon + 2 && ok; ++q) ok = c[q] <= ctol;
     if (ok && (kb < 0 || sign * e[jobj] < sign * K->v[(size_t)kb * w + jobj])) kb = k;
