@@ -4,7 +4,6 @@
 #include <math.h>
 #include <nlopt.h>
 #include <string.h>
-#include <stdlib.h>
 
 #include "sr_engine.h"
 
@@ -26,15 +25,16 @@ static double land_scale(const engine_t *E, double e, double s) {
 }
 
 /* The constraint vector of a step map's result (q1, margins mg) from state s, as below. */
-static void map_values(const prob_t *P, double s, double q1, const double *mg, double *c) {
+static void map_values(const prob_t *P, double s, double x, double q1, const double *mg, double *c) {
   const unsigned char *box = P->wk->E->m->def->margin_box;
   const unsigned char *land = P->wk->E->m->def->margin_landing;
   double ctol = P->wk->E->ctol;
   for (int k = 0; k < P->ncon; ++k)
     c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
   /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
-  c[P->ncon] = (sq(P->a) - sq(q1)) / land_scale(P->wk->E, P->a, s);
-  c[P->ncon + 1] = (sq(q1) - sq(P->b)) / land_scale(P->wk->E, P->b, s);
+  double L = fmax(fabs(s), fabs(x));
+  c[P->ncon] = (sq(P->a) - sq(q1)) / land_scale(P->wk->E, P->a, L);
+  c[P->ncon + 1] = (sq(q1) - sq(P->b)) / land_scale(P->wk->E, P->b, L);
 }
 
 /* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. With
@@ -56,7 +56,8 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
     if (st == 0 && (!o.landed || (!isnan(Ra) && !isnan(Rb)))) {
       for (int k = 0; k < P->ncon; ++k)
         c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(o.mg[k]);
-      double wa = land_scale(P->wk->E, P->a, s), wb = land_scale(P->wk->E, P->b, s);
+      double L = fmax(fabs(s), fabs(u[0]));
+      double wa = land_scale(P->wk->E, P->a, L), wb = land_scale(P->wk->E, P->b, L);
       if (o.landed) {
         c[P->ncon] = 2.0 * o.rate * (Ra - o.rate) / wa;
         c[P->ncon + 1] = 2.0 * o.rate * (o.rate - Rb) / wb;
@@ -69,7 +70,7 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
   }
   int32_t f;
   if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
-  map_values(P, s, q1, mg, c);
+  map_values(P, s, u[0], q1, mg, c);
   return 0;
 }
 
@@ -110,8 +111,8 @@ static int prob_eval(prob_t *P, const double *v, int grad) {
   if (grad && !P->have_grad) {
     int m = P->ncon + 2;
     double vv[3], cc[SR_MAX_CON + 2];
-    double sv = P->nvar == 3 ? v[0] : P->s;
-    double r = speed_ratio(fmax(fmax(fabs(P->a), fabs(P->b)), fabs(sv)));
+    double sv = P->nvar == 3 ? v[0] : P->s, xv = P->nvar == 3 ? v[1] : v[0];
+    double r = speed_ratio(fmax(fmax(fabs(P->a), fabs(P->b)), fmax(fabs(sv), fabs(xv))));
     for (int j = 0; j < P->nvar; ++j) {
       memcpy(vv, v, sizeof(double) * P->nvar);
       double h = 1e-6 * fmax(fmax(r, 1e-6), fabs(v[j]));
@@ -305,7 +306,7 @@ static int kept_point(const prob_t *P, const double *v, int jobj, double sign, d
     if (!(out >= 0.0 && out <= dx) || e[0] < P->lb[0] || e[0] > P->ub[0] ||
         e[1] < P->lb[1] || e[1] > P->ub[1])
       continue;
-    map_values(P, P->s, e[2], e + 4, c);
+    map_values(P, P->s, e[0], e[2], e + 4, c);
     int ok = 1;
     for (int q = 0; q < P->ncon + 2 && ok; ++q) ok = c[q] <= ctol;
     if (ok && (kb < 0 || sign * e[jobj] < sign * K->v[(size_t)kb * w + jobj])) kb = k;

@@ -17,6 +17,8 @@ void sr_ivs_free(ivset *s);
 /* Append [lo, hi], kept sorted by the caller; merges with the last interval if they meet. */
 int sr_ivs_push(ivset *s, double lo, double hi);
 int sr_ivs_copy(const ivset *a, ivset *out);
+/* Joins neighbouring intervals of (sorted) s that lie within gap of each other, in place. */
+void sr_ivs_join_close(ivset *s, double gap);
 int sr_ivs_union(const ivset *a, const ivset *b, ivset *out);
 int sr_ivs_intersect(const ivset *a, const ivset *b, ivset *out);
 /* Index of an interval of s that meets [lo, hi], or -1. */

@@ -27,6 +27,19 @@ int sr_ivs_push(ivset *s, double lo, double hi) {
   return 0;
 }
 
+/* Joins neighbouring intervals that lie within gap of each other, in place (s sorted). */
+void sr_ivs_join_close(ivset *s, double gap) {
+  int k = 0;
+  for (int i = 1; i < s->n; ++i) {
+    if (s->v[i].lo - s->v[k].hi <= gap) {
+      if (s->v[i].hi > s->v[k].hi) s->v[k].hi = s->v[i].hi;
+    } else {
+      s->v[++k] = s->v[i];
+    }
+  }
+  if (s->n > 0) s->n = k + 1;
+}
+
 int sr_ivs_copy(const ivset *a, ivset *out) {
   out->n = 0;
   for (int i = 0; i < a->n; ++i)

@@ -233,10 +233,12 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
     for (size_t i = 0; i < N && !status; ++i)
       for (int c = 0; c < 2 && !status; ++c)
         if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+        else sr_ivs_join_close(&ext[c * N + i], o->tol); /* pieces within tol are one */
     if (status) break;
     PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, &pre));
     if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
     if (sr_ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    sr_ivs_join_close(&R->C[n], o->tol);
     if (sr_ivs_close(&R->C[n], &R->C[n - 1], o->tol)) {
       /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
       R->conv[0] = n - 1;
@@ -274,6 +276,7 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
     R->endpoints += drv->endpoints;
     R->unconfirmed += drv->unconfirmed;
     if (sr_ivs_intersect(&K, &pre, &next)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    sr_ivs_join_close(&next, o->tol);
     int same = sr_ivs_close(&K, &next, o->tol);
     if (sr_ivs_copy(&next, &K)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     if (same) { R->kernel_iters = n; break; }
@@ -514,6 +517,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   for (size_t i = 0; !status && i < n; ++i)
     for (int c = 0; c < 2; ++c)
       if (sr_ivs_copy(&outs[i].X[c], &R->ext[c * n + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+      else sr_ivs_join_close(&R->ext[c * n + i], o.tol); /* pieces within tol are one */
 done:
   for (size_t i = 0; outs && i < n; ++i) sre_po_free(&outs[i]);
   free(outs);
