@@ -27,7 +27,10 @@ int sre_scan_point(worker_t *wk, size_t i) {
   if (st) return sre_fail(wk, st);
   for (int c = 0; c < 2; ++c) {
     double l = lo[c], h = fmin(hi[c], m->def->scan_cap[c]);
-    double eps = 1e-12 * fmax(1.0, fabs(h - l));
+    /* shrunk inside the bounds by 1e-12, less in a box narrower than 1e-3, where an end of
+     * the other control moves by about 1 / width per unit of this one (docs/regions.md,
+     * "Rules": "The landing at small speeds") */
+    double wd = fabs(h - l), eps = 1e-12 * fmax(1.0, wd) * fmin(1.0, (wd / 1e-3) * (wd / 1e-3));
     box[2 * c] = l + eps;
     box[2 * c + 1] = h - eps;
     if (h >= l && h - l <= 2.0 * eps) box[2 * c] = box[2 * c + 1] = 0.5 * (l + h); /* p_max = 0 */
