@@ -28,7 +28,6 @@ static double land_scale(const engine_t *E, double e, double s) {
 static void map_values(const prob_t *P, double s, double x, double q1, const double *mg, double *c) {
   const unsigned char *box = P->wk->E->m->def->margin_box;
   const unsigned char *land = P->wk->E->m->def->margin_landing;
-  double ctol = P->wk->E->ctol;
   for (int k = 0; k < P->ncon; ++k)
     c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
   /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
