@@ -21,7 +21,7 @@ static double speed_ratio(double L) { return fmin(1.0, L / SRE_SMALL_SPEED); }
  * resolves: q|q| is off by about 2 L atol. */
 static double land_scale(const engine_t *E, double e, double s) {
   double L = fmax(fabs(e), fabs(s)), r = speed_ratio(L);
-  return fmin(1.0, fmax(r * r, fmax(2e3 * L * E->m->tol.atol / E->ctol, 1e-12)));
+  return fmin(1.0, fmax(r * r, fmax(200.0 * L * E->m->tol.atol / E->ctol, 1e-12)));
 }
 
 /* The constraint vector of a step map's result (q1, margins mg) from state s, as below. */

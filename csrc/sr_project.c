@@ -85,6 +85,43 @@ static int share_piece(const lines_t *L, int t, int u) {
   return 0;
 }
 
+/* The pieces a projection found, with whether each end was confirmed: the stats count the
+ * ends of the pieces of its result, an end confirmed when some piece confirmed it there
+ * (docs/regions.md, "What the counters count"). */
+typedef struct { double lo, hi; int clo, chi; } dec_t;
+typedef struct { dec_t *v; int n, cap; } decs_t;
+
+static int decs_add(decs_t *d, double lo, double hi, int clo, int chi) {
+  if (d->n == d->cap) {
+    int cap = d->cap ? 2 * d->cap : 8;
+    dec_t *v = realloc(d->v, sizeof(dec_t) * cap);
+    if (!v) return -1;
+    d->v = v;
+    d->cap = cap;
+  }
+  d->v[d->n++] = (dec_t){lo, hi, clo, chi};
+  return 0;
+}
+
+/* Counts the ends of the result X: one no piece confirmed is unconfirmed; so are both ends
+ * of a piece found with neither confirmed (dropped) that the result does not cover. */
+static void decs_count(worker_t *wk, const ivset *X, const decs_t *d) {
+  for (int k = 0; k < X->n; ++k) {
+    int clo = 0, chi = 0;
+    for (int r = 0; r < d->n; ++r) {
+      clo |= d->v[r].clo && d->v[r].lo == X->v[k].lo;
+      chi |= d->v[r].chi && d->v[r].hi == X->v[k].hi;
+    }
+    sre_decided(wk, clo);
+    sre_decided(wk, chi);
+  }
+  for (int r = 0; r < d->n; ++r)
+    if (!d->v[r].clo && !d->v[r].chi && !sr_ivs_covers(X, d->v[r].lo, d->v[r].hi, 0.0)) {
+      sre_decided(wk, 0);
+      sre_decided(wk, 0);
+    }
+}
+
 /* One end of a piece: its value of control c, the confirmed controls there and their target
  * interval; conf 0: not confirmed. */
 typedef struct { double v, u[2]; int j, conf; } end_t;
@@ -93,7 +130,7 @@ typedef struct { double v, u[2]; int j, conf; } end_t;
  * and from each both ends of c are searched over the whole box (docs/regions.md, "Rules":
  * "Thin across the lines"). Returns 0, or -1 on an error (wk->status). */
 static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
-                        point_out_t *po, witness_t *wit, int decides) {
+                        point_out_t *po, witness_t *wit, decs_t *decs) {
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int js[2 * NSTART], nf, np = 0;
@@ -117,11 +154,13 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
         if (ok2[sd] < 0) return -1;
       }
       if (!ok2[0] && !ok2[1] && half) continue; /* such a segment promises no feasible step */
-      if (decides) sre_decided(wk, ok2[0]);
-      if (decides) sre_decided(wk, ok2[1]);
-      if (!ok2[0] && !ok2[1]) continue;
+      if (!ok2[0] && !ok2[1]) {
+        if (decs && decs_add(decs, sp[2 * k + c], sp[2 * k + c], 0, 0)) { sre_fail(wk, SR_ENOMEM); return -1; }
+        continue;
+      }
       if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
       if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
+      if (decs && decs_add(decs, b2[0][c], b2[1][c], ok2[0], ok2[1])) { sre_fail(wk, SR_ENOMEM); return -1; }
       int q = np++;
       while (q > 0 && pl[q - 1][0] > b2[0][c]) { /* sorted by the lower end */
         memcpy(pl[q], pl[q - 1], sizeof pl[q]);
@@ -295,11 +334,10 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
   prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
               .cover = cover, .cover_v = c};
   int status = 0;
+  decs_t decs = {0};
   if (!any) {
-    status = project_thin(wk, i, T, c, &P, po, wit, decides) ? wk->status : 0;
-    free(L.nst);
-    free(L.st);
-    return status;
+    status = project_thin(wk, i, T, c, &P, po, wit, decides ? &decs : NULL) ? wk->status : 0;
+    goto done;
   }
   for (int t = 0; t < M;) {
     if (!ln_n(&L, t)) { ++t; continue; }
@@ -313,16 +351,22 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
       if (refine_side(wk, i, T, c, &P, &L, t1, t2, side, wit, &e[side])) { status = wk->status; goto done; }
     /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
      * one (an inner bound, counted in stats), a piece with neither is dropped. */
-    if (decides) sre_decided(wk, e[0].conf);
-    if (decides) sre_decided(wk, e[1].conf);
     t = t2 + 1;
-    if (!e[0].conf && !e[1].conf) continue;
+    if (!e[0].conf && !e[1].conf) {
+      double v1 = sre_col_value(box, t1, M, c), v2 = sre_col_value(box, t2, M, c);
+      if (decides && decs_add(&decs, v1, v2, 0, 0)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
+      continue;
+    }
+    int c0 = e[0].conf, c1 = e[1].conf;
     if (!e[0].conf) e[0] = e[1];
     if (!e[1].conf) e[1] = e[0];
+    if (decides && decs_add(&decs, e[0].v, e[1].v, c0, c1)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
     if (wit && !wit->ok) { wit->u[0] = e[0].u[0]; wit->u[1] = e[0].u[1]; wit->j = e[0].j; wit->ok = 1; }
     if (sre_po_push(po, c, e[0].v, e[1].v, e[0].u, e[1].u, e[0].j, e[1].j)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
   }
 done:
+  if (!status && decides) decs_count(wk, out, &decs);
+  free(decs.v);
   free(L.nst);
   free(L.st);
   return status;

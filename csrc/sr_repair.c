@@ -105,10 +105,15 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
         if (!ok) continue;
         double v = b[c], nlo = nb->X[c].v[k].lo, nhi = nb->X[c].v[k].hi;
         if (c == 0 && !o->wit.ok) { o->wit.u[0] = b[0]; o->wit.u[1] = b[1]; o->wit.j = j; o->wit.ok = 1; }
+        /* the piece it continues: of those that meet the neighbour's piece, the nearest one
+         * on the side it extends from, so that no gap between two of them is crossed (the
+         * neighbour's piece can span a gap that this state has; docs/regions.md, "Rules":
+         * "The neighbour repair") */
         int q = -1, inside = 0;
         for (int r = 0; r < np; ++r) {
           if (v >= pc[r].lo && v <= pc[r].hi) inside = 1;
-          if (q < 0 && pc[r].lo <= nhi && pc[r].hi >= nlo) q = r; /* the piece it continues */
+          if (!(pc[r].lo <= nhi && pc[r].hi >= nlo)) continue;
+          if (side ? (q < 0 || pc[r].lo <= v) : (q < 0 || pc[q].hi < v)) q = r;
         }
         if (inside) continue;
         if (q >= 0) {
