@@ -57,6 +57,7 @@ def test_pieces_within_tol_are_joined():
         want = np.asarray(cf[n], dtype=float).reshape(-1, 2)
         assert c.shape == want.shape, (n, c, want)
         assert np.abs(c - want).max() <= TOL
+    assert np.asarray(r.C_inf).reshape(-1, 2).shape[0] == 1
     assert np.asarray(r.kernel).shape[0] == 1
     for name in r.extended:
         for n in range(1, r.nsteps + 1):
