@@ -10,21 +10,23 @@
 static double sq(double q) { return q * fabs(q); }
 
 /* Below speeds of 0.05 the landing and the finite differences scale with the step's speeds
- * L (the state's and the target end's): r = min(1, L / 0.05) (docs/regions.md, "Rules": "The
- * landing at small speeds"). */
+ * L: the state's, the target end's and the step length's (control 0 of the models, a length
+ * per unit time in these units): r = min(1, L / 0.05) (docs/regions.md, "Rules": "The landing
+ * at small speeds"). */
 #define SRE_SMALL_SPEED 0.05
 static double speed_ratio(double L) { return fmin(1.0, L / SRE_SMALL_SPEED); }
 
-/* The landing pair's scale from state s for the target end e: q|q| - e|e| is a difference of
- * kinetic energies, about L^2 in size, so it is held to ctol r^2 (ctol above speeds of 0.05,
- * as q|q| itself), the same relative accuracy at any scale, but not below what the step map
- * resolves: q|q| is off by about 2 L atol. */
-static double land_scale(const engine_t *E, double e, double s) {
-  double L = fmax(fabs(e), fabs(s)), r = speed_ratio(L);
+/* The landing pair's scale for the target end e, Ls the larger of the state and the step
+ * length: q|q| - e|e| is a difference of kinetic energies, about L^2 in size, so it is held
+ * to ctol r^2 (ctol above speeds of 0.05, as q|q| itself), the same relative accuracy at any
+ * scale, but not below what the step map resolves: q|q| is off by about 2 L atol. */
+static double land_scale(const engine_t *E, double e, double Ls) {
+  double L = fmax(fabs(e), Ls), r = speed_ratio(L);
   return fmin(1.0, fmax(r * r, fmax(200.0 * L * E->m->tol.atol / E->ctol, 1e-12)));
 }
 
-/* The constraint vector of a step map's result (q1, margins mg) from state s, as below. */
+/* The constraint vector of a step map's result (q1, margins mg) from state s with step length
+ * x, as below. */
 static void map_values(const prob_t *P, double s, double x, double q1, const double *mg, double *c) {
   const unsigned char *box = P->wk->E->m->def->margin_box;
   const unsigned char *land = P->wk->E->m->def->margin_landing;
