@@ -334,25 +334,15 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
    * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
    * out to the grid state beyond (docs/regions.md, "Rules": "Probes next to the target's ends"). */
   ivset extra = {0}, merged = {0};
+  double dl = 10.0 * E->tol;
   for (int k = 0; k < T->n && !wk->status; ++k)
     for (int sd = 0; sd < 2; ++sd) {
-      /* 10 tol out, then, if that state is not in pre(T), 0.9 tol out: a piece narrower than
-       * 10 tol is found too, and one narrower than 0.9 tol is T to tol ("Probes next to the
-       * target's ends") */
-      int mem = 0;
-      double v = 0.0;
-      size_t a = 0;
+      double v = sd ? T->v[k].hi + dl : T->v[k].lo - dl;
+      if (!(v > E->s[0] && v < E->s[N - 1]) || sr_ivs_contains(T, v)) continue;
+      size_t a = cell_of(E, v);
+      if (outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
       witness_t pw = {.ok = 0};
-      for (int pass = 0; pass < 2 && !mem; ++pass) {
-        double dl = (pass ? 0.9 : 10.0) * E->tol;
-        v = sd ? T->v[k].hi + dl : T->v[k].lo - dl;
-        if (!(v > E->s[0] && v < E->s[N - 1]) || sr_ivs_contains(T, v)) continue;
-        a = cell_of(E, v);
-        if (outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) break;
-        pw.ok = 0;
-        mem = probe_state(wk, v, T, &pw);
-        if (mem < 0) break;
-      }
+      int mem = probe_state(wk, v, T, &pw);
       if (mem < 0) break;
       if (!mem) continue;
       double lim[2], bx[4];

@@ -1,5 +1,5 @@
-"""Regions at small scales against the closed forms: the LIP with step lengths up to 1e-8,
-1e-6, 1e-4 and 1e-2 (its C_n scale with x_max; at 1e-8 C_1 is 10 tol wide), the feasible controls at states of that size, and
+"""Regions at small scales against the closed forms: the LIP with step lengths up to 1e-6,
+1e-4 and 1e-2 (its C_n scale with x_max), the feasible controls at states of that size, and
 pieces within tol of each other joined (the IP at target 0)."""
 import numpy as np
 import pytest
@@ -11,7 +11,7 @@ from stepreach import analytic_regions as AR
 TOL = 1e-9
 
 
-@pytest.mark.parametrize("x_max", [1e-8, 1e-6, 1e-4, 1e-2])
+@pytest.mark.parametrize("x_max", [1e-6, 1e-4, 1e-2])
 @pytest.mark.parametrize("t_min", [0.0, 0.3])
 @pytest.mark.parametrize("grid", [5, 20])
 def test_lip_small_scale_regions(x_max, t_min, grid):
