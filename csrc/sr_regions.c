@@ -162,6 +162,20 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
   return SR_OK;
 }
 
+/* The scale below which the engine's ends are not guaranteed to tol: a range of step lengths
+ * under max(10 tol, atol / tol). At small speeds L the landing is resolved only to what the
+ * step map's atol allows, about 2 L atol in q|q|, and an end of a control the landing depends
+ * on weakly (the LIP's step time, by about L^2 per unit) moves by about atol / L
+ * (docs/regions.md, "Rules": "The landing at small speeds"). */
+static int check_scale(const sr_model *m, const sr_region_opts *o) {
+  double range = m->lim.x_max - m->lim.x_min, need = fmax(10.0 * o->tol, m->tol.atol / o->tol);
+  if (!(range >= need))
+    return sr_set_error(SR_EINVAL, "x_max - x_min (the step lengths' range) must be >= "
+                        "max(10 tol, atol / tol) = %.3g for regions to hold to tol (tol %.3g, "
+                        "atol %.3g), got %.17g", need, o->tol, m->tol.atol, range);
+  return SR_OK;
+}
+
 /* Build with -DSR_PROFILE_STAGES to print each stage's time and step maps to stderr, with
  * the step maps by what asked for them and the NLopt runs (docs/regions.md, "Profiling"). */
 #ifdef SR_PROFILE_STAGES
@@ -296,6 +310,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   sr_region_opts o;
   if (opts) o = *opts; else sr_region_opts_default(&o);
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
+  if (check_scale(m, &o)) return SR_EINVAL;
 
   engine_t Eng = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
                   .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
@@ -467,6 +482,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   o.max_steps = 1;
   o.kernel = 0;
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
+  if (check_scale(m, &o)) return SR_EINVAL;
   double per = (double)(fixed_control == 0 ? 1 : o.scan[0]) * (fixed_control == 1 ? 1 : o.scan[1]);
   if ((double)n * per > MAX_SCAN_CELLS)
     return sr_set_error(SR_EINVAL, "n * the scan samples per state (%.0f) must be <= %.0f "

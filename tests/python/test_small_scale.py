@@ -65,3 +65,14 @@ def test_pieces_within_tol_are_joined():
                 s = np.asarray(s)
                 if s.shape[0] > 1:
                     assert (s[1:, 0] - s[:-1, 1]).min() > TOL, (name, n, s)
+
+
+@pytest.mark.parametrize("x_max", [1e-7, 1e-8])
+def test_step_lengths_below_the_guaranteed_range_refused(x_max):
+    # below max(10 tol, atol / tol) = 1e-6 (tol 1e-9, atol 1e-15) the step time's ends move by
+    # more than tol (about atol / L): refused, naming the range
+    lip = stepreach.LIP(x_max=x_max)
+    with pytest.raises(stepreach.InvalidArgument, match="x_max - x_min"):
+        stepreach.compute_regions(lip, 0.0, grid=5, max_steps=1, kernel=False, progress=False)
+    with pytest.raises(stepreach.InvalidArgument, match="x_max - x_min"):
+        stepreach.controls(lip, [0.9 * x_max], 0.0)
