@@ -124,9 +124,9 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
 static int check_scale(const sr_model *m, const sr_region_opts *o) {
   double range = m->lim.x_max - m->lim.x_min, need = fmax(10.0 * o->tol, m->tol.atol / o->tol);
   if (!(range >= need))
-    return sr_set_error(SR_EINVAL, "x_max - x_min (the step lengths' range) must be >= "
-                        "max(10 tol, atol / tol) = %.3g for regions to hold to tol (tol %.3g, "
-                        "atol %.3g), got %.17g", need, o->tol, m->tol.atol, range);
+    return sr_set_error(SR_EINVAL, "the range of step lengths x_max - x_min must be >= "
+                        "max(10 tol, atol / tol) = %.6g for regions to hold to tol (tol %.6g, "
+                        "atol %.6g), got %.6g", need, o->tol, m->tol.atol, range);
   return SR_OK;
 }
 
