@@ -12,10 +12,10 @@ hold.
 """
 
 import functools as _functools
-import warnings as _warnings
 
 from . import analytic, intervals
 from ._stepreach_ffi import ffi as _ffi, lib as _lib
+from .deprecation import deprecated as _deprecated_name
 from .errors import InvalidArgument, InvalidFile, SolverError, InternalError, StepreachError
 from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
 from .compute import compute_regions, controls
@@ -29,8 +29,7 @@ __version__ = _ffi.string(_lib.sr_version()).decode()
 def regions(model, target, *args, **kwargs) -> Regions:
     """Deprecated name of :func:`compute_regions` (same arguments, same result); it warns
     with a DeprecationWarning and will be removed in the next version."""
-    _warnings.warn("stepreach.regions() is deprecated and will be removed in the next version; "
-                   "use stepreach.compute_regions()", DeprecationWarning, stacklevel=2)
+    _deprecated_name("stepreach.regions()", "stepreach.compute_regions()")
     return compute_regions(model, target, *args, **kwargs)
 
 

@@ -16,7 +16,6 @@ works under any backend, including Agg on headless machines.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 from matplotlib import colormaps
@@ -26,6 +25,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from ._io import atomic_write
+from .deprecation import deprecated
 from .errors import InvalidArgument
 from .intervals import measure
 
@@ -660,14 +660,9 @@ def _legmass_panel(ax, lm):
     ax.legend(fontsize=7, loc="lower left")
 
 
-def _deprecated(old: str, new: str) -> None:
-    warnings.warn(f"stepreach.plot.{old} is deprecated and will be removed in the next "
-                  f"version; use stepreach.plot.{new}", DeprecationWarning, stacklevel=3)
-
-
 def figure2(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True) -> Figure:
     """Deprecated name of :func:`regions_figure` (it warns with a DeprecationWarning)."""
-    _deprecated("figure2", "regions_figure")
+    deprecated("stepreach.plot.figure2", "stepreach.plot.regions_figure")
     return regions_figure(reg, title, max_shades=max_shades, smooth=smooth)
 
 
@@ -675,7 +670,7 @@ def figure3(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
             smooth: bool = True) -> Figure:
     """Deprecated name of :func:`limited_regions_figure` (it warns with a
     DeprecationWarning)."""
-    _deprecated("figure3", "limited_regions_figure")
+    deprecated("stepreach.plot.figure3", "stepreach.plot.limited_regions_figure")
     return limited_regions_figure(reg_limited, reg_free, title, max_shades=max_shades,
                                   smooth=smooth)
 

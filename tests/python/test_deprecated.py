@@ -103,3 +103,28 @@ def test_results_index_extended_regions_by_step(small_result):
     d = r.to_json_dict()
     assert np.array_equal(np.asarray(d["extended"]["p"][0][i], dtype=float).reshape(-1, 2),
                           r.extended["p"][1][i])
+
+
+def _warns_deprecation(tree) -> bool:
+    """Whether a module calls warn(...) with DeprecationWarning among its arguments."""
+    import ast
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) \
+                == "warn":
+            args = list(node.args) + [k.value for k in node.keywords]
+            if any(isinstance(a, ast.Name) and a.id == "DeprecationWarning" for a in args):
+                return True
+    return False
+
+
+def test_every_deprecation_warning_goes_through_the_one_helper():
+    """stepreach.deprecation.deprecated is the one place that issues a DeprecationWarning."""
+    import ast
+    import pathlib
+
+    assert _warns_deprecation(ast.parse("warnings.warn('x', DeprecationWarning)"))
+    pkg = pathlib.Path(stepreach.__file__).parent
+    users = sorted(str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
+                   if _warns_deprecation(ast.parse(p.read_text())))
+    assert users == ["deprecation.py"]

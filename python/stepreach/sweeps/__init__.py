@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InvalidArgument
 from .. import options
+from ..deprecation import deprecated
 from ..compute import state_arg
 from .params import (DEFAULT_STATE, DEFAULTS, MAX_POINTS, MODEL_PARAMS, REGION_PARAMS, UNITS,
                      make_model, parse, points)
@@ -206,10 +207,7 @@ def summary(ds) -> dict:
 
 
 def _moved(old, new):
-    import warnings
-
-    warnings.warn(f"stepreach.sweeps.{old} is deprecated and will be removed in the next version; "
-                  f"use {new}", DeprecationWarning, stacklevel=3)
+    deprecated(f"stepreach.sweeps.{old}", new, stacklevel=4)
 
 
 def figure(ds, x=None, y=None, legmass=None):

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .. import registry
+from ..deprecation import deprecated
 from ..errors import InvalidArgument
 
 MAX_POINTS = 1_000_000
@@ -39,12 +40,9 @@ def _targets(params) -> dict:
     compute_regions, ``target=(lo, hi)`` is an interval)."""
     if "targets" not in params:
         if "target" in params and is_axis(params["target"]):
-            import warnings
-
-            warnings.warn("stepreach: sweep(target=[...]) for an axis of point targets is "
-                          "deprecated (in compute_regions, target=(lo, hi) is an interval): "
-                          "give targets=[...] (each a mid-stance rate)", DeprecationWarning,
-                          stacklevel=4)
+            deprecated("sweep(target=[...]) for an axis of point targets",
+                       "targets=[...], each a mid-stance rate (in compute_regions, "
+                       "target=(lo, hi) is an interval)", stacklevel=5)
         return params
     if "target" in params:
         raise InvalidArgument("give target (one point target) or targets (an axis of them), "
