@@ -37,7 +37,7 @@ def test_fixtures_give_the_built_in_models(pytester):
             assert ip_model == stepreach.IP()
             assert ip_paper_model == stepreach.IP(p_max=0.25, t_min=0.5)
             assert lip_model == stepreach.LIP()
-            assert legmass_model == stepreach.LegMass()
+            assert legmass_model == stepreach.LegMass(mass_ratio=0.3)
             assert stepreach_tol == 1e-8
     """)
     res = pytester.runpytest("-p", "no:cacheprovider")

@@ -36,13 +36,13 @@ from .params import (DEFAULT_STATE, DEFAULTS, MAX_POINTS, MODEL_PARAMS, REGION_P
 from .runners import (Terminated, check_runner, make_runner, no_interrupt, progress_bar,
                       terminate_cleanly)
 from .store import (ATTR, FORMAT, LOG, REGIONS_DIR, STATUS_DONE, STATUS_FAILED, STATUS_PENDING,
-                    check_store, document, memory_dataset, open_store, open_sweep, read_log,
+                    StoreInUse, check_store, document, memory_dataset, open_store, open_sweep, read_log,
                     sweep_document, variables)
 
 __all__ = ["sweep", "open_sweep", "read_log", "summary", "sweep_document", "check_store",
            "MODEL_PARAMS", "REGION_PARAMS", "DEFAULTS", "DEFAULT_STATE", "UNITS", "MAX_POINTS",
            "FORMAT", "ATTR", "LOG", "REGIONS_DIR", "STATUS_PENDING", "STATUS_DONE",
-           "STATUS_FAILED", "Terminated"]
+           "STATUS_FAILED", "Terminated", "StoreInUse"]
 
 
 def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, workers=None,

@@ -3,7 +3,7 @@
 
 - fixtures: ``ip_model`` (``stepreach.IP()``), ``ip_paper_model`` (the IP with the limits of the
   paper's Fig. 3, :data:`PAPER_LIMITS`), ``lip_model`` (``stepreach.LIP()``), ``legmass_model``
-  (``stepreach.LegMass()``), ``stepreach_tol`` (the default tolerance of the
+  (``stepreach.LegMass`` with the registry's default parameters), ``stepreach_tol`` (the default tolerance of the
   ``stepreach.testing`` assertions in this session);
 - ``--stepreach-tol TOL``: that default tolerance (else ``stepreach.testing.DEFAULT_TOL``);
 - the marker ``stepreach_slow`` for slow region tests; ``--stepreach-skip-slow`` skips them;
@@ -130,8 +130,11 @@ def lip_model():
 
 @pytest.fixture(scope="session")
 def legmass_model():
-    """The leg-mass IP with its default parameters, ``stepreach.LegMass()``."""
-    return stepreach.LegMass()
+    """The leg-mass IP with its default parameters (mass_ratio given, as the registry's default,
+    so that no warning about the changed default is raised)."""
+    from stepreach import registry
+
+    return stepreach.LegMass(mass_ratio=registry.default("legmass", "mass_ratio"))
 
 
 @pytest.fixture
