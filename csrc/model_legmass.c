@@ -72,7 +72,7 @@ typedef struct {
 
 static int lm_init(void *pp, const double *v, size_t n, char *msg) {
   lm_params *P = pp;
-  double def[6] = {0.0, 0.5, 0.28867513459481287, 0.0, 0.5, INFINITY};
+  double def[6] = {0.3, 0.5, 0.28867513459481287, 0.0, 0.5, INFINITY}; /* registry.py */
   if (n > 6) {
     snprintf(msg, SR_MSG, "model 'legmass' takes at most 6 parameters (mass_ratio, b, gyration, "
              "law, lead, tau_max), got %zu", n);

@@ -164,3 +164,16 @@ def test_the_region_settings_ranges_are_the_ones_compute_regions_takes():
         for v in outside:
             with pytest.raises(stepreach.InvalidArgument, match=k):
                 stepreach.compute_regions(ip, 0.3, **{**base, k: v})
+
+
+def test_the_c_models_defaults_are_the_registrys():
+    """A model made by name with no parameters (the C library's own defaults) steps exactly as
+    the one made with the registry's defaults given."""
+    for name in registry.MODELS:
+        cls = registry.model_class(name)
+        given = cls(**{k: registry.default(name, k) for k in registry.parameters(name)})
+        bare = stepreach.Model(name)
+        q0, u = np.array([0.3, 0.6]), np.array([[0.5, 0.05], [0.7, 0.3]])
+        a, b = given.step_arrays(q0, u), bare.step_arrays(q0, u)
+        for k in a.outputs:
+            assert a.outputs[k].tobytes() == b.outputs[k].tobytes(), (name, k)
