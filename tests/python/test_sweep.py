@@ -223,7 +223,7 @@ def test_corrupt_store_and_paths_that_are_not_stores(serial, tmp_path):
         run(z, executor="serial")
     assert tree_digest(z) == before
     # corrupt: the group metadata, a missing variable, a status chunk that is not Zarr data
-    # and a sweep description whose axes are not [name, values] pairs (a TypeError came out)
+    # and a sweep description whose axes are not [name, values] pairs
     for damage, msg in (("meta", "metadata cannot be read"), ("var", "variable 'ratio_2' is missing"),
                         ("chunk", "status unreadable"), ("axes 5", "axes must be a list"),
                         ("axes [[1]]", "axes must be a list")):
@@ -400,7 +400,7 @@ def test_ratio_2_is_not_made_up_when_C_2_was_not_computed():
         conv = int(ds["converged_C"].values[i])
         r2 = float(ds["ratio_2"].values[i])
         assert (math.isnan(r2) if conv < 0 else r2 == 1.0), (conv, r2)
-    assert (ds["converged_C"].values < 0).any()  # the case that was reported as 1.0
+    assert (ds["converged_C"].values < 0).any()  # a case where ratio_2 is NaN, not 1.0
 
 
 @pytest.mark.parametrize("extra, word", [

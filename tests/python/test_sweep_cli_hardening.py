@@ -1,4 +1,4 @@
-"""`stepreach sweep` and stepreach.sweep on input they used to get wrong: p_max = inf on the
+"""`stepreach sweep` and stepreach.sweep on hard input: p_max = inf on the
 map, a third axis, a scheduler that never answers or answers HTTP, --workers with
 --scheduler, a range of one value, a 2-D axis, a full stdout, SIGTERM on a Dask sweep, and
 point targets that could be read as an interval."""
