@@ -3,7 +3,6 @@ refused before they are opened), caps the size it reads, tells a damaged .npz fr
 and refuses a document whose fields disagree with each other (limits against the model spec,
 the model spec against the model's own checks, the model's name and controls, every set
 against the state interval and the control box)."""
-import copy
 import json
 import os
 import tracemalloc
@@ -13,21 +12,9 @@ import pytest
 import stepreach
 from stepreach import InvalidFile, Regions, fileformat
 
-
-def _write(tmp_path, doc, name="r.json"):
-    path = tmp_path / name
-    path.write_text(json.dumps(doc))
-    return path
+from helpers import edited as _set, write_json as _write
 
 
-def _set(doc, *keys_and_value):
-    d = copy.deepcopy(doc)
-    *keys, value = keys_and_value
-    node = d
-    for k in keys[:-1]:
-        node = node[k]
-    node[keys[-1]] = value
-    return d
 
 
 # ---- what is not a regular file ----

@@ -1,10 +1,8 @@
 """Regions.load checks its file: a bad file raises InvalidFile (a ValueError) naming
 the field, bad data is refused, and sizes are checked against the file before allocating.
 The property-based tests (hypothesis) are in test_load_fuzz.py."""
-import copy
 import io
 import json
-import math
 import tracemalloc
 import zipfile
 
@@ -14,27 +12,9 @@ import pytest
 import stepreach
 from stepreach import InvalidFile, Regions
 
-
-def _write_json(tmp_path, d, name="r.json"):
-    path = tmp_path / name
-    path.write_text(json.dumps(d))
-    return path
+from helpers import DELETE as _DELETE, edited as _mutated, write_json as _write_json
 
 
-def _mutated(doc, *path_and_value):
-    d = copy.deepcopy(doc)
-    *keys, value = path_and_value
-    node = d
-    for k in keys[:-1]:
-        node = node[k]
-    if value is _DELETE:
-        del node[keys[-1]]
-    else:
-        node[keys[-1]] = value
-    return d
-
-
-_DELETE = object()
 
 
 @pytest.mark.parametrize("path_value, field", [

@@ -3,7 +3,6 @@ Ctrl-C, refuses what is not its sweep, and the command line runs. Tiny sweeps (3
 grid 10, 3 steps) keep this file fast."""
 
 import concurrent.futures
-import hashlib
 import json
 import math
 import os
@@ -19,6 +18,8 @@ import pytest
 import stepreach
 from stepreach import plot, sweeps
 from stepreach.sweeps import runners, store
+
+from helpers import tree_digest
 
 pytest.importorskip("distributed")
 pytest.importorskip("zarr")
@@ -41,17 +42,6 @@ def same(a, b):
         assert np.array_equal(a[d].values, b[d].values), d
 
 
-def tree_digest(path):
-    """Every file of a folder (name and bytes), to show that nothing was written."""
-    h = hashlib.sha256()
-    for root, dirs, files in sorted(os.walk(path)):
-        dirs.sort()
-        for f in sorted(files):
-            p = os.path.join(root, f)
-            h.update(os.path.relpath(p, path).encode())
-            with open(p, "rb") as fh:
-                h.update(fh.read())
-    return h.hexdigest()
 
 
 @pytest.fixture(scope="module")

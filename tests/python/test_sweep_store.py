@@ -25,6 +25,8 @@ import stepreach
 from stepreach import sweeps
 from stepreach.sweeps import runners, store
 
+from helpers import tree_digest
+
 pytest.importorskip("zarr")
 pytest.importorskip("xarray")
 
@@ -40,18 +42,6 @@ def run(path, **kw):
                            **{**AXES, **SETTINGS, **kw})
 
 
-def tree_digest(path):
-    import hashlib
-
-    h = hashlib.sha256()
-    for root, dirs, files in sorted(os.walk(path)):
-        dirs.sort()
-        for f in sorted(files):
-            p = os.path.join(root, f)
-            h.update(os.path.relpath(p, path).encode())
-            with open(p, "rb") as fh:
-                h.update(fh.read())
-    return h.hexdigest()
 
 
 def partial_store(path, monkeypatch, pending=(0.8,), **kw):

@@ -371,7 +371,7 @@ def test_interval_groups_gaps_on_either_side():
         T.region_differences({"C": {2: []}}, reg)
     with pytest.raises(stepreach.InvalidArgument, match=r"\['x_st'\]\['inf'\].*did not converge"):
         T.region_differences({"x_st": {"inf": {0: []}}}, reg)
-    with pytest.raises(stepreach.InvalidArgument, match="claimed C_1 must be intervals"):
+    with pytest.raises(stepreach.InvalidArgument, match="claimed C_1: intervals must be"):
         T.region_differences({"C": {1: [(0.1, 0.2), (0.3,)]}}, reg)
     assert kinds({"kernel": []}) == []
     assert kinds({"kernel": [(0.2, 0.3)]}) == [("missing piece", False)]

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numbers
+
 import numpy as np
 
 from .. import InvalidArgument, Regions, intervals
@@ -61,17 +63,15 @@ class RegionRow:
 # ---------------------------------------------------------------- the claimed format
 def _claimed_intervals(v, where) -> list:
     """A claimed set given as intervals: a number (a point), a (lo, hi) pair or (k, 2)."""
+    if isinstance(v, (numbers.Real, np.number)) or isinstance(v, str):
+        try:
+            v = [[float(v), float(v)]]
+        except (TypeError, ValueError):
+            raise InvalidArgument(f"claimed {where} must be intervals (a number, a (lo, hi) pair "
+                                  f"or a list of them) or a membership callable, got "
+                                  f"{v!r:.100}") from None
     try:
-        a = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidArgument(f"claimed {where} must be intervals (a number, a (lo, hi) pair or "
-                              f"a list of them) or a membership callable, got {v!r:.100}") from None
-    if a.ndim == 0:
-        a = np.array([[float(a), float(a)]])
-    elif a.ndim == 1 and a.size == 2:
-        a = a.reshape(1, 2)
-    try:
-        return intervals.union(a if a.size else np.empty((0, 2)))
+        return intervals.union(v)
     except InvalidArgument as e:
         raise InvalidArgument(f"claimed {where}: {e}") from None
 
