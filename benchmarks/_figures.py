@@ -1,4 +1,5 @@
 """The --json option every benchmark script has: its figures written as JSON."""
+
 import json
 
 

@@ -12,6 +12,7 @@ With --json PATH the figures are written to PATH too; ``main`` returns them: ``r
 dict per case and N: target, limits, N, wall, evals, max_d, sets_off, sets) and
 ``sets_off_in_all``.
 """
+
 import argparse
 import time
 
@@ -41,31 +42,58 @@ def main(argv=None):
     ap.add_argument("--max-steps", type=int, default=6)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--quick", action="store_true", help="grid 12, 2 steps, 2 cases")
-    ap.add_argument("--cases", type=int, nargs="+", default=None, metavar="K",
-                    help="only these cases (0-based indices into CASES)")
+    ap.add_argument(
+        "--cases",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="K",
+        help="only these cases (0-based indices into CASES)",
+    )
     _figures.add_json_option(ap)
     args = ap.parse_args(argv)
     cases = CASES if args.cases is None else [CASES[k] for k in args.cases]
     if args.quick:
         args.grid, args.max_steps, cases = [12], 2, CASES[:2]
-    print(f"{'target':>12s} {'limits':34s} {'N':>5s} {'wall s':>7s} {'step maps':>9s} "
-          f"{'max d':>8s} {'sets off':>9s} {'of':>7s}")
+    print(
+        f"{'target':>12s} {'limits':34s} {'N':>5s} {'wall s':>7s} {'step maps':>9s} "
+        f"{'max d':>8s} {'sets off':>9s} {'of':>7s}"
+    )
     total_off = 0
     figs = dict(rows=[], sets_off_in_all=None)
     for target, lim in cases:
         tg = [tuple(target)] if np.ndim(target) else target
         for N in args.grid:
             t0 = time.perf_counter()
-            r = stepreach.compute_regions(stepreach.IP(**lim), tg, grid=N, max_steps=args.max_steps,
-                                          threads=args.threads, kernel=False, progress=False)
+            r = stepreach.compute_regions(
+                stepreach.IP(**lim),
+                tg,
+                grid=N,
+                max_steps=args.max_steps,
+                threads=args.threads,
+                kernel=False,
+                progress=False,
+            )
             wall = time.perf_counter() - t0
             worst, bad, total = AR.extended_differences(r, **lim)
             total_off += len(bad)
-            figs["rows"].append(dict(target=target, limits=lim, N=N, wall=wall,
-                                     evals=r.stats["evals"], max_d=worst, sets_off=len(bad),
-                                     sets=total))
-            print(f"{str(target):>12s} {str(lim):34s} {N:5d} {wall:7.2f} {r.stats['evals']:9d} "
-                  f"{worst:8.1e} {len(bad):9d} {total:7d}", flush=True)
+            figs["rows"].append(
+                dict(
+                    target=target,
+                    limits=lim,
+                    N=N,
+                    wall=wall,
+                    evals=r.stats["evals"],
+                    max_d=worst,
+                    sets_off=len(bad),
+                    sets=total,
+                )
+            )
+            print(
+                f"{str(target):>12s} {str(lim):34s} {N:5d} {wall:7.2f} {r.stats['evals']:9d} "
+                f"{worst:8.1e} {len(bad):9d} {total:7d}",
+                flush=True,
+            )
     print(f"sets off in all: {total_off}")
     figs["sets_off_in_all"] = total_off
     return _figures.finish(figs, args.json)

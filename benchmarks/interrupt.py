@@ -8,6 +8,7 @@ that the call stops inside; the latency is a figure, printed here).
 With --json PATH the figures are written to PATH too; ``main`` returns them: ``rows``
 ([{case, stop_s}]) and ``worst_s``.
 """
+
 import argparse
 import signal
 import subprocess
@@ -31,18 +32,17 @@ except KeyboardInterrupt:
 
 CASES = {
     "IP step batch (150000 steps)": "stepreach.IP().step(np.full(150000, 0.3), 0.6, 0.1)",
-    "controls, generic path (400 states)":
-        "stepreach.controls(stepreach.IP(), np.linspace(.05, .9, 400), 0.3, path='generic')",
-    "regions, generic path (N 1000)":
-        "stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=1000, "
-        "path='generic', progress=False)",
+    "controls, generic path (400 states)": "stepreach.controls(stepreach.IP(), np.linspace(.05, .9, 400), 0.3, path='generic')",
+    "regions, generic path (N 1000)": "stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=1000, "
+    "path='generic', progress=False)",
 }
 
 
 def stop_seconds(call, wait_for):
     """Seconds from SIGINT to the child's exit, the signal sent once it printed ``wait_for``."""
-    p = subprocess.Popen([sys.executable, "-c", CHILD.format(call=call)],
-                         stdout=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-c", CHILD.format(call=call)], stdout=subprocess.PIPE, text=True
+    )
     while p.stdout.readline().strip() != wait_for:
         pass
     if wait_for == "go":

@@ -8,6 +8,7 @@ extended-region intervals, so memory grows linearly with N.
 With --json PATH the figures are written to PATH too; ``main`` returns them: ``import_mb``,
 ``rows`` ([{N, peak_mb}]) and ``slope_kb_per_state`` (None for a single N).
 """
+
 import argparse
 import resource
 import subprocess
@@ -15,8 +16,10 @@ import sys
 
 import _figures
 
-CHILD = ("import stepreach; stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, "
-         "grid={N}, max_steps=2, threads=2, kernel=False, progress=False)")
+CHILD = (
+    "import stepreach; stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, "
+    "grid={N}, max_steps=2, threads=2, kernel=False, progress=False)"
+)
 
 
 def peak_rss_mb(code):
@@ -40,13 +43,16 @@ def main(argv=None):
         mb = peak_rss_mb(CHILD.format(N=N))
         rows.append((N, mb))
         print(f"N = {N:6d}: peak {mb:8.1f} MB   (+{mb - base:7.1f} MB over the import)")
-    figs = dict(import_mb=base, rows=[dict(N=N, peak_mb=mb) for N, mb in rows],
-                slope_kb_per_state=None)
+    figs = dict(
+        import_mb=base, rows=[dict(N=N, peak_mb=mb) for N, mb in rows], slope_kb_per_state=None
+    )
     if len(rows) >= 2:
         (n0, m0), (n1, m1) = rows[0], rows[-1]
         figs["slope_kb_per_state"] = (m1 - m0) * 1024 / (n1 - n0)
-        print(f"slope: {figs['slope_kb_per_state']:.1f} kB per grid state "
-              f"(scan 32 x 32; the scan cache alone is 9.2 kB)")
+        print(
+            f"slope: {figs['slope_kb_per_state']:.1f} kB per grid state "
+            f"(scan 32 x 32; the scan cache alone is 9.2 kB)"
+        )
     return _figures.finish(figs, args.json)
 
 

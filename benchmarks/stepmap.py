@@ -10,6 +10,7 @@ closed form. The ratios are the figures; absolute rates on a shared machine are 
 ``equal_accuracy`` ({scipy method: C rate / scipy rate at equal accuracy}), ``threads_2_over_1``
 and ``closed_form_over_c``.
 """
+
 import argparse
 import time
 
@@ -47,8 +48,9 @@ def scipy_step(th0, x, p, rtol, method="DOP853"):
     mid.terminal, mid.direction = True, 1
     back = lambda t, y: y[1]
     back.terminal, back.direction = True, -1
-    s2 = solve_ivp(_rhs, (0, 1e3), [-a, rp], method=method, events=[mid, back], rtol=rtol,
-                   atol=1e-14)
+    s2 = solve_ivp(
+        _rhs, (0, 1e3), [-a, rp], method=method, events=[mid, back], rtol=rtol, atol=1e-14
+    )
     th1 = s2.y_events[0][0][1] if s2.t_events[0].size else 0.0
     return th1, t_st
 
@@ -97,25 +99,36 @@ def main(argv=None):
         rows[f"scipy solve_ivp {method}, events, rtol 1e-10"] = (sp_rate, sp_err)
         sp_rates[method] = (sp_rate, sp_err)
     base = sp_rates["DOP853"][0]
-    print(f"step maps per second ({n_c} viable triples; scipy on {n_sp}); max error of theta1 "
-          f"and t_st vs the closed form; rate relative to scipy DOP853")
+    print(
+        f"step maps per second ({n_c} viable triples; scipy on {n_sp}); max error of theta1 "
+        f"and t_st vs the closed form; rate relative to scipy DOP853"
+    )
     for name, (r, e) in rows.items():
         print(f"  {name:46s} {r:12.0f} /s   err {e:.1e}   x{r / base:9.1f}")
-    figs = dict(rows={k: dict(rate=r, err=e, vs_scipy=r / base) for k, (r, e) in rows.items()},
-                equal_accuracy={})
+    figs = dict(
+        rows={k: dict(rate=r, err=e, vs_scipy=r / base) for k, (r, e) in rows.items()},
+        equal_accuracy={},
+    )
     for method, (sp_rate, sp_err) in sp_rates.items():
         # equal accuracy: the fastest 1-thread C setting at least as accurate as scipy
-        ok = [(r, k) for k, (r, e) in rows.items()
-              if k.startswith("C/") and "1 thread" in k and e <= sp_err]
+        ok = [
+            (r, k)
+            for k, (r, e) in rows.items()
+            if k.startswith("C/") and "1 thread" in k and e <= sp_err
+        ]
         r, k = max(ok) if ok else (rows["C/CVODE rtol 1e-13, 1 thread(s)"][0], "default")
-        print(f"ratio at equal accuracy vs scipy {method} (err {sp_err:.1e}): {r / sp_rate:.0f}x "
-              f"({k})")
+        print(
+            f"ratio at equal accuracy vs scipy {method} (err {sp_err:.1e}): {r / sp_rate:.0f}x "
+            f"({k})"
+        )
         figs["equal_accuracy"][method] = r / sp_rate
     c1 = rows["C/CVODE rtol 1e-13, 1 thread(s)"][0]
     figs["threads_2_over_1"] = rows["C/CVODE rtol 1e-13, 2 thread(s)"][0] / c1
     figs["closed_form_over_c"] = rows["closed form (numpy, theta1 and t_st)"][0] / c1
-    print(f"ratios: 2 threads / 1 thread = {figs['threads_2_over_1']:.2f}; "
-          f"closed form / C(default) = {figs['closed_form_over_c']:.0f}")
+    print(
+        f"ratios: 2 threads / 1 thread = {figs['threads_2_over_1']:.2f}; "
+        f"closed form / C(default) = {figs['closed_form_over_c']:.0f}"
+    )
     return _figures.finish(figs, args.json)
 
 

@@ -27,13 +27,19 @@ def main():
     n = 2 if args.quick else 4
     grid = 10 if args.quick else args.grid
     axes = dict(p_max=list(np.linspace(0.15, 0.45, n)), t_min=list(np.linspace(0.3, 0.9, n)))
-    settings = dict(target=0.3, grid=grid, max_steps=3 if args.quick else args.max_steps,
-                    tol=1e-6 if args.quick else 1e-9)
+    settings = dict(
+        target=0.3,
+        grid=grid,
+        max_steps=3 if args.quick else args.max_steps,
+        tol=1e-6 if args.quick else 1e-9,
+    )
     if args.quick:
         settings["scan"] = (8, 8)
     pts = n * n
-    print(f"sweep benchmark: IP, {pts} points (p_max x t_min, {n} x {n}), target 0.3, "
-          f"grid {grid}, max_steps {settings['max_steps']}, tol {settings['tol']:g}")
+    print(
+        f"sweep benchmark: IP, {pts} points (p_max x t_min, {n} x {n}), target 0.3, "
+        f"grid {grid}, max_steps {settings['max_steps']}, tol {settings['tol']:g}"
+    )
 
     # direct: the region function on every point, in this process
     t0 = time.perf_counter()
@@ -41,34 +47,53 @@ def main():
     for pm in axes["p_max"]:
         for tm in axes["t_min"]:
             a = time.perf_counter()
-            stepreach.compute_regions(stepreach.IP(p_max=pm, t_min=tm), 0.3, progress=False,
-                                      grid=settings["grid"], max_steps=settings["max_steps"],
-                                      tol=settings["tol"], scan=settings.get("scan", (32, 32)))
+            stepreach.compute_regions(
+                stepreach.IP(p_max=pm, t_min=tm),
+                0.3,
+                progress=False,
+                grid=settings["grid"],
+                max_steps=settings["max_steps"],
+                tol=settings["tol"],
+                scan=settings.get("scan", (32, 32)),
+            )
             direct.append(time.perf_counter() - a)
     t_direct = time.perf_counter() - t0
 
     wall = {}
     for w in (1, 2):
         a = time.perf_counter()
-        with distributed.LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
-                                      dashboard_address=":0", silence_logs=50) as cluster, \
-                distributed.Client(cluster) as client:
+        with (
+            distributed.LocalCluster(
+                n_workers=w,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=50,
+            ) as cluster,
+            distributed.Client(cluster) as client,
+        ):
             client.wait_for_workers(w)
             up = time.perf_counter() - a
             t0 = time.perf_counter()
             ds = stepreach.sweep("ip", scheduler=client, progress=False, **axes, **settings)
             wall[w] = time.perf_counter() - t0
             inside = float(ds["seconds"].sum())
-        print(f"  {w} worker{'s' if w > 1 else ' '}: {wall[w]:7.2f} s wall ({up:.1f} s cluster "
-              f"start-up not counted), region time inside the workers {inside:.2f} s")
+        print(
+            f"  {w} worker{'s' if w > 1 else ' '}: {wall[w]:7.2f} s wall ({up:.1f} s cluster "
+            f"start-up not counted), region time inside the workers {inside:.2f} s"
+        )
     print(f"  speed-up 2 workers over 1: {wall[1] / wall[2]:.2f}x (goal >= 1.8x)")
     per_direct = t_direct / pts
     per_sweep = wall[1] / pts
     over = per_sweep - per_direct
-    print(f"  direct calls: {t_direct:.2f} s, {per_direct:.3f} s per point; sweep on 1 worker: "
-          f"{per_sweep:.3f} s per point")
-    print(f"  executor overhead per point: {over * 1e3:.1f} ms = {100 * over / per_direct:.1f} % "
-          f"of a point (goal < 5 %)")
+    print(
+        f"  direct calls: {t_direct:.2f} s, {per_direct:.3f} s per point; sweep on 1 worker: "
+        f"{per_sweep:.3f} s per point"
+    )
+    print(
+        f"  executor overhead per point: {over * 1e3:.1f} ms = {100 * over / per_direct:.1f} % "
+        f"of a point (goal < 5 %)"
+    )
 
 
 if __name__ == "__main__":

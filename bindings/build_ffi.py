@@ -7,6 +7,7 @@ cffi's parser does not take: preprocessor lines go, and each ``#define NAME valu
 ``#define NAME ...`` (an integer) or ``static const double NAME;`` (a floating value), whose
 values the C compiler takes from the header when it builds the module.
 """
+
 import pathlib
 import re
 

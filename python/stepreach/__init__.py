@@ -33,6 +33,26 @@ def regions(model, target, *args, **kwargs) -> Regions:
     return compute_regions(model, target, *args, **kwargs)
 
 
-__all__ = ["IP", "LIP", "LegMass", "Model", "Regions", "Convergence", "Steps", "compute_regions",
-           "controls", "sweep", "open_sweep", "StepResult", "FAILURE_NAMES", "analytic", "intervals", "StepreachError",
-           "InvalidArgument", "InvalidFile", "SolverError", "InternalError", "__version__"]
+__all__ = [
+    "IP",
+    "LIP",
+    "LegMass",
+    "Model",
+    "Regions",
+    "Convergence",
+    "Steps",
+    "compute_regions",
+    "controls",
+    "sweep",
+    "open_sweep",
+    "StepResult",
+    "FAILURE_NAMES",
+    "analytic",
+    "intervals",
+    "StepreachError",
+    "InvalidArgument",
+    "InvalidFile",
+    "SolverError",
+    "InternalError",
+    "__version__",
+]

@@ -12,15 +12,16 @@ from __future__ import annotations
 
 import time
 
-STEP_SECONDS = 0.25      # aimed length of one chunk of steps / control bounds
-CONTROLS_SECONDS = 0.5   # of controls() (each C call there has a fixed setup cost)
+STEP_SECONDS = 0.25  # aimed length of one chunk of steps / control bounds
+CONTROLS_SECONDS = 0.5  # of controls() (each C call there has a fixed setup cost)
 
 # tests: called as _after_chunk(done, total) after every chunk (None: nothing)
 _after_chunk = None
 
 
-def run_chunked(n: int, threads: int, run, first: int, target: float,
-                max_chunk: int | None = None) -> int:
+def run_chunked(
+    n: int, threads: int, run, first: int, target: float, max_chunk: int | None = None
+) -> int:
     """Call ``run(i0, i1)`` on consecutive chunks covering [0, n); return the chunk count."""
     threads = max(1, int(threads))
     size = max(1, min(n, int(first)))

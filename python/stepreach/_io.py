@@ -24,7 +24,6 @@ import stat
 import tempfile
 import threading
 import zipfile
-import zlib
 
 import numpy as np
 
@@ -37,9 +36,13 @@ _TMP = re.compile(r"^\.tmp-([0-9a-f]{8})-(\d+)-[a-z0-9_]+-(.*)$")
 
 
 def _kind(mode) -> str:
-    for test, name in ((stat.S_ISDIR, "folder"), (stat.S_ISCHR, "character device"),
-                       (stat.S_ISBLK, "block device"), (stat.S_ISFIFO, "FIFO"),
-                       (stat.S_ISSOCK, "socket")):
+    for test, name in (
+        (stat.S_ISDIR, "folder"),
+        (stat.S_ISCHR, "character device"),
+        (stat.S_ISBLK, "block device"),
+        (stat.S_ISFIFO, "FIFO"),
+        (stat.S_ISSOCK, "socket"),
+    ):
         if test(mode):
             return name
     return "special file"
@@ -65,13 +68,18 @@ def resolve_target(path, name: str = "path") -> str:
     except OSError as e:
         raise InvalidArgument(f"{name} {path!r} cannot be written: {e.strerror}") from None
     if st is not None and not stat.S_ISREG(st.st_mode):
-        raise InvalidArgument(f"{name} {path!r} is a {_kind(st.st_mode)}: stepreach writes "
-                              f"regular files only (give a new file name or a regular file)")
+        raise InvalidArgument(
+            f"{name} {path!r} is a {_kind(st.st_mode)}: stepreach writes "
+            f"regular files only (give a new file name or a regular file)"
+        )
     folder = os.path.dirname(real)
     if not os.path.isdir(folder):
-        via = f" (the symbolic link points into it)" if os.path.islink(path) else ""
-        raise FileNotFoundError(errno.ENOENT, f"{name} {path!r} cannot be written: folder "
-                                f"{folder!r} does not exist{via}", path)
+        via = " (the symbolic link points into it)" if os.path.islink(path) else ""
+        raise FileNotFoundError(
+            errno.ENOENT,
+            f"{name} {path!r} cannot be written: folder {folder!r} does not exist{via}",
+            path,
+        )
     return real
 
 
@@ -83,10 +91,15 @@ def check_writable(path, name: str = "path") -> str:
     except FileNotFoundError as e:
         raise InvalidArgument(e.strerror) from None
     try:
-        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(real), prefix=f".tmp-{_HOST}-{os.getpid()}-",
-                                   suffix="-" + os.path.basename(real)[:100])
+        fd, tmp = tempfile.mkstemp(
+            dir=os.path.dirname(real),
+            prefix=f".tmp-{_HOST}-{os.getpid()}-",
+            suffix="-" + os.path.basename(real)[:100],
+        )
     except OSError as e:
-        raise InvalidArgument(f"{name} {os.fspath(path)!r} cannot be written: {e.strerror}") from None
+        raise InvalidArgument(
+            f"{name} {os.fspath(path)!r} cannot be written: {e.strerror}"
+        ) from None
     os.close(fd)
     os.unlink(tmp)
     return real
@@ -103,11 +116,17 @@ def check_folder(path, name: str = "folder") -> str:
             break
         probe = parent
     if not os.path.isdir(probe):
-        raise InvalidArgument(f"{name} {os.fspath(path)!r} cannot be made: {probe!r} is not a folder")
+        raise InvalidArgument(
+            f"{name} {os.fspath(path)!r} cannot be made: {probe!r} is not a folder"
+        )
     try:
-        fd, tmp = tempfile.mkstemp(dir=probe, prefix=f".tmp-{_HOST}-{os.getpid()}-", suffix="-probe")
+        fd, tmp = tempfile.mkstemp(
+            dir=probe, prefix=f".tmp-{_HOST}-{os.getpid()}-", suffix="-probe"
+        )
     except OSError as e:
-        raise InvalidArgument(f"{name} {os.fspath(path)!r} cannot be written: {e.strerror}") from None
+        raise InvalidArgument(
+            f"{name} {os.fspath(path)!r} cannot be written: {e.strerror}"
+        ) from None
     os.close(fd)
     os.unlink(tmp)
     return p
@@ -158,8 +177,10 @@ class _Terminated(BaseException):
 def _sigterm_cleans_up():
     """While writing: SIGTERM raises _Terminated (if SIGTERM has its default action and this
     is the main thread; a handler of the program's own is left alone)."""
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
         yield
         return
     fired = []
@@ -190,8 +211,9 @@ def atomic_write(path, writer) -> None:
         mode = 0o666 & ~umask
     try:
         with _sigterm_cleans_up():
-            fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".tmp-{_HOST}-{os.getpid()}-",
-                                       suffix="-" + base[:100])
+            fd, tmp = tempfile.mkstemp(
+                dir=folder, prefix=f".tmp-{_HOST}-{os.getpid()}-", suffix="-" + base[:100]
+            )
             try:
                 os.chmod(tmp, mode)
                 with os.fdopen(fd, "wb") as f:
@@ -241,8 +263,9 @@ def _check_regular(path: str, mode) -> None:
     via = ""
     if os.path.islink(path):
         via = f" (a symbolic link to {os.path.realpath(path)!r})"
-    raise InvalidFile(f"{path!r}{via} is a {_kind(mode)}, not a regular file: stepreach reads "
-                      f"regular files only")
+    raise InvalidFile(
+        f"{path!r}{via} is a {_kind(mode)}, not a regular file: stepreach reads regular files only"
+    )
 
 
 def read_limited(f, max_bytes: int) -> bytes:
@@ -287,17 +310,23 @@ def read_npz_text(fh, key: str, max_bytes: int) -> str:
                 raise InvalidFile(f"npz must hold exactly one array {key!r}, holds {names[:5]}")
             info = infos[0]
             if info.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
-                raise InvalidFile(f"{key}: compression {info.compress_type} is not numpy's "
-                                  f"(stored or deflate)")
+                raise InvalidFile(
+                    f"{key}: compression {info.compress_type} is not numpy's (stored or deflate)"
+                )
             if info.compress_size > file_size:
-                raise InvalidFile(f"{key}: the archive declares {info.compress_size} compressed "
-                                  f"bytes, more than the file's {file_size}")
+                raise InvalidFile(
+                    f"{key}: the archive declares {info.compress_size} compressed "
+                    f"bytes, more than the file's {file_size}"
+                )
             if info.file_size > max_bytes:
-                raise InvalidFile(f"{key}: {info.file_size} bytes declared, more than max_bytes "
-                                  f"= {max_bytes}")
+                raise InvalidFile(
+                    f"{key}: {info.file_size} bytes declared, more than max_bytes = {max_bytes}"
+                )
             if info.file_size > _DEFLATE_MAX_RATIO * info.compress_size + 4096:
-                raise InvalidFile(f"{key}: {info.file_size} bytes declared from "
-                                  f"{info.compress_size} compressed bytes (impossible)")
+                raise InvalidFile(
+                    f"{key}: {info.file_size} bytes declared from "
+                    f"{info.compress_size} compressed bytes (impossible)"
+                )
             with zf.open(info) as f:
                 version = np.lib.format.read_magic(f)
                 if version == (1, 0):
@@ -307,28 +336,34 @@ def read_npz_text(fh, key: str, max_bytes: int) -> str:
                 else:
                     raise InvalidFile(f"{key}: unknown npy version {version}")
                 if dtype.kind != "U" or shape != () or dtype.itemsize == 0:
-                    raise InvalidFile(f"{key} must be one unicode string (a 0-d '<U' array), got "
-                                      f"dtype {dtype.str} and shape {shape}")
+                    raise InvalidFile(
+                        f"{key} must be one unicode string (a 0-d '<U' array), got "
+                        f"dtype {dtype.str} and shape {shape}"
+                    )
                 nbytes = dtype.itemsize
                 if nbytes > info.file_size:
-                    raise InvalidFile(f"{key}: the array header declares {nbytes} bytes, the "
-                                      f"archive holds {info.file_size}")
+                    raise InvalidFile(
+                        f"{key}: the array header declares {nbytes} bytes, the "
+                        f"archive holds {info.file_size}"
+                    )
                 codec = "utf-32-be" if dtype.byteorder == ">" else "utf-32-le"
                 parts = []
                 left = nbytes
                 while left > 0:
                     buf = f.read(min(_CHUNK, left))
                     if not buf:
-                        raise InvalidFile(f"{key}: the data ends {left} bytes before the declared "
-                                          f"size")
+                        raise InvalidFile(
+                            f"{key}: the data ends {left} bytes before the declared size"
+                        )
                     if len(buf) % 4:
                         extra = f.read(4 - len(buf) % 4)
                         buf += extra
                     left -= len(buf)
                     text = buf.decode(codec)
                     if "\x00" in text:
-                        raise InvalidFile(f"{key}: the text holds NUL characters (not a stepreach "
-                                          f"file)")
+                        raise InvalidFile(
+                            f"{key}: the text holds NUL characters (not a stepreach file)"
+                        )
                     parts.append(text)
                 if f.read(1):
                     raise InvalidFile(f"{key}: more data than the array header declares")

@@ -25,9 +25,20 @@ arrays (numpy scalars for scalar input).  Invalid input raises ValueError.
 import numpy as np
 
 __all__ = [
-    "step_angle", "step_length", "rate_minus", "rate_plus", "step_map",
-    "impulse_bound", "margins", "viable", "step_time", "angle_at_time",
-    "min_step_length", "lip_step", "lip_region_bounds", "legmass_omega",
+    "step_angle",
+    "step_length",
+    "rate_minus",
+    "rate_plus",
+    "step_map",
+    "impulse_bound",
+    "margins",
+    "viable",
+    "step_time",
+    "angle_at_time",
+    "min_step_length",
+    "lip_step",
+    "lip_region_bounds",
+    "legmass_omega",
 ]
 
 _BELOW_PI = np.nextafter(np.pi, 0.0)
@@ -42,8 +53,9 @@ def _check(name, value, ok, allowed, allow_inf=False):
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {allowed} (a number or an array of numbers), got "
-                         f"{value!r:.100}") from None
+        raise ValueError(
+            f"{name} must be {allowed} (a number or an array of numbers), got {value!r:.100}"
+        ) from None
     good = ~np.isnan(a) & (allow_inf | np.isfinite(a)) & ok(a)
     if not np.all(good):
         bad = float(np.ravel(a[~good])[0])
@@ -124,7 +136,7 @@ def rate_plus(theta0, alpha, p):
 
 def _theta1(rp, alpha):
     """Mid-stance rate after the step (eq. 5), NaN if stance 2 turns back."""
-    h = 2.0 * np.sin(alpha / 2.0)            # sqrt(2 - 2 cos alpha)
+    h = 2.0 * np.sin(alpha / 2.0)  # sqrt(2 - 2 cos alpha)
     reaches = (rp > 0) & (rp >= h)
     radicand = np.where(reaches, (rp - h) * (rp + h), np.nan)
     return np.sqrt(radicand)
@@ -184,8 +196,7 @@ def margins(theta0, x_st, p, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
     """
     theta0, x_st = _theta0(theta0), _x_st(x_st)
     p = _finite("p", p)
-    p_max = _check("p_max", p_max, lambda a: a > -np.inf, "finite or +inf",
-                   allow_inf=True)
+    p_max = _check("p_max", p_max, lambda a: a > -np.inf, "finite or +inf", allow_inf=True)
     t_min = _check("t_min", t_min, lambda a: a >= 0, ">= 0 and finite")
     x_min, x_max = _finite("x_min", x_min), _finite("x_max", x_max)
 
@@ -199,7 +210,7 @@ def margins(theta0, x_st, p, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
     # turning angle of stance 2: sin^2(turn/2) = sin^2(alpha/2) - rate_plus^2/4
     sin2_half = np.maximum((s - rp_pos / 2) * (s + rp_pos / 2), 0.0)
     turn = -2.0 * np.arcsin(np.sqrt(sin2_half))
-    fall_back = np.where(np.isnan(theta1), -np.where(rp > 0, turn, -alpha) ** 2, theta1**2)
+    fall_back = np.where(np.isnan(theta1), -(np.where(rp > 0, turn, -alpha) ** 2), theta1**2)
 
     out = {
         "push_off_min": p,
@@ -212,8 +223,7 @@ def margins(theta0, x_st, p, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
         "fall_back": fall_back,
     }
     shape = np.broadcast_shapes(*(v.shape for v in out.values()))
-    return {k: _out(np.array(np.broadcast_to(v, shape), dtype=float))
-            for k, v in out.items()}
+    return {k: _out(np.array(np.broadcast_to(v, shape), dtype=float)) for k, v in out.items()}
 
 
 def viable(theta0, x_st, p, **limits):
@@ -239,14 +249,15 @@ def viable(theta0, x_st, p, **limits):
 #   F(psi0|k_a^2) = (1 + k_b)/2 F(psi1|k_b^2), and likewise from b to c.
 # Here tan(psi1 - psi0) = tan(alpha/2), i.e. psi1 = psi0 + alpha/2.
 
+
 def _moduli(theta0):
     s = np.hypot(theta0, 2.0)
     kpa = theta0 / s
-    kb = 4.0 / (s + theta0) ** 2                 # (1 - k_a')/(1 + k_a')
-    kpb = 2.0 * np.sqrt(kpa) / (1.0 + kpa)       # sqrt(1 - k_b^2)
+    kb = 4.0 / (s + theta0) ** 2  # (1 - k_a')/(1 + k_a')
+    kpb = 2.0 * np.sqrt(kpa) / (1.0 + kpa)  # sqrt(1 - k_b^2)
     q = np.sqrt(kpa)
     one_minus_q = (1.0 - kpa) / (1.0 + q)
-    kc = (one_minus_q / (1.0 + q)) ** 2          # (1 - k_b')/(1 + k_b')
+    kc = (one_minus_q / (1.0 + q)) ** 2  # (1 - k_b')/(1 + k_b')
     scale = (2.0 / s) * (1.0 + kb) / 2.0 * (1.0 + kc) / 2.0
     return kpa, kb, kpb, kc, scale
 
@@ -261,8 +272,7 @@ def _step_time(theta0, alpha):
     kpa, kb, kpb, kc, scale = _moduli(theta0)
     h = alpha / 2.0
     # psi1 = psi0 + h, from tan psi1 = (1 + k_a') tan h / (k_a' - tan^2 h)
-    psi1 = np.arctan2((1.0 + kpa) * np.sin(h) * np.cos(h),
-                      kpa * np.cos(h) ** 2 - np.sin(h) ** 2)
+    psi1 = np.arctan2((1.0 + kpa) * np.sin(h) * np.cos(h), kpa * np.cos(h) ** 2 - np.sin(h) ** 2)
     psi2 = _landen_amplitude(psi1, kpb)
     from scipy.special import ellipkinc  # imported when used: scipy is slow to import
 
@@ -287,12 +297,12 @@ def _angle_at_time(theta0, t):
     kpa, kb, kpb, kc, scale = _moduli(theta0)
     from scipy.special import ellipj
 
-    psi2 = ellipj(t / scale, kc * kc)[3]                  # amplitude am(u | m_c)
-    psi1 = 0.5 * (psi2 + np.arcsin(kc * np.sin(psi2)))   # inverse Landen step
+    psi2 = ellipj(t / scale, kc * kc)[3]  # amplitude am(u | m_c)
+    psi1 = 0.5 * (psi2 + np.arcsin(kc * np.sin(psi2)))  # inverse Landen step
     # theta = 2 (psi1 - psi0) = psi1 - beta, sin(beta) = k_b sin(psi1),
     # written without cancellation for small psi1
     sp, cp = np.sin(psi1), np.cos(psi1)
-    cb = np.sqrt(kpb**2 + (kb * cp) ** 2)                 # cos(beta)
+    cb = np.sqrt(kpb**2 + (kb * cp) ** 2)  # cos(beta)
     # d = cos(beta) - k_b cos(psi1)
     d = np.where(cp > 0, kpb**2 / (cb + kb * cp), cb - kb * cp)
     theta = np.arctan2(sp * d, cp * cb + kb * sp * sp)
@@ -337,11 +347,17 @@ def lip_step(v0, X, T):
     T = _check("T", T, lambda a: (a > 0) & (a <= 100), "in (0, 100]")
     v0, X, T = np.broadcast_arrays(v0, X, T)
     xT, vT = v0 * np.sinh(T), v0 * np.cosh(T)
-    E = v0 ** 2 + 2.0 * v0 * X * np.sinh(T) - X ** 2
+    E = v0**2 + 2.0 * v0 * X * np.sinh(T) - X**2
     place = X - xT
     v1 = np.where(place <= 0, vT, np.sign(E) * np.sqrt(np.abs(E)))
-    return dict(v1=_out(v1), x_T=_out(xT), v_T=_out(vT), placement=_out(place),
-                energy=_out(E), viable=_out((place > 0) & (E > 0)))
+    return dict(
+        v1=_out(v1),
+        x_T=_out(xT),
+        v_T=_out(vT),
+        placement=_out(place),
+        energy=_out(E),
+        viable=_out((place > 0) & (E > 0)),
+    )
 
 
 def lip_region_bounds(target, n, t_min, x_max):
@@ -355,11 +371,14 @@ def lip_region_bounds(target, n, t_min, x_max):
     c_1 = x_max e^{-t_min} for stopping (Koolen et al. 2012, d_1)."""
     target = _scalar("target", target, lambda a: (a >= 0) & (a <= 1e3), "in [0, 1e3]")
     t_min = _scalar("t_min", t_min, lambda a: (a >= 0) & (a <= 100), "in [0, 100]")
-    x_max = _scalar("x_max", x_max, lambda a: (a > 0) & (a >= target) & (a <= 1e3),
-                    "in (0, 1e3] and >= target")
+    x_max = _scalar(
+        "x_max", x_max, lambda a: (a > 0) & (a >= target) & (a <= 1e3), "in (0, 1e3] and >= target"
+    )
     if t_min > 0 and target > x_max / (2.0 * np.sinh(t_min)):
-        raise ValueError(f"target must be <= c_inf = x_max / (2 sinh t_min) = "
-                         f"{x_max / (2.0 * np.sinh(t_min)):.17g} for this recursion, got {target!r}")
+        raise ValueError(
+            f"target must be <= c_inf = x_max / (2 sinh t_min) = "
+            f"{x_max / (2.0 * np.sinh(t_min)):.17g} for this recursion, got {target!r}"
+        )
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 0 <= n <= 10**7:
         raise ValueError(f"n must be an int in [0, 10**7], got {n!r}")
     c, out = target, []

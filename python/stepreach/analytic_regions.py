@@ -89,19 +89,27 @@ from scipy.optimize import brentq, minimize_scalar
 
 from . import analytic, intervals
 
-__all__ = ["reach_interval", "pre", "regions", "extended", "witness", "merge",
-           "total_length", "alpha_bounds"]
+__all__ = [
+    "reach_interval",
+    "pre",
+    "regions",
+    "extended",
+    "witness",
+    "merge",
+    "total_length",
+    "alpha_bounds",
+]
 
 _BIG = 1e300
-_ALPHA_FLOOR = 1e-10          # alpha (x_st) must be > 0; the limit alpha -> 0 is smooth
-_N_THETA = 1000               # theta0 scan points in pre()
-_N_ALPHA_SCAN = 256           # alpha points per theta0 in the vectorised scan
-_N_ALPHA = 96                 # alpha grid of the exact maximisation
-_MERGE_TOL = 1e-12            # intervals closer than this are merged
-_PHI_TOL = 1e-14              # M - a^2 >= -_PHI_TOL counts as reachable: where the reachable
-                              # theta1 just touches the target over a whole theta0 range (p_max
-                              # = 0: one theta1 per alpha, M = a^2 exactly) rounding (~1e-16)
-                              # would otherwise cut the range into scan-sized fragments
+_ALPHA_FLOOR = 1e-10  # alpha (x_st) must be > 0; the limit alpha -> 0 is smooth
+_N_THETA = 1000  # theta0 scan points in pre()
+_N_ALPHA_SCAN = 256  # alpha points per theta0 in the vectorised scan
+_N_ALPHA = 96  # alpha grid of the exact maximisation
+_MERGE_TOL = 1e-12  # intervals closer than this are merged
+_PHI_TOL = 1e-14  # M - a^2 >= -_PHI_TOL counts as reachable: where the reachable
+# theta1 just touches the target over a whole theta0 range (p_max
+# = 0: one theta1 per alpha, M = a^2 exactly) rounding (~1e-16)
+# would otherwise cut the range into scan-sized fragments
 _XTOL = 1e-15
 
 
@@ -146,8 +154,9 @@ def _limits(p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0):
     if not (0 <= t_min < np.inf):
         raise ValueError(f"t_min must be >= 0 and finite, got {t_min!r}")
     if not (0.0 <= x_min < x_max <= 2.0):
-        raise ValueError(f"x_min and x_max must satisfy 0 <= x_min < x_max <= 2, got "
-                         f"{x_min!r} and {x_max!r}")
+        raise ValueError(
+            f"x_min and x_max must satisfy 0 <= x_min < x_max <= 2, got {x_min!r} and {x_max!r}"
+        )
     return p_max, t_min, x_min, x_max
 
 
@@ -167,8 +176,10 @@ def _intervals(target):
                     lo, hi = it
                     items.append((_num("target", lo), _num("target", hi)))
     except (TypeError, ValueError) as e:
-        raise ValueError(f"target must be a number or a list of numbers and (lo, hi) pairs, "
-                         f"got {target!r:.100} ({e})") from None
+        raise ValueError(
+            f"target must be a number or a list of numbers and (lo, hi) pairs, "
+            f"got {target!r:.100} ({e})"
+        ) from None
     for lo, hi in items:
         if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
             raise ValueError(f"bad target interval ({lo!r}, {hi!r})")
@@ -229,7 +240,7 @@ def _u2_impulse(theta0, alpha):
 
 def _u2_compression(theta0, alpha):
     h, h2, c2, s2 = _geom(alpha)
-    return 1.0 - 1.5 * h2 + 0.0 * theta0           # 3 cos(alpha) - 2
+    return 1.0 - 1.5 * h2 + 0.0 * theta0  # 3 cos(alpha) - 2
 
 
 def _u2_push(theta0, alpha, p_max):
@@ -309,8 +320,12 @@ def _max_of_min(funcs, lo, hi, n=_N_ALPHA, cap=np.inf):
         active = sorted(set(np.argmin(Vs, axis=0).tolist()))
         points = []
         for k in active:
-            r = minimize_scalar(lambda x, f=funcs[k]: -float(f(x)), bounds=(a, b),
-                                method="bounded", options={"xatol": 1e-13})
+            r = minimize_scalar(
+                lambda x, f=funcs[k]: -float(f(x)),
+                bounds=(a, b),
+                method="bounded",
+                options={"xatol": 1e-13},
+            )
             points.append(float(r.x))
         for j in range(len(active)):
             for k in range(j + 1, len(active)):
@@ -322,15 +337,26 @@ def _max_of_min(funcs, lo, hi, n=_N_ALPHA, cap=np.inf):
                         continue
                     if d[m + 1] == 0:
                         continue
-                    points.append(brentq(lambda x: float(fj(x) - fk(x)), sub[m], sub[m + 1],
-                                         xtol=_XTOL, rtol=4 * np.finfo(float).eps))
+                    points.append(
+                        brentq(
+                            lambda x: float(fj(x) - fk(x)),
+                            sub[m],
+                            sub[m + 1],
+                            xtol=_XTOL,
+                            rtol=4 * np.finfo(float).eps,
+                        )
+                    )
         # and F itself, maximised over the two grid cells on either side (F is unimodal
         # there; a crossing of two pieces just beyond the sub-grid's active set is found so)
         # (not on a plateau, where a grid point already attains the maximum: p = p_max)
         if F[max(i - 1, 0)] < F[i] and F[min(i + 1, n - 1)] < F[i]:
             a2, b2 = g[max(i - 2, 0)], g[min(i + 2, n - 1)]
-            r = minimize_scalar(lambda x: -float(min(f(x) for f in funcs)), bounds=(a2, b2),
-                                method="bounded", options={"xatol": 1e-14})
+            r = minimize_scalar(
+                lambda x: -float(min(f(x) for f in funcs)),
+                bounds=(a2, b2),
+                method="bounded",
+                options={"xatol": 1e-14},
+            )
             points.append(float(r.x))
         for x in points:
             cands.append((float(min(f(x) for f in funcs)), x))
@@ -443,8 +469,9 @@ def _pre_one(a, b, lim, state):
     for i in np.nonzero(inside[:-1] != inside[1:])[0]:
         fa, fb = f(theta[i]), f(theta[i + 1])
         if (fa >= 0) != bool(inside[i]) or (fb >= 0) != bool(inside[i + 1]):
-            raise RuntimeError(            # pragma: no cover - would be a bug
-                f"exact maximisation below the scan near theta0 = {theta[i]!r}")
+            raise RuntimeError(  # pragma: no cover - would be a bug
+                f"exact maximisation below the scan near theta0 = {theta[i]!r}"
+            )
         if fa == 0:
             x = theta[i]
         elif fb == 0:
@@ -486,8 +513,9 @@ def pre(target, p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0, state=(0.0, 1.0))
 # 3. n-step regions
 # --------------------------------------------------------------------------
 def _same(c1, c2, tol):
-    return len(c1) == len(c2) and all(abs(x[0] - y[0]) <= tol and abs(x[1] - y[1]) <= tol
-                                      for x, y in zip(c1, c2))
+    return len(c1) == len(c2) and all(
+        abs(x[0] - y[0]) <= tol and abs(x[1] - y[1]) <= tol for x, y in zip(c1, c2)
+    )
 
 
 def regions(target, max_steps=6, tol=1e-10, state=(0.0, 1.0), **limits):
@@ -500,8 +528,11 @@ def regions(target, max_steps=6, tol=1e-10, state=(0.0, 1.0), **limits):
     max_steps.  limits: p_max, t_min, x_min, x_max."""
     lim = _limits(**limits)
     kw = dict(zip(("p_max", "t_min", "x_min", "x_max"), lim))
-    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or \
-            not 1 <= max_steps <= 1000:
+    if (
+        isinstance(max_steps, bool)
+        or not isinstance(max_steps, (int, np.integer))
+        or not 1 <= max_steps <= 1000
+    ):
         raise ValueError(f"max_steps must be an int in [1, 1000], got {max_steps!r}")
     tol = _num("tol", tol)
     if not (0.0 < tol < np.inf):
@@ -591,9 +622,11 @@ def extended(theta0, target_intervals, p_max=np.inf, t_min=0.0, x_min=0.0, x_max
             x_lo = 0.0 if lo <= _ALPHA_FLOOR else 2.0 * math.sin(lo)
             X.append((x_lo, 2.0 * math.sin(hi)))
             pa = _max_of_min([lambda al: -_p_of(theta0, al, a)], lo, hi)[0]
-            pieces = [lambda al: _p_impulse(theta0, al),
-                      lambda al: _p_compression(theta0, al),
-                      lambda al: _p_of(theta0, al, b)]
+            pieces = [
+                lambda al: _p_impulse(theta0, al),
+                lambda al: _p_compression(theta0, al),
+                lambda al: _p_of(theta0, al, b),
+            ]
             if np.isfinite(lim[0]):
                 pieces.append(lambda al: np.full_like(np.asarray(al, dtype=float), lim[0]))
             ph = _max_of_min(pieces, lo, hi, cap=lim[0])[0]

@@ -20,8 +20,7 @@ import time
 import numpy as np
 
 from . import _chunks
-from .options import (MAX_CONTROL_STATES_PER_CALL, MAX_SCAN_CELLS, PATHS, REGION_DEFAULTS,
-                      bounds)
+from .options import MAX_CONTROL_STATES_PER_CALL, MAX_SCAN_CELLS, PATHS, REGION_DEFAULTS, bounds
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, StepreachError, check, short_repr
 from .models import Model, float_arg, float_array_arg, int_arg, threads_arg
@@ -35,15 +34,16 @@ def _target_array(target) -> np.ndarray:
     elif t.ndim == 1 and t.size == 2:
         t = t.reshape(1, 2)
     if t.ndim != 2 or t.shape[1] != 2 or t.shape[0] == 0:
-        raise InvalidArgument("target must be a number (a point), a (lo, hi) pair or a list of "
-                              f"(lo, hi) intervals, got shape {np.shape(t)}")
+        raise InvalidArgument(
+            "target must be a number (a point), a (lo, hi) pair or a list of "
+            f"(lo, hi) intervals, got shape {np.shape(t)}"
+        )
     return np.ascontiguousarray(t)
 
 
 def _path_arg(path) -> int:
     if not isinstance(path, str) or path not in PATHS:
-        raise InvalidArgument(f"path must be {' or '.join(map(repr, PATHS))}, got "
-                              f"{path!r}")
+        raise InvalidArgument(f"path must be {' or '.join(map(repr, PATHS))}, got {path!r}")
     return PATHS.index(path)
 
 
@@ -52,8 +52,9 @@ def _scan_arg(scan):
     lo, hi = bounds("scan")
     vals = (scan, scan) if not isinstance(scan, (tuple, list, np.ndarray)) else tuple(scan)
     if len(vals) != 2:
-        raise InvalidArgument(f"scan must be an int in [{lo}, {hi}] or a pair of them, got "
-                              f"{scan!r}")
+        raise InvalidArgument(
+            f"scan must be an int in [{lo}, {hi}] or a pair of them, got {scan!r}"
+        )
     out = []
     for v in vals:
         if isinstance(v, (float, np.floating)) and math.isfinite(v) and float(v).is_integer():
@@ -71,17 +72,22 @@ def state_arg(model, state):
     try:
         lo, hi = state
     except (TypeError, ValueError):
-        raise InvalidArgument(f"state must be a (lo, hi) pair of numbers, got {short_repr(state)}") from None
+        raise InvalidArgument(
+            f"state must be a (lo, hi) pair of numbers, got {short_repr(state)}"
+        ) from None
     lo, hi = float_arg("state[0]", lo), float_arg("state[1]", hi)
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-        raise InvalidArgument(f"state must be a finite interval (state_lo, state_hi) with "
-                              f"state_lo < state_hi, got {short_repr(state)}")
+        raise InvalidArgument(
+            f"state must be a finite interval (state_lo, state_hi) with "
+            f"state_lo < state_hi, got {short_repr(state)}"
+        )
     try:
         model.control_bounds(np.array([lo, hi]) if model.nq == 1 else np.array([[lo], [hi]]))
     except InvalidArgument as e:
         msg = re.sub(r"^at index \d+: ", "", str(e))
-        raise InvalidArgument(f"state={state!r} is outside model {model.name!r}'s states: "
-                              f"{msg}") from None
+        raise InvalidArgument(
+            f"state={state!r} is outside model {model.name!r}'s states: {msg}"
+        ) from None
     except StepreachError:
         pass  # not a range problem: the engine reports it
     return lo, hi
@@ -90,11 +96,20 @@ def state_arg(model, state):
 _D = REGION_DEFAULTS  # the C option table's defaults
 
 
-def compute_regions(model: Model, target, grid: int = _D["grid"],
-                    max_steps: int = _D["max_steps"], tol: float = _D["tol"],
-                    threads: int = _D["threads"], state=_D["state"], scan=_D["scan"],
-                    kernel: bool = _D["kernel"], kernel_max_steps: int = _D["kernel_max_steps"],
-                    progress: bool | None = None, path: str = _D["path"]) -> Regions:
+def compute_regions(
+    model: Model,
+    target,
+    grid: int = _D["grid"],
+    max_steps: int = _D["max_steps"],
+    tol: float = _D["tol"],
+    threads: int = _D["threads"],
+    state=_D["state"],
+    scan=_D["scan"],
+    kernel: bool = _D["kernel"],
+    kernel_max_steps: int = _D["kernel_max_steps"],
+    progress: bool | None = None,
+    path: str = _D["path"],
+) -> Regions:
     """Compute the n-step controllable regions C_0..C_K of ``model`` for ``target`` (K <=
     max_steps, stopping when nothing changes beyond ``tol``), the extended regions, the
     minimum number of steps and the viability kernel; returns a :class:`Regions`.
@@ -112,16 +127,37 @@ def compute_regions(model: Model, target, grid: int = _D["grid"],
     endpoint with a full step map and give the same regions to ``tol``.
     Ctrl-C stops the computation within about a second with KeyboardInterrupt.
     """
-    run = RegionRun(model, target, grid=grid, max_steps=max_steps, tol=tol, threads=threads,
-               state=state, scan=scan, kernel=kernel, kernel_max_steps=kernel_max_steps,
-               path=path)
+    run = RegionRun(
+        model,
+        target,
+        grid=grid,
+        max_steps=max_steps,
+        tol=tol,
+        threads=threads,
+        state=state,
+        scan=scan,
+        kernel=kernel,
+        kernel_max_steps=kernel_max_steps,
+        path=path,
+    )
     return wait_runs([run], progress)[0]
 
 
 # compute_regions' defaults of the options a RegionRun takes (one place: its signature)
-_RUN_DEFAULTS = {k: inspect.signature(compute_regions).parameters[k].default
-                 for k in ("grid", "max_steps", "tol", "threads", "state", "scan", "kernel",
-                           "kernel_max_steps", "path")}
+_RUN_DEFAULTS = {
+    k: inspect.signature(compute_regions).parameters[k].default
+    for k in (
+        "grid",
+        "max_steps",
+        "tol",
+        "threads",
+        "state",
+        "scan",
+        "kernel",
+        "kernel_max_steps",
+        "path",
+    )
+}
 
 
 class RegionRun:
@@ -135,7 +171,8 @@ class RegionRun:
             raise TypeError(f"unknown option(s) {', '.join(unknown)}")
         opts = {**_RUN_DEFAULTS, **options}
         grid, max_steps, tol, threads, state, scan, kernel, kernel_max_steps, path = (
-            opts[k] for k in _RUN_DEFAULTS)
+            opts[k] for k in _RUN_DEFAULTS
+        )
         if not isinstance(model, Model):
             raise InvalidArgument(f"model must be a stepreach model, got {type(model).__name__}")
         t = _target_array(target)
@@ -150,12 +187,15 @@ class RegionRun:
         else:
             o.state_lo, o.state_hi = (float_arg("state", v) for v in state)
         o.scan[0], o.scan[1] = _scan_arg(scan)
-        if not (isinstance(kernel, (bool, np.bool_)) or
-                (isinstance(kernel, (int, np.integer)) and int(kernel) in (0, 1))):
+        if not (
+            isinstance(kernel, (bool, np.bool_))
+            or (isinstance(kernel, (int, np.integer)) and int(kernel) in (0, 1))
+        ):
             raise InvalidArgument(f"kernel must be True or False, got {short_repr(kernel)}")
         o.kernel = 1 if kernel else 0
-        o.kernel_max_steps = int_arg("kernel_max_steps", kernel_max_steps,
-                                      *bounds("kernel_max_steps"))
+        o.kernel_max_steps = int_arg(
+            "kernel_max_steps", kernel_max_steps, *bounds("kernel_max_steps")
+        )
         o.path = _path_arg(path)
         self.model, self.t, self.o, self.path = model, t, o, path
         self.prog = ffi.new("sr_progress *")
@@ -166,8 +206,9 @@ class RegionRun:
         self.thread.start()
 
     def _work(self):  # the error message is thread-local: read it on this thread
-        st = lib.sr_regions_compute(self.model._m, self.tbuf, self.t.shape[0], self.o,
-                                    self.prog, self.out)
+        st = lib.sr_regions_compute(
+            self.model._m, self.tbuf, self.t.shape[0], self.o, self.prog, self.out
+        )
         self.status.append((st, ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")))
 
     def done(self) -> bool:
@@ -190,10 +231,16 @@ class RegionRun:
         self.out[0] = ffi.NULL
         res = _collect(model, r, self.t, o)
         res.model_spec = model.spec
-        res.options = dict(grid=int(o.grid), max_steps=int(o.max_steps), tol=float(o.tol),
-                           state=(float(o.state_lo), float(o.state_hi)),
-                           scan=(int(o.scan[0]), int(o.scan[1])), kernel=bool(o.kernel),
-                           kernel_max_steps=int(o.kernel_max_steps), path=self.path)
+        res.options = dict(
+            grid=int(o.grid),
+            max_steps=int(o.max_steps),
+            tol=float(o.tol),
+            state=(float(o.state_lo), float(o.state_hi)),
+            scan=(int(o.scan[0]), int(o.scan[1])),
+            kernel=bool(o.kernel),
+            kernel_max_steps=int(o.kernel_max_steps),
+            path=self.path,
+        )
         res.version = ffi.string(lib.sr_version()).decode()
         return res
 
@@ -224,8 +271,9 @@ def wait_runs(runs, progress=None, on_done=None) -> list:
                     p = run.prog
                     stage = ("scan", f"C_{p.step}", f"kernel K_{p.step}")[max(0, min(p.stage, 2))]
                     parts.append(f"{stage}: {p.done}/{p.total} states")
-                sys.stderr.write(f"\rstepreach regions: {'; '.join(parts)}, "
-                                 f"{time.monotonic() - t0:5.1f} s   ")
+                sys.stderr.write(
+                    f"\rstepreach regions: {'; '.join(parts)}, {time.monotonic() - t0:5.1f} s   "
+                )
                 sys.stderr.flush()
                 shown = True
     except BaseException:
@@ -281,22 +329,39 @@ def _collect(model, r, t, o) -> Regions:
     ev, ep, un = ffi.new("long *"), ffi.new("long *"), ffi.new("long *")
     check(lib.sr_regions_stats(r, ev, ep, un))
     return Regions(
-        model=model.name, target=t.copy(), limits=dict(model.limits), tol=float(o.tol),
-        grid=grid, C=C, C_inf=C[-1].copy(),
-        converged_at=Convergence.of(names, **{"C": cv(conv[0]), names[0]: cv(conv[1]),
-                                               names[1]: cv(conv[2])}),
-        extended={k: Steps(v) for k, v in ext.items()}, min_steps=ms, kernel=kern,
+        model=model.name,
+        target=t.copy(),
+        limits=dict(model.limits),
+        tol=float(o.tol),
+        grid=grid,
+        C=C,
+        C_inf=C[-1].copy(),
+        converged_at=Convergence.of(
+            names, **{"C": cv(conv[0]), names[0]: cv(conv[1]), names[1]: cv(conv[2])}
+        ),
+        extended={k: Steps(v) for k, v in ext.items()},
+        min_steps=ms,
+        kernel=kern,
         kernel_iterations=cv(it[0]) if o.kernel else None,
         stats={"evals": int(ev[0]), "endpoints": int(ep[0]), "unconfirmed": int(un[0])},
-        control_names=names)
+        control_names=names,
+    )
 
 
 MAX_CONTROL_STATES = 10_000_000  # states of one controls() call (computed in chunks)
 
 
-def controls(model: Model, states, target, fixed: dict | None = None, tol: float = _D["tol"],
-             scan: int = _D["scan"][0], threads: int = _D["threads"], path: str = _D["path"],
-             state=_D["state"]) -> dict:
+def controls(
+    model: Model,
+    states,
+    target,
+    fixed: dict | None = None,
+    tol: float = _D["tol"],
+    scan: int = _D["scan"][0],
+    threads: int = _D["threads"],
+    path: str = _D["path"],
+    state=_D["state"],
+) -> dict:
     """Feasible controls of one step from each of ``states`` into ``target``.
 
     Without ``fixed``: {control name: list of (k, 2) interval arrays}, for each state the
@@ -322,16 +387,19 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
     if fixed is not None and not (isinstance(fixed, dict) and not fixed):  # {}: nothing fixed
         if not isinstance(fixed, dict) or len(fixed) != 1 or next(iter(fixed)) not in names:
             got = list(fixed) if isinstance(fixed, dict) else fixed
-            raise InvalidArgument(f"fixed must be a dict naming one control of {names}, got "
-                                  f"{got!r}")
+            raise InvalidArgument(
+                f"fixed must be a dict naming one control of {names}, got {got!r}"
+            )
         name, vals = next(iter(fixed.items()))
         fc = names.index(name)
         v = float_array_arg(f"fixed[{name!r}]", vals)
         if v.size == 1:
             v = np.full(n, float(v.ravel()[0]))
         elif v.size != n or v.ndim != 1 and v.shape != np.shape(states):
-            raise InvalidArgument(f"fixed[{name!r}] must be one value or one per state ({n} "
-                                  f"values), got shape {v.shape}")
+            raise InvalidArgument(
+                f"fixed[{name!r}] must be one value or one per state ({n} "
+                f"values), got shape {v.shape}"
+            )
         fixed_arr = np.ascontiguousarray(v.ravel())
     o = ffi.new("sr_region_opts *")
     lib.sr_region_opts_default(o)
@@ -350,11 +418,26 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
         out = ffi.new("sr_regions **")
         fv = ffi.NULL if fixed_arr is None else ffi.from_buffer("double[]", fixed_arr[i:j])
         try:
-            check(lib.sr_controls_compute(model._m, j - i, ffi.from_buffer("double[]", s[i:j]),
-                                          fc, fv, tbuf, t.shape[0], o, out))
+            check(
+                lib.sr_controls_compute(
+                    model._m,
+                    j - i,
+                    ffi.from_buffer("double[]", s[i:j]),
+                    fc,
+                    fv,
+                    tbuf,
+                    t.shape[0],
+                    o,
+                    out,
+                )
+            )
         except InvalidArgument as e:
-            msg = re.sub(r"(states|fixed)\[(\d+)\]",
-                         lambda m: f"{m.group(1)}[{int(m.group(2)) + i}]", str(e), count=1)
+            msg = re.sub(
+                r"(states|fixed)\[(\d+)\]",
+                lambda m: f"{m.group(1)}[{int(m.group(2)) + i}]",
+                str(e),
+                count=1,
+            )
             raise InvalidArgument(msg) from None
         r = ffi.gc(out[0], lib.sr_regions_free)
         for c in range(2):
@@ -366,7 +449,12 @@ def controls(model: Model, states, target, fixed: dict | None = None, tol: float
                 lst[i + k] = _intervals(ivp[0], cnt[0])
 
     cells = (1 if fc == 0 else o.scan[0]) * (1 if fc == 1 else o.scan[1])
-    _chunks.run_chunked(n, o.threads, run, first=2 * o.threads, target=_chunks.CONTROLS_SECONDS,
-                        max_chunk=max(1, min(MAX_CONTROL_STATES_PER_CALL,
-                                             MAX_SCAN_CELLS // cells // 2)))
+    _chunks.run_chunked(
+        n,
+        o.threads,
+        run,
+        first=2 * o.threads,
+        target=_chunks.CONTROLS_SECONDS,
+        max_chunk=max(1, min(MAX_CONTROL_STATES_PER_CALL, MAX_SCAN_CELLS // cells // 2)),
+    )
     return res

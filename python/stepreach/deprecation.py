@@ -10,5 +10,8 @@ def deprecated(old: str, new: str, stacklevel: int = 3) -> None:
     and will be removed in the next version, naming its replacement ``new``. ``stacklevel``
     as warnings.warn's, counted from the caller of this function (the default, 3, names the
     caller of the deprecated function or method)."""
-    warnings.warn(f"stepreach: {old} is deprecated and will be removed in the next version; "
-                  f"use {new}", DeprecationWarning, stacklevel=stacklevel)
+    warnings.warn(
+        f"stepreach: {old} is deprecated and will be removed in the next version; use {new}",
+        DeprecationWarning,
+        stacklevel=stacklevel,
+    )

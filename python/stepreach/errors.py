@@ -50,4 +50,4 @@ class InvalidFile(StepreachError, ValueError):
 def short_repr(v, limit: int = 60) -> str:
     """``repr(v)`` cut to ``limit`` characters, as error messages quote a value."""
     r = repr(v)
-    return r if len(r) <= limit else r[:limit - 3] + "..."
+    return r if len(r) <= limit else r[: limit - 3] + "..."

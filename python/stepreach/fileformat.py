@@ -44,8 +44,9 @@ def output_format(path, name: str = "path") -> str:
 
 
 def _jsonable(d):
-    return {k: (None if isinstance(v, float) and math.isinf(v) and v > 0 else v)
-            for k, v in d.items()}
+    return {
+        k: (None if isinstance(v, float) and math.isinf(v) and v > 0 else v) for k, v in d.items()
+    }
 
 
 def _jsonable_options(o):
@@ -57,13 +58,20 @@ def to_document(r) -> dict:
     iv = lambda a: np.asarray(a, dtype=float).tolist()
     return {
         "format": FORMAT,
-        "model": r.model, "target": iv(r.target), "limits": _jsonable(r.limits),
-        "tol": r.tol, "grid": iv(r.grid), "C": [iv(c) for c in r.C],
-        "C_inf": iv(r.C_inf), "converged_at": r.converged_at.as_dict(),
+        "model": r.model,
+        "target": iv(r.target),
+        "limits": _jsonable(r.limits),
+        "tol": r.tol,
+        "grid": iv(r.grid),
+        "C": [iv(c) for c in r.C],
+        "C_inf": iv(r.C_inf),
+        "converged_at": r.converged_at.as_dict(),
         "control_names": list(r.control_names),
         "extended": {k: [[iv(e) for e in step] for step in v] for k, v in r.extended.items()},
-        "min_steps": np.asarray(r.min_steps).tolist(), "kernel": iv(r.kernel),
-        "kernel_iterations": r.kernel_iterations, "stats": r.stats,
+        "min_steps": np.asarray(r.min_steps).tolist(),
+        "kernel": iv(r.kernel),
+        "kernel_iterations": r.kernel_iterations,
+        "stats": r.stats,
         "model_spec": None if r.model_spec is None else _jsonable(r.model_spec),
         "options": _jsonable_options(r.options),
         "stepreach_version": r.version,
@@ -87,10 +95,14 @@ def load(cls, path, max_bytes: int | None = None):
     """The result (a ``cls``) in the file ``path`` (see :meth:`Regions.load`)."""
     if max_bytes is None:
         max_bytes = MAX_BYTES
-    elif isinstance(max_bytes, (bool, np.bool_)) or not isinstance(max_bytes, (int, np.integer)) \
-            or not 1 <= max_bytes <= _MAX_BYTES_LIMIT:
-        raise InvalidArgument(f"max_bytes must be an int in [1, {_MAX_BYTES_LIMIT}], got "
-                              f"{max_bytes!r}")
+    elif (
+        isinstance(max_bytes, (bool, np.bool_))
+        or not isinstance(max_bytes, (int, np.integer))
+        or not 1 <= max_bytes <= _MAX_BYTES_LIMIT
+    ):
+        raise InvalidArgument(
+            f"max_bytes must be an int in [1, {_MAX_BYTES_LIMIT}], got {max_bytes!r}"
+        )
     path = os.fspath(path)
     npz_name = os.path.splitext(os.fsdecode(path))[1].lower() == ".npz"
     with open_regular(path) as f:
@@ -111,6 +123,7 @@ def load(cls, path, max_bytes: int | None = None):
 # ---- reading and checking a saved document ----
 def parse_json(text: str):
     """The JSON value of ``text`` (NaN and Infinity refused), or InvalidFile."""
+
     def constant(name):
         raise InvalidFile(f"JSON holds {name}: not valid JSON (stepreach writes null for inf)")
 
@@ -146,8 +159,12 @@ def _int(v, where, lo, hi, none_ok=False):
     if v is None and none_ok:
         return None
     if type(v) is not int or not lo <= v <= hi:
-        _bad(where, f"must be an int in [{lo}, {hi}]" + (" or null" if none_ok else "")
-             + f", got {short_repr(v)}")
+        _bad(
+            where,
+            f"must be an int in [{lo}, {hi}]"
+            + (" or null" if none_ok else "")
+            + f", got {short_repr(v)}",
+        )
     return v
 
 
@@ -186,8 +203,12 @@ def _ivs(v, where, ordered=True, nonempty=False) -> np.ndarray:
     out = np.empty((len(v), 2))
     prev = -math.inf
     for k, p in enumerate(v):
-        if type(p) is not list or len(p) != 2 or type(p[0]) not in (int, float) or \
-                type(p[1]) not in (int, float):
+        if (
+            type(p) is not list
+            or len(p) != 2
+            or type(p[0]) not in (int, float)
+            or type(p[1]) not in (int, float)
+        ):
             _bad(f"{where}[{k}]", f"must be a [lo, hi] pair of numbers, got {short_repr(p)}")
         try:
             a, b = float(p[0]), float(p[1])
@@ -206,8 +227,6 @@ def _ivs(v, where, ordered=True, nonempty=False) -> np.ndarray:
 
 _LIMITS = ("p_max", "t_min", "x_min", "x_max")
 _OPTIONS = ("grid", "max_steps", "tol", "state", "scan", "kernel", "kernel_max_steps", "path")
-
-
 
 
 _LIMITS = ("p_max", "t_min", "x_min", "x_max")
@@ -232,11 +251,12 @@ def from_document(cls, d):
     extra = sorted(set(lim) - set(_LIMITS))
     if extra:
         _bad("limits", f"unknown keys {extra}; allowed {list(_LIMITS)}")
-    limits = {"p_max": _num(_get(lim, "p_max", "limits."), "limits.p_max", 0.0, math.inf,
-                            none=math.inf),
-              "t_min": _num(_get(lim, "t_min", "limits."), "limits.t_min", 0.0, 1e300),
-              "x_min": _num(_get(lim, "x_min", "limits."), "limits.x_min", 0.0, 2.0),
-              "x_max": _num(_get(lim, "x_max", "limits."), "limits.x_max", 0.0, 2.0)}
+    limits = {
+        "p_max": _num(_get(lim, "p_max", "limits."), "limits.p_max", 0.0, math.inf, none=math.inf),
+        "t_min": _num(_get(lim, "t_min", "limits."), "limits.t_min", 0.0, 1e300),
+        "x_min": _num(_get(lim, "x_min", "limits."), "limits.x_min", 0.0, 2.0),
+        "x_max": _num(_get(lim, "x_max", "limits."), "limits.x_max", 0.0, 2.0),
+    }
     tol = _num(_get(d, "tol", ""), "tol", *_opts.bounds("tol"))
     state_range = (_opts.bounds("state_lo")[0], _opts.bounds("state_hi")[1])
     grid_l = _list(_get(d, "grid", ""), "grid")
@@ -255,8 +275,9 @@ def from_document(cls, d):
     conv = _dict(_get(d, "converged_at", ""), "converged_at")
     if set(conv) != {"C", *names}:
         _bad("converged_at", f"must have the keys {['C', *names]}, got {sorted(conv)}")
-    converged_at = Convergence.of(names, **{k: _int(conv[k], f"converged_at.{k}", 0, K,
-                                                    none_ok=True) for k in ("C", *names)})
+    converged_at = Convergence.of(
+        names, **{k: _int(conv[k], f"converged_at.{k}", 0, K, none_ok=True) for k in ("C", *names)}
+    )
     ext = _dict(_get(d, "extended", ""), "extended")
     for k in names:
         _get(ext, k, "extended.")
@@ -266,12 +287,17 @@ def from_document(cls, d):
     extended = {}
     for k in names:
         steps = _list(ext[k], f"extended.{k}", K)
-        extended[k] = [[_ivs(e, f"extended.{k}[{n}][{i}]")
-                        for i, e in enumerate(_list(step, f"extended.{k}[{n}]", N))]
-                       for n, step in enumerate(steps)]
+        extended[k] = [
+            [
+                _ivs(e, f"extended.{k}[{n}][{i}]")
+                for i, e in enumerate(_list(step, f"extended.{k}[{n}]", N))
+            ]
+            for n, step in enumerate(steps)
+        ]
     ms = _list(_get(d, "min_steps", ""), "min_steps", N)
-    min_steps = np.array([_int(v, f"min_steps[{i}]", -1, K) for i, v in enumerate(ms)],
-                         dtype=np.int32)
+    min_steps = np.array(
+        [_int(v, f"min_steps[{i}]", -1, K) for i, v in enumerate(ms)], dtype=np.int32
+    )
     kernel = _ivs(_get(d, "kernel", ""), "kernel")
     kit = _int(_get(d, "kernel_iterations", ""), "kernel_iterations", 0, 10**6, none_ok=True)
     stats = _dict(d.get("stats", {}), "stats")
@@ -280,8 +306,10 @@ def from_document(cls, d):
     if spec is not None:
         _dict(spec, "model_spec")
         if spec.get("model") != model:
-            _bad("model_spec.model", f"must be the result's model {model!r}, got "
-                                     f"{short_repr(spec.get('model'))}")
+            _bad(
+                "model_spec.model",
+                f"must be the result's model {model!r}, got {short_repr(spec.get('model'))}",
+            )
         for k, v in spec.items():
             _str(k, "model_spec")
             if k == "params":
@@ -303,10 +331,25 @@ def from_document(cls, d):
         _check_sets(options["state"], tol, target, grid, C, C_inf, kernel)
     if spec is not None and "state" in options:
         _check_controls(_rebuild(spec), names, grid, extended, tol)
-    return cls(model=model, target=target, limits=limits, tol=tol, grid=grid, C=C,
-               C_inf=C_inf, converged_at=converged_at, extended=extended, min_steps=min_steps,
-               kernel=kernel, kernel_iterations=kit, stats=stats, control_names=names,
-               model_spec=spec, options=options, version=version)
+    return cls(
+        model=model,
+        target=target,
+        limits=limits,
+        tol=tol,
+        grid=grid,
+        C=C,
+        C_inf=C_inf,
+        converged_at=converged_at,
+        extended=extended,
+        min_steps=min_steps,
+        kernel=kernel,
+        kernel_iterations=kit,
+        stats=stats,
+        control_names=names,
+        model_spec=spec,
+        options=options,
+        version=version,
+    )
 
 
 def _options(opts) -> dict:
@@ -329,8 +372,7 @@ def _options(opts) -> dict:
             options[k] = (lo, hi)
         elif k == "scan":
             _list(v, w, _opts.OPTIONS["scan"].count)
-            options[k] = tuple(_int(x, f"{w}[{i}]", *_opts.bounds("scan"))
-                               for i, x in enumerate(v))
+            options[k] = tuple(_int(x, f"{w}[{i}]", *_opts.bounds("scan")) for i, x in enumerate(v))
         elif k == "kernel":
             if type(v) is not bool:
                 _bad(w, f"must be true or false, got {short_repr(v)}")
@@ -357,8 +399,13 @@ def _rebuild(spec) -> Model:
         msg = str(e)
         hit = re.search(r"unexpected keyword argument '(\w+)'", msg)
         if hit is None:  # the first argument of the spec the message names
-            found = [(m.start(), k) for k in spec if k != "model"
-                     for m in [re.search(rf"(?<![\w.]){re.escape(k)}(?!\w)", msg)] if m]
+            found = [
+                (m.start(), k)
+                for k in spec
+                if k != "model"
+                for m in [re.search(rf"(?<![\w.]){re.escape(k)}(?!\w)", msg)]
+                if m
+            ]
             hit_name = min(found)[1] if found else "model"
         else:
             hit_name = hit.group(1)
@@ -372,13 +419,19 @@ def _rebuild(spec) -> Model:
 def _check_model(m: Model, model: str, names, limits) -> None:
     """The result's controls and limits are those of the model its spec makes."""
     if tuple(m.control_names) != tuple(names):
-        _bad("control_names", f"must be model {model!r}'s controls {list(m.control_names)} "
-                              f"(as model_spec makes it), got {list(names)}")
+        _bad(
+            "control_names",
+            f"must be model {model!r}'s controls {list(m.control_names)} "
+            f"(as model_spec makes it), got {list(names)}",
+        )
     for k in _LIMITS:
         if limits[k] != m.limits[k]:
             want = None if math.isinf(m.limits[k]) else m.limits[k]
-            _bad(f"limits.{k}", f"must be {want!r}, the value model_spec implies, got "
-                                f"{None if math.isinf(limits[k]) else limits[k]!r}")
+            _bad(
+                f"limits.{k}",
+                f"must be {want!r}, the value model_spec implies, got "
+                f"{None if math.isinf(limits[k]) else limits[k]!r}",
+            )
 
 
 def _check_options(options, N, tol, K, kit) -> None:
@@ -387,20 +440,24 @@ def _check_options(options, N, tol, K, kit) -> None:
     if "tol" in options and options["tol"] != tol:
         _bad("options.tol", f"must be the result's tol {tol!r}, got {options['tol']!r}")
     if "max_steps" in options and K > options["max_steps"]:
-        _bad("C", f"holds C_0 .. C_{K}, more steps than options.max_steps = "
-                  f"{options['max_steps']}")
+        _bad("C", f"holds C_0 .. C_{K}, more steps than options.max_steps = {options['max_steps']}")
     if kit is not None and options.get("kernel") is False:
         _bad("kernel_iterations", f"must be null when options.kernel is false, got {kit}")
     if kit is not None and "kernel_max_steps" in options and kit > options["kernel_max_steps"]:
-        _bad("kernel_iterations", f"must be <= options.kernel_max_steps = "
-                                  f"{options['kernel_max_steps']}, got {kit}")
+        _bad(
+            "kernel_iterations",
+            f"must be <= options.kernel_max_steps = {options['kernel_max_steps']}, got {kit}",
+        )
 
 
 def _inside(where, sets, lo, hi, slack) -> None:
     for k, (a, b) in enumerate(sets):
         if a < lo - slack or b > hi + slack:
-            _bad(f"{where}[{k}]", f"must lie inside the state interval options.state = "
-                                  f"[{lo!r}, {hi!r}], got [{a!r}, {b!r}]")
+            _bad(
+                f"{where}[{k}]",
+                f"must lie inside the state interval options.state = "
+                f"[{lo!r}, {hi!r}], got [{a!r}, {b!r}]",
+            )
 
 
 def _check_sets(state, tol, target, grid, C, C_inf, kernel) -> None:
@@ -410,8 +467,10 @@ def _check_sets(state, tol, target, grid, C, C_inf, kernel) -> None:
     _inside("target", target, lo, hi, 0.0)
     if grid[0] < lo or grid[-1] > hi:
         i = 0 if grid[0] < lo else grid.size - 1
-        _bad(f"grid[{i}]", f"must lie inside the state interval options.state = [{lo!r}, "
-                           f"{hi!r}], got {grid[i]!r}")
+        _bad(
+            f"grid[{i}]",
+            f"must lie inside the state interval options.state = [{lo!r}, {hi!r}], got {grid[i]!r}",
+        )
     for n, c in enumerate(C):
         _inside(f"C[{n}]", c, lo, hi, tol)
     _inside("C_inf", C_inf, lo, hi, tol)
@@ -429,8 +488,11 @@ def _check_controls(m: Model, names, grid, extended, tol) -> None:
         i = re.search(r"at index (\d+)", str(e))
         _bad(f"grid[{i.group(1)}]" if i else "grid", f"not a state of the model: {e}")
     except StepreachError as e:  # the engine computed these bounds for the result it made
-        _bad("model_spec", f"the model's control bounds at the grid states cannot be "
-                           f"computed, so it cannot have made this result: {e}")
+        _bad(
+            "model_spec",
+            f"the model's control bounds at the grid states cannot be "
+            f"computed, so it cannot have made this result: {e}",
+        )
     for c, name in enumerate(names):
         for n, step in enumerate(extended[name]):
             for i, sets in enumerate(step):
@@ -438,6 +500,8 @@ def _check_controls(m: Model, names, grid, extended, tol) -> None:
                     continue
                 a, b = float(sets[:, 0].min()), float(sets[:, 1].max())
                 if a < lo[i, c] - tol or b > hi[i, c] + tol:
-                    _bad(f"extended.{name}[{n}][{i}]",
-                         f"must lie inside the control box [{lo[i, c]!r}, {hi[i, c]!r}] of "
-                         f"{name} at grid[{i}] = {grid[i]!r}, got [{a!r}, {b!r}]")
+                    _bad(
+                        f"extended.{name}[{n}][{i}]",
+                        f"must lie inside the control box [{lo[i, c]!r}, {hi[i, c]!r}] of "
+                        f"{name} at grid[{i}] = {grid[i]!r}, got [{a!r}, {b!r}]",
+                    )

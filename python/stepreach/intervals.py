@@ -20,19 +20,23 @@ def _pairs(intervals) -> np.ndarray:
     try:
         iv = np.asarray(intervals, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidArgument(f"intervals must be (lo, hi) pairs of numbers, got "
-                              f"{intervals!r:.200}") from None
+        raise InvalidArgument(
+            f"intervals must be (lo, hi) pairs of numbers, got {intervals!r:.200}"
+        ) from None
     if iv.size == 0:
         return iv.reshape(0, 2)
     if iv.ndim > 2 or iv.shape[-1] != 2:
-        raise InvalidArgument(f"intervals must be (lo, hi) pairs (shape (k, 2)), got shape "
-                              f"{iv.shape}")
+        raise InvalidArgument(
+            f"intervals must be (lo, hi) pairs (shape (k, 2)), got shape {iv.shape}"
+        )
     iv = iv.reshape(-1, 2)
     bad = np.isnan(iv).any(axis=1) | (iv[:, 0] > iv[:, 1])
     if bad.any():
         k = int(np.argmax(bad))
-        raise InvalidArgument(f"intervals must have lo <= hi and no NaN, got ({iv[k, 0]!r}, "
-                              f"{iv[k, 1]!r}) at index {k}")
+        raise InvalidArgument(
+            f"intervals must have lo <= hi and no NaN, got ({iv[k, 0]!r}, "
+            f"{iv[k, 1]!r}) at index {k}"
+        )
     return iv
 
 

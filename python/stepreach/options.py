@@ -49,9 +49,14 @@ def _read_table() -> dict:
         num = float if kind == "float" else int
         d = num(info.default_value)
         rows[ffi.string(info.name).decode()] = Option(
-            name=ffi.string(info.name).decode(), kind=kind, count=int(info.count),
-            default=bool(d) if kind == "bool" else d, lo=num(info.lo), hi=num(info.hi),
-            doc=ffi.string(info.doc).decode())
+            name=ffi.string(info.name).decode(),
+            kind=kind,
+            count=int(info.count),
+            default=bool(d) if kind == "bool" else d,
+            lo=num(info.lo),
+            hi=num(info.hi),
+            doc=ffi.string(info.doc).decode(),
+        )
     return rows
 
 
@@ -71,9 +76,16 @@ def default(name: str):
     return OPTIONS[name].default
 
 
-REGION_DEFAULTS = types.MappingProxyType({
-    "grid": default("grid"), "max_steps": default("max_steps"), "tol": default("tol"),
-    "threads": default("threads"), "state": (default("state_lo"), default("state_hi")),
-    "scan": (default("scan"),) * OPTIONS["scan"].count, "kernel": default("kernel"),
-    "kernel_max_steps": default("kernel_max_steps"), "path": PATHS[default("path")],
-})
+REGION_DEFAULTS = types.MappingProxyType(
+    {
+        "grid": default("grid"),
+        "max_steps": default("max_steps"),
+        "tol": default("tol"),
+        "threads": default("threads"),
+        "state": (default("state_lo"), default("state_hi")),
+        "scan": (default("scan"),) * OPTIONS["scan"].count,
+        "kernel": default("kernel"),
+        "kernel_max_steps": default("kernel_max_steps"),
+        "path": PATHS[default("path")],
+    }
+)

@@ -29,8 +29,18 @@ from .deprecation import deprecated
 from .errors import InvalidArgument
 from .intervals import measure
 
-__all__ = ["regions_figure", "limited_regions_figure", "save", "shown_steps", "MAX_SHADES",
-           "AXIS_LABELS", "sweep_figure", "sweep_layout", "PAPER_CASES", "MAX_SWEEP_ROWS"]
+__all__ = [
+    "regions_figure",
+    "limited_regions_figure",
+    "save",
+    "shown_steps",
+    "MAX_SHADES",
+    "AXIS_LABELS",
+    "sweep_figure",
+    "sweep_layout",
+    "PAPER_CASES",
+    "MAX_SWEEP_ROWS",
+]
 
 #: at most this many nested shades; later steps are grouped into the last shade
 MAX_SHADES = 8
@@ -50,6 +60,8 @@ _MATH_NAMES = {"x_st": r"x_{st}", "p": r"p", "theta0": r"\dot{\theta}_0", "v0": 
 
 def _state_key(reg) -> str:
     return "v0" if getattr(reg, "model", "") == "lip" else "theta0"
+
+
 _LIMIT_TEXT = {  # key -> (format, value is "inactive")
     "p_max": (r"$p \leq {v}$", lambda v: math.isinf(v)),
     "t_min": (r"$t_{{st}} \geq {v}$", lambda v: v <= 0.0),
@@ -139,13 +151,18 @@ def _convergence_text(reg) -> str:
     bits = []
     for k, v in conv.items():
         if v is None:
-            bits.append(rf"$\bar{{C}}^{{{_MATH_NAMES.get(k, k)}}}$ not converged" if k != "C"
-                        else r"$C$ not converged")
+            bits.append(
+                rf"$\bar{{C}}^{{{_MATH_NAMES.get(k, k)}}}$ not converged"
+                if k != "C"
+                else r"$C$ not converged"
+            )
         elif k == "C":
             bits.append(rf"$C_{{{v}}} = C_\infty$")
         else:
-            bits.append(rf"$\bar{{C}}_{{{v}}}^{{{_MATH_NAMES.get(k, k)}}} = "
-                        rf"\bar{{C}}_\infty^{{{_MATH_NAMES.get(k, k)}}}$")
+            bits.append(
+                rf"$\bar{{C}}_{{{v}}}^{{{_MATH_NAMES.get(k, k)}}} = "
+                rf"\bar{{C}}_\infty^{{{_MATH_NAMES.get(k, k)}}}$"
+            )
     return ", ".join(bits)
 
 
@@ -239,9 +256,12 @@ def _polygons(runs):
     for run in runs:
         chain = []
         for strip in run + [None]:
-            if chain and (strip is None or len(strip[2]) != len(chain[-1][3])
-                          or not np.array_equal(strip[2], chain[-1][3])
-                          or strip[0] != chain[-1][1]):
+            if chain and (
+                strip is None
+                or len(strip[2]) != len(chain[-1][3])
+                or not np.array_equal(strip[2], chain[-1][3])
+                or strip[0] != chain[-1][1]
+            ):
                 for j in range(len(chain[0][2])):
                     lower = [(x0, A0[j, 0]) for x0, _, A0, _ in chain]
                     upper = [(x0, A0[j, 1]) for x0, _, A0, _ in chain]
@@ -290,29 +310,52 @@ def _outline(runs):
 
 
 def _control_extent(reg, name):
-    parts = [np.ravel(np.asarray(a, dtype=float)) for step in reg.extended.get(name, [])
-             for a in step]
+    parts = [
+        np.ravel(np.asarray(a, dtype=float)) for step in reg.extended.get(name, []) for a in step
+    ]
     parts = [a for a in parts if a.size]
     return max(0.0, float(np.max(np.concatenate(parts)))) if parts else 0.0
 
 
 # ---------------------------------------------------------------- panels
-def _draw_extended(ax, reg, name, steps, colors, *, zorder=2.0, smooth=True,
-                   boundary_color=_BOUNDARY_COLOR, boundary_lw=1.3, boundary_ls="-"):
+def _draw_extended(
+    ax,
+    reg,
+    name,
+    steps,
+    colors,
+    *,
+    zorder=2.0,
+    smooth=True,
+    boundary_color=_BOUNDARY_COLOR,
+    boundary_lw=1.3,
+    boundary_ls="-",
+):
     ext = reg.extended[name]
     for (n, _), col in reversed(list(zip(steps, colors))):
         runs = _strip_runs(reg.grid, ext[n], reg.C[n], smooth=smooth)
         polys = _polygons(runs)
         if polys:
-            ax.add_collection(PolyCollection(polys, facecolors=[col], edgecolors=[col],
-                                             linewidths=0.4, zorder=zorder))
+            ax.add_collection(
+                PolyCollection(
+                    polys, facecolors=[col], edgecolors=[col], linewidths=0.4, zorder=zorder
+                )
+            )
     last = reg.nsteps
     runs = _strip_runs(reg.grid, ext[last], reg.C[last], smooth=smooth)
     segs = _outline(runs)
     if segs and boundary_color is not None:
-        ax.add_collection(LineCollection(segs, colors=boundary_color, linewidths=boundary_lw,
-                                         linestyles=boundary_ls, zorder=zorder + 0.5,
-                                         capstyle="round", joinstyle="round"))
+        ax.add_collection(
+            LineCollection(
+                segs,
+                colors=boundary_color,
+                linewidths=boundary_lw,
+                linestyles=boundary_ls,
+                zorder=zorder + 0.5,
+                capstyle="round",
+                joinstyle="round",
+            )
+        )
 
 
 def _draw_bars(ax, rows, colors, *, height=0.56, zorder=2.0, edge=None, lw=0.0):
@@ -320,9 +363,14 @@ def _draw_bars(ax, rows, colors, *, height=0.56, zorder=2.0, edge=None, lw=0.0):
         iv = np.asarray(Cn, dtype=float).reshape(-1, 2)
         if iv.size == 0:
             continue
-        ax.broken_barh([(lo, hi - lo) for lo, hi in iv], (y - height / 2, height),
-                       facecolors=col, edgecolors=edge if edge is not None else col,
-                       linewidth=lw, zorder=zorder)
+        ax.broken_barh(
+            [(lo, hi - lo) for lo, hi in iv],
+            (y - height / 2, height),
+            facecolors=col,
+            edgecolors=edge if edge is not None else col,
+            linewidth=lw,
+            zorder=zorder,
+        )
 
 
 def _draw_target(ax, reg, y=None):
@@ -365,8 +413,14 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
         frow = [(j + 1, free.C[min(n, free.nsteps)]) for j, (n, _) in enumerate(steps)]
         _draw_bars(ax_a, frow, [_greys(1)[0]] * len(frow), height=0.8, zorder=1.5)
     _draw_bars(ax_a, rows, colors, zorder=2.0)
-    _draw_bars(ax_a, [(y, last_C) for y, _ in rows], ["none"] * len(rows),
-               edge=_BOUNDARY_COLOR, lw=0.9, zorder=2.5)
+    _draw_bars(
+        ax_a,
+        [(y, last_C) for y, _ in rows],
+        ["none"] * len(rows),
+        edge=_BOUNDARY_COLOR,
+        lw=0.9,
+        zorder=2.5,
+    )
     _draw_target(ax_a, reg, y=0)
     for lo, hi in np.asarray(last_C).reshape(-1, 2):
         for x in (lo, hi):
@@ -394,9 +448,18 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
         mname = _MATH_NAMES.get(name, name)
         ymax = _control_extent(reg, name)
         if free is not None and name in free.extended:
-            _draw_extended(ax, free, name, free_steps, greys, zorder=1.2, smooth=smooth,
-                           boundary_color=_FREE_BOUNDARY_COLOR, boundary_lw=0.8,
-                           boundary_ls=(0, (4, 2)))
+            _draw_extended(
+                ax,
+                free,
+                name,
+                free_steps,
+                greys,
+                zorder=1.2,
+                smooth=smooth,
+                boundary_color=_FREE_BOUNDARY_COLOR,
+                boundary_lw=0.8,
+                boundary_ls=(0, (4, 2)),
+            )
             ymax = max(ymax, _control_extent(free, name))
         _draw_extended(ax, reg, name, steps, colors, zorder=2.0, smooth=smooth)
         _draw_target(ax, reg)
@@ -412,12 +475,26 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     handles = [Patch(facecolor=c, edgecolor=c, label=lab) for (_, lab), c in zip(steps, colors)]
     handles.append(Line2D([], [], color=_BOUNDARY_COLOR, lw=1.3, label=_boundary_label(reg)))
     if free is not None:
-        handles.append(Patch(facecolor=greys[0], edgecolor=_FREE_BOUNDARY_COLOR, ls="--",
-                             lw=0.8, label="unconstrained model"))
-    handles.append(Line2D([], [], color=_TARGET_COLOR, marker="D", ls=":", ms=5, lw=0.8,
-                          label=r"target $C_0$"))
-    ax_a.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.07, 1.02),
-                frameon=False, fontsize=10, handlelength=1.8)
+        handles.append(
+            Patch(
+                facecolor=greys[0],
+                edgecolor=_FREE_BOUNDARY_COLOR,
+                ls="--",
+                lw=0.8,
+                label="unconstrained model",
+            )
+        )
+    handles.append(
+        Line2D([], [], color=_TARGET_COLOR, marker="D", ls=":", ms=5, lw=0.8, label=r"target $C_0$")
+    )
+    ax_a.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.07, 1.02),
+        frameon=False,
+        fontsize=10,
+        handlelength=1.8,
+    )
 
     if title is None:
         head = f"{reg.model.upper()} model" if reg.model else "n-step controllable regions"
@@ -428,8 +505,7 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     return fig
 
 
-def regions_figure(reg, title=None, *, max_shades: int = MAX_SHADES,
-                   smooth: bool = True) -> Figure:
+def regions_figure(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True) -> Figure:
     """The regions of one :class:`~stepreach.Regions` result in three panels (the layout of
     the paper's Fig. 2): (a) C_n as nested bars along the section state, the target C_0 and
     C_inf (or the last computed C_n); (b), (c) the extended regions C-bar_n^{x_st} and
@@ -441,8 +517,9 @@ def regions_figure(reg, title=None, *, max_shades: int = MAX_SHADES,
     return _build(reg, None, title, max_shades, smooth)
 
 
-def limited_regions_figure(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
-                           smooth: bool = True) -> Figure:
+def limited_regions_figure(
+    reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True
+) -> Figure:
     """The panels of :func:`regions_figure` for ``reg_limited`` (a model with actuation
     limits), with the regions of the unconstrained model ``reg_free`` drawn dimly (grey)
     behind (the layout of the paper's Fig. 3)."""
@@ -451,14 +528,30 @@ def limited_regions_figure(reg_limited, reg_free, title=None, *, max_shades: int
 
 # ---- sweeps: |C_2| / |C_inf| over two axes of a sweep ----
 # the paper's two cases: Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5)
-PAPER_CASES = ({"label": "Fig. 3: p$_{max}$ = 0.25, t$_{min}$ = 0.5", "p_max": 0.25, "t_min": 0.5},
-               {"label": "Fig. 2: no limits (p$_{max}$ = $\\infty$, t$_{min}$ = 0)",
-                "p_max": math.inf, "t_min": 0.0})
+PAPER_CASES = (
+    {"label": "Fig. 3: p$_{max}$ = 0.25, t$_{min}$ = 0.5", "p_max": 0.25, "t_min": 0.5},
+    {
+        "label": "Fig. 2: no limits (p$_{max}$ = $\\infty$, t$_{min}$ = 0)",
+        "p_max": math.inf,
+        "t_min": 0.0,
+    },
+)
 
-_SWEEP_LABELS = dict(p_max="p$_{max}$ (push-off limit)", t_min="t$_{st,min}$ (minimum step time)",
-               x_min="x$_{min}$", x_max="x$_{max}$", mass_ratio="leg mass ratio m / M",
-               target="target $\\dot\\theta_t$", b="b", gyration="gyration", lead="lead",
-               tau_max="$\\tau_{max}$", grid="grid", max_steps="max_steps", tol="tol")
+_SWEEP_LABELS = dict(
+    p_max="p$_{max}$ (push-off limit)",
+    t_min="t$_{st,min}$ (minimum step time)",
+    x_min="x$_{min}$",
+    x_max="x$_{max}$",
+    mass_ratio="leg mass ratio m / M",
+    target="target $\\dot\\theta_t$",
+    b="b",
+    gyration="gyration",
+    lead="lead",
+    tau_max="$\\tau_{max}$",
+    grid="grid",
+    max_steps="max_steps",
+    tol="tol",
+)
 
 
 #: at most this many rows of panels (one per value of the axes beyond the two mapped)
@@ -478,13 +571,16 @@ def sweep_layout(axes, x=None, y=None):
     names = [a for a, _ in multi]
     for a in (x, y):
         if a is not None and a not in numeric:
-            raise InvalidArgument(f"{a} is not a numeric axis of more than one value of the sweep "
-                                  f"(those: {numeric})")
+            raise InvalidArgument(
+                f"{a} is not a numeric axis of more than one value of the sweep (those: {numeric})"
+            )
     if x is None or y is None:
         rest = [a for a in numeric if a not in (x, y)]
         if len(rest) < (x is None) + (y is None):
-            raise InvalidArgument(f"the map needs two numeric axes of more than one value, the "
-                                  f"sweep has {numeric or 'none'} (a law axis is not mapped)")
+            raise InvalidArgument(
+                f"the map needs two numeric axes of more than one value, the "
+                f"sweep has {numeric or 'none'} (a law axis is not mapped)"
+            )
         x = x if x is not None else rest.pop(0)
         y = y if y is not None else rest.pop(0)
     if x == y:
@@ -492,9 +588,11 @@ def sweep_layout(axes, x=None, y=None):
     rows = [a for a in names if a not in (x, y)]
     n = math.prod(len(v) for a, v in multi if a in rows)
     if n > MAX_SWEEP_ROWS:
-        raise InvalidArgument(f"the figure maps {x} and {y} and draws a row of panels per value "
-                              f"of {', '.join(rows)}: {n} rows, at most {MAX_SWEEP_ROWS} (fewer "
-                              f"values, or a sweep of two axes)")
+        raise InvalidArgument(
+            f"the figure maps {x} and {y} and draws a row of panels per value "
+            f"of {', '.join(rows)}: {n} rows, at most {MAX_SWEEP_ROWS} (fewer "
+            f"values, or a sweep of two axes)"
+        )
     return x, y, rows
 
 
@@ -539,8 +637,12 @@ def sweep_figure(ds, x=None, y=None, legmass=None):
     axs = fig.subplots(len(combos), ncol, squeeze=False)
     for r, combo in enumerate(combos):
         sel = ds.isel({**single, **dict(zip(rows, combo))})
-        where = ", ".join(f"{d} = {sel[d].values.item():g}" if not isinstance(sel[d].values.item(), str)
-                          else f"{d} = {sel[d].values.item()}" for d in rows)
+        where = ", ".join(
+            f"{d} = {sel[d].values.item():g}"
+            if not isinstance(sel[d].values.item(), str)
+            else f"{d} = {sel[d].values.item()}"
+            for d in rows
+        )
         _sweep_row(axs[r], sel.sortby([x, y]).transpose(y, x), x, y, doc, where)
         if legmass is not None:
             if r == 0:
@@ -571,12 +673,27 @@ def _sweep_row(axs, sel, x, y, doc, where):
             ax.set_yticks(*yticks)
 
     ax = axs[0]
-    m = ax.pcolormesh(X, Y, r2, shading="nearest", cmap="viridis", vmin=max(0.0, np.nanmin(r2) if np.isfinite(r2).any() else 0.0), vmax=1.0)
+    m = ax.pcolormesh(
+        X,
+        Y,
+        r2,
+        shading="nearest",
+        cmap="viridis",
+        vmin=max(0.0, np.nanmin(r2) if np.isfinite(r2).any() else 0.0),
+        vmax=1.0,
+    )
     fig = ax.figure
     fig.colorbar(m, ax=ax, label="|C$_2$| / |C$_\\infty$|")
     if X.size > 1 and Y.size > 1 and np.isfinite(r2).sum() >= 4:
-        cs = ax.contour(X, Y, np.where(np.isfinite(r2), r2, 1.0), levels=[0.95, 0.99],
-                        colors=["w", "k"], linewidths=[1.2, 1.6], linestyles=["--", "-"])
+        cs = ax.contour(
+            X,
+            Y,
+            np.where(np.isfinite(r2), r2, 1.0),
+            levels=[0.95, 0.99],
+            colors=["w", "k"],
+            linewidths=[1.2, 1.6],
+            linestyles=["--", "-"],
+        )
         ax.clabel(cs, fmt={0.95: "0.95", 0.99: "0.99"}, fontsize=8)
     nan = ~np.isfinite(r2) & done
     if nan.any():
@@ -600,22 +717,34 @@ def _sweep_row(axs, sel, x, y, doc, where):
         if px is not None and py is not None:
             ax.plot(px, py, "*", color="tab:orange", mec="k", ms=14, label=case["label"])
         else:
-            ax.annotate(case["label"] + " lies outside the map", xy=(0.02, 0.02),
-                        xycoords="axes fraction", fontsize=7, color="w")
+            ax.annotate(
+                case["label"] + " lies outside the map",
+                xy=(0.02, 0.02),
+                xycoords="axes fraction",
+                fontsize=7,
+                color="w",
+            )
     axes_labels(ax)
-    fixed = ", ".join(f"{k} = {v}" for k, v in doc["fixed"].items()
-                      if k in ("target", "grid", "max_steps") or (v not in (None, 0.0, 2.0) and k in
-                                                                 ("p_max", "t_min", "x_min", "x_max")))
-    ax.set_title(f"{doc['model'].upper()}: |C$_2$| / |C$_\\infty$|  ({fixed})"
-                 + (f"\n{where}" if where else ""), fontsize=9)
+    fixed = ", ".join(
+        f"{k} = {v}"
+        for k, v in doc["fixed"].items()
+        if k in ("target", "grid", "max_steps")
+        or (v not in (None, 0.0, 2.0) and k in ("p_max", "t_min", "x_min", "x_max"))
+    )
+    ax.set_title(
+        f"{doc['model'].upper()}: |C$_2$| / |C$_\\infty$|  ({fixed})"
+        + (f"\n{where}" if where else ""),
+        fontsize=9,
+    )
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="upper right")
     # the step at which C_n stopped changing
     ax = axs[1]
     ms = int(max(doc["fixed"].get("max_steps", 20) or 20, np.nanmax(conv) if conv.size else 1))
     levels = np.arange(-1.5, ms + 1.5)
-    cmap = ListedColormap(["lightgrey"] + [colormaps["plasma_r"](k / max(ms, 1))
-                                           for k in range(ms + 1)])
+    cmap = ListedColormap(
+        ["lightgrey"] + [colormaps["plasma_r"](k / max(ms, 1)) for k in range(ms + 1)]
+    )
     show = np.where(conv == -2, np.nan, conv)
     m = ax.pcolormesh(X, Y, show, shading="nearest", cmap=cmap, norm=BoundaryNorm(levels, cmap.N))
     cb = fig.colorbar(m, ax=ax, label="n at which C$_n$ = C$_\\infty$ (grey: not within max_steps)")
@@ -625,8 +754,15 @@ def _sweep_row(axs, sel, x, y, doc, where):
             for i in range(X.size):
                 if np.isfinite(show[j, i]):
                     v = int(show[j, i])
-                    ax.text(X[i], Y[j], ">" + str(ms) if v < 0 else str(v), ha="center",
-                            va="center", fontsize=6, color="k" if v < 0 or v < ms / 2 else "w")
+                    ax.text(
+                        X[i],
+                        Y[j],
+                        ">" + str(ms) if v < 0 else str(v),
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="k" if v < 0 or v < ms / 2 else "w",
+                    )
     axes_labels(ax)
     ax.set_title("step at which C$_n$ converges" + (f" ({where})" if where else ""), fontsize=9)
 
@@ -636,8 +772,15 @@ def _legmass_panel(ax, lm):
 
     if "mass_ratio" not in lm["status"].dims:
         raise InvalidArgument("the leg-mass panel needs a sweep over mass_ratio (and law)")
-    laws = list(lm["law"].values) if "law" in lm["status"].dims else [sweep_document(lm)["fixed"].get("law")]
-    styles = {"mirror": dict(color="tab:blue", marker="o"), "lead": dict(color="tab:red", marker="s")}
+    laws = (
+        list(lm["law"].values)
+        if "law" in lm["status"].dims
+        else [sweep_document(lm)["fixed"].get("law")]
+    )
+    styles = {
+        "mirror": dict(color="tab:blue", marker="o"),
+        "lead": dict(color="tab:red", marker="s"),
+    }
     other = [d for d in lm["status"].dims if d not in ("mass_ratio", "law")]
     lm = lm.isel({d: 0 for d in other}) if other else lm
     for law in laws:
@@ -645,13 +788,28 @@ def _legmass_panel(ax, lm):
         mu = sub["mass_ratio"].values
         ok = sub["status"].values == STATUS_DONE
         st = styles.get(str(law), dict(color="k", marker="^"))
-        ax.plot(mu[ok], sub["ratio_2"].values[ok], ls="-", label=f"{law}: |C$_2$|/|C$_\\infty$|", **st)
-        ax.plot(mu[ok], sub["ratio_1"].values[ok], ls="--", mfc="none",
-                label=f"{law}: |C$_1$|/|C$_\\infty$|", **st)
+        ax.plot(
+            mu[ok], sub["ratio_2"].values[ok], ls="-", label=f"{law}: |C$_2$|/|C$_\\infty$|", **st
+        )
+        ax.plot(
+            mu[ok],
+            sub["ratio_1"].values[ok],
+            ls="--",
+            mfc="none",
+            label=f"{law}: |C$_1$|/|C$_\\infty$|",
+            **st,
+        )
     doc = sweep_document(lm)
-    lim = ", ".join(f"{k} = {doc['fixed'][k]}" for k in ("p_max", "t_min") if doc["fixed"].get(k) not in (None, 0.0))
-    ax.set_title(f"IP with leg mass ({lim or 'no limits'}; target {doc['fixed'].get('target')}, "
-                 f"grid {doc['fixed'].get('grid')})", fontsize=9)
+    lim = ", ".join(
+        f"{k} = {doc['fixed'][k]}"
+        for k in ("p_max", "t_min")
+        if doc["fixed"].get(k) not in (None, 0.0)
+    )
+    ax.set_title(
+        f"IP with leg mass ({lim or 'no limits'}; target {doc['fixed'].get('target')}, "
+        f"grid {doc['fixed'].get('grid')})",
+        fontsize=9,
+    )
     ax.axhline(0.99, color="k", lw=0.6, ls=":")
     ax.axhline(0.95, color="grey", lw=0.6, ls=":")
     ax.set_xlabel(_SWEEP_LABELS["mass_ratio"])
@@ -666,13 +824,15 @@ def figure2(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = Tru
     return regions_figure(reg, title, max_shades=max_shades, smooth=smooth)
 
 
-def figure3(reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES,
-            smooth: bool = True) -> Figure:
+def figure3(
+    reg_limited, reg_free, title=None, *, max_shades: int = MAX_SHADES, smooth: bool = True
+) -> Figure:
     """Deprecated name of :func:`limited_regions_figure` (it warns with a
     DeprecationWarning)."""
     deprecated("stepreach.plot.figure3", "stepreach.plot.limited_regions_figure")
-    return limited_regions_figure(reg_limited, reg_free, title, max_shades=max_shades,
-                                  smooth=smooth)
+    return limited_regions_figure(
+        reg_limited, reg_free, title, max_shades=max_shades, smooth=smooth
+    )
 
 
 def save(fig: Figure, path) -> None:

@@ -20,9 +20,24 @@ from dataclasses import dataclass, field
 
 from . import options
 
-__all__ = ["Param", "ModelEntry", "MODELS", "LIMITS", "TOLERANCES", "REGION", "LAWS",
-           "model_names", "entry", "model_class", "parameters", "param", "default",
-           "defaults", "make_model", "flag_help"]
+__all__ = [
+    "Param",
+    "ModelEntry",
+    "MODELS",
+    "LIMITS",
+    "TOLERANCES",
+    "REGION",
+    "LAWS",
+    "model_names",
+    "entry",
+    "model_class",
+    "parameters",
+    "param",
+    "default",
+    "defaults",
+    "make_model",
+    "flag_help",
+]
 
 
 @dataclass(frozen=True)
@@ -30,6 +45,7 @@ class Param:
     """One parameter: its default, unit, a few words on what it is, and the values allowed:
     ``choices`` (names), or ``kind`` "int" / "float" in [lo, hi] (an open end if ``lo_open``
     / ``hi_open``; None: no bound), +inf also allowed if ``inf_ok`` (no limit)."""
+
     name: str
     default: object
     unit: str
@@ -55,8 +71,10 @@ class Param:
         if self.hi is None:
             text = f"{'>' if self.lo_open else '>='} {num(self.lo)}"
         else:
-            text = (f"{'(' if self.lo_open else '['}{num(self.lo)}, {num(self.hi)}"
-                    f"{')' if self.hi_open else ']'}")
+            text = (
+                f"{'(' if self.lo_open else '['}{num(self.lo)}, {num(self.hi)}"
+                f"{')' if self.hi_open else ']'}"
+            )
         return text + (" or inf" if self.inf_ok else "")
 
     def default_text(self) -> str:
@@ -80,25 +98,39 @@ LAWS = {"mirror": 0.0, "lead": 1.0}
 
 # the actuation limits (every model takes some of them; csrc/sr_core.c checks them)
 LIMITS = {
-    "p_max": Param("p_max", math.inf, "push-off impulse, sqrt(g l)", "push-off limit",
-                   lo=0.0, inf_ok=True),
-    "t_min": Param("t_min", 0.0, "time, sqrt(l / g)", "minimum step time (mid-stance to "
-                   "heel-strike)", lo=0.0, hi=1000.0),
-    "x_min": Param("x_min", 0.0, "length, l", "minimum step length", lo=0.0, hi=2.0,
-                   hi_open=True),
-    "x_max": Param("x_max", 2.0, "length, l", "maximum step length", lo=0.0, hi=2.0,
-                   lo_open=True),
+    "p_max": Param(
+        "p_max", math.inf, "push-off impulse, sqrt(g l)", "push-off limit", lo=0.0, inf_ok=True
+    ),
+    "t_min": Param(
+        "t_min",
+        0.0,
+        "time, sqrt(l / g)",
+        "minimum step time (mid-stance to heel-strike)",
+        lo=0.0,
+        hi=1000.0,
+    ),
+    "x_min": Param("x_min", 0.0, "length, l", "minimum step length", lo=0.0, hi=2.0, hi_open=True),
+    "x_max": Param("x_max", 2.0, "length, l", "maximum step length", lo=0.0, hi=2.0, lo_open=True),
 }
 
 # the integrator's tolerances (csrc/sr_core.c)
 TOLERANCES = {
     "rtol": Param("rtol", 1e-13, "relative", "CVODE relative tolerance", lo=1e-14, hi=1e-2),
     "atol": Param("atol", 1e-15, "absolute", "CVODE absolute tolerance", lo=1e-16, hi=1e-2),
-    "max_steps": Param("max_steps", 100_000, "steps", "CVODE steps per model step at most",
-                       kind="int", lo=10, hi=100_000_000),
-    "horizon": Param("horizon", 1000.0, "time, sqrt(l / g)", "longest time a step may take",
-                     lo=1e-6, hi=1e6),
+    "max_steps": Param(
+        "max_steps",
+        100_000,
+        "steps",
+        "CVODE steps per model step at most",
+        kind="int",
+        lo=10,
+        hi=100_000_000,
+    ),
+    "horizon": Param(
+        "horizon", 1000.0, "time, sqrt(l / g)", "longest time a step may take", lo=1e-6, hi=1e6
+    ),
 }
+
 
 # the region settings: defaults and ranges from the C library's option table (stepreach.options);
 # the target's range is the state interval
@@ -124,6 +156,7 @@ class ModelEntry:
     pairs, as the C model names them), ``default_state`` (the state interval the command line
     and the sweeps use when none is given) and ``limit_ranges`` (limits whose range is
     narrower for this model)."""
+
     name: str
     cls: str
     params: tuple
@@ -139,30 +172,68 @@ _IP_CONTROLS = (("x_st", "length, l"), ("p", "push-off impulse, sqrt(g l)"))
 
 MODELS = {
     "ip": ModelEntry(
-        "ip", "IP", (), tuple(LIMITS), ("theta0", "mid-stance rate, sqrt(g / l)"),
-        _IP_CONTROLS, (0.0, 1.0), description="the paper's inverted pendulum"),
+        "ip",
+        "IP",
+        (),
+        tuple(LIMITS),
+        ("theta0", "mid-stance rate, sqrt(g / l)"),
+        _IP_CONTROLS,
+        (0.0, 1.0),
+        description="the paper's inverted pendulum",
+    ),
     "lip": ModelEntry(
-        "lip", "LIP", (), ("t_min", "x_min", "x_max"),
+        "lip",
+        "LIP",
+        (),
+        ("t_min", "x_min", "x_max"),
         ("v0", "mid-stance hip speed, sqrt(g l)"),
-        (("X", "length, l"), ("T", "time, sqrt(l / g)")), (0.0, 1.0),
+        (("X", "length, l"), ("T", "time, sqrt(l / g)")),
+        (0.0, 1.0),
         # its step times T are in [1e-9, 100] (csrc/model_lip.c)
-        limit_ranges={"t_min": Param("t_min", 0.0, "time, sqrt(l / g)", "minimum step time "
-                                     "(from mid-stance)", lo=0.0, hi=100.0)},
-        description="linear inverted pendulum (controls X, T; no p_max)"),
+        limit_ranges={
+            "t_min": Param(
+                "t_min",
+                0.0,
+                "time, sqrt(l / g)",
+                "minimum step time (from mid-stance)",
+                lo=0.0,
+                hi=100.0,
+            )
+        },
+        description="linear inverted pendulum (controls X, T; no p_max)",
+    ),
     "legmass": ModelEntry(
-        "legmass", "LegMass", (
+        "legmass",
+        "LegMass",
+        (
             Param("mass_ratio", 0.3, "m / M", "leg mass over hip mass", lo=0.0, hi=10.0),
-            Param("law", "mirror", "swing law", "swing law", kind="choice",
-                  choices=tuple(LAWS)),
+            Param("law", "mirror", "swing law", "swing law", kind="choice", choices=tuple(LAWS)),
             Param("b", 0.5, "length, l", "leg centre of mass from the hip", lo=0.0, hi=1.0),
-            Param("gyration", 1 / math.sqrt(12.0), "length, l", "gyration radius of a leg "
-                  "about its centre of mass", lo=0.0, hi=1.0),
-            Param("lead", 0.5, "non-dimensional", "lead of the lead law",
-                  lo=0.0, hi=1.0),
-            Param("tau_max", math.inf, "torque, (total mass) g l", "hip torque limit",
-                  lo=0.0, lo_open=True, inf_ok=True),
-        ), tuple(LIMITS), ("theta0", "mid-stance rate, sqrt(g / l)"), _IP_CONTROLS,
-        (0.0, 1.5), description="the IP with leg mass"),
+            Param(
+                "gyration",
+                1 / math.sqrt(12.0),
+                "length, l",
+                "gyration radius of a leg about its centre of mass",
+                lo=0.0,
+                hi=1.0,
+            ),
+            Param("lead", 0.5, "non-dimensional", "lead of the lead law", lo=0.0, hi=1.0),
+            Param(
+                "tau_max",
+                math.inf,
+                "torque, (total mass) g l",
+                "hip torque limit",
+                lo=0.0,
+                lo_open=True,
+                inf_ok=True,
+            ),
+        ),
+        tuple(LIMITS),
+        ("theta0", "mid-stance rate, sqrt(g / l)"),
+        _IP_CONTROLS,
+        (0.0, 1.5),
+        description="the IP with leg mass",
+    ),
 }
 
 
@@ -206,8 +277,10 @@ def param(model: str, name: str) -> Param:
         return TOLERANCES[name]
     from .errors import InvalidArgument
 
-    raise InvalidArgument(f"model {model!r} has no parameter {name!r}; its parameters are "
-                          f"{', '.join(parameters(model))}")
+    raise InvalidArgument(
+        f"model {model!r} has no parameter {name!r}; its parameters are "
+        f"{', '.join(parameters(model))}"
+    )
 
 
 def default(model: str, name: str):
@@ -231,8 +304,10 @@ def flag_help(name: str) -> str:
     ms = [m for m in MODELS if name in parameters(m)] or list(MODELS)
     p = param(ms[0], name)
     per = lambda f: "; ".join(  # one value, or each with the models it is theirs for
-        [f(param(ms[0], name))] if len({f(param(m, name)) for m in ms}) == 1
-        else [f"{m} {f(param(m, name))}" for m in ms])
+        [f(param(ms[0], name))]
+        if len({f(param(m, name)) for m in ms}) == 1
+        else [f"{m} {f(param(m, name))}" for m in ms]
+    )
     who = "" if len(ms) == len(MODELS) else ", ".join(ms) + ": "
     unit = "" if p.unit == p.help else f"{p.unit}; "
     rng = per(lambda q: q.range_text()) if (p.lo is not None or p.choices) else ""

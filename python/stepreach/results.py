@@ -62,8 +62,10 @@ class Convergence:
 
     # a result's ``converged_at`` as the dict it is saved as, kept for one version
     def __getitem__(self, name):
-        deprecated("converged_at[name]", "converged_at.<name> (a Convergence) or "
-                                         "converged_at.as_dict()[name]")
+        deprecated(
+            "converged_at[name]",
+            "converged_at.<name> (a Convergence) or converged_at.as_dict()[name]",
+        )
         try:
             return self.as_dict()[name]
         except KeyError:
@@ -85,8 +87,7 @@ class Convergence:
         if isinstance(other, Convergence):
             return self.as_dict() == other.as_dict()
         if isinstance(other, Mapping):
-            deprecated("comparing converged_at with a dict",
-                       "converged_at.as_dict() == {...}")
+            deprecated("comparing converged_at with a dict", "converged_at.as_dict() == {...}")
             return self.as_dict() == dict(other)
         return NotImplemented
 
@@ -105,9 +106,14 @@ def _convergence_class(names: tuple) -> type:
         why = control_names_problem(names)
         if why:
             raise InvalidArgument(f"control names {names!r}: {why}")
-        cls = make_dataclass("Convergence", [(n, "int | None") for n in names],
-                             bases=(Convergence,), frozen=True, eq=False,
-                             namespace={"__module__": __name__})
+        cls = make_dataclass(
+            "Convergence",
+            [(n, "int | None") for n in names],
+            bases=(Convergence,),
+            frozen=True,
+            eq=False,
+            namespace={"__module__": __name__},
+        )
         cls.__qualname__ = "Convergence"
         _CONVERGENCE_CLASSES[names] = cls
     return cls
@@ -150,11 +156,14 @@ class Steps:
             raise TypeError(f"a step must be an int, got {n!r}")
         K = len(self._items)
         if n == 0:
-            raise IndexError(f"step 0 has no extended region: steps are n = 1 .. {K} "
-                             f"(C-bar_n lands in C_(n-1); C_0 is the target)")
+            raise IndexError(
+                f"step 0 has no extended region: steps are n = 1 .. {K} "
+                f"(C-bar_n lands in C_(n-1); C_0 is the target)"
+            )
         if n > K or n < -K:
-            raise IndexError(f"step {n} out of range: steps are n = 1 .. {K} (or -1 .. -{K} "
-                             f"from the last)")
+            raise IndexError(
+                f"step {n} out of range: steps are n = 1 .. {K} (or -1 .. -{K} from the last)"
+            )
         return self._items[n - 1] if n > 0 else self._items[n]
 
     def __iter__(self):
@@ -234,8 +243,11 @@ class Regions:
     def __setattr__(self, key, value):
         if key == "extended":
             value = {k: v if isinstance(v, Steps) else Steps(v) for k, v in dict(value).items()}
-        elif key == "converged_at" and not isinstance(value, Convergence) and \
-                "control_names" in self.__dict__:
+        elif (
+            key == "converged_at"
+            and not isinstance(value, Convergence)
+            and "control_names" in self.__dict__
+        ):
             value = Convergence.of(self.control_names, **dict(value))
         object.__setattr__(self, key, value)
 
@@ -247,8 +259,10 @@ class Regions:
     def rebuild_model(self) -> Model:
         """The model this result was computed with, made again from ``model_spec``."""
         if self.model_spec is None:
-            raise InvalidArgument("this result records no model_spec (saved by stepreach 0.1 "
-                                  "or made by hand): its model cannot be rebuilt")
+            raise InvalidArgument(
+                "this result records no model_spec (saved by stepreach 0.1 "
+                "or made by hand): its model cannot be rebuilt"
+            )
         return Model.from_spec(self.model_spec)
 
     def recompute(self, threads: int = 1, progress: bool | None = None) -> "Regions":
@@ -256,8 +270,9 @@ class Regions:
         the result does not depend on ``threads``)."""
         from .compute import compute_regions
 
-        return compute_regions(self.rebuild_model(), self.target, threads=threads,
-                               progress=progress, **self.options)
+        return compute_regions(
+            self.rebuild_model(), self.target, threads=threads, progress=progress, **self.options
+        )
 
     # ---- save / load (the file format: stepreach.fileformat) ----
     def to_json_dict(self) -> dict:

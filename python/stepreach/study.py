@@ -37,6 +37,7 @@ class StudyRow:
     beyond ``tol`` (None: not within ``max_steps``); ``closed_form_*``: the same from the closed
     form where one exists (LIP); ``seconds``: wall time (with ``threads`` >= 2 the runs overlap,
     one thread each); ``evals``: step-map evaluations."""
+
     model: str
     law: str
     parameter: str
@@ -62,11 +63,23 @@ def _row(R, model, law, parameter, value, limits, seconds, **extra) -> StudyRow:
     conv = R.converged_at.as_dict()
     Linf = measure(R.C_inf)
     ratio = lambda n: measure(R.C[n]) / Linf if Linf > 0 and R.nsteps >= n else None
-    return StudyRow(model=model, law=law, parameter=parameter, value=float(value), limits=limits,
-                    C_inf_length=Linf, ratio_1=ratio(1), ratio_2=ratio(2),
-                    converged_C=conv["C"], converged_u0=conv[names[0]],
-                    converged_u1=conv[names[1]], nsteps=R.nsteps,
-                    seconds=float(seconds), evals=int(R.stats.get("evals", 0)), **extra)
+    return StudyRow(
+        model=model,
+        law=law,
+        parameter=parameter,
+        value=float(value),
+        limits=limits,
+        C_inf_length=Linf,
+        ratio_1=ratio(1),
+        ratio_2=ratio(2),
+        converged_C=conv["C"],
+        converged_u0=conv[names[0]],
+        converged_u1=conv[names[1]],
+        nsteps=R.nsteps,
+        seconds=float(seconds),
+        evals=int(R.stats.get("evals", 0)),
+        **extra,
+    )
 
 
 def _fmt(v) -> str:
@@ -106,11 +119,21 @@ def _compute_all(jobs, threads, on_done):
         raise
 
 
-def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead"),
-             limit_sets=("none", "paper"), target=0.3, grid=40, max_steps=20, tol=1e-6,
-             threads=1, state=MODELS["legmass"].default_state, b=default("legmass", "b"),
-             gyration=default("legmass", "gyration"), lead=default("legmass", "lead"),
-             quiet=True) -> list:
+def leg_mass(
+    mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5),
+    laws=("mirror", "lead"),
+    limit_sets=("none", "paper"),
+    target=0.3,
+    grid=40,
+    max_steps=20,
+    tol=1e-6,
+    threads=1,
+    state=MODELS["legmass"].default_state,
+    b=default("legmass", "b"),
+    gyration=default("legmass", "gyration"),
+    lead=default("legmass", "lead"),
+    quiet=True,
+) -> list:
     """Region statistics of :class:`~stepreach.LegMass` for each law, limit set and mass
     ratio m / M (legs as uniform rods by default: b = 0.5, gyration 1/sqrt(12)). Targets
     the mid-stance rate ``target``; the state interval ``state`` must hold C_inf (the normal
@@ -118,23 +141,33 @@ def leg_mass(mass_ratios=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), laws=("mirror", "lead")
     ``threads`` region computations run at once, one thread each (the results do not depend on
     it). Returns a list of :class:`StudyRow`."""
     if isinstance(limit_sets, str) or not all(k in PAPER_LIMITS for k in limit_sets):
-        raise InvalidArgument(f"limit_sets must be a sequence of names in "
-                              f"{sorted(PAPER_LIMITS)}, got {limit_sets!r}")
+        raise InvalidArgument(
+            f"limit_sets must be a sequence of names in {sorted(PAPER_LIMITS)}, got {limit_sets!r}"
+        )
     if isinstance(laws, str):
         raise InvalidArgument(f"laws must be a sequence of swing laws, got {laws!r}")
     cases = [(limits, law, mu) for limits in limit_sets for law in laws for mu in mass_ratios]
     opts = dict(grid=grid, max_steps=max_steps, tol=tol, state=state, kernel=False)
-    jobs = [(LegMass(mu, b=b, gyration=gyration, law=law, lead=lead, **PAPER_LIMITS[limits]),
-             target, opts, 10.0 if law == "lead" and mu > 0 else 1.0)  # the lead law: generic path
-            for limits, law, mu in cases]
+    jobs = [
+        (
+            LegMass(mu, b=b, gyration=gyration, law=law, lead=lead, **PAPER_LIMITS[limits]),
+            target,
+            opts,
+            10.0 if law == "lead" and mu > 0 else 1.0,
+        )  # the lead law: generic path
+        for limits, law, mu in cases
+    ]
     rows = [None] * len(cases)
 
     def done(k, R, seconds):
         limits, law, mu = cases[k]
         rows[k] = r = _row(R, "legmass", law, "mass_ratio", mu, limits, seconds)
-        _say(f"leg mass {law:6s} limits {limits:5s} m/M {mu:.2f}: |C1|/|Cinf| "
-             f"{_fmt(r.ratio_1)} |C2|/|Cinf| {_fmt(r.ratio_2)} converged C {r.converged_C} "
-             f"x_st {r.converged_u0} p {r.converged_u1} ({r.seconds:.1f} s)", quiet)
+        _say(
+            f"leg mass {law:6s} limits {limits:5s} m/M {mu:.2f}: |C1|/|Cinf| "
+            f"{_fmt(r.ratio_1)} |C2|/|Cinf| {_fmt(r.ratio_2)} converged C {r.converged_C} "
+            f"x_st {r.converged_u0} p {r.converged_u1} ({r.seconds:.1f} s)",
+            quiet,
+        )
 
     _compute_all(jobs, threads_arg(threads), done)
     return rows
@@ -150,9 +183,18 @@ def _lip_closed(t_min, x_max, tol, max_steps):
     return c[0] / c_inf, c[1] / c_inf, conv, c_inf
 
 
-def lip(t_mins=(0.3, 0.4, 0.5, 0.7, 1.0), x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2), x_max_fixed=1.0,
-        t_min_fixed=0.5, grid=40, max_steps=25, tol=1e-6, threads=1, state=(0.0, 3.0),
-        quiet=True) -> list:
+def lip(
+    t_mins=(0.3, 0.4, 0.5, 0.7, 1.0),
+    x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2),
+    x_max_fixed=1.0,
+    t_min_fixed=0.5,
+    grid=40,
+    max_steps=25,
+    tol=1e-6,
+    threads=1,
+    state=(0.0, 3.0),
+    quiet=True,
+) -> list:
     """Region statistics of the LIP's stopping target (v = 0) against t_min (at x_max =
     ``x_max_fixed``) and against x_max (at t_min = ``t_min_fixed``), next to the closed form
     (C_n = [0, c_n], c_inf = x_max / (2 sinh t_min), ``analytic.lip_region_bounds``)."""
@@ -165,13 +207,25 @@ def lip(t_mins=(0.3, 0.4, 0.5, 0.7, 1.0), x_maxs=(0.4, 0.6, 0.8, 1.0, 1.2), x_ma
     def done(k, R, seconds):
         parameter, value, lim = cases[k]
         r1, r2, conv, c_inf = _lip_closed(lim["t_min"], lim["x_max"], tol, max_steps)
-        rows[k] = r = _row(R, "lip", "", parameter, value, f"t_min={lim['t_min']:g},"
-                           f"x_max={lim['x_max']:g}", seconds,
-                           closed_form_ratio_1=r1, closed_form_ratio_2=r2,
-                           closed_form_converged=conv, closed_form_C_inf_length=c_inf)
-        _say(f"LIP {parameter} {value:g}: |C1|/|C{r.nsteps}| {_fmt(r.ratio_1)}, closed form "
-             f"|C1|/|Cinf| {r1:.4f}, |C2|/|Cinf| {r2:.4f}, converges at n = {conv} "
-             f"({r.seconds:.1f} s)", quiet)
+        rows[k] = r = _row(
+            R,
+            "lip",
+            "",
+            parameter,
+            value,
+            f"t_min={lim['t_min']:g},x_max={lim['x_max']:g}",
+            seconds,
+            closed_form_ratio_1=r1,
+            closed_form_ratio_2=r2,
+            closed_form_converged=conv,
+            closed_form_C_inf_length=c_inf,
+        )
+        _say(
+            f"LIP {parameter} {value:g}: |C1|/|C{r.nsteps}| {_fmt(r.ratio_1)}, closed form "
+            f"|C1|/|Cinf| {r1:.4f}, |C2|/|Cinf| {r2:.4f}, converges at n = {conv} "
+            f"({r.seconds:.1f} s)",
+            quiet,
+        )
 
     _compute_all(jobs, threads_arg(threads), done)
     return rows
@@ -205,21 +259,52 @@ def figure_leg_mass(rows, lip_rows=None):
     ncol = 3 if lip_rows else 2
     fig = Figure(figsize=(4.6 * ncol, 7.2), layout="constrained")
     axs = fig.subplots(2, ncol, squeeze=False)
-    styles = {"mirror": dict(color="tab:blue", marker="o"), "lead": dict(color="tab:red", marker="s")}
+    styles = {
+        "mirror": dict(color="tab:blue", marker="o"),
+        "lead": dict(color="tab:red", marker="s"),
+    }
     for j, limits in enumerate(("none", "paper")):
         ax, axc = axs[0, j], axs[1, j]
         for law in ("mirror", "lead"):
-            rr = sorted((r for r in rows if r.limits == limits and r.law == law), key=lambda r: r.value)
+            rr = sorted(
+                (r for r in rows if r.limits == limits and r.law == law), key=lambda r: r.value
+            )
             if not rr:
                 continue
             x = [r.value for r in rr]
             st = styles[law]
-            ax.plot(x, [_nan(r.ratio_2) for r in rr], ls="-", label=f"{law}: |C$_2$|/|C$_\\infty$|", **st)
-            ax.plot(x, [_nan(r.ratio_1) for r in rr], ls="--", mfc="none", label=f"{law}: |C$_1$|/|C$_\\infty$|", **st)
+            ax.plot(
+                x,
+                [_nan(r.ratio_2) for r in rr],
+                ls="-",
+                label=f"{law}: |C$_2$|/|C$_\\infty$|",
+                **st,
+            )
+            ax.plot(
+                x,
+                [_nan(r.ratio_1) for r in rr],
+                ls="--",
+                mfc="none",
+                label=f"{law}: |C$_1$|/|C$_\\infty$|",
+                **st,
+            )
             conv = lambda v, r: v if v is not None else r.nsteps + 1
             axc.plot(x, [conv(r.converged_C, r) for r in rr], ls="-", label=f"{law}: C$_n$", **st)
-            axc.plot(x, [conv(r.converged_u0, r) for r in rr], ls=":", label=f"{law}: $\\bar C_n^{{x}}$", **st)
-            axc.plot(x, [conv(r.converged_u1, r) for r in rr], ls="-.", mfc="none", label=f"{law}: $\\bar C_n^{{p}}$", **st)
+            axc.plot(
+                x,
+                [conv(r.converged_u0, r) for r in rr],
+                ls=":",
+                label=f"{law}: $\\bar C_n^{{x}}$",
+                **st,
+            )
+            axc.plot(
+                x,
+                [conv(r.converged_u1, r) for r in rr],
+                ls="-.",
+                mfc="none",
+                label=f"{law}: $\\bar C_n^{{p}}$",
+                **st,
+            )
         title = "no limits" if limits == "none" else "p$_{max}$ = 0.25, t$_{st,min}$ = 0.5"
         ax.set_title(f"IP with leg mass, {title}")
         ax.set_xlabel("leg mass ratio m / M")
@@ -241,13 +326,25 @@ def figure_leg_mass(rows, lip_rows=None):
             ax = axs[i, 2]
             rr = sorted((r for r in lip_rows if r.parameter == parameter), key=lambda r: r.value)
             x = [r.value for r in rr]
-            ax.plot(x, [r.closed_form_ratio_2 for r in rr], "k-", label="closed form |C$_2$|/|C$_\\infty$|")
-            ax.plot(x, [r.closed_form_ratio_1 for r in rr], "k--", label="closed form |C$_1$|/|C$_\\infty$|")
+            ax.plot(
+                x,
+                [r.closed_form_ratio_2 for r in rr],
+                "k-",
+                label="closed form |C$_2$|/|C$_\\infty$|",
+            )
+            ax.plot(
+                x,
+                [r.closed_form_ratio_1 for r in rr],
+                "k--",
+                label="closed form |C$_1$|/|C$_\\infty$|",
+            )
             # numeric C_1, C_2 over the closed-form C_inf (the numeric C_n approach C_inf
             # geometrically and need not have converged within the computed steps)
             n1 = [_nan(r.ratio_1) * r.C_inf_length / r.closed_form_C_inf_length for r in rr]
             n2 = [_nan(r.ratio_2) * r.C_inf_length / r.closed_form_C_inf_length for r in rr]
-            ax.plot(x, n1, "o", color="tab:green", mfc="none", label="numeric |C$_1$| / |C$_\\infty$|")
+            ax.plot(
+                x, n1, "o", color="tab:green", mfc="none", label="numeric |C$_1$| / |C$_\\infty$|"
+            )
             ax.plot(x, n2, "s", color="tab:green", label="numeric |C$_2$| / |C$_\\infty$|")
             fixed = "x$_{max}$ = 1" if parameter == "t_min" else "t$_{min}$ = 0.5"
             ax.set_title(f"LIP, stopping target ({fixed})")

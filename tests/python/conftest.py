@@ -1,5 +1,6 @@
 """Shared fixtures: region results that several test modules read (computed once per session;
 tests must not modify them)."""
+
 import json
 import math
 
@@ -18,8 +19,9 @@ PAPER_LIMITS = dict(p_max=0.25, t_min=0.5)
 def small_result():
     """A small result of the IP with the paper's limits (target 0.3, 5 grid states, 3 steps,
     the kernel): a valid file to save, load and damage."""
-    return stepreach.compute_regions(stepreach.IP(**PAPER_LIMITS), 0.3, grid=5, max_steps=3,
-                                     scan=(8, 8), kernel_max_steps=5)
+    return stepreach.compute_regions(
+        stepreach.IP(**PAPER_LIMITS), 0.3, grid=5, max_steps=3, scan=(8, 8), kernel_max_steps=5
+    )
 
 
 @pytest.fixture(scope="session")
@@ -37,8 +39,9 @@ def ip_regions():
     def make(p_max=math.inf, t_min=0.0, **options):
         key = (p_max, t_min, tuple(sorted(options.items())))
         if key not in cache:
-            cache[key] = stepreach.compute_regions(stepreach.IP(p_max=p_max, t_min=t_min), 0.3,
-                                                   threads=2, **options)
+            cache[key] = stepreach.compute_regions(
+                stepreach.IP(p_max=p_max, t_min=t_min), 0.3, threads=2, **options
+            )
         return cache[key]
 
     return make

@@ -1,4 +1,5 @@
 """Small helpers several test files share (not a test module: pytest collects test_*.py)."""
+
 import copy
 import hashlib
 import json

@@ -27,8 +27,12 @@ def quad_time(theta0, alpha):
 def carlson_time(theta0, alpha):
     # (2/theta0) F(alpha/2 | -4/theta0^2) with F(phi|m) = sin(phi) R_F(cos^2, 1 - m sin^2, 1)
     h = alpha / 2.0
-    return 2.0 / theta0 * np.sin(h) * elliprf(np.cos(h) ** 2,
-                                              1.0 + 4.0 / theta0**2 * np.sin(h) ** 2, 1.0)
+    return (
+        2.0
+        / theta0
+        * np.sin(h)
+        * elliprf(np.cos(h) ** 2, 1.0 + 4.0 / theta0**2 * np.sin(h) ** 2, 1.0)
+    )
 
 
 def transfer(rate_m, alpha, p):
@@ -36,10 +40,10 @@ def transfer(rate_m, alpha, p):
     plus push-off impulse along the trailing leg, then the plastic heel-strike
     removes the velocity component along the leading leg.  Returns the new
     stance rate and the heel-strike impulse."""
-    v = rate_m * np.array([math.cos(alpha), -math.sin(alpha)])   # hip, theta = alpha
-    v = v + p * np.array([math.sin(alpha), math.cos(alpha)])     # foot 1 -> hip
-    lead = np.array([-math.sin(alpha), math.cos(alpha)])          # foot 2 -> hip
-    tangent = np.array([math.cos(alpha), math.sin(alpha)])       # d hip / d theta at -alpha
+    v = rate_m * np.array([math.cos(alpha), -math.sin(alpha)])  # hip, theta = alpha
+    v = v + p * np.array([math.sin(alpha), math.cos(alpha)])  # foot 1 -> hip
+    lead = np.array([-math.sin(alpha), math.cos(alpha)])  # foot 2 -> hip
+    tangent = np.array([math.cos(alpha), math.sin(alpha)])  # d hip / d theta at -alpha
     return v @ tangent, -(v @ lead)
 
 
@@ -49,7 +53,7 @@ def simulate_step(theta0, alpha, p):
     hit = lambda t, y: y[0] - alpha
     hit.terminal, hit.direction = True, 1
     s1 = solve_ivp(pendulum, (0.0, 200.0), [0.0, theta0], events=hit, **ODE)
-    t1, (th, rate_m) = s1.t_events[0][0], s1.y_events[0][0]
+    t1, (_, rate_m) = s1.t_events[0][0], s1.y_events[0][0]
     rate_p, impulse = transfer(rate_m, alpha, p)
 
     mid = lambda t, y: y[0]
@@ -65,10 +69,16 @@ def simulate_step(theta0, alpha, p):
         return np.min(np.cos(th) - om**2)
 
     force = min(leg_force(s1, t1), leg_force(s2, s2.t[-1]))
-    return dict(time=t1, rate_minus=rate_m, rate_plus=rate_p, impulse=impulse,
-                reached=reached, force=force,
-                theta1=s2.y_events[0][0][1] if reached else np.nan,
-                turn=s2.y_events[1][0][0] if not reached else np.nan)
+    return dict(
+        time=t1,
+        rate_minus=rate_m,
+        rate_plus=rate_p,
+        impulse=impulse,
+        reached=reached,
+        force=force,
+        theta1=s2.y_events[0][0][1] if reached else np.nan,
+        turn=s2.y_events[1][0][0] if not reached else np.nan,
+    )
 
 
 def random_viable(n, seed=1):
@@ -121,8 +131,9 @@ def test_angle_at_time_vs_ode():
     for theta0 in [0.05, 0.4, 1.5]:
         ts = np.linspace(0.0, analytic.step_time(theta0, 1.5), 7)
         sol = solve_ivp(pendulum, (0.0, ts[-1]), [0.0, theta0], t_eval=ts, **ODE)
-        np.testing.assert_allclose(analytic.angle_at_time(theta0, ts), sol.y[0],
-                                   rtol=SIM_TOL, atol=SIM_TOL)
+        np.testing.assert_allclose(
+            analytic.angle_at_time(theta0, ts), sol.y[0], rtol=SIM_TOL, atol=SIM_TOL
+        )
 
 
 def test_angle_at_time_stays_below_pi():
@@ -177,10 +188,10 @@ def test_fall_back_vs_simulation():
         assert not sim["reached"]
         assert not analytic.viable(theta0, x_st, p)
         if sim["rate_plus"] > 0:
-            assert m["fall_back"] == pytest.approx(-sim["turn"] ** 2, abs=1e-7)
-            assert -alpha**2 < m["fall_back"] < 0
+            assert m["fall_back"] == pytest.approx(-(sim["turn"] ** 2), abs=1e-7)
+            assert -(alpha**2) < m["fall_back"] < 0
         else:
-            assert m["fall_back"] == -alpha**2
+            assert m["fall_back"] == -(alpha**2)
         n += 1
 
 
@@ -202,7 +213,9 @@ def test_energy_invariants():
     # eq. 5 as printed in the paper, with theta_sw = -alpha
     tsw = -alpha[ok]
     lhs = np.sqrt(2 - 2 * np.cos(tsw) + th1[ok] ** 2)
-    rhs = -p[ok] * np.sin(2 * tsw) + np.cos(2 * tsw) * np.sqrt(2 - 2 * np.cos(tsw) + theta0[ok] ** 2)
+    rhs = -p[ok] * np.sin(2 * tsw) + np.cos(2 * tsw) * np.sqrt(
+        2 - 2 * np.cos(tsw) + theta0[ok] ** 2
+    )
     np.testing.assert_allclose(lhs, rhs, rtol=1e-12)
     # compression margin <=> eq. 6a where theta1 exists
     m = analytic.margins(theta0, x_st, p)
@@ -213,7 +226,7 @@ def test_energy_invariants():
 def test_periodic_gait_and_pure_collision():
     theta0, x_st = np.linspace(0.1, 0.6, 6), np.linspace(0.2, 1.2, 6)
     alpha = analytic.step_angle(x_st)
-    p = analytic.rate_minus(theta0, alpha) * np.tan(alpha)   # energy-neutral push-off
+    p = analytic.rate_minus(theta0, alpha) * np.tan(alpha)  # energy-neutral push-off
     np.testing.assert_allclose(analytic.step_map(theta0, x_st, p), theta0, rtol=1e-13)
     # without push-off the collision only loses energy (or the step falls back)
     th1 = analytic.step_map(theta0, x_st, 0.0)
@@ -243,7 +256,7 @@ def test_margins_limits_and_viable():
     assert not analytic.viable(0.4, 0.8, 0.1, x_max=0.7)
     assert not analytic.viable(0.4, 0.8, 0.1, t_min=t + 1e-9)
     assert not analytic.viable(0.4, 0.8, -0.01)
-    assert not analytic.viable(0.95, 0.8, 0.1)          # too fast: flight
+    assert not analytic.viable(0.95, 0.8, 0.1)  # too fast: flight
     with pytest.raises(TypeError):
         analytic.viable(0.4, 0.8, 0.1, bogus=1)
 
@@ -256,8 +269,16 @@ def test_broadcasting_and_types():
     th1 = analytic.step_map(np.array([[0.2], [0.3]]), np.array([0.4, 0.5, 0.6]), 0.1)
     assert th1.shape == (2, 3) and th1.dtype == float
     m = analytic.margins(np.array([0.2, 0.3]), 0.5, 0.1)
-    assert set(m) == {"push_off_min", "push_off_max", "step_length_min", "step_length_max",
-                      "compression", "step_time", "impulse", "fall_back"}
+    assert set(m) == {
+        "push_off_min",
+        "push_off_max",
+        "step_length_min",
+        "step_length_max",
+        "compression",
+        "step_time",
+        "impulse",
+        "fall_back",
+    }
     assert all(v.shape == (2,) and v.dtype == float for v in m.values())
     assert analytic.viable([0.2, 0.3], 0.5, 0.1).shape == (2,)
     assert analytic.angle_at_time([0.2, 0.3], [[0.0], [1.0]]).shape == (2, 2)
@@ -270,29 +291,32 @@ def test_step_geometry():
 
 
 # ----------------------------------------------------------- bad input
-@pytest.mark.parametrize("call,name", [
-    (lambda: analytic.step_map(-1.0, 0.5, 0.1), "theta0"),
-    (lambda: analytic.step_map(0.0, 0.5, 0.1), "theta0"),
-    (lambda: analytic.step_map(np.nan, 0.5, 0.1), "theta0"),
-    (lambda: analytic.step_map(np.inf, 0.5, 0.1), "theta0"),
-    (lambda: analytic.step_map(0.3, 2.0, 0.1), "x_st"),
-    (lambda: analytic.step_map(0.3, [0.5, 0.0], 0.1), "x_st"),
-    (lambda: analytic.step_map(0.3, 0.5, -0.1), "p"),
-    (lambda: analytic.step_map(0.3, 0.5, np.nan), "p"),
-    (lambda: analytic.step_angle(2.5), "x_st"),
-    (lambda: analytic.step_length(math.pi / 2), "alpha"),
-    (lambda: analytic.rate_minus(0.3, -0.1), "alpha"),
-    (lambda: analytic.rate_plus(0.3, 0.5, -1.0), "p"),
-    (lambda: analytic.impulse_bound(0.3, np.inf), "x_st"),
-    (lambda: analytic.margins(0.3, 0.5, np.inf), "p"),
-    (lambda: analytic.margins(0.3, 0.5, 0.1, t_min=-1.0), "t_min"),
-    (lambda: analytic.margins(0.3, 0.5, 0.1, p_max=np.nan), "p_max"),
-    (lambda: analytic.step_time(-0.3, 0.5), "theta0"),
-    (lambda: analytic.step_time(0.3, 4.0), "alpha"),
-    (lambda: analytic.angle_at_time(0.3, -1e-3), "t"),
-    (lambda: analytic.angle_at_time(0.3, np.nan), "t"),
-    (lambda: analytic.min_step_length(0.3, -1.0), "t_min"),
-])
+@pytest.mark.parametrize(
+    "call,name",
+    [
+        (lambda: analytic.step_map(-1.0, 0.5, 0.1), "theta0"),
+        (lambda: analytic.step_map(0.0, 0.5, 0.1), "theta0"),
+        (lambda: analytic.step_map(np.nan, 0.5, 0.1), "theta0"),
+        (lambda: analytic.step_map(np.inf, 0.5, 0.1), "theta0"),
+        (lambda: analytic.step_map(0.3, 2.0, 0.1), "x_st"),
+        (lambda: analytic.step_map(0.3, [0.5, 0.0], 0.1), "x_st"),
+        (lambda: analytic.step_map(0.3, 0.5, -0.1), "p"),
+        (lambda: analytic.step_map(0.3, 0.5, np.nan), "p"),
+        (lambda: analytic.step_angle(2.5), "x_st"),
+        (lambda: analytic.step_length(math.pi / 2), "alpha"),
+        (lambda: analytic.rate_minus(0.3, -0.1), "alpha"),
+        (lambda: analytic.rate_plus(0.3, 0.5, -1.0), "p"),
+        (lambda: analytic.impulse_bound(0.3, np.inf), "x_st"),
+        (lambda: analytic.margins(0.3, 0.5, np.inf), "p"),
+        (lambda: analytic.margins(0.3, 0.5, 0.1, t_min=-1.0), "t_min"),
+        (lambda: analytic.margins(0.3, 0.5, 0.1, p_max=np.nan), "p_max"),
+        (lambda: analytic.step_time(-0.3, 0.5), "theta0"),
+        (lambda: analytic.step_time(0.3, 4.0), "alpha"),
+        (lambda: analytic.angle_at_time(0.3, -1e-3), "t"),
+        (lambda: analytic.angle_at_time(0.3, np.nan), "t"),
+        (lambda: analytic.min_step_length(0.3, -1.0), "t_min"),
+    ],
+)
 def test_bad_input(call, name):
     with pytest.raises(ValueError, match=rf"^{name} must be "):
         call()

@@ -13,7 +13,7 @@ import stepreach
 from stepreach import analytic
 from stepreach import analytic_regions as ar
 
-LIMITED = dict(p_max=0.25, t_min=0.5)          # the paper's Fig. 3 limits
+LIMITED = dict(p_max=0.25, t_min=0.5)  # the paper's Fig. 3 limits
 SHORT = dict(x_max=0.6)
 EPS = 1e-12
 
@@ -77,8 +77,9 @@ def brute_landings(theta0, x_st, p, target, lim, band=1e-6):
                 pa, fa = np.where(left, pm, pa), np.where(left, fm, fa)
                 pb = np.where(left, pb, pm)
             pm = 0.5 * (pa + pb)
-            good = (analytic.viable(t0, x, pm, **lim)
-                    & (np.abs(analytic.step_map(t0, x, pm) - end) <= 1e-12))
+            good = analytic.viable(t0, x, pm, **lim) & (
+                np.abs(analytic.step_map(t0, x, pm) - end) <= 1e-12
+            )
             found[rows] |= good
     return found
 
@@ -124,21 +125,24 @@ def test_reach_interval_exact_ends(lim):
         assert not np.any(th1 < lo[:, None] - EPS) and not np.any(th1 > hi[:, None] + EPS)
     # sharp: the end push-offs (eq. 5 inverted) are viable just inside, not just outside
     for i in np.nonzero(~none & (hi - lo > 1e-6))[0]:
-        p_end = [(math.sqrt(t * t + drop[i]) - rm[i] * math.cos(2 * alpha[i])) / s2[i]
-                 for t in (lo[i], hi[i])]
+        p_end = [
+            (math.sqrt(t * t + drop[i]) - rm[i] * math.cos(2 * alpha[i])) / s2[i]
+            for t in (lo[i], hi[i])
+        ]
         w = p_end[1] - p_end[0]
         assert analytic.viable(theta0[i], x_st[i], p_end[0] + 1e-9 * w, **lim)
         assert analytic.viable(theta0[i], x_st[i], p_end[1] - 1e-9 * w, **lim)
         assert not analytic.viable(theta0[i], x_st[i], p_end[0] - 1e-7, **lim)
         assert not analytic.viable(theta0[i], x_st[i], p_end[1] + 1e-7, **lim)
         assert analytic.step_map(theta0[i], x_st[i], p_end[1] - 1e-9 * w) == pytest.approx(
-            hi[i], abs=1e-8)
+            hi[i], abs=1e-8
+        )
 
 
 def test_reach_interval_scalar_and_empty():
     lo, hi = ar.reach_interval(0.3, 0.8)
     assert np.ndim(lo) == 0 and 0 <= lo < hi
-    assert np.all(np.isnan(ar.reach_interval(0.95, 1.5)))       # leg would lose contact
+    assert np.all(np.isnan(ar.reach_interval(0.95, 1.5)))  # leg would lose contact
     assert np.all(np.isnan(ar.reach_interval(0.3, 0.5, x_max=0.4)))
     with pytest.raises(ValueError):
         ar.reach_interval(0.3, 2.5)
@@ -150,29 +154,30 @@ def test_pre_boundaries_vs_independent_equations():
     # zero push-off, lands exactly at 0.3
     r = brentq(lambda t: l2_at(t, a_hi_acos(t)) - 0.09, 0.5, 0.99, xtol=1e-16, rtol=1e-15)
     assert ar.pre(0.3) == [(0.0, pytest.approx(r, abs=EPS))]
-    assert r == pytest.approx(0.82, abs=0.005)                   # paper section IV
+    assert r == pytest.approx(0.82, abs=0.005)  # paper section IV
     # with p_max the gain is bounded: theta1^2 <= theta0^2 + p_max^2 (Cauchy-Schwarz on
     # rm cos 2a + p sin 2a), attained where the heel-strike impulse vanishes
-    (lo, hi), = ar.pre(0.3, **LIMITED)
+    ((lo, hi),) = ar.pre(0.3, **LIMITED)
     assert lo == pytest.approx(math.sqrt(0.09 - 0.0625), abs=EPS)
     assert hi == pytest.approx(r, abs=EPS)
-    (lo, hi), = ar.pre(0.5, **LIMITED)
+    ((lo, hi),) = ar.pre(0.5, **LIMITED)
     assert lo == pytest.approx(math.sqrt(0.25 - 0.0625), abs=EPS)
     # short steps: both ends at alpha = asin(0.3)
     a = math.asin(0.3)
     c2, s2, drop = math.cos(2 * a), math.sin(2 * a), 2 - 2 * math.cos(a)
-    up = math.sqrt((0.25 + drop * s2 * s2)) / c2          # zero push-off lands at 0.5
-    down = math.sqrt(0.25 * c2 * c2 - drop * s2 * s2)     # impulse bound lands at 0.5
+    up = math.sqrt((0.25 + drop * s2 * s2)) / c2  # zero push-off lands at 0.5
+    down = math.sqrt(0.25 * c2 * c2 - drop * s2 * s2)  # impulse bound lands at 0.5
     assert ar.pre(0.5, **SHORT) == [(pytest.approx(down, abs=EPS), pytest.approx(up, abs=EPS))]
 
 
 def test_limited_c_inf_end_is_where_no_step_is_left():
     # the step-time limit and the first-stance compression leave no step angle
-    r = brentq(lambda t: analytic.angle_at_time(t, 0.5) - a_hi_acos(t), 0.5, 0.99,
-               xtol=1e-16, rtol=1e-15)
+    r = brentq(
+        lambda t: analytic.angle_at_time(t, 0.5) - a_hi_acos(t), 0.5, 0.99, xtol=1e-16, rtol=1e-15
+    )
     C, n = ar.regions(0.3, max_steps=3, **LIMITED)
     assert C[2][-1][1] == pytest.approx(r, abs=EPS)
-    assert r == pytest.approx(0.845, abs=0.001)                  # paper: "> 0.84"
+    assert r == pytest.approx(0.845, abs=0.001)  # paper: "> 0.84"
     lo, hi = ar.alpha_bounds([r - 1e-9, r + 1e-9], **LIMITED)
     assert lo[0] <= hi[0] and lo[1] > hi[1]
 
@@ -193,8 +198,10 @@ def test_witness_just_inside_boundaries():
 
 # ========================================================= regions, paper
 def nested(C):
-    return all(contains(C[n], [x for iv in C[n - 1] for x in iv], pad=1e-12).all()
-               for n in range(1, len(C)))
+    return all(
+        contains(C[n], [x for iv in C[n - 1] for x in iv], pad=1e-12).all()
+        for n in range(1, len(C))
+    )
 
 
 def test_regions_unconstrained_target_03():
@@ -274,8 +281,10 @@ def test_pre_vs_brute_force(target, lim):
     ends = np.array([x for iv in exact for x in iv if 1e-6 < x < 1 - 1e-6])
     # (theta0, x_st) rows: uniform, and concentrated around the boundaries of pre
     n = 3000
-    theta0 = np.r_[rng.uniform(1e-3, 0.999, n),
-                   np.clip(rng.choice(ends, n) + rng.normal(0, 0.004, n), 1e-4, 0.9999)]
+    theta0 = np.r_[
+        rng.uniform(1e-3, 0.999, n),
+        np.clip(rng.choice(ends, n) + rng.normal(0, 0.004, n), 1e-4, 0.9999),
+    ]
     x_st = rng.uniform(*x_range(lim), theta0.size)
     hits = brute_landings(theta0, x_st, p_grid(lim, 96), band, lim, band=0.0)
     assert hits.sum() > 100
@@ -289,8 +298,9 @@ def test_pre_vs_brute_force(target, lim):
     for lo, hi in exact:
         inner.extend(np.linspace(lo + 5e-3, hi - 5e-3, 12))
     xs = np.linspace(*x_range(lim), 400)
-    rows = brute_landings(np.repeat(inner, xs.size), np.tile(xs, len(inner)),
-                          p_grid(lim, 400), tgt, lim, band=0.0).reshape(len(inner), xs.size)
+    rows = brute_landings(
+        np.repeat(inner, xs.size), np.tile(xs, len(inner)), p_grid(lim, 400), tgt, lim, band=0.0
+    ).reshape(len(inner), xs.size)
     assert np.all(rows.any(axis=1)), (target, lim, np.array(inner)[~rows.any(axis=1)])
 
 
@@ -415,10 +425,12 @@ def test_capped_maximum_equals_the_full_refinement():
     for theta0 in np.r_[rng.uniform(0.02, 1.0, 40), 0.95, 0.5]:
         for a, b in np.r_[np.asarray(C[0]).reshape(-1, 2), np.asarray(C[1]).reshape(-1, 2)]:
             for lo, hi in ar._alpha_set(theta0, a, b, ar._limits(**LIMITED)):
-                pieces = [lambda al: ar._p_impulse(theta0, al),
-                          lambda al: ar._p_compression(theta0, al),
-                          lambda al: ar._p_of(theta0, al, b),
-                          lambda al: np.full_like(np.asarray(al, dtype=float), 0.25)]
+                pieces = [
+                    lambda al: ar._p_impulse(theta0, al),
+                    lambda al: ar._p_compression(theta0, al),
+                    lambda al: ar._p_of(theta0, al, b),
+                    lambda al: np.full_like(np.asarray(al, dtype=float), 0.25),
+                ]
                 full = ar._max_of_min(pieces, lo, hi)[0]
                 capped = ar._max_of_min(pieces, lo, hi, cap=0.25)[0]
                 assert capped == full
@@ -436,7 +448,7 @@ def test_pre_finds_the_thin_piece_of_short_steps_around_a_point_target(x_max):
     cf = ar.pre([[0.3, 0.3]], x_max=x_max)
     assert len(cf) == 1
     lo, hi = cf[0]
-    assert lo < 0.3 < hi and hi - lo < 4 * x_max ** 2
+    assert lo < 0.3 < hi and hi - lo < 4 * x_max**2
     d = 1e-12
     for end, out in ((lo + d, lo - 1e-9), (hi - d, hi + 1e-9)):
         x_st, p, theta1 = ar.witness(end, [[0.3, 0.3]], x_max=x_max)
@@ -446,6 +458,7 @@ def test_pre_finds_the_thin_piece_of_short_steps_around_a_point_target(x_max):
         assert abs(float(analytic.step_map(end, x_st, p)) - 0.3) < 1e-12
         assert ar.witness(out, [[0.3, 0.3]], x_max=x_max) is None
     if x_max >= 0.01:  # the numeric engine, at a scale its results are promised for
-        r = stepreach.compute_regions(stepreach.IP(x_max=x_max), 0.3, grid=20, max_steps=1,
-                                      kernel=False, progress=False)
+        r = stepreach.compute_regions(
+            stepreach.IP(x_max=x_max), 0.3, grid=20, max_steps=1, kernel=False, progress=False
+        )
         assert r.C[1].shape == (1, 2) and np.abs(r.C[1][0] - cf[0]).max() < 1e-8

@@ -4,9 +4,9 @@ fragments. C_1 of target 0.3 is one interval [0.3, t*] with t* computed here
 independently: with no push-off theta1 falls as the step gets longer (eq. 5), so t* is where
 the longest step leg compression allows (theta0^2 = 3 cos(alpha) - 2) lands exactly at 0.3;
 the numeric model (CVODE) agrees."""
+
 import math
 
-import numpy as np
 from scipy.optimize import brentq
 
 import stepreach

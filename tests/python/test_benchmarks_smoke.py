@@ -1,6 +1,7 @@
 """The benchmark scripts run at tiny sizes and their figures (written with --json) are sane:
 rates and ratios positive and finite, step-map counts > 0, closed-form checks exact (no timing
 asserts: absolute times on a shared machine mean nothing)."""
+
 import json
 import math
 import pathlib
@@ -13,8 +14,13 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 def figures(tmp_path, script, *args, timeout=600):
     """Run benchmarks/<script> with ``args`` and ``--json``; the figures it wrote."""
     out = tmp_path / (script + ".json")
-    subprocess.run([sys.executable, str(ROOT / "benchmarks" / script), *args, "--json", str(out)],
-                   capture_output=True, text=True, timeout=timeout, check=True)
+    subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / script), *args, "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=True,
+    )
     return json.loads(out.read_text())
 
 
@@ -69,7 +75,7 @@ def test_models_benchmark_quick(tmp_path):
     lip = f["lip_stop"]
     assert lip["evals"] > 0 and lip["nsteps"] >= 1
     # the LIP's stopping target: C_n = [0, c_n] with c_n > 0
-    (lo, hi), = lip["C_last"]
+    ((lo, hi),) = lip["C_last"]
     assert lo == 0.0 and hi > 0.0
 
 

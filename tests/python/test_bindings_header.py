@@ -1,13 +1,14 @@
 """The cffi declarations come from csrc/stepreach.h itself (bindings/build_ffi.py): every
 function and constant of the public header reaches the Python module, with the header's
 values, and the header reader keeps what cffi needs and nothing it cannot parse."""
+
 import importlib.util
 import pathlib
 import re
 
 import pytest
 
-from stepreach._stepreach_ffi import ffi, lib
+from stepreach._stepreach_ffi import lib
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 HEADER = (ROOT / "csrc" / "stepreach.h").read_text()
@@ -32,8 +33,9 @@ def test_every_function_of_the_header_is_bound():
 
 
 def test_every_constant_has_the_header_value():
-    defines = re.findall(r"^#define\s+(SR_\w+)\s+\(?([-+]?[0-9][0-9.eE+-]*)\)?",
-                         _no_comments(HEADER), re.M)
+    defines = re.findall(
+        r"^#define\s+(SR_\w+)\s+\(?([-+]?[0-9][0-9.eE+-]*)\)?", _no_comments(HEADER), re.M
+    )
     assert len(defines) >= 15
     for name, value in defines:
         want = float(value) if re.search(r"[.eE]", value) else int(value)
@@ -62,10 +64,13 @@ int f(int x); // a line comment
 """
     cdef = b.cdef_from_header(text)
     lines = [s.strip() for s in cdef.splitlines() if s.strip()]
-    assert lines == ["#define A_INT ...", "#define A_HEX ...", "static const double A_FLOAT;",
-                     "int f(int x);"]
+    assert lines == [
+        "#define A_INT ...",
+        "#define A_HEX ...",
+        "static const double A_FLOAT;",
+        "int f(int x);",
+    ]
     with pytest.raises(ValueError, match="not an integer or floating constant"):
         b.cdef_from_header("#define MACRO(x) ((x) + 1)\n")
     with pytest.raises(ValueError, match="unbalanced"):
         b.cdef_from_header("#ifndef X\nint f(void);\n")
-

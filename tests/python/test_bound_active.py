@@ -2,6 +2,7 @@
 (the compression bound, where the leg would leave the ground) the largest push-off is also
 limited by the landing. SLSQP is degenerate there; the endpoint solver goes on along the bound.
 Checked against the closed form at states where the x_st set ends on the bound."""
+
 import numpy as np
 
 import stepreach
@@ -10,7 +11,7 @@ from stepreach import analytic_regions as AR
 
 def _compression_bound(theta0):
     # leg compression 3 cos(a) - 2 - theta0^2 = 0 (energy, eq. 3): the step length 2 sin(a)
-    return 2.0 * np.sin(np.arccos((2.0 + theta0 ** 2) / 3.0))
+    return 2.0 * np.sin(np.arccos((2.0 + theta0**2) / 3.0))
 
 
 def test_pushoff_end_on_the_step_length_bound():
@@ -41,8 +42,15 @@ def test_ends_where_two_constraints_meet_at_a_small_angle():
     (docs/regions.md, "NLopt's feasibility tolerance": a tolerance of ctol / 10 is not
     enough there). Checked against the closed form towards the computed C_1, as the
     closed-form benchmark does, to tol."""
-    r = stepreach.compute_regions(stepreach.IP(p_max=0.15), 0.2, grid=2000, max_steps=2,
-                                  threads=2, kernel=False, progress=False)
+    r = stepreach.compute_regions(
+        stepreach.IP(p_max=0.15),
+        0.2,
+        grid=2000,
+        max_steps=2,
+        threads=2,
+        kernel=False,
+        progress=False,
+    )
     assert r.nsteps == 2
     worst = 0.0
     for i in range(240, 290):
@@ -67,8 +75,15 @@ def test_no_answer_without_an_active_constraint():
     answer, and COBYLA searches from the start (docs/regions.md, "Active within 1e-10").
     Every extended set of step 4 next to that state, against the closed form towards the
     computed C_3."""
-    r = stepreach.compute_regions(stepreach.IP(x_max=0.6), 0.5, grid=1000, max_steps=4,
-                                  threads=2, kernel=False, progress=False)
+    r = stepreach.compute_regions(
+        stepreach.IP(x_max=0.6),
+        0.5,
+        grid=1000,
+        max_steps=4,
+        threads=2,
+        kernel=False,
+        progress=False,
+    )
     assert r.nsteps == 4
     worst = 0.0
     for i in range(66, 87):

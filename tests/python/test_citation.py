@@ -22,7 +22,9 @@ def test_citation_cff_names_the_papers_authors_and_pages():
 
 def test_readme_cites_the_same_authors():
     text = (ROOT / "README.md").read_text()
-    assert "P. Zaytsev, S. J. Hasaneini\nand A. Ruina" in text or \
-        "P. Zaytsev, S. J. Hasaneini and A. Ruina" in text
+    assert (
+        "P. Zaytsev, S. J. Hasaneini\nand A. Ruina" in text
+        or "P. Zaytsev, S. J. Hasaneini and A. Ruina" in text
+    )
     assert "Felt" not in text
     assert "Felt" not in (ROOT / "CITATION.cff").read_text()

@@ -1,5 +1,6 @@
 """Names kept for one version: each still works, gives what its replacement gives, and warns
 with a DeprecationWarning; and ``import stepreach.regions`` cannot replace the function."""
+
 import importlib
 import pickle
 import sys
@@ -42,8 +43,10 @@ def test_plot_figure2_and_figure3_warn_and_draw(ip_regions):
     with pytest.warns(DeprecationWarning, match="figure3.*limited_regions_figure"):
         f3 = plot.figure3(lim, free, title="t")
     assert isinstance(f2, Figure) and isinstance(f3, Figure)
-    same = lambda a, b: len(a.axes) == len(b.axes) and all(
-        len(x.collections) == len(y.collections) for x, y in zip(a.axes, b.axes))
+    same = lambda a, b: (
+        len(a.axes) == len(b.axes)
+        and all(len(x.collections) == len(y.collections) for x, y in zip(a.axes, b.axes))
+    )
     assert same(f2, plot.regions_figure(free, title="t"))
     assert same(f3, plot.limited_regions_figure(lim, free, title="t"))
 
@@ -79,7 +82,13 @@ def test_convergence_fields_and_pickling():
 
 def test_steps_are_indexed_by_n():
     s = Steps(["one", "two", "three"])
-    assert (s[1], s[3], s[-1], len(s), list(s)) == ("one", "three", "three", 3, ["one", "two", "three"])
+    assert (s[1], s[3], s[-1], len(s), list(s)) == (
+        "one",
+        "three",
+        "three",
+        3,
+        ["one", "two", "three"],
+    )
     assert s.items() == [(1, "one"), (2, "two"), (3, "three")]
     for bad in (0, 4, -4):
         with pytest.raises(IndexError, match="1 .. 3"):
@@ -101,8 +110,9 @@ def test_results_index_extended_regions_by_step(small_result):
     assert r.extended["x_st"][1][i].size and r.extended["p"][1][i].size
     # the document lists the steps 1..K: its first entry is step 1
     d = r.to_json_dict()
-    assert np.array_equal(np.asarray(d["extended"]["p"][0][i], dtype=float).reshape(-1, 2),
-                          r.extended["p"][1][i])
+    assert np.array_equal(
+        np.asarray(d["extended"]["p"][0][i], dtype=float).reshape(-1, 2), r.extended["p"][1][i]
+    )
 
 
 def _warns_deprecation(tree) -> bool:
@@ -110,8 +120,10 @@ def _warns_deprecation(tree) -> bool:
     import ast
 
     for node in ast.walk(tree):
-        if isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) \
-                == "warn":
+        if (
+            isinstance(node, ast.Call)
+            and getattr(node.func, "attr", getattr(node.func, "id", "")) == "warn"
+        ):
             args = list(node.args) + [k.value for k in node.keywords]
             if any(isinstance(a, ast.Name) and a.id == "DeprecationWarning" for a in args):
                 return True
@@ -125,6 +137,9 @@ def test_every_deprecation_warning_goes_through_the_one_helper():
 
     assert _warns_deprecation(ast.parse("warnings.warn('x', DeprecationWarning)"))
     pkg = pathlib.Path(stepreach.__file__).parent
-    users = sorted(str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
-                   if _warns_deprecation(ast.parse(p.read_text())))
+    users = sorted(
+        str(p.relative_to(pkg))
+        for p in pkg.rglob("*.py")
+        if _warns_deprecation(ast.parse(p.read_text()))
+    )
     assert users == ["deprecation.py"]

@@ -1,6 +1,7 @@
 """Saving files: SIGTERM cleans up like SIGINT, a SIGKILL's leftovers are removed by
 the next save to the same path, symlinks are written through, anything that is not a regular
 file is refused, and the format follows a known extension (either case)."""
+
 import json
 import os
 import signal
@@ -8,7 +9,6 @@ import subprocess
 import sys
 import zipfile
 
-import numpy as np
 import pytest
 
 import stepreach
@@ -18,7 +18,9 @@ from stepreach._io import atomic_write
 
 @pytest.fixture(scope="module")
 def reg():
-    return stepreach.compute_regions(stepreach.IP(), 0.3, grid=5, max_steps=2, kernel=False, scan=(8, 8))
+    return stepreach.compute_regions(
+        stepreach.IP(), 0.3, grid=5, max_steps=2, kernel=False, scan=(8, 8)
+    )
 
 
 _SLOW_WRITER = """
@@ -36,9 +38,13 @@ print("done", flush=True)
 
 def _start_slow_save(path):
     # SIGINT as in a terminal, also when the suite runs as a background job (which ignores it)
-    p = subprocess.Popen([sys.executable, "-c", _SLOW_WRITER, str(path)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    p = subprocess.Popen(
+        [sys.executable, "-c", _SLOW_WRITER, str(path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     assert p.stdout.readline().strip() == "writing"
     return p
 
@@ -124,8 +130,10 @@ def test_save_refuses_what_is_not_a_regular_file(tmp_path, reg, kind):
         try:
             os.mknod(path, stat.S_IFCHR | 0o666, os.makedev(1, 3))  # as /dev/null
         except OSError as e:  # making device files needs CAP_MKNOD (root, outside containers)
-            pytest.skip(f"os.mknod cannot make a character device here ({e.strerror}); "
-                        f"test_atomic_write_refuses_dev_null checks a device without it")
+            pytest.skip(
+                f"os.mknod cannot make a character device here ({e.strerror}); "
+                f"test_atomic_write_refuses_dev_null checks a device without it"
+            )
     else:
         path.symlink_to("/dev/null")
     before = os.lstat(path).st_mode
@@ -147,14 +155,21 @@ def test_atomic_write_refuses_dev_null(tmp_path):
     with pytest.raises(InvalidArgument, match="regular file"):
         atomic_write("/dev/null", lambda f: f.write(b"x"))
     after = os.stat("/dev/null")
-    assert stat.S_ISCHR(after.st_mode) and (after.st_rdev, after.st_ino) == (before.st_rdev,
-                                                                           before.st_ino)
+    assert stat.S_ISCHR(after.st_mode) and (after.st_rdev, after.st_ino) == (
+        before.st_rdev,
+        before.st_ino,
+    )
     assert not [n for n in os.listdir("/dev") if n.startswith(".tmp-")]
 
 
 def test_format_follows_the_extension_in_either_case(tmp_path, reg):
-    for name, fmt in (("up.JSON", "json"), ("a.Json", "json"), ("x.NPZ", "npz"),
-                      ("x.npz", "npz"), ("x.json", "json")):
+    for name, fmt in (
+        ("up.JSON", "json"),
+        ("a.Json", "json"),
+        ("x.NPZ", "npz"),
+        ("x.npz", "npz"),
+        ("x.json", "json"),
+    ):
         path = tmp_path / name
         reg.save(path)
         head = path.read_bytes()[:2]
@@ -199,7 +214,11 @@ def test_load_works_under_an_address_space_limit(tmp_path, reg, name):
         pytest.skip("the sanitizers' runtime maps more address space than the limit")
     path = tmp_path / name
     reg.save(path)
-    out = subprocess.run([sys.executable, "-c", _LOAD_LIMITED, str(path)], capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", _LOAD_LIMITED, str(path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     assert int(out.stdout) == reg.nsteps

@@ -1,5 +1,6 @@
 """Inputs, property-based (hypothesis): any bool, complex, string or huge-int value
 of a step input gives InvalidArgument naming it; threads is an int in [1, 256] or refused."""
+
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
@@ -11,9 +12,14 @@ from stepreach import InvalidArgument  # noqa: E402
 ip = stepreach.IP()
 
 
-_scalars = st.one_of(st.booleans(), st.complex_numbers(allow_nan=False).filter(lambda z: z.imag != 0),
-                     st.text(max_size=5), st.none(), st.integers(min_value=2 ** 64),
-                     st.integers(max_value=-2 ** 64))
+_scalars = st.one_of(
+    st.booleans(),
+    st.complex_numbers(allow_nan=False).filter(lambda z: z.imag != 0),
+    st.text(max_size=5),
+    st.none(),
+    st.integers(min_value=2**64),
+    st.integers(max_value=-(2**64)),
+)
 
 
 @settings(max_examples=200, deadline=None)

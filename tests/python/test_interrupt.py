@@ -6,6 +6,7 @@ The signal is sent when the child reports that the region engine has been entere
 wraps the engine's entry point to write a marker to stderr first, and the status the call
 returned after it), so the test waits on events and does not depend on how fast the machine is;
 how long a stop takes is measured in benchmarks/interrupt.py."""
+
 import json
 import os
 import re
@@ -63,8 +64,9 @@ def _interrupt(child, out, runs=1):
     entered ``runs`` times, and check that every engine call running then returns
     SR_EINTERRUPTED (it stops inside, it does not finish its computation) and that the child
     exits with code 130, no traceback and the message "interrupted". Returns its stderr."""
-    p = subprocess.Popen([sys.executable, "-c", child, str(out)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE)
+    p = subprocess.Popen(
+        [sys.executable, "-c", child, str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
     try:
         head = _read_until(p.stderr.fileno(), MARKER, timeout=120, count=runs)
     except BaseException:
@@ -74,7 +76,6 @@ def _interrupt(child, out, runs=1):
     assert p.poll() is None, "finished before the signal"
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=120)  # a guard against a hang, not a timing
-    before = re.findall(rb"<engine returned (-?\d+)>", head)
     after = [int(rc) for rc in re.findall(rb"<engine returned (-?\d+)>", stderr)]
     stderr = (head + stderr).decode("utf-8", "replace")
     # an engine call running at the signal returned cut short by it, and none ran to its end
@@ -100,9 +101,11 @@ def test_sigint_stops_paper_quickly_and_leaves_no_torn_file(tmp_path):
 
 def test_sigint_stops_the_study_with_runs_at_once(tmp_path):
     # the study runs two region computations at once: Ctrl-C cancels both
-    child = CHILD.replace('main(["paper", "--out", sys.argv[1], "--grid", "60"])',
-                          'main(["study", "leg-mass", "--out", sys.argv[1], "--grid", "100", '
-                          '"--tol", "1e-9", "--threads", "2"])')
+    child = CHILD.replace(
+        'main(["paper", "--out", sys.argv[1], "--grid", "60"])',
+        'main(["study", "leg-mass", "--out", sys.argv[1], "--grid", "100", '
+        '"--tol", "1e-9", "--threads", "2"])',
+    )
     assert child != CHILD
     out = tmp_path / "study"
     _interrupt(child, out, runs=2)  # once the second run has started

@@ -8,6 +8,7 @@ then sends SIGINT to the process; the call must raise KeyboardInterrupt after at
 chunks. Wall-clock tests in a subprocess (a 150,000-step batch, 400 states of controls) only bound
 the latency loosely (3 s).
 """
+
 import os
 import signal
 import subprocess
@@ -151,16 +152,23 @@ print("finished", flush=True)
 """
 
 
-@pytest.mark.parametrize("call", [
-    "stepreach.IP().step(np.full(150000, 0.3), 0.6, 0.1)",
-    "stepreach.controls(stepreach.IP(), np.linspace(.05, .9, 400), 0.3, path='generic')",
-])
+@pytest.mark.parametrize(
+    "call",
+    [
+        "stepreach.IP().step(np.full(150000, 0.3), 0.6, 0.1)",
+        "stepreach.controls(stepreach.IP(), np.linspace(.05, .9, 400), 0.3, path='generic')",
+    ],
+)
 def test_sigint_stops_a_long_batch_between_its_chunks(call):
     """SIGINT, sent once a chunk of the batch is done, stops it between chunks: the
     child exits with 130 with part of the batch left undone (each call takes > 30 s
     uninterrupted; how long a stop takes is measured in benchmarks/interrupt.py)."""
-    p = subprocess.Popen([sys.executable, "-c", _CHILD.format(call=call)], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [sys.executable, "-c", _CHILD.format(call=call)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     while True:  # waits for a chunk that leaves part of its batch to do
         line = p.stdout.readline().split()
         assert line and line[0] == "chunk", (line, p.stderr.read() if p.poll() is not None else "")

@@ -48,8 +48,10 @@ def test_mirror_law_is_the_rescaled_ip_step_map(mu, b):
     assert ok.sum() > 500
     e1 = np.max(np.abs(a.theta1[ok] - omega * r.theta1[ok]))
     e2 = np.max(np.abs(omega * a.t_st[ok] - r.t_st[ok]))
-    print(f"\nmirror law mu={mu} b={b}: omega {omega:.6f}, max|dtheta1| {e1:.1e}, "
-          f"max|dt_st| {e2:.1e} over {ok.sum()} viable triples")
+    print(
+        f"\nmirror law mu={mu} b={b}: omega {omega:.6f}, max|dtheta1| {e1:.1e}, "
+        f"max|dt_st| {e2:.1e} over {ok.sum()} viable triples"
+    )
     assert e1 < 1e-10 and e2 < 1e-10
     # short of mid-stance both turn back at the same angle; q1 is omega times the IP's there
     # too (the angle scaled by omega), so q1 = omega q1_ip on both sides of the section
@@ -132,8 +134,10 @@ def test_mirror_law_regions_match_rescaled_ip_regions():
                 total += 1
                 d = np.max(np.abs(a - b_))
                 close += d < 1e-7
-    print(f"\nmirror law regions vs rescaled IP: C_n {worst:.1e}; extended regions: {close} of "
-          f"{total} grid-state intervals within 1e-7")
+    print(
+        f"\nmirror law regions vs rescaled IP: C_n {worst:.1e}; extended regions: {close} of "
+        f"{total} grid-state intervals within 1e-7"
+    )
     assert worst < 1e-7
     assert close == total
 
@@ -186,9 +190,14 @@ def test_torque_limit_and_bad_parameters():
     lim = sr.LegMass(0.3, law="lead", tau_max=0.5 * float(r.tau_peak))
     r2 = lim.step(0.5, 0.6, 0.1)
     assert r2.failure == "torque"
-    for kw, name in [(dict(mass_ratio=-1), "mass_ratio"), (dict(b=1.5), "b"),
-                     (dict(gyration=np.nan), "gyration"), (dict(lead=2.0), "lead"),
-                     (dict(tau_max=0.0), "tau_max"), (dict(law="swing"), "law")]:
+    for kw, name in [
+        (dict(mass_ratio=-1), "mass_ratio"),
+        (dict(b=1.5), "b"),
+        (dict(gyration=np.nan), "gyration"),
+        (dict(lead=2.0), "lead"),
+        (dict(tau_max=0.0), "tau_max"),
+        (dict(law="swing"), "law"),
+    ]:
         with pytest.raises(ValueError, match=name):
             sr.LegMass(**{"mass_ratio": 0.3, **kw})
     with pytest.raises(ValueError, match="phase"):
@@ -200,8 +209,10 @@ def test_torque_limit_and_bad_parameters():
 
 
 def test_torque_peak_does_not_depend_on_the_limit():
-    peaks = [float(sr.LegMass(0.3, law="lead", tau_max=t).step(0.4, 0.6, 0.1).tau_peak)
-             for t in (math.inf, 1e6, 1e9, 1e200)]
+    peaks = [
+        float(sr.LegMass(0.3, law="lead", tau_max=t).step(0.4, 0.6, 0.1).tau_peak)
+        for t in (math.inf, 1e6, 1e9, 1e200)
+    ]
     assert max(peaks) - min(peaks) < 1e-15 and peaks[0] > 0.01
 
 
@@ -214,7 +225,7 @@ def test_stall_after_heel_strike_is_not_a_landing():
 
 def test_probe_refuses_malformed_arrays():
     lm = sr.LegMass(0.3)
-    for kw in (dict(y=0.2), dict(u=0.5), dict(phase=2 ** 40), dict(q0="a")):
+    for kw in (dict(y=0.2), dict(u=0.5), dict(phase=2**40), dict(q0="a")):
         args = dict(q0=0.4, u=[0.5, 0.1], phase=0, y=[0.1, 0.5])
         args.update(kw)
         with pytest.raises(ValueError, match=next(iter(kw))):
@@ -263,8 +274,9 @@ def test_path_constraint_rates_next_to_the_upright_equilibrium():
     for th in (-1e-9, -1e-6, 1e-9):
         thd = -omega * th if th < 0 else omega * th
         thdd = math.sin(th) / sigma
-        exact = (-math.sin(th) * thd * (math.cos(th) - sigma * thd**2)
-                 + math.cos(th) * (-math.sin(th) * thd - 2 * sigma * thd * thdd))
+        exact = -math.sin(th) * thd * (math.cos(th) - sigma * thd**2) + math.cos(th) * (
+            -math.sin(th) * thd - 2 * sigma * thd * thdd
+        )
         v = m.probe(0.3, 0.6, 0.1, 0 if th > 0 else 1, th, thd)
         assert abs(float(v["normal_force_rate"]) - exact) <= 1e-9 * abs(exact), (th, exact)
     u = [0.70966, 0.30052]
@@ -277,7 +289,9 @@ def _inside(ivs, v, pad):
     """Whether each value of v lies in the union of intervals ivs ((k, 2) array), padded."""
     ivs = np.asarray(ivs, dtype=float).reshape(-1, 2)
     v = np.asarray(v, dtype=float)
-    return ((v[:, None] >= ivs[None, :, 0] - pad) & (v[:, None] <= ivs[None, :, 1] + pad)).any(axis=1)
+    return ((v[:, None] >= ivs[None, :, 0] - pad) & (v[:, None] <= ivs[None, :, 1] + pad)).any(
+        axis=1
+    )
 
 
 def test_lead_law_regions_hold_every_sampled_step():
@@ -288,8 +302,17 @@ def test_lead_law_regions_hold_every_sampled_step():
     # extended region C-bar_n^x_st and its push-off in C-bar_n^p (each to 1e-9).
     # an interval target: a point target has no room inside it for a sampled landing
     model = sr.LegMass(0.3, law="lead", **LIMITS)
-    R = sr.compute_regions(model, (0.25, 0.35), grid=24, max_steps=2, tol=1e-9,
-                           state=(0.0, 1.5), threads=2, kernel=False, progress=False)
+    R = sr.compute_regions(
+        model,
+        (0.25, 0.35),
+        grid=24,
+        max_steps=2,
+        tol=1e-9,
+        state=(0.0, 1.5),
+        threads=2,
+        kernel=False,
+        progress=False,
+    )
     rng = np.random.default_rng(11)
     m = 300
     states = np.asarray(R.grid, dtype=float)

@@ -10,6 +10,7 @@ Everything below (Lagrangian, constrained solve, kinematics, angular momentum, i
 quadratures) is derived here from scratch; the C implementation is only called through the
 public Python API (probe / trajectory / step).
 """
+
 import math
 
 import numpy as np
@@ -23,7 +24,8 @@ import stepreach
 # symbolic derivation (module level, done once)
 # --------------------------------------------------------------------------------------------
 _th, _ph, _thd, _phd, _thdd, _phdd, _tau = sp.symbols(
-    "theta phi theta_d phi_d theta_dd phi_dd tau", real=True)
+    "theta phi theta_d phi_d theta_dd phi_dd tau", real=True
+)
 _M, _m, _b, _k = sp.symbols("M m b k", real=True)
 _H0, _H1, _H2 = sp.symbols("h0 h1 h2", real=True)  # h(theta), h'(theta), h''(theta)
 _alpha, _a = sp.symbols("alpha a", real=True)
@@ -46,8 +48,9 @@ _omegas = ((_m, _thd), (_m, _phd))  # (mass, clockwise angular velocity) of stan
 _vel = [sp.Matrix([_ddt(r[0]), _ddt(r[1])]) for _, r in _bodies]
 _acc = [sp.Matrix([_ddt(v[0]), _ddt(v[1])]) for v in _vel]
 
-_T = sum(mass * (v.dot(v)) / 2 for (mass, _), v in zip(_bodies, _vel)) \
-    + _I * (_thd**2 + _phd**2) / 2
+_T = (
+    sum(mass * (v.dot(v)) / 2 for (mass, _), v in zip(_bodies, _vel)) + _I * (_thd**2 + _phd**2) / 2
+)
 _V = sum(mass * r[1] for mass, r in _bodies)  # g = 1
 _Lag = _T - _V
 _Q = (-_tau, _tau)
@@ -55,8 +58,9 @@ _eom = [sp.expand(_ddt(sp.diff(_Lag, _qd[i])) - sp.diff(_Lag, _q[i]) - _Q[i]) fo
 
 # angular momentum about a point (cx, cy), clockwise positive; gravity moment about the foot
 _cx, _cy = sp.symbols("cx cy", real=True)
-_L_about = sum(mass * ((r[1] - _cy) * v[0] - (r[0] - _cx) * v[1])
-               for (mass, r), v in zip(_bodies, _vel)) + _I * (_thd + _phd)
+_L_about = sum(
+    mass * ((r[1] - _cy) * v[0] - (r[0] - _cx) * v[1]) for (mass, r), v in zip(_bodies, _vel)
+) + _I * (_thd + _phd)
 _L_foot = sp.expand(_L_about.subs({_cx: 0, _cy: 0}))
 _grav = sum(mass * r[0] for mass, r in _bodies)  # moment of (0, -mass g) at r, clockwise
 _normal = sum(mass * (a[1] + 1) for (mass, _), a in zip(_bodies, _acc))
@@ -89,8 +93,11 @@ _f_A = sp.lambdify(_state + _par, _dL_dthd, "numpy")
 
 # impact: angular momentum about the new contact (2 sin alpha, 0) of the pre-impact motion
 _L_pre = _L_about.subs({_cx: 2 * sp.sin(_alpha), _cy: 0}).subs(
-    {_th: _alpha, _ph: -_alpha, _phd: _H1 * _thd})   # here H1 = h0'(alpha)
-_L_post_coef = sp.diff(_L_foot.subs({_th: -_alpha, _ph: _alpha, _phd: _H2 * _thd}), _thd)  # H2 = h1'(-alpha)
+    {_th: _alpha, _ph: -_alpha, _phd: _H1 * _thd}
+)  # here H1 = h0'(alpha)
+_L_post_coef = sp.diff(
+    _L_foot.subs({_th: -_alpha, _ph: _alpha, _phd: _H2 * _thd}), _thd
+)  # H2 = h1'(-alpha)
 # angular impulse (clockwise) about C of p (sin a, cos a) applied at the origin
 _ppush = sp.symbols("p", real=True)
 _rx, _ry = -2 * sp.sin(_alpha), 0
@@ -106,9 +113,12 @@ _LAWS = {
     ("lead", 0): -_th - _a * _th * (_alpha - _th) / _alpha,
     ("lead", 1): -_th - _a * _th * (_th + _alpha) / _alpha,
 }
-_LAWF = {key: tuple(sp.lambdify((_th, _alpha, _a), sp.diff(h, _th, n) + 0 * _th, "numpy")
-                    for n in range(3))
-         for key, h in _LAWS.items()}
+_LAWF = {
+    key: tuple(
+        sp.lambdify((_th, _alpha, _a), sp.diff(h, _th, n) + 0 * _th, "numpy") for n in range(3)
+    )
+    for key, h in _LAWS.items()
+}
 
 
 def masses(mu):
@@ -117,14 +127,16 @@ def masses(mu):
 
 def law_h(law, a, phase, theta, alpha):
     """h, h', h'' of the law, elementwise over phase (0 / 1)."""
-    theta, alpha, phase = np.broadcast_arrays(np.asarray(theta, float), np.asarray(alpha, float),
-                                              np.asarray(phase))
+    theta, alpha, phase = np.broadcast_arrays(
+        np.asarray(theta, float), np.asarray(alpha, float), np.asarray(phase)
+    )
     out = [np.empty(theta.shape) for _ in range(3)]
     for ph in (0, 1):
         sel = phase == ph
         for n in range(3):
-            out[n][sel] = np.broadcast_to(_LAWF[(law, ph)][n](theta[sel], alpha[sel], a),
-                                          theta[sel].shape)
+            out[n][sel] = np.broadcast_to(
+                _LAWF[(law, ph)][n](theta[sel], alpha[sel], a), theta[sel].shape
+            )
     return out
 
 
@@ -160,8 +172,17 @@ def impact_rate_plus(law, a, mu, b, k, rate_minus, x_st, p):
 
 def A_and_G(law, a, mu, b, k, phase, theta, x_st):
     """L = A(theta) theta_d and gravity moment G(theta) on the constraint."""
-    ref = reference(law, a, mu, b, k, np.full(np.shape(theta), phase), np.asarray(theta, float),
-                    np.ones(np.shape(theta)), x_st)
+    ref = reference(
+        law,
+        a,
+        mu,
+        b,
+        k,
+        np.full(np.shape(theta), phase),
+        np.asarray(theta, float),
+        np.ones(np.shape(theta)),
+        x_st,
+    )
     return ref["A"], ref["gravity_moment"]
 
 
@@ -175,8 +196,11 @@ def relerr(x, ref):
 # --------------------------------------------------------------------------------------------
 PARAMS = [(0.5, 0.3, 0.25), (0.1, 0.5, 1.0 / math.sqrt(12.0)), (0.3, 0.5, 0.29)]
 LAWS = [("mirror", 0.0), ("lead", 0.5)]
-CASES = [pytest.param(law, a, mu, b, k, id=f"{law}-mu{mu:g}-b{b:g}-k{k:.3g}")
-         for law, a in LAWS for mu, b, k in PARAMS]
+CASES = [
+    pytest.param(law, a, mu, b, k, id=f"{law}-mu{mu:g}-b{b:g}-k{k:.3g}")
+    for law, a in LAWS
+    for mu, b, k in PARAMS
+]
 KEYS = ("theta_dd", "phi", "phi_d", "phi_dd", "tau", "normal_force", "L_foot", "gravity_moment")
 
 
@@ -216,7 +240,7 @@ def test_sympy_ip_limit():
         np.testing.assert_allclose(_f_thdd(*st, *par), np.sin(th), rtol=0, atol=1e-14)
         np.testing.assert_allclose(_f_tau(*st, *par), 0.0, rtol=0, atol=1e-14)
         n = _f_normal(*st, np.sin(th), *par)
-        np.testing.assert_allclose(n, 1 - np.sin(th)**2 - np.cos(th) * thd**2, atol=1e-14)
+        np.testing.assert_allclose(n, 1 - np.sin(th) ** 2 - np.cos(th) * thd**2, atol=1e-14)
         np.testing.assert_allclose(_f_L(*st, *par), thd, atol=1e-14)
     # impact map of the IP
     for x, p, rm in ((0.5, 0.1, 0.7), (1.2, 0.0, 1.1), (0.3, 0.3, 0.4)):
@@ -233,8 +257,9 @@ def test_sympy_mirror_closed_form(mu, b, k):
     th, thd = rng.uniform(-0.9, 0.9, 100), rng.uniform(-2, 2, 100)
     x = rng.uniform(0.05, 1.6, 100)
     ref = reference("mirror", 0.0, mu, b, k, np.zeros(100, int), th, thd, x)
-    np.testing.assert_allclose(ref["theta_dd"], (M + 2 * m) / (M + 2 * m * (1 - b)) * np.sin(th),
-                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        ref["theta_dd"], (M + 2 * m) / (M + 2 * m * (1 - b)) * np.sin(th), rtol=0, atol=1e-14
+    )
     np.testing.assert_allclose(ref["L_foot"], (M + 2 * m * (1 - b)) * thd, rtol=0, atol=1e-14)
     np.testing.assert_allclose(ref["gravity_moment"], (M + 2 * m) * np.sin(th), rtol=0, atol=1e-14)
 
@@ -251,8 +276,11 @@ def test_sympy_momentum_balance_identity(law, a, mu, b, k):
     dLdt = ref["dL_dtheta"] * thd + ref["A"] * ref["theta_dd"]
     assert relerr(dLdt, ref["gravity_moment"]).max() < 1e-12
     # sum of the two Lagrange equations is tau-free and equals dL/dt - gravity moment
-    diff = sp.lambdify((_th, _ph, _thd, _phd, _thdd, _phdd, _tau) + _par,
-                       _eom[0] + _eom[1] - (_ddt(_L_foot) - _grav), "numpy")
+    diff = sp.lambdify(
+        (_th, _ph, _thd, _phd, _thdd, _phdd, _tau) + _par,
+        _eom[0] + _eom[1] - (_ddt(_L_foot) - _grav),
+        "numpy",
+    )
     M, m = masses(mu)
     v = diff(*rng.uniform(-2, 2, (7, n)), M, m, b, k)
     assert np.abs(v).max() < 1e-13
@@ -276,9 +304,11 @@ def test_probe_matches_sympy(law, a, mu, b, k):
         e = relerr(got[key], ref[key])
         if not e.max() <= 1e-12:
             i = int(np.nanargmax(e))
-            bad.append(f"{key}: max rel err {e.max():.3e} at phase={phase[i]} theta={th[i]:.6f} "
-                       f"theta_d={thd[i]:.6f} x_st={x[i]:.6f}: C {np.asarray(got[key])[i]!r} "
-                       f"sympy {ref[key][i]!r}")
+            bad.append(
+                f"{key}: max rel err {e.max():.3e} at phase={phase[i]} theta={th[i]:.6f} "
+                f"theta_d={thd[i]:.6f} x_st={x[i]:.6f}: C {np.asarray(got[key])[i]!r} "
+                f"sympy {ref[key][i]!r}"
+            )
     assert not bad, "\n".join(bad)
 
 
@@ -309,7 +339,8 @@ def test_heel_strike_map(law, a, mu, b, k):
         want = impact_rate_plus(law, a, mu, b, k, rm, x, p)
         assert relerr(rp, want) <= 1e-11, (
             f"theta0={th0} x_st={x} p={p}: rate_minus={rm!r} C rate_plus={rp!r} "
-            f"sympy rate_plus={want!r} (diff {rp - want:.3e})")
+            f"sympy rate_plus={want!r} (diff {rp - want:.3e})"
+        )
 
 
 def _gauss_cumulative(f, nodes, order=24):
@@ -338,7 +369,7 @@ def test_trajectory_first_integral(law, a, mu, b, k):
             ref = reference(law, a, mu, b, k, np.full(th.size, ph), th, thd, x)
             AG = lambda s: np.prod(A_and_G(law, a, mu, b, k, ph, s, x), axis=0)
             W = _gauss_cumulative(AG, th)
-            inv = ref["L_foot"]**2 / 2 - W
+            inv = ref["L_foot"] ** 2 / 2 - W
             e = np.abs(inv - inv[0]).max() / max(1.0, abs(inv[0]))
             assert e <= 1e-9, f"theta0={th0} x_st={x} p={p} phase {ph}: invariant drift {e:.3e}"
 
@@ -357,14 +388,17 @@ def test_step_outputs_by_quadrature(law, a, mu, b, k):
         Lm = math.sqrt(L0**2 + 2 * integrate.quad(AG, 0.0, al, args=(0,), **opts)[0])
         rm = Lm / A(al, 0)
         L_of = lambda s: math.sqrt(L0**2 + 2 * integrate.quad(AG, 0.0, s, args=(0,), **opts)[0])
-        t_st = integrate.quad(lambda s: A(s, 0) / L_of(s), 0.0, al, epsabs=1e-13,
-                              epsrel=1e-12, limit=200)[0]
+        t_st = integrate.quad(
+            lambda s: A(s, 0) / L_of(s), 0.0, al, epsabs=1e-13, epsrel=1e-12, limit=200
+        )[0]
         rp = impact_rate_plus(law, a, mu, b, k, rm, x, p)
         Lp = A(-al, 1) * rp
         L1sq = Lp**2 + 2 * integrate.quad(AG, -al, 0.0, args=(1,), **opts)[0]
         assert L1sq > 0
         th1 = math.sqrt(L1sq) / A(0.0, 1)
         msg = f"theta0={th0} x_st={x} p={p}"
-        assert relerr(r.rate_minus, rm) <= 1e-9, f"{msg}: rate_minus C {float(r.rate_minus)!r} vs {rm!r}"
+        assert relerr(r.rate_minus, rm) <= 1e-9, (
+            f"{msg}: rate_minus C {float(r.rate_minus)!r} vs {rm!r}"
+        )
         assert relerr(r.t_st, t_st) <= 1e-9, f"{msg}: t_st C {float(r.t_st)!r} vs {t_st!r}"
         assert relerr(r.theta1, th1) <= 1e-9, f"{msg}: theta1 C {float(r.theta1)!r} vs {th1!r}"

@@ -34,7 +34,11 @@ def test_step_map_matches_closed_form_on_10000_viable_pairs():
 def test_failures_and_continuous_extension():
     lip = sr.LIP()
     rng = np.random.default_rng(8)
-    v0, X, T = rng.uniform(0.05, 1.0, 3000), rng.uniform(0.0, 1.8, 3000), rng.uniform(0.01, 2.0, 3000)
+    v0, X, T = (
+        rng.uniform(0.05, 1.0, 3000),
+        rng.uniform(0.0, 1.8, 3000),
+        rng.uniform(0.01, 2.0, 3000),
+    )
     ref = analytic.lip_step(v0, X, T)
     far = (np.abs(ref["placement"]) > 1e-6) & (np.abs(ref["energy"]) > 1e-6)
     r = lip.step(v0[far], X[far], T[far])
@@ -62,7 +66,9 @@ def test_stopping_regions_match_closed_form(t_min, x_max):
     lip = sr.LIP(t_min=t_min, x_max=x_max)
     K = 8  # a coarse grid: later boundaries move within one grid cell (a case that once
     # stalled the refinement at a point SLSQP left short of the optimum)
-    R = sr.compute_regions(lip, 0.0, grid=20, max_steps=K, state=(0.0, 3.0), kernel=False, threads=2)
+    R = sr.compute_regions(
+        lip, 0.0, grid=20, max_steps=K, state=(0.0, 3.0), kernel=False, threads=2
+    )
     ref = analytic.lip_region_bounds(0.0, K, t_min, x_max)
     assert ref[0] == pytest.approx(x_max * math.exp(-t_min), rel=1e-15)
     for n in range(1, R.nsteps + 1):
@@ -76,7 +82,9 @@ def test_stopping_regions_match_closed_form(t_min, x_max):
         if len(C) > 1:
             assert np.max(C[1:, 0] - C[:-1, 1]) < 1e-9
     for n in range(1, R.nsteps + 1):  # nesting
-        assert R.C[n][0, 0] <= R.C[n - 1][0, 0] + 1e-12 and R.C[n][-1, 1] >= R.C[n - 1][-1, 1] - 1e-12
+        assert (
+            R.C[n][0, 0] <= R.C[n - 1][0, 0] + 1e-12 and R.C[n][-1, 1] >= R.C[n - 1][-1, 1] - 1e-12
+        )
 
 
 def test_walking_target_regions_match_closed_form():
@@ -84,7 +92,9 @@ def test_walking_target_regions_match_closed_form():
     lip = sr.LIP(t_min=t_min, x_max=x_max)
     # from rest (v0 = 0) the LIP cannot move, and the lower boundary of C_n is the open end 0+,
     # reached only with ever longer step times: the state interval starts just above it
-    R = sr.compute_regions(lip, v_t, grid=40, max_steps=3, state=(0.02, 2.0), kernel=False, threads=2)
+    R = sr.compute_regions(
+        lip, v_t, grid=40, max_steps=3, state=(0.02, 2.0), kernel=False, threads=2
+    )
     ref = analytic.lip_region_bounds(v_t, 3, t_min, x_max)
     for n in range(1, R.nsteps + 1):
         assert R.C[n].shape == (1, 2) and R.C[n][0, 0] == 0.02

@@ -3,6 +3,7 @@ refused before they are opened), caps the size it reads, tells a damaged .npz fr
 and refuses a document whose fields disagree with each other (limits against the model spec,
 the model spec against the model's own checks, the model's name and controls, every set
 against the state interval and the control box)."""
+
 import json
 import os
 import tracemalloc
@@ -13,8 +14,6 @@ import stepreach
 from stepreach import InvalidFile, Regions, fileformat
 
 from helpers import edited as _set, write_json as _write
-
-
 
 
 # ---- what is not a regular file ----
@@ -67,8 +66,11 @@ def test_a_file_over_the_default_cap_is_refused_before_reading(tmp_path, name):
         f.truncate(fileformat.MAX_BYTES + 1)
     tracemalloc.start()
     try:
-        with pytest.raises(InvalidFile, match=rf"{fileformat.MAX_BYTES + 1} bytes, more than "
-                                              rf"max_bytes = {fileformat.MAX_BYTES}"):
+        with pytest.raises(
+            InvalidFile,
+            match=rf"{fileformat.MAX_BYTES + 1} bytes, more than "
+            rf"max_bytes = {fileformat.MAX_BYTES}",
+        ):
             Regions.load(path)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
@@ -86,8 +88,11 @@ def test_max_bytes_can_raise_the_cap(tmp_path, small_result):
 
 
 # ---- an .npz that is not an archive ----
-@pytest.mark.parametrize("content", [b"", b"{}", b"\x00" * 100, b'{"model": "ip"}'],
-                         ids=["empty", "json", "zeros", "json_doc"])
+@pytest.mark.parametrize(
+    "content",
+    [b"", b"{}", b"\x00" * 100, b'{"model": "ip"}'],
+    ids=["empty", "json", "zeros", "json_doc"],
+)
 def test_an_npz_that_is_not_a_zip_is_reported_as_such(tmp_path, content):
     path = tmp_path / "r.NPZ"
     path.write_bytes(content)
@@ -103,36 +108,38 @@ def test_an_npz_document_in_a_json_name_still_loads(tmp_path, small_result):
 
 
 # ---- fields that disagree with each other ----
-@pytest.mark.parametrize("keys_value, field", [
-    (("limits", "p_max", 0.9), r"limits\.p_max.*0\.25"),  # the spec's p_max is 0.25
-    (("limits", "t_min", 0.0), r"limits\.t_min"),
-    (("limits", "p_max", None), r"limits\.p_max"),
-    (("model_spec", "p_max", -1), r"model_spec\.p_max"),
-    (("model_spec", "t_min", -0.5), r"model_spec\.t_min"),
-    (("model_spec", "x_max", 0.0), r"model_spec\.x_max"),
-    (("model_spec", "rtol", 1.0), r"model_spec\.rtol"),
-    (("model_spec", "max_steps", 2.5), r"model_spec\.max_steps"),
-    (("model_spec", "colour", 1), r"model_spec\.colour"),
-    (("model_spec", "p_max", "x"), r"model_spec\.p_max"),
-    (("target", [[5, 6]]), r"target\[0\].*state interval"),
-    (("kernel", [[5, 6]]), r"kernel\[0\].*state interval"),
-    (("C", 1, [[0.3, 6.0]]), r"C\[1\]\[0\].*state interval"),
-    (("C_inf", [[-3.0, 0.5]]), r"C_inf\[0\].*state interval"),
-    (("grid", 4, 7.0), r"grid\[4\].*state interval"),
-    (("options", "state", [1, 0]), r"options\.state.*lo < hi"),
-    (("options", "state", [0.5, 0.5]), r"options\.state"),
-    (("options", "state", [0.4, 1.0]), r"target\[0\].*state interval"),  # target 0.3 outside
-    (("options", "grid", 6), r"options\.grid.*5"),
-    (("options", "tol", 1e-6), r"options\.tol"),
-    (("options", "max_steps", 2), r"max_steps"),  # C_0 .. C_3 computed
-    (("options", "kernel", False), r"kernel_iterations"),
-    (("options", "path", "fast"), r"options\.path"),
-    (("extended", "p", 0, 2, [[0.0, 0.9]]), r"extended\.p\[0\]\[2\].*control box"),
-    (("extended", "x_st", 1, 3, [[0.1, 2.5]]), r"extended\.x_st\[1\]\[3\].*control box"),
-    (("extended", "p", 0, 1, [[-0.2, 0.1]]), r"extended\.p\[0\]\[1\].*control box"),
-])
-def test_inconsistent_fields_are_refused_naming_the_field(tmp_path, small_doc, keys_value,
-                                                          field):
+@pytest.mark.parametrize(
+    "keys_value, field",
+    [
+        (("limits", "p_max", 0.9), r"limits\.p_max.*0\.25"),  # the spec's p_max is 0.25
+        (("limits", "t_min", 0.0), r"limits\.t_min"),
+        (("limits", "p_max", None), r"limits\.p_max"),
+        (("model_spec", "p_max", -1), r"model_spec\.p_max"),
+        (("model_spec", "t_min", -0.5), r"model_spec\.t_min"),
+        (("model_spec", "x_max", 0.0), r"model_spec\.x_max"),
+        (("model_spec", "rtol", 1.0), r"model_spec\.rtol"),
+        (("model_spec", "max_steps", 2.5), r"model_spec\.max_steps"),
+        (("model_spec", "colour", 1), r"model_spec\.colour"),
+        (("model_spec", "p_max", "x"), r"model_spec\.p_max"),
+        (("target", [[5, 6]]), r"target\[0\].*state interval"),
+        (("kernel", [[5, 6]]), r"kernel\[0\].*state interval"),
+        (("C", 1, [[0.3, 6.0]]), r"C\[1\]\[0\].*state interval"),
+        (("C_inf", [[-3.0, 0.5]]), r"C_inf\[0\].*state interval"),
+        (("grid", 4, 7.0), r"grid\[4\].*state interval"),
+        (("options", "state", [1, 0]), r"options\.state.*lo < hi"),
+        (("options", "state", [0.5, 0.5]), r"options\.state"),
+        (("options", "state", [0.4, 1.0]), r"target\[0\].*state interval"),  # target 0.3 outside
+        (("options", "grid", 6), r"options\.grid.*5"),
+        (("options", "tol", 1e-6), r"options\.tol"),
+        (("options", "max_steps", 2), r"max_steps"),  # C_0 .. C_3 computed
+        (("options", "kernel", False), r"kernel_iterations"),
+        (("options", "path", "fast"), r"options\.path"),
+        (("extended", "p", 0, 2, [[0.0, 0.9]]), r"extended\.p\[0\]\[2\].*control box"),
+        (("extended", "x_st", 1, 3, [[0.1, 2.5]]), r"extended\.x_st\[1\]\[3\].*control box"),
+        (("extended", "p", 0, 1, [[-0.2, 0.1]]), r"extended\.p\[0\]\[1\].*control box"),
+    ],
+)
+def test_inconsistent_fields_are_refused_naming_the_field(tmp_path, small_doc, keys_value, field):
     assert small_doc["model_spec"]["p_max"] == 0.25 and small_doc["options"]["state"] == [0, 1]
     with pytest.raises(InvalidFile, match=field):
         Regions.load(_write(tmp_path, _set(small_doc, *keys_value)))
@@ -140,8 +147,9 @@ def test_inconsistent_fields_are_refused_naming_the_field(tmp_path, small_doc, k
 
 @pytest.fixture(scope="module")
 def lip_doc():
-    r = stepreach.compute_regions(stepreach.LIP(t_min=0.2, x_max=1.0), 0.3, grid=5,
-                                  max_steps=2, scan=(8, 8), kernel=False)
+    r = stepreach.compute_regions(
+        stepreach.LIP(t_min=0.2, x_max=1.0), 0.3, grid=5, max_steps=2, scan=(8, 8), kernel=False
+    )
     return json.loads(json.dumps(r.to_json_dict()))
 
 
@@ -156,11 +164,14 @@ def test_a_lip_file_relabelled_ip_is_refused(tmp_path, lip_doc):
 
 
 def test_the_checks_accept_what_compute_regions_makes(tmp_path):
-    for model, kw in [(stepreach.LegMass(mass_ratio=0.2, p_max=0.3), {}),
-                      (stepreach.IP(t_min=0.3), dict(state=(0.1, 0.8))),
-                      (stepreach.LIP(x_min=0.1), dict(state=(0.0, 2.0), path="generic"))]:
-        r = stepreach.compute_regions(model, 0.3, grid=7, max_steps=3, scan=(8, 8),
-                                      kernel_max_steps=4, **kw)
+    for model, kw in [
+        (stepreach.LegMass(mass_ratio=0.2, p_max=0.3), {}),
+        (stepreach.IP(t_min=0.3), dict(state=(0.1, 0.8))),
+        (stepreach.LIP(x_min=0.1), dict(state=(0.0, 2.0), path="generic")),
+    ]:
+        r = stepreach.compute_regions(
+            model, 0.3, grid=7, max_steps=3, scan=(8, 8), kernel_max_steps=4, **kw
+        )
         for name in ("r.json", "r.npz"):
             r.save(tmp_path / name)
             assert Regions.load(tmp_path / name).to_json_dict() == r.to_json_dict()

@@ -1,5 +1,6 @@
 """Regions.load, property-based (hypothesis): random bytes, damaged files and
 mutated documents either load as a valid result or raise InvalidFile, never anything else."""
+
 import copy
 import json
 
@@ -9,7 +10,6 @@ import pytest
 hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
-import stepreach  # noqa: E402
 from stepreach import InvalidFile, Regions  # noqa: E402
 
 
@@ -27,8 +27,9 @@ def _valid_or_invalidfile(load):
     return r
 
 
-_SETTINGS = settings(max_examples=150, deadline=None,
-                     suppress_health_check=[HealthCheck.function_scoped_fixture])
+_SETTINGS = settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 
 
 @_SETTINGS
@@ -48,7 +49,7 @@ def test_damaged_files(tmp_path, small_result, data):
     raw = bytearray(path.read_bytes())
     how = data.draw(st.sampled_from(["truncate", "flip", "splice"]))
     if how == "truncate":
-        raw = raw[:data.draw(st.integers(0, len(raw) - 1))]
+        raw = raw[: data.draw(st.integers(0, len(raw) - 1))]
     elif how == "flip":
         for _ in range(data.draw(st.integers(1, 8))):
             i = data.draw(st.integers(0, len(raw) - 1))
@@ -61,11 +62,16 @@ def test_damaged_files(tmp_path, small_result, data):
 
 
 _json_values = st.recursive(
-    st.none() | st.booleans() | st.integers(-10 ** 30, 10 ** 30) |
-    st.floats(allow_nan=False, allow_infinity=False) | st.text(max_size=8),
-    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=6), children,
-                                                                       max_size=4),
-    max_leaves=12)
+    st.none()
+    | st.booleans()
+    | st.integers(-(10**30), 10**30)
+    | st.floats(allow_nan=False, allow_infinity=False)
+    | st.text(max_size=8),
+    lambda children: (
+        st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=6), children, max_size=4)
+    ),
+    max_leaves=12,
+)
 
 
 def _paths(node, prefix=()):

@@ -1,6 +1,7 @@
 """Regions.load checks its file: a bad file raises InvalidFile (a ValueError) naming
 the field, bad data is refused, and sizes are checked against the file before allocating.
 The property-based tests (hypothesis) are in test_load_fuzz.py."""
+
 import io
 import json
 import tracemalloc
@@ -15,39 +16,40 @@ from stepreach import InvalidFile, Regions
 from helpers import DELETE as _DELETE, edited as _mutated, write_json as _write_json
 
 
-
-
-@pytest.mark.parametrize("path_value, field", [
-    (("tol", "hello"), "tol"),
-    (("tol", True), "tol"),
-    (("tol", -1.0), "tol"),
-    (("tol", 10 ** 400), "tol"),
-    (("C", 1, 0, [0.9, 0.1]), r"C\[1\]\[0\].*reversed"),
-    (("C", 1, 0, [0.1]), r"C\[1\]\[0\]"),
-    (("C", 1, 0, ["0.1", 0.2]), r"C\[1\]\[0\]"),
-    (("target", 0, [0.3, 10 ** 400]), r"target\[0\]"),
-    (("min_steps", [0, 1]), "min_steps"),
-    (("min_steps", 0, 2.5), r"min_steps\[0\]"),
-    (("min_steps", 0, 99), r"min_steps\[0\]"),
-    (("extended", "p", _DELETE), r"extended\.p: missing"),
-    (("extended", "x_st", [[]]), r"extended\.x_st"),
-    (("extended", "x_st", 0, 0, {"a": 1}), r"extended\.x_st\[0\]\[0\]"),
-    (("model", _DELETE), "model: missing"),
-    (("model", 7), "model"),
-    (("grid", [0.1]), "grid"),
-    (("grid", 1, None), r"grid\[1\]"),
-    (("limits", "t_min", "x"), r"limits\.t_min"),
-    (("limits", "x_max", _DELETE), r"limits\.x_max: missing"),
-    (("converged_at", "C", 10 ** 6), r"converged_at\.C"),
-    (("converged_at", "x_st", _DELETE), "converged_at"),
-    (("kernel_iterations", "3"), "kernel_iterations"),
-    (("control_names", ["x_st", "x_st"]), "control_names"),
-    (("stats", "evals", -1), r"stats\.evals"),
-    (("options", "grid", 1), r"options\.grid"),
-    (("options", "colour", 1), "options"),
-    (("model_spec", "model", "lip"), r"model_spec\.model"),
-    (("stepreach_version", 1), "stepreach_version"),
-])
+@pytest.mark.parametrize(
+    "path_value, field",
+    [
+        (("tol", "hello"), "tol"),
+        (("tol", True), "tol"),
+        (("tol", -1.0), "tol"),
+        (("tol", 10**400), "tol"),
+        (("C", 1, 0, [0.9, 0.1]), r"C\[1\]\[0\].*reversed"),
+        (("C", 1, 0, [0.1]), r"C\[1\]\[0\]"),
+        (("C", 1, 0, ["0.1", 0.2]), r"C\[1\]\[0\]"),
+        (("target", 0, [0.3, 10**400]), r"target\[0\]"),
+        (("min_steps", [0, 1]), "min_steps"),
+        (("min_steps", 0, 2.5), r"min_steps\[0\]"),
+        (("min_steps", 0, 99), r"min_steps\[0\]"),
+        (("extended", "p", _DELETE), r"extended\.p: missing"),
+        (("extended", "x_st", [[]]), r"extended\.x_st"),
+        (("extended", "x_st", 0, 0, {"a": 1}), r"extended\.x_st\[0\]\[0\]"),
+        (("model", _DELETE), "model: missing"),
+        (("model", 7), "model"),
+        (("grid", [0.1]), "grid"),
+        (("grid", 1, None), r"grid\[1\]"),
+        (("limits", "t_min", "x"), r"limits\.t_min"),
+        (("limits", "x_max", _DELETE), r"limits\.x_max: missing"),
+        (("converged_at", "C", 10**6), r"converged_at\.C"),
+        (("converged_at", "x_st", _DELETE), "converged_at"),
+        (("kernel_iterations", "3"), "kernel_iterations"),
+        (("control_names", ["x_st", "x_st"]), "control_names"),
+        (("stats", "evals", -1), r"stats\.evals"),
+        (("options", "grid", 1), r"options\.grid"),
+        (("options", "colour", 1), "options"),
+        (("model_spec", "model", "lip"), r"model_spec\.model"),
+        (("stepreach_version", 1), "stepreach_version"),
+    ],
+)
 def test_bad_data_is_refused_naming_the_field(tmp_path, small_doc, path_value, field):
     path = _write_json(tmp_path, _mutated(small_doc, *path_value))
     with pytest.raises(InvalidFile, match=field) as e:
@@ -55,24 +57,36 @@ def test_bad_data_is_refused_naming_the_field(tmp_path, small_doc, path_value, f
     assert isinstance(e.value, ValueError)
 
 
-@pytest.mark.parametrize("text, word", [
-    ("", "JSON"), ("{", "JSON"), ("[1, 2]", "document"), ('"x"', "document"),
-    ('{"tol": NaN}', "NaN"), ('{"tol": Infinity}', "Infinity"), ("[" * 100000, "JSON"),
-    ('{"model": "ip", "tol": 1' + "0" * 5000 + "}", "JSON"), ("\xff\xfe", "JSON"),
-])
+@pytest.mark.parametrize(
+    "text, word",
+    [
+        ("", "JSON"),
+        ("{", "JSON"),
+        ("[1, 2]", "document"),
+        ('"x"', "document"),
+        ('{"tol": NaN}', "NaN"),
+        ('{"tol": Infinity}', "Infinity"),
+        ("[" * 100000, "JSON"),
+        ('{"model": "ip", "tol": 1' + "0" * 5000 + "}", "JSON"),
+        ("\xff\xfe", "JSON"),
+    ],
+)
 def test_broken_json_is_refused(tmp_path, text, word):
     path = tmp_path / "r.json"
-    path.write_bytes(text.encode("utf-8", "surrogateescape") if text != "\xff\xfe" else b"\xff\xfe{")
+    path.write_bytes(
+        text.encode("utf-8", "surrogateescape") if text != "\xff\xfe" else b"\xff\xfe{"
+    )
     with pytest.raises(InvalidFile, match=word):
         Regions.load(path)
 
 
-@pytest.mark.parametrize("end, word", [("NaN", "NaN"), ("-Infinity", "Infinity"),
-                                       ("1e999", r"C_inf\[0\].*finite")])
+@pytest.mark.parametrize(
+    "end, word", [("NaN", "NaN"), ("-Infinity", "Infinity"), ("1e999", r"C_inf\[0\].*finite")]
+)
 def test_nan_and_infinite_ends_are_refused(tmp_path, small_doc, end, word):
     text = json.dumps(small_doc)
     text = text.replace('"C_inf": [[', f'"C_inf": [[{end}, ', 1)
-    text = text.replace(f'[[{end}, ', f'[[{end}, 0.5], [', 1)
+    text = text.replace(f"[[{end}, ", f"[[{end}, 0.5], [", 1)
     path = tmp_path / "r.json"
     path.write_text(text)
     with pytest.raises(InvalidFile, match=word):
@@ -89,8 +103,9 @@ def _npz_bytes(arrays, compression=zipfile.ZIP_DEFLATED):
 
 def _npy_header(dtype, shape):
     h = io.BytesIO()
-    np.lib.format.write_array_header_1_0(h, {"descr": dtype, "fortran_order": False,
-                                             "shape": shape})
+    np.lib.format.write_array_header_1_0(
+        h, {"descr": dtype, "fortran_order": False, "shape": shape}
+    )
     return h.getvalue()
 
 
@@ -106,10 +121,20 @@ def _small_peak(fn):
     return peak
 
 
-@pytest.mark.parametrize("data, match", [
-    (_npy_header("<f8", (400_000_000,)) + b"\0" * 1000, "regions_json"),  # 400 M floats declared
-    (_npy_header("<U400000000", ()) + "{}".encode("utf-32-le"), "declares"),  # header overstates
-], ids=["declares_400M_floats", "header_overstates_data"])
+@pytest.mark.parametrize(
+    "data, match",
+    [
+        (
+            _npy_header("<f8", (400_000_000,)) + b"\0" * 1000,
+            "regions_json",
+        ),  # 400 M floats declared
+        (
+            _npy_header("<U400000000", ()) + "{}".encode("utf-32-le"),
+            "declares",
+        ),  # header overstates
+    ],
+    ids=["declares_400M_floats", "header_overstates_data"],
+)
 def test_an_npz_that_declares_more_than_it_holds_fails_before_reading_it(tmp_path, data, match):
     path = tmp_path / "r.npz"
     path.write_bytes(_npz_bytes({"regions_json.npy": data}))
@@ -137,12 +162,15 @@ def test_a_compressed_run_of_zeros_fails_at_its_first_piece(tmp_path):
     assert peak < 20e6, peak
 
 
-@pytest.mark.parametrize("arrays, word", [
-    ({}, "exactly one"),
-    ({"other.npy": b""}, "exactly one"),
-    ({"regions_json.npy": b"not npy"}, "npz"),
-    ({"regions_json.npy": _npy_header("|O", ())}, "unicode"),
-])
+@pytest.mark.parametrize(
+    "arrays, word",
+    [
+        ({}, "exactly one"),
+        ({"other.npy": b""}, "exactly one"),
+        ({"regions_json.npy": b"not npy"}, "npz"),
+        ({"regions_json.npy": _npy_header("|O", ())}, "unicode"),
+    ],
+)
 def test_wrong_npz_contents_are_refused(tmp_path, arrays, word):
     path = tmp_path / "r.npz"
     path.write_bytes(_npz_bytes(arrays))
@@ -168,8 +196,11 @@ def test_round_trips_still_load(tmp_path, small_result):
 
 
 def test_files_of_stepreach_0_1_still_load(tmp_path, small_doc):
-    old = {k: v for k, v in small_doc.items()
-           if k not in ("format", "model_spec", "options", "stepreach_version")}
+    old = {
+        k: v
+        for k, v in small_doc.items()
+        if k not in ("format", "model_spec", "options", "stepreach_version")
+    }
     back = Regions.load(_write_json(tmp_path, old))
     assert back.model_spec is None and back.options == {}
     with pytest.raises(stepreach.InvalidArgument, match="model_spec"):

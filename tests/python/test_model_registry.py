@@ -1,6 +1,7 @@
 """The C registry of models is the one list of model names: stepreach.models.model_names()
 reads it, every name makes a model, the CLI offers exactly those names, and the C message
 for an unknown name lists them."""
+
 import subprocess
 import sys
 
@@ -31,8 +32,20 @@ def test_every_registered_name_makes_a_model_and_no_other():
 
 
 def test_cli_offers_the_registered_models():
-    r = subprocess.run([sys.executable, "-m", "stepreach.cli", "regions", "--model",
-                        "no_such_model", "--target", "0.3"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stepreach.cli",
+            "regions",
+            "--model",
+            "no_such_model",
+            "--target",
+            "0.3",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     assert "invalid choice: 'no_such_model'" in r.stderr
     offered = r.stderr.split("choose from", 1)[1]

@@ -1,6 +1,7 @@
 """stepreach.options reads the C option table once, and every Python layer takes its
 defaults and ranges from there: compute_regions' and controls' signatures and checks, and the
 file format's checks of a saved document's options."""
+
 import dataclasses
 import inspect
 import json
@@ -39,8 +40,10 @@ def test_signatures_take_the_table_defaults():
     sig = inspect.signature(stepreach.compute_regions).parameters
     for k, v in options.REGION_DEFAULTS.items():
         assert sig[k].default == v, k
-    assert options.REGION_DEFAULTS["state"] == (options.default("state_lo"),
-                                                 options.default("state_hi"))
+    assert options.REGION_DEFAULTS["state"] == (
+        options.default("state_lo"),
+        options.default("state_hi"),
+    )
     c = inspect.signature(stepreach.controls).parameters
     assert c["scan"].default == options.default("scan")
     assert c["tol"].default == options.default("tol")
@@ -53,43 +56,64 @@ def test_the_scan_cell_limit_is_the_c_one():
     assert options.MAX_SCAN_CELLS == lib.SR_MAX_SCAN_CELLS
     ip = stepreach.IP()
     grid = options.MAX_SCAN_CELLS // (100 * 100) + 1
-    with pytest.raises(InvalidArgument, match=rf"grid \* scan\[0\] \* scan\[1\] must be <= "
-                                              rf"{options.MAX_SCAN_CELLS}"):
+    with pytest.raises(
+        InvalidArgument,
+        match=rf"grid \* scan\[0\] \* scan\[1\] must be <= "
+        rf"{options.MAX_SCAN_CELLS}",
+    ):
         stepreach.compute_regions(ip, 0.3, grid=grid, scan=100, progress=False)
 
 
 @pytest.fixture
 def narrowed(monkeypatch):
     """The table with one option's range changed (what each Python layer then checks)."""
+
     def narrow(name, lo, hi):
         table = dict(options.OPTIONS)
         table[name] = dataclasses.replace(table[name], lo=lo, hi=hi)
         monkeypatch.setattr(options, "OPTIONS", types.MappingProxyType(table))
+
     return narrow
 
 
-@pytest.mark.parametrize("name, lo, hi, call", [
-    ("grid", 2, 3, lambda ip: stepreach.compute_regions(ip, 0.3, grid=4)),
-    ("max_steps", 1, 1, lambda ip: stepreach.compute_regions(ip, 0.3, max_steps=2)),
-    ("kernel_max_steps", 1, 2, lambda ip: stepreach.compute_regions(ip, 0.3, kernel_max_steps=3)),
-    ("scan", 3, 7, lambda ip: stepreach.compute_regions(ip, 0.3, scan=(8, 8))),
-    ("scan", 3, 7, lambda ip: stepreach.controls(ip, [0.5], 0.3, scan=8)),
-])
+@pytest.mark.parametrize(
+    "name, lo, hi, call",
+    [
+        ("grid", 2, 3, lambda ip: stepreach.compute_regions(ip, 0.3, grid=4)),
+        ("max_steps", 1, 1, lambda ip: stepreach.compute_regions(ip, 0.3, max_steps=2)),
+        (
+            "kernel_max_steps",
+            1,
+            2,
+            lambda ip: stepreach.compute_regions(ip, 0.3, kernel_max_steps=3),
+        ),
+        ("scan", 3, 7, lambda ip: stepreach.compute_regions(ip, 0.3, scan=(8, 8))),
+        ("scan", 3, 7, lambda ip: stepreach.controls(ip, [0.5], 0.3, scan=8)),
+    ],
+)
 def test_the_python_checks_read_the_table(narrowed, name, lo, hi, call):
     narrowed(name, lo, hi)
     with pytest.raises(InvalidArgument, match=rf"{name} must be (an int|ints) in \[{lo}, {hi}\]"):
         call(stepreach.IP())
 
 
-@pytest.mark.parametrize("name, lo, hi, value", [
-    ("grid", 2, 4, 5), ("max_steps", 1, 2, 3), ("kernel_max_steps", 1, 4, 5),
-    ("scan", 3, 7, [8, 8]),
-])
+@pytest.mark.parametrize(
+    "name, lo, hi, value",
+    [
+        ("grid", 2, 4, 5),
+        ("max_steps", 1, 2, 3),
+        ("kernel_max_steps", 1, 4, 5),
+        ("scan", 3, 7, [8, 8]),
+    ],
+)
 def test_the_file_checks_read_the_table(narrowed, small_doc, name, lo, hi, value):
     assert small_doc["options"][name] == value
     narrowed(name, lo, hi)
-    with pytest.raises(InvalidFile, match=rf"options\.{name}(\[0\])?: must be an int in "
-                                          rf"\[{lo}, {hi}\]"):
+    with pytest.raises(
+        InvalidFile,
+        match=rf"options\.{name}(\[0\])?: must be an int in "
+        rf"\[{lo}, {hi}\]",
+    ):
         Regions.from_json_dict(json.loads(json.dumps(small_doc)))
 
 

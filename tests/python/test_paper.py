@@ -3,6 +3,7 @@ PNGs rendered at once (Fig. 2 in a forked process) give the files of one-thread
 compute_regions runs; without fork (or when the child fails) the parent writes the PNG itself;
 a child that hangs is killed after a timeout; a failing computation raises its error and
 writes nothing."""
+
 import json
 
 import numpy as np
@@ -16,8 +17,10 @@ ARGS = ["--grid", "12", "--max-steps", "3", "--tol", "1e-7"]
 
 def _reference():
     kw = dict(grid=12, max_steps=3, tol=1e-7, threads=1)
-    return (stepreach.compute_regions(stepreach.IP(), 0.3, **kw),
-            stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **kw))
+    return (
+        stepreach.compute_regions(stepreach.IP(), 0.3, **kw),
+        stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, **kw),
+    )
 
 
 def _same(a, b):

@@ -1,4 +1,5 @@
 """stepreach.plot: Fig. 2 / Fig. 3 style figures of the n-step controllable regions."""
+
 import os
 import subprocess
 import sys
@@ -21,26 +22,39 @@ def synthetic(nsteps, converged=None, grid=21, split=False):
     C = [np.array([[0.5, 0.5]])]
     ext = {"x_st": [], "p": []}
     for n in range(1, nsteps + 1):
-        lo, hi = 0.5 ** n / 2, 1 - 0.5 ** n / 2
+        lo, hi = 0.5**n / 2, 1 - 0.5**n / 2
         C.append(np.array([[lo, hi]]))
-        h = 1.0 - 0.5 ** n
+        h = 1.0 - 0.5**n
         inside = (g >= lo) & (g <= hi)
-        xs = [np.array([[0.0, h * (1 - x * x)]]) if k else np.zeros((0, 2))
-              for x, k in zip(g, inside)]
+        xs = [
+            np.array([[0.0, h * (1 - x * x)]]) if k else np.zeros((0, 2)) for x, k in zip(g, inside)
+        ]
         if split:
-            ps = [np.array([[0.0, 0.2 * h], [0.3, 0.3 + 0.5 * h]]) if k and i % 3 else
-                  (np.array([[0.0, 0.8 * h]]) if k else np.zeros((0, 2)))
-                  for i, k in enumerate(inside)]
+            ps = [
+                np.array([[0.0, 0.2 * h], [0.3, 0.3 + 0.5 * h]])
+                if k and i % 3
+                else (np.array([[0.0, 0.8 * h]]) if k else np.zeros((0, 2)))
+                for i, k in enumerate(inside)
+            ]
         else:
             ps = [np.array([[0.0, 0.8 * h]]) if k else np.zeros((0, 2)) for k in inside]
         ext["x_st"].append(xs)
         ext["p"].append(ps)
     cv = {"C": converged, "x_st": converged, "p": converged}
-    return stepreach.Regions(model="ip", target=np.array([[0.5, 0.5]]),
-                             limits=dict(p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0),
-                             tol=1e-9, grid=g, C=C, C_inf=C[-1].copy(), converged_at=cv,
-                             extended=ext, min_steps=np.zeros(grid, dtype=np.int32),
-                             kernel=np.zeros((0, 2)), kernel_iterations=None)
+    return stepreach.Regions(
+        model="ip",
+        target=np.array([[0.5, 0.5]]),
+        limits=dict(p_max=np.inf, t_min=0.0, x_min=0.0, x_max=2.0),
+        tol=1e-9,
+        grid=g,
+        C=C,
+        C_inf=C[-1].copy(),
+        converged_at=cv,
+        extended=ext,
+        min_steps=np.zeros(grid, dtype=np.int32),
+        kernel=np.zeros((0, 2)),
+        kernel_iterations=None,
+    )
 
 
 def panels(fig):
@@ -79,7 +93,7 @@ def check_labels_and_legend(fig, reg, extra):
     steps = plot.shown_steps(reg)
     labels = legend_labels(fig)
     # one legend entry per shown step, in order, then boundary, extras, target
-    assert labels[:len(steps)] == [lab for _, lab in steps]
+    assert labels[: len(steps)] == [lab for _, lab in steps]
     assert len(labels) == len(steps) + 2 + len(extra)
     assert "boundary" in labels[len(steps)]
     for e in extra:
@@ -203,14 +217,17 @@ def test_save_is_atomic(tmp_path):
 
 
 def test_no_pyplot_and_no_steps_refused(tmp_path):
-    code = ("import sys, stepreach, stepreach.plot as p;"
-            "r = stepreach.Regions.load(sys.argv[1]); p.save(p.regions_figure(r), sys.argv[2]);"
-            "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'")
+    code = (
+        "import sys, stepreach, stepreach.plot as p;"
+        "r = stepreach.Regions.load(sys.argv[1]); p.save(p.regions_figure(r), sys.argv[2]);"
+        "assert 'matplotlib.pyplot' not in sys.modules, 'pyplot imported'"
+    )
     src = tmp_path / "r.json"
     synthetic(3).save(str(src))
     env = dict(os.environ, MPLBACKEND="Agg")
-    subprocess.run([sys.executable, "-c", code, str(src), str(tmp_path / "x.png")], check=True,
-                   env=env)
+    subprocess.run(
+        [sys.executable, "-c", code, str(src), str(tmp_path / "x.png")], check=True, env=env
+    )
     assert (tmp_path / "x.png").stat().st_size > 10_000
     reg = synthetic(1)
     reg.C = reg.C[:1]

@@ -1,6 +1,7 @@
 """No module of stepreach imports a private (underscore) name of another: every name one module
 uses of another is public there. A private *module* (``_chunks``, ``_io``, the compiled
 ``_stepreach_ffi``) is the package's own and may be imported as a module."""
+
 import ast
 import pathlib
 
@@ -19,8 +20,11 @@ def private_imports(path):
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
             for a in node.names:
-                if a.name.startswith("_") and not a.name.startswith("__") \
-                        and a.name not in MODULE_NAMES:
+                if (
+                    a.name.startswith("_")
+                    and not a.name.startswith("__")
+                    and a.name not in MODULE_NAMES
+                ):
                     out.append((node.module, a.name))
     return out
 

@@ -1,6 +1,7 @@
 """Provenance and immutable models: a saved result records everything needed to
 recompute it and rebuilds its model; models are immutable in fact, picklable and
 deep-copyable, and a copy computes bitwise the same results."""
+
 import copy
 import json
 import math
@@ -13,8 +14,17 @@ import stepreach
 from stepreach import IP, LIP, LegMass, Model, Regions
 
 MODELS = [
-    IP(), IP(p_max=0.25, t_min=0.5, x_min=0.1, x_max=1.5, rtol=1e-10, atol=1e-12,
-             max_steps=5000, horizon=50.0),
+    IP(),
+    IP(
+        p_max=0.25,
+        t_min=0.5,
+        x_min=0.1,
+        x_max=1.5,
+        rtol=1e-10,
+        atol=1e-12,
+        max_steps=5000,
+        horizon=50.0,
+    ),
     LIP(t_min=0.5, x_max=1.0),
     LegMass(0.3, b=0.4, gyration=0.25, law="lead", lead=0.3, tau_max=0.8, p_max=0.3, t_min=0.2),
     LegMass(0.1),
@@ -73,15 +83,24 @@ def test_a_result_records_the_models_limits_not_a_changed_dict():
 def test_from_spec_rebuilds_every_model(model):
     assert Model.from_spec(model.spec) == model
     # and through JSON (inf written as null)
-    text = json.dumps({k: (None if v == math.inf else v) for k, v in model.spec.items()},
-                      allow_nan=False)
+    text = json.dumps(
+        {k: (None if v == math.inf else v) for k, v in model.spec.items()}, allow_nan=False
+    )
     assert Model.from_spec(json.loads(text)) == model
 
 
 def test_legmass_spec_holds_every_leg_mass_parameter():
     spec = MODELS[3].spec
-    for k, v in dict(mass_ratio=0.3, b=0.4, gyration=0.25, law="lead", lead=0.3, tau_max=0.8,
-                     p_max=0.3, t_min=0.2).items():
+    for k, v in dict(
+        mass_ratio=0.3,
+        b=0.4,
+        gyration=0.25,
+        law="lead",
+        lead=0.3,
+        tau_max=0.8,
+        p_max=0.3,
+        t_min=0.2,
+    ).items():
         assert spec[k] == v
     for k in ("x_min", "x_max", "rtol", "atol", "max_steps", "horizon"):
         assert k in spec
@@ -90,8 +109,15 @@ def test_legmass_spec_holds_every_leg_mass_parameter():
 @pytest.mark.parametrize("fmt", ["json", "npz"])
 def test_saved_result_records_how_it_was_made_and_recomputes_bitwise(tmp_path, fmt):
     model = LegMass(0.2, b=0.45, law="lead", lead=0.4, tau_max=2.0, p_max=0.3)
-    kw = dict(grid=4, max_steps=2, tol=1e-6, state=(0.0, 1.5), scan=(6, 5), kernel=True,
-              kernel_max_steps=2)
+    kw = dict(
+        grid=4,
+        max_steps=2,
+        tol=1e-6,
+        state=(0.0, 1.5),
+        scan=(6, 5),
+        kernel=True,
+        kernel_max_steps=2,
+    )
     reg = stepreach.compute_regions(model, 0.3, threads=2, **kw)
     path = tmp_path / f"r.{fmt}"
     reg.save(path)
@@ -107,8 +133,16 @@ def test_saved_result_records_how_it_was_made_and_recomputes_bitwise(tmp_path, f
 
 
 def test_lip_result_rebuilds_its_model(tmp_path):
-    reg = stepreach.compute_regions(LIP(t_min=0.5, x_max=1.0), 0.0, grid=4, max_steps=2, tol=1e-6,
-                                    state=(0.0, 3.0), scan=(6, 6), kernel=False)
+    reg = stepreach.compute_regions(
+        LIP(t_min=0.5, x_max=1.0),
+        0.0,
+        grid=4,
+        max_steps=2,
+        tol=1e-6,
+        state=(0.0, 3.0),
+        scan=(6, 6),
+        kernel=False,
+    )
     reg.save(tmp_path / "r.json")
     back = Regions.load(tmp_path / "r.json")
     assert back.rebuild_model() == LIP(t_min=0.5, x_max=1.0)

@@ -1,5 +1,6 @@
 """The numeric region engine: the paper's statements, invariants (nesting, kernel, minimum
 steps), independence of the grid and of threads, and a closed loop through the step map."""
+
 import math
 
 import numpy as np
@@ -100,8 +101,12 @@ def test_threads_give_bitwise_identical_regions():
     ip = stepreach.IP(p_max=0.3, t_min=0.3)
     r1 = stepreach.compute_regions(ip, (0.25, 0.35), grid=16, max_steps=3, threads=1, scan=(12, 12))
     for threads in (2, 4, 1):  # and from run to run
-        assert_identical(r1, stepreach.compute_regions(ip, (0.25, 0.35), grid=16, max_steps=3,
-                                                       threads=threads, scan=(12, 12)))
+        assert_identical(
+            r1,
+            stepreach.compute_regions(
+                ip, (0.25, 0.35), grid=16, max_steps=3, threads=threads, scan=(12, 12)
+            ),
+        )
 
 
 def test_models_from_python_threads():
@@ -132,8 +137,10 @@ def test_models_from_python_threads():
     th0 = np.linspace(0.1, 0.8, 500)
     ref = shared.step(th0, 0.6, 0.1).theta1
     out = [None] * 3
-    ts = [threading.Thread(target=lambda k=k: out.__setitem__(k, shared.step(th0, 0.6, 0.1).theta1))
-          for k in range(3)]
+    ts = [
+        threading.Thread(target=lambda k=k: out.__setitem__(k, shared.step(th0, 0.6, 0.1).theta1))
+        for k in range(3)
+    ]
     for t in ts:
         t.start()
     for t in ts:
@@ -171,8 +178,9 @@ def test_closed_loop_reaches_the_target(limited):
             if todo.size == 0:
                 continue
             xt = _pick(xs)
-            ps = stepreach.controls(ip, s[todo], target, fixed={"x_st": xt}, scan=12,
-                                    threads=2)["p"]
+            ps = stepreach.controls(ip, s[todo], target, fixed={"x_st": xt}, scan=12, threads=2)[
+                "p"
+            ]
             ok = np.array([iv.size > 0 for iv in ps])
             x[todo[ok]] = xt[ok]
             p[todo[ok]] = _pick([iv for iv in ps if iv.size])
@@ -200,20 +208,35 @@ def test_save_and_load_round_trip(limited, tmp_path):
     assert not list(tmp_path.glob(".tmp-*"))
 
 
-@pytest.mark.parametrize("kwargs, word", [
-    (dict(grid=1), "grid"), (dict(grid=10**9), "grid"), (dict(max_steps=0), "max_steps"),
-    (dict(max_steps=10**7), "max_steps"), (dict(tol=0.0), "tol"), (dict(tol=math.nan), "tol"),
-    (dict(threads=0), "threads"), (dict(scan=(2, 16)), "scan"),
-    (dict(grid=10**6, scan=(100, 100)), "memory"), (dict(state=(1.0, 0.0)), "state_hi"),
-])
+@pytest.mark.parametrize(
+    "kwargs, word",
+    [
+        (dict(grid=1), "grid"),
+        (dict(grid=10**9), "grid"),
+        (dict(max_steps=0), "max_steps"),
+        (dict(max_steps=10**7), "max_steps"),
+        (dict(tol=0.0), "tol"),
+        (dict(tol=math.nan), "tol"),
+        (dict(threads=0), "threads"),
+        (dict(scan=(2, 16)), "scan"),
+        (dict(grid=10**6, scan=(100, 100)), "memory"),
+        (dict(state=(1.0, 0.0)), "state_hi"),
+    ],
+)
 def test_bad_region_arguments(kwargs, word):
     with pytest.raises(InvalidArgument, match=word):
         stepreach.compute_regions(stepreach.IP(), 0.3, **kwargs)
 
 
-@pytest.mark.parametrize("target, word", [
-    (math.nan, "target"), ((0.5, 0.2), "target"), (1.5, "target"), ([], "target"),
-])
+@pytest.mark.parametrize(
+    "target, word",
+    [
+        (math.nan, "target"),
+        ((0.5, 0.2), "target"),
+        (1.5, "target"),
+        ([], "target"),
+    ],
+)
 def test_bad_targets(target, word):
     with pytest.raises(InvalidArgument, match=word):
         stepreach.compute_regions(stepreach.IP(), target, grid=5)

@@ -1,5 +1,6 @@
 """The numeric engine (CVODE + NLopt) against the closed-form region computation of
 stepreach.analytic_regions (eq. 5, 6 and the elliptic step time only, no integration)."""
+
 import numpy as np
 import pytest
 
@@ -21,8 +22,9 @@ def _as_list(target):
 
 @pytest.mark.parametrize("target, limits", CASES)
 def test_C_n_bounds_agree_to_1e7(target, limits):
-    num = stepreach.compute_regions(stepreach.IP(**limits), target, grid=30, max_steps=6, threads=2,
-                                    kernel=False)
+    num = stepreach.compute_regions(
+        stepreach.IP(**limits), target, grid=30, max_steps=6, threads=2, kernel=False
+    )
     cf, _ = AR.regions(_as_list(target) if np.ndim(target) else target, max_steps=6, **limits)
     err = 0.0
     for n in range(1, 7):
@@ -37,8 +39,9 @@ def test_C_n_bounds_agree_to_1e7(target, limits):
 def test_extended_regions_agree_with_closed_form():
     """Per-grid-state extended regions of both controls, n = 1..3, against the closed form."""
     lim = dict(p_max=0.25, t_min=0.5)
-    r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=30, max_steps=3, threads=2,
-                                  kernel=False)
+    r = stepreach.compute_regions(
+        stepreach.IP(**lim), 0.3, grid=30, max_steps=3, threads=2, kernel=False
+    )
     total = good = 0
     worst = 0.0
     for n in range(1, r.nsteps + 1):

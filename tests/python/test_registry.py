@@ -2,6 +2,7 @@
 units, ranges), controls and state intervals: the model classes, `stepreach regions`,
 `stepreach sweep` and stepreach.sweep agree with it, and its ranges are the ones the C library
 checks, at every bound."""
+
 import inspect
 import math
 import warnings
@@ -38,8 +39,11 @@ def test_the_classes_defaults_are_the_registry_s():
 def test_one_leg_mass_default_everywhere(monkeypatch, capsys):
     mu = registry.default("legmass", "mass_ratio")
     assert mu == 0.3
-    with pytest.warns(FutureWarning, match=r"stepreach: LegMass\(\) without mass_ratio uses "
-                                           r"mass_ratio = 0.3.*used 0"):
+    with pytest.warns(
+        FutureWarning,
+        match=r"stepreach: LegMass\(\) without mass_ratio uses "
+        r"mass_ratio = 0.3.*used 0",
+    ):
         implicit = stepreach.LegMass()
     assert implicit.mass_ratio == mu
     with warnings.catch_warnings():
@@ -132,11 +136,17 @@ def test_sweep_tables_are_read_from_the_registry():
         assert sweep_params.DEFAULTS[k] == registry.REGION[k].default
 
 
-@pytest.mark.parametrize("flags, message", [
-    (["--model", "lip", "--law", "lead"], "--law applies to --model legmass only"),
-    (["--model", "ip", "--b", "0.3", "--tau-max", "1"], "--b, --tau-max apply to --model legmass only"),
-    (["--model", "lip", "--p-max", "0.2"], "--p-max applies to --model ip or legmass only"),
-])
+@pytest.mark.parametrize(
+    "flags, message",
+    [
+        (["--model", "lip", "--law", "lead"], "--law applies to --model legmass only"),
+        (
+            ["--model", "ip", "--b", "0.3", "--tau-max", "1"],
+            "--b, --tau-max apply to --model legmass only",
+        ),
+        (["--model", "lip", "--p-max", "0.2"], "--p-max applies to --model ip or legmass only"),
+    ],
+)
 def test_flags_of_other_models_are_refused_in_words_that_agree(capsys, flags, message):
     rc = cli.main(["regions", "--target", "0.3"] + flags)
     err = capsys.readouterr().err
@@ -157,8 +167,10 @@ def test_the_region_settings_ranges_are_the_ones_compute_regions_takes():
     for k in ("grid", "max_steps", "tol"):
         p = registry.REGION[k]
         inside = [p.lo] + ([p.hi] if k != "grid" else [])  # the largest grid is costly
-        outside = [p.hi + 1 if p.kind == "int" else p.hi * 2,
-                   p.lo - 1 if p.kind == "int" else p.lo / 2]
+        outside = [
+            p.hi + 1 if p.kind == "int" else p.hi * 2,
+            p.lo - 1 if p.kind == "int" else p.lo / 2,
+        ]
         for v in inside:
             stepreach.compute_regions(ip, 0.3, **{**base, k: v})
         for v in outside:

@@ -1,6 +1,7 @@
 """Regions at small scales against the closed forms: the LIP with step lengths up to 1e-6,
 1e-4 and 1e-2 (its C_n scale with x_max), the feasible controls at states of that size, and
 pieces within tol of each other joined (the IP at target 0)."""
+
 import numpy as np
 import pytest
 
@@ -15,8 +16,14 @@ TOL = 1e-9
 @pytest.mark.parametrize("t_min", [0.0, 0.3])
 @pytest.mark.parametrize("grid", [5, 20])
 def test_lip_small_scale_regions(x_max, t_min, grid):
-    r = stepreach.compute_regions(stepreach.LIP(x_max=x_max, t_min=t_min), 0.0, grid=grid,
-                                  max_steps=3, kernel=False, progress=False)
+    r = stepreach.compute_regions(
+        stepreach.LIP(x_max=x_max, t_min=t_min),
+        0.0,
+        grid=grid,
+        max_steps=3,
+        kernel=False,
+        progress=False,
+    )
     cf = analytic.lip_region_bounds(0.0, 3, t_min, x_max)
     assert r.nsteps == 3
     for n in range(1, 4):
@@ -49,8 +56,9 @@ def test_pieces_within_tol_are_joined():
     # C_1 for target 0 is [0, 0.7916] in the closed form; the target {0} and pre(T), which
     # starts an ulp above 0, are one piece
     lim = dict(p_max=0.25, t_min=0.5)
-    r = stepreach.compute_regions(stepreach.IP(**lim), 0.0, grid=20, max_steps=2,
-                                  kernel=True, progress=False)
+    r = stepreach.compute_regions(
+        stepreach.IP(**lim), 0.0, grid=20, max_steps=2, kernel=True, progress=False
+    )
     cf, _ = AR.regions(0.0, max_steps=2, **lim)
     for n in (1, 2):
         c = np.asarray(r.C[n])

@@ -2,6 +2,7 @@
 .compute): the names stepreach.regionset held still import from there and are the same
 objects; the run objects have public names; they import no private name of one another; and
 the one deprecation helper warns as stepreach's deprecations do."""
+
 import pickle
 import warnings
 
@@ -15,11 +16,18 @@ KW = dict(grid=5, max_steps=2, kernel=False, scan=(8, 8))
 
 
 def test_old_imports_are_the_new_objects():
-    from stepreach.regionset import (FORMAT, MAX_CONTROL_STATES, Convergence, Regions, Steps,
-                                     compute_regions, controls, output_format)
+    from stepreach.regionset import (
+        FORMAT,
+        MAX_CONTROL_STATES,
+        Convergence,
+        Regions,
+        Steps,
+        compute_regions,
+        controls,
+        output_format,
+    )
 
-    assert (Regions, Convergence, Steps) == (results.Regions, results.Convergence,
-                                             results.Steps)
+    assert (Regions, Convergence, Steps) == (results.Regions, results.Convergence, results.Steps)
     assert (compute_regions, controls) == (compute.compute_regions, compute.controls)
     assert (compute_regions, Regions) == (stepreach.compute_regions, stepreach.Regions)
     assert (FORMAT, output_format) == (fileformat.FORMAT, fileformat.output_format)

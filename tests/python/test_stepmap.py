@@ -1,4 +1,5 @@
 """The numeric IP step map (C, CVODE) against the paper's closed form (stepreach.analytic)."""
+
 import numpy as np
 import pytest
 
@@ -32,15 +33,21 @@ def test_numeric_matches_closed_form_on_10000_viable_triples():
     dt = np.abs(r.t_st[both] - analytic.step_time(th0, analytic.step_angle(x))[both]).max()
     drm = np.abs(r.rate_minus[both] - analytic.rate_minus(th0, analytic.step_angle(x))[both]).max()
     drp = np.abs(r.rate_plus[both] - analytic.rate_plus(th0, analytic.step_angle(x), p)[both]).max()
-    print(f"\n{both.sum()} viable triples: max|dtheta1| = {d1:.2e}, max|dt_st| = {dt:.2e}, "
-          f"max|drate-| = {drm:.2e}, max|drate+| = {drp:.2e}")
+    print(
+        f"\n{both.sum()} viable triples: max|dtheta1| = {d1:.2e}, max|dt_st| = {dt:.2e}, "
+        f"max|drate-| = {drm:.2e}, max|drate+| = {drp:.2e}"
+    )
     assert d1 <= 1e-9 and dt <= 1e-9 and drm <= 1e-9 and drp <= 1e-9
     # viable / failed agree everywhere except within 1e-8 of a constraint boundary
-    dist = np.min(np.abs(np.stack([mg[k] for k in ("compression", "impulse", "fall_back")])), axis=0)
+    dist = np.min(
+        np.abs(np.stack([mg[k] for k in ("compression", "impulse", "fall_back")])), axis=0
+    )
     far = dist > 1e-8
     disagree = (v_cf != r.viable) & far
-    print(f"{(~v_cf).sum()} failed by the closed form; {(v_cf != r.viable).sum()} disagree, "
-          f"{disagree.sum()} of them farther than 1e-8 from a boundary")
+    print(
+        f"{(~v_cf).sum()} failed by the closed form; {(v_cf != r.viable).sum()} disagree, "
+        f"{disagree.sum()} of them farther than 1e-8 from a boundary"
+    )
     assert not disagree.any()
     assert (~v_cf & far).sum() > 1000  # the comparison covered failed steps too
 
@@ -49,10 +56,15 @@ def test_margins_match_closed_form():
     th0, x, p = random_triples(3000, seed=2)
     r = stepreach.IP(p_max=0.4, t_min=0.3, x_min=0.1, x_max=1.2).step(th0, x, p)
     mg = analytic.margins(th0, x, p, p_max=0.4, t_min=0.3, x_min=0.1, x_max=1.2)
-    ok = analytic.viable(th0, x, p) & r.viable  # full steps, every margin defined
-    pairs = {"push_off_min": "push_off_min", "push_off_max": "push_off_max",
-             "step_length_min": "step_length_min", "step_length_max": "step_length_max",
-             "step_time": "step_time", "impulse": "impulse", "fall_back": "fall_back"}
+    pairs = {
+        "push_off_min": "push_off_min",
+        "push_off_max": "push_off_max",
+        "step_length_min": "step_length_min",
+        "step_length_max": "step_length_max",
+        "step_time": "step_time",
+        "impulse": "impulse",
+        "fall_back": "fall_back",
+    }
     for num, cf in pairs.items():
         assert np.abs(r.margins[num] - mg[cf]).max() < 1e-9, num
     comp = np.minimum(r.margins["compression_1"], r.margins["compression_2"])
@@ -125,7 +137,8 @@ def test_broadcasting_and_shapes():
     assert r.theta1.shape == (3, 4) and r.failure.shape == (3, 4)
     s = ip.step(0.4, 0.5, 0.05)
     assert s.theta1.shape == () and float(s.theta1) == pytest.approx(
-        float(analytic.step_map(0.4, 0.5, 0.05)), abs=1e-9)
+        float(analytic.step_map(0.4, 0.5, 0.05)), abs=1e-9
+    )
 
 
 def test_zero_rate_stalls_with_finite_outputs():

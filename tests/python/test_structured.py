@@ -4,6 +4,7 @@ The structured path evaluates the searches from phase 0 recorded once per grid s
 backward curves of the planar phase after impact; every endpoint is still confirmed by a full
 step map. Both paths must give the same regions to tol on every model that declares the
 structure, and the structured one must integrate far fewer step maps."""
+
 import numpy as np
 import pytest
 
@@ -53,18 +54,23 @@ def test_structured_and_generic_paths_agree(make, target, grid, state):
     a = stepreach.compute_regions(m, target, path="auto", **kw)
     b = stepreach.compute_regions(m, target, path="generic", **kw)
     worst = _same_regions(a, b, 1e-9)
-    print(f"\n{m!r} target {target}: paths differ by {worst:.1e}; step maps "
-          f"{a.stats['evals']} structured, {b.stats['evals']} generic")
+    print(
+        f"\n{m!r} target {target}: paths differ by {worst:.1e}; step maps "
+        f"{a.stats['evals']} structured, {b.stats['evals']} generic"
+    )
     assert worst < 1e-8
     assert a.stats["unconfirmed"] == 0
     # the point of the structured path: most evaluations are not integrations
     assert a.stats["evals"] < b.stats["evals"] / 5
 
 
-@pytest.mark.parametrize("make", [
-    lambda: stepreach.LegMass(0.3, law="lead"),  # m > 0: the stance ODE depends on x_st
-    lambda: stepreach.LegMass(0.3, law="mirror", tau_max=0.2),  # torque peak after impact
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: stepreach.LegMass(0.3, law="lead"),  # m > 0: the stance ODE depends on x_st
+        lambda: stepreach.LegMass(0.3, law="mirror", tau_max=0.2),  # torque peak after impact
+    ],
+)
 def test_instances_without_the_structure_take_the_generic_path(make):
     """The leg-mass definition declares its structure only for the mirror law without a
     torque limit; any other instance must give exactly the generic path's run."""
@@ -80,10 +86,20 @@ def test_instances_without_the_structure_take_the_generic_path(make):
 def test_structured_extended_regions_match_closed_form():
     """Fig. 3 (p_max 0.25, t_min 0.5) at every grid state and step, structured path."""
     lim = dict(p_max=0.25, t_min=0.5)
-    r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=60, max_steps=6, threads=2,
-                                  kernel=False, progress=False, path="auto")
+    r = stepreach.compute_regions(
+        stepreach.IP(**lim),
+        0.3,
+        grid=60,
+        max_steps=6,
+        threads=2,
+        kernel=False,
+        progress=False,
+        path="auto",
+    )
     worst, bad, total = AR.extended_differences(r, **lim)
-    print(f"\nFig. 3 grid 60, structured: {total - len(bad)}/{total} within 1e-8 (worst {worst:.1e})")
+    print(
+        f"\nFig. 3 grid 60, structured: {total - len(bad)}/{total} within 1e-8 (worst {worst:.1e})"
+    )
     assert not bad, bad[:5]
     C, _ = AR.regions(0.3, max_steps=r.nsteps, **lim)
     for n in range(1, r.nsteps + 1):
@@ -95,8 +111,9 @@ def test_thin_push_off_sliver_is_found():
     scan spacing. The structured path brackets it from the landing curves (the generic scan
     misses it); C_1's upper end against the closed form."""
     lim = dict(p_max=1e-4)
-    r = stepreach.compute_regions(stepreach.IP(**lim), 0.3, grid=41, max_steps=2, tol=1e-6,
-                                  kernel=False, progress=False)
+    r = stepreach.compute_regions(
+        stepreach.IP(**lim), 0.3, grid=41, max_steps=2, tol=1e-6, kernel=False, progress=False
+    )
     C, _ = AR.regions(0.3, max_steps=1, **lim)
     cf = np.asarray(C[1]).reshape(-1, 2)
     print(f"\nC_1 numeric {r.C[1].tolist()} closed form {cf.tolist()}")

@@ -4,10 +4,7 @@ LIP the closed-form recursion; plus its figure and command line."""
 
 import json
 import math
-import subprocess
-import sys
 
-import numpy as np
 import pytest
 
 from stepreach import analytic, analytic_regions, study
@@ -23,8 +20,15 @@ def _closed_ratios(target, limits, state):
 
 
 def test_leg_mass_study_matches_closed_form_ip():
-    rows = study.leg_mass(mass_ratios=(0.0, 0.5), laws=("mirror", "lead"), limit_sets=("paper",),
-                          grid=16, max_steps=6, tol=1e-9, threads=2)
+    rows = study.leg_mass(
+        mass_ratios=(0.0, 0.5),
+        laws=("mirror", "lead"),
+        limit_sets=("paper",),
+        grid=16,
+        max_steps=6,
+        tol=1e-9,
+        threads=2,
+    )
     assert len(rows) == 4
     by = {(r.law, r.value): r for r in rows}
     # m = 0: both laws are the IP
@@ -54,8 +58,14 @@ def test_lip_study_matches_closed_form():
 
 
 def test_study_figure_and_json(tmp_path):
-    rows = study.leg_mass(mass_ratios=(0.0, 0.2), laws=("mirror",), limit_sets=("paper",),
-                          grid=8, max_steps=3, tol=1e-6)
+    rows = study.leg_mass(
+        mass_ratios=(0.0, 0.2),
+        laws=("mirror",),
+        limit_sets=("paper",),
+        grid=8,
+        max_steps=3,
+        tol=1e-6,
+    )
     lrows = study.lip(t_mins=(1.0,), x_maxs=(1.0,), grid=16, max_steps=3, tol=1e-6)
     fig = study.figure_leg_mass(rows, lrows)
     assert len(fig.axes) == 6
@@ -70,13 +80,25 @@ def test_study_figure_and_json(tmp_path):
 def test_runs_at_once_give_the_rows_of_runs_one_by_one():
     # threads 2: two region computations at once, the costliest first; the rows come back in
     # the study's order with the same values as one run after the other
-    kw = dict(mass_ratios=(0.0, 0.3), laws=("mirror", "lead"), limit_sets=("paper",), grid=10,
-              max_steps=3, tol=1e-6)
+    kw = dict(
+        mass_ratios=(0.0, 0.3),
+        laws=("mirror", "lead"),
+        limit_sets=("paper",),
+        grid=10,
+        max_steps=3,
+        tol=1e-6,
+    )
     one, two = study.leg_mass(threads=1, **kw), study.leg_mass(threads=2, **kw)
-    strip = lambda rows: [{k: v for k, v in study.asdict(r).items() if k != "seconds"} for r in rows]
+    strip = lambda rows: [
+        {k: v for k, v in study.asdict(r).items() if k != "seconds"} for r in rows
+    ]
     assert strip(one) == strip(two)
-    assert [(r.law, r.value) for r in two] == [("mirror", 0.0), ("mirror", 0.3), ("lead", 0.0),
-                                               ("lead", 0.3)]
+    assert [(r.law, r.value) for r in two] == [
+        ("mirror", 0.0),
+        ("mirror", 0.3),
+        ("lead", 0.0),
+        ("lead", 0.3),
+    ]
     lip1 = study.lip(t_mins=(0.5, 1.0), x_maxs=(), grid=10, max_steps=4, tol=1e-6, threads=1)
     lip2 = study.lip(t_mins=(0.5, 1.0), x_maxs=(), grid=10, max_steps=4, tol=1e-6, threads=2)
     assert strip(lip1) == strip(lip2)

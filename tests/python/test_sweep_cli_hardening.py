@@ -2,6 +2,7 @@
 map, a third axis, a scheduler that never answers or answers HTTP, --workers with
 --scheduler, a range of one value, a 2-D axis, a full stdout, SIGTERM on a Dask sweep, and
 point targets that could be read as an interval."""
+
 import os
 import signal
 import socket
@@ -22,8 +23,13 @@ TINY = ["--target", "0.3", "--grid", "6", "--max-steps", "1", "--tol", "1e-6", "
 
 
 def _cli(*args, cwd=None, timeout=300):
-    return subprocess.run([sys.executable, "-m", "stepreach.cli", "sweep", *args],
-                          capture_output=True, text=True, cwd=cwd, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "stepreach.cli", "sweep", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=timeout,
+    )
 
 
 def _dataset(axes, ratio_2):
@@ -35,15 +41,18 @@ def _dataset(axes, ratio_2):
     mem.arrays["ratio_2"][:] = ratio_2
     mem.arrays["ratio_1"][:] = 0.5
     mem.arrays["converged_C"][:] = 2
-    doc = store.document("ip", axes, dict(target=0.3, grid=6, max_steps=3), (0.0, 1.0), True,
-                         ("x_st", "p"))
+    doc = store.document(
+        "ip", axes, dict(target=0.3, grid=6, max_steps=3), (0.0, 1.0), True, ("x_st", "p")
+    )
     return store.memory_dataset(mem, axes, doc, var)
 
 
 # ---- item 8: p_max = inf ----
 def test_p_max_inf_is_a_labelled_column_after_the_finite_ones():
-    ds = _dataset([("p_max", [0.25, np.inf, 0.1]), ("t_min", [0.0, 0.5])],
-                  [[0.97, 0.98], [0.99, 1.0], [0.9, 0.95]])
+    ds = _dataset(
+        [("p_max", [0.25, np.inf, 0.1]), ("t_min", [0.0, 0.5])],
+        [[0.97, 0.98], [0.99, 1.0], [0.9, 0.95]],
+    )
     fig = plot.sweep_figure(ds)
     ax = fig.axes[0]
     labels = [t.get_text() for t in ax.get_xticklabels()]
@@ -56,8 +65,17 @@ def test_p_max_inf_is_a_labelled_column_after_the_finite_ones():
 
 
 def test_cli_plot_with_p_max_inf_writes_the_figure(tmp_path):
-    r = _cli("--p-max", "0.25,inf", "--t-min", "0.4,0.6", *TINY, "--serial", "--plot", "m.png",
-             cwd=tmp_path)
+    r = _cli(
+        "--p-max",
+        "0.25,inf",
+        "--t-min",
+        "0.4,0.6",
+        *TINY,
+        "--serial",
+        "--plot",
+        "m.png",
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     with open(tmp_path / "m.png", "rb") as fh:
         assert fh.read(8) == b"\x89PNG\r\n\x1a\n"
@@ -74,8 +92,21 @@ def test_a_third_axis_draws_a_row_of_panels_per_value():
 
 
 def test_too_many_rows_are_refused_before_computing(tmp_path):
-    r = _cli("--p-max", "0.1,0.2", "--t-min", "0.4,0.6", "--x-max", "0.5:2:13", *TINY,
-             "--serial", "--store", "s.zarr", "--plot", "m.png", cwd=tmp_path)
+    r = _cli(
+        "--p-max",
+        "0.1,0.2",
+        "--t-min",
+        "0.4,0.6",
+        "--x-max",
+        "0.5:2:13",
+        *TINY,
+        "--serial",
+        "--store",
+        "s.zarr",
+        "--plot",
+        "m.png",
+        cwd=tmp_path,
+    )
     assert r.returncode == 2 and "--plot:" in r.stderr and "13 rows, at most 12" in r.stderr
     assert list(tmp_path.iterdir()) == []
 
@@ -113,14 +144,27 @@ class _Server:
             c.close()
 
 
-@pytest.mark.parametrize("mode, word", [("silent", "did not answer within 2 s"),
-                                        ("http", "did not answer as a dask scheduler")])
+@pytest.mark.parametrize(
+    "mode, word",
+    [("silent", "did not answer within 2 s"), ("http", "did not answer as a dask scheduler")],
+)
 def test_a_scheduler_that_is_not_one_is_an_error_within_the_timeout(tmp_path, mode, word):
     pytest.importorskip("distributed")
     srv = _Server(mode)
     try:
-        r = _cli("--p-max", "0.1,0.2", *TINY, "--scheduler", f"tcp://127.0.0.1:{srv.port}",
-                 "--scheduler-timeout", "2", "--store", "s.zarr", cwd=tmp_path, timeout=120)
+        r = _cli(
+            "--p-max",
+            "0.1,0.2",
+            *TINY,
+            "--scheduler",
+            f"tcp://127.0.0.1:{srv.port}",
+            "--scheduler-timeout",
+            "2",
+            "--store",
+            "s.zarr",
+            cwd=tmp_path,
+            timeout=120,
+        )
     finally:
         srv.close()
     assert srv.accepted.is_set()
@@ -132,16 +176,29 @@ def test_a_scheduler_that_is_not_one_is_an_error_within_the_timeout(tmp_path, mo
 
 
 def test_scheduler_timeout_is_checked():
-    r = _cli("--p-max", "0.1,0.2", *TINY, "--scheduler", "tcp://127.0.0.1:1",
-             "--scheduler-timeout", "0")
-    assert r.returncode == 2 and "--scheduler-timeout must be a number of seconds in (0, 3600]" \
-        in r.stderr
+    r = _cli(
+        "--p-max", "0.1,0.2", *TINY, "--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "0"
+    )
+    assert (
+        r.returncode == 2
+        and "--scheduler-timeout must be a number of seconds in (0, 3600]" in r.stderr
+    )
 
 
 # ---- item 11: --workers with --scheduler ----
 def test_workers_with_a_scheduler_is_refused(tmp_path):
-    r = _cli("--p-max", "0.1,0.2", *TINY, "--scheduler", "tcp://127.0.0.1:1", "--workers", "2",
-             "--store", "s.zarr", cwd=tmp_path)
+    r = _cli(
+        "--p-max",
+        "0.1,0.2",
+        *TINY,
+        "--scheduler",
+        "tcp://127.0.0.1:1",
+        "--workers",
+        "2",
+        "--store",
+        "s.zarr",
+        cwd=tmp_path,
+    )
     assert r.returncode == 2 and "--workers" in r.stderr and "--scheduler" in r.stderr
     assert list(tmp_path.iterdir()) == []
     base = dict(p_max=[0.1, 0.2], target=0.3, grid=6, max_steps=1, progress=False)
@@ -164,35 +221,87 @@ def test_a_range_of_one_value_is_refused():
 
 
 def test_a_2d_array_axis_is_refused_naming_it():
-    with pytest.raises(stepreach.InvalidArgument, match=r"p_max must be a 1-D axis .* shape \(2, 2\)"):
-        stepreach.sweep("ip", p_max=np.array([[0.1, 0.2], [0.3, 0.4]]), target=0.3, grid=6,
-                        max_steps=1, executor="serial", progress=False)
+    with pytest.raises(
+        stepreach.InvalidArgument, match=r"p_max must be a 1-D axis .* shape \(2, 2\)"
+    ):
+        stepreach.sweep(
+            "ip",
+            p_max=np.array([[0.1, 0.2], [0.3, 0.4]]),
+            target=0.3,
+            grid=6,
+            max_steps=1,
+            executor="serial",
+            progress=False,
+        )
     # a 0-d array is a fixed value, a 1-D one an axis
-    ds = stepreach.sweep("ip", p_max=np.array([0.1, 0.25]), t_min=np.array(0.5), target=0.3,
-                         grid=6, max_steps=1, tol=1e-6, scan=(8, 8), executor="serial",
-                         progress=False)
+    ds = stepreach.sweep(
+        "ip",
+        p_max=np.array([0.1, 0.25]),
+        t_min=np.array(0.5),
+        target=0.3,
+        grid=6,
+        max_steps=1,
+        tol=1e-6,
+        scan=(8, 8),
+        executor="serial",
+        progress=False,
+    )
     assert list(ds["status"].dims) == ["p_max"]
 
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
-@pytest.mark.parametrize("args", [["--version"], ["--help"], ["sweep", "--help"],
-                                  ["regions", "--help"], ["demo"],
-                                  ["regions", "--target", "0.3", "--grid", "4", "--max-steps", "1"],
-                                  ["sweep", "--p-max", "0.1,0.2", *TINY, "--serial"]])
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--version"],
+        ["--help"],
+        ["sweep", "--help"],
+        ["regions", "--help"],
+        ["demo"],
+        ["regions", "--target", "0.3", "--grid", "4", "--max-steps", "1"],
+        ["sweep", "--p-max", "0.1,0.2", *TINY, "--serial"],
+    ],
+)
 def test_a_full_stdout_is_an_error(args):
     with open("/dev/full", "w") as full:
-        r = subprocess.run([sys.executable, "-m", "stepreach.cli", *args], stdout=full,
-                           stderr=subprocess.PIPE, text=True, timeout=120)
+        r = subprocess.run(
+            [sys.executable, "-m", "stepreach.cli", *args],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+        )
     assert r.returncode == 1 and "stepreach: error: cannot write to stdout" in r.stderr, r.stderr
 
 
 def test_sigterm_shuts_the_local_cluster_down(tmp_path):
     pytest.importorskip("distributed")
     path = str(tmp_path / "t.zarr")
-    p = subprocess.Popen([sys.executable, "-m", "stepreach.cli", "sweep", "--p-max", "0.1,0.25",
-                          "--t-min", "0.4,0.6", "--target", "0.3", "--grid", "20", "--tol",
-                          "1e-6", "--workers", "2", "--store", path],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "stepreach.cli",
+            "sweep",
+            "--p-max",
+            "0.1,0.25",
+            "--t-min",
+            "0.4,0.6",
+            "--target",
+            "0.3",
+            "--grid",
+            "20",
+            "--tol",
+            "1e-6",
+            "--workers",
+            "2",
+            "--store",
+            path,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     log = os.path.join(path, "log", "points.jsonl")
     import time
 
@@ -208,8 +317,9 @@ def test_sigterm_shuts_the_local_cluster_down(tmp_path):
 
 
 def test_targets_is_the_axis_and_a_target_list_is_deprecated():
-    kw = dict(p_max=0.25, grid=6, max_steps=1, tol=1e-6, scan=(8, 8), executor="serial",
-              progress=False)
+    kw = dict(
+        p_max=0.25, grid=6, max_steps=1, tol=1e-6, scan=(8, 8), executor="serial", progress=False
+    )
     new = stepreach.sweep("ip", targets=[0.2, 0.3], **kw)
     assert list(new["status"].dims) == ["target"] and new["target"].values.tolist() == [0.2, 0.3]
     with pytest.warns(DeprecationWarning, match=r"stepreach: sweep\(target=\[\.\.\.\]\).*targets="):
@@ -223,10 +333,32 @@ def test_targets_is_the_axis_and_a_target_list_is_deprecated():
 
 
 def test_cli_target_list_is_an_axis_without_a_warning(tmp_path):
-    r = subprocess.run([sys.executable, "-W", "error::DeprecationWarning", "-m", "stepreach.cli",
-                        "sweep", "--p-max", "0.25", "--target", "0.2,0.3", "--grid", "6",
-                        "--max-steps", "1", "--tol", "1e-6", "--scan", "8", "--serial"],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-W",
+            "error::DeprecationWarning",
+            "-m",
+            "stepreach.cli",
+            "sweep",
+            "--p-max",
+            "0.25",
+            "--target",
+            "0.2,0.3",
+            "--grid",
+            "6",
+            "--max-steps",
+            "1",
+            "--tol",
+            "1e-6",
+            "--scan",
+            "8",
+            "--serial",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr
     assert "sweep of 2 points over target (2)" in r.stdout
 
@@ -238,7 +370,10 @@ def test_cli_main_version_still_exits_zero(capsys):
 
 
 def test_an_interval_target_in_a_sweep_points_to_regions():
-    with pytest.raises(stepreach.InvalidArgument, match=r"--target takes point targets.*"
-                                                        r"stepreach regions --target LO:HI"):
+    with pytest.raises(
+        stepreach.InvalidArgument,
+        match=r"--target takes point targets.*"
+        r"stepreach regions --target LO:HI",
+    ):
         cli_sweep.parse_axis("0.2:0.4", "--target")
     assert cli_sweep.parse_axis("0.2:0.4:3", "--target") == pytest.approx([0.2, 0.3, 0.4])

@@ -33,15 +33,30 @@ pytest.importorskip("xarray")
 AXES = dict(p_max=[0.1, 0.25], t_min=[0.4, 0.6, 0.8])
 SETTINGS = dict(target=0.3, grid=10, max_steps=2, tol=1e-6, scan=(8, 8))
 N = 6
-CLI = ["sweep", "--p-max", "0.1,0.25", "--t-min", "0.4,0.6,0.8", "--target", "0.3", "--grid",
-       "10", "--max-steps", "2", "--tol", "1e-6", "--scan", "8", "--serial"]
+CLI = [
+    "sweep",
+    "--p-max",
+    "0.1,0.25",
+    "--t-min",
+    "0.4,0.6,0.8",
+    "--target",
+    "0.3",
+    "--grid",
+    "10",
+    "--max-steps",
+    "2",
+    "--tol",
+    "1e-6",
+    "--scan",
+    "8",
+    "--serial",
+]
 
 
 def run(path, **kw):
-    return stepreach.sweep("ip", store=path, executor="serial", progress=False,
-                           **{**AXES, **SETTINGS, **kw})
-
-
+    return stepreach.sweep(
+        "ip", store=path, executor="serial", progress=False, **{**AXES, **SETTINGS, **kw}
+    )
 
 
 def partial_store(path, monkeypatch, pending=(0.8,), **kw):
@@ -111,18 +126,29 @@ def wait_for(cond, procs, what):
         if time.monotonic() - t0 > 300:  # a guard against a hang, not a measurement
             for p in procs:
                 p.kill()
-            raise AssertionError(f"waited 300 s for {what}: " +
-                                 " | ".join((p.communicate()[1] or "")[-2000:] for p in procs))
+            raise AssertionError(
+                f"waited 300 s for {what}: "
+                + " | ".join((p.communicate()[1] or "")[-2000:] for p in procs)
+            )
         time.sleep(0.005)
 
 
 def gated_runs(flags, path, count):
-    procs = [subprocess.Popen([sys.executable, "-c", GATED, str(flags), str(i), *CLI,
-                               "--store", path], stdout=subprocess.PIPE,
-                              stderr=subprocess.PIPE, text=True) for i in range(count)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", GATED, str(flags), str(i), *CLI, "--store", path],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(count)
+    ]
     f = lambda name: os.path.exists(os.path.join(flags, name))
-    wait_for(lambda: all(f(f"ready-{i}") or procs[i].poll() is not None for i in range(count)),
-             procs, "the runs to start")
+    wait_for(
+        lambda: all(f(f"ready-{i}") or procs[i].poll() is not None for i in range(count)),
+        procs,
+        "the runs to start",
+    )
     open(os.path.join(flags, "go"), "w").close()
     return procs, f
 
@@ -132,9 +158,11 @@ def two_at_once(tmp_path, path):
     flags.mkdir()
     procs, f = gated_runs(flags, path, 2)
     # released when one run has stopped or both are computing: the runs overlap
-    wait_for(lambda: any(p.poll() is not None for p in procs) or (f("computing-0") and
-                                                                 f("computing-1")),
-             procs, "a run to stop or both to compute")
+    wait_for(
+        lambda: any(p.poll() is not None for p in procs) or (f("computing-0") and f("computing-1")),
+        procs,
+        "a run to stop or both to compute",
+    )
     open(os.path.join(flags, "release"), "w").close()
     outs = [p.communicate(timeout=600) for p in procs]
     return procs, outs
@@ -145,8 +173,9 @@ def check_one_computed_the_other_refused(procs, outs, path):
     assert sorted(rcs) == [0, 2], outs
     win, lose = (0, 1) if rcs[0] == 0 else (1, 0)
     assert f"{N} computed, 0 already in the store" in outs[win][0], outs[win]
-    assert (f"stepreach: error: --store {path!r} is in use by another sweep "
-            f"(pid {procs[win].pid})") in outs[lose][1], outs[lose][1]
+    assert (
+        f"stepreach: error: --store {path!r} is in use by another sweep (pid {procs[win].pid})"
+    ) in outs[lose][1], outs[lose][1]
     log = sweeps.read_log(path)
     assert len(log) == N and sorted(tuple(l["index"]) for l in log) == sorted(np.ndindex(2, 3))
     assert (stepreach.open_sweep(path).status.values == store.STATUS_DONE).all()
@@ -187,13 +216,16 @@ def test_losing_the_race_to_make_the_store_opens_the_winners(done, tmp_path, mon
 
 
 def test_a_store_in_use_is_refused_naming_the_pid_and_the_lock_goes_with_the_process(
-        tmp_path, monkeypatch):
+    tmp_path, monkeypatch
+):
     path = str(tmp_path / "held.zarr")
     partial_store(path, monkeypatch, pending=tuple(AXES["t_min"]))
     # held here, through another open file (flock locks of two opens exclude each other)
     held = store.Lock(os.path.join(path, store.LOCK), path)
     before = tree_digest(path)
-    with pytest.raises(store.StoreInUse, match=rf"is in use by another sweep \(pid {os.getpid()}\)"):
+    with pytest.raises(
+        store.StoreInUse, match=rf"is in use by another sweep \(pid {os.getpid()}\)"
+    ):
         run(path)
     assert tree_digest(path) == before  # nothing written
     held.release()
@@ -215,6 +247,7 @@ def test_a_store_in_use_is_refused_naming_the_pid_and_the_lock_goes_with_the_pro
 
 # ---- damaged stores ----
 
+
 def _set_chunk(path, name, data):
     with open(os.path.join(path, name, "c", "1", "1"), "wb") as fh:
         fh.write(data)
@@ -229,17 +262,23 @@ def _edit_meta(path, name, key, value):
         json.dump(m, fh)
 
 
-@pytest.mark.parametrize("damage, msg", [
-    ("status 3", r"status holds 3 at index \[1, 1\] \(1 of 6 values are no status; the codes "
-                 r"are 0 \(not computed\), 1 \(done\), 2 \(failed\)\)"),
-    ("status 7", r"status holds 7 at index \[1, 1\]"),
-    ("no p_max", r"coordinate 'p_max' \(the values of axis p_max\) is missing"),
-    ("no t_min", r"coordinate 't_min' \(the values of axis t_min\) is missing"),
-    ("p_max value", r"coordinate 'p_max' holds \[0.15, 0.25\], the sweep's axis \[0.1, 0.25\]"),
-    ("dtype", r"variable 'evals' has dtype int32, a sweep's is int64"),
-    ("dims", r"variable 'ratio_2' has dimensions \['t_min', 'p_max'\], the axes are"),
-    ("no status", r"variable 'status' is missing"),
-])
+@pytest.mark.parametrize(
+    "damage, msg",
+    [
+        (
+            "status 3",
+            r"status holds 3 at index \[1, 1\] \(1 of 6 values are no status; the codes "
+            r"are 0 \(not computed\), 1 \(done\), 2 \(failed\)\)",
+        ),
+        ("status 7", r"status holds 7 at index \[1, 1\]"),
+        ("no p_max", r"coordinate 'p_max' \(the values of axis p_max\) is missing"),
+        ("no t_min", r"coordinate 't_min' \(the values of axis t_min\) is missing"),
+        ("p_max value", r"coordinate 'p_max' holds \[0.15, 0.25\], the sweep's axis \[0.1, 0.25\]"),
+        ("dtype", r"variable 'evals' has dtype int32, a sweep's is int64"),
+        ("dims", r"variable 'ratio_2' has dimensions \['t_min', 'p_max'\], the axes are"),
+        ("no status", r"variable 'status' is missing"),
+    ],
+)
 def test_a_damaged_store_is_refused_naming_the_damage(done, tmp_path, damage, msg):
     import zarr
 
@@ -278,14 +317,18 @@ def test_a_missing_log_is_begun_anew_when_points_are_left(tmp_path, monkeypatch)
     partial_store(path, monkeypatch)
     assert (stepreach.open_sweep(path).status.values == store.STATUS_DONE).sum() == 4
     shutil.rmtree(os.path.join(path, "log"))
-    with pytest.warns(RuntimeWarning, match=r"stepreach: store .* had no log/points.jsonl: a new "
-                                            r"log is begun \(the lines of the 4 points"):
+    with pytest.warns(
+        RuntimeWarning,
+        match=r"stepreach: store .* had no log/points.jsonl: a new "
+        r"log is begun \(the lines of the 4 points",
+    ):
         ds = run(path)
     assert ds.attrs["points_computed"] == 2 and (ds.status.values == store.STATUS_DONE).all()
     assert sorted(tuple(l["index"]) for l in sweeps.read_log(path)) == [(0, 2), (1, 2)]
 
 
 # ---- complete and special stores ----
+
 
 def _forbid_writes(monkeypatch, root):
     """Every write under ``root`` fails as on a read-only mount (for a root user, whom
@@ -367,8 +410,10 @@ def test_a_read_only_store_with_points_left_is_refused_clearly(tmp_path, monkeyp
     before = tree_digest(path)
     _read_only(path, monkeypatch)
     try:
-        with pytest.raises(stepreach.InvalidArgument,
-                           match=rf"store {path!r} cannot be written \(.*\): 2 points are left"):
+        with pytest.raises(
+            stepreach.InvalidArgument,
+            match=rf"store {path!r} cannot be written \(.*\): 2 points are left",
+        ):
             run(path)
     finally:
         monkeypatch.undo()
@@ -379,8 +424,13 @@ def test_a_read_only_store_with_points_left_is_refused_clearly(tmp_path, monkeyp
 def test_dot_and_a_trailing_separator_name_the_folder(tmp_path, monkeypatch):
     here = tmp_path / "here"
     here.mkdir()
-    r = subprocess.run([sys.executable, "-m", "stepreach.cli", *CLI, "--store", "."],
-                       capture_output=True, text=True, cwd=here, timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-m", "stepreach.cli", *CLI, "--store", "."],
+        capture_output=True,
+        text=True,
+        cwd=here,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr
     assert f"{N} computed, 0 already in the store" in r.stdout
     assert os.path.isfile(here / "zarr.json") and len(sweeps.read_log(here)) == N
@@ -403,36 +453,51 @@ def test_dot_and_a_trailing_separator_name_the_folder(tmp_path, monkeypatch):
 
 # ---- save_regions kept ----
 
+
 def test_save_regions_is_kept_and_a_resume_without_it_refused(tmp_path, monkeypatch):
     path = str(tmp_path / "reg.zarr")
     partial_store(path, monkeypatch, save_regions=True)
     before = tree_digest(path)
-    with pytest.raises(stepreach.InvalidArgument,
-                       match=r"save_regions: True in the store, False here \(the store keeps"):
+    with pytest.raises(
+        stepreach.InvalidArgument,
+        match=r"save_regions: True in the store, False here \(the store keeps",
+    ):
         run(path)
     assert tree_digest(path) == before
-    r = subprocess.run([sys.executable, "-m", "stepreach.cli", *CLI, "--store", path],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-m", "stepreach.cli", *CLI, "--store", path],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 2 and "save_regions: True in the store, False here" in r.stderr
     ds = run(path, save_regions=True)
     assert ds.attrs["points_computed"] == 2
     names = sorted(os.listdir(os.path.join(path, store.REGIONS_DIR)))
     assert [n for n in names if n.endswith(".npz")] == sorted(
-        store.regions_name(i) for i in np.ndindex(2, 3))
+        store.regions_name(i) for i in np.ndindex(2, 3)
+    )
     # a saved result lost: the store is damaged
     os.remove(os.path.join(path, store.REGIONS_DIR, "1_0.npz"))
-    with pytest.raises(stepreach.InvalidFile, match=r"regions/ lacks the saved result of 1 "
-                                                    r"point\(s\) done \(first: 1_0.npz\)"):
+    with pytest.raises(
+        stepreach.InvalidFile,
+        match=r"regions/ lacks the saved result of 1 "
+        r"point\(s\) done \(first: 1_0.npz\)",
+    ):
         run(path, save_regions=True)
     # and the other way: a store without saved results is not continued with them
     plain = str(tmp_path / "plain.zarr")
     partial_store(plain, monkeypatch)
-    with pytest.raises(stepreach.InvalidArgument, match=r"save_regions: False in the store, "
-                                                        r"True here"):
+    with pytest.raises(
+        stepreach.InvalidArgument,
+        match=r"save_regions: False in the store, "
+        r"True here",
+    ):
         run(plain, save_regions=True)
 
 
 # ---- consolidated metadata ----
+
 
 def test_a_finished_store_opens_without_a_warning(done):
     import xarray as xr
@@ -450,8 +515,10 @@ def test_checks_pass_a_law_axis_and_infinite_values(tmp_path):
     # stores of axes that are strings or hold inf (None in the document), made without a
     # point computed: the checks of a store's coordinates take them
     var = store.variables(("x_st", "p"))
-    for axes in ([("law", ["mirror", "lead"]), ("mass_ratio", [0.0, 0.3])],
-                 [("p_max", [0.25, math.inf]), ("x_min", [-math.inf, 0.0])]):
+    for axes in (
+        [("law", ["mirror", "lead"]), ("mass_ratio", [0.0, 0.3])],
+        [("p_max", [0.25, math.inf]), ("x_min", [-math.inf, 0.0])],
+    ):
         doc = store.document("legmass", axes, dict(target=0.3), (0.0, 1.5), True, ("x_st", "p"))
         path = str(tmp_path / f"{axes[0][0]}.zarr")
         s = store.open_store(path, doc, axes, var)
@@ -478,8 +545,11 @@ while True:
 
 def test_a_process_forked_by_the_sweep_does_not_keep_its_lock(tmp_path):
     file, ready = str(tmp_path / "lock"), str(tmp_path / "child")
-    p = subprocess.Popen([sys.executable, "-c", FORKER, file, ready], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL)  # no pipe that the child would hold open
+    p = subprocess.Popen(
+        [sys.executable, "-c", FORKER, file, ready],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # no pipe that the child would hold open
     wait_for(lambda: os.path.exists(ready) or p.poll() is not None, [p], "the fork")
     with open(ready) as fh:
         child = int(fh.read())
@@ -496,7 +566,8 @@ def test_a_process_forked_by_the_sweep_does_not_keep_its_lock(tmp_path):
 
 
 def test_a_store_without_consolidated_metadata_is_read_and_given_it_when_continued(
-        tmp_path, monkeypatch):
+    tmp_path, monkeypatch
+):
     import xarray as xr
 
     path = str(tmp_path / "older.zarr")

@@ -63,7 +63,8 @@ def test_outputs_are_compared_too():
     def with_rate_minus(theta0, x_st, p, wrong=0.0):
         alpha = analytic.step_angle(x_st)
         return analytic.step_map(theta0, x_st, p), {
-            "rate_minus": analytic.rate_minus(theta0, alpha) + wrong}
+            "rate_minus": analytic.rate_minus(theta0, alpha) + wrong
+        }
 
     rep = T.assert_step_map_matches(ip, with_rate_minus, (th, x, p))
     assert rep.worst < 1e-10
@@ -80,9 +81,13 @@ def test_lip_closed_form_dict_with_viable_claim():
     assert not rep.nonviable
     with pytest.raises(T.StepMapMismatch, match="x_T"):
         T.assert_step_map_matches(
-            lip, lambda v0, X, T_: {**analytic.lip_step(v0, X, T_),
-                                    "x_T": analytic.lip_step(v0, X, T_)["x_T"] * (1 + 1e-6)},
-            examples=30)
+            lip,
+            lambda v0, X, T_: {
+                **analytic.lip_step(v0, X, T_),
+                "x_T": analytic.lip_step(v0, X, T_)["x_T"] * (1 + 1e-6),
+            },
+            examples=30,
+        )
 
 
 def test_nonviable_steps_report_fail_or_compare():
@@ -123,8 +128,9 @@ def test_borderline_viability_does_not_fail_but_a_box_bound_does():
     # numerically it just reaches mid-stance (fall_back margin theta1^2 ~ 5e-14), the map
     # below says it does not
     pts = (np.array([0.2, 0.5]), np.array([0.8, 0.4]), np.array([just_reaching(0.2, 0.8), 0.0]))
-    strict = lambda th, x, pp: np.where(analytic.step_map(th, x, pp) < 1e-6, np.nan,
-                                        analytic.step_map(th, x, pp))
+    strict = lambda th, x, pp: np.where(
+        analytic.step_map(th, x, pp) < 1e-6, np.nan, analytic.step_map(th, x, pp)
+    )
     rep = T.assert_step_map_matches(ip, strict, pts)
     row = next(r for r in rep.rows if r.state == (0.2,))
     assert row.kind == "borderline" and row.margin_name == "fall_back"
@@ -137,8 +143,7 @@ def test_borderline_viability_does_not_fail_but_a_box_bound_does():
     rep = T.assert_step_map_matches(ip, analytic.step_map, near, nonviable="fail")
     assert rep.rows[0].kind == "borderline" and rep.rows[0].failure == "fall_back"
     with pytest.raises(T.StepMapMismatch, match="fails fall_back"):
-        T.assert_step_map_matches(ip, analytic.step_map, near, nonviable="fail",
-                                  margin_tol=0.0)
+        T.assert_step_map_matches(ip, analytic.step_map, near, nonviable="fail", margin_tol=0.0)
     # p = 0 puts push_off_min at 0: that is no close call, a map without a step there fails
     no_zero = lambda th, x, pp: np.where(pp == 0, np.nan, analytic.step_map(th, x, pp))
     with pytest.raises(T.StepMapMismatch) as info:
@@ -158,8 +163,9 @@ def test_lip_fall_back_extension_compared():
     assert rep.compared == 5 and rep.worst < 1e-9
     assert {r.failure for r in rep.rows} == {"fall_back"}
     with pytest.raises(T.StepMapMismatch):
-        T.assert_step_map_matches(lip, lambda *a: {"v1": ext(*a)["v1"] * 1.001}, (v0, X, T_),
-                                  nonviable="compare")
+        T.assert_step_map_matches(
+            lip, lambda *a: {"v1": ext(*a)["v1"] * 1.001}, (v0, X, T_), nonviable="compare"
+        )
 
 
 def test_rtol_and_atol():
@@ -222,8 +228,7 @@ def test_imports_and_works_without_pytest_and_hypothesis():
         except ImportError as e:
             print(e)
         """)
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert "need hypothesis" in out.stdout and "pip install 'stepreach[test]'" in out.stdout
 
@@ -245,8 +250,7 @@ def test_checks_are_recorded_while_recording():
 @pytest.fixture(scope="module")
 def fig3():
     """The IP with the paper's limits, target 0.3 (grid 30, 3 steps), and its closed form."""
-    reg = stepreach.compute_regions(stepreach.IP(**LIM), 0.3, grid=30, max_steps=3,
-                                    kernel=False)
+    reg = stepreach.compute_regions(stepreach.IP(**LIM), 0.3, grid=30, max_steps=3, kernel=False)
     C, _ = AR.regions(0.3, max_steps=4, **LIM)
     return reg, C
 
@@ -258,15 +262,16 @@ def _extended(reg, n, control):
 
 def test_closed_form_regions_match_as_intervals(fig3):
     reg, C = fig3
-    claimed = {"C": {0: 0.3, 1: C[1], 2: C[2], 4: C[4], "inf": C[4]},
-               "x_st": {n: _extended(reg, n, "x_st") for n in (1, 2)},
-               "p": {2: {5: AR.extended(reg.grid[5], reg.C[1], **LIM)[1]}}}
+    claimed = {
+        "C": {0: 0.3, 1: C[1], 2: C[2], 4: C[4], "inf": C[4]},
+        "x_st": {n: _extended(reg, n, "x_st") for n in (1, 2)},
+        "p": {2: {5: AR.extended(reg.grid[5], reg.C[1], **LIM)[1]}},
+    }
     rows = T.assert_regions_match(claimed, reg)
     ends = [r for r in rows if r.kind.endswith("end")]
     assert all(r.ok for r in rows) and len(ends) > 60
     assert max(abs(r.difference) for r in ends) < 1e-8
-    assert {r.set for r in rows} == {"C_0", "C_1", "C_2", "C_4", "C_inf", "x_st_1", "x_st_2",
-                                     "p_2"}
+    assert {r.set for r in rows} == {"C_0", "C_1", "C_2", "C_4", "C_inf", "x_st_1", "x_st_2", "p_2"}
 
 
 def test_an_end_moved_by_10_tol_is_reported_end_by_end(fig3):
@@ -298,13 +303,14 @@ def test_membership_callables_bracket_search(fig3):
     reg, C = fig3
     tol = 1e-8
     (lo1, hi1), (lo2, hi2) = C[1][0], C[2][0]
-    inside = lambda lo, hi: (lambda s: (s >= lo) & (s <= hi))
+    inside = lambda lo, hi: lambda s: (s >= lo) & (s <= hi)
     rows = T.assert_regions_match({"C": {1: inside(lo1, hi1), 2: inside(lo2, hi2)}}, reg, tol)
     assert [r.kind for r in rows] == ["lo end", "hi end"] * 2
     assert max(abs(r.difference) for r in rows) <= tol
     with pytest.raises(T.RegionMismatch) as info:  # an end moved by 10 tol, either way
-        T.assert_regions_match({"C": {1: inside(lo1 - 10 * tol, hi1),
-                                      2: inside(lo2, hi2 - 10 * tol)}}, reg, tol)
+        T.assert_regions_match(
+            {"C": {1: inside(lo1 - 10 * tol, hi1), 2: inside(lo2, hi2 - 10 * tol)}}, reg, tol
+        )
     bad = [r for r in info.value.rows if not r.ok]
     assert [(r.set, r.kind) for r in bad] == [("C_1", "lo end"), ("C_2", "hi end")]
     # the bracket search places the claimed ends to tol / 64
@@ -341,27 +347,42 @@ def test_extended_sets_by_index_state_or_callable_and_wrong_pieces(fig3):
 
 def test_interval_groups_gaps_on_either_side():
     """Pieces and gaps one side has only, on a result made by hand (no computation)."""
-    reg = stepreach.Regions(model="ip", target=np.array([[0.3, 0.3]]), limits={}, tol=1e-9,
-                            grid=np.linspace(0, 1, 3), C=[np.array([[0.3, 0.3]]),
-                                                          np.array([[0.1, 0.4], [0.6, 0.8]])],
-                            C_inf=np.array([[0.1, 0.4], [0.6, 0.8]]),
-                            converged_at={"C": None, "x_st": None, "p": None},
-                            extended={"x_st": [[np.empty((0, 2))] * 3],
-                                      "p": [[np.empty((0, 2))] * 3]},
-                            min_steps=np.array([-1, -1, -1]), kernel=np.empty((0, 2)),
-                            kernel_iterations=None)
+    reg = stepreach.Regions(
+        model="ip",
+        target=np.array([[0.3, 0.3]]),
+        limits={},
+        tol=1e-9,
+        grid=np.linspace(0, 1, 3),
+        C=[np.array([[0.3, 0.3]]), np.array([[0.1, 0.4], [0.6, 0.8]])],
+        C_inf=np.array([[0.1, 0.4], [0.6, 0.8]]),
+        converged_at={"C": None, "x_st": None, "p": None},
+        extended={"x_st": [[np.empty((0, 2))] * 3], "p": [[np.empty((0, 2))] * 3]},
+        min_steps=np.array([-1, -1, -1]),
+        kernel=np.empty((0, 2)),
+        kernel_iterations=None,
+    )
     tol = 1e-8
     kinds = lambda claimed: [(r.kind, r.ok) for r in T.region_differences(claimed, reg, tol)]
     # the claim fills the computed gap (0.4, 0.6)
-    assert kinds({"C": {1: [(0.1, 0.8)]}}) == [("lo end", True), ("extra gap", False),
-                                               ("hi end", True)]
+    assert kinds({"C": {1: [(0.1, 0.8)]}}) == [
+        ("lo end", True),
+        ("extra gap", False),
+        ("hi end", True),
+    ]
     # the claim has a gap inside the computed piece (0.1, 0.4)
-    assert kinds({"C": {1: [(0.1, 0.2), (0.25, 0.4), (0.6, 0.8)]}}) == \
-        [("lo end", True), ("missing gap", False), ("hi end", True), ("lo end", True),
-         ("hi end", True)]
+    assert kinds({"C": {1: [(0.1, 0.2), (0.25, 0.4), (0.6, 0.8)]}}) == [
+        ("lo end", True),
+        ("missing gap", False),
+        ("hi end", True),
+        ("lo end", True),
+        ("hi end", True),
+    ]
     # the claim lacks the second piece, or has a third one
-    assert kinds({"C": {1: [(0.1, 0.4)]}}) == [("lo end", True), ("hi end", True),
-                                               ("extra piece", False)]
+    assert kinds({"C": {1: [(0.1, 0.4)]}}) == [
+        ("lo end", True),
+        ("hi end", True),
+        ("extra piece", False),
+    ]
     assert kinds({"C": {1: [(0.1, 0.4), (0.6, 0.8), (0.9, 0.9)]}})[-1] == ("missing piece", False)
     # the same as membership callables
     mem = lambda s: (s >= 0.1) & (s <= 0.8)

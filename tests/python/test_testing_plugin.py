@@ -50,23 +50,35 @@ def test_a_failing_assertion_reports_its_table_and_the_summary_counts_it(pyteste
     res.assert_outcomes(passed=1, failed=1)
     out = res.stdout.str()
     # the assertion's report in the failure
-    res.stdout.fnmatch_lines(["*StepMapMismatch: step map * against <stepreach model 'ip' "
-                              "p_max=inf*: 7 of 7 points off (atol 1e-08, rtol 0)*",
-                              "*worst points:*", "*theta0*x_st*p*quantity*numeric step*"])
+    res.stdout.fnmatch_lines(
+        [
+            "*StepMapMismatch: step map * against <stepreach model 'ip' "
+            "p_max=inf*: 7 of 7 points off (atol 1e-08, rtol 0)*",
+            "*worst points:*",
+            "*theta0*x_st*p*quantity*numeric step*",
+        ]
+    )
     assert "1e-06" in out
     # the summary: both checks, 14 points compared, the worst difference 1e-06
-    res.stdout.fnmatch_lines(["*= stepreach =*", "stepreach: default tol 1e-08",
-                              "stepreach: 2 step-map checks, 14 points compared, 7 off, worst "
-                              "|difference| 1e-06",
-                              "stepreach:   stepreach.analytic.step_map vs <stepreach model 'ip'*"
-                              ": 1 check, 7 compared, 0 off, worst *e-1*"])
+    res.stdout.fnmatch_lines(
+        [
+            "*= stepreach =*",
+            "stepreach: default tol 1e-08",
+            "stepreach: 2 step-map checks, 14 points compared, 7 off, worst |difference| 1e-06",
+            "stepreach:   stepreach.analytic.step_map vs <stepreach model 'ip'*"
+            ": 1 check, 7 compared, 0 off, worst *e-1*",
+        ]
+    )
 
 
 def test_stepreach_tol_option_sets_the_default_tolerance(pytester):
-    pytester.makepyfile(CLOSED_FORM_TESTS + """
+    pytester.makepyfile(
+        CLOSED_FORM_TESTS
+        + """
     def test_tol(stepreach_tol):
         assert stepreach_tol == 1e-5
-    """)
+    """
+    )
     res = pytester.runpytest("-p", "no:cacheprovider", "--stepreach-tol", "1e-5")
     res.assert_outcomes(passed=3)  # 1e-6 off is within 1e-5
     res.stdout.fnmatch_lines(["stepreach: default tol 1e-05"])
@@ -105,16 +117,25 @@ def test_region_assertion_report_and_summary(pytester):
     """)
     res = pytester.runpytest("-p", "no:cacheprovider", "--strict-markers")
     res.assert_outcomes(passed=1, failed=1)
-    res.stdout.fnmatch_lines(["*RegionMismatch: claimed regions differ from the computed ones:"
-                              " 1 of 2 rows off by more than tol = 1e-08*",
-                              "*C_1:", "*hi end*difference -1e-07"])
-    res.stdout.fnmatch_lines(["stepreach: 2 region checks, 6 ends compared, 1 off, worst "
-                              "|difference| 1e-07",
-                              "stepreach:   claimed regions vs regions of <stepreach model "
-                              "'lip' p_max=inf, t_min=0.3*: 2 checks*"])
+    res.stdout.fnmatch_lines(
+        [
+            "*RegionMismatch: claimed regions differ from the computed ones:"
+            " 1 of 2 rows off by more than tol = 1e-08*",
+            "*C_1:",
+            "*hi end*difference -1e-07",
+        ]
+    )
+    res.stdout.fnmatch_lines(
+        [
+            "stepreach: 2 region checks, 6 ends compared, 1 off, worst |difference| 1e-07",
+            "stepreach:   claimed regions vs regions of <stepreach model "
+            "'lip' p_max=inf, t_min=0.3*: 2 checks*",
+        ]
+    )
     # the marker is registered (--strict-markers passed) and --stepreach-skip-slow skips it
-    res = pytester.runpytest("-p", "no:cacheprovider", "--strict-markers",
-                             "--stepreach-skip-slow", "-rs")
+    res = pytester.runpytest(
+        "-p", "no:cacheprovider", "--strict-markers", "--stepreach-skip-slow", "-rs"
+    )
     res.assert_outcomes(skipped=1, failed=1)
     res.stdout.fnmatch_lines(["*stepreach_slow (--stepreach-skip-slow)*"])
 

@@ -2,6 +2,7 @@
 several starts search each piece, and one that fails inside a piece another confirmed leaves
 no end unconfirmed. Every set is checked against the closed form, so a count of 0 is one that
 the ends bear out."""
+
 import numpy as np
 import pytest
 
@@ -11,8 +12,9 @@ from stepreach import analytic_regions as AR
 
 @pytest.mark.parametrize("limits", [dict(p_max=1e-4), dict(p_max=0.25, t_min=0.5)])
 def test_no_unconfirmed_end_where_every_end_is_confirmed(limits):
-    r = stepreach.compute_regions(stepreach.IP(**limits), 0.3, grid=20, max_steps=3,
-                                  kernel=False, progress=False, scan=(4, 4))
+    r = stepreach.compute_regions(
+        stepreach.IP(**limits), 0.3, grid=20, max_steps=3, kernel=False, progress=False, scan=(4, 4)
+    )
     worst, off, _ = AR.extended_differences(r, **limits)
     assert not off and worst < 1e-8, (worst, off[:3])
     cf, _ = AR.regions(0.3, max_steps=r.nsteps, **limits)

@@ -1,5 +1,6 @@
 """The version is written once, in project() of CMakeLists.txt: the C library (sr_version()),
 the package metadata and stepreach.__version__ all report that one."""
+
 import importlib.metadata
 import pathlib
 import re

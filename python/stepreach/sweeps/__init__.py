@@ -31,23 +31,85 @@ from ..errors import InvalidArgument
 from .. import options
 from ..deprecation import deprecated
 from ..compute import state_arg
-from .params import (DEFAULT_STATE, DEFAULTS, MAX_POINTS, MODEL_PARAMS, REGION_PARAMS, UNITS,
-                     make_model, parse, points)
-from .runners import (Terminated, check_runner, make_runner, no_interrupt, progress_bar,
-                      terminate_cleanly)
-from .store import (ATTR, FORMAT, LOG, REGIONS_DIR, STATUS_DONE, STATUS_FAILED, STATUS_PENDING,
-                    StoreInUse, check_store, document, memory_dataset, open_store, open_sweep, read_log,
-                    sweep_document, variables)
+from .params import (
+    DEFAULT_STATE,
+    DEFAULTS,
+    MAX_POINTS,
+    MODEL_PARAMS,
+    REGION_PARAMS,
+    UNITS,
+    make_model,
+    parse,
+    points,
+)
+from .runners import (
+    Terminated,
+    check_runner,
+    make_runner,
+    no_interrupt,
+    progress_bar,
+    terminate_cleanly,
+)
+from .store import (
+    ATTR,
+    FORMAT,
+    LOG,
+    REGIONS_DIR,
+    STATUS_DONE,
+    STATUS_FAILED,
+    STATUS_PENDING,
+    StoreInUse,
+    check_store,
+    document,
+    memory_dataset,
+    open_store,
+    open_sweep,
+    read_log,
+    sweep_document,
+    variables,
+)
 
-__all__ = ["sweep", "open_sweep", "read_log", "summary", "sweep_document", "check_store",
-           "MODEL_PARAMS", "REGION_PARAMS", "DEFAULTS", "DEFAULT_STATE", "UNITS", "MAX_POINTS",
-           "FORMAT", "ATTR", "LOG", "REGIONS_DIR", "STATUS_PENDING", "STATUS_DONE",
-           "STATUS_FAILED", "Terminated", "StoreInUse"]
+__all__ = [
+    "sweep",
+    "open_sweep",
+    "read_log",
+    "summary",
+    "sweep_document",
+    "check_store",
+    "MODEL_PARAMS",
+    "REGION_PARAMS",
+    "DEFAULTS",
+    "DEFAULT_STATE",
+    "UNITS",
+    "MAX_POINTS",
+    "FORMAT",
+    "ATTR",
+    "LOG",
+    "REGIONS_DIR",
+    "STATUS_PENDING",
+    "STATUS_DONE",
+    "STATUS_FAILED",
+    "Terminated",
+    "StoreInUse",
+]
 
 
-def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, workers=None,
-          save_regions: bool = False, progress=None, state=None, kernel: bool = True,
-          scan=options.REGION_DEFAULTS["scan"], threads: int = 1, scheduler_timeout: float = 30.0, **params):
+def sweep(
+    model: str = "ip",
+    *,
+    store=None,
+    scheduler=None,
+    executor=None,
+    workers=None,
+    save_regions: bool = False,
+    progress=None,
+    state=None,
+    kernel: bool = True,
+    scan=options.REGION_DEFAULTS["scan"],
+    threads: int = 1,
+    scheduler_timeout: float = 30.0,
+    **params,
+):
     """Regions over a product of axes; returns an xarray Dataset (one dimension per axis).
 
     ``model``: "ip", "lip" or "legmass". ``params``: the model's parameters (``p_max``,
@@ -58,18 +120,20 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
     in :func:`stepreach.compute_regions` ``target=(0.2, 0.4)`` is an interval), and the region
     settings ``grid``, ``max_steps``, ``tol``. A list, tuple, range or 1-D array is an axis
     (an array of more dimensions is refused), anything else a fixed value; the dimensions
-    follow the order of the axes given. Units non-dimensional (m = l = g = 1): p_max in sqrt(g l), t_min in sqrt(l / g),
-    x_min, x_max, b, gyration in l, the target in sqrt(g / l). Unset parameters take the
+    follow the order of the axes given. Units non-dimensional (m = l = g = 1): p_max in
+    sqrt(g l), t_min in sqrt(l / g), x_min, x_max, b, gyration in l, the target in sqrt(g / l). Unset parameters take the
     models' defaults (stepreach.registry: no limits; LegMass: mass_ratio 0.3, mirror law)
-    and grid 200, max_steps 20, tol 1e-9. ``state``: the state interval (default (0, 1); legmass (0, 1.5));
+    and the region options' defaults (stepreach.options: grid 200, max_steps 20, tol 1e-9).
+    ``state``: the state interval (default (0, 1); legmass (0, 1.5));
     ``kernel``, ``scan``: as for :func:`stepreach.compute_regions` (fixed for the whole sweep).
 
     Per point: ``ratio_1``, ``ratio_2`` (|C_1| / |C_inf|, |C_2| / |C_inf|; NaN where
-    |C_inf| = 0, and ``ratio_2`` where max_steps is 1 and C_1 is not C_inf), ``converged_C`` and ``converged_<control>`` (-1: not within max_steps),
+    |C_inf| = 0, and ``ratio_2`` where max_steps is 1 and C_1 is not C_inf), ``converged_C``
+    and ``converged_<control>`` (-1: not within max_steps),
     ``nsteps``, ``C_inf_length``, ``C_inf_lo``, ``C_inf_hi``, ``C_inf_pieces``,
     ``kernel_length``, ``evals`` (step maps), ``seconds`` and ``status`` (1 done, 2 failed: the
-    engine raised; the message is in the store's ``log/points.jsonl``). Every value but ``seconds`` does not
-    depend on where or in which order the points ran.
+    engine raised; the message is in the store's ``log/points.jsonl``). Every value but
+    ``seconds`` does not depend on where or in which order the points ran.
 
     Execution: by default a dask.distributed LocalCluster with ``workers`` worker processes
     (default: one per core, one thread each); ``scheduler="tcp://host:port"`` (or a
@@ -97,15 +161,22 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         if len(state) != 2 or not st[0] < st[1]:
             raise ValueError
     except (TypeError, ValueError, IndexError):
-        raise InvalidArgument(f"state must be a (lo, hi) pair with lo < hi, got {state!r}") from None
+        raise InvalidArgument(
+            f"state must be a (lo, hi) pair with lo < hi, got {state!r}"
+        ) from None
     axes, fixed = parse(model, params, st)
     sc = (scan, scan) if not isinstance(scan, (tuple, list)) else tuple(scan)
-    if len(sc) != 2 or any(isinstance(v, bool) or not isinstance(v, (int, np.integer))
-                           or not 3 <= v <= 1000 for v in sc):
+    if len(sc) != 2 or any(
+        isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 3 <= v <= 1000
+        for v in sc
+    ):
         raise InvalidArgument(f"scan must be an int in [3, 1000] or a pair of them, got {scan!r}")
     scan = (int(sc[0]), int(sc[1]))
-    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or \
-            not 1 <= threads <= 256:
+    if (
+        isinstance(threads, bool)
+        or not isinstance(threads, (int, np.integer))
+        or not 1 <= threads <= 256
+    ):
         raise InvalidArgument(f"threads must be an int in [1, 256], got {threads!r}")
     check_runner(scheduler, executor, workers, scheduler_timeout)
     if save_regions and store is None:
@@ -122,8 +193,15 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
             except InvalidArgument as e:
                 where = ", ".join(f"{k} = {values[k]!r}" for k in MODEL_PARAMS[model])
                 raise InvalidArgument(f"at {where}: {e}") from None
-        opts = dict(grid=values["grid"], max_steps=values["max_steps"], tol=values["tol"],
-                    state=st, kernel=bool(kernel), scan=scan, threads=threads)
+        opts = dict(
+            grid=values["grid"],
+            max_steps=values["max_steps"],
+            tol=values["tol"],
+            state=st,
+            kernel=bool(kernel),
+            scan=scan,
+            threads=threads,
+        )
         tasks.append((idx, models[key], values["target"], opts, bool(save_regions)))
     controls = next(iter(models.values())).control_names
     var = variables(controls)
@@ -144,8 +222,16 @@ def sweep(model: str = "ip", *, store=None, scheduler=None, executor=None, worke
         computed = 0
         if todo:
             with terminate_cleanly():
-                computed = _run(out, todo, run, bar, callback, total, done,
-                                make_runner(scheduler, executor, workers, scheduler_timeout))
+                computed = _run(
+                    out,
+                    todo,
+                    run,
+                    bar,
+                    callback,
+                    total,
+                    done,
+                    make_runner(scheduler, executor, workers, scheduler_timeout),
+                )
         elif bar is not None:
             bar.close()
     finally:
@@ -188,22 +274,27 @@ def summary(ds) -> dict:
     """A small JSON-ready summary of a sweep: its description, the axes, every per-point
     variable (NaN as None) and the share of finished points with |C_2| / |C_inf| >= 0.95 and
     >= 0.99."""
-    clean = lambda a: [clean(x) for x in a] if isinstance(a, list) else (
-        None if isinstance(a, float) and not math.isfinite(a) else a)
+    clean = lambda a: (
+        [clean(x) for x in a]
+        if isinstance(a, list)
+        else (None if isinstance(a, float) and not math.isfinite(a) else a)
+    )
     done = ds["status"].values == STATUS_DONE
     r2 = ds["ratio_2"].values[done]
     r2 = r2[np.isfinite(r2)]
-    return {"sweep": sweep_document(ds), "stepreach_version": ds.attrs.get("stepreach_version"),
-            "units": "non-dimensional: m = l = g = 1",
-            "dims": list(ds["status"].dims),
-            "axes": {d: clean(ds[d].values.tolist()) for d in ds["status"].dims},
-            "points": int(done.size), "done": int(done.sum()),
-            "failed": int((ds["status"].values == STATUS_FAILED).sum()),
-            "share_ratio_2_at_least_0.95": float(np.mean(r2 >= 0.95)) if r2.size else None,
-            "share_ratio_2_at_least_0.99": float(np.mean(r2 >= 0.99)) if r2.size else None,
-            "variables": {k: clean(ds[k].values.tolist()) for k in ds.data_vars}}
-
-
+    return {
+        "sweep": sweep_document(ds),
+        "stepreach_version": ds.attrs.get("stepreach_version"),
+        "units": "non-dimensional: m = l = g = 1",
+        "dims": list(ds["status"].dims),
+        "axes": {d: clean(ds[d].values.tolist()) for d in ds["status"].dims},
+        "points": int(done.size),
+        "done": int(done.sum()),
+        "failed": int((ds["status"].values == STATUS_FAILED).sum()),
+        "share_ratio_2_at_least_0.95": float(np.mean(r2 >= 0.95)) if r2.size else None,
+        "share_ratio_2_at_least_0.99": float(np.mean(r2 >= 0.99)) if r2.size else None,
+        "variables": {k: clean(ds[k].values.tolist()) for k in ds.data_vars},
+    }
 
 
 def _moved(old, new):

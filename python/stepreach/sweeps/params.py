@@ -21,13 +21,17 @@ MAX_POINTS = 1_000_000
 # several are axes), the region settings, the defaults, the units and the state intervals
 MODEL_PARAMS = {m: registry.parameters(m) for m in registry.MODELS}
 REGION_PARAMS = tuple(registry.REGION)
-DEFAULTS = {**{k: p.default for k, p in registry.LIMITS.items()},
-            **{p.name: p.default for e in registry.MODELS.values() for p in e.params},
-            **{k: p.default for k, p in registry.REGION.items() if k != "target"}}
+DEFAULTS = {
+    **{k: p.default for k, p in registry.LIMITS.items()},
+    **{p.name: p.default for e in registry.MODELS.values() for p in e.params},
+    **{k: p.default for k, p in registry.REGION.items() if k != "target"},
+}
 DEFAULT_STATE = {m: e.default_state for m, e in registry.MODELS.items()}
-UNITS = {**{k: p.unit for k, p in registry.LIMITS.items()},
-         **{p.name: p.unit for e in registry.MODELS.values() for p in e.params},
-         **{k: p.unit for k, p in registry.REGION.items()}}
+UNITS = {
+    **{k: p.unit for k, p in registry.LIMITS.items()},
+    **{p.name: p.unit for e in registry.MODELS.values() for p in e.params},
+    **{k: p.unit for k, p in registry.REGION.items()},
+}
 
 
 def is_axis(v) -> bool:
@@ -40,17 +44,23 @@ def _targets(params) -> dict:
     compute_regions, ``target=(lo, hi)`` is an interval)."""
     if "targets" not in params:
         if "target" in params and is_axis(params["target"]):
-            deprecated("sweep(target=[...]) for an axis of point targets",
-                       "targets=[...], each a mid-stance rate (in compute_regions, "
-                       "target=(lo, hi) is an interval)", stacklevel=5)
+            deprecated(
+                "sweep(target=[...]) for an axis of point targets",
+                "targets=[...], each a mid-stance rate (in compute_regions, "
+                "target=(lo, hi) is an interval)",
+                stacklevel=5,
+            )
         return params
     if "target" in params:
-        raise InvalidArgument("give target (one point target) or targets (an axis of them), "
-                              "not both")
+        raise InvalidArgument(
+            "give target (one point target) or targets (an axis of them), not both"
+        )
     if not is_axis(params["targets"]):
-        raise InvalidArgument(f"targets is an axis of point targets (a list of mid-stance "
-                              f"rates, sqrt(g / l)); for one target give target=, got "
-                              f"{params['targets']!r}")
+        raise InvalidArgument(
+            f"targets is an axis of point targets (a list of mid-stance "
+            f"rates, sqrt(g / l)); for one target give target=, got "
+            f"{params['targets']!r}"
+        )
     return {("target" if k == "targets" else k): v for k, v in params.items()}
 
 
@@ -65,16 +75,22 @@ def check_value(name, v, model_name):
         lo, hi = spec.lo, spec.hi
         if isinstance(v, (float, np.floating)) and float(v).is_integer():
             v = int(v)
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or \
-                not lo <= v <= hi:
+        if (
+            isinstance(v, (bool, np.bool_))
+            or not isinstance(v, (int, np.integer))
+            or not lo <= v <= hi
+        ):
             raise InvalidArgument(f"{name} must be an int in [{lo}, {hi}], got {v!r}")
         return int(v)
-    if isinstance(v, (bool, np.bool_, str, bytes)) or not isinstance(v, (int, float, np.integer,
-                                                                        np.floating)):
+    if isinstance(v, (bool, np.bool_, str, bytes)) or not isinstance(
+        v, (int, float, np.integer, np.floating)
+    ):
         raise InvalidArgument(f"{name} must be a number ({UNITS.get(name, '')}), got {v!r}")
     x = float(v)
     if math.isnan(x) or (math.isinf(x) and not (spec.inf_ok and x > 0)):
-        raise InvalidArgument(f"{name} must be finite{' or +inf' if spec.inf_ok else ''}, got {v!r}")
+        raise InvalidArgument(
+            f"{name} must be finite{' or +inf' if spec.inf_ok else ''}, got {v!r}"
+        )
     if name == "tol" and not spec.lo <= x <= spec.hi:
         raise InvalidArgument(f"tol must be in {spec.range_text()}, got {v!r}")
     return x
@@ -88,11 +104,14 @@ def parse(model_name, params, state):
     allowed = MODEL_PARAMS[model_name] + REGION_PARAMS
     extra = [k for k in params if k not in allowed]
     if extra:
-        raise InvalidArgument(f"model {model_name!r} has no parameter {', '.join(extra)}; "
-                              f"the parameters are {', '.join(allowed)}")
+        raise InvalidArgument(
+            f"model {model_name!r} has no parameter {', '.join(extra)}; "
+            f"the parameters are {', '.join(allowed)}"
+        )
     if "target" not in params:
-        raise InvalidArgument("target is required (a mid-stance rate; targets=[...] for an "
-                              "axis of them)")
+        raise InvalidArgument(
+            "target is required (a mid-stance rate; targets=[...] for an axis of them)"
+        )
     axes, fixed = [], {}
     for name in params:  # in the order given
         v = params[name]
@@ -100,8 +119,10 @@ def parse(model_name, params, state):
             v = v.item()
         if is_axis(v):
             if isinstance(v, np.ndarray) and v.ndim != 1:
-                raise InvalidArgument(f"{name} must be a 1-D axis (a list or a 1-D array of "
-                                      f"values), got an array of shape {v.shape}")
+                raise InvalidArgument(
+                    f"{name} must be a 1-D axis (a list or a 1-D array of "
+                    f"values), got an array of shape {v.shape}"
+                )
             vals = list(v)
             if not vals:
                 raise InvalidArgument(f"{name} must hold at least one value, got an empty axis")
@@ -118,8 +139,10 @@ def parse(model_name, params, state):
     tvals = dict(axes).get("target", [fixed.get("target")])
     for t in tvals:
         if not lo <= t <= hi:
-            raise InvalidArgument(f"target must be in the state interval [{lo:g}, {hi:g}] "
-                                  f"(a mid-stance rate), got {t!r}")
+            raise InvalidArgument(
+                f"target must be in the state interval [{lo:g}, {hi:g}] "
+                f"(a mid-stance rate), got {t!r}"
+            )
     n = math.prod(len(v) for _, v in axes)
     if n > MAX_POINTS:
         raise InvalidArgument(f"a sweep has at most {MAX_POINTS} points, got {n}")

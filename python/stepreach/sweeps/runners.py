@@ -39,13 +39,21 @@ def summarize(model, target, options) -> tuple:
 
     cv = lambda v: -1 if v is None else int(v)
     ci = np.asarray(reg.C_inf).reshape(-1, 2)
-    values = {"ratio_1": ratio(1), "ratio_2": ratio(2), "converged_C": cv(conv["C"]),
-              f"converged_{u0}": cv(conv[u0]), f"converged_{u1}": cv(conv[u1]),
-              "nsteps": int(reg.nsteps), "C_inf_length": inf,
-              "C_inf_lo": float(ci[:, 0].min()) if ci.size else math.nan,
-              "C_inf_hi": float(ci[:, 1].max()) if ci.size else math.nan,
-              "C_inf_pieces": int(ci.shape[0]), "kernel_length": measure(reg.kernel),
-              "evals": int(reg.stats.get("evals", -1)), "seconds": seconds}
+    values = {
+        "ratio_1": ratio(1),
+        "ratio_2": ratio(2),
+        "converged_C": cv(conv["C"]),
+        f"converged_{u0}": cv(conv[u0]),
+        f"converged_{u1}": cv(conv[u1]),
+        "nsteps": int(reg.nsteps),
+        "C_inf_length": inf,
+        "C_inf_lo": float(ci[:, 0].min()) if ci.size else math.nan,
+        "C_inf_hi": float(ci[:, 1].max()) if ci.size else math.nan,
+        "C_inf_pieces": int(ci.shape[0]),
+        "kernel_length": measure(reg.kernel),
+        "evals": int(reg.stats.get("evals", -1)),
+        "seconds": seconds,
+    }
     return values, reg
 
 
@@ -57,10 +65,22 @@ def point_task(task):
     try:
         values, reg = summarize(model, target, options)
     except StepreachError as e:
-        return {"i": i, "status": STATUS_FAILED, "values": {}, "error": f"{type(e).__name__}: {e}",
-                "regions": None, "worker": os.getpid()}
-    return {"i": i, "status": STATUS_DONE, "values": values, "error": None,
-            "regions": reg if keep else None, "worker": os.getpid()}
+        return {
+            "i": i,
+            "status": STATUS_FAILED,
+            "values": {},
+            "error": f"{type(e).__name__}: {e}",
+            "regions": None,
+            "worker": os.getpid(),
+        }
+    return {
+        "i": i,
+        "status": STATUS_DONE,
+        "values": values,
+        "error": None,
+        "regions": reg if keep else None,
+        "worker": os.getpid(),
+    }
 
 
 class Terminated(BaseException):
@@ -75,8 +95,10 @@ def terminate_cleanly():
     behind). A handler set by the caller is left as it is."""
     import threading
 
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL:
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL
+    ):
         yield
         return
 
@@ -93,8 +115,10 @@ def terminate_cleanly():
 @contextlib.contextmanager
 def no_interrupt():
     """SIGINT held back while a point is written (delivered right after)."""
-    main = hasattr(signal, "pthread_sigmask") and \
-        __import__("threading").current_thread() is __import__("threading").main_thread()
+    main = (
+        hasattr(signal, "pthread_sigmask")
+        and __import__("threading").current_thread() is __import__("threading").main_thread()
+    )
     if main:
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
@@ -171,17 +195,23 @@ def check_scheduler(address, timeout) -> None:
     t.join(timeout + 5.0)  # wait_for has ended the attempt by then
     err = out.get("error")
     if t.is_alive() or isinstance(err, (asyncio.TimeoutError, TimeoutError)):
-        raise InvalidArgument(f"scheduler {address!r} did not answer within {timeout:g} s "
-                              f"(is a dask scheduler listening there? --scheduler-timeout "
-                              f"sets the wait)")
+        raise InvalidArgument(
+            f"scheduler {address!r} did not answer within {timeout:g} s "
+            f"(is a dask scheduler listening there? --scheduler-timeout "
+            f"sets the wait)"
+        )
     if err is not None:
         why = f"{type(err).__name__}: {err}"
-        raise InvalidArgument(f"scheduler {address!r} did not answer as a dask scheduler "
-                              f"({why if len(why) < 200 else why[:197] + '...'})")
+        raise InvalidArgument(
+            f"scheduler {address!r} did not answer as a dask scheduler "
+            f"({why if len(why) < 200 else why[:197] + '...'})"
+        )
     answer = out.get("answer")
     if not isinstance(answer, dict) or answer.get("type") != "Scheduler":
-        raise InvalidArgument(f"scheduler {address!r} answered, but not as a dask scheduler "
-                              f"(got {str(answer)[:100]!r})")
+        raise InvalidArgument(
+            f"scheduler {address!r} answered, but not as a dask scheduler "
+            f"(got {str(answer)[:100]!r})"
+        )
 
 
 class Dask:
@@ -199,8 +229,12 @@ class Dask:
             self.client = distributed.Client(scheduler, timeout=f"{timeout}s")
         else:
             self.cluster = distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
-                silence_logs=logging.ERROR)
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+                silence_logs=logging.ERROR,
+            )
             try:
                 self.client = distributed.Client(self.cluster)
             except BaseException:
@@ -213,8 +247,12 @@ class Dask:
         import distributed
 
         # models travel as their spec (pickled by value), the task function by reference
-        self.futs = [self.client.submit(point_task, t, pure=False, key=f"stepreach-point-{t[0]}-{uuid.uuid4().hex[:8]}")
-                     for t in tasks]
+        self.futs = [
+            self.client.submit(
+                point_task, t, pure=False, key=f"stepreach-point-{t[0]}-{uuid.uuid4().hex[:8]}"
+            )
+            for t in tasks
+        ]
         for f in distributed.as_completed(self.futs):
             res = f.result()
             f.release()
@@ -249,20 +287,30 @@ def check_runner(scheduler, executor, workers, scheduler_timeout) -> None:
     """The arguments of where the points run, checked (before anything runs)."""
     if executor is not None and scheduler is not None:
         raise InvalidArgument("give scheduler or executor, not both")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or not 1 <= workers <= 1024):
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= 1024
+    ):
         raise InvalidArgument(f"workers must be an int in [1, 1024], got {workers!r}")
     if workers is not None and scheduler is not None:
-        raise InvalidArgument("workers is the number of local cluster processes: not with a "
-                              "scheduler (its cluster has the workers it has)")
+        raise InvalidArgument(
+            "workers is the number of local cluster processes: not with a "
+            "scheduler (its cluster has the workers it has)"
+        )
     if workers is not None and executor is not None:
-        raise InvalidArgument("workers is the number of local cluster processes: not with an "
-                              "executor (it has the workers it was made with)")
+        raise InvalidArgument(
+            "workers is the number of local cluster processes: not with an "
+            "executor (it has the workers it was made with)"
+        )
     t = scheduler_timeout
-    if isinstance(t, bool) or not isinstance(t, (int, float, np.integer, np.floating)) or \
-            not 0 < t <= MAX_SCHEDULER_TIMEOUT:
-        raise InvalidArgument(f"scheduler_timeout must be a number of seconds in (0, "
-                              f"{MAX_SCHEDULER_TIMEOUT:g}], got {t!r}")
+    if (
+        isinstance(t, bool)
+        or not isinstance(t, (int, float, np.integer, np.floating))
+        or not 0 < t <= MAX_SCHEDULER_TIMEOUT
+    ):
+        raise InvalidArgument(
+            f"scheduler_timeout must be a number of seconds in (0, "
+            f"{MAX_SCHEDULER_TIMEOUT:g}], got {t!r}"
+        )
 
 
 def make_runner(scheduler, executor, workers, scheduler_timeout=30.0):
@@ -271,15 +319,19 @@ def make_runner(scheduler, executor, workers, scheduler_timeout=30.0):
         return Serial()
     if executor is not None:
         if not isinstance(executor, concurrent.futures.Executor):
-            raise InvalidArgument(f"executor must be a concurrent.futures.Executor or "
-                                  f"'serial', got {type(executor).__name__}")
+            raise InvalidArgument(
+                f"executor must be a concurrent.futures.Executor or "
+                f"'serial', got {type(executor).__name__}"
+            )
         return Futures(executor)
     if scheduler is not None:
         import distributed
 
         if not isinstance(scheduler, (str, distributed.Client)):
-            raise InvalidArgument(f"scheduler must be an address like 'tcp://host:8786' or a "
-                                  f"distributed.Client, got {scheduler!r}")
+            raise InvalidArgument(
+                f"scheduler must be an address like 'tcp://host:8786' or a "
+                f"distributed.Client, got {scheduler!r}"
+            )
     return Dask(scheduler, workers or cores(), float(scheduler_timeout))
 
 
@@ -288,5 +340,12 @@ def progress_bar(show, total, done):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, initial=done, unit="point", desc="stepreach sweep",
-                file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+    return tqdm(
+        total=total,
+        initial=done,
+        unit="point",
+        desc="stepreach sweep",
+        file=sys.stderr,
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )

@@ -45,9 +45,21 @@ def variables(controls) -> dict:
     return {
         "ratio_1": ("f8", math.nan, "|C_1| / |C_inf| (NaN: |C_inf| = 0)"),
         "ratio_2": ("f8", math.nan, "|C_2| / |C_inf| (NaN: |C_inf| = 0)"),
-        "converged_C": ("i4", -1, "first n at which C_n stopped changing (-1: not within max_steps)"),
-        f"converged_{u0}": ("i4", -1, f"first n at which the extended region of {u0} stopped changing (-1: not within max_steps)"),
-        f"converged_{u1}": ("i4", -1, f"first n at which the extended region of {u1} stopped changing (-1: not within max_steps)"),
+        "converged_C": (
+            "i4",
+            -1,
+            "first n at which C_n stopped changing (-1: not within max_steps)",
+        ),
+        f"converged_{u0}": (
+            "i4",
+            -1,
+            f"first n at which the extended region of {u0} stopped changing (-1: not within max_steps)",
+        ),
+        f"converged_{u1}": (
+            "i4",
+            -1,
+            f"first n at which the extended region of {u1} stopped changing (-1: not within max_steps)",
+        ),
         "nsteps": ("i4", -1, "steps computed (C_0..C_nsteps)"),
         "C_inf_length": ("f8", math.nan, "|C_inf| (C_inf: the last C_n computed)"),
         "C_inf_lo": ("f8", math.nan, "lowest state of C_inf"),
@@ -56,7 +68,11 @@ def variables(controls) -> dict:
         "kernel_length": ("f8", math.nan, "|viability kernel|"),
         "evals": ("i8", -1, "step-map evaluations"),
         "seconds": ("f8", math.nan, "wall time of the region computation, s"),
-        "status": ("i1", STATUS_PENDING, "0: not computed, 1: done, 2: failed (see log/points.jsonl)"),
+        "status": (
+            "i1",
+            STATUS_PENDING,
+            "0: not computed, 1: done, 2: failed (see log/points.jsonl)",
+        ),
     }
 
 
@@ -65,11 +81,15 @@ def json_value(v):
 
 
 def document(model_name, axes, fixed, state, kernel, controls) -> dict:
-    return {"format": FORMAT, "model": model_name,
-            "axes": [[a, [json_value(x) for x in v]] for a, v in axes],
-            "fixed": {k: json_value(v) for k, v in sorted(fixed.items())},
-            "state": [float(state[0]), float(state[1])], "kernel": bool(kernel),
-            "controls": list(controls)}
+    return {
+        "format": FORMAT,
+        "model": model_name,
+        "axes": [[a, [json_value(x) for x in v]] for a, v in axes],
+        "fixed": {k: json_value(v) for k, v in sorted(fixed.items())},
+        "state": [float(state[0]), float(state[1])],
+        "kernel": bool(kernel),
+        "controls": list(controls),
+    }
 
 
 def differences(old, new) -> list:
@@ -81,15 +101,20 @@ def differences(old, new) -> list:
         if old.get(key) != new.get(key):
             out.append(f"{key}: {old.get(key)!r} in the store, {new.get(key)!r} here")
     if old["save_regions"] and not new["save_regions"]:
-        out[-1] += (" (the store keeps every point's whole result: continue it with "
-                    "save_regions=True, --save-regions)")
+        out[-1] += (
+            " (the store keeps every point's whole result: continue it with "
+            "save_regions=True, --save-regions)"
+        )
     elif new["save_regions"] and not old["save_regions"]:
-        out[-1] += (" (the points already in the store have no saved result: use a new "
-                    "store to save them)")
+        out[-1] += (
+            " (the points already in the store have no saved result: use a new store to save them)"
+        )
     oa, na = dict((a, v) for a, v in old.get("axes", [])), dict(new["axes"])
     if [a for a, _ in old.get("axes", [])] != [a for a, _ in new["axes"]]:
-        out.append(f"axes: {[a for a, _ in old.get('axes', [])]} in the store, "
-                   f"{[a for a, _ in new['axes']]} here")
+        out.append(
+            f"axes: {[a for a, _ in old.get('axes', [])]} in the store, "
+            f"{[a for a, _ in new['axes']]} here"
+        )
     for a in na:
         if a in oa and oa[a] != na[a]:
             out.append(f"axis {a}: {_short(oa[a])} in the store, {_short(na[a])} here")
@@ -208,8 +233,10 @@ class Lock:
 
 
 def in_use(name, pid) -> StoreInUse:
-    return StoreInUse(f"store {name!r} is in use by another sweep (pid {pid}): refused, nothing "
-                      f"written; run again when it has finished (it continues the same store)")
+    return StoreInUse(
+        f"store {name!r} is in use by another sweep (pid {pid}): refused, nothing "
+        f"written; run again when it has finished (it continues the same store)"
+    )
 
 
 def lock_holder(file):
@@ -275,8 +302,9 @@ class ZarrStore:
         pending = int((status == STATUS_PENDING).sum())
         if pending:
             self._prepare(status, pending)
-            self.group = zarr.open_group(self.real, mode="r+", zarr_format=3,
-                                         use_consolidated=False)
+            self.group = zarr.open_group(
+                self.real, mode="r+", zarr_format=3, use_consolidated=False
+            )
             self.arrays = {k: self.group[k] for k in variables}
             status = read_status(self.group, self.path)  # now locked: another sweep's points in
         self._status = status
@@ -294,27 +322,34 @@ class ZarrStore:
                 self.lock = Lock(os.path.join(self.real, LOCK), self.path)
             log = os.path.join(self.real, LOG)
             if not os.path.isfile(log) and (status != STATUS_PENDING).any():
-                warnings.warn(f"stepreach: store {self.path!r} had no {LOG}: a new log is begun "
-                              f"(the lines of the {int((status != STATUS_PENDING).sum())} points "
-                              f"already in the store are lost: run, worker, a failure's message; "
-                              f"their values and status are in the store)", RuntimeWarning,
-                              stacklevel=4)
+                warnings.warn(
+                    f"stepreach: store {self.path!r} had no {LOG}: a new log is begun "
+                    f"(the lines of the {int((status != STATUS_PENDING).sum())} points "
+                    f"already in the store are lost: run, worker, a failure's message; "
+                    f"their values and status are in the store)",
+                    RuntimeWarning,
+                    stacklevel=4,
+                )
             self.logf = open(log, "a", encoding="utf-8")
             if not has_consolidated(self.real):
                 consolidate(self.real)
         except OSError as e:
-            raise InvalidArgument(f"store {self.path!r} cannot be written "
-                                  f"({e.strerror or e}): {pending} points are left to "
-                                  f"compute") from None
+            raise InvalidArgument(
+                f"store {self.path!r} cannot be written "
+                f"({e.strerror or e}): {pending} points are left to "
+                f"compute"
+            ) from None
 
     def _create(self, doc, axes, variables):
         """Made in a temporary folder beside it, locked, then renamed into place (whole or
         not at all). If another sweep made it first, its store is opened instead."""
         if not os.path.isdir(os.path.dirname(self.real)):
-            raise InvalidArgument(f"store {self.path!r}: the folder it would be made in does "
-                                  f"not exist")
-        tmp = os.path.join(os.path.dirname(self.real),
-                           f".{os.path.basename(self.real)}.{uuid.uuid4().hex}.partial")
+            raise InvalidArgument(
+                f"store {self.path!r}: the folder it would be made in does not exist"
+            )
+        tmp = os.path.join(
+            os.path.dirname(self.real), f".{os.path.basename(self.real)}.{uuid.uuid4().hex}.partial"
+        )
         lock = None
         try:
             build(tmp, doc, axes, variables, "w-")
@@ -326,8 +361,9 @@ class ZarrStore:
                 if e.errno not in (errno.EEXIST, errno.ENOTEMPTY):
                     raise
         except OSError as e:
-            raise InvalidArgument(f"store {self.path!r} cannot be made here: "
-                                  f"{e.strerror or e}") from None
+            raise InvalidArgument(
+                f"store {self.path!r} cannot be made here: {e.strerror or e}"
+            ) from None
         finally:
             if lock is not None:
                 lock.release()
@@ -347,8 +383,9 @@ class ZarrStore:
                 zarr.open_group(os.path.join(self.real, "log"), mode="a", zarr_format=3)
                 build(self.real, doc, axes, variables, "a")
         except OSError as e:
-            raise InvalidArgument(f"store {self.path!r} cannot be made here: "
-                                  f"{e.strerror or e}") from None
+            raise InvalidArgument(
+                f"store {self.path!r} cannot be made here: {e.strerror or e}"
+            ) from None
 
     def status(self):
         return self._status.copy()
@@ -381,16 +418,21 @@ def build(target, doc, axes, variables, mode):
     shape = tuple(len(v) for _, v in axes)
     # the law as variable-length strings (Zarr 3 has a specification for those)
     coords = {a: np.asarray(v, dtype=object if a == "law" else float) for a, v in axes}
-    data = {k: (dims, np.full(shape, fill, dtype=dt), {"description": desc})
-            for k, (dt, fill, desc) in variables.items()}
+    data = {
+        k: (dims, np.full(shape, fill, dtype=dt), {"description": desc})
+        for k, (dt, fill, desc) in variables.items()
+    }
     ds = xr.Dataset(data, coords=coords)
     ds.attrs[ATTR] = json.dumps(doc)
     ds.attrs["stepreach_version"] = stepreach.__version__
     ds.attrs["units"] = "non-dimensional: m = l = g = 1"
-    enc = {k: {"chunks": (1,) * len(dims), "fill_value": fill, "compressors": None}
-           for k, (_, fill, _) in variables.items()}
-    ds.to_zarr(target, mode=mode, zarr_format=3, consolidated=False, encoding=enc,
-               write_empty_chunks=False)
+    enc = {
+        k: {"chunks": (1,) * len(dims), "fill_value": fill, "compressors": None}
+        for k, (_, fill, _) in variables.items()
+    }
+    ds.to_zarr(
+        target, mode=mode, zarr_format=3, consolidated=False, encoding=enc, write_empty_chunks=False
+    )
     for sub in ("log", REGIONS_DIR):  # sub-groups, so that Zarr readers pass them by
         zarr.open_group(os.path.join(target, sub), mode=mode, zarr_format=3)
     consolidate(target)
@@ -422,8 +464,9 @@ def being_made(path) -> bool:
     """An empty folder, or one holding nothing but the lock of a store being made in it."""
     try:
         top = os.listdir(path)
-        return set(top) <= {"log"} and (not top or set(os.listdir(os.path.join(path, "log")))
-                                        <= {"lock", "zarr.json"})
+        return set(top) <= {"log"} and (
+            not top or set(os.listdir(os.path.join(path, "log"))) <= {"lock", "zarr.json"}
+        )
     except OSError:
         return False
 
@@ -439,8 +482,10 @@ def open_store(store, doc, axes, variables):
     if not path.strip():
         raise InvalidArgument(f"store must be a folder name, got {store!r}")
     if os.path.islink(path.rstrip(os.sep) or path):
-        raise InvalidArgument(f"store {path!r} is a symbolic link: give the folder itself "
-                              f"({os.path.realpath(path.rstrip(os.sep) or path)!r})")
+        raise InvalidArgument(
+            f"store {path!r} is a symbolic link: give the folder itself "
+            f"({os.path.realpath(path.rstrip(os.sep) or path)!r})"
+        )
     return ZarrStore(path, doc, axes, variables)
 
 
@@ -452,7 +497,9 @@ def read_attrs(path):
         g = zarr.open_group(path, mode="r", zarr_format=3, use_consolidated=False)
         return g, dict(g.attrs)
     except Exception as e:
-        raise InvalidFile(f"store {path!r} is corrupt: its Zarr metadata cannot be read ({e})") from None
+        raise InvalidFile(
+            f"store {path!r} is corrupt: its Zarr metadata cannot be read ({e})"
+        ) from None
 
 
 def check_store(path, doc=None) -> dict:
@@ -468,26 +515,35 @@ def inspect_store(path, doc=None):
     """:func:`check_store`, returning (the store's document, its status array)."""
     path = plain_path(path)
     if not os.path.isdir(path):
-        raise InvalidArgument(f"store {path!r} is not a folder (a sweep store is a Zarr "
-                              f"folder): refused, nothing written")
+        raise InvalidArgument(
+            f"store {path!r} is not a folder (a sweep store is a Zarr "
+            f"folder): refused, nothing written"
+        )
     if not os.path.isfile(os.path.join(path, "zarr.json")):
-        raise InvalidArgument(f"store {path!r} is a folder but not a Zarr store (no zarr.json): "
-                              f"refused, nothing written")
+        raise InvalidArgument(
+            f"store {path!r} is a folder but not a Zarr store (no zarr.json): "
+            f"refused, nothing written"
+        )
     g, attrs = read_attrs(path)
     if ATTR not in attrs:
-        raise InvalidArgument(f"store {path!r} is a Zarr store but not a stepreach sweep (no "
-                              f"{ATTR!r} attribute): refused, nothing written")
+        raise InvalidArgument(
+            f"store {path!r} is a Zarr store but not a stepreach sweep (no "
+            f"{ATTR!r} attribute): refused, nothing written"
+        )
     try:
         old = json.loads(attrs[ATTR])
         check_document(old)
     except (ValueError, TypeError) as e:
-        raise InvalidFile(f"store {path!r} is corrupt: attribute {ATTR!r} is not a sweep "
-                          f"document ({e})") from None
+        raise InvalidFile(
+            f"store {path!r} is corrupt: attribute {ATTR!r} is not a sweep document ({e})"
+        ) from None
     if doc is not None:
         diff = differences(old, doc)
         if diff:
-            raise InvalidArgument(f"store {path!r} was made for another sweep; refused, nothing "
-                                  f"written. Differences: " + "; ".join(diff))
+            raise InvalidArgument(
+                f"store {path!r} was made for another sweep; refused, nothing "
+                f"written. Differences: " + "; ".join(diff)
+            )
 
     def damaged(what):
         return InvalidFile(f"store {path!r} is corrupt: {what}; refused, nothing written")
@@ -507,8 +563,9 @@ def inspect_store(path, doc=None):
             raise damaged(f"variable {k!r} has dtype {a.dtype}, a sweep's is {np.dtype(dt)}")
         names = getattr(a.metadata, "dimension_names", None)
         if tuple(names or ()) != dims:
-            raise damaged(f"variable {k!r} has dimensions {list(names or ())}, the axes are "
-                          f"{list(dims)}")
+            raise damaged(
+                f"variable {k!r} has dimensions {list(names or ())}, the axes are {list(dims)}"
+            )
     for a, values in old["axes"]:
         try:
             c = g[a]
@@ -519,15 +576,22 @@ def inspect_store(path, doc=None):
         except Exception as e:
             raise damaged(f"coordinate {a!r} is unreadable ({e})") from None
         if not same_axis(got, values):
-            raise damaged(f"coordinate {a!r} holds {_short(got)}, the sweep's axis "
-                          f"{_short(values)}")
+            raise damaged(
+                f"coordinate {a!r} holds {_short(got)}, the sweep's axis {_short(values)}"
+            )
     status = read_status(g, path)
     if old.get("save_regions"):
-        lost = [i for i in np.ndindex(status.shape) if status[i] == STATUS_DONE and not
-                os.path.isfile(os.path.join(path, REGIONS_DIR, regions_name(i)))]
+        lost = [
+            i
+            for i in np.ndindex(status.shape)
+            if status[i] == STATUS_DONE
+            and not os.path.isfile(os.path.join(path, REGIONS_DIR, regions_name(i)))
+        ]
         if lost:
-            raise damaged(f"{REGIONS_DIR}/ lacks the saved result of {len(lost)} point(s) done "
-                          f"(first: {regions_name(lost[0])})")
+            raise damaged(
+                f"{REGIONS_DIR}/ lacks the saved result of {len(lost)} point(s) done "
+                f"(first: {regions_name(lost[0])})"
+            )
     return old, status
 
 
@@ -542,9 +606,11 @@ def read_status(group, path):
     if bad.any():
         at = next(i for i in np.ndindex(status.shape) if bad[i])
         codes = ", ".join(f"{c} ({w})" for c, w in STATUS_CODES.items())
-        raise InvalidFile(f"store {path!r} is corrupt: status holds {int(status[at])} at index "
-                          f"{list(at)} ({int(bad.sum())} of {status.size} values are no status; "
-                          f"the codes are {codes}); refused, nothing written")
+        raise InvalidFile(
+            f"store {path!r} is corrupt: status holds {int(status[at])} at index "
+            f"{list(at)} ({int(bad.sum())} of {status.size} values are no status; "
+            f"the codes are {codes}); refused, nothing written"
+        )
     return status
 
 
@@ -572,8 +638,9 @@ def check_document(d) -> None:
         raise ValueError("not a sweep document")
     axes = d["axes"]
     if not isinstance(axes, list) or not all(
-            isinstance(a, list) and len(a) == 2 and isinstance(a[0], str) and isinstance(a[1], list)
-            for a in axes):
+        isinstance(a, list) and len(a) == 2 and isinstance(a[0], str) and isinstance(a[1], list)
+        for a in axes
+    ):
         raise ValueError(f"axes must be a list of [name, values] pairs, got {_short(axes)}")
     if not isinstance(d.get("fixed", {}), dict):
         raise ValueError(f"fixed must be a mapping, got {_short(d.get('fixed'))}")
@@ -591,8 +658,10 @@ def memory_dataset(mem, axes, doc, variables):
 
     dims = tuple(a for a, _ in axes)
     coords = {a: np.asarray(v, dtype=str if a == "law" else float) for a, v in axes}
-    ds = xr.Dataset({k: (dims, mem.arrays[k], {"description": variables[k][2]})
-                     for k in variables}, coords=coords)
+    ds = xr.Dataset(
+        {k: (dims, mem.arrays[k], {"description": variables[k][2]}) for k in variables},
+        coords=coords,
+    )
     ds.attrs[ATTR] = json.dumps(doc)
     ds.attrs["stepreach_version"] = stepreach.__version__
     ds.attrs["units"] = "non-dimensional: m = l = g = 1"
@@ -606,8 +675,9 @@ def open_sweep(path):
     path = plain_path(path)
     check_store(path)
     try:
-        ds = xr.open_zarr(path, consolidated=has_consolidated(path), zarr_format=3,
-                          mask_and_scale=False).load()
+        ds = xr.open_zarr(
+            path, consolidated=has_consolidated(path), zarr_format=3, mask_and_scale=False
+        ).load()
     except Exception as e:
         raise InvalidFile(f"store {path!r} is corrupt: {e}") from None
     ds.attrs.pop("_FillValue", None)
@@ -636,5 +706,3 @@ def read_log(path) -> list:
 def sweep_document(ds) -> dict:
     """The sweep description a Dataset (or store) was made with: model, axes, fixed values."""
     return json.loads(ds.attrs[ATTR])
-
-

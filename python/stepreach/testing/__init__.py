@@ -15,20 +15,62 @@ automatically once stepreach is installed) adds model fixtures, ``--stepreach-to
 summary of the checks made. Units are the models' (non-dimensional, m = l = g = 1).
 """
 
-from ._record import (DEFAULT_TOL, CheckRecord, Recorder, default_tol, set_default_tol,
-                      start_recording, stop_recording)
-from ._regions import (RegionMismatch, RegionRow, assert_regions_match, format_region_rows,
-                       region_differences)
-from ._stepmap import (StepMapMismatch, StepMapReport, StepMapRow, assert_step_map_matches,
-                       step_map_differences)
-from ._strategies import (CONTROL_SPAN, STATE_MARGIN, control_box, controls, default_states,
-                          states, steps)
+from ._record import (
+    DEFAULT_TOL,
+    CheckRecord,
+    Recorder,
+    default_tol,
+    set_default_tol,
+    start_recording,
+    stop_recording,
+)
+from ._regions import (
+    RegionMismatch,
+    RegionRow,
+    assert_regions_match,
+    format_region_rows,
+    region_differences,
+)
+from ._stepmap import (
+    StepMapMismatch,
+    StepMapReport,
+    StepMapRow,
+    assert_step_map_matches,
+    step_map_differences,
+)
+from ._strategies import (
+    CONTROL_SPAN,
+    STATE_MARGIN,
+    control_box,
+    controls,
+    default_states,
+    states,
+    steps,
+)
 
 __all__ = [
-    "assert_step_map_matches", "step_map_differences", "StepMapMismatch", "StepMapReport",
-    "StepMapRow", "assert_regions_match", "region_differences", "format_region_rows",
-    "RegionMismatch", "RegionRow", "states", "controls", "steps", "control_box",
-    "default_states", "CONTROL_SPAN", "STATE_MARGIN", "DEFAULT_TOL", "default_tol",
+    "assert_step_map_matches",
+    "step_map_differences",
+    "StepMapMismatch",
+    "StepMapReport",
+    "StepMapRow",
+    "assert_regions_match",
+    "region_differences",
+    "format_region_rows",
+    "RegionMismatch",
+    "RegionRow",
+    "states",
+    "controls",
+    "steps",
+    "control_box",
+    "default_states",
+    "CONTROL_SPAN",
+    "STATE_MARGIN",
+    "DEFAULT_TOL",
+    "default_tol",
     "set_default_tol",
-    "CheckRecord", "Recorder", "start_recording", "stop_recording",
+    "CheckRecord",
+    "Recorder",
+    "start_recording",
+    "stop_recording",
 ]

@@ -56,8 +56,11 @@ class RegionRow:
     ok: bool
 
     def where(self) -> str:
-        return self.set if self.index is None else \
-            f"{self.set} at grid[{self.index}] = {self.state:.12g}"
+        return (
+            self.set
+            if self.index is None
+            else f"{self.set} at grid[{self.index}] = {self.state:.12g}"
+        )
 
 
 # ---------------------------------------------------------------- the claimed format
@@ -67,9 +70,11 @@ def _claimed_intervals(v, where) -> list:
         try:
             v = [[float(v), float(v)]]
         except (TypeError, ValueError):
-            raise InvalidArgument(f"claimed {where} must be intervals (a number, a (lo, hi) pair "
-                                  f"or a list of them) or a membership callable, got "
-                                  f"{v!r:.100}") from None
+            raise InvalidArgument(
+                f"claimed {where} must be intervals (a number, a (lo, hi) pair "
+                f"or a list of them) or a membership callable, got "
+                f"{v!r:.100}"
+            ) from None
     try:
         return intervals.union(v)
     except InvalidArgument as e:
@@ -79,11 +84,16 @@ def _claimed_intervals(v, where) -> list:
 def _step_key(n, where):
     if n == "inf":
         return "inf"
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0 or \
-            (where != "C" and n < 1):
+    if (
+        isinstance(n, bool)
+        or not isinstance(n, (int, np.integer))
+        or n < 0
+        or (where != "C" and n < 1)
+    ):
         allowed = "ints >= 0 or 'inf'" if where == "C" else "ints >= 1 or 'inf'"
-        raise InvalidArgument(f"claimed[{where!r}] keys must be step numbers ({allowed}), "
-                              f"got {n!r}")
+        raise InvalidArgument(
+            f"claimed[{where!r}] keys must be step numbers ({allowed}), got {n!r}"
+        )
     return int(n)
 
 
@@ -96,14 +106,18 @@ def _at_step(reg: Regions, what: str, n):
             return reg.C[n]
         if reg.converged_at.as_dict()["C"] is not None:
             return reg.C[reg.nsteps]
-        raise InvalidArgument(f"claimed['C'][{n}]: the regions hold C_0 .. C_{reg.nsteps} and "
-                              f"did not converge, so C_{n} is not known")
+        raise InvalidArgument(
+            f"claimed['C'][{n}]: the regions hold C_0 .. C_{reg.nsteps} and "
+            f"did not converge, so C_{n} is not known"
+        )
     if n != "inf" and n <= reg.nsteps:
         return reg.extended[what][n]
     if reg.converged_at.as_dict()[what] is not None:
         return reg.extended[what][reg.nsteps]
-    raise InvalidArgument(f"claimed[{what!r}][{n!r}]: the regions hold steps 1 .. "
-                          f"{reg.nsteps} and {what} did not converge")
+    raise InvalidArgument(
+        f"claimed[{what!r}][{n!r}]: the regions hold steps 1 .. "
+        f"{reg.nsteps} and {what} did not converge"
+    )
 
 
 def _grid_index(reg: Regions, key, where) -> int:
@@ -115,20 +129,25 @@ def _grid_index(reg: Regions, key, where) -> int:
     try:
         s = float(key)
     except (TypeError, ValueError):
-        raise InvalidArgument(f"claimed {where}: a key must be a grid index (int) or a grid "
-                              f"state (float), got {key!r}") from None
+        raise InvalidArgument(
+            f"claimed {where}: a key must be a grid index (int) or a grid "
+            f"state (float), got {key!r}"
+        ) from None
     i = int(np.argmin(np.abs(g - s)))
     if not abs(g[i] - s) <= 1e-12 * max(1.0, abs(s)):
-        raise InvalidArgument(f"claimed {where}: state {s!r} is no grid state (nearest "
-                              f"grid[{i}] = {g[i]!r})")
+        raise InvalidArgument(
+            f"claimed {where}: state {s!r} is no grid state (nearest grid[{i}] = {g[i]!r})"
+        )
     return i
 
 
 def _sets(claimed, reg: Regions):
     """(name, index, state, claimed set, computed (k, 2), domain) for every set claimed."""
     if not isinstance(claimed, dict):
-        raise InvalidArgument(f"claimed must be a dict with keys among 'C', 'kernel' and the "
-                              f"controls {list(reg.control_names)}, got {type(claimed).__name__}")
+        raise InvalidArgument(
+            f"claimed must be a dict with keys among 'C', 'kernel' and the "
+            f"controls {list(reg.control_names)}, got {type(claimed).__name__}"
+        )
     allowed = ("C", "kernel") + tuple(reg.control_names)
     unknown = [k for k in claimed if k not in allowed]
     if unknown:
@@ -145,8 +164,9 @@ def _sets(claimed, reg: Regions):
             out.append(("kernel", None, None, spec, reg.kernel, s_dom))
             continue
         if not isinstance(spec, dict):
-            raise InvalidArgument(f"claimed[{key!r}] must be a dict {{step n: ...}}, got "
-                                  f"{type(spec).__name__}")
+            raise InvalidArgument(
+                f"claimed[{key!r}] must be a dict {{step n: ...}}, got {type(spec).__name__}"
+            )
         for n, v in spec.items():
             n = _step_key(n, key)
             if key == "C":
@@ -159,12 +179,22 @@ def _sets(claimed, reg: Regions):
             elif isinstance(v, dict):
                 items = [(_grid_index(reg, k, where), w) for k, w in v.items()]
             else:
-                raise InvalidArgument(f"claimed{where} must be a dict {{grid index or state: "
-                                      f"set}} or a callable state -> set, got {type(v).__name__}")
+                raise InvalidArgument(
+                    f"claimed{where} must be a dict {{grid index or state: "
+                    f"set}} or a callable state -> set, got {type(v).__name__}"
+                )
             c = list(reg.control_names).index(key)
             for i, w in items:
-                out.append((f"{key}_{n}", i, float(reg.grid[i]), w, per_state[i],
-                            _control_domain(model, reg.grid[i], c, per_state[i])))
+                out.append(
+                    (
+                        f"{key}_{n}",
+                        i,
+                        float(reg.grid[i]),
+                        w,
+                        per_state[i],
+                        _control_domain(model, reg.grid[i], c, per_state[i]),
+                    )
+                )
     return out
 
 
@@ -216,15 +246,22 @@ def _compare_intervals(name, index, state, A, B, tol) -> list:
         gb = [(b[k][1], b[k + 1][0]) for k in range(len(b) - 1)]
         used = set()
         for x in ga:
-            m = next((k for k, y in enumerate(gb) if k not in used and
-                      y[0] <= x[1] + tol and x[0] <= y[1] + tol), None)
+            m = next(
+                (
+                    k
+                    for k, y in enumerate(gb)
+                    if k not in used and y[0] <= x[1] + tol and x[0] <= y[1] + tol
+                ),
+                None,
+            )
             if m is None:
                 rows.append(row("missing gap", x, None, x[1] - x[0], False))
             else:
                 used.add(m)
                 rows += [end("hi end", x[0], gb[m][0]), end("lo end", x[1], gb[m][1])]
-        rows += [row("extra gap", None, y, y[1] - y[0], False)
-                 for k, y in enumerate(gb) if k not in used]
+        rows += [
+            row("extra gap", None, y, y[1] - y[0], False) for k, y in enumerate(gb) if k not in used
+        ]
         rows.append(end("hi end", a[-1][1], b[-1][1]))
     return rows
 
@@ -240,9 +277,12 @@ def _member(f, where):
         if r is None or r.shape != xs.shape:
             r = np.array([bool(f(float(v))) for v in xs])
         if r.dtype.kind not in "bi" or r.shape != xs.shape:
-            raise InvalidArgument(f"claimed {where}: a membership callable must return bools "
-                                  f"(one per value), got {r!r:.100}")
+            raise InvalidArgument(
+                f"claimed {where}: a membership callable must return bools "
+                f"(one per value), got {r!r:.100}"
+            )
         return r.astype(bool)
+
     return m
 
 
@@ -264,7 +304,7 @@ def _compare_member(name, index, state, f, B, domain, tol, samples) -> list:
     (sorted, disjoint, gaps > tol) over ``domain`` (lo, hi)."""
     row = lambda kind, c, n, d, ok: RegionRow(name, index, state, kind, c, n, d, ok)
     m = _member(f, name if index is None else f"{name} at grid[{index}]")
-    prec = tol / 2 ** _BISECT
+    prec = tol / 2**_BISECT
     d0 = min(domain[0], B[0][0]) if B else domain[0]
     d1 = max(domain[1], B[-1][1]) if B else domain[1]
     rows, covered, filled = [], [], set()
@@ -320,13 +360,21 @@ def _compare_member(name, index, state, f, B, domain, tol, samples) -> list:
         c_lo, c_hi = max(found["lo end"], lo), min(found["hi end"], hi)
         holes = probe[(~inner) & (probe > c_lo + tol) & (probe < c_hi - tol)]
         if holes.size:
-            rows.append(row("missing gap", (float(holes.min()), float(holes.max())), None,
-                            float(holes.max() - holes.min()), False))
+            rows.append(
+                row(
+                    "missing gap",
+                    (float(holes.min()), float(holes.max())),
+                    None,
+                    float(holes.max() - holes.min()),
+                    False,
+                )
+            )
     # claimed pieces in the computed gaps and beyond the ends (away from the stretches the
     # end searches found the claim in)
     if B:
-        gaps = [(d0, B[0][0])] + [(B[k][1], B[k + 1][0]) for k in range(len(B) - 1)] + \
-            [(B[-1][1], d1)]
+        gaps = (
+            [(d0, B[0][0])] + [(B[k][1], B[k + 1][0]) for k in range(len(B) - 1)] + [(B[-1][1], d1)]
+        )
     else:
         gaps = [(d0, d1)]
     for g0, g1 in gaps:
@@ -340,8 +388,15 @@ def _compare_member(name, index, state, f, B, domain, tol, samples) -> list:
         hit = m(xs)
         if hit.any():
             pts = xs[hit]
-            rows.append(row("missing piece", (float(pts.min()), float(pts.max())), None,
-                            float(pts.max() - pts.min()), False))
+            rows.append(
+                row(
+                    "missing piece",
+                    (float(pts.min()), float(pts.max())),
+                    None,
+                    float(pts.max() - pts.min()),
+                    False,
+                )
+            )
     return rows
 
 
@@ -352,8 +407,7 @@ def region_differences(claimed, regions: Regions, tol=None, *, samples: int = 16
     states in the order claimed), end by end. See :func:`assert_regions_match` for the
     format of ``claimed``."""
     if not isinstance(regions, Regions):
-        raise InvalidArgument(f"regions must be a stepreach.Regions, got "
-                              f"{type(regions).__name__}")
+        raise InvalidArgument(f"regions must be a stepreach.Regions, got {type(regions).__name__}")
     tol = _record.default_tol() if tol is None else _record.check_tol("tol", tol)
     if isinstance(samples, bool) or not isinstance(samples, int) or not 1 <= samples <= 10_000:
         raise InvalidArgument(f"samples must be an int in [1, 10000], got {samples!r}")
@@ -364,15 +418,25 @@ def region_differences(claimed, regions: Regions, tol=None, *, samples: int = 16
             rows += _compare_member(name, index, state, spec, B, domain, tol, samples)
         else:
             where = name if index is None else f"{name} at grid[{index}]"
-            rows += _compare_intervals(name, index, state, intervals.union(
-                _claimed_intervals(spec, where), tol), B, tol)
+            rows += _compare_intervals(
+                name, index, state, intervals.union(_claimed_intervals(spec, where), tol), B, tol
+            )
     ends = [r for r in rows if r.kind.endswith("end")]
     worst = max((abs(r.difference) for r in ends), default=math.nan)
-    subject = repr(regions.rebuild_model()) if regions.model_spec is not None else \
-        repr(regions.model)
-    _record.record(_record.CheckRecord("regions", f"regions of {subject}",
-                                       "claimed regions", len(rows), len(ends), worst,
-                                       sum(not r.ok for r in rows)))
+    subject = (
+        repr(regions.rebuild_model()) if regions.model_spec is not None else repr(regions.model)
+    )
+    _record.record(
+        _record.CheckRecord(
+            "regions",
+            f"regions of {subject}",
+            "claimed regions",
+            len(rows),
+            len(ends),
+            worst,
+            sum(not r.ok for r in rows),
+        )
+    )
     return rows
 
 
@@ -381,8 +445,10 @@ def format_region_rows(rows: list, tol: float, max_rows: int = 20) -> str:
     bad = [r for r in rows if not r.ok]
     ends = [r for r in rows if r.kind.endswith("end")]
     worst = max((abs(r.difference) for r in ends), default=math.nan)
-    lines = [f"claimed regions differ from the computed ones: {len(bad)} of {len(rows)} "
-             f"rows off by more than tol = {tol:.3g} (worst end difference {worst:.3g})"]
+    lines = [
+        f"claimed regions differ from the computed ones: {len(bad)} of {len(rows)} "
+        f"rows off by more than tol = {tol:.3g} (worst end difference {worst:.3g})"
+    ]
     shown, last = 0, None
     for r in bad:
         if shown == max_rows:
@@ -392,19 +458,24 @@ def format_region_rows(rows: list, tol: float, max_rows: int = 20) -> str:
             lines.append(f"{r.where()}:")
             last = r.where()
         if r.kind.endswith("end"):
-            lines.append(f"  {r.kind:13s} claimed {r.claimed:.12g}  computed {r.computed:.12g}  "
-                         f"difference {r.difference:+.3g}")
+            lines.append(
+                f"  {r.kind:13s} claimed {r.claimed:.12g}  computed {r.computed:.12g}  "
+                f"difference {r.difference:+.3g}"
+            )
         else:
             side = "claimed" if r.claimed is not None else "computed"
             piece = r.claimed if r.claimed is not None else r.computed
-            lines.append(f"  {r.kind:13s} {side} [{piece[0]:.12g}, {piece[1]:.12g}]  "
-                         f"width {r.difference:.3g}")
+            lines.append(
+                f"  {r.kind:13s} {side} [{piece[0]:.12g}, {piece[1]:.12g}]  "
+                f"width {r.difference:.3g}"
+            )
         shown += 1
     return "\n".join(lines)
 
 
-def assert_regions_match(claimed, regions: Regions, tol=None, *, samples: int = 16,
-                         max_rows: int = 20) -> list:
+def assert_regions_match(
+    claimed, regions: Regions, tol=None, *, samples: int = 16, max_rows: int = 20
+) -> list:
     """Assert that claimed sets agree with the computed ``regions`` (a
     :class:`stepreach.Regions`) to ``tol`` (the default tolerance, :func:`default_tol`, if
     None).

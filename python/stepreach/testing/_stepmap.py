@@ -93,24 +93,33 @@ class StepMapReport:
         """The report as text: a summary line, then a table of the worst points (failing
         ones, else the largest differences), at most ``max_rows`` rows."""
         bad = self.failures
-        head = (f"step map {self.fn} against {self.model}: {len(bad)} of {len(self.rows)} "
-                f"points off (atol {self.atol:.3g}, rtol {self.rtol:.3g}); {self.compared} "
-                f"compared, worst |difference| {_g(self.worst)}")
+        head = (
+            f"step map {self.fn} against {self.model}: {len(bad)} of {len(self.rows)} "
+            f"points off (atol {self.atol:.3g}, rtol {self.rtol:.3g}); {self.compared} "
+            f"compared, worst |difference| {_g(self.worst)}"
+        )
         nv = self.nonviable
         lines = [head]
         if nv:
-            how = {"report": "not compared", "fail": "each one fails",
-                   "compare": "compared as both maps' values"}[self.nonviable_mode]
-            lines.append(f"{len(nv)} points where {self.fn} gives a next state but the numeric "
-                         f"step violates a constraint (nonviable={self.nonviable_mode!r}: {how})")
+            how = {
+                "report": "not compared",
+                "fail": "each one fails",
+                "compare": "compared as both maps' values",
+            }[self.nonviable_mode]
+            lines.append(
+                f"{len(nv)} points where {self.fn} gives a next state but the numeric "
+                f"step violates a constraint (nonviable={self.nonviable_mode!r}: {how})"
+            )
         shown = (bad or [r for r in self.rows if r.kind == "compared"])[:max_rows]
         if shown:
             lines.append("worst points:" if bad else "largest differences (all within tolerance):")
             lines.append(_table(self.names, shown))
         if shown:
             first = shown[0]
-            lines.append("margins of the numeric step at the first point: " + ", ".join(
-                f"{k} = {v:.3g}" for k, v in first.margins.items()))
+            lines.append(
+                "margins of the numeric step at the first point: "
+                + ", ".join(f"{k} = {v:.3g}" for k, v in first.margins.items())
+            )
         more = len(bad) - len(shown)
         if bad and more > 0:
             lines.append(f"... and {more} more failing points (report.failures holds them all)")
@@ -125,12 +134,21 @@ def _table(names, rows) -> str:
     hdr = list(names) + ["quantity", "fn", "numeric", "|diff|", "allowed", "numeric step"]
     body = []
     for r in rows:
-        step = ("viable" if r.failure == "none" else f"fails {r.failure}") + \
-               (f", {r.margin_name} = {r.margin:.3g}" if r.margin_name else "")
+        step = ("viable" if r.failure == "none" else f"fails {r.failure}") + (
+            f", {r.margin_name} = {r.margin:.3g}" if r.margin_name else ""
+        )
         c, n = r.claimed.get(r.quantity, math.nan), r.numeric.get(r.quantity, math.nan)
-        body.append([repr(float(v)) for v in r.state + r.controls] +
-                    [r.quantity, f"{c:.12g}", f"{n:.12g}", _g(r.difference), f"{r.allowed:.3g}",
-                     f"{r.kind}: {step}"])
+        body.append(
+            [repr(float(v)) for v in r.state + r.controls]
+            + [
+                r.quantity,
+                f"{c:.12g}",
+                f"{n:.12g}",
+                _g(r.difference),
+                f"{r.allowed:.3g}",
+                f"{r.kind}: {step}",
+            ]
+        )
     w = [max(len(h), *(len(b[k]) for b in body)) for k, h in enumerate(hdr)]
     out = ["  " + "  ".join(h.ljust(w[k]) for k, h in enumerate(hdr))]
     out += ["  " + "  ".join(b[k].ljust(w[k]) for k in range(len(hdr))) for b in body]
@@ -150,15 +168,19 @@ def _point_arrays(model: Model, points) -> list:
         missing = [k for k in names if k not in points]
         unknown = [k for k in points if k not in names]
         if missing or unknown:
-            raise InvalidArgument(f"points must have the keys {list(names)} (the model's state "
-                                  f"and control names), missing {missing}, unknown {unknown}")
+            raise InvalidArgument(
+                f"points must have the keys {list(names)} (the model's state "
+                f"and control names), missing {missing}, unknown {unknown}"
+            )
         arrays = [points[k] for k in names]
     elif isinstance(points, (list, tuple)) and len(points) == len(names):
         arrays = list(points)
     else:
-        raise InvalidArgument(f"points must be a dict {{name: values}} or a sequence of "
-                              f"{len(names)} arrays in the order {list(names)}, got "
-                              f"{type(points).__name__}")
+        raise InvalidArgument(
+            f"points must be a dict {{name: values}} or a sequence of "
+            f"{len(names)} arrays in the order {list(names)}, got "
+            f"{type(points).__name__}"
+        )
     out = []
     for k, a in zip(names, arrays):
         kind = np.asarray(a).dtype.kind
@@ -168,8 +190,10 @@ def _point_arrays(model: Model, points) -> list:
     try:
         out = np.broadcast_arrays(*out)
     except ValueError:
-        raise InvalidArgument(f"points {list(names)} must broadcast to one shape, got shapes "
-                              f"{[np.shape(a) for a in out]}") from None
+        raise InvalidArgument(
+            f"points {list(names)} must broadcast to one shape, got shapes "
+            f"{[np.shape(a) for a in out]}"
+        ) from None
     out = [np.ascontiguousarray(a).ravel() for a in out]
     if out[0].size == 0:
         raise InvalidArgument("points: at least one point is needed")
@@ -184,26 +208,34 @@ def _claimed(model: Model, res, n: int, fn_name: str):
     if isinstance(res, dict):
         if all(k in res for k in next_names):
             try:
-                state = np.stack([np.broadcast_to(np.asarray(res[k], dtype=float), (n,))
-                                  for k in next_names], axis=-1)
+                state = np.stack(
+                    [np.broadcast_to(np.asarray(res[k], dtype=float), (n,)) for k in next_names],
+                    axis=-1,
+                )
             except (TypeError, ValueError):
-                raise InvalidArgument(f"{fn_name}: the next state {list(next_names)} must be "
-                                      f"numbers of shape ({n},) for {n} points, got shapes "
-                                      f"{[np.shape(res[k]) for k in next_names]}") from None
+                raise InvalidArgument(
+                    f"{fn_name}: the next state {list(next_names)} must be "
+                    f"numbers of shape ({n},) for {n} points, got shapes "
+                    f"{[np.shape(res[k]) for k in next_names]}"
+                ) from None
         elif "state" in res:
             state = res["state"]
         else:
-            raise InvalidArgument(f"{fn_name} returned a dict without the next state: give "
-                                  f"{' and '.join(map(repr, next_names))} (or 'state')")
+            raise InvalidArgument(
+                f"{fn_name} returned a dict without the next state: give "
+                f"{' and '.join(map(repr, next_names))} (or 'state')"
+            )
         outputs = {k: res[k] for k in model.output_names if k in res}
         viable = res.get("viable")
     elif isinstance(res, tuple) and len(res) == 2 and isinstance(res[1], dict):
         state, extra = res
         unknown = [k for k in extra if k not in model.output_names and k != "viable"]
         if unknown:
-            raise InvalidArgument(f"{fn_name} returned outputs {unknown} that model "
-                                  f"{model.name!r} does not have (its outputs: "
-                                  f"{list(model.output_names)}, and 'viable')")
+            raise InvalidArgument(
+                f"{fn_name} returned outputs {unknown} that model "
+                f"{model.name!r} does not have (its outputs: "
+                f"{list(model.output_names)}, and 'viable')"
+            )
         outputs = {k: v for k, v in extra.items() if k != "viable"}
         viable = extra.get("viable")
     else:
@@ -214,25 +246,38 @@ def _claimed(model: Model, res, n: int, fn_name: str):
             state = state[:, 0]
         state = np.broadcast_to(state, (n,) if model.nq == 1 else (n, model.nq))
     except (TypeError, ValueError):
-        raise InvalidArgument(f"{fn_name} must return the next state as numbers of shape "
-                              f"({n},){'' if model.nq == 1 else f' + ({model.nq},)'} for {n} "
-                              f"points, got {np.shape(state)}") from None
+        raise InvalidArgument(
+            f"{fn_name} must return the next state as numbers of shape "
+            f"({n},){'' if model.nq == 1 else f' + ({model.nq},)'} for {n} "
+            f"points, got {np.shape(state)}"
+        ) from None
     state = state.reshape(n, model.nq)
     outs = {}
     for k, v in outputs.items():
         try:
             outs[k] = np.broadcast_to(np.asarray(v, dtype=float), (n,))
         except (TypeError, ValueError):
-            raise InvalidArgument(f"{fn_name}: output {k!r} must be numbers of shape ({n},), "
-                                  f"got {np.shape(v)}") from None
+            raise InvalidArgument(
+                f"{fn_name}: output {k!r} must be numbers of shape ({n},), got {np.shape(v)}"
+            ) from None
     if viable is not None:
         viable = np.broadcast_to(np.asarray(viable, dtype=bool), (n,))
     return state, outs, viable
 
 
-def step_map_differences(model: Model, fn, points=None, *, atol=None, rtol=0.0,
-                         nonviable: str = "report", margin_tol: float = 1e-12,
-                         examples: int = 100, seed: int = 0, threads: int = 1) -> StepMapReport:
+def step_map_differences(
+    model: Model,
+    fn,
+    points=None,
+    *,
+    atol=None,
+    rtol=0.0,
+    nonviable: str = "report",
+    margin_tol: float = 1e-12,
+    examples: int = 100,
+    seed: int = 0,
+    threads: int = 1,
+) -> StepMapReport:
     """Compare the step map ``fn`` with ``model.step`` at ``points``; returns a
     :class:`StepMapReport` (see :func:`assert_step_map_matches` for the arguments)."""
     if not isinstance(model, Model):
@@ -277,8 +322,9 @@ def step_map_differences(model: Model, fn, points=None, *, atol=None, rtol=0.0,
     # exactly 0 is a control on a bound of its box, as p = 0: no sign of a close call)
     neg = M < 0
     nonzero = np.where(M == 0.0, np.inf, M)
-    smallest = np.where(np.isinf(nonzero).all(axis=1), np.argmin(M, axis=1),
-                        np.argmin(nonzero, axis=1))
+    smallest = np.where(
+        np.isinf(nonzero).all(axis=1), np.argmin(M, axis=1), np.argmin(nonzero, axis=1)
+    )
     first_neg = np.where(neg.any(axis=1), np.argmax(neg, axis=1), smallest)
     deciding = M[np.arange(n), first_neg]
     failure = np.asarray(r.failure)
@@ -293,8 +339,9 @@ def step_map_differences(model: Model, fn, points=None, *, atol=None, rtol=0.0,
             kind = "nonviable"
         else:
             kind = "both fail"
-        compare = kind == "compared" or (kind == "nonviable" and nonviable == "compare"
-                                         and np.isfinite(numeric_v[i]).all())
+        compare = kind == "compared" or (
+            kind == "nonviable" and nonviable == "compare" and np.isfinite(numeric_v[i]).all()
+        )
         if kind in ("no claim", "nonviable") and abs(deciding[i]) <= margin_tol:
             kind, compare = "borderline", False
         j = int(np.argmax(excess[i])) if compare else 0
@@ -302,31 +349,69 @@ def step_map_differences(model: Model, fn, points=None, *, atol=None, rtol=0.0,
         if compare:
             compared += 1
             worst = d if math.isnan(worst) else max(worst, d)
-        ok = (not compare or diff[i, j] <= allowed[i, j]) and kind != "no claim" and \
-            not (kind == "nonviable" and nonviable == "fail")
-        rows.append(StepMapRow(
-            state=tuple(float(a[i]) for a in arrays[:nq]),
-            controls=tuple(float(a[i]) for a in arrays[nq:]),
-            claimed={k: float(claimed_v[i, m]) for m, k in enumerate(quantities)},
-            numeric={k: float(numeric_v[i, m]) for m, k in enumerate(quantities)},
-            quantity=quantities[j], difference=d, allowed=float(allowed[i, j]), kind=kind,
-            failure=str(failure[i]), margin_name=margin_names[first_neg[i]],
-            margin=float(deciding[i]), margins={k: float(M[i, m]) for m, k in
-                                                enumerate(margin_names)}, ok=bool(ok)))
-    rows.sort(key=lambda row: (row.ok, -(row.difference if not math.isnan(row.difference)
-                                         else (math.inf if not row.ok else -1.0))))
-    rep = StepMapReport(model=repr(model), fn=name, names=tuple(model.state_names) +
-                        tuple(model.control_names), rows=rows, compared=compared, worst=worst,
-                        atol=atol, rtol=rtol, nonviable_mode=nonviable)
-    _record.record(_record.CheckRecord("step_map", repr(model), name, n, compared, worst,
-                                       len(rep.failures)))
+        ok = (
+            (not compare or diff[i, j] <= allowed[i, j])
+            and kind != "no claim"
+            and not (kind == "nonviable" and nonviable == "fail")
+        )
+        rows.append(
+            StepMapRow(
+                state=tuple(float(a[i]) for a in arrays[:nq]),
+                controls=tuple(float(a[i]) for a in arrays[nq:]),
+                claimed={k: float(claimed_v[i, m]) for m, k in enumerate(quantities)},
+                numeric={k: float(numeric_v[i, m]) for m, k in enumerate(quantities)},
+                quantity=quantities[j],
+                difference=d,
+                allowed=float(allowed[i, j]),
+                kind=kind,
+                failure=str(failure[i]),
+                margin_name=margin_names[first_neg[i]],
+                margin=float(deciding[i]),
+                margins={k: float(M[i, m]) for m, k in enumerate(margin_names)},
+                ok=bool(ok),
+            )
+        )
+    rows.sort(
+        key=lambda row: (
+            row.ok,
+            -(
+                row.difference
+                if not math.isnan(row.difference)
+                else (math.inf if not row.ok else -1.0)
+            ),
+        )
+    )
+    rep = StepMapReport(
+        model=repr(model),
+        fn=name,
+        names=tuple(model.state_names) + tuple(model.control_names),
+        rows=rows,
+        compared=compared,
+        worst=worst,
+        atol=atol,
+        rtol=rtol,
+        nonviable_mode=nonviable,
+    )
+    _record.record(
+        _record.CheckRecord("step_map", repr(model), name, n, compared, worst, len(rep.failures))
+    )
     return rep
 
 
-def assert_step_map_matches(model: Model, fn, points=None, *, atol=None, rtol=0.0,
-                            nonviable: str = "report", margin_tol: float = 1e-12,
-                            examples: int = 100, seed: int = 0, threads: int = 1,
-                            max_rows: int = 10) -> StepMapReport:
+def assert_step_map_matches(
+    model: Model,
+    fn,
+    points=None,
+    *,
+    atol=None,
+    rtol=0.0,
+    nonviable: str = "report",
+    margin_tol: float = 1e-12,
+    examples: int = 100,
+    seed: int = 0,
+    threads: int = 1,
+    max_rows: int = 10,
+) -> StepMapReport:
     """Assert that the step map ``fn`` agrees with the model's numeric one, ``model.step``.
 
     ``fn`` is called once, as ``fn(*state, *controls)``: one 1-D float array per state
@@ -361,9 +446,18 @@ def assert_step_map_matches(model: Model, fn, points=None, *, atol=None, rtol=0.
     Raises :class:`StepMapMismatch` (an AssertionError) with a table of the worst points:
     state, controls, both results, the difference and the numeric step's failure and margin.
     Returns the :class:`StepMapReport` otherwise."""
-    rep = step_map_differences(model, fn, points, atol=atol, rtol=rtol, nonviable=nonviable,
-                               margin_tol=margin_tol, examples=examples, seed=seed,
-                               threads=threads)
+    rep = step_map_differences(
+        model,
+        fn,
+        points,
+        atol=atol,
+        rtol=rtol,
+        nonviable=nonviable,
+        margin_tol=margin_tol,
+        examples=examples,
+        seed=seed,
+        threads=threads,
+    )
     if not rep.ok:
         err = StepMapMismatch(rep)
         err.args = (rep.format(max_rows),)

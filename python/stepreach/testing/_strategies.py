@@ -23,16 +23,20 @@ def _hypothesis():
         import hypothesis
         import hypothesis.strategies as st
     except ImportError:
-        raise ImportError("stepreach.testing's random points need hypothesis, a test extra of "
-                          "stepreach: pip install 'stepreach[test]' (or pip install hypothesis), "
-                          "or give the points explicitly") from None
+        raise ImportError(
+            "stepreach.testing's random points need hypothesis, a test extra of "
+            "stepreach: pip install 'stepreach[test]' (or pip install hypothesis), "
+            "or give the points explicitly"
+        ) from None
     return hypothesis, st
 
 
 def is_strategy(v) -> bool:
     """True if ``v`` is a hypothesis strategy (without importing hypothesis)."""
-    return any(c.__name__ == "SearchStrategy" and c.__module__.startswith("hypothesis")
-               for c in type(v).__mro__)
+    return any(
+        c.__name__ == "SearchStrategy" and c.__module__.startswith("hypothesis")
+        for c in type(v).__mro__
+    )
 
 
 def default_states() -> tuple:
@@ -98,8 +102,9 @@ def controls(model: Model, state, span: float = CONTROL_SPAN):
     the other constraints: some steps drawn are not viable."""
     _, st = _hypothesis()
     lo, hi = control_box(model, state, span)
-    return st.tuples(*(st.floats(a, b, allow_nan=False, allow_subnormal=False)
-                       for a, b in zip(lo, hi)))
+    return st.tuples(
+        *(st.floats(a, b, allow_nan=False, allow_subnormal=False) for a, b in zip(lo, hi))
+    )
 
 
 def steps(model: Model, lo=None, hi=None, span: float = CONTROL_SPAN):
@@ -127,9 +132,13 @@ def draw_points(model: Model, strategy, examples: int, seed: int) -> list:
     drawn = []
 
     @hypothesis.seed(seed)
-    @hypothesis.settings(max_examples=examples, database=None, deadline=None,
-                         phases=(hypothesis.Phase.explicit, hypothesis.Phase.generate),
-                         suppress_health_check=list(hypothesis.HealthCheck))
+    @hypothesis.settings(
+        max_examples=examples,
+        database=None,
+        deadline=None,
+        phases=(hypothesis.Phase.explicit, hypothesis.Phase.generate),
+        suppress_health_check=list(hypothesis.HealthCheck),
+    )
     @hypothesis.given(strategy)
     def collect(point):
         drawn.append(tuple(point))
@@ -137,6 +146,8 @@ def draw_points(model: Model, strategy, examples: int, seed: int) -> list:
     collect()
     width = len(model.state_names) + len(model.control_names)
     if not drawn or any(len(p) != width for p in drawn):
-        raise InvalidArgument(f"the strategy must give tuples of {width} numbers (state and "
-                              f"controls in the order of model.step's arguments)")
+        raise InvalidArgument(
+            f"the strategy must give tuples of {width} numbers (state and "
+            f"controls in the order of model.step's arguments)"
+        )
     return [list(col) for col in zip(*drawn)]

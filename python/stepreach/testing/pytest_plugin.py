@@ -29,16 +29,27 @@ _STATE = pytest.StashKey[dict]()
 
 def pytest_addoption(parser):
     group = parser.getgroup("stepreach", "stepreach verification helpers")
-    group.addoption("--stepreach-tol", action="store", default=None, metavar="TOL",
-                    help="default tolerance (> 0) of the stepreach.testing assertions "
-                         f"(default {testing.DEFAULT_TOL:g})")
-    group.addoption("--stepreach-skip-slow", action="store_true", default=False,
-                    help="skip the tests marked stepreach_slow")
+    group.addoption(
+        "--stepreach-tol",
+        action="store",
+        default=None,
+        metavar="TOL",
+        help="default tolerance (> 0) of the stepreach.testing assertions "
+        f"(default {testing.DEFAULT_TOL:g})",
+    )
+    group.addoption(
+        "--stepreach-skip-slow",
+        action="store_true",
+        default=False,
+        help="skip the tests marked stepreach_slow",
+    )
 
 
 def pytest_configure(config):
-    config.addinivalue_line("markers", "stepreach_slow: a slow stepreach region test (skipped "
-                                       "with --stepreach-skip-slow)")
+    config.addinivalue_line(
+        "markers",
+        "stepreach_slow: a slow stepreach region test (skipped with --stepreach-skip-slow)",
+    )
     raw = config.getoption("stepreach_tol", None)
     state = {"prev_tol": None}
     if raw is not None:
@@ -46,8 +57,9 @@ def pytest_configure(config):
             tol = float(raw)
             state["prev_tol"] = testing.set_default_tol(tol)
         except (ValueError, stepreach.InvalidArgument):
-            raise pytest.UsageError(f"--stepreach-tol must be a number > 0 and finite, got "
-                                    f"{raw!r}") from None
+            raise pytest.UsageError(
+                f"--stepreach-tol must be a number > 0 and finite, got {raw!r}"
+            ) from None
     state["recorder"] = testing.start_recording()
     config.stash[_STATE] = state
 
@@ -82,21 +94,27 @@ def _g(v) -> str:
 def summary_lines(records) -> list:
     """The summary of a session's :class:`stepreach.testing.CheckRecord` list, as lines."""
     lines = []
-    for kind, what, unit in (("step_map", "step-map checks", "points compared"),
-                             ("regions", "region checks", "ends compared")):
+    for kind, what, unit in (
+        ("step_map", "step-map checks", "points compared"),
+        ("regions", "region checks", "ends compared"),
+    ):
         recs = [r for r in records if r.kind == kind]
         if not recs:
             continue
-        lines.append(f"{len(recs)} {what}, {sum(r.compared for r in recs)} {unit}, "
-                     f"{sum(r.failed for r in recs)} off, worst |difference| "
-                     f"{_g(_worst(recs))}")
+        lines.append(
+            f"{len(recs)} {what}, {sum(r.compared for r in recs)} {unit}, "
+            f"{sum(r.failed for r in recs)} off, worst |difference| "
+            f"{_g(_worst(recs))}"
+        )
         groups = {}
         for r in recs:
             groups.setdefault((r.against, r.subject), []).append(r)
         for (against, subject), rs in groups.items():
-            lines.append(f"  {against} vs {subject}: {len(rs)} check{'s' * (len(rs) != 1)}, "
-                         f"{sum(r.compared for r in rs)} compared, {sum(r.failed for r in rs)} "
-                         f"off, worst {_g(_worst(rs))}")
+            lines.append(
+                f"  {against} vs {subject}: {len(rs)} check{'s' * (len(rs) != 1)}, "
+                f"{sum(r.compared for r in rs)} compared, {sum(r.failed for r in rs)} "
+                f"off, worst {_g(_worst(rs))}"
+            )
     return lines
 
 
