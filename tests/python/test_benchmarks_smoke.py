@@ -92,3 +92,15 @@ def test_interrupt_benchmark_quick(tmp_path):
     f = figures(tmp_path, "interrupt.py", "--repeat", "1", timeout=300)
     assert len(f["rows"]) == 3 and all(positive(r["stop_s"]) for r in f["rows"])
     assert f["worst_s"] == max(r["stop_s"] for r in f["rows"])
+
+
+def test_goals_benchmark_quick(tmp_path):
+    f = figures(tmp_path, "goals.py", "--quick", timeout=600)
+    g = f["generic"]
+    assert g["N"] == 12 and positive(g["maps_per_state_generic"])
+    assert positive(g["maps_per_state_structured"]) and positive(g["wall_ratio"])
+    assert positive(f["closed_form"]["ratio"]) and positive(f["lead"]["wall"])
+    assert f["paper_wall"] is None and f["study_wall"] is None
+    assert [r["N"] for r in f["memory"]] == [12, 24] and all(
+        positive(r["peak_mb"]) for r in f["memory"]
+    )
