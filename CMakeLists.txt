@@ -40,7 +40,7 @@ find_package(Threads REQUIRED)
 # libFuzzer harnesses alike.
 add_library(stepreach_core STATIC
   csrc/sr_core.c csrc/sr_step.c csrc/sr_struct.c csrc/sr_models.c
-  csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c
+  csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c csrc/model_user.c
   csrc/sr_regions.c csrc/sr_ivset.c csrc/sr_worker.c csrc/sr_structpath.c csrc/sr_endpoint.c
   csrc/sr_scan.c csrc/sr_project.c csrc/sr_repair.c csrc/sr_preimage.c csrc/sr_grid.c
   csrc/sr_parfor.c csrc/sr_options.c)

@@ -95,6 +95,63 @@ void sr_model_free(sr_model *m);
  * last. */
 const char *sr_model_name_at(size_t i);
 
+/* ---- models from generated kernels (python/stepreach/usermodel, docs/your-model.md) ----
+ * A kernel is a plain C function generated from a model definition:
+ *   k(t, y, p, w, v, out, margins)
+ * t the phase's local time, y[ny] the ODE state, p the model's parameters, w the step's inputs
+ * (p_max, t_min, x_min, x_max, q0, u[0], ..., u[nu-1]); it writes its values v and the entries
+ * of out[nout] and margins[ncon] it defines (and no others). Kernels, by index in kernels[]:
+ *   0 begin: v = y0[ny] of phase 0 (static margins into margins);
+ *   1 bounds: v = (lo[nu], hi[nu]), the state's control bounds (w holds q0, u = 0);
+ *   then for each phase k, at base 2 + k * (3 + SR_NFAIL):
+ *   base + 0 rhs: v = dy/dt[ny];     base + 1 roots: v = g[nevents[k]];
+ *   base + 2 map (phases before the last): v = (y0 of phase k + 1 [ny], ok); ok <= 0 ends the
+ *            step with code -ok if that is a failure code, else map_fail_code[k] (then phase
+ *            k + 1's path constraints are taken at its start, and its finish kernel for that
+ *            code at t = 0);
+ *   base + 3 + code: the finish of a step that ends in phase k with failure code (SR_FAIL_NONE:
+ *            the last phase's end): v = q1. All entries must be set (zero is refused).
+ * Event slots per phase, row k of the SR_USER_MAX_EVENTS-wide arrays: kind 1 END, 2 FAIL (code),
+ * 3 PATH (c >= 0 into margin; the next slot is its rate dc/dt, kind 0). */
+#define SR_USER_MAX_EVENTS 16
+#define SR_USER_MAX_PHASES 4
+typedef void (*sr_kernel)(double t, const double *y, const double *p, const double *w,
+                          double *v, double *out, double *margins);
+
+typedef struct sr_user_model {
+  const char *name;
+  int nu;       /* controls, 1 or 2 (the section state is one value) */
+  int ny;       /* ODE state size, in [1, 16] */
+  int nphases;  /* in [1, SR_USER_MAX_PHASES] */
+  int nout;     /* outputs, in [0, 16] */
+  int ncon;     /* margins, in [0, 24] */
+  int nparams;  /* parameters, in [0, 32] */
+  const char *state_name;
+  const char *const *control_names, *const *output_names, *const *margin_names,
+      *const *param_names;
+  const int *margin_codes;        /* ncon SR_FAIL_* codes */
+  const unsigned char *margin_box, *margin_landing; /* ncon flags (sr_model.h) */
+  const double *state_range;      /* [lo, hi]: the valid section states */
+  const double *control_range;    /* nu (lo, hi) pairs: the valid controls */
+  const double *scan_cap;         /* nu finite caps for the region scan */
+  const double *param_default, *param_lo, *param_hi; /* nparams each */
+  const int *nevents;             /* nphases root slots, each <= SR_USER_MAX_EVENTS */
+  const int *event_kind, *event_direction, *event_code, *event_margin;
+  const int *map_fail_code;       /* nphases (the last unused) */
+  const uintptr_t *kernels;       /* 2 + nphases * (3 + SR_NFAIL) kernel addresses */
+  size_t nkernels;
+} sr_user_model;
+
+/* A definition made from *desc (every array and string copied); it must outlive the models
+ * made from it. */
+typedef struct sr_user_def sr_user_def;
+int sr_user_def_create(const sr_user_model *desc, sr_user_def **out);
+void sr_user_def_free(sr_user_def *d);
+/* A model of definition d: params[nparams] (a prefix; the rest take their defaults), each in
+ * its [lo, hi]; lim/tol as sr_model_create. */
+int sr_user_model_create(sr_model **out, const sr_user_def *d, const double *params,
+                         size_t nparams, const sr_limits *lim, const sr_tolerances *tol);
+
 typedef struct sr_model_info {
   const char *name;
   int nq;   /* state dimension on the Poincare section */

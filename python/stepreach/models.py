@@ -103,7 +103,9 @@ class Model:
     def __init__(self, name: str, params=(), *, p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
                  x_max=LIMITS["x_max"].default,
                  rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
-                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
+                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default,
+                 user_def=None):
+        # user_def: an sr_user_def of stepreach.usermodel (a model from generated kernels)
         if not isinstance(name, str) or "\x00" in name:
             raise InvalidArgument(f"name must be a model name (a str without NUL), got {name!r}")
         lim = ffi.new("sr_limits *")
@@ -116,8 +118,12 @@ class Model:
                                  TOLERANCES["max_steps"].hi)
         par = np.ascontiguousarray(float_array_arg("params", params)).ravel()
         out = ffi.new("sr_model **")
-        check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size else ffi.NULL,
-                                  par.size, lim, tol))
+        if user_def is not None:
+            check(lib.sr_user_model_create(out, user_def, _as_doubles(par) if par.size
+                                           else ffi.NULL, par.size, lim, tol))
+        else:
+            check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size
+                                      else ffi.NULL, par.size, lim, tol))
         self._m = ffi.gc(out[0], lib.sr_model_free)
         info = ffi.new("sr_model_info *")
         check(lib.sr_model_info_get(self._m, info))
@@ -168,6 +174,10 @@ class Model:
         (as written in JSON files)."""
         if not isinstance(spec, dict) or not isinstance(spec.get("model"), str):
             raise InvalidArgument(f"spec must be a dict with a 'model' name, got {spec!r}")
+        if "definition" in spec:  # a model from a user definition (stepreach.usermodel)
+            from .usermodel import model_from_spec
+
+            return model_from_spec(spec)
         kw = {k: (math.inf if v is None else v) for k, v in spec.items() if k != "model"}
         cls = globals()[MODELS[spec["model"]].cls] if spec["model"] in MODELS else None
         if cls is None:
