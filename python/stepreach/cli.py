@@ -137,12 +137,47 @@ def _model_flags(args):
             setattr(args, k, registry.default(args.model, k))
 
 
+def _model_name_arg(v: str) -> str:
+    """--model: a model of the C registry, or path/to/file.py:NAME (a user model)."""
+    import stepreach
+
+    names = stepreach.models.model_names()
+    if v in names or _is_user_model(v):
+        return v
+    raise argparse.ArgumentTypeError(
+        f"invalid choice: {v!r} (choose from {', '.join(map(repr, names))}, or "
+        f"path/to/file.py:NAME for a user model)")
+
+
+def _is_user_model(v: str) -> bool:
+    path, sep, name = v.rpartition(":")
+    return bool(sep) and path.endswith(".py") and name.isidentifier()
+
+
+def _user_model(args):
+    """The user model of --model path/to/file.py:NAME with the limit flags given (a user
+    model takes the limits, not the registry models' own parameters)."""
+    from . import registry
+    from .usermodel import load
+
+    limits = tuple(registry.LIMITS)
+    bad = [k for k in _model_param_names() if getattr(args, k) is not None and k not in limits]
+    if bad:
+        flags = ["--" + k.replace("_", "-") for k in bad]
+        raise ValueError(f"{_flags_text(flags)} to the registry's models only (a user model takes "
+                         f"{', '.join(registry.LIMITS[k].flag for k in limits)})")
+    return load(args.model, **{k: getattr(args, k) for k in limits
+                               if getattr(args, k) is not None})
+
+
 def _regions(args) -> int:
     import stepreach
     from ._io import check_writable
     from .fileformat import output_format
 
-    _model_flags(args)
+    user = _is_user_model(args.model)
+    if not user:
+        _model_flags(args)
     target = _parse_target(args.target)
     # every output checked before the computation, so that a finished run is not lost
     for flag, v in (("--json", args.json), ("--plot", args.plot)):
@@ -157,9 +192,13 @@ def _regions(args) -> int:
         check_writable(args.plot, "--plot")
     from . import registry
 
-    model = registry.make_model(args.model, **{k: getattr(args, k)
-                                               for k in registry.parameters(args.model)})
-    state = tuple(args.state) if args.state else registry.entry(args.model).default_state
+    if user:
+        model = _user_model(args)
+        state = tuple(args.state) if args.state else model.state_interval
+    else:
+        model = registry.make_model(args.model, **{k: getattr(args, k)
+                                                   for k in registry.parameters(args.model)})
+        state = tuple(args.state) if args.state else registry.entry(args.model).default_state
     reg = stepreach.compute_regions(model, target, grid=args.grid,
                                     max_steps=args.max_steps, tol=args.tol, state=state,
                                     threads=_threads_default(args.threads),
@@ -448,9 +487,10 @@ def _main(argv, out) -> int:
     r = sub.add_parser("regions", help="n-step controllable regions of a model for a target",
                        description="Units non-dimensional (m = l = g = 1); each model takes the "
                        "flags marked with its name (defaults: stepreach.registry).")
-    r.add_argument("--model", choices=stepreach.models.model_names(), default="ip",
+    r.add_argument("--model", type=_model_name_arg, default="ip",
                    help="; ".join(f"{m}: {e.description}" for m, e in registry.MODELS.items())
-                   + " (default ip)")
+                   + "; or path/to/file.py:NAME, the user model NAME (a stepreach.usermodel."
+                   "Definition) of that file (default ip)")
     _add_model_flags(r)
     r.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
                    help="state interval (default " + "; ".join(

@@ -8,6 +8,12 @@ per-user cache and run by the C library as any built-in model (docs/your-model.m
 Needs SymPy (``pip install "stepreach[models]"``) and a C compiler.
 """
 
+try:
+    import sympy  # noqa: F401
+except ImportError:  # pragma: no cover - the extra is not installed
+    raise ImportError("stepreach.usermodel needs SymPy: pip install 'stepreach[models]' (and a C "
+                      "compiler, e.g. apt-get install gcc)") from None
+
 from .build import cache_root
 from .definition import (ODE, Control, Definition, End, Event, Lagrangian, Map, Margin,
                          MassMatrix, Param, Phase, State, p_max, t, t_min, x_max, x_min)

@@ -1,0 +1,250 @@
+"""Models from Python (stepreach.usermodel): the examples' IP and LIP against the built-in C
+models (step maps, controls, regions), pickling, and the definition errors raised before any
+C is generated."""
+
+import importlib.util
+import pathlib
+import pickle
+
+import numpy as np
+import pytest
+
+sp = pytest.importorskip("sympy")
+
+import stepreach  # noqa: E402
+from stepreach import usermodel as um  # noqa: E402
+
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def cache(tmp_path_factory):
+    mp = pytest.MonkeyPatch()
+    mp.setenv("STEPREACH_CACHE", str(tmp_path_factory.mktemp("srcache")))
+    yield
+    mp.undo()
+
+
+def example(name):
+    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def ip_ex():
+    return example("ip")
+
+
+@pytest.fixture(scope="module")
+def lip_ex():
+    return example("lip")
+
+
+def assert_steps_equal(a, b, tol=1e-10):
+    assert np.array_equal(a.failure_code, b.failure_code)
+    np.testing.assert_allclose(a.state, b.state, rtol=0, atol=tol)
+    for k in b.outputs:
+        np.testing.assert_allclose(a.outputs[k], b.outputs[k], rtol=0, atol=tol, err_msg=k)
+    for k in b.margins:
+        x, y = a.margins[k], b.margins[k]
+        assert np.array_equal(np.isfinite(x), np.isfinite(y)), k
+        f = np.isfinite(y)
+        np.testing.assert_allclose(x[f], y[f], rtol=0, atol=tol, err_msg=k)
+        assert np.array_equal(x[~f], y[~f]), k
+
+
+def test_ip_step_map_matches_builtin(ip_ex):
+    rng = np.random.default_rng(7)
+    n = 400
+    q, x, p = rng.uniform(0, 1.3, n), rng.uniform(1e-3, 1.99, n), rng.uniform(-0.2, 1.2, n)
+    for lim in ({}, dict(p_max=0.25, t_min=0.5, x_min=0.1, x_max=1.5)):
+        m, b = um.UserModel(ip_ex.IP, **lim), stepreach.IP(**lim)
+        r, s = m.step(q, x, p), b.step(q, x, p)
+        assert len(set(s.failure_code)) >= 4  # viable steps and several failures
+        assert_steps_equal(r, s)
+        tm, tb = m.trajectory(0.4, 0.6, 0.1), b.trajectory(0.4, 0.6, 0.1)
+        np.testing.assert_allclose(tm["y"], tb["y"], rtol=0, atol=1e-10)
+
+
+def test_lip_step_map_matches_builtin(lip_ex):
+    rng = np.random.default_rng(8)
+    n = 400
+    q, x, t = rng.uniform(0, 1.3, n), rng.uniform(0, 0.8, n), rng.uniform(0.3, 3.0, n)
+    m, b = um.UserModel(lip_ex.LIP, t_min=0.3, x_max=0.8), stepreach.LIP(t_min=0.3, x_max=0.8)
+    r, s = m.step(q, x, t), b.step(q, x, t)
+    assert {0, 6, 8} <= set(s.failure_code)
+    assert_steps_equal(r, s)
+    lo, hi = m.control_bounds(q[:20])
+    lo2, hi2 = b.control_bounds(q[:20])
+    np.testing.assert_allclose(lo, lo2, atol=1e-12)
+    np.testing.assert_allclose(hi, hi2, atol=1e-12)
+
+
+def assert_regions_close(a, b, tol=1e-9):
+    assert a.nsteps == b.nsteps and a.converged_at.C == b.converged_at.C
+    for n in range(a.nsteps + 1):
+        assert a.C[n].shape == b.C[n].shape, n
+        np.testing.assert_allclose(a.C[n], b.C[n], rtol=0, atol=tol)
+    np.testing.assert_allclose(a.kernel, b.kernel, rtol=0, atol=tol)
+    for u in b.extended:
+        for n in range(1, a.nsteps + 1):
+            for i in range(a.grid.size):
+                x, y = a.extended[u][n][i], b.extended[u][n][i]
+                assert x.shape == y.shape, (u, n, i)
+                np.testing.assert_allclose(x, y, rtol=0, atol=tol, err_msg=f"{u} {n} {i}")
+
+
+def test_ip_example_regions_match_builtin(ip_ex, capsys):
+    reg = ip_ex.main(["--grid", "3"])
+    assert "C_1:" in capsys.readouterr().out
+    ref = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=3,
+                                    state=(0, 1))
+    assert_regions_close(reg, ref)
+
+
+def test_lip_example_regions_match_builtin(lip_ex, capsys):
+    reg = lip_ex.main(["--grid", "3"])
+    assert "C_1:" in capsys.readouterr().out
+    ref = stepreach.compute_regions(stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, grid=3,
+                                    state=(0, 1), max_steps=8)
+    assert_regions_close(reg, ref)
+
+
+def test_controls_and_pickle(ip_ex):
+    m = um.UserModel(ip_ex.IP, p_max=0.25, t_min=0.5)
+    m2 = pickle.loads(pickle.dumps(m))
+    assert m2 == m and m2.spec == m.spec
+    assert_steps_equal(m2.step(0.42, 0.6, 0.1), m.step(0.42, 0.6, 0.1), tol=0)
+    b = stepreach.IP(p_max=0.25, t_min=0.5)
+    c, d = stepreach.controls(m, [0.42, 0.5], [[0.3, 0.3]]), stepreach.controls(b, [0.42, 0.5],
+                                                                               [[0.3, 0.3]])
+    for u in d:
+        for x, y in zip(c[u], d[u]):
+            np.testing.assert_allclose(x, y, atol=1e-9)
+
+
+def test_parameters_by_name(ip_ex, tmp_path):
+    """A parameter of a definition: default, named value, range; from_spec via its file."""
+    th = sp.Function("theta")(um.t)
+    g = sp.Symbol("g", positive=True)
+    d = ip_ex.IP
+    phases = [type(ph)(**{**ph.__dict__, "dynamics": um.Lagrangian(
+        th.diff(um.t)**2 / 2 - g * sp.cos(th))}) for ph in d.phases]
+    src = tmp_path / "grav.py"
+    # a definition file built from the example by substitution (theta -> the same function)
+    src.write_text("import sys\nsys.path.insert(0, %r)\nimport ip\nimport sympy as sp\n"
+                   "from stepreach import usermodel as um\n"
+                   "g = sp.Symbol('g', positive=True)\n"
+                   "th = ip.theta\n"
+                   "ph = [p.__class__(**{**p.__dict__, 'dynamics': um.Lagrangian(th.diff(um.t)**2"
+                   " / 2 - g * sp.cos(th))}) for p in ip.IP.phases]\n"
+                   "G = ip.IP.__class__(**{**ip.IP.__dict__, 'name': 'ip_g', 'phases': ph,"
+                   " 'params': [um.Param(g, 1.0, (0.5, 2.0))]})\n" % str(EXAMPLES))
+    del phases
+    m1 = um.load(f"{src}:G")
+    m2 = um.load(f"{src}:G", g=1.5)
+    assert m1.param_values == {"g": 1.0} and m2.param_values == {"g": 1.5}
+    assert_steps_equal(m1.step(0.4, 0.5, 0.1), um.UserModel(d).step(0.4, 0.5, 0.1))
+    assert m2.step(0.4, 0.5, 0.1).state != m1.step(0.4, 0.5, 0.1).state
+    with pytest.raises(stepreach.InvalidArgument, match=r"g must be finite and in \[0.5, 2\]"):
+        um.load(f"{src}:G", g=3.0)
+    with pytest.raises(stepreach.InvalidArgument, match="has no parameter h"):
+        um.load(f"{src}:G", h=1.0)
+    assert stepreach.Model.from_spec(m2.spec) == m2
+
+
+def test_cli_user_model(capsys, tmp_path):
+    from stepreach import cli
+
+    out = tmp_path / "r.json"
+    rc = cli.main(["regions", "--model", f"{EXAMPLES / 'ip.py'}:IP", "--target", "0.3",
+                   "--grid", "2", "--max-steps", "2", "--p-max", "0.25", "--t-min", "0.5",
+                   "--threads", "1", "--json", str(out)])
+    assert rc == 0 and "C_1" in capsys.readouterr().out
+    reg = stepreach.Regions.load(out)
+    assert reg.model == "ip_user" and reg.rebuild_model() == um.load(
+        f"{EXAMPLES / 'ip.py'}:IP", p_max=0.25, t_min=0.5)
+    assert cli.main(["regions", "--model", f"{EXAMPLES / 'ip.py'}:IP", "--target", "0.3",
+                     "--mass-ratio", "0.2"]) != 0
+    assert "--mass-ratio applies to the registry's models only" in capsys.readouterr().err
+
+
+# ---- errors before compiling ----
+
+theta = sp.Function("theta")(um.t)
+rate = theta.diff(um.t)
+q0, u1, u2 = sp.symbols("q0 u1 u2", real=True)
+
+
+def tiny(**kw):
+    """A small valid definition (a pendulum step), with fields replaced by ``kw``."""
+    ph = dict(dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta)), end=um.Event(theta - u1, 1),
+              map=um.Map({theta: -u1, rate: rate + u2}), on_fail=um.End(0))
+    last = dict(dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta)), end=um.Event(theta, 1),
+                finish=um.End(rate), on_fail=um.End(-sp.Abs(theta)))
+    ph.update(kw.pop("phase0", {}))
+    d = dict(name="tiny", coordinates=[theta], state=um.State(q0, (0, 10)),
+             controls=[um.Control(u1, (0.01, 1), (0.01, 1)), um.Control(u2, (0, 1), (0, 1))],
+             start={theta: 0, rate: q0}, phases=[um.Phase(**ph), um.Phase(**last)])
+    d.update(kw)
+    return um.Definition(**d)
+
+
+def test_tiny_builds():
+    m = um.UserModel(tiny())
+    assert m.step(0.5, 0.3, 0.1).viable
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(start={theta: 0, rate: q0 + sp.Symbol("k")}),
+     r"start\[1\]: the symbol k is not declared"),
+    (dict(phase0=dict(end=um.Event(theta - sp.Symbol("zz"), 1))),
+     r"phases\[0\]\.end: the symbol zz is not declared"),
+    (dict(start=[0, q0, 1]), r"start must have 2 values"),
+    (dict(phase0=dict(dynamics=um.MassMatrix([[1, 0], [0, 1]], [sp.sin(theta)]))),
+     r"mass matrix M must be 1 x 1"),
+    (dict(phase0=dict(end=um.Event(sp.Matrix([theta, rate]), 1))),
+     r"phases\[0\]\.end must be a scalar expression"),
+    (dict(controls=[]), r"controls: a model has 1 or 2 controls, got 0"),
+    (dict(controls=[um.Control(s, (0, 1), (0, 1)) for s in (u1, u2, q0)]),
+     r"controls: a model has 1 or 2 controls, got 3"),
+    (dict(phase0=dict(dynamics=um.MassMatrix([[theta - theta]], [sp.sin(theta)]))),
+     r"phases\[0\] rhs: the mass matrix is singular"),
+    (dict(phase0=dict(map=um.Map({theta: -u1, rate: 1 / (u1 - sp.Rational(101, 200))}))),
+     r"phases\[0\] map value 1 is not finite at the test point"),
+    (dict(structured=True), r"structured: .*not supported yet"),
+    (dict(phase0=dict(fails=[um.Event(rate, -1, "tumble")])),
+     r"phases\[0\]\.fails\[0\]: failure must be one of"),
+])
+def test_definition_errors(kw, match):
+    with pytest.raises(um.DefinitionError, match=match):
+        um.UserModel(tiny(**kw))
+
+
+def test_compile_failure_shows_message_and_file(monkeypatch, tmp_path):
+    from stepreach.usermodel import build, codegen
+
+    real = codegen.source
+    monkeypatch.setattr(build, "source", lambda low: (real(low)[0] + "\nint broken(",
+                                                      real(low)[1]))
+    monkeypatch.setenv("STEPREACH_CACHE", str(tmp_path))
+    d = tiny(name="tiny_broken")
+    with pytest.raises(um.BuildError) as e:
+        um.UserModel(d)
+    msg = str(e.value)
+    assert "error" in msg and "generated file:" in msg
+    path = pathlib.Path(msg.rsplit("generated file: ", 1)[1].rstrip(")"))
+    assert path.is_file() and "int broken(" in path.read_text()
+    assert not any(p.name.startswith("tiny") or len(p.name) == 24 for p in tmp_path.iterdir()
+                   if (p / "layout.json").exists())
+
+
+def test_no_compiler(monkeypatch):
+    import sysconfig
+
+    monkeypatch.setattr(sysconfig, "get_config_var",
+                        lambda k: "no-such-compiler-xyz" if k == "CC" else None)
+    with pytest.raises(um.BuildError, match="no C compiler.*install"):
+        um.UserModel(tiny(name="tiny_nocc"))
