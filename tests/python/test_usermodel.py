@@ -248,3 +248,28 @@ def test_no_compiler(monkeypatch):
                         lambda k: "no-such-compiler-xyz" if k == "CC" else None)
     with pytest.raises(um.BuildError, match="no C compiler.*install"):
         um.UserModel(tiny(name="tiny_nocc"))
+
+
+@pytest.fixture(scope="module")
+def legmass_ex():
+    return example("legmass")
+
+
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_legmass_step_map_matches_builtin(law, legmass_ex):
+    ex = legmass_ex
+    rng = np.random.default_rng(9)
+    n = 200
+    q, x, p = rng.uniform(0, 1.4, n), rng.uniform(1e-3, 1.99, n), rng.uniform(-0.2, 1.0, n)
+    m = um.UserModel(ex.MIRROR if law == "mirror" else ex.LEAD, mass_ratio=0.3, b=0.4)
+    b = stepreach.LegMass(mass_ratio=0.3, b=0.4, law=law)
+    r, s = m.step(q, x, p), b.step(q, x, p)
+    assert len(set(s.failure_code)) >= 4
+    assert np.array_equal(r.failure_code, s.failure_code)
+    np.testing.assert_allclose(r.state, s.state, rtol=0, atol=1e-10)
+    for k in r.margins:  # the user definition has no torque limit (no torque margins)
+        f = np.isfinite(s.margins[k])
+        assert np.array_equal(np.isfinite(r.margins[k]), f), k
+        np.testing.assert_allclose(r.margins[k][f], s.margins[k][f], rtol=0, atol=1e-10)
+    for k in r.outputs:
+        np.testing.assert_allclose(r.outputs[k], s.outputs[k], rtol=0, atol=1e-10)
