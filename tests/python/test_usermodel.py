@@ -96,9 +96,10 @@ def assert_regions_close(a, b, tol=1e-9):
                 np.testing.assert_allclose(x, y, rtol=0, atol=tol, err_msg=f"{u} {n} {i}")
 
 
-def test_ip_example_regions_match_builtin(ip_ex, capsys):
-    reg = ip_ex.main(["--grid", "3"])
+def test_ip_example_regions_match_builtin(ip_ex, capsys, tmp_path):
+    reg = ip_ex.main(["--grid", "3", "--plot", str(tmp_path / "ip.png")])
     assert "C_1:" in capsys.readouterr().out
+    assert (tmp_path / "ip.png").read_bytes()[:4] == b"\x89PNG"
     ref = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=3,
                                     state=(0, 1))
     assert_regions_close(reg, ref)
@@ -127,11 +128,7 @@ def test_controls_and_pickle(ip_ex):
 
 def test_parameters_by_name(ip_ex, tmp_path):
     """A parameter of a definition: default, named value, range; from_spec via its file."""
-    th = sp.Function("theta")(um.t)
-    g = sp.Symbol("g", positive=True)
     d = ip_ex.IP
-    phases = [type(ph)(**{**ph.__dict__, "dynamics": um.Lagrangian(
-        th.diff(um.t)**2 / 2 - g * sp.cos(th))}) for ph in d.phases]
     src = tmp_path / "grav.py"
     # a definition file built from the example by substitution (theta -> the same function)
     src.write_text("import sys\nsys.path.insert(0, %r)\nimport ip\nimport sympy as sp\n"
@@ -142,7 +139,6 @@ def test_parameters_by_name(ip_ex, tmp_path):
                    " / 2 - g * sp.cos(th))}) for p in ip.IP.phases]\n"
                    "G = ip.IP.__class__(**{**ip.IP.__dict__, 'name': 'ip_g', 'phases': ph,"
                    " 'params': [um.Param(g, 1.0, (0.5, 2.0))]})\n" % str(EXAMPLES))
-    del phases
     m1 = um.load(f"{src}:G")
     m2 = um.load(f"{src}:G", g=1.5)
     assert m1.param_values == {"g": 1.0} and m2.param_values == {"g": 1.5}
@@ -237,8 +233,7 @@ def test_compile_failure_shows_message_and_file(monkeypatch, tmp_path):
     assert "error" in msg and "generated file:" in msg
     path = pathlib.Path(msg.rsplit("generated file: ", 1)[1].rstrip(")"))
     assert path.is_file() and "int broken(" in path.read_text()
-    assert not any(p.name.startswith("tiny") or len(p.name) == 24 for p in tmp_path.iterdir()
-                   if (p / "layout.json").exists())
+    assert not [p for p in tmp_path.iterdir() if (p / "layout.json").exists()]  # no entry
 
 
 def test_no_compiler(monkeypatch):

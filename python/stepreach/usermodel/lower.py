@@ -195,8 +195,6 @@ class _Lowering:
     def dynamics(self, dyn, where):
         """(ydot expressions, (M, F) or None) of a phase, in the generated C's symbols."""
         if isinstance(dyn, ODE):
-            if self.second_order:
-                pass
             rhs = self.ystate(dyn.rhs, f"{where} dynamics ODE rhs")
             return rhs, None
         if not self.second_order:
@@ -335,9 +333,10 @@ class _Lowering:
                                    sp.Not(self.expr(rexpr, w) > 0)))
                 req = sp.Piecewise(*pieces, (sp.S(1), True)) if pieces else sp.S(1)
                 code = -int(pieces[0][0]) if pieces else 0
-                ks.append(Kernel(f"k{k}_map", [(f"v[{i}]", e) for i, e in enumerate(to)]
-                                 + [(f"v[{self.ny}]", req)] + self.outputs(m.outputs, f"{where}.map")
-                                 + self.margins(m.margins, f"{where}.map")))
+                body = [(f"v[{i}]", e) for i, e in enumerate(to)] + [(f"v[{self.ny}]", req)]
+                body += self.outputs(m.outputs, f"{where}.map")
+                body += self.margins(m.margins, f"{where}.map")
+                ks.append(Kernel(f"k{k}_map", body))
                 mapfail.append(code if code else 1)
             if ph.on_fail is None:
                 raise DefinitionError(f"{where}.on_fail: every phase needs on_fail, the end of "
