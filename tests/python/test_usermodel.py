@@ -268,3 +268,46 @@ def test_legmass_step_map_matches_builtin(law, legmass_ex):
         np.testing.assert_allclose(r.margins[k][f], s.margins[k][f], rtol=0, atol=1e-10)
     for k in r.outputs:
         np.testing.assert_allclose(r.outputs[k], s.outputs[k], rtol=0, atol=1e-10)
+
+
+def slip_scipy(s, a, m=80.0, k=8200.0, L0=1.0, g=9.81, E=1877.08):
+    """The SLIP's apex map by scipy's DOP853 with event location (None if it fails)."""
+    from scipy.integrate import solve_ivp
+
+    y0 = s * E / (m * g)
+    st = [0.0, y0, np.sqrt(2 * E * (1 - s) / m), 0.0]
+    fl = lambda t, u: [u[2], u[3], 0.0, -g]
+
+    def ev(f, d):
+        f.terminal, f.direction = True, d
+        return f
+
+    kw = dict(method="DOP853", rtol=1e-12, atol=1e-12)
+    r = solve_ivp(fl, (0, 100), st, events=ev(lambda t, u: u[1] - L0 * np.cos(a), -1), **kw)
+    u = r.y_events[0][0]
+    u = [-L0 * np.sin(a), u[1], u[2], u[3]]
+
+    def sta(t, u):
+        leg = np.hypot(u[0], u[1])
+        f = k * (L0 - leg) / leg / m
+        return [u[2], u[3], f * u[0], f * u[1] - g]
+
+    r = solve_ivp(sta, (0, 100), u, events=ev(lambda t, u: np.hypot(u[0], u[1]) - L0, 1), **kw)
+    u = r.y_events[0][0]
+    r = solve_ivp(fl, (0, 100), u, events=ev(lambda t, u: u[3], -1), **kw)
+    return m * g * r.y_events[0][0][1] / E
+
+
+def test_slip_one_control_matches_scipy_and_keeps_energy():
+    ex = example("slip")
+    slip = um.UserModel(ex.SLIP)
+    assert slip.nu == 1 and slip.control_names == ("alpha",)
+    s, a = np.meshgrid([0.5, 0.6, 0.7], [0.35, 0.45, 0.55])
+    r = slip.step(s.ravel(), a.ravel())
+    assert r.viable.sum() >= 5 and (~r.viable).sum() >= 1  # some fall, too
+    for si, ai, s1, e, ok in zip(s.ravel(), a.ravel(), r.state, r.outputs["energy"], r.viable):
+        if ok:
+            assert abs(s1 - slip_scipy(si, ai)) < 1e-8
+            assert abs(e - 1877.08) < 1e-6
+    lo, hi = slip.control_bounds([0.5])
+    np.testing.assert_allclose([lo[0, 0], hi[0, 0]], [-np.pi / 18, 7 * np.pi / 18])
