@@ -311,3 +311,24 @@ def test_slip_one_control_matches_scipy_and_keeps_energy():
             assert abs(e - 1877.08) < 1e-6
     lo, hi = slip.control_bounds([0.5])
     np.testing.assert_allclose([lo[0, 0], hi[0, 0]], [-np.pi / 18, 7 * np.pi / 18])
+
+
+def test_c_refuses_a_bad_description():
+    """sr_user_def_create checks the description it is given (the Python side fills it)."""
+    from stepreach._stepreach_ffi import ffi, lib
+    from stepreach.errors import check
+
+    s = ffi.new("sr_user_model *")
+    name, state = ffi.new("char[]", b"bad"), ffi.new("char[]", b"q")
+    s.name, s.state_name, s.ny, s.nphases = name, state, 2, 1
+    out = ffi.new("sr_user_def **")
+    for nu, match in ((3, "nu must be 1 or 2"), (1, "nkernels must be 15, got 0")):
+        s.nu = nu
+        with pytest.raises(stepreach.InvalidArgument, match=match):
+            check(lib.sr_user_def_create(s, out))
+    s.nkernels = 15
+    with pytest.raises(stepreach.InvalidArgument, match="an array of the description is NULL"):
+        check(lib.sr_user_def_create(s, out))
+    with pytest.raises(stepreach.InvalidArgument, match="definition must not be NULL"):
+        check(lib.sr_user_model_create(ffi.new("sr_model **"), ffi.NULL, ffi.NULL, 0, ffi.NULL,
+                                       ffi.NULL))
