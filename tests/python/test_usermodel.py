@@ -165,6 +165,10 @@ def test_cli_user_model(capsys, tmp_path):
     assert cli.main(["regions", "--model", f"{EXAMPLES / 'ip.py'}:IP", "--target", "0.3",
                      "--mass-ratio", "0.2"]) != 0
     assert "--mass-ratio applies to the registry's models only" in capsys.readouterr().err
+    assert cli.main(["regions", "--model", f"{tmp_path / 'none.py'}:IP", "--target", "0.3"]) != 0
+    assert "does not exist" in capsys.readouterr().err
+    assert cli.main(["regions", "--model", f"{EXAMPLES / 'ip.py'}:NOPE", "--target", "0.3"]) != 0
+    assert "has no Definition named 'NOPE'" in capsys.readouterr().err
 
 
 # ---- errors before compiling ----

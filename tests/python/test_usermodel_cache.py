@@ -68,6 +68,7 @@ def test_two_processes_build_one_model(tmp_path):
         out, err = pr.communicate(timeout=300)
         assert pr.returncode == 0, err
         outs.append(json.loads(out.strip().splitlines()[-1]))
+    # (usually both compiled, and the second rename found the first's entry in place)
     assert outs[0]["state"] == outs[1]["state"] and outs[0]["key"] == outs[1]["key"]
     entries = sorted(p.name for p in cache.iterdir())
     assert entries == [outs[0]["key"]], entries  # one entry, no temporary build left
