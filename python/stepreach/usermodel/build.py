@@ -11,6 +11,7 @@ one (the second rename fails and that process uses the first's)."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -54,11 +55,19 @@ def _compiler() -> list:
 def compiler_id() -> str:
     """The C compiler's command and the first line of its --version (part of the key)."""
     cmd = _compiler()
-    if shutil.which(cmd[0]) is None:
+    path = shutil.which(cmd[0])
+    if path is None:
         raise BuildError(f"no C compiler: {cmd[0]!r} (sysconfig CC) is not on PATH; install one "
                          f"(Debian: apt-get install gcc; or set CC) to build user models")
+    st = os.stat(path)
+    return _compiler_version(tuple(cmd), path, st.st_mtime_ns, st.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler_version(cmd, path, mtime, size) -> str:
+    """The compiler's identity (once per process for one compiler binary)."""
     try:
-        r = subprocess.run(cmd + ["--version"], capture_output=True, text=True, timeout=30)
+        r = subprocess.run(list(cmd) + ["--version"], capture_output=True, text=True, timeout=30)
         first = (r.stdout or r.stderr).splitlines()[0] if (r.stdout or r.stderr) else ""
     except (OSError, subprocess.SubprocessError) as e:
         raise BuildError(f"the C compiler {cmd[0]!r} does not run: {e}") from None
