@@ -11,6 +11,7 @@ the time to load a built model from the cache in a new process.
 (UserModel(...) in a new process whose imports are done) and ``import_s`` (that process's
 import of stepreach.usermodel and the example, SymPy included).
 """
+
 import argparse
 import json
 import os
@@ -55,8 +56,13 @@ def main(argv=None):
         t0 = time.perf_counter()
         user = UserModel(ip.IP)
         first_build = time.perf_counter() - t0
-        r = subprocess.run([sys.executable, "-c", LOAD, str(EXAMPLES)], capture_output=True,
-                           text=True, check=True, env=dict(os.environ))
+        r = subprocess.run(
+            [sys.executable, "-c", LOAD, str(EXAMPLES)],
+            capture_output=True,
+            text=True,
+            check=True,
+            env=dict(os.environ),
+        )
         load = json.loads(r.stdout.strip().splitlines()[-1])
     builtin = stepreach.IP()
     rng = np.random.default_rng(0)
@@ -67,13 +73,24 @@ def main(argv=None):
             t0 = time.perf_counter()
             m.step(th0, x, p)
             best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
-    figs = dict(n=n, repeats=repeats, rate_builtin=n / best["builtin"], rate_user=n / best["user"],
-                step_cost_ratio=best["user"] / best["builtin"], first_build_s=first_build,
-                cache_load_s=load["load_s"], import_s=load["import_s"])
-    print(f"step map, {n} steps, rtol 1e-13: built-in {figs['rate_builtin']:.0f} steps/s, "
-          f"generated {figs['rate_user']:.0f} steps/s, cost ratio {figs['step_cost_ratio']:.3f}")
-    print(f"first build {first_build:.2f} s; cache load in a new process {load['load_s']:.3f} s "
-          f"(after its imports, {load['import_s']:.2f} s with SymPy)")
+    figs = dict(
+        n=n,
+        repeats=repeats,
+        rate_builtin=n / best["builtin"],
+        rate_user=n / best["user"],
+        step_cost_ratio=best["user"] / best["builtin"],
+        first_build_s=first_build,
+        cache_load_s=load["load_s"],
+        import_s=load["import_s"],
+    )
+    print(
+        f"step map, {n} steps, rtol 1e-13: built-in {figs['rate_builtin']:.0f} steps/s, "
+        f"generated {figs['rate_user']:.0f} steps/s, cost ratio {figs['step_cost_ratio']:.3f}"
+    )
+    print(
+        f"first build {first_build:.2f} s; cache load in a new process {load['load_s']:.3f} s "
+        f"(after its imports, {load['import_s']:.2f} s with SymPy)"
+    )
     return _figures.finish(figs, args.json)
 
 

@@ -13,8 +13,22 @@ Run: python examples/ip.py [--grid N]  (regions at the paper's limits, p_max 0.2
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from stepreach.usermodel import (Control, Definition, End, Event, Lagrangian, Map, Margin,
-                                 Phase, State, p_max, t, t_min, x_max, x_min)
+from stepreach.usermodel import (
+    Control,
+    Definition,
+    End,
+    Event,
+    Lagrangian,
+    Map,
+    Margin,
+    Phase,
+    State,
+    p_max,
+    t,
+    t_min,
+    x_max,
+    x_min,
+)
 
 theta = dynamicsymbols("theta")
 rate = theta.diff(t)
@@ -24,37 +38,59 @@ alpha = sp.asin(x_st / 2)  # the step angle
 stance = Lagrangian(rate**2 / 2 - sp.cos(theta))
 compression = sp.cos(theta) - rate**2
 rate_plus = rate * sp.cos(2 * alpha) + p * sp.sin(2 * alpha)
-fell = End(-sp.Abs(theta), outputs={"t_2": t}, margins={"fall_back": -theta**2})
+fell = End(-sp.Abs(theta), outputs={"t_2": t}, margins={"fall_back": -(theta**2)})
 
 IP = Definition(
     "ip_user",
     coordinates=[theta],
     state=State(theta0, range=(0, 10), unit="rad / sqrt(l/g)", interval=(0, 1)),
-    controls=[Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2),
-              Control(p, range=(-1e3, 1e3), bounds=(0, p_max), cap=1.2)],
+    controls=[
+        Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2),
+        Control(p, range=(-1e3, 1e3), bounds=(0, p_max), cap=1.2),
+    ],
     start={theta: 0, rate: theta0},
-    margins=[Margin("push_off_min", "push_off", box=True),
-             Margin("push_off_max", "push_off", box=True),
-             Margin("step_length_min", "step_length", box=True),
-             Margin("step_length_max", "step_length", box=True),
-             Margin("compression_1", "flight"), Margin("step_time", "step_time"),
-             Margin("impulse", "impulse"), Margin("compression_2", "flight"),
-             Margin("fall_back", "fall_back", landing=True)],
+    margins=[
+        Margin("push_off_min", "push_off", box=True),
+        Margin("push_off_max", "push_off", box=True),
+        Margin("step_length_min", "step_length", box=True),
+        Margin("step_length_max", "step_length", box=True),
+        Margin("compression_1", "flight"),
+        Margin("step_time", "step_time"),
+        Margin("impulse", "impulse"),
+        Margin("compression_2", "flight"),
+        Margin("fall_back", "fall_back", landing=True),
+    ],
     outputs=["t_st", "t_2", "rate_minus", "rate_plus"],
-    static={"push_off_min": p, "push_off_max": p_max - p, "step_length_min": x_st - x_min,
-            "step_length_max": x_max - x_st},
+    static={
+        "push_off_min": p,
+        "push_off_max": p_max - p,
+        "step_length_min": x_st - x_min,
+        "step_length_max": x_max - x_st,
+    },
     phases=[
-        Phase(stance, end=Event(theta - alpha, +1), path={"compression_1": compression},
-              map=Map({theta: -alpha, rate: rate_plus},
-                      outputs={"t_st": t, "rate_minus": rate, "rate_plus": rate_plus},
-                      margins={"step_time": t - t_min,
-                               "impulse": rate * sp.sin(2 * alpha) - p * sp.cos(2 * alpha)},
-                      require=[(rate_plus, "fall_back")]),
-              on_fail=End(0, outputs={"t_st": t}, margins={"step_time": t - t_min})),
-        Phase(stance, end=Event(theta, +1), path={"compression_2": compression},
-              fails=[Event(rate, -1, "fall_back", finish=fell)],
-              finish=End(rate, outputs={"t_2": t}, margins={"fall_back": rate**2}),
-              on_fail=End(-sp.Abs(theta), outputs={"t_2": t})),
+        Phase(
+            stance,
+            end=Event(theta - alpha, +1),
+            path={"compression_1": compression},
+            map=Map(
+                {theta: -alpha, rate: rate_plus},
+                outputs={"t_st": t, "rate_minus": rate, "rate_plus": rate_plus},
+                margins={
+                    "step_time": t - t_min,
+                    "impulse": rate * sp.sin(2 * alpha) - p * sp.cos(2 * alpha),
+                },
+                require=[(rate_plus, "fall_back")],
+            ),
+            on_fail=End(0, outputs={"t_st": t}, margins={"step_time": t - t_min}),
+        ),
+        Phase(
+            stance,
+            end=Event(theta, +1),
+            path={"compression_2": compression},
+            fails=[Event(rate, -1, "fall_back", finish=fell)],
+            finish=End(rate, outputs={"t_2": t}, margins={"fall_back": rate**2}),
+            on_fail=End(-sp.Abs(theta), outputs={"t_2": t}),
+        ),
     ],
 )
 

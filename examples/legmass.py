@@ -19,8 +19,23 @@ Run: python examples/legmass.py [--law lead] [--grid N]
 import sympy as sp
 from sympy.physics.mechanics import LagrangesMethod, dynamicsymbols
 
-from stepreach.usermodel import (Control, Definition, End, Event, Map, Margin, MassMatrix, Param,
-                                 Phase, State, p_max, t, t_min, x_max, x_min)
+from stepreach.usermodel import (
+    Control,
+    Definition,
+    End,
+    Event,
+    Map,
+    Margin,
+    MassMatrix,
+    Param,
+    Phase,
+    State,
+    p_max,
+    t,
+    t_min,
+    x_max,
+    x_min,
+)
 
 theta, phi = dynamicsymbols("theta phi")
 rate = theta.diff(t)
@@ -41,7 +56,7 @@ def bodies(th, ph):
 
 def lagrangian():
     B = bodies(theta, phi)
-    T = sum(ms * (r.diff(t).dot(r.diff(t))) / 2 + j * a.diff(t)**2 / 2 for ms, j, r, a in B)
+    T = sum(ms * (r.diff(t).dot(r.diff(t))) / 2 + j * a.diff(t) ** 2 / 2 for ms, j, r, a in B)
     V = sum(ms * r[1] for ms, j, r, a in B)
     return T - V
 
@@ -100,8 +115,12 @@ def definition(law="mirror"):
     acc = [Fr / Mr for Mr, Fr, h in dyn]
     stance = [MassMatrix([[Mr]], [Fr]) for Mr, Fr, h in dyn]
     # the vertical ground force: the weight plus the masses' vertical accelerations
-    normal = [along_law(1 + sum(ms * r[1].diff(t, 2) for ms, j, r, a in bodies(theta, phi)),
-                        dyn[ph][2], acc[ph]) for ph in (0, 1)]
+    normal = [
+        along_law(
+            1 + sum(ms * r[1].diff(t, 2) for ms, j, r, a in bodies(theta, phi)), dyn[ph][2], acc[ph]
+        )
+        for ph in (0, 1)
+    ]
     # heel strike at theta = alpha: before it (phase 0's law) and per unit rate after it
     h0, h1 = dyn[0][2], dyn[1][2]
     hd0 = sp.diff(h0, theta).subs(theta, alpha)
@@ -112,44 +131,80 @@ def definition(law="mirror"):
     rate_plus = Lc / L1
     # phase 1 linearised at the upright: theta'' = omega^2 theta
     omega = sp.sqrt(sp.diff(acc[1], theta).subs({rate: 0}).subs(theta, 0))
-    fell = End(-sp.Abs(theta) * omega, outputs={"t_2": t},
-               margins={"fall_back": -theta**2 * omega**2})
+    fell = End(
+        -sp.Abs(theta) * omega, outputs={"t_2": t}, margins={"fall_back": -(theta**2) * omega**2}
+    )
     return Definition(
         f"legmass_{law}_user",
         coordinates=[theta],
         state=State(theta0, range=(0, 10), interval=(0, 1.5)),
-        controls=[Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2),
-                  Control(p, range=(-1e3, 1e3), bounds=(0, p_max), cap=1.5)],
-        params=[Param(mu, 0.3, (0, 10)), Param(b, 0.5, (0, 1)),
-                Param(k, 0.28867513459481287, (0, 1))]
+        controls=[
+            Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2),
+            Control(p, range=(-1e3, 1e3), bounds=(0, p_max), cap=1.5),
+        ],
+        params=[
+            Param(mu, 0.3, (0, 10)),
+            Param(b, 0.5, (0, 1)),
+            Param(k, 0.28867513459481287, (0, 1)),
+        ]
         + ([Param(lead, 0.5, (0, 1))] if law == "lead" else []),
         start={theta: 0, rate: theta0},
-        margins=[Margin("push_off_min", "push_off", box=True),
-                 Margin("push_off_max", "push_off", box=True),
-                 Margin("step_length_min", "step_length", box=True),
-                 Margin("step_length_max", "step_length", box=True),
-                 Margin("normal_force_1", "flight"), Margin("step_time", "step_time"),
-                 Margin("impulse", "impulse"), Margin("normal_force_2", "flight"),
-                 Margin("fall_back", "fall_back", landing=True)],
+        margins=[
+            Margin("push_off_min", "push_off", box=True),
+            Margin("push_off_max", "push_off", box=True),
+            Margin("step_length_min", "step_length", box=True),
+            Margin("step_length_max", "step_length", box=True),
+            Margin("normal_force_1", "flight"),
+            Margin("step_time", "step_time"),
+            Margin("impulse", "impulse"),
+            Margin("normal_force_2", "flight"),
+            Margin("fall_back", "fall_back", landing=True),
+        ],
         outputs=["t_st", "t_2", "rate_minus", "rate_plus"],
-        static={"push_off_min": p, "push_off_max": p_max - p, "step_length_min": x_st - x_min,
-                "step_length_max": x_max - x_st},
+        static={
+            "push_off_min": p,
+            "push_off_max": p_max - p,
+            "step_length_min": x_st - x_min,
+            "step_length_max": x_max - x_st,
+        },
         phases=[
-            Phase(stance[0], end=Event(theta - alpha, +1), path={"normal_force_1": normal[0]},
-                  fails=[Event(rate, -1, "fall_back", finish=End(
-                      -(2 * alpha - theta), outputs={"t_st": t},
-                      margins={"step_time": t - t_min, "fall_back": -(alpha - theta)**2}))],
-                  map=Map({theta: -alpha, rate: rate_plus},
-                          outputs={"t_st": t, "rate_minus": rate, "rate_plus": rate_plus},
-                          margins={"step_time": t - t_min,
-                                   "impulse": rate_plus * Py1 - Py - p * sp.cos(alpha)},
-                          require=[(rate_plus, "fall_back")]),
-                  on_fail=End(-(2 * alpha - theta), outputs={"t_st": t},
-                              margins={"step_time": t - t_min})),
-            Phase(stance[1], end=Event(theta, +1), path={"normal_force_2": normal[1]},
-                  fails=[Event(rate, -1, "fall_back", finish=fell)],
-                  finish=End(rate, outputs={"t_2": t}, margins={"fall_back": rate**2}),
-                  on_fail=End(-sp.Abs(theta) * omega, outputs={"t_2": t})),
+            Phase(
+                stance[0],
+                end=Event(theta - alpha, +1),
+                path={"normal_force_1": normal[0]},
+                fails=[
+                    Event(
+                        rate,
+                        -1,
+                        "fall_back",
+                        finish=End(
+                            -(2 * alpha - theta),
+                            outputs={"t_st": t},
+                            margins={"step_time": t - t_min, "fall_back": -((alpha - theta) ** 2)},
+                        ),
+                    )
+                ],
+                map=Map(
+                    {theta: -alpha, rate: rate_plus},
+                    outputs={"t_st": t, "rate_minus": rate, "rate_plus": rate_plus},
+                    margins={
+                        "step_time": t - t_min,
+                        "impulse": rate_plus * Py1 - Py - p * sp.cos(alpha),
+                    },
+                    require=[(rate_plus, "fall_back")],
+                ),
+                on_fail=End(
+                    -(2 * alpha - theta), outputs={"t_st": t}, margins={"step_time": t - t_min}
+                ),
+            ),
+            Phase(
+                stance[1],
+                end=Event(theta, +1),
+                path={"normal_force_2": normal[1]},
+                fails=[Event(rate, -1, "fall_back", finish=fell)],
+                finish=End(rate, outputs={"t_2": t}, margins={"fall_back": rate**2}),
+                on_fail=End(-sp.Abs(theta) * omega, outputs={"t_2": t}),
+            ),
         ],
     )
 
@@ -168,8 +223,7 @@ def main(argv=None):
     ap.add_argument("--law", choices=("mirror", "lead"), default="mirror")
     ap.add_argument("--grid", type=int, default=50)
     a = ap.parse_args(argv)
-    model = UserModel(MIRROR if a.law == "mirror" else LEAD, mass_ratio=0.3, p_max=0.25,
-                      t_min=0.5)
+    model = UserModel(MIRROR if a.law == "mirror" else LEAD, mass_ratio=0.3, p_max=0.25, t_min=0.5)
     print("one step from theta0 = 0.42, x_st = 0.6, p = 0.1:", model.step(0.42, 0.6, 0.1).state)
     reg = stepreach.compute_regions(model, 0.3, grid=a.grid, state=(0, 1.5))
     for n in range(1, reg.nsteps + 1):

@@ -13,42 +13,75 @@ Run: python examples/lip.py [--grid N]  (stopping regions, target 0, t_min 0.3, 
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from stepreach.usermodel import (Control, Definition, End, Event, Map, Margin, MassMatrix,
-                                 Phase, State, t, t_min, x_max, x_min)
+from stepreach.usermodel import (
+    Control,
+    Definition,
+    End,
+    Event,
+    Map,
+    Margin,
+    MassMatrix,
+    Phase,
+    State,
+    t,
+    t_min,
+    x_max,
+    x_min,
+)
 
 x = dynamicsymbols("x")
 v = x.diff(t)
 v0, X, T = sp.symbols("v0 X T", real=True)
 
 stance = MassMatrix([[1]], [x])
-fell = End(-sp.Abs(x), outputs={"t_2": t}, margins={"fall_back": -x**2})
+fell = End(-sp.Abs(x), outputs={"t_2": t}, margins={"fall_back": -(x**2)})
 
 LIP = Definition(
     "lip_user",
     coordinates=[x],
     state=State(v0, range=(0, 10), unit="sqrt(g z0)", interval=(0, 1)),
-    controls=[Control(X, range=(0, 2), bounds=(x_min, x_max), cap=2),
-              Control(T, range=(1e-9, 100), bounds=(
-                  sp.Max(t_min, 1e-9),
-                  sp.Piecewise((sp.Min(100, sp.asinh(x_max / v0)), v0 > 0), (100, True))),
-                  cap=100)],
+    controls=[
+        Control(X, range=(0, 2), bounds=(x_min, x_max), cap=2),
+        Control(
+            T,
+            range=(1e-9, 100),
+            bounds=(
+                sp.Max(t_min, 1e-9),
+                sp.Piecewise((sp.Min(100, sp.asinh(x_max / v0)), v0 > 0), (100, True)),
+            ),
+            cap=100,
+        ),
+    ],
     start={x: 0, v: v0},
-    margins=[Margin("step_length_min", "step_length", box=True),
-             Margin("step_length_max", "step_length", box=True),
-             Margin("step_time", "step_time", box=True), Margin("placement", "placement"),
-             Margin("fall_back", "fall_back", landing=True)],
+    margins=[
+        Margin("step_length_min", "step_length", box=True),
+        Margin("step_length_max", "step_length", box=True),
+        Margin("step_time", "step_time", box=True),
+        Margin("placement", "placement"),
+        Margin("fall_back", "fall_back", landing=True),
+    ],
     outputs=["x_T", "v_T", "t_2"],
     static={"step_length_min": X - x_min, "step_length_max": x_max - X, "step_time": T - t_min},
     phases=[
-        Phase(stance, end=Event(t - T, +1),
-              map=Map({x: x - X, v: v}, outputs={"x_T": x, "v_T": v},
-                      margins={"placement": X - x},
-                      require=[(X - x, "placement"), (v, "fall_back")]),
-              on_fail=End(0)),
-        Phase(stance, end=Event(x, +1), fails=[Event(v, -1, "fall_back", finish=fell)],
-              finish=End(v, outputs={"t_2": t}, margins={"fall_back": v**2}),
-              ends={"placement": End(v, outputs={"t_2": t})},
-              on_fail=End(-sp.Abs(x), outputs={"t_2": t})),
+        Phase(
+            stance,
+            end=Event(t - T, +1),
+            map=Map(
+                {x: x - X, v: v},
+                outputs={"x_T": x, "v_T": v},
+                margins={"placement": X - x},
+                require=[(X - x, "placement"), (v, "fall_back")],
+            ),
+            on_fail=End(0),
+        ),
+        Phase(
+            stance,
+            end=Event(x, +1),
+            fails=[Event(v, -1, "fall_back", finish=fell)],
+            finish=End(v, outputs={"t_2": t}, margins={"fall_back": v**2}),
+            ends={"placement": End(v, outputs={"t_2": t})},
+            on_fail=End(-sp.Abs(x), outputs={"t_2": t}),
+        ),
     ],
 )
 

@@ -16,8 +16,19 @@ Run: python examples/slip.py  (one step map and its energy error; regions need t
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from stepreach.usermodel import (Control, Definition, End, Event, Map, Margin, MassMatrix, Param,
-                                 Phase, State, t)
+from stepreach.usermodel import (
+    Control,
+    Definition,
+    End,
+    Event,
+    Map,
+    Margin,
+    MassMatrix,
+    Param,
+    Phase,
+    State,
+    t,
+)
 
 x, y = dynamicsymbols("x y")
 xd, yd = x.diff(t), y.diff(t)
@@ -36,27 +47,43 @@ SLIP = Definition(
     "slip_user",
     coordinates=[x, y],
     state=State(s0, range=(0.01, 0.999), unit="m g y / E", interval=(0.1, 1)),
-    controls=[Control(alpha, range=(-1.5, 1.5), bounds=(-sp.pi / 18, 7 * sp.pi / 18),
-                      cap=1.5, unit="rad")],
-    params=[Param(m, 80.0, (1e-3, 1e6), "kg"), Param(k, 8200.0, (1e-3, 1e9), "N/m"),
-            Param(L0, 1.0, (1e-3, 1e3), "m"), Param(g, 9.81, (1e-3, 1e3), "m/s^2"),
-            Param(E, 1877.08, (1e-3, 1e9), "J")],
+    controls=[
+        Control(alpha, range=(-1.5, 1.5), bounds=(-sp.pi / 18, 7 * sp.pi / 18), cap=1.5, unit="rad")
+    ],
+    params=[
+        Param(m, 80.0, (1e-3, 1e6), "kg"),
+        Param(k, 8200.0, (1e-3, 1e9), "N/m"),
+        Param(L0, 1.0, (1e-3, 1e3), "m"),
+        Param(g, 9.81, (1e-3, 1e3), "m/s^2"),
+        Param(E, 1877.08, (1e-3, 1e9), "J"),
+    ],
     start={x: 0, y: s0 * E / (m * g), xd: sp.sqrt(2 * E * (1 - s0) / m), yd: 0},
     margins=[Margin("foot_clearance", "placement"), Margin("forward_speed", "fall_back")],
     outputs=["t_touchdown", "t_stance", "energy"],
     static={"foot_clearance": s0 * E / (m * g) - L0 * sp.cos(alpha)},
     phases=[
-        Phase(flight, end=Event(y - L0 * sp.cos(alpha), -1), fails=[on_ground],
-              map=Map({x: -L0 * sp.sin(alpha), y: y, xd: xd, yd: yd},
-                      outputs={"t_touchdown": t}),
-              on_fail=fail),
-        Phase(stance, end=Event(leg - L0, +1), fails=[on_ground],
-              path={"forward_speed": xd + 1e-5},
-              map=Map({x: x, y: y, xd: xd, yd: yd}, outputs={"t_stance": t}),
-              on_fail=fail),
-        Phase(flight, end=Event(yd, -1), fails=[on_ground],
-              finish=End(apex_state, outputs={"energy": m * g * y + m * (xd**2 + yd**2) / 2}),
-              on_fail=fail),
+        Phase(
+            flight,
+            end=Event(y - L0 * sp.cos(alpha), -1),
+            fails=[on_ground],
+            map=Map({x: -L0 * sp.sin(alpha), y: y, xd: xd, yd: yd}, outputs={"t_touchdown": t}),
+            on_fail=fail,
+        ),
+        Phase(
+            stance,
+            end=Event(leg - L0, +1),
+            fails=[on_ground],
+            path={"forward_speed": xd + 1e-5},
+            map=Map({x: x, y: y, xd: xd, yd: yd}, outputs={"t_stance": t}),
+            on_fail=fail,
+        ),
+        Phase(
+            flight,
+            end=Event(yd, -1),
+            fails=[on_ground],
+            finish=End(apex_state, outputs={"energy": m * g * y + m * (xd**2 + yd**2) / 2}),
+            on_fail=fail,
+        ),
     ],
 )
 
@@ -66,8 +93,14 @@ def main(argv=None):
 
     slip = UserModel(SLIP)
     r = slip.step(0.6, 0.5)
-    print("apex state after one step from s = 0.6, alpha = 0.5 rad:", float(r.state),
-          "; energy error [J]:", float(r.outputs["energy"] - 1877.08), "; failure:", r.failure)
+    print(
+        "apex state after one step from s = 0.6, alpha = 0.5 rad:",
+        float(r.state),
+        "; energy error [J]:",
+        float(r.outputs["energy"] - 1877.08),
+        "; failure:",
+        r.failure,
+    )
     return r
 
 

@@ -27,12 +27,16 @@ def _demo(args) -> int:
     cft = analytic.step_time(th0, analytic.step_angle(x))
     print(f"stepreach {stepreach.__version__}: IP step map, numeric (CVODE) vs closed form (eq. 5)")
     print(f"limits: {ip.limits}")
-    print(f"{'theta0':>7} {'x_st':>5} {'p':>5} | {'theta1 (C)':>16} {'theta1 (eq. 5)':>16} "
-          f"{'|d|':>8} | {'t_st (C)':>14} {'|d t_st|':>8} | failure")
+    print(
+        f"{'theta0':>7} {'x_st':>5} {'p':>5} | {'theta1 (C)':>16} {'theta1 (eq. 5)':>16} "
+        f"{'|d|':>8} | {'t_st (C)':>14} {'|d t_st|':>8} | failure"
+    )
     for i in range(th0.size):
         d1 = abs(r.theta1[i] - cf1[i]) if r.viable[i] else float("nan")
-        print(f"{th0[i]:7.3f} {x[i]:5.2f} {p[i]:5.2f} | {r.theta1[i]:16.12f} {cf1[i]:16.12f} "
-              f"{d1:8.1e} | {r.t_st[i]:14.10f} {abs(r.t_st[i] - cft[i]):8.1e} | {r.failure[i]}")
+        print(
+            f"{th0[i]:7.3f} {x[i]:5.2f} {p[i]:5.2f} | {r.theta1[i]:16.12f} {cf1[i]:16.12f} "
+            f"{d1:8.1e} | {r.t_st[i]:14.10f} {abs(r.t_st[i] - cft[i]):8.1e} | {r.failure[i]}"
+        )
     return 0
 
 
@@ -48,7 +52,9 @@ def _parse_target(items):
                 a = float(lo)
                 b = float(hi) if sep else a
             except ValueError:
-                raise ValueError(f"--target must be numbers like 0.3 or 0.2:0.4, got {part!r}") from None
+                raise ValueError(
+                    f"--target must be numbers like 0.3 or 0.2:0.4, got {part!r}"
+                ) from None
             out.append((a, b))
     return out
 
@@ -69,8 +75,9 @@ def print_table(reg, file=None) -> None:
     if "tau_max" in (reg.model_spec or {}):  # the leg-mass model's torque limit
         lim["tau_max"] = reg.model_spec["tau_max"]
     lim = ", ".join(f"{k}={v:g}" for k, v in lim.items())
-    print(f"target {_fmt(reg.target)}; limits {lim}; grid {reg.grid.size}, tol {reg.tol:g}",
-          file=file)
+    print(
+        f"target {_fmt(reg.target)}; limits {lim}; grid {reg.grid.size}, tol {reg.tol:g}", file=file
+    )
     for n in range(1, reg.nsteps + 1):
         print(f"  C_{n:<3d} {_fmt(reg.C[n])}   |C_{n}| = {measure(reg.C[n]):.9f}", file=file)
     conv = reg.converged_at.as_dict()
@@ -84,17 +91,26 @@ def print_table(reg, file=None) -> None:
     kern = _fmt(reg.kernel)
     if reg.kernel_iterations is None and reg.options.get("kernel", True):
         its = reg.options.get("kernel_max_steps")
-        kern += (f" (not converged{f' in {its} iterations' if its else ''}: an outer bound; "
-                 f"--kernel-max-steps)")
-    print(f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
-          f"kernel {kern}", file=file)
-    print(f"  step-map evaluations {reg.stats.get('evals')}, endpoints decided "
-          f"{reg.stats.get('endpoints')}, unconfirmed {reg.stats.get('unconfirmed')}", file=file)
+        kern += (
+            f" (not converged{f' in {its} iterations' if its else ''}: an outer bound; "
+            f"--kernel-max-steps)"
+        )
+    print(
+        f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
+        f"kernel {kern}",
+        file=file,
+    )
+    print(
+        f"  step-map evaluations {reg.stats.get('evals')}, endpoints decided "
+        f"{reg.stats.get('endpoints')}, unconfirmed {reg.stats.get('unconfirmed')}",
+        file=file,
+    )
 
 
 def _threads_default(v):
     """--threads, checked (an int in [1, 256]) before anything runs; default: the cores."""
     from .models import threads_arg
+
     return threads_arg(v) if v is not None else max(1, min(os.cpu_count() or 1, 256))
 
 
@@ -130,8 +146,10 @@ def _model_flags(args):
         flags = [registry.param(models[0], k).flag for k in bad]
         only = [m for m in registry.MODELS if all(k in registry.parameters(m) for k in bad)]
         where = f"--model {' or '.join(only)} only" if only else "other models only"
-        raise ValueError(f"{_flags_text(flags)} to {where} (got --model {args.model}; it takes "
-                         f"{', '.join(registry.param(args.model, k).flag for k in takes)})")
+        raise ValueError(
+            f"{_flags_text(flags)} to {where} (got --model {args.model}; it takes "
+            f"{', '.join(registry.param(args.model, k).flag for k in takes)})"
+        )
     for k in takes:
         if getattr(args, k) is None:
             setattr(args, k, registry.default(args.model, k))
@@ -146,7 +164,8 @@ def _model_name_arg(v: str) -> str:
         return v
     raise argparse.ArgumentTypeError(
         f"invalid choice: {v!r} (choose from {', '.join(map(repr, names))}, or "
-        f"path/to/file.py:NAME for a user model)")
+        f"path/to/file.py:NAME for a user model)"
+    )
 
 
 def _is_user_model(v: str) -> bool:
@@ -164,10 +183,11 @@ def _user_model(args):
     bad = [k for k in _model_param_names() if getattr(args, k) is not None and k not in limits]
     if bad:
         flags = ["--" + k.replace("_", "-") for k in bad]
-        raise ValueError(f"{_flags_text(flags)} to the registry's models only (a user model takes "
-                         f"{', '.join(registry.LIMITS[k].flag for k in limits)})")
-    return load(args.model, **{k: getattr(args, k) for k in limits
-                               if getattr(args, k) is not None})
+        raise ValueError(
+            f"{_flags_text(flags)} to the registry's models only (a user model takes "
+            f"{', '.join(registry.LIMITS[k].flag for k in limits)})"
+        )
+    return load(args.model, **{k: getattr(args, k) for k in limits if getattr(args, k) is not None})
 
 
 def _regions(args) -> int:
@@ -196,13 +216,20 @@ def _regions(args) -> int:
         model = _user_model(args)
         state = tuple(args.state) if args.state else model.state_interval
     else:
-        model = registry.make_model(args.model, **{k: getattr(args, k)
-                                                   for k in registry.parameters(args.model)})
+        model = registry.make_model(
+            args.model, **{k: getattr(args, k) for k in registry.parameters(args.model)}
+        )
         state = tuple(args.state) if args.state else registry.entry(args.model).default_state
-    reg = stepreach.compute_regions(model, target, grid=args.grid,
-                                    max_steps=args.max_steps, tol=args.tol, state=state,
-                                    threads=_threads_default(args.threads),
-                                    kernel_max_steps=args.kernel_max_steps)
+    reg = stepreach.compute_regions(
+        model,
+        target,
+        grid=args.grid,
+        max_steps=args.max_steps,
+        tol=args.tol,
+        state=state,
+        threads=_threads_default(args.threads),
+        kernel_max_steps=args.kernel_max_steps,
+    )
     wrote = []  # files first, then stdout (which may be closed or full)
     if args.json:
         reg.save(args.json)
@@ -282,8 +309,10 @@ def _paper(args) -> int:
     print_table(free)
     print(f"Fig. 3: p_max = 0.25, t_min = 0.5 ({took[1]:.1f} s)")
     print_table(lim)
-    print(f"wrote fig2.png, fig3.png, fig2.json, fig3.json to {args.out}/ "
-          f"(total {time.monotonic() - t0:.1f} s, {threads} threads)")
+    print(
+        f"wrote fig2.png, fig3.png, fig2.json, fig3.json to {args.out}/ "
+        f"(total {time.monotonic() - t0:.1f} s, {threads} threads)"
+    )
     return 0
 
 
@@ -344,29 +373,56 @@ def _study(args) -> int:
     quick = dict(mass_ratios=(0.0, 0.25, 0.5)) if args.quick else {}
     lquick = dict(t_mins=(0.5, 1.0), x_maxs=(0.6, 1.0)) if args.quick else {}
     t0 = time.monotonic()
-    rows = study.leg_mass(grid=args.grid, max_steps=args.max_steps, tol=args.tol, threads=threads,
-                          quiet=False, **quick)
-    lrows = study.lip(grid=args.grid, max_steps=max(args.max_steps, 25), tol=args.tol,
-                      threads=threads, quiet=False, **lquick)
+    rows = study.leg_mass(
+        grid=args.grid,
+        max_steps=args.max_steps,
+        tol=args.tol,
+        threads=threads,
+        quiet=False,
+        **quick,
+    )
+    lrows = study.lip(
+        grid=args.grid,
+        max_steps=max(args.max_steps, 25),
+        tol=args.tol,
+        threads=threads,
+        quiet=False,
+        **lquick,
+    )
     os.makedirs(args.out, exist_ok=True)
     path_json = os.path.join(args.out, "leg-mass-study.json")
-    doc = dict(leg_mass=study.rows_to_json(rows), lip=study.rows_to_json(lrows),
-               grid=args.grid, tol=args.tol, max_steps=args.max_steps,
-               lip_max_steps=max(args.max_steps, 25))
+    doc = dict(
+        leg_mass=study.rows_to_json(rows),
+        lip=study.rows_to_json(lrows),
+        grid=args.grid,
+        tol=args.tol,
+        max_steps=args.max_steps,
+        lip_max_steps=max(args.max_steps, 25),
+    )
     study.write_json(path_json, doc)
     plot.save(study.figure_leg_mass(rows, lrows), os.path.join(args.out, "leg-mass-study.png"))
-    print(f"{'model':8s} {'law':6s} {'limits':22s} {'param':>10s} {'value':>6s} | "
-          f"{'|C1|/|Cinf|':>11s} {'|C2|/|Cinf|':>11s} | converged C, u0, u1 | seconds")
+    print(
+        f"{'model':8s} {'law':6s} {'limits':22s} {'param':>10s} {'value':>6s} | "
+        f"{'|C1|/|Cinf|':>11s} {'|C2|/|Cinf|':>11s} | converged C, u0, u1 | seconds"
+    )
     for r in rows + lrows:
         conv = lambda v: "-" if v is None else str(v)
-        print(f"{r.model:8s} {r.law:6s} {r.limits:22s} {r.parameter:>10s} {r.value:6.2f} | "
-              f"{_ratio(r.ratio_1):>11s} {_ratio(r.ratio_2):>11s} | {conv(r.converged_C):>3s} "
-              f"{conv(r.converged_u0):>3s} {conv(r.converged_u1):>3s}"
-              + (f" (closed form {_ratio(r.closed_form_ratio_1)} {_ratio(r.closed_form_ratio_2)}, "
-                 f"n = {r.closed_form_converged})" if r.closed_form_ratio_1 is not None else "")
-              + f" | {r.seconds:.1f}")
-    print(f"wrote leg-mass-study.png and leg-mass-study.json to {args.out}/ "
-          f"({time.monotonic() - t0:.1f} s, {threads} threads)")
+        print(
+            f"{r.model:8s} {r.law:6s} {r.limits:22s} {r.parameter:>10s} {r.value:6.2f} | "
+            f"{_ratio(r.ratio_1):>11s} {_ratio(r.ratio_2):>11s} | {conv(r.converged_C):>3s} "
+            f"{conv(r.converged_u0):>3s} {conv(r.converged_u1):>3s}"
+            + (
+                f" (closed form {_ratio(r.closed_form_ratio_1)} {_ratio(r.closed_form_ratio_2)}, "
+                f"n = {r.closed_form_converged})"
+                if r.closed_form_ratio_1 is not None
+                else ""
+            )
+            + f" | {r.seconds:.1f}"
+        )
+    print(
+        f"wrote leg-mass-study.png and leg-mass-study.json to {args.out}/ "
+        f"({time.monotonic() - t0:.1f} s, {threads} threads)"
+    )
     return 0
 
 
@@ -387,7 +443,7 @@ def _as_flags(msg: str, parser: argparse.ArgumentParser) -> str:
     name = msg.split(" ", 1)[0]
     for a in parser._actions:
         if a.dest == name and a.option_strings:
-            return a.option_strings[-1] + msg[len(name):]
+            return a.option_strings[-1] + msg[len(name) :]
     return msg
 
 
@@ -473,50 +529,89 @@ def _main(argv, out) -> int:
     import stepreach
     from . import registry
 
-    ap = argparse.ArgumentParser(prog="stepreach", description="Step-to-step reachability of "
-                                 "walking models (non-dimensional units, m = l = g = 1).")
+    ap = argparse.ArgumentParser(
+        prog="stepreach",
+        description="Step-to-step reachability of "
+        "walking models (non-dimensional units, m = l = g = 1).",
+    )
     ap.add_argument("--version", action="version", version=f"stepreach {stepreach.__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     d = sub.add_parser("demo", help="numeric vs closed-form IP step maps for a few states")
     for k in ("p_max", "t_min"):
         p = registry.LIMITS[k]
-        d.add_argument(p.flag, type=float, default=p.default,
-                       help=f"{p.help} (default {p.default_text()})")
+        d.add_argument(
+            p.flag, type=float, default=p.default, help=f"{p.help} (default {p.default_text()})"
+        )
     d.set_defaults(func=_demo)
 
-    r = sub.add_parser("regions", help="n-step controllable regions of a model for a target",
-                       description="Units non-dimensional (m = l = g = 1); each model takes the "
-                       "flags marked with its name (defaults: stepreach.registry).")
-    r.add_argument("--model", type=_model_name_arg, default="ip",
-                   help="; ".join(f"{m}: {e.description}" for m, e in registry.MODELS.items())
-                   + "; or path/to/file.py:NAME, the user model NAME (a stepreach.usermodel."
-                   "Definition) of that file (default ip)")
+    r = sub.add_parser(
+        "regions",
+        help="n-step controllable regions of a model for a target",
+        description="Units non-dimensional (m = l = g = 1); each model takes the "
+        "flags marked with its name (defaults: stepreach.registry).",
+    )
+    r.add_argument(
+        "--model",
+        type=_model_name_arg,
+        default="ip",
+        help="; ".join(f"{m}: {e.description}" for m, e in registry.MODELS.items())
+        + "; or path/to/file.py:NAME, the user model NAME (a stepreach.usermodel."
+        "Definition) of that file (default ip)",
+    )
     _add_model_flags(r)
-    r.add_argument("--state", type=float, nargs=2, metavar=("LO", "HI"),
-                   help="state interval (default " + "; ".join(
-                       f"{m} {lo:g} {hi:g}" for m, (lo, hi) in
-                       ((m, registry.MODELS[m].default_state) for m in registry.MODELS)) + ")")
-    r.add_argument("--target", action="append", required=True,
-                   help="a point 0.3 or an interval 0.2:0.4 (repeat for a union)")
+    r.add_argument(
+        "--state",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        help="state interval (default "
+        + "; ".join(
+            f"{m} {lo:g} {hi:g}"
+            for m, (lo, hi) in ((m, registry.MODELS[m].default_state) for m in registry.MODELS)
+        )
+        + ")",
+    )
+    r.add_argument(
+        "--target",
+        action="append",
+        required=True,
+        help="a point 0.3 or an interval 0.2:0.4 (repeat for a union)",
+    )
     for k in ("grid", "max_steps", "tol"):
         p = registry.REGION[k]
-        r.add_argument(p.flag, type=int if p.kind == "int" else float, default=p.default,
-                       help=registry.flag_help(k))
+        r.add_argument(
+            p.flag,
+            type=int if p.kind == "int" else float,
+            default=p.default,
+            help=registry.flag_help(k),
+        )
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
     r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")
-    r.add_argument("--kernel-max-steps", type=int, default=options.default("kernel_max_steps"),
-                   help="iterations of the viability kernel at most (default "
-                        f"{options.default('kernel_max_steps')})")
+    r.add_argument(
+        "--kernel-max-steps",
+        type=int,
+        default=options.default("kernel_max_steps"),
+        help="iterations of the viability kernel at most (default "
+        f"{options.default('kernel_max_steps')})",
+    )
     r.set_defaults(func=_regions)
 
     pp = sub.add_parser("paper", help="the paper's Fig. 2 and Fig. 3 with a table of C_n")
     pp.add_argument("--out", default="stepreach-paper", help="output folder")
     pp.add_argument("--grid", type=int, default=1000, help="grid states N (default 1000)")
-    pp.add_argument("--max-steps", type=int, default=options.default("max_steps"),
-                    help=f"largest n (default {options.default('max_steps')})")
-    pp.add_argument("--tol", type=float, default=options.default("tol"),
-                    help=f"boundary tolerance (default {options.default('tol'):g})")
+    pp.add_argument(
+        "--max-steps",
+        type=int,
+        default=options.default("max_steps"),
+        help=f"largest n (default {options.default('max_steps')})",
+    )
+    pp.add_argument(
+        "--tol",
+        type=float,
+        default=options.default("tol"),
+        help=f"boundary tolerance (default {options.default('tol'):g})",
+    )
     pp.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     pp.set_defaults(func=_paper)
 
@@ -524,13 +619,22 @@ def _main(argv, out) -> int:
     st.add_argument("name", choices=["leg-mass"], help="which study")
     st.add_argument("--out", default="stepreach-study", help="output folder")
     st.add_argument("--grid", type=int, default=40, help="grid states N (default 40)")
-    st.add_argument("--max-steps", type=int, default=20,
-                    help="largest n (default 20; at least 25 for the LIP rows, whose C_n "
-                         "converge geometrically)")
-    st.add_argument("--tol", type=float, default=1e-6,
-                    help="boundary and convergence tolerance (default 1e-6)")
-    st.add_argument("--threads", type=int, default=None,
-                    help="region computations at once, one thread each (default: cores)")
+    st.add_argument(
+        "--max-steps",
+        type=int,
+        default=20,
+        help="largest n (default 20; at least 25 for the LIP rows, whose C_n "
+        "converge geometrically)",
+    )
+    st.add_argument(
+        "--tol", type=float, default=1e-6, help="boundary and convergence tolerance (default 1e-6)"
+    )
+    st.add_argument(
+        "--threads",
+        type=int,
+        default=None,
+        help="region computations at once, one thread each (default: cores)",
+    )
     st.add_argument("--quick", action="store_true", help="fewer parameter values (a smoke run)")
     st.set_defaults(func=_study)
     from .cli_sweep import add_cli

@@ -83,8 +83,6 @@ def threads_arg(threads) -> int:
     return int_arg("threads", threads, 1, 256)
 
 
-
-
 # model constructor arguments (besides the model's own parameters) in the order of a spec
 _LIMIT_KEYS = ("p_max", "t_min", "x_min", "x_max")
 _TOL_KEYS = ("rtol", "atol", "max_steps", "horizon")
@@ -100,11 +98,21 @@ class Model:
     (the copy is rebuilt from ``spec`` and computes bitwise the same results).
     """
 
-    def __init__(self, name: str, params=(), *, p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
-                 x_max=LIMITS["x_max"].default,
-                 rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
-                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default,
-                 user_def=None):
+    def __init__(
+        self,
+        name: str,
+        params=(),
+        *,
+        p_max=LIMITS["p_max"].default,
+        t_min=LIMITS["t_min"].default,
+        x_min=LIMITS["x_min"].default,
+        x_max=LIMITS["x_max"].default,
+        rtol=TOLERANCES["rtol"].default,
+        atol=TOLERANCES["atol"].default,
+        max_steps=TOLERANCES["max_steps"].default,
+        horizon=TOLERANCES["horizon"].default,
+        user_def=None,
+    ):
         # user_def: an sr_user_def of stepreach.usermodel (a model from generated kernels)
         if not isinstance(name, str) or "\x00" in name:
             raise InvalidArgument(f"name must be a model name (a str without NUL), got {name!r}")
@@ -114,16 +122,28 @@ class Model:
             setattr(lim, key, float_arg(key, val))
         tol.rtol, tol.atol = float_arg("rtol", rtol), float_arg("atol", atol)
         tol.horizon = float_arg("horizon", horizon)
-        tol.max_steps = int_arg("max_steps", max_steps, TOLERANCES["max_steps"].lo,
-                                 TOLERANCES["max_steps"].hi)
+        tol.max_steps = int_arg(
+            "max_steps", max_steps, TOLERANCES["max_steps"].lo, TOLERANCES["max_steps"].hi
+        )
         par = np.ascontiguousarray(float_array_arg("params", params)).ravel()
         out = ffi.new("sr_model **")
         if user_def is not None:
-            check(lib.sr_user_model_create(out, user_def, _as_doubles(par) if par.size
-                                           else ffi.NULL, par.size, lim, tol))
+            check(
+                lib.sr_user_model_create(
+                    out, user_def, _as_doubles(par) if par.size else ffi.NULL, par.size, lim, tol
+                )
+            )
         else:
-            check(lib.sr_model_create(out, name.encode(), _as_doubles(par) if par.size
-                                      else ffi.NULL, par.size, lim, tol))
+            check(
+                lib.sr_model_create(
+                    out,
+                    name.encode(),
+                    _as_doubles(par) if par.size else ffi.NULL,
+                    par.size,
+                    lim,
+                    tol,
+                )
+            )
         self._m = ffi.gc(out[0], lib.sr_model_free)
         info = ffi.new("sr_model_info *")
         check(lib.sr_model_info_get(self._m, info))
@@ -138,19 +158,24 @@ class Model:
         self.probe_names = names(lib.sr_model_probe_name, self.nprobe)
         self.params = tuple(float(v) for v in par)
         # attribute names of the next state in results: "theta0" -> "theta1", else "<name>_next"
-        self.next_state_names = tuple(s[:-1] + "1" if s.endswith("0") else s + "_next"
-                                      for s in self.state_names)
+        self.next_state_names = tuple(
+            s[:-1] + "1" if s.endswith("0") else s + "_next" for s in self.state_names
+        )
         self.limits = types.MappingProxyType(
-            dict(p_max=lim.p_max, t_min=lim.t_min, x_min=lim.x_min, x_max=lim.x_max))
+            dict(p_max=lim.p_max, t_min=lim.t_min, x_min=lim.x_min, x_max=lim.x_max)
+        )
         self.tolerances = types.MappingProxyType(
-            dict(rtol=tol.rtol, atol=tol.atol, max_steps=int(tol.max_steps), horizon=tol.horizon))
+            dict(rtol=tol.rtol, atol=tol.atol, max_steps=int(tol.max_steps), horizon=tol.horizon)
+        )
         self._frozen = True
 
     # -- immutability, equality, pickling --
     def __setattr__(self, key, value):
         if self.__dict__.get("_frozen"):
-            raise AttributeError(f"stepreach models are immutable (cannot set {key!r}): make a "
-                                 f"new model, e.g. stepreach.Model.from_spec(...)")
+            raise AttributeError(
+                f"stepreach models are immutable (cannot set {key!r}): make a "
+                f"new model, e.g. stepreach.Model.from_spec(...)"
+            )
         object.__setattr__(self, key, value)
 
     def __delattr__(self, key):
@@ -163,9 +188,12 @@ class Model:
         Python values. ``Model.from_spec(m.spec) == m``."""
         d = {"model": self.name, "params": list(self.params)}
         d.update({k: float(self.limits[k]) for k in _LIMIT_KEYS})
-        d.update(rtol=float(self.tolerances["rtol"]), atol=float(self.tolerances["atol"]),
-                 max_steps=int(self.tolerances["max_steps"]),
-                 horizon=float(self.tolerances["horizon"]))
+        d.update(
+            rtol=float(self.tolerances["rtol"]),
+            atol=float(self.tolerances["atol"]),
+            max_steps=int(self.tolerances["max_steps"]),
+            horizon=float(self.tolerances["horizon"]),
+        )
         return d
 
     @staticmethod
@@ -200,8 +228,9 @@ class Model:
         return type(self) is type(other) and self.spec == other.spec
 
     def __hash__(self):
-        return hash(tuple((k, tuple(v) if isinstance(v, list) else v)
-                          for k, v in self.spec.items()))
+        return hash(
+            tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in self.spec.items())
+        )
 
     def __repr__(self):
         lim = ", ".join(f"{k}={v:g}" for k, v in self.limits.items())
@@ -219,12 +248,15 @@ class Model:
         if q0.shape[-1] != self.nq or u.shape[-1:] != (self.nu,):
             raise InvalidArgument(
                 f"q0 must have trailing size {self.nq} and u trailing size {self.nu}, "
-                f"got shapes {q0.shape} and {u.shape}")
+                f"got shapes {q0.shape} and {u.shape}"
+            )
         try:
             shape = np.broadcast_shapes(q0.shape[:-1], u.shape[:-1])
         except ValueError:
-            raise InvalidArgument(f"state and control arrays do not broadcast: shapes "
-                                  f"{q0.shape[:-1]} and {u.shape[:-1]}") from None
+            raise InvalidArgument(
+                f"state and control arrays do not broadcast: shapes "
+                f"{q0.shape[:-1]} and {u.shape[:-1]}"
+            ) from None
         n = math.prod(shape)
         if n == 0:
             raise InvalidArgument("empty arrays: at least one step is needed")
@@ -237,9 +269,19 @@ class Model:
 
         def run(i, j):  # rows i..j-1 (every step on its own: chunks change nothing)
             try:
-                check(lib.sr_step_batch(self._m, j - i, _as_doubles(qf[i:j]), _as_doubles(uf[i:j]),
-                                        threads, _as_doubles(q1[i:j]), _as_doubles(out[i:j]),
-                                        _as_doubles(mg[i:j]), ffi.from_buffer("int32_t[]", fail[i:j])))
+                check(
+                    lib.sr_step_batch(
+                        self._m,
+                        j - i,
+                        _as_doubles(qf[i:j]),
+                        _as_doubles(uf[i:j]),
+                        threads,
+                        _as_doubles(q1[i:j]),
+                        _as_doubles(out[i:j]),
+                        _as_doubles(mg[i:j]),
+                        ffi.from_buffer("int32_t[]", fail[i:j]),
+                    )
+                )
             except InvalidArgument as e:
                 raise _shift_index(e, i) from None
 
@@ -248,9 +290,12 @@ class Model:
         return StepResult(
             state=state,
             outputs={k: out[:, i].reshape(shape) for i, k in enumerate(self.output_names)},
-            margins={k: _margin_view(mg[:, i]).reshape(shape) for i, k in enumerate(self.margin_names)},
+            margins={
+                k: _margin_view(mg[:, i]).reshape(shape) for i, k in enumerate(self.margin_names)
+            },
             failure_code=fail.reshape(shape),
-            state_names=self.next_state_names)
+            state_names=self.next_state_names,
+        )
 
     def trajectory_arrays(self, q0, u) -> dict:
         """The trajectory of one step from state ``q0`` (nq values) with controls ``u`` (nu
@@ -261,8 +306,10 @@ class Model:
         q0 = np.ascontiguousarray(np.atleast_1d(float_array_arg("q0", q0)).ravel())
         u = np.ascontiguousarray(np.atleast_1d(float_array_arg("u", u)).ravel())
         if q0.size != self.nq or u.size != self.nu:
-            raise InvalidArgument(f"trajectory needs {self.nq} state and {self.nu} control "
-                                  f"values, got {q0.size} and {u.size}")
+            raise InvalidArgument(
+                f"trajectory needs {self.nq} state and {self.nu} control "
+                f"values, got {q0.size} and {u.size}"
+            )
         w = ffi.new("sr_work **")
         check(lib.sr_work_create(self._m, w))
         work = ffi.gc(w[0], lib.sr_work_free)
@@ -272,9 +319,19 @@ class Model:
             ph = np.empty(cap, dtype=np.int32)
             y = np.empty((cap, self.ny))
             count = ffi.new("size_t *")
-            check(lib.sr_step_trajectory(self._m, work, _as_doubles(q0), _as_doubles(u), cap,
-                                         _as_doubles(t), ffi.from_buffer("int32_t[]", ph),
-                                         _as_doubles(y), count))
+            check(
+                lib.sr_step_trajectory(
+                    self._m,
+                    work,
+                    _as_doubles(q0),
+                    _as_doubles(u),
+                    cap,
+                    _as_doubles(t),
+                    ffi.from_buffer("int32_t[]", ph),
+                    _as_doubles(y),
+                    count,
+                )
+            )
             n = int(count[0])
             if n <= cap:
                 return dict(t=t[:n].copy(), phase=ph[:n].copy(), y=y[:n].copy())
@@ -296,29 +353,39 @@ class Model:
                 raise InvalidArgument(f"{name} must have trailing size {k}, got shape {a.shape}")
         phase = np.asarray(phase)
         if not np.issubdtype(phase.dtype, np.integer):
-            raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}], got "
-                                  f"{phase!r}")
+            raise InvalidArgument(
+                f"phase must be integers in [0, {self.nphases - 1}], got {phase!r}"
+            )
         try:
             shape = np.broadcast_shapes(q0.shape[:-1], u.shape[:-1], y.shape[:-1], phase.shape)
         except ValueError:
             raise InvalidArgument("q0, u, phase and y do not broadcast") from None
         n = math.prod(shape)
         if n == 0:
-            raise InvalidArgument(f"empty arrays: at least one point is needed (shapes q0 "
-                                  f"{q0.shape}, u {u.shape}, phase {phase.shape}, y {y.shape})")
+            raise InvalidArgument(
+                f"empty arrays: at least one point is needed (shapes q0 "
+                f"{q0.shape}, u {u.shape}, phase {phase.shape}, y {y.shape})"
+            )
         if phase.min() < 0 or phase.max() > self.nphases - 1:
-            raise InvalidArgument(f"phase must be integers in [0, {self.nphases - 1}], got "
-                                  f"{phase!r}")
+            raise InvalidArgument(
+                f"phase must be integers in [0, {self.nphases - 1}], got {phase!r}"
+            )
         qf = np.ascontiguousarray(np.broadcast_to(q0, shape + (self.nq,)).reshape(n, self.nq))
         uf = np.ascontiguousarray(np.broadcast_to(u, shape + (self.nu,)).reshape(n, self.nu))
         yf = np.ascontiguousarray(np.broadcast_to(y, shape + (self.ny,)).reshape(n, self.ny))
         pf = np.broadcast_to(phase, shape).reshape(n)
         vals = np.empty((n, self.nprobe))
         for i in range(n):
-            check(lib.sr_model_probe(self._m, ffi.from_buffer("double[]", qf[i]),
-                                     ffi.from_buffer("double[]", uf[i]), int(pf[i]),
-                                     ffi.from_buffer("double[]", yf[i]),
-                                     ffi.from_buffer("double[]", vals[i])))
+            check(
+                lib.sr_model_probe(
+                    self._m,
+                    ffi.from_buffer("double[]", qf[i]),
+                    ffi.from_buffer("double[]", uf[i]),
+                    int(pf[i]),
+                    ffi.from_buffer("double[]", yf[i]),
+                    ffi.from_buffer("double[]", vals[i]),
+                )
+            )
         return {k: vals[:, j].reshape(shape) for j, k in enumerate(self.probe_names)}
 
     def control_bounds(self, q0, threads: int = 1):
@@ -341,8 +408,16 @@ class Model:
 
         def run(i, j):
             try:
-                check(lib.sr_control_bounds_batch(self._m, j - i, _as_doubles(qf[i:j]), threads,
-                                                  _as_doubles(lo[i:j]), _as_doubles(hi[i:j])))
+                check(
+                    lib.sr_control_bounds_batch(
+                        self._m,
+                        j - i,
+                        _as_doubles(qf[i:j]),
+                        threads,
+                        _as_doubles(lo[i:j]),
+                        _as_doubles(hi[i:j]),
+                    )
+                )
             except InvalidArgument as e:
                 raise _shift_index(e, i) from None
 
@@ -354,7 +429,9 @@ def _shift_index(e: InvalidArgument, offset: int) -> InvalidArgument:
     """The C message of a chunk names the index inside the chunk: make it the batch's."""
     import re
 
-    msg = re.sub(r"at index (\d+)", lambda m: f"at index {int(m.group(1)) + offset}", str(e), count=1)
+    msg = re.sub(
+        r"at index (\d+)", lambda m: f"at index {int(m.group(1)) + offset}", str(e), count=1
+    )
     return type(e)(msg)
 
 
@@ -463,12 +540,28 @@ class IP(_PendulumSteps, Model):
     ``x_st`` in [x_min, x_max]. ``rtol``/``atol`` are CVODE's tolerances.
     """
 
-    def __init__(self, p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
-                 x_max=LIMITS["x_max"].default,
-                 rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
-                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
-        super().__init__("ip", p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol,
-                         atol=atol, max_steps=max_steps, horizon=horizon)
+    def __init__(
+        self,
+        p_max=LIMITS["p_max"].default,
+        t_min=LIMITS["t_min"].default,
+        x_min=LIMITS["x_min"].default,
+        x_max=LIMITS["x_max"].default,
+        rtol=TOLERANCES["rtol"].default,
+        atol=TOLERANCES["atol"].default,
+        max_steps=TOLERANCES["max_steps"].default,
+        horizon=TOLERANCES["horizon"].default,
+    ):
+        super().__init__(
+            "ip",
+            p_max=p_max,
+            t_min=t_min,
+            x_min=x_min,
+            x_max=x_max,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+            horizon=horizon,
+        )
 
     @property
     def spec(self) -> dict:
@@ -491,8 +584,9 @@ def _broadcast(names, values):
         return np.broadcast_arrays(*arrays)
     except ValueError:
         shapes = [np.shape(v) for v in values]
-        raise InvalidArgument(f"{', '.join(names)} must broadcast to one shape, got shapes "
-                              f"{shapes}") from None
+        raise InvalidArgument(
+            f"{', '.join(names)} must broadcast to one shape, got shapes {shapes}"
+        ) from None
 
 
 class LIP(Model):
@@ -506,15 +600,32 @@ class LIP(Model):
     ``stepreach.analytic.lip_step``.
     """
 
-    def __init__(self, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
-                 x_max=LIMITS["x_max"].default, rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
-                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
+    def __init__(
+        self,
+        t_min=LIMITS["t_min"].default,
+        x_min=LIMITS["x_min"].default,
+        x_max=LIMITS["x_max"].default,
+        rtol=TOLERANCES["rtol"].default,
+        atol=TOLERANCES["atol"].default,
+        max_steps=TOLERANCES["max_steps"].default,
+        horizon=TOLERANCES["horizon"].default,
+    ):
         hi = MODELS["lip"].limit_ranges["t_min"].hi
         if float_arg("t_min", t_min) > hi:
-            raise InvalidArgument(f"t_min must be <= {hi:g} for the LIP (its step times T are "
-                                  f"in [1e-9, {hi:g}]), got {t_min!r}")
-        super().__init__("lip", t_min=t_min, x_min=x_min, x_max=x_max, rtol=rtol, atol=atol,
-                         max_steps=max_steps, horizon=horizon)
+            raise InvalidArgument(
+                f"t_min must be <= {hi:g} for the LIP (its step times T are "
+                f"in [1e-9, {hi:g}]), got {t_min!r}"
+            )
+        super().__init__(
+            "lip",
+            t_min=t_min,
+            x_min=x_min,
+            x_max=x_max,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+            horizon=horizon,
+        )
 
     @property
     def spec(self) -> dict:
@@ -568,43 +679,83 @@ class LegMass(_PendulumSteps, Model):
     1/sqrt(12)), the mirror law, ``lead`` 0.5, no torque limit.
     """
 
-    def __init__(self, mass_ratio=_MASS_RATIO_DEFAULT, b=_lm("b"), gyration=_lm("gyration"),
-                 law=_lm("law"), lead=_lm("lead"), tau_max=_lm("tau_max"),
-                 p_max=LIMITS["p_max"].default, t_min=LIMITS["t_min"].default, x_min=LIMITS["x_min"].default,
-                 x_max=LIMITS["x_max"].default,
-                 rtol=TOLERANCES["rtol"].default, atol=TOLERANCES["atol"].default,
-                 max_steps=TOLERANCES["max_steps"].default, horizon=TOLERANCES["horizon"].default):
+    def __init__(
+        self,
+        mass_ratio=_MASS_RATIO_DEFAULT,
+        b=_lm("b"),
+        gyration=_lm("gyration"),
+        law=_lm("law"),
+        lead=_lm("lead"),
+        tau_max=_lm("tau_max"),
+        p_max=LIMITS["p_max"].default,
+        t_min=LIMITS["t_min"].default,
+        x_min=LIMITS["x_min"].default,
+        x_max=LIMITS["x_max"].default,
+        rtol=TOLERANCES["rtol"].default,
+        atol=TOLERANCES["atol"].default,
+        max_steps=TOLERANCES["max_steps"].default,
+        horizon=TOLERANCES["horizon"].default,
+    ):
         if mass_ratio is _MASS_RATIO_DEFAULT:
             import warnings
 
-            warnings.warn(f"stepreach: LegMass() without mass_ratio uses mass_ratio = "
-                          f"{float(mass_ratio):g} (as `stepreach regions` and `stepreach sweep` "
-                          f"do); before this version it used 0 (no leg mass, the IP's "
-                          f"dynamics). Pass mass_ratio to choose it and silence this warning",
-                          FutureWarning, stacklevel=2)
+            warnings.warn(
+                f"stepreach: LegMass() without mass_ratio uses mass_ratio = "
+                f"{float(mass_ratio):g} (as `stepreach regions` and `stepreach sweep` "
+                f"do); before this version it used 0 (no leg mass, the IP's "
+                f"dynamics). Pass mass_ratio to choose it and silence this warning",
+                FutureWarning,
+                stacklevel=2,
+            )
             mass_ratio = float(mass_ratio)
         if not isinstance(law, str) or law not in LAWS:
             raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
-        params = [float_arg("mass_ratio", mass_ratio), float_arg("b", b), float_arg("gyration", gyration),
-                  LAWS[law], float_arg("lead", lead), float_arg("tau_max", tau_max)]
+        params = [
+            float_arg("mass_ratio", mass_ratio),
+            float_arg("b", b),
+            float_arg("gyration", gyration),
+            LAWS[law],
+            float_arg("lead", lead),
+            float_arg("tau_max", tau_max),
+        ]
         self.mass_ratio, self.b, self.gyration = params[0], params[1], params[2]
         self.law, self.lead, self.tau_max = law, params[4], params[5]
-        super().__init__("legmass", params, p_max=p_max, t_min=t_min, x_min=x_min, x_max=x_max,
-                         rtol=rtol, atol=atol, max_steps=max_steps, horizon=horizon)
+        super().__init__(
+            "legmass",
+            params,
+            p_max=p_max,
+            t_min=t_min,
+            x_min=x_min,
+            x_max=x_max,
+            rtol=rtol,
+            atol=atol,
+            max_steps=max_steps,
+            horizon=horizon,
+        )
 
     @property
     def spec(self) -> dict:
         d = super().spec
         del d["params"]
-        own = dict(model="legmass", mass_ratio=self.mass_ratio, b=self.b, gyration=self.gyration,
-                   law=self.law, lead=self.lead, tau_max=self.tau_max)
+        own = dict(
+            model="legmass",
+            mass_ratio=self.mass_ratio,
+            b=self.b,
+            gyration=self.gyration,
+            law=self.law,
+            lead=self.lead,
+            tau_max=self.tau_max,
+        )
         own.update((k, v) for k, v in d.items() if k != "model")
         return own
 
     def __repr__(self):
-        return (f"<stepreach model 'legmass' law={self.law} mass_ratio={self.mass_ratio:g} "
-                f"b={self.b:g} gyration={self.gyration:g} "
-                + ", ".join(f"{k}={v:g}" for k, v in self.limits.items()) + ">")
+        return (
+            f"<stepreach model 'legmass' law={self.law} mass_ratio={self.mass_ratio:g} "
+            f"b={self.b:g} gyration={self.gyration:g} "
+            + ", ".join(f"{k}={v:g}" for k, v in self.limits.items())
+            + ">"
+        )
 
     def probe(self, theta0, x_st, p, phase, theta, theta_dot) -> dict:
         """Diagnostics at stance state (theta [rad], theta_dot [rad per sqrt(l/g)]) of
@@ -620,11 +771,12 @@ class LegMass(_PendulumSteps, Model):
         ph = np.asarray(phase)
         if not np.issubdtype(ph.dtype, np.integer):
             raise InvalidArgument(f"phase must be integers in [0, 1], got {phase!r}")
-        t0, x, pp, th, thd, phf = _broadcast(("theta0", "x_st", "p", "theta", "theta_dot",
-                                              "phase"), (theta0, x_st, p, theta, theta_dot, ph))
+        t0, x, pp, th, thd, phf = _broadcast(
+            ("theta0", "x_st", "p", "theta", "theta_dot", "phase"),
+            (theta0, x_st, p, theta, theta_dot, ph),
+        )
         ph = phf.astype(np.int64)
-        return self.probe_arrays(t0, np.stack([x, pp], axis=-1), ph,
-                                 np.stack([th, thd], axis=-1))
+        return self.probe_arrays(t0, np.stack([x, pp], axis=-1), ph, np.stack([th, thd], axis=-1))
 
     def ip_equivalent(self):
         """For the mirror law: the time-rescaled IP this model reduces to exactly
@@ -633,17 +785,24 @@ class LegMass(_PendulumSteps, Model):
         if self.law != "mirror":
             raise InvalidArgument("only the mirror law reduces to the IP")
         if math.isfinite(self.tau_max):
-            raise InvalidArgument("the reduction to the IP holds for tau_max = inf only (the IP "
-                                  "has no hip torque)")
+            raise InvalidArgument(
+                "the reduction to the IP holds for tau_max = inf only (the IP has no hip torque)"
+            )
         M = 1.0 / (1.0 + 2.0 * self.mass_ratio)
         m = self.mass_ratio * M
         omega = math.sqrt(1.0 / (M + 2.0 * m * (1.0 - self.b)))
         lim = self.limits
         tol = self.tolerances
-        return omega, IP(p_max=lim["p_max"] * omega, t_min=lim["t_min"] * omega,
-                         x_min=lim["x_min"], x_max=lim["x_max"], rtol=tol["rtol"],
-                         atol=tol["atol"], max_steps=tol["max_steps"],
-                         horizon=tol["horizon"] * omega)
+        return omega, IP(
+            p_max=lim["p_max"] * omega,
+            t_min=lim["t_min"] * omega,
+            x_min=lim["x_min"],
+            x_max=lim["x_max"],
+            rtol=tol["rtol"],
+            atol=tol["atol"],
+            max_steps=tol["max_steps"],
+            horizon=tol["horizon"] * omega,
+        )
 
 
 def model_names() -> tuple[str, ...]:

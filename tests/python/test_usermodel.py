@@ -100,16 +100,16 @@ def test_ip_example_regions_match_builtin(ip_ex, capsys, tmp_path):
     reg = ip_ex.main(["--grid", "3", "--plot", str(tmp_path / "ip.png")])
     assert "C_1:" in capsys.readouterr().out
     assert (tmp_path / "ip.png").read_bytes()[:4] == b"\x89PNG"
-    ref = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=3,
-                                    state=(0, 1))
+    ref = stepreach.compute_regions(stepreach.IP(p_max=0.25, t_min=0.5), 0.3, grid=3, state=(0, 1))
     assert_regions_close(reg, ref)
 
 
 def test_lip_example_regions_match_builtin(lip_ex, capsys):
     reg = lip_ex.main(["--grid", "3"])
     assert "C_1:" in capsys.readouterr().out
-    ref = stepreach.compute_regions(stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, grid=3,
-                                    state=(0, 1), max_steps=8)
+    ref = stepreach.compute_regions(
+        stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, grid=3, state=(0, 1), max_steps=8
+    )
     assert_regions_close(reg, ref)
 
 
@@ -119,8 +119,10 @@ def test_controls_and_pickle(ip_ex):
     assert m2 == m and m2.spec == m.spec
     assert_steps_equal(m2.step(0.42, 0.6, 0.1), m.step(0.42, 0.6, 0.1), tol=0)
     b = stepreach.IP(p_max=0.25, t_min=0.5)
-    c, d = stepreach.controls(m, [0.42, 0.5], [[0.3, 0.3]]), stepreach.controls(b, [0.42, 0.5],
-                                                                               [[0.3, 0.3]])
+    c, d = (
+        stepreach.controls(m, [0.42, 0.5], [[0.3, 0.3]]),
+        stepreach.controls(b, [0.42, 0.5], [[0.3, 0.3]]),
+    )
     for u in d:
         for x, y in zip(c[u], d[u]):
             np.testing.assert_allclose(x, y, atol=1e-9)
@@ -131,14 +133,16 @@ def test_parameters_by_name(ip_ex, tmp_path):
     d = ip_ex.IP
     src = tmp_path / "grav.py"
     # a definition file built from the example by substitution (theta -> the same function)
-    src.write_text("import sys\nsys.path.insert(0, %r)\nimport ip\nimport sympy as sp\n"
-                   "from stepreach import usermodel as um\n"
-                   "g = sp.Symbol('g', positive=True)\n"
-                   "th = ip.theta\n"
-                   "ph = [p.__class__(**{**p.__dict__, 'dynamics': um.Lagrangian(th.diff(um.t)**2"
-                   " / 2 - g * sp.cos(th))}) for p in ip.IP.phases]\n"
-                   "G = ip.IP.__class__(**{**ip.IP.__dict__, 'name': 'ip_g', 'phases': ph,"
-                   " 'params': [um.Param(g, 1.0, (0.5, 2.0))]})\n" % str(EXAMPLES))
+    src.write_text(
+        "import sys\nsys.path.insert(0, %r)\nimport ip\nimport sympy as sp\n"
+        "from stepreach import usermodel as um\n"
+        "g = sp.Symbol('g', positive=True)\n"
+        "th = ip.theta\n"
+        "ph = [p.__class__(**{**p.__dict__, 'dynamics': um.Lagrangian(th.diff(um.t)**2"
+        " / 2 - g * sp.cos(th))}) for p in ip.IP.phases]\n"
+        "G = ip.IP.__class__(**{**ip.IP.__dict__, 'name': 'ip_g', 'phases': ph,"
+        " 'params': [um.Param(g, 1.0, (0.5, 2.0))]})\n" % str(EXAMPLES)
+    )
     m1 = um.load(f"{src}:G")
     m2 = um.load(f"{src}:G", g=1.5)
     assert m1.param_values == {"g": 1.0} and m2.param_values == {"g": 1.5}
@@ -155,15 +159,46 @@ def test_cli_user_model(capsys, tmp_path):
     from stepreach import cli
 
     out = tmp_path / "r.json"
-    rc = cli.main(["regions", "--model", f"{EXAMPLES / 'ip.py'}:IP", "--target", "0.3",
-                   "--grid", "2", "--max-steps", "2", "--p-max", "0.25", "--t-min", "0.5",
-                   "--threads", "1", "--json", str(out)])
+    rc = cli.main(
+        [
+            "regions",
+            "--model",
+            f"{EXAMPLES / 'ip.py'}:IP",
+            "--target",
+            "0.3",
+            "--grid",
+            "2",
+            "--max-steps",
+            "2",
+            "--p-max",
+            "0.25",
+            "--t-min",
+            "0.5",
+            "--threads",
+            "1",
+            "--json",
+            str(out),
+        ]
+    )
     assert rc == 0 and "C_1" in capsys.readouterr().out
     reg = stepreach.Regions.load(out)
     assert reg.model == "ip_user" and reg.rebuild_model() == um.load(
-        f"{EXAMPLES / 'ip.py'}:IP", p_max=0.25, t_min=0.5)
-    assert cli.main(["regions", "--model", f"{EXAMPLES / 'ip.py'}:IP", "--target", "0.3",
-                     "--mass-ratio", "0.2"]) != 0
+        f"{EXAMPLES / 'ip.py'}:IP", p_max=0.25, t_min=0.5
+    )
+    assert (
+        cli.main(
+            [
+                "regions",
+                "--model",
+                f"{EXAMPLES / 'ip.py'}:IP",
+                "--target",
+                "0.3",
+                "--mass-ratio",
+                "0.2",
+            ]
+        )
+        != 0
+    )
     assert "--mass-ratio applies to the registry's models only" in capsys.readouterr().err
     assert cli.main(["regions", "--model", f"{tmp_path / 'none.py'}:IP", "--target", "0.3"]) != 0
     assert "does not exist" in capsys.readouterr().err
@@ -180,14 +215,27 @@ q0, u1, u2 = sp.symbols("q0 u1 u2", real=True)
 
 def tiny(**kw):
     """A small valid definition (a pendulum step), with fields replaced by ``kw``."""
-    ph = dict(dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta)), end=um.Event(theta - u1, 1),
-              map=um.Map({theta: -u1, rate: rate + u2}), on_fail=um.End(0))
-    last = dict(dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta)), end=um.Event(theta, 1),
-                finish=um.End(rate), on_fail=um.End(-sp.Abs(theta)))
+    ph = dict(
+        dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta)),
+        end=um.Event(theta - u1, 1),
+        map=um.Map({theta: -u1, rate: rate + u2}),
+        on_fail=um.End(0),
+    )
+    last = dict(
+        dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta)),
+        end=um.Event(theta, 1),
+        finish=um.End(rate),
+        on_fail=um.End(-sp.Abs(theta)),
+    )
     ph.update(kw.pop("phase0", {}))
-    d = dict(name="tiny", coordinates=[theta], state=um.State(q0, (0, 10)),
-             controls=[um.Control(u1, (0.01, 1), (0.01, 1)), um.Control(u2, (0, 1), (0, 1))],
-             start={theta: 0, rate: q0}, phases=[um.Phase(**ph), um.Phase(**last)])
+    d = dict(
+        name="tiny",
+        coordinates=[theta],
+        state=um.State(q0, (0, 10)),
+        controls=[um.Control(u1, (0.01, 1), (0.01, 1)), um.Control(u2, (0, 1), (0, 1))],
+        start={theta: 0, rate: q0},
+        phases=[um.Phase(**ph), um.Phase(**last)],
+    )
     d.update(kw)
     return um.Definition(**d)
 
@@ -197,27 +245,46 @@ def test_tiny_builds():
     assert m.step(0.5, 0.3, 0.1).viable
 
 
-@pytest.mark.parametrize("kw, match", [
-    (dict(start={theta: 0, rate: q0 + sp.Symbol("k")}),
-     r"start\[1\]: the symbol k is not declared"),
-    (dict(phase0=dict(end=um.Event(theta - sp.Symbol("zz"), 1))),
-     r"phases\[0\]\.end: the symbol zz is not declared"),
-    (dict(start=[0, q0, 1]), r"start must have 2 values"),
-    (dict(phase0=dict(dynamics=um.MassMatrix([[1, 0], [0, 1]], [sp.sin(theta)]))),
-     r"mass matrix M must be 1 x 1"),
-    (dict(phase0=dict(end=um.Event(sp.Matrix([theta, rate]), 1))),
-     r"phases\[0\]\.end must be a scalar expression"),
-    (dict(controls=[]), r"controls: a model has 1 or 2 controls, got 0"),
-    (dict(controls=[um.Control(s, (0, 1), (0, 1)) for s in (u1, u2, q0)]),
-     r"controls: a model has 1 or 2 controls, got 3"),
-    (dict(phase0=dict(dynamics=um.MassMatrix([[theta - theta]], [sp.sin(theta)]))),
-     r"phases\[0\] rhs: the mass matrix is singular"),
-    (dict(phase0=dict(map=um.Map({theta: -u1, rate: 1 / (u1 - sp.Rational(101, 200))}))),
-     r"phases\[0\] map value 1 is not finite at the test point"),
-    (dict(structured=True), r"structured: .*not supported yet"),
-    (dict(phase0=dict(fails=[um.Event(rate, -1, "tumble")])),
-     r"phases\[0\]\.fails\[0\]: failure must be one of"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        (
+            dict(start={theta: 0, rate: q0 + sp.Symbol("k")}),
+            r"start\[1\]: the symbol k is not declared",
+        ),
+        (
+            dict(phase0=dict(end=um.Event(theta - sp.Symbol("zz"), 1))),
+            r"phases\[0\]\.end: the symbol zz is not declared",
+        ),
+        (dict(start=[0, q0, 1]), r"start must have 2 values"),
+        (
+            dict(phase0=dict(dynamics=um.MassMatrix([[1, 0], [0, 1]], [sp.sin(theta)]))),
+            r"mass matrix M must be 1 x 1",
+        ),
+        (
+            dict(phase0=dict(end=um.Event(sp.Matrix([theta, rate]), 1))),
+            r"phases\[0\]\.end must be a scalar expression",
+        ),
+        (dict(controls=[]), r"controls: a model has 1 or 2 controls, got 0"),
+        (
+            dict(controls=[um.Control(s, (0, 1), (0, 1)) for s in (u1, u2, q0)]),
+            r"controls: a model has 1 or 2 controls, got 3",
+        ),
+        (
+            dict(phase0=dict(dynamics=um.MassMatrix([[theta - theta]], [sp.sin(theta)]))),
+            r"phases\[0\] rhs: the mass matrix is singular",
+        ),
+        (
+            dict(phase0=dict(map=um.Map({theta: -u1, rate: 1 / (u1 - sp.Rational(101, 200))}))),
+            r"phases\[0\] map value 1 is not finite at the test point",
+        ),
+        (dict(structured=True), r"structured: .*not supported yet"),
+        (
+            dict(phase0=dict(fails=[um.Event(rate, -1, "tumble")])),
+            r"phases\[0\]\.fails\[0\]: failure must be one of",
+        ),
+    ],
+)
 def test_definition_errors(kw, match):
     with pytest.raises(um.DefinitionError, match=match):
         um.UserModel(tiny(**kw))
@@ -227,8 +294,7 @@ def test_compile_failure_shows_message_and_file(monkeypatch, tmp_path):
     from stepreach.usermodel import build, codegen
 
     real = codegen.source
-    monkeypatch.setattr(build, "source", lambda low: (real(low)[0] + "\nint broken(",
-                                                      real(low)[1]))
+    monkeypatch.setattr(build, "source", lambda low: (real(low)[0] + "\nint broken(", real(low)[1]))
     monkeypatch.setenv("STEPREACH_CACHE", str(tmp_path))
     d = tiny(name="tiny_broken")
     with pytest.raises(um.BuildError) as e:
@@ -243,8 +309,9 @@ def test_compile_failure_shows_message_and_file(monkeypatch, tmp_path):
 def test_no_compiler(monkeypatch):
     import sysconfig
 
-    monkeypatch.setattr(sysconfig, "get_config_var",
-                        lambda k: "no-such-compiler-xyz" if k == "CC" else None)
+    monkeypatch.setattr(
+        sysconfig, "get_config_var", lambda k: "no-such-compiler-xyz" if k == "CC" else None
+    )
     with pytest.raises(um.BuildError, match="no C compiler.*install"):
         um.UserModel(tiny(name="tiny_nocc"))
 
@@ -334,5 +401,8 @@ def test_c_refuses_a_bad_description():
     with pytest.raises(stepreach.InvalidArgument, match="an array of the description is NULL"):
         check(lib.sr_user_def_create(s, out))
     with pytest.raises(stepreach.InvalidArgument, match="definition must not be NULL"):
-        check(lib.sr_user_model_create(ffi.new("sr_model **"), ffi.NULL, ffi.NULL, 0, ffi.NULL,
-                                       ffi.NULL))
+        check(
+            lib.sr_user_model_create(
+                ffi.new("sr_model **"), ffi.NULL, ffi.NULL, 0, ffi.NULL, ffi.NULL
+            )
+        )

@@ -1,5 +1,6 @@
 """benchmarks/usermodel.py at tiny sizes: its figures (written with --json) are positive and
 finite (no timing asserts: absolute times on a shared machine mean nothing)."""
+
 import json
 import math
 import pathlib
@@ -15,10 +16,21 @@ ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 def test_usermodel_benchmark_quick(tmp_path):
     out = tmp_path / "f.json"
-    subprocess.run([sys.executable, str(ROOT / "benchmarks" / "usermodel.py"), "--quick",
-                    "--json", str(out)], capture_output=True, text=True, timeout=600, check=True)
+    subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "usermodel.py"), "--quick", "--json", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=True,
+    )
     f = json.loads(out.read_text())
-    for k in ("rate_builtin", "rate_user", "step_cost_ratio", "first_build_s", "cache_load_s",
-              "import_s"):
+    for k in (
+        "rate_builtin",
+        "rate_user",
+        "step_cost_ratio",
+        "first_build_s",
+        "cache_load_s",
+        "import_s",
+    ):
         assert isinstance(f[k], float) and math.isfinite(f[k]) and f[k] > 0, k
     assert f["n"] == 200

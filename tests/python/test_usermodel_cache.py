@@ -58,9 +58,16 @@ def test_two_processes_build_one_model(tmp_path):
     go = tmp_path / "go"
     env = {**os.environ, "STEPREACH_CACHE": str(cache)}
     ready = [tmp_path / f"ready{i}" for i in range(2)]
-    procs = [subprocess.Popen([sys.executable, str(script), str(EXAMPLES), str(r), str(go)],
-                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for r in ready]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, str(script), str(EXAMPLES), str(r), str(go)],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for r in ready
+    ]
     wait_for(ready, procs)
     go.touch()
     outs = []
@@ -75,8 +82,13 @@ def test_two_processes_build_one_model(tmp_path):
     assert (cache / entries[0] / "layout.json").is_file()
     # a third process finds it in the cache and does not compile
     pathlib.Path(ready[0]).unlink()
-    pr = subprocess.run([sys.executable, str(script), str(EXAMPLES), str(ready[0]), str(go)],
-                        env=env, capture_output=True, text=True, timeout=300)
+    pr = subprocess.run(
+        [sys.executable, str(script), str(EXAMPLES), str(ready[0]), str(go)],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert pr.returncode == 0, pr.stderr
     third = json.loads(pr.stdout.strip().splitlines()[-1])
     assert third["state"] == outs[0]["state"] and not third["compiled"]
@@ -120,12 +132,18 @@ def test_pickled_model_in_another_process(tmp_path, monkeypatch):
     m = um.UserModel(ip.IP, p_max=0.25, t_min=0.5)
     pk = tmp_path / "m.pickle"
     pk.write_bytes(pickle.dumps(m))
-    code = ("import pickle, sys; sys.path.insert(0, sys.argv[2]); "
-            "m = pickle.loads(open(sys.argv[1], 'rb').read()); "
-            "print(repr(float(m.step(0.42, 0.6, 0.1).state)), m.key)")
-    r = subprocess.run([sys.executable, "-c", code, str(pk), str(EXAMPLES)], capture_output=True,
-                       text=True, timeout=300, env={**os.environ,
-                                                     "STEPREACH_CACHE": str(tmp_path / "cache")})
+    code = (
+        "import pickle, sys; sys.path.insert(0, sys.argv[2]); "
+        "m = pickle.loads(open(sys.argv[1], 'rb').read()); "
+        "print(repr(float(m.step(0.42, 0.6, 0.1).state)), m.key)"
+    )
+    r = subprocess.run(
+        [sys.executable, "-c", code, str(pk), str(EXAMPLES)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "STEPREACH_CACHE": str(tmp_path / "cache")},
+    )
     assert r.returncode == 0, r.stderr
     state, key = r.stdout.split()
     assert float(state) == float(m.step(0.42, 0.6, 0.1).state) and key == m.key

@@ -11,16 +11,57 @@ Needs SymPy (``pip install "stepreach[models]"``) and a C compiler.
 try:
     import sympy  # noqa: F401
 except ImportError:  # pragma: no cover - the extra is not installed
-    raise ImportError("stepreach.usermodel needs SymPy: pip install 'stepreach[models]' (and a C "
-                      "compiler, e.g. apt-get install gcc)") from None
+    raise ImportError(
+        "stepreach.usermodel needs SymPy: pip install 'stepreach[models]' (and a C "
+        "compiler, e.g. apt-get install gcc)"
+    ) from None
 
 from .build import cache_root
-from .definition import (ODE, Control, Definition, End, Event, Lagrangian, Map, Margin,
-                         MassMatrix, Param, Phase, State, p_max, t, t_min, x_max, x_min)
+from .definition import (
+    ODE,
+    Control,
+    Definition,
+    End,
+    Event,
+    Lagrangian,
+    Map,
+    Margin,
+    MassMatrix,
+    Param,
+    Phase,
+    State,
+    p_max,
+    t,
+    t_min,
+    x_max,
+    x_min,
+)
 from .errors import BuildError, DefinitionError
 from .model import UserModel, load, load_definition, model_from_spec
 
-__all__ = ["Definition", "Phase", "Event", "End", "Map", "Margin", "Control", "State", "Param",
-           "Lagrangian", "MassMatrix", "ODE", "t", "p_max", "t_min", "x_min", "x_max",
-           "UserModel", "load", "load_definition", "model_from_spec", "cache_root",
-           "BuildError", "DefinitionError"]
+__all__ = [
+    "Definition",
+    "Phase",
+    "Event",
+    "End",
+    "Map",
+    "Margin",
+    "Control",
+    "State",
+    "Param",
+    "Lagrangian",
+    "MassMatrix",
+    "ODE",
+    "t",
+    "p_max",
+    "t_min",
+    "x_min",
+    "x_max",
+    "UserModel",
+    "load",
+    "load_definition",
+    "model_from_spec",
+    "cache_root",
+    "BuildError",
+    "DefinitionError",
+]

@@ -57,8 +57,10 @@ def compiler_id() -> str:
     cmd = _compiler()
     path = shutil.which(cmd[0])
     if path is None:
-        raise BuildError(f"no C compiler: {cmd[0]!r} (sysconfig CC) is not on PATH; install one "
-                         f"(Debian: apt-get install gcc; or set CC) to build user models")
+        raise BuildError(
+            f"no C compiler: {cmd[0]!r} (sysconfig CC) is not on PATH; install one "
+            f"(Debian: apt-get install gcc; or set CC) to build user models"
+        )
     st = os.stat(path)
     return _compiler_version(tuple(cmd), path, st.st_mtime_ns, st.st_size)
 
@@ -77,8 +79,12 @@ def _compiler_version(cmd, path, mtime, size) -> str:
 def _canon(v) -> str:
     """A text that determines the definition (SymPy's srepr for expressions)."""
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
-        return (type(v).__name__ + "(" + ",".join(
-            f"{f.name}={_canon(getattr(v, f.name))}" for f in dataclasses.fields(v)) + ")")
+        return (
+            type(v).__name__
+            + "("
+            + ",".join(f"{f.name}={_canon(getattr(v, f.name))}" for f in dataclasses.fields(v))
+            + ")"
+        )
     if isinstance(v, dict):
         return "{" + ",".join(f"{_canon(k)}:{_canon(x)}" for k, x in v.items()) + "}"
     if isinstance(v, (list, tuple)):
@@ -94,9 +100,16 @@ def cache_key(d: Definition) -> str:
     from .._stepreach_ffi import ffi, lib
 
     version = ffi.string(lib.sr_version()).decode()
-    text = "\n".join([_canon(d), f"stepreach {version}", f"codegen {CODEGEN_VERSION}",
-                      f"sympy {sp.__version__}", compiler_id(),
-                      f"python {sys.implementation.cache_tag} {sysconfig.get_platform()}"])
+    text = "\n".join(
+        [
+            _canon(d),
+            f"stepreach {version}",
+            f"codegen {CODEGEN_VERSION}",
+            f"sympy {sp.__version__}",
+            compiler_id(),
+            f"python {sys.implementation.cache_tag} {sysconfig.get_platform()}",
+        ]
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:24]
 
 
@@ -122,18 +135,22 @@ def _compile_into(tmp: pathlib.Path, key: str, d: Definition) -> None:
         shutil.copytree(tmp, keep)
         c_file = keep / f"{mod}.c"
         msg = _compiler_message(c_file)
-        raise BuildError(f"compiling model {d.name!r} failed: {msg or e}\n(generated file: "
-                         f"{c_file})") from None
-    (tmp / "layout.json").write_text(json.dumps(dict(layout=low.layout, kernels=names,
-                                                     module=mod)))
+        raise BuildError(
+            f"compiling model {d.name!r} failed: {msg or e}\n(generated file: {c_file})"
+        ) from None
+    (tmp / "layout.json").write_text(json.dumps(dict(layout=low.layout, kernels=names, module=mod)))
 
 
 def _compiler_message(c_file: pathlib.Path) -> str:
     """The compiler's own message for a generated file (compiled again, output captured)."""
     inc = sysconfig.get_paths()["include"]
     try:
-        r = subprocess.run(_compiler() + ["-c", "-o", os.devnull, f"-I{inc}", str(c_file)],
-                           capture_output=True, text=True, timeout=120)
+        r = subprocess.run(
+            _compiler() + ["-c", "-o", os.devnull, f"-I{inc}", str(c_file)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
     except (OSError, subprocess.SubprocessError) as e:
         return str(e)
     return (r.stderr or r.stdout).strip()
@@ -169,8 +186,9 @@ def _load(final: pathlib.Path, key: str):
     suffixes = importlib.machinery.EXTENSION_SUFFIXES
     so = next((final / (mod + s) for s in suffixes if (final / (mod + s)).is_file()), None)
     if so is None:
-        raise BuildError(f"the cache directory {final} has no compiled module {mod}; remove it "
-                         f"to build again")
+        raise BuildError(
+            f"the cache directory {final} has no compiled module {mod}; remove it to build again"
+        )
     spec = importlib.util.spec_from_file_location(mod, so)
     m = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(m)

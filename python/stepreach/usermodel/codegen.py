@@ -12,8 +12,10 @@ from .lower import Lowered
 # bump when the generated code changes for the same definition (part of the cache key)
 CODEGEN_VERSION = "1"
 
-SIGNATURE = ("void {name}(double t, const double *y, const double *p, const double *w, "
-             "double *v, double *out, double *mg)")
+SIGNATURE = (
+    "void {name}(double t, const double *y, const double *p, const double *w, "
+    "double *v, double *out, double *mg)"
+)
 
 _SOLVE = """
 /* a[n] = M^-1 F by Gaussian elimination with partial pivoting (M, F overwritten) */
@@ -62,8 +64,13 @@ def _block(assign, printer, prefix="c"):
 def source(low: Lowered) -> tuple[str, list[str]]:
     """(C source, kernel names in the wrapper's order, "" for a missing kernel)."""
     pr = _Printer()
-    parts = ["#include <math.h>", "", _SOLVE if any(
-        k is not None and k.solve and len(k.solve[1]) > 1 for k in low.kernels) else ""]
+    parts = [
+        "#include <math.h>",
+        "",
+        _SOLVE
+        if any(k is not None and k.solve and len(k.solve[1]) > 1 for k in low.kernels)
+        else "",
+    ]
     names = []
     for k in low.kernels:
         if k is None:

@@ -22,13 +22,31 @@ t = dynamicsymbols._t
 p_max, t_min, x_min, x_max = sp.symbols("p_max t_min x_min x_max", real=True)
 LIMIT_SYMBOLS = (p_max, t_min, x_min, x_max)
 
-__all__ = ["t", "p_max", "t_min", "x_min", "x_max", "Param", "State", "Control", "Margin",
-           "Lagrangian", "MassMatrix", "ODE", "Event", "End", "Map", "Phase", "Definition"]
+__all__ = [
+    "t",
+    "p_max",
+    "t_min",
+    "x_min",
+    "x_max",
+    "Param",
+    "State",
+    "Control",
+    "Margin",
+    "Lagrangian",
+    "MassMatrix",
+    "ODE",
+    "Event",
+    "End",
+    "Map",
+    "Phase",
+    "Definition",
+]
 
 
 @dataclass(frozen=True)
 class Param:
     """A parameter: its symbol, default, unit and allowed range [lo, hi] (both ends included)."""
+
     symbol: sp.Symbol
     default: float
     range: tuple = (-1e300, 1e300)
@@ -39,6 +57,7 @@ class Param:
 class State:
     """The section state (one value): its symbol, the valid values [lo, hi], its unit and
     ``interval``, the state interval regions are computed on by default (default: range)."""
+
     symbol: sp.Symbol
     range: tuple
     unit: str = ""
@@ -51,6 +70,7 @@ class Control:
     ``bounds``, the (lo, hi) box the limits give at a state (expressions of the state, the
     parameters and the limit symbols); ``cap``, a finite bound of |control| for the region
     scan beyond which no step is viable (default: the range's larger end)."""
+
     symbol: sp.Symbol
     range: tuple
     bounds: tuple
@@ -63,6 +83,7 @@ class Margin:
     """A constraint margin (>= 0 iff it holds): its name, the failure it reports when it is the
     first one negative (a name of stepreach.FAILURE_NAMES), ``box`` if it only restates a
     control bound, ``landing`` if it holds iff the step reaches the section (sr_model.h)."""
+
     name: str
     failure: str
     box: bool = False
@@ -73,6 +94,7 @@ class Margin:
 class Lagrangian:
     """Dynamics from a Lagrangian L(q, q', t) by sympy.physics.mechanics.LagrangesMethod;
     ``forces``: generalized forces, one per coordinate (default none)."""
+
     L: sp.Expr
     forces: tuple = ()
 
@@ -80,6 +102,7 @@ class Lagrangian:
 @dataclass(frozen=True)
 class MassMatrix:
     """Dynamics M(q, q', t) q'' = F(q, q', t); M is solved in C at every evaluation."""
+
     M: object
     F: object
 
@@ -87,6 +110,7 @@ class MassMatrix:
 @dataclass(frozen=True)
 class ODE:
     """A first-order ODE: dy/dt for the whole ODE state y (coordinates, then their rates)."""
+
     rhs: object
 
 
@@ -94,6 +118,7 @@ class ODE:
 class End:
     """Where a step ends: ``result`` (the next section state), and outputs and margins set
     there (dicts name -> expression)."""
+
     result: object
     outputs: dict = field(default_factory=dict)
     margins: dict = field(default_factory=dict)
@@ -105,6 +130,7 @@ class Event:
     both). As a phase's ``end`` it ends the phase; in ``fails`` it ends the step with
     ``failure`` (a failure name), the step's end being ``finish`` (default: the phase's
     ``on_fail``)."""
+
     expr: object
     direction: int = 1
     failure: str | None = None
@@ -117,6 +143,7 @@ class Map:
     state, a list or a dict coordinate/rate -> expression), outputs and margins set there, and
     ``require``, a list of (expression, failure): the step goes on only where every
     expression is > 0, else it fails with the first failing one's failure."""
+
     to: object
     outputs: dict = field(default_factory=dict)
     margins: dict = field(default_factory=dict)
@@ -131,6 +158,7 @@ class Phase:
     of a step that reaches the section) and ``on_fail`` (the end of a step that fails in this
     phase: a failure event without a finish of its own, no end within the horizon, a map's
     ``require``) unless ``ends`` (failure name -> End) gives one for its failure."""
+
     dynamics: object
     end: Event
     fails: tuple = ()
@@ -151,6 +179,7 @@ class Definition:
     ``margins`` (every margin in the order a step meets them: the first negative one names
     the failure); ``outputs`` (names); ``phases``. ``structured=True`` would claim the
     region engine's structured path (sr_model.h): not supported yet (refused)."""
+
     name: str
     state: State
     controls: tuple
@@ -170,6 +199,8 @@ def failure_code(name, where: str) -> int:
     from .errors import DefinitionError
 
     if name not in FAILURE_CODES or FAILURE_CODES[name] == 0:
-        raise DefinitionError(f"{where}: failure must be one of "
-                              f"{', '.join(k for k in FAILURE_CODES if k != 'none')}, got {name!r}")
+        raise DefinitionError(
+            f"{where}: failure must be one of "
+            f"{', '.join(k for k in FAILURE_CODES if k != 'none')}, got {name!r}"
+        )
     return FAILURE_CODES[name]

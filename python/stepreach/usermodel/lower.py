@@ -13,8 +13,18 @@ import sympy as sp
 from sympy.physics.mechanics import LagrangesMethod
 
 from ..models import FAILURE_NAMES
-from .definition import (LIMIT_SYMBOLS, ODE, Definition, End, Event, Lagrangian, Map,
-                         MassMatrix, failure_code, t)
+from .definition import (
+    LIMIT_SYMBOLS,
+    ODE,
+    Definition,
+    End,
+    Event,
+    Lagrangian,
+    Map,
+    MassMatrix,
+    failure_code,
+    t,
+)
 from .errors import DefinitionError
 
 NFAIL = len(FAILURE_NAMES)
@@ -28,6 +38,7 @@ EV_END, EV_FAIL, EV_PATH = 1, 2, 3
 class Kernel:
     """One generated function: ``name``, assignments [(target, expr)], and ``solve`` = (M, F)
     when it needs the accelerations a = M^-1 F first."""
+
     name: str
     assign: list
     solve: tuple | None = None
@@ -63,16 +74,21 @@ def _matrix(v, where, shape=None):
 def _scalar(v, where) -> sp.Expr:
     """v as one SymPy scalar, or DefinitionError naming ``where``."""
     if isinstance(v, (sp.MatrixBase, list, tuple, np.ndarray)) or (
-            hasattr(v, "shape") and getattr(v, "shape", ()) not in ((), None)):
-        raise DefinitionError(f"{where} must be a scalar expression, got {type(v).__name__} "
-                              f"{v!r}")
+        hasattr(v, "shape") and getattr(v, "shape", ()) not in ((), None)
+    ):
+        raise DefinitionError(f"{where} must be a scalar expression, got {type(v).__name__} {v!r}")
     try:
         e = sp.sympify(v)
     except (sp.SympifyError, TypeError):
         raise DefinitionError(f"{where} must be a SymPy expression, got {v!r}") from None
-    if not isinstance(e, sp.Expr) or isinstance(e, (sp.core.relational.Relational,
-                                                   sp.logic.boolalg.BooleanFunction,
-                                                   sp.logic.boolalg.BooleanAtom)):
+    if not isinstance(e, sp.Expr) or isinstance(
+        e,
+        (
+            sp.core.relational.Relational,
+            sp.logic.boolalg.BooleanFunction,
+            sp.logic.boolalg.BooleanAtom,
+        ),
+    ):
         raise DefinitionError(f"{where} must be a scalar expression, got {e!r}")
     return e
 
@@ -81,21 +97,26 @@ class _Lowering:
     def __init__(self, d: Definition):
         self.d = d
         if not isinstance(d, Definition):
-            raise DefinitionError(f"definition must be a stepreach.usermodel.Definition, got "
-                                  f"{type(d).__name__}")
+            raise DefinitionError(
+                f"definition must be a stepreach.usermodel.Definition, got {type(d).__name__}"
+            )
         if not isinstance(d.name, str) or not d.name.isidentifier():
             raise DefinitionError(f"name must be an identifier, got {d.name!r}")
         if d.structured:
-            raise DefinitionError("structured: claiming the region engine's structured path is "
-                                  "not supported yet for user models (the claim would have to "
-                                  "be checked); leave structured=False (the generic path gives "
-                                  "the same regions)")
+            raise DefinitionError(
+                "structured: claiming the region engine's structured path is "
+                "not supported yet for user models (the claim would have to "
+                "be checked); leave structured=False (the generic path gives "
+                "the same regions)"
+            )
         if not isinstance(d.controls, (list, tuple)) or not 1 <= len(d.controls) <= 2:
             n = len(d.controls) if isinstance(d.controls, (list, tuple)) else d.controls
             raise DefinitionError(f"controls: a model has 1 or 2 controls, got {n}")
         if bool(d.coordinates) == bool(d.states):
-            raise DefinitionError("give coordinates (the ODE state is q, then q') or states "
-                                  "(the ODE state itself), not both or neither")
+            raise DefinitionError(
+                "give coordinates (the ODE state is q, then q') or states "
+                "(the ODE state itself), not both or neither"
+            )
         if not isinstance(d.phases, (list, tuple)) or not 1 <= len(d.phases) <= 4:
             raise DefinitionError(f"phases: 1 to 4 phases, got {d.phases!r}")
         self.q = list(d.coordinates)
@@ -147,21 +168,27 @@ class _Lowering:
         derivs = e.atoms(sp.Derivative)
         if bad or funcs or derivs:
             what = (bad + funcs + [str(x) for x in derivs])[0]
-            allowed = ("the section state, the controls, the parameters and the limits"
-                       if not allow_y else "the coordinates and their rates, t, the section "
-                       "state, the controls, the parameters and the limits")
+            allowed = (
+                "the section state, the controls, the parameters and the limits"
+                if not allow_y
+                else "the coordinates and their rates, t, the section "
+                "state, the controls, the parameters and the limits"
+            )
             if not allow_u:
                 allowed = "the section state, the parameters and the limits"
-            raise DefinitionError(f"{where}: the symbol {what} is not declared (it may use "
-                                  f"{allowed})")
+            raise DefinitionError(
+                f"{where}: the symbol {what} is not declared (it may use {allowed})"
+            )
         return e
 
     def margins(self, m: dict, where):
         out = []
         for k, v in (m or {}).items():
             if k not in self.margin:
-                raise DefinitionError(f"{where}: margin {k!r} is not declared in margins "
-                                      f"({', '.join(self.margin) or 'none'})")
+                raise DefinitionError(
+                    f"{where}: margin {k!r} is not declared in margins "
+                    f"({', '.join(self.margin) or 'none'})"
+                )
             out.append((f"mg[{self.margin[k]}]", self.expr(v, f"{where} margin {k!r}")))
         return out
 
@@ -169,8 +196,10 @@ class _Lowering:
         out = []
         for k, v in (o or {}).items():
             if k not in self.output:
-                raise DefinitionError(f"{where}: output {k!r} is not declared in outputs "
-                                      f"({', '.join(self.output) or 'none'})")
+                raise DefinitionError(
+                    f"{where}: output {k!r} is not declared in outputs "
+                    f"({', '.join(self.output) or 'none'})"
+                )
             out.append((f"out[{self.output[k]}]", self.expr(v, f"{where} output {k!r}")))
         return out
 
@@ -180,15 +209,19 @@ class _Lowering:
             missing = [str(f) for f in self.yfun if f not in v]
             extra = [str(k) for k in v if k not in self.yfun]
             if missing or extra:
-                raise DefinitionError(f"{where} must give every value of the ODE state "
-                                      f"({', '.join(map(str, self.yfun))}); missing "
-                                      f"{missing}, not of the state {extra}")
+                raise DefinitionError(
+                    f"{where} must give every value of the ODE state "
+                    f"({', '.join(map(str, self.yfun))}); missing "
+                    f"{missing}, not of the state {extra}"
+                )
             vals = [v[f] for f in self.yfun]
         else:
             vals = _matrix(v, where)
             if len(vals) != self.ny:
-                raise DefinitionError(f"{where} must have {self.ny} values (the ODE state "
-                                      f"{', '.join(map(str, self.yfun))}), got {len(vals)}")
+                raise DefinitionError(
+                    f"{where} must have {self.ny} values (the ODE state "
+                    f"{', '.join(map(str, self.yfun))}), got {len(vals)}"
+                )
         return [self.expr(x, f"{where}[{i}]", **kw) for i, x in enumerate(vals)]
 
     # -- dynamics --
@@ -198,8 +231,10 @@ class _Lowering:
             rhs = self.ystate(dyn.rhs, f"{where} dynamics ODE rhs")
             return rhs, None
         if not self.second_order:
-            raise DefinitionError(f"{where} dynamics: a Lagrangian or mass matrix needs "
-                                  f"coordinates (states are for ODE dynamics)")
+            raise DefinitionError(
+                f"{where} dynamics: a Lagrangian or mass matrix needs "
+                f"coordinates (states are for ODE dynamics)"
+            )
         if isinstance(dyn, Lagrangian):
             L = _scalar(dyn.L, f"{where} Lagrangian")
             lm = LagrangesMethod(L, self.q)
@@ -209,39 +244,47 @@ class _Lowering:
             if dyn.forces:
                 Q = _matrix(dyn.forces, f"{where} Lagrangian forces")
                 if len(Q) != self.n:
-                    raise DefinitionError(f"{where} Lagrangian forces must have {self.n} "
-                                          f"values (one per coordinate), got {len(Q)}")
+                    raise DefinitionError(
+                        f"{where} Lagrangian forces must have {self.n} "
+                        f"values (one per coordinate), got {len(Q)}"
+                    )
                 F = [f + q for f, q in zip(F, Q)]
         elif isinstance(dyn, MassMatrix):
             M = _matrix(dyn.M, f"{where} mass matrix M", shape="square")
             F = _matrix(dyn.F, f"{where} forces F")
             if len(M) != self.n or any(len(r) != self.n for r in M):
-                raise DefinitionError(f"{where} mass matrix M must be {self.n} x {self.n} "
-                                      f"(one row per coordinate), got {len(M)} rows of "
-                                      f"{[len(r) for r in M]}")
+                raise DefinitionError(
+                    f"{where} mass matrix M must be {self.n} x {self.n} "
+                    f"(one row per coordinate), got {len(M)} rows of "
+                    f"{[len(r) for r in M]}"
+                )
             if len(F) != self.n:
-                raise DefinitionError(f"{where} forces F must have {self.n} values, got "
-                                      f"{len(F)}")
+                raise DefinitionError(f"{where} forces F must have {self.n} values, got {len(F)}")
         else:
-            raise DefinitionError(f"{where} dynamics must be Lagrangian, MassMatrix or ODE, got "
-                                  f"{type(dyn).__name__}")
-        Ms = [[self.expr(x, f"{where} mass matrix M[{i}][{j}]") for j, x in enumerate(r)]
-              for i, r in enumerate(M)]
+            raise DefinitionError(
+                f"{where} dynamics must be Lagrangian, MassMatrix or ODE, got {type(dyn).__name__}"
+            )
+        Ms = [
+            [self.expr(x, f"{where} mass matrix M[{i}][{j}]") for j, x in enumerate(r)]
+            for i, r in enumerate(M)
+        ]
         Fs = [self.expr(x, f"{where} forces F[{i}]") for i, x in enumerate(F)]
-        return self.Y[self.n:] + self.A, (Ms, Fs)
+        return self.Y[self.n :] + self.A, (Ms, Fs)
 
     def end(self, e: End, where):
         if not isinstance(e, End):
             raise DefinitionError(f"{where} must be an End, got {type(e).__name__}")
-        return ([("v[0]", self.expr(e.result, f"{where} result"))]
-                + self.outputs(e.outputs, where) + self.margins(e.margins, where))
+        return (
+            [("v[0]", self.expr(e.result, f"{where} result"))]
+            + self.outputs(e.outputs, where)
+            + self.margins(e.margins, where)
+        )
 
     def run(self) -> Lowered:
         d = self.d
         nu = len(d.controls)
         ks = []
-        begin = [(f"v[{i}]", e) for i, e in enumerate(
-            self.ystate(d.start, "start", allow_y=False))]
+        begin = [(f"v[{i}]", e) for i, e in enumerate(self.ystate(d.start, "start", allow_y=False))]
         begin += [(f, e) for f, e in self.margins(d.static, "static")]
         for f, e in begin:
             if e.free_symbols & (set(self.Y) | {t}):
@@ -252,12 +295,18 @@ class _Lowering:
             try:
                 lo, hi = c.bounds
             except (TypeError, ValueError):
-                raise DefinitionError(f"controls[{i}].bounds must be a (lo, hi) pair, got "
-                                      f"{c.bounds!r}") from None
-            bounds.append((f"v[{i}]", self.expr(lo, f"controls[{i}].bounds lo", allow_y=False,
-                                                allow_u=False)))
-            bounds.append((f"v[{nu + i}]", self.expr(hi, f"controls[{i}].bounds hi",
-                                                     allow_y=False, allow_u=False)))
+                raise DefinitionError(
+                    f"controls[{i}].bounds must be a (lo, hi) pair, got {c.bounds!r}"
+                ) from None
+            bounds.append(
+                (f"v[{i}]", self.expr(lo, f"controls[{i}].bounds lo", allow_y=False, allow_u=False))
+            )
+            bounds.append(
+                (
+                    f"v[{nu + i}]",
+                    self.expr(hi, f"controls[{i}].bounds hi", allow_y=False, allow_u=False),
+                )
+            )
         ks.append(Kernel("k_bounds", bounds))
         nev, kinds, dirs, codes, mgs, mapfail = [], [], [], [], [], []
         for k, ph in enumerate(d.phases):
@@ -268,20 +317,28 @@ class _Lowering:
             slots = []  # (kind, dir, code, margin, expr)
             if not isinstance(ph.end, Event):
                 raise DefinitionError(f"{where}.end must be an Event, got {ph.end!r}")
-            slots.append((EV_END, self._dir(ph.end.direction, f"{where}.end"), 0, 0,
-                          self.expr(ph.end.expr, f"{where}.end")))
+            slots.append(
+                (
+                    EV_END,
+                    self._dir(ph.end.direction, f"{where}.end"),
+                    0,
+                    0,
+                    self.expr(ph.end.expr, f"{where}.end"),
+                )
+            )
             fin = {}
             for i, ev in enumerate(ph.fails):
                 w = f"{where}.fails[{i}]"
                 if not isinstance(ev, Event):
                     raise DefinitionError(f"{w} must be an Event, got {ev!r}")
                 code = failure_code(ev.failure, w)
-                slots.append((EV_FAIL, self._dir(ev.direction, w), code, 0,
-                              self.expr(ev.expr, w)))
+                slots.append((EV_FAIL, self._dir(ev.direction, w), code, 0, self.expr(ev.expr, w)))
                 if ev.finish is not None:
                     if code in fin:
-                        raise DefinitionError(f"{w}: two failure events of failure "
-                                              f"{ev.failure!r} with their own finish")
+                        raise DefinitionError(
+                            f"{w}: two failure events of failure "
+                            f"{ev.failure!r} with their own finish"
+                        )
                     fin[code] = self.end(ev.finish, f"{w}.finish")
             for name, c in (ph.path or {}).items():
                 w = f"{where}.path {name!r}"
@@ -294,10 +351,17 @@ class _Lowering:
                 slots.append((EV_PATH, 0, failure_code(d.margins[mi].failure, w), mi, ce))
                 slots.append((0, 0, 0, 0, rate))
             if len(slots) > MAX_EVENTS:
-                raise DefinitionError(f"{where}: at most {MAX_EVENTS} root slots (a path "
-                                      f"constraint takes two), got {len(slots)}")
-            ks.append(Kernel(f"k{k}_roots", [(f"v[{i}]", s[4]) for i, s in enumerate(slots)],
-                             solve if any(s[0] == 0 for s in slots) else None))
+                raise DefinitionError(
+                    f"{where}: at most {MAX_EVENTS} root slots (a path "
+                    f"constraint takes two), got {len(slots)}"
+                )
+            ks.append(
+                Kernel(
+                    f"k{k}_roots",
+                    [(f"v[{i}]", s[4]) for i, s in enumerate(slots)],
+                    solve if any(s[0] == 0 for s in slots) else None,
+                )
+            )
             pad = MAX_EVENTS - len(slots)
             nev.append(len(slots))
             kinds += [s[0] for s in slots] + [0] * pad
@@ -306,17 +370,21 @@ class _Lowering:
             mgs += [s[3] for s in slots] + [0] * pad
             if last:
                 if ph.map is not None:
-                    raise DefinitionError(f"{where}.map: the last phase has no map (its finish "
-                                          f"ends the step)")
+                    raise DefinitionError(
+                        f"{where}.map: the last phase has no map (its finish ends the step)"
+                    )
                 if ph.finish is None:
-                    raise DefinitionError(f"{where}.finish: the last phase needs a finish (the "
-                                          f"next section state)")
+                    raise DefinitionError(
+                        f"{where}.finish: the last phase needs a finish (the next section state)"
+                    )
                 ks.append(None)
                 mapfail.append(0)
             else:
                 if not isinstance(ph.map, Map):
-                    raise DefinitionError(f"{where}.map: every phase but the last needs a Map "
-                                          f"to the next phase, got {ph.map!r}")
+                    raise DefinitionError(
+                        f"{where}.map: every phase but the last needs a Map "
+                        f"to the next phase, got {ph.map!r}"
+                    )
                 if ph.finish is not None:
                     raise DefinitionError(f"{where}.finish: only the last phase has a finish")
                 m = ph.map
@@ -327,10 +395,10 @@ class _Lowering:
                     try:
                         rexpr, rfail = r
                     except (TypeError, ValueError):
-                        raise DefinitionError(f"{w} must be (expression, failure), got "
-                                              f"{r!r}") from None
-                    pieces.append((sp.S(-failure_code(rfail, w)),
-                                   sp.Not(self.expr(rexpr, w) > 0)))
+                        raise DefinitionError(
+                            f"{w} must be (expression, failure), got {r!r}"
+                        ) from None
+                    pieces.append((sp.S(-failure_code(rfail, w)), sp.Not(self.expr(rexpr, w) > 0)))
                 req = sp.Piecewise(*pieces, (sp.S(1), True)) if pieces else sp.S(1)
                 code = -int(pieces[0][0]) if pieces else 0
                 body = [(f"v[{i}]", e) for i, e in enumerate(to)] + [(f"v[{self.ny}]", req)]
@@ -339,13 +407,16 @@ class _Lowering:
                 ks.append(Kernel(f"k{k}_map", body))
                 mapfail.append(code if code else 1)
             if ph.on_fail is None:
-                raise DefinitionError(f"{where}.on_fail: every phase needs on_fail, the end of "
-                                      f"a step that fails in it (e.g. End(result=0))")
+                raise DefinitionError(
+                    f"{where}.on_fail: every phase needs on_fail, the end of "
+                    f"a step that fails in it (e.g. End(result=0))"
+                )
             for name, e in (ph.ends or {}).items():
                 code = failure_code(name, f"{where}.ends")
                 if code in fin:
-                    raise DefinitionError(f"{where}.ends: failure {name!r} has a finish already "
-                                          f"(its event's)")
+                    raise DefinitionError(
+                        f"{where}.ends: failure {name!r} has a finish already (its event's)"
+                    )
                 fin[code] = self.end(e, f"{where}.ends[{name!r}]")
             default = self.end(ph.on_fail, f"{where}.on_fail")
             ok = self.end(ph.finish, f"{where}.finish") if last else default
@@ -370,29 +441,45 @@ class _Lowering:
             crange += [lo, hi]
             cap = max(abs(lo), abs(hi)) if c.cap is None else float(c.cap)
             if not math.isfinite(cap):
-                raise DefinitionError(f"controls[{i}].cap must be finite (the region scan's "
-                                      f"bound of the control), got {c.cap!r}")
+                raise DefinitionError(
+                    f"controls[{i}].cap must be finite (the region scan's "
+                    f"bound of the control), got {c.cap!r}"
+                )
             caps.append(cap)
         for i, p in enumerate(d.params):
             lo, hi = _pair(p.range, f"params[{i}].range")
             if not lo <= float(p.default) <= hi:
-                raise DefinitionError(f"params[{i}].default must be in [{lo:g}, {hi:g}], got "
-                                      f"{p.default!r}")
+                raise DefinitionError(
+                    f"params[{i}].default must be in [{lo:g}, {hi:g}], got {p.default!r}"
+                )
         return dict(
-            name=d.name, nu=len(d.controls), ny=self.ny, nphases=len(d.phases),
-            state_name=d.state.symbol.name, control_names=[c.symbol.name for c in d.controls],
-            output_names=list(d.outputs), margin_names=[m.name for m in d.margins],
+            name=d.name,
+            nu=len(d.controls),
+            ny=self.ny,
+            nphases=len(d.phases),
+            state_name=d.state.symbol.name,
+            control_names=[c.symbol.name for c in d.controls],
+            output_names=list(d.outputs),
+            margin_names=[m.name for m in d.margins],
             param_names=[p.symbol.name for p in d.params],
-            margin_codes=[failure_code(m.failure, f"margins[{i}]")
-                          for i, m in enumerate(d.margins)],
+            margin_codes=[
+                failure_code(m.failure, f"margins[{i}]") for i, m in enumerate(d.margins)
+            ],
             margin_box=[int(bool(m.box)) for m in d.margins],
             margin_landing=[int(bool(m.landing)) for m in d.margins],
-            state_range=list(_pair(d.state.range, "state.range")), control_range=crange,
-            scan_cap=caps, param_default=[float(p.default) for p in d.params],
+            state_range=list(_pair(d.state.range, "state.range")),
+            control_range=crange,
+            scan_cap=caps,
+            param_default=[float(p.default) for p in d.params],
             param_lo=[float(p.range[0]) for p in d.params],
             param_hi=[float(p.range[1]) for p in d.params],
-            nevents=nev, event_kind=kinds, event_direction=dirs, event_code=codes,
-            event_margin=mgs, map_fail_code=mapfail)
+            nevents=nev,
+            event_kind=kinds,
+            event_direction=dirs,
+            event_code=codes,
+            event_margin=mgs,
+            map_fail_code=mapfail,
+        )
 
     # -- the test point --
     def test_point(self, low: Lowered):
@@ -403,8 +490,10 @@ class _Lowering:
         d = self.d
         lay = low.layout
         w = list(TEST_LIMITS) + [0.5 * sum(lay["state_range"])]
-        w += [0.5 * (lay["control_range"][2 * i] + lay["control_range"][2 * i + 1])
-              for i in range(len(d.controls))]
+        w += [
+            0.5 * (lay["control_range"][2 * i] + lay["control_range"][2 * i + 1])
+            for i in range(len(d.controls))
+        ]
         vals = {s: v for s, v in zip(self.W, w)}
         vals.update({s: float(p.default) for s, p in zip(self.P, d.params)})
         vals[t] = 0.1
@@ -423,18 +512,21 @@ class _Lowering:
                 Mn = np.array([[_num(x, env, f"{where}: mass matrix") for x in r] for r in M])
                 Fn = np.array([_num(x, env, f"{where}: forces") for x in F])
                 if not np.all(np.isfinite(Mn)) or abs(np.linalg.det(Mn)) < 1e-12 * max(
-                        1.0, np.abs(Mn).max()) ** len(Mn):
-                    raise DefinitionError(f"{where}: the mass matrix is singular (or not finite) "
-                                          f"at the test state y = {list(map(float, y))}: "
-                                          f"{Mn.tolist()}")
+                    1.0, np.abs(Mn).max()
+                ) ** len(Mn):
+                    raise DefinitionError(
+                        f"{where}: the mass matrix is singular (or not finite) "
+                        f"at the test state y = {list(map(float, y))}: "
+                        f"{Mn.tolist()}"
+                    )
                 env.update(zip(self.A, np.linalg.solve(Mn, Fn)))
             out = []
             for tgt, e in kern.assign:
                 out.append(_num(e, env, f"{where} {_describe(tgt, lay)}"))
             if kern.name == "k_begin":
-                y = out[:self.ny]
+                y = out[: self.ny]
             elif kern.name.endswith("_map"):
-                y = out[:self.ny]
+                y = out[: self.ny]
 
 
 def _describe(target, lay):

@@ -51,17 +51,31 @@ def _user_def(mod, layout, names, key):
         s.nparams = len(layout["param_names"])
         for f in ("control_names", "output_names", "margin_names", "param_names"):
             setattr(s, f, strs(layout[f]))
-        for f in ("margin_codes", "nevents", "event_kind", "event_direction", "event_code",
-                  "event_margin", "map_fail_code"):
+        for f in (
+            "margin_codes",
+            "nevents",
+            "event_kind",
+            "event_direction",
+            "event_code",
+            "event_margin",
+            "map_fail_code",
+        ):
             setattr(s, f, arr("int", layout[f]))
         for f in ("margin_box", "margin_landing"):
             setattr(s, f, arr("unsigned char", layout[f]))
-        for f in ("state_range", "control_range", "scan_cap", "param_default", "param_lo",
-                  "param_hi"):
+        for f in (
+            "state_range",
+            "control_range",
+            "scan_cap",
+            "param_default",
+            "param_lo",
+            "param_hi",
+        ):
             setattr(s, f, arr("double", layout[f]))
         # the kernels of the generated module, passed by address (two cffi modules)
-        addr = [int(mod.ffi.cast("uintptr_t", mod.ffi.addressof(mod.lib, n))) if n else 0
-                for n in names]
+        addr = [
+            int(mod.ffi.cast("uintptr_t", mod.ffi.addressof(mod.lib, n))) if n else 0 for n in names
+        ]
         s.kernels = arr("uintptr_t", addr)
         s.nkernels = len(addr)
         out = ffi.new("sr_user_def **")
@@ -78,16 +92,20 @@ class UserModel(Model):
 
     def __init__(self, definition: Definition, *, source: str | None = None, **values):
         if not isinstance(definition, Definition):
-            raise DefinitionError(f"definition must be a stepreach.usermodel.Definition, got "
-                                  f"{type(definition).__name__}")
+            raise DefinitionError(
+                f"definition must be a stepreach.usermodel.Definition, got "
+                f"{type(definition).__name__}"
+            )
         mod, layout, names, key = build(definition)
         handle = _user_def(mod, layout, names, key)
         pnames = layout["param_names"]
         unknown = sorted(set(values) - set(pnames) - set(_MODEL_KEYS))
         if unknown:
-            raise InvalidArgument(f"model {layout['name']!r} has no parameter "
-                                  f"{', '.join(unknown)}; its parameters are "
-                                  f"{', '.join(pnames + list(_MODEL_KEYS))}")
+            raise InvalidArgument(
+                f"model {layout['name']!r} has no parameter "
+                f"{', '.join(unknown)}; its parameters are "
+                f"{', '.join(pnames + list(_MODEL_KEYS))}"
+            )
         params = [values.pop(n, d) for n, d in zip(pnames, layout["param_default"])]
         self.definition, self.source, self.key = definition, source, key
         self.state_interval = tuple(definition.state.interval or layout["state_range"])
@@ -99,14 +117,19 @@ class UserModel(Model):
     def spec(self) -> dict:
         d = super().spec
         del d["params"]
-        own = {"model": self.name, "definition": self.source, "definition_key": self.key,
-               **self.param_values}
+        own = {
+            "model": self.name,
+            "definition": self.source,
+            "definition_key": self.key,
+            **self.param_values,
+        }
         own.update((k, v) for k, v in d.items() if k != "model")
         return own
 
     def __reduce__(self):
-        kw = {k: v for k, v in self.spec.items()
-              if k not in ("model", "definition", "definition_key")}
+        kw = {
+            k: v for k, v in self.spec.items() if k not in ("model", "definition", "definition_key")
+        }
         return (_rebuild, (self.definition, self.source, kw))
 
     def __repr__(self):
@@ -117,10 +140,14 @@ class UserModel(Model):
         """One step from section state ``q0`` with the controls (in the definition's order),
         all broadcast together; a StepResult (``state`` is the next section state)."""
         if len(controls) != self.nu:
-            raise InvalidArgument(f"step takes the state and {self.nu} controls "
-                                  f"({', '.join(self.control_names)}), got {len(controls)}")
-        arrays = [float_array_arg(n, v) for n, v in
-                  zip(self.state_names + self.control_names, (q0,) + controls)]
+            raise InvalidArgument(
+                f"step takes the state and {self.nu} controls "
+                f"({', '.join(self.control_names)}), got {len(controls)}"
+            )
+        arrays = [
+            float_array_arg(n, v)
+            for n, v in zip(self.state_names + self.control_names, (q0,) + controls)
+        ]
         try:
             arrays = np.broadcast_arrays(*arrays)
         except ValueError:
@@ -162,15 +189,23 @@ def model_from_spec(spec: dict) -> UserModel:
     """A user model's ``spec`` back to the model (its definition loaded from its file)."""
     src = spec.get("definition")
     if not isinstance(src, str):
-        raise InvalidArgument("spec: this user model was not loaded from a file (definition "
-                              "is None): make it from its Definition (stepreach.usermodel."
-                              "UserModel)")
-    kw = {k: (math.inf if v is None else v) for k, v in spec.items()
-          if k not in ("model", "definition", "definition_key")}
+        raise InvalidArgument(
+            "spec: this user model was not loaded from a file (definition "
+            "is None): make it from its Definition (stepreach.usermodel."
+            "UserModel)"
+        )
+    kw = {
+        k: (math.inf if v is None else v)
+        for k, v in spec.items()
+        if k not in ("model", "definition", "definition_key")
+    }
     m = load(src, **kw)
     if spec.get("definition_key") not in (None, m.key):
         import warnings
 
-        warnings.warn(f"stepreach: the definition in {src} has changed since this spec was made",
-                      UserWarning, stacklevel=2)
+        warnings.warn(
+            f"stepreach: the definition in {src} has changed since this spec was made",
+            UserWarning,
+            stacklevel=2,
+        )
     return m
