@@ -429,8 +429,11 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
       }
       cand_add(P, cs, &ncand, v, se);
       /* From a point on another variable's bound the search goes on along it, that variable
-       * held (docs/regions.md, "Rules": "A bound and a constraint active together"). */
-      for (int q = 0; q < P->nvar && attempt == 0 && rc == 0; ++q) {
+       * held (docs/regions.md, "Rules": "A bound and a constraint active together"); at a
+       * fixed state after COBYLA too: a constraint that is 0 along the whole bound (the IP's
+       * compression at the longest step length) is active at every point there, so
+       * bound_or_active cannot tell a COBYLA point short of the extreme. */
+      for (int q = 0; q < P->nvar && rc == 0 && (attempt == 0 || P->nvar == 2); ++q) {
         double tq = 10.0 * wk->E->tol;
         if (q == jobj || P->lb[q] == P->ub[q]) continue;
         int at = v[q] - P->lb[q] < tq ? 0 : (P->ub[q] - v[q] < tq ? 1 : -1);
