@@ -43,7 +43,7 @@ add_library(stepreach_core STATIC
   csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c csrc/model_user.c
   csrc/sr_regions.c csrc/sr_ivset.c csrc/sr_worker.c csrc/sr_structpath.c csrc/sr_endpoint.c
   csrc/sr_scan.c csrc/sr_project.c csrc/sr_repair.c csrc/sr_preimage.c csrc/sr_grid.c
-  csrc/sr_parfor.c csrc/sr_options.c)
+  csrc/sr_parfor.c csrc/sr_options.c csrc/sr_params.c)
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc)
 target_compile_options(stepreach_core PRIVATE -Wall -Wextra)
 target_compile_definitions(stepreach_core PRIVATE "SR_VERSION_STRING=\"${PROJECT_VERSION}\"" _POSIX_C_SOURCE=200809L)
@@ -70,7 +70,7 @@ endif()
 if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
   enable_testing()
   foreach(t test_ip_step test_errors test_path_constraint test_regions test_kept_maps
-            test_api_contract test_options)
+            test_api_contract test_options test_params)
     add_executable(${t} tests/c/${t}.c)
     target_link_libraries(${t} PRIVATE stepreach_core)
     add_test(NAME ${t} COMMAND ${t})

@@ -70,27 +70,29 @@ typedef struct {
 
 /* aux[0] = alpha, aux[1] = a (0 for the mirror law) */
 
+/* The parameters, in the order sr_model_create takes them: ranges and defaults. */
+#define LM_NPARAMS 6
+static const sr_param_info lm_params_table[LM_NPARAMS] = {
+    {"mass_ratio", SR_PARAM_REAL, 0.3, 0.0, 10.0, 0, 0, "leg mass over hip mass, m / M"},
+    {"b", SR_PARAM_REAL, 0.5, 0.0, 1.0, 0, 0, "leg centre of mass from the hip"},
+    {"gyration", SR_PARAM_REAL, 0.28867513459481287, 0.0, 1.0, 0, 0,
+     "gyration radius of a leg about its centre of mass"},
+    {"law", SR_PARAM_CHOICE, 0.0, 0.0, 1.0, 0, 0, "0 (mirror) or 1 (lead)"},
+    {"lead", SR_PARAM_REAL, 0.5, 0.0, 1.0, 0, 0, "lead of the lead law"},
+    {"tau_max", SR_PARAM_REAL_OR_INF, INFINITY, 0.0, INFINITY, 1, 0, "hip torque limit"},
+};
+
 static int lm_init(void *pp, const double *v, size_t n, char *msg) {
   lm_params *P = pp;
-  double def[6] = {0.3, 0.5, 0.28867513459481287, 0.0, 0.5, INFINITY}; /* registry.py */
-  if (n > 6) {
+  double def[LM_NPARAMS];
+  if (n > LM_NPARAMS) {
     snprintf(msg, SR_MSG, "model 'legmass' takes at most 6 parameters (mass_ratio, b, gyration, "
              "law, lead, tau_max), got %zu", n);
     return SR_EINVAL;
   }
-  for (size_t i = 0; i < n; ++i) def[i] = v[i];
-  if (sr_check_finite_range("mass_ratio", def[0], 0.0, 10.0, 0, 0, msg) ||
-      sr_check_finite_range("b", def[1], 0.0, 1.0, 0, 0, msg) ||
-      sr_check_finite_range("gyration", def[2], 0.0, 1.0, 0, 0, msg))
-    return SR_EINVAL;
-  if (!(def[3] == 0.0 || def[3] == 1.0)) {
-    snprintf(msg, SR_MSG, "law must be 0 (mirror) or 1 (lead), got %.17g", def[3]);
-    return SR_EINVAL;
-  }
-  if (sr_check_finite_range("lead", def[4], 0.0, 1.0, 0, 0, msg)) return SR_EINVAL;
-  if (isnan(def[5]) || !(def[5] > 0.0)) {
-    snprintf(msg, SR_MSG, "tau_max must be > 0 (INFINITY for no limit), got %.17g", def[5]);
-    return SR_EINVAL;
+  for (size_t i = 0; i < LM_NPARAMS; ++i) {
+    def[i] = i < n ? v[i] : lm_params_table[i].default_value;
+    if (sr_param_check(&lm_params_table[i], def[i], msg)) return SR_EINVAL;
   }
   P->mu = def[0]; P->b = def[1]; P->k = def[2]; P->law = def[3]; P->lead = def[4];
   P->tau_max = def[5];
@@ -437,6 +439,8 @@ const sr_model_def sr_model_legmass = {
     },
     .params_size = sizeof(lm_params),
     .init_params = lm_init,
+    .nparam_table = LM_NPARAMS,
+    .param_table = lm_params_table,
     /* theta0 = 0 or in [1e-200, 10]; x_st in [1e-9, 2) */
     .check_control = sr_ipf_check_control,
     /* x_st < 2 by geometry; for the mirror law p <= 1.12 / omega <= 1.12 as for the IP (the

@@ -111,10 +111,11 @@ static int lip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi
   return 0;
 }
 
-/* Step times are in [LIP_T_MIN, LIP_T_MAX] (sinh overflows not far beyond): so is t_min. */
-static int lip_check_limits(const sr_limits *lim, char *msg) {
-  return sr_check_finite_range("t_min", lim->t_min, 0.0, LIP_T_MAX, 0, 0, msg);
-}
+/* Step times are in [LIP_T_MIN, LIP_T_MAX] (sinh overflows not far beyond): so is t_min
+ * (the common row of the limits table, narrowed). */
+static const sr_param_info lip_limits[] = {
+    {"t_min", SR_PARAM_REAL, 0.0, 0.0, LIP_T_MAX, 0, 0, "smallest step time (from mid-stance)"},
+};
 
 const sr_model_def sr_model_lip = {
     .name = "lip",
@@ -125,7 +126,8 @@ const sr_model_def sr_model_lip = {
          .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
     },
     /* no parameters; v0 = 0 or in [1e-200, 10] */
-    .check_limits = lip_check_limits,
+    .nlimit_table = 1,
+    .limit_table = lip_limits,
     .check_control = lip_check_control,
     .scan_cap = {2.0, LIP_T_MAX},
     /* structure: phase 0 does not depend on (X, T) up to the switch at t = T; after it the

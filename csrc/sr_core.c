@@ -63,28 +63,30 @@ int sr_check_finite_range(const char *name, double v, double lo, double hi, int 
 
 void sr_limits_default(sr_limits *lim) {
   if (!lim) return;
-  lim->p_max = INFINITY;
-  lim->t_min = 0.0;
-  lim->x_min = 0.0;
-  lim->x_max = 2.0;
+  lim->p_max = sr_limit_table[0].default_value;
+  lim->t_min = sr_limit_table[1].default_value;
+  lim->x_min = sr_limit_table[2].default_value;
+  lim->x_max = sr_limit_table[3].default_value;
 }
 
 void sr_tolerances_default(sr_tolerances *tol) {
   if (!tol) return;
-  tol->rtol = 1e-13;
-  tol->atol = 1e-15;
-  tol->max_steps = 100000;
-  tol->horizon = 1000.0;
+  tol->rtol = sr_tol_table[0].default_value;
+  tol->atol = sr_tol_table[1].default_value;
+  tol->max_steps = (long)sr_tol_table[2].default_value;
+  tol->horizon = sr_tol_table[3].default_value;
 }
 
-static int check_limits(const sr_limits *l, char *msg) {
-  if (isnan(l->p_max) || !(l->p_max >= 0.0)) {
-    snprintf(msg, SR_MSG, "p_max must be >= 0 (INFINITY for no limit), got %.17g", l->p_max);
-    return SR_EINVAL;
+/* The limits against the common table, each row replaced by the model's narrower one where it
+ * has one. */
+static int check_limits(const sr_model_def *def, const sr_limits *l, char *msg) {
+  const double v[SR_NLIMITS] = {l->p_max, l->t_min, l->x_min, l->x_max};
+  for (int i = 0; i < SR_NLIMITS; ++i) {
+    const sr_param_info *row = &sr_limit_table[i];
+    for (int k = 0; k < def->nlimit_table; ++k)
+      if (strcmp(def->limit_table[k].name, row->name) == 0) row = &def->limit_table[k];
+    if (sr_param_check(row, v[i], msg)) return SR_EINVAL;
   }
-  if (sr_check_finite_range("t_min", l->t_min, 0.0, 1e3, 0, 0, msg)) return SR_EINVAL;
-  if (sr_check_finite_range("x_min", l->x_min, 0.0, 2.0, 0, 1, msg)) return SR_EINVAL;
-  if (sr_check_finite_range("x_max", l->x_max, 0.0, 2.0, 1, 0, msg)) return SR_EINVAL;
   if (!(l->x_min < l->x_max)) {
     snprintf(msg, SR_MSG, "x_min must be < x_max, got x_min = %.17g, x_max = %.17g", l->x_min,
              l->x_max);
@@ -94,14 +96,9 @@ static int check_limits(const sr_limits *l, char *msg) {
 }
 
 static int check_tolerances(const sr_tolerances *t, char *msg) {
-  if (sr_check_finite_range("rtol", t->rtol, 1e-14, 1e-2, 0, 0, msg)) return SR_EINVAL;
-  if (sr_check_finite_range("atol", t->atol, 1e-16, 1e-2, 0, 0, msg)) return SR_EINVAL;
-  if (t->max_steps < 10 || t->max_steps > 100000000L) {
-    snprintf(msg, SR_MSG, "max_steps must be in [10, 100000000], got %ld", t->max_steps);
-    return SR_EINVAL;
-  }
-  /* a horizon CVODE cannot step to (1e-300 from t = 0) failed every step with a solver error */
-  if (sr_check_finite_range("horizon", t->horizon, 1e-6, 1e6, 0, 0, msg)) return SR_EINVAL;
+  const double v[SR_NTOLS] = {t->rtol, t->atol, (double)t->max_steps, t->horizon};
+  for (int i = 0; i < SR_NTOLS; ++i)
+    if (sr_param_check(&sr_tol_table[i], v[i], msg)) return SR_EINVAL;
   return SR_OK;
 }
 
@@ -128,7 +125,7 @@ int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *p
   sr_tolerances t;
   if (lim) l = *lim; else sr_limits_default(&l);
   if (tol) t = *tol; else sr_tolerances_default(&t);
-  if (check_limits(&l, msg) || check_tolerances(&t, msg) ||
+  if (check_limits(def, &l, msg) || check_tolerances(&t, msg) ||
       (def->check_limits && def->check_limits(&l, msg)))
     return sr_set_error(SR_EINVAL, "%s", msg);
   sr_model *m = calloc(1, sizeof *m);

@@ -69,6 +69,12 @@ typedef struct sr_model_def {
    * its edge. Every other margin still decides viability. May be NULL. */
   const unsigned char *margin_landing;
   sr_phase_def phases[SR_MAX_PHASES];
+  /* The model's own parameters (nparam_table rows; may be 0) and the limits whose range it
+   * narrows (nlimit_table rows replacing rows of the common "limits" table by name; may be
+   * 0): their defaults and ranges, which init_params and check_limits apply through
+   * sr_param_check. */
+  int nparam_table, nlimit_table;
+  const sr_param_info *param_table, *limit_table;
   size_t params_size;
   /* Fill the parameter block from user values; message on error. */
   int (*init_params)(void *params, const double *values, size_t n, char *msg);
@@ -191,6 +197,13 @@ int sr_record_backward(sr_work *w, sr_step_ctx *c, int k, const double *y0, doub
 
 /* Error helpers (sr_core.c). */
 int sr_set_error(int status, const char *fmt, ...);
+/* v against a parameter table's row: SR_OK, or SR_EINVAL with a message naming the
+ * parameter and its range. */
+int sr_param_check(const sr_param_info *p, double v, char *msg);
+/* The common "limits" and "tolerances" tables (sr_params.c), SR_NLIMITS / SR_NTOLS rows. */
+#define SR_NLIMITS 4
+#define SR_NTOLS 4
+extern const sr_param_info sr_limit_table[SR_NLIMITS], sr_tol_table[SR_NTOLS];
 int sr_check_finite_range(const char *name, double v, double lo, double hi, int lo_open,
                           int hi_open, char *msg);
 

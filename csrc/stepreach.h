@@ -56,22 +56,46 @@ const char *sr_failure_name(int code);
 const char *sr_version(void);
 
 /* ---- limits and tolerances ---- */
+/* Ranges and defaults of the limits, the tolerances and the models' parameters are rows of
+ * parameter tables (sr_param_count / sr_param_info below): one place for each. */
 typedef struct sr_limits {
-  double p_max; /* largest push-off impulse, >= 0 (INFINITY: unlimited) */
-  double t_min; /* smallest step time (mid-stance to heel-strike), >= 0 */
-  double x_min; /* step-length bounds, 0 <= x_min < x_max <= 2 */
+  double p_max; /* largest push-off impulse (INFINITY: unlimited) */
+  double t_min; /* smallest step time (mid-stance to heel-strike) */
+  double x_min; /* step-length bounds, x_min < x_max */
   double x_max;
 } sr_limits;
 
 typedef struct sr_tolerances {
-  double rtol;      /* CVODE relative tolerance, in [1e-14, 1e-2] */
-  double atol;      /* CVODE absolute tolerance, in [1e-16, 1e-2] */
-  long max_steps;   /* CVODE steps per stance phase, in [10, 10^8] */
-  double horizon;   /* longest stance phase before a step counts as stalled, in [1e-6, 1e6] */
+  double rtol;      /* CVODE relative tolerance */
+  double atol;      /* CVODE absolute tolerance */
+  long max_steps;   /* CVODE steps per stance phase */
+  double horizon;   /* longest stance phase before a step counts as stalled */
 } sr_tolerances;
 
-void sr_limits_default(sr_limits *lim);     /* p_max = inf, t_min = 0, x in [0, 2] */
-void sr_tolerances_default(sr_tolerances *tol); /* rtol 1e-13, atol 1e-15, 10^5 steps, 1000 */
+void sr_limits_default(sr_limits *lim);         /* the "limits" table's defaults */
+void sr_tolerances_default(sr_tolerances *tol); /* the "tolerances" table's defaults */
+
+/* One row of a parameter table. kind: SR_PARAM_REAL a finite number in [lo, hi] (an end open
+ * if lo_open / hi_open); SR_PARAM_REAL_OR_INF the same or +INFINITY (no limit; hi is
+ * INFINITY); SR_PARAM_INT an integer in [lo, hi]; SR_PARAM_CHOICE one of the integers lo..hi,
+ * named in doc ("0 (mirror) or 1 (lead)"). */
+#define SR_PARAM_REAL 0
+#define SR_PARAM_REAL_OR_INF 1
+#define SR_PARAM_INT 2
+#define SR_PARAM_CHOICE 3
+typedef struct sr_param_info {
+  const char *name;
+  int kind;
+  double default_value, lo, hi;
+  int lo_open, hi_open;
+  const char *doc;
+} sr_param_info;
+/* The rows of table: "limits", "tolerances", a model's name (its own parameters, in the
+ * order sr_model_create takes them) or "<model>.limits" (the limits as that model checks
+ * them: a model may narrow a range). SR_EINVAL for an unknown table. */
+int sr_param_count(const char *table, int *count);
+/* Row i of table into *out; SR_EINVAL for an unknown table or i out of range. */
+int sr_param_info_at(const char *table, int i, sr_param_info *out);
 
 /* ---- models ---- */
 typedef struct sr_model sr_model;
@@ -83,11 +107,10 @@ typedef struct sr_model sr_model;
  *              speed at mid-stance), controls (X, T): step length in [x_min, x_max] and step
  *              time from mid-stance, T >= t_min (p_max is not used).
  *   "legmass"  the IP with leg mass; state and controls as the IP. Parameters, in order (a
- *              prefix may be given, the rest take defaults):
- *              mass_ratio m/M in [0, 10] (0; total mass M + 2m = 1), b in [0, 1] (0.5; leg
- *              centre of mass from the hip), gyration k in [0, 1] (1/sqrt(12); I = m k^2),
- *              law (0 mirror, 1 lead), lead a in [0, 1] (0.5), tau_max > 0 (INFINITY).
- *              See docs/models.md. */
+ *              prefix may be given, the rest take defaults): mass_ratio m/M (total mass
+ *              M + 2m = 1), b (leg centre of mass from the hip), gyration k (I = m k^2), law
+ *              (mirror or lead), lead a, tau_max; their ranges and defaults are the rows of
+ *              the "legmass" parameter table. See docs/models.md. */
 int sr_model_create(sr_model **out, const char *name, const double *params, size_t nparams,
                     const sr_limits *lim, const sr_tolerances *tol);
 void sr_model_free(sr_model *m);

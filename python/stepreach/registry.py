@@ -95,40 +95,61 @@ def _number(v) -> str:
 
 # the swing laws of the leg-mass model and their code in the C parameter block
 LAWS = {"mirror": 0.0, "lead": 1.0}
+_LAW_NAMES = {v: k for k, v in LAWS.items()}
 
-# the actuation limits (every model takes some of them; csrc/sr_core.c checks them)
+
+def _c_rows(table: str) -> dict:
+    """The rows of the C library's parameter table ``table`` (sr_param_info_at), by name."""
+    from ._stepreach_ffi import ffi, lib
+
+    n = ffi.new("int *")
+    if lib.sr_param_count(table.encode(), n) != lib.SR_OK:  # pragma: no cover (a C bug)
+        raise RuntimeError(ffi.string(lib.sr_errmsg()).decode())
+    info = ffi.new("sr_param_info *")
+    rows = {}
+    for i in range(n[0]):
+        lib.sr_param_info_at(table.encode(), i, info)
+        rows[ffi.string(info.name).decode()] = (
+            int(info.kind),
+            float(info.default_value),
+            float(info.lo),
+            float(info.hi),
+            bool(info.lo_open),
+            bool(info.hi_open),
+        )
+    return rows
+
+
+def _from_c(rows, name, unit, help, **extra):
+    """A Param whose default and range are row ``name`` of a C parameter table."""
+    from ._stepreach_ffi import lib
+
+    kind, d, lo, hi, lo_open, hi_open = rows[name]
+    if kind == lib.SR_PARAM_REAL_OR_INF:
+        return Param(name, d, unit, help, lo=lo, lo_open=lo_open, inf_ok=True, **extra)
+    if kind == lib.SR_PARAM_INT:
+        return Param(name, int(d), unit, help, kind="int", lo=int(lo), hi=int(hi), **extra)
+    return Param(name, d, unit, help, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, **extra)
+
+
+# the actuation limits (every model takes some of them): the C library's "limits" table
+_LIM = _c_rows("limits")
 LIMITS = {
-    "p_max": Param(
-        "p_max", math.inf, "push-off impulse, sqrt(g l)", "push-off limit", lo=0.0, inf_ok=True
+    "p_max": _from_c(_LIM, "p_max", "push-off impulse, sqrt(g l)", "push-off limit"),
+    "t_min": _from_c(
+        _LIM, "t_min", "time, sqrt(l / g)", "minimum step time (mid-stance to heel-strike)"
     ),
-    "t_min": Param(
-        "t_min",
-        0.0,
-        "time, sqrt(l / g)",
-        "minimum step time (mid-stance to heel-strike)",
-        lo=0.0,
-        hi=1000.0,
-    ),
-    "x_min": Param("x_min", 0.0, "length, l", "minimum step length", lo=0.0, hi=2.0, hi_open=True),
-    "x_max": Param("x_max", 2.0, "length, l", "maximum step length", lo=0.0, hi=2.0, lo_open=True),
+    "x_min": _from_c(_LIM, "x_min", "length, l", "minimum step length"),
+    "x_max": _from_c(_LIM, "x_max", "length, l", "maximum step length"),
 }
 
-# the integrator's tolerances (csrc/sr_core.c)
+# the integrator's tolerances: the C library's "tolerances" table
+_TOL = _c_rows("tolerances")
 TOLERANCES = {
-    "rtol": Param("rtol", 1e-13, "relative", "CVODE relative tolerance", lo=1e-14, hi=1e-2),
-    "atol": Param("atol", 1e-15, "absolute", "CVODE absolute tolerance", lo=1e-16, hi=1e-2),
-    "max_steps": Param(
-        "max_steps",
-        100_000,
-        "steps",
-        "CVODE steps per model step at most",
-        kind="int",
-        lo=10,
-        hi=100_000_000,
-    ),
-    "horizon": Param(
-        "horizon", 1000.0, "time, sqrt(l / g)", "longest time a step may take", lo=1e-6, hi=1e6
-    ),
+    "rtol": _from_c(_TOL, "rtol", "relative", "CVODE relative tolerance"),
+    "atol": _from_c(_TOL, "atol", "absolute", "CVODE absolute tolerance"),
+    "max_steps": _from_c(_TOL, "max_steps", "steps", "CVODE steps per model step at most"),
+    "horizon": _from_c(_TOL, "horizon", "time, sqrt(l / g)", "longest time a step may take"),
 }
 
 
@@ -169,6 +190,7 @@ class ModelEntry:
 
 
 _IP_CONTROLS = (("x_st", "length, l"), ("p", "push-off impulse, sqrt(g l)"))
+_LM = _c_rows("legmass")  # the leg-mass model's own parameters
 
 MODELS = {
     "ip": ModelEntry(
@@ -189,15 +211,13 @@ MODELS = {
         ("v0", "mid-stance hip speed, sqrt(g l)"),
         (("X", "length, l"), ("T", "time, sqrt(l / g)")),
         (0.0, 1.0),
-        # its step times T are in [1e-9, 100] (csrc/model_lip.c)
+        # its step times T are in [1e-9, 100]: it narrows t_min (its "lip.limits" table)
         limit_ranges={
-            "t_min": Param(
+            "t_min": _from_c(
+                _c_rows("lip.limits"),
                 "t_min",
-                0.0,
                 "time, sqrt(l / g)",
                 "minimum step time (from mid-stance)",
-                lo=0.0,
-                hi=100.0,
             )
         },
         description="linear inverted pendulum (controls X, T; no p_max)",
@@ -206,27 +226,21 @@ MODELS = {
         "legmass",
         "LegMass",
         (
-            Param("mass_ratio", 0.3, "m / M", "leg mass over hip mass", lo=0.0, hi=10.0),
-            Param("law", "mirror", "swing law", "swing law", kind="choice", choices=tuple(LAWS)),
-            Param("b", 0.5, "length, l", "leg centre of mass from the hip", lo=0.0, hi=1.0),
+            _from_c(_LM, "mass_ratio", "m / M", "leg mass over hip mass"),
             Param(
-                "gyration",
-                1 / math.sqrt(12.0),
-                "length, l",
-                "gyration radius of a leg about its centre of mass",
-                lo=0.0,
-                hi=1.0,
+                "law",
+                _LAW_NAMES[_LM["law"][1]],
+                "swing law",
+                "swing law",
+                kind="choice",
+                choices=tuple(LAWS),
             ),
-            Param("lead", 0.5, "non-dimensional", "lead of the lead law", lo=0.0, hi=1.0),
-            Param(
-                "tau_max",
-                math.inf,
-                "torque, (total mass) g l",
-                "hip torque limit",
-                lo=0.0,
-                lo_open=True,
-                inf_ok=True,
+            _from_c(_LM, "b", "length, l", "leg centre of mass from the hip"),
+            _from_c(
+                _LM, "gyration", "length, l", "gyration radius of a leg about its centre of mass"
             ),
+            _from_c(_LM, "lead", "non-dimensional", "lead of the lead law"),
+            _from_c(_LM, "tau_max", "torque, (total mass) g l", "hip torque limit"),
         ),
         tuple(LIMITS),
         ("theta0", "mid-stance rate, sqrt(g / l)"),
