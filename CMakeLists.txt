@@ -39,12 +39,22 @@ find_package(Threads REQUIRED)
 # The C library: the one list of its sources, for the Python module, the C tests and the
 # libFuzzer harnesses alike.
 add_library(stepreach_core STATIC
-  csrc/sr_core.c csrc/sr_step.c csrc/sr_struct.c csrc/sr_models.c
-  csrc/sr_ipfamily.c csrc/model_ip.c csrc/model_lip.c csrc/model_legmass.c
-  csrc/sr_regions.c csrc/sr_ivset.c csrc/sr_worker.c csrc/sr_structpath.c csrc/sr_endpoint.c
-  csrc/sr_scan.c csrc/sr_project.c csrc/sr_repair.c csrc/sr_preimage.c csrc/sr_grid.c
-  csrc/sr_parfor.c csrc/sr_options.c)
-target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc)
+  # core: errors and messages, model objects, the option table, the parallel for
+  csrc/core/sr_core.c csrc/core/sr_options.c csrc/core/sr_parfor.c
+  # model: the model interface (sr_model.h), the registry and the models
+  csrc/model/sr_models.c csrc/model/sr_ipfamily.c csrc/model/model_ip.c
+  csrc/model/model_lip.c csrc/model/model_legmass.c
+  # step: the step driver and the structured step evaluation
+  csrc/step/sr_step.c csrc/step/sr_struct.c
+  # regions: the region engine, one file per pass
+  csrc/regions/sr_regions.c csrc/regions/sr_ivset.c csrc/regions/sr_worker.c
+  csrc/regions/sr_structpath.c csrc/regions/sr_endpoint.c csrc/regions/sr_scan.c
+  csrc/regions/sr_project.c csrc/regions/sr_repair.c csrc/regions/sr_preimage.c
+  csrc/regions/sr_grid.c)
+# stepreach.h (the public API) at csrc/, the internal headers in the folders
+target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc
+  ${CMAKE_CURRENT_SOURCE_DIR}/csrc/core ${CMAKE_CURRENT_SOURCE_DIR}/csrc/model
+  ${CMAKE_CURRENT_SOURCE_DIR}/csrc/step ${CMAKE_CURRENT_SOURCE_DIR}/csrc/regions)
 target_compile_options(stepreach_core PRIVATE -Wall -Wextra)
 target_compile_definitions(stepreach_core PRIVATE "SR_VERSION_STRING=\"${PROJECT_VERSION}\"" _POSIX_C_SOURCE=200809L)
 target_link_libraries(stepreach_core PUBLIC

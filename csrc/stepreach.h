@@ -190,7 +190,7 @@ typedef struct sr_region_opts {
 /* Every field's default (from the option table below). */
 void sr_region_opts_default(sr_region_opts *o);
 
-/* The option table (csrc/sr_options.c): one row per field of sr_region_opts, in the struct's
+/* The option table (csrc/core/sr_options.c): one row per field of sr_region_opts, in the struct's
  * order, with its default and allowed range (both ends included). sr_region_opts_default sets
  * the defaults and sr_regions_compute refuses a value outside its row's range (SR_EINVAL,
  * the message naming the field and the range). Beyond the rows: state_hi must be > state_lo

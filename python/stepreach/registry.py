@@ -4,8 +4,8 @@ and its default state interval; and the region settings' defaults and ranges. Th
 classes, ``stepreach regions``, ``stepreach sweep``, :func:`stepreach.sweep` and the studies
 read their defaults here.
 
-The C library checks the same ranges when a model is made (csrc/sr_core.c for the limits and
-tolerances, csrc/model_*.c for each model's parameters, csrc/sr_regions.c for the region
+The C library checks the same ranges when a model is made (csrc/core/sr_core.c for the limits and
+tolerances, csrc/model/model_*.c for each model's parameters, csrc/regions/sr_regions.c for the region
 settings); its API does not expose them, so this table is the Python copy (tests compare the
 two at every bound).
 
@@ -78,7 +78,7 @@ def _number(v) -> str:
 # the swing laws of the leg-mass model and their code in the C parameter block
 LAWS = {"mirror": 0.0, "lead": 1.0}
 
-# the actuation limits (every model takes some of them; csrc/sr_core.c checks them)
+# the actuation limits (every model takes some of them; csrc/core/sr_core.c checks them)
 LIMITS = {
     "p_max": Param("p_max", math.inf, "push-off impulse, sqrt(g l)", "push-off limit",
                    lo=0.0, inf_ok=True),
@@ -90,7 +90,7 @@ LIMITS = {
                    lo_open=True),
 }
 
-# the integrator's tolerances (csrc/sr_core.c)
+# the integrator's tolerances (csrc/core/sr_core.c)
 TOLERANCES = {
     "rtol": Param("rtol", 1e-13, "relative", "CVODE relative tolerance", lo=1e-14, hi=1e-2),
     "atol": Param("atol", 1e-15, "absolute", "CVODE absolute tolerance", lo=1e-16, hi=1e-2),
@@ -145,7 +145,7 @@ MODELS = {
         "lip", "LIP", (), ("t_min", "x_min", "x_max"),
         ("v0", "mid-stance hip speed, sqrt(g l)"),
         (("X", "length, l"), ("T", "time, sqrt(l / g)")), (0.0, 1.0),
-        # its step times T are in [1e-9, 100] (csrc/model_lip.c)
+        # its step times T are in [1e-9, 100] (csrc/model/model_lip.c)
         limit_ranges={"t_min": Param("t_min", 0.0, "time, sqrt(l / g)", "minimum step time "
                                      "(from mid-stance)", lo=0.0, hi=100.0)},
         description="linear inverted pendulum (controls X, T; no p_max)"),
