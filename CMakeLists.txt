@@ -44,8 +44,9 @@ add_library(stepreach_core STATIC
   # model: the model interface (sr_model.h), the registry and the models
   csrc/model/sr_models.c csrc/model/sr_ipfamily.c csrc/model/model_ip.c
   csrc/model/model_lip.c csrc/model/model_legmass.c
-  # step: the step driver and the structured step evaluation
-  csrc/step/sr_step.c csrc/step/sr_struct.c
+  # step: the step driver, recorded polynomials, batches on threads, the structured step
+  csrc/step/sr_step.c csrc/step/sr_record.c csrc/step/sr_batch.c
+  csrc/step/sr_struct.c
   # regions: the region engine, one file per pass
   csrc/regions/sr_regions.c csrc/regions/sr_ivset.c csrc/regions/sr_worker.c
   csrc/regions/sr_structpath.c csrc/regions/sr_endpoint.c csrc/regions/sr_scan.c

@@ -5,7 +5,8 @@
 #include <nlopt.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_endpoint.h"
+#include "sr_structpath.h"
 
 static double sq(double q) { return q * fabs(q); }
 

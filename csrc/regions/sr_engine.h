@@ -1,5 +1,6 @@
-/* Internal: the region engine's shared types and the functions its files share
- * (docs/regions.md explains the algorithm). Not part of the public API (stepreach.h). */
+/* Internal: what every pass of the region engine shares: the engine (per grid state data), a
+ * worker (one thread's step evaluations) and the witness of a state (docs/regions.md explains
+ * the algorithm; each pass has a header of its own). Not part of the public API (stepreach.h). */
 #ifndef SR_ENGINE_H
 #define SR_ENGINE_H
 
@@ -7,37 +8,9 @@
 #include <stdint.h>
 
 #include "sr_model.h"
+#include "sr_ivset.h"
 #include "sr_struct.h"
 
-/* ---------------------------------------------------------------- interval sets (sr_ivset.c) */
-typedef struct { double lo, hi; } iv_t;
-typedef struct { iv_t *v; int n, cap; } ivset;
-
-void sr_ivs_free(ivset *s);
-/* Append [lo, hi], kept sorted by the caller; merges with the last interval if they meet. */
-int sr_ivs_push(ivset *s, double lo, double hi);
-int sr_ivs_copy(const ivset *a, ivset *out);
-/* Joins neighbouring intervals of (sorted) s that lie within gap of each other, in place. */
-void sr_ivs_join_close(ivset *s, double gap);
-int sr_ivs_union(const ivset *a, const ivset *b, ivset *out);
-int sr_ivs_intersect(const ivset *a, const ivset *b, ivset *out);
-/* Index of an interval of s that meets [lo, hi], or -1. */
-int sr_ivs_meets(const ivset *s, double lo, double hi);
-int sr_ivs_contains(const ivset *s, double q);
-/* Index in Tn of the interval containing interval j of Tp (Tp within Tn), or -1. */
-int sr_ivs_remap(int j, const ivset *Tp, const ivset *Tn);
-/* The closure of Tn minus Tp (Tp within Tn, both sorted). */
-int sr_ivs_new_part(const ivset *Tn, const ivset *Tp, ivset *D);
-/* 1 if one interval of s holds [lo, hi] but for at most tol at either end. */
-int sr_ivs_covers(const ivset *s, double lo, double hi, double tol);
-/* 1 if s meets the open interval (lo + tol, hi - tol). */
-int sr_ivs_meets_open(const ivset *s, double lo, double hi, double tol);
-/* 1 if a and b have as many intervals and each end is within tol. */
-int sr_ivs_close(const ivset *a, const ivset *b, double tol);
-/* The union of nt intervals given as pairs lo, hi in any order. */
-int sr_ivs_from_pairs(const double *t, size_t nt, ivset *T);
-
-/* ---------------------------------------------------------------- engine and workers */
 /* a confirmed feasible control, landing in target interval j (at q1, when kq is set) */
 typedef struct { double u[2]; int j; int ok; int kq; double q1; } witness_t;
 
@@ -150,128 +123,5 @@ void sre_maps_free(engine_t *E);
 /* A step for the scan and the searches: structured when it can be, else integrated. */
 int sre_eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail);
-
-/* sr_structpath.c */
-int sre_se_init(engine_t *E);
-int sre_se_target(engine_t *E, const ivset *T);
-void sre_se_free(engine_t *E);
-/* A structured evaluation at the grid state at hand: 0 with *o, 1 if it cannot answer. */
-int sre_eval_se(worker_t *wk, double s, double x, double p, int want_q1, sr_se_out *o);
-void sre_target_rates(worker_t *wk, double a, double b, double x, double *Ra, double *Rb);
-
-/* ---------------------------------------------------------------- endpoint problems (sr_endpoint.c) */
-typedef struct {
-  worker_t *wk;
-  int nvar;      /* 2: (x, p) at fixed s; 3: (s, x, p) */
-  double s;
-  double a, b;   /* target interval */
-  int ncon;
-  double last[3]; /* the last point evaluated by prob_values (the searches' evaluation) */
-  int have, have_grad, last_full; /* last_full: that evaluation was a step map */
-  double c[SR_MAX_CON + 2];
-  double g[(SR_MAX_CON + 2) * 3];
-  double lb[3], ub[3];
-  int err;
-  int slsqp_only; /* no COBYLA fallback and fewer SLSQP evaluations (the repair's retries) */
-  const ivset *cover; /* (or NULL) confirmed values of variable cover_v: a candidate whose */
-  int cover_v;        /* value lies inside needs no step map (the union takes cover's end) */
-  int j;              /* index of [a, b] in the caller's target */
-  /* while trk_on: the most extreme point (in variable trk_j, direction trk_sign) that an NLopt
-   * run evaluated with every constraint within ctol (sre_solve_endpoint) */
-  int trk_on, trk_have, trk_j;
-  double trk_sign, trk_v[3];
-} prob_t;
-
-#define NPOOL 128
-typedef struct cand { double v[3], a, b; int full, j; } cand_t; /* a, b: its target interval */
-/* The candidates of several searches, of which the caller confirms the most extreme. */
-typedef struct { cand_t v[NPOOL]; int n; } cand_pool_t;
-
-int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best);
-/* Whether the step map confirms v feasible to ctol (P->err set on an error). */
-int sre_prob_confirm(prob_t *P, const double *v, double ctol);
-/* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
-int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
-                       int nstarts, cand_pool_t *pool, double *best);
-int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
-                      const double *starts, const int *js, double *best, int *jbest,
-                      double *all, int *jall, int *nall);
-
-/* ---------------------------------------------------------------- the scan (sr_scan.c) */
-#define NSTART 4 /* runs of hits along a line that give starts (one or two each) */
-
-int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg);
-int sre_scan_point(worker_t *wk, size_t i);
-int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half,
-                    int *js, double *start, int *nfirst);
-int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
-                          double *start);
-int sre_scan_meets(engine_t *E, size_t i, const ivset *D);
-int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j, double *w);
-
-/* ---------------------------------------------------------------- projections (sr_project.c) */
-struct point_out {
-  ivset X[2];   /* projections onto control 0 and 1 */
-  witness_t wit;
-  /* per piece of X[c]: the confirmed controls at its lower and upper end (eu: 4 values) and
-   * their target intervals (ej: 2 values), the starts of the neighbour repair */
-  double *eu[2];
-  int *ej[2];
-  int ecap[2];
-};
-
-void sre_po_free(point_out_t *o);
-int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
-                const double *uhi, int jlo, int jhi);
-int sre_po_copy(const point_out_t *a, point_out_t *b);
-/* cover (or NULL): confirmed values of control c at state i (the previous step's extended
- * region, which the result is joined with): an end inside it needs no step map */
-/* decides: its ends are the result's (counted in the stats); 0 for membership tests */
-int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
-                point_out_t *po, witness_t *wit, int decides);
-int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);
-
-/* ---------------------------------------------------------------- repair (sr_repair.c) */
-int sre_po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, const ivset *Tn);
-/* Retries state i against its neighbours in snap: the result goes to *o, chg[i] says whether
- * it changed; prev (or NULL): the previous step's extended regions ([c * N + i]). */
-int sre_repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_t *snap,
-                     int need_p, const ivset *prev, point_out_t *o, unsigned char *chg);
-int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
-                    const ivset *prev, const point_out_t *pouts, long *evals,
-                    long *endpoints, long *unconfirmed);
-
-/* ---------------------------------------------------------------- pre-images (sr_preimage.c) */
-int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o);
-/* pre(T) as intervals (keep 1: joined with T, for C_n; keep 0: for the kernel, seeded at
- * the middle of each piece of seeds, or NULL) */
-int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                      int keep, const ivset *seeds, ivset *out);
-
-/* ---------------------------------------------------------------- stages (sr_grid.c) */
-enum { SRE_SCAN = 0, SRE_PROJECT = 1, SRE_REPAIR = 2, SRE_KERNEL = 4 };
-
-/* One stage over the grid states and what it reads and writes besides the engine's per-state
- * scan data. */
-typedef struct {
-  int stage;
-  const ivset *T;     /* the target (projection, repair) or K (kernel) */
-  point_out_t *outs;  /* [N]: results (projection, kernel); the snapshot read (repair) */
-  int need_p;         /* project onto control 1 too */
-  /* projection while C grows (or NULL): */
-  const ivset *dnew;  /* the new part of the target: a state whose scan meets nothing of it
-                       * keeps the previous step's result */
-  const ivset *cover; /* the previous step's extended regions ([c * N + i]), which the
-                       * projection's result is joined with: an end inside them is not
-                       * confirmed */
-  /* repair: */
-  const unsigned char *todo; /* [N] states to retry */
-  point_out_t *rep;          /* [N] their new results */
-  unsigned char *chg;        /* [N] which changed */
-  const ivset *prev;         /* the previous step's extended regions ([c * N + i]), or NULL */
-} sre_stage_t;
-
-int sre_run_grid(engine_t *E, const sre_stage_t *st, long *evals, long *endpoints,
-                 long *unconfirmed);
 
 #endif

@@ -4,7 +4,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_grid.h"
+#include "sr_preimage.h"
+#include "sr_repair.h"
+#include "sr_scan.h"
 #include "sr_parfor.h"
 
 typedef struct {

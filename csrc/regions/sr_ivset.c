@@ -3,7 +3,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "sr_engine.h"
+#include "sr_ivset.h"
 
 void sr_ivs_free(ivset *s) { free(s->v); s->v = NULL; s->n = s->cap = 0; }
 

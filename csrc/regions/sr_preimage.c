@@ -3,7 +3,9 @@
 #include <math.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_preimage.h"
+#include "sr_endpoint.h"
+#include "sr_scan.h"
 
 /* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
  * step landing in K) is all it needs, not the extended sets. The previous iteration's witness

@@ -4,7 +4,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_project.h"
+#include "sr_endpoint.h"
+#include "sr_scan.h"
 
 void sre_po_free(point_out_t *o) {
   for (int c = 0; c < 2; ++c) {

@@ -17,6 +17,10 @@
 #include <string.h>
 
 #include "sr_engine.h"
+#include "sr_grid.h"
+#include "sr_preimage.h"
+#include "sr_repair.h"
+#include "sr_structpath.h"
 #include "sr_options.h"
 
 /* ---------------------------------------------------------------- options, results */

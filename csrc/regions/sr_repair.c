@@ -3,7 +3,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_repair.h"
+#include "sr_endpoint.h"
+#include "sr_grid.h"
 
 /* The neighbour repair (docs/regions.md, "Rules": "The neighbour repair"): a state that stands out against its
  * neighbours has each neighbour end solved again, from the neighbour's confirmed controls, over

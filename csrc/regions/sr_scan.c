@@ -3,7 +3,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_scan.h"
 
 /* A sample counts for the scan when it is viable, or fails only margins that restate
  * q1 >= 0 (margin_landing; the landing set is within q1 >= 0 then, see sr_model.h). */

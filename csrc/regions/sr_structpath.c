@@ -4,7 +4,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "sr_engine.h"
+#include "sr_structpath.h"
 
 #define SE_GRID 65 /* backward curves on [0, state_hi] for the scan's brackets */
 

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "sr_engine.h"
+#include "sr_structpath.h"
 
 int sre_fail(worker_t *wk, int st) {
   if (!wk->status) {

@@ -1,145 +1,15 @@
 /* The step driver: integrates a model's phases with CVODE (Adams + fixed point, one memory
- * per sr_work reused through CVodeReInit), locates its events by root finding, tracks path
- * constraints, and runs batches on worker threads. Model-agnostic. */
+ * per sr_work reused through CVodeReInit), locates its events by root finding and tracks path
+ * constraints. Model-agnostic. The recorded polynomials are in sr_record.c, the batches on
+ * worker threads in sr_batch.c. */
 #include <math.h>
-#include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include <cvode/cvode.h>
-#include <nvector/nvector_serial.h>
-#include <sundials/sundials_context.h>
-#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+#include "sr_work.h"
 
-#include "sr_model.h"
-#include "sr_parfor.h"
-
-struct sr_work {
-  const sr_model *m;
-  SUNContext sun;
-  void *cv;
-  N_Vector y;
-  SUNNonlinearSolver nls;
-  int nroots;
-  /* current callback context */
-  sr_step_ctx *c;
-  int phase;
-  int abort; /* set by callbacks that fail */
-  int cv_error_code;
-  char cv_msg[SR_MSG];
-  /* trajectory recording (sr_step_trajectory), off when tr_on == 0 */
-  int tr_on;
-  size_t tr_cap, tr_n;
-  double *tr_t, *tr_y, tr_off;
-  int32_t *tr_ph;
-  /* polynomial recording (sr_record_phase / sr_record_backward), off when rec == NULL */
-  sr_rec *rec;
-  int bw;            /* backward curve: one root, min(y[0] - bw_ymin, y[1], bw_rmax - y[1]) */
-  double bw_ymin, bw_rmax;
-  N_Vector dk; /* scratch for CVodeGetDky */
-  /* the last two ends of phase 0 (sr_step, models with phase0_by_end_control): the same
-   * model, section state and end control give the same phase 0, so it is not integrated again
-   * (the scan's lines and the searches' finite differences along the other control) */
-  struct p0memo {
-    int ok;
-    sr_model m;
-    double q0[SR_MAX_Q], ue, t, y[SR_MAX_Y], mg[SR_MAX_CON];
-    int term;
-  } p0[2];
-  int p0next;
-};
-
-/* ---- recorded polynomials ---- */
-void sr_rec_free(sr_rec *r) {
-  if (!r) return;
-  free(r->tc); free(r->te); free(r->d); free(r->ord); free(r->cpt); free(r->cpm); free(r->ye);
-  memset(r, 0, sizeof *r);
-}
-
-void sr_rec_eval(const sr_rec *r, int k, double t, double *y, double *ydot) {
-  const double *d = r->d + (size_t)k * SR_REC_ORD * r->ny;
-  double s = t - r->tc[k];
-  for (int i = 0; i < r->ny; ++i) {
-    double v = 0.0, dv = 0.0;
-    for (int j = r->ord[k]; j >= 0; --j) {
-      if (ydot && j > 0) dv = dv * s + j * d[j * r->ny + i];
-      v = v * s + d[j * r->ny + i];
-    }
-    y[i] = v;
-    if (ydot) ydot[i] = dv;
-  }
-}
-
-static int rec_grow(sr_rec *r) {
-  int cap = r->cap ? 2 * r->cap : 128;
-  double *tc = realloc(r->tc, sizeof(double) * cap);
-  if (tc) r->tc = tc;
-  double *te = realloc(r->te, sizeof(double) * cap);
-  if (te) r->te = te;
-  double *d = realloc(r->d, sizeof(double) * cap * SR_REC_ORD * r->ny);
-  if (d) r->d = d;
-  int *o = realloc(r->ord, sizeof(int) * cap);
-  if (o) r->ord = o;
-  if (!tc || !te || !d || !o) return -1;
-  r->cap = cap;
-  return 0;
-}
-
-/* The states at the steps' ends, once the record is complete (te no longer moves). */
-static int rec_done(sr_rec *r) {
-  if (r->n == 0) return 0;
-  free(r->ye);
-  if (!(r->ye = malloc(sizeof(double) * (size_t)r->n * r->ny))) return -1;
-  for (int k = 0; k < r->n; ++k) sr_rec_eval(r, k, r->te[k], r->ye + (size_t)k * r->ny, NULL);
-  return 0;
-}
-
-/* The step CVODE took last, valid up to t_end (a root inside it ends it there). */
-static int rec_step(sr_work *w, double t_end) {
-  sr_rec *r = w->rec;
-  double tcur;
-  if (CVodeGetCurrentTime(w->cv, &tcur) < 0) return -1;
-  if (r->n > 0 && r->tc[r->n - 1] == tcur) { /* already recorded: a root inside it */
-    r->te[r->n - 1] = t_end;
-    return 0;
-  }
-  if (r->n == r->cap && rec_grow(r)) return -1;
-  double *d = r->d + (size_t)r->n * SR_REC_ORD * r->ny, fact = 1.0;
-  if (!w->dk && !(w->dk = N_VClone(w->y))) return -1;
-  N_Vector dk = w->dk;
-  int q = -1;
-  for (int j = 0; j < SR_REC_ORD; ++j) {
-    if (CVodeGetDky(w->cv, tcur, j, dk) < 0) break;
-    if (j > 0) fact *= j;
-    const double *v = N_VGetArrayPointer(dk);
-    for (int i = 0; i < r->ny; ++i) d[j * r->ny + i] = v[i] / fact;
-    q = j;
-  }
-  if (q < 0) return -1;
-  r->tc[r->n] = tcur;
-  r->te[r->n] = t_end;
-  r->ord[r->n] = q;
-  r->n++;
-  return 0;
-}
-
-static int rec_checkpoint(sr_rec *r, double t, const double *margins) {
-  if (r->ncp == r->cpcap) {
-    int cap = r->cpcap ? 2 * r->cpcap : 8;
-    double *a = realloc(r->cpt, sizeof(double) * cap);
-    if (a) r->cpt = a;
-    double *b = realloc(r->cpm, sizeof(double) * cap * SR_MAX_CON);
-    if (b) r->cpm = b;
-    if (!a || !b) return -1;
-    r->cpcap = cap;
-  }
-  r->cpt[r->ncp] = t;
-  memcpy(r->cpm + (size_t)r->ncp * SR_MAX_CON, margins, sizeof(double) * SR_MAX_CON);
-  r->ncp++;
-  return 0;
-}
-
+/* ---- trajectory recording ---- */
 static void trace_add(sr_work *w, double t, const double *y) {
   if (!w->tr_on) return;
   if (w->tr_n < w->tr_cap) {
@@ -260,7 +130,7 @@ int sr_work_create(const sr_model *m, sr_work **out) {
 }
 
 /* Prepare CVODE for phase k from (0, y0) with stop time tstop. */
-static int phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, double tstop) {
+int sr_phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, double tstop) {
   const sr_model_def *d = w->m->def;
   double *y = N_VGetArrayPointer(w->y);
   memcpy(y, y0, sizeof(double) * d->ny);
@@ -293,7 +163,7 @@ static int phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, dou
   return SR_OK;
 }
 
-static int solver_error(sr_work *w, int flag, int k, double t) {
+int sr_solver_error(sr_work *w, int flag, int k, double t) {
   if (w->abort)
     return sr_set_error(SR_ESOLVER, "model '%s' callback failed in phase %d at t = %.17g",
                         w->m->def->name, k, t);
@@ -314,16 +184,16 @@ static void fold_path(const sr_phase_def *ph, const double *g, double *margins) 
 
 /* Integrate phase k from y0 until its END event, a terminal FAIL event, or the horizon.
  * On return *t and yend hold the end; *term is 0 or the failure code that ended the step. */
-static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t,
+int sr_run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t,
                      double *yend, int *term, double *margins) {
   const sr_model_def *d = w->m->def;
   const sr_phase_def *ph = &d->phases[k];
   double horizon = w->m->tol.horizon;
-  int st = phase_reinit(w, c, k, y0, horizon);
+  int st = sr_phase_reinit(w, c, k, y0, horizon);
   if (st) return st;
   double g[SR_MAX_ROOTS];
   int info[SR_MAX_ROOTS];
-  if (d->roots(c, k, 0.0, y0, g)) return solver_error(w, 0, k, 0.0);
+  if (d->roots(c, k, 0.0, y0, g)) return sr_solver_error(w, 0, k, 0.0);
   fold_path(ph, g, margins);
   *term = 0;
   double tt = 0.0;
@@ -331,7 +201,7 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
    * as in CV_NORMAL mode (same steps, same roots) */
   int mode = w->tr_on || w->rec ? CV_ONE_STEP : CV_NORMAL;
   trace_add(w, 0.0, y0);
-  if (w->rec && rec_checkpoint(w->rec, 0.0, margins))
+  if (w->rec && sr_rec_checkpoint(w->rec, 0.0, margins))
     return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
   /* after a non-terminal root: its time and state, for a restart if CVODE refuses to go on */
   int after_root = 0;
@@ -347,21 +217,21 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
       tt = t_root;
       memcpy(N_VGetArrayPointer(w->y), y_root, sizeof(double) * d->ny);
       if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, horizon) < 0)
-        return solver_error(w, flag, k, tt);
+        return sr_solver_error(w, flag, k, tt);
       continue;
     }
     after_root = 0;
-    if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
+    if (w->abort || flag < 0) return sr_solver_error(w, flag, k, tt);
     const double *y = N_VGetArrayPointer(w->y);
-    if (w->rec && flag >= 0 && rec_step(w, tt))
+    if (w->rec && flag >= 0 && sr_rec_step(w, tt))
       return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
     if (flag == CV_SUCCESS && mode == CV_ONE_STEP) {
       trace_add(w, tt, y);
       continue;
     }
     if (flag == CV_ROOT_RETURN) {
-      if (CVodeGetRootInfo(w->cv, info) < 0) return solver_error(w, flag, k, tt);
-      if (d->roots(c, k, tt, y, g)) return solver_error(w, 0, k, tt);
+      if (CVodeGetRootInfo(w->cv, info) < 0) return sr_solver_error(w, flag, k, tt);
+      if (d->roots(c, k, tt, y, g)) return sr_solver_error(w, 0, k, tt);
       int ended = 0, failed = 0;
       for (int i = 0; i < ph->nevents; ++i) {
         const sr_event_def *e = &ph->events[i];
@@ -376,7 +246,7 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
           else if (!failed) failed = e->code;
         }
       }
-      if (w->rec && !ended && rec_checkpoint(w->rec, tt, margins))
+      if (w->rec && !ended && sr_rec_checkpoint(w->rec, tt, margins))
         return sr_set_error(SR_ENOMEM, "out of memory recording a phase");
       if (ended || failed) {
         if (!ended) *term = failed;
@@ -395,7 +265,7 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   }
   const double *y = N_VGetArrayPointer(w->y);
   memcpy(yend, y, sizeof(double) * d->ny);
-  if (d->roots(c, k, tt, yend, g)) return solver_error(w, 0, k, tt);
+  if (d->roots(c, k, tt, yend, g)) return sr_solver_error(w, 0, k, tt);
   fold_path(ph, g, margins);
   trace_add(w, tt, yend);
   w->tr_off += tt;
@@ -403,52 +273,6 @@ static int run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double
   return SR_OK;
 }
 
-static atomic_ulong rec_stamps;
-
-int sr_record_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, sr_rec *rec) {
-  const sr_model_def *d = w->m->def;
-  double mg[SR_MAX_CON], t, yend[SR_MAX_Y];
-  int term = 0;
-  for (int i = 0; i < SR_MAX_CON; ++i) mg[i] = NAN;
-  memset(rec, 0, sizeof *rec);
-  rec->stamp = atomic_fetch_add(&rec_stamps, 1) + 1;
-  rec->ny = d->ny;
-  w->rec = rec;
-  int st = run_phase(w, c, k, y0, &t, yend, &term, mg);
-  w->rec = NULL;
-  rec->end = term;
-  if (!st && rec->n == 0) st = sr_set_error(SR_ESOLVER, "recording phase %d: no step taken", k);
-  if (!st && rec_done(rec)) st = sr_set_error(SR_ENOMEM, "out of memory recording a phase");
-  return st;
-}
-
-int sr_record_backward(sr_work *w, sr_step_ctx *c, int k, const double *y0, double ymin,
-                       double rmax, sr_rec *rec) {
-  const sr_model_def *d = w->m->def;
-  memset(rec, 0, sizeof *rec);
-  rec->ny = d->ny;
-  int st = phase_reinit(w, c, k, y0, -w->m->tol.horizon);
-  if (st) return st;
-  int dir[SR_MAX_ROOTS] = {0};
-  dir[0] = -1;
-  CVodeSetRootDirection(w->cv, dir);
-  w->bw = 1;
-  w->bw_ymin = ymin;
-  w->bw_rmax = rmax;
-  w->rec = rec;
-  double tt = 0.0;
-  for (;;) {
-    int flag = CVode(w->cv, -w->m->tol.horizon, w->y, &tt, CV_ONE_STEP);
-    if (w->abort || flag < 0) { st = solver_error(w, flag, k, tt); break; }
-    if (rec_step(w, tt)) { st = sr_set_error(SR_ENOMEM, "out of memory recording a curve"); break; }
-    if (flag == CV_ROOT_RETURN || flag == CV_TSTOP_RETURN) break;
-  }
-  w->bw = 0;
-  w->rec = NULL;
-  if (!st && rec->n == 0) st = sr_set_error(SR_ESOLVER, "backward curve: no step taken");
-  if (!st && rec_done(rec)) st = sr_set_error(SR_ENOMEM, "out of memory recording a curve");
-  return st;
-}
 
 int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,
                     double *y, double *t_end, int *hit_end) {
@@ -460,15 +284,15 @@ int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double 
     *t_end = 0.0;
     return SR_OK;
   }
-  int st = phase_reinit(w, c, k, y0, t_stop);
+  int st = sr_phase_reinit(w, c, k, y0, t_stop);
   if (st) return st;
   int info[SR_MAX_ROOTS];
   double tt = 0.0;
   for (;;) {
     int flag = CVode(w->cv, t_stop, w->y, &tt, CV_NORMAL);
-    if (w->abort || flag < 0) return solver_error(w, flag, k, tt);
+    if (w->abort || flag < 0) return sr_solver_error(w, flag, k, tt);
     if (flag == CV_ROOT_RETURN) {
-      if (CVodeGetRootInfo(w->cv, info) < 0) return solver_error(w, flag, k, tt);
+      if (CVodeGetRootInfo(w->cv, info) < 0) return sr_solver_error(w, flag, k, tt);
       int ended = 0;
       for (int i = 0; i < ph->nevents; ++i) {
         if (ph->events[i].kind == SR_EV_PATH) { ++i; continue; }
@@ -476,7 +300,7 @@ int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double 
       }
       if (ended) { *hit_end = 1; break; }
       if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, t_stop) < 0)
-        return solver_error(w, flag, k, tt);
+        return sr_solver_error(w, flag, k, tt);
       continue;
     }
     break; /* CV_TSTOP_RETURN: exactly at t_stop */
@@ -510,7 +334,7 @@ static int run_phase0_memo(sr_work *w, sr_step_ctx *c, const double *y0, double 
       return SR_OK;
     }
   }
-  int st = run_phase(w, c, 0, y0, t, yend, term, mg);
+  int st = sr_run_phase(w, c, 0, y0, t, yend, term, mg);
   struct p0memo *e = &w->p0[w->p0next];
   e->ok = 0;
   if (st) return st;
@@ -566,7 +390,7 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
     if (k == 0 && d->phase0_by_end_control && !w->tr_on && d->nphases > 1)
       st = run_phase0_memo(w, &c, y, &t, yend, &term, mg);
     else
-      st = run_phase(w, &c, k, y, &t, yend, &term, mg);
+      st = sr_run_phase(w, &c, k, y, &t, yend, &term, mg);
     if (st) return st;
     if (term || k == d->nphases - 1) {
       if (d->finish(&c, k, term, t, yend, qq, o, mg))
@@ -665,91 +489,4 @@ int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *l
   char msg[SR_MSG];
   if (d->check_state(&c, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
   return d->control_bounds(&c, w, lo, hi);
-}
-
-/* ---- batches on worker threads ---- */
-typedef struct {
-  size_t err_index;
-  int status;
-  char msg[SR_MSG];
-} job_t;
-
-typedef struct {
-  const sr_model *m;
-  const double *q0, *u;
-  double *q1, *out, *margins, *lo, *hi;
-  int32_t *failure;
-  int bounds; /* 0: steps, 1: control bounds */
-  job_t *jobs; /* one per chunk */
-} batch_t;
-
-/* One chunk of the batch, with a work of its own; stops at its first error. */
-static int run_job(void *arg, int worker, size_t chunk, size_t i0, size_t i1) {
-  const batch_t *b = arg;
-  job_t *j = &b->jobs[chunk];
-  const sr_model_def *d = b->m->def;
-  sr_work *w = NULL;
-  (void)worker;
-  j->status = sr_work_create(b->m, &w);
-  if (j->status) {
-    j->err_index = i0;
-    snprintf(j->msg, sizeof j->msg, "%s", sr_errmsg());
-    return 0;
-  }
-  for (size_t i = i0; i < i1; ++i) {
-    int st;
-    if (b->bounds)
-      st = sr_control_bounds(b->m, w, b->q0 + i * d->nq, b->lo + i * d->nu, b->hi + i * d->nu);
-    else
-      st = sr_step(b->m, w, b->q0 + i * d->nq, b->u + i * d->nu,
-                   b->q1 ? b->q1 + i * d->nq : NULL, b->out ? b->out + i * d->nout : NULL,
-                   b->margins ? b->margins + i * d->ncon : NULL,
-                   b->failure ? b->failure + i : NULL);
-    if (st) {
-      j->status = st;
-      j->err_index = i;
-      snprintf(j->msg, sizeof j->msg, "%s", sr_errmsg());
-      break;
-    }
-  }
-  sr_work_free(w);
-  return 0; /* the worker goes on with the next chunk: every chunk is run */
-}
-
-/* The batch in one chunk per thread (chunk k: [n k / threads, n (k + 1) / threads)). */
-static int run_batch(batch_t *b, size_t n, int threads) {
-  if (threads < 1 || threads > 256)
-    return sr_set_error(SR_EINVAL, "threads must be in [1, 256], got %d", threads);
-  if (n == 0) return sr_set_error(SR_EINVAL, "n must be >= 1, got 0 (empty arrays)");
-  if ((size_t)threads > n) threads = (int)n;
-  /* on the heap: a caller's thread may have a small stack */
-  job_t *jobs = calloc((size_t)threads, sizeof *jobs); /* status SR_OK, no message */
-  if (!jobs) return sr_set_error(SR_ENOMEM, "out of memory for %d threads", threads);
-  b->jobs = jobs;
-  sr_parfor(n, (size_t)threads, threads, NULL, run_job, b, NULL);
-  int st = SR_OK;
-  for (int k = 0; k < threads && !st; ++k) /* report the error at the smallest index */
-    if (jobs[k].status)
-      st = sr_set_error(jobs[k].status, "at index %zu: %s", jobs[k].err_index, jobs[k].msg);
-  free(jobs);
-  return st;
-}
-
-int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u, int threads,
-                  double *q1, double *out, double *margins, int32_t *failure) {
-  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
-  if (n > 0 && (!q0 || (!u && m->def->nu > 0)))
-    return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
-  batch_t j = {.m = m, .q0 = q0, .u = u, .q1 = q1, .out = out, .margins = margins,
-               .failure = failure, .bounds = 0};
-  return run_batch(&j, n, threads);
-}
-
-int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
-                            double *lo, double *hi) {
-  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
-  if (n > 0 && (!q0 || !lo || !hi))
-    return sr_set_error(SR_EINVAL, "q0, lo and hi must not be NULL");
-  batch_t j = {.m = m, .q0 = q0, .lo = lo, .hi = hi, .bounds = 1};
-  return run_batch(&j, n, threads);
 }

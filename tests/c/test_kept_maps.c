@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "check.h"
-#include "sr_engine.h"
+#include "sr_endpoint.h"
 
 int main(void) {
   sr_limits lim;

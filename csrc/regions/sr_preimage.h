@@ -1,0 +1,13 @@
+/* Internal: pre(T) as intervals and the kernel's membership test (sr_preimage.c). */
+#ifndef SR_PREIMAGE_H
+#define SR_PREIMAGE_H
+
+#include "sr_project.h"
+
+int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o);
+/* pre(T) as intervals (keep 1: joined with T, for C_n; keep 0: for the kernel, seeded at
+ * the middle of each piece of seeds, or NULL) */
+int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
+                      int keep, const ivset *seeds, ivset *out);
+
+#endif

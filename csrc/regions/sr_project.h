@@ -1,0 +1,29 @@
+/* Internal: the projections of one grid state's feasible set onto each control and
+ * the per-state result they are kept in (sr_project.c). */
+#ifndef SR_PROJECT_H
+#define SR_PROJECT_H
+
+#include "sr_engine.h"
+
+struct point_out {
+  ivset X[2];   /* projections onto control 0 and 1 */
+  witness_t wit;
+  /* per piece of X[c]: the confirmed controls at its lower and upper end (eu: 4 values) and
+   * their target intervals (ej: 2 values), the starts of the neighbour repair */
+  double *eu[2];
+  int *ej[2];
+  int ecap[2];
+};
+
+void sre_po_free(point_out_t *o);
+int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
+                const double *uhi, int jlo, int jhi);
+int sre_po_copy(const point_out_t *a, point_out_t *b);
+/* cover (or NULL): confirmed values of control c at state i (the previous step's extended
+ * region, which the result is joined with): an end inside it needs no step map */
+/* decides: its ends are the result's (counted in the stats); 0 for membership tests */
+int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
+                point_out_t *po, witness_t *wit, int decides);
+int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);
+
+#endif
