@@ -1,32 +1,20 @@
-/* Internal: one pass over all grid states on the worker threads (sr_grid.c). */
+/* Internal: the runner of a pass over all grid states on the worker threads (sr_grid.c). */
 #ifndef SR_GRID_H
 #define SR_GRID_H
 
-#include "sr_project.h"
+#include "sr_engine.h"
 
-enum { SRE_SCAN = 0, SRE_PROJECT = 1, SRE_REPAIR = 2, SRE_KERNEL = 4 };
+/* A pass's work at grid state i on worker wk (errors go to wk's sticky status, sre_fail). */
+typedef void (*sre_state_fn)(worker_t *wk, size_t i, void *arg);
 
-/* One stage over the grid states and what it reads and writes besides the engine's per-state
- * scan data. */
 typedef struct {
-  int stage;
-  const ivset *T;     /* the target (projection, repair) or K (kernel) */
-  point_out_t *outs;  /* [N]: results (projection, kernel); the snapshot read (repair) */
-  int need_p;         /* project onto control 1 too */
-  /* projection while C grows (or NULL): */
-  const ivset *dnew;  /* the new part of the target: a state whose scan meets nothing of it
-                       * keeps the previous step's result */
-  const ivset *cover; /* the previous step's extended regions ([c * N + i]), which the
-                       * projection's result is joined with: an end inside them is not
-                       * confirmed */
-  /* repair: */
-  const unsigned char *todo; /* [N] states to retry */
-  point_out_t *rep;          /* [N] their new results */
-  unsigned char *chg;        /* [N] which changed */
-  const ivset *prev;         /* the previous step's extended regions ([c * N + i]), or NULL */
-} sre_stage_t;
+  sre_state_fn state;
+  void *arg;      /* the pass's own inputs and outputs */
+  int scan_model; /* the workers step the scan model (and get a work for the control bounds);
+                   * the grid states' records and kept step maps are not attached */
+} sre_pass_t;
 
-int sre_run_grid(engine_t *E, const sre_stage_t *st, long *evals, long *endpoints,
+int sre_run_grid(engine_t *E, const sre_pass_t *pass, long *evals, long *endpoints,
                  long *unconfirmed);
 
 #endif

@@ -373,3 +373,8 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
   }
   return extra_join(wk, out, &extra, &merged);
 }
+
+void sre_kernel_state(worker_t *wk, size_t i, void *arg) {
+  const sre_kernel_args *a = arg;
+  sre_kernel_point(wk, i, a->K, &a->outs[i]);
+}

@@ -5,6 +5,12 @@
 #include "sr_project.h"
 
 int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o);
+/* The kernel's membership pass (the runner's function, sr_grid.h; arg: sre_kernel_args). */
+typedef struct {
+  const ivset *K;
+  point_out_t *outs; /* [N]: each state's membership witness and projections */
+} sre_kernel_args;
+void sre_kernel_state(worker_t *wk, size_t i, void *arg);
 /* pre(T) as intervals (keep 1: joined with T, for C_n; keep 0: for the kernel, seeded at
  * the middle of each piece of seeds, or NULL) */
 int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,

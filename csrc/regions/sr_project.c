@@ -441,3 +441,19 @@ int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) 
   }
   return 0;
 }
+
+void sre_project_state(worker_t *wk, size_t i, void *arg) {
+  const sre_project_args *a = arg;
+  engine_t *E = wk->E;
+  point_out_t *o = &a->outs[i];
+  o->wit.ok = o->wit.kq = 0;
+  if (a->dnew && !sre_scan_meets(E, i, a->dnew)) { /* nothing lands in the new part: the */
+    o->X[0].n = o->X[1].n = 0;                     /* previous step's result stands */
+    return;
+  }
+  const ivset *cv = a->cover;
+  if (E->fixed_c >= 0)
+    sre_project_line(wk, i, a->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
+  else if (!sre_project(wk, i, a->T, 0, cv ? &cv[i] : NULL, o, &o->wit, 1) && a->need_p)
+    sre_project(wk, i, a->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL, 1);
+}

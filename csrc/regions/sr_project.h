@@ -24,6 +24,19 @@ int sre_po_copy(const point_out_t *a, point_out_t *b);
 /* decides: its ends are the result's (counted in the stats); 0 for membership tests */
 int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
                 point_out_t *po, witness_t *wit, int decides);
+/* The projection pass over the grid (the runner's function, sr_grid.h; arg: sre_project_args). */
+typedef struct {
+  const ivset *T;     /* the target */
+  point_out_t *outs;  /* [N]: the results */
+  int need_p;         /* project onto control 1 too */
+  /* while C grows (or NULL): */
+  const ivset *dnew;  /* the new part of the target: a state whose scan meets nothing of it
+                       * keeps the previous step's result */
+  const ivset *cover; /* the previous step's extended regions ([c * N + i]), which the
+                       * projection's result is joined with: an end inside them is not
+                       * confirmed */
+} sre_project_args;
+void sre_project_state(worker_t *wk, size_t i, void *arg);
 int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);
 
 #endif

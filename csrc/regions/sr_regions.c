@@ -20,6 +20,7 @@
 #include "sr_grid.h"
 #include "sr_preimage.h"
 #include "sr_repair.h"
+#include "sr_scan.h"
 #include "sr_structpath.h"
 #include "sr_options.h"
 
@@ -190,8 +191,9 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
      * step's confirmed pieces is not confirmed again. */
     if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
     status = sre_se_target(E, Tn);
-    sre_stage_t proj = {.stage = SRE_PROJECT, .T = Tn, .outs = outs, .need_p = 1,
-                        .dnew = Tp ? &D : NULL, .cover = pext};
+    sre_project_args pa = {.T = Tn, .outs = outs, .need_p = 1, .dnew = Tp ? &D : NULL,
+                           .cover = pext};
+    sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
     if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
     for (size_t i = 0; !status && Tp && i < N; ++i)
       if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
@@ -238,7 +240,8 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
   for (int n = 1; n <= o->kernel_max_steps && !status; ++n) {
     if (E->prog) { E->prog->stage = 2; E->prog->step = n; }
     status = sre_se_target(E, &K);
-    sre_stage_t mem = {.stage = SRE_KERNEL, .T = &K, .outs = outs};
+    sre_kernel_args ka = {.K = &K, .outs = outs};
+    sre_pass_t mem = {.state = sre_kernel_state, .arg = &ka};
     if (!status) PROF(n, "K member", status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
     if (status) break;
     drv->evals = drv->endpoints = drv->unconfirmed = 0;
@@ -311,7 +314,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
   if ((status = sre_se_init(E))) goto done;
-  sre_stage_t scan = {.stage = SRE_SCAN};
+  sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1};
   PROF(0, "scan", status = sre_run_grid(E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
   if (status) goto done;
 
@@ -484,7 +487,9 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   memcpy(s, states, sizeof(double) * n);
   E.s = s;
   status = sre_se_init(&E);
-  sre_stage_t scan = {.stage = SRE_SCAN}, proj = {.stage = SRE_PROJECT, .T = &R->C[0], .outs = outs, .need_p = 1};
+  sre_project_args pa = {.T = &R->C[0], .outs = outs, .need_p = 1};
+  sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1},
+             proj = {.state = sre_project_state, .arg = &pa};
   if (!status) status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed);
   if (!status) status = sre_se_target(&E, &R->C[0]);
   if (!status)

@@ -199,6 +199,22 @@ static int po_differ(const point_out_t *a, const point_out_t *b) {
   return 0;
 }
 
+/* The repair pass's inputs and outputs (the runner's function below). */
+typedef struct {
+  const ivset *T;
+  const point_out_t *snap;   /* [N] the results the retries read */
+  int need_p;
+  const unsigned char *todo; /* [N] states to retry */
+  point_out_t *rep;          /* [N] their new results */
+  unsigned char *chg;        /* [N] which changed */
+  const ivset *prev;         /* the previous step's extended regions ([c * N + i]), or NULL */
+} repair_args_t;
+
+static void repair_state(worker_t *wk, size_t i, void *arg) {
+  const repair_args_t *a = arg;
+  if (a->todo[i]) sre_repair_point(wk, i, a->T, a->snap, a->need_p, a->prev, &a->rep[i], a->chg);
+}
+
 /* 'pouts' (or NULL): the previous step's repaired results, of which outs holds the union with
  * this step's; a state is retried only if it or a neighbour changed since (the retries start
  * from the neighbours' ends, and the previous step's retries from the same ends are in it). */
@@ -222,9 +238,10 @@ int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
     for (size_t i = 0; i < N; ++i) n += todo[i];
     if (!n) break;
     memset(chg, 0, N);
-    sre_stage_t st = {.stage = SRE_REPAIR, .T = T, .outs = outs, .need_p = need_p,
-                      .todo = todo, .rep = rep, .chg = chg, .prev = prev};
-    status = sre_run_grid(E, &st, evals, endpoints, unconfirmed);
+    repair_args_t a = {.T = T, .snap = outs, .need_p = need_p, .todo = todo, .rep = rep,
+                       .chg = chg, .prev = prev};
+    sre_pass_t pass = {.state = repair_state, .arg = &a};
+    status = sre_run_grid(E, &pass, evals, endpoints, unconfirmed);
     if (status) break;
     for (size_t i = 0; i < N; ++i)
       if (chg[i]) { point_out_t t = outs[i]; outs[i] = rep[i]; rep[i] = t; }

@@ -238,3 +238,8 @@ int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j
   *w = segment_entry(T, *j, q, q2);
   return 1;
 }
+
+void sre_scan_state(worker_t *wk, size_t i, void *arg) {
+  (void)arg;
+  sre_scan_point(wk, i);
+}
