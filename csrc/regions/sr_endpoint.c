@@ -108,6 +108,23 @@ static int prob_values_kept(prob_t *P, const double *v) {
   return 0;
 }
 
+void sre_prob_take_evals(prob_t *P, const prob_t *Q) {
+  P->a = Q->a;
+  P->b = Q->b;
+  P->j = Q->j;
+  memcpy(P->last, Q->last, sizeof P->last);
+  P->have = Q->have;
+  P->have_grad = 0; /* the difference steps depend on the bounds */
+  P->last_full = Q->last_full;
+  memcpy(P->c, Q->c, sizeof P->c);
+  P->err = Q->err;
+  P->trk_on = Q->trk_on;
+  P->trk_have = Q->trk_have;
+  P->trk_j = Q->trk_j;
+  P->trk_sign = Q->trk_sign;
+  memcpy(P->trk_v, Q->trk_v, sizeof P->trk_v);
+}
+
 static int prob_eval(prob_t *P, const double *v, int grad) {
   if (prob_values_kept(P, v)) return -1;
   if (grad && !P->have_grad) {
@@ -436,15 +453,14 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
         if (q == jobj || P->lb[q] == P->ub[q]) continue;
         int at = v[q] - P->lb[q] < tq ? 0 : (P->ub[q] - v[q] < tq ? 1 : -1);
         if (at < 0) continue;
-        double w[3], keep[2] = {P->lb[q], P->ub[q]}, cw[SR_MAX_CON + 2];
+        double w[3], cw[SR_MAX_CON + 2];
         int se2 = 0;
         memcpy(w, v, sizeof w);
-        w[q] = P->lb[q] = P->ub[q] = at ? keep[1] : keep[0];
-        P->have_grad = 0; /* the difference steps depend on the bounds */
-        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
-        P->lb[q] = keep[0];
-        P->ub[q] = keep[1];
-        P->have_grad = 0;
+        prob_t H = *P; /* the search with variable q held: a problem with bounds of its own */
+        w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
+        H.have_grad = 0; /* the difference steps depend on the bounds */
+        int rc2 = run_nlopt(&H, NLOPT_LD_SLSQP, &obj, w, H.slsqp_only ? 50 : 200);
+        sre_prob_take_evals(P, &H);
         if (P->err) return -1;
         if (!rc2 && prob_check(P, w, ctol, cw, 0, &se2) && obj.sign * w[jobj] < obj.sign * v[jobj])
           cand_add(P, cs, &ncand, w, se2);

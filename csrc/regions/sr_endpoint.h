@@ -32,6 +32,10 @@ typedef struct cand { double v[3], a, b; int full, j; } cand_t; /* a, b: its tar
 /* The candidates of several searches, of which the caller confirms the most extreme. */
 typedef struct { cand_t v[NPOOL]; int n; } cand_pool_t;
 
+/* P takes what Q evaluated (Q: a copy of P with bounds or settings of its own, for one search):
+ * its kept values (whose difference quotients depend on Q's bounds: not kept), its error, its
+ * target interval and its tracked point. P's bounds and settings stay its own. */
+void sre_prob_take_evals(prob_t *P, const prob_t *Q);
 int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best);
 /* Whether the step map confirms v feasible to ctol (P->err set on an error). */
 int sre_prob_confirm(prob_t *P, const double *v, double ctol);

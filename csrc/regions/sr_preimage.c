@@ -59,9 +59,9 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
 }
 
 /* Whether state s (between grid states) is in pre(T): the scan and the projection of a grid
- * state, at the probe slot (index N). 1 with a confirmed witness, 0 if none, < 0 on error.
- * The slot's box is E->box[4 N]. */
-static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
+ * state, at the probe slot (index N, the probe's scratch). 1 with a confirmed witness, 0 if
+ * none, < 0 on error; box: the probe's control box (4 values: lo0, hi0, lo1, hi1). */
+static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit, double *box) {
   engine_t *E = wk->E;
   size_t i = E->N;
   if (!wk->ws && sr_work_create(&E->scan_m, &wk->ws)) return sre_fail(wk, SR_ENOMEM);
@@ -75,6 +75,7 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit) {
   wk->wb = NULL;
   wk->scan = 0;
   if (st) return st;
+  memcpy(box, &E->box[4 * i], sizeof(double) * 4);
   wk->cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
   wk->cache[0] = NAN;
   maps_t *kept = wk->maps;
@@ -138,7 +139,8 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int r
     if (it == PROBE_MAX(E)) { *open = 1; break; }
     double m = 0.5 * (*e + g), e2, u2[2];
     witness_t pw = {.ok = 0};
-    int mem = probe_state(wk, m, T, &pw);
+    double pbox[4];
+    int mem = probe_state(wk, m, T, &pw, pbox);
     if (mem < 0) return wk->status;
     if (!mem) {
       *open = !refined;
@@ -147,7 +149,7 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int r
     *e = m;
     refined = 0;
     if (!refine) continue;
-    int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), &E->box[4 * E->N],
+    int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), pbox,
                               &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
     if (ok < 0) return wk->status;
     /* a refinement that gets no further than tol beyond the probe is not tried again: the
@@ -197,12 +199,10 @@ static int end_from_probe(worker_t *wk, const ivset *T, double v, size_t g, int 
  * it: v is probed, and from its witness both ends are refined out to the grid states and
  * probed beyond. 1 with [lim[0], lim[1]], 0 if v is not in pre(T), < 0 on an error. */
 static int piece_around(worker_t *wk, const ivset *T, double v, size_t a, double *lim) {
-  engine_t *E = wk->E;
   witness_t pw = {.ok = 0};
-  int mem = probe_state(wk, v, T, &pw);
-  if (mem <= 0) return mem;
   double bx[4];
-  memcpy(bx, &E->box[4 * E->N], sizeof bx); /* the probe's box, before the slot is reused */
+  int mem = probe_state(wk, v, T, &pw, bx);
+  if (mem <= 0) return mem;
   for (int sd = 0; sd < 2; ++sd)
     if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) return -1;
   return 1;
@@ -292,9 +292,10 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
           for (int r = 0; r < q && !dup; ++r)
             dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
           if (dup) continue;
-          P.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
-          int ok = sre_solve_endpoint(&P, 0, side, starts, 2, &pool, b3);
-          P.slsqp_only = 0;
+          prob_t Q = P;
+          Q.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
+          int ok = sre_solve_endpoint(&Q, 0, side, starts, 2, &pool, b3);
+          sre_prob_take_evals(&P, &Q);
           if (ok < 0) return wk->status;
         }
         have = sre_cand_pick(&P, pool.v, &pool.n, 0, side ? -1.0 : 1.0, best);
@@ -344,11 +345,10 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       size_t a = cell_of(E, v);
       if (outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
       witness_t pw = {.ok = 0};
-      int mem = probe_state(wk, v, T, &pw);
+      double lim[2], bx[4];
+      int mem = probe_state(wk, v, T, &pw, bx);
       if (mem < 0) break;
       if (!mem) continue;
-      double lim[2], bx[4];
-      memcpy(bx, &E->box[4 * N], sizeof bx); /* the probe's box, before the slot is reused */
       if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) break;
       /* the inner end too: the piece can reach across T's end to its other side (a strip
        * below a point target that only the shortest steps reach, "Probes next to the

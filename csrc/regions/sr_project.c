@@ -255,14 +255,14 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     int ok = sre_best_endpoint(P, T, c, side, ns, starts, js, best, &j, reached, jr, &nr);
     if (ok < 0) return -1;
     if (nin) {
-      double b2[2], keep[2] = {P->lb[c], P->ub[c]};
+      double b2[2];
       double vi = sre_col_value(box, ti, M, c);
       int j2, n2 = 0;
-      P->lb[c] = fmin(vi, vn);
-      P->ub[c] = fmax(vi, vn);
-      int ok2 = sre_best_endpoint(P, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
-      P->lb[c] = keep[0];
-      P->ub[c] = keep[1];
+      prob_t Q = *P; /* the inner starts' searches: a bracket of their own */
+      Q.lb[c] = fmin(vi, vn);
+      Q.ub[c] = fmax(vi, vn);
+      int ok2 = sre_best_endpoint(&Q, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
+      sre_prob_take_evals(P, &Q);
       if (ok2 < 0) return -1;
       nr += n2;
       if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
