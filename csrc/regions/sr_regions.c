@@ -61,55 +61,77 @@ static void init_scan_model(engine_t *E) {
   E->scan_m.tol.atol = fmax(E->m->tol.atol, 1e-9);
 }
 
-static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
-                      char *msg) {
+/* ---- the option checks: each rule of the input a function, check_opts their sequence ---- */
+/* The engine's models: a 1-D section state and 2 controls. */
+static int check_dims(const sr_model *m, char *msg) {
   if (m->def->nq != 1 || m->def->nu != 2) {
     snprintf(msg, SR_MSG, "the region engine needs a 1-D state and 2 controls; model '%s' has "
              "%d and %d", m->def->name, m->def->nq, m->def->nu);
     return SR_EINVAL;
   }
+  return SR_OK;
+}
+
+/* The target is given, with a count in range (checked before the target is read). */
+static int check_target_given(const double *target, size_t nt, char *msg) {
   if (!target) {
     snprintf(msg, SR_MSG, "target must not be NULL");
     return SR_EINVAL;
   }
-  if (nt < 1 || nt > 10000) { /* before the target is read */
+  if (nt < 1 || nt > 10000) {
     snprintf(msg, SR_MSG, "ntarget (the target's intervals) must be in [1, 10000], got %zu", nt);
     return SR_EINVAL;
   }
-  /* each field in its range (the option table, sr_options.c) */
-  if (sr_region_opts_check_ranges(o, msg)) return SR_EINVAL;
-  /* the state interval's ends are states of the model (a grid state outside would fail) */
-  {
-    double q[SR_MAX_Q] = {0};
-    sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q};
-    for (int e = 0; e < 2; ++e) {
-      char why[SR_MSG];
-      q[0] = e ? o->state_hi : o->state_lo;
-      if (m->def->check_state(&c, why)) {
-        snprintf(msg, SR_MSG, "%s = %.17g is not a state of model '%s' (%.300s)",
-                 e ? "state_hi" : "state_lo", q[0], m->def->name, why);
-        return SR_EINVAL;
-      }
-    }
-  }
-  if (m->def->margin_landing) { /* landing sets must lie in q1 >= 0 (sr_model.h) */
-    if (o->state_lo < 0.0) {
-      snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
-               "%.17g", m->def->name, o->state_lo);
+  return SR_OK;
+}
+
+/* The state interval's ends are states of the model (a grid state outside would fail). */
+static int check_state_ends(const sr_model *m, const sr_region_opts *o, char *msg) {
+  double q[SR_MAX_Q] = {0};
+  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q};
+  for (int e = 0; e < 2; ++e) {
+    char why[SR_MSG];
+    q[0] = e ? o->state_hi : o->state_lo;
+    if (m->def->check_state(&c, why)) {
+      snprintf(msg, SR_MSG, "%s = %.17g is not a state of model '%s' (%.300s)",
+               e ? "state_hi" : "state_lo", q[0], m->def->name, why);
       return SR_EINVAL;
     }
-    for (size_t k = 0; target && k < 2 * nt; ++k)
-      if (target[k] < 0.0) {
-        snprintf(msg, SR_MSG, "target values must be >= 0 for model '%s' (its states are "
-                 ">= 0), got %.17g", m->def->name, target[k]);
-        return SR_EINVAL;
-      }
   }
+  return SR_OK;
+}
+
+/* A model with landing margins lands in q1 >= 0 (sr_model.h): its states and targets too. */
+static int check_landing_sign(const sr_model *m, const double *target, size_t nt,
+                              const sr_region_opts *o, char *msg) {
+  if (!m->def->margin_landing) return SR_OK;
+  if (o->state_lo < 0.0) {
+    snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
+             "%.17g", m->def->name, o->state_lo);
+    return SR_EINVAL;
+  }
+  for (size_t k = 0; target && k < 2 * nt; ++k)
+    if (target[k] < 0.0) {
+      snprintf(msg, SR_MSG, "target values must be >= 0 for model '%s' (its states are "
+               ">= 0), got %.17g", m->def->name, target[k]);
+      return SR_EINVAL;
+    }
+  return SR_OK;
+}
+
+/* The scan's cells fit in memory. */
+static int check_scan_cells(const sr_region_opts *o, char *msg) {
   if ((double)o->grid * o->scan[0] * o->scan[1] > SR_MAX_SCAN_CELLS) {
     snprintf(msg, SR_MSG, "grid * scan[0] * scan[1] must be <= %d (memory), got %.0f",
              SR_MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
     return SR_EINVAL;
   }
+  return SR_OK;
+}
+
+/* Each target interval is finite, lo <= hi, inside the state interval. */
+static int check_target_intervals(const double *target, size_t nt, const sr_region_opts *o,
+                                  char *msg) {
   for (size_t k = 0; k < nt; ++k) {
     double a = target[2 * k], b = target[2 * k + 1];
     if (!isfinite(a) || !isfinite(b) || a > b || a < o->state_lo || b > o->state_hi) {
@@ -118,6 +140,17 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
       return SR_EINVAL;
     }
   }
+  return SR_OK;
+}
+
+static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
+                      char *msg) {
+  if (check_dims(m, msg) || check_target_given(target, nt, msg)) return SR_EINVAL;
+  /* each field in its range (the option table, sr_options.c) */
+  if (sr_region_opts_check_ranges(o, msg)) return SR_EINVAL;
+  if (check_state_ends(m, o, msg) || check_landing_sign(m, target, nt, o, msg) ||
+      check_scan_cells(o, msg) || check_target_intervals(target, nt, o, msg))
+    return SR_EINVAL;
   return SR_OK;
 }
 
@@ -171,6 +204,75 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
 #define PROF(n, name, stmt) stmt
 #endif
 
+/* ---- one step n of C: its passes, each a function, compute_steps their sequence ---- */
+/* Projection: every grid state's feasible set projected onto C_{n-1} whole. Controls that land
+ * in C_{n-1} land in C_{n-2} (the previous step's result, joined in after) or in the new part D
+ * of C_{n-1}: a state whose scan meets nothing of D keeps the previous result, and an end that
+ * falls inside the previous step's confirmed pieces (pext) is not confirmed again
+ * (docs/regions.md, "Projection onto the whole target"). */
+static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const ivset *Tn,
+                        const ivset *D, const ivset *pext, point_out_t *outs) {
+  sre_project_args pa = {.T = Tn, .outs = outs, .need_p = 1, .dnew = D, .cover = pext};
+  sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
+  int status = sre_se_target(E, Tn);
+  (void)drv; /* for PROF */
+  (void)n;
+  if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
+  return status;
+}
+
+/* Join with the previous step: each state's projections united with its previous ones. */
+static int step_join_prev(size_t N, point_out_t *outs, const point_out_t *pouts, const ivset *Tp,
+                          const ivset *Tn) {
+  for (size_t i = 0; i < N; ++i)
+    if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) return sr_set_error(SR_ENOMEM, "out of memory");
+  return SR_OK;
+}
+
+/* This step's results become the previous ones of the next step. */
+static int step_keep(size_t N, const point_out_t *outs, point_out_t *pouts) {
+  for (size_t i = 0; i < N; ++i)
+    if (sre_po_copy(&outs[i], &pouts[i])) return sr_set_error(SR_ENOMEM, "out of memory");
+  return SR_OK;
+}
+
+/* The extended regions of step n: the projections, pieces within tol joined into one. */
+static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double tol) {
+  for (size_t i = 0; i < N; ++i)
+    for (int c = 0; c < 2; ++c) {
+      if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) return sr_set_error(SR_ENOMEM, "out of memory");
+      sr_ivs_join_close(&ext[c * N + i], tol); /* pieces within tol are one */
+    }
+  return SR_OK;
+}
+
+/* C_n = C_{n-1} u pre(C_{n-1}), pieces within tol joined (pre: scratch). */
+static int step_grow(engine_t *E, sr_regions *R, worker_t *drv, int n, point_out_t *outs,
+                     ivset *pre) {
+  const ivset *Tn = &R->C[n - 1];
+  int status;
+  PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, pre));
+  if (status) return sr_set_error(status, "%s", drv->msg);
+  if (sr_ivs_union(Tn, pre, &R->C[n])) return sr_set_error(SR_ENOMEM, "out of memory");
+  sr_ivs_join_close(&R->C[n], E->o->tol);
+  return SR_OK;
+}
+
+/* Whether C_n = C_{n-1} (to tol): C converged at n - 1, and the extended regions at n + 1
+ * equal those at n; R->conv says where each converged. */
+static int step_converged(sr_regions *R, int n, const ivset *ext, const ivset *pext, double tol) {
+  size_t N = R->N;
+  if (!sr_ivs_close(&R->C[n], &R->C[n - 1], tol)) return 0;
+  R->conv[0] = n - 1;
+  for (int c = 0; c < 2; ++c) {
+    int same = n >= 2;
+    for (size_t i = 0; i < N && same; ++i)
+      same = sr_ivs_close(&ext[c * N + i], &pext[c * N + i], tol);
+    R->conv[1 + c] = same ? n - 1 : n;
+  }
+  return 1;
+}
+
 /* The C_n and extended regions, n = 1 .. max_steps until C_n = C_{n-1} (to tol), into R;
  * outs and pouts: per-state scratch (this step's and the previous step's results). */
 static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t *outs,
@@ -184,46 +286,18 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
     if (E->prog) { E->prog->stage = 1; E->prog->step = n; }
     const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
     ivset *ext = &R->ext[(size_t)(n - 1) * 2 * N], *pext = n >= 2 ? ext - 2 * N : NULL;
-    /* Controls that land in C_{n-1} land in C_{n-2} (the previous step's result, joined in
-     * below) or in the new part D of C_{n-1}. A state whose scan meets nothing of D keeps
-     * the previous result; the others are projected onto C_{n-1} whole
-     * (docs/regions.md, "Rules": "Projection onto the whole target"), and an end that falls inside the previous
-     * step's confirmed pieces is not confirmed again. */
     if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    status = sre_se_target(E, Tn);
-    sre_project_args pa = {.T = Tn, .outs = outs, .need_p = 1, .dnew = Tp ? &D : NULL,
-                           .cover = pext};
-    sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
-    if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
-    for (size_t i = 0; !status && Tp && i < N; ++i)
-      if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
+    status = step_project(E, R, drv, n, Tn, Tp ? &D : NULL, pext, outs);
+    if (!status && Tp) status = step_join_prev(N, outs, pouts, Tp, Tn);
     if (!status)
       PROF(n, "repair", status = sre_repair_grid(E, Tn, outs, 1, pext, n >= 2 ? pouts : NULL,
                                                  &R->evals, &R->endpoints, &R->unconfirmed));
-    for (size_t i = 0; !status && i < N; ++i)
-      if (sre_po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+    if (!status) status = step_keep(N, outs, pouts);
     if (status) break;
     R->nsteps = n;
-    for (size_t i = 0; i < N && !status; ++i)
-      for (int c = 0; c < 2 && !status; ++c)
-        if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
-        else sr_ivs_join_close(&ext[c * N + i], o->tol); /* pieces within tol are one */
-    if (status) break;
-    PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, &pre));
-    if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
-    if (sr_ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    sr_ivs_join_close(&R->C[n], o->tol);
-    if (sr_ivs_close(&R->C[n], &R->C[n - 1], o->tol)) {
-      /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
-      R->conv[0] = n - 1;
-      for (int c = 0; c < 2; ++c) {
-        int same = n >= 2;
-        for (size_t i = 0; i < N && same; ++i)
-          same = sr_ivs_close(&ext[c * N + i], &pext[c * N + i], o->tol);
-        R->conv[1 + c] = same ? n - 1 : n;
-      }
-      break;
-    }
+    if ((status = step_store_ext(N, outs, ext, o->tol))) break;
+    if ((status = step_grow(E, R, drv, n, outs, &pre))) break;
+    if (step_converged(R, n, ext, pext, o->tol)) break;
   }
   sr_ivs_free(&pre);
   sr_ivs_free(&D);
@@ -260,6 +334,15 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
   sr_ivs_free(&next);
   R->kernel = K;
   return status;
+}
+
+/* The minimum steps of each grid state: the least n with the state in C_n, or -1. */
+static void min_steps_pass(sr_regions *R) {
+  for (size_t i = 0; i < R->N; ++i) {
+    R->min_steps[i] = -1;
+    for (int n = 0; n <= R->nsteps; ++n)
+      if (sr_ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
+  }
 }
 
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
@@ -330,11 +413,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   R->endpoints += wk.endpoints;
   R->unconfirmed += wk.unconfirmed;
   if (status) goto done;
-  for (size_t i = 0; i < N; ++i) {
-    R->min_steps[i] = -1;
-    for (int n = 0; n <= R->nsteps; ++n)
-      if (sr_ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
-  }
+  min_steps_pass(R);
   if (o.kernel) status = compute_kernel(E, R, drv, outs);
 
 done:
