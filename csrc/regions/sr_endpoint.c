@@ -180,7 +180,7 @@ static void nl_eq(unsigned m, double *res, unsigned n, const double *x, double *
 
 typedef struct { int j; double sign; } obj_t;
 static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
-  obj_t *o = d;
+  const obj_t *o = d;
   if (grad) {
     for (unsigned j = 0; j < n; ++j) grad[j] = 0.0;
     grad[o->j] = o->sign;
@@ -264,12 +264,12 @@ static int back_inside(prob_t *P, int jobj, double sign, double ct, double *w) {
   return 0;
 }
 
-static int run_nlopt(prob_t *P, nlopt_algorithm alg, obj_t *obj, double *v, int maxeval) {
+static int run_nlopt(prob_t *P, nlopt_algorithm alg, const obj_t *obj, double *v, int maxeval) {
   nlopt_opt opt = nlopt_create(alg, P->nvar);
   if (!opt) return -1;
   nlopt_set_lower_bounds(opt, P->lb);
   nlopt_set_upper_bounds(opt, P->ub);
-  nlopt_set_min_objective(opt, nl_obj, obj);
+  nlopt_set_min_objective(opt, nl_obj, (void *)obj); /* read only (nl_obj) */
   double tolv[SR_MAX_CON + 2];
   double ct = nlopt_ctol(P);
   for (int k = 0; k < SR_MAX_CON + 2; ++k) tolv[k] = ct;
@@ -381,6 +381,94 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
   return st;
 }
 
+/* ---- the rules of one search, each a function (docs/regions.md, "Rules") ---- */
+/* Back inside after a zigzag: SLSQP can zigzag next to the optimum, its iterates within ctol
+ * but just beyond its own tolerance, and stop with no better point than its start: the most
+ * extreme of them (tracked while P->trk_on), stepped back inside on the linearisation (by at
+ * most 0.1 tol), is its answer (*v, *rc = 0). -1 on an error. */
+static int zigzag_back_inside(prob_t *P, const obj_t *obj, double *v, int *rc) {
+  int jobj = obj->j;
+  if (!(P->trk_have && obj->sign * P->trk_v[jobj] < obj->sign * v[jobj] - 1e-3 * P->wk->E->tol))
+    return 0;
+  double w[3];
+  memcpy(w, P->trk_v, sizeof w);
+  int bi = back_inside(P, jobj, obj->sign, nlopt_ctol(P), w);
+  if (bi < 0) return -1;
+  if (bi && obj->sign * w[jobj] < obj->sign * v[jobj]) {
+    memcpy(v, w, sizeof w);
+    *rc = 0;
+  }
+  return 0;
+}
+
+/* Restart while nothing is active: SLSQP can stop (XTOL_REACHED) short of the optimum after a
+ * failed line search, and COBYLA after a few evaluations when its start has variables on
+ * their bounds: a linear objective's optimum has an active constraint or bound, so a feasible
+ * point v (constraints cv) with none active is restarted from with SLSQP (a few times, while
+ * it improves). -1 on an error. */
+static int restart_while_none_active(prob_t *P, const obj_t *obj, double *v, double *cv,
+                                     int *se, int rc) {
+  int jobj = obj->j;
+  double ctol = P->wk->E->ctol;
+  for (int r = 0; r < 4 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
+    double w[3], cw[SR_MAX_CON + 2];
+    int se2 = 0;
+    memcpy(w, v, sizeof w);
+    int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, obj, w, P->slsqp_only ? 50 : 200);
+    if (P->err) return -1;
+    if (rc2 || !prob_check(P, w, ctol, cw, 0, &se2) ||
+        !(obj->sign * w[jobj] < obj->sign * v[jobj] - 1e-3 * P->wk->E->tol)) {
+      if (P->err) return -1;
+      break;
+    }
+    memcpy(v, w, sizeof w);
+    memcpy(cv, cw, sizeof cw);
+    *se = se2;
+  }
+  return 0;
+}
+
+/* A bound and a constraint active together: from a point v on another variable's bound the
+ * search goes on along it, that variable held (a problem with bounds of its own); a better
+ * feasible point is a candidate. -1 on an error. */
+static int search_along_bounds(prob_t *P, const obj_t *obj, const double *v, cand_t *cs,
+                               int *ncand) {
+  int jobj = obj->j;
+  double ctol = P->wk->E->ctol;
+  for (int q = 0; q < P->nvar; ++q) {
+    double tq = 10.0 * P->wk->E->tol;
+    if (q == jobj || P->lb[q] == P->ub[q]) continue;
+    int at = v[q] - P->lb[q] < tq ? 0 : (P->ub[q] - v[q] < tq ? 1 : -1);
+    if (at < 0) continue;
+    double w[3], cw[SR_MAX_CON + 2];
+    int se2 = 0;
+    memcpy(w, v, sizeof w);
+    prob_t H = *P; /* the search with variable q held */
+    w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
+    H.have_grad = 0; /* the difference steps depend on the bounds */
+    int rc2 = run_nlopt(&H, NLOPT_LD_SLSQP, obj, w, H.slsqp_only ? 50 : 200);
+    sre_prob_take_evals(P, &H);
+    if (P->err) return -1;
+    if (!rc2 && prob_check(P, w, ctol, cw, 0, &se2) && obj->sign * w[jobj] < obj->sign * v[jobj])
+      cand_add(P, cs, ncand, w, se2);
+    if (P->err) return -1;
+  }
+  return 0;
+}
+
+/* Active within 1e-10: a run that converged (NLopt's code 0) at v needs no COBYLA, unless
+ * SLSQP stopped where it started (start), away from the variable's bounds (it can stall on
+ * its first line search), or where its restarts left no constraint or bound active. */
+static int converged(const prob_t *P, const obj_t *obj, const double *v, const double *cv,
+                     const double *start) {
+  int jobj = obj->j;
+  double tb = 10.0 * P->wk->E->tol;
+  int maximize = obj->sign < 0;
+  int moved = fabs(v[jobj] - start[jobj]) > 1e-3 * P->wk->E->tol ||
+              (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
+  return moved && bound_or_active(P, v, cv, jobj);
+}
+
 static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                           int nstarts, cand_pool_t *pool, double *best) {
   worker_t *wk = P->wk;
@@ -405,74 +493,17 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
                          attempt == 0 ? (P->slsqp_only ? 50 : 200) : 600);
       P->trk_on = 0;
       if (P->err) return -1;
-      /* SLSQP can zigzag next to the optimum, its iterates within ctol but just beyond its own
-       * tolerance, and stop with no better point than its start: the most extreme of them,
-       * stepped back inside on the linearisation (by at most 0.1 tol), is its answer
-       * (docs/regions.md, "Rules": "Back inside after a zigzag") */
-      if (attempt == 0 && P->trk_have &&
-          obj.sign * P->trk_v[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol) {
-        double w[3];
-        memcpy(w, P->trk_v, sizeof w);
-        int bi = back_inside(P, jobj, obj.sign, nlopt_ctol(P), w);
-        if (bi < 0) return -1;
-        if (bi && obj.sign * w[jobj] < obj.sign * v[jobj]) {
-          memcpy(v, w, sizeof w);
-          rc = 0;
-        }
-      }
+      if (attempt == 0 && zigzag_back_inside(P, &obj, v, &rc)) return -1;
       /* feasibility decides, whatever NLopt's return code says */
       double cv[SR_MAX_CON + 2];
       if (!prob_check(P, v, ctol, cv, 0, &se)) {
         if (P->err) return -1;
         continue;
       }
-      /* SLSQP can stop (XTOL_REACHED) short of the optimum after a failed line search, and
-       * COBYLA after a few evaluations when its start has variables on their bounds: a
-       * linear objective's optimum has an active constraint or bound, so a point with none
-       * active is restarted from with SLSQP (a few times, while it improves) */
-      for (int r = 0; r < 4 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
-        double w[3], cw[SR_MAX_CON + 2];
-        int se2 = 0;
-        memcpy(w, v, sizeof w);
-        int rc2 = run_nlopt(P, NLOPT_LD_SLSQP, &obj, w, P->slsqp_only ? 50 : 200);
-        if (P->err) return -1;
-        if (rc2 || !prob_check(P, w, ctol, cw, 0, &se2) ||
-            !(obj.sign * w[jobj] < obj.sign * v[jobj] - 1e-3 * wk->E->tol)) {
-          if (P->err) return -1;
-          break;
-        }
-        memcpy(v, w, sizeof w);
-        memcpy(cv, cw, sizeof cw);
-        se = se2;
-      }
+      if (restart_while_none_active(P, &obj, v, cv, &se, rc)) return -1;
       cand_add(P, cs, &ncand, v, se);
-      /* From a point on another variable's bound the search goes on along it, that variable
-       * held (docs/regions.md, "Rules": "A bound and a constraint active together"). */
-      for (int q = 0; q < P->nvar && attempt == 0 && rc == 0; ++q) {
-        double tq = 10.0 * wk->E->tol;
-        if (q == jobj || P->lb[q] == P->ub[q]) continue;
-        int at = v[q] - P->lb[q] < tq ? 0 : (P->ub[q] - v[q] < tq ? 1 : -1);
-        if (at < 0) continue;
-        double w[3], cw[SR_MAX_CON + 2];
-        int se2 = 0;
-        memcpy(w, v, sizeof w);
-        prob_t H = *P; /* the search with variable q held: a problem with bounds of its own */
-        w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
-        H.have_grad = 0; /* the difference steps depend on the bounds */
-        int rc2 = run_nlopt(&H, NLOPT_LD_SLSQP, &obj, w, H.slsqp_only ? 50 : 200);
-        sre_prob_take_evals(P, &H);
-        if (P->err) return -1;
-        if (!rc2 && prob_check(P, w, ctol, cw, 0, &se2) && obj.sign * w[jobj] < obj.sign * v[jobj])
-          cand_add(P, cs, &ncand, w, se2);
-        if (P->err) return -1;
-      }
-      /* converged: no need for COBYLA, unless SLSQP stopped where it started, away from the
-       * variable's bounds (it can stall on its first line search), or where its restarts
-       * left no constraint or bound active (docs/regions.md, "Rules": "Active within 1e-10") */
-      double tb = 10.0 * wk->E->tol;
-      int moved = fabs(v[jobj] - starts[k][jobj]) > 1e-3 * wk->E->tol ||
-                  (maximize ? P->ub[jobj] - v[jobj] : v[jobj] - P->lb[jobj]) < tb;
-      found = rc == 0 && moved && bound_or_active(P, v, cv, jobj);
+      if (attempt == 0 && rc == 0 && search_along_bounds(P, &obj, v, cs, &ncand)) return -1;
+      found = rc == 0 && converged(P, &obj, v, cv, starts[k]);
     }
     if (found && !pool) {
       int ok = sre_cand_pick(P, cs, &ncand, jobj, obj.sign, best);
