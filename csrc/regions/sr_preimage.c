@@ -228,10 +228,97 @@ static int extra_join(worker_t *wk, ivset *out, ivset *extra, ivset *tmp) {
   return st;
 }
 
-int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                         int keep, const ivset *seeds, ivset *out) {
+/* Boundary starts: the witness and every confirmed end of both projections at state ie
+ * (docs/regions.md, "Rules": "Boundary starts: every confirmed end"); returns their count. */
+static int boundary_starts(const point_out_t *o, double (*cu)[2], int *cj) {
+  const witness_t *wt = &o->wit;
+  int nc = 0;
+  cu[nc][0] = wt->u[0]; cu[nc][1] = wt->u[1]; cj[nc++] = wt->j;
+  for (int c = 0; c < 2; ++c)
+    for (int k = 0; k < o->X[c].n && k < PRE_STARTS; ++k)
+      for (int e = 0; e < 2; ++e) {
+        cu[nc][0] = o->eu[c][4 * k + 2 * e];
+        cu[nc][1] = o->eu[c][4 * k + 2 * e + 1];
+        cj[nc++] = o->ej[c][2 * k + e];
+      }
+  return nc;
+}
+
+/* End side (1: upper) of the run of member grid states ending at ie: refined in the bracket
+ * [s_ie, its outer neighbour] with the state as a variable (P: the problem, its bounds set
+ * here), the bracket moved outward while the optimum is on it, then probed beyond. A bracket
+ * inside T (keep 1) or whose inside misses T (keep 0) is not refined. *end starts at s_ie.
+ * -1 on an error (wk's status). */
+static int pre_end(worker_t *wk, prob_t *P, const ivset *T, const point_out_t *outs, int keep,
+                   size_t ie, int side, double *end) {
+  engine_t *E = wk->E;
   size_t N = E->N;
-  out->n = 0;
+  double cu[1 + 4 * PRE_STARTS][2];
+  int cj[1 + 4 * PRE_STARTS], nc = boundary_starts(&outs[ie], cu, cj);
+  size_t gin = 0;
+  int probe = 0, conf = 1;
+  for (;;) {
+    size_t in = side ? ie + 1 : ie - 1;
+    P->lb[0] = fmin(E->s[ie], E->s[in]);
+    P->ub[0] = fmax(E->s[ie], E->s[in]);
+    if (keep ? sr_ivs_covers(T, P->lb[0], P->ub[0], E->tol)
+             : !sr_ivs_meets_open(T, P->lb[0], P->ub[0], E->tol)) {
+      *end = E->s[ie];
+      break;
+    }
+    gin = in;
+    probe = 1;
+    const double *b1 = &E->box[ie * 4], *b2 = &E->box[in * 4];
+    for (int c = 0; c < 2; ++c) {
+      double l1 = b1[2 * c], h1 = b1[2 * c + 1], l2 = b2[2 * c], h2 = b2[2 * c + 1];
+      P->lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
+      P->ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
+    }
+    double best[3] = {0.0, 0.0, 0.0};
+    int have = 0, jb = cj[0];
+    cand_pool_t pool; /* every start's points pooled, the most extreme one confirmed */
+    pool.n = 0;
+    for (int q = 0; q < nc; ++q) {
+      if (cj[q] < 0 || cj[q] >= T->n) continue;
+      P->a = T->v[cj[q]].lo;
+      P->b = T->v[cj[q]].hi;
+      P->j = cj[q];
+      double start[3] = {E->s[ie], cu[q][0], cu[q][1]}, b3[3];
+      /* second start: the same controls just inside the far end of the bracket */
+      double far[3] = {side ? P->ub[0] - 0.5 * E->tol : P->lb[0] + 0.5 * E->tol, start[1], start[2]};
+      const double *starts[2] = {start, far};
+      int dup = 0; /* piece ends often repeat the witness */
+      for (int r = 0; r < q && !dup; ++r)
+        dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
+      if (dup) continue;
+      prob_t Q = *P;
+      Q.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
+      int ok = sre_solve_endpoint(&Q, 0, side, starts, 2, &pool, b3);
+      sre_prob_take_evals(P, &Q);
+      if (ok < 0) return -1;
+    }
+    have = sre_cand_pick(P, pool.v, &pool.n, 0, side ? -1.0 : 1.0, best);
+    if (have < 0) return -1;
+    if (have) jb = P->j;
+    conf = conf && have;
+    *end = have ? best[0] : E->s[ie];
+    if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
+    ie = in;
+    nc = 1; /* go on from the best point */
+    cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
+  }
+  int open = 0;
+  if (probe && probe_beyond(wk, T, side, gin, conf, end, &open)) return -1;
+  if (probe) sre_decided(wk, conf && !open); /* this end of pre(T) */
+  return 0;
+}
+
+/* pre(T) from the grid: each run of member grid states one interval, its ends refined
+ * (pre_end). 0, or -1 on an error (wk's status). */
+static int pre_from_grid(worker_t *wk, const ivset *T, const point_out_t *outs, int keep,
+                         ivset *out) {
+  engine_t *E = wk->E;
+  size_t N = E->N;
   prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon};
   for (size_t i = 0; i < N;) {
     if (outs[i].X[0].n == 0) { ++i; continue; }
@@ -243,100 +330,41 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       int edge = side ? (ie == N - 1) : (ie == 0);
       ends[side] = E->s[ie];
       if (edge || !outs[ie].wit.ok) continue;
-      /* starts: the witness and every confirmed end of both projections at state ie
-       * (docs/regions.md, "Rules": "Boundary starts: every confirmed end") */
-      const witness_t *wt = &outs[ie].wit;
-      double cu[1 + 4 * PRE_STARTS][2];
-      int cj[1 + 4 * PRE_STARTS], nc = 0;
-      cu[nc][0] = wt->u[0]; cu[nc][1] = wt->u[1]; cj[nc++] = wt->j;
-      for (int c = 0; c < 2; ++c)
-        for (int k = 0; k < outs[ie].X[c].n && k < PRE_STARTS; ++k)
-          for (int e = 0; e < 2; ++e) {
-            cu[nc][0] = outs[ie].eu[c][4 * k + 2 * e];
-            cu[nc][1] = outs[ie].eu[c][4 * k + 2 * e + 1];
-            cj[nc++] = outs[ie].ej[c][2 * k + e];
-          }
-      size_t gin = 0;
-      int probe = 0, conf = 1;
-      for (;;) { /* bracket [s_ie, its outer neighbour], moved outward if the optimum is on it */
-        size_t in = side ? ie + 1 : ie - 1;
-        P.lb[0] = fmin(E->s[ie], E->s[in]);
-        P.ub[0] = fmax(E->s[ie], E->s[in]);
-        if (keep ? sr_ivs_covers(T, P.lb[0], P.ub[0], E->tol)
-                 : !sr_ivs_meets_open(T, P.lb[0], P.ub[0], E->tol)) {
-          ends[side] = E->s[ie];
-          break;
-        }
-        gin = in;
-        probe = 1;
-        const double *b1 = &E->box[ie * 4], *b2 = &E->box[in * 4];
-        for (int c = 0; c < 2; ++c) {
-          double l1 = b1[2 * c], h1 = b1[2 * c + 1], l2 = b2[2 * c], h2 = b2[2 * c + 1];
-          P.lb[1 + c] = (l2 <= h2) ? fmin(l1, l2) : l1;
-          P.ub[1 + c] = (l2 <= h2) ? fmax(h1, h2) : h1;
-        }
-        double best[3] = {0.0, 0.0, 0.0};
-        int have = 0, jb = cj[0];
-        cand_pool_t pool; /* every start's points pooled, the most extreme one confirmed */
-        pool.n = 0;
-        for (int q = 0; q < nc; ++q) {
-          if (cj[q] < 0 || cj[q] >= T->n) continue;
-          P.a = T->v[cj[q]].lo;
-          P.b = T->v[cj[q]].hi;
-          P.j = cj[q];
-          double start[3] = {E->s[ie], cu[q][0], cu[q][1]}, b3[3];
-          /* second start: the same controls just inside the far end of the bracket */
-          double far[3] = {side ? P.ub[0] - 0.5 * E->tol : P.lb[0] + 0.5 * E->tol, start[1], start[2]};
-          const double *starts[2] = {start, far};
-          int dup = 0; /* piece ends often repeat the witness */
-          for (int r = 0; r < q && !dup; ++r)
-            dup = cj[r] == cj[q] && cu[r][0] == cu[q][0] && cu[r][1] == cu[q][1];
-          if (dup) continue;
-          prob_t Q = P;
-          Q.slsqp_only = q > 0; /* the extra starts: SLSQP only, fewer evaluations */
-          int ok = sre_solve_endpoint(&Q, 0, side, starts, 2, &pool, b3);
-          sre_prob_take_evals(&P, &Q);
-          if (ok < 0) return wk->status;
-        }
-        have = sre_cand_pick(&P, pool.v, &pool.n, 0, side ? -1.0 : 1.0, best);
-        if (have < 0) return wk->status;
-        if (have) jb = P.j;
-        conf = conf && have;
-        ends[side] = have ? best[0] : E->s[ie];
-        if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
-        ie = in;
-        nc = 1; /* go on from the best point */
-        cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
-      }
-      int open = 0;
-      if (probe && probe_beyond(wk, T, side, gin, conf, &ends[side], &open)) return wk->status;
-      if (probe) sre_decided(wk, conf && !open); /* this end of pre(T) */
+      if (pre_end(wk, &P, T, outs, keep, ie, side, &ends[side])) return -1;
     }
-    if (sr_ivs_push(out, ends[0], ends[1])) return sre_fail(wk, SR_ENOMEM);
+    if (sr_ivs_push(out, ends[0], ends[1])) { sre_fail(wk, SR_ENOMEM); return -1; }
     i = i2 + 1;
   }
-  if (!keep) {
-    /* The kernel: at the middle of each piece of seeds (C_inf) inside T, where neither grid
-     * state around is in pre(T), a probe starts the piece of pre(T) there
-     * (docs/regions.md, "The viability kernel": "Seeds"). */
-    ivset extra = {0}, merged = {0};
-    for (int k = 0; seeds && k < seeds->n && !wk->status; ++k) {
-      double v = 0.5 * (seeds->v[k].lo + seeds->v[k].hi);
-      if (!(v > E->s[0] && v < E->s[N - 1]) || !sr_ivs_contains(T, v) || sr_ivs_contains(out, v) ||
-          sr_ivs_contains(&extra, v))
-        continue;
-      size_t a = cell_of(E, v);
-      if (v == E->s[a] || outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
-      double lim[2];
-      int got = piece_around(wk, T, v, a, lim);
-      if (got < 0 || (got && extra_add(wk, &extra, &merged, lim[0], lim[1]))) break;
-    }
-    return extra_join(wk, out, &extra, &merged);
+  return 0;
+}
+
+/* Seeds (the kernel): at the middle of each piece of seeds (C_inf) inside T, where neither
+ * grid state around is in pre(T), a probe starts the piece of pre(T) there (docs/regions.md,
+ * "The viability kernel": "Seeds"); the pieces found go to extra. */
+static void kernel_seeds(worker_t *wk, const ivset *T, const point_out_t *outs,
+                         const ivset *seeds, const ivset *out, ivset *extra, ivset *merged) {
+  engine_t *E = wk->E;
+  size_t N = E->N;
+  for (int k = 0; seeds && k < seeds->n && !wk->status; ++k) {
+    double v = 0.5 * (seeds->v[k].lo + seeds->v[k].hi);
+    if (!(v > E->s[0] && v < E->s[N - 1]) || !sr_ivs_contains(T, v) || sr_ivs_contains(out, v) ||
+        sr_ivs_contains(extra, v))
+      continue;
+    size_t a = cell_of(E, v);
+    if (v == E->s[a] || outs[a].X[0].n > 0 || outs[a + 1].X[0].n > 0) continue;
+    double lim[2];
+    int got = piece_around(wk, T, v, a, lim);
+    if (got < 0 || (got && extra_add(wk, extra, merged, lim[0], lim[1]))) break;
   }
-  /* Next to an end of T, outside it (10 tol away), where neither grid state around is in
-   * pre(T): that state is probed, and from its witness the piece of pre(T) there is refined
-   * out to the grid state beyond (docs/regions.md, "Rules": "Probes next to the target's ends"). */
-  ivset extra = {0}, merged = {0};
+}
+
+/* Probes next to the target's ends: next to an end of T, outside it (10 tol away), where
+ * neither grid state around is in pre(T), that state is probed, and from its witness the
+ * piece of pre(T) there is refined out to the grid state beyond; the pieces go to extra. */
+static void probes_next_to_target(worker_t *wk, const ivset *T, const point_out_t *outs,
+                                  ivset *extra, ivset *merged) {
+  engine_t *E = wk->E;
+  size_t N = E->N;
   double dl = 10.0 * E->tol;
   for (int k = 0; k < T->n && !wk->status; ++k)
     for (int sd = 0; sd < 2; ++sd) {
@@ -347,30 +375,50 @@ int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *ou
       witness_t pw = {.ok = 0};
       double lim[2], bx[4];
       int mem = probe_state(wk, v, T, &pw, bx);
-      if (mem < 0) break;
+      if (mem < 0) return;
       if (!mem) continue;
-      if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) break;
+      if (end_from_probe(wk, T, v, sd ? a + 1 : a, sd, bx, &pw, &lim[sd])) return;
       /* the inner end too: the piece can reach across T's end to its other side (a strip
-       * below a point target that only the shortest steps reach, "Probes next to the
-       * target's ends"); it is joined with T, so it is at least T's end */
-      if (end_from_probe(wk, T, v, sd ? a : a + 1, !sd, bx, &pw, &lim[!sd])) break;
+       * below a point target that only the shortest steps reach); it is joined with T, so it
+       * is at least T's end */
+      if (end_from_probe(wk, T, v, sd ? a : a + 1, !sd, bx, &pw, &lim[!sd])) return;
       lim[!sd] = sd ? fmin(lim[!sd], T->v[k].hi) : fmax(lim[!sd], T->v[k].lo);
-      if (extra_add(wk, &extra, &merged, lim[0], lim[1])) break;
+      if (extra_add(wk, extra, merged, lim[0], lim[1])) return;
     }
-  /* On a grid coarser than DETECT_N states, a piece of pre(T) that holds no grid state and
-   * does not touch T would be missed: the middles of DETECT_N equal parts of the state
-   * interval that lie outside T and the pieces found are probed, and from each one in pre(T)
-   * the piece there is refined out to the grid states around (docs/regions.md, "Probe
-   * states": "Coarse grids"). */
+}
+
+/* Coarse grids: on a grid coarser than DETECT_N states, a piece of pre(T) that holds no grid
+ * state and does not touch T would be missed: the middles of DETECT_N equal parts of the
+ * state interval that lie outside T and the pieces found are probed, and from each one in
+ * pre(T) the piece there is refined out to the grid states around (docs/regions.md, "Probe
+ * states": "Coarse grids"); the pieces go to extra. */
+static void coarse_grid_probes(worker_t *wk, const ivset *T, const ivset *out, ivset *extra,
+                               ivset *merged) {
+  engine_t *E = wk->E;
+  size_t N = E->N;
   for (int k = 0; N < DETECT_N && k < DETECT_N && !wk->status; ++k) {
     double v = E->s[0] + (k + 0.5) * (E->s[N - 1] - E->s[0]) / DETECT_N;
-    if (sr_ivs_contains(T, v) || sr_ivs_contains(out, v) || sr_ivs_contains(&extra, v)) continue;
+    if (sr_ivs_contains(T, v) || sr_ivs_contains(out, v) || sr_ivs_contains(extra, v)) continue;
     size_t a = cell_of(E, v);
     if (v == E->s[a] || v == E->s[a + 1]) continue;
     double lim[2];
     int got = piece_around(wk, T, v, a, lim);
-    if (got < 0 || (got && extra_add(wk, &extra, &merged, lim[0], lim[1]))) break;
+    if (got < 0 || (got && extra_add(wk, extra, merged, lim[0], lim[1]))) break;
   }
+}
+
+int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
+                         int keep, const ivset *seeds, ivset *out) {
+  (void)E; /* wk->E */
+  out->n = 0;
+  if (pre_from_grid(wk, T, outs, keep, out)) return wk->status;
+  ivset extra = {0}, merged = {0};
+  if (!keep) {
+    kernel_seeds(wk, T, outs, seeds, out, &extra, &merged);
+    return extra_join(wk, out, &extra, &merged);
+  }
+  probes_next_to_target(wk, T, outs, &extra, &merged);
+  coarse_grid_probes(wk, T, out, &extra, &merged);
   return extra_join(wk, out, &extra, &merged);
 }
 
