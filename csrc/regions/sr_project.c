@@ -185,6 +185,87 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
   return 0;
 }
 
+/* The box edge: the piece reaches the edge line te of the box if a step there is confirmed
+ * (control c held at the edge, the other searched). 1 with *e, 0 if none, -1 on an error. */
+static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const double *box,
+                    int te, end_t *e) {
+  double best[2];
+  int j = ln_js(L, te)[0];
+  double ve = sre_col_value(box, te, L->M, c);
+  P->lb[c] = P->ub[c] = ve;
+  int ok = sre_best_endpoint(P, T, c ^ 1, 0, ln_first(L, te), ln_st(L, te), ln_js(L, te), best, &j, NULL, NULL, NULL);
+  if (ok <= 0) return ok;
+  e->v = ve;
+  memcpy(e->u, best, sizeof best);
+  e->conf = 1;
+  e->j = j;
+  return 1;
+}
+
+/* Starts of the inner neighbour line: the starts of line ti (inside the piece) that lie far
+ * (over 2 sample spacings of the other control) from every start of the end line (starts,
+ * ns of them), searched from their own line outward (docs/regions.md, "Rules": "Starts of the
+ * inner neighbour line"). Returns their count, into inner and jin. */
+static int inner_line_starts(const engine_t *E, const double *box, int c, const lines_t *L,
+                             int ti, const double *starts, int ns, double *inner, int *jin) {
+  int nin = 0;
+  if (ti < 0 || ti >= L->M) return 0;
+  double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
+  for (int k = 0; k < ln_n(L, ti); ++k) {
+    int near = 0;
+    for (int q = 0; q < ns && !near; ++q)
+      near = fabs(ln_st(L, ti)[2 * k + (c ^ 1)] - starts[2 * q + (c ^ 1)]) <= 2.0 * sp;
+    if (near) continue;
+    memcpy(&inner[2 * nin], &ln_st(L, ti)[2 * k], sizeof(double) * 2);
+    jin[nin++] = ln_js(L, ti)[k];
+  }
+  return nin;
+}
+
+/* Finer lines inside the bracket: no progress from the scan line ve (a kept step map up to
+ * 0.01 tol beyond it is none): the extreme may sit on a thin sliver or another branch. Finer
+ * lines inside the bracket [ve, vn] are scanned from the far side inward, and the search
+ * starts again from the outermost one that meets the target. Returns ok (1 if best, *j hold
+ * a confirmed end, possibly improved), or -1 on an error. */
+static int finer_lines(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P, int side,
+                       double ve, double vn, int ok, double *best, int *j) {
+  for (int q = SUBLINES; q >= 1; --q) {
+    double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
+    int js2[NSTART];
+    double st2[2 * NSTART], b2[2];
+    int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
+    if (n2 < 0) return -1;
+    if (n2 == 0) continue;
+    int ok2 = sre_best_endpoint(P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
+    if (ok2 < 0) return -1;
+    if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
+      memcpy(best, b2, sizeof(double) * 2);
+      *j = j2;
+      ok = 1;
+    }
+    break;
+  }
+  return ok;
+}
+
+/* Every start that reaches the far line goes on: the best point (in interval j) and every
+ * other point the searches reached on the far line vn (reached, jr: nr of them) are the starts
+ * of the next bracket (docs/regions.md, "Rules": "Every start that reaches the far line goes
+ * on"). Returns their count, into starts and js. */
+static int far_line_starts(const engine_t *E, int c, double vn, const double *best, int j,
+                           const double *reached, const int *jr, int nr, double *starts, int *js) {
+  memcpy(starts, best, sizeof(double) * 2);
+  js[0] = j;
+  int ns = 1;
+  for (int k = 0; k < nr && ns < 2 * NSTART; ++k)
+    if (fabs(reached[2 * k + c] - vn) <= 1e-3 * E->tol &&
+        (reached[2 * k] != best[0] || reached[2 * k + 1] != best[1])) {
+      memcpy(&starts[2 * ns], &reached[2 * k], sizeof(double) * 2);
+      js[ns++] = jr[k];
+    }
+  return ns;
+}
+
 /* The end on this side (1: upper) of the run of lines t1..t2 that meet the target: the edge
  * line if a step there is confirmed, else refined inside the bracket of the run's outer line
  * and its outer neighbour, going on outward while the optimum sits on the bracket's far
@@ -201,18 +282,10 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
   e->conf = 0;
   P->lb[c ^ 1] = box[2 * (c ^ 1)];
   P->ub[c ^ 1] = box[2 * (c ^ 1) + 1];
-  if (edge || M == 1) { /* the piece reaches the box edge if a step there is confirmed */
-    double ve = sre_col_value(box, te, M, c);
-    P->lb[c] = P->ub[c] = ve;
-    int ok = sre_best_endpoint(P, T, c ^ 1, 0, ln_first(L, te), ln_st(L, te), ln_js(L, te), best, &j, NULL, NULL, NULL);
+  if (edge || M == 1) {
+    int ok = box_edge(T, c, P, L, box, te, e);
     if (ok < 0) return -1;
-    if (ok) {
-      e->v = ve;
-      memcpy(e->u, best, sizeof best);
-      e->conf = 1;
-      e->j = j;
-      return 0;
-    }
+    if (ok) return 0;
     if (M == 1) return 0; /* not confirmed: this side stays unconfirmed */
     te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
     if (!ln_n(L, te)) return 0;
@@ -231,18 +304,8 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
    * from every start of line te, searched from their own line outward (bracket [inner
    * line, far line]; docs/regions.md, "Rules": "Starts of the inner neighbour line"). */
   double inner[2 * 2 * NSTART];
-  int jin[2 * NSTART], nin = 0, ti = side ? te - 1 : te + 1;
-  if (ti >= 0 && ti < M) {
-    double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
-    for (int k = 0; k < ln_n(L, ti); ++k) {
-      int near = 0;
-      for (int q = 0; q < ns && !near; ++q)
-        near = fabs(ln_st(L, ti)[2 * k + (c ^ 1)] - starts[2 * q + (c ^ 1)]) <= 2.0 * sp;
-      if (near) continue;
-      memcpy(&inner[2 * nin], &ln_st(L, ti)[2 * k], sizeof(double) * 2);
-      jin[nin++] = ln_js(L, ti)[k];
-    }
-  }
+  int jin[2 * NSTART], ti = side ? te - 1 : te + 1;
+  int nin = inner_line_starts(E, box, c, L, ti, starts, ns, inner, jin);
   j = js[0];
   for (;;) {
     int tn = side ? te + 1 : te - 1;
@@ -274,26 +337,8 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     }
     double win = sre_kept_window(E);
     if (!ok || (side ? best[c] <= ve + win : best[c] >= ve - win)) {
-      /* No progress from the scan line (a kept step map up to 0.01 tol beyond it is
-       * none): the extreme may sit on a thin sliver or another branch. Scan finer lines
-       * inside the bracket, from the far side inward, and start again from the outermost
-       * one that meets the target. */
-      for (int q = SUBLINES; q >= 1; --q) {
-        double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
-        int js2[NSTART];
-        double st2[2 * NSTART], b2[2];
-        int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
-        if (n2 < 0) return -1;
-        if (n2 == 0) continue;
-        int ok2 = sre_best_endpoint(P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
-        if (ok2 < 0) return -1;
-        if (ok2 && (!ok || (side ? b2[c] > best[c] : b2[c] < best[c]))) {
-          memcpy(best, b2, sizeof b2);
-          j = j2;
-          ok = 1;
-        }
-        break;
-      }
+      ok = finer_lines(wk, i, T, c, P, side, ve, vn, ok, best, &j);
+      if (ok < 0) return -1;
     }
     if (!ok) return 0; /* this side stays unconfirmed */
     e->v = best[c];
@@ -307,15 +352,7 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     /* every start that reached the far line goes on from there
      * (docs/regions.md, "Rules": "Every start that reaches the far line goes on") */
     te = tn;
-    memcpy(starts, best, sizeof best);
-    js[0] = j;
-    ns = 1;
-    for (int k = 0; k < nr && ns < 2 * NSTART; ++k)
-      if (fabs(reached[2 * k + c] - vn) <= 1e-3 * E->tol &&
-          (reached[2 * k] != best[0] || reached[2 * k + 1] != best[1])) {
-        memcpy(&starts[2 * ns], &reached[2 * k], sizeof(double) * 2);
-        js[ns++] = jr[k];
-      }
+    ns = far_line_starts(E, c, vn, best, j, reached, jr, nr, starts, js);
   }
 }
 
