@@ -345,6 +345,69 @@ static void min_steps_pass(sr_regions *R) {
   }
 }
 
+/* The engine's per-state arrays (each with one more state: the probe slot, probe_state) and
+ * the kept step maps, for grid states s (owned by the caller). */
+static int engine_alloc(engine_t *E, size_t N) {
+  size_t cells = (N + 1) * (size_t)E->M0 * E->M1;
+  E->box = malloc(sizeof(double) * 4 * (N + 1));
+  E->viable = malloc(cells);
+  E->q1 = malloc(sizeof(double) * cells);
+  E->maps = calloc(N, sizeof *E->maps);
+  E->maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
+  if (E->maps_keep < 16) E->maps_keep = 16;
+  return E->box && E->viable && E->q1 && E->maps ? SR_OK : SR_ENOMEM;
+}
+
+static void engine_free(engine_t *E) {
+  free(E->box);
+  free(E->viable);
+  free(E->q1);
+  sre_se_free(E);
+  sre_maps_free(E);
+}
+
+/* The result for grid states s (taken over) and C_0 = the target: its C_n, extended regions
+ * and minimum steps allocated, nothing computed (conv and kernel_iters -1). */
+static int result_alloc(sr_regions *R, const sr_region_opts *o, size_t N, int M0, int M1,
+                        double *s, const double *target, size_t ntarget) {
+  R->N = N;
+  R->M[0] = M0;
+  R->M[1] = M1;
+  R->s = s;
+  for (size_t i = 0; i < N; ++i)
+    s[i] = i + 1 == N ? o->state_hi : o->state_lo + (o->state_hi - o->state_lo) * (double)i / (double)(N - 1);
+  R->conv[0] = R->conv[1] = R->conv[2] = -1;
+  R->kernel_iters = -1;
+  R->C = calloc((size_t)o->max_steps + 1, sizeof(ivset));
+  R->ext = calloc((size_t)o->max_steps * 2 * N, sizeof(ivset));
+  R->min_steps = malloc(sizeof(int32_t) * N);
+  if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0]))
+    return sr_set_error(SR_ENOMEM, "out of memory for the extended regions of %zu states and "
+                        "%d steps (%.3g GB; a smaller grid or max_steps needs less)", N,
+                        o->max_steps, (double)o->max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
+  return SR_OK;
+}
+
+/* The driver's own worker (pre-images, probes) on the model. */
+static int driver_worker(engine_t *E, worker_t *wk) {
+  int status = sr_work_create(E->m, &wk->w);
+  if (status) return status;
+  if (!(wk->cache = malloc(sizeof(double) * (size_t)(E->cg.n + 1))))
+    return sr_set_error(SR_ENOMEM, "out of memory");
+  wk->cache[0] = NAN;
+  return SR_OK;
+}
+
+/* The scan pass: every grid state's control box and scan, on the scan model. */
+static int scan_pass(engine_t *E, sr_regions *R) {
+  worker_t *drv = NULL; /* for PROF */
+  sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1};
+  int status;
+  PROF(0, "scan", status = sre_run_grid(E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
+  (void)drv;
+  return status;
+}
+
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                        const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
   char msg[SR_MSG];
@@ -360,61 +423,30 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                   .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
   engine_t *E = &Eng;
   init_scan_model(E);
-  /* per-state arrays hold one more state: the probe slot (probe_state) */
-  size_t N = o.grid, cells = (N + 1) * (size_t)E->M0 * E->M1;
+  size_t N = o.grid;
   sr_regions *R = calloc(1, sizeof *R);
   E->s = R ? malloc(sizeof(double) * (N + 1)) : NULL;
-  E->box = malloc(sizeof(double) * 4 * (N + 1));
-  E->viable = malloc(cells);
-  E->q1 = malloc(sizeof(double) * cells);
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   int status = SR_OK;
-  E->maps = calloc(N, sizeof *E->maps);
-  E->maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
-  if (E->maps_keep < 16) E->maps_keep = 16;
-  worker_t wk = {.E = E}, *drv = NULL; /* the driver's worker (pre-images, probes), once made */
-  if (!R || !E->s || !E->box || !E->viable || !E->q1 || !outs || !pouts || !E->maps) {
+  worker_t wk = {.E = E}; /* the driver's worker (pre-images, probes) */
+  if (engine_alloc(E, N) || !R || !E->s || !outs || !pouts) {
     free(E->s);
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
     goto done;
   }
-  R->N = N;
-  R->M[0] = E->M0;
-  R->M[1] = E->M1;
-  R->s = E->s; /* the grid states, owned by the result */
-  for (size_t i = 0; i < N; ++i)
-    E->s[i] = i + 1 == N ? o.state_hi : o.state_lo + (o.state_hi - o.state_lo) * (double)i / (double)(N - 1);
-  R->conv[0] = R->conv[1] = R->conv[2] = -1;
-  R->kernel_iters = -1;
-  R->C = calloc((size_t)o.max_steps + 1, sizeof(ivset));
-  R->ext = calloc((size_t)o.max_steps * 2 * N, sizeof(ivset));
-  R->min_steps = malloc(sizeof(int32_t) * N);
-  if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0])) {
-    status = sr_set_error(SR_ENOMEM, "out of memory for the extended regions of %zu states and "
-                          "%d steps (%.3g GB; a smaller grid or max_steps needs less)", N,
-                          o.max_steps, (double)o.max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
-    goto done;
-  }
+  /* the grid states, owned by the result from here */
+  if ((status = result_alloc(R, &o, N, E->M0, E->M1, E->s, target, ntarget))) goto done;
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
   if ((status = sre_se_init(E))) goto done;
-  sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1};
-  PROF(0, "scan", status = sre_run_grid(E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
-  if (status) goto done;
-
-  if ((status = sr_work_create(m, &wk.w))) goto done;
-  if (!(wk.cache = malloc(sizeof(double) * (size_t)(E->cg.n + 1)))) {
-    status = sr_set_error(SR_ENOMEM, "out of memory");
-    goto done;
-  }
-  wk.cache[0] = NAN;
-  drv = &wk;
-  status = compute_steps(E, R, drv, outs, pouts);
+  if ((status = scan_pass(E, R))) goto done;
+  if ((status = driver_worker(E, &wk))) goto done;
+  status = compute_steps(E, R, &wk, outs, pouts);
   R->evals += wk.evals;
   R->endpoints += wk.endpoints;
   R->unconfirmed += wk.unconfirmed;
   if (status) goto done;
   min_steps_pass(R);
-  if (o.kernel) status = compute_kernel(E, R, drv, outs);
+  if (o.kernel) status = compute_kernel(E, R, &wk, outs);
 
 done:
   sr_work_free(wk.w);
@@ -424,11 +456,7 @@ done:
   for (size_t i = 0; pouts && i < N; ++i) sre_po_free(&pouts[i]);
   free(outs);
   free(pouts);
-  free(E->box);
-  free(E->viable);
-  free(E->q1);
-  sre_se_free(E);
-  sre_maps_free(E);
+  engine_free(E);
   if (status) { sr_regions_free(R); return status; }
   *out = R;
   return SR_OK;
