@@ -4,10 +4,11 @@ and its default state interval; and the region settings' defaults and ranges. Th
 classes, ``stepreach regions``, ``stepreach sweep``, :func:`stepreach.sweep` and the studies
 read their defaults here.
 
-The C library checks the same ranges when a model is made (csrc/sr_core.c for the limits and
-tolerances, csrc/model_*.c for each model's parameters, csrc/sr_regions.c for the region
-settings); its API does not expose them, so this table is the Python copy (tests compare the
-two at every bound).
+The defaults and ranges of the limits, the tolerances and the models' own parameters are read
+from the C library's parameter tables (sr_param_info_at; csrc/core/sr_params.c and each
+model's definition), those of the region settings from its option table
+(:mod:`stepreach.options`): the C library checks them when a model is made, and this module
+adds what only Python needs (units, help, the names of the swing laws).
 
 All quantities non-dimensional: m = l = g = 1 (leg-mass models: total mass 1), times in
 sqrt(l / g), rates in sqrt(g / l).

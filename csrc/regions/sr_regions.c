@@ -17,6 +17,11 @@
 #include <string.h>
 
 #include "sr_engine.h"
+#include "sr_grid.h"
+#include "sr_preimage.h"
+#include "sr_repair.h"
+#include "sr_scan.h"
+#include "sr_structpath.h"
 #include "sr_options.h"
 
 /* ---------------------------------------------------------------- options, results */
@@ -56,55 +61,77 @@ static void init_scan_model(engine_t *E) {
   E->scan_m.tol.atol = fmax(E->m->tol.atol, 1e-9);
 }
 
-static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
-                      char *msg) {
+/* ---- the option checks: each rule of the input a function, check_opts their sequence ---- */
+/* The engine's models: a 1-D section state and 2 controls. */
+static int check_dims(const sr_model *m, char *msg) {
   if (m->def->nq != 1 || m->def->nu != 2) {
     snprintf(msg, SR_MSG, "the region engine needs a 1-D state and 2 controls; model '%s' has "
              "%d and %d", m->def->name, m->def->nq, m->def->nu);
     return SR_EINVAL;
   }
+  return SR_OK;
+}
+
+/* The target is given, with a count in range (checked before the target is read). */
+static int check_target_given(const double *target, size_t nt, char *msg) {
   if (!target) {
     snprintf(msg, SR_MSG, "target must not be NULL");
     return SR_EINVAL;
   }
-  if (nt < 1 || nt > 10000) { /* before the target is read */
+  if (nt < 1 || nt > 10000) {
     snprintf(msg, SR_MSG, "ntarget (the target's intervals) must be in [1, 10000], got %zu", nt);
     return SR_EINVAL;
   }
-  /* each field in its range (the option table, sr_options.c) */
-  if (sr_region_opts_check_ranges(o, msg)) return SR_EINVAL;
-  /* the state interval's ends are states of the model (a grid state outside would fail) */
-  {
-    double q[SR_MAX_Q] = {0};
-    sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q};
-    for (int e = 0; e < 2; ++e) {
-      char why[SR_MSG];
-      q[0] = e ? o->state_hi : o->state_lo;
-      if (m->def->check_state(&c, why)) {
-        snprintf(msg, SR_MSG, "%s = %.17g is not a state of model '%s' (%.300s)",
-                 e ? "state_hi" : "state_lo", q[0], m->def->name, why);
-        return SR_EINVAL;
-      }
-    }
-  }
-  if (m->def->margin_landing) { /* landing sets must lie in q1 >= 0 (sr_model.h) */
-    if (o->state_lo < 0.0) {
-      snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
-               "%.17g", m->def->name, o->state_lo);
+  return SR_OK;
+}
+
+/* The state interval's ends are states of the model (a grid state outside would fail). */
+static int check_state_ends(const sr_model *m, const sr_region_opts *o, char *msg) {
+  double q[SR_MAX_Q] = {0};
+  sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = q};
+  for (int e = 0; e < 2; ++e) {
+    char why[SR_MSG];
+    q[0] = e ? o->state_hi : o->state_lo;
+    if (m->def->check_state(&c, why)) {
+      snprintf(msg, SR_MSG, "%s = %.17g is not a state of model '%s' (%.300s)",
+               e ? "state_hi" : "state_lo", q[0], m->def->name, why);
       return SR_EINVAL;
     }
-    for (size_t k = 0; target && k < 2 * nt; ++k)
-      if (target[k] < 0.0) {
-        snprintf(msg, SR_MSG, "target values must be >= 0 for model '%s' (its states are "
-                 ">= 0), got %.17g", m->def->name, target[k]);
-        return SR_EINVAL;
-      }
   }
+  return SR_OK;
+}
+
+/* A model with landing margins lands in q1 >= 0 (sr_model.h): its states and targets too. */
+static int check_landing_sign(const sr_model *m, const double *target, size_t nt,
+                              const sr_region_opts *o, char *msg) {
+  if (!m->def->margin_landing) return SR_OK;
+  if (o->state_lo < 0.0) {
+    snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
+             "%.17g", m->def->name, o->state_lo);
+    return SR_EINVAL;
+  }
+  for (size_t k = 0; target && k < 2 * nt; ++k)
+    if (target[k] < 0.0) {
+      snprintf(msg, SR_MSG, "target values must be >= 0 for model '%s' (its states are "
+               ">= 0), got %.17g", m->def->name, target[k]);
+      return SR_EINVAL;
+    }
+  return SR_OK;
+}
+
+/* The scan's cells fit in memory. */
+static int check_scan_cells(const sr_region_opts *o, char *msg) {
   if ((double)o->grid * o->scan[0] * o->scan[1] > SR_MAX_SCAN_CELLS) {
     snprintf(msg, SR_MSG, "grid * scan[0] * scan[1] must be <= %d (memory), got %.0f",
              SR_MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
     return SR_EINVAL;
   }
+  return SR_OK;
+}
+
+/* Each target interval is finite, lo <= hi, inside the state interval. */
+static int check_target_intervals(const double *target, size_t nt, const sr_region_opts *o,
+                                  char *msg) {
   for (size_t k = 0; k < nt; ++k) {
     double a = target[2 * k], b = target[2 * k + 1];
     if (!isfinite(a) || !isfinite(b) || a > b || a < o->state_lo || b > o->state_hi) {
@@ -113,6 +140,17 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
       return SR_EINVAL;
     }
   }
+  return SR_OK;
+}
+
+static int check_opts(const sr_model *m, const double *target, size_t nt, const sr_region_opts *o,
+                      char *msg) {
+  if (check_dims(m, msg) || check_target_given(target, nt, msg)) return SR_EINVAL;
+  /* each field in its range (the option table, sr_options.c) */
+  if (sr_region_opts_check_ranges(o, msg)) return SR_EINVAL;
+  if (check_state_ends(m, o, msg) || check_landing_sign(m, target, nt, o, msg) ||
+      check_scan_cells(o, msg) || check_target_intervals(target, nt, o, msg))
+    return SR_EINVAL;
   return SR_OK;
 }
 
@@ -166,6 +204,75 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
 #define PROF(n, name, stmt) stmt
 #endif
 
+/* ---- one step n of C: its passes, each a function, compute_steps their sequence ---- */
+/* Projection: every grid state's feasible set projected onto C_{n-1} whole. Controls that land
+ * in C_{n-1} land in C_{n-2} (the previous step's result, joined in after) or in the new part D
+ * of C_{n-1}: a state whose scan meets nothing of D keeps the previous result, and an end that
+ * falls inside the previous step's confirmed pieces (pext) is not confirmed again
+ * (docs/regions.md, "Projection onto the whole target"). */
+static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const ivset *Tn,
+                        const ivset *D, const ivset *pext, point_out_t *outs) {
+  sre_project_args pa = {.T = Tn, .outs = outs, .need_p = 1, .dnew = D, .cover = pext};
+  sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
+  int status = sre_se_target(E, Tn);
+  (void)drv; /* for PROF */
+  (void)n;
+  if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
+  return status;
+}
+
+/* Join with the previous step: each state's projections united with its previous ones. */
+static int step_join_prev(size_t N, point_out_t *outs, const point_out_t *pouts, const ivset *Tp,
+                          const ivset *Tn) {
+  for (size_t i = 0; i < N; ++i)
+    if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) return sr_set_error(SR_ENOMEM, "out of memory");
+  return SR_OK;
+}
+
+/* This step's results become the previous ones of the next step. */
+static int step_keep(size_t N, const point_out_t *outs, point_out_t *pouts) {
+  for (size_t i = 0; i < N; ++i)
+    if (sre_po_copy(&outs[i], &pouts[i])) return sr_set_error(SR_ENOMEM, "out of memory");
+  return SR_OK;
+}
+
+/* The extended regions of step n: the projections, pieces within tol joined into one. */
+static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double tol) {
+  for (size_t i = 0; i < N; ++i)
+    for (int c = 0; c < 2; ++c) {
+      if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) return sr_set_error(SR_ENOMEM, "out of memory");
+      sr_ivs_join_close(&ext[c * N + i], tol); /* pieces within tol are one */
+    }
+  return SR_OK;
+}
+
+/* C_n = C_{n-1} u pre(C_{n-1}), pieces within tol joined (pre: scratch). */
+static int step_grow(engine_t *E, sr_regions *R, worker_t *drv, int n, point_out_t *outs,
+                     ivset *pre) {
+  const ivset *Tn = &R->C[n - 1];
+  int status;
+  PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, pre));
+  if (status) return sr_set_error(status, "%s", drv->msg);
+  if (sr_ivs_union(Tn, pre, &R->C[n])) return sr_set_error(SR_ENOMEM, "out of memory");
+  sr_ivs_join_close(&R->C[n], E->o->tol);
+  return SR_OK;
+}
+
+/* Whether C_n = C_{n-1} (to tol): C converged at n - 1, and the extended regions at n + 1
+ * equal those at n; R->conv says where each converged. */
+static int step_converged(sr_regions *R, int n, const ivset *ext, const ivset *pext, double tol) {
+  size_t N = R->N;
+  if (!sr_ivs_close(&R->C[n], &R->C[n - 1], tol)) return 0;
+  R->conv[0] = n - 1;
+  for (int c = 0; c < 2; ++c) {
+    int same = n >= 2;
+    for (size_t i = 0; i < N && same; ++i)
+      same = sr_ivs_close(&ext[c * N + i], &pext[c * N + i], tol);
+    R->conv[1 + c] = same ? n - 1 : n;
+  }
+  return 1;
+}
+
 /* The C_n and extended regions, n = 1 .. max_steps until C_n = C_{n-1} (to tol), into R;
  * outs and pouts: per-state scratch (this step's and the previous step's results). */
 static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t *outs,
@@ -179,45 +286,18 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
     if (E->prog) { E->prog->stage = 1; E->prog->step = n; }
     const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
     ivset *ext = &R->ext[(size_t)(n - 1) * 2 * N], *pext = n >= 2 ? ext - 2 * N : NULL;
-    /* Controls that land in C_{n-1} land in C_{n-2} (the previous step's result, joined in
-     * below) or in the new part D of C_{n-1}. A state whose scan meets nothing of D keeps
-     * the previous result; the others are projected onto C_{n-1} whole
-     * (docs/regions.md, "Rules": "Projection onto the whole target"), and an end that falls inside the previous
-     * step's confirmed pieces is not confirmed again. */
     if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    status = sre_se_target(E, Tn);
-    sre_stage_t proj = {.stage = SRE_PROJECT, .T = Tn, .outs = outs, .need_p = 1,
-                        .dnew = Tp ? &D : NULL, .cover = pext};
-    if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
-    for (size_t i = 0; !status && Tp && i < N; ++i)
-      if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) status = sr_set_error(SR_ENOMEM, "out of memory");
+    status = step_project(E, R, drv, n, Tn, Tp ? &D : NULL, pext, outs);
+    if (!status && Tp) status = step_join_prev(N, outs, pouts, Tp, Tn);
     if (!status)
       PROF(n, "repair", status = sre_repair_grid(E, Tn, outs, 1, pext, n >= 2 ? pouts : NULL,
                                                  &R->evals, &R->endpoints, &R->unconfirmed));
-    for (size_t i = 0; !status && i < N; ++i)
-      if (sre_po_copy(&outs[i], &pouts[i])) status = sr_set_error(SR_ENOMEM, "out of memory");
+    if (!status) status = step_keep(N, outs, pouts);
     if (status) break;
     R->nsteps = n;
-    for (size_t i = 0; i < N && !status; ++i)
-      for (int c = 0; c < 2 && !status; ++c)
-        if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
-        else sr_ivs_join_close(&ext[c * N + i], o->tol); /* pieces within tol are one */
-    if (status) break;
-    PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, &pre));
-    if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
-    if (sr_ivs_union(&R->C[n - 1], &pre, &R->C[n])) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    sr_ivs_join_close(&R->C[n], o->tol);
-    if (sr_ivs_close(&R->C[n], &R->C[n - 1], o->tol)) {
-      /* C_n = C_{n-1}: C converged at n-1, and the extended regions at n+1 equal those at n */
-      R->conv[0] = n - 1;
-      for (int c = 0; c < 2; ++c) {
-        int same = n >= 2;
-        for (size_t i = 0; i < N && same; ++i)
-          same = sr_ivs_close(&ext[c * N + i], &pext[c * N + i], o->tol);
-        R->conv[1 + c] = same ? n - 1 : n;
-      }
-      break;
-    }
+    if ((status = step_store_ext(N, outs, ext, o->tol))) break;
+    if ((status = step_grow(E, R, drv, n, outs, &pre))) break;
+    if (step_converged(R, n, ext, pext, o->tol)) break;
   }
   sr_ivs_free(&pre);
   sr_ivs_free(&D);
@@ -234,7 +314,8 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
   for (int n = 1; n <= o->kernel_max_steps && !status; ++n) {
     if (E->prog) { E->prog->stage = 2; E->prog->step = n; }
     status = sre_se_target(E, &K);
-    sre_stage_t mem = {.stage = SRE_KERNEL, .T = &K, .outs = outs};
+    sre_kernel_args ka = {.K = &K, .outs = outs};
+    sre_pass_t mem = {.state = sre_kernel_state, .arg = &ka};
     if (!status) PROF(n, "K member", status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
     if (status) break;
     drv->evals = drv->endpoints = drv->unconfirmed = 0;
@@ -255,6 +336,78 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
   return status;
 }
 
+/* The minimum steps of each grid state: the least n with the state in C_n, or -1. */
+static void min_steps_pass(sr_regions *R) {
+  for (size_t i = 0; i < R->N; ++i) {
+    R->min_steps[i] = -1;
+    for (int n = 0; n <= R->nsteps; ++n)
+      if (sr_ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
+  }
+}
+
+/* The engine's per-state arrays (each with one more state: the probe slot, probe_state) and
+ * the kept step maps, for grid states s (owned by the caller). */
+static int engine_alloc(engine_t *E, size_t N) {
+  size_t cells = (N + 1) * (size_t)E->M0 * E->M1;
+  E->box = malloc(sizeof(double) * 4 * (N + 1));
+  E->viable = malloc(cells);
+  E->q1 = malloc(sizeof(double) * cells);
+  E->maps = calloc(N, sizeof *E->maps);
+  E->maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
+  if (E->maps_keep < 16) E->maps_keep = 16;
+  return E->box && E->viable && E->q1 && E->maps ? SR_OK : SR_ENOMEM;
+}
+
+static void engine_free(engine_t *E) {
+  free(E->box);
+  free(E->viable);
+  free(E->q1);
+  sre_se_free(E);
+  sre_maps_free(E);
+}
+
+/* The result for grid states s (taken over) and C_0 = the target: its C_n, extended regions
+ * and minimum steps allocated, nothing computed (conv and kernel_iters -1). */
+static int result_alloc(sr_regions *R, const sr_region_opts *o, size_t N, int M0, int M1,
+                        double *s, const double *target, size_t ntarget) {
+  R->N = N;
+  R->M[0] = M0;
+  R->M[1] = M1;
+  R->s = s;
+  for (size_t i = 0; i < N; ++i)
+    s[i] = i + 1 == N ? o->state_hi : o->state_lo + (o->state_hi - o->state_lo) * (double)i / (double)(N - 1);
+  R->conv[0] = R->conv[1] = R->conv[2] = -1;
+  R->kernel_iters = -1;
+  R->C = calloc((size_t)o->max_steps + 1, sizeof(ivset));
+  R->ext = calloc((size_t)o->max_steps * 2 * N, sizeof(ivset));
+  R->min_steps = malloc(sizeof(int32_t) * N);
+  if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0]))
+    return sr_set_error(SR_ENOMEM, "out of memory for the extended regions of %zu states and "
+                        "%d steps (%.3g GB; a smaller grid or max_steps needs less)", N,
+                        o->max_steps, (double)o->max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
+  return SR_OK;
+}
+
+/* The driver's own worker (pre-images, probes) on the model. */
+static int driver_worker(engine_t *E, worker_t *wk) {
+  int status = sr_work_create(E->m, &wk->w);
+  if (status) return status;
+  if (!(wk->cache = malloc(sizeof(double) * (size_t)(E->cg.n + 1))))
+    return sr_set_error(SR_ENOMEM, "out of memory");
+  wk->cache[0] = NAN;
+  return SR_OK;
+}
+
+/* The scan pass: every grid state's control box and scan, on the scan model. */
+static int scan_pass(engine_t *E, sr_regions *R) {
+  worker_t *drv = NULL; /* for PROF */
+  sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1};
+  int status;
+  PROF(0, "scan", status = sre_run_grid(E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
+  (void)drv;
+  return status;
+}
+
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                        const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
   char msg[SR_MSG];
@@ -270,65 +423,30 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                   .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
   engine_t *E = &Eng;
   init_scan_model(E);
-  /* per-state arrays hold one more state: the probe slot (probe_state) */
-  size_t N = o.grid, cells = (N + 1) * (size_t)E->M0 * E->M1;
+  size_t N = o.grid;
   sr_regions *R = calloc(1, sizeof *R);
   E->s = R ? malloc(sizeof(double) * (N + 1)) : NULL;
-  E->box = malloc(sizeof(double) * 4 * (N + 1));
-  E->viable = malloc(cells);
-  E->q1 = malloc(sizeof(double) * cells);
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   int status = SR_OK;
-  E->maps = calloc(N, sizeof *E->maps);
-  E->maps_keep = N > SRE_KEEP_ALL / SRE_KEEP ? (int)(SRE_KEEP_ALL / N) : SRE_KEEP;
-  if (E->maps_keep < 16) E->maps_keep = 16;
-  worker_t wk = {.E = E}, *drv = NULL; /* the driver's worker (pre-images, probes), once made */
-  if (!R || !E->s || !E->box || !E->viable || !E->q1 || !outs || !pouts || !E->maps) {
+  worker_t wk = {.E = E}; /* the driver's worker (pre-images, probes) */
+  if (engine_alloc(E, N) || !R || !E->s || !outs || !pouts) {
     free(E->s);
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
     goto done;
   }
-  R->N = N;
-  R->M[0] = E->M0;
-  R->M[1] = E->M1;
-  R->s = E->s; /* the grid states, owned by the result */
-  for (size_t i = 0; i < N; ++i)
-    E->s[i] = i + 1 == N ? o.state_hi : o.state_lo + (o.state_hi - o.state_lo) * (double)i / (double)(N - 1);
-  R->conv[0] = R->conv[1] = R->conv[2] = -1;
-  R->kernel_iters = -1;
-  R->C = calloc((size_t)o.max_steps + 1, sizeof(ivset));
-  R->ext = calloc((size_t)o.max_steps * 2 * N, sizeof(ivset));
-  R->min_steps = malloc(sizeof(int32_t) * N);
-  if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0])) {
-    status = sr_set_error(SR_ENOMEM, "out of memory for the extended regions of %zu states and "
-                          "%d steps (%.3g GB; a smaller grid or max_steps needs less)", N,
-                          o.max_steps, (double)o.max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
-    goto done;
-  }
+  /* the grid states, owned by the result from here */
+  if ((status = result_alloc(R, &o, N, E->M0, E->M1, E->s, target, ntarget))) goto done;
   if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
   if ((status = sre_se_init(E))) goto done;
-  sre_stage_t scan = {.stage = SRE_SCAN};
-  PROF(0, "scan", status = sre_run_grid(E, &scan, &R->evals, &R->endpoints, &R->unconfirmed));
-  if (status) goto done;
-
-  if ((status = sr_work_create(m, &wk.w))) goto done;
-  if (!(wk.cache = malloc(sizeof(double) * (size_t)(E->cg.n + 1)))) {
-    status = sr_set_error(SR_ENOMEM, "out of memory");
-    goto done;
-  }
-  wk.cache[0] = NAN;
-  drv = &wk;
-  status = compute_steps(E, R, drv, outs, pouts);
+  if ((status = scan_pass(E, R))) goto done;
+  if ((status = driver_worker(E, &wk))) goto done;
+  status = compute_steps(E, R, &wk, outs, pouts);
   R->evals += wk.evals;
   R->endpoints += wk.endpoints;
   R->unconfirmed += wk.unconfirmed;
   if (status) goto done;
-  for (size_t i = 0; i < N; ++i) {
-    R->min_steps[i] = -1;
-    for (int n = 0; n <= R->nsteps; ++n)
-      if (sr_ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
-  }
-  if (o.kernel) status = compute_kernel(E, R, drv, outs);
+  min_steps_pass(R);
+  if (o.kernel) status = compute_kernel(E, R, &wk, outs);
 
 done:
   sr_work_free(wk.w);
@@ -338,11 +456,7 @@ done:
   for (size_t i = 0; pouts && i < N; ++i) sre_po_free(&pouts[i]);
   free(outs);
   free(pouts);
-  free(E->box);
-  free(E->viable);
-  free(E->q1);
-  sre_se_free(E);
-  sre_maps_free(E);
+  engine_free(E);
   if (status) { sr_regions_free(R); return status; }
   *out = R;
   return SR_OK;
@@ -480,7 +594,9 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   memcpy(s, states, sizeof(double) * n);
   E.s = s;
   status = sre_se_init(&E);
-  sre_stage_t scan = {.stage = SRE_SCAN}, proj = {.stage = SRE_PROJECT, .T = &R->C[0], .outs = outs, .need_p = 1};
+  sre_project_args pa = {.T = &R->C[0], .outs = outs, .need_p = 1};
+  sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1},
+             proj = {.state = sre_project_state, .arg = &pa};
   if (!status) status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed);
   if (!status) status = sre_se_target(&E, &R->C[0]);
   if (!status)

@@ -3,7 +3,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "sr_engine.h"
+#include "sr_scan.h"
 
 /* A sample counts for the scan when it is viable, or fails only margins that restate
  * q1 >= 0 (margin_landing; the landing set is within q1 >= 0 then, see sr_model.h). */
@@ -237,4 +237,9 @@ int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j
   if (*j < 0) return 0;
   *w = segment_entry(T, *j, q, q2);
   return 1;
+}
+
+void sre_scan_state(worker_t *wk, size_t i, void *arg) {
+  (void)arg;
+  sre_scan_point(wk, i);
 }
