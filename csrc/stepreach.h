@@ -23,24 +23,24 @@ extern "C" {
 #endif
 
 /* ---- status codes ---- */
-#define SR_OK 0
-#define SR_EINVAL (-1)     /* an argument is outside its allowed range */
-#define SR_ENOMEM (-2)     /* allocation failed */
-#define SR_ESOLVER (-3)    /* the integrator (CVODE) or optimizer failed */
-#define SR_EINTERNAL (-4)  /* a bug: please report with the message */
+#define SR_OK        0
+#define SR_EINVAL    (-1) /* an argument is outside its allowed range */
+#define SR_ENOMEM    (-2) /* allocation failed */
+#define SR_ESOLVER   (-3) /* the integrator (CVODE) or optimizer failed */
+#define SR_EINTERNAL (-4) /* a bug: please report with the message */
 
 /* ---- step failure codes (the first constraint a step violated) ---- */
-#define SR_FAIL_NONE 0        /* viable step */
-#define SR_FAIL_PUSH_OFF 1    /* push-off p outside [0, p_max] */
+#define SR_FAIL_NONE        0 /* viable step */
+#define SR_FAIL_PUSH_OFF    1 /* push-off p outside [0, p_max] */
 #define SR_FAIL_STEP_LENGTH 2 /* step length outside [x_min, x_max] */
-#define SR_FAIL_FLIGHT 3      /* leg compression negative somewhere in a stance phase */
-#define SR_FAIL_STEP_TIME 4   /* step time below t_min */
-#define SR_FAIL_IMPULSE 5     /* negative heel-strike impulse */
-#define SR_FAIL_FALL_BACK 6   /* falls back before the next mid-stance */
-#define SR_FAIL_STALL 7       /* no event within the time horizon */
-#define SR_FAIL_PLACEMENT 8   /* the new foot does not land ahead of the hip (LIP) */
-#define SR_FAIL_TORQUE 9      /* hip torque beyond tau_max somewhere in stance (leg mass) */
-#define SR_NFAIL 10
+#define SR_FAIL_FLIGHT      3 /* leg compression negative somewhere in a stance phase */
+#define SR_FAIL_STEP_TIME   4 /* step time below t_min */
+#define SR_FAIL_IMPULSE     5 /* negative heel-strike impulse */
+#define SR_FAIL_FALL_BACK   6 /* falls back before the next mid-stance */
+#define SR_FAIL_STALL       7 /* no event within the time horizon */
+#define SR_FAIL_PLACEMENT   8 /* the new foot does not land ahead of the hip (LIP) */
+#define SR_FAIL_TORQUE      9 /* hip torque beyond tau_max somewhere in stance (leg mass) */
+#define SR_NFAIL            10
 
 /* Margin values with a meaning beyond a distance, finite so that every output is finite:
  * a constraint the step never reached (it ended before, e.g. stalled) is SR_UNREACHED; a
@@ -66,10 +66,10 @@ typedef struct sr_limits {
 } sr_limits;
 
 typedef struct sr_tolerances {
-  double rtol;      /* CVODE relative tolerance */
-  double atol;      /* CVODE absolute tolerance */
-  long max_steps;   /* CVODE steps per stance phase */
-  double horizon;   /* longest stance phase before a step counts as stalled */
+  double rtol;    /* CVODE relative tolerance */
+  double atol;    /* CVODE absolute tolerance */
+  long max_steps; /* CVODE steps per stance phase */
+  double horizon; /* longest stance phase before a step counts as stalled */
 } sr_tolerances;
 
 void sr_limits_default(sr_limits *lim);         /* the "limits" table's defaults */
@@ -79,10 +79,10 @@ void sr_tolerances_default(sr_tolerances *tol); /* the "tolerances" table's defa
  * if lo_open / hi_open); SR_PARAM_REAL_OR_INF the same or +INFINITY (no limit; hi is
  * INFINITY); SR_PARAM_INT an integer in [lo, hi]; SR_PARAM_CHOICE one of the integers lo..hi,
  * named in doc ("0 (mirror) or 1 (lead)"). */
-#define SR_PARAM_REAL 0
+#define SR_PARAM_REAL        0
 #define SR_PARAM_REAL_OR_INF 1
-#define SR_PARAM_INT 2
-#define SR_PARAM_CHOICE 3
+#define SR_PARAM_INT         2
+#define SR_PARAM_CHOICE      3
 typedef struct sr_param_info {
   const char *name;
   int kind;
@@ -138,30 +138,29 @@ const char *sr_model_name_at(size_t i);
  * 3 PATH (c >= 0 into margin; the next slot is its rate dc/dt, kind 0). */
 #define SR_USER_MAX_EVENTS 16
 #define SR_USER_MAX_PHASES 4
-typedef void (*sr_kernel)(double t, const double *y, const double *p, const double *w,
-                          double *v, double *out, double *margins);
+typedef void (*sr_kernel)(double t, const double *y, const double *p, const double *w, double *v,
+                          double *out, double *margins);
 
 typedef struct sr_user_model {
   const char *name;
-  int nu;       /* controls, 1 or 2 (the section state is one value) */
-  int ny;       /* ODE state size, in [1, 16] */
-  int nphases;  /* in [1, SR_USER_MAX_PHASES] */
-  int nout;     /* outputs, in [0, 16] */
-  int ncon;     /* margins, in [0, 24] */
-  int nparams;  /* parameters, in [0, 32] */
+  int nu;      /* controls, 1 or 2 (the section state is one value) */
+  int ny;      /* ODE state size, in [1, 16] */
+  int nphases; /* in [1, SR_USER_MAX_PHASES] */
+  int nout;    /* outputs, in [0, 16] */
+  int ncon;    /* margins, in [0, 24] */
+  int nparams; /* parameters, in [0, 32] */
   const char *state_name;
-  const char *const *control_names, *const *output_names, *const *margin_names,
-      *const *param_names;
-  const int *margin_codes;        /* ncon SR_FAIL_* codes */
-  const unsigned char *margin_box, *margin_landing; /* ncon flags (sr_model.h) */
-  const double *state_range;      /* [lo, hi]: the valid section states */
-  const double *control_range;    /* nu (lo, hi) pairs: the valid controls */
-  const double *scan_cap;         /* nu finite caps for the region scan */
+  const char *const *control_names, *const *output_names, *const *margin_names, *const *param_names;
+  const int *margin_codes;                           /* ncon SR_FAIL_* codes */
+  const unsigned char *margin_box, *margin_landing;  /* ncon flags (sr_model.h) */
+  const double *state_range;                         /* [lo, hi]: the valid section states */
+  const double *control_range;                       /* nu (lo, hi) pairs: the valid controls */
+  const double *scan_cap;                            /* nu finite caps for the region scan */
   const double *param_default, *param_lo, *param_hi; /* nparams each */
-  const int *nevents;             /* nphases root slots, each <= SR_USER_MAX_EVENTS */
+  const int *nevents; /* nphases root slots, each <= SR_USER_MAX_EVENTS */
   const int *event_kind, *event_direction, *event_code, *event_margin;
-  const int *map_fail_code;       /* nphases (the last unused) */
-  const uintptr_t *kernels;       /* 2 + nphases * (3 + SR_NFAIL) kernel addresses */
+  const int *map_fail_code; /* nphases (the last unused) */
+  const uintptr_t *kernels; /* 2 + nphases * (3 + SR_NFAIL) kernel addresses */
   size_t nkernels;
 } sr_user_model;
 
@@ -172,18 +171,18 @@ int sr_user_def_create(const sr_user_model *desc, sr_user_def **out);
 void sr_user_def_free(sr_user_def *d);
 /* A model of definition d: params[nparams] (a prefix; the rest take their defaults), each in
  * its [lo, hi]; lim/tol as sr_model_create. */
-int sr_user_model_create(sr_model **out, const sr_user_def *d, const double *params,
-                         size_t nparams, const sr_limits *lim, const sr_tolerances *tol);
+int sr_user_model_create(sr_model **out, const sr_user_def *d, const double *params, size_t nparams,
+                         const sr_limits *lim, const sr_tolerances *tol);
 
 typedef struct sr_model_info {
   const char *name;
-  int nq;   /* state dimension on the Poincare section */
-  int nu;   /* number of controls */
-  int nout; /* number of per-step outputs */
-  int ncon; /* number of constraint margins */
-  int nprobe; /* number of quantities sr_model_probe reports */
+  int nq;      /* state dimension on the Poincare section */
+  int nu;      /* number of controls */
+  int nout;    /* number of per-step outputs */
+  int ncon;    /* number of constraint margins */
+  int nprobe;  /* number of quantities sr_model_probe reports */
   int nphases; /* continuous phases per step */
-  int ny;   /* ODE state size in each phase */
+  int ny;      /* ODE state size in each phase */
 } sr_model_info;
 
 int sr_model_info_get(const sr_model *m, sr_model_info *info);
@@ -218,14 +217,14 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
  * start and end), the same integration sr_step does. t[k]: time since the step began,
  * phase[k], y[k*ny .. k*ny+ny-1]. At most cap points are written; *count receives the number
  * the step produced (more than cap: call again with a larger buffer). */
-int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u,
-                       size_t cap, double *t, int32_t *phase, double *y, size_t *count);
+int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u, size_t cap,
+                       double *t, int32_t *phase, double *y, size_t *count);
 
 /* Diagnostic quantities of a model at ODE state y[ny] of phase k for the step (q0, u): e.g.
  * accelerations, hip torque, ground force, angular momentum (see sr_model_probe_name).
  * vals[nprobe]. SR_EINVAL if the model has no probes. */
-int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase,
-                   const double *y, double *vals);
+int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase, const double *y,
+                   double *vals);
 
 /* Many steps: q0[n*nq], u[n*nu] row-major; outputs as in sr_step, row-major, may be NULL.
  * threads in [1, 256]: worker threads, each with its own sr_work. Results do not depend on
@@ -240,8 +239,8 @@ int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u
  * stance's leg compression allows); the push-off bounds are [0, p_max]. The box can be empty
  * (lo > hi for some control: no step from q0 meets the limits); that is SR_OK. */
 int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *lo, double *hi);
-int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
-                            double *lo, double *hi);
+int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads, double *lo,
+                            double *hi);
 
 /* ---- regions (model-agnostic; models with a 1-D section state and 2 controls) ----
  * C_0 = target (a union of closed intervals; a point target is [a, a]); C_n = C_{n-1} U
@@ -254,17 +253,17 @@ int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int t
 #define SR_EINTERRUPTED (-5) /* cancelled through sr_progress.cancel */
 
 typedef struct sr_region_opts {
-  size_t grid;         /* N grid states */
-  double state_lo;     /* state interval [state_lo, state_hi] */
+  size_t grid;     /* N grid states */
+  double state_lo; /* state interval [state_lo, state_hi] */
   double state_hi;
-  int max_steps;       /* K: C_1..C_K at most */
-  double tol;          /* boundary tolerance */
-  int threads;         /* worker threads */
-  int scan[2];         /* scan samples per control */
-  int kernel;          /* also compute the viability kernel (0/1) */
-  int kernel_max_steps;/* iterations for the kernel */
-  int path;            /* 0: the structured path where the model has it, 1: the generic path
-                          (docs/regions.md); both give the same regions to tol */
+  int max_steps;        /* K: C_1..C_K at most */
+  double tol;           /* boundary tolerance */
+  int threads;          /* worker threads */
+  int scan[2];          /* scan samples per control */
+  int kernel;           /* also compute the viability kernel (0/1) */
+  int kernel_max_steps; /* iterations for the kernel */
+  int path;             /* 0: the structured path where the model has it, 1: the generic path
+                           (docs/regions.md); both give the same regions to tol */
 } sr_region_opts;
 
 /* Every field's default (from the option table below). */
@@ -276,20 +275,20 @@ void sr_region_opts_default(sr_region_opts *o);
  * the message naming the field and the range). Beyond the rows: state_hi must be > state_lo
  * (and both states of the model), kernel_max_steps is checked only with kernel = 1, and
  * grid * scan[0] * scan[1] must be <= SR_MAX_SCAN_CELLS. */
-#define SR_OPTION_INT 0    /* an integer field (int, or size_t for grid) */
+#define SR_OPTION_INT    0 /* an integer field (int, or size_t for grid) */
 #define SR_OPTION_DOUBLE 1 /* a double field */
-#define SR_OPTION_BOOL 2   /* an int field that is 0 or 1 */
+#define SR_OPTION_BOOL   2 /* an int field that is 0 or 1 */
 
-#define SR_MAX_SCAN_CELLS 50000000 /* grid * scan[0] * scan[1] at most (memory) */
-#define SR_MAX_CONTROL_STATES 1000000 /* n of one sr_controls_compute call at most */
+#define SR_MAX_SCAN_CELLS     50000000 /* grid * scan[0] * scan[1] at most (memory) */
+#define SR_MAX_CONTROL_STATES 1000000  /* n of one sr_controls_compute call at most */
 
 typedef struct sr_option_info {
-  const char *name; /* the field's name in sr_region_opts */
-  int kind;         /* SR_OPTION_INT, SR_OPTION_DOUBLE or SR_OPTION_BOOL */
-  int count;        /* values the field holds (2 for scan, else 1) */
+  const char *name;     /* the field's name in sr_region_opts */
+  int kind;             /* SR_OPTION_INT, SR_OPTION_DOUBLE or SR_OPTION_BOOL */
+  int count;            /* values the field holds (2 for scan, else 1) */
   double default_value; /* the default */
-  double lo, hi;    /* the allowed range, both ends included */
-  const char *doc;  /* one line: what the option does */
+  double lo, hi;        /* the allowed range, both ends included */
+  const char *doc;      /* one line: what the option does */
 } sr_option_info;
 
 int sr_region_option_count(void);
@@ -302,11 +301,11 @@ int sr_region_option_info(int i, sr_option_info *out);
  * platforms built here, but a strict C11 reading (ThreadSanitizer) calls it a race. */
 typedef struct sr_progress {
   volatile int cancel;
-  volatile int stage;   /* 0 scan, 1 regions, 2 kernel */
-  volatile int step;    /* current n */
-  volatile long done;   /* grid states done in this stage/step */
+  volatile int stage; /* 0 scan, 1 regions, 2 kernel */
+  volatile int step;  /* current n */
+  volatile long done; /* grid states done in this stage/step */
   volatile long total;
-  volatile long evals;  /* step-map evaluations so far (approximate while running) */
+  volatile long evals; /* step-map evaluations so far (approximate while running) */
 } sr_progress;
 
 typedef struct sr_regions sr_regions;

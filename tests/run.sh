@@ -1,11 +1,16 @@
 #!/usr/bin/env bash
-# The whole test suite: C tests through ctest, then pytest against a fresh install of this
-# checkout into .venv (made by python/setup.sh).
+# The whole test suite: lint and format checks, C tests through ctest, then pytest against a
+# fresh install of this checkout into .venv (made by python/setup.sh).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 if [ ! -x .venv/bin/python ]; then
   echo "tests: no .venv: run 'bash python/setup.sh' first" >&2; exit 1
 fi
+# lint and format: ruff (Python, pyproject.toml) and clang-format (C, .clang-format)
+.venv/bin/python -m ruff check python tests benchmarks bindings examples
+.venv/bin/python -m ruff format --check python tests benchmarks bindings examples
+git ls-files -z -- 'csrc/*.c' 'csrc/*.h' 'tests/c/*.c' 'tests/c/*.h' 'tests/fuzz/*.c' \
+  'tests/fuzz/*.h' | xargs -0 clang-format --dry-run --Werror
 cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build build/ctest
 ctest --test-dir build/ctest --output-on-failure

@@ -14,8 +14,12 @@
 
 static _Thread_local char sr_errbuf[SR_MSG];
 
-const char *sr_errmsg(void) { return sr_errbuf; }
-const char *sr_version(void) { return SR_VERSION_STRING; }
+const char *sr_errmsg(void) {
+  return sr_errbuf;
+}
+const char *sr_version(void) {
+  return SR_VERSION_STRING;
+}
 
 int sr_set_error(int status, const char *fmt, ...) {
   va_list ap;
@@ -26,8 +30,8 @@ int sr_set_error(int status, const char *fmt, ...) {
 }
 
 static const char *const failure_names[SR_NFAIL] = {
-    "none", "push_off", "step_length", "flight", "step_time", "impulse", "fall_back", "stall",
-    "placement", "torque"};
+    "none",    "push_off",  "step_length", "flight",    "step_time",
+    "impulse", "fall_back", "stall",       "placement", "torque"};
 
 const char *sr_failure_name(int code) {
   return (code >= 0 && code < SR_NFAIL) ? failure_names[code] : "unknown";
@@ -51,13 +55,13 @@ static const char *shortest(double v, char *buf, size_t n) {
 
 int sr_check_finite_range(const char *name, double v, double lo, double hi, int lo_open,
                           int hi_open, char *msg) {
-  int bad = !isfinite(v) || (lo_open ? !(v > lo) : !(v >= lo)) ||
-            (hi_open ? !(v < hi) : !(v <= hi));
+  int bad =
+      !isfinite(v) || (lo_open ? !(v > lo) : !(v >= lo)) || (hi_open ? !(v < hi) : !(v <= hi));
   if (!bad) return SR_OK;
   char a[40], b[40], c[40];
-  snprintf(msg, SR_MSG, "%s must be finite and in %c%s, %s%c, got %s", name,
-           lo_open ? '(' : '[', shortest(lo, a, sizeof a), shortest(hi, b, sizeof b),
-           hi_open ? ')' : ']', shortest(v, c, sizeof c));
+  snprintf(msg, SR_MSG, "%s must be finite and in %c%s, %s%c, got %s", name, lo_open ? '(' : '[',
+           shortest(lo, a, sizeof a), shortest(hi, b, sizeof b), hi_open ? ')' : ']',
+           shortest(v, c, sizeof c));
   return SR_EINVAL;
 }
 
@@ -113,18 +117,23 @@ int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *p
   if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
   *out = NULL;
   if (!def) return sr_set_error(SR_EINVAL, "model definition must not be NULL");
-  if (def->nq < 1 || def->nq > SR_MAX_Q || def->nu < 0 || def->nu > SR_MAX_U ||
-      def->ny < 1 || def->ny > SR_MAX_Y || def->ncon > SR_MAX_CON ||
-      def->nout > SR_MAX_OUT || def->nphases < 1 || def->nphases > SR_MAX_PHASES ||
-      def->params_size > sizeof(((sr_model *)0)->params))
+  if (def->nq < 1 || def->nq > SR_MAX_Q || def->nu < 0 || def->nu > SR_MAX_U || def->ny < 1 ||
+      def->ny > SR_MAX_Y || def->ncon > SR_MAX_CON || def->nout > SR_MAX_OUT || def->nphases < 1 ||
+      def->nphases > SR_MAX_PHASES || def->params_size > sizeof(((sr_model *)0)->params))
     return sr_set_error(SR_EINTERNAL, "model '%s': dimensions out of the supported range",
                         def->name);
   if (nparams > 0 && !params)
     return sr_set_error(SR_EINVAL, "params must not be NULL when nparams = %zu", nparams);
   sr_limits l;
   sr_tolerances t;
-  if (lim) l = *lim; else sr_limits_default(&l);
-  if (tol) t = *tol; else sr_tolerances_default(&t);
+  if (lim)
+    l = *lim;
+  else
+    sr_limits_default(&l);
+  if (tol)
+    t = *tol;
+  else
+    sr_tolerances_default(&t);
   if (check_limits(def, &l, msg) || check_tolerances(&t, msg) ||
       (def->check_limits && def->check_limits(&l, msg)))
     return sr_set_error(SR_EINVAL, "%s", msg);
@@ -140,8 +149,7 @@ int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *p
     }
   } else if (nparams != 0) {
     free(m);
-    return sr_set_error(SR_EINVAL, "model '%s' takes no parameters, got %zu", def->name,
-                        nparams);
+    return sr_set_error(SR_EINVAL, "model '%s' takes no parameters, got %zu", def->name, nparams);
   }
   *out = m;
   return SR_OK;
@@ -164,7 +172,9 @@ int sr_model_create(sr_model **out, const char *name, const double *params, size
   return sr_model_create_def(out, def, params, nparams, lim, tol);
 }
 
-void sr_model_free(sr_model *m) { free(m); }
+void sr_model_free(sr_model *m) {
+  free(m);
+}
 
 int sr_model_info_get(const sr_model *m, sr_model_info *info) {
   if (!m || !info) return sr_set_error(SR_EINVAL, "model and info must not be NULL");

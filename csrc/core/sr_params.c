@@ -33,8 +33,7 @@ int sr_param_check(const sr_param_info *p, double v, char *msg) {
       return SR_EINVAL;
     case SR_PARAM_INT:
       if (v >= p->lo && v <= p->hi && v == floor(v)) return SR_OK;
-      snprintf(msg, SR_MSG, "%s must be in [%.0f, %.0f], got %.17g", p->name, p->lo,
-               p->hi, v);
+      snprintf(msg, SR_MSG, "%s must be in [%.0f, %.0f], got %.17g", p->name, p->lo, p->hi, v);
       return SR_EINVAL;
     default: /* SR_PARAM_CHOICE */
       if (v >= p->lo && v <= p->hi && v == floor(v)) return SR_OK;
@@ -71,8 +70,10 @@ int sr_param_count(const char *table, int *count) {
   const sr_param_info *rows, *over;
   int n, nover;
   if (!table_rows(table, &rows, &n, &over, &nover))
-    return sr_set_error(SR_EINVAL, "no parameter table '%s' (limits, tolerances, a model's "
-                        "name or '<model>.limits')", table);
+    return sr_set_error(SR_EINVAL,
+                        "no parameter table '%s' (limits, tolerances, a model's "
+                        "name or '<model>.limits')",
+                        table);
   *count = n;
   return SR_OK;
 }
@@ -83,8 +84,8 @@ int sr_param_info_at(const char *table, int i, sr_param_info *out) {
   if (st != SR_OK) return st;
   if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
   if (i < 0 || i >= n)
-    return sr_set_error(SR_EINVAL, "row i of table '%s' must be in [0, %d], got %d", table,
-                        n - 1, i);
+    return sr_set_error(SR_EINVAL, "row i of table '%s' must be in [0, %d], got %d", table, n - 1,
+                        i);
   const sr_param_info *rows = NULL, *over = NULL;
   int nover = 0;
   table_rows(table, &rows, &n, &over, &nover);

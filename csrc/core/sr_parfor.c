@@ -9,9 +9,9 @@ typedef struct {
   sr_progress *prog;
   sr_parfor_fn fn;
   void *arg;
-  atomic_size_t next;  /* the next chunk to take */
-  atomic_long done;    /* items done */
-  pthread_mutex_t mx;  /* guards the progress record's writes */
+  atomic_size_t next; /* the next chunk to take */
+  atomic_long done;   /* items done */
+  pthread_mutex_t mx; /* guards the progress record's writes */
   int *cancelled;
 } run_t;
 
@@ -53,29 +53,36 @@ int sr_parfor_workers(size_t nchunks, int threads) {
   return threads < 1 ? 1 : threads;
 }
 
-int sr_parfor(size_t n, size_t nchunks, int threads, sr_progress *prog, sr_parfor_fn fn,
-              void *arg, int *cancelled) {
+int sr_parfor(size_t n, size_t nchunks, int threads, sr_progress *prog, sr_parfor_fn fn, void *arg,
+              int *cancelled) {
   int nt = sr_parfor_workers(nchunks, threads);
-  run_t r = {.n = n, .nchunks = nchunks, .prog = prog, .fn = fn, .arg = arg,
-             .cancelled = cancelled};
+  run_t r = {
+      .n = n, .nchunks = nchunks, .prog = prog, .fn = fn, .arg = arg, .cancelled = cancelled};
   atomic_init(&r.next, 0);
   atomic_init(&r.done, 0);
   pthread_mutex_init(&r.mx, NULL);
   worker_arg_t wa[SR_PARFOR_MAX_THREADS];
   pthread_t tid[SR_PARFOR_MAX_THREADS];
   int started[SR_PARFOR_MAX_THREADS] = {0};
-  if (prog) { prog->done = 0; prog->total = (long)n; }
+  if (prog) {
+    prog->done = 0;
+    prog->total = (long)n;
+  }
   for (int k = 0; k < nt; ++k) {
     wa[k].run = &r;
     wa[k].worker = k;
     if (cancelled) cancelled[k] = 0;
   }
-  if (nt == 1) run_worker(&wa[0]);
+  if (nt == 1)
+    run_worker(&wa[0]);
   else {
-    for (int k = 0; k < nt; ++k) started[k] = pthread_create(&tid[k], NULL, run_worker, &wa[k]) == 0;
+    for (int k = 0; k < nt; ++k)
+      started[k] = pthread_create(&tid[k], NULL, run_worker, &wa[k]) == 0;
     for (int k = 0; k < nt; ++k) {
-      if (started[k]) pthread_join(tid[k], NULL);
-      else run_worker(&wa[k]); /* could not start a thread: its share runs here */
+      if (started[k])
+        pthread_join(tid[k], NULL);
+      else
+        run_worker(&wa[k]); /* could not start a thread: its share runs here */
     }
   }
   pthread_mutex_destroy(&r.mx);

@@ -24,7 +24,7 @@ int sr_parfor_workers(size_t nchunks, int threads);
  * finds prog->cancel set stops before its next chunk and cancelled[worker] becomes 1
  * (cancelled: NULL or one entry per worker, set to 0 first). Returns 1 if any worker
  * stopped for the cancel flag, else 0. */
-int sr_parfor(size_t n, size_t nchunks, int threads, sr_progress *prog, sr_parfor_fn fn,
-              void *arg, int *cancelled);
+int sr_parfor(size_t n, size_t nchunks, int threads, sr_progress *prog, sr_parfor_fn fn, void *arg,
+              int *cancelled);
 
 #endif

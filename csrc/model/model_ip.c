@@ -14,7 +14,15 @@
 #include "sr_ipfamily.h"
 
 enum {
-  M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_COMP1, M_TIME, M_IMPULSE, M_COMP2, M_FALL,
+  M_P_LO = SR_IPF_M_P_LO,
+  M_P_HI,
+  M_X_LO,
+  M_X_HI,
+  M_COMP1,
+  M_TIME,
+  M_IMPULSE,
+  M_COMP2,
+  M_FALL,
   M_N
 };
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_N };
@@ -22,21 +30,22 @@ enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_N };
 static const char *const state_names[] = {"theta0"};
 static const char *const control_names[] = {"x_st", "p"};
 static const char *const output_names[] = {"t_st", "t_2", "rate_minus", "rate_plus"};
-static const char *const margin_names[] = {
-    "push_off_min", "push_off_max", "step_length_min", "step_length_max", "compression_1",
-    "step_time",    "impulse",      "compression_2",   "fall_back"};
+static const char *const margin_names[] = {"push_off_min",    "push_off_max",  "step_length_min",
+                                           "step_length_max", "compression_1", "step_time",
+                                           "impulse",         "compression_2", "fall_back"};
 static const unsigned char margin_box[] = {1, 1, 1, 1, 0, 0, 0, 0, 0};
 static const unsigned char margin_landing[] = {0, 0, 0, 0, 0, 0, 0, 0, 1}; /* fall_back */
-static const int margin_codes[] = {
-    SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,
-    SR_FAIL_STEP_TIME, SR_FAIL_IMPULSE, SR_FAIL_FLIGHT, SR_FAIL_FALL_BACK};
+static const int margin_codes[] = {SR_FAIL_PUSH_OFF,    SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH,
+                                   SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,   SR_FAIL_STEP_TIME,
+                                   SR_FAIL_IMPULSE,     SR_FAIL_FLIGHT,   SR_FAIL_FALL_BACK};
 
 /* aux[0] = alpha (step angle); aux[1] = 1 while control_bounds looks for the compression
  * limit (then phase 0's END root is leg compression reaching 0) */
 
-
 static int ip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
-  (void)c; (void)k; (void)t;
+  (void)c;
+  (void)k;
+  (void)t;
   yd[0] = y[1];
   yd[1] = sin(y[0]);
   return 0;
@@ -46,8 +55,10 @@ static int ip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double
  * dF/dt = -theta' sin(theta) - 2 theta' theta'' = -3 theta' sin(theta). */
 static int ip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
   (void)t;
-  if (k == 0) g[0] = c->aux[1] != 0.0 ? y[1] * y[1] - cos(y[0]) : y[0] - c->aux[0];
-  else g[0] = y[0];
+  if (k == 0)
+    g[0] = c->aux[1] != 0.0 ? y[1] * y[1] - cos(y[0]) : y[0] - c->aux[0];
+  else
+    g[0] = y[0];
   g[1] = cos(y[0]) - y[1] * y[1];
   g[2] = -3.0 * y[1] * sin(y[0]);
   if (k == 1) g[3] = y[1];
@@ -60,8 +71,8 @@ static int ip_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
   return 0;
 }
 
-static int ip_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
-                         double *out, double *mg) {
+static int ip_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn, double *out,
+                         double *mg) {
   (void)k;
   double a = c->aux[0], p = c->u[1];
   double rm = y[1];
@@ -133,13 +144,16 @@ static int ip_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi)
 const sr_model_def sr_model_ip = {
     .name = "ip",
     SR_IPF_DEF(ip),
-    .phases = {
-        {.nevents = 3,
-         .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP1}, {0}}},
-        {.nevents = 4,
-         .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP2}, {0},
-                    {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
-    },
+    .phases =
+        {
+            {.nevents = 3,
+             .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP1}, {0}}},
+            {.nevents = 4,
+             .events = {{SR_EV_END, +1, 0, 0},
+                        {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_COMP2},
+                        {0},
+                        {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+        },
     /* no parameters; theta0 = 0 (standing: a stall) or in [1e-200, 10]; x_st in [1e-9, 2) */
     .check_control = sr_ipf_check_control,
     /* Scan caps: x_st < 2 by geometry; no viable step has p > 1.12, because leg compression

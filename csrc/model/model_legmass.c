@@ -31,33 +31,53 @@
 #include "sr_ipfamily.h"
 
 enum {
-  M_P_LO = SR_IPF_M_P_LO, M_P_HI, M_X_LO, M_X_HI, M_NORMAL1, M_TORQUE1, M_TIME, M_IMPULSE,
-  M_NORMAL2, M_TORQUE2, M_FALL, M_N
+  M_P_LO = SR_IPF_M_P_LO,
+  M_P_HI,
+  M_X_LO,
+  M_X_HI,
+  M_NORMAL1,
+  M_TORQUE1,
+  M_TIME,
+  M_IMPULSE,
+  M_NORMAL2,
+  M_TORQUE2,
+  M_FALL,
+  M_N
 };
 enum { O_TST, O_T2, O_RMINUS, O_RPLUS, O_TAU, O_N };
 enum {
-  P_THDD, P_PHI, P_PHID, P_PHIDD, P_TAU, P_NORMAL, P_L, P_LRATE, P_GRAV, P_SWINGH, P_NRATE,
-  P_TRATE, P_N
+  P_THDD,
+  P_PHI,
+  P_PHID,
+  P_PHIDD,
+  P_TAU,
+  P_NORMAL,
+  P_L,
+  P_LRATE,
+  P_GRAV,
+  P_SWINGH,
+  P_NRATE,
+  P_TRATE,
+  P_N
 };
 
 static const char *const state_names[] = {"theta0"};
 static const char *const control_names[] = {"x_st", "p"};
-static const char *const output_names[] = {"t_st", "t_2", "rate_minus", "rate_plus",
-                                           "tau_peak"};
-static const char *const margin_names[] = {
-    "push_off_min", "push_off_max", "step_length_min", "step_length_max", "normal_force_1",
-    "torque_1",     "step_time",    "impulse",         "normal_force_2",  "torque_2",
-    "fall_back"};
+static const char *const output_names[] = {"t_st", "t_2", "rate_minus", "rate_plus", "tau_peak"};
+static const char *const margin_names[] = {"push_off_min",    "push_off_max",   "step_length_min",
+                                           "step_length_max", "normal_force_1", "torque_1",
+                                           "step_time",       "impulse",        "normal_force_2",
+                                           "torque_2",        "fall_back"};
 static const unsigned char margin_box[] = {1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0};
 static const unsigned char margin_landing[] = {0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1}; /* fall_back */
-static const int margin_codes[] = {
-    SR_FAIL_PUSH_OFF, SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH, SR_FAIL_STEP_LENGTH,
-    SR_FAIL_FLIGHT,   SR_FAIL_TORQUE,   SR_FAIL_STEP_TIME,   SR_FAIL_IMPULSE,
-    SR_FAIL_FLIGHT,   SR_FAIL_TORQUE,   SR_FAIL_FALL_BACK};
-static const char *const probe_names[] = {"theta_dd", "phi",    "phi_d",          "phi_dd",
-                                          "tau",      "normal_force", "L_foot",
-                                          "L_foot_rate", "gravity_moment", "swing_height",
-                                          "normal_force_rate", "tau_rate"};
+static const int margin_codes[] = {SR_FAIL_PUSH_OFF,    SR_FAIL_PUSH_OFF, SR_FAIL_STEP_LENGTH,
+                                   SR_FAIL_STEP_LENGTH, SR_FAIL_FLIGHT,   SR_FAIL_TORQUE,
+                                   SR_FAIL_STEP_TIME,   SR_FAIL_IMPULSE,  SR_FAIL_FLIGHT,
+                                   SR_FAIL_TORQUE,      SR_FAIL_FALL_BACK};
+static const char *const probe_names[] = {
+    "theta_dd",          "phi",     "phi_d",       "phi_dd",         "tau",
+    "normal_force",      "L_foot",  "L_foot_rate", "gravity_moment", "swing_height",
+    "normal_force_rate", "tau_rate"};
 
 typedef struct {
   double mu, b, k, law, lead, tau_max; /* user values */
@@ -65,7 +85,8 @@ typedef struct {
   /* the constant parts of the mass matrix (D12 = -m b cos(theta - phi) varies) and the
    * coefficient of sin(theta) in the gravity moment, M + m (2 - b) */
   double D11, D22, gth;
-  double omega; /* rate of the second stance's linearisation at the upright: theta'' = omega^2 theta */
+  double
+      omega; /* rate of the second stance's linearisation at the upright: theta'' = omega^2 theta */
 } lm_params;
 
 /* aux[0] = alpha, aux[1] = a (0 for the mirror law) */
@@ -86,15 +107,21 @@ static int lm_init(void *pp, const double *v, size_t n, char *msg) {
   lm_params *P = pp;
   double def[LM_NPARAMS];
   if (n > LM_NPARAMS) {
-    snprintf(msg, SR_MSG, "model 'legmass' takes at most 6 parameters (mass_ratio, b, gyration, "
-             "law, lead, tau_max), got %zu", n);
+    snprintf(msg, SR_MSG,
+             "model 'legmass' takes at most 6 parameters (mass_ratio, b, gyration, "
+             "law, lead, tau_max), got %zu",
+             n);
     return SR_EINVAL;
   }
   for (size_t i = 0; i < LM_NPARAMS; ++i) {
     def[i] = i < n ? v[i] : lm_params_table[i].default_value;
     if (sr_param_check(&lm_params_table[i], def[i], msg)) return SR_EINVAL;
   }
-  P->mu = def[0]; P->b = def[1]; P->k = def[2]; P->law = def[3]; P->lead = def[4];
+  P->mu = def[0];
+  P->b = def[1];
+  P->k = def[2];
+  P->law = def[3];
+  P->lead = def[4];
   P->tau_max = def[5];
   P->M = 1.0 / (1.0 + 2.0 * P->mu);
   P->m = P->mu * P->M;
@@ -104,7 +131,8 @@ static int lm_init(void *pp, const double *v, size_t n, char *msg) {
   double sigma = P->M + 2.0 * P->m * (1.0 - P->b);
   double need = P->m * (P->b + P->b * P->b) + P->I;
   if (P->law == 1.0 && P->lead * need > 0.9 * sigma) {
-    snprintf(msg, SR_MSG, "lead must be in [0, %.6g] for these mass parameters (the reduced "
+    snprintf(msg, SR_MSG,
+             "lead must be in [0, %.6g] for these mass parameters (the reduced "
              "inertia of the stance dynamics must stay positive), got %.17g",
              0.9 * sigma / need, P->lead);
     return SR_EINVAL;
@@ -124,7 +152,9 @@ static int lm_init(void *pp, const double *v, size_t n, char *msg) {
 static void law(const sr_step_ctx *c, int k, double th, double *h, double *h1, double *h2) {
   double a = c->aux[1], al = c->aux[0];
   if (a == 0.0) {
-    *h = -th; *h1 = -1.0; *h2 = 0.0;
+    *h = -th;
+    *h1 = -1.0;
+    *h2 = 0.0;
   } else if (k == 0) {
     *h = -th - a * th * (al - th) / al;
     *h1 = -1.0 - a * (al - 2.0 * th) / al;
@@ -136,7 +166,9 @@ static void law(const sr_step_ctx *c, int k, double th, double *h, double *h1, d
   }
 }
 
-typedef struct { double thdd, phi, phid, phidd, tau, normal; } dyn_t;
+typedef struct {
+  double thdd, phi, phid, phidd, tau, normal;
+} dyn_t;
 
 /* Stance dynamics at (theta, theta') in phase k; returns nonzero if the reduced inertia
  * vanishes (cannot happen for valid parameters). */
@@ -172,17 +204,34 @@ static int lm_rhs(const sr_step_ctx *c, int k, double t, const double *y, double
   return 0;
 }
 
-
 /* Numbers with their rate along the flow (forward-mode differentiation): v and d = dv/dt. */
-typedef struct { double v, d; } dl;
-static dl dl_c(double v) { return (dl){v, 0.0}; }
-static dl dl_add(dl a, dl b) { return (dl){a.v + b.v, a.d + b.d}; }
-static dl dl_sub(dl a, dl b) { return (dl){a.v - b.v, a.d - b.d}; }
-static dl dl_mul(dl a, dl b) { return (dl){a.v * b.v, a.d * b.v + a.v * b.d}; }
-static dl dl_scale(double s, dl a) { return (dl){s * a.v, s * a.d}; }
-static dl dl_div(dl a, dl b) { return (dl){a.v / b.v, (a.d * b.v - a.v * b.d) / (b.v * b.v)}; }
-static dl dl_sin(dl a) { return (dl){sin(a.v), cos(a.v) * a.d}; }
-static dl dl_cos(dl a) { return (dl){cos(a.v), -sin(a.v) * a.d}; }
+typedef struct {
+  double v, d;
+} dl;
+static dl dl_c(double v) {
+  return (dl){v, 0.0};
+}
+static dl dl_add(dl a, dl b) {
+  return (dl){a.v + b.v, a.d + b.d};
+}
+static dl dl_sub(dl a, dl b) {
+  return (dl){a.v - b.v, a.d - b.d};
+}
+static dl dl_mul(dl a, dl b) {
+  return (dl){a.v * b.v, a.d * b.v + a.v * b.d};
+}
+static dl dl_scale(double s, dl a) {
+  return (dl){s * a.v, s * a.d};
+}
+static dl dl_div(dl a, dl b) {
+  return (dl){a.v / b.v, (a.d * b.v - a.v * b.d) / (b.v * b.v)};
+}
+static dl dl_sin(dl a) {
+  return (dl){sin(a.v), cos(a.v) * a.d};
+}
+static dl dl_cos(dl a) {
+  return (dl){cos(a.v), -sin(a.v) * a.d};
+}
 
 /* The normal force and the torque of dyn() at (theta, theta') of phase k with their exact
  * rates along the flow, given theta'' there. The rates place the path constraints' interior
@@ -197,7 +246,9 @@ static int path_rates(const sr_step_ctx *c, int k, double th_, double thd_, doub
   dl h, h1;
   double h2;
   if (a == 0.0) {
-    h = dl_scale(-1.0, th); h1 = dl_c(-1.0); h2 = 0.0;
+    h = dl_scale(-1.0, th);
+    h1 = dl_c(-1.0);
+    h2 = 0.0;
   } else {
     double sg = k == 0 ? -1.0 : 1.0; /* (al - th) before heel-strike, (th + al) after */
     dl f = dl_add(dl_c(al), dl_scale(sg, th));
@@ -221,9 +272,9 @@ static int path_rates(const sr_step_ctx *c, int k, double th_, double thd_, doub
   *tau = dl_add(dl_add(dl_scale(D22, phidd), dl_mul(D12, thdd)),
                 dl_add(dl_scale(m * b, dl_mul(s, thd2)), dl_scale(m * b, dl_sin(ph))));
   dl yH = dl_sub(dl_scale(-1.0, dl_mul(dl_sin(th), thdd)), dl_mul(dl_cos(th), thd2));
-  *normal = dl_add(dl_add(dl_c(1.0), dl_scale(gth, yH)),
-                   dl_scale(m * b, dl_add(dl_mul(dl_sin(ph), phidd),
-                                          dl_mul(dl_cos(ph), dl_mul(phd, phd)))));
+  *normal = dl_add(
+      dl_add(dl_c(1.0), dl_scale(gth, yH)),
+      dl_scale(m * b, dl_add(dl_mul(dl_sin(ph), phidd), dl_mul(dl_cos(ph), dl_mul(phd, phd)))));
   return 0;
 }
 
@@ -273,8 +324,8 @@ static void momenta(const sr_step_ctx *c, int k, double th, double thd, double *
   *L = (D11 + D12) * thd + (D12 + D22) * phd;
 }
 
-static int lm_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
-                         double *out, double *mg) {
+static int lm_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn, double *out,
+                         double *mg) {
   (void)k;
   double a = c->aux[0], p = c->u[1], rm = y[1];
   double Px, Py, Lo;
@@ -411,8 +462,8 @@ static int lm_probe(const sr_step_ctx *c, int k, const double *y, double *v) {
   double a2x = aHx - b * (o.phidd * cp - o.phid * o.phid * sp);
   double a2y = aHy - b * (-o.phidd * sp - o.phid * o.phid * cp);
   double r2x = sh - b * sp, r2y = ch - b * cp;
-  v[P_LRATE] = (M + m * (1.0 - b) * (1.0 - b)) * rHxa + m * (r2y * a2x - r2x * a2y) +
-               I * (o.thdd + o.phidd);
+  v[P_LRATE] =
+      (M + m * (1.0 - b) * (1.0 - b)) * rHxa + m * (r2y * a2x - r2x * a2y) + I * (o.thdd + o.phidd);
   v[P_GRAV] = (M + m * (2.0 - b)) * sh - m * b * sp;
   v[P_SWINGH] = ch - cp;
   dl Nr, Tr; /* the rates the path constraints' minima are placed with */
@@ -425,18 +476,23 @@ static int lm_probe(const sr_step_ctx *c, int k, const double *y, double *v) {
 const sr_model_def sr_model_legmass = {
     .name = "legmass",
     SR_IPF_DEF(lm),
-    .phases = {
-        {.nevents = 6,
-         .events = {{SR_EV_END, +1, 0, 0},
-                    {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL1}, {0},
-                    {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE1}, {0},
-                    {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
-        {.nevents = 6,
-         .events = {{SR_EV_END, +1, 0, 0},
-                    {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL2}, {0},
-                    {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE2}, {0},
-                    {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
-    },
+    .phases =
+        {
+            {.nevents = 6,
+             .events = {{SR_EV_END, +1, 0, 0},
+                        {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL1},
+                        {0},
+                        {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE1},
+                        {0},
+                        {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+            {.nevents = 6,
+             .events = {{SR_EV_END, +1, 0, 0},
+                        {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL2},
+                        {0},
+                        {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE2},
+                        {0},
+                        {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+        },
     .params_size = sizeof(lm_params),
     .init_params = lm_init,
     .nparam_table = LM_NPARAMS,

@@ -35,7 +35,9 @@ static int lip_check_control(const sr_step_ctx *c, char *msg) {
 }
 
 static int lip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
-  (void)c; (void)k; (void)t;
+  (void)c;
+  (void)k;
+  (void)t;
   yd[0] = y[1];
   yd[1] = y[0];
   return 0;
@@ -62,9 +64,10 @@ static int lip_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
   return 0;
 }
 
-static int lip_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
-                          double *out, double *mg) {
-  (void)k; (void)t;
+static int lip_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn, double *out,
+                          double *mg) {
+  (void)k;
+  (void)t;
   double X = c->u[0];
   out[O_XT] = y[0];
   out[O_VT] = y[1];
@@ -120,11 +123,12 @@ static const sr_param_info lip_limits[] = {
 const sr_model_def sr_model_lip = {
     .name = "lip",
     SR_IPF_DEF(lip),
-    .phases = {
-        {.nevents = 1, .events = {{SR_EV_END, +1, 0, 0}}},
-        {.nevents = 2,
-         .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
-    },
+    .phases =
+        {
+            {.nevents = 1, .events = {{SR_EV_END, +1, 0, 0}}},
+            {.nevents = 2,
+             .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
+        },
     /* no parameters; v0 = 0 or in [1e-200, 10] */
     .nlimit_table = 1,
     .limit_table = lip_limits,

@@ -10,7 +10,7 @@
 #include "sr_model.h"
 
 #define NK_PHASE (3 + SR_NFAIL)
-#define W_Q0 4 /* w = (p_max, t_min, x_min, x_max, q0, u...) */
+#define W_Q0     4 /* w = (p_max, t_min, x_min, x_max, q0, u...) */
 
 struct sr_user_def {
   sr_model_def def; /* first: a model's def points here */
@@ -42,7 +42,10 @@ static void fill_w(const sr_step_ctx *c, double *w, int with_u) {
 }
 
 static int u_init(void *params, const double *v, size_t n, char *msg) {
-  (void)params; (void)v; (void)n; (void)msg;
+  (void)params;
+  (void)v;
+  (void)n;
+  (void)msg;
   return 0; /* sr_user_model_create fills the block itself (it needs the definition) */
 }
 
@@ -89,8 +92,8 @@ static void fold_start(const sr_step_ctx *c, int k, const double *y, double *mg)
     }
 }
 
-static int u_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn,
-                        double *out, double *mg) {
+static int u_transition(sr_step_ctx *c, int k, double t, const double *y, double *yn, double *out,
+                        double *mg) {
   const struct sr_user_def *d = udef(c);
   double v[SR_MAX_Y + 1];
   d->map[k](t, y, c->params, c->aux, v, out, mg);
@@ -123,14 +126,17 @@ static int u_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) 
     lo[i] = fmax(v[i], d->control_range[2 * i]);
     hi[i] = fmin(v[d->def.nu + i], d->control_range[2 * i + 1]);
     if (isnan(v[i]) || isnan(v[d->def.nu + i]))
-      return sr_set_error(SR_EINVAL, "model '%s': the bounds of control %s are not finite "
-                          "at %s = %.17g", d->def.name, d->def.control_names[i],
-                          d->def.state_names[0], c->q0[0]);
+      return sr_set_error(SR_EINVAL,
+                          "model '%s': the bounds of control %s are not finite "
+                          "at %s = %.17g",
+                          d->def.name, d->def.control_names[i], d->def.state_names[0], c->q0[0]);
   }
   return 0;
 }
 
-static int bad(const char *what) { return sr_set_error(SR_EINVAL, "user model: %s", what); }
+static int bad(const char *what) {
+  return sr_set_error(SR_EINVAL, "user model: %s", what);
+}
 
 int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
   if (!out) return bad("out must not be NULL");
@@ -149,8 +155,7 @@ int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
   if (!s->kernels || !s->nevents || !s->event_kind || !s->event_direction || !s->event_code ||
       !s->event_margin || !s->map_fail_code || !s->state_range || !s->control_range ||
       !s->scan_cap || !s->control_names || (s->nout && !s->output_names) ||
-      (s->ncon && (!s->margin_names || !s->margin_codes || !s->margin_box ||
-                   !s->margin_landing)) ||
+      (s->ncon && (!s->margin_names || !s->margin_codes || !s->margin_box || !s->margin_landing)) ||
       (s->nparams && (!s->param_names || !s->param_default || !s->param_lo || !s->param_hi)))
     return bad("an array of the description is NULL");
   struct sr_user_def *d = calloc(1, sizeof *d);
@@ -166,10 +171,16 @@ int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
   for (int i = 0; i < s->nparams; ++i) src[ns++] = s->param_names[i];
   size_t len = 0;
   for (int i = 0; i < ns; ++i) {
-    if (!src[i]) { free(d); return bad("a name is NULL"); }
+    if (!src[i]) {
+      free(d);
+      return bad("a name is NULL");
+    }
     len += strlen(src[i]) + 1;
   }
-  if (!(d->strings = malloc(len))) { free(d); return sr_set_error(SR_ENOMEM, "out of memory"); }
+  if (!(d->strings = malloc(len))) {
+    free(d);
+    return sr_set_error(SR_ENOMEM, "out of memory");
+  }
   const char *copy[sizeof src / sizeof src[0]];
   char *at = d->strings;
   for (int i = 0; i < ns; ++i) {
@@ -182,18 +193,28 @@ int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
   int o = 0;
   sr_model_def *m = &d->def;
   m->name = copy[0];
-  m->state_names = &d->names[o]; o += 1;
-  m->control_names = &d->names[o]; o += s->nu;
-  m->output_names = &d->names[o]; o += s->nout;
-  m->margin_names = &d->names[o]; o += s->ncon;
+  m->state_names = &d->names[o];
+  o += 1;
+  m->control_names = &d->names[o];
+  o += s->nu;
+  m->output_names = &d->names[o];
+  o += s->nout;
+  m->margin_names = &d->names[o];
+  o += s->ncon;
   d->param_names = &d->names[o];
-  m->nq = 1; m->nu = s->nu; m->ny = s->ny; m->nout = s->nout; m->ncon = s->ncon;
+  m->nq = 1;
+  m->nu = s->nu;
+  m->ny = s->ny;
+  m->nout = s->nout;
+  m->ncon = s->ncon;
   m->nphases = s->nphases;
   for (int i = 0; i < s->ncon; ++i) {
     if (s->margin_codes[i] < 1 || s->margin_codes[i] >= SR_NFAIL) {
       sr_user_def_free(d);
-      return sr_set_error(SR_EINVAL, "user model: margin %d has failure code %d, not in "
-                          "[1, %d]", i, s->margin_codes[i], SR_NFAIL - 1);
+      return sr_set_error(SR_EINVAL,
+                          "user model: margin %d has failure code %d, not in "
+                          "[1, %d]",
+                          i, s->margin_codes[i], SR_NFAIL - 1);
     }
     d->codes[i] = s->margin_codes[i];
     d->box[i] = s->margin_box[i];
@@ -204,7 +225,10 @@ int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
   m->margin_landing = d->landing;
   for (int k = 0; k < s->nphases; ++k) {
     int ne = s->nevents[k];
-    if (ne < 1 || ne > SR_USER_MAX_EVENTS) { sr_user_def_free(d); return bad("nevents must be in [1, 16]"); }
+    if (ne < 1 || ne > SR_USER_MAX_EVENTS) {
+      sr_user_def_free(d);
+      return bad("nevents must be in [1, 16]");
+    }
     m->phases[k].nevents = ne;
     int has_end = 0;
     for (int i = 0; i < ne; ++i) {
@@ -226,7 +250,10 @@ int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
       }
       if (e->kind == SR_EV_PATH) ++i; /* its rate slot */
     }
-    if (!has_end) { sr_user_def_free(d); return bad("every phase needs an END event"); }
+    if (!has_end) {
+      sr_user_def_free(d);
+      return bad("every phase needs an END event");
+    }
     d->map_fail[k] = s->map_fail_code[k];
     if (k < s->nphases - 1 && (d->map_fail[k] < 1 || d->map_fail[k] >= SR_NFAIL)) {
       sr_user_def_free(d);
@@ -295,14 +322,14 @@ void sr_user_def_free(sr_user_def *d) {
   free(d);
 }
 
-int sr_user_model_create(sr_model **out, const sr_user_def *d, const double *params,
-                         size_t nparams, const sr_limits *lim, const sr_tolerances *tol) {
+int sr_user_model_create(sr_model **out, const sr_user_def *d, const double *params, size_t nparams,
+                         const sr_limits *lim, const sr_tolerances *tol) {
   if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
   *out = NULL;
   if (!d) return sr_set_error(SR_EINVAL, "the user definition must not be NULL");
   if (nparams > (size_t)d->nparams)
-    return sr_set_error(SR_EINVAL, "model '%s' takes at most %d parameters, got %zu",
-                        d->def.name, d->nparams, nparams);
+    return sr_set_error(SR_EINVAL, "model '%s' takes at most %d parameters, got %zu", d->def.name,
+                        d->nparams, nparams);
   if (nparams > 0 && !params)
     return sr_set_error(SR_EINVAL, "params must not be NULL when nparams = %zu", nparams);
   double v[32];

@@ -51,12 +51,12 @@ void sr_ipf_section_point(double q, double rate0, double *y);
  * counts O_N and M_N) and the callbacks prefix_begin, prefix_transition, prefix_finish,
  * prefix_rhs, prefix_roots and prefix_control_bounds. The model adds the rest (name, phases,
  * parameters, check_control, scan caps, structure, probes). */
-#define SR_IPF_DEF(prefix)                                                                  \
-  .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2,                        \
-  .state_names = state_names, .control_names = control_names, .output_names = output_names, \
-  .margin_names = margin_names, .margin_codes = margin_codes, .margin_box = margin_box,     \
-  .margin_landing = margin_landing, .check_state = sr_ipf_check_state,                      \
-  .begin = prefix##_begin, .transition = prefix##_transition, .finish = prefix##_finish,    \
-  .rhs = prefix##_rhs, .roots = prefix##_roots, .control_bounds = prefix##_control_bounds
+#define SR_IPF_DEF(prefix)                                                                       \
+  .nq = 1, .nu = 2, .ny = 2, .nout = O_N, .ncon = M_N, .nphases = 2, .state_names = state_names, \
+  .control_names = control_names, .output_names = output_names, .margin_names = margin_names,    \
+  .margin_codes = margin_codes, .margin_box = margin_box, .margin_landing = margin_landing,      \
+  .check_state = sr_ipf_check_state, .begin = prefix##_begin, .transition = prefix##_transition, \
+  .finish = prefix##_finish, .rhs = prefix##_rhs, .roots = prefix##_roots,                       \
+  .control_bounds = prefix##_control_bounds
 
 #endif

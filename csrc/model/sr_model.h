@@ -14,15 +14,15 @@
 
 #include "stepreach.h"
 
-#define SR_PI 3.14159265358979323846 /* M_PI is not C11 */
-#define SR_MAX_Y 16
-#define SR_MAX_Q 8
-#define SR_MAX_U 8
-#define SR_MAX_ROOTS 16
-#define SR_MAX_CON 24
-#define SR_MAX_OUT 16
+#define SR_PI         3.14159265358979323846 /* M_PI is not C11 */
+#define SR_MAX_Y      16
+#define SR_MAX_Q      8
+#define SR_MAX_U      8
+#define SR_MAX_ROOTS  16
+#define SR_MAX_CON    24
+#define SR_MAX_OUT    16
 #define SR_MAX_PHASES 4
-#define SR_MSG 512
+#define SR_MSG        512
 
 enum { SR_EV_END = 1, SR_EV_FAIL = 2, SR_EV_PATH = 3 };
 
@@ -50,8 +50,7 @@ typedef struct sr_step_ctx {
 typedef struct sr_model_def {
   const char *name;
   int nq, nu, ny, nout, ncon, nphases;
-  const char *const *state_names, *const *control_names, *const *output_names,
-      *const *margin_names;
+  const char *const *state_names, *const *control_names, *const *output_names, *const *margin_names;
   /* margin_codes[i]: the SR_FAIL_* code reported when margin i is the first negative one.
    * Margins are ordered as the step meets them (static limits first), so the failure of a
    * step is the first constraint it violated. */
@@ -89,8 +88,8 @@ typedef struct sr_model_def {
   /* End of phase k (k < nphases-1) at local time t: the collision map to phase k+1's y0,
    * outputs and margins. Returns 0 to go on, a SR_FAIL_* code (> 0) when the step cannot
    * go on (finish() is then called for phase k+1 with ynext at t = 0), < 0 on error. */
-  int (*transition)(sr_step_ctx *c, int k, double t, const double *y, double *ynext,
-                    double *out, double *margins);
+  int (*transition)(sr_step_ctx *c, int k, double t, const double *y, double *ynext, double *out,
+                    double *margins);
   /* End of the step: last phase ended (fail_code 0) or a terminal event of phase k fired
    * (fail_code != 0), at local time t and state y. Fill q1, outputs, terminal margins. */
   int (*finish)(sr_step_ctx *c, int k, int fail_code, double t, const double *y, double *q1,
@@ -157,8 +156,8 @@ typedef struct sr_rec {
   double *tc, *te, *d;
   int *ord;
   double *cpt, *cpm;
-  double *ye; /* ye[k * ny + i]: y[i] at te[k] on step k's polynomial (filled when done) */
-  int end; /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
+  double *ye;          /* ye[k * ny + i]: y[i] at te[k] on step k's polynomial (filled when done) */
+  int end;             /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
   unsigned long stamp; /* unique per recording (a record's storage may be recorded again) */
 } sr_rec;
 
@@ -184,8 +183,8 @@ int sr_model_create_def(sr_model **out, const sr_model_def *def, const double *p
 /* Integrate phase k from (0, y0) to stop time t_stop exactly, or until an END root of
  * phase k fires first; y receives the state there, *t_end the time reached, *hit_end 1 if
  * an END root ended it. */
-int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,
-                    double *y, double *t_end, int *hit_end);
+int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop, double *y,
+                    double *t_end, int *hit_end);
 
 /* Integrate phase k from (0, y0) as sr_step would (END, FAIL and PATH events, the horizon),
  * recording its polynomials and path minima in rec. */
@@ -202,7 +201,7 @@ int sr_set_error(int status, const char *fmt, ...);
 int sr_param_check(const sr_param_info *p, double v, char *msg);
 /* The common "limits" and "tolerances" tables (sr_params.c), SR_NLIMITS / SR_NTOLS rows. */
 #define SR_NLIMITS 4
-#define SR_NTOLS 4
+#define SR_NTOLS   4
 extern const sr_param_info sr_limit_table[SR_NLIMITS], sr_tol_table[SR_NTOLS];
 int sr_check_finite_range(const char *name, double v, double lo, double hi, int lo_open,
                           int hi_open, char *msg);

@@ -16,4 +16,6 @@ const sr_model_def *sr_find_model(const char *name) {
   return NULL;
 }
 
-const char *sr_model_name_at(size_t i) { return i < NREGISTRY ? registry[i]->name : NULL; }
+const char *sr_model_name_at(size_t i) {
+  return i < NREGISTRY ? registry[i]->name : NULL;
+}

@@ -8,14 +8,18 @@
 #include "sr_endpoint.h"
 #include "sr_structpath.h"
 
-static double sq(double q) { return q * fabs(q); }
+static double sq(double q) {
+  return q * fabs(q);
+}
 
 /* Below speeds of 0.05 the landing and the finite differences scale with the step's speeds
  * L: the state's, the target end's and the step length's (control 0 of the models, a length
  * per unit time in these units): r = min(1, L / 0.05) (docs/regions.md, "Rules": "The landing
  * at small speeds"). */
 #define SRE_SMALL_SPEED 0.05
-static double speed_ratio(double L) { return fmin(1.0, L / SRE_SMALL_SPEED); }
+static double speed_ratio(double L) {
+  return fmin(1.0, L / SRE_SMALL_SPEED);
+}
 
 /* The landing pair's scale for the target end e, Ls the larger of the state and the step
  * length: q|q| - e|e| is a difference of kinetic energies, about L^2 in size, so it is held
@@ -28,7 +32,8 @@ static double land_scale(const engine_t *E, double e, double Ls) {
 
 /* The constraint vector of a step map's result (q1, margins mg) from state s with step length
  * x, as below. */
-static void map_values(const prob_t *P, double s, double x, double q1, const double *mg, double *c) {
+static void map_values(const prob_t *P, double s, double x, double q1, const double *mg,
+                       double *c) {
   const unsigned char *box = P->wk->E->m->def->margin_box;
   const unsigned char *land = P->wk->E->m->def->margin_landing;
   for (int k = 0; k < P->ncon; ++k)
@@ -52,7 +57,10 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
   if (!full && P->nvar == 2) {
     sr_se_out o = {.landed = 0};
     int st = sre_eval_se(P->wk, s, u[0], u[1], 0, &o);
-    if (st < 0) { P->err = 1; return -1; }
+    if (st < 0) {
+      P->err = 1;
+      return -1;
+    }
     double Ra = NAN, Rb = NAN;
     if (st == 0 && o.landed) sre_target_rates(P->wk, P->a, P->b, o.config, &Ra, &Rb);
     if (st == 0 && (!o.landed || (!isnan(Ra) && !isnan(Rb)))) {
@@ -71,12 +79,17 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
     }
   }
   int32_t f;
-  if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) { P->err = 1; return -1; }
+  if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) {
+    P->err = 1;
+    return -1;
+  }
   map_values(P, s, u[0], q1, mg, c);
   return 0;
 }
 
-static int prob_values(prob_t *P, const double *v, double *c) { return prob_values_at(P, v, c, 0); }
+static int prob_values(prob_t *P, const double *v, double *c) {
+  return prob_values_at(P, v, c, 0);
+}
 
 /* Whether v is the point of the kept values P->c (within one sre_solve_endpoint call). */
 static int prob_kept(const prob_t *P, const double *v) {
@@ -172,13 +185,19 @@ static void nl_ineq(unsigned m, double *res, unsigned n, const double *x, double
 static void nl_eq(unsigned m, double *res, unsigned n, const double *x, double *grad, void *d) {
   prob_t *P = d;
   (void)m;
-  if (prob_eval(P, x, grad != NULL)) { res[0] = 1e3; return; }
+  if (prob_eval(P, x, grad != NULL)) {
+    res[0] = 1e3;
+    return;
+  }
   res[0] = -P->c[P->ncon]; /* q1 - a */
   if (grad)
     for (unsigned j = 0; j < n; ++j) grad[j] = -P->g[P->ncon * 3 + j];
 }
 
-typedef struct { int j; double sign; } obj_t;
+typedef struct {
+  int j;
+  double sign;
+} obj_t;
 static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
   const obj_t *o = d;
   if (grad) {
@@ -235,7 +254,9 @@ static int bound_or_active(const prob_t *P, const double *v, const double *c, in
 /* NLopt's feasibility tolerance: it returns the most extreme point within it, an overshoot of
  * the constraints: ctol / 100 at a fixed state, ctol / 10 with the state a variable
  * (docs/regions.md, "Rules": "NLopt's feasibility tolerance") */
-static double nlopt_ctol(const prob_t *P) { return P->wk->E->ctol * (P->nvar == 2 ? 0.01 : 0.1); }
+static double nlopt_ctol(const prob_t *P) {
+  return P->wk->E->ctol * (P->nvar == 2 ? 0.01 : 0.1);
+}
 
 /* From w, feasible to ctol but not to NLopt's tolerance ct, a step back in variable jobj
  * (against the objective, direction sign) on the linearisation of the constraints beyond
@@ -322,8 +343,8 @@ static int kept_point(const prob_t *P, const double *v, int jobj, double sign, d
   for (int k = 0; k < K->n; ++k) {
     const double *e = &K->v[(size_t)k * w];
     double out = sign * (v[jobj] - e[jobj]); /* how far e lies beyond v */
-    if (!(out >= 0.0 && out <= dx) || e[0] < P->lb[0] || e[0] > P->ub[0] ||
-        e[1] < P->lb[1] || e[1] > P->ub[1])
+    if (!(out >= 0.0 && out <= dx) || e[0] < P->lb[0] || e[0] > P->ub[0] || e[1] < P->lb[1] ||
+        e[1] > P->ub[1])
       continue;
     map_values(P, P->s, e[0], e[2], e + 4, c);
     int ok = 1;
@@ -354,7 +375,10 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
     if (!cs[b].full) {
       int ok = prob_confirm(P, cs[b].v, ctol, NULL);
       if (P->err) return -1;
-      if (!ok) { cs[b] = cs[--*n]; continue; }
+      if (!ok) {
+        cs[b] = cs[--*n];
+        continue;
+      }
       cs[b].full = 1;
     }
     memcpy(best, cs[b].v, sizeof(double) * P->nvar);
@@ -373,8 +397,8 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
 static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                           int nstarts, cand_pool_t *pool, double *best);
 
-int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
-                       int nstarts, cand_pool_t *pool, double *best) {
+int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
+                       cand_pool_t *pool, double *best) {
   int pk = sre_pk(P->wk, SRE_PK_SEARCH);
   int st = solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);
   sre_pk(P->wk, pk);
@@ -406,8 +430,8 @@ static int zigzag_back_inside(prob_t *P, const obj_t *obj, double *v, int *rc) {
  * their bounds: a linear objective's optimum has an active constraint or bound, so a feasible
  * point v (constraints cv) with none active is restarted from with SLSQP (a few times, while
  * it improves). -1 on an error. */
-static int restart_while_none_active(prob_t *P, const obj_t *obj, double *v, double *cv,
-                                     int *se, int rc) {
+static int restart_while_none_active(prob_t *P, const obj_t *obj, double *v, double *cv, int *se,
+                                     int rc) {
   int jobj = obj->j;
   double ctol = P->wk->E->ctol;
   for (int r = 0; r < 4 && rc == 0 && !bound_or_active(P, v, cv, jobj); ++r) {
@@ -507,8 +531,7 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
        * fixed state after COBYLA too: a constraint that is 0 along the whole bound (the IP's
        * compression at the longest step length) is active at every point there, so
        * bound_or_active cannot tell a COBYLA point short of the extreme. */
-      if (rc == 0 && (attempt == 0 || P->nvar == 2) &&
-          search_along_bounds(P, &obj, v, cs, &ncand))
+      if (rc == 0 && (attempt == 0 || P->nvar == 2) && search_along_bounds(P, &obj, v, cs, &ncand))
         return -1;
       found = rc == 0 && converged(P, &obj, v, cv, starts[k]);
     }
@@ -539,9 +562,8 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
  * is confirmed by the step map (the next one if it fails). With 'all' (room for nst points),
  * each start's most extreme point goes there too (*nall of them, jall their target intervals;
  * starts for what follows, not results). */
-int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
-                         const double *starts, const int *js, double *best, int *jbest,
-                         double *all, int *jall, int *nall) {
+int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst, const double *starts,
+                      const int *js, double *best, int *jbest, double *all, int *jall, int *nall) {
   double cand[3];
   cand_pool_t pool;
   pool.n = 0;

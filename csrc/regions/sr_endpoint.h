@@ -7,9 +7,9 @@
 
 typedef struct {
   worker_t *wk;
-  int nvar;      /* 2: (x, p) at fixed s; 3: (s, x, p) */
+  int nvar; /* 2: (x, p) at fixed s; 3: (s, x, p) */
   double s;
-  double a, b;   /* target interval */
+  double a, b; /* target interval */
   int ncon;
   double last[3]; /* the last point evaluated by prob_values (the searches' evaluation) */
   int have, have_grad, last_full; /* last_full: that evaluation was a step map */
@@ -17,7 +17,7 @@ typedef struct {
   double g[(SR_MAX_CON + 2) * 3];
   double lb[3], ub[3];
   int err;
-  int slsqp_only; /* no COBYLA fallback and fewer SLSQP evaluations (the repair's retries) */
+  int slsqp_only;     /* no COBYLA fallback and fewer SLSQP evaluations (the repair's retries) */
   const ivset *cover; /* (or NULL) confirmed values of variable cover_v: a candidate whose */
   int cover_v;        /* value lies inside needs no step map (the union takes cover's end) */
   int j;              /* index of [a, b] in the caller's target */
@@ -28,9 +28,15 @@ typedef struct {
 } prob_t;
 
 #define NPOOL 128
-typedef struct cand { double v[3], a, b; int full, j; } cand_t; /* a, b: its target interval */
+typedef struct cand {
+  double v[3], a, b;
+  int full, j;
+} cand_t; /* a, b: its target interval */
 /* The candidates of several searches, of which the caller confirms the most extreme. */
-typedef struct { cand_t v[NPOOL]; int n; } cand_pool_t;
+typedef struct {
+  cand_t v[NPOOL];
+  int n;
+} cand_pool_t;
 
 /* P takes what Q evaluated (Q: a copy of P with bounds or settings of its own, for one search):
  * its kept values (whose difference quotients depend on Q's bounds: not kept), its error, its
@@ -40,10 +46,9 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
 /* Whether the step map confirms v feasible to ctol (P->err set on an error). */
 int sre_prob_confirm(prob_t *P, const double *v, double ctol);
 /* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
-int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
-                       int nstarts, cand_pool_t *pool, double *best);
-int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst,
-                      const double *starts, const int *js, double *best, int *jbest,
-                      double *all, int *jall, int *nall);
+int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
+                       cand_pool_t *pool, double *best);
+int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst, const double *starts,
+                      const int *js, double *best, int *jbest, double *all, int *jall, int *nall);
 
 #endif

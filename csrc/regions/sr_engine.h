@@ -12,21 +12,38 @@
 #include "sr_struct.h"
 
 /* a confirmed feasible control, landing in target interval j (at q1, when kq is set) */
-typedef struct { double u[2]; int j; int ok; int kq; double q1; } witness_t;
+typedef struct {
+  double u[2];
+  int j;
+  int ok;
+  int kq;
+  double q1;
+} witness_t;
 
 typedef struct point_out point_out_t;
 
 /* The step maps integrated at one grid state, kept for a repeat of the same controls: the
  * last E->maps_keep of them (a ring), each as x, p, q1, failure, then the ncon margins. */
-#define SRE_KEEP 256
+#define SRE_KEEP     256
 #define SRE_KEEP_ALL (1 << 20) /* at most this many in all (at least 16 per state) */
-typedef struct { double *v; int n, cap, next; } maps_t;
+typedef struct {
+  double *v;
+  int n, cap, next;
+} maps_t;
 
 /* What asked for a step map, for the profiling build's breakdown (docs/regions.md,
  * "Profiling"): the scan, a search's evaluation, its finite difference along control 0, control
  * 1 or the state, a confirmation, anything else (pre-image witnesses). */
-enum { SRE_PK_OTHER, SRE_PK_SCAN, SRE_PK_SEARCH, SRE_PK_DIFF0, SRE_PK_DIFF1, SRE_PK_DIFFS,
-       SRE_PK_CONFIRM, SRE_PK_N };
+enum {
+  SRE_PK_OTHER,
+  SRE_PK_SCAN,
+  SRE_PK_SEARCH,
+  SRE_PK_DIFF0,
+  SRE_PK_DIFF1,
+  SRE_PK_DIFFS,
+  SRE_PK_CONFIRM,
+  SRE_PK_N
+};
 typedef struct {
   long maps[SRE_PK_N];
   double secs[SRE_PK_N];
@@ -49,33 +66,36 @@ typedef struct {
   unsigned char *viable; /* [i*M0*M1 + c*M1 + r] */
   double *q1;
   double tol, ctol;
-  sr_model scan_m;      /* the model with looser tolerances, for the bracketing scan only */
-  int fixed_c;          /* -1, or the control held at fixed[i] (line solves) */
+  sr_model scan_m; /* the model with looser tolerances, for the bracketing scan only */
+  int fixed_c;     /* -1, or the control held at fixed[i] (line solves) */
   const double *fixed;
   /* the structured path (sr_struct.h), when the model declares it: phase 0 recorded per grid
    * state, backward curves on a grid of section states (scan brackets) and at the ends of
    * the current target (landing constraints) */
   int se_on;
-  sr_rec *rec;   /* [N] */
+  sr_rec *rec; /* [N] */
   sr_curves cg, ct;
   long se_evals;
-  maps_t *maps; /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
-  int maps_keep; /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
+  maps_t *maps;    /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
+  int maps_keep;   /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
   sre_prof_t prof; /* the grid stages' workers' breakdowns, summed (profiling build) */
 } engine_t;
 
 /* The target curves' rates at one configuration (valid while the curves are the same). */
-typedef struct { int ok, ncurves; double a, b, x, Ra, Rb; } rates_memo_t;
+typedef struct {
+  int ok, ncurves;
+  double a, b, x, Ra, Rb;
+} rates_memo_t;
 
 typedef struct {
   engine_t *E;
   sr_work *w;
-  sr_work *wb; /* scan stage only: a work for the model itself, for the control bounds */
-  sr_work *ws; /* probes only: a work for the scan model (made when first needed) */
-  int scan; /* uses the scan model */
-  const sr_rec *cur; /* the structured path's record of the grid state at hand, or NULL */
-  double *cache;     /* rates at the last configuration on the grid of curves */
-  sr_se_memo memo;   /* the end of phase 0 at the last value of the end control */
+  sr_work *wb;        /* scan stage only: a work for the model itself, for the control bounds */
+  sr_work *ws;        /* probes only: a work for the scan model (made when first needed) */
+  int scan;           /* uses the scan model */
+  const sr_rec *cur;  /* the structured path's record of the grid state at hand, or NULL */
+  double *cache;      /* rates at the last configuration on the grid of curves */
+  sr_se_memo memo;    /* the end of phase 0 at the last value of the end control */
   rates_memo_t rates; /* the target curves' rates at the last configuration */
   maps_t *maps;       /* the kept step maps of the grid state at hand (or NULL) */
   double maps_s;      /* and its state: only steps from it are kept there */
@@ -102,7 +122,9 @@ static inline double sre_col_value(const double *box, int c, int M, int which) {
   double lo = box[2 * which], hi = box[2 * which + 1];
   return M > 1 ? lo + (hi - lo) * (double)c / (double)(M - 1) : lo;
 }
-static inline double sre_clampm(double v) { return v > 1e3 ? 1e3 : (v < -1e3 ? -1e3 : v); }
+static inline double sre_clampm(double v) {
+  return v > 1e3 ? 1e3 : (v < -1e3 ? -1e3 : v);
+}
 
 /* sr_worker.c: the worker's first error (message kept), and its step evaluations */
 int sre_fail(worker_t *wk, int st);
@@ -114,9 +136,13 @@ int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double
 /* The kept step maps (the grid state at hand's): the stride of one, the kept map of exactly
  * (x, p) or NULL, and the attachment of a grid state's store to a worker (i = N or no store:
  * none). */
-static inline int sre_map_stride(const engine_t *E) { return 4 + E->m->def->ncon; }
+static inline int sre_map_stride(const engine_t *E) {
+  return 4 + E->m->def->ncon;
+}
 /* How far beyond a candidate a kept map may lie and still stand for it: NLopt's xtol. */
-static inline double sre_kept_window(const engine_t *E) { return 0.01 * E->tol; }
+static inline double sre_kept_window(const engine_t *E) {
+  return 0.01 * E->tol;
+}
 const double *sre_maps_find(const worker_t *wk, double x, double p);
 void sre_maps_attach(worker_t *wk, size_t i);
 void sre_maps_free(engine_t *E);

@@ -11,7 +11,7 @@
 typedef struct {
   engine_t *E;
   const sre_pass_t *pass;
-  worker_t *wk;       /* [workers] */
+  worker_t *wk; /* [workers] */
 } grid_run_t;
 
 /* One grid state (a chunk of one) of the pass, on worker w; returns its sticky status. A pass
@@ -53,7 +53,11 @@ int sre_run_grid(engine_t *E, const sre_pass_t *pass, long *evals, long *endpoin
       st = sr_set_error(SR_ENOMEM, "out of memory");
     }
     if (st) {
-      for (int q = 0; q < k; ++q) { sr_work_free(wk[q].w); sr_work_free(wk[q].wb); free(wk[q].cache); }
+      for (int q = 0; q < k; ++q) {
+        sr_work_free(wk[q].w);
+        sr_work_free(wk[q].wb);
+        free(wk[q].cache);
+      }
       free(wk);
       free(cancelled);
       return st;

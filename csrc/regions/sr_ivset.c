@@ -5,7 +5,11 @@
 
 #include "sr_ivset.h"
 
-void sr_ivs_free(ivset *s) { free(s->v); s->v = NULL; s->n = s->cap = 0; }
+void sr_ivs_free(ivset *s) {
+  free(s->v);
+  s->v = NULL;
+  s->n = s->cap = 0;
+}
 
 /* Append [lo, hi], kept sorted by the caller; merges with the last interval if they meet. */
 int sr_ivs_push(ivset *s, double lo, double hi) {
@@ -62,7 +66,10 @@ int sr_ivs_intersect(const ivset *a, const ivset *b, ivset *out) {
   for (int i = 0, j = 0; i < a->n && j < b->n;) {
     double lo = fmax(a->v[i].lo, b->v[j].lo), hi = fmin(a->v[i].hi, b->v[j].hi);
     if (lo <= hi && sr_ivs_push(out, lo, hi)) return -1;
-    if (a->v[i].hi < b->v[j].hi) ++i; else ++j;
+    if (a->v[i].hi < b->v[j].hi)
+      ++i;
+    else
+      ++j;
   }
   return 0;
 }
@@ -74,7 +81,9 @@ int sr_ivs_meets(const ivset *s, double lo, double hi) {
   return -1;
 }
 
-int sr_ivs_contains(const ivset *s, double q) { return sr_ivs_meets(s, q, q) >= 0; }
+int sr_ivs_contains(const ivset *s, double q) {
+  return sr_ivs_meets(s, q, q) >= 0;
+}
 
 /* Index in Tn of the interval containing interval j of Tp (Tp within Tn), or -1. */
 int sr_ivs_remap(int j, const ivset *Tp, const ivset *Tn) {
@@ -95,8 +104,10 @@ int sr_ivs_new_part(const ivset *Tn, const ivset *Tp, ivset *D) {
       inside = 1;
       cur = fmax(cur, b);
     }
-    if (!inside) { if (sr_ivs_push(D, lo, hi)) return -1; }
-    else if (hi > cur && sr_ivs_push(D, cur, hi)) return -1;
+    if (!inside) {
+      if (sr_ivs_push(D, lo, hi)) return -1;
+    } else if (hi > cur && sr_ivs_push(D, cur, hi))
+      return -1;
   }
   return 0;
 }
@@ -125,12 +136,22 @@ int sr_ivs_close(const ivset *a, const ivset *b, double tol) {
 int sr_ivs_from_pairs(const double *t, size_t nt, ivset *T) {
   iv_t *v = malloc(sizeof(iv_t) * nt);
   if (!v) return -1;
-  for (size_t k = 0; k < nt; ++k) { v[k].lo = t[2 * k]; v[k].hi = t[2 * k + 1]; }
+  for (size_t k = 0; k < nt; ++k) {
+    v[k].lo = t[2 * k];
+    v[k].hi = t[2 * k + 1];
+  }
   for (size_t a = 1; a < nt; ++a) /* insertion sort: targets are short lists */
-    for (size_t b = a; b > 0 && v[b].lo < v[b - 1].lo; --b) { iv_t x = v[b]; v[b] = v[b - 1]; v[b - 1] = x; }
+    for (size_t b = a; b > 0 && v[b].lo < v[b - 1].lo; --b) {
+      iv_t x = v[b];
+      v[b] = v[b - 1];
+      v[b - 1] = x;
+    }
   T->n = 0;
   for (size_t k = 0; k < nt; ++k)
-    if (sr_ivs_push(T, v[k].lo, v[k].hi)) { free(v); return -1; }
+    if (sr_ivs_push(T, v[k].lo, v[k].hi)) {
+      free(v);
+      return -1;
+    }
   free(v);
   return 0;
 }

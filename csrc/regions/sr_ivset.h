@@ -5,8 +5,13 @@
 
 #include <stddef.h>
 
-typedef struct { double lo, hi; } iv_t;
-typedef struct { iv_t *v; int n, cap; } ivset;
+typedef struct {
+  double lo, hi;
+} iv_t;
+typedef struct {
+  iv_t *v;
+  int n, cap;
+} ivset;
 
 void sr_ivs_free(ivset *s);
 /* Append [lo, hi], kept sorted by the caller; merges with the last interval if they meet. */

@@ -18,7 +18,10 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
   witness_t *w = &o->wit;
   o->X[0].n = o->X[1].n = 0;
   const double *box = &E->box[i * 4];
-  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) { w->ok = 0; return 0; }
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) {
+    w->ok = 0;
+    return 0;
+  }
   int j = w->ok && w->kq ? sr_ivs_meets(K, w->q1, w->q1) : -1;
   if (j < 0) {
     w->ok = 0;
@@ -30,10 +33,14 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
       int jj;
       if (!E->viable[base + k] || (jj = sr_ivs_meets(K, q, q)) < 0) continue;
       double dq = fmin(q - K->v[jj].lo, K->v[jj].hi - q);
-      if (dq > depth) { depth = dq; kb = k; }
+      if (dq > depth) {
+        depth = dq;
+        kb = k;
+      }
     }
     if (kb >= 0) {
-      double u[2] = {sre_col_value(box, kb / E->M1, E->M0, 0), sre_col_value(box, kb % E->M1, E->M1, 1)};
+      double u[2] = {sre_col_value(box, kb / E->M1, E->M0, 0),
+                     sre_col_value(box, kb % E->M1, E->M1, 1)};
       double q1, mg[SR_MAX_CON];
       int32_t f;
       if (sre_eval_full(wk, E->s[i], u[0], u[1], &q1, mg, &f)) return wk->status;
@@ -42,7 +49,11 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
         if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
           ok = -sre_clampm(mg[k]) <= E->ctol;
       if (ok && (j = sr_ivs_meets(K, q1, q1)) >= 0) {
-        w->u[0] = u[0]; w->u[1] = u[1]; w->q1 = q1; w->kq = 1; w->ok = 1;
+        w->u[0] = u[0];
+        w->u[1] = u[1];
+        w->q1 = q1;
+        w->kq = 1;
+        w->ok = 1;
       }
     }
     if (!w->ok) {
@@ -54,7 +65,8 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
   }
   if (!w->ok) return 0;
   w->j = j;
-  if (sre_po_push(o, 0, w->u[0], w->u[0], w->u, w->u, j, j)) return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  if (sre_po_push(o, 0, w->u[0], w->u[0], w->u, w->u, j, j))
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
   return 0;
 }
 
@@ -100,8 +112,8 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
                         const double *bl, const double *bh, double s0, const double *u0, int j0,
                         double *e, double *ub, int *jb) {
   engine_t *E = wk->E;
-  prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon, .a = T->v[j0].lo, .b = T->v[j0].hi,
-              .j = j0};
+  prob_t P = {
+      .wk = wk, .nvar = 3, .ncon = E->m->def->ncon, .a = T->v[j0].lo, .b = T->v[j0].hi, .j = j0};
   P.lb[0] = lo;
   P.ub[0] = hi;
   for (int c = 0; c < 2; ++c) {
@@ -110,7 +122,8 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
     P.lb[1 + c] = e1 && e2 ? fmin(l1, l2) : (e1 ? l1 : l2);
     P.ub[1 + c] = e1 && e2 ? fmax(h1, h2) : (e1 ? h1 : h2);
   }
-  double start[3] = {s0, u0[0], u0[1]}, far[3] = {side ? hi - 0.5 * E->tol : lo + 0.5 * E->tol, u0[0], u0[1]}, b3[3];
+  double start[3] = {s0, u0[0], u0[1]},
+         far[3] = {side ? hi - 0.5 * E->tol : lo + 0.5 * E->tol, u0[0], u0[1]}, b3[3];
   const double *starts[2] = {start, far};
   int ok = sre_solve_endpoint(&P, 0, side, starts, 2, NULL, b3);
   if (ok <= 0) return ok;
@@ -129,14 +142,17 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
  * generic one); an end still open after them is unconfirmed (*open = 1) */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
-static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int refined,
-                        double *e, int *open) {
+static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int refined, double *e,
+                        int *open) {
   engine_t *E = wk->E;
   double g = E->s[ig];
   int refine = 1;
   *open = 0;
   for (int it = 0; fabs(g - *e) > E->tol; ++it) {
-    if (it == PROBE_MAX(E)) { *open = 1; break; }
+    if (it == PROBE_MAX(E)) {
+      *open = 1;
+      break;
+    }
     double m = 0.5 * (*e + g), e2, u2[2];
     witness_t pw = {.ok = 0};
     double pbox[4];
@@ -149,8 +165,8 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int r
     *e = m;
     refined = 0;
     if (!refine) continue;
-    int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), pbox,
-                              &E->box[4 * ig], m, pw.u, pw.j, &e2, u2, &j2);
+    int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), pbox, &E->box[4 * ig], m, pw.u,
+                              pw.j, &e2, u2, &j2);
     if (ok < 0) return wk->status;
     /* a refinement that gets no further than tol beyond the probe is not tried again: the
      * probes go on alone (docs/regions.md, "Rules": "A refinement that stalls") */
@@ -170,8 +186,8 @@ static size_t cell_of(const engine_t *E, double v) {
   return a;
 }
 
-#define PRE_STARTS 4 /* pieces per projection whose ends start a boundary refinement */
-#define DETECT_N 32 /* probes of a coarse grid's state interval for pieces between grid states */
+#define PRE_STARTS 4  /* pieces per projection whose ends start a boundary refinement */
+#define DETECT_N   32 /* probes of a coarse grid's state interval for pieces between grid states */
 /* pre(T) as intervals from the grid membership, boundaries refined between grid states.
  * The result is joined with T (keep 1: C_n = C_{n-1} u pre) or intersected with it (keep 0:
  * the kernel), so a bracket that lies inside T (keep 1) or whose inside misses T (keep 0)
@@ -185,8 +201,8 @@ static int end_from_probe(worker_t *wk, const ivset *T, double v, size_t g, int 
   double e2, u2[2];
   int j2;
   *e = v;
-  int ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g], v,
-                        pw->u, pw->j, &e2, u2, &j2);
+  int ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g], v, pw->u,
+                        pw->j, &e2, u2, &j2);
   if (ok < 0) return -1;
   if (ok && (sd ? e2 > v : e2 < v)) *e = e2;
   int open = 0;
@@ -233,7 +249,9 @@ static int extra_join(worker_t *wk, ivset *out, ivset *extra, ivset *tmp) {
 static int boundary_starts(const point_out_t *o, double (*cu)[2], int *cj) {
   const witness_t *wt = &o->wit;
   int nc = 0;
-  cu[nc][0] = wt->u[0]; cu[nc][1] = wt->u[1]; cj[nc++] = wt->j;
+  cu[nc][0] = wt->u[0];
+  cu[nc][1] = wt->u[1];
+  cj[nc++] = wt->j;
   for (int c = 0; c < 2; ++c)
     for (int k = 0; k < o->X[c].n && k < PRE_STARTS; ++k)
       for (int e = 0; e < 2; ++e) {
@@ -285,7 +303,8 @@ static int pre_end(worker_t *wk, prob_t *P, const ivset *T, const point_out_t *o
       P->j = cj[q];
       double start[3] = {E->s[ie], cu[q][0], cu[q][1]}, b3[3];
       /* second start: the same controls just inside the far end of the bracket */
-      double far[3] = {side ? P->ub[0] - 0.5 * E->tol : P->lb[0] + 0.5 * E->tol, start[1], start[2]};
+      double far[3] = {side ? P->ub[0] - 0.5 * E->tol : P->lb[0] + 0.5 * E->tol, start[1],
+                       start[2]};
       const double *starts[2] = {start, far};
       int dup = 0; /* piece ends often repeat the witness */
       for (int r = 0; r < q && !dup; ++r)
@@ -305,7 +324,9 @@ static int pre_end(worker_t *wk, prob_t *P, const ivset *T, const point_out_t *o
     if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
     ie = in;
     nc = 1; /* go on from the best point */
-    cu[0][0] = best[1]; cu[0][1] = best[2]; cj[0] = jb;
+    cu[0][0] = best[1];
+    cu[0][1] = best[2];
+    cj[0] = jb;
   }
   int open = 0;
   if (probe && probe_beyond(wk, T, side, gin, conf, end, &open)) return -1;
@@ -321,7 +342,10 @@ static int pre_from_grid(worker_t *wk, const ivset *T, const point_out_t *outs, 
   size_t N = E->N;
   prob_t P = {.wk = wk, .nvar = 3, .ncon = E->m->def->ncon};
   for (size_t i = 0; i < N;) {
-    if (outs[i].X[0].n == 0) { ++i; continue; }
+    if (outs[i].X[0].n == 0) {
+      ++i;
+      continue;
+    }
     size_t i1 = i, i2 = i;
     while (i2 + 1 < N && outs[i2 + 1].X[0].n > 0) ++i2;
     double ends[2];
@@ -332,7 +356,10 @@ static int pre_from_grid(worker_t *wk, const ivset *T, const point_out_t *outs, 
       if (edge || !outs[ie].wit.ok) continue;
       if (pre_end(wk, &P, T, outs, keep, ie, side, &ends[side])) return -1;
     }
-    if (sr_ivs_push(out, ends[0], ends[1])) { sre_fail(wk, SR_ENOMEM); return -1; }
+    if (sr_ivs_push(out, ends[0], ends[1])) {
+      sre_fail(wk, SR_ENOMEM);
+      return -1;
+    }
     i = i2 + 1;
   }
   return 0;
@@ -341,8 +368,8 @@ static int pre_from_grid(worker_t *wk, const ivset *T, const point_out_t *outs, 
 /* Seeds (the kernel): at the middle of each piece of seeds (C_inf) inside T, where neither
  * grid state around is in pre(T), a probe starts the piece of pre(T) there (docs/regions.md,
  * "The viability kernel": "Seeds"); the pieces found go to extra. */
-static void kernel_seeds(worker_t *wk, const ivset *T, const point_out_t *outs,
-                         const ivset *seeds, const ivset *out, ivset *extra, ivset *merged) {
+static void kernel_seeds(worker_t *wk, const ivset *T, const point_out_t *outs, const ivset *seeds,
+                         const ivset *out, ivset *extra, ivset *merged) {
   engine_t *E = wk->E;
   size_t N = E->N;
   for (int k = 0; seeds && k < seeds->n && !wk->status; ++k) {
@@ -407,8 +434,8 @@ static void coarse_grid_probes(worker_t *wk, const ivset *T, const ivset *out, i
   }
 }
 
-int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                         int keep, const ivset *seeds, ivset *out) {
+int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs, int keep,
+                      const ivset *seeds, ivset *out) {
   (void)E; /* wk->E */
   out->n = 0;
   if (pre_from_grid(wk, T, outs, keep, out)) return wk->status;

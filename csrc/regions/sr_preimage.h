@@ -13,7 +13,7 @@ typedef struct {
 void sre_kernel_state(worker_t *wk, size_t i, void *arg);
 /* pre(T) as intervals (keep 1: joined with T, for C_n; keep 0: for the kernel, seeded at
  * the middle of each piece of seeds, or NULL) */
-int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs,
-                      int keep, const ivset *seeds, ivset *out);
+int sre_pre_intervals(engine_t *E, worker_t *wk, const ivset *T, point_out_t *outs, int keep,
+                      const ivset *seeds, ivset *out);
 
 #endif

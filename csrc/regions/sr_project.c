@@ -34,18 +34,22 @@ static int po_reserve(point_out_t *o, int c, int n) {
 
 /* Append the piece [lo, hi] of control c (sorted by the caller; merged with the last piece if
  * they meet) with the controls ulo, uhi at its ends and their target intervals. */
-int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo,
-                   const double *uhi, int jlo, int jhi) {
+int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo, const double *uhi,
+                int jlo, int jhi) {
   ivset *X = &o->X[c];
   int merge = X->n > 0 && lo <= X->v[X->n - 1].hi;
   int k = merge ? X->n - 1 : X->n;
   double olo = merge ? X->v[k].lo : 0.0, ohi = merge ? X->v[k].hi : 0.0;
   if (sr_ivs_push(X, lo, hi) || po_reserve(o, c, X->n)) return -1;
   if (!merge || lo < olo) {
-    o->eu[c][4 * k] = ulo[0]; o->eu[c][4 * k + 1] = ulo[1]; o->ej[c][2 * k] = jlo;
+    o->eu[c][4 * k] = ulo[0];
+    o->eu[c][4 * k + 1] = ulo[1];
+    o->ej[c][2 * k] = jlo;
   }
   if (!merge || hi > ohi) {
-    o->eu[c][4 * k + 2] = uhi[0]; o->eu[c][4 * k + 3] = uhi[1]; o->ej[c][2 * k + 1] = jhi;
+    o->eu[c][4 * k + 2] = uhi[0];
+    o->eu[c][4 * k + 3] = uhi[1];
+    o->ej[c][2 * k + 1] = jhi;
   }
   return 0;
 }
@@ -56,7 +60,7 @@ int sre_po_copy(const point_out_t *a, point_out_t *b) {
     b->X[c].n = 0;
     for (int k = 0; k < a->X[c].n; ++k)
       if (sre_po_push(b, c, a->X[c].v[k].lo, a->X[c].v[k].hi, &a->eu[c][4 * k],
-                  &a->eu[c][4 * k + 2], a->ej[c][2 * k], a->ej[c][2 * k + 1]))
+                      &a->eu[c][4 * k + 2], a->ej[c][2 * k], a->ej[c][2 * k + 1]))
         return -1;
   }
   return 0;
@@ -73,11 +77,21 @@ typedef struct {
   double *st; /* per line: 2 NSTART starts of 2 controls */
 } lines_t;
 
-static int *ln_rec(const lines_t *L, int t) { return &L->nst[t * (2 * NSTART + 2)]; }
-static int ln_n(const lines_t *L, int t) { return ln_rec(L, t)[0]; }
-static int ln_first(const lines_t *L, int t) { return ln_rec(L, t)[1]; }
-static int *ln_js(const lines_t *L, int t) { return &ln_rec(L, t)[2]; }
-static double *ln_st(const lines_t *L, int t) { return &L->st[t * 2 * 2 * NSTART]; }
+static int *ln_rec(const lines_t *L, int t) {
+  return &L->nst[t * (2 * NSTART + 2)];
+}
+static int ln_n(const lines_t *L, int t) {
+  return ln_rec(L, t)[0];
+}
+static int ln_first(const lines_t *L, int t) {
+  return ln_rec(L, t)[1];
+}
+static int *ln_js(const lines_t *L, int t) {
+  return &ln_rec(L, t)[2];
+}
+static double *ln_st(const lines_t *L, int t) {
+  return &L->st[t * 2 * 2 * NSTART];
+}
 
 /* Whether lines t and u have starts in a common piece of the target. */
 static int share_piece(const lines_t *L, int t, int u) {
@@ -90,8 +104,14 @@ static int share_piece(const lines_t *L, int t, int u) {
 /* The pieces a projection found, with whether each end was confirmed: the stats count the
  * ends of the pieces of its result, an end confirmed when some piece confirmed it there
  * (docs/regions.md, "What the counters count"). */
-typedef struct { double lo, hi; int clo, chi; } dec_t;
-typedef struct { dec_t *v; int n, cap; } decs_t;
+typedef struct {
+  double lo, hi;
+  int clo, chi;
+} dec_t;
+typedef struct {
+  dec_t *v;
+  int n, cap;
+} decs_t;
 
 static int decs_add(decs_t *d, double lo, double hi, int clo, int chi) {
   if (d->n == d->cap) {
@@ -126,13 +146,16 @@ static void decs_count(worker_t *wk, const ivset *X, const decs_t *d) {
 
 /* One end of a piece: its value of control c, the confirmed controls there and their target
  * interval; conf 0: not confirmed. */
-typedef struct { double v, u[2]; int j, conf; } end_t;
+typedef struct {
+  double v, u[2];
+  int j, conf;
+} end_t;
 
 /* No line across the other control meets the target: the lines along control c give starts,
  * and from each both ends of c are searched over the whole box (docs/regions.md, "Rules":
  * "Thin across the lines"). Returns 0, or -1 on an error (wk->status). */
-static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
-                        point_out_t *po, witness_t *wit, decs_t *decs) {
+static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P, point_out_t *po,
+                        witness_t *wit, decs_t *decs) {
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int js[2 * NSTART], nf, np = 0;
@@ -150,33 +173,56 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
     for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
       double b2[2][2];
       int ok2[2], j2[2];
-      for (int q = 0; q < 2; ++q) { P->lb[q] = box[2 * q]; P->ub[q] = box[2 * q + 1]; }
+      for (int q = 0; q < 2; ++q) {
+        P->lb[q] = box[2 * q];
+        P->ub[q] = box[2 * q + 1];
+      }
       for (int sd = 0; sd < 2; ++sd) {
-        ok2[sd] = sre_best_endpoint(P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL, NULL);
+        ok2[sd] = sre_best_endpoint(P, T, c, sd, 1, &sp[2 * k], &js[k], b2[sd], &j2[sd], NULL, NULL,
+                                    NULL);
         if (ok2[sd] < 0) return -1;
       }
       if (!ok2[0] && !ok2[1] && half) continue; /* such a segment promises no feasible step */
       if (!ok2[0] && !ok2[1]) {
-        if (decs && decs_add(decs, sp[2 * k + c], sp[2 * k + c], 0, 0)) { sre_fail(wk, SR_ENOMEM); return -1; }
+        if (decs && decs_add(decs, sp[2 * k + c], sp[2 * k + c], 0, 0)) {
+          sre_fail(wk, SR_ENOMEM);
+          return -1;
+        }
         continue;
       }
-      if (!ok2[0]) { memcpy(b2[0], b2[1], sizeof b2[0]); j2[0] = j2[1]; }
-      if (!ok2[1]) { memcpy(b2[1], b2[0], sizeof b2[1]); j2[1] = j2[0]; }
-      if (decs && decs_add(decs, b2[0][c], b2[1][c], ok2[0], ok2[1])) { sre_fail(wk, SR_ENOMEM); return -1; }
+      if (!ok2[0]) {
+        memcpy(b2[0], b2[1], sizeof b2[0]);
+        j2[0] = j2[1];
+      }
+      if (!ok2[1]) {
+        memcpy(b2[1], b2[0], sizeof b2[1]);
+        j2[1] = j2[0];
+      }
+      if (decs && decs_add(decs, b2[0][c], b2[1][c], ok2[0], ok2[1])) {
+        sre_fail(wk, SR_ENOMEM);
+        return -1;
+      }
       int q = np++;
       while (q > 0 && pl[q - 1][0] > b2[0][c]) { /* sorted by the lower end */
         memcpy(pl[q], pl[q - 1], sizeof pl[q]);
         memcpy(pj[q], pj[q - 1], sizeof pj[q]);
         --q;
       }
-      pl[q][0] = b2[0][c]; pl[q][1] = b2[1][c];
+      pl[q][0] = b2[0][c];
+      pl[q][1] = b2[1][c];
       memcpy(&pl[q][2], b2[0], sizeof b2[0]);
       memcpy(&pl[q][4], b2[1], sizeof b2[1]);
-      pj[q][0] = j2[0]; pj[q][1] = j2[1];
+      pj[q][0] = j2[0];
+      pj[q][1] = j2[1];
     }
   }
   for (int q = 0; q < np; ++q) {
-    if (wit && !wit->ok) { wit->u[0] = pl[q][2]; wit->u[1] = pl[q][3]; wit->j = pj[q][0]; wit->ok = 1; }
+    if (wit && !wit->ok) {
+      wit->u[0] = pl[q][2];
+      wit->u[1] = pl[q][3];
+      wit->j = pj[q][0];
+      wit->ok = 1;
+    }
     if (sre_po_push(po, c, pl[q][0], pl[q][1], &pl[q][2], &pl[q][4], pj[q][0], pj[q][1])) {
       sre_fail(wk, SR_ENOMEM);
       return -1;
@@ -187,13 +233,14 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
 
 /* The box edge: the piece reaches the edge line te of the box if a step there is confirmed
  * (control c held at the edge, the other searched). 1 with *e, 0 if none, -1 on an error. */
-static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const double *box,
-                    int te, end_t *e) {
+static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const double *box, int te,
+                    end_t *e) {
   double best[2];
   int j = ln_js(L, te)[0];
   double ve = sre_col_value(box, te, L->M, c);
   P->lb[c] = P->ub[c] = ve;
-  int ok = sre_best_endpoint(P, T, c ^ 1, 0, ln_first(L, te), ln_st(L, te), ln_js(L, te), best, &j, NULL, NULL, NULL);
+  int ok = sre_best_endpoint(P, T, c ^ 1, 0, ln_first(L, te), ln_st(L, te), ln_js(L, te), best, &j,
+                             NULL, NULL, NULL);
   if (ok <= 0) return ok;
   e->v = ve;
   memcpy(e->u, best, sizeof best);
@@ -206,8 +253,8 @@ static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const do
  * (over 2 sample spacings of the other control) from every start of the end line (starts,
  * ns of them), searched from their own line outward (docs/regions.md, "Rules": "Starts of the
  * inner neighbour line"). Returns their count, into inner and jin. */
-static int inner_line_starts(const engine_t *E, const double *box, int c, const lines_t *L,
-                             int ti, const double *starts, int ns, double *inner, int *jin) {
+static int inner_line_starts(const engine_t *E, const double *box, int c, const lines_t *L, int ti,
+                             const double *starts, int ns, double *inner, int *jin) {
   int nin = 0;
   if (ti < 0 || ti >= L->M) return 0;
   double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
@@ -270,8 +317,8 @@ static int far_line_starts(const engine_t *E, int c, double vn, const double *be
  * line if a step there is confirmed, else refined inside the bracket of the run's outer line
  * and its outer neighbour, going on outward while the optimum sits on the bracket's far
  * side. Returns 0 with *e (e->conf 0: this side stays unconfirmed), -1 on an error. */
-static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
-                       const lines_t *L, int t1, int t2, int side, witness_t *wit, end_t *e) {
+static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P, const lines_t *L,
+                       int t1, int t2, int side, witness_t *wit, end_t *e) {
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int M = L->M;
@@ -286,7 +333,7 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     int ok = box_edge(T, c, P, L, box, te, e);
     if (ok < 0) return -1;
     if (ok) return 0;
-    if (M == 1) return 0; /* not confirmed: this side stays unconfirmed */
+    if (M == 1) return 0;        /* not confirmed: this side stays unconfirmed */
     te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
     if (!ln_n(L, te)) return 0;
   }
@@ -324,7 +371,8 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
       prob_t Q = *P; /* the inner starts' searches: a bracket of their own */
       Q.lb[c] = fmin(vi, vn);
       Q.ub[c] = fmax(vi, vn);
-      int ok2 = sre_best_endpoint(&Q, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr], &jr[nr], &n2);
+      int ok2 = sre_best_endpoint(&Q, T, c, side, nin, inner, jin, b2, &j2, &reached[2 * nr],
+                                  &jr[nr], &n2);
       sre_prob_take_evals(P, &Q);
       if (ok2 < 0) return -1;
       nr += n2;
@@ -346,7 +394,10 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     e->conf = 1;
     e->j = j;
     if (wit && !wit->ok) {
-      wit->u[0] = best[0]; wit->u[1] = best[1]; wit->j = j; wit->ok = 1;
+      wit->u[0] = best[0];
+      wit->u[1] = best[1];
+      wit->j = j;
+      wit->ok = 1;
     }
     if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) return 0;
     /* every start that reached the far line goes on from there
@@ -356,22 +407,28 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
   }
 }
 
-int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover,
-                point_out_t *po, witness_t *wit, int decides) {
+int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover, point_out_t *po,
+                witness_t *wit, int decides) {
   ivset *out = &po->X[c];
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int M = c == 0 ? E->M0 : E->M1;
   out->n = 0;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
-  lines_t L = {.M = M, .nst = malloc(sizeof(int) * M * (2 * NSTART + 2)),
+  lines_t L = {.M = M,
+               .nst = malloc(sizeof(int) * M * (2 * NSTART + 2)),
                .st = malloc(sizeof(double) * M * 2 * 2 * NSTART)};
-  if (!L.nst || !L.st) { free(L.nst); free(L.st); return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory")); }
+  if (!L.nst || !L.st) {
+    free(L.nst);
+    free(L.st);
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  }
   int any = 0;
   for (int t = 0; t < M; ++t)
-    any += ln_rec(&L, t)[0] = sre_line_starts(E, i, T, c ^ 1, t, 0, ln_js(&L, t), ln_st(&L, t), &ln_rec(&L, t)[1]);
-  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon,
-              .cover = cover, .cover_v = c};
+    any += ln_rec(&L, t)[0] =
+        sre_line_starts(E, i, T, c ^ 1, t, 0, ln_js(&L, t), ln_st(&L, t), &ln_rec(&L, t)[1]);
+  prob_t P = {
+      .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .cover = cover, .cover_v = c};
   int status = 0;
   decs_t decs = {0};
   if (!any) {
@@ -379,7 +436,10 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
     goto done;
   }
   for (int t = 0; t < M;) {
-    if (!ln_n(&L, t)) { ++t; continue; }
+    if (!ln_n(&L, t)) {
+      ++t;
+      continue;
+    }
     int t1 = t, t2 = t;
     /* a run of lines that meet the target, split where two neighbours meet no piece of it in
      * common: between them the landing crosses a gap of the target, and so may the feasible
@@ -387,21 +447,38 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
     while (t2 + 1 < M && ln_n(&L, t2 + 1) && share_piece(&L, t2, t2 + 1)) ++t2;
     end_t e[2];
     for (int side = 0; side < 2; ++side)
-      if (refine_side(wk, i, T, c, &P, &L, t1, t2, side, wit, &e[side])) { status = wk->status; goto done; }
+      if (refine_side(wk, i, T, c, &P, &L, t1, t2, side, wit, &e[side])) {
+        status = wk->status;
+        goto done;
+      }
     /* Only confirmed points bound a piece: an unconfirmed end falls back to the confirmed
      * one (an inner bound, counted in stats), a piece with neither is dropped. */
     t = t2 + 1;
     if (!e[0].conf && !e[1].conf) {
       double v1 = sre_col_value(box, t1, M, c), v2 = sre_col_value(box, t2, M, c);
-      if (decides && decs_add(&decs, v1, v2, 0, 0)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
+      if (decides && decs_add(&decs, v1, v2, 0, 0)) {
+        status = sre_fail(wk, SR_ENOMEM);
+        goto done;
+      }
       continue;
     }
     int c0 = e[0].conf, c1 = e[1].conf;
     if (!e[0].conf) e[0] = e[1];
     if (!e[1].conf) e[1] = e[0];
-    if (decides && decs_add(&decs, e[0].v, e[1].v, c0, c1)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
-    if (wit && !wit->ok) { wit->u[0] = e[0].u[0]; wit->u[1] = e[0].u[1]; wit->j = e[0].j; wit->ok = 1; }
-    if (sre_po_push(po, c, e[0].v, e[1].v, e[0].u, e[1].u, e[0].j, e[1].j)) { status = sre_fail(wk, SR_ENOMEM); goto done; }
+    if (decides && decs_add(&decs, e[0].v, e[1].v, c0, c1)) {
+      status = sre_fail(wk, SR_ENOMEM);
+      goto done;
+    }
+    if (wit && !wit->ok) {
+      wit->u[0] = e[0].u[0];
+      wit->u[1] = e[0].u[1];
+      wit->j = e[0].j;
+      wit->ok = 1;
+    }
+    if (sre_po_push(po, c, e[0].v, e[1].v, e[0].u, e[1].u, e[0].j, e[1].j)) {
+      status = sre_fail(wk, SR_ENOMEM);
+      goto done;
+    }
   }
 done:
   if (!status && decides) decs_count(wk, out, &decs);
@@ -427,13 +504,21 @@ int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) 
   for (int pos = 0; pos < npos;) {
     int j1 = -1;
     double w1 = 0.0;
-    if (!sre_line_hit(E, T, base, pos, &j1, &w1)) { ++pos; continue; }
+    if (!sre_line_hit(E, T, base, pos, &j1, &w1)) {
+      ++pos;
+      continue;
+    }
     int p1 = pos, p2 = pos, j2 = j1;
     double w2 = w1;
     for (;;) {
       int jn = -1;
       double wn = 0.0;
-      if (p2 + 1 < npos && sre_line_hit(E, T, base, p2 + 1, &jn, &wn)) { ++p2; j2 = jn; w2 = wn; } else break;
+      if (p2 + 1 < npos && sre_line_hit(E, T, base, p2 + 1, &jn, &wn)) {
+        ++p2;
+        j2 = jn;
+        w2 = wn;
+      } else
+        break;
     }
     double ends[2];
     for (int side = 0; side < 2; ++side) {

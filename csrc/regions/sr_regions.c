@@ -30,8 +30,8 @@ struct sr_regions {
   int M[2];
   double *s;
   int nsteps;
-  ivset *C;      /* [nsteps + 1] */
-  ivset *ext;    /* [(n - 1) * 2 * N + c * N + i], n = 1..nsteps */
+  ivset *C;   /* [nsteps + 1] */
+  ivset *ext; /* [(n - 1) * 2 * N + c * N + i], n = 1..nsteps */
   int conv[3];
   int32_t *min_steps;
   ivset kernel;
@@ -65,8 +65,10 @@ static void init_scan_model(engine_t *E) {
 /* The engine's models: a 1-D section state and 2 controls. */
 static int check_dims(const sr_model *m, char *msg) {
   if (m->def->nq != 1 || m->def->nu != 2) {
-    snprintf(msg, SR_MSG, "the region engine needs a 1-D state and 2 controls; model '%s' has "
-             "%d and %d", m->def->name, m->def->nq, m->def->nu);
+    snprintf(msg, SR_MSG,
+             "the region engine needs a 1-D state and 2 controls; model '%s' has "
+             "%d and %d",
+             m->def->name, m->def->nq, m->def->nu);
     return SR_EINVAL;
   }
   return SR_OK;
@@ -106,14 +108,18 @@ static int check_landing_sign(const sr_model *m, const double *target, size_t nt
                               const sr_region_opts *o, char *msg) {
   if (!m->def->margin_landing) return SR_OK;
   if (o->state_lo < 0.0) {
-    snprintf(msg, SR_MSG, "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
-             "%.17g", m->def->name, o->state_lo);
+    snprintf(msg, SR_MSG,
+             "state_lo must be >= 0 for model '%s' (its states are >= 0), got "
+             "%.17g",
+             m->def->name, o->state_lo);
     return SR_EINVAL;
   }
   for (size_t k = 0; target && k < 2 * nt; ++k)
     if (target[k] < 0.0) {
-      snprintf(msg, SR_MSG, "target values must be >= 0 for model '%s' (its states are "
-               ">= 0), got %.17g", m->def->name, target[k]);
+      snprintf(msg, SR_MSG,
+               "target values must be >= 0 for model '%s' (its states are "
+               ">= 0), got %.17g",
+               m->def->name, target[k]);
       return SR_EINVAL;
     }
   return SR_OK;
@@ -135,8 +141,10 @@ static int check_target_intervals(const double *target, size_t nt, const sr_regi
   for (size_t k = 0; k < nt; ++k) {
     double a = target[2 * k], b = target[2 * k + 1];
     if (!isfinite(a) || !isfinite(b) || a > b || a < o->state_lo || b > o->state_hi) {
-      snprintf(msg, SR_MSG, "target interval %zu must be finite with lo <= hi inside the state "
-               "interval [%.17g, %.17g], got [%.17g, %.17g]", k, o->state_lo, o->state_hi, a, b);
+      snprintf(msg, SR_MSG,
+               "target interval %zu must be finite with lo <= hi inside the state "
+               "interval [%.17g, %.17g], got [%.17g, %.17g]",
+               k, o->state_lo, o->state_hi, a, b);
       return SR_EINVAL;
     }
   }
@@ -162,9 +170,11 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
 static int check_scale(const sr_model *m, const sr_region_opts *o) {
   double range = m->lim.x_max - m->lim.x_min, need = fmax(10.0 * o->tol, m->tol.atol / o->tol);
   if (!(range >= need))
-    return sr_set_error(SR_EINVAL, "the range of step lengths x_max - x_min must be >= "
+    return sr_set_error(SR_EINVAL,
+                        "the range of step lengths x_max - x_min must be >= "
                         "max(10 tol, atol / tol) = %.6g for regions to hold to tol (tol %.6g, "
-                        "atol %.6g), got %.6g", need, o->tol, m->tol.atol, range);
+                        "atol %.6g), got %.6g",
+                        need, o->tol, m->tol.atol, range);
   return SR_OK;
 }
 
@@ -175,8 +185,8 @@ static int check_scale(const sr_model *m, const sr_region_opts *o) {
  * step maps, which it resets. */
 static void prof_print(int n, const char *name, double secs, long maps, engine_t *E,
                        worker_t *drv) {
-  static const char *kind[SRE_PK_N] = {"other", "scan", "search", "diff u0", "diff u1",
-                                       "diff s", "confirm"};
+  static const char *kind[SRE_PK_N] = {"other",   "scan",   "search", "diff u0",
+                                       "diff u1", "diff s", "confirm"};
   sre_prof_t p = E->prof;
   if (drv) sre_prof_add(&p, &drv->prof);
   fprintf(stderr, "step %d %-8s %8.3f s %8ld maps\n", n, name, secs, maps);
@@ -192,13 +202,12 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
   if (drv) memset(&drv->prof, 0, sizeof drv->prof);
 }
 /* in scope: the engine E (a pointer), the result R and the driver's worker drv (or NULL) */
-#define PROF(n, name, stmt)                                                              \
-  do {                                                                                   \
-    double t0_ = sre_prof_now();                                                         \
-    long e0_ = R->evals + (drv ? drv->evals : 0);                                        \
-    stmt;                                                                                \
-    prof_print(n, name, sre_prof_now() - t0_, R->evals + (drv ? drv->evals : 0) - e0_, E, \
-               drv);                                                                     \
+#define PROF(n, name, stmt)                                                                     \
+  do {                                                                                          \
+    double t0_ = sre_prof_now();                                                                \
+    long e0_ = R->evals + (drv ? drv->evals : 0);                                               \
+    stmt;                                                                                       \
+    prof_print(n, name, sre_prof_now() - t0_, R->evals + (drv ? drv->evals : 0) - e0_, E, drv); \
   } while (0)
 #else
 #define PROF(n, name, stmt) stmt
@@ -217,7 +226,8 @@ static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const 
   int status = sre_se_target(E, Tn);
   (void)drv; /* for PROF */
   (void)n;
-  if (!status) PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
+  if (!status)
+    PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
   return status;
 }
 
@@ -225,7 +235,8 @@ static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const 
 static int step_join_prev(size_t N, point_out_t *outs, const point_out_t *pouts, const ivset *Tp,
                           const ivset *Tn) {
   for (size_t i = 0; i < N; ++i)
-    if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn)) return sr_set_error(SR_ENOMEM, "out of memory");
+    if (sre_po_union_prev(&outs[i], &pouts[i], Tp, Tn))
+      return sr_set_error(SR_ENOMEM, "out of memory");
   return SR_OK;
 }
 
@@ -240,7 +251,8 @@ static int step_keep(size_t N, const point_out_t *outs, point_out_t *pouts) {
 static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double tol) {
   for (size_t i = 0; i < N; ++i)
     for (int c = 0; c < 2; ++c) {
-      if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i])) return sr_set_error(SR_ENOMEM, "out of memory");
+      if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i]))
+        return sr_set_error(SR_ENOMEM, "out of memory");
       sr_ivs_join_close(&ext[c * N + i], tol); /* pieces within tol are one */
     }
   return SR_OK;
@@ -283,15 +295,22 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
   int status = SR_OK;
   R->nsteps = 0;
   for (int n = 1; n <= o->max_steps; ++n) {
-    if (E->prog) { E->prog->stage = 1; E->prog->step = n; }
+    if (E->prog) {
+      E->prog->stage = 1;
+      E->prog->step = n;
+    }
     const ivset *Tn = &R->C[n - 1], *Tp = n >= 2 ? &R->C[n - 2] : NULL;
     ivset *ext = &R->ext[(size_t)(n - 1) * 2 * N], *pext = n >= 2 ? ext - 2 * N : NULL;
-    if (Tp && sr_ivs_new_part(Tn, Tp, &D)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    if (Tp && sr_ivs_new_part(Tn, Tp, &D)) {
+      status = sr_set_error(SR_ENOMEM, "out of memory");
+      break;
+    }
     status = step_project(E, R, drv, n, Tn, Tp ? &D : NULL, pext, outs);
     if (!status && Tp) status = step_join_prev(N, outs, pouts, Tp, Tn);
     if (!status)
-      PROF(n, "repair", status = sre_repair_grid(E, Tn, outs, 1, pext, n >= 2 ? pouts : NULL,
-                                                 &R->evals, &R->endpoints, &R->unconfirmed));
+      PROF(n, "repair",
+           status = sre_repair_grid(E, Tn, outs, 1, pext, n >= 2 ? pouts : NULL, &R->evals,
+                                    &R->endpoints, &R->unconfirmed));
     if (!status) status = step_keep(N, outs, pouts);
     if (status) break;
     R->nsteps = n;
@@ -312,23 +331,40 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
   int status = SR_OK;
   if (sr_ivs_push(&K, o->state_lo, o->state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
   for (int n = 1; n <= o->kernel_max_steps && !status; ++n) {
-    if (E->prog) { E->prog->stage = 2; E->prog->step = n; }
+    if (E->prog) {
+      E->prog->stage = 2;
+      E->prog->step = n;
+    }
     status = sre_se_target(E, &K);
     sre_kernel_args ka = {.K = &K, .outs = outs};
     sre_pass_t mem = {.state = sre_kernel_state, .arg = &ka};
-    if (!status) PROF(n, "K member", status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
+    if (!status)
+      PROF(n, "K member",
+           status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
     if (status) break;
     drv->evals = drv->endpoints = drv->unconfirmed = 0;
     PROF(n, "K pre", status = sre_pre_intervals(E, drv, &K, outs, 0, &R->C[R->nsteps], &pre));
-    if (status) { status = sr_set_error(status, "%s", drv->msg); break; }
+    if (status) {
+      status = sr_set_error(status, "%s", drv->msg);
+      break;
+    }
     R->evals += drv->evals;
     R->endpoints += drv->endpoints;
     R->unconfirmed += drv->unconfirmed;
-    if (sr_ivs_intersect(&K, &pre, &next)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
+    if (sr_ivs_intersect(&K, &pre, &next)) {
+      status = sr_set_error(SR_ENOMEM, "out of memory");
+      break;
+    }
     sr_ivs_join_close(&next, o->tol);
     int same = sr_ivs_close(&K, &next, o->tol);
-    if (sr_ivs_copy(&next, &K)) { status = sr_set_error(SR_ENOMEM, "out of memory"); break; }
-    if (same) { R->kernel_iters = n; break; }
+    if (sr_ivs_copy(&next, &K)) {
+      status = sr_set_error(SR_ENOMEM, "out of memory");
+      break;
+    }
+    if (same) {
+      R->kernel_iters = n;
+      break;
+    }
   }
   sr_ivs_free(&pre);
   sr_ivs_free(&next);
@@ -341,7 +377,10 @@ static void min_steps_pass(sr_regions *R) {
   for (size_t i = 0; i < R->N; ++i) {
     R->min_steps[i] = -1;
     for (int n = 0; n <= R->nsteps; ++n)
-      if (sr_ivs_contains(&R->C[n], R->s[i])) { R->min_steps[i] = n; break; }
+      if (sr_ivs_contains(&R->C[n], R->s[i])) {
+        R->min_steps[i] = n;
+        break;
+      }
   }
 }
 
@@ -368,23 +407,26 @@ static void engine_free(engine_t *E) {
 
 /* The result for grid states s (taken over) and C_0 = the target: its C_n, extended regions
  * and minimum steps allocated, nothing computed (conv and kernel_iters -1). */
-static int result_alloc(sr_regions *R, const sr_region_opts *o, size_t N, int M0, int M1,
-                        double *s, const double *target, size_t ntarget) {
+static int result_alloc(sr_regions *R, const sr_region_opts *o, size_t N, int M0, int M1, double *s,
+                        const double *target, size_t ntarget) {
   R->N = N;
   R->M[0] = M0;
   R->M[1] = M1;
   R->s = s;
   for (size_t i = 0; i < N; ++i)
-    s[i] = i + 1 == N ? o->state_hi : o->state_lo + (o->state_hi - o->state_lo) * (double)i / (double)(N - 1);
+    s[i] = i + 1 == N ? o->state_hi
+                      : o->state_lo + (o->state_hi - o->state_lo) * (double)i / (double)(N - 1);
   R->conv[0] = R->conv[1] = R->conv[2] = -1;
   R->kernel_iters = -1;
   R->C = calloc((size_t)o->max_steps + 1, sizeof(ivset));
   R->ext = calloc((size_t)o->max_steps * 2 * N, sizeof(ivset));
   R->min_steps = malloc(sizeof(int32_t) * N);
   if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0]))
-    return sr_set_error(SR_ENOMEM, "out of memory for the extended regions of %zu states and "
-                        "%d steps (%.3g GB; a smaller grid or max_steps needs less)", N,
-                        o->max_steps, (double)o->max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
+    return sr_set_error(SR_ENOMEM,
+                        "out of memory for the extended regions of %zu states and "
+                        "%d steps (%.3g GB; a smaller grid or max_steps needs less)",
+                        N, o->max_steps,
+                        (double)o->max_steps * 2.0 * (double)N * sizeof(ivset) / 1e9);
   return SR_OK;
 }
 
@@ -415,12 +457,22 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   *out = NULL;
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   sr_region_opts o;
-  if (opts) o = *opts; else sr_region_opts_default(&o);
+  if (opts)
+    o = *opts;
+  else
+    sr_region_opts_default(&o);
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
   if (check_scale(m, &o)) return SR_EINVAL;
 
-  engine_t Eng = {.m = m, .o = &o, .prog = prog, .N = o.grid, .M0 = o.scan[0], .M1 = o.scan[1],
-                  .tol = o.tol, .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = -1};
+  engine_t Eng = {.m = m,
+                  .o = &o,
+                  .prog = prog,
+                  .N = o.grid,
+                  .M0 = o.scan[0],
+                  .M1 = o.scan[1],
+                  .tol = o.tol,
+                  .ctol = fmax(0.1 * o.tol, 1e-11),
+                  .fixed_c = -1};
   engine_t *E = &Eng;
   init_scan_model(E);
   size_t N = o.grid;
@@ -436,7 +488,11 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   /* the grid states, owned by the result from here */
   if ((status = result_alloc(R, &o, N, E->M0, E->M1, E->s, target, ntarget))) goto done;
-  if (prog) { prog->stage = 0; prog->step = 0; prog->evals = 0; }
+  if (prog) {
+    prog->stage = 0;
+    prog->step = 0;
+    prog->evals = 0;
+  }
   if ((status = sre_se_init(E))) goto done;
   if ((status = scan_pass(E, R))) goto done;
   if ((status = driver_worker(E, &wk))) goto done;
@@ -457,7 +513,10 @@ done:
   free(outs);
   free(pouts);
   engine_free(E);
-  if (status) { sr_regions_free(R); return status; }
+  if (status) {
+    sr_regions_free(R);
+    return status;
+  }
   *out = R;
   return SR_OK;
 }
@@ -544,7 +603,10 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
     return sr_set_error(SR_EINVAL, "fixed_control must be -1 (none), 0 or 1 with values, got %d",
                         fixed_control);
   sr_region_opts o;
-  if (opts) o = *opts; else sr_region_opts_default(&o);
+  if (opts)
+    o = *opts;
+  else
+    sr_region_opts_default(&o);
   /* grid, max_steps and kernel are not used here: not checked either (n and the scan's
    * memory are checked below) */
   o.grid = 2;
@@ -554,16 +616,25 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   if (check_scale(m, &o)) return SR_EINVAL;
   double per = (double)(fixed_control == 0 ? 1 : o.scan[0]) * (fixed_control == 1 ? 1 : o.scan[1]);
   if ((double)n * per > SR_MAX_SCAN_CELLS)
-    return sr_set_error(SR_EINVAL, "n * the scan samples per state (%.0f) must be <= %d "
-                        "(memory), got %.0f", per, SR_MAX_SCAN_CELLS, (double)n * per);
+    return sr_set_error(SR_EINVAL,
+                        "n * the scan samples per state (%.0f) must be <= %d "
+                        "(memory), got %.0f",
+                        per, SR_MAX_SCAN_CELLS, (double)n * per);
   for (size_t i = 0; i < n; ++i) {
     if (!isfinite(states[i]))
       return sr_set_error(SR_EINVAL, "states[%zu] must be finite, got %.17g", i, states[i]);
     if (fixed_control >= 0 && !isfinite(fixed[i]))
       return sr_set_error(SR_EINVAL, "fixed[%zu] must be finite, got %.17g", i, fixed[i]);
   }
-  engine_t E = {.m = m, .o = &o, .N = n, .M0 = o.scan[0], .M1 = o.scan[1], .tol = o.tol,
-                .ctol = fmax(0.1 * o.tol, 1e-11), .fixed_c = fixed_control, .fixed = fixed};
+  engine_t E = {.m = m,
+                .o = &o,
+                .N = n,
+                .M0 = o.scan[0],
+                .M1 = o.scan[1],
+                .tol = o.tol,
+                .ctol = fmax(0.1 * o.tol, 1e-11),
+                .fixed_c = fixed_control,
+                .fixed = fixed};
   init_scan_model(&E);
   if (fixed_control == 0) E.M0 = 1;
   if (fixed_control == 1) E.M1 = 1;
@@ -599,12 +670,13 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
              proj = {.state = sre_project_state, .arg = &pa};
   if (!status) status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed);
   if (!status) status = sre_se_target(&E, &R->C[0]);
-  if (!status)
-    status = sre_run_grid(&E, &proj, &R->evals, &R->endpoints, &R->unconfirmed);
+  if (!status) status = sre_run_grid(&E, &proj, &R->evals, &R->endpoints, &R->unconfirmed);
   for (size_t i = 0; !status && i < n; ++i)
     for (int c = 0; c < 2; ++c)
-      if (sr_ivs_copy(&outs[i].X[c], &R->ext[c * n + i])) status = sr_set_error(SR_ENOMEM, "out of memory");
-      else sr_ivs_join_close(&R->ext[c * n + i], o.tol); /* pieces within tol are one */
+      if (sr_ivs_copy(&outs[i].X[c], &R->ext[c * n + i]))
+        status = sr_set_error(SR_ENOMEM, "out of memory");
+      else
+        sr_ivs_join_close(&R->ext[c * n + i], o.tol); /* pieces within tol are one */
 done:
   for (size_t i = 0; outs && i < n; ++i) sre_po_free(&outs[i]);
   free(outs);
@@ -613,10 +685,12 @@ done:
   free(E.viable);
   free(E.q1);
   if (status) {
-    if (R) sr_regions_free(R); else free(s);
+    if (R)
+      sr_regions_free(R);
+    else
+      free(s);
     return status;
   }
   *out = R;
   return SR_OK;
 }
-

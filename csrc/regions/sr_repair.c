@@ -7,9 +7,9 @@
 #include "sr_endpoint.h"
 #include "sr_grid.h"
 
-/* The neighbour repair (docs/regions.md, "Rules": "The neighbour repair"): a state that stands out against its
- * neighbours has each neighbour end solved again, from the neighbour's confirmed controls, over
- * the state's whole box. Every pass reads the previous pass's results only. */
+/* The neighbour repair (docs/regions.md, "Rules": "The neighbour repair"): a state that stands out
+ * against its neighbours has each neighbour end solved again, from the neighbour's confirmed
+ * controls, over the state's whole box. Every pass reads the previous pass's results only. */
 static int needs_repair(const point_out_t *o, const ivset *prev, size_t i, size_t N, int c,
                         double tol) {
   const ivset *X = &o[i].X[c];
@@ -58,7 +58,10 @@ static int retry_end(worker_t *wk, size_t i, const ivset *T, int c, int side, co
   return sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
 }
 
-typedef struct { double lo, hi, u[4]; int j[2]; } piece_t;
+typedef struct {
+  double lo, hi, u[4];
+  int j[2];
+} piece_t;
 
 static int cmp_piece(const void *a, const void *b) {
   double x = ((const piece_t *)a)->lo, y = ((const piece_t *)b)->lo;
@@ -82,7 +85,8 @@ static int po_set(point_out_t *o, int c, piece_t *pc, int np) {
   qsort(pc, np, sizeof pc[0], cmp_piece);
   o->X[c].n = 0;
   for (int r = 0; r < np; ++r)
-    if (sre_po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1])) return -1;
+    if (sre_po_push(o, c, pc[r].lo, pc[r].hi, pc[r].u, &pc[r].u[2], pc[r].j[0], pc[r].j[1]))
+      return -1;
   return 0;
 }
 
@@ -106,7 +110,12 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
         if (ok < 0) return -1;
         if (!ok) continue;
         double v = b[c], nlo = nb->X[c].v[k].lo, nhi = nb->X[c].v[k].hi;
-        if (c == 0 && !o->wit.ok) { o->wit.u[0] = b[0]; o->wit.u[1] = b[1]; o->wit.j = j; o->wit.ok = 1; }
+        if (c == 0 && !o->wit.ok) {
+          o->wit.u[0] = b[0];
+          o->wit.u[1] = b[1];
+          o->wit.j = j;
+          o->wit.ok = 1;
+        }
         /* the piece it continues: of those that meet the neighbour's piece, the nearest one
          * on the side it extends from, so that no gap between two of them is crossed (the
          * neighbour's piece can span a gap that this state has; docs/regions.md, "Rules":
@@ -120,10 +129,16 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
         if (inside) continue;
         if (q >= 0) {
           if (side && v > pc[q].hi + E->tol) {
-            pc[q].hi = v; memcpy(&pc[q].u[2], b, sizeof b); pc[q].j[1] = j; any = 1;
+            pc[q].hi = v;
+            memcpy(&pc[q].u[2], b, sizeof b);
+            pc[q].j[1] = j;
+            any = 1;
             sre_decided(wk, 1);
           } else if (!side && v < pc[q].lo - E->tol) {
-            pc[q].lo = v; memcpy(pc[q].u, b, sizeof b); pc[q].j[0] = j; any = 1;
+            pc[q].lo = v;
+            memcpy(pc[q].u, b, sizeof b);
+            pc[q].j[0] = j;
+            any = 1;
             sre_decided(wk, 1);
           }
           continue;
@@ -139,7 +154,14 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
         const double *ulo = side ? (ok2 ? b2 : b) : b, *uhi = side ? b : (ok2 ? b2 : b);
         n->lo = ulo[c];
         n->hi = uhi[c];
-        if (n->hi < n->lo) { double t = n->lo; n->lo = n->hi; n->hi = t; const double *tu = ulo; ulo = uhi; uhi = tu; }
+        if (n->hi < n->lo) {
+          double t = n->lo;
+          n->lo = n->hi;
+          n->hi = t;
+          const double *tu = ulo;
+          ulo = uhi;
+          uhi = tu;
+        }
         memcpy(n->u, ulo, sizeof(double) * 2);
         memcpy(&n->u[2], uhi, sizeof(double) * 2);
         n->j[0] = n->j[1] = j;
@@ -152,8 +174,8 @@ static int repair_control(worker_t *wk, size_t i, const ivset *T, int c, const p
   return 0;
 }
 
-/* The extended regions joined with the previous step's (docs/regions.md, "Rules": "Join with the previous
- * step"). Target interval indices of the old ends are mapped to the new target Tn. */
+/* The extended regions joined with the previous step's (docs/regions.md, "Rules": "Join with the
+ * previous step"). Target interval indices of the old ends are mapped to the new target Tn. */
 int sre_po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, const ivset *Tn) {
   for (int c = 0; c < 2; ++c) {
     if (pv->X[c].n == 0) continue;
@@ -175,8 +197,8 @@ int sre_po_union_prev(point_out_t *o, const point_out_t *pv, const ivset *Tp, co
   return 0;
 }
 
-int sre_repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_t *snap,
-                     int need_p, const ivset *prev, point_out_t *o, unsigned char *chg) {
+int sre_repair_point(worker_t *wk, size_t i, const ivset *T, const point_out_t *snap, int need_p,
+                     const ivset *prev, point_out_t *o, unsigned char *chg) {
   engine_t *E = wk->E;
   int changed = 0;
   if (sre_po_copy(&snap[i], o)) return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
@@ -202,7 +224,7 @@ static int po_differ(const point_out_t *a, const point_out_t *b) {
 /* The repair pass's inputs and outputs (the runner's function below). */
 typedef struct {
   const ivset *T;
-  const point_out_t *snap;   /* [N] the results the retries read */
+  const point_out_t *snap; /* [N] the results the retries read */
   int need_p;
   const unsigned char *todo; /* [N] states to retry */
   point_out_t *rep;          /* [N] their new results */
@@ -218,9 +240,8 @@ static void repair_state(worker_t *wk, size_t i, void *arg) {
 /* 'pouts' (or NULL): the previous step's repaired results, of which outs holds the union with
  * this step's; a state is retried only if it or a neighbour changed since (the retries start
  * from the neighbours' ends, and the previous step's retries from the same ends are in it). */
-int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
-                       const ivset *prev, const point_out_t *pouts, long *evals,
-                       long *endpoints, long *unconfirmed) {
+int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p, const ivset *prev,
+                    const point_out_t *pouts, long *evals, long *endpoints, long *unconfirmed) {
   size_t N = E->N;
   if (E->fixed_c >= 0 || N < 2) return 0;
   unsigned char *todo = calloc(N, 1), *chg = calloc(N, 1);
@@ -238,13 +259,17 @@ int sre_repair_grid(engine_t *E, const ivset *T, point_out_t *outs, int need_p,
     for (size_t i = 0; i < N; ++i) n += todo[i];
     if (!n) break;
     memset(chg, 0, N);
-    repair_args_t a = {.T = T, .snap = outs, .need_p = need_p, .todo = todo, .rep = rep,
-                       .chg = chg, .prev = prev};
+    repair_args_t a = {
+        .T = T, .snap = outs, .need_p = need_p, .todo = todo, .rep = rep, .chg = chg, .prev = prev};
     sre_pass_t pass = {.state = repair_state, .arg = &a};
     status = sre_run_grid(E, &pass, evals, endpoints, unconfirmed);
     if (status) break;
     for (size_t i = 0; i < N; ++i)
-      if (chg[i]) { point_out_t t = outs[i]; outs[i] = rep[i]; rep[i] = t; }
+      if (chg[i]) {
+        point_out_t t = outs[i];
+        outs[i] = rep[i];
+        rep[i] = t;
+      }
     memset(todo, 0, N);
     for (size_t i = 0; i < N; ++i) {
       if (!chg[i]) continue;

@@ -102,10 +102,10 @@ static double segment_entry(const ivset *T, int j, double q, double q2) {
  * it is caught too). Runs of hits give starts, up to NSTART runs: first one per run (its last
  * feasible sample, else a segment point), returned in start[0 .. *nfirst - 1]; then, with
  * 'second', the first feasible sample of each run with two or more of them, after those
- * (docs/regions.md, "Rules": "Several extremes in one run"). Returns the number of starts, at most 2 NSTART. */
+ * (docs/regions.md, "Rules": "Several extremes in one run"). Returns the number of starts, at most
+ * 2 NSTART. */
 static int runs_starts(int n, const unsigned char *viable, const double *q1, const double *u,
-                       const ivset *T, int half, int second, int *js, double *start,
-                       int *nfirst) {
+                       const ivset *T, int half, int second, int *js, double *start, int *nfirst) {
   int ns = 0, in_run = 0, nsec = 0, js2[NSTART], nfeas = 0;
   double st2[2 * NSTART], first[2] = {0.0, 0.0};
   int jfirst = -1;
@@ -144,7 +144,11 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
       start[2 * (ns - 1)] = x;
       start[2 * (ns - 1) + 1] = p;
       js[ns - 1] = j;
-      if (nfeas++ == 0) { first[0] = x; first[1] = p; jfirst = j; }
+      if (nfeas++ == 0) {
+        first[0] = x;
+        first[1] = p;
+        jfirst = j;
+      }
     }
   }
   if (in_run && second && nfeas >= 2) {
@@ -163,8 +167,8 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
 
 #define LINE_MAX 1000
 /* Starts on the cached scan line at index 'fix' of the other control, along control 'along'. */
-int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half,
-                       int *js, double *start, int *nfirst) {
+int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half, int *js,
+                    double *start, int *nfirst) {
   const double *box = &E->box[i * 4];
   size_t base = i * (size_t)E->M0 * E->M1;
   int M = along == 1 ? E->M1 : E->M0;
@@ -183,7 +187,7 @@ int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, i
 
 /* Starts on a new line where control c = v (the other control over its box), evaluated now. */
 int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
-                             double *start) {
+                          double *start) {
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   int M = c == 0 ? E->M1 : E->M0;

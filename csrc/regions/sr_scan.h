@@ -11,8 +11,8 @@ int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg);
 int sre_scan_point(worker_t *wk, size_t i);
 /* The scan pass's function for the runner (sr_grid.h; arg unused, workers on the scan model). */
 void sre_scan_state(worker_t *wk, size_t i, void *arg);
-int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half,
-                    int *js, double *start, int *nfirst);
+int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half, int *js,
+                    double *start, int *nfirst);
 int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
                           double *start);
 int sre_scan_meets(engine_t *E, size_t i, const ivset *D);

@@ -18,7 +18,8 @@ int sre_se_init(engine_t *E) {
   int st = sr_work_create(E->m, &w);
   if (st) return st;
   double qhi = fmax(E->o->state_hi, 1e-3);
-  for (int k = 0; k < SE_GRID && !st; ++k) st = sr_curves_add(&E->cg, E->m, w, qhi * k / (SE_GRID - 1.0));
+  for (int k = 0; k < SE_GRID && !st; ++k)
+    st = sr_curves_add(&E->cg, E->m, w, qhi * k / (SE_GRID - 1.0));
   sr_work_free(w);
   if (!st) E->se_on = 1;
   return st;

@@ -87,11 +87,10 @@ static int maps_add(worker_t *wk, double x, double p, double q1, int32_t fail, c
 }
 
 int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
-                     int32_t *fail) {
+                  int32_t *fail) {
   double u[2] = {x, p};
   wk->full_calls++;
-  int keep = !wk->scan && wk->maps && wk->E->m->def->nq == 1 &&
-             !memcmp(&s, &wk->maps_s, sizeof s);
+  int keep = !wk->scan && wk->maps && wk->E->m->def->nq == 1 && !memcmp(&s, &wk->maps_s, sizeof s);
   if (keep) {
     const double *e = sre_maps_find(wk, x, p);
     if (e) {
@@ -119,7 +118,7 @@ int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double
 
 /* A step for the scan and the searches: structured when it can be, else integrated. */
 int sre_eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
-                     int32_t *fail) {
+                  int32_t *fail) {
   sr_se_out o;
   int st = sre_eval_se(wk, s, x, p, 1, &o);
   if (st < 0) return st;
@@ -129,4 +128,3 @@ int sre_eval_step(worker_t *wk, double s, double x, double p, double *q1, double
   *fail = o.failure;
   return 0;
 }
-

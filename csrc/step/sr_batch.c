@@ -5,7 +5,6 @@
 #include "sr_model.h"
 #include "sr_parfor.h"
 
-
 typedef struct {
   size_t err_index;
   int status;
@@ -17,7 +16,7 @@ typedef struct {
   const double *q0, *u;
   double *q1, *out, *margins, *lo, *hi;
   int32_t *failure;
-  int bounds; /* 0: steps, 1: control bounds */
+  int bounds;  /* 0: steps, 1: control bounds */
   job_t *jobs; /* one per chunk */
 } batch_t;
 
@@ -39,10 +38,10 @@ static int run_job(void *arg, int worker, size_t chunk, size_t i0, size_t i1) {
     if (b->bounds)
       st = sr_control_bounds(b->m, w, b->q0 + i * d->nq, b->lo + i * d->nu, b->hi + i * d->nu);
     else
-      st = sr_step(b->m, w, b->q0 + i * d->nq, b->u + i * d->nu,
-                   b->q1 ? b->q1 + i * d->nq : NULL, b->out ? b->out + i * d->nout : NULL,
-                   b->margins ? b->margins + i * d->ncon : NULL,
-                   b->failure ? b->failure + i : NULL);
+      st =
+          sr_step(b->m, w, b->q0 + i * d->nq, b->u + i * d->nu, b->q1 ? b->q1 + i * d->nq : NULL,
+                  b->out ? b->out + i * d->nout : NULL,
+                  b->margins ? b->margins + i * d->ncon : NULL, b->failure ? b->failure + i : NULL);
     if (st) {
       j->status = st;
       j->err_index = i;
@@ -78,13 +77,19 @@ int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (n > 0 && (!q0 || (!u && m->def->nu > 0)))
     return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
-  batch_t j = {.m = m, .q0 = q0, .u = u, .q1 = q1, .out = out, .margins = margins,
-               .failure = failure, .bounds = 0};
+  batch_t j = {.m = m,
+               .q0 = q0,
+               .u = u,
+               .q1 = q1,
+               .out = out,
+               .margins = margins,
+               .failure = failure,
+               .bounds = 0};
   return run_batch(&j, n, threads);
 }
 
-int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads,
-                            double *lo, double *hi) {
+int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads, double *lo,
+                            double *hi) {
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (n > 0 && (!q0 || !lo || !hi))
     return sr_set_error(SR_EINVAL, "q0, lo and hi must not be NULL");

@@ -9,7 +9,13 @@
 
 void sr_rec_free(sr_rec *r) {
   if (!r) return;
-  free(r->tc); free(r->te); free(r->d); free(r->ord); free(r->cpt); free(r->cpm); free(r->ye);
+  free(r->tc);
+  free(r->te);
+  free(r->d);
+  free(r->ord);
+  free(r->cpt);
+  free(r->cpm);
+  free(r->ye);
   memset(r, 0, sizeof *r);
 }
 
@@ -132,8 +138,14 @@ int sr_record_backward(sr_work *w, sr_step_ctx *c, int k, const double *y0, doub
   double tt = 0.0;
   for (;;) {
     int flag = CVode(w->cv, -w->m->tol.horizon, w->y, &tt, CV_ONE_STEP);
-    if (w->abort || flag < 0) { st = sr_solver_error(w, flag, k, tt); break; }
-    if (sr_rec_step(w, tt)) { st = sr_set_error(SR_ENOMEM, "out of memory recording a curve"); break; }
+    if (w->abort || flag < 0) {
+      st = sr_solver_error(w, flag, k, tt);
+      break;
+    }
+    if (sr_rec_step(w, tt)) {
+      st = sr_set_error(SR_ENOMEM, "out of memory recording a curve");
+      break;
+    }
     if (flag == CV_ROOT_RETURN || flag == CV_TSTOP_RETURN) break;
   }
   w->bw = 0;

@@ -73,14 +73,14 @@ void sr_work_free(sr_work *w) {
   free(w);
 }
 
-#define CVCHK(call)                                                                       \
-  do {                                                                                    \
-    int f_ = (call);                                                                      \
-    if (f_ < 0) {                                                                         \
-      sr_set_error(SR_ESOLVER, "CVODE setup failed in %s (code %d)", #call, f_);         \
-      sr_work_free(w);                                                                    \
-      return SR_ESOLVER;                                                                  \
-    }                                                                                     \
+#define CVCHK(call)                                                              \
+  do {                                                                           \
+    int f_ = (call);                                                             \
+    if (f_ < 0) {                                                                \
+      sr_set_error(SR_ESOLVER, "CVODE setup failed in %s (code %d)", #call, f_); \
+      sr_work_free(w);                                                           \
+      return SR_ESOLVER;                                                         \
+    }                                                                            \
   } while (0)
 
 int sr_work_create(const sr_model *m, sr_work **out) {
@@ -145,8 +145,8 @@ int sr_phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, double 
   for (int i = 0; i < ph->nevents; ++i) {
     const sr_event_def *e = &ph->events[i];
     if (e->kind == SR_EV_PATH) {
-      dir[i] = -1;     /* c falls through zero: the constraint starts to be violated */
-      dir[i + 1] = 1;  /* dc/dt rises through zero: an interior minimum of c */
+      dir[i] = -1;    /* c falls through zero: the constraint starts to be violated */
+      dir[i + 1] = 1; /* dc/dt rises through zero: an interior minimum of c */
       ++i;
     } else {
       dir[i] = e->direction;
@@ -167,8 +167,8 @@ int sr_solver_error(sr_work *w, int flag, int k, double t) {
   if (w->abort)
     return sr_set_error(SR_ESOLVER, "model '%s' callback failed in phase %d at t = %.17g",
                         w->m->def->name, k, t);
-  return sr_set_error(SR_ESOLVER, "CVODE failed in phase %d at t = %.17g (code %d): %s", k, t,
-                      flag, w->cv_msg[0] ? w->cv_msg : "no message");
+  return sr_set_error(SR_ESOLVER, "CVODE failed in phase %d at t = %.17g (code %d): %s", k, t, flag,
+                      w->cv_msg[0] ? w->cv_msg : "no message");
 }
 
 /* Fold path-constraint values g into the margins (minimum over the phase). */
@@ -184,8 +184,8 @@ static void fold_path(const sr_phase_def *ph, const double *g, double *margins) 
 
 /* Integrate phase k from y0 until its END event, a terminal FAIL event, or the horizon.
  * On return *t and yend hold the end; *term is 0 or the failure code that ended the step. */
-int sr_run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t,
-                     double *yend, int *term, double *margins) {
+int sr_run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t, double *yend,
+                 int *term, double *margins) {
   const sr_model_def *d = w->m->def;
   const sr_phase_def *ph = &d->phases[k];
   double horizon = w->m->tol.horizon;
@@ -242,8 +242,10 @@ int sr_run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t,
           }
           ++i;
         } else if (info[i]) {
-          if (e->kind == SR_EV_END) ended = 1;
-          else if (!failed) failed = e->code;
+          if (e->kind == SR_EV_END)
+            ended = 1;
+          else if (!failed)
+            failed = e->code;
         }
       }
       if (w->rec && !ended && sr_rec_checkpoint(w->rec, tt, margins))
@@ -273,9 +275,8 @@ int sr_run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t,
   return SR_OK;
 }
 
-
-int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop,
-                    double *y, double *t_end, int *hit_end) {
+int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double t_stop, double *y,
+                    double *t_end, int *hit_end) {
   const sr_model_def *d = w->m->def;
   const sr_phase_def *ph = &d->phases[k];
   *hit_end = 0;
@@ -295,10 +296,16 @@ int sr_integrate_to(sr_work *w, sr_step_ctx *c, int k, const double *y0, double 
       if (CVodeGetRootInfo(w->cv, info) < 0) return sr_solver_error(w, flag, k, tt);
       int ended = 0;
       for (int i = 0; i < ph->nevents; ++i) {
-        if (ph->events[i].kind == SR_EV_PATH) { ++i; continue; }
+        if (ph->events[i].kind == SR_EV_PATH) {
+          ++i;
+          continue;
+        }
         if (info[i] && ph->events[i].kind == SR_EV_END) ended = 1;
       }
-      if (ended) { *hit_end = 1; break; }
+      if (ended) {
+        *hit_end = 1;
+        break;
+      }
       if (CVodeReInit(w->cv, tt, w->y) < 0 || CVodeSetStopTime(w->cv, t_stop) < 0)
         return sr_solver_error(w, flag, k, tt);
       continue;
@@ -383,7 +390,8 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
   for (int i = 0; i < d->ncon; ++i) mg[i] = NAN;
   for (int i = 0; i < d->nout; ++i) o[i] = 0.0;
   for (int i = 0; i < d->nq; ++i) qq[i] = 0.0;
-  if (d->begin(&c, y, o, mg)) return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
+  if (d->begin(&c, y, o, mg))
+    return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
   int term = 0;
   for (int k = 0; k < d->nphases; ++k) {
     double t = 0.0;
@@ -408,12 +416,18 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
   }
   int code = SR_FAIL_NONE;
   for (int i = 0; i < d->ncon; ++i)
-    if (!isnan(mg[i]) && mg[i] < 0.0) { code = d->margin_codes[i]; break; }
+    if (!isnan(mg[i]) && mg[i] < 0.0) {
+      code = d->margin_codes[i];
+      break;
+    }
   if (code == SR_FAIL_NONE) code = term;
   for (int i = 0; i < d->ncon; ++i)
-    if (isnan(mg[i])) mg[i] = SR_UNREACHED; /* never reached: the step ended before it */
-    else if (mg[i] > SR_UNLIMITED) mg[i] = SR_UNLIMITED; /* no limit (p_max = INFINITY) */
-    else if (mg[i] < SR_UNREACHED) mg[i] = SR_UNREACHED;
+    if (isnan(mg[i]))
+      mg[i] = SR_UNREACHED; /* never reached: the step ended before it */
+    else if (mg[i] > SR_UNLIMITED)
+      mg[i] = SR_UNLIMITED; /* no limit (p_max = INFINITY) */
+    else if (mg[i] < SR_UNREACHED)
+      mg[i] = SR_UNREACHED;
   if (!all_finite(qq, d->nq) || !all_finite(o, d->nout))
     return sr_set_error(SR_EINTERNAL, "model '%s' produced NaN for q0[0] = %.17g", d->name, q0[0]);
   if (q1) memcpy(q1, qq, sizeof(double) * d->nq);
@@ -423,8 +437,8 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
   return SR_OK;
 }
 
-int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u,
-                       size_t cap, double *t, int32_t *phase, double *y, size_t *count) {
+int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const double *u, size_t cap,
+                       double *t, int32_t *phase, double *y, size_t *count) {
   int st = check_model_work(m, w);
   if (st) return st;
   if (!count) return sr_set_error(SR_EINVAL, "count must not be NULL");
@@ -445,8 +459,8 @@ int sr_step_trajectory(const sr_model *m, sr_work *w, const double *q0, const do
   return st;
 }
 
-int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase,
-                   const double *y, double *vals) {
+int sr_model_probe(const sr_model *m, const double *q0, const double *u, int phase, const double *y,
+                   double *vals) {
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   const sr_model_def *d = m->def;
   if (!d->probe || d->nprobe == 0)
@@ -460,10 +474,10 @@ int sr_model_probe(const sr_model *m, const double *q0, const double *u, int pha
   if (d->check_state(&c, msg) || d->check_control(&c, msg))
     return sr_set_error(SR_EINVAL, "%s", msg);
   for (int i = 0; i < d->ny; ++i)
-    if (!isfinite(y[i]))
-      return sr_set_error(SR_EINVAL, "y[%d] must be finite, got %.17g", i, y[i]);
+    if (!isfinite(y[i])) return sr_set_error(SR_EINVAL, "y[%d] must be finite, got %.17g", i, y[i]);
   double y0[SR_MAX_Y], o[SR_MAX_OUT], mg[SR_MAX_CON];
-  if (d->begin(&c, y0, o, mg)) return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
+  if (d->begin(&c, y0, o, mg))
+    return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
   if (d->probe(&c, phase, y, vals))
     return sr_set_error(SR_EINVAL, "model '%s': probe failed at this state", d->name);
   for (int i = 0; i < d->nprobe; ++i)
@@ -472,9 +486,10 @@ int sr_model_probe(const sr_model *m, const double *q0, const double *u, int pha
       size_t at = 0;
       for (int k = 0; k < d->ny && at < sizeof ys; ++k)
         at += (size_t)snprintf(ys + at, sizeof ys - at, "%s%.17g", k ? ", " : "", y[k]);
-      return sr_set_error(SR_EINVAL, "model '%s': the ODE state y = (%s) of phase %d is out "
-                          "of range (probe quantity '%s' is not finite)", d->name, ys, phase,
-                          d->probe_names[i]);
+      return sr_set_error(SR_EINVAL,
+                          "model '%s': the ODE state y = (%s) of phase %d is out "
+                          "of range (probe quantity '%s' is not finite)",
+                          d->name, ys, phase, d->probe_names[i]);
     }
   return SR_OK;
 }

@@ -45,7 +45,9 @@ int sr_curves_add(sr_curves *cs, const sr_model *m, sr_work *w, double q) {
 }
 
 /* Start of step k of a record (its other end is te[k]). */
-static double step_start(const sr_rec *r, int k) { return k ? r->te[k - 1] : r->t0; }
+static double step_start(const sr_rec *r, int k) {
+  return k ? r->te[k - 1] : r->t0;
+}
 
 double sr_curve_rate(const sr_rec *r, double x) {
   double y[SR_MAX_Y], yd[SR_MAX_Y];
@@ -60,7 +62,10 @@ double sr_curve_rate(const sr_rec *r, double x) {
   if (x > y[0]) return y[0] < 0.0 ? y[1] * (x / y[0]) : NAN;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
-    if (r->ye[(size_t)mid * r->ny] <= x) hi = mid; else lo = mid + 1;
+    if (r->ye[(size_t)mid * r->ny] <= x)
+      hi = mid;
+    else
+      lo = mid + 1;
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k]; /* y0(ta) > x >= y0(tb) */
@@ -73,11 +78,17 @@ double sr_curve_rate(const sr_rec *r, double x) {
   for (int it = 0; it < 30; ++it) { /* Newton on the polynomial, kept inside [tb, ta] */
     sr_rec_eval(r, k, t, y, yd);
     double f = y[0] - x;
-    if (f > 0.0) ta = t; else tb = t;
+    if (f > 0.0)
+      ta = t;
+    else
+      tb = t;
     if (f == 0.0) break;
     double tn = yd[0] != 0.0 ? t - f / yd[0] : 0.5 * (ta + tb);
     if (!(tn <= fmax(ta, tb) && tn >= fmin(ta, tb))) tn = 0.5 * (ta + tb);
-    if (fabs(tn - t) <= 1e-16 * (1.0 + fabs(t))) { t = tn; break; }
+    if (fabs(tn - t) <= 1e-16 * (1.0 + fabs(t))) {
+      t = tn;
+      break;
+    }
     t = tn;
   }
   sr_rec_eval(r, k, t, y, NULL);
@@ -89,7 +100,8 @@ int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, s
   const sr_model_def *d = m->def;
   double y0[SR_MAX_Y], out[SR_MAX_OUT], mg[SR_MAX_CON];
   sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &s, .u = u_far};
-  if (d->begin(&c, y0, out, mg)) return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
+  if (d->begin(&c, y0, out, mg))
+    return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
   return sr_record_phase(w, &c, 0, y0, rec);
 }
 
@@ -102,8 +114,8 @@ static double end_root(const sr_model_def *d, const sr_step_ctx *c, const sr_rec
 }
 
 /* end_root at the end of step k, from the state stored there */
-static double end_root_at_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r,
-                              int k, double *y) {
+static double end_root_at_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r, int k,
+                              double *y) {
   double g[SR_MAX_ROOTS];
   memcpy(y, r->ye + (size_t)k * r->ny, sizeof(double) * r->ny);
   if (d->roots(c, 0, r->te[k], y, g)) return NAN;
@@ -129,12 +141,16 @@ static double grid_q1(const sr_curves *G, double *cache, double x, double rate) 
   if (rate < r0) return -(r0 - rate);
   int lo = 0, hi = G->n - 1;
   double rh = grid_rate(G, cache, hi, x);
-  if (!isnan(rh) && rate >= rh) lo = hi - 1;
+  if (!isnan(rh) && rate >= rh)
+    lo = hi - 1;
   else {
     while (hi - lo > 1) { /* R_lo <= rate < R_hi (NAN: beyond the curve, above every rate) */
       int mid = (lo + hi) / 2;
       double rm = grid_rate(G, cache, mid, x);
-      if (!isnan(rm) && rm <= rate) lo = mid; else hi = mid;
+      if (!isnan(rm) && rm <= rate)
+        lo = mid;
+      else
+        hi = mid;
     }
   }
   double ra = grid_rate(G, cache, lo, x), rb = grid_rate(G, cache, hi, x);
@@ -164,14 +180,18 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
   if (!(end_root_at_end(d, c, r, hi, y) >= 0.0)) return 1;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
-    if (end_root_at_end(d, c, r, mid, y) >= 0.0) hi = mid; else lo = mid + 1;
+    if (end_root_at_end(d, c, r, mid, y) >= 0.0)
+      hi = mid;
+    else
+      lo = mid + 1;
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k];
   double fa = end_root(d, c, r, k, ta, y), fb = end_root_at_end(d, c, r, k, y);
   if (isnan(fa) || isnan(fb)) return 1;
   double t = tb;
-  if (fa >= 0.0) t = ta;
+  if (fa >= 0.0)
+    t = ta;
   else if (fb > 0.0) {
     /* Illinois: regula falsi on the polynomial, to the last bits of t */
     int side = 0;
@@ -181,8 +201,17 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
       double f = end_root(d, c, r, k, t, y);
       if (isnan(f)) return 1;
       if (f == 0.0 || (tb - ta) <= 4e-16 * fabs(t)) break;
-      if (f < 0.0) { ta = t; fa = f; if (side == -1) fb *= 0.5; side = -1; }
-      else { tb = t; fb = f; if (side == 1) fa *= 0.5; side = 1; }
+      if (f < 0.0) {
+        ta = t;
+        fa = f;
+        if (side == -1) fb *= 0.5;
+        side = -1;
+      } else {
+        tb = t;
+        fb = f;
+        if (side == 1) fa *= 0.5;
+        side = 1;
+      }
     }
   }
   sr_rec_eval(r, k, t, y, NULL);
@@ -191,9 +220,8 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
   return 0;
 }
 
-int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
-               const sr_curves *G, double *cache, sr_se_memo *memo, int want_q1,
-               sr_se_out *o) {
+int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, const sr_curves *G,
+               double *cache, sr_se_memo *memo, int want_q1, sr_se_out *o) {
   const sr_model_def *d = m->def;
   double y0[SR_MAX_Y], y[SR_MAX_Y], yn[SR_MAX_Y], out[SR_MAX_OUT], g[SR_MAX_ROOTS];
   double *mg = o->mg;
@@ -223,7 +251,10 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
   const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
   const sr_phase_def *ph0 = &d->phases[0];
   for (int i = 0; i < ph0->nevents; ++i)
-    if (ph0->events[i].kind == SR_EV_PATH) { mg[ph0->events[i].margin] = cm[ph0->events[i].margin]; ++i; }
+    if (ph0->events[i].kind == SR_EV_PATH) {
+      mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
+      ++i;
+    }
   if (d->roots(&c, 0, t, y, g)) return 1;
   fold(ph0, g, mg);
   int tr = d->transition(&c, 0, t, y, yn, out, mg);
@@ -249,12 +280,18 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u,
   }
   int code = SR_FAIL_NONE;
   for (int i = 0; i < d->ncon; ++i)
-    if (!isnan(mg[i]) && mg[i] < 0.0) { code = d->margin_codes[i]; break; }
+    if (!isnan(mg[i]) && mg[i] < 0.0) {
+      code = d->margin_codes[i];
+      break;
+    }
   if (code == SR_FAIL_NONE && tr > 0) code = tr;
   for (int i = 0; i < d->ncon; ++i)
-    if (isnan(mg[i])) mg[i] = SR_UNREACHED;
-    else if (mg[i] > SR_UNLIMITED) mg[i] = SR_UNLIMITED;
-    else if (mg[i] < SR_UNREACHED) mg[i] = SR_UNREACHED;
+    if (isnan(mg[i]))
+      mg[i] = SR_UNREACHED;
+    else if (mg[i] > SR_UNLIMITED)
+      mg[i] = SR_UNLIMITED;
+    else if (mg[i] < SR_UNREACHED)
+      mg[i] = SR_UNREACHED;
   o->failure = code;
   return 0;
 }

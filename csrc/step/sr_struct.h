@@ -30,7 +30,7 @@ double sr_curve_rate(const sr_rec *r, double x);
 
 /* One structured evaluation of a step from the recorded phase 0 of its state. */
 typedef struct sr_se_out {
-  double q1;           /* an estimate of q1 (from the grid of curves), for the scan's brackets */
+  double q1; /* an estimate of q1 (from the grid of curves), for the scan's brackets */
   double mg[SR_MAX_CON];
   int32_t failure;     /* as sr_step, the landing margins from the curve of q1 = 0 */
   int landed;          /* phase 1 starts (the transition went on): config and rate hold */
@@ -55,7 +55,6 @@ int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, s
  * of grid->n + 1 doubles owned by the caller (rates at the last configuration). With
  * want_q1 = 0 a landed step's q1 estimate is not computed (o->q1 is then NAN). */
 int sr_se_step(const sr_model *m, const sr_rec *rec, double s, const double *u,
-               const sr_curves *grid, double *cache, sr_se_memo *memo, int want_q1,
-               sr_se_out *o);
+               const sr_curves *grid, double *cache, sr_se_memo *memo, int want_q1, sr_se_out *o);
 
 #endif

@@ -30,7 +30,7 @@ struct sr_work {
   int32_t *tr_ph;
   /* polynomial recording (sr_record_phase / sr_record_backward), off when rec == NULL */
   sr_rec *rec;
-  int bw;            /* backward curve: one root, min(y[0] - bw_ymin, y[1], bw_rmax - y[1]) */
+  int bw; /* backward curve: one root, min(y[0] - bw_ymin, y[1], bw_rmax - y[1]) */
   double bw_ymin, bw_rmax;
   N_Vector dk; /* scratch for CVodeGetDky */
   /* the last two ends of phase 0 (sr_step, models with phase0_by_end_control): the same

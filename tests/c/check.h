@@ -8,29 +8,29 @@
 
 static int n_fail = 0, n_check = 0;
 
-#define CHECK(cond, ...)                                       \
-  do {                                                         \
-    ++n_check;                                                 \
-    if (!(cond)) {                                             \
-      ++n_fail;                                                \
+#define CHECK(cond, ...)                                                       \
+  do {                                                                         \
+    ++n_check;                                                                 \
+    if (!(cond)) {                                                             \
+      ++n_fail;                                                                \
       fprintf(stderr, "%s:%d: CHECK(%s) failed: ", __FILE__, __LINE__, #cond); \
-      fprintf(stderr, __VA_ARGS__);                            \
-      fprintf(stderr, "\n");                                   \
-    }                                                          \
+      fprintf(stderr, __VA_ARGS__);                                            \
+      fprintf(stderr, "\n");                                                   \
+    }                                                                          \
   } while (0)
 
 /* call must fail with SR_EINVAL and a message that contains word (the parameter's name) */
-#define REFUSED(call, word)                                                             \
-  do {                                                                                  \
-    int st_ = (call);                                                                   \
-    CHECK(st_ == SR_EINVAL && strstr(sr_errmsg(), word) != NULL,                        \
-          "%s -> %d, message '%s' should name '%s'", #call, st_, sr_errmsg(), word);     \
+#define REFUSED(call, word)                                                          \
+  do {                                                                               \
+    int st_ = (call);                                                                \
+    CHECK(st_ == SR_EINVAL && strstr(sr_errmsg(), word) != NULL,                     \
+          "%s -> %d, message '%s' should name '%s'", #call, st_, sr_errmsg(), word); \
   } while (0)
 
-#define DONE()                                                         \
-  do {                                                                 \
-    printf("%d checks, %d failed\n", n_check, n_fail);                 \
-    return n_fail ? EXIT_FAILURE : EXIT_SUCCESS;                       \
+#define DONE()                                         \
+  do {                                                 \
+    printf("%d checks, %d failed\n", n_check, n_fail); \
+    return n_fail ? EXIT_FAILURE : EXIT_SUCCESS;       \
   } while (0)
 
 /* Deterministic uniform numbers in [0, 1) (xorshift64*). */

@@ -13,10 +13,18 @@ static long fail_at = -1, count = 0;
 void *__real_malloc(size_t n);
 void *__real_calloc(size_t a, size_t b);
 void *__real_realloc(void *p, size_t n);
-static int should_fail(void) { return count++ == fail_at; }
-void *__wrap_malloc(size_t n) { return should_fail() ? NULL : __real_malloc(n); }
-void *__wrap_calloc(size_t a, size_t b) { return should_fail() ? NULL : __real_calloc(a, b); }
-void *__wrap_realloc(void *p, size_t n) { return should_fail() ? NULL : __real_realloc(p, n); }
+static int should_fail(void) {
+  return count++ == fail_at;
+}
+void *__wrap_malloc(size_t n) {
+  return should_fail() ? NULL : __real_malloc(n);
+}
+void *__wrap_calloc(size_t a, size_t b) {
+  return should_fail() ? NULL : __real_calloc(a, b);
+}
+void *__wrap_realloc(void *p, size_t n) {
+  return should_fail() ? NULL : __real_realloc(p, n);
+}
 
 /* which 0: regions (with the kernel), 1: controls, 2: a step batch on 2 threads */
 static int run(int which, sr_model *m) {
@@ -67,10 +75,10 @@ int main(void) {
       count = 0;
       failed += run(which, m) == SR_ENOMEM;
     }
-    CHECK(failed > 0, "case %d: no allocation failure reached the caller (%ld allocations)",
-          which, total);
-    printf("case %d: %ld allocations, each failed in turn: %ld calls returned SR_ENOMEM\n",
-           which, total, failed);
+    CHECK(failed > 0, "case %d: no allocation failure reached the caller (%ld allocations)", which,
+          total);
+    printf("case %d: %ld allocations, each failed in turn: %ld calls returned SR_ENOMEM\n", which,
+           total, failed);
   }
   fail_at = -1;
   sr_model_free(m);

@@ -49,25 +49,34 @@ int main(void) {
     lim.t_min = bad_tmin[i];
     REFUSED(sr_model_create(&m, "ip", NULL, 0, &lim, NULL), "t_min");
   }
-  sr_limits_default(&lim); lim.x_min = -0.1;
+  sr_limits_default(&lim);
+  lim.x_min = -0.1;
   REFUSED(sr_model_create(&m, "ip", NULL, 0, &lim, NULL), "x_min");
-  sr_limits_default(&lim); lim.x_max = 2.5;
+  sr_limits_default(&lim);
+  lim.x_max = 2.5;
   REFUSED(sr_model_create(&m, "ip", NULL, 0, &lim, NULL), "x_max");
-  sr_limits_default(&lim); lim.x_max = 0.0;
+  sr_limits_default(&lim);
+  lim.x_max = 0.0;
   REFUSED(sr_model_create(&m, "ip", NULL, 0, &lim, NULL), "x_max");
-  sr_limits_default(&lim); lim.x_min = 1.0; lim.x_max = 0.5;
+  sr_limits_default(&lim);
+  lim.x_min = 1.0;
+  lim.x_max = 0.5;
   REFUSED(sr_model_create(&m, "ip", NULL, 0, &lim, NULL), "x_min must be < x_max");
 
   const double bad_tol[] = {0.0, -1e-9, NAN, 1e-20, 1.0};
   for (int i = 0; i < 5; ++i) {
-    sr_tolerances_default(&tol); tol.rtol = bad_tol[i];
+    sr_tolerances_default(&tol);
+    tol.rtol = bad_tol[i];
     REFUSED(sr_model_create(&m, "ip", NULL, 0, NULL, &tol), "rtol");
-    sr_tolerances_default(&tol); tol.atol = bad_tol[i];
+    sr_tolerances_default(&tol);
+    tol.atol = bad_tol[i];
     REFUSED(sr_model_create(&m, "ip", NULL, 0, NULL, &tol), "atol");
   }
-  sr_tolerances_default(&tol); tol.max_steps = 0;
+  sr_tolerances_default(&tol);
+  tol.max_steps = 0;
   REFUSED(sr_model_create(&m, "ip", NULL, 0, NULL, &tol), "max_steps");
-  sr_tolerances_default(&tol); tol.horizon = -1;
+  sr_tolerances_default(&tol);
+  tol.horizon = -1;
   REFUSED(sr_model_create(&m, "ip", NULL, 0, NULL, &tol), "horizon");
   CHECK(m == NULL, "no model on error");
 
@@ -106,27 +115,37 @@ int main(void) {
   REFUSED(sr_control_bounds_batch(m, 0, &th, 1, lo, hi), "empty");
   /* work of another model (different tolerances) */
   sr_model *m2 = NULL;
-  sr_tolerances_default(&tol); tol.rtol = 1e-8;
+  sr_tolerances_default(&tol);
+  tol.rtol = 1e-8;
   CHECK(sr_model_create(&m2, "ip", NULL, 0, NULL, &tol) == SR_OK, "%s", sr_errmsg());
   REFUSED(sr_step(m2, w, &th, u, &q1, NULL, NULL, &f), "different model");
   /* valid zero rate: a stall, not an error, all outputs finite */
   double zero = 0.0, out[4], mg[9];
-  CHECK(sr_step(m, w, &zero, u, &q1, out, mg, &f) == SR_OK && f == SR_FAIL_STALL, "stall: %d %s",
-        f, sr_errmsg());
+  CHECK(sr_step(m, w, &zero, u, &q1, out, mg, &f) == SR_OK && f == SR_FAIL_STALL, "stall: %d %s", f,
+        sr_errmsg());
   CHECK(isfinite(q1) && isfinite(out[0]), "stall outputs finite");
   CHECK(strcmp(sr_failure_name(SR_FAIL_FLIGHT), "flight") == 0 &&
-            strcmp(sr_failure_name(99), "unknown") == 0, "failure names");
+            strcmp(sr_failure_name(99), "unknown") == 0,
+        "failure names");
   sr_model_free(m2);
   sr_work_free(w);
   sr_model_free(m);
 
   /* the LIP and the IP with leg mass: parameters, states and controls */
   REFUSED(sr_model_create(&m, "lip", &one, 1, NULL, NULL), "no parameters");
-  const struct { double v[7]; size_t n; const char *word; } badp[] = {
-      {{-0.1}, 1, "mass_ratio"}, {{NAN}, 1, "mass_ratio"}, {{0.2, 1.5}, 2, "b"},
-      {{0.2, 0.5, -1}, 3, "gyration"}, {{0.2, 0.5, 0.3, 0.5}, 4, "law"},
-      {{0.2, 0.5, 0.3, 1, 2.0}, 5, "lead"}, {{0.2, 0.5, 0.3, 1, 0.5, 0.0}, 6, "tau_max"},
-      {{10, 1, 1, 1, 1}, 5, "lead"}, {{0, 0, 0, 0, 0, 1, 7}, 7, "at most 6"}};
+  const struct {
+    double v[7];
+    size_t n;
+    const char *word;
+  } badp[] = {{{-0.1}, 1, "mass_ratio"},
+              {{NAN}, 1, "mass_ratio"},
+              {{0.2, 1.5}, 2, "b"},
+              {{0.2, 0.5, -1}, 3, "gyration"},
+              {{0.2, 0.5, 0.3, 0.5}, 4, "law"},
+              {{0.2, 0.5, 0.3, 1, 2.0}, 5, "lead"},
+              {{0.2, 0.5, 0.3, 1, 0.5, 0.0}, 6, "tau_max"},
+              {{10, 1, 1, 1, 1}, 5, "lead"},
+              {{0, 0, 0, 0, 0, 1, 7}, 7, "at most 6"}};
   for (size_t i = 0; i < sizeof badp / sizeof badp[0]; ++i)
     REFUSED(sr_model_create(&m, "legmass", badp[i].v, badp[i].n, NULL, NULL), badp[i].word);
   CHECK(sr_model_create(&m, "lip", NULL, 0, NULL, NULL) == SR_OK, "%s", sr_errmsg());

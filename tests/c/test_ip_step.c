@@ -5,7 +5,9 @@
 #include "check.h"
 #include "stepreach.h"
 
-static double rate_at(double th0, double th) { return sqrt(th0 * th0 + 2.0 - 2.0 * cos(th)); }
+static double rate_at(double th0, double th) {
+  return sqrt(th0 * th0 + 2.0 - 2.0 * cos(th));
+}
 
 /* Time from theta = 0 to a, t = int_0^a dtheta / theta'(theta), by an independent route:
  * substitute theta = th0 sinh(s), which makes the integrand smooth and O(1) even for small
@@ -73,7 +75,8 @@ int main(void) {
   CHECK(sr_step_batch(m, N, q0, u, 1, r1, o1, NULL, f1) == SR_OK, "%s", sr_errmsg());
   CHECK(sr_step_batch(m, N, q0, u, 2, r2, o2, NULL, f2) == SR_OK, "%s", sr_errmsg());
   CHECK(memcmp(r1, r2, sizeof r1) == 0 && memcmp(o1, o2, sizeof o1) == 0 &&
-            memcmp(f1, f2, sizeof f1) == 0, "threads change results");
+            memcmp(f1, f2, sizeof f1) == 0,
+        "threads change results");
   double qs;
   int32_t fs;
   CHECK(sr_step(m, w, &q0[7], &u[14], &qs, NULL, NULL, &fs) == SR_OK && qs == r1[7] && fs == f1[7],
@@ -104,8 +107,10 @@ int main(void) {
       CHECK(fabs(mg[4]) < 1e-12, "compression_1 margin at the bound %g (theta0 %g)", mg[4], th0);
       double ui[2] = {hi[0] * (1.0 - 1e-9), 0.0};
       CHECK(sr_step(m, w, &th0, ui, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
-      CHECK(mg[4] > 0.0 && f != SR_FAIL_FLIGHT, "inside the compression bound: margin %g, "
-            "failure %d (theta0 %g)", mg[4], f, th0);
+      CHECK(mg[4] > 0.0 && f != SR_FAIL_FLIGHT,
+            "inside the compression bound: margin %g, "
+            "failure %d (theta0 %g)",
+            mg[4], f, th0);
       double ux[2] = {xc * (1.0 + 1e-7), 0.0};
       CHECK(sr_step(m, w, &th0, ux, &q, NULL, mg, &f) == SR_OK, "%s", sr_errmsg());
       CHECK(f == SR_FAIL_FLIGHT, "beyond the compression bound: failure %d (theta0 %g)", f, th0);
@@ -185,8 +190,8 @@ int main(void) {
     CHECK(sr_work_create(ma, &wf) == SR_OK, "%s", sr_errmsg());
     CHECK(sr_step_trajectory(ma, wf, &th0, u, 4000, tt, ph, yy, &nb) == SR_OK, "%s", sr_errmsg());
     CHECK(na == nb && na > 10, "trajectory points %zu vs %zu", na, nb);
-    printf("phase-0 memo: %d of %d steps equal to a fresh work's, trajectory %zu points\n",
-           nsame, ncase, na);
+    printf("phase-0 memo: %d of %d steps equal to a fresh work's, trajectory %zu points\n", nsame,
+           ncase, na);
     sr_work_free(wf);
     sr_work_free(ws);
     sr_model_free(ma);

@@ -14,12 +14,18 @@ int main(void) {
   sr_limits lim;
   sr_limits_default(&lim);
   sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) { printf("%s\n", sr_errmsg()); return 1; }
+  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
+    printf("%s\n", sr_errmsg());
+    return 1;
+  }
   double s[2] = {0.5, 0.6};
   engine_t E = {.m = m, .N = 2, .s = s, .tol = 1e-9, .ctol = 1e-10};
   E.maps = calloc(2, sizeof *E.maps);
   worker_t wk = {.E = &E};
-  if (!E.maps || sr_work_create(m, &wk.w)) { printf("setup failed\n"); return 1; }
+  if (!E.maps || sr_work_create(m, &wk.w)) {
+    printf("setup failed\n");
+    return 1;
+  }
   sre_maps_attach(&wk, 0);
   int nc = m->def->ncon;
 
@@ -63,8 +69,14 @@ int main(void) {
   /* candidates: the largest x (sign -1) landing in [0.3, 0.6]; (x, p) is kept and lands at
    * q1a inside it */
   prob_t P = {.wk = &wk, .nvar = 2, .s = s[0], .a = 0.3, .b = 0.6, .ncon = nc};
-  P.lb[0] = 0.0; P.ub[0] = 1.2; P.lb[1] = 0.0; P.ub[1] = 1.0;
-  struct { double dx, a, b, ub0, ps; int kept, ok; } cases[] = {
+  P.lb[0] = 0.0;
+  P.ub[0] = 1.2;
+  P.lb[1] = 0.0;
+  P.ub[1] = 1.0;
+  struct {
+    double dx, a, b, ub0, ps;
+    int kept, ok;
+  } cases[] = {
       /* the kept map is 0.5e-11 beyond the candidate: taken */
       {-0.5e-11, 0.3, 0.6, 1.2, s[0], 1, 1},
       {0.0, 0.3, 0.6, 1.2, s[0], 1, 1}, /* at it */
@@ -94,13 +106,13 @@ int main(void) {
     int r = sre_cand_pick(&P, cs, &n, 0, -1.0, best);
     if (cases[k].kept) {
       /* any kept map at x will do: all of them (p + 1e-6 k) land inside */
-      CHECK(r == 1 && best[0] == x && fabs(best[1] - p) <= 1e-6 * SRE_KEEP + 1e-15 &&
-                wk.evals == ev,
-            "case %zu: r %d best %.17g evals +%ld (kept map expected)", k, r, best[0], wk.evals - ev);
+      CHECK(
+          r == 1 && best[0] == x && fabs(best[1] - p) <= 1e-6 * SRE_KEEP + 1e-15 && wk.evals == ev,
+          "case %zu: r %d best %.17g evals +%ld (kept map expected)", k, r, best[0], wk.evals - ev);
     } else {
       CHECK(wk.evals == ev + 1, "case %zu: evals +%ld (a confirmation expected)", k, wk.evals - ev);
-      CHECK(r == cases[k].ok && (!r || best[0] == x + cases[k].dx), "case %zu: r %d best %.17g",
-            k, r, best[0]);
+      CHECK(r == cases[k].ok && (!r || best[0] == x + cases[k].dx), "case %zu: r %d best %.17g", k,
+            r, best[0]);
     }
   }
   sr_work_free(wk.w);

@@ -10,17 +10,28 @@ static const double target[2] = {0.3, 0.3};
 /* set value k of the field of o that row info names */
 static void set_value(sr_region_opts *o, const sr_option_info *info, int k, double v) {
   const char *n = info->name;
-  if (!strcmp(n, "grid")) o->grid = (size_t)v;
-  else if (!strcmp(n, "state_lo")) o->state_lo = v;
-  else if (!strcmp(n, "state_hi")) o->state_hi = v;
-  else if (!strcmp(n, "max_steps")) o->max_steps = (int)v;
-  else if (!strcmp(n, "tol")) o->tol = v;
-  else if (!strcmp(n, "threads")) o->threads = (int)v;
-  else if (!strcmp(n, "scan")) o->scan[k] = (int)v;
-  else if (!strcmp(n, "kernel")) o->kernel = (int)v;
-  else if (!strcmp(n, "kernel_max_steps")) o->kernel_max_steps = (int)v;
-  else if (!strcmp(n, "path")) o->path = (int)v;
-  else CHECK(0, "the table names a field '%s' the test does not know", n);
+  if (!strcmp(n, "grid"))
+    o->grid = (size_t)v;
+  else if (!strcmp(n, "state_lo"))
+    o->state_lo = v;
+  else if (!strcmp(n, "state_hi"))
+    o->state_hi = v;
+  else if (!strcmp(n, "max_steps"))
+    o->max_steps = (int)v;
+  else if (!strcmp(n, "tol"))
+    o->tol = v;
+  else if (!strcmp(n, "threads"))
+    o->threads = (int)v;
+  else if (!strcmp(n, "scan"))
+    o->scan[k] = (int)v;
+  else if (!strcmp(n, "kernel"))
+    o->kernel = (int)v;
+  else if (!strcmp(n, "kernel_max_steps"))
+    o->kernel_max_steps = (int)v;
+  else if (!strcmp(n, "path"))
+    o->path = (int)v;
+  else
+    CHECK(0, "the table names a field '%s' the test does not know", n);
 }
 
 static double get_value(const sr_region_opts *o, const sr_option_info *info, int k) {
@@ -61,14 +72,16 @@ int main(void) {
   for (int i = 0; i < n; ++i) {
     CHECK(sr_region_option_info(i, &info) == SR_OK, "%s", sr_errmsg());
     CHECK(info.name && info.doc && *info.doc, "row %d has a name and a doc", i);
-    CHECK(info.kind == SR_OPTION_INT || info.kind == SR_OPTION_DOUBLE ||
-              info.kind == SR_OPTION_BOOL, "%s: kind %d", info.name, info.kind);
+    CHECK(
+        info.kind == SR_OPTION_INT || info.kind == SR_OPTION_DOUBLE || info.kind == SR_OPTION_BOOL,
+        "%s: kind %d", info.name, info.kind);
     CHECK(info.lo <= info.default_value && info.default_value <= info.hi,
           "%s: default %g outside [%g, %g]", info.name, info.default_value, info.lo, info.hi);
     for (int k = 0; k < info.count; ++k)
-      CHECK(get_value(&d, &info, k) == info.default_value, "%s[%d]: sr_region_opts_default "
-            "set %g, the table says %g", info.name, k, get_value(&d, &info, k),
-            info.default_value);
+      CHECK(get_value(&d, &info, k) == info.default_value,
+            "%s[%d]: sr_region_opts_default "
+            "set %g, the table says %g",
+            info.name, k, get_value(&d, &info, k), info.default_value);
   }
   /* the defaults pass the checks (controls ignore grid, max_steps and kernel; regions are
    * checked on a call that fails past the options: a target outside the state interval) */
@@ -98,18 +111,23 @@ int main(void) {
         if (!strcmp(info.name, "state_hi")) o.state_lo = 0.0;
         sr_regions *r = NULL;
         char name[40], want[80];
-        if (info.count > 1) snprintf(name, sizeof name, "%s[%d]", info.name, k);
-        else snprintf(name, sizeof name, "%s", info.name);
+        if (info.count > 1)
+          snprintf(name, sizeof name, "%s[%d]", info.name, k);
+        else
+          snprintf(name, sizeof name, "%s", info.name);
         snprintf(want, sizeof want, "%s must be %s", name,
-                 info.kind == SR_OPTION_DOUBLE ? "finite and in"
-                 : info.lo == 0 && info.hi == 1 ? "0" : "in [");
+                 info.kind == SR_OPTION_DOUBLE  ? "finite and in"
+                 : info.lo == 0 && info.hi == 1 ? "0"
+                                                : "in [");
         REFUSED(sr_regions_compute(ip, target, 1, &o, NULL, &r), want);
         CHECK(r == NULL, "%s: no result", info.name);
         /* and just inside: not refused for this option */
         set_value(&o, &info, k, edge);
         int st = sr_regions_compute(ip, (const double[2]){1e9, 1e9}, 1, &o, NULL, &r);
-        CHECK(st == SR_EINVAL && !strstr(sr_errmsg(), want), "%s = %g (its range's end) "
-              "refused: %s", info.name, edge, sr_errmsg());
+        CHECK(st == SR_EINVAL && !strstr(sr_errmsg(), want),
+              "%s = %g (its range's end) "
+              "refused: %s",
+              info.name, edge, sr_errmsg());
         sr_regions_free(r);
       }
   }
@@ -139,8 +157,8 @@ int main(void) {
     o.grid = SR_MAX_SCAN_CELLS / (100 * 100);
     int st = sr_regions_compute(ip, (const double[2]){1e9, 1e9}, 1, &o, NULL, &r);
     CHECK(st == SR_EINVAL && strstr(sr_errmsg(), "target interval"), "%s", sr_errmsg());
-    REFUSED(sr_controls_compute(ip, SR_MAX_CONTROL_STATES + 1, target, -1, NULL, target, 1,
-                                &d, &r), "n (the number of states)");
+    REFUSED(sr_controls_compute(ip, SR_MAX_CONTROL_STATES + 1, target, -1, NULL, target, 1, &d, &r),
+            "n (the number of states)");
   }
   sr_model_free(ip);
   DONE();

@@ -25,15 +25,24 @@ static int create_with(const char *table, const char *name, double v) {
       par[i] = strcmp(p.name, name) ? p.default_value : v;
     }
     np = (size_t)n;
-  } else if (!strcmp(name, "p_max")) lim.p_max = v;
-  else if (!strcmp(name, "t_min")) lim.t_min = v;
-  else if (!strcmp(name, "x_min")) lim.x_min = v;
-  else if (!strcmp(name, "x_max")) lim.x_max = v;
-  else if (!strcmp(name, "rtol")) tol.rtol = v;
-  else if (!strcmp(name, "atol")) tol.atol = v;
-  else if (!strcmp(name, "max_steps")) tol.max_steps = (long)v;
-  else if (!strcmp(name, "horizon")) tol.horizon = v;
-  else CHECK(0, "the table names a row '%s' the test does not know", name);
+  } else if (!strcmp(name, "p_max"))
+    lim.p_max = v;
+  else if (!strcmp(name, "t_min"))
+    lim.t_min = v;
+  else if (!strcmp(name, "x_min"))
+    lim.x_min = v;
+  else if (!strcmp(name, "x_max"))
+    lim.x_max = v;
+  else if (!strcmp(name, "rtol"))
+    tol.rtol = v;
+  else if (!strcmp(name, "atol"))
+    tol.atol = v;
+  else if (!strcmp(name, "max_steps"))
+    tol.max_steps = (long)v;
+  else if (!strcmp(name, "horizon"))
+    tol.horizon = v;
+  else
+    CHECK(0, "the table names a row '%s' the test does not know", name);
   sr_model *m = NULL;
   int st = sr_model_create(&m, model, np ? par : NULL, np, &lim, &tol);
   sr_model_free(m);
@@ -48,19 +57,19 @@ static void check_table(const char *table) {
     CHECK(sr_param_info_at(table, i, &p) == SR_OK, "%s", sr_errmsg());
     CHECK(create_with(table, p.name, p.default_value) == SR_OK, "%s.%s default %g: %s", table,
           p.name, p.default_value, sr_errmsg());
-    double below = p.lo_open ? p.lo : (p.kind == SR_PARAM_REAL ? nextafter(p.lo, -INFINITY)
-                                                               : p.lo - 1.0);
+    double below =
+        p.lo_open ? p.lo : (p.kind == SR_PARAM_REAL ? nextafter(p.lo, -INFINITY) : p.lo - 1.0);
     CHECK(create_with(table, p.name, below) == SR_EINVAL && strstr(sr_errmsg(), p.name),
           "%s.%s = %.17g accepted or not named: %s", table, p.name, below, sr_errmsg());
     if (!p.lo_open)
-      CHECK(create_with(table, p.name, p.lo) == SR_OK,
-            "%s.%s = its lower end %g refused: %s", table, p.name, p.lo, sr_errmsg());
+      CHECK(create_with(table, p.name, p.lo) == SR_OK, "%s.%s = its lower end %g refused: %s",
+            table, p.name, p.lo, sr_errmsg());
     if (p.kind == SR_PARAM_REAL_OR_INF) {
       CHECK(create_with(table, p.name, INFINITY) == SR_OK, "%s.%s = inf: %s", table, p.name,
             sr_errmsg());
     } else {
-      double above = p.hi_open ? p.hi : (p.kind == SR_PARAM_REAL ? nextafter(p.hi, INFINITY)
-                                                                 : p.hi + 1.0);
+      double above =
+          p.hi_open ? p.hi : (p.kind == SR_PARAM_REAL ? nextafter(p.hi, INFINITY) : p.hi + 1.0);
       CHECK(create_with(table, p.name, above) == SR_EINVAL && strstr(sr_errmsg(), p.name),
             "%s.%s = %.17g accepted or not named: %s", table, p.name, above, sr_errmsg());
     }

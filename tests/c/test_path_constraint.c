@@ -13,26 +13,38 @@ static const char *const sn[] = {"v"}, *const un[] = {"unused"}, *const on[] = {
 static const int mc[] = {SR_FAIL_FLIGHT};
 
 static int dip_init(void *params, const double *v, size_t n, char *msg) {
-  if (n != 1) { snprintf(msg, SR_MSG, "dip model takes 1 parameter (delta), got %zu", n); return -1; }
+  if (n != 1) {
+    snprintf(msg, SR_MSG, "dip model takes 1 parameter (delta), got %zu", n);
+    return -1;
+  }
   ((double *)params)[0] = v[0];
   return 0;
 }
 static int ok_state(const sr_step_ctx *c, char *msg) {
   return sr_check_finite_range("state v", c->q0[0], 0.0, 10.0, 1, 0, msg);
 }
-static int ok_control(const sr_step_ctx *c, char *msg) { (void)c; (void)msg; return 0; }
+static int ok_control(const sr_step_ctx *c, char *msg) {
+  (void)c;
+  (void)msg;
+  return 0;
+}
 static int dip_begin(sr_step_ctx *c, double *y0, double *out, double *mg) {
-  (void)out; (void)mg; (void)c;
+  (void)out;
+  (void)mg;
+  (void)c;
   y0[0] = 0.0;
   return 0;
 }
 static int dip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double *yd) {
-  (void)k; (void)t; (void)y;
+  (void)k;
+  (void)t;
+  (void)y;
   yd[0] = c->q0[0];
   return 0;
 }
 static int dip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
-  (void)k; (void)t;
+  (void)k;
+  (void)t;
   double delta = ((const double *)c->params)[0];
   g[0] = y[0] - 1.0;
   g[1] = (y[0] - 0.5) * (y[0] - 0.5) - delta;
@@ -41,20 +53,37 @@ static int dip_roots(const sr_step_ctx *c, int k, double t, const double *y, dou
 }
 static int dip_finish(sr_step_ctx *c, int k, int fail, double t, const double *y, double *q1,
                       double *out, double *mg) {
-  (void)k; (void)fail; (void)y; (void)mg;
+  (void)k;
+  (void)fail;
+  (void)y;
+  (void)mg;
   q1[0] = c->q0[0];
   out[0] = t;
   return 0;
 }
 
 static const sr_model_def dip = {
-    .name = "dip", .nq = 1, .nu = 1, .ny = 1, .nout = 1, .ncon = 1, .nphases = 1,
-    .state_names = sn, .control_names = un, .output_names = on, .margin_names = mn,
+    .name = "dip",
+    .nq = 1,
+    .nu = 1,
+    .ny = 1,
+    .nout = 1,
+    .ncon = 1,
+    .nphases = 1,
+    .state_names = sn,
+    .control_names = un,
+    .output_names = on,
+    .margin_names = mn,
     .margin_codes = mc,
     .phases = {{.nevents = 3,
                 .events = {{SR_EV_END, +1, 0, 0}, {SR_EV_PATH, 0, SR_FAIL_FLIGHT, 0}, {0}}}},
-    .params_size = sizeof(double), .init_params = dip_init, .check_state = ok_state,
-    .check_control = ok_control, .begin = dip_begin, .finish = dip_finish, .rhs = dip_rhs,
+    .params_size = sizeof(double),
+    .init_params = dip_init,
+    .check_state = ok_state,
+    .check_control = ok_control,
+    .begin = dip_begin,
+    .finish = dip_finish,
+    .rhs = dip_rhs,
     .roots = dip_roots};
 
 int main(void) {

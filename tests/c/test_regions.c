@@ -65,15 +65,27 @@ int main(void) {
   /* refused options name the parameter and the limit */
   sr_region_opts bad = o;
   bad.grid = 1000000000;
-  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "grid"), "%s", sr_errmsg());
-  bad = o; bad.max_steps = 10000000;
-  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "max_steps"), "%s", sr_errmsg());
-  bad = o; bad.grid = 1000000; bad.scan[0] = bad.scan[1] = 100;
-  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "memory"), "%s", sr_errmsg());
-  bad = o; bad.tol = 0.0;
-  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "tol"), "%s", sr_errmsg());
+  CHECK(
+      sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "grid"),
+      "%s", sr_errmsg());
+  bad = o;
+  bad.max_steps = 10000000;
+  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL &&
+            strstr(sr_errmsg(), "max_steps"),
+        "%s", sr_errmsg());
+  bad = o;
+  bad.grid = 1000000;
+  bad.scan[0] = bad.scan[1] = 100;
+  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL &&
+            strstr(sr_errmsg(), "memory"),
+        "%s", sr_errmsg());
+  bad = o;
+  bad.tol = 0.0;
+  CHECK(sr_regions_compute(m, target, 1, &bad, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "tol"),
+        "%s", sr_errmsg());
   double badt[2] = {0.5, 0.2};
-  CHECK(sr_regions_compute(m, badt, 1, &o, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "target"), "%s", sr_errmsg());
+  CHECK(sr_regions_compute(m, badt, 1, &o, NULL, &r) == SR_EINVAL && strstr(sr_errmsg(), "target"),
+        "%s", sr_errmsg());
   CHECK(sr_regions_compute(m, target, 0, &o, NULL, &r) == SR_EINVAL, "empty target");
   sr_progress prog;
   memset(&prog, 0, sizeof prog);

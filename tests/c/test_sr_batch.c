@@ -12,10 +12,14 @@ int main(void) {
   sr_limits lim;
   sr_limits_default(&lim);
   sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) { printf("%s\n", sr_errmsg()); return 1; }
+  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
+    printf("%s\n", sr_errmsg());
+    return 1;
+  }
   sr_model_info info;
   CHECK(!sr_model_info_get(m, &info) && info.nq == 1 && info.nu == 2 && info.nout <= 16 &&
-            info.ncon <= 16, "the IP's dimensions");
+            info.ncon <= 16,
+        "the IP's dimensions");
   int nout = info.nout, ncon = info.ncon;
   double q0[NB], u[2 * NB];
   for (int i = 0; i < NB; ++i) {
@@ -38,8 +42,8 @@ int main(void) {
     int32_t f[NB];
     CHECK(!sr_step_batch(m, NB, q0, u, threads, q1, out, mg, f), "%s", sr_errmsg());
     CHECK(!memcmp(q1, q1r, sizeof q1) && !memcmp(f, fr, sizeof f) &&
-          !memcmp(out, outr, sizeof(double) * NB * nout) &&
-          !memcmp(mg, mgr, sizeof(double) * NB * ncon),
+              !memcmp(out, outr, sizeof(double) * NB * nout) &&
+              !memcmp(mg, mgr, sizeof(double) * NB * ncon),
           "threads %d: the batch differs from the steps one by one", threads);
     CHECK(!sr_control_bounds_batch(m, NB, q0, threads, lo, hi), "%s", sr_errmsg());
     CHECK(!memcmp(lo, lor, sizeof lo) && !memcmp(hi, hir, sizeof hi),

@@ -13,7 +13,7 @@
 typedef struct {
   int visits[NS];
   int wrong_model[NS]; /* the worker's model or its kept maps were not the pass's */
-  size_t fail_at;     /* a state where the pass fails (NS: none) */
+  size_t fail_at;      /* a state where the pass fails (NS: none) */
 } visit_t;
 
 static void visit(worker_t *wk, size_t i, void *arg) {
@@ -38,7 +38,10 @@ int main(void) {
   sr_limits lim;
   sr_limits_default(&lim);
   sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) { printf("%s\n", sr_errmsg()); return 1; }
+  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
+    printf("%s\n", sr_errmsg());
+    return 1;
+  }
   double s[NS + 1];
   for (int i = 0; i <= NS; ++i) s[i] = 0.2 + 0.01 * i;
   for (int threads = 1; threads <= 4; ++threads)

@@ -6,7 +6,10 @@
 
 #define NP 6 /* pairs per random set */
 
-typedef struct { double t[2 * NP]; size_t n; } pairs_t;
+typedef struct {
+  double t[2 * NP];
+  size_t n;
+} pairs_t;
 
 /* n random pairs with ends k/16, k in [0, 64], each lo <= hi, in random order */
 static pairs_t rand_pairs(void) {
@@ -42,7 +45,9 @@ static double length(const ivset *s) {
 }
 
 /* membership at every end k/16 and every midpoint (2k + 1)/32 of [-1, 5] */
-#define FOR_SAMPLES(q) for (int k_ = -64; k_ <= 320; ++k_) for (double q = k_ / 64.0; q == k_ / 64.0; q = 1e9)
+#define FOR_SAMPLES(q)                \
+  for (int k_ = -64; k_ <= 320; ++k_) \
+    for (double q = k_ / 64.0; q == k_ / 64.0; q = 1e9)
 
 static void test_from_pairs_and_membership(void) {
   for (int trial = 0; trial < 300; ++trial) {
@@ -70,11 +75,16 @@ static void test_union_intersection(void) {
       bu += sr_ivs_contains(&u, q) != (ia || ib);
       bx += sr_ivs_contains(&x, q) != (ia && ib);
     }
-    CHECK(bu == 0 && bx == 0, "trial %d: union off at %d, intersection at %d samples", trial, bu, bx);
+    CHECK(bu == 0 && bx == 0, "trial %d: union off at %d, intersection at %d samples", trial, bu,
+          bx);
     /* inclusion-exclusion, exact with dyadic ends */
-    CHECK(length(&u) + length(&x) == length(&a) + length(&b), "trial %d: |a u b| + |a n b| = %g, |a| + |b| = %g",
-          trial, length(&u) + length(&x), length(&a) + length(&b));
-    sr_ivs_free(&a); sr_ivs_free(&b); sr_ivs_free(&u); sr_ivs_free(&x);
+    CHECK(length(&u) + length(&x) == length(&a) + length(&b),
+          "trial %d: |a u b| + |a n b| = %g, |a| + |b| = %g", trial, length(&u) + length(&x),
+          length(&a) + length(&b));
+    sr_ivs_free(&a);
+    sr_ivs_free(&b);
+    sr_ivs_free(&u);
+    sr_ivs_free(&x);
   }
 }
 
@@ -95,7 +105,10 @@ static void test_new_part(void) {
     CHECK(bad == 0, "trial %d: new part off at %d samples", trial, bad);
     CHECK(length(&d) + length(&tp) == length(&tn), "trial %d: |D| + |Tp| = %g != |Tn| = %g", trial,
           length(&d) + length(&tp), length(&tn));
-    sr_ivs_free(&tn); sr_ivs_free(&c); sr_ivs_free(&tp); sr_ivs_free(&d);
+    sr_ivs_free(&tn);
+    sr_ivs_free(&c);
+    sr_ivs_free(&tp);
+    sr_ivs_free(&d);
   }
 }
 
@@ -130,9 +143,11 @@ static void test_join_close(void) {
     CHECK(ok && lost == 0, "trial %d: joined set keeps gaps > %g and every member", trial, g);
     CHECK(length(&b) == length(&a) + closed, "trial %d: grew by %g, closed gaps %g", trial,
           length(&b) - length(&a), closed);
-    sr_ivs_free(&a); sr_ivs_free(&b);
+    sr_ivs_free(&a);
+    sr_ivs_free(&b);
   }
-  sr_ivs_free(&s); sr_ivs_free(&j);
+  sr_ivs_free(&s);
+  sr_ivs_free(&j);
 }
 
 static void test_queries(void) {
@@ -144,25 +159,32 @@ static void test_queries(void) {
         "push: [0,1] and [1,2] are [0,2]");
   CHECK(!sr_ivs_push(&p, 2.5, 3.0) && p.n == 2, "push: [2.5,3] apart");
   CHECK(sr_ivs_meets(&s, 1.0, 2.0) == 0 && sr_ivs_meets(&s, 1.5, 2.5) == -1 &&
-        sr_ivs_meets(&s, 2.0, 3.5) == 1, "meets (closed)");
+            sr_ivs_meets(&s, 2.0, 3.5) == 1,
+        "meets (closed)");
   CHECK(sr_ivs_covers(&s, 3.1, 3.9, 0.0) && !sr_ivs_covers(&s, 0.5, 3.5, 0.0) &&
-        !sr_ivs_covers(&s, 2.875, 4.0, 0.0625) && sr_ivs_covers(&s, 2.875, 4.0, 0.125),
+            !sr_ivs_covers(&s, 2.875, 4.0, 0.0625) && sr_ivs_covers(&s, 2.875, 4.0, 0.125),
         "covers: one interval, up to tol at the ends");
   CHECK(!sr_ivs_meets_open(&s, 1.0, 3.0, 0.0) && sr_ivs_meets_open(&s, 0.5, 3.0, 0.0) &&
-        !sr_ivs_meets_open(&s, 0.5, 3.0, 0.6), "meets_open: touching ends do not meet");
+            !sr_ivs_meets_open(&s, 0.5, 3.0, 0.6),
+        "meets_open: touching ends do not meet");
   /* remap: the interval of the larger set that holds one of the smaller's */
   double tn[] = {0.0, 2.0, 3.0, 5.0}, tp[] = {3.5, 4.0, 0.5, 1.0};
   ivset n = {0}, q = {0};
   CHECK(!sr_ivs_from_pairs(tn, 2, &n) && !sr_ivs_from_pairs(tp, 2, &q), "sets");
-  CHECK(sr_ivs_remap(0, &q, &n) == 0 && sr_ivs_remap(1, &q, &n) == 1 && sr_ivs_remap(2, &q, &n) == -1 &&
-        sr_ivs_remap(-1, &q, &n) == -1, "remap");
+  CHECK(sr_ivs_remap(0, &q, &n) == 0 && sr_ivs_remap(1, &q, &n) == 1 &&
+            sr_ivs_remap(2, &q, &n) == -1 && sr_ivs_remap(-1, &q, &n) == -1,
+        "remap");
   /* close: as many intervals, each end within tol */
   ivset one = {0};
   CHECK(!sr_ivs_push(&one, 0.0, 5.0), "push");
   CHECK(sr_ivs_close(&n, &n, 0.0) && !sr_ivs_close(&n, &one, 10.0) && !sr_ivs_close(&n, &s, 0.5) &&
-        sr_ivs_close(&n, &s, 1.0), "close");
+            sr_ivs_close(&n, &s, 1.0),
+        "close");
   sr_ivs_free(&one);
-  sr_ivs_free(&s); sr_ivs_free(&p); sr_ivs_free(&n); sr_ivs_free(&q);
+  sr_ivs_free(&s);
+  sr_ivs_free(&p);
+  sr_ivs_free(&n);
+  sr_ivs_free(&q);
 }
 
 int main(void) {

@@ -10,15 +10,23 @@
 #include "check.h"
 #include "sr_model.h"
 
-static double energy(const double *y) { return 0.5 * y[1] * y[1] + cos(y[0]); }
+static double energy(const double *y) {
+  return 0.5 * y[1] * y[1] + cos(y[0]);
+}
 
 int main(void) {
   sr_limits lim;
   sr_limits_default(&lim);
   sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) { printf("%s\n", sr_errmsg()); return 1; }
+  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
+    printf("%s\n", sr_errmsg());
+    return 1;
+  }
   sr_work *w;
-  if (sr_work_create(m, &w)) { printf("%s\n", sr_errmsg()); return 1; }
+  if (sr_work_create(m, &w)) {
+    printf("%s\n", sr_errmsg());
+    return 1;
+  }
   const double qs[3] = {0.4, 0.8, 1.2};
   for (int iq = 0; iq < 3; ++iq) {
     double q0 = qs[iq], u[2] = {0.5, 0.1}, y0[SR_MAX_Y], out[SR_MAX_OUT], mg[SR_MAX_CON];
@@ -66,7 +74,8 @@ int main(void) {
     sr_rec_eval(&b, b.n - 1, b.te[b.n - 1], yb, NULL);
     CHECK(b.te[b.n - 1] < 0.0, "q0 %g: backward in time (t %.3g)", q0, b.te[b.n - 1]);
     CHECK(fabs(yb[0]) < 1e-8 && fabs(yb[1] - q0) < 1e-7,
-          "q0 %g: backward curve ends at theta %.3g rate %.10g, want 0 and %.10g", q0, yb[0], yb[1], q0);
+          "q0 %g: backward curve ends at theta %.3g rate %.10g, want 0 and %.10g", q0, yb[0], yb[1],
+          q0);
     sr_rec_free(&r);
     sr_rec_free(&b);
   }

@@ -10,7 +10,10 @@
 
 #define NP 5
 
-typedef struct { double lo[NP], hi[NP]; int n; } pieces_t;
+typedef struct {
+  double lo[NP], hi[NP];
+  int n;
+} pieces_t;
 
 /* n sorted disjoint pieces with ends k/16 */
 static pieces_t rand_pieces(void) {
@@ -81,14 +84,16 @@ int main(void) {
           /* the end's controls name it, and a previous end's interval is renumbered in Tn */
           ends_ok = ends_ok && u[0] == end && found && j == (u[1] == 0.0 ? 1 : jnew);
         }
-      CHECK(ends_ok, "trial %d control %d: an end carries another end's controls or interval", trial, c);
+      CHECK(ends_ok, "trial %d control %d: an end carries another end's controls or interval",
+            trial, c);
     }
     if (own_wit)
       CHECK(o.wit.ok && o.wit.j == 1, "trial %d: the own witness stays", trial);
     else if (trial % 5 == 1) /* an interval that is not in Tp: no witness */
       CHECK(!o.wit.ok, "trial %d: a witness whose interval does not map is dropped", trial);
     else
-      CHECK(o.wit.ok && o.wit.j == jnew && o.wit.u[0] == 0.25, "trial %d: the previous witness, renumbered", trial);
+      CHECK(o.wit.ok && o.wit.j == jnew && o.wit.u[0] == 0.25,
+            "trial %d: the previous witness, renumbered", trial);
     sre_po_free(&o);
     sre_po_free(&pv);
   }

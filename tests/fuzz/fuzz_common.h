@@ -10,7 +10,10 @@
 
 #include "stepreach.h"
 
-typedef struct { const uint8_t *p; size_t n; } fz_t;
+typedef struct {
+  const uint8_t *p;
+  size_t n;
+} fz_t;
 
 static uint8_t fz_u8(fz_t *f) {
   if (!f->n) return 0;
@@ -23,9 +26,16 @@ static double fz_double(fz_t *f, double lo, double hi) {
   uint8_t mode = fz_u8(f);
   uint64_t bits = 0;
   for (int i = 0; i < 8; ++i) bits = (bits << 8) | fz_u8(f);
-  if (mode < 96) { double d; memcpy(&d, &bits, sizeof d); return d; }
-  if (mode < 112) { static const double sp[] = {0.0, -0.0, INFINITY, -INFINITY, NAN, 1e-310, -1e-310, 1e308, -1e308, 2.0, 1.0, -1.0, 1e-14, 1e-2, 1e3, 1e6};
-                    return sp[bits % 16]; }
+  if (mode < 96) {
+    double d;
+    memcpy(&d, &bits, sizeof d);
+    return d;
+  }
+  if (mode < 112) {
+    static const double sp[] = {0.0,    -0.0, INFINITY, -INFINITY, NAN,   1e-310, -1e-310, 1e308,
+                                -1e308, 2.0,  1.0,      -1.0,      1e-14, 1e-2,   1e3,     1e6};
+    return sp[bits % 16];
+  }
   return lo + (hi - lo) * (double)(bits >> 11) * 0x1.0p-53;
 }
 

@@ -43,7 +43,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   o.kernel_max_steps = 1 + fz_u8(&f) % 3;
   o.threads = 1 + fz_u8(&f) % 2;
   if (b & 128) o.tol = fz_double(&f, 1e-10, 1e-3);
-  if (b & 64) { o.state_lo = fz_double(&f, 0, 0.5); o.state_hi = fz_double(&f, 0.5, 1); }
+  if (b & 64) {
+    o.state_lo = fz_double(&f, 0, 0.5);
+    o.state_hi = fz_double(&f, 0.5, 1);
+  }
   size_t nt = fz_u8(&f) % 4;
   double target[8];
   for (size_t k = 0; k < nt; ++k) {
@@ -54,16 +57,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   int st = sr_regions_compute(m, target, nt, &o, NULL, &r);
   fz_check_status(st);
   fz_check((st == SR_OK) == (r != NULL));
-  if (r) { check_regions(r); sr_regions_free(r); }
+  if (r) {
+    check_regions(r);
+    sr_regions_free(r);
+  }
   /* feasible controls at a few states, with and without a fixed control */
   size_t n = fz_u8(&f) % 4;
   double states[3], fixed[3];
-  for (size_t i = 0; i < n; ++i) { states[i] = fz_double(&f, 0, 1); fixed[i] = fz_double(&f, 0, 1.5); }
+  for (size_t i = 0; i < n; ++i) {
+    states[i] = fz_double(&f, 0, 1);
+    fixed[i] = fz_double(&f, 0, 1.5);
+  }
   int fc = (int)(fz_u8(&f) % 4) - 2; /* -2 is refused */
   o.grid = 2;
   st = sr_controls_compute(m, n, states, fc, fixed, target, nt, &o, &r);
   fz_check_status(st);
-  if (r) { check_regions(r); sr_regions_free(r); }
+  if (r) {
+    check_regions(r);
+    sr_regions_free(r);
+  }
   sr_model_free(m);
   return 0;
 }

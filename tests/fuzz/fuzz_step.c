@@ -12,7 +12,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   fz_check(sr_model_info_get(m, &info) == SR_OK);
   sr_work *w = NULL;
   fz_check_status(sr_work_create(m, &w));
-  if (!w) { sr_model_free(m); return 0; }
+  if (!w) {
+    sr_model_free(m);
+    return 0;
+  }
   for (int k = 0; k < 2; ++k) {
     double q0 = fz_double(&f, 0, 1), u[2] = {fz_double(&f, 0, 2), fz_double(&f, 0, 1.2)};
     double q1, out[16], mg[32], lo[2], hi[2];

@@ -13,7 +13,10 @@ int main(int argc, char **argv) {
   long n = 0;
   for (int a = 1; a < argc; ++a) {
     DIR *d = opendir(argv[a]);
-    if (!d) { fprintf(stderr, "cannot open %s\n", argv[a]); return 2; }
+    if (!d) {
+      fprintf(stderr, "cannot open %s\n", argv[a]);
+      return 2;
+    }
     struct dirent *e;
     while ((e = readdir(d))) {
       if (e->d_name[0] == '.') continue;
