@@ -22,6 +22,7 @@ import warnings
 import numpy as np
 
 import stepreach
+from .. import options
 from ..errors import InvalidArgument, InvalidFile, StepreachError
 
 try:
@@ -95,7 +96,8 @@ def document(model_name, axes, fixed, state, kernel, controls) -> dict:
 def differences(old, new) -> list:
     """What differs between the sweep a store was made for and this one, in words."""
     out = []
-    unset = {"scan": [32, 32], "save_regions": False}  # a document leaves these out
+    # a document leaves these out when they are the defaults
+    unset = {"scan": list(options.REGION_DEFAULTS["scan"]), "save_regions": False}
     old, new = {**unset, **old}, {**unset, **new}
     for key in ("format", "model", "state", "kernel", "scan", "controls", "save_regions"):
         if old.get(key) != new.get(key):
