@@ -447,6 +447,22 @@ def _as_flags(msg: str, parser: argparse.ArgumentParser) -> str:
     return msg
 
 
+def add_state_flag(parser) -> None:
+    """--state LO HI, its help giving each model's default state interval (the registry's)."""
+    from . import registry
+
+    defaults = "; ".join(
+        f"{m} {e.default_state[0]:g} {e.default_state[1]:g}" for m, e in registry.MODELS.items()
+    )
+    parser.add_argument(
+        "--state",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        help=f"state interval (default {defaults})",
+    )
+
+
 def _add_model_flags(parser) -> None:
     """A flag per model parameter and limit of the registry (default None: not given), its
     help naming the models that take it, the unit, the range and the default."""
@@ -559,18 +575,7 @@ def _main(argv, out) -> int:
         "Definition) of that file (default ip)",
     )
     _add_model_flags(r)
-    r.add_argument(
-        "--state",
-        type=float,
-        nargs=2,
-        metavar=("LO", "HI"),
-        help="state interval (default "
-        + "; ".join(
-            f"{m} {lo:g} {hi:g}"
-            for m, (lo, hi) in ((m, registry.MODELS[m].default_state) for m in registry.MODELS)
-        )
-        + ")",
-    )
+    add_state_flag(r)
     r.add_argument(
         "--target",
         action="append",

@@ -84,17 +84,9 @@ def add_cli(sub) -> None:
         s.add_argument(
             p.flag, dest=key, default=None, action="append", help=registry.flag_help(key)
         )
-    s.add_argument(
-        "--state",
-        type=float,
-        nargs=2,
-        metavar=("LO", "HI"),
-        help="state interval (default "
-        + "; ".join(
-            f"{m} {e.default_state[0]:g} {e.default_state[1]:g}" for m, e in registry.MODELS.items()
-        )
-        + ")",
-    )
+    from .cli import add_state_flag
+
+    add_state_flag(s)
     s.add_argument(
         "--scan",
         default="32",

@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "stepreach.h"
+
 static int n_fail = 0, n_check = 0;
 
 #define CHECK(cond, ...)                                                       \
@@ -32,6 +34,17 @@ static int n_fail = 0, n_check = 0;
     printf("%d checks, %d failed\n", n_check, n_fail); \
     return n_fail ? EXIT_FAILURE : EXIT_SUCCESS;       \
   } while (0)
+
+/* The model `name` with default parameters, limits and tolerances; exits the test if it
+ * cannot be made. */
+static inline sr_model *model_or_exit(const char *name) {
+  sr_model *m = NULL;
+  if (sr_model_create(&m, name, NULL, 0, NULL, NULL) != SR_OK) {
+    printf("%s\n", sr_errmsg());
+    exit(EXIT_FAILURE);
+  }
+  return m;
+}
 
 /* Deterministic uniform numbers in [0, 1) (xorshift64*). */
 static unsigned long long rng_state = 88172645463325252ULL;

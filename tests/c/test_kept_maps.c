@@ -11,13 +11,7 @@
 #include "sr_endpoint.h"
 
 int main(void) {
-  sr_limits lim;
-  sr_limits_default(&lim);
-  sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
-    printf("%s\n", sr_errmsg());
-    return 1;
-  }
+  sr_model *m = model_or_exit("ip");
   double s[2] = {0.5, 0.6};
   engine_t E = {.m = m, .N = 2, .s = s, .tol = 1e-9, .ctol = 1e-10};
   E.maps = calloc(2, sizeof *E.maps);

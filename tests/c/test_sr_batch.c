@@ -9,13 +9,7 @@
 #define NB 41
 
 int main(void) {
-  sr_limits lim;
-  sr_limits_default(&lim);
-  sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
-    printf("%s\n", sr_errmsg());
-    return 1;
-  }
+  sr_model *m = model_or_exit("ip");
   sr_model_info info;
   CHECK(!sr_model_info_get(m, &info) && info.nq == 1 && info.nu == 2 && info.nout <= 16 &&
             info.ncon <= 16,

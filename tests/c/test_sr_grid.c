@@ -35,13 +35,7 @@ static void visit(worker_t *wk, size_t i, void *arg) {
 }
 
 int main(void) {
-  sr_limits lim;
-  sr_limits_default(&lim);
-  sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
-    printf("%s\n", sr_errmsg());
-    return 1;
-  }
+  sr_model *m = model_or_exit("ip");
   double s[NS + 1];
   for (int i = 0; i <= NS; ++i) s[i] = 0.2 + 0.01 * i;
   for (int threads = 1; threads <= 4; ++threads)

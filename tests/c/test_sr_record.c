@@ -15,13 +15,7 @@ static double energy(const double *y) {
 }
 
 int main(void) {
-  sr_limits lim;
-  sr_limits_default(&lim);
-  sr_model *m;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
-    printf("%s\n", sr_errmsg());
-    return 1;
-  }
+  sr_model *m = model_or_exit("ip");
   sr_work *w;
   if (sr_work_create(m, &w)) {
     printf("%s\n", sr_errmsg());

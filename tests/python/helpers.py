@@ -7,6 +7,9 @@ import os
 
 DELETE = object()  # a value for edited(): delete the key instead
 
+# a sweep point as small as it gets (one step at grid 6), in this process
+TINY_SWEEP = dict(grid=6, max_steps=1, tol=1e-6, scan=(8, 8), executor="serial", progress=False)
+
 
 def write_json(tmp_path, doc, name="r.json"):
     """``doc`` written as JSON to tmp_path/name; the path."""

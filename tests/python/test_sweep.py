@@ -19,7 +19,7 @@ import stepreach
 from stepreach import plot, sweeps
 from stepreach.sweeps import runners, store
 
-from helpers import tree_digest
+from helpers import TINY_SWEEP, tree_digest
 
 pytest.importorskip("distributed")
 pytest.importorskip("zarr")
@@ -489,17 +489,7 @@ def test_benchmark_quick_prints_its_figures():
 
 def test_ratio_2_is_not_made_up_when_C_2_was_not_computed():
     # max_steps 1: C_2 is not computed; it is C_inf only if C_1 already was (converged)
-    ds = stepreach.sweep(
-        "ip",
-        p_max=[0.1, 0.25],
-        target=0.3,
-        grid=8,
-        max_steps=1,
-        tol=1e-6,
-        scan=(8, 8),
-        executor="serial",
-        progress=False,
-    )
+    ds = stepreach.sweep("ip", p_max=[0.1, 0.25], target=0.3, **{**TINY_SWEEP, "grid": 8})
     for i in range(2):
         conv = int(ds["converged_C"].values[i])
         r2 = float(ds["ratio_2"].values[i])

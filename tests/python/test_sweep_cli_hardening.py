@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 import stepreach
+
+from helpers import TINY_SWEEP
 from stepreach import cli, cli_sweep, plot
 from stepreach.sweeps import store
 
@@ -235,16 +237,7 @@ def test_a_2d_array_axis_is_refused_naming_it():
         )
     # a 0-d array is a fixed value, a 1-D one an axis
     ds = stepreach.sweep(
-        "ip",
-        p_max=np.array([0.1, 0.25]),
-        t_min=np.array(0.5),
-        target=0.3,
-        grid=6,
-        max_steps=1,
-        tol=1e-6,
-        scan=(8, 8),
-        executor="serial",
-        progress=False,
+        "ip", p_max=np.array([0.1, 0.25]), t_min=np.array(0.5), target=0.3, **TINY_SWEEP
     )
     assert list(ds["status"].dims) == ["p_max"]
 

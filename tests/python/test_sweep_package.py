@@ -9,33 +9,20 @@ import os
 import pytest
 
 import stepreach
+
+from helpers import TINY_SWEEP
 from stepreach import cli_sweep, plot, sweeps
 
 pytest.importorskip("xarray")
 
 
 def test_public_names_stay_importable():
-    for name in (
-        "sweep",
-        "open_sweep",
-        "read_log",
-        "summary",
-        "sweep_document",
-        "check_store",
-        "MODEL_PARAMS",
-        "REGION_PARAMS",
-        "DEFAULTS",
-        "DEFAULT_STATE",
-        "UNITS",
-        "MAX_POINTS",
-        "FORMAT",
-        "ATTR",
-        "LOG",
-        "REGIONS_DIR",
-        "STATUS_PENDING",
-        "STATUS_DONE",
-        "STATUS_FAILED",
-    ):
+    old_names = (
+        "sweep open_sweep read_log summary sweep_document check_store MODEL_PARAMS REGION_PARAMS "
+        "DEFAULTS DEFAULT_STATE UNITS MAX_POINTS FORMAT ATTR LOG REGIONS_DIR STATUS_PENDING "
+        "STATUS_DONE STATUS_FAILED"
+    )
+    for name in old_names.split():
         assert hasattr(sweeps, name), name
     assert stepreach.sweep is sweeps.sweep and stepreach.open_sweep is sweeps.open_sweep
     assert {"params", "store", "runners"} <= {
@@ -51,16 +38,7 @@ def test_moved_names_warn_and_work():
         sweeps.add_cli(sub)
     assert "sweep" in sub.choices
     ds = stepreach.sweep(
-        "ip",
-        p_max=[0.1, 0.25],
-        t_min=[0.4, 0.6],
-        target=0.3,
-        grid=6,
-        max_steps=2,
-        tol=1e-6,
-        scan=(8, 8),
-        executor="serial",
-        progress=False,
+        "ip", p_max=[0.1, 0.25], t_min=[0.4, 0.6], target=0.3, **{**TINY_SWEEP, "max_steps": 2}
     )
     with pytest.warns(DeprecationWarning, match=r"stepreach\.sweeps\.figure.*plot\.sweep_figure"):
         old = sweeps.figure(ds)
