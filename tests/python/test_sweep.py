@@ -147,29 +147,9 @@ def test_killed_worker_sweep_completes_every_point_once(serial, tmp_path):
 
 
 def _cli_sweep(store, *extra):
-    return [
-        sys.executable,
-        "-m",
-        "stepreach.cli",
-        "sweep",
-        "--p-max",
-        "0.1,0.25,0.4",
-        "--t-min",
-        "0.4,0.6,0.8",
-        "--target",
-        "0.3",
-        "--grid",
-        "10",
-        "--max-steps",
-        "3",
-        "--tol",
-        "1e-6",
-        "--scan",
-        "8",
-        "--store",
-        store,
-        *extra,
-    ]
+    args = "--p-max 0.1,0.25,0.4 --t-min 0.4,0.6,0.8 --target 0.3 --grid 10 --max-steps 3"
+    args += " --tol 1e-6 --scan 8"
+    return [sys.executable, "-m", "stepreach.cli", "sweep", *args.split(), "--store", store, *extra]
 
 
 def test_sigint_then_rerun_equals_an_uninterrupted_run(serial, tmp_path):

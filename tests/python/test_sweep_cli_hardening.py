@@ -94,21 +94,8 @@ def test_a_third_axis_draws_a_row_of_panels_per_value():
 
 
 def test_too_many_rows_are_refused_before_computing(tmp_path):
-    r = _cli(
-        "--p-max",
-        "0.1,0.2",
-        "--t-min",
-        "0.4,0.6",
-        "--x-max",
-        "0.5:2:13",
-        *TINY,
-        "--serial",
-        "--store",
-        "s.zarr",
-        "--plot",
-        "m.png",
-        cwd=tmp_path,
-    )
+    axes = "--p-max 0.1,0.2 --t-min 0.4,0.6 --x-max 0.5:2:13".split()
+    r = _cli(*axes, *TINY, *"--serial --store s.zarr --plot m.png".split(), cwd=tmp_path)
     assert r.returncode == 2 and "--plot:" in r.stderr and "13 rows, at most 12" in r.stderr
     assert list(tmp_path.iterdir()) == []
 
@@ -189,18 +176,8 @@ def test_scheduler_timeout_is_checked():
 
 # ---- item 11: --workers with --scheduler ----
 def test_workers_with_a_scheduler_is_refused(tmp_path):
-    r = _cli(
-        "--p-max",
-        "0.1,0.2",
-        *TINY,
-        "--scheduler",
-        "tcp://127.0.0.1:1",
-        "--workers",
-        "2",
-        "--store",
-        "s.zarr",
-        cwd=tmp_path,
-    )
+    where = "--scheduler tcp://127.0.0.1:1 --workers 2 --store s.zarr".split()
+    r = _cli("--p-max", "0.1,0.2", *TINY, *where, cwd=tmp_path)
     assert r.returncode == 2 and "--workers" in r.stderr and "--scheduler" in r.stderr
     assert list(tmp_path.iterdir()) == []
     base = dict(p_max=[0.1, 0.2], target=0.3, grid=6, max_steps=1, progress=False)

@@ -33,24 +33,10 @@ pytest.importorskip("xarray")
 AXES = dict(p_max=[0.1, 0.25], t_min=[0.4, 0.6, 0.8])
 SETTINGS = dict(target=0.3, grid=10, max_steps=2, tol=1e-6, scan=(8, 8))
 N = 6
-CLI = [
-    "sweep",
-    "--p-max",
-    "0.1,0.25",
-    "--t-min",
-    "0.4,0.6,0.8",
-    "--target",
-    "0.3",
-    "--grid",
-    "10",
-    "--max-steps",
-    "2",
-    "--tol",
-    "1e-6",
-    "--scan",
-    "8",
-    "--serial",
-]
+CLI = (
+    "sweep --p-max 0.1,0.25 --t-min 0.4,0.6,0.8 --target 0.3 --grid 10 --max-steps 2 "
+    "--tol 1e-6 --scan 8 --serial"
+).split()
 
 
 def run(path, **kw):
