@@ -406,3 +406,27 @@ def test_c_refuses_a_bad_description():
                 ffi.new("sr_model **"), ffi.NULL, ffi.NULL, 0, ffi.NULL, ffi.NULL
             )
         )
+
+
+def test_legmass_example_regions_match_builtin(legmass_ex, capsys):
+    """examples/legmass.py as a script (mirror law, grid 3): its regions (C_n, extended regions,
+    kernel) equal the built-in leg-mass model's within 1e-9."""
+    reg = legmass_ex.main(["--law", "mirror", "--grid", "3"])
+    assert "C_1:" in capsys.readouterr().out
+    ref = stepreach.compute_regions(
+        stepreach.LegMass(mass_ratio=0.3, law="mirror", p_max=0.25, t_min=0.5),
+        0.3,
+        grid=3,
+        state=(0, 1.5),
+    )
+    assert_regions_close(reg, ref)
+
+
+def test_slip_example_runs_a_viable_step_that_keeps_the_energy(capsys):
+    """examples/slip.py as a script: one apex-to-apex step from s = 0.6, alpha = 0.5 rad, viable,
+    its energy kept to 1e-6 J (E = 1877.08 J)."""
+    r = example("slip").main()
+    assert "apex state after one step" in capsys.readouterr().out
+    assert r.failure == "none" and bool(r.viable)
+    assert abs(float(r.outputs["energy"]) - 1877.08) < 1e-6
+    assert 0.0 < float(r.state) < 1.0
