@@ -208,7 +208,7 @@ print(stepreach.Regions.load(sys.argv[1]).nsteps)
 
 @pytest.mark.parametrize("name", ["r.json", "r.npz"])
 def test_load_works_under_an_address_space_limit(tmp_path, reg, name):
-    """A file is read in bounded pieces: one read of max_bytes + 1 (4 GiB by default) reserves
+    """A file is read in bounded pieces: one read of max_bytes + 1 (256 MiB by default) reserves
     that much memory first, and a process limited to 3 GB could not load even a tiny file."""
     if "asan" in os.environ.get("LD_PRELOAD", ""):
         pytest.skip("the sanitizers' runtime maps more address space than the limit")
