@@ -5,6 +5,8 @@ All quantities are non-dimensional: m = l = g = 1, time in units of sqrt(l/g).
 
 from __future__ import annotations
 
+import functools
+import inspect
 import math
 import numbers
 import types
@@ -85,6 +87,33 @@ def threads_arg(threads) -> int:
 
 # model constructor arguments (besides the model's own parameters) in the order of a spec
 _LIMIT_KEYS = ("p_max", "t_min", "x_min", "x_max")
+_SETTING_KEYS = (*_LIMIT_KEYS, "rtol", "atol", "max_steps", "horizon")
+
+
+def _table_init(keys, own=None):
+    """Decorate a model's ``__init__(self, given)``: the constructor takes ``own`` (its own
+    parameters: name -> default) then the limits and tolerances ``keys`` with their defaults
+    from the C tables (stepreach.registry), by position or by name; ``given`` is the dict of
+    every argument, defaults filled in."""
+    P = inspect.Parameter
+    table = lambda k: (LIMITS[k] if k in LIMITS else TOLERANCES[k]).default
+    defaults = {**(own or {}), **{k: table(k) for k in keys}}
+    params = [P(k, P.POSITIONAL_OR_KEYWORD, default=d) for k, d in defaults.items()]
+    sig = inspect.Signature([P("self", P.POSITIONAL_OR_KEYWORD), *params])
+
+    def wrap(init):
+        @functools.wraps(init)
+        def __init__(self, *args, **kwargs):
+            bound = sig.bind(self, *args, **kwargs)
+            bound.apply_defaults()
+            init(self, {k: v for k, v in bound.arguments.items() if k != "self"})
+
+        __init__.__signature__ = sig
+        return __init__
+
+    return wrap
+
+
 _TOL_KEYS = ("rtol", "atol", "max_steps", "horizon")
 
 
@@ -540,28 +569,9 @@ class IP(_PendulumSteps, Model):
     ``x_st`` in [x_min, x_max]. ``rtol``/``atol`` are CVODE's tolerances.
     """
 
-    def __init__(
-        self,
-        p_max=LIMITS["p_max"].default,
-        t_min=LIMITS["t_min"].default,
-        x_min=LIMITS["x_min"].default,
-        x_max=LIMITS["x_max"].default,
-        rtol=TOLERANCES["rtol"].default,
-        atol=TOLERANCES["atol"].default,
-        max_steps=TOLERANCES["max_steps"].default,
-        horizon=TOLERANCES["horizon"].default,
-    ):
-        super().__init__(
-            "ip",
-            p_max=p_max,
-            t_min=t_min,
-            x_min=x_min,
-            x_max=x_max,
-            rtol=rtol,
-            atol=atol,
-            max_steps=max_steps,
-            horizon=horizon,
-        )
+    @_table_init(_SETTING_KEYS)
+    def __init__(self, given):
+        super().__init__("ip", **given)
 
     @property
     def spec(self) -> dict:
@@ -600,32 +610,15 @@ class LIP(Model):
     ``stepreach.analytic.lip_step``.
     """
 
-    def __init__(
-        self,
-        t_min=LIMITS["t_min"].default,
-        x_min=LIMITS["x_min"].default,
-        x_max=LIMITS["x_max"].default,
-        rtol=TOLERANCES["rtol"].default,
-        atol=TOLERANCES["atol"].default,
-        max_steps=TOLERANCES["max_steps"].default,
-        horizon=TOLERANCES["horizon"].default,
-    ):
+    @_table_init(_SETTING_KEYS[1:])  # the LIP has no push-off
+    def __init__(self, given):
         hi = MODELS["lip"].limit_ranges["t_min"].hi
-        if float_arg("t_min", t_min) > hi:
+        if float_arg("t_min", given["t_min"]) > hi:
             raise InvalidArgument(
                 f"t_min must be <= {hi:g} for the LIP (its step times T are "
-                f"in [1e-9, {hi:g}]), got {t_min!r}"
+                f"in [1e-9, {hi:g}]), got {given['t_min']!r}"
             )
-        super().__init__(
-            "lip",
-            t_min=t_min,
-            x_min=x_min,
-            x_max=x_max,
-            rtol=rtol,
-            atol=atol,
-            max_steps=max_steps,
-            horizon=horizon,
-        )
+        super().__init__("lip", **given)
 
     @property
     def spec(self) -> dict:
@@ -664,6 +657,10 @@ def _lm(name):
     return default("legmass", name)
 
 
+_LM_FLOATS = ("b", "gyration", "lead", "tau_max")
+_LM_OWN = ("b", "gyration", "law", "lead", "tau_max")  # in the constructor's order
+
+
 class LegMass(_PendulumSteps, Model):
     """The IP biped with leg mass (docs/models.md): hip mass M, two legs of mass m each with
     their centre of mass at distance ``b`` from the hip and moment of inertia m k^2 about it
@@ -679,23 +676,12 @@ class LegMass(_PendulumSteps, Model):
     1/sqrt(12)), the mirror law, ``lead`` 0.5, no torque limit.
     """
 
-    def __init__(
-        self,
-        mass_ratio=_MASS_RATIO_DEFAULT,
-        b=_lm("b"),
-        gyration=_lm("gyration"),
-        law=_lm("law"),
-        lead=_lm("lead"),
-        tau_max=_lm("tau_max"),
-        p_max=LIMITS["p_max"].default,
-        t_min=LIMITS["t_min"].default,
-        x_min=LIMITS["x_min"].default,
-        x_max=LIMITS["x_max"].default,
-        rtol=TOLERANCES["rtol"].default,
-        atol=TOLERANCES["atol"].default,
-        max_steps=TOLERANCES["max_steps"].default,
-        horizon=TOLERANCES["horizon"].default,
-    ):
+    @_table_init(
+        _SETTING_KEYS,
+        own={"mass_ratio": _MASS_RATIO_DEFAULT, **{k: _lm(k) for k in _LM_OWN}},
+    )
+    def __init__(self, given):
+        mass_ratio, law = given.pop("mass_ratio"), given.pop("law")
         if mass_ratio is _MASS_RATIO_DEFAULT:
             import warnings
 
@@ -705,33 +691,16 @@ class LegMass(_PendulumSteps, Model):
                 f"do); before this version it used 0 (no leg mass, the IP's "
                 f"dynamics). Pass mass_ratio to choose it and silence this warning",
                 FutureWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
             mass_ratio = float(mass_ratio)
         if not isinstance(law, str) or law not in LAWS:
             raise InvalidArgument(f"law must be one of {sorted(LAWS)}, got {law!r}")
-        params = [
-            float_arg("mass_ratio", mass_ratio),
-            float_arg("b", b),
-            float_arg("gyration", gyration),
-            LAWS[law],
-            float_arg("lead", lead),
-            float_arg("tau_max", tau_max),
-        ]
-        self.mass_ratio, self.b, self.gyration = params[0], params[1], params[2]
-        self.law, self.lead, self.tau_max = law, params[4], params[5]
-        super().__init__(
-            "legmass",
-            params,
-            p_max=p_max,
-            t_min=t_min,
-            x_min=x_min,
-            x_max=x_max,
-            rtol=rtol,
-            atol=atol,
-            max_steps=max_steps,
-            horizon=horizon,
-        )
+        b, gyration, lead, tau_max = (float_arg(k, given.pop(k)) for k in _LM_FLOATS)
+        self.mass_ratio, self.b, self.gyration = float_arg("mass_ratio", mass_ratio), b, gyration
+        self.law, self.lead, self.tau_max = law, lead, tau_max
+        params = [self.mass_ratio, b, gyration, LAWS[law], lead, tau_max]
+        super().__init__("legmass", params, **given)
 
     @property
     def spec(self) -> dict:
