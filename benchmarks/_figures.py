@@ -14,3 +14,9 @@ def finish(figs: dict, path) -> dict:
         with open(path, "w") as f:
             json.dump(figs, f, indent=1)
     return figs
+
+
+def run_row(r, wall: float, **figures) -> dict:
+    """A table row of one region computation ``r``: its grid size N, wall time (s) and
+    step-map evaluations, then ``figures``."""
+    return dict(N=r.grid.size, wall=wall, evals=r.stats["evals"], **figures)

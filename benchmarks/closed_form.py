@@ -78,15 +78,8 @@ def main(argv=None):
             worst, bad, total = AR.extended_differences(r, **lim)
             total_off += len(bad)
             figs["rows"].append(
-                dict(
-                    target=target,
-                    limits=lim,
-                    N=N,
-                    wall=wall,
-                    evals=r.stats["evals"],
-                    max_d=worst,
-                    sets_off=len(bad),
-                    sets=total,
+                _figures.run_row(
+                    r, wall, target=target, limits=lim, max_d=worst, sets_off=len(bad), sets=total
                 )
             )
             print(

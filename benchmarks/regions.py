@@ -131,14 +131,13 @@ def main(argv=None):
                     e_ext, n_off = prev_ext if same else ext_error(r, lim)
                     prev, prev_ext = r, (e_ext, n_off)
                     figs["rows"].append(
-                        dict(
+                        _figures.run_row(
+                            r,
+                            wall,
                             case=name,
                             path=path,
-                            N=N,
                             threads=th,
-                            wall=wall,
                             x_cf=wall / t_cf,
-                            evals=r.stats["evals"],
                             steps=r.nsteps,
                             C_error=c_error(r, cf),
                             ext_error=e_ext,

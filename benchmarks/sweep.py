@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 import stepreach
+from stepreach.sweeps import runners
 
 
 def main():
@@ -63,13 +64,7 @@ def main():
     for w in (1, 2):
         a = time.perf_counter()
         with (
-            distributed.LocalCluster(
-                n_workers=w,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",
-                silence_logs=50,
-            ) as cluster,
+            runners.local_cluster(w) as cluster,
             distributed.Client(cluster) as client,
         ):
             client.wait_for_workers(w)

@@ -83,14 +83,12 @@ def main(argv=None):
         cache_load_s=load["load_s"],
         import_s=load["import_s"],
     )
+    rates = f"built-in {figs['rate_builtin']:.0f} steps/s, generated {figs['rate_user']:.0f}"
     print(
-        f"step map, {n} steps, rtol 1e-13: built-in {figs['rate_builtin']:.0f} steps/s, "
-        f"generated {figs['rate_user']:.0f} steps/s, cost ratio {figs['step_cost_ratio']:.3f}"
+        f"step map, {n} steps, rtol 1e-13: {rates} steps/s, cost ratio {figs['step_cost_ratio']:.3f}"
     )
-    print(
-        f"first build {first_build:.2f} s; cache load in a new process {load['load_s']:.3f} s "
-        f"(after its imports, {load['import_s']:.2f} s with SymPy)"
-    )
+    build = f"first build {first_build:.2f} s; cache load in a new process {load['load_s']:.3f} s"
+    print(f"{build} (after its imports, {load['import_s']:.2f} s with SymPy)")
     return _figures.finish(figs, args.json)
 
 

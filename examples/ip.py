@@ -13,22 +13,9 @@ Run: python examples/ip.py [--grid N]  (regions at the paper's limits, p_max 0.2
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from stepreach.usermodel import (
-    Control,
-    Definition,
-    End,
-    Event,
-    Lagrangian,
-    Map,
-    Margin,
-    Phase,
-    State,
-    p_max,
-    t,
-    t_min,
-    x_max,
-    x_min,
-)
+import biped
+from stepreach.usermodel import Definition, End, Event, Lagrangian, Map, Phase, State
+from stepreach.usermodel import t, t_min
 
 theta = dynamicsymbols("theta")
 rate = theta.diff(t)
@@ -44,29 +31,11 @@ IP = Definition(
     "ip_user",
     coordinates=[theta],
     state=State(theta0, range=(0, 10), unit="rad / sqrt(l/g)", interval=(0, 1)),
-    controls=[
-        Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2),
-        Control(p, range=(-1e3, 1e3), bounds=(0, p_max), cap=1.2),
-    ],
+    controls=biped.controls(x_st, p, 1.2),
     start={theta: 0, rate: theta0},
-    margins=[
-        Margin("push_off_min", "push_off", box=True),
-        Margin("push_off_max", "push_off", box=True),
-        Margin("step_length_min", "step_length", box=True),
-        Margin("step_length_max", "step_length", box=True),
-        Margin("compression_1", "flight"),
-        Margin("step_time", "step_time"),
-        Margin("impulse", "impulse"),
-        Margin("compression_2", "flight"),
-        Margin("fall_back", "fall_back", landing=True),
-    ],
-    outputs=["t_st", "t_2", "rate_minus", "rate_plus"],
-    static={
-        "push_off_min": p,
-        "push_off_max": p_max - p,
-        "step_length_min": x_st - x_min,
-        "step_length_max": x_max - x_st,
-    },
+    margins=biped.margins("compression"),
+    outputs=biped.OUTPUTS,
+    static=biped.static(x_st, p),
     phases=[
         Phase(
             stance,

@@ -19,23 +19,9 @@ Run: python examples/legmass.py [--law lead] [--grid N]
 import sympy as sp
 from sympy.physics.mechanics import LagrangesMethod, dynamicsymbols
 
-from stepreach.usermodel import (
-    Control,
-    Definition,
-    End,
-    Event,
-    Map,
-    Margin,
-    MassMatrix,
-    Param,
-    Phase,
-    State,
-    p_max,
-    t,
-    t_min,
-    x_max,
-    x_min,
-)
+import biped
+from stepreach.usermodel import Definition, End, Event, Map, MassMatrix, Param, Phase
+from stepreach.usermodel import State, t, t_min
 
 theta, phi = dynamicsymbols("theta phi")
 rate = theta.diff(t)
@@ -138,10 +124,7 @@ def definition(law="mirror"):
         f"legmass_{law}_user",
         coordinates=[theta],
         state=State(theta0, range=(0, 10), interval=(0, 1.5)),
-        controls=[
-            Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2),
-            Control(p, range=(-1e3, 1e3), bounds=(0, p_max), cap=1.5),
-        ],
+        controls=biped.controls(x_st, p, 1.5),
         params=[
             Param(mu, 0.3, (0, 10)),
             Param(b, 0.5, (0, 1)),
@@ -149,24 +132,9 @@ def definition(law="mirror"):
         ]
         + ([Param(lead, 0.5, (0, 1))] if law == "lead" else []),
         start={theta: 0, rate: theta0},
-        margins=[
-            Margin("push_off_min", "push_off", box=True),
-            Margin("push_off_max", "push_off", box=True),
-            Margin("step_length_min", "step_length", box=True),
-            Margin("step_length_max", "step_length", box=True),
-            Margin("normal_force_1", "flight"),
-            Margin("step_time", "step_time"),
-            Margin("impulse", "impulse"),
-            Margin("normal_force_2", "flight"),
-            Margin("fall_back", "fall_back", landing=True),
-        ],
-        outputs=["t_st", "t_2", "rate_minus", "rate_plus"],
-        static={
-            "push_off_min": p,
-            "push_off_max": p_max - p,
-            "step_length_min": x_st - x_min,
-            "step_length_max": x_max - x_st,
-        },
+        margins=biped.margins("normal_force"),
+        outputs=biped.OUTPUTS,
+        static=biped.static(x_st, p),
         phases=[
             Phase(
                 stance[0],

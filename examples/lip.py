@@ -13,21 +13,9 @@ Run: python examples/lip.py [--grid N]  (stopping regions, target 0, t_min 0.3, 
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from stepreach.usermodel import (
-    Control,
-    Definition,
-    End,
-    Event,
-    Map,
-    Margin,
-    MassMatrix,
-    Phase,
-    State,
-    t,
-    t_min,
-    x_max,
-    x_min,
-)
+from stepreach.usermodel import Control, Definition, End, Event
+from stepreach.usermodel import Map, Margin, MassMatrix, Phase, State
+from stepreach.usermodel import t, t_min, x_max, x_min
 
 x = dynamicsymbols("x")
 v = x.diff(t)

@@ -16,19 +16,9 @@ Run: python examples/slip.py  (one step map and its energy error; regions need t
 import sympy as sp
 from sympy.physics.mechanics import dynamicsymbols
 
-from stepreach.usermodel import (
-    Control,
-    Definition,
-    End,
-    Event,
-    Map,
-    Margin,
-    MassMatrix,
-    Param,
-    Phase,
-    State,
-    t,
-)
+from stepreach.usermodel import Control, Definition, End, Event, Map
+from stepreach.usermodel import Margin, MassMatrix, Param, Phase, State
+from stepreach.usermodel import t
 
 x, y = dynamicsymbols("x y")
 xd, yd = x.diff(t), y.diff(t)

@@ -473,26 +473,24 @@ static int lm_probe(const sr_step_ctx *c, int k, const double *y, double *v) {
   return 0;
 }
 
+/* A stance phase's events: its end, the normal force and the torque limit (path constraints:
+ * two root slots each, c then dc/dt), and the fall back. */
+#define LM_STANCE(normal, torque)              \
+  {                                            \
+    .nevents = 6, .events = {                  \
+      {SR_EV_END, +1, 0, 0},                   \
+      {SR_EV_PATH, 0, SR_FAIL_FLIGHT, normal}, \
+      {0},                                     \
+      {SR_EV_PATH, 0, SR_FAIL_TORQUE, torque}, \
+      {0},                                     \
+      {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}   \
+    }                                          \
+  }
+
 const sr_model_def sr_model_legmass = {
     .name = "legmass",
     SR_IPF_DEF(lm),
-    .phases =
-        {
-            {.nevents = 6,
-             .events = {{SR_EV_END, +1, 0, 0},
-                        {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL1},
-                        {0},
-                        {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE1},
-                        {0},
-                        {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
-            {.nevents = 6,
-             .events = {{SR_EV_END, +1, 0, 0},
-                        {SR_EV_PATH, 0, SR_FAIL_FLIGHT, M_NORMAL2},
-                        {0},
-                        {SR_EV_PATH, 0, SR_FAIL_TORQUE, M_TORQUE2},
-                        {0},
-                        {SR_EV_FAIL, -1, SR_FAIL_FALL_BACK, 0}}},
-        },
+    .phases = {LM_STANCE(M_NORMAL1, M_TORQUE1), LM_STANCE(M_NORMAL2, M_TORQUE2)},
     .params_size = sizeof(lm_params),
     .init_params = lm_init,
     .nparam_table = LM_NPARAMS,

@@ -3,6 +3,7 @@
 #include <math.h>
 #include <stdlib.h>
 
+#include "sr_grow.h"
 #include "sr_ivset.h"
 
 void sr_ivs_free(ivset *s) {
@@ -18,13 +19,9 @@ int sr_ivs_push(ivset *s, double lo, double hi) {
     if (lo < s->v[s->n - 1].lo) s->v[s->n - 1].lo = lo;
     return 0;
   }
-  if (s->n == s->cap) {
-    int cap = s->cap ? 2 * s->cap : 4;
-    iv_t *v = realloc(s->v, sizeof(iv_t) * cap);
-    if (!v) return -1;
-    s->v = v;
-    s->cap = cap;
-  }
+  iv_t *v = sr_grow(s->v, &s->cap, s->n, sizeof *v, 4);
+  if (!v) return -1;
+  s->v = v;
   s->v[s->n].lo = lo;
   s->v[s->n].hi = hi;
   s->n++;

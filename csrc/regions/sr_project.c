@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sr_grow.h"
 #include "sr_project.h"
 #include "sr_endpoint.h"
 #include "sr_scan.h"
@@ -114,13 +115,9 @@ typedef struct {
 } decs_t;
 
 static int decs_add(decs_t *d, double lo, double hi, int clo, int chi) {
-  if (d->n == d->cap) {
-    int cap = d->cap ? 2 * d->cap : 8;
-    dec_t *v = realloc(d->v, sizeof(dec_t) * cap);
-    if (!v) return -1;
-    d->v = v;
-    d->cap = cap;
-  }
+  dec_t *v = sr_grow(d->v, &d->cap, d->n, sizeof *v, 8);
+  if (!v) return -1;
+  d->v = v;
   d->v[d->n++] = (dec_t){lo, hi, clo, chi};
   return 0;
 }

@@ -77,14 +77,8 @@ int sr_step_batch(const sr_model *m, size_t n, const double *q0, const double *u
   if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
   if (n > 0 && (!q0 || (!u && m->def->nu > 0)))
     return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
-  batch_t j = {.m = m,
-               .q0 = q0,
-               .u = u,
-               .q1 = q1,
-               .out = out,
-               .margins = margins,
-               .failure = failure,
-               .bounds = 0};
+  batch_t j = {.m = m, .q0 = q0, .u = u, .q1 = q1, .out = out, .margins = margins};
+  j.failure = failure; /* .bounds 0: the steps, not the control bounds */
   return run_batch(&j, n, threads);
 }
 

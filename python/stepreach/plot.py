@@ -537,21 +537,19 @@ PAPER_CASES = (
     },
 )
 
-_SWEEP_LABELS = dict(
-    p_max="p$_{max}$ (push-off limit)",
-    t_min="t$_{st,min}$ (minimum step time)",
-    x_min="x$_{min}$",
-    x_max="x$_{max}$",
-    mass_ratio="leg mass ratio m / M",
-    target="target $\\dot\\theta_t$",
-    b="b",
-    gyration="gyration",
-    lead="lead",
-    tau_max="$\\tau_{max}$",
-    grid="grid",
-    max_steps="max_steps",
-    tol="tol",
-)
+# axis labels of sweep axes; any other axis is labelled by its name, subscript set ("x_max")
+_SWEEP_LABELS = {
+    "p_max": "p$_{max}$ (push-off limit)",
+    "t_min": "t$_{st,min}$ (minimum step time)",
+    "mass_ratio": "leg mass ratio m / M",
+    "target": "target $\\dot\\theta_t$",
+    "tau_max": "$\\tau_{max}$",
+}
+
+
+def _sweep_label(name: str) -> str:
+    base, _, sub = name.partition("_")
+    return _SWEEP_LABELS.get(name, f"{base}$_{{{sub}}}$" if sub in ("min", "max") else name)
 
 
 #: at most this many rows of panels (one per value of the axes beyond the two mapped)
@@ -665,8 +663,8 @@ def _sweep_row(axs, sel, x, y, doc, where):
     conv = np.where(done, sel["converged_C"].values, -2).astype(float)
 
     def axes_labels(ax):
-        ax.set_xlabel(_SWEEP_LABELS.get(x, x))
-        ax.set_ylabel(_SWEEP_LABELS.get(y, y))
+        ax.set_xlabel(_sweep_label(x))
+        ax.set_ylabel(_sweep_label(y))
         if xticks is not None:
             ax.set_xticks(*xticks)
         if yticks is not None:
@@ -812,7 +810,7 @@ def _legmass_panel(ax, lm):
     )
     ax.axhline(0.99, color="k", lw=0.6, ls=":")
     ax.axhline(0.95, color="grey", lw=0.6, ls=":")
-    ax.set_xlabel(_SWEEP_LABELS["mass_ratio"])
+    ax.set_xlabel(_sweep_label("mass_ratio"))
     ax.set_ylabel("fraction of C$_\\infty$")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="lower left")

@@ -25,24 +25,18 @@ static int create_with(const char *table, const char *name, double v) {
       par[i] = strcmp(p.name, name) ? p.default_value : v;
     }
     np = (size_t)n;
-  } else if (!strcmp(name, "p_max"))
-    lim.p_max = v;
-  else if (!strcmp(name, "t_min"))
-    lim.t_min = v;
-  else if (!strcmp(name, "x_min"))
-    lim.x_min = v;
-  else if (!strcmp(name, "x_max"))
-    lim.x_max = v;
-  else if (!strcmp(name, "rtol"))
-    tol.rtol = v;
-  else if (!strcmp(name, "atol"))
-    tol.atol = v;
-  else if (!strcmp(name, "max_steps"))
+  } else if (!strcmp(name, "max_steps")) {
     tol.max_steps = (long)v;
-  else if (!strcmp(name, "horizon"))
-    tol.horizon = v;
-  else
-    CHECK(0, "the table names a row '%s' the test does not know", name);
+  } else {
+    double *row = NULL; /* the double-valued rows of the limits and tolerances */
+    const char *names[] = {"p_max", "t_min", "x_min", "x_max", "rtol", "atol", "horizon"};
+    double *slots[] = {&lim.p_max, &lim.t_min, &lim.x_min,  &lim.x_max,
+                       &tol.rtol,  &tol.atol,  &tol.horizon};
+    for (int k = 0; k < 7; ++k)
+      if (!strcmp(name, names[k])) row = slots[k];
+    CHECK(row != NULL, "the table names a row '%s' the test does not know", name);
+    if (row) *row = v;
+  }
   sr_model *m = NULL;
   int st = sr_model_create(&m, model, np ? par : NULL, np, &lim, &tol);
   sr_model_free(m);

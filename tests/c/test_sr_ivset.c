@@ -62,11 +62,18 @@ static void test_from_pairs_and_membership(void) {
   }
 }
 
+/* two random pair lists and their sets */
+static void two_random_sets(pairs_t *pa, ivset *a, pairs_t *pb, ivset *b) {
+  *pa = rand_pairs();
+  *pb = rand_pairs();
+  CHECK(!sr_ivs_from_pairs(pa->t, pa->n, a) && !sr_ivs_from_pairs(pb->t, pb->n, b), "sets");
+}
+
 static void test_union_intersection(void) {
   for (int trial = 0; trial < 300; ++trial) {
-    pairs_t pa = rand_pairs(), pb = rand_pairs();
+    pairs_t pa, pb;
     ivset a = {0}, b = {0}, u = {0}, x = {0};
-    CHECK(!sr_ivs_from_pairs(pa.t, pa.n, &a) && !sr_ivs_from_pairs(pb.t, pb.n, &b), "sets");
+    two_random_sets(&pa, &a, &pb, &b);
     CHECK(!sr_ivs_union(&a, &b, &u) && !sr_ivs_intersect(&a, &b, &x), "union, intersection");
     CHECK(well_formed(&u) && well_formed(&x), "trial %d: results well formed", trial);
     int bu = 0, bx = 0;
@@ -90,9 +97,9 @@ static void test_union_intersection(void) {
 
 static void test_new_part(void) {
   for (int trial = 0; trial < 300; ++trial) {
-    pairs_t pn = rand_pairs(), pc = rand_pairs();
+    pairs_t pn, pc;
     ivset tn = {0}, c = {0}, tp = {0}, d = {0};
-    CHECK(!sr_ivs_from_pairs(pn.t, pn.n, &tn) && !sr_ivs_from_pairs(pc.t, pc.n, &c), "sets");
+    two_random_sets(&pn, &tn, &pc, &c);
     CHECK(!sr_ivs_intersect(&tn, &c, &tp), "Tp within Tn");
     CHECK(!sr_ivs_new_part(&tn, &tp, &d), "new part");
     CHECK(well_formed(&d), "trial %d: new part well formed", trial);

@@ -44,3 +44,10 @@ def tree_digest(path):
             with open(p, "rb") as fh:
                 h.update(fh.read())
     return h.hexdigest()
+
+
+def regions_only(model, target, **options):
+    """stepreach.compute_regions without the viability kernel and without progress output."""
+    import stepreach
+
+    return stepreach.compute_regions(model, target, kernel=False, progress=False, **options)

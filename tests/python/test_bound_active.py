@@ -8,6 +8,8 @@ import numpy as np
 import stepreach
 from stepreach import analytic_regions as AR
 
+from helpers import regions_only
+
 
 def _compression_bound(theta0):
     # leg compression 3 cos(a) - 2 - theta0^2 = 0 (energy, eq. 3): the step length 2 sin(a)
@@ -42,15 +44,7 @@ def test_ends_where_two_constraints_meet_at_a_small_angle():
     (docs/regions.md, "NLopt's feasibility tolerance": a tolerance of ctol / 10 is not
     enough there). Checked against the closed form towards the computed C_1, as the
     closed-form benchmark does, to tol."""
-    r = stepreach.compute_regions(
-        stepreach.IP(p_max=0.15),
-        0.2,
-        grid=2000,
-        max_steps=2,
-        threads=2,
-        kernel=False,
-        progress=False,
-    )
+    r = regions_only(stepreach.IP(p_max=0.15), 0.2, grid=2000, max_steps=2, threads=2)
     assert r.nsteps == 2
     worst = 0.0
     for i in range(240, 290):
@@ -75,15 +69,7 @@ def test_no_answer_without_an_active_constraint():
     answer, and COBYLA searches from the start (docs/regions.md, "Active within 1e-10").
     Every extended set of step 4 next to that state, against the closed form towards the
     computed C_3."""
-    r = stepreach.compute_regions(
-        stepreach.IP(x_max=0.6),
-        0.5,
-        grid=1000,
-        max_steps=4,
-        threads=2,
-        kernel=False,
-        progress=False,
-    )
+    r = regions_only(stepreach.IP(x_max=0.6), 0.5, grid=1000, max_steps=4, threads=2)
     assert r.nsteps == 4
     worst = 0.0
     for i in range(66, 87):

@@ -32,6 +32,7 @@ def _run(capsys, argv):
 
 
 BASE = ["regions", "--target", "0.3", "--grid", "4", "--max-steps", "1"]
+TINY_SWEEP = "sweep --p-max 0.1,0.2 --target 0.3 --grid 4 --max-steps 1 --serial".split()
 
 
 @pytest.mark.parametrize(
@@ -266,23 +267,7 @@ def test_empty_output_names_fail_before_computing(capsys, no_compute, argv):
 
 @pytest.mark.parametrize("flag", ["--store", "--summary", "--plot"])
 def test_sweep_empty_output_names_are_refused(capsys, flag):
-    rc, out, err = _run(
-        capsys,
-        [
-            "sweep",
-            "--p-max",
-            "0.1,0.2",
-            "--target",
-            "0.3",
-            "--grid",
-            "4",
-            "--max-steps",
-            "1",
-            "--serial",
-            flag,
-            "",
-        ],
-    )
+    rc, out, err = _run(capsys, TINY_SWEEP + [flag, ""])
     assert rc == 2 and flag in err, err
 
 
@@ -290,23 +275,7 @@ def test_sweep_store_through_a_symlink_is_refused(tmp_path, capsys):
     (tmp_path / "e").mkdir()
     os.symlink(tmp_path / "e", tmp_path / "le")
     for store in (str(tmp_path / "le"), str(tmp_path / "le") + "/"):
-        rc, out, err = _run(
-            capsys,
-            [
-                "sweep",
-                "--p-max",
-                "0.1,0.2",
-                "--target",
-                "0.3",
-                "--grid",
-                "4",
-                "--max-steps",
-                "1",
-                "--serial",
-                "--store",
-                store,
-            ],
-        )
+        rc, out, err = _run(capsys, TINY_SWEEP + ["--store", store])
         assert rc == 2 and "symbolic link" in err, (store, err)
     assert list((tmp_path / "e").iterdir()) == []
 

@@ -30,6 +30,8 @@ MODELS = [
     LegMass(0.1),
 ]
 
+SMALL = dict(grid=4, max_steps=2, tol=1e-6)  # a result made in a moment
+
 
 @pytest.mark.parametrize("model", MODELS, ids=repr)
 def test_pickle_and_deepcopy_give_equal_models_with_bitwise_equal_steps(model):
@@ -109,15 +111,7 @@ def test_legmass_spec_holds_every_leg_mass_parameter():
 @pytest.mark.parametrize("fmt", ["json", "npz"])
 def test_saved_result_records_how_it_was_made_and_recomputes_bitwise(tmp_path, fmt):
     model = LegMass(0.2, b=0.45, law="lead", lead=0.4, tau_max=2.0, p_max=0.3)
-    kw = dict(
-        grid=4,
-        max_steps=2,
-        tol=1e-6,
-        state=(0.0, 1.5),
-        scan=(6, 5),
-        kernel=True,
-        kernel_max_steps=2,
-    )
+    kw = dict(SMALL, state=(0.0, 1.5), scan=(6, 5), kernel=True, kernel_max_steps=2)
     reg = stepreach.compute_regions(model, 0.3, threads=2, **kw)
     path = tmp_path / f"r.{fmt}"
     reg.save(path)
@@ -133,16 +127,8 @@ def test_saved_result_records_how_it_was_made_and_recomputes_bitwise(tmp_path, f
 
 
 def test_lip_result_rebuilds_its_model(tmp_path):
-    reg = stepreach.compute_regions(
-        LIP(t_min=0.5, x_max=1.0),
-        0.0,
-        grid=4,
-        max_steps=2,
-        tol=1e-6,
-        state=(0.0, 3.0),
-        scan=(6, 6),
-        kernel=False,
-    )
+    lip = LIP(t_min=0.5, x_max=1.0)
+    reg = stepreach.compute_regions(lip, 0.0, **SMALL, state=(0.0, 3.0), scan=(6, 6), kernel=False)
     reg.save(tmp_path / "r.json")
     back = Regions.load(tmp_path / "r.json")
     assert back.rebuild_model() == LIP(t_min=0.5, x_max=1.0)

@@ -19,15 +19,12 @@ def _closed_ratios(target, limits, state):
     return L(C[1]) / L(C[n_stop]), L(C[2]) / L(C[n_stop]), n_stop
 
 
+BOTH_LAWS = dict(laws=("mirror", "lead"), limit_sets=("paper",))  # at the paper's limits
+
+
 def test_leg_mass_study_matches_closed_form_ip():
     rows = study.leg_mass(
-        mass_ratios=(0.0, 0.5),
-        laws=("mirror", "lead"),
-        limit_sets=("paper",),
-        grid=16,
-        max_steps=6,
-        tol=1e-9,
-        threads=2,
+        mass_ratios=(0.0, 0.5), **BOTH_LAWS, grid=16, max_steps=6, tol=1e-9, threads=2
     )
     assert len(rows) == 4
     by = {(r.law, r.value): r for r in rows}
@@ -80,14 +77,7 @@ def test_study_figure_and_json(tmp_path):
 def test_runs_at_once_give_the_rows_of_runs_one_by_one():
     # threads 2: two region computations at once, the costliest first; the rows come back in
     # the study's order with the same values as one run after the other
-    kw = dict(
-        mass_ratios=(0.0, 0.3),
-        laws=("mirror", "lead"),
-        limit_sets=("paper",),
-        grid=10,
-        max_steps=3,
-        tol=1e-6,
-    )
+    kw = dict(mass_ratios=(0.0, 0.3), **BOTH_LAWS, grid=10, max_steps=3, tol=1e-6)
     one, two = study.leg_mass(threads=1, **kw), study.leg_mass(threads=2, **kw)
     strip = lambda rows: [
         {k: v for k, v in study.asdict(r).items() if k != "seconds"} for r in rows

@@ -112,13 +112,7 @@ def test_killed_worker_sweep_completes_every_point_once(serial, tmp_path):
 
     path = str(tmp_path / "killed.zarr")
     with (
-        distributed.LocalCluster(
-            n_workers=2,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=50,
-        ) as cluster,
+        runners.local_cluster(2) as cluster,
         distributed.Client(cluster) as client,
     ):
         pids = list(client.run(os.getpid).values())

@@ -10,6 +10,8 @@ import pytest
 import stepreach
 from stepreach import analytic_regions as AR
 
+from helpers import regions_only
+
 
 def _cf(target, steps, **lim):
     cf, _ = AR.regions(target, max_steps=steps, **lim)
@@ -54,14 +56,8 @@ def test_lip_C_1_thinner_than_the_grid():
     """LIP, t_min = 5, x_max = 1, target 0 (rest): from v0 the COM is at v0 sinh T with speed
     v0 cosh T at T >= 5, and it comes to rest over the new foot only on the stable manifold,
     X = v0 e^T <= 1: C_1 = [0, e^-5]. The grid spacing is 3/59, eight times wider."""
-    r = stepreach.compute_regions(
-        stepreach.LIP(t_min=5.0, x_max=1.0),
-        0.0,
-        grid=60,
-        state=(0.0, 3.0),
-        max_steps=1,
-        kernel=False,
-        progress=False,
+    r = regions_only(
+        stepreach.LIP(t_min=5.0, x_max=1.0), 0.0, grid=60, state=(0.0, 3.0), max_steps=1
     )
     assert r.C[1].shape == (1, 2)
     assert abs(r.C[1][0, 0]) < 1e-9
@@ -266,15 +262,7 @@ def test_strip_below_a_point_target(limits, target, grid, steps, scan):
     the target's lower end finds no such step in its scan, and the piece is refined across
     the target's end from the probe above it (docs/regions.md, "Probes next to the target's
     ends"). The lower end lies below a, at C_1 and at C_4 (0.1033), as in the closed form."""
-    r = stepreach.compute_regions(
-        stepreach.IP(**limits),
-        target,
-        grid=grid,
-        max_steps=steps,
-        scan=scan,
-        kernel=False,
-        progress=False,
-    )
+    r = regions_only(stepreach.IP(**limits), target, grid=grid, max_steps=steps, scan=scan)
     cf = _cf(target, steps, **limits)
     assert target - cf[1][0, 0] > 1e-7
     assert _dC(r, cf) < 1e-8
@@ -286,15 +274,13 @@ def test_an_end_left_between_two_probes_is_unconfirmed():
     scans of five step times miss the narrow window that lands on the target. The lower end
     then stays there; it was counted confirmed (docs/regions.md, "A refinement that stalls").
     The result is right to 1e-8 or says that an end is not."""
-    r = stepreach.compute_regions(
+    r = regions_only(
         stepreach.LIP(t_min=0.3, x_max=0.1497),
         0.01313,
         grid=3,
         state=(0.0, 3.0),
         scan=(10, 5),
         max_steps=1,
-        kernel=False,
-        progress=False,
     )
     from stepreach.analytic import lip_region_bounds
 
@@ -325,14 +311,6 @@ def test_gaps_of_the_target_are_not_filled(limits, target, grid, steps, scan):
     0.3325 to 0.3468 reported feasible at theta0 = 0.6774 although every step with them lands
     between the target's pieces), or its end short (1e-2 on the coarse grid). Every extended
     set against the closed form (docs/regions.md, "Gaps of the target")."""
-    r = stepreach.compute_regions(
-        stepreach.IP(**limits),
-        target,
-        grid=grid,
-        max_steps=steps,
-        scan=scan,
-        kernel=False,
-        progress=False,
-    )
+    r = regions_only(stepreach.IP(**limits), target, grid=grid, max_steps=steps, scan=scan)
     worst, bad, total = AR.extended_differences(r, **limits)
     assert not bad, bad[:5]

@@ -26,9 +26,13 @@ def cache(tmp_path_factory):
 
 
 def example(name):
+    """The module of examples/<name>.py, run as ``python examples/<name>.py`` would run it
+    (its folder on sys.path, for the module it shares with the other examples)."""
     spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.syspath_prepend(str(EXAMPLES))
+        spec.loader.exec_module(mod)
     return mod
 
 

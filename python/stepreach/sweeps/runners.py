@@ -214,10 +214,24 @@ def check_scheduler(address, timeout) -> None:
         )
 
 
+def local_cluster(workers: int):
+    """The dask LocalCluster a sweep starts for ``workers``: one process per worker, one
+    thread each (a step map is one thread's work), no dashboard port, errors logged only."""
+    import logging
+
+    import distributed
+
+    return distributed.LocalCluster(
+        n_workers=workers,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=":0",
+        silence_logs=logging.ERROR,
+    )
+
+
 class Dask:
     def __init__(self, scheduler, workers, timeout=30.0):
-        import logging
-
         import distributed
 
         self.cluster = None
@@ -228,13 +242,7 @@ class Dask:
             check_scheduler(scheduler, timeout)
             self.client = distributed.Client(scheduler, timeout=f"{timeout}s")
         else:
-            self.cluster = distributed.LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",
-                silence_logs=logging.ERROR,
-            )
+            self.cluster = local_cluster(workers)
             try:
                 self.client = distributed.Client(self.cluster)
             except BaseException:

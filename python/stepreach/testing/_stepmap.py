@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field
 
@@ -399,18 +400,7 @@ def step_map_differences(
 
 
 def assert_step_map_matches(
-    model: Model,
-    fn,
-    points=None,
-    *,
-    atol=None,
-    rtol=0.0,
-    nonviable: str = "report",
-    margin_tol: float = 1e-12,
-    examples: int = 100,
-    seed: int = 0,
-    threads: int = 1,
-    max_rows: int = 10,
+    model: Model, fn, points=None, *, max_rows: int = 10, **options
 ) -> StepMapReport:
     """Assert that the step map ``fn`` agrees with the model's numeric one, ``model.step``.
 
@@ -443,23 +433,25 @@ def assert_step_map_matches(
     smallest non-zero one) is within ``margin_tol`` of 0 (a constraint at its limit), the point
     is "borderline" and does not fail.
 
+    The keyword arguments other than ``max_rows`` (the rows the table shows) are those of
+    :func:`step_map_differences`.
+
     Raises :class:`StepMapMismatch` (an AssertionError) with a table of the worst points:
     state, controls, both results, the difference and the numeric step's failure and margin.
     Returns the :class:`StepMapReport` otherwise."""
-    rep = step_map_differences(
-        model,
-        fn,
-        points,
-        atol=atol,
-        rtol=rtol,
-        nonviable=nonviable,
-        margin_tol=margin_tol,
-        examples=examples,
-        seed=seed,
-        threads=threads,
-    )
+    rep = step_map_differences(model, fn, points, **options)
     if not rep.ok:
         err = StepMapMismatch(rep)
         err.args = (rep.format(max_rows),)
         raise err
     return rep
+
+
+# the signature help() shows: step_map_differences's, with max_rows
+assert_step_map_matches.__signature__ = inspect.signature(step_map_differences).replace(
+    parameters=[
+        *inspect.signature(step_map_differences).parameters.values(),
+        inspect.Parameter("max_rows", inspect.Parameter.KEYWORD_ONLY, default=10),
+    ],
+    return_annotation=StepMapReport,
+)

@@ -17,25 +17,9 @@ except ImportError:  # pragma: no cover - the extra is not installed
     ) from None
 
 from .build import cache_root
-from .definition import (
-    ODE,
-    Control,
-    Definition,
-    End,
-    Event,
-    Lagrangian,
-    Map,
-    Margin,
-    MassMatrix,
-    Param,
-    Phase,
-    State,
-    p_max,
-    t,
-    t_min,
-    x_max,
-    x_min,
-)
+from .definition import ODE, Control, Definition, End, Event, Lagrangian, MassMatrix
+from .definition import Map, Margin, Param, Phase, State
+from .definition import p_max, t, t_min, x_max, x_min
 from .errors import BuildError, DefinitionError
 from .model import UserModel, load, load_definition, model_from_spec
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import pathlib
+import sys
 import threading
 
 import numpy as np
@@ -163,6 +164,20 @@ def _rebuild(definition, source, kw):
     return UserModel(definition, source=source, **kw)
 
 
+def _run_file(p: pathlib.Path):
+    """The module of Python file ``p``, run with its folder first on sys.path (as ``python
+    p`` would run it), so that it can import the modules beside it."""
+    spec = importlib.util.spec_from_file_location(f"_stepreach_user_{abs(hash(str(p)))}", p)
+    mod = importlib.util.module_from_spec(spec)
+    folder = str(p.resolve().parent)
+    sys.path.insert(0, folder)
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(folder)
+    return mod
+
+
 def load_definition(where: str) -> Definition:
     """The Definition named NAME in the Python file of ``where`` = "path/to/file.py:NAME"."""
     if not isinstance(where, str) or ":" not in where:
@@ -171,9 +186,7 @@ def load_definition(where: str) -> Definition:
     p = pathlib.Path(path)
     if not p.is_file():
         raise InvalidArgument(f"model file {path!r} does not exist")
-    spec = importlib.util.spec_from_file_location(f"_stepreach_user_{abs(hash(str(p)))}", p)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = _run_file(p)
     d = getattr(mod, name, None)
     if not isinstance(d, Definition):
         raise InvalidArgument(f"{path!r} has no Definition named {name!r}")
