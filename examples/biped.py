@@ -39,3 +39,13 @@ def margins(path):
 def static(x_st, p):
     """The box margins' values, from the controls alone."""
     return dict(zip(BOX, (p, p_max - p, x_st - x_min, x_max - x_st)))
+
+
+def fields(x_st, p, p_cap, path):
+    """The Definition's fields these give: controls, margins, outputs and static."""
+    return dict(
+        controls=controls(x_st, p, p_cap),
+        margins=margins(path),
+        outputs=OUTPUTS,
+        static=static(x_st, p),
+    )

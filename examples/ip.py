@@ -31,11 +31,8 @@ IP = Definition(
     "ip_user",
     coordinates=[theta],
     state=State(theta0, range=(0, 10), unit="rad / sqrt(l/g)", interval=(0, 1)),
-    controls=biped.controls(x_st, p, 1.2),
+    **biped.fields(x_st, p, 1.2, "compression"),
     start={theta: 0, rate: theta0},
-    margins=biped.margins("compression"),
-    outputs=biped.OUTPUTS,
-    static=biped.static(x_st, p),
     phases=[
         Phase(
             stance,

@@ -124,7 +124,7 @@ def definition(law="mirror"):
         f"legmass_{law}_user",
         coordinates=[theta],
         state=State(theta0, range=(0, 10), interval=(0, 1.5)),
-        controls=biped.controls(x_st, p, 1.5),
+        **biped.fields(x_st, p, 1.5, "normal_force"),
         params=[
             Param(mu, 0.3, (0, 10)),
             Param(b, 0.5, (0, 1)),
@@ -132,9 +132,6 @@ def definition(law="mirror"):
         ]
         + ([Param(lead, 0.5, (0, 1))] if law == "lead" else []),
         start={theta: 0, rate: theta0},
-        margins=biped.margins("normal_force"),
-        outputs=biped.OUTPUTS,
-        static=biped.static(x_st, p),
         phases=[
             Phase(
                 stance[0],

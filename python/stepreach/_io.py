@@ -90,19 +90,21 @@ def check_writable(path, name: str = "path") -> str:
         real = resolve_target(path, name)
     except FileNotFoundError as e:
         raise InvalidArgument(e.strerror) from None
+    _try_a_file(os.path.dirname(real), "-" + os.path.basename(real)[:100], name, path)
+    return real
+
+
+def _try_a_file(folder, suffix, name, path) -> None:
+    """Create and remove a file in ``folder``, or InvalidArgument: ``name`` ``path`` cannot
+    be written."""
     try:
-        fd, tmp = tempfile.mkstemp(
-            dir=os.path.dirname(real),
-            prefix=f".tmp-{_HOST}-{os.getpid()}-",
-            suffix="-" + os.path.basename(real)[:100],
-        )
+        fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".tmp-{_HOST}-{os.getpid()}-", suffix=suffix)
     except OSError as e:
         raise InvalidArgument(
             f"{name} {os.fspath(path)!r} cannot be written: {e.strerror}"
         ) from None
     os.close(fd)
     os.unlink(tmp)
-    return real
 
 
 def check_folder(path, name: str = "folder") -> str:
@@ -119,16 +121,7 @@ def check_folder(path, name: str = "folder") -> str:
         raise InvalidArgument(
             f"{name} {os.fspath(path)!r} cannot be made: {probe!r} is not a folder"
         )
-    try:
-        fd, tmp = tempfile.mkstemp(
-            dir=probe, prefix=f".tmp-{_HOST}-{os.getpid()}-", suffix="-probe"
-        )
-    except OSError as e:
-        raise InvalidArgument(
-            f"{name} {os.fspath(path)!r} cannot be written: {e.strerror}"
-        ) from None
-    os.close(fd)
-    os.unlink(tmp)
+    _try_a_file(probe, "-probe", name, path)
     return p
 
 

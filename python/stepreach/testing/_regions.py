@@ -303,6 +303,10 @@ def _compare_member(name, index, state, f, B, domain, tol, samples) -> list:
     """Rows for a claim given as a membership callable ``f`` against computed pieces ``B``
     (sorted, disjoint, gaps > tol) over ``domain`` (lo, hi)."""
     row = lambda kind, c, n, d, ok: RegionRow(name, index, state, kind, c, n, d, ok)
+    # a stretch of the claim the computed set misses: from its first to its last point
+    missing = lambda kind, pts: row(
+        kind, (float(pts.min()), float(pts.max())), None, float(pts.max() - pts.min()), False
+    )
     m = _member(f, name if index is None else f"{name} at grid[{index}]")
     prec = tol / 2**_BISECT
     d0 = min(domain[0], B[0][0]) if B else domain[0]
@@ -360,15 +364,7 @@ def _compare_member(name, index, state, f, B, domain, tol, samples) -> list:
         c_lo, c_hi = max(found["lo end"], lo), min(found["hi end"], hi)
         holes = probe[(~inner) & (probe > c_lo + tol) & (probe < c_hi - tol)]
         if holes.size:
-            rows.append(
-                row(
-                    "missing gap",
-                    (float(holes.min()), float(holes.max())),
-                    None,
-                    float(holes.max() - holes.min()),
-                    False,
-                )
-            )
+            rows.append(missing("missing gap", holes))
     # claimed pieces in the computed gaps and beyond the ends (away from the stretches the
     # end searches found the claim in)
     if B:
@@ -387,16 +383,7 @@ def _compare_member(name, index, state, f, B, domain, tol, samples) -> list:
             continue
         hit = m(xs)
         if hit.any():
-            pts = xs[hit]
-            rows.append(
-                row(
-                    "missing piece",
-                    (float(pts.min()), float(pts.max())),
-                    None,
-                    float(pts.max() - pts.min()),
-                    False,
-                )
-            )
+            rows.append(missing("missing piece", xs[hit]))
     return rows
 
 

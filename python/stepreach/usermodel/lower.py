@@ -182,25 +182,21 @@ class _Lowering:
         return e
 
     def margins(self, m: dict, where):
-        out = []
-        for k, v in (m or {}).items():
-            if k not in self.margin:
-                raise DefinitionError(
-                    f"{where}: margin {k!r} is not declared in margins "
-                    f"({', '.join(self.margin) or 'none'})"
-                )
-            out.append((f"mg[{self.margin[k]}]", self.expr(v, f"{where} margin {k!r}")))
-        return out
+        return self._assignments("margin", "mg", self.margin, m, where)
 
     def outputs(self, o: dict, where):
+        return self._assignments("output", "out", self.output, o, where)
+
+    def _assignments(self, kind, array, index, values, where):
+        """(C lvalue, expression) of each ``values`` entry, named as a declared ``kind``."""
         out = []
-        for k, v in (o or {}).items():
-            if k not in self.output:
+        for k, v in (values or {}).items():
+            if k not in index:
                 raise DefinitionError(
-                    f"{where}: output {k!r} is not declared in outputs "
-                    f"({', '.join(self.output) or 'none'})"
+                    f"{where}: {kind} {k!r} is not declared in {kind}s "
+                    f"({', '.join(index) or 'none'})"
                 )
-            out.append((f"out[{self.output[k]}]", self.expr(v, f"{where} output {k!r}")))
+            out.append((f"{array}[{index[k]}]", self.expr(v, f"{where} {kind} {k!r}")))
         return out
 
     def ystate(self, v, where, **kw):
