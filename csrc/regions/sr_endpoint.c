@@ -48,7 +48,7 @@ static void map_values(const prob_t *P, double s, double x, double q1, const dou
  * full = 0 the structured path answers when it can: the landing pair then compares the
  * post-impact rate with the backward curves from a and b (2 rate (R - rate): to first order
  * the same values as q|q| below). */
-static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
+static int prob_values_at(prob_t *P, const double *v, double *c, int full, int pk) {
   double s = P->nvar == 3 ? v[0] : P->s;
   const double *u = P->nvar == 3 ? v + 1 : v;
   double q1, mg[SR_MAX_CON];
@@ -79,7 +79,7 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
     }
   }
   int32_t f;
-  if (sre_eval_full(P->wk, s, u[0], u[1], &q1, mg, &f)) {
+  if (sre_eval_full(P->wk, pk, s, u[0], u[1], &q1, mg, &f)) {
     P->err = 1;
     return -1;
   }
@@ -87,8 +87,9 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
   return 0;
 }
 
-static int prob_values(prob_t *P, const double *v, double *c) {
-  return prob_values_at(P, v, c, 0);
+/* pk: what asks (SRE_PK_*): a search's evaluation, or its finite difference along a variable */
+static int prob_values(prob_t *P, const double *v, double *c, int pk) {
+  return prob_values_at(P, v, c, 0, pk);
 }
 
 /* Whether v is the point of the kept values P->c (within one sre_solve_endpoint call). */
@@ -105,7 +106,7 @@ static int prob_values_kept(prob_t *P, const double *v) {
   if (prob_kept(P, v)) return 0;
   long fc = P->wk->full_calls;
   P->have = 0;
-  if (prob_values(P, v, P->c)) return -1;
+  if (prob_values(P, v, P->c, SRE_PK_SEARCH)) return -1;
   memcpy(P->last, v, sizeof(double) * P->nvar);
   P->have = 1;
   P->have_grad = 0;
@@ -155,10 +156,8 @@ static int prob_eval(prob_t *P, const double *v, int grad) {
       }
       vv[j] += h;
       int jc = P->nvar == 3 ? j - 1 : j; /* the control, or -1 for the state (nvar 3) */
-      int pk = sre_pk(P->wk, jc < 0 ? SRE_PK_DIFFS : (jc ? SRE_PK_DIFF1 : SRE_PK_DIFF0));
-      int st = prob_values(P, vv, cc);
-      sre_pk(P->wk, pk);
-      if (st) return -1;
+      if (prob_values(P, vv, cc, jc < 0 ? SRE_PK_DIFFS : (jc ? SRE_PK_DIFF1 : SRE_PK_DIFF0)))
+        return -1;
       for (int k = 0; k < m; ++k) P->g[k * 3 + j] = (cc[k] - P->c[k]) / h;
     }
     P->have_grad = 1;
@@ -209,12 +208,13 @@ static double nl_obj(unsigned n, const double *x, double *grad, void *d) {
 
 /* Whether v is feasible to ctol (every constraint within it); the constraint values go to
  * cout when it is given (for bound_or_active, without a second evaluation). With full = 0 the
- * structured path may answer (*se = 1 then, when se is given); full = 1: the step map. */
+ * structured path may answer (*se = 1 then, when se is given; a search's evaluation);
+ * full = 1: the step map (a confirmation). */
 static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int full, int *se) {
   double cl[SR_MAX_CON + 2], *c = cout ? cout : cl;
   if (full) {
     long fc = P->wk->full_calls;
-    if (prob_values_at(P, v, c, 1)) return 0;
+    if (prob_values_at(P, v, c, 1, SRE_PK_CONFIRM)) return 0;
     if (se) *se = P->wk->full_calls == fc;
   } else {
     if (prob_values_kept(P, v)) return 0;
@@ -227,10 +227,7 @@ static int prob_check(prob_t *P, const double *v, double ctol, double *cout, int
 }
 
 static int prob_confirm(prob_t *P, const double *v, double ctol, double *cout) {
-  int pk = sre_pk(P->wk, SRE_PK_CONFIRM);
-  int ok = prob_check(P, v, ctol, cout, 1, NULL);
-  sre_pk(P->wk, pk);
-  return ok;
+  return prob_check(P, v, ctol, cout, 1, NULL);
 }
 
 int sre_prob_confirm(prob_t *P, const double *v, double ctol) {
@@ -399,10 +396,7 @@ static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const
 
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best) {
-  int pk = sre_pk(P->wk, SRE_PK_SEARCH);
-  int st = solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);
-  sre_pk(P->wk, pk);
-  return st;
+  return solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);
 }
 
 /* ---- the rules of one search, each a function (docs/regions.md, "Rules") ---- */

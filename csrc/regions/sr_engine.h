@@ -81,6 +81,30 @@ typedef struct {
   sre_prof_t prof; /* the grid stages' workers' breakdowns, summed (profiling build) */
 } engine_t;
 
+/* One state's scan, the data the scan writes and the projections read: its state, control box
+ * (lo0, hi0, lo1, hi1, shrunk inside the bounds), the viability and q1 of its M0 x M1 samples
+ * ([c * M1 + r]) and, on the structured path, the record of its phase 0. A grid state's lie in
+ * the engine's arrays (sre_grid_state); a probe state's are the probe's own (sr_preimage.c). */
+typedef struct {
+  double s;
+  double fixed; /* the held control's value (line solves: E->fixed_c >= 0) */
+  double *box;
+  unsigned char *viable;
+  double *q1;
+  sr_rec *rec; /* (or NULL: no structured path) */
+} sre_state_t;
+
+static inline sre_state_t sre_grid_state(const engine_t *E, size_t i) {
+  size_t base = i * (size_t)E->M0 * E->M1;
+  sre_state_t g = {.s = E->s[i],
+                   .fixed = E->fixed_c >= 0 ? E->fixed[i] : 0.0,
+                   .box = &E->box[4 * i],
+                   .viable = &E->viable[base],
+                   .q1 = &E->q1[base],
+                   .rec = E->se_on ? &E->rec[i] : NULL};
+  return g;
+}
+
 /* The target curves' rates at one configuration (valid while the curves are the same). */
 typedef struct {
   int ok, ncurves;
@@ -91,7 +115,8 @@ typedef struct {
   engine_t *E;
   sr_work *w;
   sr_work *wb;        /* scan stage only: a work for the model itself, for the control bounds */
-  sr_work *ws;        /* probes only: a work for the scan model (made when first needed) */
+  sr_work *ws;        /* probes only: a work for the scan model (made when first needed; the
+                       * probe's scan steps on it, sr_preimage.c) */
   int scan;           /* uses the scan model */
   const sr_rec *cur;  /* the structured path's record of the grid state at hand, or NULL */
   double *cache;      /* rates at the last configuration on the grid of curves */
@@ -101,7 +126,6 @@ typedef struct {
   double maps_s;      /* and its state: only steps from it are kept there */
   long evals, endpoints, unconfirmed, se_evals;
   long full_calls; /* step maps asked for (integrated or kept): whether an answer was one */
-  int pk;          /* what asks for step maps now (SRE_PK_*) */
   sre_prof_t prof; /* step maps by what asked for them (filled in the profiling build only) */
   int status;
   char msg[SR_MSG];
@@ -110,12 +134,6 @@ typedef struct {
 /* An endpoint of the result is decided (confirmed: by a step map, or inside confirmed
  * pieces): the stats count it here, once per decision, and nowhere else. */
 void sre_decided(worker_t *wk, int confirmed);
-/* Sets what asks for step maps from here on; returns the previous value, for the restore. */
-static inline int sre_pk(worker_t *wk, int pk) {
-  int old = wk->pk;
-  wk->pk = pk;
-  return old;
-}
 
 /* The value of sample c (of M) of control 'which' in a box lo0, hi0, lo1, hi1. */
 static inline double sre_col_value(const double *box, int c, int M, int which) {
@@ -128,10 +146,11 @@ static inline double sre_clampm(double v) {
 
 /* sr_worker.c: the worker's first error (message kept), and its step evaluations */
 int sre_fail(worker_t *wk, int st);
-/* A step map (the scan model when wk->scan is set), counted in wk->evals. A step from the
+/* A step map (the scan model when wk->scan is set), counted in wk->evals; pk: what asks for
+ * it (SRE_PK_*, the profiling build's breakdown; the scan's are SRE_PK_SCAN). A step from the
  * grid state at hand with controls it has integrated before (one of the last E->maps_keep) is
  * not integrated again: the kept result is the same bits, and it is not counted. */
-int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+int sre_eval_full(worker_t *wk, int pk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail);
 /* The kept step maps (the grid state at hand's): the stride of one, the kept map of exactly
  * (x, p) or NULL, and the attachment of a grid state's store to a worker (i = N or no store:
@@ -147,7 +166,7 @@ const double *sre_maps_find(const worker_t *wk, double x, double p);
 void sre_maps_attach(worker_t *wk, size_t i);
 void sre_maps_free(engine_t *E);
 /* A step for the scan and the searches: structured when it can be, else integrated. */
-int sre_eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+int sre_eval_step(worker_t *wk, int pk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail);
 
 #endif

@@ -1,6 +1,7 @@
 /* pre(T) as intervals: membership at grid states, boundaries refined between them with the
  * state as a variable, probe states between grid states; the kernel's membership test. */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "sr_preimage.h"
@@ -17,7 +18,8 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
   const sr_model_def *d = E->m->def;
   witness_t *w = &o->wit;
   o->X[0].n = o->X[1].n = 0;
-  const double *box = &E->box[i * 4];
+  sre_state_t g = sre_grid_state(E, i);
+  const double *box = g.box;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) {
     w->ok = 0;
     return 0;
@@ -25,13 +27,12 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
   int j = w->ok && w->kq ? sr_ivs_meets(K, w->q1, w->q1) : -1;
   if (j < 0) {
     w->ok = 0;
-    size_t base = i * (size_t)E->M0 * E->M1;
     double depth = -1.0;
     int kb = -1;
     for (int k = 0; k < E->M0 * E->M1; ++k) {
-      double q = E->q1[base + k];
+      double q = g.q1[k];
       int jj;
-      if (!E->viable[base + k] || (jj = sr_ivs_meets(K, q, q)) < 0) continue;
+      if (!g.viable[k] || (jj = sr_ivs_meets(K, q, q)) < 0) continue;
       double dq = fmin(q - K->v[jj].lo, K->v[jj].hi - q);
       if (dq > depth) {
         depth = dq;
@@ -43,7 +44,7 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
                      sre_col_value(box, kb % E->M1, E->M1, 1)};
       double q1, mg[SR_MAX_CON];
       int32_t f;
-      if (sre_eval_full(wk, E->s[i], u[0], u[1], &q1, mg, &f)) return wk->status;
+      if (sre_eval_full(wk, SRE_PK_OTHER, g.s, u[0], u[1], &q1, mg, &f)) return wk->status;
       int ok = 1;
       for (int k = 0; k < d->ncon && ok; ++k)
         if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
@@ -58,7 +59,7 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
     }
     if (!w->ok) {
       w->kq = 0;
-      if (sre_project(wk, i, K, 0, NULL, o, w, 0)) return wk->status; /* membership only */
+      if (sre_project(wk, &g, K, 0, NULL, o, w, 0)) return wk->status; /* membership only */
       o->X[0].n = 0;
       j = w->ok ? w->j : -1;
     }
@@ -70,38 +71,77 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
   return 0;
 }
 
+/* A probe: a state between grid states, scanned and projected on data of its own: the state's
+ * box, scan samples and record, and two workers of its own (no kept step maps) that step on
+ * the works of the worker wk that asks: the scan's on wk->ws (the scan model; wk->w for the
+ * box), the projection's on wk->w. wk gets their counters and first error at the end. */
+typedef struct {
+  sre_state_t st;
+  double box[4];
+  sr_rec rec;
+  worker_t scan, proj;
+} probe_t;
+
+static int probe_open(worker_t *wk, double s, probe_t *pr) {
+  engine_t *E = wk->E;
+  size_t cells = (size_t)E->M0 * E->M1, nc = (size_t)E->cg.n + 1;
+  memset(pr, 0, sizeof *pr);
+  pr->st.s = s;
+  pr->st.box = pr->box;
+  pr->st.rec = E->se_on ? &pr->rec : NULL;
+  pr->st.viable = malloc(cells);
+  pr->st.q1 = malloc(sizeof(double) * cells);
+  pr->scan = (worker_t){.E = E, .w = wk->ws, .wb = wk->w, .scan = 1, .maps_s = NAN};
+  pr->proj = (worker_t){.E = E, .w = wk->w, .maps_s = NAN};
+  pr->scan.cache = malloc(sizeof(double) * 2 * nc);
+  if (!pr->st.viable || !pr->st.q1 || !pr->scan.cache)
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory for a probe state"));
+  pr->proj.cache = pr->scan.cache + nc;
+  pr->scan.cache[0] = pr->proj.cache[0] = NAN;
+  return 0;
+}
+
+/* A probe's worker done: its counters and first error go to wk. */
+static void probe_worker_done(worker_t *wk, const worker_t *pw) {
+  wk->evals += pw->evals;
+  wk->endpoints += pw->endpoints;
+  wk->unconfirmed += pw->unconfirmed;
+  wk->se_evals += pw->se_evals;
+  wk->full_calls += pw->full_calls;
+  sre_prof_add(&wk->prof, &pw->prof);
+  if (pw->status && !wk->status) {
+    wk->status = pw->status;
+    memcpy(wk->msg, pw->msg, sizeof wk->msg);
+  }
+}
+
+static void probe_close(worker_t *wk, probe_t *pr) {
+  probe_worker_done(wk, &pr->scan);
+  probe_worker_done(wk, &pr->proj);
+  free(pr->st.viable);
+  free(pr->st.q1);
+  free(pr->scan.cache);
+  sr_rec_free(&pr->rec);
+}
+
 /* Whether state s (between grid states) is in pre(T): the scan and the projection of a grid
- * state, at the probe slot (index N, the probe's scratch). 1 with a confirmed witness, 0 if
- * none, < 0 on error; box: the probe's control box (4 values: lo0, hi0, lo1, hi1). */
+ * state, on a probe of its own. 1 with a confirmed witness, 0 if none, < 0 on error; box: the
+ * probe's control box (4 values: lo0, hi0, lo1, hi1). */
 static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit, double *box) {
   engine_t *E = wk->E;
-  size_t i = E->N;
   if (!wk->ws && sr_work_create(&E->scan_m, &wk->ws)) return sre_fail(wk, SR_ENOMEM);
-  E->s[i] = s;
-  sr_work *w = wk->w;
-  wk->wb = w;
-  wk->w = wk->ws;
-  wk->scan = 1;
-  int st = sre_scan_point(wk, i);
-  wk->w = w;
-  wk->wb = NULL;
-  wk->scan = 0;
-  if (st) return st;
-  memcpy(box, &E->box[4 * i], sizeof(double) * 4);
-  wk->cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
-  wk->cache[0] = NAN;
-  maps_t *kept = wk->maps;
-  double kept_s = wk->maps_s;
-  sre_maps_attach(wk, i); /* the probe slot keeps no maps */
+  probe_t pr;
   point_out_t po = {0};
   po.wit.ok = 0;
-  st = sre_project(wk, i, T, 0, NULL, &po, &po.wit, 0); /* a probe decides no end itself */
-  wk->cur = NULL;
-  wk->maps = kept;
-  wk->maps_s = kept_s;
+  if (!probe_open(wk, s, &pr) && !sre_scan_point(&pr.scan, &pr.st)) {
+    memcpy(box, pr.box, sizeof pr.box);
+    pr.proj.cur = E->se_on && pr.rec.n > 0 ? &pr.rec : NULL;
+    sre_project(&pr.proj, &pr.st, T, 0, NULL, &po, &po.wit, 0); /* a probe decides no end */
+  }
+  probe_close(wk, &pr);
   *wit = po.wit;
   sre_po_free(&po);
-  if (st) return st;
+  if (wk->status) return wk->status;
   return wit->ok && wit->j >= 0 && wit->j < T->n;
 }
 

@@ -154,10 +154,10 @@ typedef struct {
 /* No line across the other control meets the target: the lines along control c give starts,
  * and from each both ends of c are searched over the whole box (docs/regions.md, "Rules":
  * "Thin across the lines"). Returns 0, or -1 on an error (wk->status). */
-static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P, point_out_t *po,
-                        witness_t *wit, decs_t *decs) {
+static int project_thin(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, prob_t *P,
+                        point_out_t *po, witness_t *wit, decs_t *decs) {
   engine_t *E = wk->E;
-  const double *box = &E->box[i * 4];
+  const double *box = gs->box;
   int js[2 * NSTART], nf, np = 0;
   double sp[4 * NSTART], pl[2 * NSTART][6];
   int pj[2 * NSTART][2];
@@ -165,11 +165,11 @@ static int project_thin(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P
    * along both controls (docs/regions.md, "Rules": "Between a viable sample and a failed one") */
   int half = 1, Mc = c == 0 ? E->M1 : E->M0;
   for (int r = 0; r < Mc && half; ++r)
-    if (sre_line_starts(E, i, T, c, r, 0, js, sp, &nf) > 0) half = 0;
+    if (sre_line_starts(E, gs, T, c, r, 0, js, sp, &nf) > 0) half = 0;
   int nl = half ? E->M0 + E->M1 : Mc; /* lines along c, then (half) those along the other */
   for (int l = 0; l < nl && np < 2 * NSTART; ++l) {
     int along = l < Mc ? c : c ^ 1, r = l < Mc ? l : l - Mc;
-    int ns = sre_line_starts(E, i, T, along, r, half, js, sp, &nf);
+    int ns = sre_line_starts(E, gs, T, along, r, half, js, sp, &nf);
     for (int k = 0; k < ns && np < 2 * NSTART; ++k) {
       double b2[2][2];
       int ok2[2], j2[2];
@@ -274,13 +274,13 @@ static int inner_line_starts(const engine_t *E, const double *box, int c, const 
  * lines inside the bracket [ve, vn] are scanned from the far side inward, and the search
  * starts again from the outermost one that meets the target. Returns ok (1 if best, *j hold
  * a confirmed end, possibly improved), or -1 on an error. */
-static int finer_lines(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P, int side,
-                       double ve, double vn, int ok, double *best, int *j) {
+static int finer_lines(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, prob_t *P,
+                       int side, double ve, double vn, int ok, double *best, int *j) {
   for (int q = SUBLINES; q >= 1; --q) {
     double v = ve + (vn - ve) * q / (SUBLINES + 1.0);
     int js2[NSTART];
     double st2[2 * NSTART], b2[2];
-    int n2 = sre_fresh_line_starts(wk, i, T, c, v, js2, st2), j2;
+    int n2 = sre_fresh_line_starts(wk, gs, T, c, v, js2, st2), j2;
     if (n2 < 0) return -1;
     if (n2 == 0) continue;
     int ok2 = sre_best_endpoint(P, T, c, side, n2, st2, js2, b2, &j2, NULL, NULL, NULL);
@@ -317,10 +317,10 @@ static int far_line_starts(const engine_t *E, int c, double vn, const double *be
  * line if a step there is confirmed, else refined inside the bracket of the run's outer line
  * and its outer neighbour, going on outward while the optimum sits on the bracket's far
  * side. Returns 0 with *e (e->conf 0: this side stays unconfirmed), -1 on an error. */
-static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P, const lines_t *L,
-                       int t1, int t2, int side, witness_t *wit, end_t *e) {
+static int refine_side(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, prob_t *P,
+                       const lines_t *L, int t1, int t2, int side, witness_t *wit, end_t *e) {
   engine_t *E = wk->E;
-  const double *box = &E->box[i * 4];
+  const double *box = gs->box;
   int M = L->M;
   int te = side ? t2 : t1;
   int edge = side ? (te == M - 1) : (te == 0);
@@ -385,7 +385,7 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     }
     double win = sre_kept_window(E);
     if (!ok || (side ? best[c] <= ve + win : best[c] >= ve - win)) {
-      ok = finer_lines(wk, i, T, c, P, side, ve, vn, ok, best, &j);
+      ok = finer_lines(wk, gs, T, c, P, side, ve, vn, ok, best, &j);
       if (ok < 0) return -1;
     }
     if (!ok) return 0; /* this side stays unconfirmed */
@@ -407,11 +407,11 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
   }
 }
 
-int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover, point_out_t *po,
-                witness_t *wit, int decides) {
+int sre_project(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, const ivset *cover,
+                point_out_t *po, witness_t *wit, int decides) {
   ivset *out = &po->X[c];
   engine_t *E = wk->E;
-  const double *box = &E->box[i * 4];
+  const double *box = gs->box;
   int M = c == 0 ? E->M0 : E->M1;
   out->n = 0;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
@@ -426,13 +426,13 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
   int any = 0;
   for (int t = 0; t < M; ++t)
     any += ln_rec(&L, t)[0] =
-        sre_line_starts(E, i, T, c ^ 1, t, 0, ln_js(&L, t), ln_st(&L, t), &ln_rec(&L, t)[1]);
+        sre_line_starts(E, gs, T, c ^ 1, t, 0, ln_js(&L, t), ln_st(&L, t), &ln_rec(&L, t)[1]);
   prob_t P = {
-      .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .cover = cover, .cover_v = c};
+      .wk = wk, .nvar = 2, .s = gs->s, .ncon = E->m->def->ncon, .cover = cover, .cover_v = c};
   int status = 0;
   decs_t decs = {0};
   if (!any) {
-    status = project_thin(wk, i, T, c, &P, po, wit, decides ? &decs : NULL) ? wk->status : 0;
+    status = project_thin(wk, gs, T, c, &P, po, wit, decides ? &decs : NULL) ? wk->status : 0;
     goto done;
   }
   for (int t = 0; t < M;) {
@@ -447,7 +447,7 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
     while (t2 + 1 < M && ln_n(&L, t2 + 1) && share_piece(&L, t2, t2 + 1)) ++t2;
     end_t e[2];
     for (int side = 0; side < 2; ++side)
-      if (refine_side(wk, i, T, c, &P, &L, t1, t2, side, wit, &e[side])) {
+      if (refine_side(wk, gs, T, c, &P, &L, t1, t2, side, wit, &e[side])) {
         status = wk->status;
         goto done;
       }
@@ -488,23 +488,22 @@ done:
   return status;
 }
 
-/* Feasible values of control f at grid state i with the other control fixed (a line solve):
+/* Feasible values of control f at state gs with the other control fixed (a line solve):
  * pieces of samples and sample-to-sample segments that meet the target, each end refined by
  * NLopt inside its bracket (the fixed control has equal bounds). */
-int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) {
+int sre_project_line(worker_t *wk, const sre_state_t *gs, const ivset *T, int f, ivset *out) {
   engine_t *E = wk->E;
-  const double *box = &E->box[i * 4];
+  const double *box = gs->box;
   int M = f == 0 ? E->M0 : E->M1;
-  size_t base = i * (size_t)E->M0 * E->M1;
   out->n = 0;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
   int npos = 2 * M - 1;
-  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon};
+  prob_t P = {.wk = wk, .nvar = 2, .s = gs->s, .ncon = E->m->def->ncon};
   P.lb[f ^ 1] = P.ub[f ^ 1] = box[2 * (f ^ 1)];
   for (int pos = 0; pos < npos;) {
     int j1 = -1;
     double w1 = 0.0;
-    if (!sre_line_hit(E, T, base, pos, &j1, &w1)) {
+    if (!sre_line_hit(gs, T, pos, &j1, &w1)) {
       ++pos;
       continue;
     }
@@ -513,7 +512,7 @@ int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out) 
     for (;;) {
       int jn = -1;
       double wn = 0.0;
-      if (p2 + 1 < npos && sre_line_hit(E, T, base, p2 + 1, &jn, &wn)) {
+      if (p2 + 1 < npos && sre_line_hit(gs, T, p2 + 1, &jn, &wn)) {
         ++p2;
         j2 = jn;
         w2 = wn;
@@ -568,14 +567,15 @@ void sre_project_state(worker_t *wk, size_t i, void *arg) {
   const sre_project_args *a = arg;
   engine_t *E = wk->E;
   point_out_t *o = &a->outs[i];
+  sre_state_t g = sre_grid_state(E, i);
   o->wit.ok = o->wit.kq = 0;
-  if (a->dnew && !sre_scan_meets(E, i, a->dnew)) { /* nothing lands in the new part: the */
-    o->X[0].n = o->X[1].n = 0;                     /* previous step's result stands */
+  if (a->dnew && !sre_scan_meets(E, &g, a->dnew)) { /* nothing lands in the new part: the */
+    o->X[0].n = o->X[1].n = 0;                      /* previous step's result stands */
     return;
   }
   const ivset *cv = a->cover;
   if (E->fixed_c >= 0)
-    sre_project_line(wk, i, a->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
-  else if (!sre_project(wk, i, a->T, 0, cv ? &cv[i] : NULL, o, &o->wit, 1) && a->need_p)
-    sre_project(wk, i, a->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL, 1);
+    sre_project_line(wk, &g, a->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
+  else if (!sre_project(wk, &g, a->T, 0, cv ? &cv[i] : NULL, o, &o->wit, 1) && a->need_p)
+    sre_project(wk, &g, a->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL, 1);
 }

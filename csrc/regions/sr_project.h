@@ -19,11 +19,13 @@ void sre_po_free(point_out_t *o);
 int sre_po_push(point_out_t *o, int c, double lo, double hi, const double *ulo, const double *uhi,
                 int jlo, int jhi);
 int sre_po_copy(const point_out_t *a, point_out_t *b);
-/* cover (or NULL): confirmed values of control c at state i (the previous step's extended
- * region, which the result is joined with): an end inside it needs no step map */
-/* decides: its ends are the result's (counted in the stats); 0 for membership tests */
-int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover, point_out_t *po,
-                witness_t *wit, int decides);
+/* The projection onto control c of the feasible set of state gs (its scan done: box, samples
+ * and, on the structured path, wk->cur its record) into po->X[c].
+ * cover (or NULL): confirmed values of control c at the state (the previous step's extended
+ * region, which the result is joined with): an end inside it needs no step map.
+ * decides: its ends are the result's (counted in the stats); 0 for membership tests */
+int sre_project(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, const ivset *cover,
+                point_out_t *po, witness_t *wit, int decides);
 /* The projection pass over the grid (the runner's function, sr_grid.h; arg: sre_project_args). */
 typedef struct {
   const ivset *T;    /* the target */
@@ -37,6 +39,6 @@ typedef struct {
                        * confirmed */
 } sre_project_args;
 void sre_project_state(worker_t *wk, size_t i, void *arg);
-int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);
+int sre_project_line(worker_t *wk, const sre_state_t *gs, const ivset *T, int f, ivset *out);
 
 #endif

@@ -384,11 +384,11 @@ static void min_steps_pass(sr_regions *R) {
   }
 }
 
-/* The engine's per-state arrays (each with one more state: the probe slot, probe_state) and
- * the kept step maps, for grid states s (owned by the caller). */
+/* The engine's per-state arrays and the kept step maps, for grid states s (owned by the
+ * caller). */
 static int engine_alloc(engine_t *E, size_t N) {
-  size_t cells = (N + 1) * (size_t)E->M0 * E->M1;
-  E->box = malloc(sizeof(double) * 4 * (N + 1));
+  size_t cells = N * (size_t)E->M0 * E->M1;
+  E->box = malloc(sizeof(double) * 4 * N);
   E->viable = malloc(cells);
   E->q1 = malloc(sizeof(double) * cells);
   E->maps = calloc(N, sizeof *E->maps);
@@ -477,7 +477,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   init_scan_model(E);
   size_t N = o.grid;
   sr_regions *R = calloc(1, sizeof *R);
-  E->s = R ? malloc(sizeof(double) * (N + 1)) : NULL;
+  E->s = R ? malloc(sizeof(double) * N) : NULL;
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   int status = SR_OK;
   worker_t wk = {.E = E}; /* the driver's worker (pre-images, probes) */

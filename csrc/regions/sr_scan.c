@@ -15,12 +15,12 @@ int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg) {
   return 1;
 }
 
-int sre_scan_point(worker_t *wk, size_t i) {
+int sre_scan_point(worker_t *wk, sre_state_t *gs) {
   engine_t *E = wk->E;
   const sr_model *m = E->m;
   double lo[SR_MAX_U], hi[SR_MAX_U];
-  double s = E->s[i];
-  double *box = &E->box[i * 4];
+  double s = gs->s;
+  double *box = gs->box;
   /* the box comes from the model's own tolerances: refinement and confirmation use it as it
    * is, so a bound computed by the scan's looser integration would end up in the result */
   int st = sr_control_bounds(m, wk->wb, &s, lo, hi);
@@ -35,22 +35,21 @@ int sre_scan_point(worker_t *wk, size_t i) {
     box[2 * c + 1] = h - eps;
     if (h >= l && h - l <= 2.0 * eps) box[2 * c] = box[2 * c + 1] = 0.5 * (l + h); /* p_max = 0 */
     if (c == E->fixed_c) { /* a line solve: this control is held at the given value */
-      double v = E->fixed[i];
+      double v = gs->fixed;
       box[2 * c] = box[2 * c + 1] = v;
       if (!(v >= l && v <= h)) box[2 * c + 1] = v - 1.0; /* outside the bounds: empty */
     }
   }
-  size_t base = i * (size_t)E->M0 * E->M1;
   int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
-  if (E->se_on && !empty) {
+  if (E->se_on && gs->rec && !empty) {
     /* phase 0 recorded once, up to where the far end of the end control's box ends it */
     int e = m->def->end_control;
     double uf[2] = {box[0], box[2]};
     uf[e] = E->fixed_c == e ? box[2 * e + 1] : fmin(hi[e], m->def->scan_cap[e]);
-    sr_rec_free(&E->rec[i]); /* the probe slot is recorded again for every probe */
-    st = sr_se_record(m, wk->wb, s, uf, &E->rec[i]);
+    sr_rec_free(gs->rec); /* a state scanned again is recorded again */
+    st = sr_se_record(m, wk->wb, s, uf, gs->rec);
     if (st) return sre_fail(wk, st);
-    wk->cur = &E->rec[i];
+    wk->cur = gs->rec;
   }
   /* the end control in the outer loop: a line of samples shares the end of phase 0 (the
    * structured path's memo, or sr_step's for a model with phase0_by_end_control) */
@@ -59,9 +58,9 @@ int sre_scan_point(worker_t *wk, size_t i) {
   for (int a = 0; a < na; ++a)
     for (int b = 0; b < nb; ++b) {
       int c = outer1 ? b : a, r = outer1 ? a : b;
-      size_t k = base + (size_t)c * E->M1 + r;
-      E->viable[k] = 0;
-      E->q1[k] = 0.0;
+      size_t k = (size_t)c * E->M1 + r;
+      gs->viable[k] = 0;
+      gs->q1[k] = 0.0;
       if (empty) continue;
       double q1, mg[SR_MAX_CON];
       int32_t f;
@@ -72,9 +71,9 @@ int sre_scan_point(worker_t *wk, size_t i) {
       double dx = 1e-5 * (box[1] - box[0]), dp = 1e-5 * (box[3] - box[2]);
       if (E->M0 > 1) x += c == 0 ? dx : (c == E->M0 - 1 ? -dx : 0.0);
       if (E->M1 > 1) p += r == 0 ? dp : (r == E->M1 - 1 ? -dp : 0.0);
-      if (sre_eval_step(wk, s, x, p, &q1, mg, &f)) return wk->status;
-      E->viable[k] = sre_scan_viable(m->def, f, mg);
-      E->q1[k] = q1;
+      if (sre_eval_step(wk, SRE_PK_SCAN, s, x, p, &q1, mg, &f)) return wk->status;
+      gs->viable[k] = sre_scan_viable(m->def, f, mg);
+      gs->q1[k] = q1;
     }
   wk->cur = NULL;
   return 0;
@@ -167,18 +166,17 @@ static int runs_starts(int n, const unsigned char *viable, const double *q1, con
 
 #define LINE_MAX 1000
 /* Starts on the cached scan line at index 'fix' of the other control, along control 'along'. */
-int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half, int *js,
-                    double *start, int *nfirst) {
-  const double *box = &E->box[i * 4];
-  size_t base = i * (size_t)E->M0 * E->M1;
+int sre_line_starts(const engine_t *E, const sre_state_t *gs, const ivset *T, int along, int fix,
+                    int half, int *js, double *start, int *nfirst) {
+  const double *box = gs->box;
   int M = along == 1 ? E->M1 : E->M0;
   unsigned char via[LINE_MAX];
   double q1[LINE_MAX], u[2 * LINE_MAX];
   for (int t = 0; t < M; ++t) {
     int c = along == 1 ? fix : t, r = along == 1 ? t : fix;
-    size_t k = base + (size_t)c * E->M1 + r;
-    via[t] = E->viable[k];
-    q1[t] = E->q1[k];
+    size_t k = (size_t)c * E->M1 + r;
+    via[t] = gs->viable[k];
+    q1[t] = gs->q1[k];
     u[2 * t] = sre_col_value(box, c, E->M0, 0);
     u[2 * t + 1] = sre_col_value(box, r, E->M1, 1);
   }
@@ -186,10 +184,10 @@ int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, i
 }
 
 /* Starts on a new line where control c = v (the other control over its box), evaluated now. */
-int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
-                          double *start) {
+int sre_fresh_line_starts(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, double v,
+                          int *js, double *start) {
   engine_t *E = wk->E;
-  const double *box = &E->box[i * 4];
+  const double *box = gs->box;
   int M = c == 0 ? E->M1 : E->M0;
   unsigned char via[LINE_MAX];
   double q1[LINE_MAX], u[2 * LINE_MAX], mg[SR_MAX_CON];
@@ -197,20 +195,19 @@ int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double 
   for (int t = 0; t < M; ++t) {
     u[2 * t + c] = v;
     u[2 * t + (c ^ 1)] = sre_col_value(box, t, M, c ^ 1);
-    if (sre_eval_step(wk, E->s[i], u[2 * t], u[2 * t + 1], &q1[t], mg, &f)) return -1;
+    if (sre_eval_step(wk, SRE_PK_OTHER, gs->s, u[2 * t], u[2 * t + 1], &q1[t], mg, &f)) return -1;
     via[t] = sre_scan_viable(E->m->def, f, mg);
   }
   int nf;
   return runs_starts(M, via, q1, u, T, 1, 0, js, start, &nf);
 }
 
-/* Whether a scan sample or a sample-to-sample segment with a viable end at grid state i lands
- * in D, along either control's lines. */
-int sre_scan_meets(engine_t *E, size_t i, const ivset *D) {
+/* Whether a scan sample or a sample-to-sample segment with a viable end of state gs lands in D,
+ * along either control's lines. */
+int sre_scan_meets(const engine_t *E, const sre_state_t *gs, const ivset *D) {
   /* the hits of runs_starts with half = 1 (any hit gives a start), read in place */
-  size_t base = i * (size_t)E->M0 * E->M1;
-  const unsigned char *via = &E->viable[base];
-  const double *q1 = &E->q1[base];
+  const unsigned char *via = gs->viable;
+  const double *q1 = gs->q1;
   size_t n = (size_t)E->M0 * E->M1;
   for (size_t k = 0; k < n; ++k)
     if (sample_hit(D, via[k], q1[k]) >= 0) return 1;
@@ -226,18 +223,19 @@ int sre_scan_meets(engine_t *E, size_t i, const ivset *D) {
   return 0;
 }
 
-/* Whether position pos of a scan line (starting at index base) lands in T: even pos = sample
- * pos / 2, odd = the segment between samples (pos - 1) / 2 and (pos + 1) / 2. On a hit, *j is
- * T's interval and *w the fraction along the segment where it enters T (0 for a sample). */
-int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j, double *w) {
+/* Whether position pos of the scan of gs, read as one line (a line solve: one control held)
+ * lands in T: even pos = sample pos / 2, odd = the segment between samples (pos - 1) / 2 and
+ * (pos + 1) / 2. On a hit, *j is T's interval and *w the fraction along the segment where it
+ * enters T (0 for a sample). */
+int sre_line_hit(const sre_state_t *gs, const ivset *T, int pos, int *j, double *w) {
   int t = pos / 2;
-  const double q = E->q1[base + t];
+  const double q = gs->q1[t];
   if (pos % 2 == 0) {
     *w = 0.0;
-    return (*j = sample_hit(T, E->viable[base + t], q)) >= 0;
+    return (*j = sample_hit(T, gs->viable[t], q)) >= 0;
   }
-  double q2 = E->q1[base + t + 1];
-  *j = segment_hit(T, 0, E->viable[base + t], E->viable[base + t + 1], q, q2);
+  double q2 = gs->q1[t + 1];
+  *j = segment_hit(T, 0, gs->viable[t], gs->viable[t + 1], q, q2);
   if (*j < 0) return 0;
   *w = segment_entry(T, *j, q, q2);
   return 1;
@@ -245,5 +243,6 @@ int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j
 
 void sre_scan_state(worker_t *wk, size_t i, void *arg) {
   (void)arg;
-  sre_scan_point(wk, i);
+  sre_state_t g = sre_grid_state(wk->E, i);
+  sre_scan_point(wk, &g);
 }

@@ -8,14 +8,16 @@
 #define NSTART 4 /* runs of hits along a line that give starts (one or two each) */
 
 int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg);
-int sre_scan_point(worker_t *wk, size_t i);
+/* The control box and scan of state gs (written into gs; its record too, on the structured
+ * path), on worker wk: wk steps the scan model, wk->wb the model (for the box). */
+int sre_scan_point(worker_t *wk, sre_state_t *gs);
 /* The scan pass's function for the runner (sr_grid.h; arg unused, workers on the scan model). */
 void sre_scan_state(worker_t *wk, size_t i, void *arg);
-int sre_line_starts(engine_t *E, size_t i, const ivset *T, int along, int fix, int half, int *js,
-                    double *start, int *nfirst);
-int sre_fresh_line_starts(worker_t *wk, size_t i, const ivset *T, int c, double v, int *js,
-                          double *start);
-int sre_scan_meets(engine_t *E, size_t i, const ivset *D);
-int sre_line_hit(const engine_t *E, const ivset *T, size_t base, int pos, int *j, double *w);
+int sre_line_starts(const engine_t *E, const sre_state_t *gs, const ivset *T, int along, int fix,
+                    int half, int *js, double *start, int *nfirst);
+int sre_fresh_line_starts(worker_t *wk, const sre_state_t *gs, const ivset *T, int c, double v,
+                          int *js, double *start);
+int sre_scan_meets(const engine_t *E, const sre_state_t *gs, const ivset *D);
+int sre_line_hit(const sre_state_t *gs, const ivset *T, int pos, int *j, double *w);
 
 #endif

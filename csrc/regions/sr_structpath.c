@@ -12,7 +12,7 @@
 int sre_se_init(engine_t *E) {
   const sr_model_def *d = E->m->def;
   if (!sr_model_structured(E->m) || E->o->path == 1 || d->nphases != 2 || d->ny != 2) return 0;
-  E->rec = calloc(E->N + 1, sizeof(sr_rec)); /* + the probe slot */
+  E->rec = calloc(E->N, sizeof(sr_rec));
   if (!E->rec) return sr_set_error(SR_ENOMEM, "out of memory");
   sr_work *w;
   int st = sr_work_create(E->m, &w);
@@ -39,7 +39,7 @@ int sre_se_target(engine_t *E, const ivset *T) {
 }
 
 void sre_se_free(engine_t *E) {
-  for (size_t i = 0; E->rec && i <= E->N; ++i) sr_rec_free(&E->rec[i]);
+  for (size_t i = 0; E->rec && i < E->N; ++i) sr_rec_free(&E->rec[i]);
   free(E->rec);
   E->rec = NULL;
   sr_curves_free(&E->cg);

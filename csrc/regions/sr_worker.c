@@ -86,7 +86,7 @@ static int maps_add(worker_t *wk, double x, double p, double q1, int32_t fail, c
   return 0;
 }
 
-int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+int sre_eval_full(worker_t *wk, int pk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail) {
   double u[2] = {x, p};
   wk->full_calls++;
@@ -106,9 +106,11 @@ int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double
 #endif
   int st = sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
 #ifdef SR_PROFILE_STAGES
-  int pk = wk->scan ? SRE_PK_SCAN : wk->pk;
+  if (wk->scan) pk = SRE_PK_SCAN;
   wk->prof.maps[pk]++;
   wk->prof.secs[pk] += sre_prof_now() - t0;
+#else
+  (void)pk;
 #endif
   if (st) return sre_fail(wk, st);
   if (keep && maps_add(wk, x, p, *q1, *fail, mg))
@@ -117,12 +119,12 @@ int sre_eval_full(worker_t *wk, double s, double x, double p, double *q1, double
 }
 
 /* A step for the scan and the searches: structured when it can be, else integrated. */
-int sre_eval_step(worker_t *wk, double s, double x, double p, double *q1, double *mg,
+int sre_eval_step(worker_t *wk, int pk, double s, double x, double p, double *q1, double *mg,
                   int32_t *fail) {
   sr_se_out o;
   int st = sre_eval_se(wk, s, x, p, 1, &o);
   if (st < 0) return st;
-  if (st == 1) return sre_eval_full(wk, s, x, p, q1, mg, fail);
+  if (st == 1) return sre_eval_full(wk, pk, s, x, p, q1, mg, fail);
   *q1 = o.q1;
   memcpy(mg, o.mg, sizeof(double) * wk->E->m->def->ncon);
   *fail = o.failure;

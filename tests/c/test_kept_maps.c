@@ -27,8 +27,8 @@ int main(void) {
   double q1a, q1b, mga[SR_MAX_CON], mgb[SR_MAX_CON], q1r, mgr[SR_MAX_CON];
   int32_t fa, fb, fr;
   const double x = 0.5, p = 0.1;
-  CHECK(!sre_eval_full(&wk, s[0], x, p, &q1a, mga, &fa), "%s", sr_errmsg());
-  CHECK(!sre_eval_full(&wk, s[0], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
+  CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[0], x, p, &q1a, mga, &fa), "%s", sr_errmsg());
+  CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[0], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
   CHECK(wk.evals == 1, "evals %ld after a repeat", wk.evals);
   /* a kept answer is still a step map's (the searches tell it from a structured one) */
   CHECK(wk.full_calls == 2, "full calls %ld", wk.full_calls);
@@ -45,18 +45,20 @@ int main(void) {
   CHECK(q1a > 0.47 && q1a < 0.48, "q1 = %.17g", q1a);
 
   /* another state is integrated, and kept nowhere */
-  CHECK(!sre_eval_full(&wk, s[1], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
-  CHECK(!sre_eval_full(&wk, s[1], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
+  CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[1], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
+  CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[1], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
   CHECK(wk.evals == 3 && E.maps[0].n == 1, "evals %ld, kept %d", wk.evals, E.maps[0].n);
 
   /* the ring keeps the last SRE_KEEP: after as many others, the first is integrated again */
   for (int k = 1; k <= SRE_KEEP; ++k)
-    CHECK(!sre_eval_full(&wk, s[0], x, p + 1e-6 * k, &q1b, mgb, &fb), "%s", sr_errmsg());
+    CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[0], x, p + 1e-6 * k, &q1b, mgb, &fb), "%s",
+          sr_errmsg());
   CHECK(E.maps[0].n == SRE_KEEP, "kept %d", E.maps[0].n);
   long ev = wk.evals;
-  CHECK(!sre_eval_full(&wk, s[0], x, p + 1e-6 * SRE_KEEP, &q1b, mgb, &fb), "%s", sr_errmsg());
+  CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[0], x, p + 1e-6 * SRE_KEEP, &q1b, mgb, &fb), "%s",
+        sr_errmsg());
   CHECK(wk.evals == ev, "the newest map was not kept");
-  CHECK(!sre_eval_full(&wk, s[0], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
+  CHECK(!sre_eval_full(&wk, SRE_PK_OTHER, s[0], x, p, &q1b, mgb, &fb), "%s", sr_errmsg());
   CHECK(wk.evals == ev + 1, "the oldest map was still kept");
   CHECK(!memcmp(&q1a, &q1b, sizeof q1a), "integrated again: %.17g vs %.17g", q1a, q1b);
 
