@@ -28,14 +28,19 @@ static inline double ip_theta1(double th0, double x, double p) {
 static inline double ip_rate_at(double q, double x) {
   return sqrt(q * q + 2.0 - 2.0 * cos(x));
 }
+/* theta1, -1 for a step that falls back (slower than any that lands) */
+static inline double ip_theta1_or_back(double th0, double x, double p) {
+  double t = ip_theta1(th0, x, p);
+  return isnan(t) ? -1.0 : t;
+}
 /* The step length in [x0, x1] at which ip_theta1(th0, ., p) = q (it falls as x grows), by
  * bisection; NAN if q is not between its values at the ends. */
 static inline double ip_x_landing(double th0, double p, double q, double x0, double x1) {
-  double f0 = ip_theta1(th0, x0, p) - q, f1 = ip_theta1(th0, x1, p) - q;
+  double f0 = ip_theta1_or_back(th0, x0, p) - q, f1 = ip_theta1_or_back(th0, x1, p) - q;
   if (!(f0 >= 0.0 && f1 <= 0.0)) return NAN;
   for (int it = 0; it < 200 && x1 - x0 > 1e-15; ++it) {
     double xm = 0.5 * (x0 + x1);
-    if (ip_theta1(th0, xm, p) - q >= 0.0)
+    if (ip_theta1_or_back(th0, xm, p) - q >= 0.0)
       x0 = xm;
     else
       x1 = xm;
