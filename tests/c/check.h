@@ -37,13 +37,18 @@ static int n_fail = 0, n_check = 0;
 
 /* The model `name` with default parameters, limits and tolerances; exits the test if it
  * cannot be made. */
-static inline sr_model *model_or_exit(const char *name) {
+/* Model `name` with limits lim (NULL: the defaults), or exit with the message. */
+static inline sr_model *model_with_or_exit(const char *name, const sr_limits *lim) {
   sr_model *m = NULL;
-  if (sr_model_create(&m, name, NULL, 0, NULL, NULL) != SR_OK) {
+  if (sr_model_create(&m, name, NULL, 0, lim, NULL) != SR_OK) {
     printf("%s\n", sr_errmsg());
     exit(EXIT_FAILURE);
   }
   return m;
+}
+
+static inline sr_model *model_or_exit(const char *name) {
+  return model_with_or_exit(name, NULL);
 }
 
 /* Deterministic uniform numbers in [0, 1) (xorshift64*). */

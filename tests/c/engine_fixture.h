@@ -63,6 +63,15 @@ static int fixture_open(fixture_t *F, const sr_model *m, const sr_region_opts *o
   return st;
 }
 
+/* fixture_open with the default options but for path (SR_PATH_*). */
+static int fixture_open_path(fixture_t *F, const sr_model *m, int path, size_t N, double lo,
+                             double hi, int M0, int M1, double tol) {
+  sr_region_opts o;
+  sr_region_opts_default(&o);
+  o.path = path;
+  return fixture_open(F, m, &o, N, lo, hi, M0, M1, tol);
+}
+
 /* The worker's grid state at hand becomes i (its record and kept step maps). */
 static void fixture_at(fixture_t *F, size_t i) {
   engine_t *E = &F->E;

@@ -23,12 +23,7 @@ static sr_model *lip(void) {
   sr_limits_default(&lim);
   lim.t_min = T_MIN;
   lim.x_max = X_MAX;
-  sr_model *m = NULL;
-  if (sr_model_create(&m, "lip", NULL, 0, &lim, NULL)) {
-    printf("%s\n", sr_errmsg());
-    exit(EXIT_FAILURE);
-  }
-  return m;
+  return model_with_or_exit("lip", &lim);
 }
 
 /* the projection pass over the fixture's grid onto T, into outs */
@@ -65,11 +60,8 @@ int main(void) {
   sr_work *w2;
   CHECK(!sr_work_create(m, &w2), "%s", sr_errmsg());
   for (int path = 0; path < 2; ++path) {
-    sr_region_opts o;
-    sr_region_opts_default(&o);
-    o.path = path;
     fixture_t F;
-    CHECK(!fixture_open(&F, m, &o, 9, 0.0, 1.2, 15, 15, 1e-9), "%s", sr_errmsg());
+    CHECK(!fixture_open_path(&F, m, path, 9, 0.0, 1.2, 15, 15, 1e-9), "%s", sr_errmsg());
     CHECK(F.E.se_on == !path, "path %d", path);
     double c1 = lip_c_next(0.2, T_MIN, X_MAX);
     CHECK(c1 > F.s[4] + 0.01 && c1 < F.s[5] - 0.01, "c' = %g between grid states", c1);
@@ -114,7 +106,7 @@ int main(void) {
      * fastest landing from v0 is sqrt(v0^2 + x_max^2) (the foot at x_max as the hip gets
      * there), so pre(T) starts at sqrt(1 - x_max^2) = 0.6, and ends at c'(1.01): found by the
      * probes next to T's ends */
-    CHECK(!fixture_open(&F, m, &o, 2, 0.5, 1.1, 15, 15, 1e-9), "%s", sr_errmsg());
+    CHECK(!fixture_open_path(&F, m, path, 2, 0.5, 1.1, 15, 15, 1e-9), "%s", sr_errmsg());
     ivset T = {0}, pre2 = {0}, U = {0};
     sr_ivs_push(&T, 1.0, 1.01);
     double lo = sqrt(1.0 - X_MAX * X_MAX), hi = lip_c_next(1.01, T_MIN, X_MAX);

@@ -30,12 +30,7 @@ static sr_model *ip_with(double p_max) {
   sr_limits lim;
   sr_limits_default(&lim);
   lim.p_max = p_max;
-  sr_model *m = NULL;
-  if (sr_model_create(&m, "ip", NULL, 0, &lim, NULL)) {
-    printf("%s\n", sr_errmsg());
-    exit(EXIT_FAILURE);
-  }
-  return m;
+  return model_with_or_exit("ip", &lim);
 }
 
 static void po_by_hand(void) {

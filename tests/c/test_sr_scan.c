@@ -124,11 +124,8 @@ int main(void) {
   hand_cases(m);
 
   for (int path = 0; path < 2; ++path) {
-    sr_region_opts o;
-    sr_region_opts_default(&o);
-    o.path = path;
     fixture_t F;
-    CHECK(!fixture_open(&F, m, &o, 4, 0.3, 1.2, 9, 7, 1e-9), "%s", sr_errmsg());
+    CHECK(!fixture_open_path(&F, m, path, 4, 0.3, 1.2, 9, 7, 1e-9), "%s", sr_errmsg());
     CHECK(F.E.se_on == !path, "path %d: structured %d", path, F.E.se_on);
     for (size_t i = 0; path == 0 && i < F.E.N; ++i)
       CHECK(F.E.rec[i].n > 0, "state %zu: phase 0 recorded", i);
