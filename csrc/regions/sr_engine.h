@@ -59,6 +59,7 @@ typedef struct {
   const sr_region_opts *o;
   sr_progress *prog;
   size_t N;
+  int nu; /* the model's controls, 1 or 2; with 1, control 1 is a point (0) with one sample */
   int M0, M1;
   double *s;
   /* per grid state: box and scan */

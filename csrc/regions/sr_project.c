@@ -257,7 +257,8 @@ static int inner_line_starts(const engine_t *E, const double *box, int c, const 
                              const double *starts, int ns, double *inner, int *jin) {
   int nin = 0;
   if (ti < 0 || ti >= L->M) return 0;
-  double sp = (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / ((c ? E->M0 : E->M1) - 1.0);
+  int Mo = c ? E->M0 : E->M1; /* one sample (a one-control model's point): no spacing */
+  double sp = Mo > 1 ? (box[2 * (c ^ 1) + 1] - box[2 * (c ^ 1)]) / (Mo - 1.0) : 0.0;
   for (int k = 0; k < ln_n(L, ti); ++k) {
     int near = 0;
     for (int q = 0; q < ns && !near; ++q)
@@ -407,6 +408,56 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
   }
 }
 
+/* One control (control 1 a point, one sample per line across control 0): a piece of the
+ * feasible set inside the segment between samples t and t + 1, both viable and neither
+ * landing in T, where the landing crosses T (docs/regions.md, "One control"). Both ends are
+ * searched inside the segment from where it enters T, and pushed as a piece when one is
+ * confirmed. 0 (nothing: no hit or no confirmed end), 1 (pushed), -1 on an error. */
+static int segment_piece(worker_t *wk, size_t i, const ivset *T, prob_t *P, int t, point_out_t *po,
+                         witness_t *wit, decs_t *decs) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[i * 4];
+  int j;
+  double w;
+  if (!sre_line_hit(E, T, i * (size_t)E->M0, 2 * t + 1, &j, &w)) return 0;
+  double v1 = sre_col_value(box, t, E->M0, 0), v2 = sre_col_value(box, t + 1, E->M0, 0);
+  double start[2] = {v1 + w * (v2 - v1), box[2]}, b[2][2];
+  int ok[2], jb[2];
+  P->lb[0] = v1;
+  P->ub[0] = v2;
+  P->lb[1] = P->ub[1] = box[2];
+  for (int sd = 0; sd < 2; ++sd)
+    if ((ok[sd] = sre_best_endpoint(P, T, 0, sd, 1, start, &j, b[sd], &jb[sd], NULL, NULL, NULL)) <
+        0)
+      return -1;
+  if (!ok[0] && !ok[1]) {
+    if (decs && decs_add(decs, v1, v2, 0, 0)) {
+      sre_fail(wk, SR_ENOMEM);
+      return -1;
+    }
+    return 0;
+  }
+  if (decs && decs_add(decs, ok[0] ? b[0][0] : b[1][0], ok[1] ? b[1][0] : b[0][0], ok[0], ok[1])) {
+    sre_fail(wk, SR_ENOMEM);
+    return -1;
+  }
+  for (int sd = 0; sd < 2; ++sd)
+    if (!ok[sd]) {
+      memcpy(b[sd], b[!sd], sizeof b[sd]);
+      jb[sd] = jb[!sd];
+    }
+  if (wit && !wit->ok) {
+    memcpy(wit->u, b[0], sizeof wit->u);
+    wit->j = jb[0];
+    wit->ok = 1;
+  }
+  if (sre_po_push(po, 0, b[0][0], b[1][0], b[0], b[1], jb[0], jb[1])) {
+    sre_fail(wk, SR_ENOMEM);
+    return -1;
+  }
+  return 1;
+}
+
 int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover, point_out_t *po,
                 witness_t *wit, int decides) {
   ivset *out = &po->X[c];
@@ -431,12 +482,19 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
       .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .cover = cover, .cover_v = c};
   int status = 0;
   decs_t decs = {0};
-  if (!any) {
+  /* one control: the segments where the landing crosses T come first (see below) */
+  if (!any && E->nu != 1) {
     status = project_thin(wk, i, T, c, &P, po, wit, decides ? &decs : NULL) ? wk->status : 0;
     goto done;
   }
   for (int t = 0; t < M;) {
     if (!ln_n(&L, t)) {
+      /* one control: a piece between two samples that both miss T */
+      if (E->nu == 1 && t + 1 < M && !ln_n(&L, t + 1) &&
+          segment_piece(wk, i, T, &P, t, po, wit, decides ? &decs : NULL) < 0) {
+        status = wk->status;
+        goto done;
+      }
       ++t;
       continue;
     }
@@ -480,6 +538,8 @@ int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cove
       goto done;
     }
   }
+  if (!any && !out->n) /* one control, no segment piece confirmed */
+    status = project_thin(wk, i, T, c, &P, po, wit, decides ? &decs : NULL) ? wk->status : 0;
 done:
   if (!status && decides) decs_count(wk, out, &decs);
   free(decs.v);

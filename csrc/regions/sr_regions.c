@@ -1,5 +1,7 @@
 /* The region engine's driver: n-step controllable regions, extended regions, minimum steps
- * and the viability kernel of any model with a 1-D section state and 2 controls. It checks
+ * and the viability kernel of any model with a 1-D section state and 1 or 2 controls (one
+ * control: the second is a point, 0, with one scan sample, so the passes are those of two
+ * controls with an extended region for control 0 only; docs/regions.md, "One control"). It checks
  * the options and sequences the stages (the scan, then per step the projections, the join
  * with the previous step, the neighbour repair and pre(C); then the kernel), each in a file
  * of its own (docs/regions.md, "Files"); it also holds the result's accessors. The engine sees
@@ -34,6 +36,7 @@ struct sr_regions {
   ivset *ext; /* [(n - 1) * 2 * N + c * N + i], n = 1..nsteps */
   int conv[3];
   int32_t *min_steps;
+  int nu; /* the model's controls: extended regions of controls 0 .. nu - 1 */
   ivset kernel;
   int kernel_iters;
   long evals, endpoints, unconfirmed;
@@ -62,11 +65,11 @@ static void init_scan_model(engine_t *E) {
 }
 
 /* ---- the option checks: each rule of the input a function, check_opts their sequence ---- */
-/* The engine's models: a 1-D section state and 2 controls. */
+/* The engine's models: a 1-D section state and 1 or 2 controls. */
 static int check_dims(const sr_model *m, char *msg) {
-  if (m->def->nq != 1 || m->def->nu != 2) {
+  if (m->def->nq != 1 || m->def->nu < 1 || m->def->nu > 2) {
     snprintf(msg, SR_MSG,
-             "the region engine needs a 1-D state and 2 controls; model '%s' has "
+             "the region engine needs a 1-D state and 1 or 2 controls; model '%s' has "
              "%d and %d",
              m->def->name, m->def->nq, m->def->nu);
     return SR_EINVAL;
@@ -125,11 +128,16 @@ static int check_landing_sign(const sr_model *m, const double *target, size_t nt
   return SR_OK;
 }
 
+/* The scan samples of the second control: scan[1], or one for a one-control model. */
+static int scan_m1(const sr_model *m, const sr_region_opts *o) {
+  return m->def->nu == 2 ? o->scan[1] : 1;
+}
+
 /* The scan's cells fit in memory. */
-static int check_scan_cells(const sr_region_opts *o, char *msg) {
-  if ((double)o->grid * o->scan[0] * o->scan[1] > SR_MAX_SCAN_CELLS) {
+static int check_scan_cells(const sr_model *m, const sr_region_opts *o, char *msg) {
+  if ((double)o->grid * o->scan[0] * scan_m1(m, o) > SR_MAX_SCAN_CELLS) {
     snprintf(msg, SR_MSG, "grid * scan[0] * scan[1] must be <= %d (memory), got %.0f",
-             SR_MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * o->scan[1]);
+             SR_MAX_SCAN_CELLS, (double)o->grid * o->scan[0] * scan_m1(m, o));
     return SR_EINVAL;
   }
   return SR_OK;
@@ -157,7 +165,7 @@ static int check_opts(const sr_model *m, const double *target, size_t nt, const 
   /* each field in its range (the option table, sr_options.c) */
   if (sr_region_opts_check_ranges(o, msg)) return SR_EINVAL;
   if (check_state_ends(m, o, msg) || check_landing_sign(m, target, nt, o, msg) ||
-      check_scan_cells(o, msg) || check_target_intervals(target, nt, o, msg))
+      check_scan_cells(m, o, msg) || check_target_intervals(target, nt, o, msg))
     return SR_EINVAL;
   return SR_OK;
 }
@@ -221,7 +229,7 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
  * (docs/regions.md, "Projection onto the whole target"). */
 static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const ivset *Tn,
                         const ivset *D, const ivset *pext, point_out_t *outs) {
-  sre_project_args pa = {.T = Tn, .outs = outs, .need_p = 1, .dnew = D, .cover = pext};
+  sre_project_args pa = {.T = Tn, .outs = outs, .need_p = E->nu == 2, .dnew = D, .cover = pext};
   sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
   int status = sre_se_target(E, Tn);
   (void)drv; /* for PROF */
@@ -276,7 +284,7 @@ static int step_converged(sr_regions *R, int n, const ivset *ext, const ivset *p
   size_t N = R->N;
   if (!sr_ivs_close(&R->C[n], &R->C[n - 1], tol)) return 0;
   R->conv[0] = n - 1;
-  for (int c = 0; c < 2; ++c) {
+  for (int c = 0; c < R->nu; ++c) { /* a one-control model's conv[2] stays -1 */
     int same = n >= 2;
     for (size_t i = 0; i < N && same; ++i)
       same = sr_ivs_close(&ext[c * N + i], &pext[c * N + i], tol);
@@ -309,7 +317,7 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
     if (!status && Tp) status = step_join_prev(N, outs, pouts, Tp, Tn);
     if (!status)
       PROF(n, "repair",
-           status = sre_repair_grid(E, Tn, outs, 1, pext, n >= 2 ? pouts : NULL, &R->evals,
+           status = sre_repair_grid(E, Tn, outs, E->nu == 2, pext, n >= 2 ? pouts : NULL, &R->evals,
                                     &R->endpoints, &R->unconfirmed));
     if (!status) status = step_keep(N, outs, pouts);
     if (status) break;
@@ -468,8 +476,9 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                   .o = &o,
                   .prog = prog,
                   .N = o.grid,
+                  .nu = m->def->nu,
                   .M0 = o.scan[0],
-                  .M1 = o.scan[1],
+                  .M1 = scan_m1(m, &o),
                   .tol = o.tol,
                   .ctol = fmax(0.1 * o.tol, 1e-11),
                   .fixed_c = -1};
@@ -488,6 +497,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   }
   /* the grid states, owned by the result from here */
   if ((status = result_alloc(R, &o, N, E->M0, E->M1, E->s, target, ntarget))) goto done;
+  R->nu = E->nu;
   if (prog) {
     prog->stage = 0;
     prog->step = 0;
@@ -549,7 +559,9 @@ int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const doubl
   if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "regions, iv and count must not be NULL");
   if (n < 1 || n > r->nsteps)
     return sr_set_error(SR_EINVAL, "n must be in [1, %d], got %d", r->nsteps, n);
-  if (c < 0 || c > 1) return sr_set_error(SR_EINVAL, "control must be 0 or 1, got %d", c);
+  if (c < 0 || c >= r->nu)
+    return sr_set_error(SR_EINVAL, "control must be in [0, %d] (the model's controls), got %d",
+                        r->nu - 1, c);
   if (i >= r->N) return sr_set_error(SR_EINVAL, "grid index must be < %zu, got %zu", r->N, i);
   const ivset *s = &r->ext[(size_t)(n - 1) * 2 * r->N + (size_t)c * r->N + i];
   *iv = (const double *)s->v;
@@ -602,6 +614,11 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   if (fixed_control < -1 || fixed_control > 1 || (fixed_control >= 0 && !fixed))
     return sr_set_error(SR_EINVAL, "fixed_control must be -1 (none), 0 or 1 with values, got %d",
                         fixed_control);
+  if (m->def->nu == 1 && fixed_control != -1)
+    return sr_set_error(SR_EINVAL,
+                        "fixed_control must be -1 (none) for model '%s', which has one control, "
+                        "got %d",
+                        m->def->name, fixed_control);
   sr_region_opts o;
   if (opts)
     o = *opts;
@@ -614,7 +631,8 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   o.kernel = 0;
   if (check_opts(m, target, ntarget, &o, msg)) return sr_set_error(SR_EINVAL, "%s", msg);
   if (check_scale(m, &o)) return SR_EINVAL;
-  double per = (double)(fixed_control == 0 ? 1 : o.scan[0]) * (fixed_control == 1 ? 1 : o.scan[1]);
+  double per =
+      (double)(fixed_control == 0 ? 1 : o.scan[0]) * (fixed_control == 1 ? 1 : scan_m1(m, &o));
   if ((double)n * per > SR_MAX_SCAN_CELLS)
     return sr_set_error(SR_EINVAL,
                         "n * the scan samples per state (%.0f) must be <= %d "
@@ -629,8 +647,9 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   engine_t E = {.m = m,
                 .o = &o,
                 .N = n,
+                .nu = m->def->nu,
                 .M0 = o.scan[0],
-                .M1 = o.scan[1],
+                .M1 = scan_m1(m, &o),
                 .tol = o.tol,
                 .ctol = fmax(0.1 * o.tol, 1e-11),
                 .fixed_c = fixed_control,
@@ -648,6 +667,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   int status = SR_OK;
   if (R) {
     R->N = n;
+    R->nu = m->def->nu;
     R->s = s;
     R->nsteps = 1;
     R->conv[0] = R->conv[1] = R->conv[2] = -1;
@@ -665,7 +685,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   memcpy(s, states, sizeof(double) * n);
   E.s = s;
   status = sre_se_init(&E);
-  sre_project_args pa = {.T = &R->C[0], .outs = outs, .need_p = 1};
+  sre_project_args pa = {.T = &R->C[0], .outs = outs, .need_p = E.nu == 2};
   sre_pass_t scan = {.state = sre_scan_state, .scan_model = 1},
              proj = {.state = sre_project_state, .arg = &pa};
   if (!status) status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed);

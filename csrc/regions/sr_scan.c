@@ -26,6 +26,10 @@ int sre_scan_point(worker_t *wk, size_t i) {
   int st = sr_control_bounds(m, wk->wb, &s, lo, hi);
   if (st) return sre_fail(wk, st);
   for (int c = 0; c < 2; ++c) {
+    if (c >= E->nu) { /* a one-control model: control 1 is the point 0 */
+      box[2 * c] = box[2 * c + 1] = 0.0;
+      continue;
+    }
     double l = lo[c], h = fmin(hi[c], m->def->scan_cap[c]);
     /* shrunk inside the bounds by 1e-12, less in a box narrower than 1e-3, where an end of
      * the other control moves by about 1 / width per unit of this one (docs/regions.md,

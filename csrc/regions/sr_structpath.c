@@ -11,7 +11,8 @@
 /* The structured path's shared data: records for N states and the grid of curves. */
 int sre_se_init(engine_t *E) {
   const sr_model_def *d = E->m->def;
-  if (!sr_model_structured(E->m) || E->o->path == 1 || d->nphases != 2 || d->ny != 2) return 0;
+  if (!sr_model_structured(E->m) || E->o->path == 1 || d->nphases != 2 || d->ny != 2 || d->nu != 2)
+    return 0;
   E->rec = calloc(E->N + 1, sizeof(sr_rec)); /* + the probe slot */
   if (!E->rec) return sr_set_error(SR_ENOMEM, "out of memory");
   sr_work *w;

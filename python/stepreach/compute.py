@@ -182,7 +182,7 @@ class RegionRun:
         o.max_steps = int_arg("max_steps", max_steps, *bounds("max_steps"))
         o.threads = threads_arg(threads)
         o.tol = float_arg("tol", tol)
-        if model.nq == 1 and model.nu == 2:  # else the engine refuses the model itself
+        if model.nq == 1 and model.nu in (1, 2):  # else the engine refuses the model itself
             o.state_lo, o.state_hi = state_arg(model, state)
         else:
             o.state_lo, o.state_hi = (float_arg("state", v) for v in state)
@@ -308,10 +308,10 @@ def _collect(model, r, t, o) -> Regions:
     for n in range(K + 1):
         check(lib.sr_regions_C(r, n, ivc, cnt))
         C.append(_intervals(ivp[0], cnt[0]))
-    names = model.control_names
-    ext = {names[0]: [], names[1]: []}  # steps 1 .. K
+    names = tuple(model.control_names)  # one or two
+    ext = {name: [] for name in names}  # steps 1 .. K
     for n in range(1, K + 1):
-        for c in range(2):
+        for c in range(len(names)):
             step = []
             for i in range(N):
                 check(lib.sr_regions_extended(r, n, c, i, ivc, cnt))
@@ -337,7 +337,7 @@ def _collect(model, r, t, o) -> Regions:
         C=C,
         C_inf=C[-1].copy(),
         converged_at=Convergence.of(
-            names, **{"C": cv(conv[0]), names[0]: cv(conv[1]), names[1]: cv(conv[2])}
+            names, C=cv(conv[0]), **{name: cv(conv[1 + c]) for c, name in enumerate(names)}
         ),
         extended={k: Steps(v) for k, v in ext.items()},
         min_steps=ms,
@@ -391,6 +391,11 @@ def controls(
                 f"fixed must be a dict naming one control of {names}, got {got!r}"
             )
         name, vals = next(iter(fixed.items()))
+        if len(names) == 1:
+            raise InvalidArgument(
+                f"fixed must be None for model {model.name!r}, which has one control "
+                f"({names[0]!r}): holding it leaves no control to solve for"
+            )
         fc = names.index(name)
         v = float_array_arg(f"fixed[{name!r}]", vals)
         if v.size == 1:
@@ -407,9 +412,9 @@ def controls(
     o.threads = threads_arg(threads)
     o.scan[0] = o.scan[1] = int_arg("scan", scan, *bounds("scan"))
     o.path = _path_arg(path)
-    if model.nq == 1 and model.nu == 2:
+    if model.nq == 1 and model.nu in (1, 2):
         o.state_lo, o.state_hi = state_arg(model, state)
-    res = {names[c]: [None] * n for c in range(2) if c != fc}
+    res = {names[c]: [None] * n for c in range(len(names)) if c != fc}
     tbuf = ffi.from_buffer("double[]", t)
     ivp, cnt = ffi.new("double **"), ffi.new("size_t *")
     ivc = ffi.cast("const double **", ivp)
@@ -440,7 +445,7 @@ def controls(
             )
             raise InvalidArgument(msg) from None
         r = ffi.gc(out[0], lib.sr_regions_free)
-        for c in range(2):
+        for c in range(len(names)):
             if c == fc:
                 continue
             lst = res[names[c]]
