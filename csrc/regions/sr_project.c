@@ -437,21 +437,22 @@ static int segment_piece(worker_t *wk, size_t i, const ivset *T, prob_t *P, int 
     }
     return 0;
   }
-  if (decs && decs_add(decs, ok[0] ? b[0][0] : b[1][0], ok[1] ? b[1][0] : b[0][0], ok[0], ok[1])) {
-    sre_fail(wk, SR_ENOMEM);
-    return -1;
-  }
   for (int sd = 0; sd < 2; ++sd)
     if (!ok[sd]) {
       memcpy(b[sd], b[!sd], sizeof b[sd]);
       jb[sd] = jb[!sd];
     }
+  if (decs && decs_add(decs, b[0][0], fmax(b[0][0], b[1][0]), ok[0], ok[1])) {
+    sre_fail(wk, SR_ENOMEM);
+    return -1;
+  }
   if (wit && !wit->ok) {
     memcpy(wit->u, b[0], sizeof wit->u);
     wit->j = jb[0];
     wit->ok = 1;
   }
-  if (sre_po_push(po, 0, b[0][0], b[1][0], b[0], b[1], jb[0], jb[1])) {
+  /* the two searches can meet at one point from either side, within ctol: a point piece */
+  if (sre_po_push(po, 0, b[0][0], fmax(b[0][0], b[1][0]), b[0], b[1], jb[0], jb[1])) {
     sre_fail(wk, SR_ENOMEM);
     return -1;
   }

@@ -87,7 +87,7 @@ def print_table(reg, file=None) -> None:
         inf = measure(reg.C_inf)
         ratio = f"{measure(reg.C[2]) / inf:.4f}" if inf > 0 else "- (|C_inf| = 0)"
         print(f"  |C_2| / |C_inf| = {ratio}", file=file)
-    u0, u1 = reg.control_names
+    ext = ", ".join(f"extended {u} {conv[u]}" for u in reg.control_names)  # one or two
     kern = _fmt(reg.kernel)
     if reg.kernel_iterations is None and reg.options.get("kernel", True):
         its = reg.options.get("kernel_max_steps")
@@ -96,8 +96,7 @@ def print_table(reg, file=None) -> None:
             f"--kernel-max-steps)"
         )
     print(
-        f"  converged at: C {conv['C']}, extended {u0} {conv[u0]}, extended {u1} {conv[u1]}; "
-        f"kernel {kern}",
+        f"  converged at: C {conv['C']}, {ext}; kernel {kern}",
         file=file,
     )
     print(

@@ -241,11 +241,13 @@ def from_document(cls, d):
         _bad("format", f"must be {FORMAT!r}, got {short_repr(d['format'])}")
     model = _str(_get(d, "model", ""), "model")
     names = d.get("control_names", ["x_st", "p"])
-    _list(names, "control_names", 2)
-    names = (_str(names[0], "control_names[0]"), _str(names[1], "control_names[1]"))
+    _list(names, "control_names")
+    if len(names) not in (1, 2):
+        _bad("control_names", f"must have 1 or 2 entries (the model's controls), got {len(names)}")
+    names = tuple(_str(v, f"control_names[{c}]") for c, v in enumerate(names))
     why = control_names_problem(names)
     if why:
-        _bad("control_names", f"must be two different identifiers: {why}")
+        _bad("control_names", f"must be different identifiers: {why}")
     target = _ivs(_get(d, "target", ""), "target", ordered=False, nonempty=True)
     lim = _dict(_get(d, "limits", ""), "limits")
     extra = sorted(set(lim) - set(_LIMITS))
@@ -480,7 +482,7 @@ def _check_sets(state, tol, target, grid, C, C_inf, kernel) -> None:
 def _check_controls(m: Model, names, grid, extended, tol) -> None:
     """Each extended region inside the control box of its grid state (the model's control
     bounds there, to the tolerance)."""
-    if m.nq != 1 or m.nu != 2:
+    if m.nq != 1 or m.nu not in (1, 2):
         return
     try:
         lo, hi = m.control_bounds(grid)

@@ -309,11 +309,15 @@ def _outline(runs):
     return segs
 
 
-def _control_extent(reg, name):
+def _control_extent(reg, name, low=False):
+    """The largest value of control ``name`` in the extended regions, at least 0 (``low``: the
+    smallest, at most 0)."""
     parts = [
         np.ravel(np.asarray(a, dtype=float)) for step in reg.extended.get(name, []) for a in step
     ]
     parts = [a for a in parts if a.size]
+    if low:
+        return min(0.0, float(np.min(np.concatenate(parts)))) if parts else 0.0
     return max(0.0, float(np.max(np.concatenate(parts)))) if parts else 0.0
 
 
@@ -395,8 +399,12 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     fig = Figure(figsize=(12.0, 8.2), layout="constrained")
     gs = fig.add_gridspec(2, 2, height_ratios=[1.0, 2.1])
     ax_a = fig.add_subplot(gs[0, :])
-    ax_b = fig.add_subplot(gs[1, 0])
-    ax_c = fig.add_subplot(gs[1, 1], sharex=ax_b)
+    if len(names) == 1:  # one control: one panel of extended regions, the full width
+        panels = ((fig.add_subplot(gs[1, :]), names[0], "b"),)
+    else:
+        ax_b = fig.add_subplot(gs[1, 0])
+        ax_c = fig.add_subplot(gs[1, 1], sharex=ax_b)
+        panels = ((ax_b, names[0], "b"), (ax_c, names[1], "c"))
 
     x_lo, x_hi = float(reg.grid[0]), float(reg.grid[-1])
     if free is not None:
@@ -444,9 +452,9 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     ax_a.set_axisbelow(True)
 
     # (b), (c) extended regions
-    for ax, name, letter in ((ax_b, names[0], "b"), (ax_c, names[1], "c")):
+    for ax, name, letter in panels:
         mname = _MATH_NAMES.get(name, name)
-        ymax = _control_extent(reg, name)
+        ymax, ymin = _control_extent(reg, name), _control_extent(reg, name, low=True)
         if free is not None and name in free.extended:
             _draw_extended(
                 ax,
@@ -461,10 +469,15 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
                 boundary_ls=(0, (4, 2)),
             )
             ymax = max(ymax, _control_extent(free, name))
+            ymin = min(ymin, _control_extent(free, name, low=True))
         _draw_extended(ax, reg, name, steps, colors, zorder=2.0, smooth=smooth)
         _draw_target(ax, reg)
         ax.set_xlim(x_lo, x_hi)
-        ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
+        if ymin < 0.0:  # controls below 0 (an angle of attack): a margin on both sides
+            pad = 0.06 * (ymax - ymin)
+            ax.set_ylim(ymin - pad, ymax + pad)
+        else:
+            ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
         ax.set_xlabel(AXIS_LABELS[_state_key(reg)])
         ax.set_ylabel(AXIS_LABELS.get(name, name))
         ax.set_title(rf"({letter})  extended regions $\bar{{C}}_n^{{{mname}}}$", loc="left")
@@ -509,8 +522,8 @@ def regions_figure(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: boo
     """The regions of one :class:`~stepreach.Regions` result in three panels (the layout of
     the paper's Fig. 2): (a) C_n as nested bars along the section state, the target C_0 and
     C_inf (or the last computed C_n); (b), (c) the extended regions C-bar_n^{x_st} and
-    C-bar_n^p as nested shades over (state, control) (darkest for n = 1), with the boundary of
-    the last computed region as a line. ``max_shades`` caps the shades shown (later steps are
+    C-bar_n^p (one panel (b) for a one-control model) as nested shades over (state, control)
+    (darkest for n = 1), with the boundary of the last computed region as a line. ``max_shades`` caps the shades shown (later steps are
     grouped into the last); ``smooth`` joins neighbouring grid columns linearly instead of
     drawing one bar per grid column. Returns a :class:`matplotlib.figure.Figure` (write it
     with :func:`save`)."""

@@ -74,7 +74,7 @@ def _row(R, model, law, parameter, value, limits, seconds, **extra) -> StudyRow:
         ratio_2=ratio(2),
         converged_C=conv["C"],
         converged_u0=conv[names[0]],
-        converged_u1=conv[names[1]],
+        converged_u1=conv[names[1]] if len(names) > 1 else None,
         nsteps=R.nsteps,
         seconds=float(seconds),
         evals=int(R.stats.get("evals", 0)),

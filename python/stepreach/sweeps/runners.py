@@ -29,7 +29,6 @@ def summarize(model, target, options) -> tuple:
     reg = stepreach.compute_regions(model, target, progress=False, **options)
     seconds = time.perf_counter() - t0
     conv = reg.converged_at.as_dict()
-    u0, u1 = reg.control_names
     inf = measure(reg.C_inf)
 
     def ratio(n):  # C_n beyond the computed steps is C_inf only if C stopped changing
@@ -43,8 +42,7 @@ def summarize(model, target, options) -> tuple:
         "ratio_1": ratio(1),
         "ratio_2": ratio(2),
         "converged_C": cv(conv["C"]),
-        f"converged_{u0}": cv(conv[u0]),
-        f"converged_{u1}": cv(conv[u1]),
+        **{f"converged_{u}": cv(conv[u]) for u in reg.control_names},  # one or two
         "nsteps": int(reg.nsteps),
         "C_inf_length": inf,
         "C_inf_lo": float(ci[:, 0].min()) if ci.size else math.nan,

@@ -42,7 +42,15 @@ STATUS_CODES = {STATUS_PENDING: "not computed", STATUS_DONE: "done", STATUS_FAIL
 
 
 def variables(controls) -> dict:
-    u0, u1 = controls
+    """The sweep's variables, with one convergence step per control (one or two)."""
+    conv = {
+        f"converged_{u}": (
+            "i4",
+            -1,
+            f"first n at which the extended region of {u} stopped changing (-1: not within max_steps)",
+        )
+        for u in controls
+    }
     return {
         "ratio_1": ("f8", math.nan, "|C_1| / |C_inf| (NaN: |C_inf| = 0)"),
         "ratio_2": ("f8", math.nan, "|C_2| / |C_inf| (NaN: |C_inf| = 0)"),
@@ -51,16 +59,7 @@ def variables(controls) -> dict:
             -1,
             "first n at which C_n stopped changing (-1: not within max_steps)",
         ),
-        f"converged_{u0}": (
-            "i4",
-            -1,
-            f"first n at which the extended region of {u0} stopped changing (-1: not within max_steps)",
-        ),
-        f"converged_{u1}": (
-            "i4",
-            -1,
-            f"first n at which the extended region of {u1} stopped changing (-1: not within max_steps)",
-        ),
+        **conv,
         "nsteps": ("i4", -1, "steps computed (C_0..C_nsteps)"),
         "C_inf_length": ("f8", math.nan, "|C_inf| (C_inf: the last C_n computed)"),
         "C_inf_lo": ("f8", math.nan, "lowest state of C_inf"),
@@ -635,7 +634,7 @@ def same_axis(got, values) -> bool:
 
 def check_document(d) -> None:
     """ValueError unless d has a sweep document's shape: axes a list of [name, values] pairs,
-    fixed a dict, controls two names (what the store's checks and reads rely on)."""
+    fixed a dict, controls one or two names (what the store's checks and reads rely on)."""
     if not isinstance(d, dict) or "axes" not in d:
         raise ValueError("not a sweep document")
     axes = d["axes"]
@@ -647,8 +646,8 @@ def check_document(d) -> None:
     if not isinstance(d.get("fixed", {}), dict):
         raise ValueError(f"fixed must be a mapping, got {_short(d.get('fixed'))}")
     c = d.get("controls", ["u0", "u1"])
-    if not (isinstance(c, list) and len(c) == 2 and all(isinstance(v, str) for v in c)):
-        raise ValueError(f"controls must be two names, got {_short(c)}")
+    if not (isinstance(c, list) and len(c) in (1, 2) and all(isinstance(v, str) for v in c)):
+        raise ValueError(f"controls must be one or two names, got {_short(c)}")
 
 
 def regions_name(idx) -> str:
