@@ -7,10 +7,18 @@ as a fraction of the energy, s = m g y / E. The control is the angle of attack a
 leg from vertical: the foot is held at (x + L0 sin alpha, y - L0 cos alpha) during flight.
 Phases: flight until the foot touches the ground; stance on the spring, force
 k (L0 - l) along the leg, until it is back at its rest length (liftoff); flight to the next
-apex. The step fails when the body reaches the ground or reverses in stance; a foot that
-starts below the ground is a failed placement.
+apex. The step fails when the body reaches the ground, reverses in stance or lifts off
+without rising (no apex after it: the step ends at liftoff, with the liftoff height as its
+state, the limit of the apexes of the rising liftoffs next to it); a foot that starts below
+the ground is a failed placement. Such a step still touches down at once (after
+a fall of 1e-12 m, on a compressed leg) and runs on: it fails, but its landing continues that
+of the placements next to it, as the region engine's searches need (they step across the
+boundaries of the viable set). A viable placement (foot at or above the ground) is exact up
+to that 1e-12 m.
 
-Run: python examples/slip.py  (one step map and its energy error; regions need two controls)
+Run: python examples/slip.py [--grid N] [--plot FILE.png]  (one step map and its energy
+error; the viability kernel, C_n to the default apex height y = 0.85 m, the feasible angles
+of attack that keep the SLIP in the kernel, and their figure)
 """
 
 import sympy as sp
@@ -40,13 +48,15 @@ leg = sp.sqrt(x**2 + y**2)  # stance: the foot at the origin
 spring = k * (L0 - leg) / leg
 stance = MassMatrix([[m, 0], [0, m]], [spring * x, spring * y - m * g])
 apex_state = m * g * y / E
+clearance = s0 * E / (m * g) - L0 * sp.cos(alpha)  # the foot's height at the apex
+TOUCH = 1e-12  # [m] a foot at or below the ground touches down after this fall
 fail = End(apex_state)
 on_ground = Event(y, -1, "fall_back")
 
 SLIP = Definition(
     "slip_user",
     coordinates=[x, y],
-    state=State(s0, range=(0.01, 0.999), unit="m g y / E", interval=(0.1, 1)),
+    state=State(s0, range=(0.01, 0.999), unit="m g y / E", interval=(0.1, 0.999)),
     controls=[
         Control(alpha, range=(-1.5, 1.5), bounds=(-sp.pi / 18, 7 * sp.pi / 18), cap=1.5, unit="rad")
     ],
@@ -58,13 +68,17 @@ SLIP = Definition(
         Param(E, 1877.08, (1e-3, 1e9), "J"),
     ],
     start={x: 0, y: s0 * E / (m * g), xd: sp.sqrt(2 * E * (1 - s0) / m), yd: 0},
-    margins=[Margin("foot_clearance", "placement"), Margin("forward_speed", "fall_back")],
+    margins=[
+        Margin("foot_clearance", "placement"),
+        Margin("forward_speed", "fall_back"),
+        Margin("rising", "fall_back"),
+    ],
     outputs=["t_touchdown", "t_stance", "energy"],
-    static={"foot_clearance": s0 * E / (m * g) - L0 * sp.cos(alpha)},
+    static={"foot_clearance": clearance},
     phases=[
         Phase(
             flight,
-            end=Event(y - L0 * sp.cos(alpha), -1),
+            end=Event(y - L0 * sp.cos(alpha) - sp.Min(0, clearance - TOUCH), -1),
             fails=[on_ground],
             map=Map({x: -L0 * sp.sin(alpha), y: y, xd: xd, yd: yd}, outputs={"t_touchdown": t}),
             on_fail=fail,
@@ -74,7 +88,14 @@ SLIP = Definition(
             end=Event(leg - L0, +1),
             fails=[on_ground],
             path={"forward_speed": xd + 1e-5},
-            map=Map({x: x, y: y, xd: xd, yd: yd}, outputs={"t_stance": t}),
+            # no apex after a liftoff that is not rising: the step ends there, its state the
+            # liftoff height (the apex height of the liftoffs next to it)
+            map=Map(
+                {x: x, y: y, xd: xd, yd: yd},
+                outputs={"t_stance": t},
+                margins={"rising": yd},
+                require=[(yd, "fall_back")],
+            ),
             on_fail=fail,
         ),
         Phase(
@@ -88,9 +109,22 @@ SLIP = Definition(
 )
 
 
+#: the default apex: height 0.85 m at forward speed 5.5 m/s, s = m g y / E
+APEX_HEIGHT = 0.85
+
+
 def main(argv=None):
+    import argparse
+
+    import numpy as np
+
+    import stepreach
     from stepreach.usermodel import UserModel
 
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, default=40)
+    ap.add_argument("--plot", help="write the viable state-action set's figure to this .png")
+    a = ap.parse_args(argv)
     slip = UserModel(SLIP)
     r = slip.step(0.6, 0.5)
     print(
@@ -101,7 +135,35 @@ def main(argv=None):
         "; failure:",
         r.failure,
     )
-    return r
+    pv = slip.param_values
+    target = pv["m"] * pv["g"] * APEX_HEIGHT / pv["E"]
+    state = slip.state_interval
+    reg = stepreach.compute_regions(slip, target, grid=a.grid, state=state, progress=False)
+    print(f"target apex height y = {APEX_HEIGHT} m: s = {target:.12g}")
+    for n in range(1, reg.nsteps + 1):
+        print(f"C_{n}:", reg.C[n].tolist())
+    print("C_inf converged at n =", reg.converged_at.C)
+    print("viability kernel:", reg.kernel.tolist(), "; iterations:", reg.kernel_iterations)
+    # the angles of attack that keep the SLIP in the kernel: one step into it, from each
+    # state (kernel as the target: the viable state-action set)
+    keep = stepreach.compute_regions(
+        slip, reg.kernel, grid=a.grid, state=state, max_steps=1, kernel=False, progress=False
+    )
+    print("feasible angles of attack [deg] that keep it in the kernel, at")
+    for s_i, al in zip(keep.grid, keep.extended["alpha"][1]):
+        if len(al):
+            print(f"  s = {s_i:.4f}:", np.round(np.degrees(al), 4).tolist())
+    if a.plot:
+        from stepreach import plot
+
+        fig = plot.state_action_figure(
+            keep,
+            state_label=r"$s = m g y / E$  (apex height)",
+            control_label=r"$\alpha$  (angle of attack) [rad]",
+            title="SLIP: viable state-action set (steps into the viability kernel)",
+        )
+        plot.save(fig, a.plot)
+    return argparse.Namespace(step=r, regions=reg, keep=keep)
 
 
 if __name__ == "__main__":

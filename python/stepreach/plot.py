@@ -6,6 +6,8 @@ nested shades (darkest for n = 1), with the boundary of the last computed region
 converged) as a line: the paper's Fig. 2 for the unconstrained IP.
 ``limited_regions_figure(reg_limited, reg_free)`` draws the same for a model with actuation
 limits, with the unconstrained model's regions dimly behind: the paper's Fig. 3.
+``state_action_figure(reg)`` draws one control's extended region of one step alone (with the
+viability kernel as the target: the viable state-action set).
 ``save(fig, path)`` writes a PNG atomically. Axes are in the model's non-dimensional units
 (m = l = g = 1).
 
@@ -32,6 +34,7 @@ from .intervals import measure
 __all__ = [
     "regions_figure",
     "limited_regions_figure",
+    "state_action_figure",
     "save",
     "shown_steps",
     "MAX_SHADES",
@@ -537,6 +540,57 @@ def limited_regions_figure(
     limits), with the regions of the unconstrained model ``reg_free`` drawn dimly (grey)
     behind (the layout of the paper's Fig. 3)."""
     return _build(reg_limited, reg_free, title, max_shades, smooth)
+
+
+def state_action_figure(
+    reg,
+    control: str | None = None,
+    n: int = 1,
+    *,
+    state_label: str | None = None,
+    control_label: str | None = None,
+    title: str | None = None,
+) -> Figure:
+    """The state-action set of step ``n`` of ``reg`` in one panel: the states on the
+    horizontal axis, ``control`` (default: the first) on the vertical, shaded where a viable
+    step lands in C_{n-1} (the extended region C-bar_n of that control; with the viability
+    kernel as the target and n = 1, the viable state-action set). Its boundary is drawn as
+    refined: the control's ends at each grid state, joined linearly between them, and the
+    state ends of C_n. Returns a :class:`matplotlib.figure.Figure`."""
+    names = tuple(reg.control_names)
+    control = names[0] if control is None else control
+    if control not in names:
+        raise InvalidArgument(f"control must be one of {list(names)}, got {control!r}")
+    if not (isinstance(n, int) and 1 <= n <= reg.nsteps):
+        raise InvalidArgument(f"n must be an int in [1, {reg.nsteps}], got {n!r}")
+    fig = Figure(figsize=(8.0, 5.2), layout="constrained")
+    ax = fig.add_subplot()
+    col = _colors(1)[0]
+    runs = _strip_runs(reg.grid, reg.extended[control][n], reg.C[n])
+    polys = _polygons(runs)
+    if polys:
+        ax.add_collection(PolyCollection(polys, facecolors=[col], edgecolors=[col], linewidths=0.4))
+    segs = _outline(runs)
+    if segs:
+        ax.add_collection(LineCollection(segs, colors=_BOUNDARY_COLOR, linewidths=1.2))
+    lo, hi = _control_extent(reg, control, low=True), _control_extent(reg, control)
+    pad = 0.06 * (hi - lo) if hi > lo else 1.0
+    ax.set_xlim(float(reg.grid[0]), float(reg.grid[-1]))
+    ax.set_ylim(lo - pad if lo < 0 else 0.0, hi + pad)
+    ax.set_xlabel(state_label or AXIS_LABELS[_state_key(reg)])
+    ax.set_ylabel(control_label or AXIS_LABELS.get(control, control))
+    ax.grid(color="0.92", lw=0.6, zorder=0)
+    ax.set_axisbelow(True)
+    ax.legend(
+        handles=[
+            Patch(facecolor=col, edgecolor=col, label=rf"viable steps into $C_{{{n - 1}}}$"),
+            Line2D([], [], color=_BOUNDARY_COLOR, lw=1.2, label="refined boundary"),
+        ],
+        loc="best",
+        frameon=False,
+    )
+    fig.suptitle(title or f"{reg.model}: state-action set of step {n}", fontsize=12)
+    return fig
 
 
 # ---- sweeps: |C_2| / |C_inf| over two axes of a sweep ----
