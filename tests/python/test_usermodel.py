@@ -423,10 +423,14 @@ def test_legmass_example_regions_match_builtin(legmass_ex, capsys):
 
 
 def test_slip_example_runs_a_viable_step_that_keeps_the_energy(capsys):
-    """examples/slip.py as a script: one apex-to-apex step from s = 0.6, alpha = 0.5 rad, viable,
-    its energy kept to 1e-6 J (E = 1877.08 J)."""
-    r = example("slip").main()
-    assert "apex state after one step" in capsys.readouterr().out
+    """examples/slip.py as a script (grid 3): one apex-to-apex step from s = 0.6, alpha = 0.5
+    rad, viable, its energy kept to 1e-6 J (E = 1877.08 J); then its regions (checked against
+    scipy in test_slip_regions.py)."""
+    ns = example("slip").main(["--grid", "3"])
+    out = capsys.readouterr().out
+    assert "apex state after one step" in out and "viability kernel:" in out
+    assert ns.regions.kernel.shape == (1, 2) and ns.keep.control_names == ("alpha",)
+    r = ns.step
     assert r.failure == "none" and bool(r.viable)
     assert abs(float(r.outputs["energy"]) - 1877.08) < 1e-6
     assert 0.0 < float(r.state) < 1.0
