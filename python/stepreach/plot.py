@@ -583,7 +583,11 @@ def state_action_figure(
     ax.set_axisbelow(True)
     ax.legend(
         handles=[
-            Patch(facecolor=col, edgecolor=col, label=rf"viable steps into $C_{{{n - 1}}}$"),
+            Patch(
+                facecolor=col,
+                edgecolor=col,
+                label=rf"viable steps into {'the target ' if n == 1 else ''}$C_{{{n - 1}}}$",
+            ),
             Line2D([], [], color=_BOUNDARY_COLOR, lw=1.2, label="refined boundary"),
         ],
         loc="best",
