@@ -242,14 +242,16 @@ int sr_control_bounds(const sr_model *m, sr_work *w, const double *q0, double *l
 int sr_control_bounds_batch(const sr_model *m, size_t n, const double *q0, int threads, double *lo,
                             double *hi);
 
-/* ---- regions (model-agnostic; models with a 1-D section state and 2 controls) ----
+/* ---- regions (model-agnostic; models with a 1-D section state and 1 or 2 controls) ----
  * C_0 = target (a union of closed intervals; a point target is [a, a]); C_n = C_{n-1} U
  * pre(C_{n-1}), pre(T) = states from which one viable step lands in T. The extended regions
  * at grid state s: for each control, the values for which some value of the other control
- * gives such a step (C-bar_n^u, with target C_{n-1}). Boundaries of C_n are refined between
- * grid points, extended-region endpoints at each grid point, to opts.tol by NLopt (SLSQP,
- * COBYLA as fallback) started from a scan of the control box, each confirmed by the step
- * map. The kernel: K_0 = the state interval, K_n = K_{n-1} n pre(K_{n-1}). */
+ * (if the model has two) gives such a step (C-bar_n^u, with target C_{n-1}); a one-control
+ * model has one extended region, and its scan is scan[0] samples (scan[1] is not used).
+ * Boundaries of C_n are refined between grid points, extended-region endpoints at each grid
+ * point, to opts.tol by NLopt (SLSQP, COBYLA as fallback) started from a scan of the control
+ * box, each confirmed by the step map. The kernel: K_0 = the state interval, K_n = K_{n-1} n
+ * pre(K_{n-1}). */
 #define SR_EINTERRUPTED (-5) /* cancelled through sr_progress.cancel */
 
 typedef struct sr_region_opts {
@@ -317,11 +319,12 @@ void sr_regions_free(sr_regions *r);
 int sr_regions_steps(const sr_regions *r, int *nsteps); /* C_0..C_nsteps were computed */
 int sr_regions_grid(const sr_regions *r, const double **s, size_t *n);
 int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count);
-/* extended region at step n in [1, nsteps], control c, grid index i */
+/* extended region at step n in [1, nsteps], control c in [0, nu - 1], grid index i */
 int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
                         size_t *count);
 /* converged[0]: the first n with C_{n+1} = C_n (to tol), so that C_inf = C_n; [1], [2]: the
- * same for the extended regions of control 0 and 1; -1 if not within nsteps. */
+ * same for the extended regions of control 0 and 1; -1 if not within nsteps (or, [2], for a
+ * one-control model). */
 int sr_regions_converged(const sr_regions *r, int converged[3]);
 /* min_steps[i]: smallest n with grid state i in C_n (0 in the target), -1 if none (and for
  * every state of a sr_controls_compute result, which computes no C_n). */
@@ -334,10 +337,11 @@ int sr_regions_kernel(const sr_regions *r, const double **iv, size_t *count, int
 int sr_regions_stats(const sr_regions *r, long *evals, long *endpoints, long *unconfirmed);
 
 /* Feasible controls at n given states for one target (one step): with fixed_control = -1 the
- * projections onto each control (as the extended regions); with fixed_control = c, the
- * feasible values of the other control when control c is held at fixed[i]. Read the results
- * with sr_regions_extended(r, 1, control, i, ...); opts gives tol, threads, scan, path and
- * the state interval the target must lie in (grid, max_steps and kernel are ignored). n in
+ * projections onto each control (as the extended regions); with fixed_control = c (a model
+ * with two controls only), the feasible values of the other control when control c is held
+ * at fixed[i]. Read the results with sr_regions_extended(r, 1, control, i, ...); opts gives
+ * tol, threads, scan, path and the state interval the target must lie in (grid, max_steps and
+ * kernel are ignored). n in
  * [1, SR_MAX_CONTROL_STATES], n times the scan samples per state at most SR_MAX_SCAN_CELLS.
  * The result holds C_0 (the target) and an empty C_1. */
 int sr_controls_compute(const sr_model *m, size_t n, const double *states, int fixed_control,
