@@ -422,6 +422,20 @@ def test_legmass_example_regions_match_builtin(legmass_ex, capsys):
     assert_regions_close(reg, ref)
 
 
+def test_legmass_lead_law_example_regions_match_builtin(legmass_ex, capsys):
+    """examples/legmass.py as a script (lead law, grid 3; the generic path, about 20 s): its
+    regions (C_n, extended regions, kernel) equal the built-in leg-mass model's within 1e-9."""
+    reg = legmass_ex.main(["--law", "lead", "--grid", "3"])
+    assert "C_1:" in capsys.readouterr().out
+    ref = stepreach.compute_regions(
+        stepreach.LegMass(mass_ratio=0.3, law="lead", p_max=0.25, t_min=0.5),
+        0.3,
+        grid=3,
+        state=(0, 1.5),
+    )
+    assert_regions_close(reg, ref)
+
+
 def test_slip_example_runs_a_viable_step_that_keeps_the_energy(capsys):
     """examples/slip.py as a script (grid 3): one apex-to-apex step from s = 0.6, alpha = 0.5
     rad, viable, its energy kept to 1e-6 J (E = 1877.08 J); then its regions (checked against
