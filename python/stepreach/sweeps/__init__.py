@@ -38,7 +38,9 @@ from .params import (
     MODEL_PARAMS,
     REGION_PARAMS,
     UNITS,
+    default_state,
     make_model,
+    model_params,
     parse,
     points,
 )
@@ -112,7 +114,8 @@ def sweep(
 ):
     """Regions over a product of axes; returns an xarray Dataset (one dimension per axis).
 
-    ``model``: "ip", "lip" or "legmass". ``params``: the model's parameters (``p_max``,
+    ``model``: "ip", "lip" or "legmass", or a user model "path/to/file.py:NAME" (its
+    parameters and limits by name, docs/your-model.md). ``params``: the model's parameters (``p_max``,
     ``t_min``, ``x_min``, ``x_max``; for "legmass" also ``mass_ratio``, ``law``, ``b``,
     ``gyration``, ``lead``, ``tau_max``), the point target (required): ``target=0.3`` (one
     mid-stance rate) or ``targets=[0.2, 0.3]`` (an axis of point targets, the dimension
@@ -153,9 +156,12 @@ def sweep(
     the store keeps every point finished.
     """
     if not isinstance(model, str):
-        raise InvalidArgument(f"model must be one of {sorted(MODEL_PARAMS)}, got {model!r}")
+        raise InvalidArgument(
+            f"model must be one of {sorted(MODEL_PARAMS)} or a user model "
+            f"path/to/file.py:NAME, got {model!r}"
+        )
     if state is None:
-        state = DEFAULT_STATE.get(model, (0.0, 1.0))
+        state = default_state(model)
     try:
         st = (float(state[0]), float(state[1]))
         if len(state) != 2 or not st[0] < st[1]:
@@ -185,13 +191,13 @@ def sweep(
     tasks = []
     models = {}
     for idx, values in points(model, axes, fixed):
-        key = tuple(values[k] for k in MODEL_PARAMS[model])
+        key = tuple(values[k] for k in model_params(model))
         if key not in models:
             try:
                 models[key] = make_model(model, values)
                 state_arg(models[key], st)  # finite, inside the model's states
             except InvalidArgument as e:
-                where = ", ".join(f"{k} = {values[k]!r}" for k in MODEL_PARAMS[model])
+                where = ", ".join(f"{k} = {values[k]!r}" for k in model_params(model))
                 raise InvalidArgument(f"at {where}: {e}") from None
         opts = dict(
             grid=values["grid"],

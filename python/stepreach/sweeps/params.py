@@ -34,6 +34,62 @@ UNITS = {
 }
 
 
+def is_user_model(model_name) -> bool:
+    """Whether ``model_name`` names a user model, "path/to/file.py:NAME" (docs/your-model.md)."""
+    return isinstance(model_name, str) and model_name.rpartition(":")[0].endswith(".py")
+
+
+_USER: dict = {}  # "path/to/file.py:NAME" -> (its parameters as registry.Param, default state)
+
+
+def _user_entry(model_name):
+    """The parameters (the definition's, then the limits) and the default state interval of a
+    user model, read from its definition once per process."""
+    if model_name not in _USER:
+        from ..usermodel import load_definition
+
+        d = load_definition(model_name)
+        own = tuple(
+            registry.Param(
+                str(q.symbol), float(q.default), q.unit, q.unit, lo=q.range[0], hi=q.range[1]
+            )
+            for q in d.params
+        )
+        _USER[model_name] = (own, tuple(d.state.interval or d.state.range))
+    return _USER[model_name]
+
+
+def model_params(model_name) -> tuple:
+    """A model's parameters (its own, then the limits it takes): a registry model's, or a user
+    model's ("path/to/file.py:NAME")."""
+    if is_user_model(model_name):
+        return tuple(q.name for q in _user_entry(model_name)[0]) + tuple(registry.LIMITS)
+    if model_name not in MODEL_PARAMS:
+        raise InvalidArgument(
+            f"model must be one of {sorted(MODEL_PARAMS)} or a user model "
+            f"path/to/file.py:NAME, got {model_name!r}"
+        )
+    return MODEL_PARAMS[model_name]
+
+
+def default_state(model_name) -> tuple:
+    """The state interval a sweep of the model takes by default."""
+    if is_user_model(model_name):
+        return _user_entry(model_name)[1]
+    return DEFAULT_STATE.get(model_name, (0.0, 1.0))
+
+
+def _param(model_name, name):
+    """registry.param for a registry model; a user model's own parameters from its definition,
+    its limits and the region settings from the registry."""
+    if is_user_model(model_name):
+        for q in _user_entry(model_name)[0]:
+            if q.name == name:
+                return q
+        return registry.LIMITS[name] if name in registry.LIMITS else registry.REGION[name]
+    return registry.param(model_name, name)
+
+
 def is_axis(v) -> bool:
     return isinstance(v, (list, tuple, range)) or (isinstance(v, np.ndarray) and v.ndim > 0)
 
@@ -66,7 +122,7 @@ def _targets(params) -> dict:
 
 def check_value(name, v, model_name):
     """A fixed value or one axis value, checked: returns it as a plain Python value."""
-    spec = registry.param(model_name, name)
+    spec = _param(model_name, name)
     if spec.choices:
         if not isinstance(v, str) or v not in spec.choices:
             raise InvalidArgument(f"{name} must be one of {sorted(spec.choices)}, got {v!r}")
@@ -93,15 +149,16 @@ def check_value(name, v, model_name):
         )
     if name == "tol" and not spec.lo <= x <= spec.hi:
         raise InvalidArgument(f"tol must be in {spec.range_text()}, got {v!r}")
+    own = is_user_model(model_name) and spec in _user_entry(model_name)[0]  # its range here
+    if own and not spec.lo <= x <= spec.hi:
+        raise InvalidArgument(f"{name} must be in {spec.range_text()}, got {v!r}")
     return x
 
 
 def parse(model_name, params, state):
     """(axes: [(name, values)], fixed: {name: value}) from the keyword arguments."""
-    if model_name not in MODEL_PARAMS:
-        raise InvalidArgument(f"model must be one of {sorted(MODEL_PARAMS)}, got {model_name!r}")
+    allowed = model_params(model_name) + REGION_PARAMS
     params = _targets(params)
-    allowed = MODEL_PARAMS[model_name] + REGION_PARAMS
     extra = [k for k in params if k not in allowed]
     if extra:
         raise InvalidArgument(
@@ -132,9 +189,9 @@ def parse(model_name, params, state):
             axes.append((name, vals))
         else:
             fixed[name] = check_value(name, v, model_name)
-    for name in MODEL_PARAMS[model_name] + REGION_PARAMS:
+    for name in model_params(model_name) + REGION_PARAMS:
         if name not in params and name != "target":
-            fixed[name] = registry.default(model_name, name)
+            fixed[name] = _param(model_name, name).default
     lo, hi = (float(s) for s in state)
     tvals = dict(axes).get("target", [fixed.get("target")])
     for t in tvals:
@@ -151,6 +208,10 @@ def parse(model_name, params, state):
 
 def make_model(model_name, values):
     """The model of one point ({parameter: value})."""
+    if is_user_model(model_name):
+        from ..usermodel import load
+
+        return load(model_name, **{k: values[k] for k in model_params(model_name)})
     return registry.make_model(model_name, **{k: values[k] for k in MODEL_PARAMS[model_name]})
 
 
