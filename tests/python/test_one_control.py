@@ -79,7 +79,10 @@ def _ip_fixed_push():
                 path={"compression_2": compression},
                 fails=[
                     Event(
-                        rate, -1, "fall_back", finish=End(-sp.Abs(theta), margins={"fall_back": -(theta**2)})
+                        rate,
+                        -1,
+                        "fall_back",
+                        finish=End(-sp.Abs(theta), margins={"fall_back": -(theta**2)}),
                     )
                 ],
                 finish=End(rate, margins={"fall_back": rate**2}),
@@ -198,9 +201,7 @@ def test_one_control_result_through_files_figures_and_cli(reg0, tmp_path, capsys
         for n in range(reg0.nsteps + 1):
             np.testing.assert_array_equal(back.C[n], reg0.C[n])
         for i in range(reg0.grid.size):
-            np.testing.assert_array_equal(
-                back.extended["x_st"][2][i], reg0.extended["x_st"][2][i]
-            )
+            np.testing.assert_array_equal(back.extended["x_st"][2][i], reg0.extended["x_st"][2][i])
         assert back.converged_at.as_dict() == reg0.converged_at.as_dict()
     fig = plot.regions_figure(reg0)
     assert len(fig.axes) == 3  # (a), its share axis, (b): one panel of extended regions
@@ -222,7 +223,11 @@ def test_one_control_refuses_what_needs_a_second(ip1):
     out = ffi.new("sr_regions **")
     o = ffi.new("sr_region_opts *")
     lib.sr_region_opts_default(o)
-    s, tg, fv = ffi.new("double[]", [0.5]), ffi.new("double[]", [0.3, 0.3]), ffi.new("double[]", [0.5])
+    s, tg, fv = (
+        ffi.new("double[]", [0.5]),
+        ffi.new("double[]", [0.3, 0.3]),
+        ffi.new("double[]", [0.5]),
+    )
     with pytest.raises(stepreach.InvalidArgument, match="fixed_control must be -1"):
         check(lib.sr_controls_compute(m._m, 1, s, 0, fv, tg, 1, o, out))
     check(lib.sr_controls_compute(m._m, 1, s, -1, ffi.NULL, tg, 1, o, out))
