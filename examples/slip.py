@@ -163,7 +163,7 @@ def main(argv=None):
             title="SLIP: viable state-action set (steps into the viability kernel)",
         )
         plot.save(fig, a.plot)
-    return argparse.Namespace(step=r, regions=reg, keep=keep)
+    return argparse.Namespace(model=slip, step=r, regions=reg, keep=keep)
 
 
 if __name__ == "__main__":

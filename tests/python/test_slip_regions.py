@@ -10,6 +10,8 @@ import pathlib
 import numpy as np
 import pytest
 
+import stepreach
+
 pytest.importorskip("sympy")
 scipy_integrate = pytest.importorskip("scipy.integrate")
 from scipy.optimize import minimize_scalar  # noqa: E402
@@ -148,5 +150,11 @@ def test_one_step_region_to_the_default_apex(slip_run):
         return r.fun
 
     assert lowest_landing(lo + 1e-6) < s_t < lowest_landing(lo - 1e-6)
+    # the upper end, the state interval's: a scipy witness from 0.999 (an angle the engine
+    # finds landing on s_t, to 1e-7)
     assert reg.C[1][0, 1] == 0.999
+    al = stepreach.controls(slip_run.model, [0.999], s_t, state=(0.1, 0.999))["alpha"][0]
+    assert al.shape[0] >= 1
+    ok, s1, err = slip_step(0.999, float(al[0, 0]))
+    assert ok and abs(s1 - s_t) < 1e-7 and err < 1e-6
     np.testing.assert_allclose(reg.C[2], reg.kernel, rtol=0, atol=1e-9)
