@@ -6,6 +6,8 @@ nested shades (darkest for n = 1), with the boundary of the last computed region
 converged) as a line: the paper's Fig. 2 for the unconstrained IP.
 ``limited_regions_figure(reg_limited, reg_free)`` draws the same for a model with actuation
 limits, with the unconstrained model's regions dimly behind: the paper's Fig. 3.
+``state_action_figure(reg)`` draws one control's extended region of one step alone (with the
+viability kernel as the target: the viable state-action set).
 ``save(fig, path)`` writes a PNG atomically. Axes are in the model's non-dimensional units
 (m = l = g = 1).
 
@@ -32,6 +34,7 @@ from .intervals import measure
 __all__ = [
     "regions_figure",
     "limited_regions_figure",
+    "state_action_figure",
     "save",
     "shown_steps",
     "MAX_SHADES",
@@ -309,11 +312,15 @@ def _outline(runs):
     return segs
 
 
-def _control_extent(reg, name):
+def _control_extent(reg, name, low=False):
+    """The largest value of control ``name`` in the extended regions, at least 0 (``low``: the
+    smallest, at most 0)."""
     parts = [
         np.ravel(np.asarray(a, dtype=float)) for step in reg.extended.get(name, []) for a in step
     ]
     parts = [a for a in parts if a.size]
+    if low:
+        return min(0.0, float(np.min(np.concatenate(parts)))) if parts else 0.0
     return max(0.0, float(np.max(np.concatenate(parts)))) if parts else 0.0
 
 
@@ -395,8 +402,12 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     fig = Figure(figsize=(12.0, 8.2), layout="constrained")
     gs = fig.add_gridspec(2, 2, height_ratios=[1.0, 2.1])
     ax_a = fig.add_subplot(gs[0, :])
-    ax_b = fig.add_subplot(gs[1, 0])
-    ax_c = fig.add_subplot(gs[1, 1], sharex=ax_b)
+    if len(names) == 1:  # one control: one panel of extended regions, the full width
+        panels = ((fig.add_subplot(gs[1, :]), names[0], "b"),)
+    else:
+        ax_b = fig.add_subplot(gs[1, 0])
+        ax_c = fig.add_subplot(gs[1, 1], sharex=ax_b)
+        panels = ((ax_b, names[0], "b"), (ax_c, names[1], "c"))
 
     x_lo, x_hi = float(reg.grid[0]), float(reg.grid[-1])
     if free is not None:
@@ -444,9 +455,9 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     ax_a.set_axisbelow(True)
 
     # (b), (c) extended regions
-    for ax, name, letter in ((ax_b, names[0], "b"), (ax_c, names[1], "c")):
+    for ax, name, letter in panels:
         mname = _MATH_NAMES.get(name, name)
-        ymax = _control_extent(reg, name)
+        ymax, ymin = _control_extent(reg, name), _control_extent(reg, name, low=True)
         if free is not None and name in free.extended:
             _draw_extended(
                 ax,
@@ -461,10 +472,15 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
                 boundary_ls=(0, (4, 2)),
             )
             ymax = max(ymax, _control_extent(free, name))
+            ymin = min(ymin, _control_extent(free, name, low=True))
         _draw_extended(ax, reg, name, steps, colors, zorder=2.0, smooth=smooth)
         _draw_target(ax, reg)
         ax.set_xlim(x_lo, x_hi)
-        ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
+        if ymin < 0.0:  # controls below 0 (an angle of attack): a margin on both sides
+            pad = 0.06 * (ymax - ymin)
+            ax.set_ylim(ymin - pad, ymax + pad)
+        else:
+            ax.set_ylim(0.0, 1.06 * ymax if ymax > 0 else 1.0)
         ax.set_xlabel(AXIS_LABELS[_state_key(reg)])
         ax.set_ylabel(AXIS_LABELS.get(name, name))
         ax.set_title(rf"({letter})  extended regions $\bar{{C}}_n^{{{mname}}}$", loc="left")
@@ -509,8 +525,8 @@ def regions_figure(reg, title=None, *, max_shades: int = MAX_SHADES, smooth: boo
     """The regions of one :class:`~stepreach.Regions` result in three panels (the layout of
     the paper's Fig. 2): (a) C_n as nested bars along the section state, the target C_0 and
     C_inf (or the last computed C_n); (b), (c) the extended regions C-bar_n^{x_st} and
-    C-bar_n^p as nested shades over (state, control) (darkest for n = 1), with the boundary of
-    the last computed region as a line. ``max_shades`` caps the shades shown (later steps are
+    C-bar_n^p (one panel (b) for a one-control model) as nested shades over (state, control)
+    (darkest for n = 1), with the boundary of the last computed region as a line. ``max_shades`` caps the shades shown (later steps are
     grouped into the last); ``smooth`` joins neighbouring grid columns linearly instead of
     drawing one bar per grid column. Returns a :class:`matplotlib.figure.Figure` (write it
     with :func:`save`)."""
@@ -524,6 +540,61 @@ def limited_regions_figure(
     limits), with the regions of the unconstrained model ``reg_free`` drawn dimly (grey)
     behind (the layout of the paper's Fig. 3)."""
     return _build(reg_limited, reg_free, title, max_shades, smooth)
+
+
+def state_action_figure(
+    reg,
+    control: str | None = None,
+    n: int = 1,
+    *,
+    state_label: str | None = None,
+    control_label: str | None = None,
+    title: str | None = None,
+) -> Figure:
+    """The state-action set of step ``n`` of ``reg`` in one panel: the states on the
+    horizontal axis, ``control`` (default: the first) on the vertical, shaded where a viable
+    step lands in C_{n-1} (the extended region C-bar_n of that control; with the viability
+    kernel as the target and n = 1, the viable state-action set). Its boundary is drawn as
+    refined: the control's ends at each grid state, joined linearly between them, and the
+    state ends of C_n. Returns a :class:`matplotlib.figure.Figure`."""
+    names = tuple(reg.control_names)
+    control = names[0] if control is None else control
+    if control not in names:
+        raise InvalidArgument(f"control must be one of {list(names)}, got {control!r}")
+    if not (isinstance(n, int) and 1 <= n <= reg.nsteps):
+        raise InvalidArgument(f"n must be an int in [1, {reg.nsteps}], got {n!r}")
+    fig = Figure(figsize=(8.0, 5.2), layout="constrained")
+    ax = fig.add_subplot()
+    col = _colors(1)[0]
+    runs = _strip_runs(reg.grid, reg.extended[control][n], reg.C[n])
+    polys = _polygons(runs)
+    if polys:
+        ax.add_collection(PolyCollection(polys, facecolors=[col], edgecolors=[col], linewidths=0.4))
+    segs = _outline(runs)
+    if segs:
+        ax.add_collection(LineCollection(segs, colors=_BOUNDARY_COLOR, linewidths=1.2))
+    lo, hi = _control_extent(reg, control, low=True), _control_extent(reg, control)
+    pad = 0.06 * (hi - lo) if hi > lo else 1.0
+    ax.set_xlim(float(reg.grid[0]), float(reg.grid[-1]))
+    ax.set_ylim(lo - pad if lo < 0 else 0.0, hi + pad)
+    ax.set_xlabel(state_label or AXIS_LABELS[_state_key(reg)])
+    ax.set_ylabel(control_label or AXIS_LABELS.get(control, control))
+    ax.grid(color="0.92", lw=0.6, zorder=0)
+    ax.set_axisbelow(True)
+    ax.legend(
+        handles=[
+            Patch(
+                facecolor=col,
+                edgecolor=col,
+                label=rf"viable steps into {'the target ' if n == 1 else ''}$C_{{{n - 1}}}$",
+            ),
+            Line2D([], [], color=_BOUNDARY_COLOR, lw=1.2, label="refined boundary"),
+        ],
+        loc="best",
+        frameon=False,
+    )
+    fig.suptitle(title or f"{reg.model}: state-action set of step {n}", fontsize=12)
+    return fig
 
 
 # ---- sweeps: |C_2| / |C_inf| over two axes of a sweep ----
