@@ -3,92 +3,56 @@ model with the step length as its only control) against the closed forms of
 stepreach.analytic and stepreach.analytic_regions (p0 = 0 is the IP with p_max = 0), and a
 one-control result through files, figures, the CLI summary and the C accessors."""
 
+import dataclasses
+import importlib.util
+import pathlib
+import sys
+
 import numpy as np
 import pytest
 
 sp = pytest.importorskip("sympy")
+EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
 import stepreach  # noqa: E402
 from stepreach import analytic  # noqa: E402
 from stepreach import analytic_regions as ar  # noqa: E402
-from stepreach.usermodel import (  # noqa: E402
-    Control,
-    Definition,
-    End,
-    Event,
-    Lagrangian,
-    Map,
-    Margin,
-    Param,
-    Phase,
-    State,
-    UserModel,
-    t,
-    load,
-    t_min,
-    x_max,
-    x_min,
-)
-from sympy.physics.mechanics import dynamicsymbols  # noqa: E402
+from stepreach.usermodel import Param, UserModel, load  # noqa: E402
+
+
+def _subs(obj, rep):
+    """A definition's part (dataclasses, lists, tuples, dicts, SymPy expressions) with the
+    symbols of ``rep`` replaced."""
+    if dataclasses.is_dataclass(obj):
+        fields = {f.name: _subs(getattr(obj, f.name), rep) for f in dataclasses.fields(obj)}
+        return dataclasses.replace(obj, **fields)
+    if isinstance(obj, dict):
+        return {_subs(k, rep): _subs(v, rep) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return type(obj)(_subs(v, rep) for v in obj)
+    return obj.xreplace(rep) if isinstance(obj, sp.Basic) else obj
 
 
 def _ip_fixed_push():
-    """The IP of examples/ip.py with the push-off a parameter p0: one control, x_st."""
-    theta = dynamicsymbols("theta")
-    rate = theta.diff(t)
-    theta0, x_st, p0 = sp.symbols("theta0 x_st p0", real=True)
-    alpha = sp.asin(x_st / 2)
-    stance = Lagrangian(rate**2 / 2 - sp.cos(theta))
-    compression = sp.cos(theta) - rate**2
-    rate_plus = rate * sp.cos(2 * alpha) + p0 * sp.sin(2 * alpha)
-    return Definition(
-        "ip_fixed_push",
-        coordinates=[theta],
-        state=State(theta0, range=(0, 10), interval=(0, 1)),
-        controls=[Control(x_st, range=(1e-9, 2), bounds=(sp.Max(x_min, 1e-9), x_max), cap=2)],
+    """The IP of examples/ip.py with its push-off p replaced by a parameter p0: one control,
+    x_st (the push-off's box margins dropped)."""
+    spec = importlib.util.spec_from_file_location("example_ip_one_control", EXAMPLES / "ip.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(EXAMPLES))  # for the module beside it (examples/biped.py)
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    p0 = sp.Symbol("p0", real=True)
+    d = _subs(mod.IP, {sp.Symbol("p", real=True): p0})
+    keep = lambda name: not name.startswith("push_off")
+    return dataclasses.replace(
+        d,
+        name="ip_fixed_push",
+        controls=d.controls[:1],
         params=[Param(p0, 0.0, (0.0, 1.0))],
-        start={theta: 0, rate: theta0},
-        margins=[
-            Margin("step_length_min", "step_length", box=True),
-            Margin("step_length_max", "step_length", box=True),
-            Margin("compression_1", "flight"),
-            Margin("step_time", "step_time"),
-            Margin("impulse", "impulse"),
-            Margin("compression_2", "flight"),
-            Margin("fall_back", "fall_back", landing=True),
-        ],
-        static={"step_length_min": x_st - x_min, "step_length_max": x_max - x_st},
-        phases=[
-            Phase(
-                stance,
-                end=Event(theta - alpha, +1),
-                path={"compression_1": compression},
-                map=Map(
-                    {theta: -alpha, rate: rate_plus},
-                    margins={
-                        "step_time": t - t_min,
-                        "impulse": rate * sp.sin(2 * alpha) - p0 * sp.cos(2 * alpha),
-                    },
-                    require=[(rate_plus, "fall_back")],
-                ),
-                on_fail=End(0, margins={"step_time": t - t_min}),
-            ),
-            Phase(
-                stance,
-                end=Event(theta, +1),
-                path={"compression_2": compression},
-                fails=[
-                    Event(
-                        rate,
-                        -1,
-                        "fall_back",
-                        finish=End(-sp.Abs(theta), margins={"fall_back": -(theta**2)}),
-                    )
-                ],
-                finish=End(rate, margins={"fall_back": rate**2}),
-                on_fail=End(-sp.Abs(theta)),
-            ),
-        ],
+        margins=[m for m in d.margins if keep(m.name)],
+        static={k: v for k, v in d.static.items() if keep(k)},
     )
 
 

@@ -20,6 +20,8 @@ MODEL = str(pathlib.Path(__file__).with_name("test_one_control.py")) + ":IP_FIXE
 KW = dict(target=0.3, p0=[0.0, 0.1], t_min=0.5, grid=20, max_steps=3, tol=1e-6, scan=(8, 8))
 VALUES = [k for k in store.variables(("x_st",)) if k != "seconds"]  # timing aside
 
+SMALL = {k: KW[k] for k in ("grid", "max_steps", "tol", "scan")}  # one sweep point's options
+
 
 def test_local_cluster_sweep_of_a_user_model_equals_serial_bitwise():
     serial = stepreach.sweep(MODEL, executor="serial", progress=False, **KW)
@@ -33,15 +35,8 @@ def test_local_cluster_sweep_of_a_user_model_equals_serial_bitwise():
         assert np.array_equal(dask[k].values, serial[k].values, equal_nan=True), k
         assert dask[k].dtype == serial[k].dtype, k
     # a point is the region function of that model
-    r = stepreach.compute_regions(
-        stepreach.usermodel.load(MODEL, p0=0.1, t_min=0.5),
-        0.3,
-        grid=20,
-        max_steps=3,
-        tol=1e-6,
-        scan=(8, 8),
-        progress=False,
-    )
+    model = stepreach.usermodel.load(MODEL, p0=0.1, t_min=0.5)
+    r = stepreach.compute_regions(model, 0.3, **SMALL, progress=False)
     assert serial["C_inf_hi"].values[1] == r.C_inf[-1, 1]
     assert serial["evals"].values[1] == r.stats["evals"]
 

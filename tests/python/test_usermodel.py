@@ -412,27 +412,15 @@ def test_c_refuses_a_bad_description():
         )
 
 
-def test_legmass_example_regions_match_builtin(legmass_ex, capsys):
-    """examples/legmass.py as a script (mirror law, grid 3): its regions (C_n, extended regions,
-    kernel) equal the built-in leg-mass model's within 1e-9."""
-    reg = legmass_ex.main(["--law", "mirror", "--grid", "3"])
+@pytest.mark.parametrize("law", ["mirror", "lead"])
+def test_legmass_example_regions_match_builtin(legmass_ex, capsys, law):
+    """examples/legmass.py as a script (grid 3; the lead law on the generic path, about 20 s):
+    its regions (C_n, extended regions, kernel) equal the built-in leg-mass model's within
+    1e-9, for either swing law."""
+    reg = legmass_ex.main(["--law", law, "--grid", "3"])
     assert "C_1:" in capsys.readouterr().out
     ref = stepreach.compute_regions(
-        stepreach.LegMass(mass_ratio=0.3, law="mirror", p_max=0.25, t_min=0.5),
-        0.3,
-        grid=3,
-        state=(0, 1.5),
-    )
-    assert_regions_close(reg, ref)
-
-
-def test_legmass_lead_law_example_regions_match_builtin(legmass_ex, capsys):
-    """examples/legmass.py as a script (lead law, grid 3; the generic path, about 20 s): its
-    regions (C_n, extended regions, kernel) equal the built-in leg-mass model's within 1e-9."""
-    reg = legmass_ex.main(["--law", "lead", "--grid", "3"])
-    assert "C_1:" in capsys.readouterr().out
-    ref = stepreach.compute_regions(
-        stepreach.LegMass(mass_ratio=0.3, law="lead", p_max=0.25, t_min=0.5),
+        stepreach.LegMass(mass_ratio=0.3, law=law, p_max=0.25, t_min=0.5),
         0.3,
         grid=3,
         state=(0, 1.5),
