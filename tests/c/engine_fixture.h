@@ -35,6 +35,7 @@ static int fixture_open(fixture_t *F, const sr_model *m, const sr_region_opts *o
     F->s[i] = N > 1 ? lo + (hi - lo) * (double)i / (double)(N - 1) : lo;
   engine_t *E = &F->E;
   *E = (engine_t){.m = m,
+                  .nu = m->def->nu,
                   .o = &F->o,
                   .N = N,
                   .M0 = M0,

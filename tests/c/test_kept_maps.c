@@ -13,7 +13,7 @@
 int main(void) {
   sr_model *m = model_or_exit("ip");
   double s[2] = {0.5, 0.6};
-  engine_t E = {.m = m, .N = 2, .s = s, .tol = 1e-9, .ctol = 1e-10};
+  engine_t E = {.m = m, .nu = 2, .N = 2, .s = s, .tol = 1e-9, .ctol = 1e-10};
   E.maps = calloc(2, sizeof *E.maps);
   worker_t wk = {.E = &E};
   if (!E.maps || sr_work_create(m, &wk.w)) {

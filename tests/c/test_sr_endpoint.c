@@ -29,7 +29,7 @@ static int confirmed(const prob_t *P, const double *v) {
 int main(void) {
   m = model_or_exit("ip");
   double s0 = 0.5;
-  engine_t E = {.m = m, .N = 1, .s = &s0, .tol = 1e-9, .ctol = 1e-10, .fixed_c = -1};
+  engine_t E = {.m = m, .nu = 2, .N = 1, .s = &s0, .tol = 1e-9, .ctol = 1e-10, .fixed_c = -1};
   worker_t wk = {.E = &E};
   CHECK(!sr_work_create(m, &wk.w) && !sr_work_create(m, &w2), "%s", sr_errmsg());
   int nc = m->def->ncon;

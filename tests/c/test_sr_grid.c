@@ -43,7 +43,7 @@ int main(void) {
       sr_region_opts o;
       sr_region_opts_default(&o);
       o.threads = threads;
-      engine_t E = {.m = m, .o = &o, .N = NS, .s = s, .scan_m = *m, .fixed_c = -1};
+      engine_t E = {.m = m, .nu = 2, .o = &o, .N = NS, .s = s, .scan_m = *m, .fixed_c = -1};
       E.maps = calloc(NS, sizeof *E.maps);
       visit_t v = {.fail_at = NS};
       sre_pass_t pass = {.state = visit, .arg = &v, .scan_model = scan};

@@ -37,7 +37,7 @@ static void hand_cases(sr_model *m) {
    *   4     1     0.36  1        sample; segment 3-4 enters T at 5/7 of it
    * runs: positions 1-5 (samples 1, 2) and 7-8 (sample 4): first starts x 0.5 (run 1's last
    * feasible sample) and 1 (run 2's); second starts: run 1's first feasible sample, x 0.25 */
-  engine_t E = {.m = m, .M0 = 5, .M1 = 1};
+  engine_t E = {.m = m, .nu = 2, .M0 = 5, .M1 = 1};
   double box[4] = {0.0, 1.0, 0.0, 0.0}, q1[5] = {0.10, 0.35, 0.38, 0.50, 0.36};
   unsigned char via[5] = {1, 1, 1, 1, 1};
   sre_state_t g = {.s = 0.5, .box = box, .viable = via, .q1 = q1};

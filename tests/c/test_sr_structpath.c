@@ -17,7 +17,8 @@ int main(void) {
   sr_region_opts_default(&o);
   o.state_hi = 1.4;
   double s[3] = {0.3, 0.6, 0.9};
-  engine_t E = {.m = m, .o = &o, .N = 3, .s = s, .tol = 1e-9, .ctol = 1e-10, .fixed_c = -1};
+  engine_t E = {
+      .m = m, .nu = 2, .o = &o, .N = 3, .s = s, .tol = 1e-9, .ctol = 1e-10, .fixed_c = -1};
   CHECK(!sre_se_init(&E) && E.se_on && E.rec, "%s", sr_errmsg());
   int inc = E.cg.n >= 16 && E.cg.q[0] == 0.0 && E.cg.q[E.cg.n - 1] == o.state_hi;
   for (int k = 1; k < E.cg.n; ++k) inc = inc && E.cg.q[k] > E.cg.q[k - 1];
