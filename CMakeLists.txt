@@ -51,7 +51,7 @@ add_library(stepreach_core STATIC
   csrc/regions/sr_regions.c csrc/regions/sr_ivset.c csrc/regions/sr_worker.c
   csrc/regions/sr_structpath.c csrc/regions/sr_endpoint.c csrc/regions/sr_scan.c
   csrc/regions/sr_project.c csrc/regions/sr_repair.c csrc/regions/sr_preimage.c
-  csrc/regions/sr_grid.c)
+  csrc/regions/sr_grid.c csrc/regions/sr_reuse.c)
 # stepreach.h (the public API) at csrc/, the internal headers in the folders
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc
   ${CMAKE_CURRENT_SOURCE_DIR}/csrc/core ${CMAKE_CURRENT_SOURCE_DIR}/csrc/model

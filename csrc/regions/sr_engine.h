@@ -9,6 +9,7 @@
 
 #include "sr_model.h"
 #include "sr_ivset.h"
+#include "sr_reuse.h"
 #include "sr_struct.h"
 
 /* a confirmed feasible control, landing in target interval j (at q1, when kq is set) */
@@ -79,6 +80,8 @@ typedef struct {
   maps_t *maps;    /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
   int maps_keep;   /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
   sre_prof_t prof; /* the grid stages' workers' breakdowns, summed (profiling build) */
+  sre_reuse_t *reuse; /* while C grows on the generic path: reuse across steps (sr_reuse.h) */
+  long reused;        /* ends taken again from an earlier step (the grid workers', summed) */
 } engine_t;
 
 /* The target curves' rates at one configuration (valid while the curves are the same). */
@@ -102,6 +105,8 @@ typedef struct {
   long evals, endpoints, unconfirmed, se_evals;
   long full_calls; /* step maps asked for (integrated or kept): whether an answer was one */
   int pk;          /* what asks for step maps now (SRE_PK_*) */
+  sre_reuse_t *reuse; /* the projection pass's reuse across steps (sr_reuse.h), or NULL */
+  long reused;        /* ends it took again */
   sre_prof_t prof; /* step maps by what asked for them (filled in the profiling build only) */
   int status;
   char msg[SR_MSG];

@@ -77,6 +77,7 @@ int sre_run_grid(engine_t *E, const sre_pass_t *pass, long *evals, long *endpoin
     *endpoints += wk[k].endpoints;
     *unconfirmed += wk[k].unconfirmed;
     E->se_evals += wk[k].se_evals;
+    E->reused += wk[k].reused;
     sre_prof_add(&E->prof, &wk[k].prof);
     free(wk[k].cache);
     if (wk[k].status && !status) {

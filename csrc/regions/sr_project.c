@@ -313,6 +313,57 @@ static int far_line_starts(const engine_t *E, int c, double vn, const double *be
   return ns;
 }
 
+/* Reuse across steps (docs/regions.md, "Reuse across steps"): a refined end is noted with its
+ * bracket's scan line te and every start its search began from (those of line te, then the
+ * inner line's); at a later step the search of that bracket runs from the new starts only and
+ * the noted end competes with its answer, when the noted end's active constraints do not
+ * involve a moved end of the target. The key of ns starts and nin inner starts into key: their
+ * count (more than SRE_REUSE_STARTS: such a search is not noted). */
+static int reuse_key(const double *starts, int ns, const double *inner, int nin, double *key) {
+  if (ns + nin > SRE_REUSE_STARTS) return ns + nin;
+  memcpy(key, starts, sizeof(double) * 2 * ns);
+  memcpy(key + 2 * ns, inner, sizeof(double) * 2 * nin);
+  return ns + nin;
+}
+
+/* Of n starts (2 controls each, target intervals js), those the noted search r did not start
+ * from, kept in order; returns their number. */
+static int new_starts(const sre_endrec_t *r, double *st, int *js, int n) {
+  int m = 0;
+  for (int k = 0; k < n; ++k) {
+    if (sre_reuse_had_start(r, &st[2 * k])) continue;
+    memmove(&st[2 * m], &st[2 * k], sizeof(double) * 2);
+    js[m++] = js[k];
+  }
+  return m;
+}
+
+/* The landing constraints count as inactive beyond this difference of q|q| from an end. */
+static double reuse_margin(const engine_t *E) {
+  return 1e3 * fmax(E->tol, E->ctol);
+}
+
+/* Notes the confirmed end e of this bracket and key with its landing: q1 (and the target
+ * interval [a, b] its search was for) given, or from the grid state's kept step map of its
+ * controls (q1 NULL; an end without one is not noted). 0, or -1 on an error. */
+static int note_end(worker_t *wk, size_t i, const ivset *T, int c, int side, int te, int nk,
+                    const double *key, const end_t *e, const double *q1ab) {
+  if (!wk->reuse || !e->conf || e->j < 0 || e->j >= T->n) return 0;
+  double v[3];
+  if (q1ab)
+    memcpy(v, q1ab, sizeof v);
+  else {
+    const double *m = sre_maps_find(wk, e->u[0], e->u[1]);
+    if (!m) return 0;
+    v[0] = m[2];
+    v[1] = T->v[e->j].lo;
+    v[2] = T->v[e->j].hi;
+  }
+  if (sre_reuse_note(wk->reuse, i, c, side, te, nk, key, e->u, v[0], v[1], v[2]))
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  return 0;
+}
+
 /* The end on this side (1: upper) of the run of lines t1..t2 that meet the target: the edge
  * line if a step there is confirmed, else refined inside the bracket of the run's outer line
  * and its outer neighbour, going on outward while the optimum sits on the bracket's far
@@ -329,10 +380,24 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
   e->conf = 0;
   P->lb[c ^ 1] = box[2 * (c ^ 1)];
   P->ub[c ^ 1] = box[2 * (c ^ 1) + 1];
+  double key[2 * SRE_REUSE_STARTS];
+  /* the bracket as one number: the run's end line on this side and the line te (two runs
+   * split at a gap of the target have brackets of their own) */
+#define BRACKET(te) ((side ? t2 : t1) * M + (te))
   if (edge || M == 1) {
+    /* a box edge needs one confirmed point there: a noted one that lands in T still is */
+    int nk = reuse_key(ln_st(L, te), ln_first(L, te), NULL, 0, key), jr = -1;
+    const sre_endrec_t *r =
+        wk->reuse ? sre_reuse_get(wk->reuse, i, c, side, BRACKET(te), T, -1.0, &jr) : NULL;
+    if (r) {
+      double q1ab[3] = {r->q1, r->a, r->b};
+      *e = (end_t){.v = sre_col_value(box, te, M, c), .u = {r->u[0], r->u[1]}, .j = jr, .conf = 1};
+      wk->reused++;
+      return note_end(wk, i, T, c, side, BRACKET(te), nk, key, e, q1ab);
+    }
     int ok = box_edge(T, c, P, L, box, te, e);
     if (ok < 0) return -1;
-    if (ok) return 0;
+    if (ok) return note_end(wk, i, T, c, side, BRACKET(te), nk, key, e, NULL);
     if (M == 1) return 0;        /* not confirmed: this side stays unconfirmed */
     te = side ? te - 1 : te + 1; /* bracket inward: [te, edge] */
     if (!ln_n(L, te)) return 0;
@@ -353,7 +418,18 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
   double inner[2 * 2 * NSTART];
   int jin[2 * NSTART], ti = side ? te - 1 : te + 1;
   int nin = inner_line_starts(E, box, c, L, ti, starts, ns, inner, jin);
-  j = js[0];
+  int nk = reuse_key(starts, ns, inner, nin, key), te0 = te, plain = 1, jp = -1, from_prior = 0;
+  const sre_endrec_t *prior =
+      wk->reuse ? sre_reuse_get(wk->reuse, i, c, side, BRACKET(te), T, reuse_margin(E), &jp) : NULL;
+  double q1ab[3] = {0.0, 0.0, 0.0};
+  if (prior) { /* the noted end stands: only the new starts are searched */
+    q1ab[0] = prior->q1;
+    q1ab[1] = prior->a;
+    q1ab[2] = prior->b;
+    ns = new_starts(prior, starts, js, ns);
+    nin = new_starts(prior, inner, jin, nin);
+  }
+  j = ns ? js[0] : jp;
   for (;;) {
     int tn = side ? te + 1 : te - 1;
     double vn = sre_col_value(box, tn, M, c), ve = sre_col_value(box, te, M, c);
@@ -383,10 +459,16 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
       }
       nin = 0; /* once, from the scan's lines */
     }
+    if (prior && te == te0 && (!ok || (side ? prior->u[c] > best[c] : prior->u[c] < best[c]))) {
+      memcpy(best, prior->u, sizeof best);
+      j = jp;
+      ok = from_prior = 1;
+    }
     double win = sre_kept_window(E);
     if (!ok || (side ? best[c] <= ve + win : best[c] >= ve - win)) {
       ok = finer_lines(wk, i, T, c, P, side, ve, vn, ok, best, &j);
       if (ok < 0) return -1;
+      plain = from_prior = 0; /* the finer lines' starts depend on the target: not noted */
     }
     if (!ok) return 0; /* this side stays unconfirmed */
     e->v = best[c];
@@ -399,12 +481,18 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
       wit->j = j;
       wit->ok = 1;
     }
-    if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) return 0;
+    if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) {
+      if (!plain || te != te0) return 0;
+      wk->reused += from_prior;
+      return note_end(wk, i, T, c, side, BRACKET(te), nk, key, e, from_prior ? q1ab : NULL);
+    }
+    from_prior = 0;
     /* every start that reached the far line goes on from there
      * (docs/regions.md, "Rules": "Every start that reaches the far line goes on") */
     te = tn;
     ns = far_line_starts(E, c, vn, best, j, reached, jr, nr, starts, js);
   }
+#undef BRACKET
 }
 
 int sre_project(worker_t *wk, size_t i, const ivset *T, int c, const ivset *cover, point_out_t *po,
@@ -574,8 +662,11 @@ void sre_project_state(worker_t *wk, size_t i, void *arg) {
     return;
   }
   const ivset *cv = a->cover;
+  if (a->reuse) sre_reuse_begin(a->reuse, i);
+  wk->reuse = a->reuse; /* for this state's projections only */
   if (E->fixed_c >= 0)
     sre_project_line(wk, i, a->T, E->fixed_c ^ 1, &o->X[E->fixed_c ^ 1]);
   else if (!sre_project(wk, i, a->T, 0, cv ? &cv[i] : NULL, o, &o->wit, 1) && a->need_p)
     sre_project(wk, i, a->T, 1, cv ? &cv[E->N + i] : NULL, o, NULL, 1);
+  wk->reuse = NULL;
 }

@@ -35,6 +35,8 @@ typedef struct {
   const ivset *cover; /* the previous step's extended regions ([c * N + i]), which the
                        * projection's result is joined with: an end inside them is not
                        * confirmed */
+  sre_reuse_t *reuse; /* (or NULL) the ends of earlier steps, taken again where they stand
+                       * (sr_reuse.h) */
 } sre_project_args;
 void sre_project_state(worker_t *wk, size_t i, void *arg);
 int sre_project_line(worker_t *wk, size_t i, const ivset *T, int f, ivset *out);

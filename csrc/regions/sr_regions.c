@@ -221,13 +221,17 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
  * (docs/regions.md, "Projection onto the whole target"). */
 static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const ivset *Tn,
                         const ivset *D, const ivset *pext, point_out_t *outs) {
-  sre_project_args pa = {.T = Tn, .outs = outs, .need_p = 1, .dnew = D, .cover = pext};
+  sre_project_args pa = {
+      .T = Tn, .outs = outs, .need_p = 1, .dnew = D, .cover = pext, .reuse = E->reuse};
   sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
   int status = sre_se_target(E, Tn);
   (void)drv; /* for PROF */
   (void)n;
   if (!status)
     PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
+#ifdef SR_PROFILE_STAGES
+  fprintf(stderr, "step %d reused  %ld ends\n", n, E->reused);
+#endif
   return status;
 }
 
@@ -294,6 +298,13 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
   ivset pre = {0}, D = {0};
   int status = SR_OK;
   R->nsteps = 0;
+  /* reuse across steps on the generic path, where every search integrates its steps
+   * (docs/regions.md, "Reuse across steps") */
+  sre_reuse_t reuse = {0};
+  if (!E->se_on && N >= 2) {
+    if (sre_reuse_alloc(&reuse, N)) return sr_set_error(SR_ENOMEM, "out of memory");
+    E->reuse = &reuse;
+  }
   for (int n = 1; n <= o->max_steps; ++n) {
     if (E->prog) {
       E->prog->stage = 1;
@@ -320,6 +331,8 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
   }
   sr_ivs_free(&pre);
   sr_ivs_free(&D);
+  sre_reuse_free(&reuse);
+  E->reuse = NULL;
   return status;
 }
 
