@@ -88,7 +88,9 @@ static int prob_values_at(prob_t *P, const double *v, double *c, int full) {
 }
 
 static int prob_values(prob_t *P, const double *v, double *c) {
-  return prob_values_at(P, v, c, 0);
+  int st = prob_values_at(P, v, c, 0);
+  if (!st) P->land_max = fmax(P->land_max, fmax(c[P->ncon], c[P->ncon + 1]));
+  return st;
 }
 
 /* Whether v is the point of the kept values P->c (within one sre_solve_endpoint call). */
@@ -131,6 +133,7 @@ void sre_prob_take_evals(prob_t *P, const prob_t *Q) {
   P->last_full = Q->last_full;
   memcpy(P->c, Q->c, sizeof P->c);
   P->err = Q->err;
+  P->land_max = fmax(P->land_max, Q->land_max);
   P->trk_on = Q->trk_on;
   P->trk_have = Q->trk_have;
   P->trk_j = Q->trk_j;

@@ -25,6 +25,10 @@ typedef struct {
    * run evaluated with every constraint within ctol (sre_solve_endpoint) */
   int trk_on, trk_have, trk_j;
   double trk_sign, trk_v[3];
+  /* the largest landing constraint value the searches evaluated (reuse across steps: a search
+   * that never came near the landing's bounds gives the same end for a grown target); the
+   * caller sets it to -INFINITY before the searches it watches */
+  double land_max;
 } prob_t;
 
 #define NPOOL 128

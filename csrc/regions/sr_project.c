@@ -430,6 +430,7 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
     nin = new_starts(prior, inner, jin, nin);
   }
   j = ns ? js[0] : jp;
+  P->land_max = -INFINITY;
   for (;;) {
     int tn = side ? te + 1 : te - 1;
     double vn = sre_col_value(box, tn, M, c), ve = sre_col_value(box, te, M, c);
@@ -482,7 +483,8 @@ static int refine_side(worker_t *wk, size_t i, const ivset *T, int c, prob_t *P,
       wit->ok = 1;
     }
     if (fabs(best[c] - vn) > 1e-3 * E->tol || tn == 0 || tn == M - 1) {
-      if (!plain || te != te0) return 0;
+      /* noted only when no search of the bracket came near the landing's bounds */
+      if (!plain || te != te0 || !(P->land_max < -reuse_margin(E))) return 0;
       wk->reused += from_prior;
       return note_end(wk, i, T, c, side, BRACKET(te), nk, key, e, from_prior ? q1ab : NULL);
     }
