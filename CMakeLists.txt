@@ -82,7 +82,7 @@ if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
   enable_testing()
   foreach(t test_ip_step test_errors test_path_constraint test_regions test_kept_maps
             test_api_contract test_options test_params test_sr_ivset
-            test_sr_grid test_sr_record test_sr_repair test_sr_batch)
+            test_sr_grid test_sr_record test_sr_repair test_sr_batch test_sr_reuse)
     add_executable(${t} tests/c/${t}.c)
     target_link_libraries(${t} PRIVATE stepreach_core)
     add_test(NAME ${t} COMMAND ${t})

@@ -227,10 +227,12 @@ static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const 
   int status = sre_se_target(E, Tn);
   (void)drv; /* for PROF */
   (void)n;
+  long reused0 = E->reused;
+  (void)reused0;
   if (!status)
     PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
 #ifdef SR_PROFILE_STAGES
-  fprintf(stderr, "step %d reused  %ld ends\n", n, E->reused);
+  fprintf(stderr, "    reused   %8ld ends (reuse across steps)\n", E->reused - reused0);
 #endif
   return status;
 }
