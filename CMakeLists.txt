@@ -51,7 +51,8 @@ add_library(stepreach_core STATIC
   csrc/regions/sr_regions.c csrc/regions/sr_ivset.c csrc/regions/sr_worker.c
   csrc/regions/sr_structpath.c csrc/regions/sr_endpoint.c csrc/regions/sr_scan.c
   csrc/regions/sr_project.c csrc/regions/sr_repair.c csrc/regions/sr_preimage.c
-  csrc/regions/sr_grid.c csrc/regions/sr_reuse.c)
+  csrc/regions/sr_grid.c csrc/regions/sr_reuse.c
+  csrc/regions/sr_cache.c)
 # stepreach.h (the public API) at csrc/, the internal headers in the folders
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc
   ${CMAKE_CURRENT_SOURCE_DIR}/csrc/core ${CMAKE_CURRENT_SOURCE_DIR}/csrc/model
@@ -82,7 +83,8 @@ if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
   enable_testing()
   foreach(t test_ip_step test_errors test_path_constraint test_regions test_kept_maps
             test_api_contract test_options test_params test_sr_ivset
-            test_sr_grid test_sr_record test_sr_repair test_sr_batch test_sr_reuse)
+            test_sr_grid test_sr_record test_sr_repair test_sr_batch test_sr_reuse
+            test_sr_cache)
     add_executable(${t} tests/c/${t}.c)
     target_link_libraries(${t} PRIVATE stepreach_core)
     add_test(NAME ${t} COMMAND ${t})

@@ -10,6 +10,7 @@
 #include "sr_model.h"
 #include "sr_ivset.h"
 #include "sr_reuse.h"
+#include "sr_cache.h"
 #include "sr_struct.h"
 
 /* a confirmed feasible control, landing in target interval j (at q1, when kq is set) */
@@ -77,11 +78,12 @@ typedef struct {
   sr_rec *rec; /* [N] */
   sr_curves cg, ct;
   long se_evals;
-  maps_t *maps;    /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
-  int maps_keep;   /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
-  sre_prof_t prof; /* the grid stages' workers' breakdowns, summed (profiling build) */
+  maps_t *maps;       /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
+  int maps_keep;      /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
+  sre_prof_t prof;    /* the grid stages' workers' breakdowns, summed (profiling build) */
   sre_reuse_t *reuse; /* while C grows on the generic path: reuse across steps (sr_reuse.h) */
   long reused;        /* ends taken again from an earlier step (the grid workers', summed) */
+  sre_scans_t *probe_scans; /* (or NULL) the probe states' scans kept (the generic path) */
 } engine_t;
 
 /* The target curves' rates at one configuration (valid while the curves are the same). */
@@ -103,11 +105,11 @@ typedef struct {
   maps_t *maps;       /* the kept step maps of the grid state at hand (or NULL) */
   double maps_s;      /* and its state: only steps from it are kept there */
   long evals, endpoints, unconfirmed, se_evals;
-  long full_calls; /* step maps asked for (integrated or kept): whether an answer was one */
-  int pk;          /* what asks for step maps now (SRE_PK_*) */
+  long full_calls;    /* step maps asked for (integrated or kept): whether an answer was one */
+  int pk;             /* what asks for step maps now (SRE_PK_*) */
   sre_reuse_t *reuse; /* the projection pass's reuse across steps (sr_reuse.h), or NULL */
   long reused;        /* ends it took again */
-  sre_prof_t prof; /* step maps by what asked for them (filled in the profiling build only) */
+  sre_prof_t prof;    /* step maps by what asked for them (filled in the profiling build only) */
   int status;
   char msg[SR_MSG];
 } worker_t;

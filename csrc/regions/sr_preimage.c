@@ -82,7 +82,7 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit, d
   wk->wb = w;
   wk->w = wk->ws;
   wk->scan = 1;
-  int st = sre_scan_point(wk, i);
+  int st = sre_scan_point_kept(wk, i);
   wk->w = w;
   wk->wb = NULL;
   wk->scan = 0;

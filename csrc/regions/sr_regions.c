@@ -413,6 +413,7 @@ static int engine_alloc(engine_t *E, size_t N) {
 }
 
 static void engine_free(engine_t *E) {
+  if (E->probe_scans) sre_scans_free(E->probe_scans);
   free(E->box);
   free(E->viable);
   free(E->q1);
@@ -509,6 +510,11 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     prog->evals = 0;
   }
   if ((status = sre_se_init(E))) goto done;
+  /* on the generic path a probe's scan is integrated: one of the same state again (the
+   * coarse grids' probes fall on the same states at every step) takes the kept one */
+  sre_scans_t probe_scans;
+  if (!E->se_on && !sre_scans_init(&probe_scans, (size_t)E->M0 * E->M1))
+    E->probe_scans = &probe_scans;
   if ((status = scan_pass(E, R))) goto done;
   if ((status = driver_worker(E, &wk))) goto done;
   status = compute_steps(E, R, &wk, outs, pouts);

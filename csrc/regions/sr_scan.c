@@ -80,6 +80,23 @@ int sre_scan_point(worker_t *wk, size_t i) {
   return 0;
 }
 
+int sre_scan_point_kept(worker_t *wk, size_t i) {
+  engine_t *E = wk->E;
+  sre_scans_t *C = E->probe_scans;
+  if (!C) return sre_scan_point(wk, i);
+  size_t cells = (size_t)E->M0 * E->M1, base = i * cells;
+  int k = sre_scans_find(C, E->s[i]);
+  if (k >= 0) { /* the same state's scan: the same bits, not integrated again */
+    sre_scans_get(C, k, &E->box[4 * i], &E->viable[base], &E->q1[base]);
+    return 0;
+  }
+  int st = sre_scan_point(wk, i);
+  if (st) return st;
+  if (sre_scans_put(C, E->s[i], &E->box[4 * i], &E->viable[base], &E->q1[base]))
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory keeping probe scans"));
+  return 0;
+}
+
 /* The scan's hits on target T: a viable sample whose q1 meets T, and a sample-to-sample
  * segment (with a viable end if half, else two) whose q1 range meets it; the piece of T met,
  * or -1. */
