@@ -497,6 +497,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   int status = SR_OK;
   worker_t wk = {.E = E}; /* the driver's worker (pre-images, probes) */
+  sre_scans_t probe_scans = {0};
   if (engine_alloc(E, N) || !R || !E->s || !outs || !pouts) {
     free(E->s);
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
@@ -512,7 +513,6 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   if ((status = sre_se_init(E))) goto done;
   /* on the generic path a probe's scan is integrated: one of the same state again (the
    * coarse grids' probes fall on the same states at every step) takes the kept one */
-  sre_scans_t probe_scans;
   if (!E->se_on && !sre_scans_init(&probe_scans, (size_t)E->M0 * E->M1))
     E->probe_scans = &probe_scans;
   if ((status = scan_pass(E, R))) goto done;
