@@ -104,3 +104,17 @@ def test_goals_benchmark_quick(tmp_path):
     assert [r["N"] for r in f["memory"]] == [12, 24] and all(
         positive(r["peak_mb"]) for r in f["memory"]
     )
+
+
+def test_builds_benchmark_tiny(tmp_path):
+    # the generic path on 1 and 2 threads: saved, compared, bitwise the same
+    runs = []
+    for t in (1, 2):
+        npz = tmp_path / f"t{t}.npz"
+        args = f"run fig3 4 --path generic --threads {t} --max-steps 2 --save {npz}".split()
+        f = figures(tmp_path, "builds.py", *args)
+        assert f["N"] == 4 and f["evals"] > 0 and positive(f["maps_per_state"])
+        runs.append(f)
+    assert runs[0]["evals"] == runs[1]["evals"]
+    c = figures(tmp_path, "builds.py", *f"compare {tmp_path}/t1.npz {tmp_path}/t2.npz".split())
+    assert c == dict(max_diff=0.0, other_shape=0, bitwise=True)
