@@ -9,6 +9,8 @@
 
 #include "sr_model.h"
 #include "sr_ivset.h"
+#include "sr_reuse.h"
+#include "sr_cache.h"
 #include "sr_struct.h"
 
 /* a confirmed feasible control, landing in target interval j (at q1, when kq is set) */
@@ -77,9 +79,12 @@ typedef struct {
   sr_rec *rec; /* [N] */
   sr_curves cg, ct;
   long se_evals;
-  maps_t *maps;    /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
-  int maps_keep;   /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
-  sre_prof_t prof; /* the grid stages' workers' breakdowns, summed (profiling build) */
+  maps_t *maps;       /* [N] (or NULL): the step maps kept per grid state (sr_worker.c) */
+  int maps_keep;      /* how many per grid state: SRE_KEEP, fewer for N > SRE_KEEP_ALL / SRE_KEEP */
+  sre_prof_t prof;    /* the grid stages' workers' breakdowns, summed (profiling build) */
+  sre_reuse_t *reuse; /* while C grows on the generic path: reuse across steps (sr_reuse.h) */
+  long reused;        /* ends taken again from an earlier step (the grid workers', summed) */
+  sre_scans_t *probe_scans; /* (or NULL) the probe states' scans kept (the generic path) */
 } engine_t;
 
 /* One state's scan, the data the scan writes and the projections read: its state, control box
@@ -87,6 +92,7 @@ typedef struct {
  * ([c * M1 + r]) and, on the structured path, the record of its phase 0. A grid state's lie in
  * the engine's arrays (sre_grid_state); a probe state's are the probe's own (sr_preimage.c). */
 typedef struct {
+  size_t i; /* the grid state's index (SRE_NOT_GRID for a probe) */
   double s;
   double fixed; /* the held control's value (line solves: E->fixed_c >= 0) */
   double *box;
@@ -94,10 +100,12 @@ typedef struct {
   double *q1;
   sr_rec *rec; /* (or NULL: no structured path) */
 } sre_state_t;
+#define SRE_NOT_GRID ((size_t)-1)
 
 static inline sre_state_t sre_grid_state(const engine_t *E, size_t i) {
   size_t base = i * (size_t)E->M0 * E->M1;
-  sre_state_t g = {.s = E->s[i],
+  sre_state_t g = {.i = i,
+                   .s = E->s[i],
                    .fixed = E->fixed_c >= 0 ? E->fixed[i] : 0.0,
                    .box = &E->box[4 * i],
                    .viable = &E->viable[base],
@@ -126,8 +134,10 @@ typedef struct {
   maps_t *maps;       /* the kept step maps of the grid state at hand (or NULL) */
   double maps_s;      /* and its state: only steps from it are kept there */
   long evals, endpoints, unconfirmed, se_evals;
-  long full_calls; /* step maps asked for (integrated or kept): whether an answer was one */
-  sre_prof_t prof; /* step maps by what asked for them (filled in the profiling build only) */
+  long full_calls;    /* step maps asked for (integrated or kept): whether an answer was one */
+  sre_reuse_t *reuse; /* the projection pass's reuse across steps (sr_reuse.h), or NULL */
+  long reused;        /* ends it took again */
+  sre_prof_t prof;    /* step maps by what asked for them (filled in the profiling build only) */
   int status;
   char msg[SR_MSG];
 } worker_t;

@@ -86,6 +86,7 @@ static int probe_open(worker_t *wk, double s, probe_t *pr) {
   engine_t *E = wk->E;
   size_t cells = (size_t)E->M0 * E->M1, nc = (size_t)E->cg.n + 1;
   memset(pr, 0, sizeof *pr);
+  pr->st.i = SRE_NOT_GRID; /* no grid state: nothing noted for reuse */
   pr->st.s = s;
   pr->st.box = pr->box;
   pr->st.rec = E->se_on ? &pr->rec : NULL;
@@ -133,7 +134,7 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit, d
   probe_t pr;
   point_out_t po = {0};
   po.wit.ok = 0;
-  if (!probe_open(wk, s, &pr) && !sre_scan_point(&pr.scan, &pr.st)) {
+  if (!probe_open(wk, s, &pr) && !sre_scan_point_kept(&pr.scan, &pr.st)) {
     memcpy(box, pr.box, sizeof pr.box);
     pr.proj.cur = E->se_on && pr.rec.n > 0 ? &pr.rec : NULL;
     sre_project(&pr.proj, &pr.st, T, 0, NULL, &po, &po.wit, 0); /* a probe decides no end */

@@ -229,13 +229,19 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
  * (docs/regions.md, "Projection onto the whole target"). */
 static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const ivset *Tn,
                         const ivset *D, const ivset *pext, point_out_t *outs) {
-  sre_project_args pa = {.T = Tn, .outs = outs, .need_p = E->nu == 2, .dnew = D, .cover = pext};
+  sre_project_args pa = {
+      .T = Tn, .outs = outs, .need_p = E->nu == 2, .dnew = D, .cover = pext, .reuse = E->reuse};
   sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
   int status = sre_se_target(E, Tn);
   (void)drv; /* for PROF */
   (void)n;
+  long reused0 = E->reused;
+  (void)reused0;
   if (!status)
     PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
+#ifdef SR_PROFILE_STAGES
+  fprintf(stderr, "    reused   %8ld ends (reuse across steps)\n", E->reused - reused0);
+#endif
   return status;
 }
 
@@ -302,6 +308,13 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
   ivset pre = {0}, D = {0};
   int status = SR_OK;
   R->nsteps = 0;
+  /* reuse across steps on the generic path, where every search integrates its steps
+   * (docs/regions.md, "Reuse across steps") */
+  sre_reuse_t reuse = {0};
+  if (!E->se_on && N >= 2) {
+    if (sre_reuse_alloc(&reuse, N)) return sr_set_error(SR_ENOMEM, "out of memory");
+    E->reuse = &reuse;
+  }
   for (int n = 1; n <= o->max_steps; ++n) {
     if (E->prog) {
       E->prog->stage = 1;
@@ -328,6 +341,8 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
   }
   sr_ivs_free(&pre);
   sr_ivs_free(&D);
+  sre_reuse_free(&reuse);
+  E->reuse = NULL;
   return status;
 }
 
@@ -406,6 +421,7 @@ static int engine_alloc(engine_t *E, size_t N) {
 }
 
 static void engine_free(engine_t *E) {
+  if (E->probe_scans) sre_scans_free(E->probe_scans);
   free(E->box);
   free(E->viable);
   free(E->q1);
@@ -490,6 +506,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   point_out_t *outs = calloc(N, sizeof *outs), *pouts = calloc(N, sizeof *pouts);
   int status = SR_OK;
   worker_t wk = {.E = E}; /* the driver's worker (pre-images, probes) */
+  sre_scans_t probe_scans = {0};
   if (engine_alloc(E, N) || !R || !E->s || !outs || !pouts) {
     free(E->s);
     status = sr_set_error(SR_ENOMEM, "out of memory for a grid of %zu states", N);
@@ -504,6 +521,10 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
     prog->evals = 0;
   }
   if ((status = sre_se_init(E))) goto done;
+  /* on the generic path a probe's scan is integrated: one of the same state again (the
+   * coarse grids' probes fall on the same states at every step) takes the kept one */
+  if (!E->se_on && !sre_scans_init(&probe_scans, (size_t)E->M0 * E->M1))
+    E->probe_scans = &probe_scans;
   if ((status = scan_pass(E, R))) goto done;
   if ((status = driver_worker(E, &wk))) goto done;
   status = compute_steps(E, R, &wk, outs, pouts);

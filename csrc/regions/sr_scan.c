@@ -83,6 +83,22 @@ int sre_scan_point(worker_t *wk, sre_state_t *gs) {
   return 0;
 }
 
+int sre_scan_point_kept(worker_t *wk, sre_state_t *gs) {
+  engine_t *E = wk->E;
+  sre_scans_t *C = E->probe_scans;
+  if (!C) return sre_scan_point(wk, gs);
+  int k = sre_scans_find(C, gs->s);
+  if (k >= 0) { /* the same state's scan: the same bits, not integrated again */
+    sre_scans_get(C, k, gs->box, gs->viable, gs->q1);
+    return 0;
+  }
+  int st = sre_scan_point(wk, gs);
+  if (st) return st;
+  if (sre_scans_put(C, gs->s, gs->box, gs->viable, gs->q1))
+    return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory keeping probe scans"));
+  return 0;
+}
+
 /* The scan's hits on target T: a viable sample whose q1 meets T, and a sample-to-sample
  * segment (with a viable end if half, else two) whose q1 range meets it; the piece of T met,
  * or -1. */

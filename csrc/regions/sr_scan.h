@@ -11,6 +11,9 @@ int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg);
 /* The control box and scan of state gs (written into gs; its record too, on the structured
  * path), on worker wk: wk steps the scan model, wk->wb the model (for the box). */
 int sre_scan_point(worker_t *wk, sre_state_t *gs);
+/* sre_scan_point for a probe state: with E->probe_scans (the generic path), a state scanned
+ * before (the same bits) takes its kept scan, else it is scanned and kept (sr_cache.h). */
+int sre_scan_point_kept(worker_t *wk, sre_state_t *gs);
 /* The scan pass's function for the runner (sr_grid.h; arg unused, workers on the scan model). */
 void sre_scan_state(worker_t *wk, size_t i, void *arg);
 int sre_line_starts(const engine_t *E, const sre_state_t *gs, const ivset *T, int along, int fix,
