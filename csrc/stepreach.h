@@ -193,6 +193,11 @@ const char *sr_model_output_name(const sr_model *m, int i);
 const char *sr_model_margin_name(const sr_model *m, int i);
 const char *sr_model_probe_name(const sr_model *m, int i);
 int sr_model_limits(const sr_model *m, sr_limits *lim);
+/* A copy of m for re-checking its results independently: the same model and limits,
+ * integrated with CVODE's BDF method instead of Adams, at rtol and atol tol_factor times m's
+ * (tol_factor in [1e-6, 1]; rtol at least 1e-15, atol at least 1e-300). Free it with
+ * sr_model_free. */
+int sr_model_recheck_create(const sr_model *m, double tol_factor, sr_model **out);
 int sr_model_tolerances(const sr_model *m, sr_tolerances *tol);
 
 /* ---- per-thread scratch ----
@@ -296,6 +301,9 @@ typedef struct sr_option_info {
 int sr_region_option_count(void);
 /* Row i (0 <= i < sr_region_option_count()) into *out; SR_EINVAL otherwise. */
 int sr_region_option_info(int i, sr_option_info *out);
+/* The engine's feasibility tolerance at boundary tolerance tol: a step confirms a point when
+ * every margin is >= -ctol and it lands within ctol of the target (max(0.1 tol, 1e-11)). */
+double sr_region_ctol(double tol);
 
 /* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
  * stop it (the call then returns SR_EINTERRUPTED). The fields are volatile ints and longs,
@@ -322,6 +330,11 @@ int sr_regions_C(const sr_regions *r, int n, const double **iv, size_t *count);
 /* extended region at step n in [1, nsteps], control c in [0, nu - 1], grid index i */
 int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const double **iv,
                         size_t *count);
+/* The witnesses of the same intervals' ends: u[4 k .. 4 k + 3] are the controls (u0, u1) of
+ * a step from grid state i that the engine confirmed viable and landing in C_(n-1) (to ctol)
+ * with control c at interval k's lower end, then at its upper end (u[4k + c] is that end). */
+int sr_regions_extended_ends(const sr_regions *r, int n, int c, size_t i, const double **u,
+                             size_t *count);
 /* converged[0]: the first n with C_{n+1} = C_n (to tol), so that C_inf = C_n; [1], [2]: the
  * same for the extended regions of control 0 and 1; -1 if not within nsteps (or, [2], for a
  * one-control model). */

@@ -172,6 +172,22 @@ int sr_model_create(sr_model **out, const char *name, const double *params, size
   return sr_model_create_def(out, def, params, nparams, lim, tol);
 }
 
+int sr_model_recheck_create(const sr_model *m, double tol_factor, sr_model **out) {
+  if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
+  *out = NULL;
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  if (!(tol_factor >= 1e-6 && tol_factor <= 1.0))
+    return sr_set_error(SR_EINVAL, "tol_factor must be in [1e-6, 1], got %.17g", tol_factor);
+  sr_model *c = malloc(sizeof *c);
+  if (!c) return sr_set_error(SR_ENOMEM, "out of memory copying model '%s'", m->def->name);
+  *c = *m;
+  c->bdf = 1;
+  c->tol.rtol = fmax(m->tol.rtol * tol_factor, 1e-15);
+  c->tol.atol = fmax(m->tol.atol * tol_factor, 1e-300);
+  *out = c;
+  return SR_OK;
+}
+
 void sr_model_free(sr_model *m) {
   free(m);
 }

@@ -1,6 +1,7 @@
 /* The region options: one table (name, default, range, kind, doc) of the fields of
  * sr_region_opts. The defaults, the range checks of sr_regions_compute and
  * sr_controls_compute, and the Python layers (through sr_region_option_info) all read it. */
+#include <math.h>
 #include <stddef.h>
 #include <stdio.h>
 
@@ -148,4 +149,8 @@ int sr_region_opts_check_ranges(const sr_region_opts *o, char *msg) {
     }
   }
   return SR_OK;
+}
+
+double sr_region_ctol(double tol) {
+  return fmax(0.1 * tol, 1e-11);
 }

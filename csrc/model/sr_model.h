@@ -170,6 +170,7 @@ struct sr_model {
   sr_limits lim;
   sr_tolerances tol;
   double params[32];
+  int bdf; /* integrate with CVODE's BDF method (a re-check model, sr_model_recheck_create) */
 };
 
 /* Registry of models (sr_models.c). */

@@ -32,8 +32,9 @@ struct sr_regions {
   int M[2];
   double *s;
   int nsteps;
-  ivset *C;   /* [nsteps + 1] */
-  ivset *ext; /* [(n - 1) * 2 * N + c * N + i], n = 1..nsteps */
+  ivset *C;       /* [nsteps + 1] */
+  ivset *ext;     /* [(n - 1) * 2 * N + c * N + i], n = 1..nsteps */
+  double **ext_u; /* per ext set: its intervals' witnesses (sr_regions_extended_ends) */
   int conv[3];
   int32_t *min_steps;
   int nu; /* the model's controls: extended regions of controls 0 .. nu - 1 */
@@ -48,6 +49,9 @@ void sr_regions_free(sr_regions *r) {
     for (int n = 0; n <= r->nsteps; ++n) sr_ivs_free(&r->C[n]);
   if (r->ext)
     for (size_t k = 0; k < (size_t)r->nsteps * 2 * r->N; ++k) sr_ivs_free(&r->ext[k]);
+  if (r->ext_u)
+    for (size_t k = 0; k < (size_t)r->nsteps * 2 * r->N; ++k) free(r->ext_u[k]);
+  free(r->ext_u);
   free(r->C);
   free(r->ext);
   free(r->s);
@@ -261,14 +265,38 @@ static int step_keep(size_t N, const point_out_t *outs, point_out_t *pouts) {
   return SR_OK;
 }
 
-/* The extended regions of step n: the projections, pieces within tol joined into one. */
-static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double tol) {
-  for (size_t i = 0; i < N; ++i)
-    for (int c = 0; c < 2; ++c) {
-      if (sr_ivs_copy(&outs[i].X[c], &ext[c * N + i]))
-        return sr_set_error(SR_ENOMEM, "out of memory");
-      sr_ivs_join_close(&ext[c * N + i], tol); /* pieces within tol are one */
+/* One extended set: projection c of o, pieces within tol joined into one (sr_ivs_join_close),
+ * into X, and the controls confirmed at its intervals' ends into *uw (4 per interval: at the
+ * lower end, then at the upper one). */
+static int store_ext_set(const point_out_t *o, int c, double tol, ivset *X, double **uw) {
+  const ivset *P = &o->X[c];
+  X->n = 0;
+  free(*uw);
+  *uw = P->n ? malloc(sizeof(double) * 4 * (size_t)P->n) : NULL;
+  if (P->n && !*uw) return -1;
+  for (int k = 0; k < P->n; ++k) {
+    const double *e = &o->eu[c][4 * k];
+    if (X->n > 0 && P->v[k].lo - X->v[X->n - 1].hi <= tol) { /* joined with the last one */
+      if (P->v[k].hi > X->v[X->n - 1].hi) {
+        X->v[X->n - 1].hi = P->v[k].hi;
+        memcpy(&(*uw)[4 * (X->n - 1) + 2], e + 2, sizeof(double) * 2);
+      }
+      continue;
     }
+    if (sr_ivs_push(X, P->v[k].lo, P->v[k].hi)) return -1;
+    memcpy(&(*uw)[4 * (X->n - 1)], e, sizeof(double) * 4);
+  }
+  return 0;
+}
+
+/* The extended regions of step n (and their ends' controls): the projections, pieces within
+ * tol joined into one. */
+static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double **ext_u,
+                          double tol) {
+  for (size_t i = 0; i < N; ++i)
+    for (int c = 0; c < 2; ++c)
+      if (store_ext_set(&outs[i], c, tol, &ext[c * N + i], &ext_u[c * N + i]))
+        return sr_set_error(SR_ENOMEM, "out of memory");
   return SR_OK;
 }
 
@@ -335,7 +363,7 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
     if (!status) status = step_keep(N, outs, pouts);
     if (status) break;
     R->nsteps = n;
-    if ((status = step_store_ext(N, outs, ext, o->tol))) break;
+    if ((status = step_store_ext(N, outs, ext, &R->ext_u[(size_t)(n - 1) * 2 * N], o->tol))) break;
     if ((status = step_grow(E, R, drv, n, outs, &pre))) break;
     if (step_converged(R, n, ext, pext, o->tol)) break;
   }
@@ -444,8 +472,10 @@ static int result_alloc(sr_regions *R, const sr_region_opts *o, size_t N, int M0
   R->kernel_iters = -1;
   R->C = calloc((size_t)o->max_steps + 1, sizeof(ivset));
   R->ext = calloc((size_t)o->max_steps * 2 * N, sizeof(ivset));
+  R->ext_u = calloc((size_t)o->max_steps * 2 * N, sizeof(double *));
   R->min_steps = malloc(sizeof(int32_t) * N);
-  if (!R->C || !R->ext || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0]))
+  if (!R->C || !R->ext || !R->ext_u || !R->min_steps ||
+      sr_ivs_from_pairs(target, ntarget, &R->C[0]))
     return sr_set_error(SR_ENOMEM,
                         "out of memory for the extended regions of %zu states and "
                         "%d steps (%.3g GB; a smaller grid or max_steps needs less)",
@@ -496,7 +526,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                   .M0 = o.scan[0],
                   .M1 = scan_m1(m, &o),
                   .tol = o.tol,
-                  .ctol = fmax(0.1 * o.tol, 1e-11),
+                  .ctol = sr_region_ctol(o.tol),
                   .fixed_c = -1};
   engine_t *E = &Eng;
   init_scan_model(E);
@@ -590,6 +620,16 @@ int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const doubl
   return SR_OK;
 }
 
+int sr_regions_extended_ends(const sr_regions *r, int n, int c, size_t i, const double **u,
+                             size_t *count) {
+  const double *iv;
+  int st = sr_regions_extended(r, n, c, i, &iv, count);
+  if (st) return st;
+  if (!u) return sr_set_error(SR_EINVAL, "u must not be NULL");
+  *u = r->ext_u[(size_t)(n - 1) * 2 * r->N + (size_t)c * r->N + i];
+  return SR_OK;
+}
+
 int sr_regions_converged(const sr_regions *r, int converged[3]) {
   if (!r || !converged) return sr_set_error(SR_EINVAL, "regions and converged must not be NULL");
   memcpy(converged, r->conv, sizeof r->conv);
@@ -672,7 +712,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
                 .M0 = o.scan[0],
                 .M1 = scan_m1(m, &o),
                 .tol = o.tol,
-                .ctol = fmax(0.1 * o.tol, 1e-11),
+                .ctol = sr_region_ctol(o.tol),
                 .fixed_c = fixed_control,
                 .fixed = fixed};
   init_scan_model(&E);
@@ -695,11 +735,12 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
     R->kernel_iters = -1;
     R->C = calloc(2, sizeof(ivset));
     R->ext = calloc(2 * n, sizeof(ivset));
+    R->ext_u = calloc(2 * n, sizeof(double *));
     R->min_steps = malloc(sizeof(int32_t) * n);
     for (size_t i = 0; R->min_steps && i < n; ++i) R->min_steps[i] = -1; /* not computed */
   }
-  if (!R || !s || !E.box || !E.viable || !E.q1 || !outs || !R->C || !R->ext || !R->min_steps ||
-      sr_ivs_from_pairs(target, ntarget, &R->C[0])) {
+  if (!R || !s || !E.box || !E.viable || !E.q1 || !outs || !R->C || !R->ext || !R->ext_u ||
+      !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0])) {
     status = sr_set_error(SR_ENOMEM, "out of memory for %zu states", n);
     goto done;
   }
@@ -712,12 +753,7 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
   if (!status) status = sre_run_grid(&E, &scan, &R->evals, &R->endpoints, &R->unconfirmed);
   if (!status) status = sre_se_target(&E, &R->C[0]);
   if (!status) status = sre_run_grid(&E, &proj, &R->evals, &R->endpoints, &R->unconfirmed);
-  for (size_t i = 0; !status && i < n; ++i)
-    for (int c = 0; c < 2; ++c)
-      if (sr_ivs_copy(&outs[i].X[c], &R->ext[c * n + i]))
-        status = sr_set_error(SR_ENOMEM, "out of memory");
-      else
-        sr_ivs_join_close(&R->ext[c * n + i], o.tol); /* pieces within tol are one */
+  if (!status) status = step_store_ext(n, outs, R->ext, R->ext_u, o.tol);
 done:
   for (size_t i = 0; outs && i < n; ++i) sre_po_free(&outs[i]);
   free(outs);

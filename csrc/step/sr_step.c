@@ -101,7 +101,7 @@ int sr_work_create(const sr_model *m, sr_work **out) {
     return sr_set_error(SR_ENOMEM, "N_VNew_Serial(%d) failed", d->ny);
   }
   N_VConst(0.0, w->y);
-  w->cv = CVodeCreate(CV_ADAMS, w->sun);
+  w->cv = CVodeCreate(m->bdf ? CV_BDF : CV_ADAMS, w->sun);
   if (!w->cv) {
     sr_work_free(w);
     return sr_set_error(SR_ENOMEM, "CVodeCreate failed");

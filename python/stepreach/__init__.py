@@ -21,6 +21,7 @@ from .models import IP, LIP, FAILURE_NAMES, LegMass, Model, StepResult
 from .compute import compute_regions, controls
 from .results import Convergence, Regions, Steps
 from .sweeps import open_sweep, sweep
+from .certificates import Brackets, verify
 
 __version__ = _ffi.string(_lib.sr_version()).decode()
 
@@ -45,6 +46,8 @@ __all__ = [
     "controls",
     "sweep",
     "open_sweep",
+    "verify",
+    "Brackets",
     "StepResult",
     "FAILURE_NAMES",
     "analytic",

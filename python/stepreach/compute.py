@@ -294,6 +294,13 @@ def _intervals(ptr, count) -> np.ndarray:
     return np.frombuffer(ffi.buffer(ptr, 16 * count), dtype=float).reshape(count, 2).copy()
 
 
+def _end_controls(ptr, count) -> np.ndarray:
+    """(count, 2, 2): the controls at each interval's lower and upper end."""
+    if count == 0:
+        return np.zeros((0, 2, 2))
+    return np.frombuffer(ffi.buffer(ptr, 32 * count), dtype=float).reshape(count, 2, 2).copy()
+
+
 def _collect(model, r, t, o) -> Regions:
     ns = ffi.new("int *")
     check(lib.sr_regions_steps(r, ns))
@@ -310,13 +317,20 @@ def _collect(model, r, t, o) -> Regions:
         C.append(_intervals(ivp[0], cnt[0]))
     names = tuple(model.control_names)  # one or two
     ext = {name: [] for name in names}  # steps 1 .. K
+    ends = {name: [] for name in names}  # their witnesses
+    up = ffi.new("double **")
     for n in range(1, K + 1):
         for c in range(len(names)):
-            step = []
+            step, wit = [], []
             for i in range(N):
+                check(
+                    lib.sr_regions_extended_ends(r, n, c, i, ffi.cast("const double **", up), cnt)
+                )
+                wit.append(_end_controls(up[0], cnt[0])[..., : len(names)])
                 check(lib.sr_regions_extended(r, n, c, i, ivc, cnt))
                 step.append(_intervals(ivp[0], cnt[0]))
             ext[names[c]].append(step)
+            ends[names[c]].append(wit)
     conv = ffi.new("int[3]")
     check(lib.sr_regions_converged(r, conv))
     cv = lambda v: None if v < 0 else int(v)
@@ -340,6 +354,7 @@ def _collect(model, r, t, o) -> Regions:
             names, C=cv(conv[0]), **{name: cv(conv[1 + c]) for c, name in enumerate(names)}
         ),
         extended={k: Steps(v) for k, v in ext.items()},
+        extended_ends={k: Steps(v) for k, v in ends.items()},
         min_steps=ms,
         kernel=kern,
         kernel_iterations=cv(it[0]) if o.kernel else None,

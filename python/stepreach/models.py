@@ -173,7 +173,15 @@ class Model:
                     tol,
                 )
             )
-        self._m = ffi.gc(out[0], lib.sr_model_free)
+        self._adopt(out[0], name, par)
+
+    def _adopt(self, handle, name, par):
+        """Own the C model ``handle`` and take its dimensions, names, limits and tolerances."""
+        self._m = ffi.gc(handle, lib.sr_model_free)
+        lim = ffi.new("sr_limits *")
+        tol = ffi.new("sr_tolerances *")
+        check(lib.sr_model_limits(self._m, lim))
+        check(lib.sr_model_tolerances(self._m, tol))
         info = ffi.new("sr_model_info *")
         check(lib.sr_model_info_get(self._m, info))
         self.name = name
@@ -535,6 +543,31 @@ def float_arg(name, v) -> float:
         raise InvalidArgument(f"{name} must be a number, got {_short(v)}") from None
     except (TypeError, ValueError):
         raise InvalidArgument(f"{name} must be a number, got {_short(v)}") from None
+
+
+class RecheckModel(Model):
+    """``base`` integrated another way, for re-checking its results (stepreach.verify):
+    CVODE's BDF method instead of Adams, at rtol and atol ``tol_factor`` times ``base``'s
+    (rtol at least 1e-15). Steps, control bounds and margins as ``base``'s; not equal to it."""
+
+    def __init__(self, base: Model, tol_factor: float = 0.01):
+        if not isinstance(base, Model):
+            raise InvalidArgument(f"base must be a stepreach model, got {type(base).__name__}")
+        out = ffi.new("sr_model **")
+        check(lib.sr_model_recheck_create(base._m, float_arg("tol_factor", tol_factor), out))
+        object.__setattr__(self, "_base", base)  # owns what the copy points to (a user model)
+        object.__setattr__(self, "tol_factor", float(tol_factor))
+        self._adopt(out[0], base.name, np.asarray(base.params, dtype=float))
+
+    @property
+    def spec(self) -> dict:
+        return {**self._base.spec, "recheck_tol_factor": self.tol_factor}
+
+    def __reduce__(self):
+        return (RecheckModel, (self._base, self.tol_factor))
+
+    def __repr__(self):
+        return f"<stepreach re-check (BDF, tolerances x{self.tol_factor:g}) of {self._base!r}>"
 
 
 class _PendulumSteps:

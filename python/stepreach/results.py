@@ -215,6 +215,13 @@ class Regions:
     **r.options)`` computes the result again. Results saved by stepreach 0.1 have
     ``model_spec`` None.
 
+    Certificates: ``extended_ends[name][n][i]`` is a (k, 2, nu) array, for each of the k
+    intervals of ``extended[name][n][i]``: the controls of a step from ``grid[i]`` that the
+    engine confirmed viable and landing in C_(n-1) with control ``name`` at the interval's
+    lower end (``[:, 0]``), then at its upper end (``[:, 1]``). :meth:`brackets` turns them
+    into a bracket per end, :func:`stepreach.verify` re-checks them. Empty (``{}``) for a
+    result made by hand or read from a file that has none.
+
     Made by hand, ``converged_at`` may be a dict ``{"C": n, <control>: n, ...}`` and each
     ``extended[name]`` a list of the steps 1 .. nsteps in order: both are converted.
     """
@@ -236,12 +243,13 @@ class Regions:
     model_spec: dict | None = None
     options: dict = field(default_factory=dict)
     version: str | None = None
+    extended_ends: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.converged_at = self.converged_at  # converted now that control_names is set
 
     def __setattr__(self, key, value):
-        if key == "extended":
+        if key in ("extended", "extended_ends"):
             value = {k: v if isinstance(v, Steps) else Steps(v) for k, v in dict(value).items()}
         elif (
             key == "converged_at"
@@ -273,6 +281,14 @@ class Regions:
         return compute_regions(
             self.rebuild_model(), self.target, threads=threads, progress=progress, **self.options
         )
+
+    def brackets(self, threads: int = 1):
+        """The bracket of every end of every extended region, both steps taken by the model
+        (:func:`stepreach.certificates.brackets`); InvalidArgument if the result carries no
+        certificates."""
+        from .certificates import brackets
+
+        return brackets(self, threads=threads)
 
     # ---- save / load (the file format: stepreach.fileformat) ----
     def to_json_dict(self) -> dict:

@@ -42,7 +42,7 @@ static int fixture_open(fixture_t *F, const sr_model *m, const sr_region_opts *o
                   .M1 = M1,
                   .s = F->s,
                   .tol = tol,
-                  .ctol = fmax(0.1 * tol, 1e-11),
+                  .ctol = sr_region_ctol(tol),
                   .scan_m = *m,
                   .fixed_c = -1};
   E->box = malloc(sizeof(double) * 4 * N);

@@ -1,0 +1,291 @@
+"""Certificates of a region result (a bracket per end), and their independent re-check.
+
+The engine keeps, for every end of every extended region, the controls of the step it
+confirmed there (``Regions.extended_ends``). A **bracket** of that end is two steps from the
+grid state, ``tol`` apart in the end's control, the other control kept at the witness's:
+
+- **inside**: the witness itself, the step the engine confirmed (with the end's value of the
+  control); or, where that step's landing is too close to call (an end where the landing
+  changes without bound, a step that only just reaches the next mid-stance), the witness
+  moved ``d`` inward (``d`` = tol / 4, or half the interval's width if that is less). It is
+  viable and lands in C_(n-1), both to the engine's feasibility tolerance
+  ctol = max(0.1 tol, 1e-11) (:func:`ctol`);
+- **outside**: the witness moved ``tol - d`` beyond the end. The step fails: it leaves the
+  control box (or the model refuses the control), violates a constraint, or lands outside
+  C_(n-1). A step that worked there would lie in the extended region: the end would be wrong.
+
+The two points are at most ``tol`` apart, and the end is right to ``tol`` when the bracket
+holds.
+
+:func:`brackets` gives the brackets with both steps taken by the model itself (the engine's
+integrator); :func:`verify` takes both steps of every bracket again with CVODE's BDF method
+at tolerances 100 times tighter and reports each bracket that does not hold; it does not run
+the engine. All quantities are non-dimensional (m = l = g = 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._stepreach_ffi import lib
+from .errors import InvalidArgument
+from .models import FAILURE_NAMES, Model, RecheckModel, threads_arg
+
+
+def ctol(tol: float) -> float:
+    """The engine's feasibility tolerance at boundary tolerance ``tol`` (the C library's
+    sr_region_ctol): a confirmed step has every margin >= -ctol and lands within ctol of the
+    target."""
+    return float(lib.sr_region_ctol(float(tol)))
+
+
+@dataclass(frozen=True)
+class Points:
+    """The two points of every bracket, one row per end of every extended region.
+
+    ``n``: the step (1 .. nsteps; it lands in C_(n-1)); ``control``: the control's index in
+    ``control_names``; ``index``: the grid state's index; ``state``: that state; ``side``: 0
+    for an interval's lower end, 1 for its upper end; ``end``: the end's value; ``witness``:
+    the controls the engine confirmed at the end; ``inward`` (the witness moved ``d`` inward)
+    and ``outside``: (rows, nu) controls (the witness's, but for control ``control``)."""
+
+    control_names: tuple
+    tol: float
+    n: np.ndarray
+    control: np.ndarray
+    index: np.ndarray
+    state: np.ndarray
+    side: np.ndarray
+    end: np.ndarray
+    witness: np.ndarray
+    inward: np.ndarray
+    outside: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.n.size)
+
+
+@dataclass(frozen=True)
+class Brackets:
+    """The brackets of a result: the :class:`Points` and both steps taken by a model.
+
+    Per bracket: ``holds`` (both points are what they claim); ``inside`` (the controls of the
+    inside point: the witness, or the witness moved inward where that one is too close to
+    call); ``inside_ok``, ``inside_landing``
+    (the next state), ``inside_margin`` (the smallest margin) and ``inside_binds`` (the
+    constraint with that margin); ``outside_ok``, ``outside_landing`` and ``outside_fails``
+    (what fails outside: "control box", a failure name of ``stepreach.FAILURE_NAMES``, or
+    "landing"; "" where the outside step works); ``integrator``: how the steps were taken."""
+
+    points: Points
+    inside: np.ndarray
+    inside_ok: np.ndarray
+    inside_landing: np.ndarray
+    inside_margin: np.ndarray
+    inside_binds: np.ndarray
+    outside_ok: np.ndarray
+    outside_landing: np.ndarray
+    outside_fails: np.ndarray
+    integrator: str
+    step_maps: int
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    @property
+    def holds(self) -> np.ndarray:
+        return self.inside_ok & self.outside_ok
+
+    @property
+    def ok(self) -> bool:
+        """Whether every bracket holds."""
+        return bool(np.all(self.holds))
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Indices of the brackets that do not hold."""
+        return np.flatnonzero(~self.holds)
+
+    def format(self, max_rows: int = 10) -> str:
+        """A summary line, then the first ``max_rows`` brackets that do not hold."""
+        b, bad = self.points, self.failed
+        head = f"{len(b)} brackets ({self.integrator}, {self.step_maps} step maps): " + (
+            "every bracket holds" if self.ok else f"{bad.size} do not hold"
+        )
+        if self.ok:
+            return head
+        lines = [head, "  step control  state            side end                  why"]
+        for r in bad[:max_rows]:
+            why = [] if self.inside_ok[r] else [f"inside fails ({self.inside_binds[r]})"]
+            if not self.outside_ok[r]:
+                why.append("outside works")
+            lines.append(
+                f"  {b.n[r]:4d} {b.control_names[b.control[r]]:8s} {b.state[r]:<16.12g} "
+                f"{'lo' if b.side[r] == 0 else 'hi'}   {b.end[r]:<20.15g} {'; '.join(why)}"
+            )
+        if bad.size > max_rows:
+            lines.append(f"  ... and {bad.size - max_rows} more")
+        return "\n".join(lines)
+
+
+def points(reg) -> Points:
+    """The two points of the bracket of every end of every extended region of ``reg``."""
+    names = tuple(reg.control_names)
+    if not reg.extended_ends:
+        raise InvalidArgument(
+            "this result carries no certificates (it was made by hand, or read from a file "
+            "without them): compute it again (Regions.recompute)"
+        )
+    rows = {k: [] for k in ("n", "control", "index", "side", "end", "width", "witness")}
+    for c, name in enumerate(names):
+        for n, (step, ends) in enumerate(zip(reg.extended[name], reg.extended_ends[name]), 1):
+            for i, (iv, u) in enumerate(zip(step, ends)):
+                iv = np.asarray(iv, dtype=float).reshape(-1, 2)
+                k = len(iv)
+                if k == 0:
+                    continue
+                for key, v in (("n", n), ("control", c), ("index", i)):
+                    rows[key].append(np.full(2 * k, v))
+                rows["side"].append(np.tile([0, 1], k))
+                rows["end"].append(iv.reshape(-1))
+                rows["width"].append(np.repeat(iv[:, 1] - iv[:, 0], 2))
+                rows["witness"].append(np.asarray(u, dtype=float).reshape(2 * k, len(names)))
+    if not rows["n"]:
+        raise InvalidArgument("the result has no extended region ends (every set is empty)")
+    col = {k: np.concatenate(v) for k, v in rows.items()}
+    control, side, end = col["control"].astype(np.int32), col["side"].astype(np.int8), col["end"]
+    d = np.minimum(reg.tol / 4, col["width"] / 2)
+    out_sign = np.where(side == 0, -1.0, 1.0)
+    rng = np.arange(end.size)
+    inward, outside = col["witness"].copy(), col["witness"].copy()
+    inward[rng, control] = end - out_sign * d
+    outside[rng, control] = end + out_sign * (reg.tol - d)
+    index = col["index"].astype(np.int64)
+    return Points(
+        names,
+        float(reg.tol),
+        col["n"].astype(np.int32),
+        control,
+        index,
+        np.asarray(reg.grid)[index],
+        side,
+        end,
+        col["witness"],
+        inward,
+        outside,
+    )
+
+
+def _in_sets(q1, n, C, slack) -> np.ndarray:
+    """Whether each landing q1 of a step of step n lies in C_(n-1) widened by slack."""
+    ok = np.zeros(q1.shape, dtype=bool)
+    for m in np.unique(n):
+        sel = n == m
+        iv = np.asarray(C[m - 1], dtype=float).reshape(-1, 2)
+        q = q1[sel][:, None]
+        ok[sel] = ((q >= iv[:, 0] - slack) & (q <= iv[:, 1] + slack)).any(axis=1)
+    return ok
+
+
+class _Steps:
+    """Steps of a model at (state, controls) rows: the next state, the smallest margin and its
+    constraint, the failure code; ``refused``: rows whose controls the model does not take."""
+
+    def __init__(self, model: Model, q, u, threads: int, rows=None):
+        n = len(q)
+        self.q1 = np.full(n, np.nan)
+        self.margin = np.full(n, -np.inf)
+        self.binds = np.full(n, "", dtype=object)
+        self.failure = np.zeros(n, dtype=np.int32)
+        self.refused = np.zeros(n, dtype=bool)
+        self.taken = n if rows is None else len(rows)
+        self._take(model, q, u, np.arange(n) if rows is None else rows, threads)
+
+    def _take(self, model, q, u, rows, threads):
+        if rows.size == 0:
+            return
+        try:
+            res = model.step_arrays(q[rows], u[rows], threads=threads)
+        except InvalidArgument:
+            if rows.size == 1:  # a control outside the model's own range
+                self.refused[rows] = True
+                self.failure[rows] = -1
+                return
+            half = rows.size // 2
+            self._take(model, q, u, rows[:half], threads)
+            self._take(model, q, u, rows[half:], threads)
+            return
+        self.q1[rows] = np.ravel(res.state)
+        self.failure[rows] = res.failure_code
+        if model.margin_names:
+            m = np.stack([np.asarray(res.margins[k], dtype=float) for k in model.margin_names])
+            m = np.where(np.isnan(m), -np.inf, m)
+            k = np.argmin(m, axis=0)
+            self.margin[rows] = m[k, np.arange(m.shape[1])]
+            self.binds[rows] = np.asarray(model.margin_names, dtype=object)[k]
+        else:
+            self.margin[rows] = np.inf
+
+
+def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brackets:
+    """Both steps of every bracket taken by ``model``, and whether each bracket holds."""
+    eps = ctol(reg.tol)
+    inside = p.witness.copy()
+    ins = _Steps(model, p.state, inside, threads)
+    inside_ok = ~ins.refused & (ins.margin >= -eps) & _in_sets(ins.q1, p.n, reg.C, eps)
+    redo = np.flatnonzero(~inside_ok)  # too close to call at the witness: the inward point
+    if redo.size:
+        again = _Steps(model, p.state[redo], p.inward[redo], threads)
+        ok = ~again.refused & (again.margin >= -eps)
+        ok &= _in_sets(again.q1, p.n[redo], reg.C, eps)
+        use = redo[ok]
+        inside[use] = p.inward[use]
+        for k in ("q1", "margin", "binds"):
+            getattr(ins, k)[use] = getattr(again, k)[ok]
+        inside_ok[use] = True
+    lo, hi = model.control_bounds(p.state, threads=threads)
+    rng = np.arange(len(p))
+    v = p.outside[rng, p.control]
+    off_box = (v < lo[rng, p.control]) | (v > hi[rng, p.control])  # fails without a step
+    out = _Steps(model, p.state, p.outside, threads, rows=np.flatnonzero(~off_box))
+    off_box |= out.refused
+    lands = _in_sets(out.q1, p.n, reg.C, 0.0)
+    fails = out.failure != 0
+    names = np.asarray(FAILURE_NAMES, dtype=object)[np.maximum(out.failure, 0)]
+    why = np.where(off_box, "control box", np.where(fails, names, np.where(lands, "", "landing")))
+    return Brackets(
+        points=p,
+        inside=inside,
+        inside_ok=inside_ok,
+        inside_landing=ins.q1,
+        inside_margin=ins.margin,
+        inside_binds=ins.binds,
+        outside_ok=off_box | fails | ~lands,
+        outside_landing=out.q1,
+        outside_fails=why,
+        integrator=integrator,
+        step_maps=len(p) + int(redo.size) + out.taken,
+    )
+
+
+def brackets(reg, *, model: Model | None = None, threads: int = 1) -> Brackets:
+    """The bracket of every end of every extended region of ``reg`` (a Regions), both steps
+    taken by the result's model (``model``, default ``reg.rebuild_model()``: the engine's own
+    integrator)."""
+    threads = threads_arg(threads)
+    m = reg.rebuild_model() if model is None else model
+    return _judge(m, reg, points(reg), "the model's own integrator", threads)
+
+
+def verify(reg, *, model: Model | None = None, tol_factor: float = 0.01, threads: int = 1):
+    """Take both steps of every bracket of ``reg`` (a Regions) again with CVODE's BDF method at
+    rtol and atol ``tol_factor`` times the model's (rtol at least 1e-15) and return the
+    :class:`Brackets`: ``.ok`` if every bracket holds, ``.failed`` and ``.format()`` for the
+    ones that do not (a wrong end). ``model``: the result's model (default
+    ``reg.rebuild_model()``). The engine is not run."""
+    threads = threads_arg(threads)
+    base = reg.rebuild_model() if model is None else model
+    chk = RecheckModel(base, tol_factor)
+    return _judge(chk, reg, points(reg), f"CVODE BDF, tolerances x{tol_factor:g}", threads)
