@@ -304,6 +304,12 @@ int sr_region_option_info(int i, sr_option_info *out);
 /* The engine's feasibility tolerance at boundary tolerance tol: a step confirms a point when
  * every margin is >= -ctol and it lands within ctol of the target (max(0.1 tol, 1e-11)). */
 double sr_region_ctol(double tol);
+/* Whether the region engine counts a step as confirming a point that lands in [a, b]: from
+ * state s with controls u, landing at q1 with margins[ncon] (sr_step's), every margin but
+ * those the engine enforces otherwise (control box, landing) >= -ctol, and the landing within
+ * [a, b] to ctol in the engine's scaled kinetic-energy form (q|q|). *ok: 1 or 0. */
+int sr_region_step_confirms(const sr_model *m, double s, const double *u, double q1,
+                            const double *margins, double a, double b, double ctol, int *ok);
 
 /* Shared with a caller's thread while a computation runs: read progress, set cancel = 1 to
  * stop it (the call then returns SR_EINTERRUPTED). The fields are volatile ints and longs,

@@ -25,23 +25,32 @@ static double speed_ratio(double L) {
  * length: q|q| - e|e| is a difference of kinetic energies, about L^2 in size, so it is held
  * to ctol r^2 (ctol above speeds of 0.05, as q|q| itself), the same relative accuracy at any
  * scale, but not below what the step map resolves: q|q| is off by about 2 L atol. */
-static double land_scale(const engine_t *E, double e, double Ls) {
+static double land_scale_of(const sr_model *m, double ctol, double e, double Ls) {
   double L = fmax(fabs(e), Ls), r = speed_ratio(L);
-  return fmin(1.0, fmax(r * r, fmax(200.0 * L * E->m->tol.atol / E->ctol, 1e-12)));
+  return fmin(1.0, fmax(r * r, fmax(200.0 * L * m->tol.atol / ctol, 1e-12)));
+}
+static double land_scale(const engine_t *E, double e, double Ls) {
+  return land_scale_of(E->m, E->ctol, e, Ls);
+}
+
+void sre_step_values(const sr_model *m, double ctol, double s, double x, double q1,
+                     const double *mg, double a, double b, double *c) {
+  const unsigned char *box = m->def->margin_box;
+  const unsigned char *land = m->def->margin_landing;
+  int ncon = m->def->ncon;
+  for (int k = 0; k < ncon; ++k)
+    c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
+  /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
+  double L = fmax(fabs(s), fabs(x));
+  c[ncon] = (sq(a) - sq(q1)) / land_scale_of(m, ctol, a, L);
+  c[ncon + 1] = (sq(q1) - sq(b)) / land_scale_of(m, ctol, b, L);
 }
 
 /* The constraint vector of a step map's result (q1, margins mg) from state s with step length
  * x, as below. */
 static void map_values(const prob_t *P, double s, double x, double q1, const double *mg,
                        double *c) {
-  const unsigned char *box = P->wk->E->m->def->margin_box;
-  const unsigned char *land = P->wk->E->m->def->margin_landing;
-  for (int k = 0; k < P->ncon; ++k)
-    c[k] = ((box && box[k]) || (land && land[k])) ? -1.0 : -sre_clampm(mg[k]);
-  /* landing in [a, b] through the monotone q|q|: the same set, smoother near q = 0 */
-  double L = fmax(fabs(s), fabs(x));
-  c[P->ncon] = (sq(P->a) - sq(q1)) / land_scale(P->wk->E, P->a, L);
-  c[P->ncon + 1] = (sq(q1) - sq(P->b)) / land_scale(P->wk->E, P->b, L);
+  sre_step_values(P->wk->E->m, P->wk->E->ctol, s, x, q1, mg, P->a, P->b, c);
 }
 
 /* Constraint vector at vars in NLopt's c <= 0 form: -margins, then the landing pair. With

@@ -55,4 +55,11 @@ int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *s
 int sre_best_endpoint(prob_t *P, const ivset *T, int jobj, int side, int nst, const double *starts,
                       const int *js, double *best, int *jbest, double *all, int *jall, int *nall);
 
+/* The constraint values (NLopt's c <= 0 form, c[ncon + 2]) of a step from state s with step
+ * length x that lands at q1 with margins mg, for the target interval [a, b]: the margins but
+ * the box and landing ones (-1: enforced otherwise), then the landing pair in q|q|, scaled as
+ * the engine scales it (docs/regions.md, "The landing at small speeds"); ctol: the engine's. */
+void sre_step_values(const sr_model *m, double ctol, double s, double x, double q1,
+                     const double *mg, double a, double b, double *c);
+
 #endif

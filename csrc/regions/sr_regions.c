@@ -18,6 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sr_endpoint.h"
 #include "sr_engine.h"
 #include "sr_grid.h"
 #include "sr_preimage.h"
@@ -627,6 +628,21 @@ int sr_regions_extended_ends(const sr_regions *r, int n, int c, size_t i, const 
   if (st) return st;
   if (!u) return sr_set_error(SR_EINVAL, "u must not be NULL");
   *u = r->ext_u[(size_t)(n - 1) * 2 * r->N + (size_t)c * r->N + i];
+  return SR_OK;
+}
+
+int sr_region_step_confirms(const sr_model *m, double s, const double *u, double q1,
+                            const double *margins, double a, double b, double ctol, int *ok) {
+  if (!m || !u || !margins || !ok)
+    return sr_set_error(SR_EINVAL, "m, u, margins and ok must not be NULL");
+  if (!(ctol >= 0.0) || !(a <= b)) /* NaN fails too */
+    return sr_set_error(SR_EINVAL, "ctol must be >= 0 and a <= b, got %.17g, [%.17g, %.17g]", ctol,
+                        a, b);
+  double c[SR_MAX_CON + 2];
+  sre_step_values(m, fmax(ctol, 1e-300), s, u[0], q1, margins, a, b, c);
+  *ok = isfinite(q1);
+  for (int k = 0; k < m->def->ncon + 2; ++k)
+    if (!(c[k] <= ctol)) *ok = 0;
   return SR_OK;
 }
 

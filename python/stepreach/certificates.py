@@ -4,18 +4,18 @@ The engine keeps, for every end of every extended region, the controls of the st
 confirmed there (``Regions.extended_ends``). A **bracket** of that end is two steps from the
 grid state, ``tol`` apart in the end's control, the other control kept at the witness's:
 
-- **inside**: the witness itself, the step the engine confirmed (with the end's value of the
-  control); or, where that step's landing is too close to call (an end where the landing
-  changes without bound, a step that only just reaches the next mid-stance), the witness
-  moved ``d`` inward (``d`` = tol / 4, or half the interval's width if that is less). It is
-  viable and lands in C_(n-1), both to the engine's feasibility tolerance
-  ctol = max(0.1 tol, 1e-11) (:func:`ctol`);
-- **outside**: the witness moved ``tol - d`` beyond the end. The step fails: it leaves the
-  control box (or the model refuses the control), violates a constraint, or lands outside
-  C_(n-1). A step that worked there would lie in the extended region: the end would be wrong.
+- **inside**: the witness, the step the engine confirmed there (with the end's value of the
+  control). It is viable and lands in C_(n-1) as the engine counts it: every margin >= -ctol
+  (ctol = max(0.1 tol, 1e-11), :func:`ctol`) but those the engine enforces otherwise (the
+  control box, and a landing margin that restates "the step reaches the section"), and the
+  landing within ctol of an interval of C_(n-1) in the engine's kinetic-energy form q|q|
+  (C's ``sr_region_step_confirms``; docs/regions.md, "The landing at small speeds");
+- **outside**: the witness with the control moved ``tol`` beyond the end. The step fails:
+  it leaves the control box (or the model refuses the control), violates a constraint, or
+  lands outside C_(n-1). A step that worked there would lie in the extended region: the end
+  would be wrong.
 
-The two points are at most ``tol`` apart, and the end is right to ``tol`` when the bracket
-holds.
+The two points are ``tol`` apart, and the end is right to ``tol`` when the bracket holds.
 
 :func:`brackets` gives the brackets with both steps taken by the model itself (the engine's
 integrator); :func:`verify` takes both steps of every bracket again with CVODE's BDF method
@@ -29,8 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._stepreach_ffi import lib
-from .errors import InvalidArgument
+from ._stepreach_ffi import ffi, lib
+from .errors import InvalidArgument, check
 from .models import FAILURE_NAMES, Model, RecheckModel, threads_arg
 
 
@@ -48,8 +48,8 @@ class Points:
     ``n``: the step (1 .. nsteps; it lands in C_(n-1)); ``control``: the control's index in
     ``control_names``; ``index``: the grid state's index; ``state``: that state; ``side``: 0
     for an interval's lower end, 1 for its upper end; ``end``: the end's value; ``witness``:
-    the controls the engine confirmed at the end; ``inward`` (the witness moved ``d`` inward)
-    and ``outside``: (rows, nu) controls (the witness's, but for control ``control``)."""
+    the controls the engine confirmed at the end (the inside point); ``outside``: the
+    witness with the control moved ``tol`` beyond the end; both (rows, nu)."""
 
     control_names: tuple
     tol: float
@@ -60,7 +60,6 @@ class Points:
     side: np.ndarray
     end: np.ndarray
     witness: np.ndarray
-    inward: np.ndarray
     outside: np.ndarray
 
     def __len__(self) -> int:
@@ -71,16 +70,14 @@ class Points:
 class Brackets:
     """The brackets of a result: the :class:`Points` and both steps taken by a model.
 
-    Per bracket: ``holds`` (both points are what they claim); ``inside`` (the controls of the
-    inside point: the witness, or the witness moved inward where that one is too close to
-    call); ``inside_ok``, ``inside_landing``
+    Per bracket: ``holds`` (both points are what they claim); ``inside_ok``,
+    ``inside_landing``
     (the next state), ``inside_margin`` (the smallest margin) and ``inside_binds`` (the
     constraint with that margin); ``outside_ok``, ``outside_landing`` and ``outside_fails``
     (what fails outside: "control box", a failure name of ``stepreach.FAILURE_NAMES``, or
     "landing"; "" where the outside step works); ``integrator``: how the steps were taken."""
 
     points: Points
-    inside: np.ndarray
     inside_ok: np.ndarray
     inside_landing: np.ndarray
     inside_margin: np.ndarray
@@ -138,7 +135,7 @@ def points(reg) -> Points:
             "this result carries no certificates (it was made by hand, or read from a file "
             "without them): compute it again (Regions.recompute)"
         )
-    rows = {k: [] for k in ("n", "control", "index", "side", "end", "width", "witness")}
+    rows = {k: [] for k in ("n", "control", "index", "side", "end", "witness")}
     for c, name in enumerate(names):
         for n, (step, ends) in enumerate(zip(reg.extended[name], reg.extended_ends[name]), 1):
             for i, (iv, u) in enumerate(zip(step, ends)):
@@ -150,18 +147,13 @@ def points(reg) -> Points:
                     rows[key].append(np.full(2 * k, v))
                 rows["side"].append(np.tile([0, 1], k))
                 rows["end"].append(iv.reshape(-1))
-                rows["width"].append(np.repeat(iv[:, 1] - iv[:, 0], 2))
                 rows["witness"].append(np.asarray(u, dtype=float).reshape(2 * k, len(names)))
     if not rows["n"]:
         raise InvalidArgument("the result has no extended region ends (every set is empty)")
     col = {k: np.concatenate(v) for k, v in rows.items()}
     control, side, end = col["control"].astype(np.int32), col["side"].astype(np.int8), col["end"]
-    d = np.minimum(reg.tol / 4, col["width"] / 2)
-    out_sign = np.where(side == 0, -1.0, 1.0)
-    rng = np.arange(end.size)
-    inward, outside = col["witness"].copy(), col["witness"].copy()
-    inward[rng, control] = end - out_sign * d
-    outside[rng, control] = end + out_sign * (reg.tol - d)
+    outside = col["witness"].copy()
+    outside[np.arange(end.size), control] = np.where(side == 0, end - reg.tol, end + reg.tol)
     index = col["index"].astype(np.int64)
     return Points(
         names,
@@ -173,9 +165,30 @@ def points(reg) -> Points:
         side,
         end,
         col["witness"],
-        inward,
         outside,
     )
+
+
+def _confirms(model: Model, p: Points, st, C, eps) -> np.ndarray:
+    """Whether each step st (from p's states with p's witnesses) confirms its point as the
+    engine does: it lands in some interval of C_(n-1) (sr_region_step_confirms)."""
+    ok = np.zeros(len(p), dtype=bool)
+    flag = ffi.new("int *")
+    margins = np.ascontiguousarray(st.margins, dtype=float)
+    u = np.ascontiguousarray(p.witness, dtype=float)
+    for r in range(len(p)):
+        mg = ffi.cast("double *", margins[r].ctypes.data)
+        ur = ffi.cast("double *", u[r].ctypes.data)
+        for a, b in np.asarray(C[p.n[r] - 1], dtype=float).reshape(-1, 2):
+            check(
+                lib.sr_region_step_confirms(
+                    model._m, float(p.state[r]), ur, float(st.q1[r]), mg, a, b, eps, flag
+                )
+            )
+            if flag[0]:
+                ok[r] = True
+                break
+    return ok
 
 
 def _in_sets(q1, n, C, slack) -> np.ndarray:
@@ -199,6 +212,7 @@ class _Steps:
         self.margin = np.full(n, -np.inf)
         self.binds = np.full(n, "", dtype=object)
         self.failure = np.zeros(n, dtype=np.int32)
+        self.margins = np.full((n, model.ncon), -np.inf)
         self.refused = np.zeros(n, dtype=bool)
         self.taken = n if rows is None else len(rows)
         self._take(model, q, u, np.arange(n) if rows is None else rows, threads)
@@ -221,6 +235,7 @@ class _Steps:
         self.failure[rows] = res.failure_code
         if model.margin_names:
             m = np.stack([np.asarray(res.margins[k], dtype=float) for k in model.margin_names])
+            self.margins[rows] = m.T
             m = np.where(np.isnan(m), -np.inf, m)
             k = np.argmin(m, axis=0)
             self.margin[rows] = m[k, np.arange(m.shape[1])]
@@ -232,19 +247,9 @@ class _Steps:
 def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brackets:
     """Both steps of every bracket taken by ``model``, and whether each bracket holds."""
     eps = ctol(reg.tol)
-    inside = p.witness.copy()
-    ins = _Steps(model, p.state, inside, threads)
-    inside_ok = ~ins.refused & (ins.margin >= -eps) & _in_sets(ins.q1, p.n, reg.C, eps)
-    redo = np.flatnonzero(~inside_ok)  # too close to call at the witness: the inward point
-    if redo.size:
-        again = _Steps(model, p.state[redo], p.inward[redo], threads)
-        ok = ~again.refused & (again.margin >= -eps)
-        ok &= _in_sets(again.q1, p.n[redo], reg.C, eps)
-        use = redo[ok]
-        inside[use] = p.inward[use]
-        for k in ("q1", "margin", "binds"):
-            getattr(ins, k)[use] = getattr(again, k)[ok]
-        inside_ok[use] = True
+    ins = _Steps(model, p.state, p.witness, threads)
+    at_end = p.witness[np.arange(len(p)), p.control] == p.end  # else no bracket of this end
+    inside_ok = at_end & ~ins.refused & _confirms(model, p, ins, reg.C, eps)
     lo, hi = model.control_bounds(p.state, threads=threads)
     rng = np.arange(len(p))
     v = p.outside[rng, p.control]
@@ -257,7 +262,6 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     why = np.where(off_box, "control box", np.where(fails, names, np.where(lands, "", "landing")))
     return Brackets(
         points=p,
-        inside=inside,
         inside_ok=inside_ok,
         inside_landing=ins.q1,
         inside_margin=ins.margin,
@@ -266,7 +270,7 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
         outside_landing=out.q1,
         outside_fails=why,
         integrator=integrator,
-        step_maps=len(p) + int(redo.size) + out.taken,
+        step_maps=len(p) + out.taken,
     )
 
 

@@ -241,6 +241,10 @@ def _regions(args) -> int:
     print_table(reg)
     for w in wrote:
         print(f"wrote {w}")
+    if args.verify:
+        rep = stepreach.verify(reg, model=model, threads=_threads_default(args.threads))
+        print(f"verify: {rep.format()}")
+        return 0 if rep.ok else 1
     return 0
 
 
@@ -592,6 +596,12 @@ def _main(argv, out) -> int:
     r.add_argument("--threads", type=int, default=None, help="worker threads (default: cores)")
     r.add_argument("--json", help="write the result to a .json file (or a .npz archive)")
     r.add_argument("--plot", help="write a Fig. 2 style PNG (a .png file)")
+    r.add_argument(
+        "--verify",
+        action="store_true",
+        help="re-integrate the bracket of every extended region end with CVODE's BDF method "
+        "at tolerances 100 times tighter (stepreach.verify); exit 1 if one does not hold",
+    )
     r.add_argument(
         "--kernel-max-steps",
         type=int,

@@ -68,6 +68,9 @@ def to_document(r) -> dict:
         "converged_at": r.converged_at.as_dict(),
         "control_names": list(r.control_names),
         "extended": {k: [[iv(e) for e in step] for step in v] for k, v in r.extended.items()},
+        "extended_ends": {
+            k: [[iv(e) for e in step] for step in v] for k, v in r.extended_ends.items()
+        },
         "min_steps": np.asarray(r.min_steps).tolist(),
         "kernel": iv(r.kernel),
         "kernel_iterations": r.kernel_iterations,
@@ -296,6 +299,7 @@ def from_document(cls, d):
             ]
             for n, step in enumerate(steps)
         ]
+    extended_ends = _extended_ends(d.get("extended_ends", {}), names, extended)
     ms = _list(_get(d, "min_steps", ""), "min_steps", N)
     min_steps = np.array(
         [_int(v, f"min_steps[{i}]", -1, K) for i, v in enumerate(ms)], dtype=np.int32
@@ -343,6 +347,7 @@ def from_document(cls, d):
         C_inf=C_inf,
         converged_at=converged_at,
         extended=extended,
+        extended_ends=extended_ends,
         min_steps=min_steps,
         kernel=kernel,
         kernel_iterations=kit,
@@ -352,6 +357,49 @@ def from_document(cls, d):
         options=options,
         version=version,
     )
+
+
+def _extended_ends(doc, names, extended) -> dict:
+    """The witnesses of the extended regions' ends (Regions.extended_ends): none ({}), or one
+    [[controls at the lower end], [controls at the upper end]] per interval of every extended
+    set, each with the end's own value of its control."""
+    _dict(doc, "extended_ends")
+    if not doc:
+        return {}
+    if set(doc) != set(names):
+        _bad("extended_ends", f"must have the keys {list(names)}, got {sorted(doc)}")
+    out = {}
+    for c, k in enumerate(names):
+        steps = _list(doc[k], f"extended_ends.{k}", len(extended[k]))
+        out[k] = []
+        for n, step in enumerate(steps):
+            ivs = extended[k][n]
+            rows = _list(step, f"extended_ends.{k}[{n}]", len(ivs))
+            out[k].append(
+                [
+                    _end_pairs(e, f"extended_ends.{k}[{n}][{i}]", ivs[i], c, len(names))
+                    for i, e in enumerate(rows)
+                ]
+            )
+    return out
+
+
+def _end_pairs(v, where, iv, c, nu) -> np.ndarray:
+    """One extended set's witnesses: (k, 2, nu) finite numbers whose control c is the end."""
+    a = np.array(_list(v, where, len(iv)), dtype=object)
+    if not len(iv):
+        return np.zeros((0, 2, nu))
+    try:
+        u = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        _bad(where, f"must be a list of [[{nu} numbers], [{nu} numbers]] per interval")
+    if u.shape != (len(iv), 2, nu) or a.shape[:1] != (len(iv),):
+        _bad(where, f"must have shape ({len(iv)}, 2, {nu}), got {u.shape}")
+    if not np.all(np.isfinite(u)):
+        _bad(where, "numbers must be finite")
+    if not np.array_equal(u[:, :, c], iv):
+        _bad(where, "each witness must have its interval's end as the value of its control")
+    return u
 
 
 def _options(opts) -> dict:

@@ -1,0 +1,207 @@
+"""Certificates: the witness of every extended region end (Regions.extended_ends), its bracket
+(stepreach.certificates) and the re-check by CVODE's BDF method (stepreach.verify).
+
+Independent checks: the witnesses against the closed-form step map of the IP (eq. 5) and its
+constraints (eqs. 3, 4, 6); the re-check model against the model on random steps; and ends
+corrupted on purpose, which each check must catch."""
+
+import copy
+
+import numpy as np
+import pytest
+
+import stepreach
+from stepreach import analytic, cli
+from stepreach.certificates import brackets, points
+from stepreach.errors import InvalidArgument, InvalidFile
+from stepreach.models import RecheckModel
+
+from helpers import regions_only
+
+LIMITS = dict(p_max=0.25, t_min=0.5)
+
+
+@pytest.fixture(scope="module")
+def fig3():
+    return regions_only(stepreach.IP(**LIMITS), 0.3, grid=24, max_steps=3)
+
+
+def test_every_witness_is_a_viable_step_onto_the_previous_set_by_the_closed_form(fig3):
+    """Each witness, by the closed form: at the end of its interval, inside the limits, and
+    landing in C_(n-1) (the witnesses of ends whose landing is theta = 0, a step that only
+    just reaches mid-stance, within 1e-6 of it: theta1 ~ sqrt of the energy there)."""
+    p = points(fig3)
+    assert len(p) > 100
+    assert np.array_equal(p.witness[np.arange(len(p)), p.control], p.end)
+    x, pp = p.witness[:, 0], p.witness[:, 1]
+    mg = analytic.margins(p.state, x, pp, **LIMITS)
+    for name in ("push_off_min", "push_off_max", "step_length_min", "step_length_max"):
+        assert np.all(mg[name] >= -1e-12), name
+    assert np.all(mg["step_time"] >= -1e-9)
+    th1 = np.nan_to_num(analytic.step_map(p.state, x, pp), nan=0.0)
+    for n in range(1, fig3.nsteps + 1):
+        sel = p.n == n
+        iv = fig3.C[n - 1]
+        d = np.min(np.maximum(iv[:, 0] - th1[sel, None], th1[sel, None] - iv[:, 1]), axis=1)
+        assert np.all(d <= 1e-6), (n, d.max())
+
+
+def test_every_bracket_holds_by_the_model_and_by_bdf(fig3):
+    b = brackets(fig3)
+    v = stepreach.verify(fig3)
+    assert b.ok and v.ok, (b.format(), v.format())
+    p = v.points
+    rng = np.arange(len(p))
+    gap = np.abs(p.outside[rng, p.control] - p.witness[rng, p.control])
+    assert np.allclose(gap, fig3.tol, rtol=1e-6, atol=0)  # the two points tol apart
+    assert v.step_maps <= 2 * len(p) and "BDF" in v.integrator
+    assert set(v.outside_fails) <= {"control box", "landing", *stepreach.FAILURE_NAMES}
+
+
+@pytest.mark.parametrize(
+    "model, target, kw",
+    [
+        (stepreach.IP(t_min=0.7907), [[0.2, 0.3], [0.5, 0.6]], dict(grid=30)),
+        (stepreach.LIP(t_min=0.3, x_max=0.8), 0.0, dict(grid=20, state=(0, 3))),
+        (stepreach.LegMass(0.3, **LIMITS), 0.3, dict(grid=12, state=(0, 1.5))),
+    ],
+    ids=["ip-two-piece-target", "lip-stopping", "legmass"],
+)
+def test_brackets_hold_for_other_models_and_targets(model, target, kw):
+    r = regions_only(model, target, max_steps=3, **kw)
+    v = stepreach.verify(r, threads=2)
+    assert v.ok, v.format()
+
+
+def _corrupt(reg, n, c, i, k, side, shift):
+    """A copy of reg with end `side` of interval k of extended[c][n][i] moved by `shift`,
+    its witness with it."""
+    bad = copy.deepcopy(reg)
+    name = reg.control_names[c]
+    iv = np.array(bad.extended[name][n][i])
+    iv[k, side] += shift
+    u = np.array(bad.extended_ends[name][n][i])
+    u[k, side, c] += shift
+    ext = {m: [list(s) for s in bad.extended[m]] for m in reg.control_names}
+    ends = {m: [list(s) for s in bad.extended_ends[m]] for m in reg.control_names}
+    ext[name][n - 1][i], ends[name][n - 1][i] = iv, u
+    bad.extended, bad.extended_ends = ext, ends
+    return bad
+
+
+def _free_end(reg, control):
+    """(n, i, k, side) of an end of `control` whose outside point is not off the control box
+    (an end the search decided, not a bound)."""
+    v = stepreach.verify(reg)
+    p = v.points
+    sel = np.flatnonzero((p.control == control) & (v.outside_fails != "control box"))
+    assert sel.size
+    r = sel[sel.size // 2]
+    step = reg.extended[reg.control_names[control]][int(p.n[r])][int(p.index[r])]
+    k = int(np.flatnonzero(step[:, p.side[r]] == p.end[r])[0])
+    return int(p.n[r]), int(p.index[r]), k, int(p.side[r])
+
+
+@pytest.fixture(scope="module")
+def fig3_band():
+    """Fig. 3's limits with the target band [0.25, 0.35]: the feasible controls of a state are
+    a 2-D set, whose ends the outside point (the other control held) can tell too short."""
+    return regions_only(stepreach.IP(**LIMITS), [[0.25, 0.35]], grid=24, max_steps=3)
+
+
+@pytest.mark.parametrize("control", [0, 1], ids=["x_st", "p"])
+@pytest.mark.parametrize("direction", [+1, -1], ids=["outward", "inward"])
+def test_a_corrupted_end_is_caught_by_each_check(fig3, fig3_band, control, direction):
+    """An end moved 10 tol outward: its witness moved with it is no viable step onto C_(n-1)
+    (the inside point fails), also for the point target. Moved 10 tol inward (the band
+    target): the point tol beyond it still works (the outside point works), or the moved
+    witness is no step of the set either. Both the model's own steps and the BDF re-check
+    catch it, for that bracket alone."""
+    reg = fig3 if direction > 0 else fig3_band
+    n, i, k, side = _free_end(reg, control)
+    sign = 1 if side == 1 else -1
+    bad = _corrupt(reg, n, control, i, k, side, direction * sign * 10 * reg.tol)
+    for check in (brackets(bad), stepreach.verify(bad)):
+        assert not check.ok
+        f = check.failed
+        assert f.size == 1, check.format()
+        p = check.points
+        assert (p.n[f[0]], p.control[f[0]], p.index[f[0]]) == (n, control, i)
+        if direction > 0:  # beyond the extreme of the control: no step there
+            assert not check.inside_ok[f[0]]
+        elif check.outside_ok[f[0]]:  # the moved witness left the set another way
+            assert not check.inside_ok[f[0]]
+        else:
+            assert check.outside_fails[f[0]] == ""
+
+
+def test_an_end_whose_witness_is_elsewhere_does_not_hold(fig3):
+    n, i, k, side = _free_end(fig3, 0)
+    bad = copy.deepcopy(fig3)
+    iv = np.array(bad.extended["x_st"][n][i])
+    iv[k, side] += (1 if side else -1) * 1e-3  # the end moved, its witness not
+    ext = {m: [list(s) for s in bad.extended[m]] for m in bad.control_names}
+    ext["x_st"][n - 1][i] = iv
+    bad.extended = ext
+    v = stepreach.verify(bad)
+    assert v.failed.size == 1 and not v.inside_ok[v.failed[0]]
+
+
+@pytest.mark.parametrize("fmt", ["json", "npz"])
+def test_witnesses_are_kept_in_files(fig3, tmp_path, fmt):
+    path = tmp_path / f"r.{fmt}"
+    fig3.save(path)
+    back = stepreach.Regions.load(path)
+    assert back.extended_ends == fig3.extended_ends
+    assert stepreach.verify(back).ok
+
+
+def test_a_file_with_a_witness_off_its_end_or_of_the_wrong_shape_is_refused(fig3):
+    doc = fig3.to_json_dict()
+    n, i, k, side = _free_end(fig3, 1)
+    bad = copy.deepcopy(doc)
+    bad["extended_ends"]["p"][n - 1][i][k][side][1] += 1e-6
+    with pytest.raises(InvalidFile, match=r"extended_ends\.p\["):
+        stepreach.Regions.from_json_dict(bad)
+    bad = copy.deepcopy(doc)
+    bad["extended_ends"]["p"][n - 1][i][k][side] = [0.5]
+    with pytest.raises(InvalidFile, match=r"extended_ends\.p\["):
+        stepreach.Regions.from_json_dict(bad)
+    bad = copy.deepcopy(doc)
+    del bad["extended_ends"]["x_st"]
+    with pytest.raises(InvalidFile, match="extended_ends"):
+        stepreach.Regions.from_json_dict(bad)
+    old = copy.deepcopy(doc)
+    del old["extended_ends"]  # a file without certificates loads, and cannot be verified
+    back = stepreach.Regions.from_json_dict(old)
+    assert back.extended_ends == {}
+    with pytest.raises(InvalidArgument, match="no certificates"):
+        stepreach.verify(back)
+
+
+def test_the_recheck_model_integrates_the_same_steps_another_way():
+    ip = stepreach.IP(**LIMITS)
+    chk = RecheckModel(ip, 0.01)
+    assert chk != ip and chk.limits == ip.limits
+    assert chk.tolerances["rtol"] == pytest.approx(1e-15) and "BDF" in repr(chk)
+    rng = np.random.default_rng(5)
+    th0, x, p = rng.uniform(0.2, 0.8, 200), rng.uniform(0.3, 1.2, 200), rng.uniform(0, 0.25, 200)
+    u = np.stack([x, p], axis=-1)
+    a, b = ip.step_arrays(th0, u), chk.step_arrays(th0, u)
+    cf = analytic.step_map(th0, x, p)
+    ok = a.viable & b.viable
+    assert ok.sum() > 50 and np.array_equal(a.viable, b.viable)
+    assert np.max(np.abs(b.state[ok] - cf[ok])) < 1e-11
+    assert np.max(np.abs(a.state[ok] - b.state[ok])) < 1e-11
+    for bad in (0.0, 2.0, float("nan")):
+        with pytest.raises(InvalidArgument, match="tol_factor"):
+            RecheckModel(ip, bad)
+
+
+def test_regions_verify_on_the_command_line(capsys):
+    rc = cli.main(
+        ["regions", "--target", "0.3", "--p-max", "0.25", "--t-min", "0.5", "--grid", "8"]
+        + ["--max-steps", "2", "--verify"]
+    )
+    out = capsys.readouterr().out
+    assert rc == 0 and "verify:" in out and "every bracket holds" in out, out
