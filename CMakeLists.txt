@@ -86,7 +86,7 @@ if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
             test_sr_grid test_sr_record test_sr_repair test_sr_batch test_sr_parfor
             test_sr_struct test_sr_structpath test_sr_scan
             test_sr_endpoint test_sr_project test_sr_preimage
-            test_sr_worker test_sr_reuse test_sr_cache)
+            test_sr_worker test_sr_reuse test_sr_cache test_certificates)
     add_executable(${t} tests/c/${t}.c)
     target_link_libraries(${t} PRIVATE stepreach_core)
     add_test(NAME ${t} COMMAND ${t})

@@ -118,3 +118,11 @@ def test_builds_benchmark_tiny(tmp_path):
     assert runs[0]["evals"] == runs[1]["evals"]
     c = figures(tmp_path, "builds.py", *f"compare {tmp_path}/t1.npz {tmp_path}/t2.npz".split())
     assert c == dict(max_diff=0.0, other_shape=0, bitwise=True)
+
+
+def test_verify_benchmark_tiny(tmp_path):
+    f = figures(tmp_path, "verify.py", "--grid", "12", "--threads", "1", timeout=300)
+    assert [r["case"] for r in f["rows"]] == ["fig2", "fig3"]
+    for r in f["rows"]:
+        assert r["holds"] and r["own_holds"] and r["ends"] > 0 and r["verify_maps"] > 0
+        assert positive(r["verify_over_compute"]) and positive(r["own_over_compute"])
