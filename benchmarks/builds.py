@@ -67,14 +67,8 @@ def run(args):
         f"{args.case} N = {args.N} path {args.path} threads {args.threads}: {wall:.2f} s, "
         f"{ev} step maps ({ev / args.N:.1f} per grid state), {r.nsteps} steps"
     )
-    return dict(
-        case=args.case,
-        N=args.N,
-        path=args.path,
-        threads=args.threads,
-        wall=wall,
-        evals=ev,
-        maps_per_state=ev / args.N,
+    return _figures.run_row(
+        r, wall, case=args.case, path=args.path, threads=args.threads, maps_per_state=ev / args.N
     )
 
 

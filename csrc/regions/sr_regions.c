@@ -275,8 +275,9 @@ static int store_ext_set(const point_out_t *o, int c, double tol, ivset *X, doub
   free(*uw);
   *uw = P->n ? malloc(sizeof(double) * 4 * (size_t)P->n) : NULL;
   if (P->n && !*uw) return -1;
+  const double none[4] = {NAN, NAN, NAN, NAN}; /* a line solve's pieces (no witnesses) */
   for (int k = 0; k < P->n; ++k) {
-    const double *e = &o->eu[c][4 * k];
+    const double *e = o->eu[c] && o->ecap[c] >= P->n ? &o->eu[c][4 * k] : none;
     if (X->n > 0 && P->v[k].lo - X->v[X->n - 1].hi <= tol) { /* joined with the last one */
       if (P->v[k].hi > X->v[X->n - 1].hi) {
         X->v[X->n - 1].hi = P->v[k].hi;

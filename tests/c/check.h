@@ -51,6 +51,15 @@ static inline sr_model *model_or_exit(const char *name) {
   return model_with_or_exit(name, NULL);
 }
 
+/* The IP at the paper's Fig. 3 limits (p_max 0.25, t_min 0.5), or exit. */
+static inline sr_model *paper_ip_or_exit(void) {
+  sr_limits lim;
+  sr_limits_default(&lim);
+  lim.p_max = 0.25;
+  lim.t_min = 0.5;
+  return model_with_or_exit("ip", &lim);
+}
+
 /* Deterministic uniform numbers in [0, 1) (xorshift64*). */
 static unsigned long long rng_state = 88172645463325252ULL;
 static double urand(void) {

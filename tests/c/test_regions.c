@@ -8,12 +8,7 @@
 #include "stepreach.h"
 
 int main(void) {
-  sr_limits lim;
-  sr_limits_default(&lim);
-  lim.p_max = 0.25;
-  lim.t_min = 0.5;
-  sr_model *m = NULL;
-  CHECK(sr_model_create(&m, "ip", NULL, 0, &lim, NULL) == SR_OK, "%s", sr_errmsg());
+  sr_model *m = paper_ip_or_exit();
   sr_region_opts o;
   sr_region_opts_default(&o);
   o.grid = 8;
