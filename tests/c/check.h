@@ -60,6 +60,15 @@ static inline sr_model *paper_ip_or_exit(void) {
   return model_with_or_exit("ip", &lim);
 }
 
+/* The region options' defaults with grid states and steps set. */
+static inline sr_region_opts opts_with(size_t grid, int max_steps) {
+  sr_region_opts o;
+  sr_region_opts_default(&o);
+  o.grid = grid;
+  o.max_steps = max_steps;
+  return o;
+}
+
 /* Deterministic uniform numbers in [0, 1) (xorshift64*). */
 static unsigned long long rng_state = 88172645463325252ULL;
 static double urand(void) {

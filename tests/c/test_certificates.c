@@ -75,10 +75,7 @@ static void check_brackets(const sr_model *m, sr_regions *r, double tol) {
 
 int main(void) {
   sr_model *m = paper_ip_or_exit();
-  sr_region_opts o;
-  sr_region_opts_default(&o);
-  o.grid = 10;
-  o.max_steps = 3;
+  sr_region_opts o = opts_with(10, 3);
   o.kernel = 0;
   double target[2] = {0.25, 0.35};
   sr_regions *r = NULL;

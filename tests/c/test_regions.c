@@ -9,10 +9,7 @@
 
 int main(void) {
   sr_model *m = paper_ip_or_exit();
-  sr_region_opts o;
-  sr_region_opts_default(&o);
-  o.grid = 8;
-  o.max_steps = 3;
+  sr_region_opts o = opts_with(8, 3);
   o.scan[0] = o.scan[1] = 10;
   o.threads = 2;
   o.kernel_max_steps = 3;
