@@ -299,7 +299,6 @@ def from_document(cls, d):
             ]
             for n, step in enumerate(steps)
         ]
-    extended_ends = _extended_ends(d.get("extended_ends", {}), names, extended)
     ms = _list(_get(d, "min_steps", ""), "min_steps", N)
     min_steps = np.array(
         [_int(v, f"min_steps[{i}]", -1, K) for i, v in enumerate(ms)], dtype=np.int32
@@ -337,6 +336,7 @@ def from_document(cls, d):
         _check_sets(options["state"], tol, target, grid, C, C_inf, kernel)
     if spec is not None and "state" in options:
         _check_controls(_rebuild(spec), names, grid, extended, tol)
+    extended_ends = _extended_ends(d.get("extended_ends", {}), names, extended)
     return cls(
         model=model,
         target=target,
