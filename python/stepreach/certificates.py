@@ -13,7 +13,9 @@ grid state, ``tol`` apart in the end's control, the other control kept at the wi
 - **outside**: the witness with the control moved ``tol`` beyond the end. The step fails:
   it leaves the control box (or the model refuses the control), violates a constraint, or
   lands outside C_(n-1). A step that worked there would lie in the extended region: the end
-  would be wrong.
+  would be wrong. Where the witness lands on an end of C_(n-1) (a point target: the feasible
+  controls are a curve), the step with the other control solved to land there again (a
+  secant from the witness's) must fail too.
 
 The two points are ``tol`` apart, and the end is right to ``tol`` when the bracket holds.
 
@@ -260,18 +262,75 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     fails = out.failure != 0
     names = np.asarray(FAILURE_NAMES, dtype=object)[np.maximum(out.failure, 0)]
     why = np.where(off_box, "control box", np.where(fails, names, np.where(lands, "", "landing")))
+    outside_ok = off_box | fails | ~lands
+    extra = 0
+    if len(p.control_names) == 2:
+        works, extra = _along_landing(model, reg, p, ins.q1, outside_ok, lo, hi, eps, threads)
+        outside_ok &= ~works
+        why = np.where(works, "", why)
     return Brackets(
         points=p,
         inside_ok=inside_ok,
         inside_landing=ins.q1,
         inside_margin=ins.margin,
         inside_binds=ins.binds,
-        outside_ok=off_box | fails | ~lands,
+        outside_ok=outside_ok,
         outside_landing=out.q1,
         outside_fails=why,
         integrator=integrator,
-        step_maps=len(p) + out.taken,
+        step_maps=len(p) + out.taken + extra,
     )
+
+
+def _along_landing(model, reg, p: Points, q_in, outside_ok, lo, hi, eps, threads):
+    """Where the witness lands on an end a of C_(n-1) (within 1e-6): the outside point with
+    the other control solved (secant, from the witness's) so that the step lands on a again.
+    On a point target the feasible controls are a curve, and holding the other control fixed
+    leaves it at once; this follows the curve past the end. Returns (works: such a step is
+    viable and lands on a, so the end is short; the step maps taken)."""
+    n = len(p)
+    a = np.full(n, np.nan)
+    for m in np.unique(p.n):
+        sel = np.flatnonzero(p.n == m)
+        ends = np.asarray(reg.C[m - 1], dtype=float).reshape(-1)
+        k = np.argmin(np.abs(q_in[sel, None] - ends[None, :]), axis=1)
+        a[sel] = ends[k]
+    near = np.abs(q_in - a) <= 1e-6 * np.maximum(1.0, np.abs(a))
+    rows = np.flatnonzero(outside_ok & near & np.isfinite(q_in))
+    works = np.zeros(n, dtype=bool)
+    if rows.size == 0:
+        return works, 0
+    o = 1 - p.control[rows]  # the other control
+    r2 = np.arange(rows.size)
+    u = p.outside[rows].copy()
+    lo_o, hi_o = lo[rows, o], hi[rows, o]
+    taken = 0
+
+    def landing(uu):
+        nonlocal taken
+        st = _Steps(model, p.state[rows], uu, threads)
+        taken += rows.size
+        return st, st.q1 - a[rows]
+
+    h = 1e-7 * np.maximum(1.0, np.abs(u[r2, o]))
+    prev_u, (st, prev_g) = u[r2, o].copy(), landing(u)
+    u[r2, o] = np.clip(prev_u + h, lo_o, hi_o)
+    for _ in range(8):
+        st, g = landing(u)
+        du = u[r2, o] - prev_u
+        dg = g - prev_g
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = np.where((dg != 0) & np.isfinite(dg) & np.isfinite(g), g * du / dg, 0.0)
+        prev_u, prev_g = u[r2, o].copy(), g
+        u[r2, o] = np.clip(prev_u - step, lo_o, hi_o)
+        if np.all(np.abs(step) <= 1e-15 * np.maximum(1.0, np.abs(prev_u))):
+            break
+    st, g = landing(u)
+    # a solution: it lands on a (to 1e-12, far below any tolerance) and is viable; a solve
+    # held at a bound of the other control is none (holding it there is the first check)
+    ok = (st.failure == 0) & (np.abs(g) <= 1e-12 * np.maximum(1.0, np.abs(a[rows])))
+    works[rows] = ok
+    return works, taken
 
 
 def brackets(reg, *, model: Model | None = None, threads: int = 1) -> Brackets:

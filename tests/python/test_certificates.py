@@ -54,7 +54,7 @@ def test_every_bracket_holds_by_the_model_and_by_bdf(fig3):
     rng = np.arange(len(p))
     gap = np.abs(p.outside[rng, p.control] - p.witness[rng, p.control])
     assert np.allclose(gap, fig3.tol, rtol=1e-6, atol=0)  # the two points tol apart
-    assert v.step_maps <= 2 * len(p) and "BDF" in v.integrator
+    assert v.step_maps >= len(p) and "BDF" in v.integrator
     assert set(v.outside_fails) <= {"control box", "landing", *stepreach.FAILURE_NAMES}
 
 
@@ -105,19 +105,21 @@ def _free_end(reg, control):
 @pytest.fixture(scope="module")
 def fig3_band():
     """Fig. 3's limits with the target band [0.25, 0.35]: the feasible controls of a state are
-    a 2-D set, whose ends the outside point (the other control held) can tell too short."""
+    a 2-D set (for the point target 0.3 a curve)."""
     return regions_only(stepreach.IP(**LIMITS), [[0.25, 0.35]], grid=24, max_steps=3)
 
 
+@pytest.mark.parametrize("target", ["point", "band"])
 @pytest.mark.parametrize("control", [0, 1], ids=["x_st", "p"])
 @pytest.mark.parametrize("direction", [+1, -1], ids=["outward", "inward"])
-def test_a_corrupted_end_is_caught_by_each_check(fig3, fig3_band, control, direction):
+def test_a_corrupted_end_is_caught_by_each_check(fig3, fig3_band, target, control, direction):
     """An end moved 10 tol outward: its witness moved with it is no viable step onto C_(n-1)
-    (the inside point fails), also for the point target. Moved 10 tol inward (the band
-    target): the point tol beyond it still works (the outside point works), or the moved
-    witness is no step of the set either. Both the model's own steps and the BDF re-check
-    catch it, for that bracket alone."""
-    reg = fig3 if direction > 0 else fig3_band
+    (the inside point fails). Moved 10 tol inward: a step tol beyond it still works (the
+    other control held, or on the point target, where the feasible controls are a curve,
+    solved to land on the target again), or the moved witness is no step of the set
+    either. Both the model's own steps and the BDF re-check catch it, for that bracket
+    alone."""
+    reg = fig3 if target == "point" else fig3_band
     n, i, k, side = _free_end(reg, control)
     sign = 1 if side == 1 else -1
     bad = _corrupt(reg, n, control, i, k, side, direction * sign * 10 * reg.tol)
