@@ -265,7 +265,7 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     outside_ok = off_box | fails | ~lands
     extra = 0
     if len(p.control_names) == 2:
-        works, extra = _along_landing(model, reg, p, ins.q1, outside_ok, lo, hi, eps, threads)
+        works, extra = _along_landing(model, reg, p, ins.q1, out.q1, outside_ok, lo, hi, threads)
         outside_ok &= ~works
         why = np.where(works, "", why)
     return Brackets(
@@ -282,7 +282,7 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     )
 
 
-def _along_landing(model, reg, p: Points, q_in, outside_ok, lo, hi, eps, threads):
+def _along_landing(model, reg, p: Points, q_in, q_out, outside_ok, lo, hi, threads):
     """Where the witness lands on an end a of C_(n-1) (within 1e-6): the outside point with
     the other control solved (secant, from the witness's) so that the step lands on a again.
     On a point target the feasible controls are a curve, and holding the other control fixed
@@ -296,7 +296,8 @@ def _along_landing(model, reg, p: Points, q_in, outside_ok, lo, hi, eps, threads
         k = np.argmin(np.abs(q_in[sel, None] - ends[None, :]), axis=1)
         a[sel] = ends[k]
     near = np.abs(q_in - a) <= 1e-6 * np.maximum(1.0, np.abs(a))
-    rows = np.flatnonzero(outside_ok & near & np.isfinite(q_in))
+    # (an outside point off the control box took no step: nothing to follow there)
+    rows = np.flatnonzero(outside_ok & near & np.isfinite(q_in) & np.isfinite(q_out))
     works = np.zeros(n, dtype=bool)
     if rows.size == 0:
         return works, 0
@@ -313,7 +314,7 @@ def _along_landing(model, reg, p: Points, q_in, outside_ok, lo, hi, eps, threads
         return st, st.q1 - a[rows]
 
     h = 1e-7 * np.maximum(1.0, np.abs(u[r2, o]))
-    prev_u, (st, prev_g) = u[r2, o].copy(), landing(u)
+    prev_u, prev_g = u[r2, o].copy(), q_out[rows] - a[rows]  # the outside step's, taken
     u[r2, o] = np.clip(prev_u + h, lo_o, hi_o)
     for _ in range(8):
         st, g = landing(u)
