@@ -154,7 +154,7 @@ def _model_flags(args):
             setattr(args, k, registry.default(args.model, k))
 
 
-def _model_name_arg(v: str) -> str:
+def model_name_arg(v: str) -> str:
     """--model: a model of the C registry, or path/to/file.py:NAME (a user model)."""
     import stepreach
 
@@ -571,7 +571,7 @@ def _main(argv, out) -> int:
     )
     r.add_argument(
         "--model",
-        type=_model_name_arg,
+        type=model_name_arg,
         default="ip",
         help="; ".join(f"{m}: {e.description}" for m, e in registry.MODELS.items())
         + "; or path/to/file.py:NAME, the user model NAME (a stepreach.usermodel."

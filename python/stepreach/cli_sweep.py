@@ -61,6 +61,23 @@ def parse_axis(text, flag):
         ) from None
 
 
+def named_params(items) -> dict:
+    """--param NAME=VALUE items as {NAME: a value or an axis} (parse_axis), each name once."""
+    out = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name = name.strip()
+        if not sep or not name.isidentifier() or not text.strip():
+            raise InvalidArgument(
+                f"--param takes NAME=VALUE (a parameter's name, then a value, a range "
+                f"START:STOP:COUNT or a list), got {item!r}"
+            )
+        if name in out:
+            raise InvalidArgument(f"--param {name} was given twice: give it once")
+        out[name] = parse_axis(text, f"--param {name}")
+    return out
+
+
 def add_cli(sub) -> None:
     """Register the ``sweep`` subcommand on an argparse subparsers object."""
     s = sub.add_parser(
@@ -73,19 +90,28 @@ def add_cli(sub) -> None:
         "p_max and tau_max take inf (no limit). Units non-dimensional "
         "(m = l = g = 1); defaults from stepreach.registry.",
     )
+    from .cli import add_state_flag, model_name_arg
+
     s.add_argument(
         "--model",
-        choices=sorted(registry.MODELS),
+        type=model_name_arg,
         default="ip",
         help="; ".join(f"{m}: {e.description}" for m, e in registry.MODELS.items())
-        + " (default ip)",
+        + "; or path/to/file.py:NAME, the user model NAME (a stepreach.usermodel."
+        "Definition) of that file, whose own parameters --param sets (default ip)",
     )
     for key, p, _ in _cli_params():
         s.add_argument(
             p.flag, dest=key, default=None, action="append", help=registry.flag_help(key)
         )
-    from .cli import add_state_flag
-
+    s.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a parameter of the model by its name, with a value, a range or a list as the "
+        "flags take them (a user model's own parameters; repeat for several)",
+    )
     add_state_flag(s)
     s.add_argument(
         "--scan",
@@ -157,6 +183,12 @@ def run(args) -> int:
             for t in v[0].replace(":", ",").split(",")[: (2 if ":" in v[0] else None)]:
                 if not t.strip().lstrip("+").isdigit():
                     raise InvalidArgument(f"{flag} takes integers, got {v[0]!r}")
+    for key, v in named_params(args.param).items():
+        if key in params:
+            raise InvalidArgument(
+                f"--param {key} sets what a flag of the same name sets already: give it once"
+            )
+        params[key] = v
     if "target" not in params:
         raise InvalidArgument("--target is required (a mid-stance rate, a range or a list)")
     if isinstance(params["target"], list):  # an axis of point targets

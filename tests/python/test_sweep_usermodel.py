@@ -3,6 +3,7 @@ parameter, serial and on a 2-worker dask LocalCluster (the model pickles as its 
 is rebuilt, or found in the cache, on each worker), the values bitwise the same."""
 
 import json
+import re
 import os
 import pathlib
 
@@ -46,3 +47,48 @@ def test_user_model_sweep_checks_its_parameters():
         stepreach.sweep(MODEL, executor="serial", progress=False, **{**KW, "p0": [0.0, 2.0]})
     with pytest.raises(stepreach.InvalidArgument, match="has no parameter mass_ratio"):
         stepreach.sweep(MODEL, executor="serial", progress=False, mass_ratio=0.3, **KW)
+
+
+def _cli_sweep(*args, cwd):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "stepreach.cli", "sweep", "--model", MODEL, *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=600,
+    )
+
+
+def test_cli_sweep_of_a_user_model_on_a_local_cluster_equals_the_serial_sweep(tmp_path):
+    """`stepreach sweep --model file.py:NAME --param p0=...` on a 2-worker local cluster: the
+    store holds the values of stepreach.sweep run serially, bitwise."""
+    r = _cli_sweep(
+        "--param", "p0=0,0.1", "--t-min", "0.5", "--target", "0.3", "--grid", "20",
+        "--max-steps", "3", "--tol", "1e-6", "--scan", "8", "--workers", "2",
+        "--store", "s.zarr", cwd=tmp_path,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "sweep of 2 points over p0 (2): 2 computed" in r.stdout
+    ds = stepreach.open_sweep(str(tmp_path / "s.zarr"))
+    serial = stepreach.sweep(MODEL, executor="serial", progress=False, **KW)
+    assert list(ds["p0"].values) == [0.0, 0.1]
+    for k in VALUES:
+        assert np.array_equal(ds[k].values, serial[k].values, equal_nan=True), k
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--param", "p0"], "--param takes NAME=VALUE"),
+        (["--param", "p0=2"], r"p0 must be in \[0, 1\], got 2"),
+        (["--param", "p0=0", "--param", "p0=0.1"], "--param p0 was given twice"),
+        (["--param", "t_min=0.5", "--t-min", "0.5"], "--param t_min sets what a flag"),
+        (["--mass-ratio", "0.3"], "has no parameter mass_ratio"),
+    ],
+)
+def test_cli_sweep_of_a_user_model_refuses_bad_parameters(tmp_path, args, message):
+    r = _cli_sweep(*args, "--target", "0.3", "--serial", cwd=tmp_path)
+    assert r.returncode == 2 and re.search(message, r.stderr), r.stderr
