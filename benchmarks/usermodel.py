@@ -8,8 +8,14 @@ the time to load a built model from the cache in a new process.
 
 ``main`` returns the figures: ``step_cost_ratio`` (generated / built-in time per step, best of
 ``repeats``), ``rate_builtin`` and ``rate_user`` [steps/s], ``first_build_s``, ``cache_load_s``
-(UserModel(...) in a new process whose imports are done) and ``import_s`` (that process's
-import of stepreach.usermodel and the example, SymPy included).
+(UserModel(...) in a new process whose imports are done, its structured claim checked) and
+``import_s`` (that process's import of stepreach.usermodel and the example, SymPy included);
+and the regions at Fig. 3's limits (target 0.3, one thread) of the example, which claims the
+structured path, and of the same definition without the claim (the generic path), over the
+built-in IP's: ``regions_ratio_structured``, ``regions_ratio_generic`` (wall time),
+``evals_structured``, ``evals_generic``, ``evals_builtin`` (step maps) and
+``regions_max_difference`` (the largest difference of an end of C_n or of an extended set
+between the example's and the built-in's).
 """
 
 import argparse
@@ -73,6 +79,7 @@ def main(argv=None):
             t0 = time.perf_counter()
             m.step(th0, x, p)
             best[name] = min(best.get(name, np.inf), time.perf_counter() - t0)
+    figs_regions = regions(ip.IP, UserModel, 10 if args.quick else 100)
     figs = dict(
         n=n,
         repeats=repeats,
@@ -82,6 +89,7 @@ def main(argv=None):
         first_build_s=first_build,
         cache_load_s=load["load_s"],
         import_s=load["import_s"],
+        **figs_regions,
     )
     rates = f"built-in {figs['rate_builtin']:.0f} steps/s, generated {figs['rate_user']:.0f}"
     print(
@@ -89,7 +97,57 @@ def main(argv=None):
     )
     build = f"first build {first_build:.2f} s; cache load in a new process {load['load_s']:.3f} s"
     print(f"{build} (after its imports, {load['import_s']:.2f} s with SymPy)")
+    print(
+        f"regions at Fig. 3's limits, N = {figs['regions_grid']}: structured claim "
+        f"{figs['regions_ratio_structured']:.2f}x the built-in IP's time "
+        f"({figs['evals_structured']} step maps, built-in {figs['evals_builtin']}), generic "
+        f"path {figs['regions_ratio_generic']:.1f}x ({figs['evals_generic']}); largest "
+        f"difference of an end {figs['regions_max_difference']:.1e}"
+    )
     return _figures.finish(figs, args.json)
+
+
+def _ends(reg):
+    """Every end of C_n and of the extended sets, in one array (same shapes asserted)."""
+    out = [np.ravel(reg.C[n]) for n in range(reg.nsteps + 1)]
+    for u in reg.extended:
+        for n in range(1, reg.nsteps + 1):
+            out += [np.ravel(v) for v in reg.extended[u][n]]
+    return out
+
+
+def regions(definition, UserModel, grid):
+    """The example's regions (structured claim), without the claim, and the built-in's."""
+    import dataclasses
+
+    lim = dict(p_max=0.25, t_min=0.5)
+    generic = dataclasses.replace(definition, name=definition.name + "_generic", structured=False)
+    models = dict(
+        builtin=stepreach.IP(**lim),
+        structured=UserModel(definition, **lim),
+        generic=UserModel(generic, **lim),
+    )
+    secs, regs = {}, {}
+    for name, m in models.items():
+        t0 = time.perf_counter()
+        regs[name] = stepreach.compute_regions(m, 0.3, grid=grid, state=(0, 1), progress=False)
+        secs[name] = time.perf_counter() - t0
+    a, b = _ends(regs["structured"]), _ends(regs["builtin"])
+    diff = max(
+        (float(np.max(np.abs(x - y))) if x.shape == y.shape and x.size else 0.0)
+        if x.shape == y.shape
+        else np.inf
+        for x, y in zip(a, b)
+    )
+    return dict(
+        regions_grid=grid,
+        regions_ratio_structured=secs["structured"] / secs["builtin"],
+        regions_ratio_generic=secs["generic"] / secs["builtin"],
+        evals_structured=regs["structured"].stats["evals"],
+        evals_generic=regs["generic"].stats["evals"],
+        evals_builtin=regs["builtin"].stats["evals"],
+        regions_max_difference=diff if len(a) == len(b) else np.inf,
+    )
 
 
 if __name__ == "__main__":

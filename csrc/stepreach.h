@@ -162,6 +162,13 @@ typedef struct sr_user_model {
   const int *map_fail_code; /* nphases (the last unused) */
   const uintptr_t *kernels; /* 2 + nphases * (3 + SR_NFAIL) kernel addresses */
   size_t nkernels;
+  /* The claim of the region engine's structured path (docs/your-model.md, "The structured
+   * path"): structured = 1 needs nphases = 2, ny = 2, nu = 2; phase 0 ends on control
+   * end_control; phase 1 starts at configurations >= config_min (< 0). Each model made from
+   * the definition checks the claim on samples (sr_user_model_create) and refuses it with
+   * SR_EINVAL naming the promise that fails. */
+  int structured, end_control;
+  double config_min;
 } sr_user_model;
 
 /* A definition made from *desc (every array and string copied); it must outlive the models

@@ -33,6 +33,7 @@ IP = Definition(
     state=State(theta0, range=(0, 10), unit="rad / sqrt(l/g)", interval=(0, 1)),
     **biped.fields(x_st, p, 1.2, "compression"),
     start={theta: 0, rate: theta0},
+    structured=True,  # the region engine's structured path (checked, docs/your-model.md)
     phases=[
         Phase(
             stance,

@@ -132,6 +132,9 @@ def definition(law="mirror"):
         ]
         + ([Param(lead, 0.5, (0, 1))] if law == "lead" else []),
         start={theta: 0, rate: theta0},
+        # the mirror law's stance does not depend on the step length: the structured path
+        # (checked); the lead law's does, so it takes the generic path
+        structured=law == "mirror",
         phases=[
             Phase(
                 stance[0],

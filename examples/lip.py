@@ -50,6 +50,10 @@ LIP = Definition(
     ],
     outputs=["x_T", "v_T", "t_2"],
     static={"step_length_min": X - x_min, "step_length_max": x_max - X, "step_time": T - t_min},
+    # the structured path (checked); phase 1 starts at x(T) - X >= -2 (X <= 2), so below -2.5
+    # no step starts
+    structured=True,
+    config_min=-2.5,
     phases=[
         Phase(
             stance,

@@ -134,6 +134,169 @@ static int u_control_bounds(sr_step_ctx *c, sr_work *w, double *lo, double *hi) 
   return 0;
 }
 
+/* ------------------------------------------------------ the structured path's claim */
+/* Phase 1's right-hand side at (x, r): its kernels use no step input (the definition's check
+ * in Python), so w is zeros, as the backward curves' integration has it. */
+static void rhs1(const struct sr_user_def *d, const void *params, double x, double r, double *f) {
+  double y[2] = {x, r}, w[W_Q0 + 1 + SR_MAX_U] = {0};
+  d->rhs[1](0.0, y, params, w, f, NULL, NULL);
+}
+
+/* The slope dr/dx of the stable manifold of phase 1's equilibrium at (0, 0), from its
+ * Jacobian by central differences; 1 if the equilibrium is not a saddle. */
+static int stable_slope(const struct sr_user_def *d, const void *params, double *slope) {
+  const double h = 1e-6;
+  double fp[2], fm[2], J[4];
+  rhs1(d, params, h, 0.0, fp);
+  rhs1(d, params, -h, 0.0, fm);
+  J[0] = (fp[0] - fm[0]) / (2 * h);
+  J[2] = (fp[1] - fm[1]) / (2 * h);
+  rhs1(d, params, 0.0, h, fp);
+  rhs1(d, params, 0.0, -h, fm);
+  J[1] = (fp[0] - fm[0]) / (2 * h);
+  J[3] = (fp[1] - fm[1]) / (2 * h);
+  double tr = J[0] + J[3], det = J[0] * J[3] - J[1] * J[2], disc = tr * tr - 4.0 * det;
+  if (!(disc > 0.0)) return 1;
+  double lam = 0.5 * (tr - sqrt(disc)); /* the negative eigenvalue of a saddle */
+  if (!(lam < 0.0) || !(det < 0.0)) return 1;
+  double v0 = J[1], v1 = lam - J[0];
+  if (fabs(v0) < 1e-12) {
+    v0 = lam - J[3];
+    v1 = J[2];
+  }
+  if (!(fabs(v0) > 1e-12)) return 1;
+  *slope = v1 / v0;
+  return !isfinite(*slope);
+}
+
+/* The section states: (0, q) for q > 0, and for q = 0 a point on the stable manifold of the
+ * equilibrium next to it, 1e-6 before the section (as the built-in models place it). */
+static int u_section_start(const sr_step_ctx *c, double q, double *y) {
+  double k;
+  y[0] = 0.0;
+  y[1] = q;
+  if (q > 0.0) return 0;
+  if (stable_slope(udef(c), c->params, &k)) return 1;
+  y[0] = -1e-6;
+  y[1] = -1e-6 * k;
+  return !(y[1] > 0.0);
+}
+
+#define CLAIM(...) (snprintf(msg, SR_MSG, __VA_ARGS__), SR_EINVAL)
+
+/* Phase 1's promises on samples of configurations in [config_min, 0) and rates in
+ * [1e-3, 1e2]: an equilibrium at the section that is a saddle; the acceleration at rate 0 is
+ * negative (a trajectory that stops does not reach the section: those that do keep rate > 0);
+ * every path margin grows along the flow where it holds (so a margin that holds at the
+ * phase's start is smallest there; one that does not fails the step at once). */
+static int claim_phase1(const struct sr_user_def *d, const sr_model *m, char *msg) {
+  const char *nm = d->def.name;
+  double f[2], k, cmin = d->def.curve_config_min;
+  rhs1(d, m->params, 0.0, 0.0, f);
+  if (!(fabs(f[0]) <= 1e-9 && fabs(f[1]) <= 1e-9))
+    return CLAIM(
+        "model '%s', structured: phase 1 has no equilibrium at the section "
+        "(configuration 0, rate 0): dy/dt = (%g, %g) there",
+        nm, f[0], f[1]);
+  if (stable_slope(d, m->params, &k) || !(k < 0.0))
+    return CLAIM(
+        "model '%s', structured: phase 1's equilibrium at the section is not a "
+        "saddle with a stable manifold from configurations < 0 at rates > 0",
+        nm);
+  const sr_phase_def *ph = &d->def.phases[1];
+  for (int i = 0; i < 64; ++i) {
+    double x = cmin * (64 - i) / 64.0;
+    rhs1(d, m->params, x, 0.0, f);
+    if (!(f[1] < 0.0))
+      return CLAIM(
+          "model '%s', structured: at configuration %.6g and rate 0 phase 1's "
+          "acceleration is %.6g, not < 0 (a trajectory that stops could still "
+          "reach the section)",
+          nm, x, f[1]);
+    for (int j = 0; j <= 40; ++j) {
+      double y[2] = {x, 1e-3 * pow(1e5, j / 40.0)}, g[SR_MAX_ROOTS];
+      double w[W_Q0 + 1 + SR_MAX_U] = {0};
+      d->roots[1](0.0, y, m->params, w, g, NULL, NULL);
+      for (int e = 0; e < ph->nevents; ++e) {
+        if (ph->events[e].kind != SR_EV_PATH) continue;
+        double c = g[e], dc = g[e + 1];
+        ++e;
+        /* a margin below 1e-12 (under any feasibility tolerance, sr_region_ctol) at the start
+         * fails the step there, or is the boundary itself */
+        if (!isfinite(c) || fabs(c) >= SR_UNLIMITED || c <= 1e-12) continue;
+        if (!(dc >= -1e-12 * (1.0 + fabs(c))))
+          return CLAIM(
+              "model '%s', structured: phase 1's path margin '%s' falls along the "
+              "flow (d/dt = %.6g at configuration %.6g, rate %.6g): it must be "
+              "smallest at the phase's start",
+              nm, d->def.margin_names[ph->events[e - 1].margin], dc, y[0], y[1]);
+      }
+    }
+  }
+  return 0;
+}
+
+/* Phase 0's end event along the step from each of 7 states of the valid range with the end
+ * control at its box's upper end: it rises through 0 at most once, and it falls with the end
+ * control at every point (9 values across its box), so that a larger value ends phase 0
+ * later. */
+static int claim_phase0(const struct sr_user_def *d, const sr_model *m, char *msg) {
+  enum { CAP = 4096, NS = 7, NU = 9 };
+  const sr_model_def *df = &d->def;
+  int ec = df->end_control, st = 0;
+  double *tt = malloc(sizeof(double) * CAP), *yy = malloc(sizeof(double) * 2 * CAP);
+  int32_t *ph = malloc(sizeof(int32_t) * CAP);
+  sr_work *wk = NULL;
+  if (!tt || !yy || !ph || sr_work_create(m, &wk)) {
+    free(tt);
+    free(yy);
+    free(ph);
+    return sr_set_error(SR_ENOMEM, "out of memory checking a structured claim");
+  }
+  for (int i = 0; i < NS && !st; ++i) {
+    double q = d->state_range[0] + (d->state_range[1] - d->state_range[0]) * (i + 0.5) / NS;
+    double lo[SR_MAX_U], hi[SR_MAX_U], u[SR_MAX_U];
+    size_t n = 0;
+    if (sr_control_bounds(m, wk, &q, lo, hi) || !(lo[ec] < hi[ec])) continue;
+    for (int j = 0; j < df->nu; ++j) u[j] = lo[j];
+    u[ec] = hi[ec];
+    if (sr_step_trajectory(m, wk, &q, u, CAP, tt, ph, yy, &n)) continue;
+    sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &q, .u = u};
+    for (size_t k = 0; k < n && ph[k] == 0 && !st; ++k) {
+      double prev = INFINITY;
+      for (int a = 0; a < NU && !st; ++a) {
+        double g[SR_MAX_ROOTS], ua = lo[ec] + (hi[ec] - lo[ec]) * a / (NU - 1.0);
+        u[ec] = ua;
+        fill_w(&c, c.aux, 1);
+        d->roots[0](tt[k], &yy[2 * k], m->params, c.aux, g, NULL, NULL);
+        if (!(g[0] <= prev + 1e-12 * (1.0 + fabs(prev))))
+          st = CLAIM(
+              "model '%s', structured: phase 0's end event grows with %s (at %s = "
+              "%.6g, t = %.6g): a larger %s must end phase 0 later",
+              df->name, df->control_names[ec], df->state_names[0], q, tt[k], df->control_names[ec]);
+        prev = g[0];
+      }
+      u[ec] = hi[ec];
+      if (!st && k > 0 && ph[k - 1] == 0) { /* at the box's end: once >= 0, it stays */
+        double g0[SR_MAX_ROOTS], g1[SR_MAX_ROOTS];
+        fill_w(&c, c.aux, 1);
+        d->roots[0](tt[k - 1], &yy[2 * (k - 1)], m->params, c.aux, g0, NULL, NULL);
+        d->roots[0](tt[k], &yy[2 * k], m->params, c.aux, g1, NULL, NULL);
+        if (g0[0] >= 0.0 && g1[0] < 0.0)
+          st = CLAIM(
+              "model '%s', structured: phase 0's end event falls back through 0 at "
+              "t = %.6g (%s = %.6g): it must rise through 0 once",
+              df->name, tt[k], df->state_names[0], q);
+      }
+    }
+  }
+  sr_work_free(wk);
+  free(tt);
+  free(yy);
+  free(ph);
+  return st;
+}
+
 static int bad(const char *what) {
   return sr_set_error(SR_EINVAL, "user model: %s", what);
 }
@@ -311,7 +474,20 @@ int sr_user_def_create(const sr_user_model *s, sr_user_def **out) {
   m->rhs = u_rhs;
   m->roots = u_roots;
   m->control_bounds = u_control_bounds;
-  m->structured = 0; /* the generic path: a definition's claim of structure is not taken */
+  if (s->structured) {
+    if (s->nphases != 2 || s->ny != 2 || s->nu != 2 || s->end_control < 0 || s->end_control > 1 ||
+        !(s->config_min < 0.0) || !isfinite(s->config_min)) {
+      sr_user_def_free(d);
+      return bad(
+          "structured needs nphases = 2, ny = 2, nu = 2, end_control 0 or 1 and a "
+          "finite config_min < 0");
+    }
+    m->structured = 1;
+    m->end_control = s->end_control;
+    m->phase0_by_end_control = 1;
+    m->curve_config_min = s->config_min;
+    m->section_start = u_section_start;
+  }
   *out = d;
   return SR_OK;
 }
@@ -342,5 +518,14 @@ int sr_user_model_create(sr_model **out, const sr_user_def *d, const double *par
   int st = sr_model_create_def(out, &d->def, NULL, 0, lim, tol);
   if (st) return st;
   memcpy((*out)->params, v, sizeof(double) * (size_t)d->nparams);
+  if (d->def.structured) { /* the claim, checked for this instance's parameters and limits */
+    st = claim_phase1(d, *out, msg);
+    if (!st) st = claim_phase0(d, *out, msg);
+    if (st) {
+      sr_model_free(*out);
+      *out = NULL;
+      return st == SR_EINVAL ? sr_set_error(SR_EINVAL, "%s", msg) : st;
+    }
+  }
   return SR_OK;
 }

@@ -53,6 +53,7 @@ def _ip_fixed_push():
         params=[Param(p0, 0.0, (0.0, 1.0))],
         margins=[m for m in d.margins if keep(m.name)],
         static={k: v for k, v in d.static.items() if keep(k)},
+        structured=False,  # the structured path takes two controls
     )
 
 

@@ -232,6 +232,7 @@ def tiny(**kw):
         on_fail=um.End(-sp.Abs(theta)),
     )
     ph.update(kw.pop("phase0", {}))
+    last.update(kw.pop("phase1", {}))
     d = dict(
         name="tiny",
         coordinates=[theta],
@@ -247,6 +248,8 @@ def tiny(**kw):
 def test_tiny_builds():
     m = um.UserModel(tiny())
     assert m.step(0.5, 0.3, 0.1).viable
+    s = um.UserModel(tiny(name="tiny_s", structured=True))  # its claim holds
+    assert s.step(0.5, 0.3, 0.1).state == m.step(0.5, 0.3, 0.1).state
 
 
 @pytest.mark.parametrize(
@@ -282,7 +285,47 @@ def test_tiny_builds():
             dict(phase0=dict(map=um.Map({theta: -u1, rate: 1 / (u1 - sp.Rational(101, 200))}))),
             r"phases\[0\] map value 1 is not finite at the test point",
         ),
-        (dict(structured=True), r"structured: .*not supported yet"),
+        (dict(structured="yes"), r"structured must be True or False, got 'yes'"),
+        (
+            dict(
+                structured=True,
+                phase0=dict(dynamics=um.Lagrangian(rate**2 / 2 - sp.cos(theta) + u2 * theta)),
+            ),
+            r"structured: phase 0 must not use the controls; it uses u2",
+        ),
+        (
+            dict(structured=True, phase0=dict(end=um.Event(theta - u1 - u2, 1))),
+            r"structured: phases\[0\]\.end must depend on one control .*\['u1', 'u2'\]",
+        ),
+        (
+            dict(
+                structured=True,
+                controls=[um.Control(u1, (0.01, 1), (0.01, 1))],
+                phase0=dict(map=um.Map({theta: -u1, rate: rate})),
+            ),
+            r"structured: the structured path takes two phases, one coordinate and two "
+            r"controls; this definition has 2 phases, an ODE state of 2 values and 1 controls",
+        ),  # fmt: skip
+        (
+            dict(structured=True, phase1=dict(finish=um.End(2 * rate))),
+            r"structured: phases\[1\]\.finish's result must be the rate",
+        ),
+        (
+            dict(structured=True, phase1=dict(end=um.Event(theta + 0.1, 1))),
+            r"structured: phases\[1\]\.end must be the configuration rising through 0",
+        ),
+        (
+            dict(
+                structured=True,
+                phase1=dict(dynamics=um.Lagrangian(rate**2 / 2 - q0 * sp.cos(theta))),
+            ),
+            r"structured: phase 1 must not use t, the section state, .*; it uses q0",
+        ),  # fmt: skip
+        (
+            dict(structured=True, phase0=dict(map=um.Map({theta: -u1 - theta, rate: rate}))),
+            r"structured: phase 1's start configuration .* give config_min",
+        ),
+        (dict(structured=True, config_min=0.5), r"config_min must be a finite number < 0"),
         (
             dict(phase0=dict(fails=[um.Event(rate, -1, "tumble")])),
             r"phases\[0\]\.fails\[0\]: failure must be one of",

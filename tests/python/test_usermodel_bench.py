@@ -34,3 +34,8 @@ def test_usermodel_benchmark_quick(tmp_path):
     ):
         assert isinstance(f[k], float) and math.isfinite(f[k]) and f[k] > 0, k
     assert f["n"] == 200
+    for k in ("regions_ratio_structured", "regions_ratio_generic"):
+        assert isinstance(f[k], float) and math.isfinite(f[k]) and f[k] > 0, k
+    # the example's regions (structured claim) are the built-in IP's
+    assert f["regions_grid"] == 10 and f["regions_max_difference"] <= 1e-9
+    assert f["evals_structured"] < f["evals_generic"]

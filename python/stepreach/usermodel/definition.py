@@ -177,8 +177,11 @@ class Definition:
     section state: a list, or a dict coordinate/rate -> expression); ``static`` margins at
     the step's start (name -> expression of the state, controls, parameters and limits);
     ``margins`` (every margin in the order a step meets them: the first negative one names
-    the failure); ``outputs`` (names); ``phases``. ``structured=True`` would claim the
-    region engine's structured path (sr_model.h): not supported yet (refused)."""
+    the failure); ``outputs`` (names); ``phases``. ``structured=True`` claims the region
+    engine's structured path, which the definition's step must have (checked symbolically
+    before building and on samples by every model made from it: usermodel.structure);
+    ``config_min``, for a structured definition, the lowest configuration phase 1 starts at
+    (default: found from the map)."""
 
     name: str
     state: State
@@ -192,6 +195,7 @@ class Definition:
     outputs: tuple = ()
     static: dict = field(default_factory=dict)
     structured: bool = False
+    config_min: float | None = None
 
 
 def failure_code(name, where: str) -> int:

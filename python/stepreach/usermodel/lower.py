@@ -26,6 +26,7 @@ from .definition import (
     t,
 )
 from .errors import DefinitionError
+from .structure import claim
 
 NFAIL = len(FAILURE_NAMES)
 MAX_EVENTS = 16
@@ -102,13 +103,6 @@ class _Lowering:
             )
         if not isinstance(d.name, str) or not d.name.isidentifier():
             raise DefinitionError(f"name must be an identifier, got {d.name!r}")
-        if d.structured:
-            raise DefinitionError(
-                "structured: claiming the region engine's structured path is "
-                "not supported yet for user models (the claim would have to "
-                "be checked); leave structured=False (the generic path gives "
-                "the same regions)"
-            )
         if not isinstance(d.controls, (list, tuple)) or not 1 <= len(d.controls) <= 2:
             n = len(d.controls) if isinstance(d.controls, (list, tuple)) else d.controls
             raise DefinitionError(f"controls: a model has 1 or 2 controls, got {n}")
@@ -286,6 +280,7 @@ class _Lowering:
             if e.free_symbols & (set(self.Y) | {t}):
                 raise DefinitionError("start and static may not use the ODE state or t")
         ks.append(Kernel("k_begin", begin))
+        info = []  # per phase, what the structured path's claim is checked on
         bounds = []
         for i, c in enumerate(d.controls):
             try:
@@ -309,6 +304,9 @@ class _Lowering:
             where = f"phases[{k}]"
             last = k == len(d.phases) - 1
             ydot, solve = self.dynamics(ph.dynamics, where)
+            mf = [x for r in solve[0] for x in r] + list(solve[1]) if solve else []
+            info.append(dict(dynamics=list(ydot) + mf, ydot0=ydot[0], fails=[], path=[]))
+            info[k].update(path_names=list(ph.path or {}), start=[e for _, e in begin[: self.ny]])
             ks.append(Kernel(f"k{k}_rhs", [(f"v[{i}]", e) for i, e in enumerate(ydot)], solve))
             slots = []  # (kind, dir, code, margin, expr)
             if not isinstance(ph.end, Event):
@@ -322,6 +320,7 @@ class _Lowering:
                     self.expr(ph.end.expr, f"{where}.end"),
                 )
             )
+            info[k].update(end=slots[0][4], direction=slots[0][1])
             fin = {}
             for i, ev in enumerate(ph.fails):
                 w = f"{where}.fails[{i}]"
@@ -329,6 +328,7 @@ class _Lowering:
                     raise DefinitionError(f"{w} must be an Event, got {ev!r}")
                 code = failure_code(ev.failure, w)
                 slots.append((EV_FAIL, self._dir(ev.direction, w), code, 0, self.expr(ev.expr, w)))
+                info[k]["fails"].append(slots[-1][4])
                 if ev.finish is not None:
                     if code in fin:
                         raise DefinitionError(
@@ -346,6 +346,7 @@ class _Lowering:
                 mi = self.margin[name]
                 slots.append((EV_PATH, 0, failure_code(d.margins[mi].failure, w), mi, ce))
                 slots.append((0, 0, 0, 0, rate))
+                info[k]["path"] += [ce, rate]
             if len(slots) > MAX_EVENTS:
                 raise DefinitionError(
                     f"{where}: at most {MAX_EVENTS} root slots (a path "
@@ -385,6 +386,7 @@ class _Lowering:
                     raise DefinitionError(f"{where}.finish: only the last phase has a finish")
                 m = ph.map
                 to = self.ystate(m.to, f"{where}.map.to")
+                info[k]["to0"] = to[0]
                 pieces = []
                 for i, r in enumerate(m.require or ()):
                     w = f"{where}.map.require[{i}]"
@@ -416,10 +418,17 @@ class _Lowering:
                 fin[code] = self.end(e, f"{where}.ends[{name!r}]")
             default = self.end(ph.on_fail, f"{where}.on_fail")
             ok = self.end(ph.finish, f"{where}.finish") if last else default
+            if last:
+                info[k].update(result=ok[0][1], finish_margins=list(ph.finish.margins or {}))
             for code in range(NFAIL):
                 body = ok if code == 0 else fin.get(code, default)
                 ks.append(Kernel(f"k{k}_fin{code}", body))
         layout = self._layout(nev, kinds, dirs, codes, mgs, mapfail)
+        layout.update(structured=0, end_control=0, config_min=0.0)
+        if d.structured is True:
+            layout.update(claim(self, info))
+        elif d.structured is not False:
+            raise DefinitionError(f"structured must be True or False, got {d.structured!r}")
         low = Lowered(d, self.ny, ks, layout)
         self.test_point(low)
         return low

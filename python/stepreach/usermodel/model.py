@@ -77,6 +77,9 @@ def _user_def(mod, layout, names, key):
         addr = [
             int(mod.ffi.cast("uintptr_t", mod.ffi.addressof(mod.lib, n))) if n else 0 for n in names
         ]
+        s.structured = int(layout.get("structured", 0))
+        s.end_control = int(layout.get("end_control", 0))
+        s.config_min = float(layout.get("config_min", 0.0))
         s.kernels = arr("uintptr_t", addr)
         s.nkernels = len(addr)
         out = ffi.new("sr_user_def **")
