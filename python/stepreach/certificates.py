@@ -21,8 +21,10 @@ The two points are ``tol`` apart, and the end is right to ``tol`` when the brack
 
 :func:`brackets` gives the brackets with both steps taken by the model itself (the engine's
 integrator); :func:`verify` takes both steps of every bracket again with CVODE's BDF method
-at tolerances 100 times tighter and reports each bracket that does not hold; it does not run
-the engine. All quantities are non-dimensional (m = l = g = 1).
+at tolerances 100 times tighter (or, for a user model, ``integrator="dop853"``: a step driven
+in Python on the definition's right-hand side, integrated by scipy's DOP853) and reports each
+bracket that does not hold; it does not run the engine. All quantities are non-dimensional
+(m = l = g = 1).
 """
 
 from __future__ import annotations
@@ -343,13 +345,53 @@ def brackets(reg, *, model: Model | None = None, threads: int = 1) -> Brackets:
     return _judge(m, reg, points(reg), "the model's own integrator", threads)
 
 
-def verify(reg, *, model: Model | None = None, tol_factor: float = 0.01, threads: int = 1):
-    """Take both steps of every bracket of ``reg`` (a Regions) again with CVODE's BDF method at
-    rtol and atol ``tol_factor`` times the model's (rtol at least 1e-15) and return the
-    :class:`Brackets`: ``.ok`` if every bracket holds, ``.failed`` and ``.format()`` for the
-    ones that do not (a wrong end). ``model``: the result's model (default
-    ``reg.rebuild_model()``). The engine is not run."""
+#: the integrators :func:`verify` takes its steps with: CVODE's BDF method (every model), and
+#: scipy's DOP853 on the definition's right-hand side in Python (user models only)
+INTEGRATORS = ("bdf", "dop853")
+
+
+def _python_steps(base: Model):
+    """``base``'s steps taken in Python by scipy's DOP853 (stepreach.usermodel.pystep), or
+    InvalidArgument naming ``integrator`` for a model without a right-hand side in Python."""
+    try:
+        from .usermodel.model import UserModel
+        from .usermodel.pystep import DOP853Model
+    except ImportError:  # no SymPy or SciPy: there is no user model either
+        UserModel = None
+    if UserModel is None or not isinstance(base, UserModel):
+        raise InvalidArgument(
+            f"integrator 'dop853' needs a model whose right-hand side is in Python (a user "
+            f"model, stepreach.usermodel); model {base.name!r} is built in: use integrator "
+            f"'bdf' (integrator must be one of {', '.join(map(repr, INTEGRATORS))})"
+        )
+    return DOP853Model(base)
+
+
+def verify(
+    reg,
+    *,
+    model: Model | None = None,
+    tol_factor: float = 0.01,
+    threads: int = 1,
+    integrator: str = "bdf",
+):
+    """Take both steps of every bracket of ``reg`` (a Regions) again with another integrator
+    and return the :class:`Brackets`: ``.ok`` if every bracket holds, ``.failed`` and
+    ``.format()`` for the ones that do not (a wrong end). ``integrator``: "bdf", CVODE's BDF
+    method at rtol and atol ``tol_factor`` times the model's (rtol at least 1e-15); or, for a
+    user model (stepreach.usermodel), "dop853": the step driven in Python on the
+    definition's right-hand side, integrated by scipy's DOP853 (rtol = atol = 1e-12;
+    ``tol_factor`` is not used), the rule of a confirmed step still the C library's.
+    ``model``: the result's model (default ``reg.rebuild_model()``). The engine is not run."""
+    if integrator not in INTEGRATORS:
+        raise InvalidArgument(
+            f"integrator must be one of {', '.join(map(repr, INTEGRATORS))}, got {integrator!r}"
+        )
     threads = threads_arg(threads)
     base = reg.rebuild_model() if model is None else model
+    if integrator == "dop853":
+        chk = _python_steps(base)
+        how = f"scipy DOP853 in Python, rtol {chk.rtol:g}, atol {chk.atol:g}"
+        return _judge(chk, reg, points(reg), how, threads)
     chk = RecheckModel(base, tol_factor)
     return _judge(chk, reg, points(reg), f"CVODE BDF, tolerances x{tol_factor:g}", threads)

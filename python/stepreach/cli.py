@@ -242,9 +242,17 @@ def _regions(args) -> int:
     for w in wrote:
         print(f"wrote {w}")
     if args.verify:
-        rep = stepreach.verify(reg, model=model, threads=_threads_default(args.threads))
-        print(f"verify: {rep.format()}")
-        return 0 if rep.ok else 1
+        from .certificates import INTEGRATORS
+
+        # every model by CVODE's BDF; a user model by scipy's DOP853 in Python too
+        ok = True
+        for how in INTEGRATORS if user else INTEGRATORS[:1]:
+            rep = stepreach.verify(
+                reg, model=model, threads=_threads_default(args.threads), integrator=how
+            )
+            print(f"verify: {rep.format()}")
+            ok = ok and rep.ok
+        return 0 if ok else 1
     return 0
 
 
@@ -600,7 +608,8 @@ def _main(argv, out) -> int:
         "--verify",
         action="store_true",
         help="re-integrate the bracket of every extended region end with CVODE's BDF method "
-        "at tolerances 100 times tighter (stepreach.verify); exit 1 if one does not hold",
+        "at tolerances 100 times tighter (stepreach.verify), and for a user model also with "
+        "scipy's DOP853 in Python; exit 1 if one does not hold",
     )
     r.add_argument(
         "--kernel-max-steps",

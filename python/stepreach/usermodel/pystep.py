@@ -223,7 +223,12 @@ class PyStepper:
         scale = max(float(np.max(np.abs(y0))), 1e-280) if y0.size else 1.0
         atol = self.atol * min(1.0, scale)
         sol = DOP853(fun, 0.0, y0, self.horizon, rtol=self.rtol, atol=atol)
-        t_lo, g_lo = 0.0, g
+        ne = len(ev)
+        # each slot's lower bracket (time, value); slots that are exactly 0 there are probed
+        # just after it (CVODE's rule: a function 0 where the search starts is not a root there,
+        # its sign is taken just after), else stay inactive until they are nonzero
+        t_lo, g_lo = [0.0] * ne, list(g)
+        probe = {i for i in range(ne) if g_lo[i] == 0.0}
         term, t_end, y_end = 0, None, None
         nsteps = 0
         while t_end is None:
@@ -243,14 +248,17 @@ class PyStepper:
             g_hi = self._roots(k, t_hi, y_hi, w)
             dense = None
             while True:  # the roots in (t_lo, t_hi], earliest first
-                hit = [i for i in range(len(ev)) if _crossed(g_lo[i], g_hi[i], dirs[i])]
+                if probe:
+                    dense = dense or sol.dense_output()
+                    self._probe(k, probe, dense, t_lo, g_lo, t_hi, w)
+                    probe = set()
+                hit = [i for i in range(ne) if _crossed(g_lo[i], g_hi[i], dirs[i])]
                 if not hit:
                     break
-                if dense is None:
-                    dense = sol.dense_output()
+                dense = dense or sol.dense_output()
                 ts, gs, ys = t_hi, g_hi, y_hi
                 for i in hit:
-                    tr = self._locate(k, i, dense, t_lo, t_hi, g_lo[i], dirs[i], w)
+                    tr = self._locate(k, i, dense, t_lo[i], t_hi, g_lo[i], dirs[i], t_hi - sol.t_old, w)
                     if tr < ts:
                         ts = tr
                 if ts < t_hi:
@@ -258,7 +266,7 @@ class PyStepper:
                     gs = self._roots(k, ts, ys, w)
                 ended, failed = False, 0
                 for i, (kind, _, code, m) in enumerate(ev):
-                    if not _crossed(g_lo[i], gs[i], dirs[i]):
+                    if not (t_lo[i] < ts and _crossed(g_lo[i], gs[i], dirs[i])):
                         continue
                     if kind == EV_END:
                         ended = True
@@ -274,31 +282,46 @@ class PyStepper:
                     t_end, y_end = ts, np.array(ys, dtype=float)
                     break
                 # a non-terminal root (a path constraint's crossing or minimum): go on
-                t_lo, g_lo = ts, gs
+                probe = {i for i in range(ne) if gs[i] == 0.0 and g_lo[i] != 0.0}
+                t_lo, g_lo = [ts] * ne, list(gs)
                 if ts >= t_hi:
                     break
             if t_end is None:
-                t_lo, g_lo = t_hi, g_hi
+                probe = {i for i in range(ne) if g_hi[i] == 0.0 and g_lo[i] != 0.0}
+                t_lo, g_lo = [t_hi] * ne, list(g_hi)
         g = self._roots(k, t_end, y_end, w)
         self._fold(k, g, mg)
         return t_end, y_end, term
 
-    def _locate(self, k, i, dense, a, b, ga, direction, w):
-        """The time in (a, b] at which root slot i of phase k has crossed (CVODE returns the
-        end of its bracket, past the root)."""
+    def _probe(self, k, slots, dense, t_lo, g_lo, t_hi, w):
+        """Slots exactly 0 at their lower bracket: their value just after it (the first
+        nonzero one at 1e-12, 1e-9, 1e-6, 1e-3 of the way to t_hi) becomes the bracket."""
+        for frac in (1e-12, 1e-9, 1e-6, 1e-3):
+            for i in sorted(slots):
+                if g_lo[i] != 0.0:
+                    continue
+                ts = t_lo[i] + frac * (t_hi - t_lo[i])
+                gi = self._roots(k, ts, dense(ts), w)[i]
+                if gi != 0.0:
+                    t_lo[i], g_lo[i] = ts, gi
+
+    def _locate(self, k, i, dense, a, b, ga, direction, h, w):
+        """The time in (a, b] at which root slot i of phase k is reported: past its root by
+        half of CVODE's root tolerance 100 eps (|t| + |h|) (h: the step), the middle of where
+        CVODE reports it (the end of its last bracket, on the crossed side)."""
         f = lambda s: self._roots(k, s, dense(s), w)[i]  # noqa: E731
+        ttol = 100 * np.finfo(float).eps * (abs(b) + abs(h))
         try:
-            r = brentq(f, a, b, xtol=1e-300, rtol=4 * np.finfo(float).eps, maxiter=200)
+            r = brentq(f, a, b, xtol=0.25 * ttol, rtol=4 * np.finfo(float).eps, maxiter=200)
         except ValueError:  # no sign change of f on [a, b] as evaluated (roundoff)
             return b
         x = r
-        for _ in range(64):  # the first float past the root on the crossed side
+        for _ in range(8):  # on the crossed side
             if _crossed(ga, f(x), direction):
-                return x
-            x = np.nextafter(x, math.inf) if x < b else b
-            if x >= b:
-                return b
-        return min(max(x, a), b)
+                break
+            x = min(x + 0.25 * ttol, b)
+        past = min(x + 0.5 * ttol, b)
+        return past if _crossed(ga, f(past), direction) else x
 
     # -- one step --
     def step(self, q0, u):
