@@ -126,3 +126,12 @@ def test_verify_benchmark_tiny(tmp_path):
     for r in f["rows"]:
         assert r["holds"] and r["own_holds"] and r["ends"] > 0 and r["verify_maps"] > 0
         assert positive(r["verify_over_compute"]) and positive(r["own_over_compute"])
+
+
+def test_verify_benchmark_user_model_tiny(tmp_path):
+    args = ["--cases", "fig3", "--grid", "8", "--threads", "1", "--user-grid", "6"]
+    f = figures(tmp_path, "verify.py", *args, timeout=300)
+    u = f["user"]
+    assert u["case"] == "ip_user" and u["N"] == 6 and u["holds"] and u["ends"] > 0
+    assert u["dop853_maps"] > 0 and positive(u["dop853_over_compute"])
+    assert positive(u["dop853_over_bdf"])

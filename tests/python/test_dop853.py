@@ -54,8 +54,18 @@ def _lip():
     return um.UserModel(example("lip").LIP, t_min=0.3, x_max=0.8)
 
 
+_EXAMPLES = {}
+
+
+def _example(name):
+    """examples/<name>.py, imported once (the leg-mass definitions take seconds)."""
+    if name not in _EXAMPLES:
+        _EXAMPLES[name] = example(name)
+    return _EXAMPLES[name]
+
+
 def _legmass(law):
-    ex = example("legmass")
+    ex = _example("legmass")
     return um.UserModel(ex.MIRROR if law == "mirror" else ex.LEAD, mass_ratio=0.3, b=0.4, **FIG3)
 
 
@@ -144,8 +154,10 @@ def test_the_python_step_of_the_slip_keeps_its_energy():
 
 @pytest.fixture(scope="module")
 def ip_result():
+    """The user IP's result at a small grid and its DOP853 re-check."""
     m = _ip()
-    return m, stepreach.compute_regions(m, 0.3, grid=8, max_steps=2, state=(0, 1), progress=False)
+    reg = stepreach.compute_regions(m, 0.3, grid=8, max_steps=2, state=(0, 1), progress=False)
+    return m, reg, stepreach.verify(reg, model=m, integrator="dop853")
 
 
 def _corrupt(reg, n, c, i, k, side, shift):
@@ -165,8 +177,7 @@ def _corrupt(reg, n, c, i, k, side, shift):
 
 
 def test_every_bracket_of_a_user_model_holds_under_dop853(ip_result):
-    m, reg = ip_result
-    v = stepreach.verify(reg, model=m, integrator="dop853")
+    m, reg, v = ip_result
     assert v.ok, v.format()
     assert "DOP853" in v.integrator and v.step_maps >= len(v) > 20
     assert set(v.outside_fails) >= {"control box"}
@@ -179,8 +190,7 @@ def test_a_corrupted_end_is_caught_by_dop853(ip_result, control, direction):
     outward (its witness with it: no viable step there) or inward (a step tol beyond it still
     works, or the moved witness leaves the set): the DOP853 re-check reports that bracket,
     and it alone."""
-    m, reg = ip_result
-    v = stepreach.verify(reg, model=m, integrator="dop853")
+    m, reg, v = ip_result
     p = v.points
     sel = np.flatnonzero((p.control == control) & (v.outside_fails != "control box"))
     assert sel.size
@@ -206,7 +216,7 @@ def test_a_corrupted_end_is_caught_by_dop853(ip_result, control, direction):
 
 
 def test_the_integrator_is_checked(ip_result):
-    m, reg = ip_result
+    m, reg, _ = ip_result
     with pytest.raises(InvalidArgument, match=r"integrator must be one of 'bdf', 'dop853'"):
         stepreach.verify(reg, model=m, integrator="rk45")
     ref = stepreach.compute_regions(stepreach.IP(**FIG3), 0.3, grid=4, max_steps=1, progress=False)

@@ -34,6 +34,7 @@ from .errors import BuildError
 from .lower import lower
 
 _loaded: dict = {}  # key -> (lib, ffi, layout, names) of this process
+_lowered: dict = {}  # key -> the Lowered of a definition this process built or lowered
 _lock = threading.Lock()
 
 
@@ -121,6 +122,7 @@ def _compile_into(tmp: pathlib.Path, key: str, d: Definition) -> None:
     import cffi
 
     low = lower(d)  # every check, before any C is written
+    _lowered[key] = low
     src, names = source(low)
     mod = _module_name(key)
     ffi = cffi.FFI()
@@ -154,6 +156,15 @@ def _compiler_message(c_file: pathlib.Path) -> str:
     except (OSError, subprocess.SubprocessError) as e:
         return str(e)
     return (r.stderr or r.stdout).strip()
+
+
+def lowered(d: Definition, key: str):
+    """The lowered kernels of definition ``d`` of cache key ``key`` (kept from its build in
+    this process, else lowered again), for the steps taken in Python (pystep.py)."""
+    with _lock:
+        if key not in _lowered:
+            _lowered[key] = lower(d)
+        return _lowered[key]
 
 
 def build(d: Definition):

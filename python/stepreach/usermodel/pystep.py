@@ -28,7 +28,8 @@ from .._stepreach_ffi import lib
 from ..errors import InvalidArgument, SolverError
 from ..models import FAILURE_NAMES, StepResult, float_array_arg, threads_arg
 from .definition import t as T_SYMBOL
-from .lower import EV_END, EV_FAIL, EV_PATH, Lowered, lower
+from .build import lowered
+from .lower import EV_END, EV_FAIL, EV_PATH, Lowered
 
 #: DOP853's tolerances of the re-check (relative, absolute; the absolute one follows the size
 #: of a phase's initial state when that is small, as the C driver's does)
@@ -125,7 +126,16 @@ class PyStepper:
         self.horizon, self.rtol, self.atol = float(horizon), float(rtol), float(atol)
         d = low.definition
         na = len(d.coordinates)
-        mk = lambda k: None if k is None else _Kernel(k, low.ny, len(self.p), 5 + self.nu, na)  # noqa: E731
+        made = {}  # one callable per distinct body (most finishes share the phase's on_fail)
+
+        def mk(kern):
+            if kern is None:
+                return None
+            key = (tuple(kern.assign), None if kern.solve is None else id(kern.solve))
+            if key not in made:
+                made[key] = _Kernel(kern, low.ny, len(self.p), 5 + self.nu, na)
+            return made[key]
+
         ks = [mk(k) for k in low.kernels]
         self.begin_k, self.bounds_k = ks[0], ks[1]
         per = 3 + NFAIL
@@ -373,9 +383,6 @@ class PyStepper:
         return q1[0], out, mg, code
 
 
-_lowered: dict = {}  # definition key -> Lowered, for this process
-
-
 class DOP853Model:
     """A user model whose steps are taken in Python by scipy's DOP853 (:class:`PyStepper`),
     with the names, limits and parameters of ``base`` (a UserModel). It has what the
@@ -396,8 +403,6 @@ class DOP853Model:
         for name, v in (("rtol", rtol), ("atol", atol)):
             if not (isinstance(v, (int, float)) and 1e-14 <= v <= 1e-3):
                 raise InvalidArgument(f"{name} must be in [1e-14, 1e-3], got {v!r}")
-        if base.key not in _lowered:
-            _lowered[base.key] = lower(base.definition)
         self.base = base
         self._m = base._m
         for a in (
@@ -416,7 +421,7 @@ class DOP853Model:
             setattr(self, a, getattr(base, a))
         self.rtol, self.atol = float(rtol), float(atol)
         self.stepper = PyStepper(
-            _lowered[base.key],
+            lowered(base.definition, base.key),
             [base.param_values[n] for n in base.param_values],
             base.limits,
             base.tolerances["horizon"],
