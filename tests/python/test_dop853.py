@@ -83,20 +83,15 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
-def test_the_python_step_is_the_c_step(case):
-    """200 random steps (fixed seed): the same failure where no margin is within 1e-8 of 0,
-    and there the next state, the outputs and every margin within 1e-8 (the same margins
-    reached)."""
-    make, ranges = CASES[case]
-    m = make()
+def _assert_same_steps(m, ranges, seed=31, n=200):
+    """n random steps (fixed seed) of user model m in C and in Python: the same failure where
+    no margin is within 1e-8 of 0, and there the next state, the outputs and every margin
+    within 1e-8 (relative above 1; the same margins reached). Returns the C failure codes."""
     py = DOP853Model(m)
-    rng = np.random.default_rng(31)
-    n = 200
+    rng = np.random.default_rng(seed)
     v = [rng.uniform(lo, hi, n) for lo, hi in ranges]
     u = np.stack(v[1:], axis=-1)
     c, p = m.step_arrays(v[0], u), py.step_arrays(v[0], u)
-    assert len(set(c.failure_code)) >= 3 and (c.failure_code == 0).sum() >= 10
     near = np.zeros(n, dtype=bool)
     for k in m.margin_names:
         near |= np.abs(c.margins[k]) <= NEAR
@@ -117,6 +112,24 @@ def test_the_python_step_is_the_c_step(case):
     plo, phi = py.control_bounds(v[0])
     np.testing.assert_allclose(plo, lo, rtol=0, atol=1e-12)
     np.testing.assert_allclose(phi, hi, rtol=0, atol=1e-12)
+    return c.failure_code
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_python_step_is_the_c_step(case):
+    """Every example: viable steps and several failures (failure events, maps that refuse)
+    alike in C and in Python."""
+    make, ranges = CASES[case]
+    codes = _assert_same_steps(make(), ranges)
+    assert len(set(codes)) >= 3 and (codes == 0).sum() >= 10
+
+
+def test_the_python_step_is_the_c_step_at_the_horizon():
+    """A horizon (0.6) shorter than many stances: the steps that reach it fail as "stall"
+    in both, with the same state, outputs and margins."""
+    m = um.UserModel(_example("ip").IP, horizon=0.6, **FIG3)
+    codes = _assert_same_steps(m, [(0.05, 1.3), (0.3, 1.6), (0.0, 0.25)], seed=3, n=100)
+    assert (codes == stepreach.FAILURE_NAMES.index("stall")).sum() >= 10
 
 
 def test_the_python_step_of_the_ip_is_its_closed_form():

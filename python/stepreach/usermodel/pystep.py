@@ -27,8 +27,8 @@ from scipy.optimize import brentq
 from .._stepreach_ffi import lib
 from ..errors import InvalidArgument, SolverError
 from ..models import FAILURE_NAMES, StepResult, float_array_arg, threads_arg
-from .definition import t as T_SYMBOL
 from .build import lowered
+from .definition import t as T_SYMBOL
 from .lower import EV_END, EV_FAIL, EV_PATH, Lowered
 
 #: DOP853's tolerances of the re-check (relative, absolute; the absolute one follows the size
@@ -40,12 +40,13 @@ MAX_STEPS = 200_000
 NFAIL = len(FAILURE_NAMES)
 FAIL_STALL = FAILURE_NAMES.index("stall")
 _SYM = re.compile(r"^([yapw])\[(\d+)\]$")
-_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError, np.linalg.LinAlgError)
 
 
 class _Kernel:
-    """One lowered kernel as Python: ``__call__(t, y, p, w)`` -> {"v"|"out"|"mg": [(i, value)]}
-    (the accelerations a = M^-1 F solved first when the kernel needs them)."""
+    """One lowered kernel as Python: ``values(t, y, p, w)``, the values it assigns (to
+    ``targets``, ("v" | "out" | "mg", index) each), and ``apply``, which writes them as the C
+    kernel does (the accelerations a = M^-1 F solved first when the kernel needs them)."""
 
     def __init__(self, kern, ny, nparams, nw, na):
         names = {"y": ny, "a": na, "p": nparams, "w": nw}
@@ -172,7 +173,10 @@ class PyStepper:
         lo, hi = lay["state_range"]
         vals = [(lay["state_name"], q0, lo, hi)]
         cr = lay["control_range"]
-        vals += [(n, x, cr[2 * i], cr[2 * i + 1]) for i, (n, x) in enumerate(zip(lay["control_names"], u))]
+        vals += [
+            (n, x, cr[2 * i], cr[2 * i + 1])
+            for i, (n, x) in enumerate(zip(lay["control_names"], u))
+        ]
         for name, v, a, b in vals:
             if not (math.isfinite(v) and a <= v <= b):
                 raise InvalidArgument(f"{name} must be finite and in [{a:g}, {b:g}], got {v!r}")
@@ -268,7 +272,9 @@ class PyStepper:
                 dense = dense or sol.dense_output()
                 ts, gs, ys = t_hi, g_hi, y_hi
                 for i in hit:
-                    tr = self._locate(k, i, dense, t_lo[i], t_hi, g_lo[i], dirs[i], t_hi - sol.t_old, w)
+                    tr = self._locate(
+                        k, i, dense, t_lo[i], t_hi, g_lo[i], dirs[i], t_hi - sol.t_old, w
+                    )
                     if tr < ts:
                         ts = tr
                 if ts < t_hi:
@@ -375,9 +381,7 @@ class PyStepper:
             )
         unreached, unlimited = lib.SR_UNREACHED, lib.SR_UNLIMITED
         mg = [
-            -math.inf
-            if math.isnan(m) or m <= unreached
-            else (math.inf if m >= unlimited else m)
+            -math.inf if math.isnan(m) or m <= unreached else (math.inf if m >= unlimited else m)
             for m in mg
         ]
         return q1[0], out, mg, code
@@ -389,8 +393,6 @@ class DOP853Model:
     re-check of certificates needs of a model (``step_arrays``, ``control_bounds``, the
     names); the engine's rule for a confirmed step (C's sr_region_step_confirms) stays
     ``base``'s (``_m``). ``rtol``, ``atol``: DOP853's tolerances."""
-
-    integrator = "scipy DOP853"
 
     def __init__(self, base, rtol: float = RTOL, atol: float = ATOL):
         from .model import UserModel
@@ -441,8 +443,7 @@ class DOP853Model:
             shape = np.broadcast_shapes(q0.shape, u.shape[:-1])
         except ValueError:
             raise InvalidArgument(
-                f"state and control arrays do not broadcast: shapes {q0.shape} and "
-                f"{u.shape[:-1]}"
+                f"state and control arrays do not broadcast: shapes {q0.shape} and {u.shape[:-1]}"
             ) from None
         n = math.prod(shape)
         if n == 0:
@@ -480,7 +481,9 @@ class DOP853Model:
     def step(self, q0, *controls) -> StepResult:
         """One or more steps with the controls given one by one (broadcast together)."""
         if len(controls) != self.nu:
-            raise InvalidArgument(f"step takes the state and {self.nu} controls, got {len(controls)}")
+            raise InvalidArgument(
+                f"step takes the state and {self.nu} controls, got {len(controls)}"
+            )
         arrays = np.broadcast_arrays(*[float_array_arg("u", c) for c in (q0,) + controls])
         return self.step_arrays(arrays[0], np.stack(arrays[1:], axis=-1))
 
