@@ -261,3 +261,26 @@ def test_regions_verify_of_a_user_model_runs_dop853_too(capsys):
     assert rc == 0 and len(lines) == 2, out
     assert "BDF" in lines[0] and "DOP853" in lines[1]
     assert all("every bracket holds" in ln for ln in lines)
+
+
+def test_the_slip_brackets_hold_under_dop853_and_a_corrupted_end_is_caught():
+    """One control (the SLIP's angle of attack): every bracket of a small result holds under
+    the DOP853 re-check, and an end the search decided, moved 10 tol outward with its
+    witness, is reported (its inside point fails), alone."""
+    m = _slip()
+    pv = m.param_values
+    target = pv["m"] * pv["g"] * 0.85 / pv["E"]  # the apex height 0.85 m
+    reg = stepreach.compute_regions(
+        m, target, grid=5, max_steps=2, state=m.state_interval, progress=False
+    )
+    v = stepreach.verify(reg, model=m, integrator="dop853")
+    assert v.ok and len(v) >= 6, v.format()
+    p = v.points
+    sel = np.flatnonzero(v.outside_fails != "control box")
+    assert sel.size
+    r = sel[0]
+    n, i, side = int(p.n[r]), int(p.index[r]), int(p.side[r])
+    k = int(np.flatnonzero(reg.extended["alpha"][n][i][:, side] == p.end[r])[0])
+    bad = _corrupt(reg, n, 0, i, k, side, (1 if side == 1 else -1) * 10 * reg.tol)
+    chk = stepreach.verify(bad, model=m, integrator="dop853")
+    assert chk.failed.size == 1 and not chk.inside_ok[chk.failed[0]], chk.format()
