@@ -341,6 +341,26 @@ int sr_regions_extended(const sr_regions *r, int n, int c, size_t i, const doubl
  * with control c at interval k's lower end, then at its upper end (u[4k + c] is that end). */
 int sr_regions_extended_ends(const sr_regions *r, int n, int c, size_t i, const double **u,
                              size_t *count);
+/* The ends of C_n (n in [0, nsteps]; the count intervals of sr_regions_C) and their witnesses:
+ * for interval k's lower end (side 0), then its upper end (side 1), w[6 k + 3 side ..
+ * 6 k + 3 side + 2] is the state (the end itself) and the controls (u0, u1; u1 = 0 for a model
+ * with one control) of a step the engine confirmed viable from that state and landing in
+ * C_(n-1) (to ctol: sr_region_step_confirms), and kind[2 k + side] what the end is (SR_END_*);
+ * w is NaN where kind is not SR_END_WITNESS. An end of C_n that is an end of C_(n-1) keeps
+ * C_(n-1)'s witness (it lands in C_(n-2), within C_(n-1)); C_inf's are those of the last C_n. */
+#define SR_END_WITNESS 0 /* refined between grid states: its witness is in w */
+#define SR_END_BOUND   1 /* the state interval's own bound (state_lo or state_hi), not refined */
+#define SR_END_TARGET  2 /* an end of the target C_0 (given, not computed) */
+#define SR_END_NONE    3 /* no confirmed step at the end was kept (an end not certified) */
+int sr_regions_C_ends(const sr_regions *r, int n, const double **w, const int32_t **kind,
+                      size_t *count);
+/* The same for the kernel's ends (the count intervals of sr_regions_kernel; none when the kernel
+ * was not computed): each witness lands in the previous kernel iterate K_(k-1)
+ * (sr_regions_kernel_previous), of which the kernel K_k = K_(k-1) n pre(K_(k-1)) is a part (within
+ * tol of it once converged). */
+int sr_regions_kernel_ends(const sr_regions *r, const double **w, const int32_t **kind,
+                           size_t *count);
+int sr_regions_kernel_previous(const sr_regions *r, const double **iv, size_t *count);
 /* converged[0]: the first n with C_{n+1} = C_n (to tol), so that C_inf = C_n; [1], [2]: the
  * same for the extended regions of control 0 and 1; -1 if not within nsteps (or, [2], for a
  * one-control model). */

@@ -24,6 +24,19 @@ typedef struct {
 
 typedef struct point_out point_out_t;
 
+/* An end e of pre(T) (side 1: an upper end) as the pre-image set it, with its witness: the
+ * step from state s with controls u that the engine confirmed viable there, landing in T
+ * (ok 0: none was kept). The driver gives the ends of C_n and of the kernel their witnesses
+ * from these (sr_regions.c). */
+typedef struct {
+  double e, s, u[2];
+  int side, ok;
+} sre_end_t;
+typedef struct {
+  sre_end_t *v;
+  int n, cap;
+} sre_ends_t;
+
 /* The step maps integrated at one grid state, kept for a repeat of the same controls: the
  * last E->maps_keep of them (a ring), each as x, p, q1, failure, then the ncon margins. */
 #define SRE_KEEP     256
@@ -85,6 +98,7 @@ typedef struct {
   sre_reuse_t *reuse; /* while C grows on the generic path: reuse across steps (sr_reuse.h) */
   long reused;        /* ends taken again from an earlier step (the grid workers', summed) */
   sre_scans_t *probe_scans; /* (or NULL) the probe states' scans kept (the generic path) */
+  sre_ends_t *ends; /* (or NULL) while pre(T) is computed: every end it sets (sr_preimage.c) */
 } engine_t;
 
 /* One state's scan, the data the scan writes and the projections read: its state, control box

@@ -6,7 +6,26 @@
 
 #include "sr_preimage.h"
 #include "sr_endpoint.h"
+#include "sr_grow.h"
 #include "sr_scan.h"
+
+/* An end e (side 1: upper) of pre(T) set, noted with its witness w (state, u0, u1; NULL: none
+ * kept) when the driver asks for them (E->ends). */
+static void note_end(worker_t *wk, int side, double e, const double *w) {
+  sre_ends_t *L = wk->E->ends;
+  if (!L || wk->status) return;
+  sre_end_t *v = sr_grow(L->v, &L->cap, L->n, sizeof *v, 8);
+  if (!v) {
+    sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+    return;
+  }
+  L->v = v;
+  sre_end_t *d = &L->v[L->n++];
+  *d = (sre_end_t){.e = e, .side = side, .ok = w != NULL};
+  d->s = w ? w[0] : NAN;
+  d->u[0] = w ? w[1] : NAN;
+  d->u[1] = w ? w[2] : NAN;
+}
 
 /* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
  * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
@@ -146,6 +165,32 @@ static int probe_state(worker_t *wk, double s, const ivset *T, witness_t *wit, d
   return wit->ok && wit->j >= 0 && wit->j < T->n;
 }
 
+int sre_witness_holds(worker_t *wk, const double *w, const ivset *T) {
+  engine_t *E = wk->E;
+  double q1, mg[SR_MAX_CON];
+  int32_t f;
+  if (sre_eval_full(wk, SRE_PK_CONFIRM, w[0], w[1], w[2], &q1, mg, &f)) return wk->status;
+  for (int k = 0; k < T->n; ++k) {
+    int ok = 0;
+    if (sr_region_step_confirms(E->m, w[0], w + 1, q1, mg, T->v[k].lo, T->v[k].hi, E->ctol, &ok))
+      return sre_fail(wk, SR_EINTERNAL);
+    if (ok) return 1;
+  }
+  return 0;
+}
+
+int sre_probe_witness(worker_t *wk, double s, const ivset *T, double *w) {
+  witness_t pw = {.ok = 0};
+  double box[4];
+  int mem = probe_state(wk, s, T, &pw, box);
+  if (mem == 1) {
+    w[0] = s;
+    w[1] = pw.u[0];
+    w[2] = pw.u[1];
+  }
+  return mem;
+}
+
 /* The extreme state (side 1: largest) of pre(T) within [lo, hi], from state s0 with controls
  * u0 landing in T's interval j0; the controls range over the union of the boxes bl, bh. 1 with
  * *e, its controls ub and interval *jb if confirmed, 0 if not, < 0 on error. */
@@ -179,12 +224,13 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
  * probed, and while it is in pre(T) the end is refined again from there
  * (docs/regions.md, "Rules": "Probes beyond a refined boundary"). refined: e is the answer of
  * a refinement; a probe outside pre(T) beyond an end that is not (a probe whose refinement
- * stalled) leaves the boundary somewhere between them: unconfirmed. */
+ * stalled) leaves the boundary somewhere between them: unconfirmed. w (state, u0, u1): the
+ * witness of *e, moved with it. */
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
  * generic one); an end still open after them is unconfirmed (*open = 1) */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
 static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int refined, double *e,
-                        int *open) {
+                        double *w, int *open) {
   engine_t *E = wk->E;
   double g = E->s[ig];
   int refine = 1;
@@ -204,6 +250,9 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int r
       break;
     }
     *e = m;
+    w[0] = m;
+    w[1] = pw.u[0];
+    w[2] = pw.u[1];
     refined = 0;
     if (!refine) continue;
     int j2, ok = refine_state(wk, T, side, fmin(m, g), fmax(m, g), pbox, &E->box[4 * ig], m, pw.u,
@@ -212,7 +261,9 @@ static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int r
     /* a refinement that gets no further than tol beyond the probe is not tried again: the
      * probes go on alone (docs/regions.md, "Rules": "A refinement that stalls") */
     if (ok && (side ? e2 > m + E->tol : e2 < m - E->tol)) {
-      *e = e2;
+      *e = w[0] = e2;
+      w[1] = u2[0];
+      w[2] = u2[1];
       refined = 1;
     } else
       refine = 0;
@@ -242,14 +293,20 @@ static int end_from_probe(worker_t *wk, const ivset *T, double v, size_t g, int 
   double e2, u2[2];
   int j2;
   *e = v;
+  double w[3] = {v, pw->u[0], pw->u[1]};
   int ok = refine_state(wk, T, sd, fmin(v, E->s[g]), fmax(v, E->s[g]), bx, &E->box[4 * g], v, pw->u,
                         pw->j, &e2, u2, &j2);
   if (ok < 0) return -1;
-  if (ok && (sd ? e2 > v : e2 < v)) *e = e2;
+  if (ok && (sd ? e2 > v : e2 < v)) {
+    *e = w[0] = e2;
+    w[1] = u2[0];
+    w[2] = u2[1];
+  }
   int open = 0;
-  if (probe_beyond(wk, T, sd, g, ok > 0, e, &open)) return -1;
+  if (probe_beyond(wk, T, sd, g, ok > 0, e, w, &open)) return -1;
   sre_decided(wk, ok > 0 && !open); /* the refined end (else an inner bound: unconfirmed) */
-  return 0;
+  note_end(wk, sd, *e, w);
+  return wk->status ? -1 : 0;
 }
 
 /* The piece of pre(T) around state v, between grid states a and a + 1 neither of which is in
@@ -316,6 +373,7 @@ static int pre_end(worker_t *wk, prob_t *P, const ivset *T, const point_out_t *o
   int cj[1 + 4 * PRE_STARTS], nc = boundary_starts(&outs[ie], cu, cj);
   size_t gin = 0;
   int probe = 0, conf = 1;
+  double w[3] = {E->s[ie], cu[0][0], cu[0][1]}; /* the witness of *end: the grid state's first */
   for (;;) {
     size_t in = side ? ie + 1 : ie - 1;
     P->lb[0] = fmin(E->s[ie], E->s[in]);
@@ -362,6 +420,7 @@ static int pre_end(worker_t *wk, prob_t *P, const ivset *T, const point_out_t *o
     if (have) jb = P->j;
     conf = conf && have;
     *end = have ? best[0] : E->s[ie];
+    if (have) memcpy(w, best, sizeof w);
     if (!have || fabs(best[0] - E->s[in]) > 1e-3 * E->tol || in == 0 || in == N - 1) break;
     ie = in;
     nc = 1; /* go on from the best point */
@@ -370,9 +429,10 @@ static int pre_end(worker_t *wk, prob_t *P, const ivset *T, const point_out_t *o
     cj[0] = jb;
   }
   int open = 0;
-  if (probe && probe_beyond(wk, T, side, gin, conf, end, &open)) return -1;
+  if (probe && probe_beyond(wk, T, side, gin, conf, end, w, &open)) return -1;
   if (probe) sre_decided(wk, conf && !open); /* this end of pre(T) */
-  return 0;
+  note_end(wk, side, *end, w);
+  return wk->status ? -1 : 0;
 }
 
 /* pre(T) from the grid: each run of member grid states one interval, its ends refined
@@ -394,7 +454,11 @@ static int pre_from_grid(worker_t *wk, const ivset *T, const point_out_t *outs, 
       size_t ie = side ? i2 : i1;
       int edge = side ? (ie == N - 1) : (ie == 0);
       ends[side] = E->s[ie];
-      if (edge || !outs[ie].wit.ok) continue;
+      if (edge || !outs[ie].wit.ok) { /* the state interval's bound, or no witness kept */
+        note_end(wk, side, ends[side], NULL);
+        if (wk->status) return -1;
+        continue;
+      }
       if (pre_end(wk, &P, T, outs, keep, ie, side, &ends[side])) return -1;
     }
     if (sr_ivs_push(out, ends[0], ends[1])) {

@@ -42,6 +42,11 @@ struct sr_regions {
   ivset kernel;
   int kernel_iters;
   long evals, endpoints, unconfirmed;
+  /* the ends of C_n ([nsteps + 1]) and of the kernel with their witnesses
+   * (sr_regions_C_ends): 6 doubles and 2 kinds per interval; the kernel's previous iterate */
+  double **C_w, *K_w;
+  int32_t **C_kind, *K_kind;
+  ivset kernel_prev;
 };
 
 void sr_regions_free(sr_regions *r) {
@@ -53,6 +58,15 @@ void sr_regions_free(sr_regions *r) {
   if (r->ext_u)
     for (size_t k = 0; k < (size_t)r->nsteps * 2 * r->N; ++k) free(r->ext_u[k]);
   free(r->ext_u);
+  if (r->C_w)
+    for (int n = 0; n <= r->nsteps; ++n) free(r->C_w[n]);
+  if (r->C_kind)
+    for (int n = 0; n <= r->nsteps; ++n) free(r->C_kind[n]);
+  free(r->C_w);
+  free(r->C_kind);
+  free(r->K_w);
+  free(r->K_kind);
+  sr_ivs_free(&r->kernel_prev);
   free(r->C);
   free(r->ext);
   free(r->s);
@@ -302,16 +316,77 @@ static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double 
   return SR_OK;
 }
 
+/* ---- the ends of C_n and of the kernel, with their witnesses (sr_regions_C_ends) ---- */
+#define SRE_END_EARLIER (-1) /* a kernel end's witness landing in an earlier iterate only */
+
+/* The ends of set S into *w (6 per interval: state, u0, u1 at the lower end, then the upper
+ * one) and *kind (2 per interval, SR_END_*). Each end by its value: the state interval's own
+ * bound [lo, hi]; else the end of pre(T) noted with that value (pre, or NULL), with its
+ * witness; else the end of the previous set P (Pw, Pk; or NULL) with that value, whose record
+ * it keeps (kernel: a witness of P's lands in an earlier iterate: SRE_END_EARLIER); else
+ * none. target: S is the target C_0, whose ends are given. */
+static int set_ends_build(const ivset *S, const sre_ends_t *pre, const ivset *P, const double *Pw,
+                          const int32_t *Pk, int kernel, int target, double lo, double hi,
+                          double **w, int32_t **kind) {
+  free(*w);
+  free(*kind);
+  *w = S->n ? malloc(sizeof(double) * 6 * (size_t)S->n) : NULL;
+  *kind = S->n ? malloc(sizeof(int32_t) * 2 * (size_t)S->n) : NULL;
+  if (S->n && (!*w || !*kind)) return sr_set_error(SR_ENOMEM, "out of memory");
+  for (int k = 0; k < S->n; ++k)
+    for (int sd = 0; sd < 2; ++sd) {
+      double e = sd ? S->v[k].hi : S->v[k].lo, *d = &(*w)[6 * k + 3 * sd];
+      int32_t *kd = &(*kind)[2 * k + sd];
+      d[0] = d[1] = d[2] = NAN;
+      *kd = SR_END_NONE;
+      if (target) {
+        *kd = SR_END_TARGET;
+        continue;
+      }
+      if (e == (sd ? hi : lo)) {
+        *kd = SR_END_BOUND;
+        continue;
+      }
+      int found = 0;
+      for (int q = 0; pre && q < pre->n && !found; ++q) {
+        const sre_end_t *x = &pre->v[q];
+        if (x->side != sd || x->e != e) continue;
+        found = 1;
+        if (!x->ok) continue;
+        d[0] = x->s;
+        d[1] = x->u[0];
+        d[2] = x->u[1];
+        *kd = SR_END_WITNESS;
+      }
+      for (int q = 0; P && q < P->n && !found; ++q) {
+        if ((sd ? P->v[q].hi : P->v[q].lo) != e) continue;
+        found = 1;
+        memcpy(d, &Pw[6 * q + 3 * sd], sizeof(double) * 3);
+        *kd = Pk[2 * q + sd];
+        if (kernel && *kd == SR_END_WITNESS) *kd = SRE_END_EARLIER;
+      }
+    }
+  return SR_OK;
+}
+
 /* C_n = C_{n-1} u pre(C_{n-1}), pieces within tol joined (pre: scratch). */
 static int step_grow(engine_t *E, sr_regions *R, worker_t *drv, int n, point_out_t *outs,
                      ivset *pre) {
   const ivset *Tn = &R->C[n - 1];
   int status;
+  sre_ends_t ends = {0}; /* pre(T)'s ends with their witnesses: C_n's ends get theirs */
+  E->ends = &ends;
   PROF(n, "pre", status = sre_pre_intervals(E, drv, Tn, outs, 1, NULL, pre));
-  if (status) return sr_set_error(status, "%s", drv->msg);
-  if (sr_ivs_union(Tn, pre, &R->C[n])) return sr_set_error(SR_ENOMEM, "out of memory");
-  sr_ivs_join_close(&R->C[n], E->o->tol);
-  return SR_OK;
+  E->ends = NULL;
+  if (status) status = sr_set_error(status, "%s", drv->msg);
+  if (!status && sr_ivs_union(Tn, pre, &R->C[n])) status = sr_set_error(SR_ENOMEM, "out of memory");
+  if (!status) {
+    sr_ivs_join_close(&R->C[n], E->o->tol);
+    status = set_ends_build(&R->C[n], &ends, Tn, R->C_w[n - 1], R->C_kind[n - 1], 0, 0,
+                            E->o->state_lo, E->o->state_hi, &R->C_w[n], &R->C_kind[n]);
+  }
+  free(ends.v);
+  return status;
 }
 
 /* Whether C_n = C_{n-1} (to tol): C converged at n - 1, and the extended regions at n + 1
@@ -380,9 +455,15 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
  * changing (to tol) or kernel_max_steps, into R. */
 static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t *outs) {
   const sr_region_opts *o = E->o;
-  ivset K = {0}, pre = {0}, next = {0};
+  ivset K = {0}, pre = {0}, next = {0}, prev = {0};
+  sre_ends_t ends = {0}; /* pre(K)'s ends with their witnesses: the kernel's ends get theirs */
+  double *nw = NULL;
+  int32_t *nk = NULL;
   int status = SR_OK;
   if (sr_ivs_push(&K, o->state_lo, o->state_hi)) status = sr_set_error(SR_ENOMEM, "out of memory");
+  if (!status)
+    status = set_ends_build(&K, NULL, NULL, NULL, NULL, 1, 0, o->state_lo, o->state_hi, &R->K_w,
+                            &R->K_kind);
   for (int n = 1; n <= o->kernel_max_steps && !status; ++n) {
     if (E->prog) {
       E->prog->stage = 2;
@@ -396,7 +477,10 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
            status = sre_run_grid(E, &mem, &R->evals, &R->endpoints, &R->unconfirmed));
     if (status) break;
     drv->evals = drv->endpoints = drv->unconfirmed = 0;
+    ends.n = 0;
+    E->ends = &ends;
     PROF(n, "K pre", status = sre_pre_intervals(E, drv, &K, outs, 0, &R->C[R->nsteps], &pre));
+    E->ends = NULL;
     if (status) {
       status = sr_set_error(status, "%s", drv->msg);
       break;
@@ -409,19 +493,44 @@ static int compute_kernel(engine_t *E, sr_regions *R, worker_t *drv, point_out_t
       break;
     }
     sr_ivs_join_close(&next, o->tol);
+    if ((status = set_ends_build(&next, &ends, &K, R->K_w, R->K_kind, 1, 0, o->state_lo,
+                                 o->state_hi, &nw, &nk)))
+      break;
     int same = sr_ivs_close(&K, &next, o->tol);
-    if (sr_ivs_copy(&next, &K)) {
+    if (sr_ivs_copy(&K, &prev) || sr_ivs_copy(&next, &K)) {
       status = sr_set_error(SR_ENOMEM, "out of memory");
       break;
     }
+    double *tw = R->K_w;
+    int32_t *tk = R->K_kind;
+    R->K_w = nw, R->K_kind = nk, nw = tw, nk = tk;
     if (same) {
       R->kernel_iters = n;
       break;
     }
   }
+  /* an end the last iterate kept from an earlier one has a witness into that earlier, larger
+   * iterate: kept where its step lands in the previous iterate too, else a probe at the end
+   * gives one (the previous iterate is the target of the last pre-image, whose curves are
+   * still set) */
+  drv->evals = drv->endpoints = drv->unconfirmed = 0;
+  for (int q = 0; !status && R->K_kind && q < 2 * K.n; ++q) {
+    if (R->K_kind[q] != SRE_END_EARLIER) continue;
+    double e = q % 2 ? K.v[q / 2].hi : K.v[q / 2].lo, *d = &R->K_w[3 * q];
+    int got = d[0] == e ? sre_witness_holds(drv, d, &prev) : 0;
+    if (got == 0) got = sre_probe_witness(drv, e, &prev, d);
+    if (got < 0) status = sr_set_error(drv->status, "%s", drv->msg);
+    R->K_kind[q] = got == 1 ? SR_END_WITNESS : SR_END_NONE;
+    if (got != 1) d[0] = d[1] = d[2] = NAN;
+  }
+  R->evals += drv->evals;
   sr_ivs_free(&pre);
   sr_ivs_free(&next);
+  free(ends.v);
+  free(nw);
+  free(nk);
   R->kernel = K;
+  R->kernel_prev = prev;
   return status;
 }
 
@@ -475,9 +584,13 @@ static int result_alloc(sr_regions *R, const sr_region_opts *o, size_t N, int M0
   R->C = calloc((size_t)o->max_steps + 1, sizeof(ivset));
   R->ext = calloc((size_t)o->max_steps * 2 * N, sizeof(ivset));
   R->ext_u = calloc((size_t)o->max_steps * 2 * N, sizeof(double *));
+  R->C_w = calloc((size_t)o->max_steps + 1, sizeof(double *));
+  R->C_kind = calloc((size_t)o->max_steps + 1, sizeof(int32_t *));
   R->min_steps = malloc(sizeof(int32_t) * N);
-  if (!R->C || !R->ext || !R->ext_u || !R->min_steps ||
-      sr_ivs_from_pairs(target, ntarget, &R->C[0]))
+  if (!R->C || !R->ext || !R->ext_u || !R->C_w || !R->C_kind || !R->min_steps ||
+      sr_ivs_from_pairs(target, ntarget, &R->C[0]) ||
+      set_ends_build(&R->C[0], NULL, NULL, NULL, NULL, 0, 1, o->state_lo, o->state_hi, &R->C_w[0],
+                     &R->C_kind[0]))
     return sr_set_error(SR_ENOMEM,
                         "out of memory for the extended regions of %zu states and "
                         "%d steps (%.3g GB; a smaller grid or max_steps needs less)",
@@ -632,6 +745,34 @@ int sr_regions_extended_ends(const sr_regions *r, int n, int c, size_t i, const 
   return SR_OK;
 }
 
+int sr_regions_C_ends(const sr_regions *r, int n, const double **w, const int32_t **kind,
+                      size_t *count) {
+  const double *iv;
+  int st = sr_regions_C(r, n, &iv, count);
+  if (st) return st;
+  if (!w || !kind) return sr_set_error(SR_EINVAL, "w and kind must not be NULL");
+  *w = r->C_w ? r->C_w[n] : NULL;
+  *kind = r->C_kind ? r->C_kind[n] : NULL;
+  return SR_OK;
+}
+
+int sr_regions_kernel_ends(const sr_regions *r, const double **w, const int32_t **kind,
+                           size_t *count) {
+  if (!r || !w || !kind || !count)
+    return sr_set_error(SR_EINVAL, "regions, w, kind and count must not be NULL");
+  *count = (size_t)r->kernel.n;
+  *w = r->kernel.n ? r->K_w : NULL;
+  *kind = r->kernel.n ? r->K_kind : NULL;
+  return SR_OK;
+}
+
+int sr_regions_kernel_previous(const sr_regions *r, const double **iv, size_t *count) {
+  if (!r || !iv || !count) return sr_set_error(SR_EINVAL, "regions, iv and count must not be NULL");
+  *iv = (const double *)r->kernel_prev.v;
+  *count = (size_t)r->kernel_prev.n;
+  return SR_OK;
+}
+
 int sr_region_step_confirms(const sr_model *m, double s, const double *u, double q1,
                             const double *margins, double a, double b, double ctol, int *ok) {
   if (!m || !u || !margins || !ok)
@@ -753,11 +894,15 @@ int sr_controls_compute(const sr_model *m, size_t n, const double *states, int f
     R->C = calloc(2, sizeof(ivset));
     R->ext = calloc(2 * n, sizeof(ivset));
     R->ext_u = calloc(2 * n, sizeof(double *));
+    R->C_w = calloc(2, sizeof(double *));
+    R->C_kind = calloc(2, sizeof(int32_t *));
     R->min_steps = malloc(sizeof(int32_t) * n);
     for (size_t i = 0; R->min_steps && i < n; ++i) R->min_steps[i] = -1; /* not computed */
   }
   if (!R || !s || !E.box || !E.viable || !E.q1 || !outs || !R->C || !R->ext || !R->ext_u ||
-      !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0])) {
+      !R->C_w || !R->C_kind || !R->min_steps || sr_ivs_from_pairs(target, ntarget, &R->C[0]) ||
+      set_ends_build(&R->C[0], NULL, NULL, NULL, NULL, 0, 1, o.state_lo, o.state_hi, &R->C_w[0],
+                     &R->C_kind[0])) {
     status = sr_set_error(SR_ENOMEM, "out of memory for %zu states", n);
     goto done;
   }

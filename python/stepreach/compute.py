@@ -24,7 +24,7 @@ from .options import MAX_CONTROL_STATES_PER_CALL, MAX_SCAN_CELLS, PATHS, REGION_
 from ._stepreach_ffi import ffi, lib
 from .errors import InvalidArgument, StepreachError, check, short_repr
 from .models import Model, float_arg, float_array_arg, int_arg, threads_arg
-from .results import Convergence, Regions, Steps
+from .results import END_KINDS, Convergence, Ends, Regions, SetEnds, Steps
 
 
 def _target_array(target) -> np.ndarray:
@@ -301,6 +301,16 @@ def _end_controls(ptr, count) -> np.ndarray:
     return np.frombuffer(ffi.buffer(ptr, 32 * count), dtype=float).reshape(count, 2, 2).copy()
 
 
+def _set_ends(wp, kp, count, nu) -> Ends:
+    """The Ends of a set of count intervals from the C library's witnesses and kinds."""
+    if count == 0:
+        return Ends(np.zeros((0, 2, 1 + nu)), np.zeros((0, 2), dtype="<U7"))
+    w = np.frombuffer(ffi.buffer(wp, 48 * count), dtype=float).reshape(count, 2, 3)
+    k = np.frombuffer(ffi.buffer(kp, 8 * count), dtype=np.int32).reshape(count, 2)
+    names = {getattr(lib, "SR_END_" + e.upper()): e for e in END_KINDS}
+    return Ends(w[..., : 1 + nu].copy(), np.vectorize(names.get, otypes=["<U7"])(k))
+
+
 def _collect(model, r, t, o) -> Regions:
     ns = ffi.new("int *")
     check(lib.sr_regions_steps(r, ns))
@@ -331,6 +341,18 @@ def _collect(model, r, t, o) -> Regions:
                 step.append(_intervals(ivp[0], cnt[0]))
             ext[names[c]].append(step)
             ends[names[c]].append(wit)
+    wp, kp = ffi.new("double **"), ffi.new("int32_t **")
+    wc, kc = ffi.cast("const double **", wp), ffi.cast("const int32_t **", kp)
+    c_ends = []
+    for n in range(K + 1):
+        check(lib.sr_regions_C_ends(r, n, wc, kc, cnt))
+        c_ends.append(_set_ends(wp[0], kp[0], cnt[0], len(names)))
+    k_ends = k_prev = None
+    if o.kernel:
+        check(lib.sr_regions_kernel_ends(r, wc, kc, cnt))
+        k_ends = _set_ends(wp[0], kp[0], cnt[0], len(names))
+        check(lib.sr_regions_kernel_previous(r, ivc, cnt))
+        k_prev = _intervals(ivp[0], cnt[0])
     conv = ffi.new("int[3]")
     check(lib.sr_regions_converged(r, conv))
     cv = lambda v: None if v < 0 else int(v)
@@ -355,6 +377,7 @@ def _collect(model, r, t, o) -> Regions:
         ),
         extended={k: Steps(v) for k, v in ext.items()},
         extended_ends={k: Steps(v) for k, v in ends.items()},
+        set_ends=SetEnds(c_ends, k_ends, k_prev),
         min_steps=ms,
         kernel=kern,
         kernel_iterations=cv(it[0]) if o.kernel else None,

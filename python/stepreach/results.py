@@ -184,6 +184,64 @@ class Steps:
         return f"<Steps n = 1 .. {len(self._items)}>"
 
 
+END_KINDS = ("witness", "bound", "target", "none")  # what an end of a set of states is
+
+
+@dataclass(frozen=True, eq=False)
+class Ends:
+    """The ends of one set of states (a C_n or the kernel), for its k intervals.
+
+    ``witness`` (k, 2, 1 + nu) floats: at each interval's lower end (``[:, 0]``), then at its
+    upper end (``[:, 1]``), the state (the end itself) and the controls of a step the engine
+    confirmed viable from that state and landing in C_(n-1) (the kernel's: in
+    :attr:`SetEnds.kernel_previous`); NaN where the end has none. ``kind`` (k, 2) str, what
+    each end is (:data:`END_KINDS`): "witness" (refined between grid states, its witness
+    given), "bound" (the state interval's own bound, not refined), "target" (an end of the
+    target C_0, given) or "none" (no witness kept: the end is not certified)."""
+
+    witness: np.ndarray
+    kind: np.ndarray
+
+    def __eq__(self, other):
+        if not isinstance(other, Ends):
+            return NotImplemented
+        return np.array_equal(self.witness, other.witness, equal_nan=True) and np.array_equal(
+            self.kind, other.kind
+        )
+
+    __hash__ = None
+
+
+@dataclass(frozen=True, eq=False)
+class SetEnds:
+    """The certificates of the ends of C_n and of the kernel (``Regions.set_ends``).
+
+    ``C[n]``: the :class:`Ends` of C_n, n = 0 .. nsteps (C_0's are the target's: "target";
+    an end of C_n that is an end of C_(n-1) keeps C_(n-1)'s witness, which lands in C_(n-2),
+    within C_(n-1)); C_inf's are those of the last C_n. ``kernel``: the kernel's :class:`Ends`
+    (None if the kernel was not computed), whose witnesses land in ``kernel_previous``, the
+    kernel's previous iterate K_(k-1) ((m, 2) intervals; the kernel K_k = K_(k-1) n
+    pre(K_(k-1)) lies in it, within tol of it once converged). Non-dimensional."""
+
+    C: tuple
+    kernel: Ends | None = None
+    kernel_previous: np.ndarray | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "C", tuple(self.C))
+
+    def __eq__(self, other):
+        if not isinstance(other, SetEnds):
+            return NotImplemented
+        kp = (self.kernel_previous is None) == (other.kernel_previous is None) and (
+            self.kernel_previous is None
+            or np.array_equal(self.kernel_previous, other.kernel_previous)
+        )
+        return self.C == other.C and self.kernel == other.kernel and kp
+
+    __hash__ = None
+
+
 def _same_sets(a, b) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return np.array_equal(a, b)
@@ -220,7 +278,10 @@ class Regions:
     engine confirmed viable and landing in C_(n-1) with control ``name`` at the interval's
     lower end (``[:, 0]``), then at its upper end (``[:, 1]``). :meth:`brackets` turns them
     into a bracket per end, :func:`stepreach.verify` re-checks them. Empty (``{}``) for a
-    result made by hand or read from a file that has none.
+    result made by hand or read from a file that has none. ``set_ends`` (a :class:`SetEnds`,
+    or None without certificates) holds the same for every end of every C_n and of the
+    kernel: the state at the end and the controls of the step confirmed from it, or what the
+    end is where no witness is needed (the state interval's bound, the target's end).
 
     Made by hand, ``converged_at`` may be a dict ``{"C": n, <control>: n, ...}`` and each
     ``extended[name]`` a list of the steps 1 .. nsteps in order: both are converted.
@@ -244,6 +305,7 @@ class Regions:
     options: dict = field(default_factory=dict)
     version: str | None = None
     extended_ends: dict = field(default_factory=dict)
+    set_ends: SetEnds | None = None
 
     def __post_init__(self):
         self.converged_at = self.converged_at  # converted now that control_names is set
