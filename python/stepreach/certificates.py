@@ -27,7 +27,7 @@ the engine. All quantities are non-dimensional (m = l = g = 1).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,13 +45,25 @@ def ctol(tol: float) -> float:
 
 @dataclass(frozen=True)
 class Points:
-    """The two points of every bracket, one row per end of every extended region.
+    """The two points of every bracket, one row per end of every extended region, of every
+    C_n (n >= 1) and of the kernel.
 
-    ``n``: the step (1 .. nsteps; it lands in C_(n-1)); ``control``: the control's index in
-    ``control_names``; ``index``: the grid state's index; ``state``: that state; ``side``: 0
-    for an interval's lower end, 1 for its upper end; ``end``: the end's value; ``witness``:
-    the controls the engine confirmed at the end (the inside point); ``outside``: the
-    witness with the control moved ``tol`` beyond the end; both (rows, nu)."""
+    ``set``: which set the end belongs to: ``"extended <control>"`` (an extended region),
+    ``"C"`` (C_n) or ``"kernel"``; ``n``: the step (1 .. nsteps; its steps land in C_(n-1);
+    for the kernel 0: they land in the kernel's previous iterate,
+    ``Regions.set_ends.kernel_previous``); ``control``: the control's index in
+    ``control_names`` (-1 for an end of C_n or of the kernel, where the state moves);
+    ``index``: the grid state's index (for C_n and the kernel: the interval's index in the
+    set); ``state``: the inside point's state (for C_n and the kernel: the witness's, the end
+    itself); ``side``: 0 for an interval's lower end, 1 for its upper end; ``end``: the end's
+    value; ``witness``: the controls the engine confirmed at the end (the inside point);
+    ``outside``: the witness with the control moved ``tol`` beyond the end (for C_n and the
+    kernel: the witness's controls; the brackets' steps clip them into the control box there),
+    both (rows, nu); ``outside_state``: the outside point's state (the end moved ``tol``
+    beyond for C_n and the kernel, else ``state``). C_inf is the last C_n: its brackets are
+    those of ``n = nsteps``. ``unbracketed``: the ends of C_n (n >= 1) and of the kernel that
+    need no bracket, by kind: ``"bound"`` (the state interval's own bound) and ``"target"``
+    (an end of the target C_0)."""
 
     control_names: tuple
     tol: float
@@ -63,9 +75,17 @@ class Points:
     end: np.ndarray
     witness: np.ndarray
     outside: np.ndarray
+    set: np.ndarray
+    outside_state: np.ndarray
+    unbracketed: dict
 
     def __len__(self) -> int:
         return int(self.n.size)
+
+    def counts(self) -> dict:
+        """The brackets of each set: {``"extended <control>"``, ``"C"``, ``"kernel"``: count}."""
+        names = [f"extended {c}" for c in self.control_names] + ["C", "kernel"]
+        return {k: int(np.count_nonzero(self.set == k)) for k in names}
 
 
 @dataclass(frozen=True)
@@ -113,15 +133,17 @@ class Brackets:
         head = f"{len(b)} brackets ({self.integrator}, {self.step_maps} step maps): " + (
             "every bracket holds" if self.ok else f"{bad.size} do not hold"
         )
+        head += "\n  " + _count_line(b)
         if self.ok:
             return head
-        lines = [head, "  step control  state            side end                  why"]
+        lines = [head, "  step set      state            side end                  why"]
         for r in bad[:max_rows]:
             why = [] if self.inside_ok[r] else [f"inside fails ({self.inside_binds[r]})"]
             if not self.outside_ok[r]:
                 why.append("outside works")
+            what = b.control_names[b.control[r]] if b.control[r] >= 0 else str(b.set[r])
             lines.append(
-                f"  {b.n[r]:4d} {b.control_names[b.control[r]]:8s} {b.state[r]:<16.12g} "
+                f"  {b.n[r]:4d} {what:8s} {b.state[r]:<16.12g} "
                 f"{'lo' if b.side[r] == 0 else 'hi'}   {b.end[r]:<20.15g} {'; '.join(why)}"
             )
         if bad.size > max_rows:
@@ -129,15 +151,57 @@ class Brackets:
         return "\n".join(lines)
 
 
+def _count_line(p: Points) -> str:
+    """The brackets of each set, and the ends that need none."""
+    c = p.counts()
+    line = "brackets: " + ", ".join(f"{k} {v}" for k, v in c.items())
+    u = p.unbracketed
+    return (
+        line + f" (C_inf's: those of the last C_n); not bracketed: {u.get('bound', 0)} "
+        f"at the state interval's bounds, {u.get('target', 0)} of the target"
+    )
+
+
+def _set_rows(reg, rows, unbracketed):
+    """The rows of the ends of every C_n (n >= 1) and of the kernel with a witness (or with
+    none kept: a bracket that cannot hold); the others counted in unbracketed."""
+    se = reg.set_ends
+    nu = len(reg.control_names)
+    sets = [("C", n, reg.C[n], e) for n, e in enumerate(se.C) if n >= 1]
+    if se.kernel is not None:
+        sets.append(("kernel", 0, reg.kernel, se.kernel))
+    for label, n, ivs, ends in sets:
+        ivs = np.asarray(ivs, dtype=float).reshape(-1, 2)
+        for k in range(len(ivs)):
+            for side in (0, 1):
+                kind = str(ends.kind[k, side])
+                if kind in ("bound", "target"):
+                    unbracketed[kind] += 1
+                    continue
+                w = np.asarray(ends.witness[k, side], dtype=float)
+                e = ivs[k, side]
+                rows["n"].append([n])
+                rows["control"].append([-1])
+                rows["index"].append([k])
+                rows["side"].append([side])
+                rows["end"].append([e])
+                rows["witness"].append(w[1 : 1 + nu].reshape(1, nu))
+                rows["state"].append([w[0]])
+                rows["outside_state"].append([e - reg.tol if side == 0 else e + reg.tol])
+                rows["set"].append([label])
+
+
 def points(reg) -> Points:
     """The two points of the bracket of every end of every extended region of ``reg``."""
     names = tuple(reg.control_names)
-    if not reg.extended_ends:
+    if not reg.extended_ends and reg.set_ends is None:
         raise InvalidArgument(
             "this result carries no certificates (it was made by hand, or read from a file "
             "without them): compute it again (Regions.recompute)"
         )
-    rows = {k: [] for k in ("n", "control", "index", "side", "end", "witness")}
+    keys = ("n", "control", "index", "side", "end", "witness", "state", "outside_state", "set")
+    rows = {k: [] for k in keys}
+    grid = np.asarray(reg.grid, dtype=float)
     for c, name in enumerate(names):
         for n, (step, ends) in enumerate(zip(reg.extended[name], reg.extended_ends[name]), 1):
             for i, (iv, u) in enumerate(zip(step, ends)):
@@ -150,38 +214,66 @@ def points(reg) -> Points:
                 rows["side"].append(np.tile([0, 1], k))
                 rows["end"].append(iv.reshape(-1))
                 rows["witness"].append(np.asarray(u, dtype=float).reshape(2 * k, len(names)))
+                rows["state"].append(np.full(2 * k, grid[i]))
+                rows["outside_state"].append(np.full(2 * k, grid[i]))
+                rows["set"].append(np.full(2 * k, f"extended {name}", dtype=object))
+    unbracketed = {"bound": 0, "target": 0}
+    if reg.set_ends is not None:
+        _set_rows(reg, rows, unbracketed)
     if not rows["n"]:
-        raise InvalidArgument("the result has no extended region ends (every set is empty)")
-    col = {k: np.concatenate(v) for k, v in rows.items()}
+        raise InvalidArgument("the result has no ends to bracket (every set is empty)")
+    col = {k: np.concatenate([np.asarray(x) for x in v]) for k, v in rows.items()}
+    col["witness"] = np.concatenate(rows["witness"]).astype(float).reshape(-1, len(names))
     control, side, end = col["control"].astype(np.int32), col["side"].astype(np.int8), col["end"]
     outside = col["witness"].copy()
-    outside[np.arange(end.size), control] = np.where(side == 0, end - reg.tol, end + reg.tol)
-    index = col["index"].astype(np.int64)
+    ext = np.flatnonzero(control >= 0)
+    outside[ext, control[ext]] = np.where(side[ext] == 0, end[ext] - reg.tol, end[ext] + reg.tol)
     return Points(
         names,
         float(reg.tol),
         col["n"].astype(np.int32),
         control,
-        index,
-        np.asarray(reg.grid)[index],
+        col["index"].astype(np.int64),
+        col["state"].astype(float),
         side,
-        end,
+        end.astype(float),
         col["witness"],
         outside,
+        col["set"].astype(object),
+        col["outside_state"].astype(float),
+        unbracketed,
     )
 
 
-def _confirms(model: Model, p: Points, st, C, eps) -> np.ndarray:
+def _landing_sets(reg, p: Points):
+    """Per row the key of the set its steps must land in (n - 1: C_(n-1); -1: the kernel's
+    previous iterate) and {key: that set's (k, 2) intervals}."""
+    key = np.where(p.set == "kernel", -1, p.n.astype(np.int64) - 1)
+    table = {}
+    for g in np.unique(key):
+        if g >= 0:
+            table[int(g)] = np.asarray(reg.C[g], dtype=float).reshape(-1, 2)
+        else:
+            kp = reg.set_ends.kernel_previous if reg.set_ends is not None else None
+            table[-1] = np.zeros((0, 2)) if kp is None else np.asarray(kp, float).reshape(-1, 2)
+    return key, table
+
+
+def _confirms(model: Model, p: Points, st, sets, eps) -> np.ndarray:
     """Whether each step st (from p's states with p's witnesses) confirms its point as the
-    engine does: it lands in some interval of C_(n-1) (sr_region_step_confirms)."""
+    engine does: it lands in some interval of its set (C_(n-1), or the kernel's previous
+    iterate; sets: _landing_sets) by sr_region_step_confirms."""
+    key, table = sets
     ok = np.zeros(len(p), dtype=bool)
     flag = ffi.new("int *")
     margins = np.ascontiguousarray(st.margins, dtype=float)
     u = np.ascontiguousarray(p.witness, dtype=float)
     for r in range(len(p)):
+        if not np.isfinite(st.q1[r]):
+            continue
         mg = ffi.cast("double *", margins[r].ctypes.data)
         ur = ffi.cast("double *", u[r].ctypes.data)
-        for a, b in np.asarray(C[p.n[r] - 1], dtype=float).reshape(-1, 2):
+        for a, b in table[int(key[r])]:
             check(
                 lib.sr_region_step_confirms(
                     model._m, float(p.state[r]), ur, float(st.q1[r]), mg, a, b, eps, flag
@@ -193,15 +285,37 @@ def _confirms(model: Model, p: Points, st, C, eps) -> np.ndarray:
     return ok
 
 
-def _in_sets(q1, n, C, slack) -> np.ndarray:
-    """Whether each landing q1 of a step of step n lies in C_(n-1) widened by slack."""
+def _in_sets(q1, sets, slack) -> np.ndarray:
+    """Whether each landing q1 lies in its set (sets: _landing_sets) widened by slack."""
+    key, table = sets
     ok = np.zeros(q1.shape, dtype=bool)
-    for m in np.unique(n):
-        sel = n == m
-        iv = np.asarray(C[m - 1], dtype=float).reshape(-1, 2)
+    for g, iv in table.items():
+        sel = key == g
         q = q1[sel][:, None]
         ok[sel] = ((q >= iv[:, 0] - slack) & (q <= iv[:, 1] + slack)).any(axis=1)
     return ok
+
+
+def _box(model: Model, q, rows, threads):
+    """The control box (lo, hi: (len(q), nu)) at the states q[rows] (NaN elsewhere, and where
+    the model refuses the state)."""
+    lo = np.full((len(q), model.nu), np.nan)
+    hi = np.full((len(q), model.nu), np.nan)
+
+    def take(rr):
+        if rr.size == 0:
+            return
+        try:
+            a, b = model.control_bounds(q[rr], threads=threads)
+        except InvalidArgument:
+            if rr.size > 1:
+                take(rr[: rr.size // 2])
+                take(rr[rr.size // 2 :])
+            return
+        lo[rr], hi[rr] = np.reshape(a, (rr.size, -1)), np.reshape(b, (rr.size, -1))
+
+    take(np.asarray(rows, dtype=np.int64))
+    return lo, hi
 
 
 class _Steps:
@@ -249,23 +363,42 @@ class _Steps:
 def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brackets:
     """Both steps of every bracket taken by ``model``, and whether each bracket holds."""
     eps = ctol(reg.tol)
-    ins = _Steps(model, p.state, p.witness, threads)
-    at_end = p.witness[np.arange(len(p)), p.control] == p.end  # else no bracket of this end
-    inside_ok = at_end & ~ins.refused & _confirms(model, p, ins, reg.C, eps)
-    lo, hi = model.control_bounds(p.state, threads=threads)
     rng = np.arange(len(p))
-    v = p.outside[rng, p.control]
-    off_box = (v < lo[rng, p.control]) | (v > hi[rng, p.control])  # fails without a step
-    out = _Steps(model, p.state, p.outside, threads, rows=np.flatnonzero(~off_box))
-    off_box |= out.refused
-    lands = _in_sets(out.q1, p.n, reg.C, 0.0)
+    is_set = p.control < 0  # an end of C_n or of the kernel: the state moves
+    c = np.maximum(p.control, 0)
+    known = np.isfinite(p.state) & np.all(np.isfinite(p.witness), axis=1)  # else no witness
+    ins = _Steps(model, p.state, p.witness, threads, rows=np.flatnonzero(known))
+    at_end = known & np.where(is_set, p.state == p.end, p.witness[rng, c] == p.end)
+    sets = _landing_sets(reg, p)
+    inside_ok = at_end & ~ins.refused & _confirms(model, p, ins, sets, eps)
+    grid = np.asarray(reg.grid, dtype=float)
+    s_lo, s_hi = reg.options.get("state", (grid[0], grid[-1]))
+    off_state = is_set & ((p.outside_state < s_lo) | (p.outside_state > s_hi))
+    lo, hi = _box(model, p.outside_state, np.flatnonzero(known & ~off_state), threads)
+    v = p.outside[rng, c]
+    off_box = ~is_set & ((v < lo[rng, c]) | (v > hi[rng, c]))  # fails without a step
+    # an end of a set: the witness's controls as nearly as the box there allows
+    u_out = np.where(is_set[:, None], np.clip(p.outside, lo, hi), p.outside)
+    p = replace(p, outside=u_out)
+    steps = np.flatnonzero(known & ~off_state & ~off_box & np.all(np.isfinite(u_out), axis=1))
+    out = _Steps(model, p.outside_state, u_out, threads, rows=steps)
+    off_box |= out.refused | (known & ~off_state & ~np.all(np.isfinite(u_out), axis=1))
+    lands = _in_sets(out.q1, sets, 0.0)
     fails = out.failure != 0
     names = np.asarray(FAILURE_NAMES, dtype=object)[np.maximum(out.failure, 0)]
     why = np.where(off_box, "control box", np.where(fails, names, np.where(lands, "", "landing")))
-    outside_ok = off_box | fails | ~lands
+    why = np.where(off_state, "state interval", np.where(known, why, "no witness"))
+    outside_ok = off_state | off_box | fails | ~lands
     extra = 0
-    if len(p.control_names) == 2:
-        works, extra = _along_landing(model, reg, p, ins.q1, out.q1, outside_ok, lo, hi, threads)
+    # the landing followed past the end: for an extended region's end, with the other control
+    # solved; for an end of a set, with each control in turn
+    solves = [(~is_set, 1 - c)] if len(p.control_names) == 2 else []
+    solves += [(is_set, np.full(len(p), k)) for k in range(len(p.control_names))]
+    for sel, solve in solves:
+        works, taken = _along_landing(
+            model, p, sets, ins.q1, out.q1, outside_ok & sel, solve, lo, hi, threads
+        )
+        extra += taken
         outside_ok &= ~works
         why = np.where(works, "", why)
     return Brackets(
@@ -278,38 +411,43 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
         outside_landing=out.q1,
         outside_fails=why,
         integrator=integrator,
-        step_maps=len(p) + out.taken + extra,
+        step_maps=ins.taken + out.taken + extra,
     )
 
 
-def _along_landing(model, reg, p: Points, q_in, q_out, outside_ok, lo, hi, threads):
-    """Where the witness lands on an end a of C_(n-1) (within 1e-6): the outside point with
-    the other control solved (secant, from the witness's) so that the step lands on a again.
-    On a point target the feasible controls are a curve, and holding the other control fixed
-    leaves it at once; this follows the curve past the end. Returns (works: such a step is
-    viable and lands on a, so the end is short; the step maps taken)."""
+def _along_landing(model, p: Points, sets, q_in, q_out, cand, solve, lo, hi, threads):
+    """Where the witness lands on an end a of its set (within 1e-6; rows cand, whose outside
+    step failed): the outside point with control ``solve`` (per row) solved (secant, from the
+    outside point's) so that the step lands on a again. On a point target the feasible
+    controls are a curve, and holding the controls leaves it at once; this follows the curve
+    past the end. Returns (works: such a step is viable and lands on a, so the end is short;
+    the step maps taken)."""
     n = len(p)
+    key, table = sets
     a = np.full(n, np.nan)
-    for m in np.unique(p.n):
-        sel = np.flatnonzero(p.n == m)
-        ends = np.asarray(reg.C[m - 1], dtype=float).reshape(-1)
-        k = np.argmin(np.abs(q_in[sel, None] - ends[None, :]), axis=1)
-        a[sel] = ends[k]
-    near = np.abs(q_in - a) <= 1e-6 * np.maximum(1.0, np.abs(a))
+    for g, iv in table.items():
+        sel = np.flatnonzero(key == g)
+        ends = iv.reshape(-1)
+        if sel.size and ends.size:
+            k = np.argmin(np.abs(q_in[sel, None] - ends[None, :]), axis=1)
+            a[sel] = ends[k]
+    with np.errstate(invalid="ignore"):
+        near = np.abs(q_in - a) <= 1e-6 * np.maximum(1.0, np.abs(a))
     # (an outside point off the control box took no step: nothing to follow there)
-    rows = np.flatnonzero(outside_ok & near & np.isfinite(q_in) & np.isfinite(q_out))
+    rows = np.flatnonzero(cand & near & np.isfinite(q_in) & np.isfinite(q_out))
     works = np.zeros(n, dtype=bool)
     if rows.size == 0:
         return works, 0
-    o = 1 - p.control[rows]  # the other control
+    o = solve[rows]
     r2 = np.arange(rows.size)
     u = p.outside[rows].copy()
     lo_o, hi_o = lo[rows, o], hi[rows, o]
+    q = p.outside_state[rows]
     taken = 0
 
     def landing(uu):
         nonlocal taken
-        st = _Steps(model, p.state[rows], uu, threads)
+        st = _Steps(model, q, uu, threads)
         taken += rows.size
         return st, st.q1 - a[rows]
 

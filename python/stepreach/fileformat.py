@@ -24,7 +24,7 @@ from . import options as _opts
 from ._io import atomic_write, open_regular, read_limited, read_npz_text
 from .errors import InvalidArgument, InvalidFile, StepreachError, short_repr
 from .models import Model
-from .results import Convergence, control_names_problem
+from .results import END_KINDS, Convergence, Ends, SetEnds, control_names_problem
 
 FORMAT = "stepreach.regions/1"
 MAX_BYTES = 256 << 20
@@ -71,6 +71,7 @@ def to_document(r) -> dict:
         "extended_ends": {
             k: [[iv(e) for e in step] for step in v] for k, v in r.extended_ends.items()
         },
+        "set_ends": _set_ends_document(r.set_ends),
         "min_steps": np.asarray(r.min_steps).tolist(),
         "kernel": iv(r.kernel),
         "kernel_iterations": r.kernel_iterations,
@@ -78,6 +79,31 @@ def to_document(r) -> dict:
         "model_spec": None if r.model_spec is None else _jsonable(r.model_spec),
         "options": _jsonable_options(r.options),
         "stepreach_version": r.version,
+    }
+
+
+def _ends_document(e: Ends) -> list:
+    """One set's ends: per interval [lower, upper], each end its witness [state, controls...]
+    or the name of what it is ("bound", "target", "none")."""
+    return [
+        [
+            np.asarray(e.witness[k, side], dtype=float).tolist()
+            if e.kind[k, side] == "witness"
+            else str(e.kind[k, side])
+            for side in (0, 1)
+        ]
+        for k in range(len(e.kind))
+    ]
+
+
+def _set_ends_document(se) -> dict:
+    if se is None:
+        return {}
+    kp = se.kernel_previous
+    return {
+        "C": [_ends_document(e) for e in se.C],
+        "kernel": None if se.kernel is None else _ends_document(se.kernel),
+        "kernel_previous": None if kp is None else np.asarray(kp, dtype=float).tolist(),
     }
 
 
@@ -337,6 +363,8 @@ def from_document(cls, d):
     if spec is not None and "state" in options:
         _check_controls(_rebuild(spec), names, grid, extended, tol)
     extended_ends = _extended_ends(d.get("extended_ends", {}), names, extended)
+    state = options.get("state", (float(grid[0]), float(grid[-1])))
+    set_ends = _set_ends(d.get("set_ends", {}), len(names), C, kernel, state, tol, options)
     return cls(
         model=model,
         target=target,
@@ -348,6 +376,7 @@ def from_document(cls, d):
         converged_at=converged_at,
         extended=extended,
         extended_ends=extended_ends,
+        set_ends=set_ends,
         min_steps=min_steps,
         kernel=kernel,
         kernel_iterations=kit,
@@ -382,6 +411,67 @@ def _extended_ends(doc, names, extended) -> dict:
                 ]
             )
     return out
+
+
+def _set_ends(doc, nu, C, kernel, state, tol, options):
+    """The witnesses of the ends of every C_n and of the kernel (Regions.set_ends): none
+    ({}: None), or {"C": one list per C_n, "kernel": one list or null, "kernel_previous":
+    intervals or null}, each list holding per interval [lower end, upper end]."""
+    _dict(doc, "set_ends")
+    if not doc:
+        return None
+    keys = {"C", "kernel", "kernel_previous"}
+    if set(doc) != keys:
+        _bad("set_ends", f"must have the keys {sorted(keys)}, got {sorted(doc)}")
+    steps = _list(doc["C"], "set_ends.C", len(C))
+    ends = [_ends(e, f"set_ends.C[{n}]", C[n], nu, state, C[0], n == 0) for n, e in enumerate(steps)]
+    kd, kp = doc["kernel"], doc["kernel_previous"]
+    if (kd is None) != (kp is None):
+        _bad("set_ends", "kernel and kernel_previous must both be null or both be given")
+    if kd is not None and options.get("kernel") is False:
+        _bad("set_ends.kernel", "must be null when options.kernel is false")
+    k_ends = k_prev = None
+    if kd is not None:
+        k_ends = _ends(kd, "set_ends.kernel", kernel, nu, state, C[0], False)
+        k_prev = _ivs(kp, "set_ends.kernel_previous")
+        for k, (a, b) in enumerate(kernel):
+            if not np.any((k_prev[:, 0] <= a + tol) & (k_prev[:, 1] >= b - tol)):
+                _bad(
+                    "set_ends.kernel_previous",
+                    f"must hold the kernel (its previous iterate holds it), but not kernel[{k}] "
+                    f"= [{a!r}, {b!r}]",
+                )
+    return SetEnds(ends, k_ends, k_prev)
+
+
+def _ends(v, where, ivs, nu, state, target, is_target) -> Ends:
+    """One set's ends: per interval of ivs [lower, upper], each a witness [the end, nu
+    controls] (finite) or what the end is: "bound" (the state interval's bound of its side),
+    "target" (an end of the target on its side; every end of C_0) or "none"."""
+    _list(v, where, len(ivs))
+    w = np.full((len(ivs), 2, 1 + nu), np.nan)
+    kind = np.full((len(ivs), 2), "none", dtype="<U7")
+    for k, pair in enumerate(v):
+        _list(pair, f"{where}[{k}]", 2)
+        for side, e in enumerate(pair):
+            at, end = f"{where}[{k}][{side}]", float(ivs[k, side])
+            if is_target and e != "target":
+                _bad(at, f'must be "target" (C_0 is the target), got {short_repr(e)}')
+            if type(e) is str:
+                if e not in END_KINDS[1:]:
+                    _bad(at, f"must be a witness or one of {list(END_KINDS[1:])}, got {e!r}")
+                if e == "bound" and end != state[side]:
+                    _bad(at, f"is no end of the state interval {list(state)} on its side: {end!r}")
+                if e == "target" and end not in target[:, side]:
+                    _bad(at, f"is no end of the target on its side: {end!r}")
+                kind[k, side] = e
+                continue
+            _list(e, at, 1 + nu)
+            x = np.array([_num(q, f"{at}[{j}]") for j, q in enumerate(e)])
+            if x[0] != end:
+                _bad(at, f"the witness's state must be the end {end!r}, got {x[0]!r}")
+            w[k, side], kind[k, side] = x, "witness"
+    return Ends(w, kind)
 
 
 def _end_pairs(v, where, iv, c, nu) -> np.ndarray:
