@@ -96,8 +96,10 @@ class Brackets:
     ``inside_landing``
     (the next state), ``inside_margin`` (the smallest margin) and ``inside_binds`` (the
     constraint with that margin); ``outside_ok``, ``outside_landing`` and ``outside_fails``
-    (what fails outside: "control box", a failure name of ``stepreach.FAILURE_NAMES``, or
-    "landing"; "" where the outside step works); ``integrator``: how the steps were taken."""
+    (what fails outside: "control box", "state interval" (an end of a set moved beyond the
+    state interval), a failure name of ``stepreach.FAILURE_NAMES``, or "landing"; "" where the
+    outside step works; "no witness" for an end of a set the engine kept none for: its inside
+    fails); ``integrator``: how the steps were taken."""
 
     points: Points
     inside_ok: np.ndarray
@@ -202,7 +204,7 @@ def points(reg) -> Points:
     keys = ("n", "control", "index", "side", "end", "witness", "state", "outside_state", "set")
     rows = {k: [] for k in keys}
     grid = np.asarray(reg.grid, dtype=float)
-    for c, name in enumerate(names):
+    for c, name in enumerate(names if reg.extended_ends else ()):
         for n, (step, ends) in enumerate(zip(reg.extended[name], reg.extended_ends[name]), 1):
             for i, (iv, u) in enumerate(zip(step, ends)):
                 iv = np.asarray(iv, dtype=float).reshape(-1, 2)

@@ -1,7 +1,10 @@
 /* The certificates through the C API: every extended region end has a witness at the end
  * (sr_regions_extended_ends) whose step, integrated again by sr_step, the engine's own rule
  * (sr_region_step_confirms) counts as landing in C_(n-1); the same step with the control moved
- * tol beyond the end does not, or leaves the control box; the re-check model
+ * tol beyond the end does not, or leaves the control box; every end of C_n and of the kernel
+ * (sr_regions_C_ends, sr_regions_kernel_ends) has a witness at the end landing in C_(n-1) (the
+ * kernel's: in sr_regions_kernel_previous), or is the target's end, and the same controls
+ * (clipped into the control box) from the state tol beyond it fail; the re-check model
  * (sr_model_recheck_create) gives the IP's closed-form step (eq. 5) on one step and refuses a
  * tolerance factor out of range. */
 #include <math.h>
@@ -73,6 +76,73 @@ static void check_brackets(const sr_model *m, sr_regions *r, double tol) {
   sr_work_free(w);
 }
 
+/* The ends of one set S (ns intervals, ends w and kinds k, sr_regions_C_ends' layout): each
+ * witness at its end lands in L (nl intervals) by the engine's rule; from the state tol beyond
+ * the end, the same controls clipped into the box there are no viable step into L. */
+static int check_set(const sr_model *m, sr_work *wk, const double *S, size_t ns, const double *w,
+                     const int32_t *k, const double *L, size_t nl, double tol, double lo_s,
+                     double hi_s, const char *what) {
+  double ctol = sr_region_ctol(tol);
+  int brackets = 0;
+  for (size_t q = 0; q < 2 * ns; ++q) {
+    const double *d = &w[3 * q];
+    double e = S[q];
+    int side = (int)(q % 2), viable;
+    CHECK(k[q] == SR_END_WITNESS || k[q] == SR_END_BOUND, "%s end %zu: kind %d", what, q, k[q]);
+    if (k[q] != SR_END_WITNESS) {
+      CHECK(e == (side ? hi_s : lo_s) && isnan(d[0]), "%s end %zu: a bound %.17g", what, q, e);
+      continue;
+    }
+    ++brackets;
+    CHECK(d[0] == e, "%s end %zu: witness at %.17g, end %.17g", what, q, d[0], e);
+    CHECK(confirms(m, wk, d[0], d + 1, L, nl, ctol, &viable), "%s end %zu: witness", what, q);
+    double s = side ? e + tol : e - tol, lo[2], hi[2], u[2];
+    if (s < lo_s || s > hi_s) continue; /* beyond the state interval: no state there */
+    CHECK(sr_control_bounds(m, wk, &s, lo, hi) == SR_OK, "%s", sr_errmsg());
+    for (int c = 0; c < 2; ++c) u[c] = fmin(fmax(d[1 + c], lo[c]), hi[c]);
+    int in = confirms(m, wk, s, u, L, nl, 0.0, &viable);
+    CHECK(!(in && viable), "%s end %zu: tol beyond %.17g still works", what, q, e);
+  }
+  return brackets;
+}
+
+static void check_set_ends(const sr_model *m, sr_regions *r, const sr_region_opts *o) {
+  sr_work *wk = NULL;
+  CHECK(sr_work_create(m, &wk) == SR_OK, "%s", sr_errmsg());
+  int ns = 0, brackets = 0;
+  sr_regions_steps(r, &ns);
+  const double *S, *w, *L;
+  const int32_t *k;
+  size_t n_s, n_w, n_l;
+  char what[32];
+  for (int n = 0; n <= ns; ++n) {
+    CHECK(sr_regions_C(r, n, &S, &n_s) == SR_OK, "%s", sr_errmsg());
+    CHECK(sr_regions_C_ends(r, n, &w, &k, &n_w) == SR_OK && n_w == n_s, "C_%d ends", n);
+    if (n == 0) {
+      for (size_t q = 0; q < 2 * n_s; ++q)
+        CHECK(k[q] == SR_END_TARGET && isnan(w[3 * q]), "C_0 end %zu: kind %d", q, k[q]);
+      continue;
+    }
+    sr_regions_C(r, n - 1, &L, &n_l);
+    snprintf(what, sizeof what, "C_%d", n);
+    brackets += check_set(m, wk, S, n_s, w, k, L, n_l, o->tol, o->state_lo, o->state_hi, what);
+  }
+  int it;
+  CHECK(sr_regions_kernel(r, &S, &n_s, &it) == SR_OK && n_s > 0, "kernel");
+  CHECK(sr_regions_kernel_ends(r, &w, &k, &n_w) == SR_OK && n_w == n_s, "kernel ends");
+  CHECK(sr_regions_kernel_previous(r, &L, &n_l) == SR_OK && n_l > 0, "kernel's previous");
+  brackets += check_set(m, wk, S, n_s, w, k, L, n_l, o->tol, o->state_lo, o->state_hi, "kernel");
+  printf("%d ends of C_n and of the kernel with a witness\n", brackets);
+  CHECK(brackets >= 2 * ns, "brackets %d", brackets);
+  /* the accessors' arguments */
+  CHECK(sr_regions_C_ends(r, ns + 1, &w, &k, &n_w) == SR_EINVAL && strstr(sr_errmsg(), "n must"),
+        "n out of range: %s", sr_errmsg());
+  CHECK(sr_regions_C_ends(r, 0, &w, NULL, &n_w) == SR_EINVAL, "kind NULL");
+  CHECK(sr_regions_kernel_ends(NULL, &w, &k, &n_w) == SR_EINVAL, "regions NULL");
+  CHECK(sr_regions_kernel_previous(r, NULL, &n_l) == SR_EINVAL, "iv NULL");
+  sr_work_free(wk);
+}
+
 int main(void) {
   sr_model *m = paper_ip_or_exit();
   sr_region_opts o = opts_with(10, 3);
@@ -82,6 +152,15 @@ int main(void) {
   CHECK(sr_regions_compute(m, target, 1, &o, NULL, &r) == SR_OK, "%s", sr_errmsg());
   if (r) check_brackets(m, r, o.tol);
   sr_regions_free(r);
+  /* the ends of C_n and of the kernel, for the band and the point target */
+  double point[2] = {0.3, 0.3};
+  for (int t = 0; t < 2; ++t) {
+    o.kernel = 1;
+    r = NULL;
+    CHECK(sr_regions_compute(m, t ? point : target, 1, &o, NULL, &r) == SR_OK, "%s", sr_errmsg());
+    if (r) check_set_ends(m, r, &o);
+    sr_regions_free(r);
+  }
 
   /* the re-check model: BDF, tolerances x0.01; one step against eq. 5 */
   sr_model *b = NULL;

@@ -6,6 +6,7 @@ constraints (eqs. 3, 4, 6); the re-check model against the model on random steps
 corrupted on purpose, which each check must catch."""
 
 import copy
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -31,9 +32,11 @@ def test_every_witness_is_a_viable_step_onto_the_previous_set_by_the_closed_form
     landing in C_(n-1) (the witnesses of ends whose landing is theta = 0, a step that only
     just reaches mid-stance, within 1e-6 of it: theta1 ~ sqrt of the energy there)."""
     p = points(fig3)
-    assert len(p) > 100
-    assert np.array_equal(p.witness[np.arange(len(p)), p.control], p.end)
-    x, pp = p.witness[:, 0], p.witness[:, 1]
+    ext = np.flatnonzero(p.control >= 0)  # the extended regions' ends (C_n's: below)
+    assert ext.size > 100
+    assert np.array_equal(p.witness[ext, p.control[ext]], p.end[ext])
+    x, pp = p.witness[ext, 0], p.witness[ext, 1]
+    p = replace(p, n=p.n[ext], state=p.state[ext])
     mg = analytic.margins(p.state, x, pp, **LIMITS)
     for name in ("push_off_min", "push_off_max", "step_length_min", "step_length_max"):
         assert np.all(mg[name] >= -1e-12), name
@@ -51,11 +54,12 @@ def test_every_bracket_holds_by_the_model_and_by_bdf(fig3):
     v = stepreach.verify(fig3)
     assert b.ok and v.ok, (b.format(), v.format())
     p = v.points
-    rng = np.arange(len(p))
-    gap = np.abs(p.outside[rng, p.control] - p.witness[rng, p.control])
+    ext = np.flatnonzero(p.control >= 0)
+    gap = np.abs(p.outside[ext, p.control[ext]] - p.witness[ext, p.control[ext]])
     assert np.allclose(gap, fig3.tol, rtol=1e-6, atol=0)  # the two points tol apart
     assert v.step_maps >= len(p) and "BDF" in v.integrator
-    assert set(v.outside_fails) <= {"control box", "landing", *stepreach.FAILURE_NAMES}
+    why = {"control box", "state interval", "landing", *stepreach.FAILURE_NAMES}
+    assert set(v.outside_fails) <= why
 
 
 @pytest.mark.parametrize(
@@ -174,9 +178,9 @@ def test_a_file_with_a_witness_off_its_end_or_of_the_wrong_shape_is_refused(fig3
     with pytest.raises(InvalidFile, match="extended_ends"):
         stepreach.Regions.from_json_dict(bad)
     old = copy.deepcopy(doc)
-    del old["extended_ends"]  # a file without certificates loads, and cannot be verified
-    back = stepreach.Regions.from_json_dict(old)
-    assert back.extended_ends == {}
+    del old["extended_ends"], old["set_ends"]  # a file without certificates loads,
+    back = stepreach.Regions.from_json_dict(old)  # and cannot be verified
+    assert back.extended_ends == {} and back.set_ends is None
     with pytest.raises(InvalidArgument, match="no certificates"):
         stepreach.verify(back)
 
