@@ -19,6 +19,24 @@ grid state, ``tol`` apart in the end's control, the other control kept at the wi
 
 The two points are ``tol`` apart, and the end is right to ``tol`` when the bracket holds.
 
+The ends of the sets of states are bracketed too: every end of every C_n (n >= 1) and of the
+viability kernel (``Regions.set_ends``). The engine keeps the state it refined there and the
+controls of the step it confirmed from it. The bracket moves the state:
+
+- **inside**: the witness's step from the end itself. It is viable and lands in C_(n-1) (the
+  kernel's: in its previous iterate, ``set_ends.kernel_previous``), by the same rule;
+- **outside**: the witness's controls, clipped into the control box there, from the state
+  ``tol`` beyond the end. The step fails: the state is beyond the state interval, a
+  constraint fails, or it lands outside the set. A step that worked there would put that
+  state in the set. Where the witness lands on an end of the set before, the step with each
+  control in turn solved to land there again must fail too.
+
+Each bracket says which set it belongs to (``Points.set``: "extended <control>", "C" or
+"kernel"; ``Points.n`` the step). C_inf is the last C_n: its brackets are that C_n's. Ends
+that need no bracket are counted, not bracketed (``Points.unbracketed``): the state
+interval's own bounds, which the engine does not refine, and the target's ends, which are
+given; an end the engine kept no witness for is a bracket that does not hold.
+
 :func:`brackets` gives the brackets with both steps taken by the model itself (the engine's
 integrator); :func:`verify` takes both steps of every bracket again with CVODE's BDF method
 at tolerances 100 times tighter and reports each bracket that does not hold; it does not run
@@ -157,10 +175,13 @@ def _count_line(p: Points) -> str:
     """The brackets of each set, and the ends that need none."""
     c = p.counts()
     line = "brackets: " + ", ".join(f"{k} {v}" for k, v in c.items())
+    if c["C"]:
+        last = int(p.n[p.set == "C"].max())
+        line += f" (C_inf is C_{last}: its brackets are C_{last}'s)"
     u = p.unbracketed
     return (
-        line + f" (C_inf's: those of the last C_n); not bracketed: {u.get('bound', 0)} "
-        f"at the state interval's bounds, {u.get('target', 0)} of the target"
+        line + f"; not bracketed: {u.get('bound', 0)} at the state interval's bounds, "
+        f"{u.get('target', 0)} of the target"
     )
 
 
@@ -194,7 +215,8 @@ def _set_rows(reg, rows, unbracketed):
 
 
 def points(reg) -> Points:
-    """The two points of the bracket of every end of every extended region of ``reg``."""
+    """The two points of the bracket of every end of every extended region, of every C_n
+    (n >= 1) and of the kernel of ``reg``."""
     names = tuple(reg.control_names)
     if not reg.extended_ends and reg.set_ends is None:
         raise InvalidArgument(
@@ -475,9 +497,9 @@ def _along_landing(model, p: Points, sets, q_in, q_out, cand, solve, lo, hi, thr
 
 
 def brackets(reg, *, model: Model | None = None, threads: int = 1) -> Brackets:
-    """The bracket of every end of every extended region of ``reg`` (a Regions), both steps
-    taken by the result's model (``model``, default ``reg.rebuild_model()``: the engine's own
-    integrator)."""
+    """The bracket of every end of every extended region, C_n and kernel of ``reg`` (a
+    Regions), both steps taken by the result's model (``model``, default
+    ``reg.rebuild_model()``: the engine's own integrator)."""
     threads = threads_arg(threads)
     m = reg.rebuild_model() if model is None else model
     return _judge(m, reg, points(reg), "the model's own integrator", threads)

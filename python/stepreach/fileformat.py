@@ -424,7 +424,9 @@ def _set_ends(doc, nu, C, kernel, state, tol, options):
     if set(doc) != keys:
         _bad("set_ends", f"must have the keys {sorted(keys)}, got {sorted(doc)}")
     steps = _list(doc["C"], "set_ends.C", len(C))
-    ends = [_ends(e, f"set_ends.C[{n}]", C[n], nu, state, C[0], n == 0) for n, e in enumerate(steps)]
+    ends = [
+        _ends(e, f"set_ends.C[{n}]", C[n], nu, state, C[0], n == 0) for n, e in enumerate(steps)
+    ]
     kd, kp = doc["kernel"], doc["kernel_previous"]
     if (kd is None) != (kp is None):
         _bad("set_ends", "kernel and kernel_previous must both be null or both be given")

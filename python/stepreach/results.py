@@ -345,7 +345,8 @@ class Regions:
         )
 
     def brackets(self, threads: int = 1):
-        """The bracket of every end of every extended region, both steps taken by the model
+        """The bracket of every end of every extended region, C_n and kernel (``set_ends``),
+        both steps taken by the model
         (:func:`stepreach.certificates.brackets`); InvalidArgument if the result carries no
         certificates."""
         from .certificates import brackets
