@@ -167,6 +167,10 @@ def test_one_control_result_through_files_figures_and_cli(reg0, tmp_path, capsys
         for i in range(reg0.grid.size):
             np.testing.assert_array_equal(back.extended["x_st"][2][i], reg0.extended["x_st"][2][i])
         assert back.converged_at.as_dict() == reg0.converged_at.as_dict()
+        assert back.set_ends == reg0.set_ends  # the witnesses of C_n's ends: (state, x_st)
+    assert reg0.set_ends.C[1].witness.shape[-1] == 2
+    v = stepreach.verify(reg0)  # a bracket per end of C_n and of the kernel too
+    assert v.ok and v.points.counts()["C"] > 0, v.format()
     fig = plot.regions_figure(reg0)
     assert len(fig.axes) == 3  # (a), its share axis, (b): one panel of extended regions
     plot.save(fig, tmp_path / "r.png")
