@@ -2,7 +2,7 @@
 
 For the paper's Fig. 2 (no limits) and Fig. 3 (p_max 0.25, t_min 0.5), target 0.3: the region
 computation as `stepreach regions` runs it (with the kernel), then the brackets of every
-extended region end taken by the model itself (Regions.brackets) and re-integrated with
+end (of the extended regions, the C_n and the kernel) taken by the model itself (Regions.brackets) and re-integrated with
 CVODE's BDF method at tolerances x0.01 (stepreach.verify), in one run. Prints the wall times,
 the step maps, whether every bracket holds, and the ratios verify / compute (the goal: at
 most 1x) and brackets / compute.
