@@ -321,10 +321,10 @@ static int step_store_ext(size_t N, const point_out_t *outs, ivset *ext, double 
 
 /* The ends of set S into *w (6 per interval: state, u0, u1 at the lower end, then the upper
  * one) and *kind (2 per interval, SR_END_*). Each end by its value: the state interval's own
- * bound [lo, hi]; else the end of pre(T) noted with that value (pre, or NULL), with its
- * witness; else the end of the previous set P (Pw, Pk; or NULL) with that value, whose record
- * it keeps (kernel: a witness of P's lands in an earlier iterate: SRE_END_EARLIER); else
- * none. target: S is the target C_0, whose ends are given. */
+ * bound [lo, hi]; else an end of pre(T) noted with that value and a witness (pre, or NULL);
+ * else the end of the previous set P (Pw, Pk; or NULL) with that value, whose record it keeps
+ * (kernel: a witness of P's lands in an earlier iterate: SRE_END_EARLIER); else none.
+ * target: S is the target C_0, whose ends are given. */
 static int set_ends_build(const ivset *S, const sre_ends_t *pre, const ivset *P, const double *Pw,
                           const int32_t *Pk, int kernel, int target, double lo, double hi,
                           double **w, int32_t **kind) {
@@ -347,12 +347,11 @@ static int set_ends_build(const ivset *S, const sre_ends_t *pre, const ivset *P,
         *kd = SR_END_BOUND;
         continue;
       }
-      int found = 0;
+      int found = 0; /* an end of pre(T) noted without a witness leaves it SR_END_NONE */
       for (int q = 0; pre && q < pre->n && !found; ++q) {
         const sre_end_t *x = &pre->v[q];
-        if (x->side != sd || x->e != e) continue;
+        if (x->side != sd || x->e != e || !x->ok) continue;
         found = 1;
-        if (!x->ok) continue;
         d[0] = x->s;
         d[1] = x->u[0];
         d[2] = x->u[1];

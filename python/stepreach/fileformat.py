@@ -2,7 +2,8 @@
 written as a .json file or inside a .npz numpy archive, and the checks a document passes when
 it is read: every field on its own (type, range, shape) and the fields against each other
 (limits and controls against the model ``model_spec`` makes, every set against the state
-interval ``options.state`` and each extended region against the control box of its state).
+interval ``options.state`` and each extended region against the control box of its state;
+every end's witness at its end, in ``extended_ends`` and ``set_ends``).
 A file that fails raises :class:`~stepreach.errors.InvalidFile` naming the field.
 
 Reading: only a regular file is read (a folder, a device, a FIFO is refused before it is

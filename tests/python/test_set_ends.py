@@ -232,3 +232,23 @@ def test_a_file_with_a_wrong_set_end_is_refused(fig3):
     back = stepreach.Regions.from_json_dict(old)
     assert back.set_ends is None
     assert points(back).counts()["C"] == 0
+
+
+def test_an_end_at_the_state_interval_s_bound_is_said_so_and_takes_no_bracket():
+    """The LIP stopping at 0 (target 0): C_n reaches down to the state interval's own bound 0,
+    a grid state the engine does not refine: "bound", no witness; the other ends are
+    bracketed and hold."""
+    lip = stepreach.LIP(t_min=0.3, x_max=0.8)
+    reg = stepreach.compute_regions(lip, 0.0, grid=20, max_steps=3, state=(0, 3), progress=False)
+    se = reg.set_ends
+    bounds = 0
+    for n in range(1, reg.nsteps + 1):
+        lo = reg.C[n][0, 0]
+        assert lo == 0.0 and se.C[n].kind[0, 0] == "bound", n
+        assert np.all(np.isnan(se.C[n].witness[0, 0]))
+        bounds += int(np.count_nonzero(se.C[n].kind == "bound"))
+    bounds += int(np.count_nonzero(se.kernel.kind == "bound"))
+    v = stepreach.verify(reg)
+    assert v.ok, v.format()
+    assert v.points.unbracketed == {"bound": bounds, "target": 0}
+    assert f"{bounds} at the state interval's bounds" in v.format()
