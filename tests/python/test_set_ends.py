@@ -252,3 +252,33 @@ def test_an_end_at_the_state_interval_s_bound_is_said_so_and_takes_no_bracket():
     assert v.ok, v.format()
     assert v.points.unbracketed == {"bound": bounds, "target": 0}
     assert f"{bounds} at the state interval's bounds" in v.format()
+
+
+def test_a_short_end_with_a_true_witness_is_caught_by_following_the_landing():
+    """C_1 onto the point target 0.3 (Fig. 3's limits), its upper end moved 10 tol inward with
+    a true witness there: the witness's step length, the push-off solved by the closed form
+    (eq. 5) to land on 0.3 again. Its inside holds; from the state tol beyond it the same
+    controls miss the point, but with the push-off solved to land on it again the step is
+    viable: the end is short, and both checks say so."""
+    from scipy.optimize import brentq
+
+    reg = stepreach.compute_regions(stepreach.IP(**FIG3), 0.3, grid=12, max_steps=1, progress=False)
+    assert reg.nsteps == 1 and brackets(reg).ok  # C_1 is the last set: nothing lands in it
+    se = reg.set_ends
+    w = se.C[1].witness.copy()
+    e = reg.C[1][-1, 1] - 10 * reg.tol
+    x = w[-1, 1, 1]
+    p = brentq(lambda q: analytic.step_map(e, x, q) - 0.3, 0.0, 0.25, xtol=1e-15)
+    w[-1, 1] = e, x, p
+    bad = copy.deepcopy(reg)
+    ivs = np.array(reg.C[1])
+    ivs[-1, 1] = e
+    bad.C = [reg.C[0], ivs]
+    bad.C_inf = ivs
+    bad.set_ends = SetEnds((se.C[0], Ends(w, se.C[1].kind)), se.kernel, se.kernel_previous)
+    for check in (brackets(bad), stepreach.verify(bad)):
+        f = check.failed
+        assert f.size == 1, check.format()
+        r = f[0]
+        assert check.points.set[r] == "C" and check.points.end[r] == e
+        assert check.inside_ok[r] and not check.outside_ok[r] and check.outside_fails[r] == ""
