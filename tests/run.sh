@@ -11,6 +11,10 @@ fi
 .venv/bin/python -m ruff format --check python tests benchmarks bindings examples
 git ls-files -z -- 'csrc/*.c' 'csrc/*.h' 'tests/c/*.c' 'tests/c/*.h' 'tests/fuzz/*.c' \
   'tests/fuzz/*.h' | xargs -0 clang-format --dry-run --Werror
+# no merge conflict left in any tracked text file (the fuzz corpus is binary)
+if git grep -n -I -E '^(<<<<<<< |>>>>>>> |=======$)' -- ':!tests/fuzz/corpus'; then
+  echo "tests: merge conflict markers above" >&2; exit 1
+fi
 cmake -S . -B build/ctest -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
 cmake --build build/ctest
 ctest --test-dir build/ctest --output-on-failure
