@@ -477,11 +477,22 @@ def _ends(v, where, ivs, nu, state, target, is_target) -> Ends:
     return Ends(w, kind)
 
 
+def _has_bool(v) -> bool:
+    """Whether nested lists (or an array) v hold a boolean."""
+    if isinstance(v, np.ndarray):
+        return v.dtype == bool or (v.dtype == object and any(map(_has_bool, v.ravel())))
+    if isinstance(v, (list, tuple)):
+        return any(map(_has_bool, v))
+    return isinstance(v, (bool, np.bool_))
+
+
 def _end_pairs(v, where, iv, c, nu) -> np.ndarray:
     """One extended set's witnesses: (k, 2, nu) finite numbers whose control c is the end."""
     a = np.array(_list(v, where, len(iv)), dtype=object)
     if not len(iv):
         return np.zeros((0, 2, nu))
+    if _has_bool(v):  # numpy would take true as 1.0
+        _bad(where, "must hold numbers, not true or false")
     try:
         u = np.asarray(v, dtype=float)
     except (TypeError, ValueError):

@@ -174,6 +174,10 @@ def test_a_file_with_a_witness_off_its_end_or_of_the_wrong_shape_is_refused(fig3
     with pytest.raises(InvalidFile, match=r"extended_ends\.p\["):
         stepreach.Regions.from_json_dict(bad)
     bad = copy.deepcopy(doc)
+    bad["extended_ends"]["p"][n - 1][i][k][side][0] = True  # numpy would read 1.0
+    with pytest.raises(InvalidFile, match=r"extended_ends\.p\[.*not true or false"):
+        stepreach.Regions.from_json_dict(bad)
+    bad = copy.deepcopy(doc)
     del bad["extended_ends"]["x_st"]
     with pytest.raises(InvalidFile, match="extended_ends"):
         stepreach.Regions.from_json_dict(bad)
