@@ -302,7 +302,7 @@ def _confirms(model: Model, p: Points, st, sets, eps) -> np.ndarray:
         for a, b in table[int(key[r])]:
             check(
                 lib.sr_region_step_confirms(
-                    model._m, float(p.state[r]), ur, float(st.q1[r]), mg, a, b, eps, flag
+                    model.handle, float(p.state[r]), ur, float(st.q1[r]), mg, a, b, eps, flag
                 )
             )
             if flag[0]:

@@ -207,7 +207,7 @@ class RegionRun:
 
     def _work(self):  # the error message is thread-local: read it on this thread
         st = lib.sr_regions_compute(
-            self.model._m, self.tbuf, self.t.shape[0], self.o, self.prog, self.out
+            self.model.handle, self.tbuf, self.t.shape[0], self.o, self.prog, self.out
         )
         self.status.append((st, ffi.string(lib.sr_errmsg()).decode("utf-8", "replace")))
 
@@ -463,7 +463,7 @@ def controls(
         try:
             check(
                 lib.sr_controls_compute(
-                    model._m,
+                    model.handle,
                     j - i,
                     ffi.from_buffer("double[]", s[i:j]),
                     fc,

@@ -219,6 +219,11 @@ class Model:
         raise AttributeError(f"stepreach models are immutable (cannot delete {key!r})")
 
     @property
+    def handle(self):
+        """The C library's model (a cffi ``sr_model *``), for the package's own C calls."""
+        return self._m
+
+    @property
     def spec(self) -> dict:
         """Everything needed to make this model again: ``{"model": name, ...}`` with every
         constructor argument (the model's parameters, limits and tolerances), as plain

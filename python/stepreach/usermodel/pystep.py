@@ -392,7 +392,7 @@ class DOP853Model:
     with the names, limits and parameters of ``base`` (a UserModel). It has what the
     re-check of certificates needs of a model (``step_arrays``, ``control_bounds``, the
     names); the engine's rule for a confirmed step (C's sr_region_step_confirms) stays
-    ``base``'s (``_m``). ``rtol``, ``atol``: DOP853's tolerances."""
+    ``base``'s (``handle``). ``rtol``, ``atol``: DOP853's tolerances."""
 
     def __init__(self, base, rtol: float = RTOL, atol: float = ATOL):
         from .model import UserModel
@@ -406,7 +406,7 @@ class DOP853Model:
             if not (isinstance(v, (int, float)) and 1e-14 <= v <= 1e-3):
                 raise InvalidArgument(f"{name} must be in [1e-14, 1e-3], got {v!r}")
         self.base = base
-        self._m = base._m
+        self.handle = base.handle
         for a in (
             "name",
             "nq",
