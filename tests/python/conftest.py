@@ -58,3 +58,13 @@ def limited(ip_regions):
 def free(ip_regions):
     """The unconstrained IP (Fig. 2), target 0.3: 40 grid states, up to 8 steps, no kernel."""
     return ip_regions(grid=40, max_steps=8, kernel=False)
+
+
+@pytest.fixture(scope="module")
+def user_model_cache(tmp_path_factory):
+    """A module's own cache of built user models ($STEPREACH_CACHE), so that its builds are
+    its own (use: pytestmark = pytest.mark.usefixtures("user_model_cache"))."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("STEPREACH_CACHE", str(tmp_path_factory.mktemp("srcache")))
+    yield
+    mp.undo()

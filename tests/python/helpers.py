@@ -51,3 +51,40 @@ def regions_only(model, target, **options):
     import stepreach
 
     return stepreach.compute_regions(model, target, kernel=False, progress=False, **options)
+
+
+EXAMPLES = __import__("pathlib").Path(__file__).resolve().parents[2] / "examples"
+
+
+def example(name):
+    """The module of examples/<name>.py, run as ``python examples/<name>.py`` would run it
+    (its folder on sys.path, for the module it shares with the other examples)."""
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    return mod
+
+
+def corrupt_extended_end(reg, n, c, i, k, side, shift):
+    """A copy of reg with end ``side`` of interval k of extended[c][n][i] moved by ``shift``,
+    its witness with it."""
+    import numpy as np
+
+    bad = copy.deepcopy(reg)
+    name = reg.control_names[c]
+    iv = np.array(bad.extended[name][n][i])
+    iv[k, side] += shift
+    u = np.array(bad.extended_ends[name][n][i])
+    u[k, side, c] += shift
+    ext = {m: [list(s) for s in bad.extended[m]] for m in reg.control_names}
+    ends = {m: [list(s) for s in bad.extended_ends[m]] for m in reg.control_names}
+    ext[name][n - 1][i], ends[name][n - 1][i] = iv, u
+    bad.extended, bad.extended_ends = ext, ends
+    return bad

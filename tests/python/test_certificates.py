@@ -17,7 +17,7 @@ from stepreach.certificates import brackets, points
 from stepreach.errors import InvalidArgument, InvalidFile
 from stepreach.models import RecheckModel
 
-from helpers import regions_only
+from helpers import corrupt_extended_end, regions_only
 
 LIMITS = dict(p_max=0.25, t_min=0.5)
 
@@ -77,22 +77,6 @@ def test_brackets_hold_for_other_models_and_targets(model, target, kw):
     assert v.ok, v.format()
 
 
-def _corrupt(reg, n, c, i, k, side, shift):
-    """A copy of reg with end `side` of interval k of extended[c][n][i] moved by `shift`,
-    its witness with it."""
-    bad = copy.deepcopy(reg)
-    name = reg.control_names[c]
-    iv = np.array(bad.extended[name][n][i])
-    iv[k, side] += shift
-    u = np.array(bad.extended_ends[name][n][i])
-    u[k, side, c] += shift
-    ext = {m: [list(s) for s in bad.extended[m]] for m in reg.control_names}
-    ends = {m: [list(s) for s in bad.extended_ends[m]] for m in reg.control_names}
-    ext[name][n - 1][i], ends[name][n - 1][i] = iv, u
-    bad.extended, bad.extended_ends = ext, ends
-    return bad
-
-
 def _free_end(reg, control):
     """(n, i, k, side) of an end of `control` whose outside point is not off the control box
     (an end the search decided, not a bound)."""
@@ -126,7 +110,7 @@ def test_a_corrupted_end_is_caught_by_each_check(fig3, fig3_band, target, contro
     reg = fig3 if target == "point" else fig3_band
     n, i, k, side = _free_end(reg, control)
     sign = 1 if side == 1 else -1
-    bad = _corrupt(reg, n, control, i, k, side, direction * sign * 10 * reg.tol)
+    bad = corrupt_extended_end(reg, n, control, i, k, side, direction * sign * 10 * reg.tol)
     for check in (brackets(bad), stepreach.verify(bad)):
         assert not check.ok
         f = check.failed

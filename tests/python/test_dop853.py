@@ -7,8 +7,6 @@ swing laws, SLIP) on random states and controls; against what neither computes: 
 closed form (stepreach.analytic, eq. 5) and the SLIP's energy; ends of a user model's
 result corrupted on purpose, which the DOP853 re-check must catch; bad arguments."""
 
-import copy
-import importlib.util
 import pathlib
 
 import numpy as np
@@ -18,6 +16,7 @@ pytest.importorskip("sympy")
 pytest.importorskip("scipy")
 
 import stepreach  # noqa: E402
+from helpers import corrupt_extended_end, example  # noqa: E402
 from stepreach import analytic, cli  # noqa: E402
 from stepreach import usermodel as um  # noqa: E402
 from stepreach.errors import InvalidArgument  # noqa: E402
@@ -28,22 +27,7 @@ FIG3 = dict(p_max=0.25, t_min=0.5)
 NEAR = 1e-8  # a margin this close to 0 may decide viability either way
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("STEPREACH_CACHE", str(tmp_path_factory.mktemp("srcache")))
-    yield
-    mp.undo()
-
-
-def example(name):
-    """The module of examples/<name>.py, with its folder on sys.path (for biped.py)."""
-    spec = importlib.util.spec_from_file_location(f"example_dop_{name}", EXAMPLES / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.syspath_prepend(str(EXAMPLES))
-        spec.loader.exec_module(mod)
-    return mod
+pytestmark = pytest.mark.usefixtures("user_model_cache")
 
 
 def _ip():
@@ -173,22 +157,6 @@ def ip_result():
     return m, reg, stepreach.verify(reg, model=m, integrator="dop853")
 
 
-def _corrupt(reg, n, c, i, k, side, shift):
-    """A copy of reg with end ``side`` of interval k of extended[c][n][i] moved by ``shift``,
-    its witness with it."""
-    bad = copy.deepcopy(reg)
-    name = reg.control_names[c]
-    iv = np.array(bad.extended[name][n][i])
-    iv[k, side] += shift
-    u = np.array(bad.extended_ends[name][n][i])
-    u[k, side, c] += shift
-    ext = {m: [list(s) for s in bad.extended[m]] for m in reg.control_names}
-    ends = {m: [list(s) for s in bad.extended_ends[m]] for m in reg.control_names}
-    ext[name][n - 1][i], ends[name][n - 1][i] = iv, u
-    bad.extended, bad.extended_ends = ext, ends
-    return bad
-
-
 def test_every_bracket_of_a_user_model_holds_under_dop853(ip_result):
     m, reg, v = ip_result
     assert v.ok, v.format()
@@ -212,7 +180,7 @@ def test_a_corrupted_end_is_caught_by_dop853(ip_result, control, direction):
     step = reg.extended[reg.control_names[control]][n][i]
     k = int(np.flatnonzero(step[:, side] == p.end[r])[0])
     sign = 1 if side == 1 else -1
-    bad = _corrupt(reg, n, control, i, k, side, direction * sign * 10 * reg.tol)
+    bad = corrupt_extended_end(reg, n, control, i, k, side, direction * sign * 10 * reg.tol)
     chk = stepreach.verify(bad, model=m, integrator="dop853")
     assert not chk.ok
     f = chk.failed
@@ -281,6 +249,6 @@ def test_the_slip_brackets_hold_under_dop853_and_a_corrupted_end_is_caught():
     r = sel[0]
     n, i, side = int(p.n[r]), int(p.index[r]), int(p.side[r])
     k = int(np.flatnonzero(reg.extended["alpha"][n][i][:, side] == p.end[r])[0])
-    bad = _corrupt(reg, n, 0, i, k, side, (1 if side == 1 else -1) * 10 * reg.tol)
+    bad = corrupt_extended_end(reg, n, 0, i, k, side, (1 if side == 1 else -1) * 10 * reg.tol)
     chk = stepreach.verify(bad, model=m, integrator="dop853")
     assert chk.failed.size == 1 and not chk.inside_ok[chk.failed[0]], chk.format()

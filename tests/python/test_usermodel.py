@@ -2,7 +2,6 @@
 models (step maps, controls, regions), pickling, and the definition errors raised before any
 C is generated."""
 
-import importlib.util
 import pathlib
 import pickle
 
@@ -12,28 +11,13 @@ import pytest
 sp = pytest.importorskip("sympy")
 
 import stepreach  # noqa: E402
+from helpers import example  # noqa: E402
 from stepreach import usermodel as um  # noqa: E402
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[2] / "examples"
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("STEPREACH_CACHE", str(tmp_path_factory.mktemp("srcache")))
-    yield
-    mp.undo()
-
-
-def example(name):
-    """The module of examples/<name>.py, run as ``python examples/<name>.py`` would run it
-    (its folder on sys.path, for the module it shares with the other examples)."""
-    spec = importlib.util.spec_from_file_location(f"example_{name}", EXAMPLES / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.syspath_prepend(str(EXAMPLES))
-        spec.loader.exec_module(mod)
-    return mod
+pytestmark = pytest.mark.usefixtures("user_model_cache")
 
 
 @pytest.fixture(scope="module")

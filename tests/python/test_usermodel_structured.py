@@ -14,15 +14,11 @@ import stepreach
 pytest.importorskip("sympy")
 um = pytest.importorskip("stepreach.usermodel")
 
-from test_usermodel import assert_regions_close, example  # noqa: E402
+from helpers import example  # noqa: E402
+from test_usermodel import assert_regions_close  # noqa: E402
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    mp = pytest.MonkeyPatch()
-    mp.setenv("STEPREACH_CACHE", str(tmp_path_factory.mktemp("srcache")))
-    yield
-    mp.undo()
+pytestmark = pytest.mark.usefixtures("user_model_cache")
 
 
 def generic(d):
