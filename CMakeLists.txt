@@ -51,7 +51,7 @@ add_library(stepreach_core STATIC
   csrc/regions/sr_regions.c csrc/regions/sr_ivset.c csrc/regions/sr_worker.c
   csrc/regions/sr_structpath.c csrc/regions/sr_endpoint.c csrc/regions/sr_scan.c
   csrc/regions/sr_project.c csrc/regions/sr_repair.c csrc/regions/sr_preimage.c
-  csrc/regions/sr_grid.c csrc/regions/sr_reuse.c
+  csrc/regions/sr_grid.c csrc/regions/sr_reuse.c csrc/regions/sr_contin.c
   csrc/regions/sr_cache.c)
 # stepreach.h (the public API) at csrc/, the internal headers in the folders
 target_include_directories(stepreach_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/csrc
@@ -86,7 +86,7 @@ if(STEPREACH_BUILD_TESTS AND NOT SKBUILD)
             test_sr_grid test_sr_record test_sr_repair test_sr_batch test_sr_parfor
             test_sr_struct test_sr_structpath test_sr_scan
             test_sr_endpoint test_sr_project test_sr_preimage
-            test_sr_worker test_sr_reuse test_sr_cache test_certificates)
+            test_sr_worker test_sr_reuse test_sr_cache test_certificates test_sr_contin)
     add_executable(${t} tests/c/${t}.c)
     target_link_libraries(${t} PRIVATE stepreach_core)
     add_test(NAME ${t} COMMAND ${t})

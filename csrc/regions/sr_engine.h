@@ -85,6 +85,11 @@ typedef struct {
   sre_reuse_t *reuse; /* while C grows on the generic path: reuse across steps (sr_reuse.h) */
   long reused;        /* ends taken again from an earlier step (the grid workers', summed) */
   sre_scans_t *probe_scans; /* (or NULL) the probe states' scans kept (the generic path) */
+  /* continuation in blocks (sr_contin.h): grid states per block (0: off), and which grid
+   * states have their scan samples ([N], or NULL: all of them; the boxes are all made) */
+  int contin_k;
+  unsigned char *scanned;
+  long contin_blocks, contin_full; /* blocks continued, and scanned in full instead */
 } engine_t;
 
 /* One state's scan, the data the scan writes and the projections read: its state, control box
@@ -137,6 +142,7 @@ typedef struct {
   long full_calls;    /* step maps asked for (integrated or kept): whether an answer was one */
   sre_reuse_t *reuse; /* the projection pass's reuse across steps (sr_reuse.h), or NULL */
   long reused;        /* ends it took again */
+  long contin_blocks, contin_full; /* blocks continued, and scanned in full instead */
   sre_prof_t prof;    /* step maps by what asked for them (filled in the profiling build only) */
   int status;
   char msg[SR_MSG];

@@ -78,6 +78,8 @@ int sre_run_grid(engine_t *E, const sre_pass_t *pass, long *evals, long *endpoin
     *unconfirmed += wk[k].unconfirmed;
     E->se_evals += wk[k].se_evals;
     E->reused += wk[k].reused;
+    E->contin_blocks += wk[k].contin_blocks;
+    E->contin_full += wk[k].contin_full;
     sre_prof_add(&E->prof, &wk[k].prof);
     free(wk[k].cache);
     if (wk[k].status && !status) {
@@ -86,6 +88,7 @@ int sre_run_grid(engine_t *E, const sre_pass_t *pass, long *evals, long *endpoin
     }
     sr_work_free(wk[k].w);
     sr_work_free(wk[k].wb);
+    sr_work_free(wk[k].ws); /* made by sre_grid_scan or a probe, when needed */
   }
   free(wk);
   free(cancelled);

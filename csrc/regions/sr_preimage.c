@@ -27,6 +27,7 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
   int j = w->ok && w->kq ? sr_ivs_meets(K, w->q1, w->q1) : -1;
   if (j < 0) {
     w->ok = 0;
+    if (sre_grid_scan(wk, i)) return wk->status; /* left out by continuation in blocks */
     double depth = -1.0;
     int kb = -1;
     for (int k = 0; k < E->M0 * E->M1; ++k) {

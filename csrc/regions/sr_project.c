@@ -718,6 +718,7 @@ void sre_project_state(worker_t *wk, size_t i, void *arg) {
   point_out_t *o = &a->outs[i];
   sre_state_t g = sre_grid_state(E, i);
   o->wit.ok = o->wit.kq = 0;
+  if (sre_grid_scan(wk, i)) return; /* left out by continuation in blocks (sr_contin.h) */
   if (a->dnew && !sre_scan_meets(E, &g, a->dnew)) { /* nothing lands in the new part: the */
     o->X[0].n = o->X[1].n = 0;                      /* previous step's result stands */
     return;

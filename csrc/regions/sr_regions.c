@@ -18,6 +18,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "sr_contin.h"
 #include "sr_endpoint.h"
 #include "sr_engine.h"
 #include "sr_grid.h"
@@ -42,7 +43,13 @@ struct sr_regions {
   ivset kernel;
   int kernel_iters;
   long evals, endpoints, unconfirmed;
+  long contin[2]; /* blocks continued, and scanned in full instead (sr_contin.h) */
 };
+
+void sre_regions_contin(const sr_regions *r, long *continued, long *full) {
+  *continued = r ? r->contin[0] : 0;
+  *full = r ? r->contin[1] : 0;
+}
 
 void sr_regions_free(sr_regions *r) {
   if (!r) return;
@@ -233,7 +240,8 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
  * falls inside the previous step's confirmed pieces (pext) is not confirmed again
  * (docs/regions.md, "Projection onto the whole target"). */
 static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const ivset *Tn,
-                        const ivset *D, const ivset *pext, point_out_t *outs) {
+                        const ivset *Tp, const ivset *D, const ivset *pext, point_out_t *outs,
+                        const point_out_t *pouts) {
   sre_project_args pa = {
       .T = Tn, .outs = outs, .need_p = E->nu == 2, .dnew = D, .cover = pext, .reuse = E->reuse};
   sre_pass_t proj = {.state = sre_project_state, .arg = &pa};
@@ -242,7 +250,12 @@ static int step_project(engine_t *E, sr_regions *R, worker_t *drv, int n, const 
   (void)n;
   long reused0 = E->reused;
   (void)reused0;
-  if (!status)
+  /* continuation in blocks on the generic path (docs/regions.md, "Continuation in blocks") */
+  if (!status && E->contin_k)
+    PROF(n, "project",
+         status = sre_contin_project(E, &pa, Tp ? pouts : NULL, Tp, &R->evals, &R->endpoints,
+                                     &R->unconfirmed));
+  else if (!status)
     PROF(n, "project", status = sre_run_grid(E, &proj, &R->evals, &R->endpoints, &R->unconfirmed));
 #ifdef SR_PROFILE_STAGES
   fprintf(stderr, "    reused   %8ld ends (reuse across steps)\n", E->reused - reused0);
@@ -356,7 +369,7 @@ static int compute_steps(engine_t *E, sr_regions *R, worker_t *drv, point_out_t 
       status = sr_set_error(SR_ENOMEM, "out of memory");
       break;
     }
-    status = step_project(E, R, drv, n, Tn, Tp ? &D : NULL, pext, outs);
+    status = step_project(E, R, drv, n, Tn, Tp, Tp ? &D : NULL, pext, outs, pouts);
     if (!status && Tp) status = step_join_prev(N, outs, pouts, Tp, Tn);
     if (!status)
       PROF(n, "repair",
@@ -452,6 +465,7 @@ static int engine_alloc(engine_t *E, size_t N) {
 
 static void engine_free(engine_t *E) {
   if (E->probe_scans) sre_scans_free(E->probe_scans);
+  free(E->scanned);
   free(E->box);
   free(E->viable);
   free(E->q1);
@@ -506,8 +520,24 @@ static int scan_pass(engine_t *E, sr_regions *R) {
   return status;
 }
 
+/* Continuation in blocks of k grid states where it applies (sre_contin_applies): the
+ * anchors marked for the scan pass, the other states scanned when needed. */
+static int contin_init(engine_t *E, int k) {
+  if (!sre_contin_applies(E, k)) return SR_OK;
+  E->contin_k = k;
+  if (!(E->scanned = malloc(E->N))) return sr_set_error(SR_ENOMEM, "out of memory");
+  for (size_t i = 0; i < E->N; ++i) E->scanned[i] = (unsigned char)sre_contin_anchor(E, i);
+  return SR_OK;
+}
+
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                        const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
+  return sre_regions_compute_k(m, target, ntarget, opts, prog, SRE_CONTIN_BLOCK, out);
+}
+
+int sre_regions_compute_k(const sr_model *m, const double *target, size_t ntarget,
+                          const sr_region_opts *opts, sr_progress *prog, int contin_k,
+                          sr_regions **out) {
   char msg[SR_MSG];
   if (!out) return sr_set_error(SR_EINVAL, "out must not be NULL");
   *out = NULL;
@@ -557,6 +587,7 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
    * coarse grids' probes fall on the same states at every step) takes the kept one */
   if (!E->se_on && !sre_scans_init(&probe_scans, (size_t)E->M0 * E->M1))
     E->probe_scans = &probe_scans;
+  if ((status = contin_init(E, contin_k))) goto done;
   if ((status = scan_pass(E, R))) goto done;
   if ((status = driver_worker(E, &wk))) goto done;
   status = compute_steps(E, R, &wk, outs, pouts);
@@ -566,6 +597,8 @@ int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
   if (status) goto done;
   min_steps_pass(R);
   if (o.kernel) status = compute_kernel(E, R, &wk, outs);
+  R->contin[0] = E->contin_blocks;
+  R->contin[1] = E->contin_full;
 
 done:
   sr_work_free(wk.w);

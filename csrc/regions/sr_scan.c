@@ -15,10 +15,10 @@ int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg) {
   return 1;
 }
 
-int sre_scan_point(worker_t *wk, sre_state_t *gs) {
+/* The control box of state gs into gs->box, and the bounds it comes from (lo, hi). */
+static int scan_box(worker_t *wk, sre_state_t *gs, double *lo, double *hi) {
   engine_t *E = wk->E;
   const sr_model *m = E->m;
-  double lo[SR_MAX_U], hi[SR_MAX_U];
   double s = gs->s;
   double *box = gs->box;
   /* the box comes from the model's own tolerances: refinement and confirmation use it as it
@@ -44,6 +44,22 @@ int sre_scan_point(worker_t *wk, sre_state_t *gs) {
       if (!(v >= l && v <= h)) box[2 * c + 1] = v - 1.0; /* outside the bounds: empty */
     }
   }
+  return 0;
+}
+
+int sre_scan_box(worker_t *wk, sre_state_t *gs) {
+  double lo[SR_MAX_U], hi[SR_MAX_U];
+  return scan_box(wk, gs, lo, hi);
+}
+
+int sre_scan_point(worker_t *wk, sre_state_t *gs) {
+  engine_t *E = wk->E;
+  const sr_model *m = E->m;
+  double lo[SR_MAX_U], hi[SR_MAX_U];
+  double s = gs->s;
+  double *box = gs->box;
+  int st = scan_box(wk, gs, lo, hi);
+  if (st) return st;
   int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
   if (E->se_on && gs->rec && !empty) {
     /* phase 0 recorded once, up to where the far end of the end control's box ends it */
@@ -263,6 +279,34 @@ int sre_line_hit(const sre_state_t *gs, const ivset *T, int pos, int *j, double 
 
 void sre_scan_state(worker_t *wk, size_t i, void *arg) {
   (void)arg;
-  sre_state_t g = sre_grid_state(wk->E, i);
+  engine_t *E = wk->E;
+  sre_state_t g = sre_grid_state(E, i);
+  if (E->scanned && !E->scanned[i]) { /* continuation in blocks: the samples when needed */
+    sre_scan_box(wk, &g);
+    return;
+  }
   sre_scan_point(wk, &g);
+}
+
+int sre_grid_scan(worker_t *wk, size_t i) {
+  engine_t *E = wk->E;
+  if (!E->scanned || E->scanned[i]) return 0;
+  if (!wk->ws && sr_work_create(&E->scan_m, &wk->ws)) return sre_fail(wk, SR_ENOMEM);
+  double cache[1] = {NAN}; /* the generic path's: no curves */
+  worker_t sw = {.E = E, .w = wk->ws, .wb = wk->w, .scan = 1, .maps_s = NAN, .cache = cache};
+  sre_state_t g = sre_grid_state(E, i);
+  int st = E->se_on ? sre_fail(&sw, sr_set_error(SR_EINVAL, "continuation on the structured path"))
+                    : sre_scan_point(&sw, &g);
+  wk->evals += sw.evals;
+  wk->full_calls += sw.full_calls;
+  sre_prof_add(&wk->prof, &sw.prof);
+  if (st) {
+    if (!wk->status) {
+      wk->status = sw.status;
+      memcpy(wk->msg, sw.msg, sizeof wk->msg);
+    }
+    return wk->status;
+  }
+  E->scanned[i] = 1;
+  return 0;
 }

@@ -11,6 +11,13 @@ int sre_scan_viable(const sr_model_def *d, int32_t f, const double *mg);
 /* The control box and scan of state gs (written into gs; its record too, on the structured
  * path), on worker wk: wk steps the scan model, wk->wb the model (for the box). */
 int sre_scan_point(worker_t *wk, sre_state_t *gs);
+/* The control box of state gs only (no samples), on worker wk as sre_scan_point. */
+int sre_scan_box(worker_t *wk, sre_state_t *gs);
+/* Grid state i's scan samples, made now if the scan pass left them out (E->scanned[i] = 0,
+ * continuation in blocks, sr_contin.h): on a scan-model work of worker wk's own (wk->ws, made
+ * when first needed), the same bits as in the scan pass; wk gets the step maps. 0 or the
+ * worker's error. Only the worker that has state i at hand may call it. */
+int sre_grid_scan(worker_t *wk, size_t i);
 /* sre_scan_point for a probe state: with E->probe_scans (the generic path), a state scanned
  * before (the same bits) takes its kept scan, else it is scanned and kept (sr_cache.h). */
 int sre_scan_point_kept(worker_t *wk, sre_state_t *gs);

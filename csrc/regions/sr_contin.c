@@ -1,0 +1,187 @@
+/* Continuation in blocks on the generic path (sr_contin.h; docs/regions.md, "Continuation in
+ * blocks"): the states between two anchors start their endpoint searches from their
+ * neighbour's confirmed ends instead of a scan of their box. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sr_contin.h"
+#include "sr_endpoint.h"
+#include "sr_grid.h"
+#include "sr_repair.h"
+#include "sr_scan.h"
+
+int sre_contin_applies(const engine_t *E, int k) {
+  return k >= 2 && !E->se_on && E->nu == 2 && E->fixed_c < 0 && E->N >= 2 * (size_t)k + 1;
+}
+
+int sre_contin_anchor(const engine_t *E, size_t i) {
+  return i % (size_t)E->contin_k == 0 || i + 1 == E->N;
+}
+
+/* The extreme (side 1: largest) of control c at grid state i over its whole box, from u0 in
+ * target interval j of T: 1 with best if a step map confirmed it, 0 if not, < 0 on an error. */
+static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
+                      int j, double *best) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[4 * i];
+  if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
+  prob_t P = {
+      .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 1, .j = j};
+  double st[2];
+  for (int q = 0; q < 2; ++q) {
+    P.lb[q] = box[2 * q];
+    P.ub[q] = box[2 * q + 1];
+    st[q] = fmin(fmax(u0[q], P.lb[q]), P.ub[q]);
+  }
+  P.a = T->v[j].lo;
+  P.b = T->v[j].hi;
+  const double *sp[1] = {st};
+  int ok = sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
+  return ok < 0 ? -1 : ok == 1;
+}
+
+int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb, int need_p,
+                     point_out_t *o) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[4 * i];
+  o->X[0].n = o->X[1].n = 0;
+  o->wit.ok = o->wit.kq = 0;
+  int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
+  for (int c = 0; c < (need_p ? 2 : 1); ++c) {
+    if (empty) {
+      if (nb->X[c].n) return 0; /* every piece vanished with the box */
+      continue;
+    }
+    for (int k = 0; k < nb->X[c].n; ++k) {
+      double b[2][2];
+      int jb[2];
+      for (int side = 0; side < 2; ++side) {
+        jb[side] = nb->ej[c][2 * k + side];
+        int ok = contin_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], jb[side], b[side]);
+        if (ok <= 0) return ok < 0 ? wk->status : 0;
+      }
+      double lo = b[0][c], hi = b[1][c];
+      /* a piece that vanished, or one that reaches its neighbour piece: another structure */
+      if (hi < lo) return 0;
+      if (o->X[c].n > 0 && lo <= o->X[c].v[o->X[c].n - 1].hi + E->tol) return 0;
+      if (sre_po_push(o, c, lo, hi, b[0], b[1], jb[0], jb[1]))
+        return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+      if (c == 0 && !o->wit.ok) {
+        o->wit.u[0] = b[0][0];
+        o->wit.u[1] = b[0][1];
+        o->wit.j = jb[0];
+        o->wit.ok = 1;
+      }
+    }
+  }
+  return 1;
+}
+
+int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol) {
+  for (int c = 0; c < nc; ++c) {
+    if (a->X[c].n != b->X[c].n) return 0;
+    for (int k = 0; k < a->X[c].n; ++k)
+      if (!(fabs(a->X[c].v[k].lo - b->X[c].v[k].lo) <= tol) ||
+          !(fabs(a->X[c].v[k].hi - b->X[c].v[k].hi) <= tol))
+        return 0;
+  }
+  return 1;
+}
+
+typedef struct {
+  const sre_project_args *pa;
+  const point_out_t *pouts; /* (or NULL) the previous step's results */
+  const ivset *Tp;          /* and its target */
+} contin_args_t;
+
+/* r = a joined with the previous step's result at state i (a copy of a at step 1). */
+static int joined(const contin_args_t *ca, size_t i, const point_out_t *a, point_out_t *r) {
+  if (sre_po_copy(a, r)) return -1;
+  return ca->pouts ? sre_po_union_prev(r, &ca->pouts[i], ca->Tp, ca->pa->T) : 0;
+}
+
+/* The anchors' pass: each anchor scanned and projected in full. */
+static void anchor_state(worker_t *wk, size_t i, void *arg) {
+  const contin_args_t *ca = arg;
+  if (sre_contin_anchor(wk->E, i)) sre_project_state(wk, i, (void *)ca->pa);
+}
+
+/* The states a0 + 1 .. a1 - 1 scanned and projected in full. */
+static void block_full(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1) {
+  for (size_t i = a0 + 1; i < a1 && !wk->status; ++i) {
+    sre_maps_attach(wk, i);
+    if (sre_grid_scan(wk, i)) return;
+    sre_project_state(wk, i, (void *)ca->pa);
+  }
+}
+
+/* The block from anchor a0 to the next one, a1, on one worker (the runner calls it at a0). */
+static void block_state(worker_t *wk, size_t a0, void *arg) {
+  const contin_args_t *ca = arg;
+  engine_t *E = wk->E;
+  if (!sre_contin_anchor(E, a0) || a0 + 1 >= E->N) return;
+  size_t a1 = a0 + (size_t)E->contin_k < E->N - 1 ? a0 + (size_t)E->contin_k : E->N - 1;
+  if (a1 - a0 < 2) return;
+  int all = 1; /* a block scanned in full before: projected as on the full path */
+  for (size_t i = a0 + 1; i < a1 && all; ++i) all = E->scanned[i];
+  if (all) {
+    block_full(wk, ca, a0, a1);
+    return;
+  }
+  const sre_project_args *pa = ca->pa;
+  int nc = pa->need_p ? 2 : 1;
+  size_t n = a1 - a0 + 1;
+  point_out_t *ch = calloc(n, sizeof *ch), nb[2], full;
+  memset(nb, 0, sizeof nb);
+  memset(&full, 0, sizeof full);
+  if (!ch) {
+    sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+    return;
+  }
+  int ok = !joined(ca, a0, &pa->outs[a0], &nb[0]), err = !ok;
+  for (size_t i = a0 + 1; i <= a1 && ok; ++i) {
+    /* the last anchor's own kept maps are not touched: its result is the full one */
+    sre_maps_attach(wk, i < a1 ? i : E->N);
+    int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
+    if (r < 0) err = 1;
+    ok = r == 1;
+    if (ok && joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) ok = 0, err = 1;
+  }
+  if (ok && joined(ca, a1, &pa->outs[a1], &full)) ok = 0, err = 1;
+  /* the continuation carried to the last anchor gives its full result there, to tol */
+  if (ok) ok = sre_contin_same(&nb[(a1 - a0) % 2], &full, nc, E->tol);
+  if (err && !wk->status) sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  if (!wk->status) {
+    if (ok) {
+      wk->contin_blocks++;
+      for (size_t i = a0 + 1; i < a1 && ok; ++i) {
+        point_out_t *o = &pa->outs[i];
+        if (sre_po_copy(&ch[i - a0], o)) {
+          sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+          break;
+        }
+        for (int c = 0; c < nc; ++c)
+          for (int k = 0; k < 2 * o->X[c].n; ++k) sre_decided(wk, 1);
+      }
+    } else {
+      wk->contin_full++;
+      block_full(wk, ca, a0, a1);
+    }
+  }
+  for (size_t k = 0; k < n; ++k) sre_po_free(&ch[k]);
+  free(ch);
+  sre_po_free(&nb[0]);
+  sre_po_free(&nb[1]);
+  sre_po_free(&full);
+}
+
+int sre_contin_project(engine_t *E, const sre_project_args *pa, const point_out_t *pouts,
+                       const ivset *Tp, long *evals, long *endpoints, long *unconfirmed) {
+  contin_args_t ca = {.pa = pa, .pouts = pouts, .Tp = Tp};
+  sre_pass_t anchors = {.state = anchor_state, .arg = &ca};
+  sre_pass_t blocks = {.state = block_state, .arg = &ca};
+  int st = sre_run_grid(E, &anchors, evals, endpoints, unconfirmed);
+  if (!st) st = sre_run_grid(E, &blocks, evals, endpoints, unconfirmed);
+  return st;
+}

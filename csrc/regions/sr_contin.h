@@ -1,0 +1,46 @@
+/* Internal: continuation in blocks on the generic path (sr_contin.c; docs/regions.md,
+ * "Continuation in blocks"). The grid states are cut into blocks of K by index; the states at
+ * the blocks' ends (the anchors: i % K == 0 and the last one) are scanned and projected in
+ * full, and the states between two anchors are projected by continuation from the state before
+ * them: each end of each piece of its projections is searched from the controls confirmed at
+ * that end there. The block's continued results stand only when every search confirmed its end,
+ * no piece vanished or met another, and the continuation carried on to the block's last anchor
+ * gives the anchor's own (full) result there to tol; else the block's states are scanned and
+ * projected in full. */
+#ifndef SR_CONTIN_H
+#define SR_CONTIN_H
+
+#include "sr_project.h"
+
+#define SRE_CONTIN_BLOCK 16 /* grid states per block (the default K) */
+
+/* Whether continuation in blocks of k grid states applies to engine E (the generic path, two
+ * controls, no held control, at least two blocks). */
+int sre_contin_applies(const engine_t *E, int k);
+/* Whether grid state i is an anchor (scanned and projected in full) for blocks of E->contin_k. */
+int sre_contin_anchor(const engine_t *E, size_t i);
+
+/* The projection stage with continuation: the anchors projected in full (a grid pass), then
+ * every block on one worker, its states in index order. pouts and Tp: the previous step's
+ * results and target (NULL at step 1), whose join the continuation starts from. */
+int sre_contin_project(engine_t *E, const sre_project_args *pa, const point_out_t *pouts,
+                       const ivset *Tp, long *evals, long *endpoints, long *unconfirmed);
+
+/* sr_regions_compute (sr_regions.c) with blocks of contin_k grid states (0: no continuation;
+ * sr_regions_compute takes SRE_CONTIN_BLOCK), for the tests that compare block sizes. */
+int sre_regions_compute_k(const sr_model *m, const double *target, size_t ntarget,
+                          const sr_region_opts *opts, sr_progress *prog, int contin_k,
+                          sr_regions **out);
+/* Of result r: the blocks whose continued results stood and those scanned in full instead,
+ * summed over the steps (the tests' view). */
+void sre_regions_contin(const sr_regions *r, long *continued, long *full);
+
+/* One state's continuation from its neighbour's result nb: into o, 1 if every end of nb's
+ * pieces was confirmed at grid state i (wk's kept step maps: the caller's) and the pieces keep
+ * their order with gaps over tol, 0 if not (the structure did not persist), < 0 on an error. */
+int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb, int need_p,
+                     point_out_t *o);
+/* Whether a and b have the same pieces, their ends within tol, in the first nc controls. */
+int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol);
+
+#endif

@@ -1,0 +1,182 @@
+/* Continuation in blocks (csrc/regions/sr_contin.c): one state continued from its neighbour's
+ * projection against the IP's closed form (tests/c/closed_forms.h) with every end's controls
+ * landing in the target, the rule that two pieces continued into each other are another
+ * structure, the comparison of two results to tol by hand; and the whole engine on the
+ * generic path (Fig. 3's limits): blocks of 8 and of 5 give the regions of no continuation to
+ * tol with fewer step maps, and the same bits on 1 and 2 threads. */
+#include "check.h"
+#include "closed_forms.h"
+#include "engine_fixture.h"
+#include "sr_contin.h"
+
+static sr_work *w2;
+
+/* sr_step at u from s lands in T (to 1e-9) and holds every other constraint */
+static int lands(const sr_model *m, double s, const double *u, const ivset *T) {
+  double q1, mg[SR_MAX_CON];
+  int32_t f;
+  if (sr_step(m, w2, &s, u, &q1, NULL, mg, &f)) return 0;
+  for (int k = 0; k < m->def->ncon; ++k)
+    if (!m->def->margin_landing[k] && mg[k] < -1e-9) return 0;
+  for (int k = 0; k < T->n; ++k)
+    if (q1 >= T->v[k].lo - 1e-9 && q1 <= T->v[k].hi + 1e-9) return 1;
+  return 0;
+}
+
+static void same_by_hand(void) {
+  point_out_t a = {0}, b = {0};
+  double u[2] = {0, 0};
+  sre_po_push(&a, 0, 0.1, 0.2, u, u, 0, 0);
+  sre_po_push(&b, 0, 0.1 + 5e-10, 0.2 - 5e-10, u, u, 0, 0);
+  CHECK(sre_contin_same(&a, &b, 1, 1e-9), "ends within tol are the same");
+  CHECK(!sre_contin_same(&a, &b, 1, 1e-10), "ends beyond tol differ");
+  sre_po_push(&b, 1, 0.0, 0.1, u, u, 0, 0);
+  CHECK(sre_contin_same(&a, &b, 1, 1e-9) && !sre_contin_same(&a, &b, 2, 1e-9),
+        "control 1 compared only when asked");
+  sre_po_push(&a, 0, 0.3, 0.4, u, u, 0, 0);
+  CHECK(!sre_contin_same(&a, &b, 1, 1e-9), "another number of pieces");
+  sre_po_free(&a);
+  sre_po_free(&b);
+}
+
+/* One state continued from the full projection at its neighbour (the generic path). */
+static void one_state(void) {
+  sr_limits lim;
+  sr_limits_default(&lim);
+  lim.p_max = 0.2;
+  sr_model *m = model_with_or_exit("ip", &lim);
+  CHECK(!sr_work_create(m, &w2), "%s", sr_errmsg());
+  sr_region_opts o;
+  sr_region_opts_default(&o);
+  o.path = 1;
+  fixture_t F;
+  CHECK(!fixture_open(&F, m, &o, 2, 0.5, 0.51, 21, 9, 1e-9), "%s", sr_errmsg());
+  ivset T = {0};
+  sr_ivs_push(&T, 0.3, 0.4);
+  fixture_at(&F, 0);
+  sre_state_t g = sre_grid_state(&F.E, 0);
+  point_out_t nb = {0}, po = {0}, two = {0};
+  nb.wit.ok = 0;
+  CHECK(!sre_project(&F.wk, &g, &T, 0, NULL, &nb, &nb.wit, 0), "%s", sr_errmsg());
+  CHECK(!sre_project(&F.wk, &g, &T, 1, NULL, &nb, NULL, 0), "%s", sr_errmsg());
+  CHECK(nb.X[0].n == 1 && nb.X[1].n == 1, "the neighbour's pieces: %d, %d", nb.X[0].n,
+        nb.X[1].n);
+  fixture_at(&F, 1);
+  long ev = F.wk.evals;
+  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, 1, &po) == 1, "continued: %s", sr_errmsg());
+  double s = F.s[1];
+  double xlo = ip_x_landing(s, 0.0, 0.4, 0.01, 1.5), xhi = ip_x_landing(s, 0.2, 0.3, 0.01, 1.5);
+  CHECK(po.X[0].n == 1 && fabs(po.X[0].v[0].lo - xlo) < 1e-8 && fabs(po.X[0].v[0].hi - xhi) < 1e-8,
+        "x [%.12g, %.12g], closed form [%.12g, %.12g]", po.X[0].n ? po.X[0].v[0].lo : NAN,
+        po.X[0].n ? po.X[0].v[0].hi : NAN, xlo, xhi);
+  CHECK(po.X[1].n == 1 && fabs(po.X[1].v[0].lo) < 1e-9 && fabs(po.X[1].v[0].hi - 0.2) < 1e-9,
+        "p [%.12g, %.12g], want [0, 0.2]", po.X[1].n ? po.X[1].v[0].lo : NAN,
+        po.X[1].n ? po.X[1].v[0].hi : NAN);
+  int conf = po.wit.ok && lands(m, s, po.wit.u, &T);
+  for (int c = 0; c < 2; ++c)
+    for (int k = 0; k < po.X[c].n; ++k)
+      for (int e = 0; e < 2; ++e) {
+        const double *u = &po.eu[c][4 * k + 2 * e];
+        conf = conf && lands(m, s, u, &T) && u[c] == (e ? po.X[c].v[k].hi : po.X[c].v[k].lo);
+      }
+  CHECK(conf, "the witness and the ends' controls land in T");
+  CHECK(F.wk.evals - ev > 0 && F.wk.evals - ev < F.E.M0 * F.E.M1,
+        "fewer step maps than a scan: %ld", F.wk.evals - ev);
+  /* two pieces whose ends start from the same controls continue into one another: the
+   * structure did not persist */
+  const double *e = nb.eu[0];
+  sre_po_push(&two, 0, nb.X[0].v[0].lo, nb.X[0].v[0].hi, e, e + 2, nb.ej[0][0], nb.ej[0][1]);
+  sre_po_push(&two, 0, nb.X[0].v[0].hi + 1.0, nb.X[0].v[0].hi + 2.0, e, e + 2, nb.ej[0][0],
+              nb.ej[0][1]);
+  CHECK(sre_contin_state(&F.wk, 1, &T, &two, 0, &po) == 0, "pieces that meet");
+  /* an end whose target interval is not in T: not confirmed */
+  nb.ej[0][1] = 5;
+  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, 0, &po) == 0, "an end not confirmed");
+  sre_po_free(&nb);
+  sre_po_free(&po);
+  sre_po_free(&two);
+  sr_ivs_free(&T);
+  fixture_close(&F);
+  sr_work_free(w2);
+  sr_model_free(m);
+}
+
+/* The largest difference between the C_n and extended sets of a and b, or INFINITY where
+ * their steps or pieces differ in number. */
+static double regions_diff(const sr_regions *a, const sr_regions *b) {
+  int na, nb;
+  sr_regions_steps(a, &na);
+  sr_regions_steps(b, &nb);
+  if (na != nb) return INFINITY;
+  const double *s;
+  size_t N;
+  sr_regions_grid(a, &s, &N);
+  double d = 0.0;
+  for (int n = 0; n <= na; ++n) {
+    const double *x, *y;
+    size_t cx, cy;
+    sr_regions_C(a, n, &x, &cx);
+    sr_regions_C(b, n, &y, &cy);
+    if (cx != cy) return INFINITY;
+    for (size_t k = 0; k < 2 * cx; ++k) d = fmax(d, fabs(x[k] - y[k]));
+    for (int c = 0; c < 2 && n >= 1; ++c)
+      for (size_t i = 0; i < N; ++i) {
+        sr_regions_extended(a, n, c, i, &x, &cx);
+        sr_regions_extended(b, n, c, i, &y, &cy);
+        if (cx != cy) return INFINITY;
+        for (size_t k = 0; k < 2 * cx; ++k) d = fmax(d, fabs(x[k] - y[k]));
+      }
+  }
+  return d;
+}
+
+static void whole_engine(void) {
+  sr_limits lim;
+  sr_limits_default(&lim);
+  lim.p_max = 0.25;
+  lim.t_min = 0.5;
+  sr_model *m = model_with_or_exit("ip", &lim);
+  sr_region_opts o;
+  sr_region_opts_default(&o);
+  o.path = 1;
+  o.grid = 25;
+  o.kernel = 0;
+  o.max_steps = 3;
+  double t[2] = {0.3, 0.3};
+  sr_regions *r0 = NULL, *r8 = NULL, *r5 = NULL, *r8t = NULL;
+  CHECK(!sre_regions_compute_k(m, t, 1, &o, NULL, 0, &r0), "%s", sr_errmsg());
+  CHECK(!sre_regions_compute_k(m, t, 1, &o, NULL, 8, &r8), "%s", sr_errmsg());
+  CHECK(!sre_regions_compute_k(m, t, 1, &o, NULL, 5, &r5), "%s", sr_errmsg());
+  o.threads = 2;
+  CHECK(!sre_regions_compute_k(m, t, 1, &o, NULL, 8, &r8t), "%s", sr_errmsg());
+  if (r0 && r8 && r5 && r8t) {
+    long e0, e8, ep, un, b0, f0, b8, f8;
+    sr_regions_stats(r0, &e0, &ep, &un);
+    sr_regions_stats(r8, &e8, &ep, &un);
+    sre_regions_contin(r0, &b0, &f0);
+    sre_regions_contin(r8, &b8, &f8);
+    printf("step maps: no continuation %ld, blocks of 8 %ld (%ld blocks continued, %ld in full)\n",
+           e0, e8, b8, f8);
+    CHECK(b0 == 0 && f0 == 0, "no blocks without continuation");
+    CHECK(b8 > 0 && e8 < e0, "blocks continued (%ld) and fewer step maps (%ld vs %ld)", b8, e8, e0);
+    double d8 = regions_diff(r0, r8), d5 = regions_diff(r0, r5), d85 = regions_diff(r8, r5);
+    CHECK(d8 <= o.tol && d5 <= o.tol && d85 <= o.tol,
+          "blocks of 8, 5 and none agree to tol: %g, %g, %g", d8, d5, d85);
+    CHECK(regions_diff(r8, r8t) == 0.0, "the same bits on 1 and 2 threads");
+    long e8t;
+    sr_regions_stats(r8t, &e8t, &ep, &un);
+    CHECK(e8t == e8, "the same step maps on 1 and 2 threads: %ld, %ld", e8, e8t);
+  }
+  sr_regions_free(r0);
+  sr_regions_free(r8);
+  sr_regions_free(r5);
+  sr_regions_free(r8t);
+  sr_model_free(m);
+}
+
+int main(void) {
+  same_by_hand();
+  one_state();
+  whole_engine();
+  DONE();
+}
