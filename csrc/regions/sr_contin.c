@@ -20,11 +20,12 @@ int sre_contin_anchor(const engine_t *E, size_t i) {
 }
 
 /* The extreme (side 1: largest) of control c at grid state i over its whole box, from u0 in
- * target interval j of T: 1 with best if a step map confirmed it, 0 if not, < 0 on an error. */
+ * target interval j of T, u0 the neighbour's (grid state i - 1) confirmed end: 1 with best if
+ * a step map confirmed it, 0 if not, < 0 on an error. */
 static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
                       int j, double *best) {
   engine_t *E = wk->E;
-  const double *box = &E->box[4 * i];
+  const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
   prob_t P = {
       .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 1, .j = j};
@@ -36,6 +37,17 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   }
   P.a = T->v[j].lo;
   P.b = T->v[j].hi;
+  /* the neighbour's end on its box edge: a step confirmed on this state's edge is the end,
+   * as a box edge is in the full projection (nothing lies beyond the box) */
+  if (side ? u0[c] >= nbox[2 * c + 1] : u0[c] <= nbox[2 * c]) {
+    st[c] = box[2 * c + side];
+    int ok = sre_prob_confirm(&P, st, E->ctol);
+    if (P.err) return -1;
+    if (ok) {
+      memcpy(best, st, sizeof st);
+      return 1;
+    }
+  }
   const double *sp[1] = {st};
   int ok = sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
   return ok < 0 ? -1 : ok == 1;
@@ -107,13 +119,71 @@ static void anchor_state(worker_t *wk, size_t i, void *arg) {
   if (sre_contin_anchor(wk->E, i)) sre_project_state(wk, i, (void *)ca->pa);
 }
 
-/* The states a0 + 1 .. a1 - 1 scanned and projected in full. */
-static void block_full(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1) {
-  for (size_t i = a0 + 1; i < a1 && !wk->status; ++i) {
-    sre_maps_attach(wk, i);
-    if (sre_grid_scan(wk, i)) return;
-    sre_project_state(wk, i, (void *)ca->pa);
+/* Grid state i scanned (when it was not) and projected in full, on its own kept maps. */
+static int state_full(worker_t *wk, const contin_args_t *ca, size_t i) {
+  sre_maps_attach(wk, i);
+  if (sre_grid_scan(wk, i)) return wk->status;
+  sre_project_state(wk, i, (void *)ca->pa);
+  return wk->status;
+}
+
+/* The continuation from a0 through a1 (both projected in full): 1 with the states a0 + 1 ..
+ * a1 - 1's results in ch[1 ..] if every state continued and the result carried into a1, joined
+ * with the previous step's, is a1's own to tol; 0 if not; < 0 on an error. nb[2], full:
+ * scratch. */
+static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, point_out_t *ch,
+                 point_out_t *nb, point_out_t *full) {
+  engine_t *E = wk->E;
+  const sre_project_args *pa = ca->pa;
+  if (joined(ca, a0, &pa->outs[a0], &nb[0])) return -1;
+  for (size_t i = a0 + 1; i <= a1; ++i) {
+    /* a1's own kept maps are not touched: its result is the full one */
+    sre_maps_attach(wk, i < a1 ? i : E->N);
+    int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
+    if (r <= 0) return r < 0 ? -1 : 0;
+    if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
   }
+  if (joined(ca, a1, &pa->outs[a1], full)) return -1;
+  return sre_contin_same(&nb[(a1 - a0) % 2], full, pa->need_p ? 2 : 1, E->tol);
+}
+
+/* The states strictly between a0 and a1 (both projected in full): continued where the chain
+ * from a0 stands, else the state halfway is projected in full and each half is done so. */
+static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
+                      point_out_t *ch, point_out_t *nb, point_out_t *full) {
+  engine_t *E = wk->E;
+  if (a1 - a0 < 2 || wk->status) return;
+  int all = 1; /* states scanned before: projected as on the full path */
+  for (size_t i = a0 + 1; i < a1 && all; ++i) all = E->scanned[i];
+  if (all) {
+    for (size_t i = a0 + 1; i < a1; ++i)
+      if (state_full(wk, ca, i)) return;
+    return;
+  }
+  int r = chain(wk, ca, a0, a1, ch, nb, full);
+  if (r < 0) {
+    if (!wk->status) sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+    return;
+  }
+  if (r == 1) {
+    wk->contin_blocks++;
+    int nc = ca->pa->need_p ? 2 : 1;
+    for (size_t i = a0 + 1; i < a1; ++i) {
+      point_out_t *o = &ca->pa->outs[i];
+      if (sre_po_copy(&ch[i - a0], o)) {
+        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+        return;
+      }
+      for (int c = 0; c < nc; ++c)
+        for (int k = 0; k < 2 * o->X[c].n; ++k) sre_decided(wk, 1);
+    }
+    return;
+  }
+  wk->contin_full++;
+  size_t mid = a0 + (a1 - a0) / 2;
+  if (state_full(wk, ca, mid)) return;
+  sub_block(wk, ca, a0, mid, ch, nb, full);
+  sub_block(wk, ca, mid, a1, ch, nb, full);
 }
 
 /* The block from anchor a0 to the next one, a1, on one worker (the runner calls it at a0). */
@@ -123,53 +193,14 @@ static void block_state(worker_t *wk, size_t a0, void *arg) {
   if (!sre_contin_anchor(E, a0) || a0 + 1 >= E->N) return;
   size_t a1 = a0 + (size_t)E->contin_k < E->N - 1 ? a0 + (size_t)E->contin_k : E->N - 1;
   if (a1 - a0 < 2) return;
-  int all = 1; /* a block scanned in full before: projected as on the full path */
-  for (size_t i = a0 + 1; i < a1 && all; ++i) all = E->scanned[i];
-  if (all) {
-    block_full(wk, ca, a0, a1);
-    return;
-  }
-  const sre_project_args *pa = ca->pa;
-  int nc = pa->need_p ? 2 : 1;
-  size_t n = a1 - a0 + 1;
-  point_out_t *ch = calloc(n, sizeof *ch), nb[2], full;
+  point_out_t *ch = calloc(a1 - a0 + 1, sizeof *ch), nb[2], full;
   memset(nb, 0, sizeof nb);
   memset(&full, 0, sizeof full);
-  if (!ch) {
+  if (!ch)
     sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-    return;
-  }
-  int ok = !joined(ca, a0, &pa->outs[a0], &nb[0]), err = !ok;
-  for (size_t i = a0 + 1; i <= a1 && ok; ++i) {
-    /* the last anchor's own kept maps are not touched: its result is the full one */
-    sre_maps_attach(wk, i < a1 ? i : E->N);
-    int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
-    if (r < 0) err = 1;
-    ok = r == 1;
-    if (ok && joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) ok = 0, err = 1;
-  }
-  if (ok && joined(ca, a1, &pa->outs[a1], &full)) ok = 0, err = 1;
-  /* the continuation carried to the last anchor gives its full result there, to tol */
-  if (ok) ok = sre_contin_same(&nb[(a1 - a0) % 2], &full, nc, E->tol);
-  if (err && !wk->status) sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-  if (!wk->status) {
-    if (ok) {
-      wk->contin_blocks++;
-      for (size_t i = a0 + 1; i < a1 && ok; ++i) {
-        point_out_t *o = &pa->outs[i];
-        if (sre_po_copy(&ch[i - a0], o)) {
-          sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-          break;
-        }
-        for (int c = 0; c < nc; ++c)
-          for (int k = 0; k < 2 * o->X[c].n; ++k) sre_decided(wk, 1);
-      }
-    } else {
-      wk->contin_full++;
-      block_full(wk, ca, a0, a1);
-    }
-  }
-  for (size_t k = 0; k < n; ++k) sre_po_free(&ch[k]);
+  else
+    sub_block(wk, ca, a0, a1, ch, nb, &full);
+  for (size_t k = 0; ch && k <= a1 - a0; ++k) sre_po_free(&ch[k]);
   free(ch);
   sre_po_free(&nb[0]);
   sre_po_free(&nb[1]);

@@ -12,7 +12,7 @@
 
 #include "sr_project.h"
 
-#define SRE_CONTIN_BLOCK 16 /* grid states per block (the default K) */
+#define SRE_CONTIN_BLOCK 32 /* grid states per block (the default K) */
 
 /* Whether continuation in blocks of k grid states applies to engine E (the generic path, two
  * controls, no held control, at least two blocks). */
