@@ -147,6 +147,10 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
   return sre_contin_same(&nb[(a1 - a0) % 2], full, pa->need_p ? 2 : 1, E->tol);
 }
 
+static int no_pieces(const point_out_t *o) {
+  return o->X[0].n == 0 && o->X[1].n == 0;
+}
+
 /* The states strictly between a0 and a1 (both projected in full): continued where the chain
  * from a0 stands, else the state halfway is projected in full and each half is done so. */
 static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
@@ -161,6 +165,11 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
     return;
   }
   int r = chain(wk, ca, a0, a1, ch, nb, full);
+  /* a run with no piece at all stands only across at most 1/32 of the state interval: a piece
+   * of pre(T) that wide holds a state projected in full ("Coarse grids") */
+  if (r == 1 && no_pieces(&ca->pa->outs[a0]) && (!ca->pouts || no_pieces(&ca->pouts[a0])) &&
+      32 * (a1 - a0) > E->N - 1)
+    r = 0;
   if (r < 0) {
     if (!wk->status) sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
     return;

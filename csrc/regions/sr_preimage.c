@@ -8,23 +8,66 @@
 #include "sr_endpoint.h"
 #include "sr_scan.h"
 
-/* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
- * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
- * if it still lands in K; else the viable scan sample landing deepest inside K, confirmed by
- * the step map; else the projection onto K. o->X[0] holds the witness's step length as a
- * point (a member), or nothing. */
-int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
+/* Whether the step from state s with controls u is viable to ctol (the box's and the landing's
+ * margins aside) and lands in K: 1 with the witness in *w, 0 if not, < 0 on an error. */
+static int lands_in(worker_t *wk, double s, const double *u, const ivset *K, witness_t *w) {
   engine_t *E = wk->E;
   const sr_model_def *d = E->m->def;
+  double q1, mg[SR_MAX_CON];
+  int32_t f;
+  if (sre_eval_full(wk, SRE_PK_OTHER, s, u[0], u[1], &q1, mg, &f)) return -1;
+  int ok = 1;
+  for (int k = 0; k < d->ncon && ok; ++k)
+    if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
+      ok = -sre_clampm(mg[k]) <= E->ctol;
+  if (!ok || sr_ivs_meets(K, q1, q1) < 0) return 0;
+  w->u[0] = u[0];
+  w->u[1] = u[1];
+  w->q1 = q1;
+  w->kq = 1;
+  w->ok = 1;
+  return 1;
+}
+
+/* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
+ * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
+ * if it still lands in K; at a state whose scan continuation in blocks left out, the
+ * controls confirmed there before (the witness, then the ends of its pieces), each by a step
+ * map, before its scan is made; else the viable scan sample landing deepest inside K,
+ * confirmed by the step map; else the projection onto K. o->X[0] holds the witness's step
+ * length as a point (a member), or nothing. */
+int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
+  engine_t *E = wk->E;
   witness_t *w = &o->wit;
-  o->X[0].n = o->X[1].n = 0;
   sre_state_t g = sre_grid_state(E, i);
   const double *box = g.box;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) {
+    o->X[0].n = o->X[1].n = 0;
     w->ok = 0;
     return 0;
   }
   int j = w->ok && w->kq ? sr_ivs_meets(K, w->q1, w->q1) : -1;
+  if (j < 0 && E->scanned && !E->scanned[i]) {
+    double cand[2 * 9];
+    int nc = 0;
+    if (w->ok) {
+      memcpy(cand, w->u, sizeof(double) * 2);
+      nc = 1;
+    }
+    for (int c = 0; c < 2; ++c)
+      for (int k = 0; k < o->X[c].n && nc + 2 <= 9; ++k)
+        for (int e = 0; e < 2; ++e, ++nc) memcpy(&cand[2 * nc], &o->eu[c][4 * k + 2 * e], sizeof(double) * 2);
+    for (int k = 0; k < nc && j < 0; ++k) {
+      witness_t cw = {.ok = 0};
+      int r = lands_in(wk, g.s, &cand[2 * k], K, &cw);
+      if (r < 0) return wk->status;
+      if (r) {
+        *w = cw;
+        j = sr_ivs_meets(K, w->q1, w->q1);
+      }
+    }
+  }
+  o->X[0].n = o->X[1].n = 0;
   if (j < 0) {
     w->ok = 0;
     if (sre_grid_scan(wk, i)) return wk->status; /* left out by continuation in blocks */
@@ -43,20 +86,9 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
     if (kb >= 0) {
       double u[2] = {sre_col_value(box, kb / E->M1, E->M0, 0),
                      sre_col_value(box, kb % E->M1, E->M1, 1)};
-      double q1, mg[SR_MAX_CON];
-      int32_t f;
-      if (sre_eval_full(wk, SRE_PK_OTHER, g.s, u[0], u[1], &q1, mg, &f)) return wk->status;
-      int ok = 1;
-      for (int k = 0; k < d->ncon && ok; ++k)
-        if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
-          ok = -sre_clampm(mg[k]) <= E->ctol;
-      if (ok && (j = sr_ivs_meets(K, q1, q1)) >= 0) {
-        w->u[0] = u[0];
-        w->u[1] = u[1];
-        w->q1 = q1;
-        w->kq = 1;
-        w->ok = 1;
-      }
+      int r = lands_in(wk, g.s, u, K, w);
+      if (r < 0) return wk->status;
+      if (r) j = sr_ivs_meets(K, w->q1, w->q1);
     }
     if (!w->ok) {
       w->kq = 0;
