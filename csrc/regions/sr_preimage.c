@@ -214,28 +214,79 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
  * a refinement; a probe outside pre(T) beyond an end that is not (a probe whose refinement
  * stalled) leaves the boundary somewhere between them: unconfirmed. */
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
- * generic one); an end still open after them is unconfirmed (*open = 1) */
+ * generic one); an end still open after them is unconfirmed (*open = 1). On the generic path
+ * the probes that go on halving alone after a refinement stalled first search a witness from
+ * the previous probe's (probe_by_witness); those count to 40 only, the scanned ones to 6. */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
+#define PROBE_ALL    40
+
+/* Whether state s is in pre(T) by a step searched from the controls of a witness w of a probe
+ * next to it (SLSQP over s's control box, landing in w's interval of T) and confirmed by a step
+ * map: 1 with the witness in *wit and the box in box, 0 if none was confirmed (the probe is
+ * then scanned), < 0 on an error. The structured path's probes are scanned (cheap there). */
+static int probe_by_witness(worker_t *wk, double s, const ivset *T, const witness_t *w,
+                            witness_t *wit, double *box) {
+  engine_t *E = wk->E;
+  if (E->se_on || !w->ok || w->j < 0 || w->j >= T->n) return 0;
+  worker_t bw = {.E = E, .w = wk->w, .wb = wk->w, .maps_s = NAN};
+  sre_state_t st = {.i = SRE_NOT_GRID, .s = s, .box = box};
+  if (sre_scan_box(&bw, &st)) {
+    if (!wk->status) {
+      wk->status = bw.status;
+      memcpy(wk->msg, bw.msg, sizeof wk->msg);
+    }
+    return -1;
+  }
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  prob_t P = {.wk = wk,
+              .nvar = 2,
+              .s = s,
+              .ncon = E->m->def->ncon,
+              .slsqp_only = 1,
+              .a = T->v[w->j].lo,
+              .b = T->v[w->j].hi,
+              .j = w->j};
+  double u0[2], best[2];
+  for (int q = 0; q < 2; ++q) {
+    P.lb[q] = box[2 * q];
+    P.ub[q] = box[2 * q + 1];
+    u0[q] = fmin(fmax(w->u[q], P.lb[q]), P.ub[q]);
+  }
+  const double *sp[1] = {u0};
+  int ok = sre_solve_endpoint(&P, 0, 1, sp, 1, NULL, best);
+  if (ok < 0) return -1;
+  if (ok != 1) return 0;
+  *wit = (witness_t){.u = {best[0], best[1]}, .j = w->j, .ok = 1};
+  return 1;
+}
+
 static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int refined, double *e,
                         int *open) {
   engine_t *E = wk->E;
   double g = E->s[ig];
-  int refine = 1;
+  int refine = 1, scans = 0;
+  witness_t last = {.ok = 0};
   *open = 0;
   for (int it = 0; fabs(g - *e) > E->tol; ++it) {
-    if (it == PROBE_MAX(E)) {
+    if (it == PROBE_ALL || scans == PROBE_MAX(E)) {
       *open = 1;
       break;
     }
     double m = 0.5 * (*e + g), e2, u2[2];
     witness_t pw = {.ok = 0};
     double pbox[4];
-    int mem = probe_state(wk, m, T, &pw, pbox);
+    int mem = !refine ? probe_by_witness(wk, m, T, &last, &pw, pbox) : 0;
+    if (mem < 0) return wk->status;
+    if (!mem) {
+      mem = probe_state(wk, m, T, &pw, pbox);
+      ++scans;
+    }
     if (mem < 0) return wk->status;
     if (!mem) {
       *open = !refined;
       break;
     }
+    last = pw;
     *e = m;
     refined = 0;
     if (!refine) continue;

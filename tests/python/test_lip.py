@@ -101,6 +101,21 @@ def test_walking_target_regions_match_closed_form():
         assert abs(R.C[n][-1, 1] - ref[n - 1]) < 1e-8, (n, R.C[n], ref)
 
 
+@pytest.mark.parametrize("path", ["auto", "generic"])
+def test_walking_target_lower_end_reaches_rest_on_both_paths(path):
+    """Every v0 > 0 reaches the target 0.2 with a long enough step time (x(T) = v0 sinh T <=
+    x_max, v1 = v0 cosh T with the foot placed at the hip), so C_1 reaches down to 0: its lower
+    end is refined by probes that halve towards the grid state 0, and where the refinement
+    stalls they go on alone (docs/regions.md, "A refinement that stalls"), on the generic path
+    from the previous probe's witness, beyond the 6 probes that a scan each would cost."""
+    lip = sr.LIP(t_min=0.3, x_max=0.8)
+    R = sr.compute_regions(
+        lip, 0.2, grid=8, state=(0.0, 1.0), max_steps=1, path=path, kernel=False, progress=False
+    )
+    assert R.C[1][0, 0] <= 1e-8, R.C[1]
+    assert R.stats["unconfirmed"] == 0
+
+
 def test_edge_cases_are_consistent():
     lip = sr.LIP()
     r = lip.step(0.0, 0.0, 1.0)  # foot exactly under the hip: not ahead of it
