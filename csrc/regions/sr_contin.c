@@ -28,7 +28,7 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
   prob_t P = {
-      .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 1, .j = j};
+      .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 0, .j = j};
   double st[2];
   for (int q = 0; q < 2; ++q) {
     P.lb[q] = box[2 * q];
@@ -127,12 +127,36 @@ static int state_full(worker_t *wk, const contin_args_t *ca, size_t i) {
   return wk->status;
 }
 
+/* The active set of end (c, k, side) of grid state i's result o, as one number: whether the
+ * end is on the box edge, whether the other control is on its lower or upper bound there, and
+ * the target interval it lands in (within 10 tol of a bound counts as on it). */
+static int end_kind(const engine_t *E, size_t i, const point_out_t *o, int c, int k, int side) {
+  const double *box = &E->box[4 * i], *u = &o->eu[c][4 * k + 2 * side];
+  double v = side ? o->X[c].v[k].hi : o->X[c].v[k].lo, t = 10.0 * E->tol;
+  int edge = side ? v >= box[2 * c + 1] - t : v <= box[2 * c] + t, q = c ^ 1;
+  int other = u[q] <= box[2 * q] + t ? 1 : (u[q] >= box[2 * q + 1] - t ? 2 : 0);
+  return edge + 2 * other + 6 * o->ej[c][2 * k + side];
+}
+
+/* Whether the ends of a (grid state i - 1) and b (state i) change their active sets between
+ * the two states, or their number (the first nc controls). */
+static int kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
+                        int nc) {
+  for (int c = 0; c < nc; ++c) {
+    if (a->X[c].n != b->X[c].n) return 1;
+    for (int k = 0; k < b->X[c].n; ++k)
+      for (int side = 0; side < 2; ++side)
+        if (end_kind(E, i - 1, a, c, k, side) != end_kind(E, i, b, c, k, side)) return 1;
+  }
+  return 0;
+}
+
 /* The continuation from a0 through a1 (both projected in full): 1 with the states a0 + 1 ..
  * a1 - 1's results in ch[1 ..] if every state continued and the result carried into a1, joined
  * with the previous step's, is a1's own to tol; 0 if not; < 0 on an error. nb[2], full:
  * scratch. */
 static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, point_out_t *ch,
-                 point_out_t *nb, point_out_t *full) {
+                 point_out_t *nb, point_out_t *full, size_t *at) {
   engine_t *E = wk->E;
   const sre_project_args *pa = ca->pa;
   if (joined(ca, a0, &pa->outs[a0], &nb[0])) return -1;
@@ -142,13 +166,42 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
     int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
     if (r <= 0) return r < 0 ? -1 : 0;
     if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
+    if (i < a1 && kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2], pa->need_p ? 2 : 1)) {
+      *at = i;
+      return 2;
+    }
   }
   if (joined(ca, a1, &pa->outs[a1], full)) return -1;
-  return sre_contin_same(&nb[(a1 - a0) % 2], full, pa->need_p ? 2 : 1, E->tol);
+  int nc = pa->need_p ? 2 : 1;
+  if (!sre_contin_same(&nb[(a1 - a0) % 2], full, nc, E->tol)) return 0;
+  /* no end changes its active set on the way: such a change (an end meeting the box edge, a
+   * bound of the other control, another piece of the target) is where a search from the
+   * neighbour's end can stop short at another local extreme */
+  if (kinds_change(E, a1, &nb[(a1 - a0 - 1) % 2], full, nc)) {
+    *at = a1;
+    return 2;
+  }
+  return 1;
 }
 
 static int no_pieces(const point_out_t *o) {
   return o->X[0].n == 0 && o->X[1].n == 0;
+}
+
+/* The chain's results ch of the states strictly between a0 and a1 become theirs. */
+static void accept(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
+                   const point_out_t *ch) {
+  wk->contin_blocks++;
+  int nc = ca->pa->need_p ? 2 : 1;
+  for (size_t i = a0 + 1; i < a1; ++i) {
+    point_out_t *o = &ca->pa->outs[i];
+    if (sre_po_copy(&ch[i - a0], o)) {
+      sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+      return;
+    }
+    for (int c = 0; c < nc; ++c)
+      for (int k = 0; k < 2 * o->X[c].n; ++k) sre_decided(wk, 1);
+  }
 }
 
 /* The states strictly between a0 and a1 (both projected in full): continued where the chain
@@ -164,7 +217,8 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
       if (state_full(wk, ca, i)) return;
     return;
   }
-  int r = chain(wk, ca, a0, a1, ch, nb, full);
+  size_t at = 0;
+  int r = chain(wk, ca, a0, a1, ch, nb, full, &at);
   /* a run with no piece at all stands only across at most 1/32 of the state interval: a piece
    * of pre(T) that wide holds a state projected in full ("Coarse grids") */
   if (r == 1 && no_pieces(&ca->pa->outs[a0]) && (!ca->pouts || no_pieces(&ca->pouts[a0])) &&
@@ -175,20 +229,28 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
     return;
   }
   if (r == 1) {
-    wk->contin_blocks++;
-    int nc = ca->pa->need_p ? 2 : 1;
-    for (size_t i = a0 + 1; i < a1; ++i) {
-      point_out_t *o = &ca->pa->outs[i];
-      if (sre_po_copy(&ch[i - a0], o)) {
-        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
-        return;
-      }
-      for (int c = 0; c < nc; ++c)
-        for (int k = 0; k < 2 * o->X[c].n; ++k) sre_decided(wk, 1);
-    }
+    accept(wk, ca, a0, a1, ch);
     return;
   }
   wk->contin_full++;
+  if (r == 2) {
+    /* an end changes its active set between at - 1 and at: those two states are projected
+     * in full; the chain up to at - 2 stands if, carried into at - 1, it gives that state's
+     * own result there (else that part is done as a block of its own) */
+    if (at - 1 > a0) {
+      if (state_full(wk, ca, at - 1)) return;
+      if (joined(ca, at - 1, &ca->pa->outs[at - 1], full)) {
+        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+        return;
+      }
+      if (sre_contin_same(&nb[(at - a0 - 1) % 2], full, ca->pa->need_p ? 2 : 1, E->tol))
+        accept(wk, ca, a0, at - 1, ch);
+      else
+        sub_block(wk, ca, a0, at - 1, ch, nb, full);
+    }
+    if (at < a1 && !state_full(wk, ca, at)) sub_block(wk, ca, at, a1, ch, nb, full);
+    return;
+  }
   size_t mid = a0 + (a1 - a0) / 2;
   if (state_full(wk, ca, mid)) return;
   sub_block(wk, ca, a0, mid, ch, nb, full);
