@@ -138,9 +138,7 @@ static int end_kind(const engine_t *E, size_t i, const point_out_t *o, int c, in
   return edge + 2 * other + 6 * o->ej[c][2 * k + side];
 }
 
-/* Whether the ends of a (grid state i - 1) and b (state i) change their active sets between
- * the two states, or their number (the first nc controls). */
-static int kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
+int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
                         int nc) {
   for (int c = 0; c < nc; ++c) {
     if (a->X[c].n != b->X[c].n) return 1;
@@ -166,7 +164,7 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
     int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
     if (r <= 0) return r < 0 ? -1 : 0;
     if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
-    if (i < a1 && kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2], pa->need_p ? 2 : 1)) {
+    if (i < a1 && sre_contin_kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2], pa->need_p ? 2 : 1)) {
       *at = i;
       return 2;
     }
@@ -177,7 +175,7 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
   /* no end changes its active set on the way: such a change (an end meeting the box edge, a
    * bound of the other control, another piece of the target) is where a search from the
    * neighbour's end can stop short at another local extreme */
-  if (kinds_change(E, a1, &nb[(a1 - a0 - 1) % 2], full, nc)) {
+  if (sre_contin_kinds_change(E, a1, &nb[(a1 - a0 - 1) % 2], full, nc)) {
     *at = a1;
     return 2;
   }

@@ -40,6 +40,12 @@ void sre_regions_contin(const sr_regions *r, long *continued, long *full);
  * their order with gaps over tol, 0 if not (the structure did not persist), < 0 on an error. */
 int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb, int need_p,
                      point_out_t *o);
+/* Whether the ends of a (grid state i - 1) and b (state i) change their active sets between
+ * the two states (an end on the box edge or not, the other control at the end on its lower or
+ * upper bound or neither, within 10 tol; the target interval it lands in), or their number
+ * (the first nc controls). */
+int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a,
+                            const point_out_t *b, int nc);
 /* Whether a and b have the same pieces, their ends within tol, in the first nc controls. */
 int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol);
 

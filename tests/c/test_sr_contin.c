@@ -3,7 +3,8 @@
  * landing in the target, the rule that two pieces continued into each other are another
  * structure, the comparison of two results to tol by hand; and the whole engine on the
  * generic path (Fig. 3's limits): blocks of 8 and of 5 give the regions of no continuation to
- * tol with fewer step maps, and the same bits on 1 and 2 threads. */
+ * tol with fewer step maps, and the same bits on 1 and 2 threads; the active sets of ends
+ * compared by hand. */
 #include "check.h"
 #include "closed_forms.h"
 #include "engine_fixture.h"
@@ -82,6 +83,29 @@ static void one_state(void) {
   CHECK(conf, "the witness and the ends' controls land in T");
   CHECK(F.wk.evals - ev > 0 && F.wk.evals - ev < F.E.M0 * F.E.M1,
         "fewer step maps than a scan: %ld", F.wk.evals - ev);
+  /* the active sets of the ends, by hand on the two states' boxes: the neighbour's result
+   * against itself moved to state 1 (box edges carried along) has none changed; an end moved
+   * onto the box edge, the other control at an end moved off its bound, or another target
+   * interval changes one */
+  {
+    const double *b0 = &F.E.box[0], *b1 = &F.E.box[4];
+    point_out_t a = {0}, b = {0};
+    double ulo[2] = {0.5 * (b0[0] + b0[1]), b0[2]}, uhi[2] = {0.6 * (b0[0] + b0[1]), b0[3]};
+    sre_po_push(&a, 0, ulo[0], uhi[0], ulo, uhi, 0, 0);
+    double vlo[2] = {ulo[0], b1[2]}, vhi[2] = {uhi[0], b1[3]};
+    sre_po_push(&b, 0, vlo[0], vhi[0], vlo, vhi, 0, 0);
+    CHECK(!sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "the same active sets");
+    b.eu[0][3] = 0.5 * (b1[2] + b1[3]); /* the other control leaves its upper bound */
+    CHECK(sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "the other control off its bound");
+    b.eu[0][3] = b1[3];
+    b.X[0].v[0].hi = b1[1]; /* the upper end meets the box edge */
+    CHECK(sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "an end on the box edge");
+    b.X[0].v[0].hi = vhi[0];
+    b.ej[0][1] = 1; /* another piece of the target */
+    CHECK(sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "another target interval");
+    sre_po_free(&a);
+    sre_po_free(&b);
+  }
   /* two pieces whose ends start from the same controls continue into one another: the
    * structure did not persist */
   const double *e = nb.eu[0];
