@@ -27,8 +27,7 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   engine_t *E = wk->E;
   const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
-  prob_t P = {
-      .wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 0, .j = j};
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 0, .j = j};
   double st[2];
   for (int q = 0; q < 2; ++q) {
     P.lb[q] = box[2 * q];
@@ -139,7 +138,7 @@ static int end_kind(const engine_t *E, size_t i, const point_out_t *o, int c, in
 }
 
 int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
-                        int nc) {
+                            int nc) {
   for (int c = 0; c < nc; ++c) {
     if (a->X[c].n != b->X[c].n) return 1;
     for (int k = 0; k < b->X[c].n; ++k)
@@ -164,7 +163,8 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
     int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
     if (r <= 0) return r < 0 ? -1 : 0;
     if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
-    if (i < a1 && sre_contin_kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2], pa->need_p ? 2 : 1)) {
+    if (i < a1 && sre_contin_kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2],
+                                          pa->need_p ? 2 : 1)) {
       *at = i;
       return 2;
     }
@@ -204,8 +204,8 @@ static void accept(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
 
 /* The states strictly between a0 and a1 (both projected in full): continued where the chain
  * from a0 stands, else the state halfway is projected in full and each half is done so. */
-static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
-                      point_out_t *ch, point_out_t *nb, point_out_t *full) {
+static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, point_out_t *ch,
+                      point_out_t *nb, point_out_t *full) {
   engine_t *E = wk->E;
   if (a1 - a0 < 2 || wk->status) return;
   int all = 1; /* states scanned before: projected as on the full path */

@@ -44,8 +44,8 @@ int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *
  * the two states (an end on the box edge or not, the other control at the end on its lower or
  * upper bound or neither, within 10 tol; the target interval it lands in), or their number
  * (the first nc controls). */
-int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a,
-                            const point_out_t *b, int nc);
+int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
+                            int nc);
 /* Whether a and b have the same pieces, their ends within tol, in the first nc controls. */
 int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol);
 

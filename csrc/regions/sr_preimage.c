@@ -56,7 +56,8 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
     }
     for (int c = 0; c < 2; ++c)
       for (int k = 0; k < o->X[c].n && nc + 2 <= 9; ++k)
-        for (int e = 0; e < 2; ++e, ++nc) memcpy(&cand[2 * nc], &o->eu[c][4 * k + 2 * e], sizeof(double) * 2);
+        for (int e = 0; e < 2; ++e, ++nc)
+          memcpy(&cand[2 * nc], &o->eu[c][4 * k + 2 * e], sizeof(double) * 2);
     for (int k = 0; k < nc && j < 0; ++k) {
       witness_t cw = {.ok = 0};
       int r = lands_in(wk, g.s, &cand[2 * k], K, &cw);

@@ -60,8 +60,7 @@ static void one_state(void) {
   nb.wit.ok = 0;
   CHECK(!sre_project(&F.wk, &g, &T, 0, NULL, &nb, &nb.wit, 0), "%s", sr_errmsg());
   CHECK(!sre_project(&F.wk, &g, &T, 1, NULL, &nb, NULL, 0), "%s", sr_errmsg());
-  CHECK(nb.X[0].n == 1 && nb.X[1].n == 1, "the neighbour's pieces: %d, %d", nb.X[0].n,
-        nb.X[1].n);
+  CHECK(nb.X[0].n == 1 && nb.X[1].n == 1, "the neighbour's pieces: %d, %d", nb.X[0].n, nb.X[1].n);
   fixture_at(&F, 1);
   long ev = F.wk.evals;
   CHECK(sre_contin_state(&F.wk, 1, &T, &nb, 1, &po) == 1, "continued: %s", sr_errmsg());
