@@ -27,25 +27,70 @@ static void note_end(worker_t *wk, int side, double e, const double *w) {
   d->u[1] = w ? w[2] : NAN;
 }
 
-/* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
- * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
- * if it still lands in K; else the viable scan sample landing deepest inside K, confirmed by
- * the step map; else the projection onto K. o->X[0] holds the witness's step length as a
- * point (a member), or nothing. */
-int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
+/* Whether the step from state s with controls u is viable to ctol (the box's and the landing's
+ * margins aside) and lands in K: 1 with the witness in *w, 0 if not, < 0 on an error. */
+static int lands_in(worker_t *wk, double s, const double *u, const ivset *K, witness_t *w) {
   engine_t *E = wk->E;
   const sr_model_def *d = E->m->def;
+  double q1, mg[SR_MAX_CON];
+  int32_t f;
+  if (sre_eval_full(wk, SRE_PK_OTHER, s, u[0], u[1], &q1, mg, &f)) return -1;
+  int ok = 1;
+  for (int k = 0; k < d->ncon && ok; ++k)
+    if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
+      ok = -sre_clampm(mg[k]) <= E->ctol;
+  if (!ok || sr_ivs_meets(K, q1, q1) < 0) return 0;
+  w->u[0] = u[0];
+  w->u[1] = u[1];
+  w->q1 = q1;
+  w->kq = 1;
+  w->ok = 1;
+  return 1;
+}
+
+/* Membership of grid state i in pre(K), for the viability kernel: a witness (one confirmed
+ * step landing in K) is all it needs, not the extended sets. The previous iteration's witness
+ * if it still lands in K; at a state whose scan continuation in blocks left out, the
+ * controls confirmed there before (the witness, then the ends of its pieces), each by a step
+ * map, before its scan is made; else the viable scan sample landing deepest inside K,
+ * confirmed by the step map; else the projection onto K. o->X[0] holds the witness's step
+ * length as a point (a member), or nothing. */
+int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
+  engine_t *E = wk->E;
   witness_t *w = &o->wit;
-  o->X[0].n = o->X[1].n = 0;
   sre_state_t g = sre_grid_state(E, i);
   const double *box = g.box;
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) {
+    o->X[0].n = o->X[1].n = 0;
     w->ok = 0;
     return 0;
   }
   int j = w->ok && w->kq ? sr_ivs_meets(K, w->q1, w->q1) : -1;
+  if (j < 0 && E->scanned && !E->scanned[i]) {
+    double cand[2 * 9];
+    int nc = 0;
+    if (w->ok) {
+      memcpy(cand, w->u, sizeof(double) * 2);
+      nc = 1;
+    }
+    for (int c = 0; c < 2; ++c)
+      for (int k = 0; k < o->X[c].n && nc + 2 <= 9; ++k)
+        for (int e = 0; e < 2; ++e, ++nc)
+          memcpy(&cand[2 * nc], &o->eu[c][4 * k + 2 * e], sizeof(double) * 2);
+    for (int k = 0; k < nc && j < 0; ++k) {
+      witness_t cw = {.ok = 0};
+      int r = lands_in(wk, g.s, &cand[2 * k], K, &cw);
+      if (r < 0) return wk->status;
+      if (r) {
+        *w = cw;
+        j = sr_ivs_meets(K, w->q1, w->q1);
+      }
+    }
+  }
+  o->X[0].n = o->X[1].n = 0;
   if (j < 0) {
     w->ok = 0;
+    if (sre_grid_scan(wk, i)) return wk->status; /* left out by continuation in blocks */
     double depth = -1.0;
     int kb = -1;
     for (int k = 0; k < E->M0 * E->M1; ++k) {
@@ -61,20 +106,9 @@ int sre_kernel_point(worker_t *wk, size_t i, const ivset *K, point_out_t *o) {
     if (kb >= 0) {
       double u[2] = {sre_col_value(box, kb / E->M1, E->M0, 0),
                      sre_col_value(box, kb % E->M1, E->M1, 1)};
-      double q1, mg[SR_MAX_CON];
-      int32_t f;
-      if (sre_eval_full(wk, SRE_PK_OTHER, g.s, u[0], u[1], &q1, mg, &f)) return wk->status;
-      int ok = 1;
-      for (int k = 0; k < d->ncon && ok; ++k)
-        if (!((d->margin_box && d->margin_box[k]) || (d->margin_landing && d->margin_landing[k])))
-          ok = -sre_clampm(mg[k]) <= E->ctol;
-      if (ok && (j = sr_ivs_meets(K, q1, q1)) >= 0) {
-        w->u[0] = u[0];
-        w->u[1] = u[1];
-        w->q1 = q1;
-        w->kq = 1;
-        w->ok = 1;
-      }
+      int r = lands_in(wk, g.s, u, K, w);
+      if (r < 0) return wk->status;
+      if (r) j = sr_ivs_meets(K, w->q1, w->q1);
     }
     if (!w->ok) {
       w->kq = 0;
@@ -227,28 +261,79 @@ static int refine_state(worker_t *wk, const ivset *T, int side, double lo, doubl
  * stalled) leaves the boundary somewhere between them: unconfirmed. w (state, u0, u1): the
  * witness of *e, moved with it. */
 /* probes per end (a probe is cheap on the structured path, a scan of integrated steps on the
- * generic one); an end still open after them is unconfirmed (*open = 1) */
+ * generic one); an end still open after them is unconfirmed (*open = 1). On the generic path
+ * the probes that go on halving alone after a refinement stalled first search a witness from
+ * the previous probe's (probe_by_witness); those count to 40 only, the scanned ones to 6. */
 #define PROBE_MAX(E) ((E)->se_on ? 40 : 6)
+#define PROBE_ALL    40
+
+/* Whether state s is in pre(T) by a step searched from the controls of a witness w of a probe
+ * next to it (SLSQP over s's control box, landing in w's interval of T) and confirmed by a step
+ * map: 1 with the witness in *wit and the box in box, 0 if none was confirmed (the probe is
+ * then scanned), < 0 on an error. The structured path's probes are scanned (cheap there). */
+static int probe_by_witness(worker_t *wk, double s, const ivset *T, const witness_t *w,
+                            witness_t *wit, double *box) {
+  engine_t *E = wk->E;
+  if (E->se_on || !w->ok || w->j < 0 || w->j >= T->n) return 0;
+  worker_t bw = {.E = E, .w = wk->w, .wb = wk->w, .maps_s = NAN};
+  sre_state_t st = {.i = SRE_NOT_GRID, .s = s, .box = box};
+  if (sre_scan_box(&bw, &st)) {
+    if (!wk->status) {
+      wk->status = bw.status;
+      memcpy(wk->msg, bw.msg, sizeof wk->msg);
+    }
+    return -1;
+  }
+  if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
+  prob_t P = {.wk = wk,
+              .nvar = 2,
+              .s = s,
+              .ncon = E->m->def->ncon,
+              .slsqp_only = 1,
+              .a = T->v[w->j].lo,
+              .b = T->v[w->j].hi,
+              .j = w->j};
+  double u0[2], best[2];
+  for (int q = 0; q < 2; ++q) {
+    P.lb[q] = box[2 * q];
+    P.ub[q] = box[2 * q + 1];
+    u0[q] = fmin(fmax(w->u[q], P.lb[q]), P.ub[q]);
+  }
+  const double *sp[1] = {u0};
+  int ok = sre_solve_endpoint(&P, 0, 1, sp, 1, NULL, best);
+  if (ok < 0) return -1;
+  if (ok != 1) return 0;
+  *wit = (witness_t){.u = {best[0], best[1]}, .j = w->j, .ok = 1};
+  return 1;
+}
+
 static int probe_beyond(worker_t *wk, const ivset *T, int side, size_t ig, int refined, double *e,
                         double *w, int *open) {
   engine_t *E = wk->E;
   double g = E->s[ig];
-  int refine = 1;
+  int refine = 1, scans = 0;
+  witness_t last = {.ok = 0};
   *open = 0;
   for (int it = 0; fabs(g - *e) > E->tol; ++it) {
-    if (it == PROBE_MAX(E)) {
+    if (it == PROBE_ALL || scans == PROBE_MAX(E)) {
       *open = 1;
       break;
     }
     double m = 0.5 * (*e + g), e2, u2[2];
     witness_t pw = {.ok = 0};
     double pbox[4];
-    int mem = probe_state(wk, m, T, &pw, pbox);
+    int mem = !refine ? probe_by_witness(wk, m, T, &last, &pw, pbox) : 0;
+    if (mem < 0) return wk->status;
+    if (!mem) {
+      mem = probe_state(wk, m, T, &pw, pbox);
+      ++scans;
+    }
     if (mem < 0) return wk->status;
     if (!mem) {
       *open = !refined;
       break;
     }
+    last = pw;
     *e = m;
     w[0] = m;
     w[1] = pw.u[0];

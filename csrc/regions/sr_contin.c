@@ -1,0 +1,287 @@
+/* Continuation in blocks on the generic path (sr_contin.h; docs/regions.md, "Continuation in
+ * blocks"): the states between two anchors start their endpoint searches from their
+ * neighbour's confirmed ends instead of a scan of their box. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "sr_contin.h"
+#include "sr_endpoint.h"
+#include "sr_grid.h"
+#include "sr_repair.h"
+#include "sr_scan.h"
+
+int sre_contin_applies(const engine_t *E, int k) {
+  return k >= 2 && !E->se_on && E->nu == 2 && E->fixed_c < 0 && E->N >= 2 * (size_t)k + 1;
+}
+
+int sre_contin_anchor(const engine_t *E, size_t i) {
+  return i % (size_t)E->contin_k == 0 || i + 1 == E->N;
+}
+
+/* The extreme (side 1: largest) of control c at grid state i over its whole box, from u0 in
+ * target interval j of T, u0 the neighbour's (grid state i - 1) confirmed end: 1 with best if
+ * a step map confirmed it, 0 if not, < 0 on an error. */
+static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
+                      int j, double *best) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
+  if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
+  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 0, .j = j};
+  double st[2];
+  for (int q = 0; q < 2; ++q) {
+    P.lb[q] = box[2 * q];
+    P.ub[q] = box[2 * q + 1];
+    st[q] = fmin(fmax(u0[q], P.lb[q]), P.ub[q]);
+  }
+  P.a = T->v[j].lo;
+  P.b = T->v[j].hi;
+  /* the neighbour's end on its box edge: a step confirmed on this state's edge is the end,
+   * as a box edge is in the full projection (nothing lies beyond the box) */
+  if (side ? u0[c] >= nbox[2 * c + 1] : u0[c] <= nbox[2 * c]) {
+    st[c] = box[2 * c + side];
+    int ok = sre_prob_confirm(&P, st, E->ctol);
+    if (P.err) return -1;
+    if (ok) {
+      memcpy(best, st, sizeof st);
+      return 1;
+    }
+  }
+  const double *sp[1] = {st};
+  int ok = sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
+  return ok < 0 ? -1 : ok == 1;
+}
+
+int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb, int need_p,
+                     point_out_t *o) {
+  engine_t *E = wk->E;
+  const double *box = &E->box[4 * i];
+  o->X[0].n = o->X[1].n = 0;
+  o->wit.ok = o->wit.kq = 0;
+  int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
+  for (int c = 0; c < (need_p ? 2 : 1); ++c) {
+    if (empty) {
+      if (nb->X[c].n) return 0; /* every piece vanished with the box */
+      continue;
+    }
+    for (int k = 0; k < nb->X[c].n; ++k) {
+      double b[2][2];
+      int jb[2];
+      for (int side = 0; side < 2; ++side) {
+        jb[side] = nb->ej[c][2 * k + side];
+        int ok = contin_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], jb[side], b[side]);
+        if (ok <= 0) return ok < 0 ? wk->status : 0;
+      }
+      double lo = b[0][c], hi = b[1][c];
+      /* a piece that vanished, or one that reaches its neighbour piece: another structure */
+      if (hi < lo) return 0;
+      if (o->X[c].n > 0 && lo <= o->X[c].v[o->X[c].n - 1].hi + E->tol) return 0;
+      if (sre_po_push(o, c, lo, hi, b[0], b[1], jb[0], jb[1]))
+        return sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+      if (c == 0 && !o->wit.ok) {
+        o->wit.u[0] = b[0][0];
+        o->wit.u[1] = b[0][1];
+        o->wit.j = jb[0];
+        o->wit.ok = 1;
+      }
+    }
+  }
+  return 1;
+}
+
+int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol) {
+  for (int c = 0; c < nc; ++c) {
+    if (a->X[c].n != b->X[c].n) return 0;
+    for (int k = 0; k < a->X[c].n; ++k)
+      if (!(fabs(a->X[c].v[k].lo - b->X[c].v[k].lo) <= tol) ||
+          !(fabs(a->X[c].v[k].hi - b->X[c].v[k].hi) <= tol))
+        return 0;
+  }
+  return 1;
+}
+
+typedef struct {
+  const sre_project_args *pa;
+  const point_out_t *pouts; /* (or NULL) the previous step's results */
+  const ivset *Tp;          /* and its target */
+} contin_args_t;
+
+/* r = a joined with the previous step's result at state i (a copy of a at step 1). */
+static int joined(const contin_args_t *ca, size_t i, const point_out_t *a, point_out_t *r) {
+  if (sre_po_copy(a, r)) return -1;
+  return ca->pouts ? sre_po_union_prev(r, &ca->pouts[i], ca->Tp, ca->pa->T) : 0;
+}
+
+/* The anchors' pass: each anchor scanned and projected in full. */
+static void anchor_state(worker_t *wk, size_t i, void *arg) {
+  const contin_args_t *ca = arg;
+  if (sre_contin_anchor(wk->E, i)) sre_project_state(wk, i, (void *)ca->pa);
+}
+
+/* Grid state i scanned (when it was not) and projected in full, on its own kept maps. */
+static int state_full(worker_t *wk, const contin_args_t *ca, size_t i) {
+  sre_maps_attach(wk, i);
+  if (sre_grid_scan(wk, i)) return wk->status;
+  sre_project_state(wk, i, (void *)ca->pa);
+  return wk->status;
+}
+
+/* The active set of end (c, k, side) of grid state i's result o, as one number: whether the
+ * end is on the box edge, whether the other control is on its lower or upper bound there, and
+ * the target interval it lands in (within 10 tol of a bound counts as on it). */
+static int end_kind(const engine_t *E, size_t i, const point_out_t *o, int c, int k, int side) {
+  const double *box = &E->box[4 * i], *u = &o->eu[c][4 * k + 2 * side];
+  double v = side ? o->X[c].v[k].hi : o->X[c].v[k].lo, t = 10.0 * E->tol;
+  int edge = side ? v >= box[2 * c + 1] - t : v <= box[2 * c] + t, q = c ^ 1;
+  int other = u[q] <= box[2 * q] + t ? 1 : (u[q] >= box[2 * q + 1] - t ? 2 : 0);
+  return edge + 2 * other + 6 * o->ej[c][2 * k + side];
+}
+
+int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
+                            int nc) {
+  for (int c = 0; c < nc; ++c) {
+    if (a->X[c].n != b->X[c].n) return 1;
+    for (int k = 0; k < b->X[c].n; ++k)
+      for (int side = 0; side < 2; ++side)
+        if (end_kind(E, i - 1, a, c, k, side) != end_kind(E, i, b, c, k, side)) return 1;
+  }
+  return 0;
+}
+
+/* The continuation from a0 through a1 (both projected in full): 1 with the states a0 + 1 ..
+ * a1 - 1's results in ch[1 ..] if every state continued and the result carried into a1, joined
+ * with the previous step's, is a1's own to tol; 0 if not; < 0 on an error. nb[2], full:
+ * scratch. */
+static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, point_out_t *ch,
+                 point_out_t *nb, point_out_t *full, size_t *at) {
+  engine_t *E = wk->E;
+  const sre_project_args *pa = ca->pa;
+  if (joined(ca, a0, &pa->outs[a0], &nb[0])) return -1;
+  for (size_t i = a0 + 1; i <= a1; ++i) {
+    /* a1's own kept maps are not touched: its result is the full one */
+    sre_maps_attach(wk, i < a1 ? i : E->N);
+    int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
+    if (r <= 0) return r < 0 ? -1 : 0;
+    if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
+    if (i < a1 && sre_contin_kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2],
+                                          pa->need_p ? 2 : 1)) {
+      *at = i;
+      return 2;
+    }
+  }
+  if (joined(ca, a1, &pa->outs[a1], full)) return -1;
+  int nc = pa->need_p ? 2 : 1;
+  if (!sre_contin_same(&nb[(a1 - a0) % 2], full, nc, E->tol)) return 0;
+  /* no end changes its active set on the way: such a change (an end meeting the box edge, a
+   * bound of the other control, another piece of the target) is where a search from the
+   * neighbour's end can stop short at another local extreme */
+  if (sre_contin_kinds_change(E, a1, &nb[(a1 - a0 - 1) % 2], full, nc)) {
+    *at = a1;
+    return 2;
+  }
+  return 1;
+}
+
+static int no_pieces(const point_out_t *o) {
+  return o->X[0].n == 0 && o->X[1].n == 0;
+}
+
+/* The chain's results ch of the states strictly between a0 and a1 become theirs. */
+static void accept(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
+                   const point_out_t *ch) {
+  wk->contin_blocks++;
+  int nc = ca->pa->need_p ? 2 : 1;
+  for (size_t i = a0 + 1; i < a1; ++i) {
+    point_out_t *o = &ca->pa->outs[i];
+    if (sre_po_copy(&ch[i - a0], o)) {
+      sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+      return;
+    }
+    for (int c = 0; c < nc; ++c)
+      for (int k = 0; k < 2 * o->X[c].n; ++k) sre_decided(wk, 1);
+  }
+}
+
+/* The states strictly between a0 and a1 (both projected in full): continued where the chain
+ * from a0 stands, else the state halfway is projected in full and each half is done so. */
+static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, point_out_t *ch,
+                      point_out_t *nb, point_out_t *full) {
+  engine_t *E = wk->E;
+  if (a1 - a0 < 2 || wk->status) return;
+  int all = 1; /* states scanned before: projected as on the full path */
+  for (size_t i = a0 + 1; i < a1 && all; ++i) all = E->scanned[i];
+  if (all) {
+    for (size_t i = a0 + 1; i < a1; ++i)
+      if (state_full(wk, ca, i)) return;
+    return;
+  }
+  size_t at = 0;
+  int r = chain(wk, ca, a0, a1, ch, nb, full, &at);
+  /* a run with no piece at all stands only across at most 1/32 of the state interval: a piece
+   * of pre(T) that wide holds a state projected in full ("Coarse grids") */
+  if (r == 1 && no_pieces(&ca->pa->outs[a0]) && (!ca->pouts || no_pieces(&ca->pouts[a0])) &&
+      32 * (a1 - a0) > E->N - 1)
+    r = 0;
+  if (r < 0) {
+    if (!wk->status) sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+    return;
+  }
+  if (r == 1) {
+    accept(wk, ca, a0, a1, ch);
+    return;
+  }
+  wk->contin_full++;
+  if (r == 2) {
+    /* an end changes its active set between at - 1 and at: those two states are projected
+     * in full; the chain up to at - 2 stands if, carried into at - 1, it gives that state's
+     * own result there (else that part is done as a block of its own) */
+    if (at - 1 > a0) {
+      if (state_full(wk, ca, at - 1)) return;
+      if (joined(ca, at - 1, &ca->pa->outs[at - 1], full)) {
+        sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+        return;
+      }
+      if (sre_contin_same(&nb[(at - a0 - 1) % 2], full, ca->pa->need_p ? 2 : 1, E->tol))
+        accept(wk, ca, a0, at - 1, ch);
+      else
+        sub_block(wk, ca, a0, at - 1, ch, nb, full);
+    }
+    if (at < a1 && !state_full(wk, ca, at)) sub_block(wk, ca, at, a1, ch, nb, full);
+    return;
+  }
+  size_t mid = a0 + (a1 - a0) / 2;
+  if (state_full(wk, ca, mid)) return;
+  sub_block(wk, ca, a0, mid, ch, nb, full);
+  sub_block(wk, ca, mid, a1, ch, nb, full);
+}
+
+/* The block from anchor a0 to the next one, a1, on one worker (the runner calls it at a0). */
+static void block_state(worker_t *wk, size_t a0, void *arg) {
+  const contin_args_t *ca = arg;
+  engine_t *E = wk->E;
+  if (!sre_contin_anchor(E, a0) || a0 + 1 >= E->N) return;
+  size_t a1 = a0 + (size_t)E->contin_k < E->N - 1 ? a0 + (size_t)E->contin_k : E->N - 1;
+  if (a1 - a0 < 2) return;
+  point_out_t *ch = calloc(a1 - a0 + 1, sizeof *ch), nb[2], full;
+  memset(nb, 0, sizeof nb);
+  memset(&full, 0, sizeof full);
+  if (!ch)
+    sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
+  else
+    sub_block(wk, ca, a0, a1, ch, nb, &full);
+  for (size_t k = 0; ch && k <= a1 - a0; ++k) sre_po_free(&ch[k]);
+  free(ch);
+  sre_po_free(&nb[0]);
+  sre_po_free(&nb[1]);
+  sre_po_free(&full);
+}
+
+int sre_contin_project(engine_t *E, const sre_project_args *pa, const point_out_t *pouts,
+                       const ivset *Tp, long *evals, long *endpoints, long *unconfirmed) {
+  contin_args_t ca = {.pa = pa, .pouts = pouts, .Tp = Tp};
+  sre_pass_t anchors = {.state = anchor_state, .arg = &ca};
+  sre_pass_t blocks = {.state = block_state, .arg = &ca};
+  int st = sre_run_grid(E, &anchors, evals, endpoints, unconfirmed);
+  if (!st) st = sre_run_grid(E, &blocks, evals, endpoints, unconfirmed);
+  return st;
+}
