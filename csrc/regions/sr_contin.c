@@ -15,6 +15,11 @@ int sre_contin_applies(const engine_t *E, int k) {
   return k >= 2 && !E->se_on && E->nu == 2 && E->fixed_c < 0 && E->N >= 2 * (size_t)k + 1;
 }
 
+int sre_contin_block(size_t N) {
+  size_t k = N > 0 ? (N - 1) / SRE_CONTIN_SPAN : 0;
+  return k < SRE_CONTIN_BLOCK ? (int)k : SRE_CONTIN_BLOCK;
+}
+
 int sre_contin_anchor(const engine_t *E, size_t i) {
   return i % (size_t)E->contin_k == 0 || i + 1 == E->N;
 }

@@ -12,7 +12,14 @@
 
 #include "sr_project.h"
 
-#define SRE_CONTIN_BLOCK 32 /* grid states per block (the default K) */
+#define SRE_CONTIN_BLOCK 32 /* grid states per block at most (the default K) */
+#define SRE_CONTIN_SPAN  32 /* a block spans at most 1/SRE_CONTIN_SPAN of the state interval */
+
+/* The default block of a grid of N states: SRE_CONTIN_BLOCK grid states, fewer where that
+ * would span more than 1/SRE_CONTIN_SPAN of the state interval. What continuation can miss (a
+ * feature strictly inside a block) is then narrower than that fraction at every N, the
+ * resolution of the probes of coarse grids (docs/regions.md, "Continuation in blocks"). */
+int sre_contin_block(size_t N);
 
 /* Whether continuation in blocks of k grid states applies to engine E (the generic path, two
  * controls, no held control, at least two blocks). */
@@ -27,7 +34,8 @@ int sre_contin_project(engine_t *E, const sre_project_args *pa, const point_out_
                        const ivset *Tp, long *evals, long *endpoints, long *unconfirmed);
 
 /* sr_regions_compute (sr_regions.c) with blocks of contin_k grid states (0: no continuation;
- * sr_regions_compute takes SRE_CONTIN_BLOCK), for the tests that compare block sizes. */
+ * < 0: sre_contin_block(N), which sr_regions_compute takes), for the tests that compare
+ * block sizes. */
 int sre_regions_compute_k(const sr_model *m, const double *target, size_t ntarget,
                           const sr_region_opts *opts, sr_progress *prog, int contin_k,
                           sr_regions **out);

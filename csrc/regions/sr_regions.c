@@ -635,6 +635,7 @@ static int scan_pass(engine_t *E, sr_regions *R) {
 /* Continuation in blocks of k grid states where it applies (sre_contin_applies): the
  * anchors marked for the scan pass, the other states scanned when needed. */
 static int contin_init(engine_t *E, int k) {
+  if (k < 0) k = sre_contin_block(E->N);
   if (!sre_contin_applies(E, k)) return SR_OK;
   E->contin_k = k;
   if (!(E->scanned = malloc(E->N))) return sr_set_error(SR_ENOMEM, "out of memory");
@@ -644,7 +645,7 @@ static int contin_init(engine_t *E, int k) {
 
 int sr_regions_compute(const sr_model *m, const double *target, size_t ntarget,
                        const sr_region_opts *opts, sr_progress *prog, sr_regions **out) {
-  return sre_regions_compute_k(m, target, ntarget, opts, prog, SRE_CONTIN_BLOCK, out);
+  return sre_regions_compute_k(m, target, ntarget, opts, prog, -1, out);
 }
 
 int sre_regions_compute_k(const sr_model *m, const double *target, size_t ntarget,

@@ -197,7 +197,16 @@ static void whole_engine(void) {
   sr_model_free(m);
 }
 
+/* The default block: at most 32 grid states and at most 1/32 of the state interval. */
+static void block_sizes(void) {
+  CHECK(sre_contin_block(2001) == 32 && sre_contin_block(1000) == 31, "large grids");
+  CHECK(sre_contin_block(300) == 9 && sre_contin_block(100) == 3, "a block spans <= 1/32");
+  CHECK(sre_contin_block(65) == 2 && sre_contin_block(64) == 1 && sre_contin_block(0) == 0,
+        "below 65 states no block of two");
+}
+
 int main(void) {
+  block_sizes();
   same_by_hand();
   one_state();
   whole_engine();

@@ -66,12 +66,13 @@ def test_structured_and_generic_paths_agree(make, target, grid, state):
 
 def test_generic_path_with_continuation_in_blocks():
     """On a grid of 65 states or more the generic path continues the states between every
-    32nd one from their neighbours' ends (docs/regions.md, "Continuation in blocks"): its
+    K-th one from their neighbours' ends (K = 4 at N = 130: a block spans at most 1/32 of the
+    state interval; docs/regions.md, "Continuation in blocks"): its
     regions still agree with the structured path's to tol and against the closed form, with
     the same bits on 1 and 2 threads, and it takes fewer step maps than a scan (32 x 32) at
     every state does."""
     m = stepreach.IP(p_max=0.25, t_min=0.5)
-    kw = dict(grid=70, max_steps=3, kernel=False, progress=False)
+    kw = dict(grid=130, max_steps=3, kernel=False, progress=False)
     a = stepreach.compute_regions(m, 0.3, path="auto", threads=1, **kw)
     b = stepreach.compute_regions(m, 0.3, path="generic", threads=1, **kw)
     c = stepreach.compute_regions(m, 0.3, path="generic", threads=2, **kw)
@@ -79,7 +80,7 @@ def test_generic_path_with_continuation_in_blocks():
     assert _same_regions(b, c, 0.0) == 0.0
     assert b.stats == c.stats
     assert b.stats["unconfirmed"] == 0
-    assert b.stats["evals"] < 800 * 70  # a scan at every state: about 1,150 per state
+    assert b.stats["evals"] < 800 * 130  # a scan at every state: about 1,150 per state
     C, _ = AR.regions(0.3, max_steps=b.nsteps, p_max=0.25, t_min=0.5)
     for n in range(1, b.nsteps + 1):
         np.testing.assert_allclose(b.C[n], np.asarray(C[n]).reshape(-1, 2), atol=1e-8)
