@@ -166,7 +166,9 @@ typedef struct sr_user_model {
    * path"): structured = 1 needs nphases = 2, ny = 2, nu = 2; phase 0 ends on control
    * end_control; phase 1 starts at configurations >= config_min (< 0). Each model made from
    * the definition checks the claim on samples (sr_user_model_create) and refuses it with
-   * SR_EINVAL naming the promise that fails. */
+   * SR_EINVAL naming the promise that fails. Phase 1's kernels are then also called with w
+   * all zeros (the backward curves): they must use no step input (t, the limits, the state,
+   * the controls), which stepreach.usermodel checks before it builds. */
   int structured, end_control;
   double config_min;
 } sr_user_model;

@@ -176,7 +176,7 @@ static int u_section_start(const sr_step_ctx *c, double q, double *y) {
   y[0] = 0.0;
   y[1] = q;
   if (q > 0.0) return 0;
-  if (stable_slope(udef(c), c->params, &k)) return 1;
+  if (q < 0.0 || stable_slope(udef(c), c->params, &k)) return 1; /* no section state */
   y[0] = -1e-6;
   y[1] = -1e-6 * k;
   return !(y[1] > 0.0);
@@ -236,16 +236,34 @@ static int claim_phase1(const struct sr_user_def *d, const sr_model *m, char *ms
   return 0;
 }
 
+/* The trajectory of the step (q, u) into *tt, *ph, *yy (grown as it needs), its length in *n. */
+static int claim_trajectory(const sr_model *m, sr_work *wk, double q, const double *u, size_t *cap,
+                            double **tt, int32_t **ph, double **yy, size_t *n) {
+  for (;;) {
+    int st = sr_step_trajectory(m, wk, &q, u, *cap, *tt, *ph, *yy, n);
+    if (st || *n <= *cap) return st;
+    double *t2 = realloc(*tt, sizeof(double) * *n), *y2 = realloc(*yy, sizeof(double) * 2 * *n);
+    if (t2) *tt = t2;
+    if (y2) *yy = y2;
+    int32_t *p2 = realloc(*ph, sizeof(int32_t) * *n);
+    if (p2) *ph = p2;
+    if (!t2 || !y2 || !p2) return sr_set_error(SR_ENOMEM, "out of memory checking a claim");
+    *cap = *n;
+  }
+}
+
 /* Phase 0's end event along the step from each of 7 states of the valid range with the end
- * control at its box's upper end: it rises through 0 at most once, and it falls with the end
- * control at every point (9 values across its box), so that a larger value ends phase 0
- * later. */
+ * control at its box's upper end, evaluated at every point for 9 values of the end control
+ * across its box: for each value it rises through 0 at most once (once >= 0 it stays), and at
+ * every point it falls with the end control, so that a larger value ends phase 0 later. A
+ * state whose step cannot be taken makes the claim fail (it could not be checked there). */
 static int claim_phase0(const struct sr_user_def *d, const sr_model *m, char *msg) {
-  enum { CAP = 4096, NS = 7, NU = 9 };
+  enum { NS = 7, NU = 9 };
   const sr_model_def *df = &d->def;
-  int ec = df->end_control, st = 0;
-  double *tt = malloc(sizeof(double) * CAP), *yy = malloc(sizeof(double) * 2 * CAP);
-  int32_t *ph = malloc(sizeof(int32_t) * CAP);
+  int ec = df->end_control, st = 0, checked = 0;
+  size_t cap = 4096;
+  double *tt = malloc(sizeof(double) * cap), *yy = malloc(sizeof(double) * 2 * cap);
+  int32_t *ph = malloc(sizeof(int32_t) * cap);
   sr_work *wk = NULL;
   if (!tt || !yy || !ph || sr_work_create(m, &wk)) {
     free(tt);
@@ -257,11 +275,19 @@ static int claim_phase0(const struct sr_user_def *d, const sr_model *m, char *ms
     double q = d->state_range[0] + (d->state_range[1] - d->state_range[0]) * (i + 0.5) / NS;
     double lo[SR_MAX_U], hi[SR_MAX_U], u[SR_MAX_U];
     size_t n = 0;
-    if (sr_control_bounds(m, wk, &q, lo, hi) || !(lo[ec] < hi[ec])) continue;
-    for (int j = 0; j < df->nu; ++j) u[j] = lo[j];
+    int e = sr_control_bounds(m, wk, &q, lo, hi);
+    if (!e && !(lo[ec] < hi[ec])) continue; /* no box of the end control to check here */
+    for (int j = 0; !e && j < df->nu; ++j) u[j] = lo[j];
     u[ec] = hi[ec];
-    if (sr_step_trajectory(m, wk, &q, u, CAP, tt, ph, yy, &n)) continue;
+    if (!e) e = claim_trajectory(m, wk, q, u, &cap, &tt, &ph, &yy, &n);
+    if (e) {
+      st = CLAIM("model '%s', structured: the claim could not be checked at %s = %.6g: %s",
+                 df->name, df->state_names[0], q, sr_errmsg());
+      break;
+    }
+    ++checked;
     sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &q, .u = u};
+    int reached[NU] = {0};
     for (size_t k = 0; k < n && ph[k] == 0 && !st; ++k) {
       double prev = INFINITY;
       for (int a = 0; a < NU && !st; ++a) {
@@ -274,22 +300,21 @@ static int claim_phase0(const struct sr_user_def *d, const sr_model *m, char *ms
               "model '%s', structured: phase 0's end event grows with %s (at %s = "
               "%.6g, t = %.6g): a larger %s must end phase 0 later",
               df->name, df->control_names[ec], df->state_names[0], q, tt[k], df->control_names[ec]);
-        prev = g[0];
-      }
-      u[ec] = hi[ec];
-      if (!st && k > 0 && ph[k - 1] == 0) { /* at the box's end: once >= 0, it stays */
-        double g0[SR_MAX_ROOTS], g1[SR_MAX_ROOTS];
-        fill_w(&c, c.aux, 1);
-        d->roots[0](tt[k - 1], &yy[2 * (k - 1)], m->params, c.aux, g0, NULL, NULL);
-        d->roots[0](tt[k], &yy[2 * k], m->params, c.aux, g1, NULL, NULL);
-        if (g0[0] >= 0.0 && g1[0] < 0.0)
+        else if (reached[a] && g[0] < 0.0)
           st = CLAIM(
               "model '%s', structured: phase 0's end event falls back through 0 at "
-              "t = %.6g (%s = %.6g): it must rise through 0 once",
-              df->name, tt[k], df->state_names[0], q);
+              "t = %.6g (%s = %.6g, %s = %.6g): it must rise through 0 once",
+              df->name, tt[k], df->state_names[0], q, df->control_names[ec], ua);
+        reached[a] |= g[0] >= 0.0;
+        prev = g[0];
       }
     }
   }
+  if (!st && !checked)
+    st = CLAIM(
+        "model '%s', structured: no state of the valid range has a box of %s to "
+        "check the claim on",
+        df->name, df->control_names[ec]);
   sr_work_free(wk);
   free(tt);
   free(yy);

@@ -90,6 +90,16 @@ def test_a_claim_that_fails_on_samples_is_refused_naming_the_promise():
         r"phase 0 later",
     ):
         um.UserModel(d)
+    # phase 0's end event rising through 0 and falling back (for short steps): the structured
+    # path's search of the recorded phase 0 for its first crossing would be wrong
+    wobble = dataclasses.replace(ph0, end=um.Event(ip.theta - ip.alpha + sp.sin(20 * um.t) / 5, +1))
+    d = dataclasses.replace(ip.IP, name="ip_wobble", phases=[wobble, ph1])
+    with pytest.raises(
+        stepreach.InvalidArgument,
+        match=r"structured: phase 0's end event falls back through 0 .* it must rise through 0 "
+        r"once",
+    ):
+        um.UserModel(d)
     # phase 1 without an equilibrium at the section
     push = dataclasses.replace(
         ph1, dynamics=um.Lagrangian(ip.rate**2 / 2 - sp.cos(ip.theta) + ip.theta / 10)
