@@ -32,15 +32,8 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   engine_t *E = wk->E;
   const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
-  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 0, .j = j};
   double st[2];
-  for (int q = 0; q < 2; ++q) {
-    P.lb[q] = box[2 * q];
-    P.ub[q] = box[2 * q + 1];
-    st[q] = fmin(fmax(u0[q], P.lb[q]), P.ub[q]);
-  }
-  P.a = T->v[j].lo;
-  P.b = T->v[j].hi;
+  prob_t P = sre_prob_in_box(wk, E->s[i], box, T, j, 0, u0, st);
   /* the neighbour's end on its box edge: a step confirmed on this state's edge is the end,
    * as a box edge is in the full projection (nothing lies beyond the box) */
   if (side ? u0[c] >= nbox[2 * c + 1] : u0[c] <= nbox[2 * c]) {

@@ -406,6 +406,24 @@ int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *
 static int solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts,
                           int nstarts, cand_pool_t *pool, double *best);
 
+prob_t sre_prob_in_box(worker_t *wk, double s, const double *box, const ivset *T, int j,
+                       int slsqp_only, const double *u0, double *st) {
+  prob_t P = {.wk = wk,
+              .nvar = 2,
+              .s = s,
+              .ncon = wk->E->m->def->ncon,
+              .slsqp_only = slsqp_only,
+              .a = T->v[j].lo,
+              .b = T->v[j].hi,
+              .j = j};
+  for (int q = 0; q < 2; ++q) {
+    P.lb[q] = box[2 * q];
+    P.ub[q] = box[2 * q + 1];
+    st[q] = fmin(fmax(u0[q], P.lb[q]), P.ub[q]);
+  }
+  return P;
+}
+
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best) {
   return solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);

@@ -49,6 +49,10 @@ void sre_prob_take_evals(prob_t *P, const prob_t *Q);
 int sre_cand_pick(prob_t *P, cand_t *cs, int *n, int jobj, double sign, double *best);
 /* Whether the step map confirms v feasible to ctol (P->err set on an error). */
 int sre_prob_confirm(prob_t *P, const double *v, double ctol);
+/* The endpoint problem at state s over box (lo0, hi0, lo1, hi1), landing in interval j of T,
+ * for worker wk (slsqp_only: no COBYLA fallback); st: u0 clipped into the box, the start. */
+prob_t sre_prob_in_box(worker_t *wk, double s, const double *box, const ivset *T, int j,
+                       int slsqp_only, const double *u0, double *st);
 /* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best);

@@ -285,20 +285,8 @@ static int probe_by_witness(worker_t *wk, double s, const ivset *T, const witnes
     return -1;
   }
   if (!(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
-  prob_t P = {.wk = wk,
-              .nvar = 2,
-              .s = s,
-              .ncon = E->m->def->ncon,
-              .slsqp_only = 1,
-              .a = T->v[w->j].lo,
-              .b = T->v[w->j].hi,
-              .j = w->j};
   double u0[2], best[2];
-  for (int q = 0; q < 2; ++q) {
-    P.lb[q] = box[2 * q];
-    P.ub[q] = box[2 * q + 1];
-    u0[q] = fmin(fmax(w->u[q], P.lb[q]), P.ub[q]);
-  }
+  prob_t P = sre_prob_in_box(wk, s, box, T, w->j, 1, w->u, u0);
   const double *sp[1] = {u0};
   int ok = sre_solve_endpoint(&P, 0, 1, sp, 1, NULL, best);
   if (ok < 0) return -1;

@@ -45,15 +45,8 @@ static int retry_end(worker_t *wk, size_t i, const ivset *T, int c, int side, co
   engine_t *E = wk->E;
   const double *box = &E->box[i * 4];
   if (j < 0 || j >= T->n || !(box[0] <= box[1]) || !(box[2] <= box[3])) return 0;
-  prob_t P = {.wk = wk, .nvar = 2, .s = E->s[i], .ncon = E->m->def->ncon, .slsqp_only = 1};
   double st[2];
-  for (int q = 0; q < 2; ++q) {
-    P.lb[q] = box[2 * q];
-    P.ub[q] = box[2 * q + 1];
-    st[q] = fmin(fmax(u0[q], P.lb[q]), P.ub[q]);
-  }
-  P.a = T->v[j].lo;
-  P.b = T->v[j].hi;
+  prob_t P = sre_prob_in_box(wk, E->s[i], box, T, j, 1, u0, st);
   const double *sp[1] = {st};
   return sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
 }

@@ -5,6 +5,7 @@
 #ifndef SR_TEST_ENGINE_FIXTURE_H
 #define SR_TEST_ENGINE_FIXTURE_H
 #include "sr_grid.h"
+#include "sr_project.h"
 #include "sr_scan.h"
 #include "sr_structpath.h"
 
@@ -78,6 +79,34 @@ static void fixture_at(fixture_t *F, size_t i) {
   engine_t *E = &F->E;
   F->wk.cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
   sre_maps_attach(&F->wk, i);
+}
+
+/* sr_step on work w at u from s lands in T (to 1e-9) and holds every other constraint */
+static inline int fixture_lands(const sr_model *m, sr_work *w, double s, const double *u,
+                                const ivset *T) {
+  double q1, mg[SR_MAX_CON];
+  int32_t f;
+  if (sr_step(m, w, &s, u, &q1, NULL, mg, &f)) return 0;
+  for (int k = 0; k < m->def->ncon; ++k)
+    if (!m->def->margin_landing[k] && mg[k] < -1e-9) return 0;
+  for (int k = 0; k < T->n; ++k)
+    if (q1 >= T->v[k].lo - 1e-9 && q1 <= T->v[k].hi + 1e-9) return 1;
+  return 0;
+}
+
+/* The witness of po and the controls of every end of its pieces land in T from s (the
+ * control of each end at the end's value). */
+static inline int fixture_ends_land(const sr_model *m, sr_work *w, double s, const point_out_t *po,
+                                    const ivset *T) {
+  int conf = po->wit.ok && fixture_lands(m, w, s, po->wit.u, T);
+  for (int c = 0; c < 2; ++c)
+    for (int k = 0; k < po->X[c].n; ++k)
+      for (int e = 0; e < 2; ++e) {
+        const double *u = &po->eu[c][4 * k + 2 * e];
+        conf = conf && fixture_lands(m, w, s, u, T) &&
+               u[c] == (e ? po->X[c].v[k].hi : po->X[c].v[k].lo);
+      }
+  return conf;
 }
 
 static void fixture_close(fixture_t *F) {

@@ -14,18 +14,6 @@
 
 static sr_work *w2;
 
-/* sr_step at u from s lands in T (to 1e-9) and holds every other constraint */
-static int lands(const sr_model *m, double s, const double *u, const ivset *T) {
-  double q1, mg[SR_MAX_CON];
-  int32_t f;
-  if (sr_step(m, w2, &s, u, &q1, NULL, mg, &f)) return 0;
-  for (int k = 0; k < m->def->ncon; ++k)
-    if (!m->def->margin_landing[k] && mg[k] < -1e-9) return 0;
-  for (int k = 0; k < T->n; ++k)
-    if (q1 >= T->v[k].lo - 1e-9 && q1 <= T->v[k].hi + 1e-9) return 1;
-  return 0;
-}
-
 static sr_model *ip_with(double p_max) {
   sr_limits lim;
   sr_limits_default(&lim);
@@ -88,13 +76,7 @@ int main(void) {
         CHECK(po.X[1].n == 1 && fabs(po.X[1].v[0].lo) < 1e-9 && fabs(po.X[1].v[0].hi - pm) < 1e-9,
               "p [%.12g, %.12g], want [0, %g]", po.X[1].n ? po.X[1].v[0].lo : NAN,
               po.X[1].n ? po.X[1].v[0].hi : NAN, pm);
-        int conf = po.wit.ok && lands(m, s, po.wit.u, &T);
-        for (int c = 0; c < 2; ++c)
-          for (int k = 0; k < po.X[c].n; ++k)
-            for (int e = 0; e < 2; ++e) {
-              const double *u = &po.eu[c][4 * k + 2 * e];
-              conf = conf && lands(m, s, u, &T) && u[c] == (e ? po.X[c].v[k].hi : po.X[c].v[k].lo);
-            }
+        int conf = fixture_ends_land(m, w2, s, &po, &T);
         CHECK(conf, "the witness and the ends' controls land in T at s %g", s);
         CHECK(F.wk.endpoints - ep == 4 && F.wk.unconfirmed == 0,
               "ends counted: %ld, unconfirmed %ld", F.wk.endpoints - ep, F.wk.unconfirmed);

@@ -69,44 +69,48 @@ def test_structured_examples_match_the_generic_path_and_the_builtin(name):
     assert s.stats["evals"] <= 2 * b.stats["evals"]
 
 
-def test_a_claim_that_fails_on_samples_is_refused_naming_the_promise():
-    ip = example("ip")
-    ph0, ph1 = ip.IP.phases
+IP = example("ip")
+PH0, PH1 = IP.IP.phases
+FALSE_CLAIMS = {
     # a path margin of phase 1 that falls along the flow (not smallest at the start)
-    falls = dataclasses.replace(ph1, path={"compression_2": 2 - ip.theta})
-    d = dataclasses.replace(ip.IP, name="ip_falls", phases=[ph0, falls])
-    with pytest.raises(
-        stepreach.InvalidArgument,
-        match=r"structured: phase 1's path margin 'compression_2' falls along the flow",
-    ):
-        um.UserModel(d)
-    um.UserModel(generic(d))  # without the claim: a model like any other
+    "falls": (
+        [PH0, dataclasses.replace(PH1, path={"compression_2": 2 - IP.theta})],
+        r"structured: phase 1's path margin 'compression_2' falls along the flow",
+    ),
     # phase 0's end event comes earlier for a longer step
-    early = dataclasses.replace(ph0, end=um.Event(ip.theta + ip.alpha - 1, +1))
-    d = dataclasses.replace(ip.IP, name="ip_early", phases=[early, ph1])
-    with pytest.raises(
-        stepreach.InvalidArgument,
-        match=r"structured: phase 0's end event grows with x_st .* a larger x_st must end "
-        r"phase 0 later",
-    ):
-        um.UserModel(d)
+    "early": (
+        [dataclasses.replace(PH0, end=um.Event(IP.theta + IP.alpha - 1, +1)), PH1],
+        r"structured: phase 0's end event grows with x_st .* a larger x_st must end phase 0 later",
+    ),
     # phase 0's end event rising through 0 and falling back (for short steps): the structured
     # path's search of the recorded phase 0 for its first crossing would be wrong
-    wobble = dataclasses.replace(ph0, end=um.Event(ip.theta - ip.alpha + sp.sin(20 * um.t) / 5, +1))
-    d = dataclasses.replace(ip.IP, name="ip_wobble", phases=[wobble, ph1])
-    with pytest.raises(
-        stepreach.InvalidArgument,
-        match=r"structured: phase 0's end event falls back through 0 .* it must rise through 0 "
-        r"once",
-    ):
-        um.UserModel(d)
+    "wobble": (
+        [
+            dataclasses.replace(PH0, end=um.Event(IP.theta - IP.alpha + sp.sin(20 * um.t) / 5, +1)),
+            PH1,
+        ],
+        r"structured: phase 0's end event falls back through 0 .* it must rise through 0 once",
+    ),
     # phase 1 without an equilibrium at the section
-    push = dataclasses.replace(
-        ph1, dynamics=um.Lagrangian(ip.rate**2 / 2 - sp.cos(ip.theta) + ip.theta / 10)
-    )
-    d = dataclasses.replace(ip.IP, name="ip_push", phases=[ph0, push])
-    with pytest.raises(stepreach.InvalidArgument, match=r"phase 1 has no equilibrium at the"):
+    "push": (
+        [
+            PH0,
+            dataclasses.replace(
+                PH1, dynamics=um.Lagrangian(IP.rate**2 / 2 - sp.cos(IP.theta) + IP.theta / 10)
+            ),
+        ],
+        r"structured: phase 1 has no equilibrium at the section",
+    ),
+}
+
+
+@pytest.mark.parametrize("name", sorted(FALSE_CLAIMS))
+def test_a_claim_that_fails_on_samples_is_refused_naming_the_promise(name):
+    phases, message = FALSE_CLAIMS[name]
+    d = dataclasses.replace(IP.IP, name=f"ip_{name}", phases=phases)
+    with pytest.raises(stepreach.InvalidArgument, match=message):
         um.UserModel(d)
+    um.UserModel(generic(d))  # without the claim: a model like any other
 
 
 def test_the_lead_law_cannot_claim_the_structured_path():
