@@ -136,11 +136,7 @@ static double regions_diff(const sr_regions *a, const sr_regions *b) {
 }
 
 static void whole_engine(void) {
-  sr_limits lim;
-  sr_limits_default(&lim);
-  lim.p_max = 0.25;
-  lim.t_min = 0.5;
-  sr_model *m = model_with_or_exit("ip", &lim);
+  sr_model *m = paper_ip_or_exit();
   sr_region_opts o;
   sr_region_opts_default(&o);
   o.path = 1;
