@@ -329,19 +329,26 @@ def _box(model: Model, q, rows, threads):
     hi = np.full((len(q), model.nu), np.nan)
 
     def take(rr):
-        if rr.size == 0:
-            return
-        try:
-            a, b = model.control_bounds(q[rr], threads=threads)
-        except InvalidArgument:
-            if rr.size > 1:
-                take(rr[: rr.size // 2])
-                take(rr[rr.size // 2 :])
-            return
+        a, b = model.control_bounds(q[rr], threads=threads)
         lo[rr], hi[rr] = np.reshape(a, (rr.size, -1)), np.reshape(b, (rr.size, -1))
 
-    take(np.asarray(rows, dtype=np.int64))
+    _by_halves(np.asarray(rows, dtype=np.int64), take)
     return lo, hi
+
+
+def _by_halves(rows, take) -> np.ndarray:
+    """take(rows) for the rows; where the model refuses them (InvalidArgument), for each half
+    again, down to single rows. Returns the rows refused alone."""
+    if rows.size == 0:
+        return rows
+    try:
+        take(rows)
+        return rows[:0]
+    except InvalidArgument:
+        if rows.size == 1:
+            return rows
+        half = rows.size // 2
+        return np.concatenate([_by_halves(rows[:half], take), _by_halves(rows[half:], take)])
 
 
 class _Steps:
@@ -360,19 +367,14 @@ class _Steps:
         self._take(model, q, u, np.arange(n) if rows is None else rows, threads)
 
     def _take(self, model, q, u, rows, threads):
-        if rows.size == 0:
-            return
-        try:
-            res = model.step_arrays(q[rows], u[rows], threads=threads)
-        except InvalidArgument:
-            if rows.size == 1:  # a control outside the model's own range
-                self.refused[rows] = True
-                self.failure[rows] = -1
-                return
-            half = rows.size // 2
-            self._take(model, q, u, rows[:half], threads)
-            self._take(model, q, u, rows[half:], threads)
-            return
+        def take(rr):
+            self._keep(model, rr, model.step_arrays(q[rr], u[rr], threads=threads))
+
+        refused = _by_halves(rows, take)
+        self.refused[refused] = True  # a control outside the model's own range
+        self.failure[refused] = -1
+
+    def _keep(self, model, rows, res):
         self.q1[rows] = np.ravel(res.state)
         self.failure[rows] = res.failure_code
         if model.margin_names:

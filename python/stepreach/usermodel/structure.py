@@ -27,6 +27,7 @@ import math
 import numpy as np
 import sympy as sp
 
+from .definition import t
 from .errors import DefinitionError
 
 SAMPLES = 201  # per control, for config_min
@@ -63,7 +64,7 @@ def claim(low, info) -> dict:
         )
     _free_of(
         p1["dynamics"] + p1["fails"] + p1["path"] + [p1["end"]],
-        W | _time(),
+        W | {t},
         "phase 1",
         "t, the section state, the controls and the limits (it must be autonomous)",
         user,
@@ -98,12 +99,6 @@ def claim(low, info) -> dict:
     return dict(structured=1, end_control=used[0], config_min=_config_min(low, p0["to0"], Y))
 
 
-def _time():
-    from .definition import t
-
-    return {t}
-
-
 def _free_of(exprs, symbols, where, what, user):
     for e in exprs:
         bad = sorted(str(user.get(s, s)) for s in sp.sympify(e).free_symbols & symbols)
@@ -124,7 +119,7 @@ def _config_min(low, to0, Y) -> float:
             )
         return v
     free = to0.free_symbols
-    if free & (Y | set(low.W[:5]) | _time()):
+    if free & (Y | set(low.W[:5]) | {t}):
         raise DefinitionError(
             "structured: phase 1's start configuration (phases[0].map) depends on more than "
             "the controls and parameters: give config_min, the lowest configuration phase 1 "
