@@ -2,6 +2,7 @@
  * of states and controls. */
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "sr_grow.h"
 #include "sr_ivset.h"
@@ -28,23 +29,41 @@ int sr_ivs_push(ivset *s, double lo, double hi) {
   return 0;
 }
 
-/* Joins neighbouring intervals that lie within gap of each other, in place (s sorted). */
-void sr_ivs_join_close(ivset *s, double gap) {
+/* Joins neighbouring intervals that lie within gap of each other, in place (s sorted); the
+ * sources of each kept end into lo_src / hi_src when given. */
+void sr_ivs_join_close_src(ivset *s, double gap, int *lo_src, int *hi_src) {
+  if (s->n <= 0) return;
   int k = 0;
+  if (lo_src) lo_src[0] = 0;
+  if (hi_src) hi_src[0] = 0;
   for (int i = 1; i < s->n; ++i) {
     if (s->v[i].lo - s->v[k].hi <= gap) {
-      if (s->v[i].hi > s->v[k].hi) s->v[k].hi = s->v[i].hi;
+      if (s->v[i].hi > s->v[k].hi) {
+        s->v[k].hi = s->v[i].hi;
+        if (hi_src) hi_src[k] = i;
+      }
     } else {
       s->v[++k] = s->v[i];
+      if (lo_src) lo_src[k] = i;
+      if (hi_src) hi_src[k] = i;
     }
   }
-  if (s->n > 0) s->n = k + 1;
+  s->n = k + 1;
+}
+
+void sr_ivs_join_close(ivset *s, double gap) {
+  sr_ivs_join_close_src(s, gap, NULL, NULL);
 }
 
 int sr_ivs_copy(const ivset *a, ivset *out) {
-  out->n = 0;
-  for (int i = 0; i < a->n; ++i)
-    if (sr_ivs_push(out, a->v[i].lo, a->v[i].hi)) return -1;
+  if (a->n > out->cap) {
+    iv_t *v = realloc(out->v, sizeof *v * (size_t)a->n);
+    if (!v) return -1;
+    out->v = v;
+    out->cap = a->n;
+  }
+  if (a->n) memcpy(out->v, a->v, sizeof *a->v * (size_t)a->n);
+  out->n = a->n;
   return 0;
 }
 

@@ -16,9 +16,13 @@ typedef struct {
 void sr_ivs_free(ivset *s);
 /* Append [lo, hi], kept sorted by the caller; merges with the last interval if they meet. */
 int sr_ivs_push(ivset *s, double lo, double hi);
+/* out = a, interval for interval. */
 int sr_ivs_copy(const ivset *a, ivset *out);
 /* Joins neighbouring intervals of (sorted) s that lie within gap of each other, in place. */
 void sr_ivs_join_close(ivset *s, double gap);
+/* The same join; for each joined interval k, lo_src[k] and hi_src[k] (arrays of s->n entries
+ * on entry, or NULL) receive the index in the input of the interval whose lo and hi it kept. */
+void sr_ivs_join_close_src(ivset *s, double gap, int *lo_src, int *hi_src);
 int sr_ivs_union(const ivset *a, const ivset *b, ivset *out);
 int sr_ivs_intersect(const ivset *a, const ivset *b, ivset *out);
 /* Index of an interval of s that meets [lo, hi], or -1. */

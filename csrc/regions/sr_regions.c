@@ -293,28 +293,31 @@ static int step_keep(size_t N, const point_out_t *outs, point_out_t *pouts) {
   return SR_OK;
 }
 
-/* One extended set: projection c of o, pieces within tol joined into one (sr_ivs_join_close),
+/* One extended set: projection c of o, pieces within tol joined into one (sr_ivs_join_close_src),
  * into X, and the controls confirmed at its intervals' ends into *uw (4 per interval: at the
  * lower end, then at the upper one). */
 static int store_ext_set(const point_out_t *o, int c, double tol, ivset *X, double **uw) {
   const ivset *P = &o->X[c];
-  X->n = 0;
   free(*uw);
-  *uw = P->n ? malloc(sizeof(double) * 4 * (size_t)P->n) : NULL;
-  if (P->n && !*uw) return -1;
-  const double none[4] = {NAN, NAN, NAN, NAN}; /* a line solve's pieces (no witnesses) */
-  for (int k = 0; k < P->n; ++k) {
-    const double *e = o->eu[c] && o->ecap[c] >= P->n ? &o->eu[c][4 * k] : none;
-    if (X->n > 0 && P->v[k].lo - X->v[X->n - 1].hi <= tol) { /* joined with the last one */
-      if (P->v[k].hi > X->v[X->n - 1].hi) {
-        X->v[X->n - 1].hi = P->v[k].hi;
-        memcpy(&(*uw)[4 * (X->n - 1) + 2], e + 2, sizeof(double) * 2);
-      }
-      continue;
-    }
-    if (sr_ivs_push(X, P->v[k].lo, P->v[k].hi)) return -1;
-    memcpy(&(*uw)[4 * (X->n - 1)], e, sizeof(double) * 4);
+  *uw = NULL;
+  if (sr_ivs_copy(P, X)) return -1; /* as they are: the join below gives P's indices */
+  if (!P->n) return 0;
+  int *src = malloc(sizeof(int) * 2 * (size_t)P->n);
+  *uw = malloc(sizeof(double) * 4 * (size_t)P->n);
+  if (!src || !*uw) {
+    free(src);
+    return -1;
   }
+  sr_ivs_join_close_src(X, tol, src, src + P->n);
+  const double none[4] = {NAN, NAN, NAN, NAN}; /* a line solve's pieces (no witnesses) */
+  const int have = o->eu[c] && o->ecap[c] >= P->n;
+  for (int k = 0; k < X->n; ++k) {
+    const double *lo = have ? &o->eu[c][4 * src[k]] : none;
+    const double *hi = have ? &o->eu[c][4 * src[P->n + k]] : none;
+    memcpy(&(*uw)[4 * k], lo, sizeof(double) * 2);
+    memcpy(&(*uw)[4 * k + 2], hi + 2, sizeof(double) * 2);
+  }
+  free(src);
   return 0;
 }
 

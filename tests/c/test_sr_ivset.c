@@ -119,6 +119,39 @@ static void test_new_part(void) {
   }
 }
 
+/* The join's sources: each joined interval's lo and hi are those of the input intervals it
+ * names, its lo source is the first input it covers and its hi source the one reaching
+ * furthest; with a gap of 0 only overlapping or touching inputs join. */
+static void test_join_close_src(void) {
+  for (int trial = 0; trial < 300; ++trial) {
+    pairs_t p = rand_pairs();
+    ivset a = {0}, b = {0};
+    double g = floor(urand() * 8.0) / 16.0;
+    CHECK(!sr_ivs_from_pairs(p.t, p.n, &a) && !sr_ivs_copy(&a, &b), "set");
+    int lo[64], hi[64], ok = a.n <= 64;
+    if (!ok) continue;
+    sr_ivs_join_close_src(&b, g, lo, hi);
+    ivset c = {0};
+    CHECK(!sr_ivs_copy(&a, &c), "copy");
+    sr_ivs_join_close(&c, g);
+    ok = sr_ivs_close(&b, &c, 0.0);
+    ok = ok && (b.n == 0 || lo[0] == 0);
+    for (int k = 0; ok && k < b.n; ++k) {
+      int end = k + 1 < b.n ? lo[k + 1] : a.n; /* inputs lo[k] .. end - 1 joined into k */
+      ok = b.v[k].lo == a.v[lo[k]].lo && b.v[k].hi == a.v[hi[k]].hi && lo[k] <= hi[k];
+      ok = ok && hi[k] < end;
+      for (int i = lo[k]; ok && i < end; ++i) ok = a.v[i].lo >= b.v[k].lo && a.v[i].hi <= b.v[k].hi;
+    }
+    CHECK(ok, "trial %d: the sources of the join within %g", trial, g);
+    sr_ivs_free(&a);
+    sr_ivs_free(&b);
+    sr_ivs_free(&c);
+  }
+  ivset e = {0};
+  sr_ivs_join_close_src(&e, 1.0, NULL, NULL);
+  CHECK(e.n == 0, "an empty set stays empty");
+}
+
 static void test_join_close(void) {
   double t[] = {0.0, 1.0, 1.0625, 2.0, 3.0, 4.0, 4.25, 5.0};
   ivset s = {0}, j = {0};
@@ -199,6 +232,7 @@ int main(void) {
   test_union_intersection();
   test_new_part();
   test_join_close();
+  test_join_close_src();
   test_queries();
   DONE();
 }
