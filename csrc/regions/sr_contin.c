@@ -11,6 +11,16 @@
 #include "sr_repair.h"
 #include "sr_scan.h"
 
+/* the profiling build's breakdown (docs/regions.md, "Profiling"): step maps of worker wk from
+ * CP_BEGIN to CP_END, and a count, under kind k (SRE_CP_*) */
+#ifdef SR_PROFILE_STAGES
+#define CP_BEGIN(wk) long cp0_ = (wk)->evals
+#define CP_END(wk, k, n) ((wk)->prof.cp_maps[k] += (wk)->evals - cp0_, (wk)->prof.cp_n[k] += (n))
+#else
+#define CP_BEGIN(wk)
+#define CP_END(wk, k, n) ((void)0)
+#endif
+
 int sre_contin_applies(const engine_t *E, int k) {
   return k >= 2 && !E->se_on && E->nu == 2 && E->fixed_c < 0 && E->N >= 2 * (size_t)k + 1;
 }
@@ -24,11 +34,55 @@ int sre_contin_anchor(const engine_t *E, size_t i) {
   return i % (size_t)E->contin_k == 0 || i + 1 == E->N;
 }
 
+int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c,
+                           int side, int q, int at, double margin, double rate) {
+  int k = -1;
+  for (int m = 0; m < ncon + 2; ++m) {
+    if (point && m == ncon + 1) continue; /* the point target's landing: one equality */
+    if (!(cv[m] > -margin) && !(point && m == ncon)) continue;
+    if (k >= 0) return 0; /* two constraints active: degenerate */
+    k = m;
+  }
+  if (k < 0) return 0;
+  double gc = g[3 * k + c], gq = g[3 * k + q], dir = side ? 1.0 : -1.0, qin = at ? -1.0 : 1.0;
+  /* an inequality holds the objective back: it grows along the objective's direction */
+  if (!(point && k == ncon) && !(dir * gc > 0.0)) return 0;
+  if (!(fabs(gc) > 0.0) || !isfinite(gq)) return 0;
+  /* along the active constraint, the objective's change per step of q off its bound */
+  double gain = -dir * qin * gq / gc;
+  return gain < -rate;
+}
+
+/* The end (c, side) searched with control q held on its bound at (0: lower, 1: upper) of P's
+ * box, from st: 1 with best when a step map confirmed it and the bound stays active for the
+ * search over the whole box (sre_contin_bound_holds: the end is then that search's local
+ * extreme too), 0 if not (the caller searches the whole box), < 0 on an error. */
+static int along_bound(prob_t *P, int c, int side, int q, int at, const double *st, double *best) {
+  engine_t *E = P->wk->E;
+  prob_t H = *P;
+  double w[2] = {st[0], st[1]}, b[2];
+  w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
+  const double *sp[1] = {w};
+  int ok = sre_solve_endpoint(&H, c, side, sp, 1, NULL, b);
+  sre_prob_take_evals(P, &H);
+  if (ok < 0 || P->err) return -1;
+  if (ok != 1 || b[c] <= P->lb[c] || b[c] >= P->ub[c]) return 0; /* (the box edge: searched) */
+  double cv[SR_MAX_CON + 2], g[3 * (SR_MAX_CON + 2)];
+  prob_t K = *P;
+  if (sre_prob_grad(&K, b, cv, g)) return -1;
+  sre_prob_take_evals(P, &K);
+  if (!sre_contin_bound_holds(cv, g, P->ncon, !(P->a < P->b), c, side, q, at,
+                              1e3 * fmax(E->tol, E->ctol), SRE_CONTIN_RATE))
+    return 0;
+  memcpy(best, b, sizeof b);
+  return 1;
+}
+
 /* The extreme (side 1: largest) of control c at grid state i over its whole box, from u0 in
  * target interval j of T, u0 the neighbour's (grid state i - 1) confirmed end: 1 with best if
  * a step map confirmed it, 0 if not, < 0 on an error. */
 static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
-                      int j, double *best) {
+                      const double *up, int j, double *best) {
   engine_t *E = wk->E;
   const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
@@ -44,14 +98,62 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
       memcpy(best, st, sizeof st);
       return 1;
     }
+    /* else the other control is searched along the edge (control c held there), as the full
+     * projection does (box_edge, sr_project.c): a point target's landing moves off the
+     * neighbour's control */
+    prob_t H = P;
+    double b[2], w[2];
+    H.lb[c] = H.ub[c] = w[c] = st[c];
+    w[c ^ 1] = fmin(fmax(up[c ^ 1], H.lb[c ^ 1]), H.ub[c ^ 1]);
+    const double *se[1] = {w};
+    ok = sre_solve_endpoint(&H, c ^ 1, 0, se, 1, NULL, b);
+    sre_prob_take_evals(&P, &H);
+    if (ok < 0 || P.err) return -1;
+    if (ok == 1) {
+      memcpy(best, b, sizeof b);
+      return 1;
+    }
+  }
+  /* the neighbour's end with the other control on a bound: searched along this state's bound
+   * first, and taken where the bound stays active for the search over the whole box */
+  int q = c ^ 1, at = -1;
+  if (u0[q] <= nbox[2 * q] + 10.0 * E->tol) at = 0;
+  else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol) at = 1;
+  if (at >= 0 && box[2 * q] < box[2 * q + 1]) {
+    int r = along_bound(&P, c, side, q, at, st, best);
+    if (r) return r;
+#ifdef SR_PROFILE_STAGES
+    wk->prof.cp_n[SRE_CP_REFUSED]++;
+#endif
   }
   const double *sp[1] = {st};
   int ok = sre_solve_endpoint(&P, c, side, sp, 1, NULL, best);
   return ok < 0 ? -1 : ok == 1;
 }
 
-int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb, int need_p,
-                     point_out_t *o) {
+int sre_contin_predict(const engine_t *E, size_t i, const point_out_t *nb, const point_out_t *nb2,
+                       int c, int k, int side, double *up) {
+  const double *u1 = &nb->eu[c][4 * k + 2 * side];
+  memcpy(up, u1, sizeof(double) * 2);
+  if (!nb2 || i < 2 || nb2->X[c].n != nb->X[c].n ||
+      nb2->ej[c][2 * k + side] != nb->ej[c][2 * k + side])
+    return 0;
+  const double *u2 = &nb2->eu[c][4 * k + 2 * side], *box = &E->box[4 * (i - 1)];
+  double h1 = E->s[i] - E->s[i - 1], h2 = E->s[i - 1] - E->s[i - 2];
+  if (!(h2 > 0.0) || !(h1 > 0.0)) return 0;
+  double w = h1 / h2, d[2];
+  for (int q = 0; q < 2; ++q) {
+    d[q] = u1[q] - u2[q];
+    /* a jump of more than 1/SRE_CONTIN_SPAN of the box: another branch, no trend */
+    if (!isfinite(d[q]) || !(fabs(d[q]) <= (box[2 * q + 1] - box[2 * q]) / SRE_CONTIN_SPAN))
+      return 0;
+  }
+  for (int q = 0; q < 2; ++q) up[q] = u1[q] + w * d[q];
+  return 1;
+}
+
+int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb,
+                     const point_out_t *nb2, int need_p, point_out_t *o) {
   engine_t *E = wk->E;
   const double *box = &E->box[4 * i];
   o->X[0].n = o->X[1].n = 0;
@@ -67,7 +169,22 @@ int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *
       int jb[2];
       for (int side = 0; side < 2; ++side) {
         jb[side] = nb->ej[c][2 * k + side];
-        int ok = contin_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], jb[side], b[side]);
+#ifdef SR_PROFILE_STAGES
+        const double *u0_ = &nb->eu[c][4 * k + 2 * side], *nbx_ = &E->box[4 * (i - 1)];
+        double t_ = 10.0 * E->tol;
+        int q_ = c ^ 1;
+        int kd_ = (side ? u0_[c] >= nbx_[2 * c + 1] : u0_[c] <= nbx_[2 * c])
+                      ? SRE_CP_EDGE
+                      : (u0_[q_] <= nbx_[2 * q_] + t_ || u0_[q_] >= nbx_[2 * q_ + 1] - t_
+                             ? SRE_CP_BOUND
+                             : SRE_CP_FREE);
+#endif
+        CP_BEGIN(wk);
+        double up[2];
+        sre_contin_predict(E, i, nb, nb2, c, k, side, up);
+        int ok =
+            contin_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], up, jb[side], b[side]);
+        CP_END(wk, kd_, 1);
         if (ok <= 0) return ok < 0 ? wk->status : 0;
       }
       double lo = b[0][c], hi = b[1][c];
@@ -113,14 +230,20 @@ static int joined(const contin_args_t *ca, size_t i, const point_out_t *a, point
 /* The anchors' pass: each anchor scanned and projected in full. */
 static void anchor_state(worker_t *wk, size_t i, void *arg) {
   const contin_args_t *ca = arg;
-  if (sre_contin_anchor(wk->E, i)) sre_project_state(wk, i, (void *)ca->pa);
+  if (!sre_contin_anchor(wk->E, i)) return;
+  CP_BEGIN(wk);
+  sre_project_state(wk, i, (void *)ca->pa);
+  CP_END(wk, SRE_CP_ANCHOR, 1);
 }
 
 /* Grid state i scanned (when it was not) and projected in full, on its own kept maps. */
-static int state_full(worker_t *wk, const contin_args_t *ca, size_t i) {
+static int state_full(worker_t *wk, const contin_args_t *ca, size_t i, int why) {
+  (void)why; /* why it is (SRE_CP_*: the profiling build's breakdown) */
+  CP_BEGIN(wk);
   sre_maps_attach(wk, i);
   if (sre_grid_scan(wk, i)) return wk->status;
   sre_project_state(wk, i, (void *)ca->pa);
+  CP_END(wk, why, 1);
   return wk->status;
 }
 
@@ -158,7 +281,9 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
   for (size_t i = a0 + 1; i <= a1; ++i) {
     /* a1's own kept maps are not touched: its result is the full one */
     sre_maps_attach(wk, i < a1 ? i : E->N);
-    int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2], pa->need_p, &ch[i - a0]);
+    /* nb[(i - a0) % 2]: state i - 2's joined result (from a0 + 2 on), the trend of the ends */
+    int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2],
+                             i >= a0 + 2 ? &nb[(i - a0) % 2] : NULL, pa->need_p, &ch[i - a0]);
     if (r <= 0) return r < 0 ? -1 : 0;
     if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
     if (i < a1 && sre_contin_kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2],
@@ -188,6 +313,9 @@ static int no_pieces(const point_out_t *o) {
 static void accept(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1,
                    const point_out_t *ch) {
   wk->contin_blocks++;
+#ifdef SR_PROFILE_STAGES
+  wk->prof.cp_n[SRE_CP_CHAIN] += (long)(a1 - a0 - 1);
+#endif
   int nc = ca->pa->need_p ? 2 : 1;
   for (size_t i = a0 + 1; i < a1; ++i) {
     point_out_t *o = &ca->pa->outs[i];
@@ -210,11 +338,13 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
   for (size_t i = a0 + 1; i < a1 && all; ++i) all = E->scanned[i];
   if (all) {
     for (size_t i = a0 + 1; i < a1; ++i)
-      if (state_full(wk, ca, i)) return;
+      if (state_full(wk, ca, i, SRE_CP_SCANNED)) return;
     return;
   }
   size_t at = 0;
+  CP_BEGIN(wk);
   int r = chain(wk, ca, a0, a1, ch, nb, full, &at);
+  CP_END(wk, SRE_CP_CHAIN, 0);
   /* a run with no piece at all stands only across at most 1/32 of the state interval: a piece
    * of pre(T) that wide holds a state projected in full ("Coarse grids") */
   if (r == 1 && no_pieces(&ca->pa->outs[a0]) && (!ca->pouts || no_pieces(&ca->pouts[a0])) &&
@@ -234,7 +364,7 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
      * in full; the chain up to at - 2 stands if, carried into at - 1, it gives that state's
      * own result there (else that part is done as a block of its own) */
     if (at - 1 > a0) {
-      if (state_full(wk, ca, at - 1)) return;
+      if (state_full(wk, ca, at - 1, SRE_CP_KIND)) return;
       if (joined(ca, at - 1, &ca->pa->outs[at - 1], full)) {
         sre_fail(wk, sr_set_error(SR_ENOMEM, "out of memory"));
         return;
@@ -244,11 +374,11 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
       else
         sub_block(wk, ca, a0, at - 1, ch, nb, full);
     }
-    if (at < a1 && !state_full(wk, ca, at)) sub_block(wk, ca, at, a1, ch, nb, full);
+    if (at < a1 && !state_full(wk, ca, at, SRE_CP_KIND)) sub_block(wk, ca, at, a1, ch, nb, full);
     return;
   }
   size_t mid = a0 + (a1 - a0) / 2;
-  if (state_full(wk, ca, mid)) return;
+  if (state_full(wk, ca, mid, SRE_CP_HALF)) return;
   sub_block(wk, ca, a0, mid, ch, nb, full);
   sub_block(wk, ca, mid, a1, ch, nb, full);
 }

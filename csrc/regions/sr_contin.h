@@ -43,17 +43,37 @@ int sre_regions_compute_k(const sr_model *m, const double *target, size_t ntarge
  * summed over the steps (the tests' view). */
 void sre_regions_contin(const sr_regions *r, long *continued, long *full);
 
-/* One state's continuation from its neighbour's result nb: into o, 1 if every end of nb's
+/* One state's continuation from its neighbour's result nb (and nb2, state i - 2's, or NULL:
+ * the ends' trend, sre_contin_predict): into o, 1 if every end of nb's
  * pieces was confirmed at grid state i (wk's kept step maps: the caller's) and the pieces keep
  * their order with gaps over tol, 0 if not (the structure did not persist), < 0 on an error. */
-int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb, int need_p,
-                     point_out_t *o);
+int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb,
+                     const point_out_t *nb2, int need_p, point_out_t *o);
+/* The trend of end (c, k, side) at grid state i: nb's (state i - 1) confirmed controls there,
+ * moved on linearly in the state from nb2's (state i - 2, or NULL) when nb2 has as many pieces,
+ * that end lands in the same target interval and neither control moved by more than
+ * 1/SRE_CONTIN_SPAN of the box from i - 2 to i - 1. Into up; 1 if moved on, 0 if nb's own.
+ * The searches held on a bound or the box edge start from it (their one free control). */
+int sre_contin_predict(const engine_t *E, size_t i, const point_out_t *nb, const point_out_t *nb2,
+                       int c, int k, int side, double *up);
 /* Whether the ends of a (grid state i - 1) and b (state i) change their active sets between
  * the two states (an end on the box edge or not, the other control at the end on its lower or
  * upper bound or neither, within 10 tol; the target interval it lands in), or their number
  * (the first nc controls). */
 int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
                             int nc);
+/* A continued end whose neighbour's end has the other control q on a bound is searched with q
+ * held on this state's bound first (sr_contin.c, docs/regions.md, "Continuation in blocks").
+ * Its answer is taken when the bound stays active for the search over the whole box: at the
+ * point, with constraint values cv (ncon + 2, NLopt's c <= 0 form; point: the target is a point,
+ * whose landing is one equality, constraint ncon) and gradients g (g[3 k + j]), exactly one
+ * constraint is active (above -margin; the point target's landing always), an inequality
+ * grows along the objective (side 1: control c's largest), and moving q off its bound (at 0:
+ * the lower one) along that constraint takes the objective back by more than rate per unit
+ * of q. 1 if so, 0 if not (then the whole box is searched). */
+#define SRE_CONTIN_RATE 1e-3
+int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c,
+                           int side, int q, int at, double margin, double rate);
 /* Whether a and b have the same pieces, their ends within tol, in the first nc controls. */
 int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol);
 

@@ -424,6 +424,14 @@ prob_t sre_prob_in_box(worker_t *wk, double s, const double *box, const ivset *T
   return P;
 }
 
+int sre_prob_grad(prob_t *P, const double *v, double *c, double *g) {
+  P->have = 0;
+  if (prob_eval(P, v, 1)) return -1;
+  memcpy(c, P->c, sizeof(double) * (P->ncon + 2));
+  memcpy(g, P->g, sizeof(double) * 3 * (P->ncon + 2));
+  return 0;
+}
+
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best) {
   return solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);

@@ -53,6 +53,10 @@ int sre_prob_confirm(prob_t *P, const double *v, double ctol);
  * for worker wk (slsqp_only: no COBYLA fallback); st: u0 clipped into the box, the start. */
 prob_t sre_prob_in_box(worker_t *wk, double s, const double *box, const ivset *T, int j,
                        int slsqp_only, const double *u0, double *st);
+/* The constraint values at v (c[ncon + 2]) and their forward-difference gradients (g[k * 3 + j]:
+ * constraint k, variable j; a difference that would leave a bound is taken inward, a variable
+ * with equal bounds has none), as the searches see them; 0, or -1 on an error. */
+int sre_prob_grad(prob_t *P, const double *v, double *c, double *g);
 /* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best);

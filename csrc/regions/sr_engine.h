@@ -59,10 +59,28 @@ enum {
   SRE_PK_CONFIRM,
   SRE_PK_N
 };
+/* Continuation in blocks (sr_contin.c), for the same breakdown: the step maps (scans
+ * included) of the anchors, of the states projected in full where a chain did not stand (the
+ * halves' middles, both sides of an active-set change, blocks scanned before) and of the
+ * chains; then the chains' ends by kind (from the neighbour's box edge, with the other
+ * control on a bound, neither) and the searches along a bound that were not taken. */
+enum {
+  SRE_CP_ANCHOR,
+  SRE_CP_HALF,
+  SRE_CP_KIND,
+  SRE_CP_SCANNED,
+  SRE_CP_CHAIN,
+  SRE_CP_EDGE,
+  SRE_CP_BOUND,
+  SRE_CP_FREE,
+  SRE_CP_REFUSED,
+  SRE_CP_N
+};
 typedef struct {
   long maps[SRE_PK_N];
   double secs[SRE_PK_N];
   long runs[2], run_maps[2]; /* NLopt runs (SLSQP, COBYLA) and the step maps they took */
+  long cp_maps[SRE_CP_N], cp_n[SRE_CP_N]; /* continuation: step maps, states or ends */
 } sre_prof_t;
 void sre_prof_add(sre_prof_t *to, const sre_prof_t *from);
 #ifdef SR_PROFILE_STAGES

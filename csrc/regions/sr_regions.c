@@ -232,6 +232,12 @@ static void prof_print(int n, const char *name, double secs, long maps, engine_t
     if (p.runs[a])
       fprintf(stderr, "    %-8s %8ld runs %8ld maps %7.1f maps/run\n", a ? "COBYLA" : "SLSQP",
               p.runs[a], p.run_maps[a], (double)p.run_maps[a] / (double)p.runs[a]);
+  static const char *cp[SRE_CP_N] = {"anchors", "halves", "active", "scanned", "chains",
+                                     "edge",    "bound",  "free",   "refused"};
+  for (int k = 0; k < SRE_CP_N; ++k)
+    if (p.cp_n[k] || p.cp_maps[k])
+      fprintf(stderr, "    contin %-8s %8ld maps %6ld %s\n", cp[k], p.cp_maps[k], p.cp_n[k],
+              k < SRE_CP_CHAIN ? "states" : (k == SRE_CP_CHAIN ? "states continued" : "ends"));
   memset(&E->prof, 0, sizeof E->prof);
   if (drv) memset(&drv->prof, 0, sizeof drv->prof);
 }

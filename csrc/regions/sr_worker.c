@@ -29,6 +29,10 @@ void sre_prof_add(sre_prof_t *to, const sre_prof_t *from) {
     to->runs[a] += from->runs[a];
     to->run_maps[a] += from->run_maps[a];
   }
+  for (int k = 0; k < SRE_CP_N; ++k) {
+    to->cp_maps[k] += from->cp_maps[k];
+    to->cp_n[k] += from->cp_n[k];
+  }
 }
 
 #ifdef SR_PROFILE_STAGES

@@ -4,7 +4,8 @@
  * structure, the comparison of two results to tol by hand; and the whole engine on the
  * generic path (Fig. 3's limits): blocks of 8 and of 5 give the regions of no continuation to
  * tol with fewer step maps, and the same bits on 1 and 2 threads; the active sets of ends
- * compared by hand. */
+ * compared by hand; the rule that keeps an end searched along a bound and the trend of an end,
+ * by hand. */
 #include "check.h"
 #include "closed_forms.h"
 #include "engine_fixture.h"
@@ -51,7 +52,7 @@ static void one_state(void) {
   CHECK(nb.X[0].n == 1 && nb.X[1].n == 1, "the neighbour's pieces: %d, %d", nb.X[0].n, nb.X[1].n);
   fixture_at(&F, 1);
   long ev = F.wk.evals;
-  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, 1, &po) == 1, "continued: %s", sr_errmsg());
+  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, NULL, 1, &po) == 1, "continued: %s", sr_errmsg());
   double s = F.s[1];
   double xlo = ip_x_landing(s, 0.0, 0.4, 0.01, 1.5), xhi = ip_x_landing(s, 0.2, 0.3, 0.01, 1.5);
   CHECK(po.X[0].n == 1 && fabs(po.X[0].v[0].lo - xlo) < 1e-8 && fabs(po.X[0].v[0].hi - xhi) < 1e-8,
@@ -93,10 +94,10 @@ static void one_state(void) {
   sre_po_push(&two, 0, nb.X[0].v[0].lo, nb.X[0].v[0].hi, e, e + 2, nb.ej[0][0], nb.ej[0][1]);
   sre_po_push(&two, 0, nb.X[0].v[0].hi + 1.0, nb.X[0].v[0].hi + 2.0, e, e + 2, nb.ej[0][0],
               nb.ej[0][1]);
-  CHECK(sre_contin_state(&F.wk, 1, &T, &two, 0, &po) == 0, "pieces that meet");
+  CHECK(sre_contin_state(&F.wk, 1, &T, &two, NULL, 0, &po) == 0, "pieces that meet");
   /* an end whose target interval is not in T: not confirmed */
   nb.ej[0][1] = 5;
-  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, 0, &po) == 0, "an end not confirmed");
+  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, NULL, 0, &po) == 0, "an end not confirmed");
   sre_po_free(&nb);
   sre_po_free(&po);
   sre_po_free(&two);
@@ -183,8 +184,72 @@ static void block_sizes(void) {
         "below 65 states no block of two");
 }
 
+/* The rule that keeps a continued end searched along the other control's bound, by hand: two
+ * margins and the landing pair (NLopt's c <= 0 form), the step length's largest end (c 0, side
+ * 1) with the push-off on its upper bound (q 1, at 1). Along the active constraint, moving the
+ * push-off down takes the step length back when the constraint grows as the push-off falls. */
+static void bound_by_hand(void) {
+  double cv[4] = {-1.0, -1.0, 0.0, -0.1}, g[12] = {0};
+  double margin = 1e-6, rate = SRE_CONTIN_RATE;
+  g[3 * 2 + 0] = 1.0;  /* the landing's lower constraint grows with the step length */
+  g[3 * 2 + 1] = -0.5; /* and as the push-off falls */
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "the bound holds");
+  g[3 * 2 + 1] = 0.5;
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+        "off the bound the step length grows: the whole box is searched");
+  g[3 * 2 + 1] = -1e-5;
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "a gain below rate");
+  g[3 * 2 + 1] = -0.5;
+  cv[0] = -1e-7;
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "two active: degenerate");
+  cv[0] = -1.0;
+  cv[2] = -1.0;
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "none active");
+  cv[2] = 0.0;
+  g[3 * 2 + 0] = -1.0;
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+        "an inequality that does not hold the objective back");
+  /* the smallest step length (side 0) with the push-off on its lower bound (at 0) */
+  g[3 * 2 + 1] = 0.5;
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 0, 1, 0, margin, rate), "the lower bound holds");
+  g[3 * 2 + 1] = -0.5;
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 0, 1, 0, margin, rate), "the lower bound lets go");
+  /* a point target: the landing is one equality, active whatever its gradient's sign */
+  double pv[4] = {-1.0, -1.0, 0.0, 0.0};
+  g[3 * 2 + 0] = -1.0;
+  g[3 * 2 + 1] = 0.5;
+  CHECK(sre_contin_bound_holds(pv, g, 2, 1, 0, 1, 1, 1, margin, rate), "point target: holds");
+  g[3 * 2 + 1] = -0.5;
+  CHECK(!sre_contin_bound_holds(pv, g, 2, 1, 0, 1, 1, 1, margin, rate), "point target: lets go");
+}
+
+/* The trend of an end from the two states before, by hand. */
+static void predict_by_hand(void) {
+  double s[3] = {0.0, 0.1, 0.3}, box[12] = {0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1};
+  engine_t E = {.s = s, .box = box, .N = 3};
+  point_out_t a = {0}, b = {0};
+  double u2[2] = {0.50, 0.20}, u1[2] = {0.51, 0.21}, up[2];
+  sre_po_push(&b, 0, 0.1, u2[0], u2, u2, 0, 0); /* state 0 */
+  sre_po_push(&a, 0, 0.1, u1[0], u1, u1, 0, 0); /* state 1 */
+  CHECK(sre_contin_predict(&E, 2, &a, &b, 0, 0, 1, up) == 1 && fabs(up[0] - 0.53) < 1e-15 &&
+            fabs(up[1] - 0.23) < 1e-15,
+        "linear in the state: (%.17g, %.17g)", up[0], up[1]);
+  CHECK(sre_contin_predict(&E, 2, &a, NULL, 0, 0, 1, up) == 0 && up[0] == u1[0] && up[1] == u1[1],
+        "no state before: the neighbour's own");
+  b.ej[0][1] = 1;
+  CHECK(sre_contin_predict(&E, 2, &a, &b, 0, 0, 1, up) == 0 && up[0] == u1[0],
+        "another target interval: no trend");
+  b.ej[0][1] = 0;
+  b.eu[0][2] = 0.4; /* a jump over 1/32 of the box */
+  CHECK(sre_contin_predict(&E, 2, &a, &b, 0, 0, 1, up) == 0 && up[0] == u1[0], "a jump: no trend");
+  sre_po_free(&a);
+  sre_po_free(&b);
+}
+
 int main(void) {
   block_sizes();
+  bound_by_hand();
+  predict_by_hand();
   same_by_hand();
   one_state();
   whole_engine();
