@@ -36,21 +36,27 @@ int sre_contin_anchor(const engine_t *E, size_t i) {
 
 int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c,
                            int side, int q, int at, double margin, double rate) {
-  int k = -1;
+  /* one unit of q off its bound, and the objective's gain t (the step of c along the
+   * objective's direction) that each active constraint, linearised, allows: a t + b <= 0 */
+  double dir = side ? 1.0 : -1.0, qin = at ? -1.0 : 1.0, lo = -INFINITY, hi = INFINITY;
+  int any = 0;
   for (int m = 0; m < ncon + 2; ++m) {
-    if (point && m == ncon + 1) continue; /* the point target's landing: one equality */
-    if (!(cv[m] > -margin) && !(point && m == ncon)) continue;
-    if (k >= 0) return 0; /* two constraints active: degenerate */
-    k = m;
+    int eq = point && m == ncon; /* the point target's landing: one equality */
+    if (point && m == ncon + 1) continue;
+    if (!eq && !(cv[m] > -margin)) continue;
+    double a = g[3 * m + c] * dir, b = g[3 * m + q] * qin;
+    if (!isfinite(a) || !isfinite(b)) return 0;
+    any = 1;
+    if (a > 0.0) hi = fmin(hi, -b / a);
+    if (a < 0.0) lo = fmax(lo, -b / a);
+    if (eq && a > 0.0) lo = fmax(lo, -b / a);
+    if (eq && a < 0.0) hi = fmin(hi, -b / a);
+    if (a == 0.0 && (eq ? b != 0.0 : b > 0.0)) return 1; /* off the bound nothing is feasible */
+    if (a == 0.0 && eq) return 0;                          /* the landing ignores c: degenerate */
   }
-  if (k < 0) return 0;
-  double gc = g[3 * k + c], gq = g[3 * k + q], dir = side ? 1.0 : -1.0, qin = at ? -1.0 : 1.0;
-  /* an inequality holds the objective back: it grows along the objective's direction */
-  if (!(point && k == ncon) && !(dir * gc > 0.0)) return 0;
-  if (!(fabs(gc) > 0.0) || !isfinite(gq)) return 0;
-  /* along the active constraint, the objective's change per step of q off its bound */
-  double gain = -dir * qin * gq / gc;
-  return gain < -rate;
+  if (!any) return 0;
+  if (lo > hi) return 1; /* off the bound nothing is feasible (to first order) */
+  return hi < -rate;      /* the most the objective gains off the bound is a loss */
 }
 
 /* The end (c, side) searched with control q held on its bound at (0: lower, 1: upper) of P's

@@ -200,8 +200,23 @@ static void bound_by_hand(void) {
   g[3 * 2 + 1] = -1e-5;
   CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "a gain below rate");
   g[3 * 2 + 1] = -0.5;
-  cv[0] = -1e-7;
-  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "two active: degenerate");
+  /* a second active constraint: the compression margin, 0 along the whole bound (its rate
+   * along the step length roundoff), growing off it: the bound still holds */
+  cv[0] = -1e-12;
+  g[0] = 1e-9;
+  g[1] = 2.0;
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+        "a second constraint that lets go off the bound");
+  g[0] = 1.0; /* a second constraint that allows more off the bound than the first */
+  g[1] = 0.3;
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "the tighter one decides");
+  g[1] = -2.0; /* one that forbids the step off the bound that the landing allows */
+  g[3 * 2 + 1] = 0.5;
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+        "the tighter one forbids what the other allows");
+  g[1] = 0.0;
+  g[0] = 0.0;
+  g[3 * 2 + 1] = -0.5;
   cv[0] = -1.0;
   cv[2] = -1.0;
   CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "none active");
