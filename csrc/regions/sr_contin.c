@@ -63,22 +63,48 @@ int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int poin
  * box, from st: 1 with best when a step map confirmed it and the bound stays active for the
  * search over the whole box (sre_contin_bound_holds: the end is then that search's local
  * extreme too), 0 if not (the caller searches the whole box), < 0 on an error. */
-static int along_bound(prob_t *P, int c, int side, int q, int at, const double *st, double *best) {
+static int along_bound(prob_t *P, int c, int side, int q, int at, const double *st,
+                       const double *up, double *best) {
   engine_t *E = P->wk->E;
+  int point = !(P->a < P->b), m = P->ncon + 2;
+  double margin = 1e3 * fmax(E->tol, E->ctol);
   prob_t H = *P;
-  double w[2] = {st[0], st[1]}, b[2];
+  double w[2] = {st[0], st[1]}, b[2], gv[SR_MAX_CON + 2];
   w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
+  /* first the secant method from the ends' trend (sre_secant_end), where it converges */
+  double wp[2] = {up[0], up[1]};
+  wp[q] = w[q];
+  int ok = sre_secant_end(&H, c, side, point, wp, b, gv);
+  sre_prob_take_evals(P, &H);
+  if (ok < 0 || P->err) return -1;
+  double cv[SR_MAX_CON + 2], g[3 * (SR_MAX_CON + 2)];
+  if (ok == 1) {
+    /* the slope along q off its bound at the end; along c the secant's */
+    prob_t K = *P;
+    K.lb[c] = K.ub[c] = b[c];
+    if (sre_prob_grad(&K, b, cv, g)) return -1;
+    sre_prob_take_evals(P, &K);
+    for (int k = 0; k < m; ++k) g[3 * k + c] = gv[k];
+    if (!sre_contin_bound_holds(cv, g, P->ncon, point, c, side, q, at, margin, SRE_CONTIN_RATE))
+      return 0;
+    ok = sre_prob_confirm(P, b, E->ctol);
+    if (P->err) return -1;
+    if (ok) {
+      memcpy(best, b, sizeof b);
+      return 1;
+    }
+  }
+  H = *P;
+  H.lb[q] = H.ub[q] = w[q];
   const double *sp[1] = {w};
-  int ok = sre_solve_endpoint(&H, c, side, sp, 1, NULL, b);
+  ok = sre_solve_endpoint(&H, c, side, sp, 1, NULL, b);
   sre_prob_take_evals(P, &H);
   if (ok < 0 || P->err) return -1;
   if (ok != 1 || b[c] <= P->lb[c] || b[c] >= P->ub[c]) return 0; /* (the box edge: searched) */
-  double cv[SR_MAX_CON + 2], g[3 * (SR_MAX_CON + 2)];
   prob_t K = *P;
   if (sre_prob_grad(&K, b, cv, g)) return -1;
   sre_prob_take_evals(P, &K);
-  if (!sre_contin_bound_holds(cv, g, P->ncon, !(P->a < P->b), c, side, q, at,
-                              1e3 * fmax(E->tol, E->ctol), SRE_CONTIN_RATE))
+  if (!sre_contin_bound_holds(cv, g, P->ncon, point, c, side, q, at, margin, SRE_CONTIN_RATE))
     return 0;
   memcpy(best, b, sizeof b);
   return 1;
@@ -108,13 +134,25 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
      * projection does (box_edge, sr_project.c): a point target's landing moves off the
      * neighbour's control */
     prob_t H = P;
-    double b[2], w[2];
+    double b[2], w[2], gv[SR_MAX_CON + 2];
     H.lb[c] = H.ub[c] = w[c] = st[c];
     w[c ^ 1] = fmin(fmax(up[c ^ 1], H.lb[c ^ 1]), H.ub[c ^ 1]);
-    const double *se[1] = {w};
-    ok = sre_solve_endpoint(&H, c ^ 1, 0, se, 1, NULL, b);
+    /* the secant method first (sre_secant_end), then NLopt */
+    ok = sre_secant_end(&H, c ^ 1, 0, !(P.a < P.b), w, b, gv);
     sre_prob_take_evals(&P, &H);
     if (ok < 0 || P.err) return -1;
+    if (ok == 1) {
+      ok = sre_prob_confirm(&P, b, E->ctol);
+      if (P.err) return -1;
+    }
+    if (ok != 1) {
+      H = P;
+      H.lb[c] = H.ub[c] = w[c];
+      const double *se[1] = {w};
+      ok = sre_solve_endpoint(&H, c ^ 1, 0, se, 1, NULL, b);
+      sre_prob_take_evals(&P, &H);
+      if (ok < 0 || P.err) return -1;
+    }
     if (ok == 1) {
       memcpy(best, b, sizeof b);
       return 1;
@@ -126,7 +164,7 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   if (u0[q] <= nbox[2 * q] + 10.0 * E->tol) at = 0;
   else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol) at = 1;
   if (at >= 0 && box[2 * q] < box[2 * q + 1]) {
-    int r = along_bound(&P, c, side, q, at, st, best);
+    int r = along_bound(&P, c, side, q, at, st, up, best);
     if (r) return r;
 #ifdef SR_PROFILE_STAGES
     wk->prof.cp_n[SRE_CP_REFUSED]++;

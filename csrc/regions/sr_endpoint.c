@@ -432,6 +432,57 @@ int sre_prob_grad(prob_t *P, const double *v, double *c, double *g) {
   return 0;
 }
 
+int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, double *best,
+                  double *gv) {
+  double xtol = 0.01 * P->wk->E->tol, ct = nlopt_ctol(P), v[3], dir = side ? 1.0 : -1.0;
+  int m = P->ncon + 2, jf = jv ^ 1;
+  if (P->nvar != 2 || P->lb[jf] != P->ub[jf] || !(P->lb[jv] < P->ub[jv])) return 0;
+  memcpy(v, start, sizeof(double) * 2);
+  v[jv] = fmin(fmax(v[jv], P->lb[jv]), P->ub[jv]);
+  v[jf] = P->lb[jf];
+  P->have = 0;
+  if (prob_eval(P, v, 1)) return -1;
+  for (int k = 0; k < m; ++k) gv[k] = P->g[3 * k + jv];
+  double cp[SR_MAX_CON + 2], vp = v[jv];
+  for (int it = 0; it < 8; ++it) {
+    /* the slopes from the last two points (secant) where the step was long enough to resolve
+     * them, else the difference's */
+    if (it > 0 && fabs(v[jv] - vp) > 1e3 * xtol)
+      for (int k = 0; k < m; ++k) gv[k] = (P->c[k] - cp[k]) / (v[jv] - vp);
+    /* the first root along the objective's direction of the constraints that hold it back
+     * (the point target's landing: its root, either way), on the slopes gv */
+    double t = INFINITY, need = -INFINITY;
+    for (int k = 0; k < m; ++k) {
+      if (point && k == m - 1) continue;
+      double a = gv[k] * dir, r = a != 0.0 ? -P->c[k] / gv[k] * dir : 0.0; /* r: along dir */
+      if (point && k == m - 2) {
+        if (a == 0.0) return 0;
+        t = fmin(t, r);
+        need = fmax(need, r);
+      } else if (a > 0.0)
+        t = fmin(t, r);
+      else if (a < 0.0)
+        need = fmax(need, r);
+      else if (P->c[k] > ct)
+        return 0; /* violated and flat along the line */
+    }
+    if (!isfinite(t) || t < need - xtol) return 0; /* nothing holds it back, or no room */
+    int feas = 1;
+    for (int k = 0; k < m && feas; ++k) feas = P->c[k] <= ct;
+    if (fabs(t) <= xtol && feas) { /* converged at v */
+      memcpy(best, v, sizeof(double) * 2);
+      return 1;
+    }
+    double w = v[jv] + dir * t;
+    if (!(w > P->lb[jv] && w < P->ub[jv])) return 0; /* at the box edge: not this way */
+    memcpy(cp, P->c, sizeof(double) * m);
+    vp = v[jv];
+    v[jv] = w;
+    if (prob_values_kept(P, v)) return -1;
+  }
+  return 0;
+}
+
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best) {
   return solve_endpoint(P, jobj, maximize, starts, nstarts, pool, best);

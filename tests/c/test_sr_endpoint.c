@@ -5,6 +5,7 @@
  * theta1(x, p_hi) = a. With the state a variable (3 variables), the slowest state that lands
  * in [a, b] with a step of at least x_lo is where theta1(s, x_lo, 0) = a. Every answer is
  * confirmed: sr_step run again at it lands in [a, b] (to ctol) and holds every constraint;
+ * the secant method along a line finds the same ends, and a point target's, from either side;
  * the most extreme of several starts (target intervals) is taken; sre_prob_confirm accepts a
  * step that lands and refuses one that falls back. */
 #include "check.h"
@@ -47,6 +48,40 @@ int main(void) {
     CHECK(ok == 1 && fabs(best[0] - want) < 1e-8, "p = 0, side %d: %d, x %.12g, closed form %.12g",
           side, ok, best[0], want);
     CHECK(ok == 1 && confirmed(&P, best), "side %d: not confirmed by sr_step", side);
+  }
+
+  /* the secant method along the same line (sre_secant_end): both ends of [0.3, 0.4] from a
+   * start inside, and from one beyond, each against the closed form and confirmed; a point
+   * target (0.35: one equality) from either side; a start where nothing holds the step length
+   * back towards the box edge is left to the searches */
+  for (int side = 0; side < 2; ++side)
+    for (int from = 0; from < 2; ++from) {
+      double want = ip_x_landing(s0, 0.0, side ? 0.3 : 0.4, 0.05, 1.2), gv[SR_MAX_CON + 2];
+      double st[2] = {from ? want + (side ? 0.02 : -0.02) : 0.5 * (want + 0.6), 0.0};
+      int ok = sre_secant_end(&P, 0, side, 0, st, best, gv);
+      CHECK(ok == 1 && fabs(best[0] - want) < 1e-9 && confirmed(&P, best),
+            "secant, side %d, start %s: %d, x %.12g, closed form %.12g", side,
+            from ? "beyond" : "inside", ok, best[0], want);
+    }
+  {
+    prob_t Q = P;
+    Q.a = Q.b = 0.35;
+    double want = ip_x_landing(s0, 0.0, 0.35, 0.05, 1.2), gv[SR_MAX_CON + 2];
+    for (int side = 0; side < 2; ++side) {
+      double st[2] = {want + (side ? -0.03 : 0.03), 0.0};
+      int ok = sre_secant_end(&Q, 0, side, 1, st, best, gv);
+      CHECK(ok == 1 && fabs(best[0] - want) < 1e-9 && confirmed(&Q, best),
+            "secant, point target, side %d: %d, x %.12g, closed form %.12g", side, ok, best[0],
+            want);
+    }
+    /* a start on the far side of the point target's landing, with only the box edge beyond */
+    Q.a = Q.b = 2.0;
+    double st[2] = {0.6, 0.0};
+    CHECK(sre_secant_end(&Q, 0, 1, 1, st, best, gv) == 0, "no root in the box: left to search");
+    /* both controls free: not a line */
+    Q = P;
+    Q.ub[1] = 0.2;
+    CHECK(sre_secant_end(&Q, 0, 1, 0, st, best, gv) == 0, "two free controls: not a line");
   }
 
   /* push-off free in [0, 0.2]: the longest step lands at 0.3 with p = 0.2 */
