@@ -292,13 +292,15 @@ static int state_full(worker_t *wk, const contin_args_t *ca, size_t i, int why) 
 }
 
 /* The active set of end (c, k, side) of grid state i's result o, as one number: whether the
- * end is on the box edge, whether the other control is on its lower or upper bound there, and
- * the target interval it lands in (within 10 tol of a bound counts as on it). */
+ * end is on the box edge, else whether the other control is on its lower or upper bound there,
+ * and the target interval it lands in (within 10 tol of a bound counts as on it). */
 static int end_kind(const engine_t *E, size_t i, const point_out_t *o, int c, int k, int side) {
   const double *box = &E->box[4 * i], *u = &o->eu[c][4 * k + 2 * side];
   double v = side ? o->X[c].v[k].hi : o->X[c].v[k].lo, t = 10.0 * E->tol;
   int edge = side ? v >= box[2 * c + 1] - t : v <= box[2 * c] + t, q = c ^ 1;
-  int other = u[q] <= box[2 * q] + t ? 1 : (u[q] >= box[2 * q + 1] - t ? 2 : 0);
+  /* an end on the box edge is the edge whatever the other control confirmed there: where
+   * that control lies is no active set of the end */
+  int other = edge ? 0 : (u[q] <= box[2 * q] + t ? 1 : (u[q] >= box[2 * q + 1] - t ? 2 : 0));
   return edge + 2 * other + 6 * o->ej[c][2 * k + side];
 }
 

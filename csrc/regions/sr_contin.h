@@ -57,9 +57,9 @@ int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *
 int sre_contin_predict(const engine_t *E, size_t i, const point_out_t *nb, const point_out_t *nb2,
                        int c, int k, int side, double *up);
 /* Whether the ends of a (grid state i - 1) and b (state i) change their active sets between
- * the two states (an end on the box edge or not, the other control at the end on its lower or
- * upper bound or neither, within 10 tol; the target interval it lands in), or their number
- * (the first nc controls). */
+ * the two states (an end on the box edge or not; off the edge, the other control at the end on
+ * its lower or upper bound or neither, within 10 tol; the target interval it lands in), or
+ * their number (the first nc controls). */
 int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, const point_out_t *b,
                             int nc);
 /* A continued end whose neighbour's end has the other control q on a bound is searched with q

@@ -82,6 +82,14 @@ static void one_state(void) {
     b.eu[0][3] = b1[3];
     b.X[0].v[0].hi = b1[1]; /* the upper end meets the box edge */
     CHECK(sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "an end on the box edge");
+    /* on the box edge, the other control leaving its bound there changes nothing: the end
+     * is the edge */
+    a.X[0].v[0].hi = b0[1];
+    CHECK(!sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "on the edge with the other at its bound");
+    b.eu[0][3] = 0.5 * (b1[2] + b1[3]);
+    CHECK(!sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "on the edge, the other off its bound");
+    b.eu[0][3] = b1[3];
+    a.X[0].v[0].hi = uhi[0];
     b.X[0].v[0].hi = vhi[0];
     b.ej[0][1] = 1; /* another piece of the target */
     CHECK(sre_contin_kinds_change(&F.E, 1, &a, &b, 1), "another target interval");
