@@ -317,8 +317,9 @@ int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, c
 
 /* The continuation from a0 through a1 (both projected in full): 1 with the states a0 + 1 ..
  * a1 - 1's results in ch[1 ..] if every state continued and the result carried into a1, joined
- * with the previous step's, is a1's own to tol; 0 if not; < 0 on an error. nb[2], full:
- * scratch. */
+ * with the previous step's, is a1's own to tol; 2 with *at where the chain stops between at - 1
+ * and at (an end changes its active set, or the structure does not persist into at); 0 if the
+ * result carried into a1 is not a1's own; < 0 on an error. nb[2], full: scratch. */
 static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, point_out_t *ch,
                  point_out_t *nb, point_out_t *full, size_t *at) {
   engine_t *E = wk->E;
@@ -330,7 +331,13 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
     /* nb[(i - a0) % 2]: state i - 2's joined result (from a0 + 2 on), the trend of the ends */
     int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2],
                              i >= a0 + 2 ? &nb[(i - a0) % 2] : NULL, pa->need_p, &ch[i - a0]);
-    if (r <= 0) return r < 0 ? -1 : 0;
+    if (r < 0) return -1;
+    /* the structure did not persist into i (an end not confirmed, a piece vanished or met
+     * another): as where an active set changes, i - 1 and i are projected in full */
+    if (r == 0) {
+      *at = i;
+      return 2;
+    }
     if (joined(ca, i, &ch[i - a0], &nb[(i - a0) % 2])) return -1;
     if (i < a1 && sre_contin_kinds_change(E, i, &nb[(i - a0 - 1) % 2], &nb[(i - a0) % 2],
                                           pa->need_p ? 2 : 1)) {
@@ -406,9 +413,10 @@ static void sub_block(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a
   }
   wk->contin_full++;
   if (r == 2) {
-    /* an end changes its active set between at - 1 and at: those two states are projected
-     * in full; the chain up to at - 2 stands if, carried into at - 1, it gives that state's
-     * own result there (else that part is done as a block of its own) */
+    /* an end changes its active set between at - 1 and at, or the structure does not persist
+     * into at: those two states are projected in full; the chain up to at - 2 stands if,
+     * carried into at - 1, it gives that state's own result there (else that part is done as a
+     * block of its own) */
     if (at - 1 > a0) {
       if (state_full(wk, ca, at - 1, SRE_CP_KIND)) return;
       if (joined(ca, at - 1, &ca->pa->outs[at - 1], full)) {
