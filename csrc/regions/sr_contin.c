@@ -59,22 +59,39 @@ int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int poin
   return hi < -rate;      /* the most the objective gains off the bound is a loss */
 }
 
+/* The slopes of prev noted for control c's end at u, searched along jv, or NULL. */
+static const double *slopes_find(const sre_slopes_t *prev, int c, int jv, const double *u) {
+  for (int k = 0; prev && k < prev->n; ++k)
+    if (prev->c[k] == c && prev->jv[k] == jv && prev->u[k][0] == u[0] && prev->u[k][1] == u[1])
+      return prev->g[k];
+  return NULL;
+}
+
+static void slopes_note(sre_slopes_t *cur, int c, int jv, const double *u, const double *g, int m) {
+  if (!cur || cur->n == SRE_SLOPES) return;
+  int k = cur->n++;
+  cur->c[k] = c;
+  cur->jv[k] = jv;
+  memcpy(cur->u[k], u, sizeof cur->u[k]);
+  memcpy(cur->g[k], g, sizeof(double) * m);
+}
+
 /* The end (c, side) searched with control q held on its bound at (0: lower, 1: upper) of P's
  * box, from st: 1 with best when a step map confirmed it and the bound stays active for the
  * search over the whole box (sre_contin_bound_holds: the end is then that search's local
  * extreme too), 0 if not (the caller searches the whole box), < 0 on an error. */
 static int along_bound(prob_t *P, int c, int side, int q, int at, const double *st,
-                       const double *up, double *best) {
+                       const double *up, const double *g0, double *best, double *gv) {
   engine_t *E = P->wk->E;
   int point = !(P->a < P->b), m = P->ncon + 2;
   double margin = 1e3 * fmax(E->tol, E->ctol);
   prob_t H = *P;
-  double w[2] = {st[0], st[1]}, b[2], gv[SR_MAX_CON + 2];
+  double w[2] = {st[0], st[1]}, b[2];
   w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
   /* first the secant method from the ends' trend (sre_secant_end), where it converges */
   double wp[2] = {up[0], up[1]};
   wp[q] = w[q];
-  int ok = sre_secant_end(&H, c, side, point, wp, b, gv);
+  int ok = sre_secant_end(&H, c, side, point, wp, g0, b, gv);
   sre_prob_take_evals(P, &H);
   if (ok < 0 || P->err) return -1;
   double cv[SR_MAX_CON + 2], g[3 * (SR_MAX_CON + 2)];
@@ -91,7 +108,7 @@ static int along_bound(prob_t *P, int c, int side, int q, int at, const double *
     if (P->err) return -1;
     if (ok) {
       memcpy(best, b, sizeof b);
-      return 1;
+      return 2; /* (by the secant method: its slopes in gv) */
     }
   }
   H = *P;
@@ -114,7 +131,8 @@ static int along_bound(prob_t *P, int c, int side, int q, int at, const double *
  * target interval j of T, u0 the neighbour's (grid state i - 1) confirmed end: 1 with best if
  * a step map confirmed it, 0 if not, < 0 on an error. */
 static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, const double *u0,
-                      const double *up, int j, double *best) {
+                      const double *up, const sre_slopes_t *prev, sre_slopes_t *cur, int j,
+                      double *best) {
   engine_t *E = wk->E;
   const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
@@ -138,12 +156,13 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
     H.lb[c] = H.ub[c] = w[c] = st[c];
     w[c ^ 1] = fmin(fmax(up[c ^ 1], H.lb[c ^ 1]), H.ub[c ^ 1]);
     /* the secant method first (sre_secant_end), then NLopt */
-    ok = sre_secant_end(&H, c ^ 1, 0, !(P.a < P.b), w, b, gv);
+    ok = sre_secant_end(&H, c ^ 1, 0, !(P.a < P.b), w, slopes_find(prev, c, c ^ 1, u0), b, gv);
     sre_prob_take_evals(&P, &H);
     if (ok < 0 || P.err) return -1;
     if (ok == 1) {
       ok = sre_prob_confirm(&P, b, E->ctol);
       if (P.err) return -1;
+      if (ok == 1) slopes_note(cur, c, c ^ 1, b, gv, P.ncon + 2);
     }
     if (ok != 1) {
       H = P;
@@ -164,8 +183,10 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   if (u0[q] <= nbox[2 * q] + 10.0 * E->tol) at = 0;
   else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol) at = 1;
   if (at >= 0 && box[2 * q] < box[2 * q + 1]) {
-    int r = along_bound(&P, c, side, q, at, st, up, best);
-    if (r) return r;
+    double gv[SR_MAX_CON + 2];
+    int r = along_bound(&P, c, side, q, at, st, up, slopes_find(prev, c, c, u0), best, gv);
+    if (r == 2) slopes_note(cur, c, c, best, gv, P.ncon + 2);
+    if (r) return r < 0 ? -1 : 1;
 #ifdef SR_PROFILE_STAGES
     wk->prof.cp_n[SRE_CP_REFUSED]++;
 #endif
@@ -197,11 +218,13 @@ int sre_contin_predict(const engine_t *E, size_t i, const point_out_t *nb, const
 }
 
 int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb,
-                     const point_out_t *nb2, int need_p, point_out_t *o) {
+                     const point_out_t *nb2, const sre_slopes_t *prev, sre_slopes_t *cur,
+                     int need_p, point_out_t *o) {
   engine_t *E = wk->E;
   const double *box = &E->box[4 * i];
   o->X[0].n = o->X[1].n = 0;
   o->wit.ok = o->wit.kq = 0;
+  if (cur) cur->n = 0;
   int empty = !(box[0] <= box[1]) || !(box[2] <= box[3]);
   for (int c = 0; c < (need_p ? 2 : 1); ++c) {
     if (empty) {
@@ -226,8 +249,8 @@ int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *
         CP_BEGIN(wk);
         double up[2];
         sre_contin_predict(E, i, nb, nb2, c, k, side, up);
-        int ok =
-            contin_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], up, jb[side], b[side]);
+        int ok = contin_end(wk, i, T, c, side, &nb->eu[c][4 * k + 2 * side], up, prev, cur,
+                            jb[side], b[side]);
         CP_END(wk, kd_, 1);
         if (ok <= 0) return ok < 0 ? wk->status : 0;
       }
@@ -325,12 +348,15 @@ static int chain(worker_t *wk, const contin_args_t *ca, size_t a0, size_t a1, po
   engine_t *E = wk->E;
   const sre_project_args *pa = ca->pa;
   if (joined(ca, a0, &pa->outs[a0], &nb[0])) return -1;
+  sre_slopes_t sl[2]; /* the line searches' slopes of state i - 1 and of state i */
+  sl[0].n = sl[1].n = 0;
   for (size_t i = a0 + 1; i <= a1; ++i) {
     /* a1's own kept maps are not touched: its result is the full one */
     sre_maps_attach(wk, i < a1 ? i : E->N);
     /* nb[(i - a0) % 2]: state i - 2's joined result (from a0 + 2 on), the trend of the ends */
     int r = sre_contin_state(wk, i, pa->T, &nb[(i - a0 - 1) % 2],
-                             i >= a0 + 2 ? &nb[(i - a0) % 2] : NULL, pa->need_p, &ch[i - a0]);
+                             i >= a0 + 2 ? &nb[(i - a0) % 2] : NULL, &sl[(i - a0 - 1) % 2],
+                             &sl[(i - a0) % 2], pa->need_p, &ch[i - a0]);
     if (r < 0) return -1;
     /* the structure did not persist into i (an end not confirmed, a piece vanished or met
      * another): as where an active set changes, i - 1 and i are projected in full */

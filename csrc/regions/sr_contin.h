@@ -43,12 +43,24 @@ int sre_regions_compute_k(const sr_model *m, const double *target, size_t ntarge
  * summed over the steps (the tests' view). */
 void sre_regions_contin(const sr_regions *r, long *continued, long *full);
 
+/* The constraints' slopes along the free control of the line searches of one state's ends
+ * (sre_secant_end), each with its control c, the free control jv and the end's confirmed
+ * controls u: the next state's search of the end that starts from the same u (bitwise: not
+ * replaced by the join) starts from them instead of forward differences. */
+#define SRE_SLOPES 16
+typedef struct {
+  int n, c[SRE_SLOPES], jv[SRE_SLOPES];
+  double u[SRE_SLOPES][2], g[SRE_SLOPES][SR_MAX_CON + 2];
+} sre_slopes_t;
+
 /* One state's continuation from its neighbour's result nb (and nb2, state i - 2's, or NULL:
- * the ends' trend, sre_contin_predict): into o, 1 if every end of nb's
+ * the ends' trend, sre_contin_predict; prev, or NULL: the slopes of nb's line searches, into
+ * cur, or NULL, this state's): into o, 1 if every end of nb's
  * pieces was confirmed at grid state i (wk's kept step maps: the caller's) and the pieces keep
  * their order with gaps over tol, 0 if not (the structure did not persist), < 0 on an error. */
 int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *nb,
-                     const point_out_t *nb2, int need_p, point_out_t *o);
+                     const point_out_t *nb2, const sre_slopes_t *prev, sre_slopes_t *cur,
+                     int need_p, point_out_t *o);
 /* The trend of end (c, k, side) at grid state i: nb's (state i - 1) confirmed controls there,
  * moved on linearly in the state from nb2's (state i - 2, or NULL) when nb2 has as many pieces,
  * that end lands in the same target interval and neither control moved by more than

@@ -432,8 +432,8 @@ int sre_prob_grad(prob_t *P, const double *v, double *c, double *g) {
   return 0;
 }
 
-int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, double *best,
-                  double *gv) {
+int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, const double *g0,
+                   double *best, double *gv) {
   double xtol = 0.01 * P->wk->E->tol, ct = nlopt_ctol(P), v[3], dir = side ? 1.0 : -1.0;
   int m = P->ncon + 2, jf = jv ^ 1;
   if (P->nvar != 2 || P->lb[jf] != P->ub[jf] || !(P->lb[jv] < P->ub[jv])) return 0;
@@ -441,8 +441,8 @@ int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, 
   v[jv] = fmin(fmax(v[jv], P->lb[jv]), P->ub[jv]);
   v[jf] = P->lb[jf];
   P->have = 0;
-  if (prob_eval(P, v, 1)) return -1;
-  for (int k = 0; k < m; ++k) gv[k] = P->g[3 * k + jv];
+  if (prob_eval(P, v, !g0)) return -1;
+  for (int k = 0; k < m; ++k) gv[k] = g0 ? g0[k] : P->g[3 * k + jv];
   double cp[SR_MAX_CON + 2], vp = v[jv];
   for (int it = 0; it < 8; ++it) {
     /* the slopes from the last two points (secant) where the step was long enough to resolve

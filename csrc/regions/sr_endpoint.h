@@ -59,15 +59,16 @@ prob_t sre_prob_in_box(worker_t *wk, double s, const double *box, const ivset *T
 int sre_prob_grad(prob_t *P, const double *v, double *c, double *g);
 /* The end (side 1: largest) of variable jv of P along a line (the other control held by
  * equal bounds) by the secant method on the constraints that hold it back: from start, their
- * slopes along jv by forward differences, then from the last two points (into gv, ncon + 2),
+ * slopes along jv g0 (or NULL: by forward differences there), then from the last two points
+ * (into gv, ncon + 2),
  * and steps to the first root along the objective's direction (point: the target is a point,
  * whose landing is an equality, its root either way), at most 8, until the step is within
  * NLopt's xtol (0.01 tol) and every constraint within NLopt's feasibility tolerance there. 1
  * with best (the last point evaluated, a step map on the generic path), 0 if it does not
  * converge so, leaves the box or no constraint holds it back (the caller searches), -1 on an
  * error. */
-int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, double *best,
-                  double *gv);
+int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, const double *g0,
+                   double *best, double *gv);
 /* pool (or NULL): the candidates are left there, unconfirmed (returns 2 if there are some) */
 int sre_solve_endpoint(prob_t *P, int jobj, int maximize, const double *const *starts, int nstarts,
                        cand_pool_t *pool, double *best);

@@ -5,7 +5,8 @@
  * theta1(x, p_hi) = a. With the state a variable (3 variables), the slowest state that lands
  * in [a, b] with a step of at least x_lo is where theta1(s, x_lo, 0) = a. Every answer is
  * confirmed: sr_step run again at it lands in [a, b] (to ctol) and holds every constraint;
- * the secant method along a line finds the same ends, and a point target's, from either side;
+ * the secant method along a line finds the same ends, and a point target's, from either side,
+ * and from the slopes of an earlier search with fewer step maps;
  * the most extreme of several starts (target intervals) is taken; sre_prob_confirm accepts a
  * step that lands and refuses one that falls back. */
 #include "check.h"
@@ -58,18 +59,32 @@ int main(void) {
     for (int from = 0; from < 2; ++from) {
       double want = ip_x_landing(s0, 0.0, side ? 0.3 : 0.4, 0.05, 1.2), gv[SR_MAX_CON + 2];
       double st[2] = {from ? want + (side ? 0.02 : -0.02) : 0.5 * (want + 0.6), 0.0};
-      int ok = sre_secant_end(&P, 0, side, 0, st, best, gv);
+      int ok = sre_secant_end(&P, 0, side, 0, st, NULL, best, gv);
       CHECK(ok == 1 && fabs(best[0] - want) < 1e-9 && confirmed(&P, best),
             "secant, side %d, start %s: %d, x %.12g, closed form %.12g", side,
             from ? "beyond" : "inside", ok, best[0], want);
     }
+  {
+    /* the slopes of one search given to the next: no forward differences, fewer step maps, the
+     * same end */
+    double want = ip_x_landing(s0, 0.0, 0.3, 0.05, 1.2), gv[SR_MAX_CON + 2], g0[SR_MAX_CON + 2];
+    double st[2] = {want - 0.01, 0.0}, b0[3];
+    long e0 = wk.evals;
+    int ok0 = sre_secant_end(&P, 0, 1, 0, st, NULL, b0, g0);
+    long e1 = wk.evals;
+    int ok1 = sre_secant_end(&P, 0, 1, 0, st, g0, best, gv);
+    long e2 = wk.evals;
+    CHECK(ok0 == 1 && ok1 == 1 && fabs(best[0] - want) < 1e-9 && e2 - e1 < e1 - e0,
+          "secant from given slopes: %d %d, x %.12g, closed form %.12g, %ld step maps against %ld",
+          ok0, ok1, best[0], want, e2 - e1, e1 - e0);
+  }
   {
     prob_t Q = P;
     Q.a = Q.b = 0.35;
     double want = ip_x_landing(s0, 0.0, 0.35, 0.05, 1.2), gv[SR_MAX_CON + 2];
     for (int side = 0; side < 2; ++side) {
       double st[2] = {want + (side ? -0.03 : 0.03), 0.0};
-      int ok = sre_secant_end(&Q, 0, side, 1, st, best, gv);
+      int ok = sre_secant_end(&Q, 0, side, 1, st, NULL, best, gv);
       CHECK(ok == 1 && fabs(best[0] - want) < 1e-9 && confirmed(&Q, best),
             "secant, point target, side %d: %d, x %.12g, closed form %.12g", side, ok, best[0],
             want);
@@ -77,11 +92,11 @@ int main(void) {
     /* a start on the far side of the point target's landing, with only the box edge beyond */
     Q.a = Q.b = 2.0;
     double st[2] = {0.6, 0.0};
-    CHECK(sre_secant_end(&Q, 0, 1, 1, st, best, gv) == 0, "no root in the box: left to search");
+    CHECK(sre_secant_end(&Q, 0, 1, 1, st, NULL, best, gv) == 0, "no root in the box: left to search");
     /* both controls free: not a line */
     Q = P;
     Q.ub[1] = 0.2;
-    CHECK(sre_secant_end(&Q, 0, 1, 0, st, best, gv) == 0, "two free controls: not a line");
+    CHECK(sre_secant_end(&Q, 0, 1, 0, st, NULL, best, gv) == 0, "two free controls: not a line");
   }
 
   /* push-off free in [0, 0.2]: the longest step lands at 0.3 with p = 0.2 */
