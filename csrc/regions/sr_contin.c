@@ -14,7 +14,7 @@
 /* the profiling build's breakdown (docs/regions.md, "Profiling"): step maps of worker wk from
  * CP_BEGIN to CP_END, and a count, under kind k (SRE_CP_*) */
 #ifdef SR_PROFILE_STAGES
-#define CP_BEGIN(wk) long cp0_ = (wk)->evals
+#define CP_BEGIN(wk)     long cp0_ = (wk)->evals
 #define CP_END(wk, k, n) ((wk)->prof.cp_maps[k] += (wk)->evals - cp0_, (wk)->prof.cp_n[k] += (n))
 #else
 #define CP_BEGIN(wk)
@@ -34,8 +34,8 @@ int sre_contin_anchor(const engine_t *E, size_t i) {
   return i % (size_t)E->contin_k == 0 || i + 1 == E->N;
 }
 
-int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c,
-                           int side, int q, int at, double margin, double rate) {
+int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c, int side,
+                           int q, int at, double margin, double rate) {
   /* one unit of q off its bound, and the objective's gain t (the step of c along the
    * objective's direction) that each active constraint, linearised, allows: a t + b <= 0 */
   double dir = side ? 1.0 : -1.0, qin = at ? -1.0 : 1.0, lo = -INFINITY, hi = INFINITY;
@@ -52,11 +52,11 @@ int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int poin
     if (eq && a > 0.0) lo = fmax(lo, -b / a);
     if (eq && a < 0.0) hi = fmin(hi, -b / a);
     if (a == 0.0 && (eq ? b != 0.0 : b > 0.0)) return 1; /* off the bound nothing is feasible */
-    if (a == 0.0 && eq) return 0;                          /* the landing ignores c: degenerate */
+    if (a == 0.0 && eq) return 0;                        /* the landing ignores c: degenerate */
   }
   if (!any) return 0;
   if (lo > hi) return 1; /* off the bound nothing is feasible (to first order) */
-  return hi < -rate;      /* the most the objective gains off the bound is a loss */
+  return hi < -rate;     /* the most the objective gains off the bound is a loss */
 }
 
 /* The slopes of prev noted for control c's end at u, searched along jv, or NULL. */
@@ -180,8 +180,10 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   /* the neighbour's end with the other control on a bound: searched along this state's bound
    * first, and taken where the bound stays active for the search over the whole box */
   int q = c ^ 1, at = -1;
-  if (u0[q] <= nbox[2 * q] + 10.0 * E->tol) at = 0;
-  else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol) at = 1;
+  if (u0[q] <= nbox[2 * q] + 10.0 * E->tol)
+    at = 0;
+  else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol)
+    at = 1;
   if (at >= 0 && box[2 * q] < box[2 * q + 1]) {
     double gv[SR_MAX_CON + 2];
     int r = along_bound(&P, c, side, q, at, st, up, slopes_find(prev, c, c, u0), best, gv);
@@ -240,11 +242,11 @@ int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *
         const double *u0_ = &nb->eu[c][4 * k + 2 * side], *nbx_ = &E->box[4 * (i - 1)];
         double t_ = 10.0 * E->tol;
         int q_ = c ^ 1;
-        int kd_ = (side ? u0_[c] >= nbx_[2 * c + 1] : u0_[c] <= nbx_[2 * c])
-                      ? SRE_CP_EDGE
-                      : (u0_[q_] <= nbx_[2 * q_] + t_ || u0_[q_] >= nbx_[2 * q_ + 1] - t_
-                             ? SRE_CP_BOUND
-                             : SRE_CP_FREE);
+        int kd_ =
+            (side ? u0_[c] >= nbx_[2 * c + 1] : u0_[c] <= nbx_[2 * c])
+                ? SRE_CP_EDGE
+                : (u0_[q_] <= nbx_[2 * q_] + t_ || u0_[q_] >= nbx_[2 * q_ + 1] - t_ ? SRE_CP_BOUND
+                                                                                    : SRE_CP_FREE);
 #endif
         CP_BEGIN(wk);
         double up[2];

@@ -84,8 +84,8 @@ int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, c
  * c's largest), or let no such step be feasible. 1 if so, 0 if not (then the whole box is
  * searched). */
 #define SRE_CONTIN_RATE 1e-3
-int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c,
-                           int side, int q, int at, double margin, double rate);
+int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c, int side,
+                           int q, int at, double margin, double rate);
 /* Whether a and b have the same pieces, their ends within tol, in the first nc controls. */
 int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol);
 

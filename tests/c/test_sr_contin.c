@@ -52,7 +52,8 @@ static void one_state(void) {
   CHECK(nb.X[0].n == 1 && nb.X[1].n == 1, "the neighbour's pieces: %d, %d", nb.X[0].n, nb.X[1].n);
   fixture_at(&F, 1);
   long ev = F.wk.evals;
-  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, NULL, NULL, NULL, 1, &po) == 1, "continued: %s", sr_errmsg());
+  CHECK(sre_contin_state(&F.wk, 1, &T, &nb, NULL, NULL, NULL, 1, &po) == 1, "continued: %s",
+        sr_errmsg());
   double s = F.s[1];
   double xlo = ip_x_landing(s, 0.0, 0.4, 0.01, 1.5), xhi = ip_x_landing(s, 0.2, 0.3, 0.01, 1.5);
   CHECK(po.X[0].n == 1 && fabs(po.X[0].v[0].lo - xlo) < 1e-8 && fabs(po.X[0].v[0].hi - xhi) < 1e-8,

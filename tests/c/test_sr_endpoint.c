@@ -92,7 +92,8 @@ int main(void) {
     /* a start on the far side of the point target's landing, with only the box edge beyond */
     Q.a = Q.b = 2.0;
     double st[2] = {0.6, 0.0};
-    CHECK(sre_secant_end(&Q, 0, 1, 1, st, NULL, best, gv) == 0, "no root in the box: left to search");
+    CHECK(sre_secant_end(&Q, 0, 1, 1, st, NULL, best, gv) == 0,
+          "no root in the box: left to search");
     /* both controls free: not a line */
     Q = P;
     Q.ub[1] = 0.2;
