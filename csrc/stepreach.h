@@ -313,6 +313,12 @@ int sr_region_option_info(int i, sr_option_info *out);
 /* The engine's feasibility tolerance at boundary tolerance tol: a step confirms a point when
  * every margin is >= -ctol and it lands within ctol of the target (max(0.1 tol, 1e-11)). */
 double sr_region_ctol(double tol);
+/* The engine's searches' feasibility tolerance at boundary tolerance tol: NLopt holds the
+ * constraints to it (ctol / 100 at a fixed state, ctol / 10 with the state a variable of the
+ * search, state_varies = 1), so an end of a set lies where a step within it stops; the
+ * confirmation accepts ctol on top of that (a structured evaluation and the step map differ
+ * by about 1e-11; docs/regions.md, "NLopt's feasibility tolerance"). */
+double sr_region_search_ctol(double tol, int state_varies);
 /* Whether the region engine counts a step as confirming a point that lands in [a, b]: from
  * state s with controls u, landing at q1 with margins[ncon] (sr_step's), every margin but
  * those the engine enforces otherwise (control box, landing) >= -ctol, and the landing within

@@ -154,3 +154,7 @@ int sr_region_opts_check_ranges(const sr_region_opts *o, char *msg) {
 double sr_region_ctol(double tol) {
   return fmax(0.1 * tol, 1e-11);
 }
+
+double sr_region_search_ctol(double tol, int state_varies) {
+  return sr_region_ctol(tol) * (state_varies ? 0.1 : 0.01);
+}

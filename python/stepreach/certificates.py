@@ -63,6 +63,15 @@ def ctol(tol: float) -> float:
     return float(lib.sr_region_ctol(float(tol)))
 
 
+def search_ctol(tol: float, state_varies: bool = False) -> float:
+    """The engine's searches' feasibility tolerance at boundary tolerance ``tol`` (the C
+    library's sr_region_search_ctol): ctol / 100 for an end of an extended region (a search
+    at a fixed state), ctol / 10 for an end of a set (``state_varies``: the state a variable
+    of the search). An end lies where the steps the searches count feasible stop; a step tol
+    beyond it that the searches would count feasible makes the end short."""
+    return float(lib.sr_region_search_ctol(float(tol), int(bool(state_varies))))
+
+
 @dataclass(frozen=True)
 class Points:
     """The two points of every bracket, one row per end of every extended region, of every
@@ -285,40 +294,32 @@ def _landing_sets(reg, p: Points):
     return key, table
 
 
-def _confirms(model: Model, p: Points, st, sets, eps) -> np.ndarray:
-    """Whether each step st (from p's states with p's witnesses) confirms its point as the
-    engine does: it lands in some interval of its set (C_(n-1), or the kernel's previous
-    iterate; sets: _landing_sets) by sr_region_step_confirms."""
+def _confirms(model: Model, q, u, st, sets, eps) -> np.ndarray:
+    """Whether each step st (from the states q with the controls u, one row each) counts as
+    the engine counts a step: viable and landing in some interval of its set (C_(n-1), or
+    the kernel's previous iterate; sets: _landing_sets), both to the tolerance ``eps`` (one
+    per row, or one for all), by C's sr_region_step_confirms (docs/regions.md, "The landing
+    at small speeds"). The one rule of a step and its landing for every check of a bracket:
+    the inside point (at ctol), the outside point and the landing followed past the end (at
+    the searches' tolerance, search_ctol)."""
     key, table = sets
-    ok = np.zeros(len(p), dtype=bool)
+    ok = np.zeros(len(q), dtype=bool)
+    eps = np.broadcast_to(np.asarray(eps, dtype=float), (len(q),))
     flag = ffi.new("int *")
     margins = np.ascontiguousarray(st.margins, dtype=float)
-    u = np.ascontiguousarray(p.witness, dtype=float)
-    for r in range(len(p)):
-        if not np.isfinite(st.q1[r]):
-            continue
+    u = np.ascontiguousarray(u, dtype=float)
+    for r in np.flatnonzero(np.isfinite(st.q1) & np.all(np.isfinite(u), axis=1)):
         mg = ffi.cast("double *", margins[r].ctypes.data)
         ur = ffi.cast("double *", u[r].ctypes.data)
         for a, b in table[int(key[r])]:
             check(
                 lib.sr_region_step_confirms(
-                    model.handle, float(p.state[r]), ur, float(st.q1[r]), mg, a, b, eps, flag
+                    model.handle, float(q[r]), ur, float(st.q1[r]), mg, a, b, eps[r], flag
                 )
             )
             if flag[0]:
                 ok[r] = True
                 break
-    return ok
-
-
-def _in_sets(q1, sets, slack) -> np.ndarray:
-    """Whether each landing q1 lies in its set (sets: _landing_sets) widened by slack."""
-    key, table = sets
-    ok = np.zeros(q1.shape, dtype=bool)
-    for g, iv in table.items():
-        sel = key == g
-        q = q1[sel][:, None]
-        ok[sel] = ((q >= iv[:, 0] - slack) & (q <= iv[:, 1] + slack)).any(axis=1)
     return ok
 
 
@@ -393,12 +394,14 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     eps = ctol(reg.tol)
     rng = np.arange(len(p))
     is_set = p.control < 0  # an end of C_n or of the kernel: the state moves
+    # a step beyond an end works where the engine's search for that end would count it
+    eps_out = np.where(is_set, search_ctol(reg.tol, True), search_ctol(reg.tol, False))
     c = np.maximum(p.control, 0)
     known = np.isfinite(p.state) & np.all(np.isfinite(p.witness), axis=1)  # else no witness
     ins = _Steps(model, p.state, p.witness, threads, rows=np.flatnonzero(known))
     at_end = known & np.where(is_set, p.state == p.end, p.witness[rng, c] == p.end)
     sets = _landing_sets(reg, p)
-    inside_ok = at_end & ~ins.refused & _confirms(model, p, ins, sets, eps)
+    inside_ok = at_end & ~ins.refused & _confirms(model, p.state, p.witness, ins, sets, eps)
     grid = np.asarray(reg.grid, dtype=float)
     s_lo, s_hi = reg.options.get("state", (grid[0], grid[-1]))
     off_state = is_set & ((p.outside_state < s_lo) | (p.outside_state > s_hi))
@@ -411,12 +414,13 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     steps = np.flatnonzero(known & ~off_state & ~off_box & np.all(np.isfinite(u_out), axis=1))
     out = _Steps(model, p.outside_state, u_out, threads, rows=steps)
     off_box |= out.refused | (known & ~off_state & ~np.all(np.isfinite(u_out), axis=1))
-    lands = _in_sets(out.q1, sets, 0.0)
+    # the outside step works where the engine's search would count it (the one rule)
+    works = ~off_state & ~off_box & _confirms(model, p.outside_state, u_out, out, sets, eps_out)
     fails = out.failure != 0
     names = np.asarray(FAILURE_NAMES, dtype=object)[np.maximum(out.failure, 0)]
-    why = np.where(off_box, "control box", np.where(fails, names, np.where(lands, "", "landing")))
+    why = np.where(off_box, "control box", np.where(works, "", np.where(fails, names, "landing")))
     why = np.where(off_state, "state interval", np.where(known, why, "no witness"))
-    outside_ok = off_state | off_box | fails | ~lands
+    outside_ok = ~works
     extra = 0
     # the landing followed past the end: for an extended region's end, with the other control
     # solved; for an end of a set, with each control in turn
@@ -424,7 +428,7 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     solves += [(is_set, np.full(len(p), k)) for k in range(len(p.control_names))]
     for sel, solve in solves:
         works, taken = _along_landing(
-            model, p, sets, ins.q1, out.q1, outside_ok & sel, solve, lo, hi, threads
+            model, p, sets, eps_out, ins.q1, out.q1, outside_ok & sel, solve, lo, hi, threads
         )
         extra += taken
         outside_ok &= ~works
@@ -443,13 +447,14 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     )
 
 
-def _along_landing(model, p: Points, sets, q_in, q_out, cand, solve, lo, hi, threads):
+def _along_landing(model, p: Points, sets, eps, q_in, q_out, cand, solve, lo, hi, threads):
     """Where the witness lands on an end a of its set (within 1e-6; rows cand, whose outside
     step failed): the outside point with control ``solve`` (per row) solved (secant, from the
     outside point's) so that the step lands on a again. On a point target the feasible
     controls are a curve, and holding the controls leaves it at once; this follows the curve
-    past the end. Returns (works: such a step is viable and lands on a, so the end is short;
-    the step maps taken)."""
+    past the end. Returns (works: such a step counts as the engine's search counts a step,
+    to ``eps`` per row (the outside point's rule, _confirms), so the end is short; the step
+    maps taken)."""
     n = len(p)
     key, table = sets
     a = np.full(n, np.nan)
@@ -492,11 +497,10 @@ def _along_landing(model, p: Points, sets, q_in, q_out, cand, solve, lo, hi, thr
         u[r2, o] = np.clip(prev_u - step, lo_o, hi_o)
         if np.all(np.abs(step) <= 1e-15 * np.maximum(1.0, np.abs(prev_u))):
             break
-    st, g = landing(u)
-    # a solution: it lands on a (to 1e-12, far below any tolerance) and is viable; a solve
-    # held at a bound of the other control is none (holding it there is the first check)
-    ok = (st.failure == 0) & (np.abs(g) <= 1e-12 * np.maximum(1.0, np.abs(a[rows])))
-    works[rows] = ok
+    st, _ = landing(u)
+    # a solution: the step counts as the engine counts a step (the one rule, _confirms); a
+    # solve held at a bound of the other control is none (holding it there is the first check)
+    works[rows] = ~st.refused & _confirms(model, q, u, st, (key[rows], table), eps[rows])
     return works, taken
 
 
