@@ -6,6 +6,7 @@ constraints (eqs. 3, 4, 6); the re-check model against the model on random steps
 corrupted on purpose, which each check must catch."""
 
 import copy
+import pathlib
 from dataclasses import replace
 
 import numpy as np
@@ -199,3 +200,40 @@ def test_regions_verify_on_the_command_line(capsys):
     )
     out = capsys.readouterr().out
     assert rc == 0 and "verify:" in out and "every bracket holds" in out, out
+
+
+def test_a_short_end_whose_step_beyond_lands_on_the_set_s_end_to_rounding_is_caught():
+    """One rule for every step of a bracket: the step tol beyond a short end that lands on
+    the end of C_(n-1) to rounding (0.9 + 5e-15 from theta0 = 0.9, C_2's upper end, with a
+    tiny step) works, as the engine's search would count it, though it lands beyond the end
+    by a few ulp. With one control there is no landing to follow past the end: the held step
+    alone must say so."""
+    pytest.importorskip("sympy")
+    from stepreach.usermodel import load
+
+    here = pathlib.Path(__file__).resolve().parent
+    m = load(f"{here / 'test_one_control.py'}:IP_FIXED_PUSH", p0=0.0)  # the IP, p = 0
+    reg = regions_only(m, 0.3, grid=8, max_steps=3, state=(0, 0.9))
+    i = len(reg.grid) - 1  # the state 0.9, C_2's upper end
+    assert reg.grid[i] == reg.C[2][-1, 1] == 0.9 and brackets(reg).ok
+    assert reg.extended["x_st"][3][i][0, 0] < 1e-8  # steps from 0.9 down to the box's end
+    bad = corrupt_extended_end(reg, 3, 0, i, 0, 0, 100 * reg.tol)
+    b = brackets(bad)
+    f = b.failed
+    assert f.size == 1, b.format()
+    p = b.points
+    assert (p.n[f[0]], p.index[f[0]], p.side[f[0]]) == (3, i, 0)
+    assert b.inside_ok[f[0]] and b.outside_fails[f[0]] == ""
+    assert 0.9 < b.outside_landing[f[0]] < 0.9 + 1e-13  # beyond C_2, by rounding only
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="engine: the lower x_st end at theta0 = 0.9 (C_2's upper end) stops at 1.4e-8, "
+    "the steps below it down to the box's end landing on 0.9 to rounding (sr_project.c, "
+    "refine_side: the box edge is not tried when the edge line has no scan hit)",
+)
+def test_an_end_at_the_box_s_edge_next_to_the_target_s_end_holds():
+    reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=20, state=(0, 0.9), progress=False)
+    b = brackets(reg)
+    assert b.ok, b.format()
