@@ -11,9 +11,10 @@ grid state, ``tol`` apart in the end's control, the other control kept at the wi
   landing within ctol of an interval of C_(n-1) in the engine's kinetic-energy form q|q|
   (C's ``sr_region_step_confirms``; docs/regions.md, "The landing at small speeds");
 - **outside**: the witness with the control moved ``tol`` beyond the end. The step fails:
-  it leaves the control box (or the model refuses the control), violates a constraint, or
-  lands outside C_(n-1). A step that worked there would lie in the extended region: the end
-  would be wrong. Where the witness lands on an end of C_(n-1) (a point target: the feasible
+  it leaves the control box (or the model refuses the control), or the engine's searches
+  would not count it (the same rule as inside, at their tolerance :func:`search_ctol`,
+  ctol / 100: a margin below it or a landing beyond C_(n-1) by more). A step that worked
+  there would lie in the extended region: the end would be wrong. Where the witness lands on an end of C_(n-1) (a point target: the feasible
   controls are a curve), the step with the other control solved to land there again (a
   secant from the witness's) must fail too.
 
@@ -26,8 +27,8 @@ controls of the step it confirmed from it. The bracket moves the state:
 - **inside**: the witness's step from the end itself. It is viable and lands in C_(n-1) (the
   kernel's: in its previous iterate, ``set_ends.kernel_previous``), by the same rule;
 - **outside**: the witness's controls, clipped into the control box there, from the state
-  ``tol`` beyond the end. The step fails: the state is beyond the state interval, a
-  constraint fails, or it lands outside the set. A step that worked there would put that
+  ``tol`` beyond the end. The step fails: the state is beyond the state interval, or the
+  searches would not count it (at search_ctol with the state a variable, ctol / 10). A step that worked there would put that
   state in the set. Where the witness lands on an end of the set before, the step with each
   control in turn solved to land there again must fail too.
 
