@@ -192,6 +192,11 @@ void sr_model_free(sr_model *m) {
   free(m);
 }
 
+int sr_model_phase0_control(const sr_model *m) {
+  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
+  return m->def->phase0_by_end_control && m->def->nphases > 1 ? m->def->end_control : -1;
+}
+
 int sr_model_info_get(const sr_model *m, sr_model_info *info) {
   if (!m || !info) return sr_set_error(SR_EINVAL, "model and info must not be NULL");
   info->name = m->def->name;

@@ -295,19 +295,19 @@ def _landing_sets(reg, p: Points):
     return key, table
 
 
-def _confirms(model: Model, q, u, st, sets, eps) -> np.ndarray:
+def _confirms(model: Model, q, u, st, sets, eps, margins: bool = True) -> np.ndarray:
     """Whether each step st (from the states q with the controls u, one row each) counts as
     the engine counts a step: viable and landing in some interval of its set (C_(n-1), or
     the kernel's previous iterate; sets: _landing_sets), both to the tolerance ``eps`` (one
     per row, or one for all), by C's sr_region_step_confirms (docs/regions.md, "The landing
     at small speeds"). The one rule of a step and its landing for every check of a bracket:
     the inside point (at ctol), the outside point and the landing followed past the end (at
-    the searches' tolerance, search_ctol)."""
+    the searches' tolerance, search_ctol). ``margins=False``: the landing alone."""
     key, table = sets
     ok = np.zeros(len(q), dtype=bool)
     eps = np.broadcast_to(np.asarray(eps, dtype=float), (len(q),))
     flag = ffi.new("int *")
-    margins = np.ascontiguousarray(st.margins, dtype=float)
+    margins = np.ascontiguousarray(st.margins if margins else np.full_like(st.margins, np.inf))
     u = np.ascontiguousarray(u, dtype=float)
     for r in np.flatnonzero(np.isfinite(st.q1) & np.all(np.isfinite(u), axis=1)):
         mg = ffi.cast("double *", margins[r].ctypes.data)
@@ -326,15 +326,22 @@ def _confirms(model: Model, q, u, st, sets, eps) -> np.ndarray:
 
 def _box(model: Model, q, rows, threads):
     """The control box (lo, hi: (len(q), nu)) at the states q[rows] (NaN elsewhere, and where
-    the model refuses the state)."""
+    the model refuses the state), made once for each state (many ends share one)."""
     lo = np.full((len(q), model.nu), np.nan)
     hi = np.full((len(q), model.nu), np.nan)
+    rows = np.asarray(rows, dtype=np.int64)
+    if rows.size == 0:
+        return lo, hi
+    states, inv = np.unique(q[rows], return_inverse=True)
+    slo = np.full((states.size, model.nu), np.nan)
+    shi = np.full((states.size, model.nu), np.nan)
 
     def take(rr):
-        a, b = model.control_bounds(q[rr], threads=threads)
-        lo[rr], hi[rr] = np.reshape(a, (rr.size, -1)), np.reshape(b, (rr.size, -1))
+        a, b = model.control_bounds(states[rr], threads=threads)
+        slo[rr], shi[rr] = np.reshape(a, (rr.size, -1)), np.reshape(b, (rr.size, -1))
 
-    _by_halves(np.asarray(rows, dtype=np.int64), take)
+    _by_halves(np.arange(states.size), take)
+    lo[rows], hi[rows] = slo[inv], shi[inv]
     return lo, hi
 
 
@@ -355,7 +362,11 @@ def _by_halves(rows, take) -> np.ndarray:
 
 class _Steps:
     """Steps of a model at (state, controls) rows: the next state, the smallest margin and its
-    constraint, the failure code; ``refused``: rows whose controls the model does not take."""
+    constraint, the failure code; ``refused``: rows whose controls the model does not take.
+    Each distinct step is taken once (``taken``: how many), in the order of its state and
+    then of the control that decides phase 0 (sr_model_phase0_control), so that steps that
+    share phase 0 follow each other and sr_step integrates it once for them; a step's result
+    does not depend on the others, nor on the threads."""
 
     def __init__(self, model: Model, q, u, threads: int, rows=None):
         n = len(q)
@@ -365,16 +376,39 @@ class _Steps:
         self.failure = np.zeros(n, dtype=np.int32)
         self.margins = np.full((n, model.ncon), -np.inf)
         self.refused = np.zeros(n, dtype=bool)
-        self.taken = n if rows is None else len(rows)
+        self.taken = 0
         self._take(model, q, u, np.arange(n) if rows is None else rows, threads)
 
     def _take(self, model, q, u, rows, threads):
+        rows = np.asarray(rows, dtype=np.int64)
+        if rows.size == 0:
+            return
+        u = np.reshape(u, (len(q), -1))
+        key = np.column_stack([q[rows], u[rows]])
+        _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        one = rows[first]  # one row per distinct step
+        e = int(lib.sr_model_phase0_control(model.handle))
+        cols = [u[one, k] for k in range(u.shape[1]) if k != e]
+        one = one[np.lexsort(cols[::-1] + ([u[one, e]] if e >= 0 else []) + [q[one]])]
+
         def take(rr):
             self._keep(model, rr, model.step_arrays(q[rr], u[rr], threads=threads))
 
-        refused = _by_halves(rows, take)
+        refused = _by_halves(one, take)
         self.refused[refused] = True  # a control outside the model's own range
         self.failure[refused] = -1
+        self.taken = int(one.size)
+        src = rows[first][np.ravel(inv)]  # each row's distinct step
+        for a in (self.q1, self.margin, self.binds, self.failure, self.margins, self.refused):
+            a[rows] = a[src]
+
+    def part(self, sl: slice) -> "_Steps":
+        """The rows ``sl`` of these steps, as steps of their own (``taken``: 0)."""
+        new = object.__new__(_Steps)
+        for k in ("q1", "margin", "binds", "failure", "margins", "refused"):
+            setattr(new, k, getattr(self, k)[sl])
+        new.taken = 0
+        return new
 
     def _keep(self, model, rows, res):
         self.q1[rows] = np.ravel(res.state)
@@ -399,10 +433,8 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     eps_out = np.where(is_set, search_ctol(reg.tol, True), search_ctol(reg.tol, False))
     c = np.maximum(p.control, 0)
     known = np.isfinite(p.state) & np.all(np.isfinite(p.witness), axis=1)  # else no witness
-    ins = _Steps(model, p.state, p.witness, threads, rows=np.flatnonzero(known))
     at_end = known & np.where(is_set, p.state == p.end, p.witness[rng, c] == p.end)
     sets = _landing_sets(reg, p)
-    inside_ok = at_end & ~ins.refused & _confirms(model, p.state, p.witness, ins, sets, eps)
     grid = np.asarray(reg.grid, dtype=float)
     s_lo, s_hi = reg.options.get("state", (grid[0], grid[-1]))
     off_state = is_set & ((p.outside_state < s_lo) | (p.outside_state > s_hi))
@@ -413,7 +445,18 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     u_out = np.where(is_set[:, None], np.clip(p.outside, lo, hi), p.outside)
     p = replace(p, outside=u_out)
     steps = np.flatnonzero(known & ~off_state & ~off_box & np.all(np.isfinite(u_out), axis=1))
-    out = _Steps(model, p.outside_state, u_out, threads, rows=steps)
+    # the inside and the outside steps in one batch (an end of p shares phase 0 with its
+    # outside point, an end at step n often its steps with step n + 1)
+    n = len(p)
+    both = _Steps(
+        model,
+        np.concatenate([p.state, p.outside_state]),
+        np.concatenate([p.witness, u_out]),
+        threads,
+        rows=np.concatenate([np.flatnonzero(known), n + steps]),
+    )
+    ins, out = both.part(slice(0, n)), both.part(slice(n, 2 * n))
+    inside_ok = at_end & ~ins.refused & _confirms(model, p.state, p.witness, ins, sets, eps)
     off_box |= out.refused | (known & ~off_state & ~np.all(np.isfinite(u_out), axis=1))
     # the outside step works where the engine's search would count it (the one rule)
     works = ~off_state & ~off_box & _confirms(model, p.outside_state, u_out, out, sets, eps_out)
@@ -444,7 +487,7 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
         outside_landing=out.q1,
         outside_fails=why,
         integrator=integrator,
-        step_maps=ins.taken + out.taken + extra,
+        step_maps=both.taken + extra,
     )
 
 
@@ -478,30 +521,45 @@ def _along_landing(model, p: Points, sets, eps, q_in, q_out, cand, solve, lo, hi
     lo_o, hi_o = lo[rows, o], hi[rows, o]
     q = p.outside_state[rows]
     taken = 0
-
-    def landing(uu):
-        nonlocal taken
-        st = _Steps(model, q, uu, threads)
-        taken += rows.size
-        return st, st.q1 - a[rows]
-
     h = 1e-7 * np.maximum(1.0, np.abs(u[r2, o]))
     prev_u, prev_g = u[r2, o].copy(), q_out[rows] - a[rows]  # the outside step's, taken
     u[r2, o] = np.clip(prev_u + h, lo_o, hi_o)
-    for _ in range(8):
-        st, g = landing(u)
+    found = np.zeros(rows.size, dtype=bool)
+    live = np.ones(rows.size, dtype=bool)  # rows still solved
+    sub = (key[rows], table)
+    # the step a first difference away, then up to 8 secant steps; each row stops where its
+    # step works (a step tol beyond the end that counts: the end is short) or the secant
+    # has converged: its step lands on the set by the same rule, or moves no more (its last
+    # step is the solution, and it does not work), or it has stalled: twice in a row no
+    # closer to a than half the closest yet (the landing does not reach a: a fold)
+    best = np.abs(prev_g)
+    stalls = np.zeros(rows.size, dtype=np.int8)
+    for it in range(9):
+        idx = np.flatnonzero(live)
+        st = _Steps(model, q, u, threads, rows=idx)
+        taken += idx.size
+        # a solution counts as the engine counts a step (the one rule, _confirms); a solve
+        # held at a bound of the other control is none (holding it there is the first check)
+        ok = live & ~st.refused & _confirms(model, q, u, st, sub, eps[rows])
+        found |= ok
+        g = st.q1 - a[rows]
         du = u[r2, o] - prev_u
         dg = g - prev_g
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where((dg != 0) & np.isfinite(dg) & np.isfinite(g), g * du / dg, 0.0)
-        prev_u, prev_g = u[r2, o].copy(), g
-        u[r2, o] = np.clip(prev_u - step, lo_o, hi_o)
-        if np.all(np.abs(step) <= 1e-15 * np.maximum(1.0, np.abs(prev_u))):
+        still = np.abs(step) > 1e-15 * np.maximum(1.0, np.abs(u[r2, o]))
+        still &= ~_confirms(model, q, u, st, sub, eps[rows], margins=False)
+        with np.errstate(invalid="ignore"):
+            closer = np.abs(g) < 0.5 * best
+        stalls = np.where(live & ~closer & (it > 0), stalls + 1, 0)  # (not the difference)
+        best = np.where(live & closer, np.abs(g), best)
+        still &= stalls < 2
+        prev_u, prev_g = np.where(live, u[r2, o], prev_u), np.where(live, g, prev_g)
+        live &= ~ok & still
+        if it == 8 or not live.any():
             break
-    st, _ = landing(u)
-    # a solution: the step counts as the engine counts a step (the one rule, _confirms); a
-    # solve held at a bound of the other control is none (holding it there is the first check)
-    works[rows] = ~st.refused & _confirms(model, q, u, st, (key[rows], table), eps[rows])
+        u[r2, o] = np.where(live, np.clip(prev_u - step, lo_o, hi_o), u[r2, o])
+    works[rows] = found
     return works, taken
 
 

@@ -58,7 +58,9 @@ def test_every_bracket_holds_by_the_model_and_by_bdf(fig3):
     ext = np.flatnonzero(p.control >= 0)
     gap = np.abs(p.outside[ext, p.control[ext]] - p.witness[ext, p.control[ext]])
     assert np.allclose(gap, fig3.tol, rtol=1e-6, atol=0)  # the two points tol apart
-    assert v.step_maps >= len(p) and "BDF" in v.integrator
+    # every distinct step is taken once: at least the distinct inside points
+    distinct = np.unique(np.column_stack([p.state, p.witness]), axis=0)
+    assert len(distinct) <= v.step_maps < 10 * len(p) and "BDF" in v.integrator
     why = {"control box", "state interval", "landing", *stepreach.FAILURE_NAMES}
     assert set(v.outside_fails) <= why
 
