@@ -239,3 +239,21 @@ def test_an_end_at_the_box_s_edge_next_to_the_target_s_end_holds():
     reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=20, state=(0, 0.9), progress=False)
     b = brackets(reg)
     assert b.ok, b.format()
+
+
+def test_the_recheck_takes_each_distinct_step_once_whatever_the_threads():
+    """Fig. 2 converges in many steps: an end of step n often has the same witness as step
+    n + 1's, and the re-check takes that step once. Its verdicts and landings do not depend
+    on the threads (each step is its own), and its tolerances are the engine's."""
+    reg = regions_only(stepreach.IP(), 0.3, grid=16)
+    one, two = stepreach.verify(reg, threads=1), stepreach.verify(reg, threads=2)
+    p = one.points
+    distinct = np.unique(np.column_stack([p.state, p.witness]), axis=0)
+    assert reg.nsteps > 10 and len(distinct) < len(p) / 2
+    assert one.ok and len(distinct) <= one.step_maps < len(p)
+    assert one.step_maps == two.step_maps
+    for k in ("inside_ok", "outside_ok", "inside_landing", "outside_landing", "outside_fails"):
+        assert np.array_equal(getattr(one, k), getattr(two, k), equal_nan=k.endswith("landing"))
+    eps = stepreach.certificates.ctol(reg.tol)
+    assert stepreach.certificates.search_ctol(reg.tol) == pytest.approx(eps / 100, rel=1e-15)
+    assert stepreach.certificates.search_ctol(reg.tol, True) == pytest.approx(eps / 10, rel=1e-15)
