@@ -195,10 +195,10 @@ typedef struct sr_model_info {
 } sr_model_info;
 
 int sr_model_info_get(const sr_model *m, sr_model_info *info);
-/* The control that alone decides a step's phase 0 (the model's promise, phase0_by_end_control:
- * sr_step integrates phase 0 once for consecutive steps from one state with one value of it),
- * or -1 where there is none; < -1 (an error code) for m NULL. */
-int sr_model_phase0_control(const sr_model *m);
+/* *control: the control that alone decides a step's phase 0 (the model's promise,
+ * phase0_by_end_control: sr_step integrates phase 0 once for consecutive steps from one state
+ * with one value of it), or -1 where there is none. */
+int sr_model_phase0_control(const sr_model *m, int *control);
 /* Names of states, controls, outputs, margins (index in range, else NULL). */
 const char *sr_model_state_name(const sr_model *m, int i);
 const char *sr_model_control_name(const sr_model *m, int i);

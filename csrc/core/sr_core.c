@@ -192,9 +192,10 @@ void sr_model_free(sr_model *m) {
   free(m);
 }
 
-int sr_model_phase0_control(const sr_model *m) {
-  if (!m) return sr_set_error(SR_EINVAL, "model must not be NULL");
-  return m->def->phase0_by_end_control && m->def->nphases > 1 ? m->def->end_control : -1;
+int sr_model_phase0_control(const sr_model *m, int *control) {
+  if (!m || !control) return sr_set_error(SR_EINVAL, "model and control must not be NULL");
+  *control = m->def->phase0_by_end_control && m->def->nphases > 1 ? m->def->end_control : -1;
+  return SR_OK;
 }
 
 int sr_model_info_get(const sr_model *m, sr_model_info *info) {

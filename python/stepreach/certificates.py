@@ -387,7 +387,9 @@ class _Steps:
         key = np.column_stack([q[rows], u[rows]])
         _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
         one = rows[first]  # one row per distinct step
-        e = int(lib.sr_model_phase0_control(model.handle))
+        ctl = ffi.new("int *")
+        check(lib.sr_model_phase0_control(model.handle, ctl))
+        e = int(ctl[0])
         cols = [u[one, k] for k in range(u.shape[1]) if k != e]
         one = one[np.lexsort(cols[::-1] + ([u[one, e]] if e >= 0 else []) + [q[one]])]
 

@@ -257,3 +257,16 @@ def test_the_recheck_takes_each_distinct_step_once_whatever_the_threads():
     eps = stepreach.certificates.ctol(reg.tol)
     assert stepreach.certificates.search_ctol(reg.tol) == pytest.approx(eps / 100, rel=1e-15)
     assert stepreach.certificates.search_ctol(reg.tol, True) == pytest.approx(eps / 10, rel=1e-15)
+
+
+def test_the_control_that_decides_phase_0_is_the_model_s_end_control():
+    """sr_model_phase0_control, by which the re-check orders its steps: x_st for the IP (its
+    heel-strike ends phase 0), T for the LIP (phase 0 ends at the step time); a NULL model
+    is refused."""
+    from stepreach._stepreach_ffi import ffi, lib
+
+    out = ffi.new("int *")
+    for model, control in ((stepreach.IP(), "x_st"), (stepreach.LIP(), "T")):
+        assert lib.sr_model_phase0_control(model.handle, out) == 0
+        assert model.control_names[out[0]] == control
+    assert lib.sr_model_phase0_control(ffi.NULL, out) < 0
