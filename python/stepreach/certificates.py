@@ -11,9 +11,10 @@ grid state, ``tol`` apart in the end's control, the other control kept at the wi
   landing within ctol of an interval of C_(n-1) in the engine's kinetic-energy form q|q|
   (C's ``sr_region_step_confirms``; docs/regions.md, "The landing at small speeds");
 - **outside**: the witness with the control moved ``tol`` beyond the end. The step fails:
-  it leaves the control box (or the model refuses the control), violates a constraint, or
-  lands outside C_(n-1). A step that worked there would lie in the extended region: the end
-  would be wrong. Where the witness lands on an end of C_(n-1) (a point target: the feasible
+  it leaves the control box (or the model refuses the control), or the engine's searches
+  would not count it (the same rule as inside, at their tolerance :func:`search_ctol`,
+  ctol / 100: a margin below it or a landing beyond C_(n-1) by more). A step that worked
+  there would lie in the extended region: the end would be wrong. Where the witness lands on an end of C_(n-1) (a point target: the feasible
   controls are a curve), the step with the other control solved to land there again (a
   secant from the witness's) must fail too.
 
@@ -26,8 +27,8 @@ controls of the step it confirmed from it. The bracket moves the state:
 - **inside**: the witness's step from the end itself. It is viable and lands in C_(n-1) (the
   kernel's: in its previous iterate, ``set_ends.kernel_previous``), by the same rule;
 - **outside**: the witness's controls, clipped into the control box there, from the state
-  ``tol`` beyond the end. The step fails: the state is beyond the state interval, a
-  constraint fails, or it lands outside the set. A step that worked there would put that
+  ``tol`` beyond the end. The step fails: the state is beyond the state interval, or the
+  searches would not count it (at search_ctol with the state a variable, ctol / 10). A step that worked there would put that
   state in the set. Where the witness lands on an end of the set before, the step with each
   control in turn solved to land there again must fail too.
 
@@ -61,6 +62,15 @@ def ctol(tol: float) -> float:
     sr_region_ctol): a confirmed step has every margin >= -ctol and lands within ctol of the
     target."""
     return float(lib.sr_region_ctol(float(tol)))
+
+
+def search_ctol(tol: float, state_varies: bool = False) -> float:
+    """The engine's searches' feasibility tolerance at boundary tolerance ``tol`` (the C
+    library's sr_region_search_ctol): ctol / 100 for an end of an extended region (a search
+    at a fixed state), ctol / 10 for an end of a set (``state_varies``: the state a variable
+    of the search). An end lies where the steps the searches count feasible stop; a step tol
+    beyond it that the searches would count feasible makes the end short."""
+    return float(lib.sr_region_search_ctol(float(tol), int(bool(state_varies))))
 
 
 @dataclass(frozen=True)
@@ -285,24 +295,27 @@ def _landing_sets(reg, p: Points):
     return key, table
 
 
-def _confirms(model: Model, p: Points, st, sets, eps) -> np.ndarray:
-    """Whether each step st (from p's states with p's witnesses) confirms its point as the
-    engine does: it lands in some interval of its set (C_(n-1), or the kernel's previous
-    iterate; sets: _landing_sets) by sr_region_step_confirms."""
+def _confirms(model: Model, q, u, st, sets, eps, margins: bool = True) -> np.ndarray:
+    """Whether each step st (from the states q with the controls u, one row each) counts as
+    the engine counts a step: viable and landing in some interval of its set (C_(n-1), or
+    the kernel's previous iterate; sets: _landing_sets), both to the tolerance ``eps`` (one
+    per row, or one for all), by C's sr_region_step_confirms (docs/regions.md, "The landing
+    at small speeds"). The one rule of a step and its landing for every check of a bracket:
+    the inside point (at ctol), the outside point and the landing followed past the end (at
+    the searches' tolerance, search_ctol). ``margins=False``: the landing alone."""
     key, table = sets
-    ok = np.zeros(len(p), dtype=bool)
+    ok = np.zeros(len(q), dtype=bool)
+    eps = np.broadcast_to(np.asarray(eps, dtype=float), (len(q),))
     flag = ffi.new("int *")
-    margins = np.ascontiguousarray(st.margins, dtype=float)
-    u = np.ascontiguousarray(p.witness, dtype=float)
-    for r in range(len(p)):
-        if not np.isfinite(st.q1[r]):
-            continue
+    margins = np.ascontiguousarray(st.margins if margins else np.full_like(st.margins, np.inf))
+    u = np.ascontiguousarray(u, dtype=float)
+    for r in np.flatnonzero(np.isfinite(st.q1) & np.all(np.isfinite(u), axis=1)):
         mg = ffi.cast("double *", margins[r].ctypes.data)
         ur = ffi.cast("double *", u[r].ctypes.data)
         for a, b in table[int(key[r])]:
             check(
                 lib.sr_region_step_confirms(
-                    model.handle, float(p.state[r]), ur, float(st.q1[r]), mg, a, b, eps, flag
+                    model.handle, float(q[r]), ur, float(st.q1[r]), mg, a, b, eps[r], flag
                 )
             )
             if flag[0]:
@@ -311,28 +324,24 @@ def _confirms(model: Model, p: Points, st, sets, eps) -> np.ndarray:
     return ok
 
 
-def _in_sets(q1, sets, slack) -> np.ndarray:
-    """Whether each landing q1 lies in its set (sets: _landing_sets) widened by slack."""
-    key, table = sets
-    ok = np.zeros(q1.shape, dtype=bool)
-    for g, iv in table.items():
-        sel = key == g
-        q = q1[sel][:, None]
-        ok[sel] = ((q >= iv[:, 0] - slack) & (q <= iv[:, 1] + slack)).any(axis=1)
-    return ok
-
-
 def _box(model: Model, q, rows, threads):
     """The control box (lo, hi: (len(q), nu)) at the states q[rows] (NaN elsewhere, and where
-    the model refuses the state)."""
+    the model refuses the state), made once for each state (many ends share one)."""
     lo = np.full((len(q), model.nu), np.nan)
     hi = np.full((len(q), model.nu), np.nan)
+    rows = np.asarray(rows, dtype=np.int64)
+    if rows.size == 0:
+        return lo, hi
+    states, inv = np.unique(q[rows], return_inverse=True)
+    slo = np.full((states.size, model.nu), np.nan)
+    shi = np.full((states.size, model.nu), np.nan)
 
     def take(rr):
-        a, b = model.control_bounds(q[rr], threads=threads)
-        lo[rr], hi[rr] = np.reshape(a, (rr.size, -1)), np.reshape(b, (rr.size, -1))
+        a, b = model.control_bounds(states[rr], threads=threads)
+        slo[rr], shi[rr] = np.reshape(a, (rr.size, -1)), np.reshape(b, (rr.size, -1))
 
-    _by_halves(np.asarray(rows, dtype=np.int64), take)
+    _by_halves(np.arange(states.size), take)
+    lo[rows], hi[rows] = slo[inv], shi[inv]
     return lo, hi
 
 
@@ -353,7 +362,11 @@ def _by_halves(rows, take) -> np.ndarray:
 
 class _Steps:
     """Steps of a model at (state, controls) rows: the next state, the smallest margin and its
-    constraint, the failure code; ``refused``: rows whose controls the model does not take."""
+    constraint, the failure code; ``refused``: rows whose controls the model does not take.
+    Each distinct step is taken once (``taken``: how many), in the order of its state and
+    then of the control that decides phase 0 (sr_model_phase0_control), so that steps that
+    share phase 0 follow each other and sr_step integrates it once for them; a step's result
+    does not depend on the others, nor on the threads."""
 
     def __init__(self, model: Model, q, u, threads: int, rows=None):
         n = len(q)
@@ -363,16 +376,41 @@ class _Steps:
         self.failure = np.zeros(n, dtype=np.int32)
         self.margins = np.full((n, model.ncon), -np.inf)
         self.refused = np.zeros(n, dtype=bool)
-        self.taken = n if rows is None else len(rows)
+        self.taken = 0
         self._take(model, q, u, np.arange(n) if rows is None else rows, threads)
 
     def _take(self, model, q, u, rows, threads):
+        rows = np.asarray(rows, dtype=np.int64)
+        if rows.size == 0:
+            return
+        u = np.reshape(u, (len(q), -1))
+        key = np.column_stack([q[rows], u[rows]])
+        _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        one = rows[first]  # one row per distinct step
+        ctl = ffi.new("int *")
+        check(lib.sr_model_phase0_control(model.handle, ctl))
+        e = int(ctl[0])
+        cols = [u[one, k] for k in range(u.shape[1]) if k != e]
+        one = one[np.lexsort(cols[::-1] + ([u[one, e]] if e >= 0 else []) + [q[one]])]
+
         def take(rr):
             self._keep(model, rr, model.step_arrays(q[rr], u[rr], threads=threads))
 
-        refused = _by_halves(rows, take)
+        refused = _by_halves(one, take)
         self.refused[refused] = True  # a control outside the model's own range
         self.failure[refused] = -1
+        self.taken = int(one.size)
+        src = rows[first][np.ravel(inv)]  # each row's distinct step
+        for a in (self.q1, self.margin, self.binds, self.failure, self.margins, self.refused):
+            a[rows] = a[src]
+
+    def part(self, sl: slice) -> "_Steps":
+        """The rows ``sl`` of these steps, as steps of their own (``taken``: 0)."""
+        new = object.__new__(_Steps)
+        for k in ("q1", "margin", "binds", "failure", "margins", "refused"):
+            setattr(new, k, getattr(self, k)[sl])
+        new.taken = 0
+        return new
 
     def _keep(self, model, rows, res):
         self.q1[rows] = np.ravel(res.state)
@@ -393,12 +431,12 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     eps = ctol(reg.tol)
     rng = np.arange(len(p))
     is_set = p.control < 0  # an end of C_n or of the kernel: the state moves
+    # a step beyond an end works where the engine's search for that end would count it
+    eps_out = np.where(is_set, search_ctol(reg.tol, True), search_ctol(reg.tol, False))
     c = np.maximum(p.control, 0)
     known = np.isfinite(p.state) & np.all(np.isfinite(p.witness), axis=1)  # else no witness
-    ins = _Steps(model, p.state, p.witness, threads, rows=np.flatnonzero(known))
     at_end = known & np.where(is_set, p.state == p.end, p.witness[rng, c] == p.end)
     sets = _landing_sets(reg, p)
-    inside_ok = at_end & ~ins.refused & _confirms(model, p, ins, sets, eps)
     grid = np.asarray(reg.grid, dtype=float)
     s_lo, s_hi = reg.options.get("state", (grid[0], grid[-1]))
     off_state = is_set & ((p.outside_state < s_lo) | (p.outside_state > s_hi))
@@ -409,14 +447,26 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     u_out = np.where(is_set[:, None], np.clip(p.outside, lo, hi), p.outside)
     p = replace(p, outside=u_out)
     steps = np.flatnonzero(known & ~off_state & ~off_box & np.all(np.isfinite(u_out), axis=1))
-    out = _Steps(model, p.outside_state, u_out, threads, rows=steps)
+    # the inside and the outside steps in one batch (an end of p shares phase 0 with its
+    # outside point, an end at step n often its steps with step n + 1)
+    n = len(p)
+    both = _Steps(
+        model,
+        np.concatenate([p.state, p.outside_state]),
+        np.concatenate([p.witness, u_out]),
+        threads,
+        rows=np.concatenate([np.flatnonzero(known), n + steps]),
+    )
+    ins, out = both.part(slice(0, n)), both.part(slice(n, 2 * n))
+    inside_ok = at_end & ~ins.refused & _confirms(model, p.state, p.witness, ins, sets, eps)
     off_box |= out.refused | (known & ~off_state & ~np.all(np.isfinite(u_out), axis=1))
-    lands = _in_sets(out.q1, sets, 0.0)
+    # the outside step works where the engine's search would count it (the one rule)
+    works = ~off_state & ~off_box & _confirms(model, p.outside_state, u_out, out, sets, eps_out)
     fails = out.failure != 0
     names = np.asarray(FAILURE_NAMES, dtype=object)[np.maximum(out.failure, 0)]
-    why = np.where(off_box, "control box", np.where(fails, names, np.where(lands, "", "landing")))
+    why = np.where(off_box, "control box", np.where(works, "", np.where(fails, names, "landing")))
     why = np.where(off_state, "state interval", np.where(known, why, "no witness"))
-    outside_ok = off_state | off_box | fails | ~lands
+    outside_ok = ~works
     extra = 0
     # the landing followed past the end: for an extended region's end, with the other control
     # solved; for an end of a set, with each control in turn
@@ -424,7 +474,7 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
     solves += [(is_set, np.full(len(p), k)) for k in range(len(p.control_names))]
     for sel, solve in solves:
         works, taken = _along_landing(
-            model, p, sets, ins.q1, out.q1, outside_ok & sel, solve, lo, hi, threads
+            model, p, sets, eps_out, ins.q1, out.q1, outside_ok & sel, solve, lo, hi, threads
         )
         extra += taken
         outside_ok &= ~works
@@ -439,17 +489,18 @@ def _judge(model: Model, reg, p: Points, integrator: str, threads: int) -> Brack
         outside_landing=out.q1,
         outside_fails=why,
         integrator=integrator,
-        step_maps=ins.taken + out.taken + extra,
+        step_maps=both.taken + extra,
     )
 
 
-def _along_landing(model, p: Points, sets, q_in, q_out, cand, solve, lo, hi, threads):
+def _along_landing(model, p: Points, sets, eps, q_in, q_out, cand, solve, lo, hi, threads):
     """Where the witness lands on an end a of its set (within 1e-6; rows cand, whose outside
     step failed): the outside point with control ``solve`` (per row) solved (secant, from the
     outside point's) so that the step lands on a again. On a point target the feasible
     controls are a curve, and holding the controls leaves it at once; this follows the curve
-    past the end. Returns (works: such a step is viable and lands on a, so the end is short;
-    the step maps taken)."""
+    past the end. Returns (works: such a step counts as the engine's search counts a step,
+    to ``eps`` per row (the outside point's rule, _confirms), so the end is short; the step
+    maps taken)."""
     n = len(p)
     key, table = sets
     a = np.full(n, np.nan)
@@ -472,31 +523,45 @@ def _along_landing(model, p: Points, sets, q_in, q_out, cand, solve, lo, hi, thr
     lo_o, hi_o = lo[rows, o], hi[rows, o]
     q = p.outside_state[rows]
     taken = 0
-
-    def landing(uu):
-        nonlocal taken
-        st = _Steps(model, q, uu, threads)
-        taken += rows.size
-        return st, st.q1 - a[rows]
-
     h = 1e-7 * np.maximum(1.0, np.abs(u[r2, o]))
     prev_u, prev_g = u[r2, o].copy(), q_out[rows] - a[rows]  # the outside step's, taken
     u[r2, o] = np.clip(prev_u + h, lo_o, hi_o)
-    for _ in range(8):
-        st, g = landing(u)
+    found = np.zeros(rows.size, dtype=bool)
+    live = np.ones(rows.size, dtype=bool)  # rows still solved
+    sub = (key[rows], table)
+    # the step a first difference away, then up to 8 secant steps; each row stops where its
+    # step works (a step tol beyond the end that counts: the end is short) or the secant
+    # has converged: its step lands on the set by the same rule, or moves no more (its last
+    # step is the solution, and it does not work), or it has stalled: twice in a row no
+    # closer to a than half the closest yet (the landing does not reach a: a fold)
+    best = np.abs(prev_g)
+    stalls = np.zeros(rows.size, dtype=np.int8)
+    for it in range(9):
+        idx = np.flatnonzero(live)
+        st = _Steps(model, q, u, threads, rows=idx)
+        taken += idx.size
+        # a solution counts as the engine counts a step (the one rule, _confirms); a solve
+        # held at a bound of the other control is none (holding it there is the first check)
+        ok = live & ~st.refused & _confirms(model, q, u, st, sub, eps[rows])
+        found |= ok
+        g = st.q1 - a[rows]
         du = u[r2, o] - prev_u
         dg = g - prev_g
         with np.errstate(divide="ignore", invalid="ignore"):
             step = np.where((dg != 0) & np.isfinite(dg) & np.isfinite(g), g * du / dg, 0.0)
-        prev_u, prev_g = u[r2, o].copy(), g
-        u[r2, o] = np.clip(prev_u - step, lo_o, hi_o)
-        if np.all(np.abs(step) <= 1e-15 * np.maximum(1.0, np.abs(prev_u))):
+        still = np.abs(step) > 1e-15 * np.maximum(1.0, np.abs(u[r2, o]))
+        still &= ~_confirms(model, q, u, st, sub, eps[rows], margins=False)
+        with np.errstate(invalid="ignore"):
+            closer = np.abs(g) < 0.5 * best
+        stalls = np.where(live & ~closer & (it > 0), stalls + 1, 0)  # (not the difference)
+        best = np.where(live & closer, np.abs(g), best)
+        still &= stalls < 2
+        prev_u, prev_g = np.where(live, u[r2, o], prev_u), np.where(live, g, prev_g)
+        live &= ~ok & still
+        if it == 8 or not live.any():
             break
-    st, g = landing(u)
-    # a solution: it lands on a (to 1e-12, far below any tolerance) and is viable; a solve
-    # held at a bound of the other control is none (holding it there is the first check)
-    ok = (st.failure == 0) & (np.abs(g) <= 1e-12 * np.maximum(1.0, np.abs(a[rows])))
-    works[rows] = ok
+        u[r2, o] = np.where(live, np.clip(prev_u - step, lo_o, hi_o), u[r2, o])
+    works[rows] = found
     return works, taken
 
 

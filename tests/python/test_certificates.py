@@ -6,6 +6,7 @@ constraints (eqs. 3, 4, 6); the re-check model against the model on random steps
 corrupted on purpose, which each check must catch."""
 
 import copy
+import pathlib
 from dataclasses import replace
 
 import numpy as np
@@ -57,7 +58,9 @@ def test_every_bracket_holds_by_the_model_and_by_bdf(fig3):
     ext = np.flatnonzero(p.control >= 0)
     gap = np.abs(p.outside[ext, p.control[ext]] - p.witness[ext, p.control[ext]])
     assert np.allclose(gap, fig3.tol, rtol=1e-6, atol=0)  # the two points tol apart
-    assert v.step_maps >= len(p) and "BDF" in v.integrator
+    # every distinct step is taken once: at least the distinct inside points
+    distinct = np.unique(np.column_stack([p.state, p.witness]), axis=0)
+    assert len(distinct) <= v.step_maps < 10 * len(p) and "BDF" in v.integrator
     why = {"control box", "state interval", "landing", *stepreach.FAILURE_NAMES}
     assert set(v.outside_fails) <= why
 
@@ -199,3 +202,71 @@ def test_regions_verify_on_the_command_line(capsys):
     )
     out = capsys.readouterr().out
     assert rc == 0 and "verify:" in out and "every bracket holds" in out, out
+
+
+def test_a_short_end_whose_step_beyond_lands_on_the_set_s_end_to_rounding_is_caught():
+    """One rule for every step of a bracket: the step tol beyond a short end that lands on
+    the end of C_(n-1) to rounding (0.9 + 5e-15 from theta0 = 0.9, C_2's upper end, with a
+    tiny step) works, as the engine's search would count it, though it lands beyond the end
+    by a few ulp. With one control there is no landing to follow past the end: the held step
+    alone must say so."""
+    pytest.importorskip("sympy")
+    from stepreach.usermodel import load
+
+    here = pathlib.Path(__file__).resolve().parent
+    m = load(f"{here / 'test_one_control.py'}:IP_FIXED_PUSH", p0=0.0)  # the IP, p = 0
+    reg = regions_only(m, 0.3, grid=8, max_steps=3, state=(0, 0.9))
+    i = len(reg.grid) - 1  # the state 0.9, C_2's upper end
+    assert reg.grid[i] == reg.C[2][-1, 1] == 0.9 and brackets(reg).ok
+    assert reg.extended["x_st"][3][i][0, 0] < 1e-8  # steps from 0.9 down to the box's end
+    bad = corrupt_extended_end(reg, 3, 0, i, 0, 0, 100 * reg.tol)
+    b = brackets(bad)
+    f = b.failed
+    assert f.size == 1, b.format()
+    p = b.points
+    assert (p.n[f[0]], p.index[f[0]], p.side[f[0]]) == (3, i, 0)
+    assert b.inside_ok[f[0]] and b.outside_fails[f[0]] == ""
+    assert 0.9 < b.outside_landing[f[0]] < 0.9 + 1e-13  # beyond C_2, by rounding only
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="engine: the lower x_st end at theta0 = 0.9 (C_2's upper end) stops at 1.4e-8, "
+    "the steps below it down to the box's end landing on 0.9 to rounding (sr_project.c, "
+    "refine_side: the box edge is not tried when the edge line has no scan hit)",
+)
+def test_an_end_at_the_box_s_edge_next_to_the_target_s_end_holds():
+    reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=20, state=(0, 0.9), progress=False)
+    b = brackets(reg)
+    assert b.ok, b.format()
+
+
+def test_the_recheck_takes_each_distinct_step_once_whatever_the_threads():
+    """Fig. 2 converges in many steps: an end of step n often has the same witness as step
+    n + 1's, and the re-check takes that step once. Its verdicts and landings do not depend
+    on the threads (each step is its own), and its tolerances are the engine's."""
+    reg = regions_only(stepreach.IP(), 0.3, grid=16)
+    one, two = stepreach.verify(reg, threads=1), stepreach.verify(reg, threads=2)
+    p = one.points
+    distinct = np.unique(np.column_stack([p.state, p.witness]), axis=0)
+    assert reg.nsteps > 10 and len(distinct) < len(p) / 2
+    assert one.ok and len(distinct) <= one.step_maps < len(p)
+    assert one.step_maps == two.step_maps
+    for k in ("inside_ok", "outside_ok", "inside_landing", "outside_landing", "outside_fails"):
+        assert np.array_equal(getattr(one, k), getattr(two, k), equal_nan=k.endswith("landing"))
+    eps = stepreach.certificates.ctol(reg.tol)
+    assert stepreach.certificates.search_ctol(reg.tol) == pytest.approx(eps / 100, rel=1e-15)
+    assert stepreach.certificates.search_ctol(reg.tol, True) == pytest.approx(eps / 10, rel=1e-15)
+
+
+def test_the_control_that_decides_phase_0_is_the_model_s_end_control():
+    """sr_model_phase0_control, by which the re-check orders its steps: x_st for the IP (its
+    heel-strike ends phase 0), T for the LIP (phase 0 ends at the step time); a NULL model
+    is refused."""
+    from stepreach._stepreach_ffi import ffi, lib
+
+    out = ffi.new("int *")
+    for model, control in ((stepreach.IP(), "x_st"), (stepreach.LIP(), "T")):
+        assert lib.sr_model_phase0_control(model.handle, out) == 0
+        assert model.control_names[out[0]] == control
+    assert lib.sr_model_phase0_control(ffi.NULL, out) < 0
