@@ -246,6 +246,26 @@ static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const do
   return 1;
 }
 
+/* The box edge beyond a search's best: when the bracket's far line vn is the box edge and the
+ * best confirmed point stops short of it, the edge is tried from the best (control c held at
+ * the edge, the other searched from the best's): a landing flat to rounding along c leaves the
+ * scan's samples on the edge line just outside T and the search's optimum anywhere in the
+ * bracket (docs/regions.md, "Rules": "The box edge beyond a search's best"). 1 with best and
+ * *j moved to the edge, 0 if the edge is not confirmed, -1 on an error. */
+static int edge_beyond_best(const ivset *T, int c, prob_t *P, double vn, double *best, int *j) {
+  double start[2] = {best[0], best[1]}, b2[2];
+  start[c] = vn;
+  int j2 = *j;
+  prob_t Q = *P; /* the edge's search: a bracket of its own */
+  Q.lb[c] = Q.ub[c] = vn;
+  int ok = sre_best_endpoint(&Q, T, c ^ 1, 0, 1, start, &j2, b2, &j2, NULL, NULL, NULL);
+  sre_prob_take_evals(P, &Q);
+  if (ok <= 0) return ok;
+  memcpy(best, b2, sizeof b2);
+  *j = j2;
+  return 1;
+}
+
 /* Starts of the inner neighbour line: the starts of line ti (inside the piece) that lie far
  * (over 2 sample spacings of the other control) from every start of the end line (starts,
  * ns of them), searched from their own line outward (docs/regions.md, "Rules": "Starts of the
@@ -471,6 +491,11 @@ static int refine_side(worker_t *wk, const sre_state_t *gs, const ivset *T, int 
       plain = from_prior = 0; /* the finer lines' starts depend on the target: not noted */
     }
     if (!ok) return 0; /* this side stays unconfirmed */
+    if ((tn == 0 || tn == M - 1) && best[c] != vn) {
+      int oe = edge_beyond_best(T, c, P, vn, best, &j);
+      if (oe < 0) return -1;
+      if (oe) plain = from_prior = 0; /* its start is the best's: not noted */
+    }
     e->v = best[c];
     memcpy(e->u, best, sizeof best);
     e->conf = 1;

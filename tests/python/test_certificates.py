@@ -229,13 +229,12 @@ def test_a_short_end_whose_step_beyond_lands_on_the_set_s_end_to_rounding_is_cau
     assert 0.9 < b.outside_landing[f[0]] < 0.9 + 1e-13  # beyond C_2, by rounding only
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="engine: the lower x_st end at theta0 = 0.9 (C_2's upper end) stops at 1.4e-8, "
-    "the steps below it down to the box's end landing on 0.9 to rounding (sr_project.c, "
-    "refine_side: the box edge is not tried when the edge line has no scan hit)",
-)
 def test_an_end_at_the_box_s_edge_next_to_the_target_s_end_holds():
+    """theta0 = 0.9 is C_2's upper end: every step from it with p = 0 and x_st from the box's
+    lower end up to past 1e-7 lands on 0.9 to rounding (0.9 + 1e-15), so the scan's samples on
+    the box's edge line miss the target and the search's optimum stops anywhere in the bracket
+    (it stopped at 1.4e-8). The edge is tried from the best ("The box edge beyond a search's
+    best"), and every bracket holds."""
     reg = stepreach.compute_regions(stepreach.IP(), 0.3, grid=20, state=(0, 0.9), progress=False)
     b = brackets(reg)
     assert b.ok, b.format()
