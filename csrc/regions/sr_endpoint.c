@@ -264,7 +264,7 @@ static int bound_or_active(const prob_t *P, const double *v, const double *c, in
  * the constraints: ctol / 100 at a fixed state, ctol / 10 with the state a variable
  * (docs/regions.md, "Rules": "NLopt's feasibility tolerance") */
 static double nlopt_ctol(const prob_t *P) {
-  return P->wk->E->ctol * (P->nvar == 2 ? 0.01 : 0.1);
+  return sr_region_search_ctol(P->wk->E->tol, P->nvar == 3); /* the state a variable: nvar 3 */
 }
 
 /* From w, feasible to ctol but not to NLopt's tolerance ct, a step back in variable jobj
