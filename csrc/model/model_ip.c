@@ -165,6 +165,7 @@ const sr_model_def sr_model_ip = {
      * and autonomous, starts at theta = -alpha > -pi/2, and its leg compression grows up to
      * mid-stance (dF/dt = -3 theta' sin theta > 0 for theta < 0 < theta') */
     .structured = 1,
+    .phase0_proven = 1,
     .end_control = 0,
     .phase0_by_end_control = 1,
     .curve_config_min = -1.571,

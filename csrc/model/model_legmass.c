@@ -504,6 +504,7 @@ const sr_model_def sr_model_legmass = {
     .probe_names = probe_names,
     .probe = lm_probe,
     .structured = 1, /* for the instances lm_has_structure accepts */
+    .phase0_proven = 1,
     .end_control = 0,
     .phase0_by_end_control = 1,
     .curve_config_min = -1.571,

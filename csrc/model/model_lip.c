@@ -138,6 +138,7 @@ const sr_model_def sr_model_lip = {
      * hip moves on x'' = x relative to the new foot, from x = x(T) - X >= -2, no path
      * constraint */
     .structured = 1,
+    .phase0_proven = 1,
     .end_control = 1,
     .phase0_by_end_control = 1,
     .curve_config_min = -2.5,

@@ -134,6 +134,12 @@ typedef struct sr_model_def {
   /* Optional, for a definition whose structure holds only for some parameters and limits:
    * nonzero if this instance keeps the promises above (NULL: every instance does). */
   int (*has_structure)(const void *params, const sr_limits *lim);
+  /* phase0_proven = 1: the promise on phase 0 above holds for every instance by the model's
+   * equations (the built-in models), so a step map confirming an endpoint on the structured
+   * path takes phase 0 from the state's record, which is CVODE's own integration of it
+   * (sr_se_full). A user model's claim is checked on samples only: its step maps integrate
+   * phase 0. */
+  int phase0_proven;
   /* Optional: turns path margins the model tracks in a raw form (e.g. minus a squared peak)
    * into the ones finish() reports. finish() calls it itself; the structured path calls it
    * for a step that reaches phase 1, whose finish() it does not call. */
@@ -159,6 +165,8 @@ typedef struct sr_rec {
   double *ye;          /* ye[k * ny + i]: y[i] at te[k] on step k's polynomial (filled when done) */
   int end;             /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
   unsigned long stamp; /* unique per recording (a record's storage may be recorded again) */
+  const struct sr_model *m; /* a record of phase 0 (sr_se_record): its model and section */
+  double q0;                /* state (else NULL and 0) */
 } sr_rec;
 
 void sr_rec_free(sr_rec *r);

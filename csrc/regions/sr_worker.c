@@ -104,7 +104,9 @@ int sre_eval_full(worker_t *wk, int pk, double s, double x, double p, double *q1
 #ifdef SR_PROFILE_STAGES
   double t0 = sre_prof_now();
 #endif
-  int st = sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
+  int st = !wk->scan && wk->cur
+               ? sr_se_full(wk->E->m, wk->w, wk->cur, s, u, &wk->memo, q1, mg, fail)
+               : sr_step(wk->scan ? &wk->E->scan_m : wk->E->m, wk->w, &s, u, q1, NULL, mg, fail);
 #ifdef SR_PROFILE_STAGES
   if (wk->scan) pk = SRE_PK_SCAN;
   wk->prof.maps[pk]++;

@@ -377,6 +377,11 @@ static int all_finite(const double *v, int n) {
 
 int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, double *q1,
             double *out, double *margins, int32_t *failure) {
+  return sr_step_p0(m, w, q0, u, NULL, NULL, q1, out, margins, failure);
+}
+
+int sr_step_p0(const sr_model *m, sr_work *w, const double *q0, const double *u, sr_phase0_fn p0,
+               void *p0arg, double *q1, double *out, double *margins, int32_t *failure) {
   int st = check_model_work(m, w);
   if (st) return st;
   if (!q0 || (!u && m->def->nu > 0)) return sr_set_error(SR_EINVAL, "q0 and u must not be NULL");
@@ -395,7 +400,12 @@ int sr_step(const sr_model *m, sr_work *w, const double *q0, const double *u, do
   int term = 0;
   for (int k = 0; k < d->nphases; ++k) {
     double t = 0.0;
-    if (k == 0 && d->phase0_by_end_control && !w->tr_on && d->nphases > 1)
+    st = 1;
+    if (k == 0 && p0 && !w->tr_on) st = p0(p0arg, &c, &t, yend, mg);
+    if (st < 0) return st;
+    if (st == 0)
+      term = 0;
+    else if (k == 0 && d->phase0_by_end_control && !w->tr_on && d->nphases > 1)
       st = run_phase0_memo(w, &c, y, &t, yend, &term, mg);
     else
       st = sr_run_phase(w, &c, k, y, &t, yend, &term, mg);

@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "sr_struct.h"
+#include "sr_work.h"
 
 /* ---------------------------------------------------------------- backward curves */
 void sr_curves_free(sr_curves *cs) {
@@ -102,7 +103,10 @@ int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, s
   sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &s, .u = u_far};
   if (d->begin(&c, y0, out, mg))
     return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
-  return sr_record_phase(w, &c, 0, y0, rec);
+  int st = sr_record_phase(w, &c, 0, y0, rec);
+  rec->m = m;
+  rec->q0 = s;
+  return st;
 }
 
 static double end_root(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r, int k,
@@ -220,6 +224,41 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
   return 0;
 }
 
+/* Phase 0's end on record r for the controls of c (begin() done): time *t, state y, and
+ * phase 0's path minima up to it in mg (from the last checkpoint at or before t, then the
+ * value at t). 0, or 1 if the record cannot answer. */
+static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r, double s,
+                     sr_se_memo *memo, double *t, double *y, double *mg) {
+  int k = 0;
+  double ue = c->u[d->end_control], g[SR_MAX_ROOTS];
+  if (memo && memo->r == r && memo->stamp == r->stamp && memo->s == s && memo->ue == ue) {
+    if (!memo->ok) return 1;
+    k = memo->k;
+    *t = memo->t;
+    memcpy(y, memo->y, sizeof(double) * d->ny);
+  } else {
+    int no = phase0_end(d, c, r, &k, t, y);
+    if (memo) {
+      *memo = (sr_se_memo){.r = r, .stamp = r->stamp, .s = s, .ue = ue, .ok = !no, .k = k, .t = *t};
+      memcpy(memo->y, y, sizeof(double) * d->ny);
+    }
+    if (no) return 1;
+  }
+  int j = 0;
+  for (int q = 0; q < r->ncp; ++q)
+    if (r->cpt[q] <= *t) j = q;
+  const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
+  const sr_phase_def *ph0 = &d->phases[0];
+  for (int i = 0; i < ph0->nevents; ++i)
+    if (ph0->events[i].kind == SR_EV_PATH) {
+      mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
+      ++i;
+    }
+  if (d->roots(c, 0, *t, y, g)) return 1;
+  fold(ph0, g, mg);
+  return 0;
+}
+
 int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, const sr_curves *G,
                double *cache, sr_se_memo *memo, int want_q1, sr_se_out *o) {
   const sr_model_def *d = m->def;
@@ -229,34 +268,8 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, co
   for (int i = 0; i < d->ncon; ++i) mg[i] = NAN;
   for (int i = 0; i < d->nout; ++i) out[i] = 0.0;
   if (r->n == 0 || d->begin(&c, y0, out, mg)) return 1;
-  int k = 0;
-  double t = 0.0, ue = u[d->end_control];
-  if (memo && memo->r == r && memo->stamp == r->stamp && memo->s == s && memo->ue == ue) {
-    if (!memo->ok) return 1;
-    k = memo->k;
-    t = memo->t;
-    memcpy(y, memo->y, sizeof(double) * d->ny);
-  } else {
-    int no = phase0_end(d, &c, r, &k, &t, y);
-    if (memo) {
-      *memo = (sr_se_memo){.r = r, .stamp = r->stamp, .s = s, .ue = ue, .ok = !no, .k = k, .t = t};
-      memcpy(memo->y, y, sizeof(double) * d->ny);
-    }
-    if (no) return 1;
-  }
-  /* path minima up to t: the last checkpoint at or before t, then the value at t */
-  int j = 0;
-  for (int q = 0; q < r->ncp; ++q)
-    if (r->cpt[q] <= t) j = q;
-  const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
-  const sr_phase_def *ph0 = &d->phases[0];
-  for (int i = 0; i < ph0->nevents; ++i)
-    if (ph0->events[i].kind == SR_EV_PATH) {
-      mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
-      ++i;
-    }
-  if (d->roots(&c, 0, t, y, g)) return 1;
-  fold(ph0, g, mg);
+  double t = 0.0;
+  if (se_phase0(d, &c, r, s, memo, &t, y, mg)) return 1;
   int tr = d->transition(&c, 0, t, y, yn, out, mg);
   if (tr < 0) return sr_set_error(SR_EINTERNAL, "model '%s': transition failed", d->name);
   o->landed = 0;
@@ -294,4 +307,24 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, co
       mg[i] = SR_UNREACHED;
   o->failure = code;
   return 0;
+}
+
+/* ---------------------------------------------------------------- full step maps */
+typedef struct {
+  const sr_rec *r;
+  sr_se_memo *memo;
+} full_arg;
+
+static int full_phase0(void *arg, sr_step_ctx *c, double *t, double *y, double *mg) {
+  const full_arg *a = arg;
+  return se_phase0(c->m->def, c, a->r, c->q0[0], a->memo, t, y, mg);
+}
+
+int sr_se_full(const sr_model *m, sr_work *w, const sr_rec *r, double s, const double *u,
+               sr_se_memo *memo, double *q1, double *mg, int32_t *failure) {
+  const sr_model_def *d = m->def;
+  if (!d->phase0_proven || r->m != m || r->n == 0 || memcmp(&r->q0, &s, sizeof s) || d->nq != 1)
+    return sr_step(m, w, &s, u, q1, NULL, mg, failure);
+  full_arg a = {.r = r, .memo = memo};
+  return sr_step_p0(m, w, &s, u, full_phase0, &a, q1, NULL, mg, failure);
 }

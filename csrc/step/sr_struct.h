@@ -56,5 +56,14 @@ int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, s
  * want_q1 = 0 a landed step's q1 estimate is not computed (o->q1 is then NAN). */
 int sr_se_step(const sr_model *m, const sr_rec *rec, double s, const double *u,
                const sr_curves *grid, double *cache, sr_se_memo *memo, int want_q1, sr_se_out *o);
+/* A full step map (as sr_step) from section state s, with phase 0's end taken from r, the
+ * record of phase 0 from s on the same model, where the model's structure is proven
+ * (sr_model_def.phase0_proven) and r can answer; every other step is integrated whole. The
+ * integrated phase 0 and the record are the same CVODE steps (the same start, tolerances and
+ * events; the end control does not change them), so the two differ only in where the END root
+ * is located in its step: CVODE's root finding stops within about 1e-14 of it, the record's
+ * on its polynomial at the last bits. memo: as sr_se_step's (or NULL). */
+int sr_se_full(const sr_model *m, sr_work *w, const sr_rec *r, double s, const double *u,
+               sr_se_memo *memo, double *q1, double *mg, int32_t *failure);
 
 #endif

@@ -50,6 +50,15 @@ int sr_phase_reinit(sr_work *w, sr_step_ctx *c, int k, const double *y0, double 
 int sr_solver_error(sr_work *w, int flag, int k, double t);
 int sr_run_phase(sr_work *w, sr_step_ctx *c, int k, const double *y0, double *t, double *yend,
                  int *term, double *margins);
+/* The end of phase 0 from elsewhere than an integration (sr_step_p0): with the step's context
+ * c (begin() done), 0 with the end's time *t, state y and phase 0's path margins folded into
+ * mg, as sr_run_phase gives them for an END event; 1 if it cannot answer (phase 0 is then
+ * integrated); < 0 on an error. */
+typedef int (*sr_phase0_fn)(void *arg, sr_step_ctx *c, double *t, double *y, double *mg);
+/* sr_step with phase 0's end from p0 where it answers (p0 = NULL: sr_step). */
+int sr_step_p0(const sr_model *m, sr_work *w, const double *q0, const double *u, sr_phase0_fn p0,
+               void *p0arg, double *q1, double *out, double *margins, int32_t *failure);
+
 /* sr_record.c: the step CVODE took last into w->rec, valid up to t_end; a checkpoint of the
  * path margins at t */
 int sr_rec_step(sr_work *w, double t_end);

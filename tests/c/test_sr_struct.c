@@ -5,7 +5,9 @@
  *  - a step from a recorded phase 0: the post-impact state is (-alpha, rate_plus(eq. 1)), the
  *    q1 estimate from the grid of curves is eq. 5's theta1 (exact for the IP: q1^2 is linear in
  *    rate^2), the margins (but the landing's) and the failure code are sr_step's (away from
- *    the constraints' boundaries), and the memo of phase 0's end gives the same bits as none. */
+ *    the constraints' boundaries), and the memo of phase 0's end gives the same bits as none;
+ *  - a full step map with phase 0 from the record (sr_se_full) is sr_step's within 1e-12, and
+ *    sr_step's itself where the record cannot answer or the structure is not proven. */
 #include "check.h"
 #include "closed_forms.h"
 #include "sr_struct.h"
@@ -96,6 +98,66 @@ int main(void) {
   CHECK(!sr_se_record(m, w, 0.5, uf, &rec), "%s", sr_errmsg());
   CHECK(sr_se_step(m, &rec, 0.5, u, &G, cache, NULL, 1, &o) == 1, "beyond the record");
   sr_rec_free(&rec);
+
+  /* full step maps with phase 0 from the record: sr_step's within 1e-12 (the same CVODE steps,
+   * the END root located on the polynomial), the same failure codes; an answer the record
+   * cannot give (beyond it, another state, an unproven structure) is sr_step's, bitwise */
+  double fq = 0.0, fm = 0.0;
+  int fsame = 1, exact = 1, nfull = 0;
+  for (int si = 0; si < 3; ++si) {
+    double s = 0.3 + 0.35 * si, uf2[2] = {1.25, 0.0};
+    sr_rec r2 = {0};
+    sr_se_memo memo = {0};
+    CHECK(!sr_se_record(m, w, s, uf2, &r2), "record at %g: %s", s, sr_errmsg());
+    for (int t = 0; t < 60; ++t) {
+      double v[2] = {0.05 + 1.25 * urand(), 0.4 * urand()};
+      double qa, qb, ma[SR_MAX_CON], mb[SR_MAX_CON];
+      int32_t fa, fb;
+      CHECK(!sr_se_full(m, w, &r2, s, v, &memo, &qa, ma, &fa), "%s", sr_errmsg());
+      CHECK(!sr_step(m, w2, &s, v, &qb, NULL, mb, &fb), "%s", sr_errmsg());
+      ++nfull;
+      fsame = fsame && fa == fb;
+      fq = fmax(fq, fabs(qa - qb));
+      for (int k = 0; k < d->ncon; ++k) fm = fmax(fm, fabs(ma[k] - mb[k]));
+      double u2[2] = {1.3 + 0.6 * urand(), v[1]}; /* beyond the record */
+      CHECK(!sr_se_full(m, w, &r2, s, u2, &memo, &qa, ma, &fa), "%s", sr_errmsg());
+      CHECK(!sr_step(m, w2, &s, u2, &qb, NULL, mb, &fb), "%s", sr_errmsg());
+      exact = exact && !memcmp(&qa, &qb, sizeof qa) && fa == fb &&
+              !memcmp(ma, mb, sizeof(double) * d->ncon);
+    }
+    /* the record is read: one of state s taken for state s2 gives the step from s */
+    double s2 = s + 0.2, v[2] = {0.5, 0.1}, qa, qb, qc, ma[SR_MAX_CON];
+    int32_t fa;
+    r2.q0 = s2;
+    CHECK(!sr_se_full(m, w, &r2, s2, v, NULL, &qa, ma, &fa), "%s", sr_errmsg());
+    CHECK(!sr_step(m, w2, &s, v, &qb, NULL, ma, &fa) && !sr_step(m, w2, &s2, v, &qc, NULL, ma, &fa),
+          "%s", sr_errmsg());
+    CHECK(fabs(qa - qb) < 1e-12 && fabs(qa - qc) > 1e-3,
+          "phase 0 not from the record: %.17g "
+          "(from %g: %.17g, from %g: %.17g)",
+          qa, s, qb, s2, qc);
+    /* for another state than the record's, or a model whose structure is not proven: sr_step */
+    CHECK(!sr_se_full(m, w, &r2, s, v, NULL, &qa, ma, &fa) && !memcmp(&qa, &qb, sizeof qa),
+          "another state");
+    sr_model_def d2 = *d;
+    d2.phase0_proven = 0;
+    sr_model *m2;
+    CHECK(!sr_model_create_def(&m2, &d2, m->params, 0, &m->lim, &m->tol), "%s", sr_errmsg());
+    sr_work *w3;
+    CHECK(!sr_work_create(m2, &w3), "%s", sr_errmsg());
+    r2.q0 = s;
+    r2.m = m2;
+    CHECK(!sr_se_full(m2, w3, &r2, s, v, NULL, &qa, ma, &fa) && !memcmp(&qa, &qb, sizeof qa),
+          "a structure not proven");
+    sr_work_free(w3);
+    sr_model_free(m2);
+    sr_rec_free(&r2);
+  }
+  fprintf(stderr, "full maps from records: q1 within %.3g, margins within %.3g\n", fq, fm);
+  CHECK(fsame, "failure codes of full maps from records differ from sr_step's");
+  CHECK(fq < 1e-12 && fm < 1e-12, "full maps from records off sr_step's: q1 %.3g, margins %.3g", fq,
+        fm);
+  CHECK(exact, "a step beyond the record is not sr_step's");
 
   sr_curves_free(&G);
   sr_work_free(w);
