@@ -53,10 +53,14 @@ static int ip_rhs(const sr_step_ctx *c, int k, double t, const double *y, double
 
 /* Leg compression F = cos(theta) - theta'^2 (eq. 3) and its rate
  * dF/dt = -theta' sin(theta) - 2 theta' theta'' = -3 theta' sin(theta). */
-static int ip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
+static double ip_end_root(const sr_step_ctx *c, double t, const double *y) {
   (void)t;
+  return c->aux[1] != 0.0 ? y[1] * y[1] - cos(y[0]) : y[0] - c->aux[0];
+}
+
+static int ip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
   if (k == 0)
-    g[0] = c->aux[1] != 0.0 ? y[1] * y[1] - cos(y[0]) : y[0] - c->aux[0];
+    g[0] = ip_end_root(c, t, y);
   else
     g[0] = y[0];
   g[1] = cos(y[0]) - y[1] * y[1];
@@ -166,6 +170,7 @@ const sr_model_def sr_model_ip = {
      * mid-stance (dF/dt = -3 theta' sin theta > 0 for theta < 0 < theta') */
     .structured = 1,
     .phase0_proven = 1,
+    .end_root = ip_end_root,
     .end_control = 0,
     .phase0_by_end_control = 1,
     .curve_config_min = -1.571,

@@ -292,9 +292,13 @@ static int path_values(const sr_step_ctx *c, int k, const double *y, double *cn,
   return 0;
 }
 
-static int lm_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
+static double lm_end_root(const sr_step_ctx *c, double t, const double *y) {
   (void)t;
-  g[0] = k == 0 ? y[0] - c->aux[0] : y[0];
+  return y[0] - c->aux[0];
+}
+
+static int lm_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
+  g[0] = k == 0 ? lm_end_root(c, t, y) : y[0];
   if (path_values(c, k, y, &g[1], &g[3], &g[2], &g[4])) return 1;
   g[5] = y[1]; /* falls back (phase 0: before heel-strike, phase 1: before mid-stance) */
   return 0;
@@ -505,6 +509,7 @@ const sr_model_def sr_model_legmass = {
     .probe = lm_probe,
     .structured = 1, /* for the instances lm_has_structure accepts */
     .phase0_proven = 1,
+    .end_root = lm_end_root,
     .end_control = 0,
     .phase0_by_end_control = 1,
     .curve_config_min = -1.571,

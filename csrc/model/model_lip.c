@@ -43,9 +43,14 @@ static int lip_rhs(const sr_step_ctx *c, int k, double t, const double *y, doubl
   return 0;
 }
 
+static double lip_end_root(const sr_step_ctx *c, double t, const double *y) {
+  (void)y;
+  return t - c->u[1];
+}
+
 static int lip_roots(const sr_step_ctx *c, int k, double t, const double *y, double *g) {
   if (k == 0) {
-    g[0] = t - c->u[1];
+    g[0] = lip_end_root(c, t, y);
   } else {
     g[0] = y[0];
     g[1] = y[1];
@@ -139,6 +144,7 @@ const sr_model_def sr_model_lip = {
      * constraint */
     .structured = 1,
     .phase0_proven = 1,
+    .end_root = lip_end_root,
     .end_control = 1,
     .phase0_by_end_control = 1,
     .curve_config_min = -2.5,

@@ -97,6 +97,9 @@ typedef struct sr_model_def {
   /* ODE right-hand side and root functions of phase k. Return 0, or nonzero to abort. */
   int (*rhs)(const sr_step_ctx *c, int k, double t, const double *y, double *ydot);
   int (*roots)(const sr_step_ctx *c, int k, double t, const double *y, double *g);
+  /* Optional: phase 0's END function alone, the same value as roots()' g[0] for phase 0 (the
+   * structured path locates phase 0's end on its record with it; NULL: roots()). */
+  double (*end_root)(const sr_step_ctx *c, double t, const double *y);
   /* Finite caps on the control box for the region scan, beyond which the model has no
    * viable step (so an unlimited control can be scanned). */
   double scan_cap[SR_MAX_U];

@@ -22,6 +22,16 @@ void sr_rec_free(sr_rec *r) {
 void sr_rec_eval(const sr_rec *r, int k, double t, double *y, double *ydot) {
   const double *d = r->d + (size_t)k * SR_REC_ORD * r->ny;
   double s = t - r->tc[k];
+  if (r->ny == 2 && !ydot) { /* the planar models' case: both components at once */
+    double v0 = 0.0, v1 = 0.0;
+    for (int j = r->ord[k]; j >= 0; --j) {
+      v0 = v0 * s + d[2 * j];
+      v1 = v1 * s + d[2 * j + 1];
+    }
+    y[0] = v0;
+    y[1] = v1;
+    return;
+  }
   for (int i = 0; i < r->ny; ++i) {
     double v = 0.0, dv = 0.0;
     for (int j = r->ord[k]; j >= 0; --j) {

@@ -50,8 +50,26 @@ static double step_start(const sr_rec *r, int k) {
   return k ? r->te[k - 1] : r->t0;
 }
 
+/* Component i of y (and its derivative into *dv, if not NULL) at time t of step k of r: one
+ * component of sr_rec_eval, in the same operations. */
+static inline double rec_comp(const sr_rec *r, int k, double t, int i, double *dv) {
+  const double *d = r->d + (size_t)k * SR_REC_ORD * r->ny + i;
+  double s = t - r->tc[k], v = 0.0, w = 0.0;
+  int ny = r->ny;
+  if (dv) {
+    for (int j = r->ord[k]; j > 0; --j) {
+      w = w * s + j * d[j * ny];
+      v = v * s + d[j * ny];
+    }
+    *dv = w;
+  } else {
+    for (int j = r->ord[k]; j > 0; --j) v = v * s + d[j * ny];
+  }
+  return v * s + d[0];
+}
+
 double sr_curve_rate(const sr_rec *r, double x) {
-  double y[SR_MAX_Y], yd[SR_MAX_Y];
+  double y[SR_MAX_Y];
   if (!(x < 0.0) || r->n == 0) return NAN;
   /* y[0] falls along the record (backward in time); first step whose end is at or below x */
   int lo = 0, hi = r->n - 1;
@@ -70,21 +88,16 @@ double sr_curve_rate(const sr_rec *r, double x) {
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k]; /* y0(ta) > x >= y0(tb) */
-  double ya, yb;
-  sr_rec_eval(r, k, ta, y, NULL);
-  ya = y[0];
-  sr_rec_eval(r, k, tb, y, NULL);
-  yb = y[0];
+  double ya = rec_comp(r, k, ta, 0, NULL), yb = rec_comp(r, k, tb, 0, NULL);
   double t = ya != yb ? ta + (tb - ta) * (ya - x) / (ya - yb) : tb;
   for (int it = 0; it < 30; ++it) { /* Newton on the polynomial, kept inside [tb, ta] */
-    sr_rec_eval(r, k, t, y, yd);
-    double f = y[0] - x;
+    double yd0, f = rec_comp(r, k, t, 0, &yd0) - x;
     if (f > 0.0)
       ta = t;
     else
       tb = t;
     if (f == 0.0) break;
-    double tn = yd[0] != 0.0 ? t - f / yd[0] : 0.5 * (ta + tb);
+    double tn = yd0 != 0.0 ? t - f / yd0 : 0.5 * (ta + tb);
     if (!(tn <= fmax(ta, tb) && tn >= fmin(ta, tb))) tn = 0.5 * (ta + tb);
     if (fabs(tn - t) <= 1e-16 * (1.0 + fabs(t))) {
       t = tn;
@@ -92,8 +105,7 @@ double sr_curve_rate(const sr_rec *r, double x) {
     }
     t = tn;
   }
-  sr_rec_eval(r, k, t, y, NULL);
-  return y[1];
+  return rec_comp(r, k, t, 1, NULL);
 }
 
 /* ---------------------------------------------------------------- phase 0 record */
@@ -113,6 +125,7 @@ static double end_root(const sr_model_def *d, const sr_step_ctx *c, const sr_rec
                        double t, double *y) {
   double g[SR_MAX_ROOTS];
   sr_rec_eval(r, k, t, y, NULL);
+  if (d->end_root) return d->end_root(c, t, y);
   if (d->roots(c, 0, t, y, g)) return NAN;
   return g[0];
 }
@@ -122,6 +135,7 @@ static double end_root_at_end(const sr_model_def *d, const sr_step_ctx *c, const
                               double *y) {
   double g[SR_MAX_ROOTS];
   memcpy(y, r->ye + (size_t)k * r->ny, sizeof(double) * r->ny);
+  if (d->end_root) return d->end_root(c, r->te[k], y);
   if (d->roots(c, 0, r->te[k], y, g)) return NAN;
   return g[0];
 }

@@ -7,7 +7,8 @@
  *    rate^2), the margins (but the landing's) and the failure code are sr_step's (away from
  *    the constraints' boundaries), and the memo of phase 0's end gives the same bits as none;
  *  - a full step map with phase 0 from the record (sr_se_full) is sr_step's within 1e-12, and
- *    sr_step's itself where the record cannot answer or the structure is not proven. */
+ *    sr_step's itself where the record cannot answer or the structure is not proven;
+ *  - the built-in models' END function alone (end_root) is roots()' g[0] of phase 0. */
 #include "check.h"
 #include "closed_forms.h"
 #include "sr_struct.h"
@@ -158,6 +159,28 @@ int main(void) {
   CHECK(fq < 1e-12 && fm < 1e-12, "full maps from records off sr_step's: q1 %.3g, margins %.3g", fq,
         fm);
   CHECK(exact, "a step beyond the record is not sr_step's");
+
+  /* a model's END function alone is its roots()' g[0] of phase 0, bitwise */
+  const char *names[] = {"ip", "lip", "legmass"};
+  for (int mi = 0; mi < 3; ++mi) {
+    sr_model *mm = model_or_exit(names[mi]);
+    const sr_model_def *dd = mm->def;
+    CHECK(dd->end_root != NULL, "%s has no end_root", names[mi]);
+    int same = 1;
+    for (int t = 0; t < 200 && dd->end_root; ++t) {
+      double q = 0.2 + urand(), v[2] = {0.1 + urand(), 0.1 + 0.5 * urand()};
+      double y0[SR_MAX_Y], outv[SR_MAX_OUT], mgv[SR_MAX_CON], g[SR_MAX_ROOTS];
+      sr_step_ctx c = {.m = mm, .params = mm->params, .lim = &mm->lim, .q0 = &q, .u = v};
+      CHECK(!dd->begin(&c, y0, outv, mgv), "%s: begin", names[mi]);
+      c.aux[1] = t % 2 && mi == 0 ? 1.0 : c.aux[1]; /* the IP's compression-limit root too */
+      double y[2] = {-1.0 + 2.0 * urand(), 2.0 * urand()}, tt = 2.0 * urand();
+      CHECK(!dd->roots(&c, 0, tt, y, g), "%s: roots", names[mi]);
+      double e = dd->end_root(&c, tt, y);
+      same = same && !memcmp(&e, &g[0], sizeof e);
+    }
+    CHECK(same, "%s: end_root differs from roots()' g[0]", names[mi]);
+    sr_model_free(mm);
+  }
 
   sr_curves_free(&G);
   sr_work_free(w);
