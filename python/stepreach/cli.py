@@ -272,9 +272,10 @@ def _paper(args) -> int:
     """Fig. 2 (no limits) and Fig. 3 (p_max = 0.25, t_min = 0.5) for target 0.3.
 
     With two or more threads both figures are computed at once, each on half of them (the
-    results do not depend on the thread count), and the two PNGs are rendered at once (the
-    Fig. 2 one in a forked process where fork exists). Nothing is written unless both
-    computations succeed."""
+    results do not depend on the thread count), and the two figures' files are written at
+    once (Fig. 2's in a forked process where fork exists); the first computation to finish
+    leaves a core to load matplotlib on. Nothing is written unless both computations
+    succeed."""
     import stepreach
     from .compute import RegionRun, wait_runs
 
@@ -289,7 +290,9 @@ def _paper(args) -> int:
 
     def finished(k, _):
         took[k] = time.monotonic() - t0
-        from . import plot  # noqa: F401  (the first to finish leaves a core idle: import now)
+        from . import plot  # the first to finish leaves a core idle: import now, and load
+
+        plot.warm_up()  # the fonts and the mathtext parser (a forked child inherits them)
 
     if threads >= 2:
         runs = [RegionRun(models[0], 0.3, threads=(threads + 1) // 2, **common)]
@@ -309,9 +312,11 @@ def _paper(args) -> int:
     os.makedirs(args.out, exist_ok=True)  # only now: a failed run leaves no empty folder
     path = lambda name: os.path.join(args.out, name)
 
-    fig2 = lambda: plot.save(plot.regions_figure(free), path("fig2.png"))
+    def fig2():  # Fig. 2's files (in the child: its share of the writing)
+        plot.save(plot.regions_figure(free), path("fig2.png"))
+        free.save(path("fig2.json"))
+
     child = _render_forked(fig2) if threads >= 2 else None
-    free.save(path("fig2.json"))
     lim.save(path("fig3.json"))
     plot.save(plot.limited_regions_figure(lim, free), path("fig3.png"))
     if child is None or not _join_forked(child):

@@ -311,6 +311,32 @@ def _set_ends(wp, kp, count, nu) -> Ends:
     return Ends(w[..., : 1 + nu].copy(), np.vectorize(names.get, otypes=["<U7"])(k))
 
 
+def _extended_sets(r, n, c, N, nu, up, ivp, cnt):
+    """The extended sets of step n, control c at the N grid states, and the controls at their
+    ends: two lists of N arrays (one C call each; the arrays are copies)."""
+    ends_of, sets_of = lib.sr_regions_extended_ends, lib.sr_regions_extended
+    upc, ivc = ffi.cast("const double **", up), ffi.cast("const double **", ivp)
+    array, buffer, empty, f8 = np.ndarray, ffi.buffer, np.empty, np.float64
+    step, wit = [], []
+    for i in range(N):
+        st = ends_of(r, n, c, i, upc, cnt)
+        if st:
+            check(st)
+        k = cnt[0]
+        if not k:
+            wit.append(empty((0, 2, nu)))
+        elif nu == 2:
+            wit.append(array((k, 2, 2), f8, buffer(up[0], 32 * k)).copy())
+        else:
+            wit.append(array((k, 2, 2), f8, buffer(up[0], 32 * k))[..., :nu].copy())
+        st = sets_of(r, n, c, i, ivc, cnt)
+        if st:
+            check(st)
+        k = cnt[0]
+        step.append(array((k, 2), f8, buffer(ivp[0], 16 * k)).copy() if k else empty((0, 2)))
+    return step, wit
+
+
 def _collect(model, r, t, o) -> Regions:
     ns = ffi.new("int *")
     check(lib.sr_regions_steps(r, ns))
@@ -331,14 +357,7 @@ def _collect(model, r, t, o) -> Regions:
     up = ffi.new("double **")
     for n in range(1, K + 1):
         for c in range(len(names)):
-            step, wit = [], []
-            for i in range(N):
-                check(
-                    lib.sr_regions_extended_ends(r, n, c, i, ffi.cast("const double **", up), cnt)
-                )
-                wit.append(_end_controls(up[0], cnt[0])[..., : len(names)])
-                check(lib.sr_regions_extended(r, n, c, i, ivc, cnt))
-                step.append(_intervals(ivp[0], cnt[0]))
+            step, wit = _extended_sets(r, n, c, N, len(names), up, ivp, cnt)
             ext[names[c]].append(step)
             ends[names[c]].append(wit)
     wp, kp = ffi.new("double **"), ffi.new("int32_t **")

@@ -262,7 +262,7 @@ def _polygons(runs):
             if chain and (
                 strip is None
                 or len(strip[2]) != len(chain[-1][3])
-                or not np.array_equal(strip[2], chain[-1][3])
+                or (strip[2] is not chain[-1][3] and not np.array_equal(strip[2], chain[-1][3]))
                 or strip[0] != chain[-1][1]
             ):
                 for j in range(len(chain[0][2])):
@@ -312,16 +312,20 @@ def _outline(runs):
     return segs
 
 
-def _control_extent(reg, name, low=False):
-    """The largest value of control ``name`` in the extended regions, at least 0 (``low``: the
-    smallest, at most 0)."""
+def _control_range(reg, name):
+    """(smallest, largest) value of control ``name`` in the extended regions, at most and at
+    least 0."""
+    f8 = np.dtype(float)
     parts = [
-        np.ravel(np.asarray(a, dtype=float)) for step in reg.extended.get(name, []) for a in step
+        a.reshape(-1) if type(a) is np.ndarray and a.dtype == f8 else np.asarray(a, f8).reshape(-1)
+        for step in reg.extended.get(name, [])
+        for a in step
     ]
     parts = [a for a in parts if a.size]
-    if low:
-        return min(0.0, float(np.min(np.concatenate(parts)))) if parts else 0.0
-    return max(0.0, float(np.max(np.concatenate(parts)))) if parts else 0.0
+    if not parts:
+        return 0.0, 0.0
+    v = np.concatenate(parts)
+    return min(0.0, float(np.min(v))), max(0.0, float(np.max(v)))
 
 
 # ---------------------------------------------------------------- panels
@@ -457,7 +461,7 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
     # (b), (c) extended regions
     for ax, name, letter in panels:
         mname = _MATH_NAMES.get(name, name)
-        ymax, ymin = _control_extent(reg, name), _control_extent(reg, name, low=True)
+        ymin, ymax = _control_range(reg, name)
         if free is not None and name in free.extended:
             _draw_extended(
                 ax,
@@ -471,8 +475,8 @@ def _build(reg, free=None, title=None, max_shades=MAX_SHADES, smooth=True):
                 boundary_lw=0.8,
                 boundary_ls=(0, (4, 2)),
             )
-            ymax = max(ymax, _control_extent(free, name))
-            ymin = min(ymin, _control_extent(free, name, low=True))
+            fmin, fmax = _control_range(free, name)
+            ymax, ymin = max(ymax, fmax), min(ymin, fmin)
         _draw_extended(ax, reg, name, steps, colors, zorder=2.0, smooth=smooth)
         _draw_target(ax, reg)
         ax.set_xlim(x_lo, x_hi)
@@ -573,7 +577,7 @@ def state_action_figure(
     segs = _outline(runs)
     if segs:
         ax.add_collection(LineCollection(segs, colors=_BOUNDARY_COLOR, linewidths=1.2))
-    lo, hi = _control_extent(reg, control, low=True), _control_extent(reg, control)
+    lo, hi = _control_range(reg, control)
     pad = 0.06 * (hi - lo) if hi > lo else 1.0
     ax.set_xlim(float(reg.grid[0]), float(reg.grid[-1]))
     ax.set_ylim(lo - pad if lo < 0 else 0.0, hi + pad)
@@ -902,6 +906,17 @@ def figure3(
     return limited_regions_figure(
         reg_limited, reg_free, title, max_shades=max_shades, smooth=smooth
     )
+
+
+def warm_up() -> None:
+    """Load what drawing the first figure loads (the fonts, the mathtext parser) ahead of it,
+    for a caller with a core to spare (``stepreach paper`` while one figure still computes).
+    Changes no figure: only matplotlib's caches are filled."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = Figure(figsize=(1.0, 1.0))
+    fig.text(0.5, 0.5, r"$\bar{C}_\infty^{x_{st}}$ (a)", fontsize=10)
+    FigureCanvasAgg(fig).draw()
 
 
 def save(fig: Figure, path) -> None:

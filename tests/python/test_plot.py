@@ -216,6 +216,29 @@ def test_save_is_atomic(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]
 
 
+def test_warm_up_loads_the_mathtext_parser_and_changes_no_figure(tmp_path):
+    # each render in a fresh process: one cold, one after warm_up(); the PNGs are the same bytes
+    code = (
+        "import sys, stepreach, stepreach.plot as p, matplotlib.mathtext as mt;"
+        "r = stepreach.Regions.load(sys.argv[1]);"
+        "w = sys.argv[3] == '1';"
+        "assert mt.MathTextParser._parser is None;"
+        "w and p.warm_up();"
+        "assert (mt.MathTextParser._parser is not None) == w, 'warm_up loads the parser';"
+        "p.save(p.limited_regions_figure(r, r), sys.argv[2])"
+    )
+    src = tmp_path / "r.json"
+    synthetic(4, split=True).save(str(src))
+    env = dict(os.environ, MPLBACKEND="Agg")
+    for w in ("0", "1"):
+        subprocess.run(
+            [sys.executable, "-c", code, str(src), str(tmp_path / f"{w}.png"), w],
+            check=True,
+            env=env,
+        )
+    assert (tmp_path / "0.png").read_bytes() == (tmp_path / "1.png").read_bytes()
+
+
 def test_no_pyplot_and_no_steps_refused(tmp_path):
     code = (
         "import sys, stepreach, stepreach.plot as p;"
