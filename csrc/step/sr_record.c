@@ -80,8 +80,12 @@ int sr_rec_step(sr_work *w, double t_end) {
   double *d = r->d + (size_t)r->n * SR_REC_ORD * r->ny, fact = 1.0;
   if (!w->dk && !(w->dk = N_VClone(w->y))) return -1;
   N_Vector dk = w->dk;
-  int q = -1;
-  for (int j = 0; j < SR_REC_ORD; ++j) {
+  int q = -1, qlast = SR_REC_ORD - 1;
+  /* the polynomial's order is the last step's: CVodeGetDky refuses a higher derivative (and
+   * formats an error message for it) */
+  if (CVodeGetLastOrder(w->cv, &qlast) < 0 || qlast < 0 || qlast >= SR_REC_ORD)
+    qlast = SR_REC_ORD - 1;
+  for (int j = 0; j <= qlast; ++j) {
     if (CVodeGetDky(w->cv, tcur, j, dk) < 0) break;
     if (j > 0) fact *= j;
     const double *v = N_VGetArrayPointer(dk);
