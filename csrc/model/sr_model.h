@@ -166,6 +166,7 @@ typedef struct sr_rec {
   int *ord;
   double *cpt, *cpm;
   double *ye;          /* ye[k * ny + i]: y[i] at te[k] on step k's polynomial (filled when done) */
+  double y0[SR_MAX_Y]; /* y at t0 on step 0's polynomial (filled when done) */
   int end;             /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
   unsigned long stamp; /* unique per recording (a record's storage may be recorded again) */
   const struct sr_model *m; /* a record of phase 0 (sr_se_record): its model and section */

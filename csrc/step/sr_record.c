@@ -64,6 +64,7 @@ static int rec_done(sr_rec *r) {
   free(r->ye);
   if (!(r->ye = malloc(sizeof(double) * (size_t)r->n * r->ny))) return -1;
   for (int k = 0; k < r->n; ++k) sr_rec_eval(r, k, r->te[k], r->ye + (size_t)k * r->ny, NULL);
+  sr_rec_eval(r, 0, r->t0, r->y0, NULL);
   return 0;
 }
 

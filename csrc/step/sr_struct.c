@@ -69,7 +69,6 @@ static inline double rec_comp(const sr_rec *r, int k, double t, int i, double *d
 }
 
 double sr_curve_rate(const sr_rec *r, double x) {
-  double y[SR_MAX_Y];
   if (!(x < 0.0) || r->n == 0) return NAN;
   /* y[0] falls along the record (backward in time); first step whose end is at or below x */
   int lo = 0, hi = r->n - 1;
@@ -77,7 +76,7 @@ double sr_curve_rate(const sr_rec *r, double x) {
   /* Between the curve's start and 0: only the curve of q = 0 starts below 0, on the stable
    * manifold next to the equilibrium (sr_model_def.section_start), along which the rate is
    * linear in x to second order (exact for the LIP). */
-  sr_rec_eval(r, 0, r->t0, y, NULL);
+  const double *y = r->y0;
   if (x > y[0]) return y[0] < 0.0 ? y[1] * (x / y[0]) : NAN;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
