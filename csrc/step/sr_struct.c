@@ -115,8 +115,10 @@ int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, s
   if (d->begin(&c, y0, out, mg))
     return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
   int st = sr_record_phase(w, &c, 0, y0, rec);
-  rec->m = m;
-  rec->q0 = s;
+  if (!st) { /* a record that failed part way answers no full step map */
+    rec->m = m;
+    rec->q0 = s;
+  }
   return st;
 }
 
