@@ -246,11 +246,20 @@ static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *
                      sr_se_memo *memo, double *t, double *y, double *mg) {
   int k = 0;
   double ue = c->u[d->end_control], g[SR_MAX_ROOTS];
+  const sr_phase_def *ph0 = &d->phases[0];
   if (memo && memo->r == r && memo->stamp == r->stamp && memo->s == s && memo->ue == ue) {
     if (!memo->ok) return 1;
     k = memo->k;
     *t = memo->t;
     memcpy(y, memo->y, sizeof(double) * d->ny);
+    if (memo->pm_ok) {
+      for (int i = 0; i < ph0->nevents; ++i)
+        if (ph0->events[i].kind == SR_EV_PATH) {
+          mg[ph0->events[i].margin] = memo->pm[ph0->events[i].margin];
+          ++i;
+        }
+      return 0;
+    }
   } else {
     int no = phase0_end(d, c, r, &k, t, y);
     if (memo) {
@@ -263,7 +272,6 @@ static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *
   for (int q = 0; q < r->ncp; ++q)
     if (r->cpt[q] <= *t) j = q;
   const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
-  const sr_phase_def *ph0 = &d->phases[0];
   for (int i = 0; i < ph0->nevents; ++i)
     if (ph0->events[i].kind == SR_EV_PATH) {
       mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
@@ -271,6 +279,14 @@ static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *
     }
   if (d->roots(c, 0, *t, y, g)) return 1;
   fold(ph0, g, mg);
+  if (memo) { /* the entry of (r, s, ue) at hand */
+    for (int i = 0; i < ph0->nevents; ++i)
+      if (ph0->events[i].kind == SR_EV_PATH) {
+        memo->pm[ph0->events[i].margin] = mg[ph0->events[i].margin];
+        ++i;
+      }
+    memo->pm_ok = 1;
+  }
   return 0;
 }
 

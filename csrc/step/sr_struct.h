@@ -46,6 +46,10 @@ typedef struct sr_se_memo {
   double s, ue;
   int ok, k; /* ok 0: the record cannot answer for this value */
   double t, y[SR_MAX_Y];
+  /* pm_ok: pm holds phase 0's path margins up to t (which do not depend on the controls,
+   * sr_model_def.structured) */
+  int pm_ok;
+  double pm[SR_MAX_CON];
 } sr_se_memo;
 
 /* Records phase 0 for state s, ending where control end_control = e_far ends it. */
