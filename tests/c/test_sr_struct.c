@@ -61,7 +61,8 @@ int main(void) {
                 !sr_se_step(m, &rec, s, u, &G, cache, NULL, 1, &o3),
             "again");
       CHECK(!memcmp(&o.q1, &o2.q1, sizeof o.q1) && !memcmp(&o.q1, &o3.q1, sizeof o.q1) &&
-                !memcmp(o.mg, o3.mg, sizeof(double) * d->ncon),
+                !memcmp(o.mg, o3.mg, sizeof(double) * d->ncon) &&
+                !memcmp(o2.mg, o3.mg, sizeof(double) * d->ncon),
             "the memo changes the answer at s %g u (%g, %g)", s, u[0], u[1]);
       double q1, mg[SR_MAX_CON];
       int32_t f;
