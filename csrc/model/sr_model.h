@@ -97,6 +97,9 @@ typedef struct sr_model_def {
   /* ODE right-hand side and root functions of phase k. Return 0, or nonzero to abort. */
   int (*rhs)(const sr_step_ctx *c, int k, double t, const double *y, double *ydot);
   int (*roots)(const sr_step_ctx *c, int k, double t, const double *y, double *g);
+  /* Optional: phase 0's END function alone, the same value as roots()' g[0] for phase 0 (the
+   * structured path locates phase 0's end on its record with it; NULL: roots()). */
+  double (*end_root)(const sr_step_ctx *c, double t, const double *y);
   /* Finite caps on the control box for the region scan, beyond which the model has no
    * viable step (so an unlimited control can be scanned). */
   double scan_cap[SR_MAX_U];
@@ -134,6 +137,12 @@ typedef struct sr_model_def {
   /* Optional, for a definition whose structure holds only for some parameters and limits:
    * nonzero if this instance keeps the promises above (NULL: every instance does). */
   int (*has_structure)(const void *params, const sr_limits *lim);
+  /* phase0_proven = 1: the promise on phase 0 above holds for every instance by the model's
+   * equations (the built-in models), so a step map confirming an endpoint on the structured
+   * path takes phase 0 from the state's record, which is CVODE's own integration of it
+   * (sr_se_full). A user model's claim is checked on samples only: its step maps integrate
+   * phase 0. */
+  int phase0_proven;
   /* Optional: turns path margins the model tracks in a raw form (e.g. minus a squared peak)
    * into the ones finish() reports. finish() calls it itself; the structured path calls it
    * for a step that reaches phase 1, whose finish() it does not call. */
@@ -157,8 +166,11 @@ typedef struct sr_rec {
   int *ord;
   double *cpt, *cpm;
   double *ye;          /* ye[k * ny + i]: y[i] at te[k] on step k's polynomial (filled when done) */
+  double y0[SR_MAX_Y]; /* y at t0 on step 0's polynomial (filled when done) */
   int end;             /* 0: ended by the phase's END event; else SR_FAIL_* that ended it */
   unsigned long stamp; /* unique per recording (a record's storage may be recorded again) */
+  const struct sr_model *m; /* a record of phase 0 (sr_se_record): its model and section */
+  double q0;                /* state (else NULL and 0) */
 } sr_rec;
 
 void sr_rec_free(sr_rec *r);

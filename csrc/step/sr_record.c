@@ -22,6 +22,16 @@ void sr_rec_free(sr_rec *r) {
 void sr_rec_eval(const sr_rec *r, int k, double t, double *y, double *ydot) {
   const double *d = r->d + (size_t)k * SR_REC_ORD * r->ny;
   double s = t - r->tc[k];
+  if (r->ny == 2 && !ydot) { /* the planar models' case: both components at once */
+    double v0 = 0.0, v1 = 0.0;
+    for (int j = r->ord[k]; j >= 0; --j) {
+      v0 = v0 * s + d[2 * j];
+      v1 = v1 * s + d[2 * j + 1];
+    }
+    y[0] = v0;
+    y[1] = v1;
+    return;
+  }
   for (int i = 0; i < r->ny; ++i) {
     double v = 0.0, dv = 0.0;
     for (int j = r->ord[k]; j >= 0; --j) {
@@ -54,6 +64,7 @@ static int rec_done(sr_rec *r) {
   free(r->ye);
   if (!(r->ye = malloc(sizeof(double) * (size_t)r->n * r->ny))) return -1;
   for (int k = 0; k < r->n; ++k) sr_rec_eval(r, k, r->te[k], r->ye + (size_t)k * r->ny, NULL);
+  sr_rec_eval(r, 0, r->t0, r->y0, NULL);
   return 0;
 }
 
@@ -70,8 +81,12 @@ int sr_rec_step(sr_work *w, double t_end) {
   double *d = r->d + (size_t)r->n * SR_REC_ORD * r->ny, fact = 1.0;
   if (!w->dk && !(w->dk = N_VClone(w->y))) return -1;
   N_Vector dk = w->dk;
-  int q = -1;
-  for (int j = 0; j < SR_REC_ORD; ++j) {
+  int q = -1, qlast = SR_REC_ORD - 1;
+  /* the polynomial's order is the last step's: CVodeGetDky refuses a higher derivative (and
+   * formats an error message for it) */
+  if (CVodeGetLastOrder(w->cv, &qlast) < 0 || qlast < 0 || qlast >= SR_REC_ORD)
+    qlast = SR_REC_ORD - 1;
+  for (int j = 0; j <= qlast; ++j) {
     if (CVodeGetDky(w->cv, tcur, j, dk) < 0) break;
     if (j > 0) fact *= j;
     const double *v = N_VGetArrayPointer(dk);

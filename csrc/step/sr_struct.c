@@ -4,6 +4,7 @@
 #include <string.h>
 
 #include "sr_struct.h"
+#include "sr_work.h"
 
 /* ---------------------------------------------------------------- backward curves */
 void sr_curves_free(sr_curves *cs) {
@@ -49,8 +50,25 @@ static double step_start(const sr_rec *r, int k) {
   return k ? r->te[k - 1] : r->t0;
 }
 
+/* Component i of y (and its derivative into *dv, if not NULL) at time t of step k of r: one
+ * component of sr_rec_eval, in the same operations. */
+static inline double rec_comp(const sr_rec *r, int k, double t, int i, double *dv) {
+  const double *d = r->d + (size_t)k * SR_REC_ORD * r->ny + i;
+  double s = t - r->tc[k], v = 0.0, w = 0.0;
+  int ny = r->ny;
+  if (dv) {
+    for (int j = r->ord[k]; j > 0; --j) {
+      w = w * s + j * d[j * ny];
+      v = v * s + d[j * ny];
+    }
+    *dv = w;
+  } else {
+    for (int j = r->ord[k]; j > 0; --j) v = v * s + d[j * ny];
+  }
+  return v * s + d[0];
+}
+
 double sr_curve_rate(const sr_rec *r, double x) {
-  double y[SR_MAX_Y], yd[SR_MAX_Y];
   if (!(x < 0.0) || r->n == 0) return NAN;
   /* y[0] falls along the record (backward in time); first step whose end is at or below x */
   int lo = 0, hi = r->n - 1;
@@ -58,7 +76,7 @@ double sr_curve_rate(const sr_rec *r, double x) {
   /* Between the curve's start and 0: only the curve of q = 0 starts below 0, on the stable
    * manifold next to the equilibrium (sr_model_def.section_start), along which the rate is
    * linear in x to second order (exact for the LIP). */
-  sr_rec_eval(r, 0, r->t0, y, NULL);
+  const double *y = r->y0;
   if (x > y[0]) return y[0] < 0.0 ? y[1] * (x / y[0]) : NAN;
   while (lo < hi) {
     int mid = (lo + hi) / 2;
@@ -69,21 +87,16 @@ double sr_curve_rate(const sr_rec *r, double x) {
   }
   int k = lo;
   double ta = step_start(r, k), tb = r->te[k]; /* y0(ta) > x >= y0(tb) */
-  double ya, yb;
-  sr_rec_eval(r, k, ta, y, NULL);
-  ya = y[0];
-  sr_rec_eval(r, k, tb, y, NULL);
-  yb = y[0];
+  double ya = rec_comp(r, k, ta, 0, NULL), yb = rec_comp(r, k, tb, 0, NULL);
   double t = ya != yb ? ta + (tb - ta) * (ya - x) / (ya - yb) : tb;
   for (int it = 0; it < 30; ++it) { /* Newton on the polynomial, kept inside [tb, ta] */
-    sr_rec_eval(r, k, t, y, yd);
-    double f = y[0] - x;
+    double yd0, f = rec_comp(r, k, t, 0, &yd0) - x;
     if (f > 0.0)
       ta = t;
     else
       tb = t;
     if (f == 0.0) break;
-    double tn = yd[0] != 0.0 ? t - f / yd[0] : 0.5 * (ta + tb);
+    double tn = yd0 != 0.0 ? t - f / yd0 : 0.5 * (ta + tb);
     if (!(tn <= fmax(ta, tb) && tn >= fmin(ta, tb))) tn = 0.5 * (ta + tb);
     if (fabs(tn - t) <= 1e-16 * (1.0 + fabs(t))) {
       t = tn;
@@ -91,8 +104,7 @@ double sr_curve_rate(const sr_rec *r, double x) {
     }
     t = tn;
   }
-  sr_rec_eval(r, k, t, y, NULL);
-  return y[1];
+  return rec_comp(r, k, t, 1, NULL);
 }
 
 /* ---------------------------------------------------------------- phase 0 record */
@@ -102,13 +114,19 @@ int sr_se_record(const sr_model *m, sr_work *w, double s, const double *u_far, s
   sr_step_ctx c = {.m = m, .params = m->params, .lim = &m->lim, .q0 = &s, .u = u_far};
   if (d->begin(&c, y0, out, mg))
     return sr_set_error(SR_EINTERNAL, "model '%s': begin failed", d->name);
-  return sr_record_phase(w, &c, 0, y0, rec);
+  int st = sr_record_phase(w, &c, 0, y0, rec);
+  if (!st) { /* a record that failed part way answers no full step map */
+    rec->m = m;
+    rec->q0 = s;
+  }
+  return st;
 }
 
 static double end_root(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r, int k,
                        double t, double *y) {
   double g[SR_MAX_ROOTS];
   sr_rec_eval(r, k, t, y, NULL);
+  if (d->end_root) return d->end_root(c, t, y);
   if (d->roots(c, 0, t, y, g)) return NAN;
   return g[0];
 }
@@ -118,6 +136,7 @@ static double end_root_at_end(const sr_model_def *d, const sr_step_ctx *c, const
                               double *y) {
   double g[SR_MAX_ROOTS];
   memcpy(y, r->ye + (size_t)k * r->ny, sizeof(double) * r->ny);
+  if (d->end_root) return d->end_root(c, r->te[k], y);
   if (d->roots(c, 0, r->te[k], y, g)) return NAN;
   return g[0];
 }
@@ -220,6 +239,57 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
   return 0;
 }
 
+/* Phase 0's end on record r for the controls of c (begin() done): time *t, state y, and
+ * phase 0's path minima up to it in mg (from the last checkpoint at or before t, then the
+ * value at t). 0, or 1 if the record cannot answer. */
+static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *r, double s,
+                     sr_se_memo *memo, double *t, double *y, double *mg) {
+  int k = 0;
+  double ue = c->u[d->end_control], g[SR_MAX_ROOTS];
+  const sr_phase_def *ph0 = &d->phases[0];
+  if (memo && memo->r == r && memo->stamp == r->stamp && memo->s == s && memo->ue == ue) {
+    if (!memo->ok) return 1;
+    k = memo->k;
+    *t = memo->t;
+    memcpy(y, memo->y, sizeof(double) * d->ny);
+    if (memo->pm_ok) {
+      for (int i = 0; i < ph0->nevents; ++i)
+        if (ph0->events[i].kind == SR_EV_PATH) {
+          mg[ph0->events[i].margin] = memo->pm[ph0->events[i].margin];
+          ++i;
+        }
+      return 0;
+    }
+  } else {
+    int no = phase0_end(d, c, r, &k, t, y);
+    if (memo) {
+      *memo = (sr_se_memo){.r = r, .stamp = r->stamp, .s = s, .ue = ue, .ok = !no, .k = k, .t = *t};
+      memcpy(memo->y, y, sizeof(double) * d->ny);
+    }
+    if (no) return 1;
+  }
+  int j = 0;
+  for (int q = 0; q < r->ncp; ++q)
+    if (r->cpt[q] <= *t) j = q;
+  const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
+  for (int i = 0; i < ph0->nevents; ++i)
+    if (ph0->events[i].kind == SR_EV_PATH) {
+      mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
+      ++i;
+    }
+  if (d->roots(c, 0, *t, y, g)) return 1;
+  fold(ph0, g, mg);
+  if (memo) { /* the entry of (r, s, ue) at hand */
+    for (int i = 0; i < ph0->nevents; ++i)
+      if (ph0->events[i].kind == SR_EV_PATH) {
+        memo->pm[ph0->events[i].margin] = mg[ph0->events[i].margin];
+        ++i;
+      }
+    memo->pm_ok = 1;
+  }
+  return 0;
+}
+
 int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, const sr_curves *G,
                double *cache, sr_se_memo *memo, int want_q1, sr_se_out *o) {
   const sr_model_def *d = m->def;
@@ -229,34 +299,8 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, co
   for (int i = 0; i < d->ncon; ++i) mg[i] = NAN;
   for (int i = 0; i < d->nout; ++i) out[i] = 0.0;
   if (r->n == 0 || d->begin(&c, y0, out, mg)) return 1;
-  int k = 0;
-  double t = 0.0, ue = u[d->end_control];
-  if (memo && memo->r == r && memo->stamp == r->stamp && memo->s == s && memo->ue == ue) {
-    if (!memo->ok) return 1;
-    k = memo->k;
-    t = memo->t;
-    memcpy(y, memo->y, sizeof(double) * d->ny);
-  } else {
-    int no = phase0_end(d, &c, r, &k, &t, y);
-    if (memo) {
-      *memo = (sr_se_memo){.r = r, .stamp = r->stamp, .s = s, .ue = ue, .ok = !no, .k = k, .t = t};
-      memcpy(memo->y, y, sizeof(double) * d->ny);
-    }
-    if (no) return 1;
-  }
-  /* path minima up to t: the last checkpoint at or before t, then the value at t */
-  int j = 0;
-  for (int q = 0; q < r->ncp; ++q)
-    if (r->cpt[q] <= t) j = q;
-  const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
-  const sr_phase_def *ph0 = &d->phases[0];
-  for (int i = 0; i < ph0->nevents; ++i)
-    if (ph0->events[i].kind == SR_EV_PATH) {
-      mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
-      ++i;
-    }
-  if (d->roots(&c, 0, t, y, g)) return 1;
-  fold(ph0, g, mg);
+  double t = 0.0;
+  if (se_phase0(d, &c, r, s, memo, &t, y, mg)) return 1;
   int tr = d->transition(&c, 0, t, y, yn, out, mg);
   if (tr < 0) return sr_set_error(SR_EINTERNAL, "model '%s': transition failed", d->name);
   o->landed = 0;
@@ -294,4 +338,24 @@ int sr_se_step(const sr_model *m, const sr_rec *r, double s, const double *u, co
       mg[i] = SR_UNREACHED;
   o->failure = code;
   return 0;
+}
+
+/* ---------------------------------------------------------------- full step maps */
+typedef struct {
+  const sr_rec *r;
+  sr_se_memo *memo;
+} full_arg;
+
+static int full_phase0(void *arg, sr_step_ctx *c, double *t, double *y, double *mg) {
+  const full_arg *a = arg;
+  return se_phase0(c->m->def, c, a->r, c->q0[0], a->memo, t, y, mg);
+}
+
+int sr_se_full(const sr_model *m, sr_work *w, const sr_rec *r, double s, const double *u,
+               sr_se_memo *memo, double *q1, double *mg, int32_t *failure) {
+  const sr_model_def *d = m->def;
+  if (!d->phase0_proven || r->m != m || r->n == 0 || memcmp(&r->q0, &s, sizeof s) || d->nq != 1)
+    return sr_step(m, w, &s, u, q1, NULL, mg, failure);
+  full_arg a = {.r = r, .memo = memo};
+  return sr_step_p0(m, w, &s, u, full_phase0, &a, q1, NULL, mg, failure);
 }
