@@ -31,8 +31,17 @@ find_package(OpenMP QUIET COMPONENTS C)
 if(NOT TARGET OpenMP::OpenMP_C)
   add_library(OpenMP::OpenMP_C INTERFACE IMPORTED)
 endif()
+# CVODE built at -O3 by python/setup.sh (Debian's libsundials is compiled without optimisation)
+# is taken first where it is there.
+set(SR_SUNDIALS_PREFIX "${CMAKE_CURRENT_SOURCE_DIR}/build/sundials" CACHE PATH
+  "a SUNDIALS install looked for before the system's")
+if(EXISTS "${SR_SUNDIALS_PREFIX}/lib/cmake/sundials/SUNDIALSConfig.cmake")
+  set(SUNDIALS_DIR "${SR_SUNDIALS_PREFIX}/lib/cmake/sundials" CACHE PATH "" FORCE)
+  set(SR_SUNDIALS_RPATH "${SR_SUNDIALS_PREFIX}/lib") # the installed module finds it there
+endif()
 find_package(SUNDIALS 6.4 REQUIRED CONFIG
   COMPONENTS cvode nvecserial sunnonlinsolfixedpoint)
+message(STATUS "stepreach: SUNDIALS ${SUNDIALS_VERSION} from ${SUNDIALS_DIR}")
 find_package(NLopt 2.7 REQUIRED CONFIG)
 find_package(Threads REQUIRED)
 
@@ -76,6 +85,9 @@ if(SKBUILD)
     COMMENT "cffi: generating ${FFI_C}")
   python_add_library(_stepreach_ffi MODULE WITH_SOABI ${FFI_C})
   target_link_libraries(_stepreach_ffi PRIVATE stepreach_core)
+  if(SR_SUNDIALS_RPATH)
+    set_target_properties(_stepreach_ffi PROPERTIES INSTALL_RPATH "${SR_SUNDIALS_RPATH}")
+  endif()
   install(TARGETS _stepreach_ffi DESTINATION stepreach)
 endif()
 

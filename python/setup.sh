@@ -26,6 +26,43 @@ fi
 .venv/bin/python -m pip install -q --upgrade pip
 # build requirements in the venv too, so that tests/run.sh can rebuild without isolation
 .venv/bin/python -m pip install -q "scikit-build-core>=0.10" "cffi>=2.0"
+# Debian bookworm's libsundials 6.4.1 is compiled without optimisation (-O0); CVODE built from
+# Debian's own source of the same release at -O3 (Release) takes about half the time and gives
+# the same bits. It goes into build/sundials, where CMakeLists.txt looks first
+# (SR_SUNDIALS_PREFIX); where it cannot be built, the system's is used.
+SUNDIALS_SRC=sundials_6.4.1+dfsg1.orig.tar.xz
+SUNDIALS_SHA256=c61157f1d4be06c704bea40cb131eb63ba2dada161989071604d0a0959cdf04a
+SUNDIALS_URL=http://deb.debian.org/debian/pool/main/s/sundials/$SUNDIALS_SRC
+build_sundials() {
+  local dir=build/sundials-src
+  rm -rf "$dir" build/sundials && mkdir -p "$dir"
+  .venv/bin/python - "$SUNDIALS_URL" "$dir/src.tar.xz" "$SUNDIALS_SHA256" <<'PYEOF' || return 1
+import hashlib, sys, urllib.request
+url, out, sha = sys.argv[1:]
+data = urllib.request.urlopen(url, timeout=120).read()
+if hashlib.sha256(data).hexdigest() != sha:
+    sys.exit(f"setup: {url}: sha256 does not match")
+open(out, "wb").write(data)
+PYEOF
+  tar -xJf "$dir/src.tar.xz" -C "$dir" --strip-components=1 || return 1
+  cmake -S "$dir" -B "$dir/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+    -DCMAKE_INSTALL_PREFIX="$PWD/build/sundials" -DCMAKE_INSTALL_LIBDIR=lib \
+    -DBUILD_CVODE=ON -DBUILD_ARKODE=OFF -DBUILD_CVODES=OFF -DBUILD_IDA=OFF -DBUILD_IDAS=OFF \
+    -DBUILD_KINSOL=OFF -DBUILD_SHARED_LIBS=ON -DBUILD_STATIC_LIBS=OFF \
+    -DEXAMPLES_ENABLE_C=OFF -DEXAMPLES_INSTALL=OFF \
+    > "$dir/configure.log" 2>&1 || return 1
+  cmake --build "$dir/build" > "$dir/build.log" 2>&1 || return 1
+  cmake --install "$dir/build" > "$dir/install.log" 2>&1 || return 1
+  echo "$SUNDIALS_SHA256" > build/sundials/.source-sha256
+  rm -rf "$dir"
+}
+if [ "$(cat build/sundials/.source-sha256 2>/dev/null)" != "$SUNDIALS_SHA256" ]; then
+  echo "setup: building CVODE (SUNDIALS 6.4.1, Debian's source) at -O3 into build/sundials"
+  if ! build_sundials; then
+    rm -rf build/sundials
+    echo "setup: warning: could not build CVODE (logs in build/sundials-src); using the system's" >&2
+  fi
+fi
 .venv/bin/python -m pip install -q --no-build-isolation ".[test,sweep]"
 echo "setup: installed stepreach $(.venv/bin/python -c 'import stepreach; print(stepreach.__version__)') into .venv"
 
