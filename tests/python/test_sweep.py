@@ -140,6 +140,30 @@ def test_killed_worker_sweep_completes_every_point_once(serial, tmp_path):
     assert pids[0] not in {l["worker"] for l in log[1:]}  # the killed worker wrote no later point
 
 
+def test_a_result_the_cluster_loses_is_computed_again(serial, tmp_path, monkeypatch):
+    """A worker killed while its result is gathered can make the client's Future.result
+    raise (distributed: "Couldn't gather keys ... rescheduling", then a RuntimeError from its
+    event loop): the point is submitted again, not the sweep failed; a point's own error is
+    still raised (test_failed_point_is_recorded_not_retried_and_other_errors_stop)."""
+    import distributed
+
+    real, lost = distributed.Future.result, []
+
+    def result(self, *a, **kw):
+        if not lost:
+            lost.append(self.key)
+            raise RuntimeError("bound to a different event loop")
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(distributed.Future, "result", result)
+    path = str(tmp_path / "lost.zarr")
+    ds = run(path, workers=2)
+    assert len(lost) == 1 and ds.attrs["points_computed"] == N
+    same(ds, serial[0])
+    log = sweeps.read_log(path)
+    assert sorted(tuple(l["index"]) for l in log) == sorted(np.ndindex(3, 3))  # each once
+
+
 def _cli_sweep(store, *extra):
     args = "--p-max 0.1,0.25,0.4 --t-min 0.4,0.6,0.8 --target 0.3 --grid 10 --max-steps 3"
     args += " --tol 1e-6 --scan 8"

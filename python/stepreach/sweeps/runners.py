@@ -249,19 +249,39 @@ class Dask:
                 raise
         self.futs = []
 
+    MAX_RESUBMITS = 3  # per point, where the cluster lost its result (not where it failed)
+
+    def _submit(self, t):
+        # models travel as their spec (pickled by value), the task function by reference
+        return self.client.submit(
+            point_task, t, pure=False, key=f"stepreach-point-{t[0]}-{uuid.uuid4().hex[:8]}"
+        )
+
     def run(self, tasks):
         import distributed
 
-        # models travel as their spec (pickled by value), the task function by reference
-        self.futs = [
-            self.client.submit(
-                point_task, t, pure=False, key=f"stepreach-point-{t[0]}-{uuid.uuid4().hex[:8]}"
-            )
-            for t in tasks
-        ]
-        for f in distributed.as_completed(self.futs):
-            res = f.result()
-            f.release()
+        task_of = {}
+        for t in tasks:
+            f = self._submit(t)
+            task_of[f.key] = (t, 0)
+            self.futs.append(f)
+        done = distributed.as_completed(self.futs)
+        for f in done:
+            try:
+                res = f.result()
+            except Exception:
+                # the point's own error is raised; a result the cluster lost on the way (a
+                # worker killed while its result was gathered) is computed again
+                t, n = task_of[f.key]
+                if f.status == "error" or n >= self.MAX_RESUBMITS:
+                    raise
+                g = self._submit(t)
+                task_of[g.key] = (t, n + 1)
+                self.futs.append(g)
+                done.add(g)
+                continue
+            finally:
+                f.release()
             yield res
 
     def cancel(self):
