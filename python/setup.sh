@@ -36,16 +36,19 @@ SUNDIALS_URL=http://deb.debian.org/debian/pool/main/s/sundials/$SUNDIALS_SRC
 build_sundials() {
   local dir=build/sundials-src
   rm -rf "$dir" build/sundials && mkdir -p "$dir"
-  .venv/bin/python - "$SUNDIALS_URL" "$dir/src.tar.xz" "$SUNDIALS_SHA256" <<'PYEOF' || return 1
-import hashlib, sys, urllib.request
+  # fetched and unpacked by Python (a minimal Debian has neither curl nor xz)
+  .venv/bin/python - "$SUNDIALS_URL" "$dir" "$SUNDIALS_SHA256" <<'PYEOF' || return 1
+import hashlib, io, sys, tarfile, urllib.request
 url, out, sha = sys.argv[1:]
 data = urllib.request.urlopen(url, timeout=120).read()
 if hashlib.sha256(data).hexdigest() != sha:
     sys.exit(f"setup: {url}: sha256 does not match")
-open(out, "wb").write(data)
+with tarfile.open(fileobj=io.BytesIO(data), mode="r:xz") as tar:
+    safe = {"filter": "data"} if hasattr(tarfile, "data_filter") else {}  # Python >= 3.11.4
+    tar.extractall(out, **safe)
 PYEOF
-  tar -xJf "$dir/src.tar.xz" -C "$dir" --strip-components=1 || return 1
-  cmake -S "$dir" -B "$dir/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
+  local src=("$dir"/sundials-*)
+  cmake -S "${src[0]}" -B "$dir/build" -G Ninja -DCMAKE_BUILD_TYPE=Release \
     -DCMAKE_INSTALL_PREFIX="$PWD/build/sundials" -DCMAKE_INSTALL_LIBDIR=lib \
     -DBUILD_CVODE=ON -DBUILD_ARKODE=OFF -DBUILD_CVODES=OFF -DBUILD_IDA=OFF -DBUILD_IDAS=OFF \
     -DBUILD_KINSOL=OFF -DBUILD_SHARED_LIBS=ON -DBUILD_STATIC_LIBS=OFF \
