@@ -247,23 +247,28 @@ static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const do
 }
 
 /* The box edge beyond a search's best: when the bracket's far line vn is the box edge and the
- * best confirmed point stops short of it, the edge is tried from the best (control c held at
- * the edge, the other searched from the best's): a landing flat to rounding along c leaves the
+ * best confirmed point stops short of it, a landing flat to rounding along c can leave the
  * scan's samples on the edge line just outside T and the search's optimum anywhere in the
- * bracket (docs/regions.md, "Rules": "The box edge beyond a search's best"). 1 with best and
- * *j moved to the edge, 0 if the edge is not confirmed, -1 on an error. */
-static int edge_beyond_best(const ivset *T, int c, prob_t *P, double vn, double *best, int *j) {
-  double start[2] = {best[0], best[1]}, b2[2];
-  start[c] = vn;
-  int j2 = *j;
-  prob_t Q = *P; /* the edge's search: a bracket of its own */
-  Q.lb[c] = Q.ub[c] = vn;
-  int ok = sre_best_endpoint(&Q, T, c ^ 1, 0, 1, start, &j2, b2, &j2, NULL, NULL, NULL);
+ * bracket. The end moves to the edge where the steps with the best's other control at the
+ * edge and halfway to it are confirmed too (the same landing along the segment; a sliver on
+ * the edge line alone does not move it) (docs/regions.md, "Rules": "The box edge beyond a
+ * search's best"). 1 with best moved to the edge, 0 if not, -1 on an error. */
+static int edge_beyond_best(const ivset *T, int c, prob_t *P, double vn, int j, double *best) {
+  double edge[2] = {best[0], best[1]}, mid[2] = {best[0], best[1]}, ctol = P->wk->E->ctol;
+  edge[c] = vn;
+  mid[c] = 0.5 * (best[c] + vn);
+  prob_t Q = *P; /* the two steps: a bracket of their own, in the best's target interval */
+  Q.a = T->v[j].lo;
+  Q.b = T->v[j].hi;
+  Q.j = j;
+  Q.lb[c] = fmin(vn, best[c]);
+  Q.ub[c] = fmax(vn, best[c]);
+  int ok = sre_prob_confirm(&Q, mid, ctol);
+  if (ok && !Q.err) ok = sre_prob_confirm(&Q, edge, ctol);
   sre_prob_take_evals(P, &Q);
-  if (ok <= 0) return ok;
-  memcpy(best, b2, sizeof b2);
-  *j = j2;
-  return 1;
+  if (P->err) return -1;
+  if (ok) best[c] = vn;
+  return ok;
 }
 
 /* Starts of the inner neighbour line: the starts of line ti (inside the piece) that lie far
@@ -492,7 +497,7 @@ static int refine_side(worker_t *wk, const sre_state_t *gs, const ivset *T, int 
     }
     if (!ok) return 0; /* this side stays unconfirmed */
     if ((tn == 0 || tn == M - 1) && best[c] != vn) {
-      int oe = edge_beyond_best(T, c, P, vn, best, &j);
+      int oe = edge_beyond_best(T, c, P, vn, j, best);
       if (oe < 0) return -1;
       if (oe) plain = from_prior = 0; /* its start is the best's: not noted */
     }
