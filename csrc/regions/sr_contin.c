@@ -35,28 +35,29 @@ int sre_contin_anchor(const engine_t *E, size_t i) {
 }
 
 int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c, int side,
-                           int q, int at, double margin, double rate) {
-  /* one unit of q off its bound, and the objective's gain t (the step of c along the
-   * objective's direction) that each active constraint, linearised, allows: a t + b <= 0 */
+                           int q, int at, double margin, double step, double rate) {
+  /* a step of q off its bound by step, and the objective's gain t (the step of c along the
+   * objective's direction) that each constraint near active, linearised with its slack,
+   * allows: cv + a t + b step <= 0 */
   double dir = side ? 1.0 : -1.0, qin = at ? -1.0 : 1.0, lo = -INFINITY, hi = INFINITY;
   int any = 0;
   for (int m = 0; m < ncon + 2; ++m) {
     int eq = point && m == ncon; /* the point target's landing: one equality */
     if (point && m == ncon + 1) continue;
     if (!eq && !(cv[m] > -margin)) continue;
-    double a = g[3 * m + c] * dir, b = g[3 * m + q] * qin;
-    if (!isfinite(a) || !isfinite(b)) return 0;
+    double a = g[3 * m + c] * dir, r = -cv[m] - g[3 * m + q] * qin * step; /* a t <= r */
+    if (!isfinite(a) || !isfinite(r)) return 0;
     any = 1;
-    if (a > 0.0) hi = fmin(hi, -b / a);
-    if (a < 0.0) lo = fmax(lo, -b / a);
-    if (eq && a > 0.0) lo = fmax(lo, -b / a);
-    if (eq && a < 0.0) hi = fmin(hi, -b / a);
-    if (a == 0.0 && (eq ? b != 0.0 : b > 0.0)) return 1; /* off the bound nothing is feasible */
-    if (a == 0.0 && eq) return 0;                        /* the landing ignores c: degenerate */
+    if (a > 0.0) hi = fmin(hi, r / a);
+    if (a < 0.0) lo = fmax(lo, r / a);
+    if (eq && a > 0.0) lo = fmax(lo, r / a);
+    if (eq && a < 0.0) hi = fmin(hi, r / a);
+    if (a == 0.0 && eq) return 0;      /* the landing ignores c: degenerate */
+    if (a == 0.0 && r < 0.0) return 1; /* off the bound nothing is feasible */
   }
   if (!any) return 0;
-  if (lo > hi) return 1; /* off the bound nothing is feasible (to first order) */
-  return hi < -rate;     /* the most the objective gains off the bound is a loss */
+  if (lo > hi) return 1;    /* off the bound nothing is feasible (to first order) */
+  return hi < -rate * step; /* the most the objective gains off the bound is a loss */
 }
 
 /* The slopes of prev noted for control c's end at u, searched along jv, or NULL. */
@@ -102,7 +103,8 @@ static int along_bound(prob_t *P, int c, int side, int q, int at, const double *
     if (sre_prob_grad(&K, b, cv, g)) return -1;
     sre_prob_take_evals(P, &K);
     for (int k = 0; k < m; ++k) g[3 * k + c] = gv[k];
-    if (!sre_contin_bound_holds(cv, g, P->ncon, point, c, side, q, at, margin, SRE_CONTIN_RATE))
+    if (!sre_contin_bound_holds(cv, g, P->ncon, point, c, side, q, at, margin, 10.0 * E->tol,
+                                SRE_CONTIN_RATE))
       return 0;
     ok = sre_prob_confirm(P, b, E->ctol);
     if (P->err) return -1;
@@ -121,7 +123,8 @@ static int along_bound(prob_t *P, int c, int side, int q, int at, const double *
   prob_t K = *P;
   if (sre_prob_grad(&K, b, cv, g)) return -1;
   sre_prob_take_evals(P, &K);
-  if (!sre_contin_bound_holds(cv, g, P->ncon, point, c, side, q, at, margin, SRE_CONTIN_RATE))
+  if (!sre_contin_bound_holds(cv, g, P->ncon, point, c, side, q, at, margin, 10.0 * E->tol,
+                              SRE_CONTIN_RATE))
     return 0;
   memcpy(best, b, sizeof b);
   return 1;

@@ -79,13 +79,13 @@ int sre_contin_kinds_change(const engine_t *E, size_t i, const point_out_t *a, c
  * Its answer is taken when the bound stays active for the search over the whole box: at the
  * point, with constraint values cv (ncon + 2, NLopt's c <= 0 form; point: the target is a point,
  * whose landing is one equality, constraint ncon) and gradients g (g[3 k + j]), the constraints
- * active there (above -margin; the point target's landing always), linearised, let a unit step
- * of q off its bound (at 0: the lower one) gain at most -rate in the objective (side 1: control
- * c's largest), or let no such step be feasible. 1 if so, 0 if not (then the whole box is
- * searched). */
+ * near active there (above -margin; the point target's landing always), linearised with their
+ * slack, let a step of q off its bound (at 0: the lower one) by step gain at most
+ * -rate * step in the objective (side 1: control c's largest), or let no such step be
+ * feasible. 1 if so, 0 if not (then the whole box is searched). */
 #define SRE_CONTIN_RATE 1e-3
 int sre_contin_bound_holds(const double *cv, const double *g, int ncon, int point, int c, int side,
-                           int q, int at, double margin, double rate);
+                           int q, int at, double margin, double step, double rate);
 /* Whether a and b have the same pieces, their ends within tol, in the first nc controls. */
 int sre_contin_same(const point_out_t *a, const point_out_t *b, int nc, double tol);
 

@@ -432,6 +432,19 @@ int sre_prob_grad(prob_t *P, const double *v, double *c, double *g) {
   return 0;
 }
 
+/* An end the secant method reached on slopes inherited from the state before only: a stale
+ * slope could make it look converged short of the end, so the step tol beyond it (inside the
+ * box) must not be feasible to NLopt's tolerance. 1 if so (the end stands), 0 if not (the
+ * caller searches), -1 on an error. */
+static int secant_end_beyond(prob_t *P, int jv, double dir, const double *end) {
+  double w[3] = {end[0], end[1], 0.0};
+  w[jv] += dir * P->wk->E->tol;
+  if (!(w[jv] > P->lb[jv] && w[jv] < P->ub[jv])) return 1; /* beyond is off the box */
+  int ok = prob_check(P, w, nlopt_ctol(P), NULL, 0, NULL);
+  if (P->err) return -1;
+  return !ok;
+}
+
 int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, const double *g0,
                    double *best, double *gv) {
   double xtol = 0.01 * P->wk->E->tol, ct = nlopt_ctol(P), v[3], dir = side ? 1.0 : -1.0;
@@ -444,11 +457,14 @@ int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, 
   if (prob_eval(P, v, !g0)) return -1;
   for (int k = 0; k < m; ++k) gv[k] = g0 ? g0[k] : P->g[3 * k + jv];
   double cp[SR_MAX_CON + 2], vp = v[jv];
+  int measured = !g0; /* a slope measured at this state (g0: inherited from the state before) */
   for (int it = 0; it < 8; ++it) {
     /* the slopes from the last two points (secant) where the step was long enough to resolve
      * them, else the difference's */
-    if (it > 0 && fabs(v[jv] - vp) > 1e3 * xtol)
+    if (it > 0 && fabs(v[jv] - vp) > 1e3 * xtol) {
       for (int k = 0; k < m; ++k) gv[k] = (P->c[k] - cp[k]) / (v[jv] - vp);
+      measured = 1;
+    }
     /* the first root along the objective's direction of the constraints that hold it back
      * (the point target's landing: its root, either way), on the slopes gv */
     double t = INFINITY, need = -INFINITY;
@@ -471,7 +487,7 @@ int sre_secant_end(prob_t *P, int jv, int side, int point, const double *start, 
     for (int k = 0; k < m && feas; ++k) feas = P->c[k] <= ct;
     if (fabs(t) <= xtol && feas) { /* converged at v */
       memcpy(best, v, sizeof(double) * 2);
-      return 1;
+      return measured ? 1 : secant_end_beyond(P, jv, dir, best);
     }
     double w = v[jv] + dir * t;
     if (!(w > P->lb[jv] && w < P->ub[jv])) return 0; /* at the box edge: not this way */

@@ -199,52 +199,70 @@ static void block_sizes(void) {
  * push-off down takes the step length back when the constraint grows as the push-off falls. */
 static void bound_by_hand(void) {
   double cv[4] = {-1.0, -1.0, 0.0, -0.1}, g[12] = {0};
-  double margin = 1e-6, rate = SRE_CONTIN_RATE;
+  double margin = 1e-6, step = 1e-7, rate = SRE_CONTIN_RATE;
   g[3 * 2 + 0] = 1.0;  /* the landing's lower constraint grows with the step length */
   g[3 * 2 + 1] = -0.5; /* and as the push-off falls */
-  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "the bound holds");
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate), "the bound holds");
   g[3 * 2 + 1] = 0.5;
-  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate),
         "off the bound the step length grows: the whole box is searched");
   g[3 * 2 + 1] = -1e-5;
-  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "a gain below rate");
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate), "a gain below rate");
   g[3 * 2 + 1] = -0.5;
   /* a second active constraint: the compression margin, 0 along the whole bound (its rate
    * along the step length roundoff), growing off it: the bound still holds */
   cv[0] = -1e-12;
   g[0] = 1e-9;
   g[1] = 2.0;
-  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate),
         "a second constraint that lets go off the bound");
   g[0] = 1.0; /* a second constraint that allows more off the bound than the first */
   g[1] = 0.3;
-  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "the tighter one decides");
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate),
+        "the tighter one decides");
   g[1] = -2.0; /* one that forbids the step off the bound that the landing allows */
   g[3 * 2 + 1] = 0.5;
-  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate),
         "the tighter one forbids what the other allows");
   g[1] = 0.0;
   g[0] = 0.0;
   g[3 * 2 + 1] = -0.5;
   cv[0] = -1.0;
   cv[2] = -1.0;
-  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate), "none active");
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate), "none active");
   cv[2] = 0.0;
   g[3 * 2 + 0] = -1.0;
-  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, rate),
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 1, 1, 1, margin, step, rate),
         "an inequality that does not hold the objective back");
   /* the smallest step length (side 0) with the push-off on its lower bound (at 0) */
   g[3 * 2 + 1] = 0.5;
-  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 0, 1, 0, margin, rate), "the lower bound holds");
+  CHECK(sre_contin_bound_holds(cv, g, 2, 0, 0, 0, 1, 0, margin, step, rate),
+        "the lower bound holds");
   g[3 * 2 + 1] = -0.5;
-  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 0, 1, 0, margin, rate), "the lower bound lets go");
+  CHECK(!sre_contin_bound_holds(cv, g, 2, 0, 0, 0, 1, 0, margin, step, rate),
+        "the lower bound lets go");
   /* a point target: the landing is one equality, active whatever its gradient's sign */
   double pv[4] = {-1.0, -1.0, 0.0, 0.0};
   g[3 * 2 + 0] = -1.0;
   g[3 * 2 + 1] = 0.5;
-  CHECK(sre_contin_bound_holds(pv, g, 2, 1, 0, 1, 1, 1, margin, rate), "point target: holds");
+  CHECK(sre_contin_bound_holds(pv, g, 2, 1, 0, 1, 1, 1, margin, step, rate), "point target: holds");
   g[3 * 2 + 1] = -0.5;
-  CHECK(!sre_contin_bound_holds(pv, g, 2, 1, 0, 1, 1, 1, margin, rate), "point target: lets go");
+  CHECK(!sre_contin_bound_holds(pv, g, 2, 1, 0, 1, 1, 1, margin, step, rate),
+        "point target: lets go");
+  /* a constraint near active but with slack does not hold the end back: the landing lets
+   * the step length grow off the bound, and a margin 0.05 from its bound (within a margin of
+   * 0.1), growing as fast off the bound, leaves that room (without its slack it would forbid
+   * the step: the bound would hold) */
+  double sv[4] = {-0.05, -1.0, 0.0, -1.0}, h[12] = {0};
+  h[3 * 2 + 0] = 1.0;
+  h[3 * 2 + 1] = 1.0; /* the landing: the step length grows as the push-off falls */
+  h[0] = 1.0;
+  h[1] = -1.0; /* margin 0: it grows with the step length and as the push-off falls */
+  CHECK(!sre_contin_bound_holds(sv, h, 2, 0, 0, 1, 1, 1, 0.1, 1e-3, rate),
+        "a constraint with slack lets go");
+  sv[0] = 0.0;
+  CHECK(sre_contin_bound_holds(sv, h, 2, 0, 0, 1, 1, 1, 0.1, 1e-3, rate),
+        "the same constraint active holds");
 }
 
 /* The trend of an end from the two states before, by hand. */

@@ -79,6 +79,19 @@ int main(void) {
           ok0, ok1, best[0], want, e2 - e1, e1 - e0);
   }
   {
+    /* slopes inherited from the state before that are stale (1e12 times too steep): the
+     * start, 0.01 short of the end, looks converged on them; the step tol beyond it is
+     * feasible, so the end is not taken there (left to the searches, or found) */
+    double want = ip_x_landing(s0, 0.0, 0.3, 0.05, 1.2), gv[SR_MAX_CON + 2], g0[SR_MAX_CON + 2];
+    double st[2] = {want - 0.01, 0.0}, b0[3];
+    int ok0 = sre_secant_end(&P, 0, 1, 0, st, NULL, b0, g0);
+    for (int k = 0; k < nc + 2; ++k) g0[k] *= 1e12;
+    best[0] = st[0];
+    int ok1 = sre_secant_end(&P, 0, 1, 0, st, g0, best, gv);
+    CHECK(ok0 == 1 && ok1 >= 0 && (ok1 == 0 || fabs(best[0] - want) < 1e-9),
+          "secant on stale slopes: %d %d, x %.12g, closed form %.12g", ok0, ok1, best[0], want);
+  }
+  {
     prob_t Q = P;
     Q.a = Q.b = 0.35;
     double want = ip_x_landing(s0, 0.0, 0.35, 0.05, 1.2), gv[SR_MAX_CON + 2];
