@@ -34,7 +34,7 @@ endif()
 # CVODE built at -O3 by python/setup.sh (Debian's libsundials is compiled without optimisation)
 # is taken first where it is there.
 set(SR_SUNDIALS_PREFIX "${CMAKE_CURRENT_SOURCE_DIR}/build/sundials" CACHE PATH
-  "a SUNDIALS install looked for before the system's")
+  "a SUNDIALS install taken where it is there, over SUNDIALS_DIR (empty: SUNDIALS_DIR or the system's)")
 if(EXISTS "${SR_SUNDIALS_PREFIX}/lib/cmake/sundials/SUNDIALSConfig.cmake")
   set(SUNDIALS_DIR "${SR_SUNDIALS_PREFIX}/lib/cmake/sundials" CACHE PATH "" FORCE)
   set(SR_SUNDIALS_RPATH "${SR_SUNDIALS_PREFIX}/lib") # the installed module finds it there

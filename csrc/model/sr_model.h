@@ -137,11 +137,11 @@ typedef struct sr_model_def {
   /* Optional, for a definition whose structure holds only for some parameters and limits:
    * nonzero if this instance keeps the promises above (NULL: every instance does). */
   int (*has_structure)(const void *params, const sr_limits *lim);
-  /* phase0_proven = 1: the promise on phase 0 above holds for every instance by the model's
-   * equations (the built-in models), so a step map confirming an endpoint on the structured
-   * path takes phase 0 from the state's record, which is CVODE's own integration of it
-   * (sr_se_full). A user model's claim is checked on samples only: its step maps integrate
-   * phase 0. */
+  /* phase0_proven = 1: the promise on phase 0 above holds by the model's equations for every
+   * instance that has the structure (the built-in models; sr_model_structured), so a step map
+   * confirming an endpoint on the structured path takes phase 0 from the state's record, which is
+   * CVODE's own integration of it (sr_se_full). A user model's claim is checked on samples only:
+   * its step maps integrate phase 0. */
   int phase0_proven;
   /* Optional: turns path margins the model tracks in a raw form (e.g. minus a squared peak)
    * into the ones finish() reports. finish() calls it itself; the structured path calls it

@@ -354,7 +354,8 @@ static int full_phase0(void *arg, sr_step_ctx *c, double *t, double *y, double *
 int sr_se_full(const sr_model *m, sr_work *w, const sr_rec *r, double s, const double *u,
                sr_se_memo *memo, double *q1, double *mg, int32_t *failure) {
   const sr_model_def *d = m->def;
-  if (!d->phase0_proven || r->m != m || r->n == 0 || memcmp(&r->q0, &s, sizeof s) || d->nq != 1)
+  if (!d->phase0_proven || !sr_model_structured(m) || r->m != m || r->n == 0 ||
+      memcmp(&r->q0, &s, sizeof s) || d->nq != 1)
     return sr_step(m, w, &s, u, q1, NULL, mg, failure);
   full_arg a = {.r = r, .memo = memo};
   return sr_step_p0(m, w, &s, u, full_phase0, &a, q1, NULL, mg, failure);

@@ -539,7 +539,7 @@ def _along_landing(model, p: Points, sets, eps, q_in, q_out, cand, solve, lo, hi
     for it in range(9):
         idx = np.flatnonzero(live)
         st = _Steps(model, q, u, threads, rows=idx)
-        taken += idx.size
+        taken += st.taken  # each distinct step once
         # a solution counts as the engine counts a step (the one rule, _confirms); a solve
         # held at a bound of the other control is none (holding it there is the first check)
         ok = live & ~st.refused & _confirms(model, q, u, st, sub, eps[rows])
