@@ -251,8 +251,9 @@ static int box_edge(const ivset *T, int c, prob_t *P, const lines_t *L, const do
  * scan's samples on the edge line just outside T and the search's optimum anywhere in the
  * bracket. The end moves to the edge where the steps with the best's other control at the
  * edge and halfway to it are confirmed too (the same landing along the segment; a sliver on
- * the edge line alone does not move it) (docs/regions.md, "Rules": "The box edge beyond a
- * search's best"). 1 with best moved to the edge, 0 if not, -1 on an error. */
+ * the edge line alone does not move it); where only halfway is, to the last confirmed point
+ * of that line refined to tol towards the edge (docs/regions.md, "Rules": "The box edge beyond
+ * a search's best"). 1 with best moved, 0 if not, -1 on an error. */
 static int edge_beyond_best(const ivset *T, int c, prob_t *P, double vn, int j, double *best) {
   double edge[2] = {best[0], best[1]}, mid[2] = {best[0], best[1]}, ctol = P->wk->E->ctol;
   edge[c] = vn;
@@ -263,11 +264,22 @@ static int edge_beyond_best(const ivset *T, int c, prob_t *P, double vn, int j, 
   Q.j = j;
   Q.lb[c] = fmin(vn, best[c]);
   Q.ub[c] = fmax(vn, best[c]);
-  int ok = sre_prob_confirm(&Q, mid, ctol);
-  if (ok && !Q.err) ok = sre_prob_confirm(&Q, edge, ctol);
+  int ok = sre_prob_confirm(&Q, mid, ctol), at_edge = 0;
+  if (ok && !Q.err) at_edge = sre_prob_confirm(&Q, edge, ctol);
+  /* the edge itself not confirmed (a step there can be degenerate): the line is refined to
+   * tol between halfway, which is, and the edge */
+  double in = mid[c], out = vn;
+  for (int it = 0; ok && !at_edge && !Q.err && it < 64 && fabs(out - in) > 0.5 * P->wk->E->tol;
+       ++it) {
+    mid[c] = 0.5 * (in + out);
+    if (sre_prob_confirm(&Q, mid, ctol))
+      in = mid[c];
+    else
+      out = mid[c];
+  }
   sre_prob_take_evals(P, &Q);
   if (P->err) return -1;
-  if (ok) best[c] = vn;
+  if (ok) best[c] = at_edge ? vn : in;
   return ok;
 }
 

@@ -240,6 +240,21 @@ def test_an_end_at_the_box_s_edge_next_to_the_target_s_end_holds():
     assert b.ok, b.format()
 
 
+@pytest.mark.parametrize("path", ["auto", "generic"])
+def test_an_end_next_to_a_degenerate_step_at_the_box_s_edge_holds(path):
+    """The LIP from grid state 0.30000000000000004 onto the point target 0.3: steps of length
+    and time near 0 land on 0.3 to rounding, the step at the box's edge (length 0) is not
+    confirmed, and the lower end of the step lengths stopped at 7.6e-9 (structured) or 6.6e-8
+    (generic), its outside point working. Both paths now end within tol of each other and
+    every bracket holds."""
+    reg = stepreach.compute_regions(
+        stepreach.LIP(), 0.3, grid=10, state=(0, 0.9), max_steps=3, path=path, progress=False
+    )
+    b = brackets(reg)
+    assert b.ok, b.format()
+    assert reg.grid[3] == pytest.approx(0.3, abs=1e-15) and reg.extended["X"][1][3][0][0] < 1e-9
+
+
 def test_the_recheck_takes_each_distinct_step_once_whatever_the_threads():
     """Fig. 2 converges in many steps: an end of step n often has the same witness as step
     n + 1's, and the re-check takes that step once. Its verdicts and landings do not depend
