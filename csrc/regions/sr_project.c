@@ -356,8 +356,8 @@ static int far_line_starts(const engine_t *E, int c, double vn, const double *be
  * count (more than SRE_REUSE_STARTS: such a search is not noted). */
 static int reuse_key(const double *starts, int ns, const double *inner, int nin, double *key) {
   if (ns + nin > SRE_REUSE_STARTS) return ns + nin;
-  memcpy(key, starts, sizeof(double) * 2 * ns);
-  memcpy(key + 2 * ns, inner, sizeof(double) * 2 * nin);
+  if (ns) memcpy(key, starts, sizeof(double) * 2 * ns);
+  if (nin) memcpy(key + 2 * ns, inner, sizeof(double) * 2 * nin); /* (inner NULL at an edge) */
   return ns + nin;
 }
 

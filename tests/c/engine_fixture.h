@@ -74,10 +74,11 @@ static int fixture_open_path(fixture_t *F, const sr_model *m, int path, size_t N
   return fixture_open(F, m, &o, N, lo, hi, M0, M1, tol);
 }
 
-/* The worker's grid state at hand becomes i (its record and kept step maps). */
+/* The worker's grid state at hand becomes i (its record and kept step maps; i = N: a probe
+ * state, with neither). */
 static void fixture_at(fixture_t *F, size_t i) {
   engine_t *E = &F->E;
-  F->wk.cur = E->se_on && E->rec[i].n > 0 ? &E->rec[i] : NULL;
+  F->wk.cur = E->se_on && i < E->N && E->rec[i].n > 0 ? &E->rec[i] : NULL;
   sre_maps_attach(&F->wk, i);
 }
 
