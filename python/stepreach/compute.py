@@ -13,6 +13,7 @@ from __future__ import annotations
 import inspect
 import math
 import re
+import signal
 import sys
 import threading
 import time
@@ -203,7 +204,27 @@ class RegionRun:
         self.status = []
         self.tbuf = ffi.from_buffer("double[]", t)
         self.thread = threading.Thread(target=self._work, name="stepreach-regions", daemon=True)
-        self.thread.start()
+        try:
+            self._start()
+        except BaseException:  # a Ctrl-C as it starts: the engine, if it runs, is stopped
+            if self.thread.is_alive():
+                self.cancel()
+            raise
+
+    def _start(self):
+        """Start the thread with Ctrl-C held back (the main thread on POSIX): a Ctrl-C cannot
+        cut Thread.start short once the engine runs; it arrives when the mask is restored,
+        here, and __init__ stops the engine."""
+        hold = (
+            hasattr(signal, "pthread_sigmask")
+            and threading.current_thread() is threading.main_thread()
+        )
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT}) if hold else None
+        try:
+            self.thread.start()
+        finally:
+            if hold:
+                signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
     def _work(self):  # the error message is thread-local: read it on this thread
         st = lib.sr_regions_compute(

@@ -110,3 +110,31 @@ def test_sigint_stops_the_study_with_runs_at_once(tmp_path):
     out = tmp_path / "study"
     _interrupt(child, out, runs=2)  # once the second run has started
     assert not out.exists() or not any(out.iterdir())  # nothing written
+
+
+def test_a_ctrl_c_as_a_run_starts_stops_its_engine(monkeypatch):
+    """A Ctrl-C that arrives while RegionRun starts its thread (the engine already running)
+    stops that engine before the KeyboardInterrupt leaves the constructor, as every other
+    interrupt does: no engine thread runs on unseen (it did, and `stepreach paper` then exited
+    while its engine call had not returned)."""
+    import threading
+
+    import stepreach
+    from stepreach.compute import RegionRun
+
+    real, started = threading.Thread.start, []
+
+    def start(self):
+        real(self)
+        started.append(self)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(threading.Thread, "start", start)
+    try:
+        RegionRun(stepreach.IP(), 0.3, grid=400, kernel=True)
+    except KeyboardInterrupt:
+        pass
+    else:
+        raise AssertionError("no KeyboardInterrupt")
+    monkeypatch.undo()
+    assert started and not started[0].is_alive()
