@@ -77,6 +77,43 @@ static void slopes_note(sre_slopes_t *cur, int c, int jv, const double *u, const
   memcpy(cur->g[k], g, sizeof(double) * m);
 }
 
+/* The end of control jv (side 1: its largest) along the line where control h is held at
+ * w[h], from w: by the secant method (sre_secant_end; g0: the slopes of the state before, or
+ * NULL; its slopes into gv), 1 with b where it converged, 0 if not; or by NLopt
+ * (sre_solve_endpoint), 1 with b confirmed, 0 if not. < 0 on an error. */
+static int secant_held(prob_t *P, int h, int jv, int side, const double *w, const double *g0,
+                       double *b, double *gv) {
+  prob_t H = *P;
+  H.lb[h] = H.ub[h] = w[h];
+  int ok = sre_secant_end(&H, jv, side, !(P->a < P->b), w, g0, b, gv);
+  sre_prob_take_evals(P, &H);
+  return ok < 0 || P->err ? -1 : ok;
+}
+
+static int solve_held(prob_t *P, int h, int jv, int side, const double *w, double *b) {
+  prob_t H = *P;
+  H.lb[h] = H.ub[h] = w[h];
+  const double *sp[1] = {w};
+  int ok = sre_solve_endpoint(&H, jv, side, sp, 1, NULL, b);
+  sre_prob_take_evals(P, &H);
+  return ok < 0 || P->err ? -1 : ok;
+}
+
+/* Where the neighbour's end u0 (control c's, side) lies in the box of grid state i - 1: 1 if
+ * on its edge along c, else 0; *at: the bound the other control is on there (0: lower, 1:
+ * upper; within 10 tol), or -1. */
+static int neighbour_on_edge(const engine_t *E, size_t i, const double *u0, int c, int side,
+                             int *at) {
+  const double *nbox = &E->box[4 * (i - 1)];
+  int q = c ^ 1;
+  *at = -1;
+  if (u0[q] <= nbox[2 * q] + 10.0 * E->tol)
+    *at = 0;
+  else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol)
+    *at = 1;
+  return side ? u0[c] >= nbox[2 * c + 1] : u0[c] <= nbox[2 * c];
+}
+
 /* The end (c, side) searched with control q held on its bound at (0: lower, 1: upper) of P's
  * box, from st: 1 with best when a step map confirmed it and the bound stays active for the
  * search over the whole box (sre_contin_bound_holds: the end is then that search's local
@@ -86,15 +123,13 @@ static int along_bound(prob_t *P, int c, int side, int q, int at, const double *
   engine_t *E = P->wk->E;
   int point = !(P->a < P->b), m = P->ncon + 2;
   double margin = 1e3 * fmax(E->tol, E->ctol);
-  prob_t H = *P;
   double w[2] = {st[0], st[1]}, b[2];
-  w[q] = H.lb[q] = H.ub[q] = at ? P->ub[q] : P->lb[q];
-  /* first the secant method from the ends' trend (sre_secant_end), where it converges */
+  w[q] = at ? P->ub[q] : P->lb[q];
+  /* first the secant method from the ends' trend, where it converges */
   double wp[2] = {up[0], up[1]};
   wp[q] = w[q];
-  int ok = sre_secant_end(&H, c, side, point, wp, g0, b, gv);
-  sre_prob_take_evals(P, &H);
-  if (ok < 0 || P->err) return -1;
+  int ok = secant_held(P, q, c, side, wp, g0, b, gv);
+  if (ok < 0) return -1;
   double cv[SR_MAX_CON + 2], g[3 * (SR_MAX_CON + 2)];
   if (ok == 1) {
     /* the slope along q off its bound at the end; along c the secant's */
@@ -113,12 +148,8 @@ static int along_bound(prob_t *P, int c, int side, int q, int at, const double *
       return 2; /* (by the secant method: its slopes in gv) */
     }
   }
-  H = *P;
-  H.lb[q] = H.ub[q] = w[q];
-  const double *sp[1] = {w};
-  ok = sre_solve_endpoint(&H, c, side, sp, 1, NULL, b);
-  sre_prob_take_evals(P, &H);
-  if (ok < 0 || P->err) return -1;
+  ok = solve_held(P, q, c, side, w, b);
+  if (ok < 0) return -1;
   if (ok != 1 || b[c] <= P->lb[c] || b[c] >= P->ub[c]) return 0; /* (the box edge: searched) */
   prob_t K = *P;
   if (sre_prob_grad(&K, b, cv, g)) return -1;
@@ -137,13 +168,14 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
                       const double *up, const sre_slopes_t *prev, sre_slopes_t *cur, int j,
                       double *best) {
   engine_t *E = wk->E;
-  const double *box = &E->box[4 * i], *nbox = &E->box[4 * (i - 1)];
+  const double *box = &E->box[4 * i];
   if (j < 0 || j >= T->n || !isfinite(u0[0]) || !isfinite(u0[1])) return 0;
   double st[2];
   prob_t P = sre_prob_in_box(wk, E->s[i], box, T, j, 0, u0, st);
+  int at, q = c ^ 1;
   /* the neighbour's end on its box edge: a step confirmed on this state's edge is the end,
    * as a box edge is in the full projection (nothing lies beyond the box) */
-  if (side ? u0[c] >= nbox[2 * c + 1] : u0[c] <= nbox[2 * c]) {
+  if (neighbour_on_edge(E, i, u0, c, side, &at)) {
     st[c] = box[2 * c + side];
     int ok = sre_prob_confirm(&P, st, E->ctol);
     if (P.err) return -1;
@@ -154,27 +186,18 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
     /* else the other control is searched along the edge (control c held there), as the full
      * projection does (box_edge, sr_project.c): a point target's landing moves off the
      * neighbour's control */
-    prob_t H = P;
     double b[2], w[2], gv[SR_MAX_CON + 2];
-    H.lb[c] = H.ub[c] = w[c] = st[c];
-    w[c ^ 1] = fmin(fmax(up[c ^ 1], H.lb[c ^ 1]), H.ub[c ^ 1]);
-    /* the secant method first (sre_secant_end), then NLopt */
-    ok = sre_secant_end(&H, c ^ 1, 0, !(P.a < P.b), w, slopes_find(prev, c, c ^ 1, u0), b, gv);
-    sre_prob_take_evals(&P, &H);
-    if (ok < 0 || P.err) return -1;
+    w[c] = st[c];
+    w[q] = fmin(fmax(up[q], P.lb[q]), P.ub[q]);
+    /* the secant method first, then NLopt */
+    ok = secant_held(&P, c, q, 0, w, slopes_find(prev, c, q, u0), b, gv);
+    if (ok < 0) return -1;
     if (ok == 1) {
       ok = sre_prob_confirm(&P, b, E->ctol);
       if (P.err) return -1;
-      if (ok == 1) slopes_note(cur, c, c ^ 1, b, gv, P.ncon + 2);
+      if (ok == 1) slopes_note(cur, c, q, b, gv, P.ncon + 2);
     }
-    if (ok != 1) {
-      H = P;
-      H.lb[c] = H.ub[c] = w[c];
-      const double *se[1] = {w};
-      ok = sre_solve_endpoint(&H, c ^ 1, 0, se, 1, NULL, b);
-      sre_prob_take_evals(&P, &H);
-      if (ok < 0 || P.err) return -1;
-    }
+    if (ok != 1 && (ok = solve_held(&P, c, q, 0, w, b)) < 0) return -1;
     if (ok == 1) {
       memcpy(best, b, sizeof b);
       return 1;
@@ -182,11 +205,6 @@ static int contin_end(worker_t *wk, size_t i, const ivset *T, int c, int side, c
   }
   /* the neighbour's end with the other control on a bound: searched along this state's bound
    * first, and taken where the bound stays active for the search over the whole box */
-  int q = c ^ 1, at = -1;
-  if (u0[q] <= nbox[2 * q] + 10.0 * E->tol)
-    at = 0;
-  else if (u0[q] >= nbox[2 * q + 1] - 10.0 * E->tol)
-    at = 1;
   if (at >= 0 && box[2 * q] < box[2 * q + 1]) {
     double gv[SR_MAX_CON + 2];
     int r = along_bound(&P, c, side, q, at, st, up, slopes_find(prev, c, c, u0), best, gv);
@@ -242,14 +260,9 @@ int sre_contin_state(worker_t *wk, size_t i, const ivset *T, const point_out_t *
       for (int side = 0; side < 2; ++side) {
         jb[side] = nb->ej[c][2 * k + side];
 #ifdef SR_PROFILE_STAGES
-        const double *u0_ = &nb->eu[c][4 * k + 2 * side], *nbx_ = &E->box[4 * (i - 1)];
-        double t_ = 10.0 * E->tol;
-        int q_ = c ^ 1;
-        int kd_ =
-            (side ? u0_[c] >= nbx_[2 * c + 1] : u0_[c] <= nbx_[2 * c])
-                ? SRE_CP_EDGE
-                : (u0_[q_] <= nbx_[2 * q_] + t_ || u0_[q_] >= nbx_[2 * q_ + 1] - t_ ? SRE_CP_BOUND
-                                                                                    : SRE_CP_FREE);
+        int at_, kd_ = neighbour_on_edge(E, i, &nb->eu[c][4 * k + 2 * side], c, side, &at_)
+                           ? SRE_CP_EDGE
+                           : (at_ >= 0 ? SRE_CP_BOUND : SRE_CP_FREE);
 #endif
         CP_BEGIN(wk);
         double up[2];
