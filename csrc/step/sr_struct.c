@@ -239,6 +239,16 @@ static int phase0_end(const sr_model_def *d, const sr_step_ctx *c, const sr_rec 
   return 0;
 }
 
+/* The path margins of phase ph from src into dst (a path event is followed by its partner,
+ * skipped). */
+static void copy_path_margins(const sr_phase_def *ph, double *dst, const double *src) {
+  for (int i = 0; i < ph->nevents; ++i)
+    if (ph->events[i].kind == SR_EV_PATH) {
+      dst[ph->events[i].margin] = src[ph->events[i].margin];
+      ++i;
+    }
+}
+
 /* Phase 0's end on record r for the controls of c (begin() done): time *t, state y, and
  * phase 0's path minima up to it in mg (from the last checkpoint at or before t, then the
  * value at t). 0, or 1 if the record cannot answer. */
@@ -253,11 +263,7 @@ static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *
     *t = memo->t;
     memcpy(y, memo->y, sizeof(double) * d->ny);
     if (memo->pm_ok) {
-      for (int i = 0; i < ph0->nevents; ++i)
-        if (ph0->events[i].kind == SR_EV_PATH) {
-          mg[ph0->events[i].margin] = memo->pm[ph0->events[i].margin];
-          ++i;
-        }
+      copy_path_margins(ph0, mg, memo->pm);
       return 0;
     }
   } else {
@@ -271,20 +277,11 @@ static int se_phase0(const sr_model_def *d, const sr_step_ctx *c, const sr_rec *
   int j = 0;
   for (int q = 0; q < r->ncp; ++q)
     if (r->cpt[q] <= *t) j = q;
-  const double *cm = r->cpm + (size_t)j * SR_MAX_CON;
-  for (int i = 0; i < ph0->nevents; ++i)
-    if (ph0->events[i].kind == SR_EV_PATH) {
-      mg[ph0->events[i].margin] = cm[ph0->events[i].margin];
-      ++i;
-    }
+  copy_path_margins(ph0, mg, r->cpm + (size_t)j * SR_MAX_CON);
   if (d->roots(c, 0, *t, y, g)) return 1;
   fold(ph0, g, mg);
   if (memo) { /* the entry of (r, s, ue) at hand */
-    for (int i = 0; i < ph0->nevents; ++i)
-      if (ph0->events[i].kind == SR_EV_PATH) {
-        memo->pm[ph0->events[i].margin] = mg[ph0->events[i].margin];
-        ++i;
-      }
+    copy_path_margins(ph0, memo->pm, mg);
     memo->pm_ok = 1;
   }
   return 0;
